@@ -69,7 +69,7 @@ pub mod prelude {
         Random, SpeciesTable, Uniform, WeightGeneral, WeightS1, WeightS2, WeightSHalf,
     };
     pub use crate::geometry::{Dim, Vector, D2, D3};
-    pub use crate::integrators::{GrootWarren, Integrator};
+    pub use crate::integrators::{DpdVv, GrootWarren, Integrator, Shardlow, TetherSplit};
     pub use crate::observe::{
         kinetic_temperature, pressure, pressure_tensor, total_momentum, BlockAverage, Estimate,
     };

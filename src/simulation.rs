@@ -4,7 +4,7 @@ use crate::bodies::{Constraint, NoBodies};
 use crate::boundary::Boundary;
 use crate::error::{positive, DpdError, Result};
 use crate::forces::{Interactions, PairForce, PairMeasure};
-use crate::geometry::{Dim, Vector};
+use crate::geometry::{Dim, Vect, Vector};
 use crate::integrators::{GrootWarren, Integrator, StepParts};
 use crate::noise::PairNoise;
 use crate::system::Particles;
@@ -37,8 +37,9 @@ pub trait Observer<D: Dim, B: Boundary<D>> {
     fn observe(&mut self, snapshot: &Snapshot<'_, D, B>) -> Result<()>;
 }
 
-/// Builds a [`Simulation`]; every value is checked in [`SimulationBuilder::build`].
-#[derive(Debug)]
+/// Builds a [`Simulation`]; every value is checked in [`SimulationBuilder::build`]. Clone it
+/// to start several runs from one scene.
+#[derive(Clone, Debug)]
 pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren<D>, C = NoBodies> {
     boundary: B,
     particles: Particles<D>,
@@ -49,7 +50,11 @@ pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren<D>, C = NoBodies> {
     seed: u64,
     skin: f64,
     max_displacement: Option<f64>,
+    runaway: f64,
 }
+
+/// Default [`SimulationBuilder::temperature_runaway`] factor.
+pub const DEFAULT_RUNAWAY_FACTOR: f64 = 10.0;
 
 impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWarren<D>, NoBodies> {
     /// Start from a box, its particles and the pair force. Defaults: velocity Verlet,
@@ -65,6 +70,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWa
             seed: 0,
             skin: 0.3,
             max_displacement: None,
+            runaway: DEFAULT_RUNAWAY_FACTOR,
         }
     }
 }
@@ -84,6 +90,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             seed: self.seed,
             skin: self.skin,
             max_displacement: self.max_displacement,
+            runaway: self.runaway,
         }
     }
 
@@ -99,6 +106,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             seed: self.seed,
             skin: self.skin,
             max_displacement: self.max_displacement,
+            runaway: self.runaway,
         }
     }
 
@@ -121,10 +129,20 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
     }
 
     /// Largest distance one particle may move in one step before the run stops with
-    /// [`DpdError::Unstable`] (default `r_c / 2`; the neighbour list stays valid whatever it is,
-    /// because staleness is checked every step).
+    /// [`DpdError::Unstable`] (default `r_c / 2`; `> 0`, and `f64::INFINITY` switches the check
+    /// off). The neighbour list stays valid whatever it is, because staleness is checked every
+    /// step.
     pub fn max_step_displacement(mut self, limit: f64) -> Self {
         self.max_displacement = Some(limit);
+        self
+    }
+
+    /// Stop with [`DpdError::Unstable`] when the kinetic temperature (velocities relative to
+    /// the streaming profile) exceeds `factor` times the reference: the thermostat's `kBT`, or
+    /// without one the temperature at the start (no check when both are zero). Default
+    /// [`DEFAULT_RUNAWAY_FACTOR`]; `factor > 1`, and `f64::INFINITY` switches the check off.
+    pub fn temperature_runaway(mut self, factor: f64) -> Self {
+        self.runaway = factor;
         self
     }
 
@@ -135,15 +153,16 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
         let rc = self.force.cutoff();
         positive("r_c", rc)?;
         if let Some(l) = self.max_displacement {
-            positive("max_step_displacement", l)?;
-            // beyond half the box a particle could cross a face twice in one step
-            if l > 0.5 * self.boundary.lengths().min_element() {
-                return Err(DpdError::InvalidParameter {
-                    name: "max_step_displacement",
-                    value: format!("{l}"),
-                    reason: "must not exceed half the smallest box side",
-                });
+            if l != f64::INFINITY {
+                positive("max_step_displacement", l)?;
             }
+        }
+        if self.runaway.is_nan() || self.runaway <= 1.0 {
+            return Err(DpdError::InvalidParameter {
+                name: "temperature_runaway",
+                value: format!("{}", self.runaway),
+                reason: "must be > 1 (f64::INFINITY switches the check off)",
+            });
         }
         self.boundary.check_range(rc + self.skin)?;
         self.particles.check_inside(&self.boundary)?;
@@ -157,8 +176,25 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
                 });
             }
         }
+        let reference = match self.force.temperature() {
+            Some(t) if t > 0.0 => t,
+            _ => crate::observe::kinetic_temperature(&self.particles, &self.boundary),
+        };
+        let dof = D::D as f64 * (self.particles.len().max(2) - 1) as f64;
+        // the check compares twice the kinetic energy with this bound
+        let runaway_bound = if reference > 0.0 && self.runaway.is_finite() {
+            self.runaway * reference * dof
+        } else {
+            f64::INFINITY
+        };
         let interactions = Interactions::new(self.force, self.boundary.lengths(), self.skin)?;
         let mut sim = Simulation {
+            runaway: Runaway {
+                factor: self.runaway,
+                reference,
+                bound: runaway_bound,
+                dof,
+            },
             particles: self.particles,
             bodies: self.bodies,
             boundary: self.boundary,
@@ -169,6 +205,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             step: 0,
             max_displacement: self.max_displacement.unwrap_or(0.5 * rc),
         };
+        sim.guard()?;
         let (integrator, parts) = sim.split(true);
         integrator.prepare(parts)?;
         Ok(sim)
@@ -187,6 +224,17 @@ pub struct Simulation<D: Dim, B, F, I, C = NoBodies> {
     dt: f64,
     step: u64,
     max_displacement: f64,
+    runaway: Runaway,
+}
+
+/// The temperature-runaway check's settings.
+#[derive(Clone, Copy, Debug)]
+struct Runaway {
+    factor: f64,
+    reference: f64,
+    /// `factor * reference * dof`, compared with twice the kinetic energy.
+    bound: f64,
+    dof: f64,
 }
 
 impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>>
@@ -225,6 +273,57 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
         let (integrator, parts) = self.split(measure);
         integrator.step(parts)?;
         self.step += 1;
+        self.guard()
+    }
+
+    /// The blow-up check after every step, before anyone sees the state: every position and
+    /// velocity finite, and the kinetic temperature below the runaway bound.
+    fn guard(&self) -> Result<()> {
+        let p = &self.particles;
+        let mut twice_ke = 0.0;
+        let mut positions = 0.0f64;
+        for ((&r, &v), &m) in p.pos.iter().zip(&p.vel).zip(&p.mass) {
+            let u = if B::SHEARED {
+                v - self.boundary.streaming_velocity(r)
+            } else {
+                v
+            };
+            twice_ke += m * u.length_squared();
+            positions += r.dot(Vect::<D>::splat(1.0));
+        }
+        if !(twice_ke.is_finite() && positions.is_finite()) {
+            let k = (0..p.len())
+                .find(|&k| !(p.pos[k].is_finite() && p.vel[k].is_finite()))
+                .unwrap_or(0);
+            return Err(DpdError::Unstable {
+                step: self.step,
+                particle: p.id[k],
+                what: format!(
+                    "non-finite state: position {}, velocity {}",
+                    p.pos[k], p.vel[k]
+                ),
+            });
+        }
+        if twice_ke > self.runaway.bound {
+            let k = (0..p.len())
+                .max_by(|&a, &b| {
+                    let e = |k: usize| p.mass[k] * p.vel[k].length_squared();
+                    e(a).total_cmp(&e(b))
+                })
+                .unwrap_or(0);
+            return Err(DpdError::Unstable {
+                step: self.step,
+                particle: p.id[k],
+                what: format!(
+                    "kinetic temperature {:.4} exceeds {} times the reference {:.4} \
+                     (temperature_runaway); this particle is the fastest, velocity {}",
+                    twice_ke / self.runaway.dof,
+                    self.runaway.factor,
+                    self.runaway.reference,
+                    p.vel[k]
+                ),
+            });
+        }
         Ok(())
     }
 

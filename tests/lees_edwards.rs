@@ -87,6 +87,34 @@ fn push_and_minimum_image_agree() {
     );
 }
 
+#[test]
+fn several_crossings_at_once_equal_one_at_a_time() {
+    // a run going unstable can move a particle several box heights in one step
+    let l = 10.0;
+    let b = sheared::<D2>(l, 0.05, 3.3);
+    for y in [3.5 * l + 0.2, -2.0 * l - 0.7, 7.0 * l] {
+        let mut many = DVec2::new(4.0, y);
+        let shift_many = b.wrap(&mut many);
+        // the same point brought in one face crossing at a time
+        let mut one = DVec2::new(4.0, y);
+        let mut shift_one = DVec2::ZERO;
+        while !(0.0..l).contains(&one.y) {
+            let dy = if one.y >= l { -l } else { l };
+            let mut r = DVec2::new(one.x, if dy < 0.0 { l + 0.5 } else { -0.5 });
+            let s = b.wrap(&mut r);
+            shift_one += s;
+            one = DVec2::new(r.x, one.y + dy);
+        }
+        let dx = (many.x - one.x).rem_euclid(l);
+        assert!(
+            dx.min(l - dx) < 1e-9 && (many.y - one.y).abs() < 1e-9,
+            "{y}: {many} vs {one}"
+        );
+        assert!((shift_many - shift_one).length() < 1e-12, "{y}");
+        assert!(b.contains(many));
+    }
+}
+
 fn run_both(steps: u64) -> (Vec<DVec2>, Vec<DVec2>, Vec<DVec2>, Vec<DVec2>) {
     let (bp, p) = fluid::<D2>(8.0, 4.0, 1.0, 12);
     let le = LeesEdwards::<D2>::steady(8.0, 0.0).expect("box");

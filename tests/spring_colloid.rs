@@ -565,10 +565,11 @@ fn review_findings_stay_fixed() {
         sim.step(),
         Err(DpdError::UnknownSpecies { species: 5, .. })
     ));
-    // a step limit beyond half the box would allow a double face crossing
+    // a step limit must be positive (infinite switches it off; wrapping handles any number
+    // of face crossings)
     let (b3, p3) = fluid::<D2>(5.0, 4.0, 1.0, 3);
     let r = SimulationBuilder::new(b3, p3, paper_force(1.0))
-        .max_step_displacement(3.0)
+        .max_step_displacement(0.0)
         .build();
     assert!(matches!(
         r,

@@ -1,16 +1,21 @@
 //! What a set of bodies does inside a time step, so that any integrator can drive any body type.
 
+use super::rotation::RigidDim;
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::forces::PairMeasure;
-use crate::geometry::{Dim, Tensor};
+use crate::geometry::{Dim, Tensor, Vect, Vector};
 use crate::system::Particles;
 use std::fmt::Debug;
 
 /// The bodies of a scene, seen by an integrator. A velocity-Verlet-like step calls, in order:
 ///
-/// 1. the particles' half kick and drift (constituents included), then [`Constraint::after_drift`]
-///    (bodies place their sites or their constituents for the new positions);
+/// 0. (Shardlow's splitting only) the pair impulses of the thermostat, then
+///    [`Constraint::after_impulses`];
+/// 1. the particles' half kick, [`Constraint::before_drift`] (bodies that sub-step their
+///    tethers run the substeps here), the drift (constituents included), then
+///    [`Constraint::after_drift`] (bodies place their sites or their constituents for the new
+///    positions);
 /// 2. the pair forces, then [`Constraint::add_forces`] (bodies gather the force and torque on
 ///    themselves, add tether or constraint forces to their constituents, and their virial);
 /// 3. the particles' second half kick, then [`Constraint::after_kick`] (bodies finish their
@@ -24,6 +29,30 @@ pub trait Constraint<D: Dim>: Clone + Debug + Send + Sync {
     /// Called once before the first force evaluation.
     fn prepare<B: Boundary<D>>(&mut self, particles: &mut Particles<D>, boundary: &B)
         -> Result<()>;
+
+    /// After the particles' first half kick, before they drift by `dt`.
+    fn before_drift<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        dt: f64,
+    ) -> Result<()>;
+
+    /// After velocities were changed by pair impulses (Shardlow's sweep); `before` holds every
+    /// particle's velocity before them, in storage order. Bodies take up the impulses on their
+    /// constituents: a rigid body absorbs them and puts its constituents back on rigid
+    /// velocities, a Newton-Euler base is kicked by them.
+    fn after_impulses<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        before: &[Vect<D>],
+    ) -> Result<()>;
+
+    /// Integrate tethers with `substeps` velocity-Verlet substeps of `dt / substeps` inside
+    /// each step ([`crate::integrators::TetherSplit`]); 1 (the default) leaves the tether forces
+    /// among the particles' forces like any other. Bodies without tethers ignore it.
+    fn set_tether_substeps(&mut self, substeps: u32) -> Result<()>;
 
     /// After the particles drifted by `dt` (and were wrapped).
     fn after_drift<B: Boundary<D>>(
@@ -40,6 +69,15 @@ pub trait Constraint<D: Dim>: Clone + Debug + Send + Sync {
         particles: &mut Particles<D>,
         boundary: &B,
         measure: Option<&mut PairMeasure>,
+    ) -> Result<()>;
+
+    /// The pair forces on the particles changed after [`Constraint::add_forces`] (DPD-VV's
+    /// dissipative update): bodies that gather the force and torque on themselves gather them
+    /// again (without adding anything to the particles).
+    fn after_force_update<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
     ) -> Result<()>;
 
     /// After the particles' final half kick of a step of `dt`.
@@ -60,6 +98,20 @@ impl<D: Dim> Constraint<D> for NoBodies {
     fn prepare<B: Boundary<D>>(&mut self, _: &mut Particles<D>, _: &B) -> Result<()> {
         Ok(())
     }
+    fn before_drift<B: Boundary<D>>(&mut self, _: &mut Particles<D>, _: &B, _: f64) -> Result<()> {
+        Ok(())
+    }
+    fn after_impulses<B: Boundary<D>>(
+        &mut self,
+        _: &mut Particles<D>,
+        _: &B,
+        _: &[Vect<D>],
+    ) -> Result<()> {
+        Ok(())
+    }
+    fn set_tether_substeps(&mut self, _: u32) -> Result<()> {
+        Ok(())
+    }
     fn after_drift<B: Boundary<D>>(&mut self, _: &mut Particles<D>, _: &B, _: f64) -> Result<()> {
         Ok(())
     }
@@ -69,6 +121,9 @@ impl<D: Dim> Constraint<D> for NoBodies {
         _: &B,
         _: Option<&mut PairMeasure>,
     ) -> Result<()> {
+        Ok(())
+    }
+    fn after_force_update<B: Boundary<D>>(&mut self, _: &mut Particles<D>, _: &B) -> Result<()> {
         Ok(())
     }
     fn after_kick<B: Boundary<D>>(&mut self, _: &mut Particles<D>, _: &B, _: f64) -> Result<()> {
@@ -139,6 +194,34 @@ impl<D: Dim, T: RigidBody<D>> Constraint<D> for Bodies<T> {
             .try_for_each(|b| b.prepare(particles, boundary))
     }
 
+    fn before_drift<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        dt: f64,
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.before_drift(particles, boundary, dt))
+    }
+
+    fn after_impulses<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        before: &[Vect<D>],
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.after_impulses(particles, boundary, before))
+    }
+
+    fn set_tether_substeps(&mut self, substeps: u32) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.set_tether_substeps(substeps))
+    }
+
     fn after_drift<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
@@ -162,6 +245,16 @@ impl<D: Dim, T: RigidBody<D>> Constraint<D> for Bodies<T> {
         Ok(())
     }
 
+    fn after_force_update<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.after_force_update(particles, boundary))
+    }
+
     fn after_kick<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
@@ -178,11 +271,36 @@ impl<D: Dim, T: RigidBody<D>> Constraint<D> for Bodies<T> {
 /// one is being taken).
 pub(super) fn add_virial(measure: Option<&mut PairMeasure>, local: &Tensor, energy: f64) {
     if let Some(m) = measure {
-        for (row, lrow) in m.virial.iter_mut().zip(local) {
-            for (x, l) in row.iter_mut().zip(lrow) {
-                *x += l;
-            }
-        }
-        m.energy += energy;
+        m.accumulate(&PairMeasure {
+            virial: *local,
+            energy,
+        });
     }
+}
+
+/// Momentum and angular momentum (about the body's centre, arms `arms[k]`) that pair impulses
+/// gave the particles `members`: `sum m_i (v_i - before_i)` and `sum arm_i x m_i (v_i - before_i)`.
+pub(super) fn impulses<D: RigidDim>(
+    particles: &Particles<D>,
+    members: &[u32],
+    arms: impl Iterator<Item = Vect<D>>,
+    before: &[Vect<D>],
+) -> Result<(Vect<D>, D::AngularVelocity)> {
+    if before.len() != particles.len() {
+        return Err(crate::error::DpdError::LengthMismatch {
+            name: "velocities before the impulses",
+            found: before.len(),
+            expected: particles.len(),
+        });
+    }
+    let mut p = Vect::<D>::ZERO;
+    let mut l = D::AngularVelocity::default();
+    for (&id, arm) in members.iter().zip(arms) {
+        let i = super::spring_colloid::index(particles, id)?;
+        let dv = particles.vel[i] - before[i];
+        let dp = dv * particles.mass[i];
+        p += dp;
+        l += D::torque(arm, dp);
+    }
+    Ok((p, l))
 }

@@ -1,7 +1,7 @@
 //! The frozen-particle baseline (Koelman and Hoogerbrugge 1993): constituents held exactly on
 //! the sites of a rigid body.
 
-use super::constraint::{add_virial, Bodies, Constraint, RigidBody};
+use super::constraint::{add_virial, impulses, Bodies, Constraint, RigidBody};
 use super::layout::SiteLayout;
 use super::rotation::RigidDim;
 use super::rotor::Rotor;
@@ -144,6 +144,20 @@ impl<D: RigidDim> FrozenColloid<D> {
         Ok(())
     }
 
+    /// The force and torque of the constituents' forces on the body.
+    fn gather(&mut self, particles: &Particles<D>) -> Result<()> {
+        let mut force = Vect::<D>::ZERO;
+        let mut torque = D::AngularVelocity::default();
+        for (k, &id) in self.members.iter().enumerate() {
+            let f = particles.force[index(particles, id)?];
+            force += f;
+            torque += D::torque(self.arms[k], f);
+        }
+        self.force = force;
+        self.torque = torque;
+        Ok(())
+    }
+
     fn half_kick(&mut self, dt: f64) {
         self.velocity += self.force * (0.5 * dt / self.mass);
         self.rotor.kick(0.5 * dt, self.torque);
@@ -164,6 +178,28 @@ impl<D: RigidDim> Constraint<D> for FrozenColloid<D> {
         self.place(particles, boundary)
     }
 
+    fn before_drift<B: Boundary<D>>(&mut self, _: &mut Particles<D>, _: &B, _: f64) -> Result<()> {
+        Ok(())
+    }
+
+    fn after_impulses<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        before: &[Vect<D>],
+    ) -> Result<()> {
+        // the body takes up the impulses on its constituents, which return to rigid motion
+        let (p, l) = impulses::<D>(particles, &self.members, self.arms.iter().copied(), before)?;
+        self.velocity += p / self.mass;
+        self.rotor.kick(1.0, l);
+        self.place(particles, boundary)
+    }
+
+    /// Frozen bodies have no tethers: ignored.
+    fn set_tether_substeps(&mut self, _: u32) -> Result<()> {
+        Ok(())
+    }
+
     fn after_drift<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
@@ -178,21 +214,22 @@ impl<D: RigidDim> Constraint<D> for FrozenColloid<D> {
         self.place(particles, boundary)
     }
 
+    fn after_force_update<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        _boundary: &B,
+    ) -> Result<()> {
+        self.gather(particles)
+    }
+
     fn add_forces<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
         _boundary: &B,
         measure: Option<&mut PairMeasure>,
     ) -> Result<()> {
-        let mut force = Vect::<D>::ZERO;
-        let mut torque = D::AngularVelocity::default();
-        for (k, &id) in self.members.iter().enumerate() {
-            let f = particles.force[index(particles, id)?];
-            force += f;
-            torque += D::torque(self.arms[k], f);
-        }
-        self.force = force;
-        self.torque = torque;
+        self.gather(particles)?;
+        let force = self.force;
         if measure.is_some() {
             // constraint forces m_i a_i - F_i with the rigid acceleration
             // a_i = A + alpha x b + w x (w x b), alpha from Euler's equations

@@ -1,7 +1,7 @@
 //! The paper's oscillating solid body: constituents tied by linear springs to rigid, massless
 //! reference sites (eqs. 13-24), with two site-update policies.
 
-use super::constraint::{add_virial, Bodies, Constraint, RigidBody};
+use super::constraint::{add_virial, impulses, Bodies, Constraint, RigidBody};
 use super::fit::best_rigid_fit;
 use super::layout::SiteLayout;
 use super::rotation::{Angular, RigidDim};
@@ -84,6 +84,11 @@ pub struct SpringColloid<D: RigidDim> {
     unwrapped: Vec<Vect<D>>,
     /// Weights of the rigid fit (all 1: the springs share one stiffness).
     unit_weights: Vec<f64>,
+    /// Tether substeps per step (1: tethers are forces like any other).
+    substeps: u32,
+    /// Substeps: the members' velocities next to the centre, and what the drift must add back.
+    sub_velocity: Vec<Vect<D>>,
+    drift_correction: Vec<Vect<D>>,
 }
 
 impl<D: RigidDim> SpringColloid<D> {
@@ -170,6 +175,9 @@ impl<D: RigidDim> SpringColloid<D> {
             spring: vec![Vect::<D>::ZERO; n],
             unwrapped: vec![Vect::<D>::ZERO; n],
             unit_weights: vec![1.0; n],
+            substeps: 1,
+            sub_velocity: Vec::new(),
+            drift_correction: Vec::new(),
         };
         // first guess of the centre: the first member; then the rigid fit
         body.centre = particles.positions()[index(particles, body.members[0])?];
@@ -279,10 +287,86 @@ impl<D: RigidDim> SpringColloid<D> {
     /// Place the base at the members' best rigid fit and bring its centre into the box.
     fn fit_sites<B: Boundary<D>>(&mut self, particles: &Particles<D>, boundary: &B) -> Result<()> {
         self.unwrap_members(particles, boundary)?;
+        self.fit_unwrapped()
+    }
+
+    /// Place the base at the best rigid fit of the unwrapped member positions.
+    fn fit_unwrapped(&mut self) -> Result<()> {
         // equal weights: every spring has the same H, so this fit balances the springs
         let fit = best_rigid_fit::<D>(self.layout.offsets(), &self.unwrapped, &self.unit_weights)?;
         self.centre = fit.centre;
         self.rotation = fit.rotation;
+        Ok(())
+    }
+
+    /// Newton-Euler: move the base with its own velocity and angular velocity for `dt`
+    /// (eq. 24).
+    fn drift_base(&mut self, dt: f64) {
+        self.centre += self.velocity * dt;
+        if let Some(rotor) = self.rotor.as_mut() {
+            rotor.drift(dt);
+            self.rotation = D::compose(rotor.orientation(), D::inverse(self.axes));
+        }
+    }
+
+    /// Site `k` in the lab frame (next to the centre).
+    fn site(&self, k: usize) -> Vect<D> {
+        self.centre + D::rotate(self.rotation, self.layout.offsets()[k])
+    }
+
+    /// Recompute the spring forces `F_S,k = -H (r_k - rbar_k)` (eq. 15) from the unwrapped
+    /// member positions and the current sites.
+    fn update_springs(&mut self) {
+        for k in 0..self.members.len() {
+            self.spring[k] = (self.unwrapped[k] - self.site(k)) * (-self.stiffness);
+        }
+    }
+
+    /// Tether substeps of one step of `dt`: velocity Verlet of the members under their springs
+    /// alone with step `dt / substeps`, the sites following (the fit, or the base's own
+    /// motion). The drift that follows moves the members by their mean velocity over the step,
+    /// which lands them where the substeps did; [`Constraint::after_drift`] then adds back the
+    /// difference to their final velocity.
+    fn tether_substeps<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        dt: f64,
+    ) -> Result<()> {
+        let n = self.members.len();
+        let h = dt / f64::from(self.substeps);
+        let half_h_inv_m = 0.5 * h * n as f64 / self.mass;
+        // next to the centre as it is now (the last step may have wrapped it into the box)
+        self.unwrap_members(particles, boundary)?;
+        let mut shifts = Vec::with_capacity(n);
+        for (k, &id) in self.members.iter().enumerate() {
+            let i = index(particles, id)?;
+            // the velocity of the image the unwrapped position belongs to
+            let shift = boundary.minimum_image(particles.pos[i] - self.centre).1;
+            self.sub_velocity[k] = particles.vel[i] + shift;
+            self.drift_correction[k] = self.unwrapped[k];
+            shifts.push(shift);
+        }
+        for _ in 0..self.substeps {
+            for k in 0..n {
+                self.sub_velocity[k] += self.spring[k] * half_h_inv_m;
+                self.unwrapped[k] += self.sub_velocity[k] * h;
+            }
+            match self.policy {
+                SitePolicy::Balanced => self.fit_unwrapped()?,
+                SitePolicy::NewtonEuler => self.drift_base(h),
+            }
+            self.update_springs();
+            for k in 0..n {
+                self.sub_velocity[k] += self.spring[k] * half_h_inv_m;
+            }
+        }
+        for (k, &id) in self.members.iter().enumerate() {
+            let i = index(particles, id)?;
+            let mean = (self.unwrapped[k] - self.drift_correction[k]) / dt;
+            self.drift_correction[k] = self.sub_velocity[k] - mean;
+            particles.vel[i] = mean - shifts[k];
+        }
         Ok(())
     }
 
@@ -321,6 +405,13 @@ pub(super) fn push_constituents<D: RigidDim, B: Boundary<D>>(
 ) -> Result<Vec<u32>> {
     positive("mass", mass)?;
     crate::error::non_negative("kbt", kbt)?;
+    if !D::is_unit(rotation) {
+        return Err(DpdError::InvalidParameter {
+            name: "rotation",
+            value: format!("{rotation:?}"),
+            reason: "must be a finite rotation of unit length (e.g. RigidDim::IDENTITY)",
+        });
+    }
     let width = 2.0 * layout.max_radius();
     let half_box = 0.5 * boundary.lengths().min_element();
     if width > half_box {
@@ -390,20 +481,70 @@ impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
         self.unwrap_members(particles, boundary)
     }
 
+    fn before_drift<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        dt: f64,
+    ) -> Result<()> {
+        if self.substeps > 1 {
+            self.tether_substeps(particles, boundary, dt)?;
+        }
+        Ok(())
+    }
+
+    fn after_impulses<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        _boundary: &B,
+        before: &[Vect<D>],
+    ) -> Result<()> {
+        // a balanced base follows its constituents; a Newton-Euler base feels the DPD impulses
+        // on them as it feels their DPD forces (eqs. 20-21)
+        if self.policy == SitePolicy::NewtonEuler {
+            let arms = self.unwrapped.iter().map(|&r| r - self.centre);
+            let (p, l) = impulses::<D>(particles, &self.members, arms, before)?;
+            self.velocity += p / self.mass;
+            if let Some(rotor) = self.rotor.as_mut() {
+                rotor.kick(1.0, l);
+            }
+        }
+        Ok(())
+    }
+
+    fn set_tether_substeps(&mut self, substeps: u32) -> Result<()> {
+        if substeps == 0 {
+            return Err(DpdError::InvalidParameter {
+                name: "tether substeps",
+                value: "0".into(),
+                reason: "must be at least 1",
+            });
+        }
+        self.substeps = substeps;
+        let n = self.members.len();
+        self.sub_velocity = vec![Vect::<D>::ZERO; n];
+        self.drift_correction = vec![Vect::<D>::ZERO; n];
+        Ok(())
+    }
+
     fn after_drift<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
+        if self.substeps > 1 {
+            for (k, &id) in self.members.iter().enumerate() {
+                let i = index(particles, id)?;
+                particles.vel[i] += self.drift_correction[k];
+            }
+        }
         match self.policy {
             SitePolicy::Balanced => self.fit_sites(particles, boundary),
             SitePolicy::NewtonEuler => {
-                // eq. 24 with V and w of the previous step
-                self.centre += self.velocity * dt;
-                if let Some(rotor) = self.rotor.as_mut() {
-                    rotor.drift(dt);
-                    self.rotation = D::compose(rotor.orientation(), D::inverse(self.axes));
+                // eq. 24 with V and w of the previous step (done by the substeps when split)
+                if self.substeps == 1 {
+                    self.drift_base(dt);
                 }
                 self.unwrap_members(particles, boundary)
             }
@@ -426,9 +567,11 @@ impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
             let f_dpd = particles.force[i];
             force += f_dpd;
             torque += D::torque(arm, f_dpd);
-            let site = self.centre + D::rotate(self.rotation, self.layout.offsets()[k]);
-            let spring = (self.unwrapped[k] - site) * (-self.stiffness);
-            particles.force[i] += spring;
+            let spring = (self.unwrapped[k] - self.site(k)) * (-self.stiffness);
+            // sub-stepped tethers act inside the substeps, not through the step's forces
+            if self.substeps == 1 {
+                particles.force[i] += spring;
+            }
             self.spring[k] = spring;
             // tether virial: sum_i (r_i - R) (x) F_S,i (DESIGN.md section 3)
             Vect::<D>::add_outer(&mut local, arm, spring);
@@ -438,6 +581,28 @@ impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
         self.torque = torque;
         add_virial(measure, &local, energy);
         let _ = boundary;
+        Ok(())
+    }
+
+    fn after_force_update<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        _boundary: &B,
+    ) -> Result<()> {
+        // the DPD force and torque on the constituents (eqs. 20-21), springs taken out again
+        let mut force = Vect::<D>::ZERO;
+        let mut torque = D::AngularVelocity::default();
+        for (k, &id) in self.members.iter().enumerate() {
+            let i = index(particles, id)?;
+            let mut f_dpd = particles.force[i];
+            if self.substeps == 1 {
+                f_dpd -= self.spring[k];
+            }
+            force += f_dpd;
+            torque += D::torque(self.unwrapped[k] - self.centre, f_dpd);
+        }
+        self.force = force;
+        self.torque = torque;
         Ok(())
     }
 

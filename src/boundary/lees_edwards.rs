@@ -153,6 +153,15 @@ impl<D: Dim> Boundary<D> for LeesEdwards<D> {
             *r.get_mut(0) += self.offset;
             *shift.get_mut(0) = self.image_velocity;
         }
+        let y = r.get(1);
+        if !(0.0..ly).contains(&y) && y.is_finite() {
+            // more than one image away (a run going unstable): n crossings at once
+            let inside = y.rem_euclid(ly);
+            let n = ((y - inside) / ly).round();
+            *r.get_mut(1) = inside;
+            *r.get_mut(0) -= n * self.offset;
+            *shift.get_mut(0) -= n * self.image_velocity;
+        }
         for axis in 0..D::D {
             wrap_coordinate(r.get_mut(axis), self.extent.lengths.get(axis));
         }

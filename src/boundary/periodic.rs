@@ -31,12 +31,13 @@ pub(crate) fn wrap_coordinate(x: &mut f64, l: f64) {
     if *x >= l {
         *x -= l;
         if *x >= l {
-            *x -= l * (*x / l).floor();
+            // several images away: `%` is exact, so even a huge coordinate lands in the box
+            *x = x.rem_euclid(l);
         }
     } else if *x < 0.0 {
         *x += l;
         if *x < 0.0 {
-            *x -= l * (*x / l).floor();
+            *x = x.rem_euclid(l);
         }
     }
     // -1e-17 + l rounds to l: keep the half-open interval.

@@ -107,6 +107,8 @@ pub trait Coefficients: Clone + Debug + Send + Sync + 'static {
     /// Check every entry ([`PairCoefficients::validate`]) and that all thermostatted pairs
     /// imply one temperature.
     fn validate(&self) -> Result<()>;
+    /// The temperature the thermostatted pairs imply (eq. 10), `None` without a thermostat.
+    fn kbt(&self) -> Option<f64>;
 }
 
 /// Validate `entries` and check that those with a thermostat agree on `kBT` (eq. 10).
@@ -156,6 +158,9 @@ impl Coefficients for Uniform {
     }
     fn validate(&self) -> Result<()> {
         self.0.validate()
+    }
+    fn kbt(&self) -> Option<f64> {
+        (self.0.gamma > 0.0).then(|| self.0.kbt())
     }
 }
 
@@ -221,6 +226,12 @@ impl Coefficients for SpeciesTable {
     }
     fn validate(&self) -> Result<()> {
         validate_all(self.table.iter())
+    }
+    fn kbt(&self) -> Option<f64> {
+        self.table
+            .iter()
+            .find(|c| c.gamma > 0.0)
+            .map(PairCoefficients::kbt)
     }
 }
 

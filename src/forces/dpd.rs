@@ -4,7 +4,7 @@
 use super::coefficients::{Coefficients, PairCoefficients, Uniform};
 use super::terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Random};
 use super::weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
-use super::{PairContext, PairForce, PairIds, PairValue};
+use super::{FluctuationDissipation, PairContext, PairForce, PairIds, PairValue};
 use crate::error::{non_negative, positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use std::marker::PhantomData;
@@ -101,6 +101,14 @@ impl<D: Dim, W: WeightFunction, T: Coefficients, C: PairTerm, Di: PairTerm, R: P
         self.coefficients.n_species()
     }
 
+    fn temperature(&self) -> Option<f64> {
+        if Di::ACTIVE {
+            self.coefficients.kbt()
+        } else {
+            None
+        }
+    }
+
     #[inline(always)]
     fn radial(&self, r2: f64) -> DpdRadial {
         let r = r2.sqrt();
@@ -147,6 +155,19 @@ impl<D: Dim, W: WeightFunction, T: Coefficients, C: PairTerm, Di: PairTerm, R: P
             } else {
                 0.0
             },
+        }
+    }
+
+    #[inline(always)]
+    fn fluctuation_dissipation(&self, radial: DpdRadial, ids: PairIds) -> FluctuationDissipation {
+        if !(Di::ACTIVE || R::ACTIVE) {
+            return FluctuationDissipation::default();
+        }
+        let c = self.coefficients.get(ids.species_i, ids.species_j);
+        let w_r = radial.w_r;
+        FluctuationDissipation {
+            gamma_wd: if Di::ACTIVE { c.gamma * w_r * w_r } else { 0.0 },
+            sigma_wr: if R::ACTIVE { c.sigma * w_r } else { 0.0 },
         }
     }
 }

@@ -1,6 +1,6 @@
 //! A pair force together with the neighbour list that serves it.
 
-use super::pair_loop::{pair_forces, PairMeasure};
+use super::pair_loop::{fluctuation_dissipation_sweep, pair_forces, pass, PairMeasure};
 use super::{PairContext, PairForce};
 use crate::boundary::Boundary;
 use crate::error::Result;
@@ -87,13 +87,58 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         ctx: &PairContext,
         measure: bool,
     ) -> Result<()> {
+        self.compute_pass::<B, { pass::ALL }>(particles, velocities, boundary, ctx, measure)
+    }
+
+    /// [`Self::compute`] with only the terms of `TERMS` (a set of [`pass`] bits). A pass with
+    /// [`pass::ACCUMULATE`] adds to the forces, and to [`Self::measure`] when measuring.
+    pub fn compute_pass<B: Boundary<D>, const TERMS: u8>(
+        &mut self,
+        particles: &mut Particles<D>,
+        velocities: Option<&[Vect<D>]>,
+        boundary: &B,
+        ctx: &PairContext,
+        measure: bool,
+    ) -> Result<()> {
         let (list, force) = (&self.list, &self.force);
         if measure {
-            self.measure =
-                pair_forces::<D, B, F, true>(particles, velocities, list, boundary, force, ctx)?;
+            let m = pair_forces::<D, B, F, true, TERMS>(
+                particles, velocities, list, boundary, force, ctx,
+            )?;
+            if TERMS & pass::ACCUMULATE != 0 {
+                self.measure.accumulate(&m);
+            } else {
+                self.measure = m;
+            }
         } else {
-            pair_forces::<D, B, F, false>(particles, velocities, list, boundary, force, ctx)?;
+            pair_forces::<D, B, F, false, TERMS>(
+                particles, velocities, list, boundary, force, ctx,
+            )?;
         }
         Ok(())
+    }
+
+    /// Shardlow's fluctuation-dissipation sweep over a step of `dt`
+    /// ([`fluctuation_dissipation_sweep`]): updates the velocities in place. With `measure`
+    /// it returns the impulses' virial divided by `dt` (zero otherwise), for the integrator to
+    /// add to the step's measure once the forces are known.
+    pub fn sweep<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        ctx: &PairContext,
+        dt: f64,
+        measure: bool,
+    ) -> Result<PairMeasure> {
+        let (list, force) = (&self.list, &self.force);
+        if measure {
+            fluctuation_dissipation_sweep::<D, B, F, true>(
+                particles, list, boundary, force, ctx, dt,
+            )
+        } else {
+            fluctuation_dissipation_sweep::<D, B, F, false>(
+                particles, list, boundary, force, ctx, dt,
+            )
+        }
     }
 }

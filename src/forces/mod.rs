@@ -14,7 +14,7 @@ pub mod weight;
 pub use coefficients::{Coefficients, PairCoefficients, SpeciesTable, Uniform};
 pub use dpd::{Dpd, DpdParams, DpdRadial, ForceVisitor};
 pub use interactions::Interactions;
-pub use pair_loop::PairMeasure;
+pub use pair_loop::{pass, PairMeasure};
 pub use terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Random};
 pub use weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 
@@ -77,6 +77,16 @@ impl PairValue {
     }
 }
 
+/// The fluctuation-dissipation part of one pair at its distance, as Shardlow's splitting needs
+/// it: `F_D + F_R = (-gamma_wd (e_ij . v_ij) + sigma_wr theta_ij / sqrt(dt)) e_ij` (eqs. 5-6).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FluctuationDissipation {
+    /// `gamma w_D(r)`.
+    pub gamma_wd: f64,
+    /// `sigma w_R(r)`.
+    pub sigma_wr: f64,
+}
+
 /// A central pair force with finite range.
 ///
 /// Evaluation is split in two: [`PairForce::radial`] computes what depends only on the distance
@@ -92,6 +102,8 @@ pub trait PairForce<D: Dim>: Clone + Debug + Send + Sync + 'static {
     fn cutoff(&self) -> f64;
     /// Largest species index plus one that this force has coefficients for.
     fn n_species(&self) -> usize;
+    /// The thermostat's temperature `kBT = sigma^2 / (2 gamma)` (eq. 10), `None` without one.
+    fn temperature(&self) -> Option<f64>;
     /// Distance-only part for a pair at squared distance `0 < r2 < cutoff^2`.
     fn radial(&self, r2: f64) -> Self::Radial;
     /// Force on `i` from `j`, given the pair's [`Self::radial`], separation `d = r_i - r_j`
@@ -105,4 +117,9 @@ pub trait PairForce<D: Dim>: Clone + Debug + Send + Sync + 'static {
         ids: PairIds,
         ctx: &PairContext,
     ) -> PairValue;
+    /// The pair's dissipative and random amplitudes at the distance of `radial`, for
+    /// integrators that treat the thermostat apart from the conservative force (zeros for a
+    /// force without one).
+    fn fluctuation_dissipation(&self, radial: Self::Radial, ids: PairIds)
+        -> FluctuationDissipation;
 }

@@ -1,11 +1,11 @@
 //! Groot-Warren modified velocity Verlet.
 
-use super::{all_forces, check_velocities, displacement_error, Integrator, StepParts};
+use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
 use crate::bodies::Constraint;
 use crate::boundary::Boundary;
 use crate::error::{finite, Result};
-use crate::forces::{PairContext, PairForce};
-use crate::geometry::{Dim, Vect, Vector};
+use crate::forces::{pass, PairContext, PairForce};
+use crate::geometry::{Dim, Vect};
 
 /// Groot and Warren's modified velocity Verlet (J. Chem. Phys. 107, 4423, 1997):
 ///
@@ -56,11 +56,11 @@ impl<D: Dim> Default for GrootWarren<D> {
 }
 
 impl<D: Dim> Integrator<D> for GrootWarren<D> {
-    fn name(&self) -> &'static str {
+    fn name(&self) -> String {
         if self.lambda == 0.5 {
-            "velocity-verlet"
+            "velocity-verlet".into()
         } else {
-            "groot-warren"
+            format!("groot-warren-{}", self.lambda)
         }
     }
 
@@ -68,47 +68,17 @@ impl<D: Dim> Integrator<D> for GrootWarren<D> {
         &mut self,
         s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
-        if C::ACTIVE {
-            s.bodies.prepare(s.particles, s.boundary)?;
-        }
-        s.interactions.refresh(s.particles, s.boundary, s.step)?;
-        let ctx = PairContext::new(s.noise, s.step, s.dt);
-        all_forces(
-            s.interactions,
-            s.bodies,
-            s.particles,
-            None,
-            s.boundary,
-            &ctx,
-            s.measure,
-        )
+        prepare_forces::<D, B, F, C, { pass::ALL }>(s)
     }
 
     fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
         &mut self,
-        s: StepParts<'_, D, B, F, C>,
+        mut s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
         let dt = s.dt;
-        let half_dt = 0.5 * dt;
         let next = s.step + 1;
-        s.boundary.advance(dt);
+        kick_and_drift(&mut s)?;
         let p = &mut *s.particles;
-        let mut max_disp2 = 0.0f64;
-        for k in 0..p.pos.len() {
-            let v = p.vel[k] + p.force[k] * (half_dt * p.inv_mass[k]);
-            let dr = v * dt;
-            max_disp2 = max_disp2.max(dr.length_squared());
-            let mut r = p.pos[k] + dr;
-            let shift = s.boundary.wrap(&mut r);
-            p.pos[k] = r;
-            p.vel[k] = if B::SHEARED { v + shift } else { v };
-        }
-        if max_disp2.is_nan() || max_disp2 > s.max_displacement * s.max_displacement {
-            return Err(displacement_error(p, dt, s.max_displacement, next));
-        }
-        if C::ACTIVE {
-            s.bodies.after_drift(p, s.boundary, dt)?;
-        }
         s.interactions.refresh(p, s.boundary, next)?;
         let predicted = if self.lambda == 0.5 {
             None
@@ -125,7 +95,7 @@ impl<D: Dim> Integrator<D> for GrootWarren<D> {
             Some(self.predicted.as_slice())
         };
         let ctx = PairContext::new(s.noise, next, dt);
-        all_forces(
+        all_forces::<D, B, F, C, { pass::ALL }>(
             s.interactions,
             s.bodies,
             p,
@@ -134,14 +104,7 @@ impl<D: Dim> Integrator<D> for GrootWarren<D> {
             &ctx,
             s.measure,
         )?;
-        let mut finite_sum = Vect::<D>::ZERO;
-        for k in 0..p.vel.len() {
-            p.vel[k] += p.force[k] * (half_dt * p.inv_mass[k]);
-            finite_sum += p.vel[k];
-        }
-        if !finite_sum.is_finite() {
-            check_velocities(p, next)?;
-        }
+        half_kick(p, dt);
         if C::ACTIVE {
             s.bodies.after_kick(p, s.boundary, dt)?;
         }

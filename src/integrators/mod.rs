@@ -4,15 +4,21 @@
 //! clock and, through [`StepParts`], whatever else the scene holds. Integrators are composed
 //! statically with any boundary and pair force.
 
+mod dpd_vv;
 mod groot_warren;
+mod shardlow;
+mod tether_split;
 
+pub use dpd_vv::DpdVv;
 pub use groot_warren::GrootWarren;
+pub use shardlow::Shardlow;
+pub use tether_split::TetherSplit;
 
 use crate::bodies::Constraint;
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::forces::{Interactions, PairContext, PairForce};
-use crate::geometry::{Dim, Vector};
+use crate::geometry::{Dim, Vect, Vector};
 use crate::noise::PairNoise;
 use crate::system::Particles;
 use std::fmt::Debug;
@@ -43,7 +49,7 @@ pub struct StepParts<'a, D: Dim, B, F, C> {
 /// A time-stepping scheme.
 pub trait Integrator<D: Dim>: Clone + Debug + Send + Sync {
     /// Short name, for tables.
-    fn name(&self) -> &'static str;
+    fn name(&self) -> String;
 
     /// Compute whatever the first step needs (the forces at step 0).
     fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
@@ -58,19 +64,26 @@ pub trait Integrator<D: Dim>: Clone + Debug + Send + Sync {
     ) -> Result<()>;
 }
 
-/// Pair forces, then the bodies' forces (tethers or constraints) with their virial: the force
-/// evaluation every integrator uses.
+/// Pair forces (the terms of `TERMS`, a set of [`crate::forces::pass`] bits), then the bodies'
+/// forces (tethers or constraints) with their virial: the force evaluation every integrator
+/// uses.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn all_forces<D: Dim, B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+pub(crate) fn all_forces<
+    D: Dim,
+    B: Boundary<D>,
+    F: PairForce<D>,
+    C: Constraint<D>,
+    const TERMS: u8,
+>(
     interactions: &mut Interactions<D, F>,
     bodies: &mut C,
     particles: &mut Particles<D>,
-    velocities: Option<&[crate::geometry::Vect<D>]>,
+    velocities: Option<&[Vect<D>]>,
     boundary: &B,
     ctx: &PairContext,
     measure: bool,
 ) -> Result<()> {
-    interactions.compute(particles, velocities, boundary, ctx, measure)?;
+    interactions.compute_pass::<B, TERMS>(particles, velocities, boundary, ctx, measure)?;
     if C::ACTIVE {
         let virial = if measure {
             Some(interactions.measure_mut())
@@ -82,15 +95,96 @@ pub(crate) fn all_forces<D: Dim, B: Boundary<D>, F: PairForce<D>, C: Constraint<
     Ok(())
 }
 
-/// Find the first particle whose velocity is not finite, for an [`DpdError::Unstable`] report.
-pub(crate) fn check_velocities<D: Dim>(particles: &Particles<D>, step: u64) -> Result<()> {
-    match particles.vel.iter().position(|v| !v.is_finite()) {
-        None => Ok(()),
-        Some(k) => Err(DpdError::Unstable {
-            step,
-            particle: particles.id[k],
-            what: format!("non-finite velocity {}", particles.vel[k]),
-        }),
+/// What every integrator's [`Integrator::prepare`] does: the bodies' preparation, the
+/// neighbour list, and the forces of step 0 (the terms of `TERMS`).
+pub(crate) fn prepare_forces<
+    D: Dim,
+    B: Boundary<D>,
+    F: PairForce<D>,
+    C: Constraint<D>,
+    const TERMS: u8,
+>(
+    s: StepParts<'_, D, B, F, C>,
+) -> Result<()> {
+    if C::ACTIVE {
+        s.bodies.prepare(s.particles, s.boundary)?;
+    }
+    s.interactions.refresh(s.particles, s.boundary, s.step)?;
+    let ctx = PairContext::new(s.noise, s.step, s.dt);
+    all_forces::<D, B, F, C, TERMS>(
+        s.interactions,
+        s.bodies,
+        s.particles,
+        None,
+        s.boundary,
+        &ctx,
+        s.measure,
+    )
+}
+
+/// The start of every velocity-Verlet-like step: the first half kick `v += dt f / 2m`, the
+/// bodies' [`Constraint::before_drift`], the boundary's clock, the drift `r += dt v` with
+/// wrapping (and, under Lees-Edwards, the velocity shift of a particle crossing a sliding
+/// face), the displacement limit, and the bodies' [`Constraint::after_drift`].
+pub(crate) fn kick_and_drift<D: Dim, B: Boundary<D>, F, C: Constraint<D>>(
+    s: &mut StepParts<'_, D, B, F, C>,
+) -> Result<()> {
+    let dt = s.dt;
+    let p = &mut *s.particles;
+    if C::ACTIVE {
+        // bodies may sub-step between the kick and the drift
+        half_kick(p, dt);
+        s.bodies.before_drift(p, s.boundary, dt)?;
+        s.boundary.advance(dt);
+        drift::<D, B, false>(p, s.boundary, dt, s.max_displacement, s.step + 1)?;
+        s.bodies.after_drift(p, s.boundary, dt)
+    } else {
+        s.boundary.advance(dt);
+        drift::<D, B, true>(p, s.boundary, dt, s.max_displacement, s.step + 1)
+    }
+}
+
+/// `r += dt v` for every particle, after the half kick when `KICK`; fails when a particle
+/// moves farther than `limit` (or not by a finite amount).
+fn drift<D: Dim, B: Boundary<D>, const KICK: bool>(
+    p: &mut Particles<D>,
+    boundary: &B,
+    dt: f64,
+    limit: f64,
+    step: u64,
+) -> Result<()> {
+    let half_dt = 0.5 * dt;
+    let mut max_disp2 = 0.0f64;
+    for k in 0..p.pos.len() {
+        let v = if KICK {
+            p.vel[k] + p.force[k] * (half_dt * p.inv_mass[k])
+        } else {
+            p.vel[k]
+        };
+        let dr = v * dt;
+        // NaN-propagating: a NaN displacement makes the maximum NaN
+        let d2 = dr.length_squared();
+        max_disp2 = if d2 > max_disp2 || d2.is_nan() {
+            d2
+        } else {
+            max_disp2
+        };
+        let mut r = p.pos[k] + dr;
+        let shift = boundary.wrap(&mut r);
+        p.pos[k] = r;
+        p.vel[k] = if B::SHEARED { v + shift } else { v };
+    }
+    if max_disp2.is_nan() || max_disp2 > limit * limit {
+        return Err(displacement_error(p, dt, limit, step));
+    }
+    Ok(())
+}
+
+/// `v += dt f / 2m` for every particle.
+pub(crate) fn half_kick<D: Dim>(p: &mut Particles<D>, dt: f64) {
+    let half_dt = 0.5 * dt;
+    for ((v, &f), &im) in p.vel.iter_mut().zip(&p.force).zip(&p.inv_mass) {
+        *v += f * (half_dt * im);
     }
 }
 

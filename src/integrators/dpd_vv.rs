@@ -1,0 +1,95 @@
+//! DPD-VV: velocity Verlet with the dissipative force brought up to date after the final kick.
+
+use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
+use crate::bodies::Constraint;
+use crate::boundary::Boundary;
+use crate::error::Result;
+use crate::forces::{pass, PairContext, PairForce};
+use crate::geometry::{Dim, Vect};
+
+/// Besold, Vattulainen, Karttunen and Polson's DPD-VV (Phys. Rev. E 62, R7611, 2000):
+///
+/// ```text
+/// v  <- v + dt f / 2m,   r <- r + dt v
+/// f  <- F_C(r) + F_R(r) + F_D(r, v)
+/// v  <- v + dt f / 2m
+/// f  <- F_C(r) + F_R(r) + F_D(r, v)      (the dissipative part again, with the new v)
+/// ```
+///
+/// The second evaluation costs only the dissipative term: it is linear in the velocity, so the
+/// update is `F_D(v_new) - F_D(v_old) = F_D(v_new - v_old)`, one pass over the pairs with the
+/// kick as velocities (in which a Lees-Edwards velocity shift cancels) and no noise, added to the
+/// forces. The forces the next step starts from, and the measured virial, then hold the
+/// dissipative force at the final velocity, and bodies gather the updated force on their
+/// constituents ([`Constraint::after_force_update`]). With `gamma = sigma = 0` the scheme is
+/// velocity Verlet, trajectory for trajectory.
+#[derive(Clone, Debug, Default)]
+pub struct DpdVv<D: Dim> {
+    kicks: Vec<Vect<D>>,
+}
+
+impl<D: Dim> DpdVv<D> {
+    /// The scheme.
+    pub fn new() -> Self {
+        Self { kicks: Vec::new() }
+    }
+}
+
+impl<D: Dim> Integrator<D> for DpdVv<D> {
+    fn name(&self) -> String {
+        "dpd-vv".into()
+    }
+
+    fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+        &mut self,
+        s: StepParts<'_, D, B, F, C>,
+    ) -> Result<()> {
+        prepare_forces::<D, B, F, C, { pass::ALL }>(s)
+    }
+
+    fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+        &mut self,
+        mut s: StepParts<'_, D, B, F, C>,
+    ) -> Result<()> {
+        let dt = s.dt;
+        let next = s.step + 1;
+        kick_and_drift(&mut s)?;
+        let p = &mut *s.particles;
+        s.interactions.refresh(p, s.boundary, next)?;
+        let ctx = PairContext::new(s.noise, next, dt);
+        all_forces::<D, B, F, C, { pass::ALL }>(
+            s.interactions,
+            s.bodies,
+            p,
+            None,
+            s.boundary,
+            &ctx,
+            s.measure,
+        )?;
+        // the increments are the velocity changes as they happened, bodies' included (a rigid
+        // body's constituents are put back on rigid velocities in `after_kick`)
+        self.kicks.clear();
+        self.kicks.extend_from_slice(&p.vel);
+        half_kick(p, dt);
+        if C::ACTIVE {
+            s.bodies.after_kick(p, s.boundary, dt)?;
+        }
+        if F::USES_VELOCITY {
+            for (k, v) in self.kicks.iter_mut().zip(&p.vel) {
+                *k = *v - *k;
+            }
+            s.interactions
+                .compute_pass::<B, { pass::DISSIPATIVE_INCREMENT }>(
+                    p,
+                    Some(&self.kicks),
+                    s.boundary,
+                    &ctx,
+                    s.measure,
+                )?;
+            if C::ACTIVE {
+                s.bodies.after_force_update(p, s.boundary)?;
+            }
+        }
+        Ok(())
+    }
+}

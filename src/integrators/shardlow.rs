@@ -1,0 +1,97 @@
+//! Shardlow's S1 splitting: the thermostat pair by pair, then the conservative forces by
+//! velocity Verlet.
+
+use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
+use crate::bodies::Constraint;
+use crate::boundary::Boundary;
+use crate::error::Result;
+use crate::forces::{pass, PairContext, PairForce};
+use crate::geometry::{Dim, Vect};
+
+/// Shardlow's S1 splitting (SIAM J. Sci. Comput. 24, 1267, 2003), as in the "DPD-S1" of
+/// Nikunen, Karttunen and Vattulainen (Comput. Phys. Commun. 153, 407, 2003):
+///
+/// 1. the fluctuation-dissipation part (eqs. 5-6) over `dt`, pair by pair in the neighbour
+///    list's fixed order, each pair's Ornstein-Uhlenbeck velocity update solved exactly
+///    ([`crate::forces::pair_loop::fluctuation_dissipation_sweep`]); bodies then take up the
+///    impulses on their constituents ([`Constraint::after_impulses`]);
+/// 2. velocity Verlet with the conservative force (eq. 4) and the bodies' forces.
+///
+/// Each pair update conserves momentum exactly and leaves the pair's Maxwell-Boltzmann
+/// distribution invariant at any `dt`, so the temperature error comes only from the
+/// conservative step. The sweep uses the minimum image and velocity shift of the boundary, so
+/// the scheme works under Lees-Edwards (LAMMPS's Shardlow needs an orthogonal box without
+/// shear). With `gamma = sigma = 0` it is velocity Verlet, trajectory for trajectory. It is
+/// sequential by construction: the same seed gives the same trajectory because the order of
+/// the pairs is the list's, which depends only on the particles.
+#[derive(Clone, Debug, Default)]
+pub struct Shardlow<D: Dim> {
+    before: Vec<Vect<D>>,
+}
+
+impl<D: Dim> Shardlow<D> {
+    /// The scheme.
+    pub fn new() -> Self {
+        Self { before: Vec::new() }
+    }
+}
+
+impl<D: Dim> Integrator<D> for Shardlow<D> {
+    fn name(&self) -> String {
+        "shardlow-s1".into()
+    }
+
+    fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+        &mut self,
+        s: StepParts<'_, D, B, F, C>,
+    ) -> Result<()> {
+        prepare_forces::<D, B, F, C, { pass::CONSERVATIVE }>(s)
+    }
+
+    fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+        &mut self,
+        mut s: StepParts<'_, D, B, F, C>,
+    ) -> Result<()> {
+        let dt = s.dt;
+        let next = s.step + 1;
+        // the list is valid for the current positions: the last step refreshed it there
+        let sweep = if F::USES_VELOCITY {
+            if C::ACTIVE {
+                self.before.clear();
+                self.before.extend_from_slice(&s.particles.vel);
+            }
+            let ctx = PairContext::new(s.noise, s.step, dt);
+            let m = s
+                .interactions
+                .sweep(s.particles, s.boundary, &ctx, dt, s.measure)?;
+            if C::ACTIVE {
+                s.bodies
+                    .after_impulses(s.particles, s.boundary, &self.before)?;
+            }
+            Some(m)
+        } else {
+            None
+        };
+        kick_and_drift(&mut s)?;
+        let p = &mut *s.particles;
+        s.interactions.refresh(p, s.boundary, next)?;
+        let ctx = PairContext::new(s.noise, next, dt);
+        all_forces::<D, B, F, C, { pass::CONSERVATIVE }>(
+            s.interactions,
+            s.bodies,
+            p,
+            None,
+            s.boundary,
+            &ctx,
+            s.measure,
+        )?;
+        if let (true, Some(m)) = (s.measure, sweep) {
+            s.interactions.measure_mut().accumulate(&m);
+        }
+        half_kick(p, dt);
+        if C::ACTIVE {
+            s.bodies.after_kick(p, s.boundary, dt)?;
+        }
+        Ok(())
+    }
+}
