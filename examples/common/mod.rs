@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 pub mod colloid;
+pub mod schemes;
 
 use dpd_core::forces::DpdParams;
 use std::collections::BTreeMap;

@@ -1,0 +1,548 @@
+//! Run time against error for every integrator and time step.
+//!
+//! For each integrator and `dt` in {0.005, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06}, on three
+//! scenes:
+//!
+//! - `fluid-2d`: the paper's fluid (box 20 x 20, n = 4, a = 18.75, sigma = 3, kBT = 1, s = 1/2);
+//! - `fluid-3d`: the standard fluid (box 8^3, n = 3, a = 25, sigma = 3, kBT = 1, s = 2);
+//! - `colloids-2d`: the paper's fluid in a box 10 x 10 with 20 spring colloids (balanced base,
+//!   `H = 3000`, square of side 0.25);
+//!
+//! it measures the error in kBT, in pressure and in `g(r)` (L2 over `r < r_c`) against a
+//! `dt = 0.001` reference run with velocity Verlet, for the colloids the constituents' kBT error
+//! (against the target, which is exact) and the error in their mean tether energy (against the
+//! reference), and the cost as wall time per particle per unit of simulated time (stepping only,
+//! timed by the example; run it on a quiet machine). Error bars are block-averaged standard
+//! errors (20 blocks), combined with the reference's.
+//!
+//! Writes `accuracy.csv`, `accuracy.md` and `accuracy.svg` under `--out`, and the rows as JSON
+//! with `--json PATH`.
+//!
+//! ```text
+//! cargo run --release --example accuracy_vs_cost -- --quick
+//! cargo run --release --example accuracy_vs_cost
+//! ```
+
+mod common;
+
+use common::schemes::{self, with_integrator, Scheme};
+use common::{fail, flag, Flags, Json};
+use dpd_core::bodies::{spring_suspension, Constraint, NoBodies, SiteLayout, SitePolicy};
+use dpd_core::bodies::{RigidDim, SpringColloids};
+use dpd_core::observe::{kinetic_temperature_where, rdf_l2_difference};
+use dpd_core::prelude::*;
+use std::fmt::Write as _;
+use std::time::Instant;
+
+const DTS: [f64; 7] = [0.005, 0.01, 0.02, 0.03, 0.04, 0.05, 0.06];
+const REFERENCE_DT: f64 = 0.001;
+const STIFFNESS: f64 = 3000.0;
+const BLOCKS: usize = 20;
+/// Simulated time between samples.
+const SAMPLE_TIME: f64 = 0.06;
+
+/// The scenes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Scene {
+    Fluid2d,
+    Fluid3d,
+    Colloids2d,
+}
+
+impl Scene {
+    fn name(self) -> &'static str {
+        match self {
+            Scene::Fluid2d => "fluid-2d",
+            Scene::Fluid3d => "fluid-3d",
+            Scene::Colloids2d => "colloids-2d",
+        }
+    }
+    fn schemes(self) -> &'static [Scheme] {
+        match self {
+            Scene::Colloids2d => &schemes::ALL,
+            _ => &schemes::WITHOUT_TETHERS,
+        }
+    }
+}
+
+/// What one run measured.
+#[derive(Clone, Debug)]
+struct Measured {
+    kbt: Estimate,
+    pressure: Estimate,
+    constituents: Option<Estimate>,
+    tethers: Option<Estimate>,
+    g: Option<AnyRdf>,
+    seconds: f64,
+    particles: usize,
+    sim_time: f64,
+}
+
+/// Mean tether energy per constituent in units of kBT, for scenes that have tethers.
+trait TetherEnergy {
+    fn tether_energy(&self) -> Option<f64>;
+}
+
+impl TetherEnergy for NoBodies {
+    fn tether_energy(&self) -> Option<f64> {
+        None
+    }
+}
+
+impl<D: RigidDim> TetherEnergy for SpringColloids<D> {
+    fn tether_energy(&self) -> Option<f64> {
+        let (mut e, mut n) = (0.0, 0usize);
+        for b in &self.bodies {
+            for f in b.spring_forces() {
+                e += 0.5 * f.length_squared() / b.stiffness();
+                n += 1;
+            }
+        }
+        Some(e / n.max(1) as f64)
+    }
+}
+
+struct Sampler {
+    every: u64,
+    kbt: BlockAverage,
+    pressure: BlockAverage,
+    constituents: BlockAverage,
+}
+
+impl<D: Dim, B: Boundary<D>> Observer<D, B> for Sampler {
+    fn interval(&self) -> u64 {
+        self.every
+    }
+    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
+        self.kbt.push(kinetic_temperature(s.particles, s.boundary));
+        self.pressure
+            .push(pressure(s.particles, s.boundary, s.pair));
+        self.constituents
+            .push(kinetic_temperature_where(s.particles, s.boundary, |sp| {
+                sp == 1
+            }));
+        Ok(())
+    }
+}
+
+/// A g(r) of either dimension.
+#[derive(Clone, Debug)]
+enum AnyRdf {
+    D2(RadialDistribution<D2>),
+    D3(RadialDistribution<D3>),
+}
+
+impl AnyRdf {
+    /// L2 difference over `r < r_c` (NaN between different dimensions).
+    fn l2(&self, other: &AnyRdf) -> Result<f64> {
+        match (self, other) {
+            (AnyRdf::D2(a), AnyRdf::D2(b)) => rdf_l2_difference(a, b, 1.0),
+            (AnyRdf::D3(a), AnyRdf::D3(b)) => rdf_l2_difference(a, b, 1.0),
+            _ => Ok(f64::NAN),
+        }
+    }
+}
+
+/// The dimensions whose g(r) an [`AnyRdf`] holds.
+trait Rdf: Dim {
+    fn any(g: RadialDistribution<Self>) -> AnyRdf;
+}
+impl Rdf for D2 {
+    fn any(g: RadialDistribution<D2>) -> AnyRdf {
+        AnyRdf::D2(g)
+    }
+}
+impl Rdf for D3 {
+    fn any(g: RadialDistribution<D3>) -> AnyRdf {
+        AnyRdf::D3(g)
+    }
+}
+
+/// Equilibrate for `equilibrate` and sample for `time` units of simulated time.
+fn measure<D, B, F, I, C>(
+    builder: SimulationBuilder<D, B, F, GrootWarren<D>, C>,
+    integrator: I,
+    dt: f64,
+    equilibrate: f64,
+    time: f64,
+    seed: u64,
+) -> Result<Measured>
+where
+    D: Rdf,
+    B: Boundary<D>,
+    F: PairForce<D>,
+    I: Integrator<D>,
+    C: Constraint<D> + TetherEnergy,
+{
+    let mut sim = builder.integrator(integrator).dt(dt).seed(seed).build()?;
+    let steps = |t: f64| (t / dt).round() as u64;
+    sim.run(steps(equilibrate), &mut [])?;
+    let every = steps(SAMPLE_TIME).max(1);
+    let chunks = (steps(time) / every).max(2 * BLOCKS as u64);
+    let mut sampler = Sampler {
+        every,
+        kbt: BlockAverage::new(),
+        pressure: BlockAverage::new(),
+        constituents: BlockAverage::new(),
+    };
+    let mut tethers = BlockAverage::new();
+    let mut g = RadialDistribution::<D>::with_default_dq(sim.boundary(), 1.0)?;
+    let mut seconds = 0.0;
+    for _ in 0..chunks {
+        let t0 = Instant::now();
+        sim.run(every, &mut [&mut sampler])?;
+        seconds += t0.elapsed().as_secs_f64();
+        // the list is current for the positions right after a step
+        g.sample_pair_list(
+            sim.boundary(),
+            sim.particles().positions(),
+            sim.interactions().list().pairs().iter().copied(),
+        )?;
+        if let Some(e) = sim.bodies().tether_energy() {
+            tethers.push(e);
+        }
+    }
+    let has_bodies = C::ACTIVE;
+    Ok(Measured {
+        kbt: sampler.kbt.estimate(BLOCKS),
+        pressure: sampler.pressure.estimate(BLOCKS),
+        constituents: has_bodies.then(|| sampler.constituents.estimate(BLOCKS)),
+        tethers: has_bodies.then(|| tethers.estimate(BLOCKS)),
+        seconds,
+        particles: sim.particles().len(),
+        sim_time: (chunks * every) as f64 * dt,
+        g: Some(D::any(g)),
+    })
+}
+
+/// Build the scene and run it with `scheme` at `dt`.
+fn run(
+    scene: Scene,
+    scheme: Scheme,
+    dt: f64,
+    equilibrate: f64,
+    time: f64,
+    seed: u64,
+) -> Result<Measured> {
+    match scene {
+        Scene::Fluid2d => {
+            let b = Periodic::<D2>::cube(20.0)?;
+            let p = Particles::random_fluid(&b, 1600, 1.0, 1.0, seed)?;
+            let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
+                WeightSHalf,
+                Uniform(DpdParams::paper().coefficients()?),
+                1.0,
+            )?;
+            with_integrator!(scheme, D2, dt, STIFFNESS, |i| measure(
+                SimulationBuilder::new(b, p, f),
+                i,
+                dt,
+                equilibrate,
+                time,
+                seed
+            ))
+        }
+        Scene::Fluid3d => {
+            let b = Periodic::<D3>::cube(8.0)?;
+            let p = Particles::random_fluid(&b, 1536, 1.0, 1.0, seed)?;
+            let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
+                WeightS2,
+                Uniform(DpdParams::groot_warren().coefficients()?),
+                1.0,
+            )?;
+            with_integrator!(scheme, D3, dt, STIFFNESS, |i| measure(
+                SimulationBuilder::new(b, p, f),
+                i,
+                dt,
+                equilibrate,
+                time,
+                seed
+            ))
+        }
+        Scene::Colloids2d => {
+            let b = Periodic::<D2>::cube(10.0)?;
+            let layout = SiteLayout::square(0.25)?;
+            let (p, bodies) = spring_suspension(
+                &b,
+                4.0,
+                20,
+                &layout,
+                0.8,
+                STIFFNESS,
+                SitePolicy::Balanced,
+                1.0,
+                seed,
+            )?;
+            let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
+                WeightSHalf,
+                Uniform(DpdParams::paper().coefficients()?),
+                1.0,
+            )?;
+            with_integrator!(scheme, D2, dt, STIFFNESS, |i| measure(
+                SimulationBuilder::new(b, p, f).bodies(bodies),
+                i,
+                dt,
+                equilibrate,
+                time,
+                seed
+            ))
+        }
+    }
+}
+
+/// One row of the table.
+struct Row {
+    scene: Scene,
+    scheme: &'static str,
+    dt: f64,
+    /// `None` when the run went unstable (with the message).
+    result: std::result::Result<Errors, String>,
+}
+
+/// Errors against the reference, each `(value, standard error)`.
+struct Errors {
+    kbt: (f64, f64),
+    pressure: (f64, f64),
+    g_l2: f64,
+    constituents: Option<(f64, f64)>,
+    tethers: Option<(f64, f64)>,
+    /// Microseconds of wall time per particle per unit of simulated time.
+    cost: f64,
+}
+
+fn difference(a: Estimate, b: Estimate) -> (f64, f64) {
+    (a.mean - b.mean, a.stderr.hypot(b.stderr))
+}
+
+fn relative(a: Estimate, b: Estimate) -> (f64, f64) {
+    let (d, e) = difference(a, b);
+    (d / b.mean, e / b.mean.abs())
+}
+
+fn errors(m: &Measured, r: &Measured) -> Result<Errors> {
+    Ok(Errors {
+        kbt: difference(m.kbt, r.kbt),
+        pressure: relative(m.pressure, r.pressure),
+        g_l2: match (&m.g, &r.g) {
+            (Some(a), Some(b)) => a.l2(b)?,
+            _ => f64::NAN,
+        },
+        constituents: m.constituents.map(|c| (c.mean - 1.0, c.stderr)),
+        tethers: match (m.tethers, r.tethers) {
+            (Some(a), Some(b)) => Some(relative(a, b)),
+            _ => None,
+        },
+        cost: 1e6 * m.seconds / (m.particles as f64 * m.sim_time),
+    })
+}
+
+fn pm((v, e): (f64, f64), scale: f64, digits: usize) -> String {
+    format!("{:.*} ± {:.*}", digits, v * scale, digits, e * scale)
+}
+
+fn markdown(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "| scene | integrator | dt | kBT error (%) | pressure error (%) | g(r) L2 | constituents' kBT error (%) | tether energy error (%) | µs per particle per time unit |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        match &r.result {
+            Ok(e) => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {:.4} | {} | {} | {:.3} |",
+                    r.scene.name(),
+                    r.scheme,
+                    r.dt,
+                    pm(e.kbt, 100.0, 2),
+                    pm(e.pressure, 100.0, 2),
+                    e.g_l2,
+                    e.constituents.map_or("".into(), |c| pm(c, 100.0, 1)),
+                    e.tethers.map_or("".into(), |c| pm(c, 100.0, 1)),
+                    e.cost
+                );
+            }
+            Err(what) => {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | unstable: {} | | | | | |",
+                    r.scene.name(),
+                    r.scheme,
+                    r.dt,
+                    what.replace('|', "/")
+                );
+            }
+        }
+    }
+    s
+}
+
+fn csv(rows: &[Row]) -> String {
+    let mut s = String::from(
+        "scene,integrator,dt,stable,kbt_error,kbt_error_stderr,pressure_rel_error,pressure_rel_error_stderr,g_l2,constituents_kbt_error,constituents_kbt_error_stderr,tether_energy_rel_error,tether_energy_rel_error_stderr,us_per_particle_time\n",
+    );
+    let opt = |o: Option<(f64, f64)>| o.map_or(",".to_string(), |(v, e)| format!("{v},{e}"));
+    for r in rows {
+        match &r.result {
+            Ok(e) => {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},true,{},{},{},{},{},{},{},{}",
+                    r.scene.name(),
+                    r.scheme,
+                    r.dt,
+                    e.kbt.0,
+                    e.kbt.1,
+                    e.pressure.0,
+                    e.pressure.1,
+                    e.g_l2,
+                    opt(e.constituents),
+                    opt(e.tethers),
+                    e.cost
+                );
+            }
+            Err(_) => {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},false,,,,,,,,,,",
+                    r.scene.name(),
+                    r.scheme,
+                    r.dt
+                );
+            }
+        }
+    }
+    s
+}
+
+fn json(rows: &[Row]) -> String {
+    let items: Vec<String> = rows
+        .iter()
+        .map(|r| {
+            let mut j = Json::new();
+            j.str("scene", r.scene.name())
+                .str("integrator", r.scheme)
+                .num("dt", r.dt);
+            match &r.result {
+                Ok(e) => {
+                    j.raw("stable", "true")
+                        .num("kbt_error", e.kbt.0)
+                        .num("kbt_error_stderr", e.kbt.1)
+                        .num("pressure_rel_error", e.pressure.0)
+                        .num("pressure_rel_error_stderr", e.pressure.1)
+                        .num("g_l2", e.g_l2);
+                    if let Some((v, se)) = e.constituents {
+                        j.num("constituents_kbt_error", v)
+                            .num("constituents_kbt_error_stderr", se);
+                    }
+                    if let Some((v, se)) = e.tethers {
+                        j.num("tether_energy_rel_error", v)
+                            .num("tether_energy_rel_error_stderr", se);
+                    }
+                    j.num("us_per_particle_time", e.cost);
+                }
+                Err(what) => {
+                    j.raw("stable", "false").str("unstable", what);
+                }
+            }
+            j.finish()
+        })
+        .collect();
+    format!("[\n{}]\n", items.join(",\n"))
+}
+
+fn main() {
+    let spec = [
+        flag("quick", "false", "short runs (a few minutes in all)"),
+        flag("time", "300", "simulated time per run (--quick: 15)"),
+        flag(
+            "reference-time",
+            "300",
+            "simulated time of each dt = 0.001 reference (--quick: 15)",
+        ),
+        flag("equilibrate", "10", "simulated time before sampling"),
+        flag(
+            "scenes",
+            "fluid-2d,fluid-3d,colloids-2d",
+            "comma-separated scenes",
+        ),
+        flag("seed", "1", "seed"),
+        flag("out", "target/accuracy", "output directory"),
+        flag("json", "", "write the rows as JSON to this path"),
+    ];
+    let f = Flags::parse("Run time against error for every integrator and dt.", &spec);
+    let quick = f.on("quick");
+    let time: f64 = if quick { 15.0 } else { f.get("time") };
+    let ref_time: f64 = if quick { 15.0 } else { f.get("reference-time") };
+    let equilibrate: f64 = f.get("equilibrate");
+    let seed: u64 = f.get("seed");
+    let out: String = f.get("out");
+    let scenes: Vec<Scene> = f
+        .get::<String>("scenes")
+        .split(',')
+        .map(|s| match s.trim() {
+            "fluid-2d" => Scene::Fluid2d,
+            "fluid-3d" => Scene::Fluid3d,
+            "colloids-2d" => Scene::Colloids2d,
+            other => fail(&format!("unknown scene {other}")),
+        })
+        .collect();
+    std::fs::create_dir_all(&out).unwrap_or_else(|e| fail(&format!("cannot create {out}: {e}")));
+    let mut rows = Vec::new();
+    for &scene in &scenes {
+        eprintln!("{}: reference at dt = {REFERENCE_DT}", scene.name());
+        let reference = run(
+            scene,
+            Scheme::VelocityVerlet,
+            REFERENCE_DT,
+            equilibrate,
+            ref_time,
+            seed,
+        )
+        .unwrap_or_else(|e| fail(&format!("reference run failed: {e}")));
+        eprintln!(
+            "  kBT {}  p {}{}",
+            reference.kbt,
+            reference.pressure,
+            reference
+                .constituents
+                .map_or(String::new(), |c| format!("  constituents' kBT {c}"))
+        );
+        for &scheme in scene.schemes() {
+            for &dt in &DTS {
+                let result = match run(scene, scheme, dt, equilibrate, time, seed + 1) {
+                    Ok(m) => errors(&m, &reference).map_err(|e| e.to_string()),
+                    Err(e @ DpdError::Unstable { .. }) => Err(e.to_string()),
+                    Err(e) => fail(&format!("{} {} dt {dt}: {e}", scene.name(), scheme.name())),
+                };
+                match &result {
+                    Ok(e) => eprintln!(
+                        "  {:<24} dt {dt:<5} kBT {:>+.4} p {:>+.4} g {:.4} cost {:.3} us",
+                        scheme.name(),
+                        e.kbt.0,
+                        e.pressure.0,
+                        e.g_l2,
+                        e.cost
+                    ),
+                    Err(w) => eprintln!("  {:<24} dt {dt:<5} unstable: {w}", scheme.name()),
+                }
+                rows.push(Row {
+                    scene,
+                    scheme: scheme.name(),
+                    dt,
+                    result,
+                });
+            }
+        }
+    }
+    let md = markdown(&rows);
+    print!("{md}");
+    for (name, text) in [("accuracy.md", md), ("accuracy.csv", csv(&rows))] {
+        let path = format!("{out}/{name}");
+        std::fs::write(&path, text).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+    }
+    if let Some(path) = f.opt("json") {
+        std::fs::write(&path, json(&rows))
+            .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+    }
+    eprintln!("wrote {out}/accuracy.md and {out}/accuracy.csv");
+}

@@ -1,0 +1,171 @@
+//! The largest stable time step of every integrator, against the tether stiffness `H` and the
+//! conservative amplitude `a`.
+//!
+//! Scene: the paper's 2D suspension (box 10 x 10, n = 4, sigma = 3, kBT = 1, s = 1/2, 20
+//! balanced spring colloids of 4 constituents on a square of side 0.25), with `a` and `H` varied
+//! over `H` in {300, 1000, 3000, 10000, 30000} and `a` in {18.75, 75, 300}. A time step is
+//! stable when `--steps` steps (default 10^4) run without `DpdError::Unstable` (non-finite
+//! state, a particle moving more than `r_c / 2` in one step, or the kinetic temperature beyond
+//! ten times the target). The largest stable `dt` is found by bisection in `log dt` between
+//! 0.001 and 0.2 (stability is assumed monotonic in `dt`; one seed, so a value near the edge
+//! can move by a bisection step with another seed).
+//!
+//! ```text
+//! cargo run --release --example stability_map -- --quick
+//! cargo run --release --example stability_map -- --json stability.json
+//! ```
+
+mod common;
+
+use common::schemes::{self, with_integrator, Scheme};
+use common::{fail, flag, Flags, Json};
+use dpd_core::bodies::{spring_suspension, SiteLayout, SitePolicy, SpringColloids};
+use dpd_core::prelude::*;
+use std::fmt::Write as _;
+
+const STIFFNESSES: [f64; 5] = [300.0, 1000.0, 3000.0, 10000.0, 30000.0];
+const AMPLITUDES: [f64; 3] = [18.75, 75.0, 300.0];
+const DT_MIN: f64 = 0.001;
+const DT_MAX: f64 = 0.2;
+
+type Force = Dpd<WeightSHalf, Uniform, Conservative, Dissipative, Random>;
+type Start = SimulationBuilder<D2, Periodic<D2>, Force, GrootWarren<D2>, SpringColloids<D2>>;
+
+/// The scene at `a` and `H`, relaxed from its random start (where overlapping particles at
+/// large `a` would trip the runaway check at any `dt`) by one unit of time at `dt = 0.001`
+/// with the checks off and the thermostat on.
+fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
+    let b = Periodic::<D2>::cube(10.0)?;
+    let (p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        20,
+        &SiteLayout::square(0.25)?,
+        0.8,
+        stiffness,
+        SitePolicy::Balanced,
+        1.0,
+        seed,
+    )?;
+    let c = PairCoefficients::from_sigma_kbt(a, 3.0, 1.0)?;
+    let f: Force = Dpd::new(WeightSHalf, Uniform(c), 1.0)?;
+    let mut sim = SimulationBuilder::new(b.clone(), p, f.clone())
+        .bodies(bodies)
+        .dt(DT_MIN)
+        .seed(seed)
+        .max_step_displacement(f64::INFINITY)
+        .temperature_runaway(f64::INFINITY)
+        .build()?;
+    sim.run(1000, &mut [])?;
+    Ok(SimulationBuilder::new(b, sim.particles().clone(), f)
+        .bodies(sim.bodies().clone())
+        .seed(seed + 1))
+}
+
+/// Whether `steps` steps at `dt` from `start` run without an `Unstable` error.
+fn stable(scheme: Scheme, start: &Start, stiffness: f64, dt: f64, steps: u64) -> Result<bool> {
+    let builder = start.clone().dt(dt);
+    let outcome = with_integrator!(scheme, D2, dt, stiffness, |i| {
+        builder
+            .integrator(i)
+            .build()
+            .and_then(|mut sim| sim.run(steps, &mut []))
+    });
+    match outcome {
+        Ok(()) => Ok(true),
+        Err(DpdError::Unstable { .. }) => Ok(false),
+        Err(e) => Err(e),
+    }
+}
+
+/// Bisection in `log dt`: the largest stable `dt` found within `iterations` halvings of the
+/// log interval (`None` if even `DT_MIN` is unstable).
+fn largest_stable(
+    scheme: Scheme,
+    start: &Start,
+    stiffness: f64,
+    steps: u64,
+    iterations: u32,
+) -> Result<Option<f64>> {
+    if !stable(scheme, start, stiffness, DT_MIN, steps)? {
+        return Ok(None);
+    }
+    if stable(scheme, start, stiffness, DT_MAX, steps)? {
+        return Ok(Some(DT_MAX));
+    }
+    let (mut lo, mut hi) = (DT_MIN.ln(), DT_MAX.ln());
+    for _ in 0..iterations {
+        let mid = 0.5 * (lo + hi);
+        if stable(scheme, start, stiffness, mid.exp(), steps)? {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(Some(lo.exp()))
+}
+
+fn main() {
+    let spec = [
+        flag(
+            "quick",
+            "false",
+            "10^3 steps per trial and a coarser bisection",
+        ),
+        flag("steps", "10000", "steps a stable dt must survive"),
+        flag("iterations", "8", "bisection steps in log dt"),
+        flag("seed", "1", "seed"),
+        flag("json", "", "write the table as JSON to this path"),
+    ];
+    let f = Flags::parse("Largest stable dt per integrator against H and a.", &spec);
+    let quick = f.on("quick");
+    let steps: u64 = if quick { 1000 } else { f.get("steps") };
+    let iterations: u32 = if quick { 5 } else { f.get("iterations") };
+    let seed: u64 = f.get("seed");
+    let mut md = String::from("| integrator | a |");
+    for h in STIFFNESSES {
+        let _ = write!(md, " H = {h} |");
+    }
+    md.push_str("\n|---|---|");
+    md.push_str(&"---|".repeat(STIFFNESSES.len()));
+    md.push('\n');
+    let mut rows = Vec::new();
+    let mut starts = Vec::new();
+    for a in AMPLITUDES {
+        for h in STIFFNESSES {
+            starts.push(
+                relaxed(a, h, seed)
+                    .unwrap_or_else(|e| fail(&format!("relaxing a = {a}, H = {h}: {e}"))),
+            );
+        }
+    }
+    for scheme in schemes::ALL {
+        for (ia, a) in AMPLITUDES.into_iter().enumerate() {
+            let _ = write!(md, "| {} | {a} |", scheme.name());
+            for (ih, h) in STIFFNESSES.into_iter().enumerate() {
+                let start = &starts[ia * STIFFNESSES.len() + ih];
+                let dt = largest_stable(scheme, start, h, steps, iterations)
+                    .unwrap_or_else(|e| fail(&format!("{}: {e}", scheme.name())));
+                let shown = dt.map_or("< 0.001".to_string(), |d| format!("{d:.4}"));
+                eprintln!(
+                    "{:<24} a {a:<6} H {h:<6} largest stable dt {shown}",
+                    scheme.name()
+                );
+                let _ = write!(md, " {shown} |");
+                let mut j = Json::new();
+                j.str("integrator", scheme.name())
+                    .num("a", a)
+                    .num("stiffness", h)
+                    .num("largest_stable_dt", dt.unwrap_or(f64::NAN))
+                    .int("steps", steps);
+                rows.push(j.finish());
+            }
+            md.push('\n');
+        }
+    }
+    print!("{md}");
+    if let Some(path) = f.opt("json") {
+        std::fs::write(&path, format!("[\n{}]\n", rows.join(",\n")))
+            .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+    }
+}
