@@ -49,7 +49,7 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
     )?;
     let c = PairCoefficients::from_sigma_kbt(a, 3.0, 1.0)?;
     let f: Force = Dpd::new(WeightSHalf, Uniform(c), 1.0)?;
-    let mut sim = SimulationBuilder::new(b.clone(), p, f.clone())
+    let mut sim = SimulationBuilder::new(b, p, f)
         .bodies(bodies)
         .dt(DT_MIN)
         .seed(seed)
