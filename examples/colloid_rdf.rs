@@ -12,8 +12,7 @@
 mod common;
 
 use common::colloid::{colloid_flags, run, Setup};
-use common::{fail, Flags, Json};
-use std::fmt::Write as _;
+use common::{fail, write_file, write_json_rows, Flags, Json};
 
 fn main() {
     let mut spec = colloid_flags("100000");
@@ -43,14 +42,7 @@ fn main() {
             "kBT = {kbt}: exclusion radius {r:.2} (g >= 0.01), kBT solvent {ts}, constituents {tc}, domain {td}"
         );
         if let Some(dir) = f.opt("out") {
-            let mut csv = String::from("q,g_colloid,g_solvent\n");
-            for ((q, gb), (_, gf)) in m.g_body.iter().zip(&m.g_fluid) {
-                let _ = writeln!(csv, "{q},{gb},{gf}");
-            }
-            let path = format!("{dir}/rdf_kbt{kbt}.csv");
-            std::fs::create_dir_all(&dir)
-                .and_then(|_| std::fs::write(&path, csv))
-                .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+            write_file(&dir, &format!("rdf_kbt{kbt}.csv"), &m.rdf_csv());
         }
         let mut j = Json::new();
         j.num("kbt_target", kbt)
@@ -61,7 +53,6 @@ fn main() {
         rows.push(j.finish());
     }
     if let Some(path) = f.opt("json") {
-        let body = format!("[\n{}]\n", rows.join(",\n"));
-        std::fs::write(&path, body).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+        write_json_rows(&path, &rows);
     }
 }

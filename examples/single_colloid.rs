@@ -9,8 +9,7 @@
 mod common;
 
 use common::colloid::{colloid_flags, run, Setup};
-use common::{fail, Flags, Json};
-use std::fmt::Write as _;
+use common::{write_file, Flags, Json};
 
 fn main() {
     let f = Flags::parse(
@@ -37,13 +36,7 @@ fn main() {
         println!("  sum over the body: rms ({sx_rms:.3e}, {sy_rms:.3e})");
     }
     if let Some(dir) = f.opt("out") {
-        let mut csv = String::from("step,fx,fy,sum_x,sum_y\n");
-        for (k, r) in m.spring.iter().enumerate() {
-            let _ = writeln!(csv, "{k},{},{},{},{}", r[0], r[1], r[2], r[3]);
-        }
-        std::fs::create_dir_all(&dir)
-            .and_then(|_| std::fs::write(format!("{dir}/spring_forces.csv"), csv))
-            .unwrap_or_else(|e| fail(&format!("cannot write {dir}/spring_forces.csv: {e}")));
+        write_file(&dir, "spring_forces.csv", &m.spring_csv(1));
     }
     if let Some(path) = f.opt("json") {
         let mut j = Json::new();

@@ -11,6 +11,7 @@ use dpd_core::observe::{
     kinetic_temperature, kinetic_temperature_where, BlockAverage, RadialDistribution,
 };
 use dpd_core::prelude::*;
+use std::fmt::Write as _;
 
 /// The body model.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,6 +31,58 @@ impl Model {
             m => fail(&format!(
                 "unknown --model {m} (spring | spring-newton-euler | frozen)"
             )),
+        }
+    }
+
+    /// The flag value that gives this model.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Model::Spring(SitePolicy::Balanced) => "spring",
+            Model::Spring(SitePolicy::NewtonEuler) => "spring-newton-euler",
+            Model::Frozen => "frozen",
+        }
+    }
+}
+
+/// The colloid's site layout: the paper's square, or a ring from `SiteLayout::polygon`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shape {
+    /// 2D: four sites on a square of side 0.25 (the paper); 3D: an octahedron of six at the
+    /// same distance from the centre.
+    Paper,
+    /// 2D only: `n` sites on a circle of this radius.
+    Ring { n: usize, radius: f64 },
+}
+
+impl Shape {
+    /// `paper` or `ring:N:RADIUS`.
+    pub fn parse(s: &str) -> Shape {
+        if s == "paper" {
+            return Shape::Paper;
+        }
+        let parts: Vec<&str> = s.split(':').collect();
+        match parts.as_slice() {
+            ["ring", n, r] => match (n.parse(), r.parse()) {
+                (Ok(n), Ok(radius)) => Shape::Ring { n, radius },
+                _ => fail(&format!("cannot parse --shape {s} (ring:N:RADIUS)")),
+            },
+            _ => fail(&format!("unknown --shape {s} (paper | ring:N:RADIUS)")),
+        }
+    }
+
+    /// The text that [`Shape::parse`] reads back.
+    pub fn name(&self) -> String {
+        match self {
+            Shape::Paper => "paper".into(),
+            Shape::Ring { n, radius } => format!("ring:{n}:{radius}"),
+        }
+    }
+
+    /// The 2D layout.
+    pub fn layout2(&self) -> Result<SiteLayout<dpd_core::geometry::D2>> {
+        match *self {
+            Shape::Paper => SiteLayout::square(dpd_core::bodies::PAPER_SQUARE_SIDE),
+            Shape::Ring { n, radius } => SiteLayout::polygon(n, radius),
         }
     }
 }
@@ -85,9 +138,30 @@ pub struct Setup {
     pub model: Model,
     pub every: u64,
     pub rdf: bool,
+    pub shape: Shape,
 }
 
 impl Setup {
+    /// The paper's scene (2D, box 10, n = 4, dt = 0.01, H = 3000, its square colloid) at
+    /// `kbt`, 2000 steps of equilibration, samples every 10 steps.
+    pub fn paper(kbt: f64, steps: u64, seed: u64, model: Model, rdf: bool) -> Setup {
+        Setup {
+            dim: 2,
+            l: 10.0,
+            density: 4.0,
+            kbt,
+            dt: 0.01,
+            steps,
+            equilibrate: 2000,
+            seed,
+            stiffness: 3000.0,
+            model,
+            every: 10,
+            rdf,
+            shape: Shape::Paper,
+        }
+    }
+
     pub fn from_flags(f: &Flags, rdf: bool) -> Setup {
         Setup {
             dim: f.get("dim"),
@@ -103,6 +177,7 @@ impl Setup {
             model: Model::parse(&f.get::<String>("model")),
             every: f.get::<u64>("sample-every").max(1),
             rdf,
+            shape: Shape::Paper,
         }
     }
 }
@@ -147,16 +222,20 @@ impl<D: RigidDim> OneBody<D> for FrozenColloids<D> {
 
 use dpd_core::geometry::Vect;
 
-/// The colloid's layout: the paper's square of side 0.25 in 2D; in 3D six sites (an
-/// octahedron) at the same distance from the centre as the square's corners.
-fn layout<D: RigidDim>() -> Result<SiteLayout<D>> {
+/// The colloid's layout: `shape` in 2D; in 3D six sites (an octahedron) at the same distance
+/// from the centre as the paper's square's corners.
+fn layout<D: RigidDim>(shape: Shape) -> Result<SiteLayout<D>> {
     let offsets: Vec<[f64; 3]> = if D::D == 2 {
-        SiteLayout::<dpd_core::geometry::D2>::square(0.25)?
+        shape
+            .layout2()?
             .offsets()
             .iter()
             .map(|o| [o.x, o.y, 0.0])
             .collect()
     } else {
+        if shape != Shape::Paper {
+            fail("--shape ring is 2D only");
+        }
         SiteLayout::<dpd_core::geometry::D3>::octahedron(0.125 * 2f64.sqrt())?
             .offsets()
             .iter()
@@ -187,7 +266,7 @@ impl<D: RigidDim> ForceVisitor<D> for Run<D> {
                 let body = SpringColloid::attach(
                     &mut particles,
                     &boundary,
-                    layout()?,
+                    layout(s.shape)?,
                     centre,
                     D::IDENTITY,
                     s.stiffness,
@@ -207,7 +286,7 @@ impl<D: RigidDim> ForceVisitor<D> for Run<D> {
                 let body = FrozenColloid::attach(
                     &mut particles,
                     &boundary,
-                    layout()?,
+                    layout(s.shape)?,
                     centre,
                     D::IDENTITY,
                     s.kbt,
@@ -238,7 +317,7 @@ fn measure<D: RigidDim, F: PairForce<D>, C: OneBody<D>>(
         .dt(s.dt)
         .seed(s.seed)
         .build()?;
-    sim.run(s.equilibrate, &mut [])?;
+    super::suspension::run_ticking(&mut sim, s.equilibrate, &mut [])?;
     let q_max = (0.5 * s.l).min(3.0);
     let mut rdf_body = RadialDistribution::<D>::new(&boundary, 0.01, q_max)?;
     let mut rdf_fluid = RadialDistribution::<D>::new(&boundary, 0.01, q_max)?;
@@ -254,6 +333,9 @@ fn measure<D: RigidDim, F: PairForce<D>, C: OneBody<D>>(
     let mut solvent = Vec::new();
     for k in 0..s.steps {
         sim.step()?;
+        if k % 1000 == 999 {
+            super::progress::tick(1000);
+        }
         if let Some((f0, sum)) = sim.bodies().springs() {
             m.spring
                 .push([f0.get(0), f0.get(1), sum.get(0), sum.get(1)]);
@@ -335,12 +417,44 @@ impl Summary {
     }
 }
 
+impl Measured {
+    /// The spring-force series as CSV: `step,fx,fy,sum_x,sum_y` (every `stride`-th step).
+    pub fn spring_csv(&self, stride: usize) -> String {
+        let mut csv = String::from("step,fx,fy,sum_x,sum_y\n");
+        for (k, r) in self.spring.iter().enumerate().step_by(stride.max(1)) {
+            let _ = writeln!(csv, "{k},{},{},{},{}", r[0], r[1], r[2], r[3]);
+        }
+        csv
+    }
+
+    /// The radial distributions as CSV: `q,g_colloid,g_solvent`.
+    pub fn rdf_csv(&self) -> String {
+        let mut csv = String::from("q,g_colloid,g_solvent\n");
+        for ((q, gb), (_, gf)) in self.g_body.iter().zip(&self.g_fluid) {
+            let _ = writeln!(csv, "{q},{gb},{gf}");
+        }
+        csv
+    }
+}
+
 /// Mean and root mean square of a series.
 fn mean_rms(x: impl Iterator<Item = f64> + Clone) -> (f64, f64) {
     let n = x.clone().count().max(1) as f64;
     let mean = x.clone().sum::<f64>() / n;
     let rms = (x.map(|v| v * v).sum::<f64>() / n).sqrt();
     (mean, rms)
+}
+
+/// The exclusion radius of one colloid of `shape` and `model` at `kbt` (paper Fig. 4, eq. 25):
+/// the smallest q with `g(q) >= EXCLUSION_THRESHOLD` (0.01) around the body centre, from a
+/// single-colloid run of `steps` steps in the paper's box.
+pub fn exclusion_radius(kbt: f64, model: Model, shape: Shape, steps: u64, seed: u64) -> f64 {
+    let mut s = Setup::paper(kbt, steps, seed, model, true);
+    s.equilibrate = 1000;
+    s.shape = shape;
+    run(s)
+        .exclusion_radius
+        .unwrap_or_else(|| fail("no exclusion radius: g(q) never reached the threshold"))
 }
 
 /// Run one colloid in 2D or 3D with the paper's fluid at `s.kbt`.

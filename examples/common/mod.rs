@@ -3,6 +3,11 @@
 #![allow(dead_code)]
 
 pub mod colloid;
+pub mod plot;
+pub mod progress;
+pub mod suspension;
+pub mod temperature;
+pub mod viscosity;
 
 use dpd_core::forces::DpdParams;
 use std::collections::BTreeMap;
@@ -251,4 +256,30 @@ impl FluidSetup {
             self.dim, self.n, self.l, self.density, p.a, p.sigma, p.kbt, p.s, self.dt, self.lambda, self.steps
         )
     }
+}
+
+/// A comma-separated list of numbers (exits with a message naming `flag` if one does not parse).
+pub fn parse_list(s: &str, flag: &str) -> Vec<f64> {
+    s.split(',')
+        .filter(|t| !t.trim().is_empty())
+        .map(|t| {
+            t.trim()
+                .parse()
+                .unwrap_or_else(|_| fail(&format!("--{flag}: cannot parse `{t}`")))
+        })
+        .collect()
+}
+
+/// Write JSON objects (each from [`Json::finish`]) as one array.
+pub fn write_json_rows(path: &str, rows: &[String]) {
+    let body = format!("[\n{}]\n", rows.join(",\n"));
+    std::fs::write(path, body).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+}
+
+/// Write `text` to `dir/name`, creating `dir`; exits with a message on failure.
+pub fn write_file(dir: &str, name: &str, text: &str) {
+    let path = format!("{dir}/{name}");
+    std::fs::create_dir_all(dir)
+        .and_then(|_| std::fs::write(&path, text))
+        .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
 }
