@@ -26,6 +26,7 @@
 mod common;
 
 use common::schemes::{self, with_integrator, Scheme};
+use common::plot::{write_svg, Mark, Panel, Series};
 use common::{fail, flag, Flags, Json};
 use dpd_core::bodies::{spring_suspension, Constraint, NoBodies, SiteLayout, SitePolicy};
 use dpd_core::bodies::{RigidDim, SpringColloids};
@@ -450,6 +451,48 @@ fn json(rows: &[Row]) -> String {
     format!("[\n{}]\n", items.join(",\n"))
 }
 
+/// Error against cost, log-log, one curve per integrator: a row of panels per scene (kBT,
+/// pressure, g(r), and for the colloids the constituents' kBT).
+fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), String> {
+    type Pick = fn(&Errors) -> Option<f64>;
+    let quantities: [(&str, Pick); 4] = [
+        ("|kBT error|", |e| Some(e.kbt.0.abs())),
+        ("|pressure error| (relative)", |e| Some(e.pressure.0.abs())),
+        ("g(r) L2 error", |e| Some(e.g_l2)),
+        ("|constituents' kBT error|", |e| e.constituents.map(|c| c.0.abs())),
+    ];
+    let mut panels = Vec::new();
+    for &scene in scenes {
+        for (label, pick) in quantities {
+            if scene != Scene::Colloids2d && label.starts_with("|constituents") {
+                continue;
+            }
+            let mut panel = Panel::new(
+                format!("{}: {label}", scene.name()),
+                "log10 cost (µs per particle per time unit)",
+                &format!("log10 {label}"),
+            );
+            for (k, scheme) in scene.schemes().iter().enumerate() {
+                let mut points: Vec<(f64, f64, f64)> = rows
+                    .iter()
+                    .filter(|r| r.scene == scene && r.scheme == scheme.name())
+                    .filter_map(|r| r.result.as_ref().ok())
+                    .filter_map(|e| Some((e.cost.log10(), pick(e)?.max(1e-5).log10(), 0.0)))
+                    .collect();
+                points.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let mut line = Series::new(scheme.name(), Mark::Line, k);
+                line.points = points.clone();
+                let mut marks = Series::new("", Mark::Points, k);
+                marks.points = points;
+                panel.series.push(line);
+                panel.series.push(marks);
+            }
+            panels.push(panel);
+        }
+    }
+    write_svg(path, &panels, 4, (520, 400))
+}
+
 fn main() {
     let spec = [
         flag("quick", "false", "short runs (a few minutes in all)"),
@@ -534,6 +577,8 @@ fn main() {
             }
         }
     }
+    let svg = format!("{out}/accuracy.svg");
+    plot(&rows, &scenes, &svg).unwrap_or_else(|e| fail(&format!("cannot plot {svg}: {e}")));
     let md = markdown(&rows);
     print!("{md}");
     for (name, text) in [("accuracy.md", md), ("accuracy.csv", csv(&rows))] {
@@ -544,5 +589,5 @@ fn main() {
         std::fs::write(&path, json(&rows))
             .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
     }
-    eprintln!("wrote {out}/accuracy.md and {out}/accuracy.csv");
+    eprintln!("wrote {out}/accuracy.md, {out}/accuracy.csv and {svg}");
 }
