@@ -25,11 +25,12 @@
 
 mod common;
 
-use common::schemes::{self, with_integrator, Scheme};
 use common::plot::{write_svg, Mark, Panel, Series};
+use common::schemes::{self, with_integrator, Scheme};
 use common::{fail, flag, Flags, Json};
 use dpd_core::bodies::{spring_suspension, Constraint, NoBodies, SiteLayout, SitePolicy};
 use dpd_core::bodies::{RigidDim, SpringColloids};
+use dpd_core::forces::WeightFunction;
 use dpd_core::observe::{kinetic_temperature_where, rdf_l2_difference};
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
@@ -216,6 +217,36 @@ where
     })
 }
 
+/// A fluid of `n` particles in a periodic cube of side `l`, run with `scheme` at `dt`.
+#[allow(clippy::too_many_arguments)]
+fn fluid<D: Rdf, W: WeightFunction>(
+    l: f64,
+    n: usize,
+    params: DpdParams,
+    weight: W,
+    scheme: Scheme,
+    dt: f64,
+    equilibrate: f64,
+    time: f64,
+    seed: u64,
+) -> Result<Measured> {
+    let b = Periodic::<D>::cube(l)?;
+    let p = Particles::random_fluid(&b, n, params.kbt, 1.0, seed)?;
+    let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
+        weight,
+        Uniform(params.coefficients()?),
+        params.rc,
+    )?;
+    with_integrator!(scheme, D, dt, STIFFNESS, |i| measure(
+        SimulationBuilder::new(b, p, f),
+        i,
+        dt,
+        equilibrate,
+        time,
+        seed
+    ))
+}
+
 /// Build the scene and run it with `scheme` at `dt`.
 fn run(
     scene: Scene,
@@ -226,40 +257,28 @@ fn run(
     seed: u64,
 ) -> Result<Measured> {
     match scene {
-        Scene::Fluid2d => {
-            let b = Periodic::<D2>::cube(20.0)?;
-            let p = Particles::random_fluid(&b, 1600, 1.0, 1.0, seed)?;
-            let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
-                WeightSHalf,
-                Uniform(DpdParams::paper().coefficients()?),
-                1.0,
-            )?;
-            with_integrator!(scheme, D2, dt, STIFFNESS, |i| measure(
-                SimulationBuilder::new(b, p, f),
-                i,
-                dt,
-                equilibrate,
-                time,
-                seed
-            ))
-        }
-        Scene::Fluid3d => {
-            let b = Periodic::<D3>::cube(8.0)?;
-            let p = Particles::random_fluid(&b, 1536, 1.0, 1.0, seed)?;
-            let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
-                WeightS2,
-                Uniform(DpdParams::groot_warren().coefficients()?),
-                1.0,
-            )?;
-            with_integrator!(scheme, D3, dt, STIFFNESS, |i| measure(
-                SimulationBuilder::new(b, p, f),
-                i,
-                dt,
-                equilibrate,
-                time,
-                seed
-            ))
-        }
+        Scene::Fluid2d => fluid::<D2, _>(
+            20.0,
+            1600,
+            DpdParams::paper(),
+            WeightSHalf,
+            scheme,
+            dt,
+            equilibrate,
+            time,
+            seed,
+        ),
+        Scene::Fluid3d => fluid::<D3, _>(
+            8.0,
+            1536,
+            DpdParams::groot_warren(),
+            WeightS2,
+            scheme,
+            dt,
+            equilibrate,
+            time,
+            seed,
+        ),
         Scene::Colloids2d => {
             let b = Periodic::<D2>::cube(10.0)?;
             let layout = SiteLayout::square(0.25)?;
@@ -459,7 +478,9 @@ fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), S
         ("|kBT error|", |e| Some(e.kbt.0.abs())),
         ("|pressure error| (relative)", |e| Some(e.pressure.0.abs())),
         ("g(r) L2 error", |e| Some(e.g_l2)),
-        ("|constituents' kBT error|", |e| e.constituents.map(|c| c.0.abs())),
+        ("|constituents' kBT error|", |e| {
+            e.constituents.map(|c| c.0.abs())
+        }),
     ];
     let mut panels = Vec::new();
     for &scene in scenes {

@@ -14,7 +14,7 @@
 //! | [`noise`] | stateless symmetric pair noise keyed by (seed, step, ids) |
 //! | [`forces`] | weight functions, DPD terms, coefficient tables, the one pair loop |
 //! | [`bodies`] | rotations per dimension, site layouts, best rigid fit, `Rotor`; the `Constraint` trait, `SpringColloid`, `FrozenColloid` |
-//! | [`integrators`] | `Integrator` trait, Groot-Warren velocity Verlet |
+//! | [`integrators`] | `Integrator` trait; Groot-Warren velocity Verlet, DPD-VV, Shardlow S1, sub-stepped tethers |
 //! | [`system`] | particle storage (structure of arrays) |
 //! | [`simulation`] | builder, step loop, observers |
 //! | [`observe`] | temperatures (whole and by species), pressure tensor, momentum, velocity profile, RDF, block averages |

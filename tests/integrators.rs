@@ -59,18 +59,6 @@ macro_rules! with_scheme {
     };
 }
 
-struct Thermometer(BlockAverage);
-
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Thermometer {
-    fn interval(&self) -> u64 {
-        10
-    }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> dpd_core::Result<()> {
-        self.0.push(kinetic_temperature(s.particles, s.boundary));
-        Ok(())
-    }
-}
-
 fn check_kbt(name: &str, e: Estimate) {
     eprintln!("{name}: kBT = {e}");
     assert!(e.stderr < 0.006, "{name}: standard error {e} too large");
@@ -293,36 +281,21 @@ fn without_a_thermostat_every_scheme_is_velocity_verlet() {
                 .expect("vv"),
             400,
         );
-        let dpd_vv = trajectory(
-            &mut base
-                .clone()
-                .integrator(DpdVv::new())
-                .build()
-                .expect("dpd-vv"),
-            400,
-        );
-        let shardlow = trajectory(
-            &mut base
-                .clone()
-                .integrator(Shardlow::new())
-                .build()
-                .expect("shardlow"),
-            400,
-        );
+        for scheme in [Scheme::DpdVv, Scheme::Shardlow] {
+            let other = with_scheme!(scheme, base.clone(), |b| {
+                trajectory(&mut b.build().expect("sim"), 400)
+            });
+            assert!(
+                vv == other,
+                "{scheme:?} differs from velocity Verlet (shear {shear})"
+            );
+        }
         let one_substep = trajectory(
             &mut base
                 .integrator(TetherSplit::new(GrootWarren::velocity_verlet(), 1).expect("split"))
                 .build()
                 .expect("split"),
             400,
-        );
-        assert!(
-            vv == dpd_vv,
-            "DPD-VV differs from velocity Verlet (shear {shear})"
-        );
-        assert!(
-            vv == shardlow,
-            "Shardlow differs from velocity Verlet (shear {shear})"
         );
         assert!(
             vv == one_substep,

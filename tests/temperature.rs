@@ -14,18 +14,6 @@ mod common;
 use common::*;
 use dpd_core::prelude::*;
 
-struct Thermometer(BlockAverage);
-
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Thermometer {
-    fn interval(&self) -> u64 {
-        10
-    }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> dpd_core::Result<()> {
-        self.0.push(kinetic_temperature(s.particles, s.boundary));
-        Ok(())
-    }
-}
-
 fn measure<D: Dim, F: PairForce<D>>(
     force: F,
     l: f64,

@@ -113,3 +113,16 @@ pub fn check_list_against_brute_force<D: Dim, B: Boundary<D>, F: PairForce<D>>(
         "{label}"
     );
 }
+
+/// Samples the kinetic temperature every 10 steps.
+pub struct Thermometer(pub BlockAverage);
+
+impl<D: Dim, B: Boundary<D>> Observer<D, B> for Thermometer {
+    fn interval(&self) -> u64 {
+        10
+    }
+    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> dpd_core::Result<()> {
+        self.0.push(kinetic_temperature(s.particles, s.boundary));
+        Ok(())
+    }
+}
