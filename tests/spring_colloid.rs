@@ -579,3 +579,38 @@ fn review_findings_stay_fixed() {
         })
     ));
 }
+
+#[test]
+fn a_linear_balanced_colloid_in_3d_has_a_finite_angular_velocity() {
+    // the turn about the line has no moment of inertia: it gets no angular velocity
+    let (b, mut p) = fluid::<D3>(5.0, 3.0, 1.0, 61);
+    let layout = SiteLayout::<D3>::from_offsets(vec![
+        glam::DVec3::new(-0.2, 0.0, 0.0),
+        glam::DVec3::new(0.0, 0.0, 0.0),
+        glam::DVec3::new(0.2, 0.0, 0.0),
+    ])
+    .expect("layout");
+    let body = SpringColloid::attach(
+        &mut p,
+        &b,
+        layout,
+        glam::DVec3::splat(2.5),
+        glam::DQuat::IDENTITY,
+        3000.0,
+        SitePolicy::Balanced,
+        1.0,
+        1.0,
+        1,
+        62,
+    )
+    .expect("colloid");
+    let mut sim = SimulationBuilder::new(b, p, standard_force(25.0))
+        .bodies(SpringColloids { bodies: vec![body] })
+        .build()
+        .expect("sim");
+    for _ in 0..50 {
+        sim.step().expect("step");
+        let w = sim.bodies().bodies[0].angular_velocity();
+        assert!(w.is_finite(), "angular velocity {w}");
+    }
+}

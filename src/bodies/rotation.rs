@@ -118,7 +118,8 @@ pub trait RigidDim: Dim {
     fn check_inertia(inertia: Self::Inertia) -> Result<Self::Inertia>;
     /// `I w` with `I` diagonal (body frame).
     fn inertia_mul(inertia: Self::Inertia, w: Self::AngularVelocity) -> Self::AngularVelocity;
-    /// `I^-1 l` with `I` diagonal (body frame).
+    /// `I^-1 l` with `I` diagonal (body frame); a zero principal moment (a linear body's axis)
+    /// gives a zero component, the pseudo-inverse, since no rotation about it is defined.
     fn inertia_solve(inertia: Self::Inertia, l: Self::AngularVelocity) -> Self::AngularVelocity;
     /// The gyroscopic term `w x (I w)` of Euler's equations in the body frame (zero in 2D).
     fn gyroscopic(inertia: Self::Inertia, w: Self::AngularVelocity) -> Self::AngularVelocity;
@@ -210,7 +211,11 @@ impl RigidDim for D2 {
     }
     #[inline(always)]
     fn inertia_solve(inertia: f64, l: f64) -> f64 {
-        l / inertia
+        if inertia > 0.0 {
+            l / inertia
+        } else {
+            0.0
+        }
     }
     #[inline(always)]
     fn gyroscopic(_inertia: f64, _w: f64) -> f64 {
@@ -331,7 +336,7 @@ impl RigidDim for D3 {
     }
     #[inline(always)]
     fn inertia_solve(inertia: DVec3, l: DVec3) -> DVec3 {
-        l / inertia
+        DVec3::select(inertia.cmpgt(DVec3::ZERO), l / inertia, DVec3::ZERO)
     }
     #[inline(always)]
     fn gyroscopic(inertia: DVec3, w: DVec3) -> DVec3 {
