@@ -156,6 +156,22 @@ impl<D: Dim> Bench<'_, D> {
         g.bench_function("full_step", |bench| {
             bench.iter(|| sim.step().expect("step"))
         });
+        // the other integrators from the same state
+        let start = SimulationBuilder::new(
+            sim.boundary().clone(),
+            sim.particles().clone(),
+            sim.interactions().force().clone(),
+        )
+        .dt(0.01)
+        .seed(2);
+        let mut dpd_vv = start.clone().integrator(DpdVv::new()).build().expect("sim");
+        g.bench_function("full_step_dpd_vv", |bench| {
+            bench.iter(|| dpd_vv.step().expect("step"))
+        });
+        let mut shardlow = start.integrator(Shardlow::new()).build().expect("sim");
+        g.bench_function("full_step_shardlow", |bench| {
+            bench.iter(|| shardlow.step().expect("step"))
+        });
         g.finish();
     }
 }
@@ -251,6 +267,15 @@ fn colloids(c: &mut Criterion) {
     sim.run(EQUILIBRATE, &mut []).expect("equilibrate");
     g.bench_function("full_step_40_spring_colloids", |bench| {
         bench.iter(|| sim.step().expect("step"))
+    });
+    let substeps = TetherSplit::<()>::substeps_for(3000.0, 1.0, 0.01, 1e-3).expect("substeps");
+    let mut split = SimulationBuilder::new(b, sim.particles().clone(), force())
+        .bodies(sim.bodies().clone())
+        .integrator(TetherSplit::new(GrootWarren::velocity_verlet(), substeps).expect("split"))
+        .build()
+        .expect("sim");
+    g.bench_function("full_step_40_spring_colloids_tether_substeps", |bench| {
+        bench.iter(|| split.step().expect("step"))
     });
     let (p, bodies) = frozen_suspension(&b, 4.0, 40, &layout, 0.8, 1.0, 3).expect("suspension");
     let mut sim = SimulationBuilder::new(b, p, force())
