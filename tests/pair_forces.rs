@@ -9,6 +9,7 @@ use dpd_core::forces::pair_loop::brute_force;
 use dpd_core::forces::{Interactions, PairContext, PairForce};
 use dpd_core::noise::PairNoise;
 use dpd_core::prelude::*;
+use glam::DVec2;
 
 fn compare<D: Dim, F: PairForce<D>>(force: F, l: f64, density: f64, skin: f64) {
     let (b, mut p) = fluid::<D>(l, density, 1.0, 11);
@@ -58,4 +59,41 @@ fn forces_do_not_depend_on_storage_order() {
     for (a, c) in f1.iter().zip(&f2) {
         assert!((*a - *c).length() <= 1e-12 * scale);
     }
+}
+
+#[test]
+fn shardlow_pair_update_is_the_exact_friction_flow() {
+    // two particles, friction only (kBT = 0, so sigma = 0): the velocity difference along the
+    // pair decays by exp(-gamma w_D (1/m_i + 1/m_j) dt), the transverse part is untouched and
+    // the momentum is conserved exactly
+    let b = Periodic::<D2>::cube(5.0).expect("box");
+    let mut p = Particles::<D2>::new();
+    p.push(DVec2::new(1.0, 1.0), DVec2::new(0.7, -0.2), 1.0, 0)
+        .expect("i");
+    p.push(DVec2::new(1.6, 1.0), DVec2::new(-0.3, 0.5), 2.0, 0)
+        .expect("j");
+    let c = PairCoefficients::from_gamma_kbt(0.0, 4.5, 0.0).expect("coefficients");
+    let force =
+        Dpd::<WeightSHalf, Uniform, Off, Dissipative, Random>::new(WeightSHalf, Uniform(c), 1.0)
+            .expect("force");
+    let mut inter = Interactions::new(force, b.lengths(), 0.3).expect("list");
+    inter.refresh(&mut p, &b, 0).expect("refresh");
+    let ctx = PairContext::new(PairNoise::new(1), 0, 0.01);
+    let momentum = |p: &Particles<D2>| {
+        p.velocities()
+            .iter()
+            .zip(p.masses())
+            .fold(DVec2::ZERO, |s, (&v, &m)| s + v * m)
+    };
+    let p0 = momentum(&p);
+    let dt = 0.05;
+    inter.sweep(&mut p, &b, &ctx, dt, false).expect("sweep");
+    let v = by_id(&p, p.velocities());
+    let dv = v[0] - v[1];
+    // along the pair (x): 0.7 - (-0.3) = 1 at the start; across (y): -0.2 - 0.5 = -0.7
+    let w_d = (1.0f64 - 0.6).sqrt(); // w_D = (1 - r/r_c)^s (eq. 12), s = 1/2, r = 0.6
+    let kappa = 4.5 * w_d * (1.0 / 1.0 + 1.0 / 2.0);
+    assert!((dv.x - (-kappa * dt).exp()).abs() < 1e-14, "{dv}");
+    assert!((dv.y - (-0.7)).abs() < 1e-15, "{dv}");
+    assert!((momentum(&p) - p0).length() < 1e-15);
 }

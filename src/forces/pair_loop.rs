@@ -328,11 +328,12 @@ pub fn fluctuation_dissipation_sweep<
                 }
                 let u = e.dot(dv);
                 let kappa = fd.gamma_wd * inv_mu;
-                let decay = (-kappa * dt).exp();
-                // 1 - e^(-2 kappa dt) without cancellation at small kappa dt
-                let spread = (-(-2.0 * kappa * dt).exp_m1() / (2.0 * kappa)).sqrt();
+                // one exponential: e^(-kappa dt) - 1 without cancellation at small kappa dt,
+                // and 1 - e^(-2 kappa dt) = -em1 (2 + em1)
+                let em1 = (-kappa * dt).exp_m1();
+                let spread = (-em1 * (2.0 + em1) / (2.0 * kappa)).sqrt();
                 let theta = ctx.noise.theta(ids.id_i, ids.id_j);
-                let du = u * (decay - 1.0) + fd.sigma_wr * inv_mu * spread * theta;
+                let du = u * em1 + fd.sigma_wr * inv_mu * spread * theta;
                 let impulse = e * (du / inv_mu);
                 *vel.get_unchecked_mut(i) += impulse * mi;
                 *vel.get_unchecked_mut(j) -= impulse * mj;
