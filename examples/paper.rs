@@ -93,8 +93,8 @@ fn main() {
             ),
             flag(
                 "dilute-max",
-                "0.1",
-                "largest phi_ex in the Einstein fit for r_h",
+                "0.12",
+                "largest phi_ex in the Einstein fit for r_h (the runs at phi 0.05 and 0.1)",
             ),
             flag("blocks", "20", "blocks for the standard errors"),
             flag("quiet", "false", "no progress bar"),

@@ -34,11 +34,15 @@ fn main() {
         "area fractions (exclusion radius)",
     ));
     spec.push(flag("kbts", "1,0.5", "temperatures"));
-    spec.push(flag("rates", "0.05", "shear rates"));
+    spec.push(flag(
+        "rates",
+        "0.05,0.1",
+        "shear rates (two or more: the zero-shear check)",
+    ));
     spec.push(flag(
         "dilute-max",
-        "0.1",
-        "largest phi_ex in the Einstein fit for r_h",
+        "0.12",
+        "largest phi_ex in the Einstein fit for r_h (the runs at phi 0.05 and 0.1)",
     ));
     let f = Flags::parse(
         "Paper Fig. 6: relative viscosity of a sheared suspension, phi from the exclusion and the hydrodynamic radius.",
@@ -49,7 +53,7 @@ fn main() {
     let kbts = parse_list(&f.get::<String>("kbts"), "kbts");
     let rates = parse_list(&f.get::<String>("rates"), "rates");
     let phis = parse_list(&f.get::<String>("phis"), "phis");
-    if rates.iter().any(|&r| r == 0.0) {
+    if rates.contains(&0.0) {
         fail("--rates must be non-zero");
     }
     progress::start(viscosity::cost(&s, &kbts, &rates, &phis), f.on("quiet"));

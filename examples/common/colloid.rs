@@ -52,21 +52,30 @@ pub enum Shape {
     Paper,
     /// 2D only: `n` sites on a circle of this radius.
     Ring { n: usize, radius: f64 },
+    /// 2D only: the calibrated ring with this hydrodynamic radius
+    /// (`SiteLayout::with_hydrodynamic_radius`).
+    Hydrodynamic(f64),
 }
 
 impl Shape {
-    /// `paper` or `ring:N:RADIUS`.
+    /// `paper`, `ring:N:RADIUS` or `rh:R_H`.
     pub fn parse(s: &str) -> Shape {
         if s == "paper" {
             return Shape::Paper;
         }
         let parts: Vec<&str> = s.split(':').collect();
         match parts.as_slice() {
+            ["rh", r] => match r.parse() {
+                Ok(r) => Shape::Hydrodynamic(r),
+                _ => fail(&format!("cannot parse --shape {s} (rh:R_H)")),
+            },
             ["ring", n, r] => match (n.parse(), r.parse()) {
                 (Ok(n), Ok(radius)) => Shape::Ring { n, radius },
                 _ => fail(&format!("cannot parse --shape {s} (ring:N:RADIUS)")),
             },
-            _ => fail(&format!("unknown --shape {s} (paper | ring:N:RADIUS)")),
+            _ => fail(&format!(
+                "unknown --shape {s} (paper | ring:N:RADIUS | rh:R_H)"
+            )),
         }
     }
 
@@ -75,6 +84,7 @@ impl Shape {
         match self {
             Shape::Paper => "paper".into(),
             Shape::Ring { n, radius } => format!("ring:{n}:{radius}"),
+            Shape::Hydrodynamic(r) => format!("rh:{r}"),
         }
     }
 
@@ -83,6 +93,7 @@ impl Shape {
         match *self {
             Shape::Paper => SiteLayout::square(dpd_core::bodies::PAPER_SQUARE_SIDE),
             Shape::Ring { n, radius } => SiteLayout::polygon(n, radius),
+            Shape::Hydrodynamic(r) => SiteLayout::with_hydrodynamic_radius(r).map(|(l, _)| l),
         }
     }
 }

@@ -233,7 +233,7 @@ pub fn suspension_flags(steps: &'static str) -> Vec<super::Flag> {
         flag(
             "shape",
             "paper",
-            "colloid sites: paper (square of side 0.25) | ring:N:RADIUS",
+            "colloid sites: paper (square of side 0.25) | ring:N:RADIUS | rh:R_H (calibrated ring of hydrodynamic radius R_H)",
         ),
         flag("sample-every", "10", "steps between samples"),
         flag("blocks", "20", "blocks for the standard errors"),

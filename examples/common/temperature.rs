@@ -174,7 +174,8 @@ pub fn write(dir: &str, rows: &[TemperatureRow], caption: &str) -> Result<(), St
             models.push(r.model);
         }
     }
-    let parts: [(&str, fn(&TemperatureRow) -> Estimate); 3] = [
+    type Pick = fn(&TemperatureRow) -> Estimate;
+    let parts: [(&str, Pick); 3] = [
         ("whole domain", |r| r.domain),
         ("solvent", |r| r.solvent),
         ("constituents", |r| r.constituents),

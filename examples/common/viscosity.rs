@@ -325,7 +325,8 @@ pub fn write(dir: &str, rel: &[Relative], caption: &str) -> Result<(), String> {
             keys.push((r.p.kbt, r.p.rate));
         }
     }
-    let defs: [(&str, fn(&Relative) -> Option<f64>); 2] = [
+    type Pick = fn(&Relative) -> Option<f64>;
+    let defs: [(&str, Pick); 2] = [
         ("exclusion radius", |r| Some(r.phi_ex)),
         ("hydrodynamic radius", |r| r.phi_h),
     ];

@@ -192,6 +192,151 @@ impl SiteLayout<D2> {
     }
 }
 
+/// Target distance between neighbouring sites of a [`SiteLayout::ring`] (in `r_c`): about the
+/// paper's square side, so that the constituents stay as close as in the paper's colloid.
+pub const RING_SPACING: f64 = 0.26;
+
+/// One measured point of the hydrodynamic calibration of [`SiteLayout::ring`], see
+/// [`RING_CALIBRATION`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RingCalibration {
+    /// Radius of the ring of sites.
+    pub ring_radius: f64,
+    /// Number of sites, `SiteLayout::ring_sites(ring_radius)`.
+    pub sites: usize,
+    /// Exclusion radius: smallest q with `g(q) >= 0.01` around one colloid (paper eq. 25).
+    pub exclusion_radius: f64,
+    /// Hydrodynamic radius from the dilute Einstein slope `eta_r = 1 + 2 phi_h`.
+    pub hydrodynamic_radius: f64,
+    /// Standard error of `hydrodynamic_radius` (block averages, both viscosities).
+    pub hydrodynamic_stderr: f64,
+}
+
+/// Measured hydrodynamic radii of spring-colloid rings in the paper's 2D fluid (`a = 18.75`,
+/// `sigma = 3`, `s = 1/2`, `n = 4`, `kBT = 1`, `dt = 0.01`, `H = 3000`, balanced base), from the
+/// `suspension_viscosity` example: box 10 x 10, Lees-Edwards shear rate 0.2 (at kBT = 1 the
+/// relative viscosity of the paper's colloid at phi = 0.2 is the same at rates 0.05, 0.1 and 0.2
+/// within its error), `eta = -<P_xy> / rate` with the tether virial, fluid and suspensions at
+/// area fractions (from the exclusion radius) of about 0.05 and 0.1, `r_h` from the slope of
+/// `eta_r - 1 = 2 pi r_h^2 N_c / A` fitted through the origin. Run lengths are given with each
+/// entry's source in CHANGELOG.md. The first entry is the paper's square of side 0.25.
+///
+/// Each hydrodynamic radius is from 1,000,000 steps (10,000 time units) for the fluid and for
+/// each suspension; exclusion radii from single-colloid RDF runs of 300,000 steps (the square)
+/// and 50,000 steps (the rings). Measured:
+///
+/// | ring radius R | sites | exclusion radius | hydrodynamic radius r_h |
+/// |---|---|---|---|
+/// | 0.177 (paper square) | 4 | 0.38 | 0.273 +- 0.025 |
+/// | 0.25 | 6 | 0.50 | 0.293 +- 0.039 |
+/// | 0.35 | 8 | 0.59 | 0.395 +- 0.043 |
+/// | 0.50 | 12 | 0.74 | 0.567 +- 0.047 |
+///
+/// The hydrodynamic radius is 0.55 to 0.77 of the exclusion radius; it grows with the ring
+/// (`r_h = 0.10 + 0.88 R` by the weighted fit, so r_h from 0.26 to 0.55 can be asked for)
+/// while the exclusion radius stays about
+/// `R + 0.2`. Rings wider than 0.5 are not calibrated: inside a ring of radius above `r_c / 2`
+/// the soft repulsion no longer pushes a solvent particle out.
+pub const RING_CALIBRATION: [RingCalibration; 4] = [
+    RingCalibration {
+        ring_radius: PAPER_SQUARE_SIDE * std::f64::consts::FRAC_1_SQRT_2,
+        sites: 4,
+        exclusion_radius: 0.38,
+        hydrodynamic_radius: 0.273,
+        hydrodynamic_stderr: 0.025,
+    },
+    RingCalibration {
+        ring_radius: 0.25,
+        sites: 6,
+        exclusion_radius: 0.50,
+        hydrodynamic_radius: 0.293,
+        hydrodynamic_stderr: 0.039,
+    },
+    RingCalibration {
+        ring_radius: 0.35,
+        sites: 8,
+        exclusion_radius: 0.59,
+        hydrodynamic_radius: 0.395,
+        hydrodynamic_stderr: 0.043,
+    },
+    RingCalibration {
+        ring_radius: 0.5,
+        sites: 12,
+        exclusion_radius: 0.74,
+        hydrodynamic_radius: 0.567,
+        hydrodynamic_stderr: 0.047,
+    },
+];
+
+impl SiteLayout<D2> {
+    /// Number of sites [`SiteLayout::ring`] puts on a ring of `radius`:
+    /// `max(4, round(2 pi radius / RING_SPACING))` (4 for the paper's colloid, whose corners
+    /// are at radius `0.25 / sqrt 2`).
+    pub fn ring_sites(radius: f64) -> usize {
+        ((std::f64::consts::TAU * radius / RING_SPACING).round() as usize).max(4)
+    }
+
+    /// A ring of [`SiteLayout::ring_sites`] sites at `radius` (finite, `> 0`): the family of
+    /// colloids calibrated in [`RING_CALIBRATION`]. `ring(PAPER_SQUARE_SIDE / sqrt 2)` is the
+    /// paper's square turned by 45 degrees.
+    pub fn ring(radius: f64) -> Result<Self> {
+        positive("radius", radius)?;
+        Self::polygon(Self::ring_sites(radius), radius)
+    }
+
+    /// The ring ([`SiteLayout::ring`]) whose hydrodynamic radius in the paper's fluid at
+    /// `kBT = 1` is `r_h`, from a weighted straight-line fit `r_h = c_0 + c_1 R` to the measured
+    /// [`RING_CALIBRATION`], inverted for the ring radius `R`. Returns the layout and the ring
+    /// radius.
+    ///
+    /// The measured hydrodynamic radius of these colloids is much smaller than their
+    /// exclusion radius (the paper's square: about 0.27 against 0.38), and it barely follows the
+    /// temperature (see README), so ask for the size you need in the flow, not in `g(q)`.
+    ///
+    /// Errors: `r_h` not finite or outside the calibrated range (between the fitted values at
+    /// the smallest and the largest calibrated ring), named `"hydrodynamic_radius"`.
+    pub fn with_hydrodynamic_radius(r_h: f64) -> Result<(Self, f64)> {
+        positive("hydrodynamic_radius", r_h)?;
+        let (c0, c1) = calibration_line(&RING_CALIBRATION);
+        let lo = RING_CALIBRATION
+            .iter()
+            .map(|c| c.ring_radius)
+            .fold(f64::INFINITY, f64::min);
+        let hi = RING_CALIBRATION
+            .iter()
+            .map(|c| c.ring_radius)
+            .fold(0.0, f64::max);
+        let radius = (r_h - c0) / c1;
+        if !(c1 > 0.0 && radius >= lo - 1e-12 && radius <= hi + 1e-12) {
+            return Err(DpdError::InvalidParameter {
+                name: "hydrodynamic_radius",
+                value: r_h.to_string(),
+                reason: "outside the measured calibration of rings (RING_CALIBRATION)",
+            });
+        }
+        Ok((Self::ring(radius.clamp(lo, hi))?, radius.clamp(lo, hi)))
+    }
+}
+
+/// Weighted least-squares line `r_h = c0 + c1 R` through the calibration (weights
+/// `1 / stderr^2`); `(NaN, NaN)` with fewer than two distinct radii.
+fn calibration_line(table: &[RingCalibration]) -> (f64, f64) {
+    let (mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for c in table {
+        let w = 1.0 / (c.hydrodynamic_stderr * c.hydrodynamic_stderr);
+        sw += w;
+        sx += w * c.ring_radius;
+        sy += w * c.hydrodynamic_radius;
+        sxx += w * c.ring_radius * c.ring_radius;
+        sxy += w * c.ring_radius * c.hydrodynamic_radius;
+    }
+    let det = sw * sxx - sx * sx;
+    if table.len() < 2 || det.abs() < 1e-300 {
+        return (f64::NAN, f64::NAN);
+    }
+    ((sxx * sy - sx * sxy) / det, (sw * sxy - sx * sy) / det)
+}
+
 impl SiteLayout<D3> {
     fn on_sphere(vertices: &[DVec3], radius: f64) -> Result<Self> {
         positive("radius", radius)?;
@@ -247,6 +392,50 @@ impl SiteLayout<D3> {
 mod tests {
     use super::*;
     use glam::DQuat;
+
+    #[test]
+    fn rings_follow_the_calibration_family() {
+        for c in &RING_CALIBRATION {
+            assert_eq!(SiteLayout::ring_sites(c.ring_radius), c.sites);
+            let ring = SiteLayout::ring(c.ring_radius).unwrap();
+            assert_eq!(ring.len(), c.sites);
+            assert!((ring.max_radius() - c.ring_radius).abs() < 1e-12);
+        }
+        // the paper's square is the first ring, turned by 45 degrees
+        let square = SiteLayout::square(PAPER_SQUARE_SIDE).unwrap();
+        let ring = SiteLayout::ring(RING_CALIBRATION[0].ring_radius).unwrap();
+        assert!((square.max_radius() - ring.max_radius()).abs() < 1e-12);
+        assert!((square.min_separation() - ring.min_separation()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn hydrodynamic_radius_inverts_the_fitted_line() {
+        let (c0, c1) = calibration_line(&RING_CALIBRATION);
+        assert!(c1 > 0.0);
+        for r in [0.2, 0.3, 0.45] {
+            let (layout, radius) = SiteLayout::with_hydrodynamic_radius(c0 + c1 * r).unwrap();
+            assert!((radius - r).abs() < 1e-9);
+            assert_eq!(layout.len(), SiteLayout::ring_sites(r));
+        }
+        let lo = c0 + c1 * RING_CALIBRATION[0].ring_radius;
+        let hi = c0 + c1 * RING_CALIBRATION[3].ring_radius;
+        for bad in [lo - 0.01, hi + 0.01, f64::NAN, -1.0] {
+            assert!(SiteLayout::with_hydrodynamic_radius(bad).is_err(), "{bad}");
+        }
+        // a line through exact points is recovered
+        let exact: Vec<RingCalibration> = [0.1, 0.2, 0.4]
+            .iter()
+            .map(|&r| RingCalibration {
+                ring_radius: r,
+                sites: 4,
+                exclusion_radius: 0.0,
+                hydrodynamic_radius: 0.1 + 0.8 * r,
+                hydrodynamic_stderr: 0.01 + r,
+            })
+            .collect();
+        let (a, b) = calibration_line(&exact);
+        assert!((a - 0.1).abs() < 1e-12 && (b - 0.8).abs() < 1e-12);
+    }
 
     fn tensor(points: &[DVec3], masses: &[f64]) -> [[f64; 3]; 3] {
         let mut t = [[0.0; 3]; 3];

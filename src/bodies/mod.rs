@@ -28,7 +28,10 @@ mod spring_colloid;
 pub use constraint::{Bodies, Constraint, NoBodies, RigidBody};
 pub use fit::{best_rigid_fit, RigidFit};
 pub use frozen_colloid::{FrozenColloid, FrozenColloids};
-pub use layout::{PrincipalInertia, SiteLayout, MIN_SITE_SEPARATION, PAPER_SQUARE_SIDE};
+pub use layout::{
+    PrincipalInertia, RingCalibration, SiteLayout, MIN_SITE_SEPARATION, PAPER_SQUARE_SIDE,
+    RING_CALIBRATION, RING_SPACING,
+};
 pub use rotation::{Angular, RigidDim};
 pub use rotor::Rotor;
 pub use scene::{frozen_suspension, random_placements, spring_suspension};
