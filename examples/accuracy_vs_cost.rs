@@ -434,6 +434,53 @@ fn csv(rows: &[Row]) -> String {
     s
 }
 
+/// The rows of a CSV written by [`csv`] (an unstable row keeps no message).
+fn read_csv(text: &str) -> Vec<Row> {
+    let scene = |s: &str| match s {
+        "fluid-2d" => Scene::Fluid2d,
+        "fluid-3d" => Scene::Fluid3d,
+        "colloids-2d" => Scene::Colloids2d,
+        other => fail(&format!("unknown scene {other} in the CSV")),
+    };
+    let scheme = |s: &str| {
+        schemes::ALL
+            .iter()
+            .find(|k| k.name() == s)
+            .map(|k| k.name())
+            .unwrap_or_else(|| fail(&format!("unknown integrator {s} in the CSV")))
+    };
+    let num = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
+    let pair = |a: &str, b: &str| (!a.is_empty()).then(|| (num(a), num(b)));
+    text.lines()
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            if c.len() < 14 {
+                fail(&format!("short CSV line: {l}"));
+            }
+            let result = if c[3] == "true" {
+                Ok(Errors {
+                    kbt: (num(c[4]), num(c[5])),
+                    pressure: (num(c[6]), num(c[7])),
+                    g_l2: num(c[8]),
+                    constituents: pair(c[9], c[10]),
+                    tethers: pair(c[11], c[12]),
+                    cost: num(c[13]),
+                })
+            } else {
+                Err("unstable".to_string())
+            };
+            Row {
+                scene: scene(c[0]),
+                scheme: scheme(c[1]),
+                dt: num(c[2]),
+                result,
+            }
+        })
+        .collect()
+}
+
 fn json(rows: &[Row]) -> String {
     let items: Vec<String> = rows
         .iter()
@@ -470,24 +517,29 @@ fn json(rows: &[Row]) -> String {
     format!("[\n{}]\n", items.join(",\n"))
 }
 
-/// Error against cost, log-log, one curve per integrator: a row of panels per scene (kBT,
-/// pressure, g(r), and for the colloids the constituents' kBT).
+/// Error against cost, log-log, one curve per integrator: a row of three panels per scene
+/// (fluids: kBT, pressure, g(r); colloids: the constituents' kBT, the tether energy, g(r)). Each
+/// error is floored at its standard error, so that points within the noise sit on it.
 fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), String> {
-    type Pick = fn(&Errors) -> Option<f64>;
-    let quantities: [(&str, Pick); 4] = [
-        ("|kBT error|", |e| Some(e.kbt.0.abs())),
-        ("|pressure error| (relative)", |e| Some(e.pressure.0.abs())),
-        ("g(r) L2 error", |e| Some(e.g_l2)),
-        ("|constituents' kBT error|", |e| {
-            e.constituents.map(|c| c.0.abs())
-        }),
+    type Pick = fn(&Errors) -> Option<(f64, f64)>;
+    let fluid: [(&str, Pick); 3] = [
+        ("|kBT error|", |e| Some(e.kbt)),
+        ("|pressure error| (relative)", |e| Some(e.pressure)),
+        ("g(r) L2 error", |e| Some((e.g_l2, 0.0))),
+    ];
+    let colloids: [(&str, Pick); 3] = [
+        ("|constituents' kBT error|", |e| e.constituents),
+        ("|tether energy error| (relative)", |e| e.tethers),
+        ("g(r) L2 error", |e| Some((e.g_l2, 0.0))),
     ];
     let mut panels = Vec::new();
     for &scene in scenes {
-        for (label, pick) in quantities {
-            if scene != Scene::Colloids2d && label.starts_with("|constituents") {
-                continue;
-            }
+        let quantities = if scene == Scene::Colloids2d {
+            &colloids
+        } else {
+            &fluid
+        };
+        for &(label, pick) in quantities {
             let mut panel = Panel::new(
                 format!("{}: {label}", scene.name()),
                 "log10 cost (µs per particle per time unit)",
@@ -498,7 +550,10 @@ fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), S
                     .iter()
                     .filter(|r| r.scene == scene && r.scheme == scheme.name())
                     .filter_map(|r| r.result.as_ref().ok())
-                    .filter_map(|e| Some((e.cost.log10(), pick(e)?.max(1e-5).log10(), 0.0)))
+                    .filter_map(|e| {
+                        let (v, se) = pick(e)?;
+                        Some((e.cost.log10(), v.abs().max(se).max(1e-5).log10(), 0.0))
+                    })
                     .collect();
                 points.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let mut line = Series::new(scheme.name(), Mark::Line, k);
@@ -511,7 +566,7 @@ fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), S
             panels.push(panel);
         }
     }
-    write_svg(path, &panels, 4, (520, 400))
+    write_svg(path, &panels, 3, (560, 420))
 }
 
 fn main() {
@@ -531,6 +586,11 @@ fn main() {
         ),
         flag("seed", "1", "seed"),
         flag("out", "target/accuracy", "output directory"),
+        flag(
+            "replot",
+            "",
+            "redraw accuracy.svg and accuracy.md from this accuracy.csv instead of running",
+        ),
         flag("json", "", "write the rows as JSON to this path"),
     ];
     let f = Flags::parse("Run time against error for every integrator and dt.", &spec);
@@ -551,6 +611,18 @@ fn main() {
         })
         .collect();
     std::fs::create_dir_all(&out).unwrap_or_else(|e| fail(&format!("cannot create {out}: {e}")));
+    if let Some(path) = f.opt("replot") {
+        let text = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| fail(&format!("cannot read {path}: {e}")));
+        let rows = read_csv(&text);
+        let svg = format!("{out}/accuracy.svg");
+        plot(&rows, &scenes, &svg).unwrap_or_else(|e| fail(&format!("cannot plot {svg}: {e}")));
+        let md = format!("{out}/accuracy.md");
+        std::fs::write(&md, markdown(&rows))
+            .unwrap_or_else(|e| fail(&format!("cannot write {md}: {e}")));
+        eprintln!("wrote {svg} and {md} from {path}");
+        return;
+    }
     let mut rows = Vec::new();
     for &scene in &scenes {
         eprintln!("{}: reference at dt = {REFERENCE_DT}", scene.name());

@@ -165,8 +165,12 @@ fn draw_panel<DB: DrawingBackend>(
                 chart.draw_series(DashedLineSeries::new(xy, 6, 4, c.stroke_width(2)))?
             }
         };
-        anno.label(s.label.as_str())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+        // an unlabelled series (marks over a labelled line) stays out of the legend
+        if !s.label.is_empty() {
+            anno.label(s.label.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+            });
+        }
     }
     chart
         .configure_series_labels()
