@@ -2,7 +2,19 @@
 //!
 //! An [`Integrator`] advances the whole state by one step of `dt`: particles, the boundary's
 //! clock and, through [`StepParts`], whatever else the scene holds. Integrators are composed
-//! statically with any boundary and pair force.
+//! statically with any boundary, pair force and body set.
+//!
+//! Which to pick (measured by the `accuracy_vs_cost` and `stability_map` examples; errors
+//! against a `dt = 0.001` reference, 300 time units each):
+//!
+//! | scene | pick | why |
+//! |---|---|---|
+//! | the paper's spring colloids (`H = 3000`) | [`TetherSplit`] around [`Shardlow`] | constituents' kBT within 0.7 % and tether energy within 2.5 % up to `dt = 0.02`; stable to 0.09 (every scheme without substeps: below 0.035); velocity Verlet at 0.01 stretches the tethers 7.7 % too much |
+//! | the 2D paper fluid (`s = 1/2`, strong friction) | [`Shardlow`] | kBT within 0.25 % up to `dt = 0.05`; [`DpdVv`] and Groot-Warren 0.65 run 3 % and 2 % cold at 0.01 |
+//! | the 3D standard fluid (`a = 25`, `s = 2`) | [`GrootWarren`] with `lambda = 0.65` | kBT within 0.3 % up to `dt = 0.04` at the cost of velocity Verlet |
+//!
+//! Cost per step relative to velocity Verlet (2D, N = 40,000): [`DpdVv`] 1.57, [`Shardlow`]
+//! 2.10; nine tether substeps add 0.78 of a step to the paper's box with 40 colloids.
 
 mod dpd_vv;
 mod groot_warren;
