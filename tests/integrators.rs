@@ -59,6 +59,22 @@ macro_rules! with_scheme {
     };
 }
 
+/// Build, equilibrate for `equilibrate` steps, and measure kBT over `steps` steps.
+fn measured_kbt<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C>(
+    builder: SimulationBuilder<D, B, F, I, C>,
+    equilibrate: u64,
+    steps: u64,
+) -> Estimate
+where
+    C: dpd_core::bodies::Constraint<D>,
+{
+    let mut sim = builder.build().expect("sim");
+    sim.run(equilibrate, &mut []).expect("equilibrate");
+    let mut t = Thermometer(BlockAverage::new());
+    sim.run(steps, &mut [&mut t]).expect("run");
+    t.0.estimate(20)
+}
+
 fn check_kbt(name: &str, e: Estimate) {
     eprintln!("{name}: kBT = {e}");
     assert!(e.stderr < 0.006, "{name}: standard error {e} too large");
@@ -82,13 +98,7 @@ fn every_integrator_holds_kbt_on_the_paper_fluid() {
         let builder = SimulationBuilder::new(b, p, paper_force(1.0))
             .dt(0.01)
             .seed(42);
-        let e = with_scheme!(scheme, builder, |b| {
-            let mut sim = b.build().expect("sim");
-            sim.run(500, &mut []).expect("equilibrate");
-            let mut t = Thermometer(BlockAverage::new());
-            sim.run(4000, &mut [&mut t]).expect("run");
-            t.0.estimate(20)
-        });
+        let e = with_scheme!(scheme, builder, |b| measured_kbt(b, 500, 4000));
         check_kbt(&format!("{scheme:?}"), e);
     }
 }
@@ -108,51 +118,42 @@ fn sub_stepped_tethers_hold_kbt_with_spring_colloids() {
         58,
     )
     .expect("suspension");
-    let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
+    let builder = SimulationBuilder::new(b, p, paper_force(1.0))
         .bodies(bodies)
         .integrator(TetherSplit::new(Shardlow::new(), 10).expect("split"))
         .dt(0.01)
-        .seed(59)
-        .build()
-        .expect("sim");
-    sim.run(500, &mut []).expect("equilibrate");
-    let mut t = Thermometer(BlockAverage::new());
-    sim.run(4000, &mut [&mut t]).expect("run");
+        .seed(59);
     check_kbt(
         "Shardlow + 10 tether substeps, 20 colloids",
-        t.0.estimate(20),
+        measured_kbt(builder, 500, 4000),
     );
 }
 
 #[test]
 fn dpd_vv_holds_kbt_on_the_standard_3d_fluid() {
     let (b, p) = fluid::<D3>(7.0, 3.0, 1.0, 54);
-    let mut sim = SimulationBuilder::new(b, p, standard_force(25.0))
+    let builder = SimulationBuilder::new(b, p, standard_force(25.0))
         .integrator(DpdVv::new())
         .dt(0.01)
-        .seed(55)
-        .build()
-        .expect("sim");
-    sim.run(500, &mut []).expect("equilibrate");
-    let mut t = Thermometer(BlockAverage::new());
-    sim.run(3000, &mut [&mut t]).expect("run");
-    check_kbt("DPD-VV, 3D standard fluid", t.0.estimate(20));
+        .seed(55);
+    check_kbt(
+        "DPD-VV, 3D standard fluid",
+        measured_kbt(builder, 500, 3000),
+    );
 }
 
 #[test]
 fn shardlow_holds_kbt_under_lees_edwards() {
     let (_, p) = fluid::<D2>(15.0, 4.0, 1.0, 43);
     let le = LeesEdwards::<D2>::steady(15.0, 0.1).expect("box");
-    let mut sim = SimulationBuilder::new(le, p, paper_force(1.0))
+    let builder = SimulationBuilder::new(le, p, paper_force(1.0))
         .integrator(Shardlow::new())
         .dt(0.01)
-        .seed(44)
-        .build()
-        .expect("sim");
-    sim.run(1000, &mut []).expect("equilibrate");
-    let mut t = Thermometer(BlockAverage::new());
-    sim.run(4000, &mut [&mut t]).expect("run");
-    check_kbt("Shardlow, sheared at rate 0.1", t.0.estimate(20));
+        .seed(44);
+    check_kbt(
+        "Shardlow, sheared at rate 0.1",
+        measured_kbt(builder, 1000, 4000),
+    );
 }
 
 /// The largest component of the total momentum over `steps` steps, relative to the momentum
