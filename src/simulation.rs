@@ -138,8 +138,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
     }
 
     /// Stop with [`DpdError::Unstable`] when the kinetic temperature (velocities relative to
-    /// the streaming profile) exceeds `factor` times the reference: the thermostat's `kBT`, or
-    /// without one the temperature at the start (no check when both are zero). Default
+    /// the streaming profile) exceeds `factor` times the reference: the larger of the
+    /// thermostat's `kBT` and the temperature at the start (no check when both are zero). Default
     /// [`DEFAULT_RUNAWAY_FACTOR`]; `factor > 1`, and `f64::INFINITY` switches the check off.
     pub fn temperature_runaway(mut self, factor: f64) -> Self {
         self.runaway = factor;
@@ -176,9 +176,11 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
                 });
             }
         }
+        // a run may start hotter than its thermostat (a quench): the larger one is the scale
+        let initial = crate::observe::kinetic_temperature(&self.particles, &self.boundary);
         let reference = match self.force.temperature() {
-            Some(t) if t > 0.0 => t,
-            _ => crate::observe::kinetic_temperature(&self.particles, &self.boundary),
+            Some(t) if t > 0.0 => t.max(initial),
+            _ => initial,
         };
         let dof = D::D as f64 * (self.particles.len().max(2) - 1) as f64;
         // the check compares twice the kinetic energy with this bound

@@ -277,3 +277,67 @@ fn list_stays_valid_while_the_offset_moves() {
         "the shear should force rebuilds"
     );
 }
+
+#[test]
+fn oscillatory_shear_moves_the_images_with_the_strain_and_conserves_momentum() {
+    let l = 8.0;
+    let (amplitude, omega) = (0.5, 2.0 * std::f64::consts::PI / 3.0); // period 3
+    let protocol = ShearProtocol::Oscillatory {
+        strain_amplitude: amplitude,
+        angular_frequency: omega,
+    };
+    let b = LeesEdwards::<D3>::new(glam::DVec3::splat(l), protocol).expect("box");
+    let (_, p) = fluid::<D3>(l, 3.0, 1.0, 63);
+    let dt = 0.01;
+    // Shardlow: the scheme whose pair updates use the sliding images' velocity shift directly
+    let mut sim = SimulationBuilder::new(b, p, standard_force(25.0))
+        .integrator(Shardlow::new())
+        .dt(dt)
+        .seed(64)
+        .build()
+        .expect("sim");
+    let mut expected = total_momentum(sim.particles());
+    let scale: f64 = sim
+        .particles()
+        .velocities()
+        .iter()
+        .map(|v| v.length())
+        .sum();
+    let mut crossings = 0;
+    for k in 1..=600u32 {
+        let y0 = by_id(sim.particles(), sim.particles().positions());
+        sim.step().expect("step");
+        // the boundary's clock (steps of dt summed, so within round-off of k dt)
+        let t = sim.boundary().time();
+        assert!((t - f64::from(k) * dt).abs() < 1e-9);
+        // the image above is displaced by strain(t) L_y, folded into [-L_x/2, L_x/2)
+        let want = (amplitude * (omega * t).sin() * l + 0.5 * l).rem_euclid(l) - 0.5 * l;
+        let got = sim.boundary().image_offset();
+        assert!(
+            (got - want).abs() < 1e-12,
+            "t = {t}: offset {got}, strain says {want}"
+        );
+        let u = amplitude * omega * (omega * t).cos() * l;
+        assert!((sim.boundary().shear_rate() * l - u).abs() < 1e-12);
+        let y1 = by_id(sim.particles(), sim.particles().positions());
+        for (a, b) in y0.iter().zip(&y1) {
+            // a crossing in this step takes the image velocity at the end of the step
+            if b.y - a.y < -0.5 * l {
+                expected.x -= u;
+                crossings += 1;
+            } else if b.y - a.y > 0.5 * l {
+                expected.x += u;
+                crossings += 1;
+            }
+        }
+        let p = total_momentum(sim.particles());
+        assert!(
+            (p - expected).length() <= 1e-12 * scale,
+            "t = {t}: momentum {p}, expected {expected}"
+        );
+    }
+    assert!(
+        crossings > 20,
+        "the test needs face crossings, saw {crossings}"
+    );
+}
