@@ -10,7 +10,7 @@
 
 mod common;
 
-use common::{fail, Flags, FluidSetup, Json};
+use common::{fail, Flags, FluidSetup, Json, WithSimulation};
 use dpd_core::forces::ForceVisitor;
 use dpd_core::observe::{kinetic_temperature, pressure, BlockAverage, Estimate};
 use dpd_core::prelude::*;
@@ -52,12 +52,14 @@ impl<D: Dim> ForceVisitor<D> for Run<D> {
         let s = self.0;
         let boundary = Periodic::<D>::cube(s.l)?;
         let particles = Particles::random_fluid(&boundary, s.n, s.params.kbt, 1.0, s.seed)?;
-        let mut sim = SimulationBuilder::new(boundary, particles, force)
-            .integrator(GrootWarren::new(s.lambda)?)
-            .dt(s.dt)
-            .seed(s.seed)
-            .skin(s.skin)
-            .build()?;
+        s.build(SimulationBuilder::new(boundary, particles, force), self)
+    }
+}
+
+impl<D: Dim, F: PairForce<D>> WithSimulation<D, Periodic<D>, F> for Run<D> {
+    type Output = Outcome;
+    fn run<I: Integrator<D>>(self, mut sim: Simulation<D, Periodic<D>, F, I>) -> Result<Outcome> {
+        let s = self.0;
         sim.run(s.equilibrate, &mut [])?;
         let p0 = total_momentum(sim.particles());
         let momentum_scale: f64 = sim

@@ -12,7 +12,7 @@
 
 mod common;
 
-use common::{fail, flag, Flags, FluidSetup, Json};
+use common::{fail, flag, Flags, FluidSetup, Json, WithSimulation};
 use dpd_core::forces::ForceVisitor;
 use dpd_core::observe::{
     kinetic_temperature, pressure_tensor, BlockAverage, Estimate, LinearFit, VelocityProfile,
@@ -63,21 +63,26 @@ struct Outcome {
 impl<D: Dim> ForceVisitor<D> for Run<D> {
     type Output = Result<Outcome>;
     fn visit<F: PairForce<D>>(self, force: F) -> Result<Outcome> {
-        let Shear {
-            fluid: s,
-            rate,
-            bins,
-        } = self.0;
+        let Shear { fluid: s, rate, .. } = self.0;
         let boundary = LeesEdwards::<D>::steady(s.l, rate)?;
         let mut particles = Particles::random_fluid(&boundary, s.n, s.params.kbt, 1.0, s.seed)?;
         // start on the streaming profile so that equilibration is short
         particles.add_streaming_velocity(&boundary);
-        let mut sim = SimulationBuilder::new(boundary, particles, force)
-            .integrator(GrootWarren::new(s.lambda)?)
-            .dt(s.dt)
-            .seed(s.seed)
-            .skin(s.skin)
-            .build()?;
+        s.build(SimulationBuilder::new(boundary, particles, force), self)
+    }
+}
+
+impl<D: Dim, F: PairForce<D>> WithSimulation<D, LeesEdwards<D>, F> for Run<D> {
+    type Output = Outcome;
+    fn run<I: Integrator<D>>(
+        self,
+        mut sim: Simulation<D, LeesEdwards<D>, F, I>,
+    ) -> Result<Outcome> {
+        let Shear {
+            fluid: s,
+            rate: _,
+            bins,
+        } = self.0;
         sim.run(s.equilibrate, &mut [])?;
         let mut sampler = Sampler {
             every: s.every,

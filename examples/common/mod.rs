@@ -184,6 +184,11 @@ pub fn fluid_flags() -> Vec<Flag> {
         flag("steps", "10000", "production steps"),
         flag("equilibrate", "2000", "steps before sampling"),
         flag(
+            "integrator",
+            "groot-warren",
+            "groot-warren (with --lambda) | dpd-vv | shardlow-s1",
+        ),
+        flag(
             "lambda",
             "0.5",
             "Groot-Warren lambda (0.5 = velocity Verlet)",
@@ -194,6 +199,49 @@ pub fn fluid_flags() -> Vec<Flag> {
         flag("blocks", "20", "blocks for the standard errors"),
         flag("json", "", "write the results as JSON to this path"),
     ]
+}
+
+/// The integrator a fluid example runs (`--integrator`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FluidScheme {
+    GrootWarren,
+    DpdVv,
+    Shardlow,
+}
+
+/// What a fluid example does with its simulation once built, whatever the integrator.
+pub trait WithSimulation<D: dpd_core::geometry::Dim, B, F> {
+    type Output;
+    fn run<I: dpd_core::integrators::Integrator<D>>(
+        self,
+        sim: dpd_core::simulation::Simulation<D, B, F, I>,
+    ) -> dpd_core::Result<Self::Output>;
+}
+
+impl FluidSetup {
+    /// Build `builder` with the chosen integrator (and this setup's dt, seed, skin) and hand
+    /// the simulation to `then`.
+    pub fn build<D, B, F, W>(
+        &self,
+        builder: dpd_core::simulation::SimulationBuilder<D, B, F>,
+        then: W,
+    ) -> dpd_core::Result<W::Output>
+    where
+        D: dpd_core::geometry::Dim,
+        B: dpd_core::boundary::Boundary<D>,
+        F: dpd_core::forces::PairForce<D>,
+        W: WithSimulation<D, B, F>,
+    {
+        use dpd_core::integrators::{DpdVv, GrootWarren, Shardlow};
+        let b = builder.dt(self.dt).seed(self.seed).skin(self.skin);
+        match self.integrator {
+            FluidScheme::GrootWarren => {
+                then.run(b.integrator(GrootWarren::new(self.lambda)?).build()?)
+            }
+            FluidScheme::DpdVv => then.run(b.integrator(DpdVv::new()).build()?),
+            FluidScheme::Shardlow => then.run(b.integrator(Shardlow::new()).build()?),
+        }
+    }
 }
 
 /// The values of [`fluid_flags`].
@@ -207,6 +255,7 @@ pub struct FluidSetup {
     pub dt: f64,
     pub steps: u64,
     pub equilibrate: u64,
+    pub integrator: FluidScheme,
     pub lambda: f64,
     pub seed: u64,
     pub skin: f64,
@@ -241,6 +290,14 @@ impl FluidSetup {
             dt: f.get("dt"),
             steps: f.get("steps"),
             equilibrate: f.get("equilibrate"),
+            integrator: match f.get::<String>("integrator").as_str() {
+                "groot-warren" => FluidScheme::GrootWarren,
+                "dpd-vv" => FluidScheme::DpdVv,
+                "shardlow-s1" => FluidScheme::Shardlow,
+                other => fail(&format!(
+                    "unknown --integrator {other} (groot-warren | dpd-vv | shardlow-s1)"
+                )),
+            },
             lambda: f.get("lambda"),
             seed: f.get("seed"),
             skin: f.get("skin"),
@@ -253,8 +310,8 @@ impl FluidSetup {
     pub fn describe(&self) -> String {
         let p = self.params;
         format!(
-            "{}D, N = {}, box {}, n = {}, a = {}, sigma = {}, kBT = {}, s = {}, dt = {}, lambda = {}, {} steps",
-            self.dim, self.n, self.l, self.density, p.a, p.sigma, p.kbt, p.s, self.dt, self.lambda, self.steps
+            "{}D, N = {}, box {}, n = {}, a = {}, sigma = {}, kBT = {}, s = {}, dt = {}, {:?} (lambda = {}), {} steps",
+            self.dim, self.n, self.l, self.density, p.a, p.sigma, p.kbt, p.s, self.dt, self.integrator, self.lambda, self.steps
         )
     }
 }
