@@ -152,7 +152,7 @@ fn main() {
     fig3(&out, &m3, &sum3);
     let _ = writeln!(
         md,
-        "## Fig. 3: spring forces on one colloid (kBT = 1, no flow)\n\n![Fig. 3](fig3_spring_forces.svg)\n\n| quantity | measured | paper |\n|---|---|---|\n| spring force on a constituent, mean (x, y) | ({:.3}, {:.3}) | zero mean |\n| spring force on a constituent, rms (x, y) | ({:.2}, {:.2}) | (order 10^2 in its plot) |\n| sum of the spring forces over the body, rms (x, y) | ({:.1e}, {:.1e}) | very small |\n| kBT constituents / solvent / domain | {} / {} / {} | 1 |\n",
+        "## Fig. 3: spring forces on one colloid (kBT = 1, no flow)\n\n![Fig. 3](fig3_spring_forces.svg)\n\n| quantity | measured | paper |\n|---|---|---|\n| spring force on a constituent, mean (x, y) | ({:.3}, {:.3}) | zero mean |\n| spring force on a constituent, rms (x, y) | ({:.2}, {:.2}) | shown, not quantified in the text |\n| sum of the spring forces over the body, rms (x, y) | ({:.1e}, {:.1e}) | very small |\n| kBT constituents / solvent / domain | {} / {} / {} | 1 |\n",
         sum3.spring_mean[0], sum3.spring_mean[1], sum3.spring_rms[0], sum3.spring_rms[1],
         sum3.sum_rms[0], sum3.sum_rms[1], sum3.kbt_constituents, sum3.kbt_solvent, sum3.kbt_domain
     );
@@ -232,7 +232,12 @@ fn rows_array(rows: &[String]) -> String {
 
 /// Fig. 3: CSV of the spring-force series and a two-panel SVG (one constituent, the body sum).
 fn fig3(out: &str, m: &colloid::Measured, sum: &Summary) {
-    write_file(out, "fig3_spring_forces.csv", &m.spring_csv(1));
+    // at most about 30,000 rows (the --full series has 300,000 steps)
+    write_file(
+        out,
+        "fig3_spring_forces.csv",
+        &m.spring_csv((m.spring.len() / 30_000).max(1)),
+    );
     let stride = (m.spring.len() / 2000).max(1);
     let panel = |title: &str, col: usize| {
         let mut p = Panel::new(title, "time step", "spring force");

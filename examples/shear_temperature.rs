@@ -45,11 +45,7 @@ fn main() {
     let r_eff = s.exclusion_radius(0, 1.0);
     progress::println(&format!(
         "r_eff = {r_eff:.2} at kBT = 1 ({}); {} steps per run",
-        if s.r_eff.is_empty() {
-            "measured"
-        } else {
-            "given"
-        },
+        s.r_eff_source(),
         s.steps
     ));
     let rows =

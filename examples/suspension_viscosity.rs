@@ -64,11 +64,7 @@ fn main() {
         .collect();
     progress::println(&format!(
         "r_eff = {r_eff:?} at kBT = {kbts:?} ({}); {} steps per run",
-        if s.r_eff.is_empty() {
-            "measured"
-        } else {
-            "given"
-        },
+        s.r_eff_source(),
         s.steps
     ));
     let points = viscosity::study(&s, model, &kbts, &rates, &phis, &r_eff)

@@ -100,7 +100,7 @@ impl Shape {
 
 /// Flags shared by the one-colloid examples.
 pub fn colloid_flags(steps: &'static str) -> Vec<Flag> {
-    vec![
+    let mut spec = vec![
         flag(
             "dim",
             "2",
@@ -118,20 +118,10 @@ pub fn colloid_flags(steps: &'static str) -> Vec<Flag> {
             "temperature; gamma = sigma^2 / (2 kBT) with sigma = 3",
         ),
         flag("dt", "0.01", "time step"),
-        flag("steps", steps, "production steps"),
-        flag("equilibrate", "2000", "steps before sampling"),
-        flag("seed", "1", "seed"),
-        flag("stiffness", "3000", "spring stiffness H"),
         flag("model", "spring", "spring | spring-newton-euler | frozen"),
-        flag(
-            "sample-every",
-            "10",
-            "steps between samples of temperatures and g(q)",
-        ),
-        flag("blocks", "20", "blocks for the standard errors"),
-        flag("out", "", "directory for the CSV files"),
-        flag("json", "", "write the summary as JSON to this path"),
-    ]
+    ];
+    spec.extend(super::run_flags(steps));
+    spec
 }
 
 /// One run's settings.

@@ -165,6 +165,20 @@ impl Json {
     }
 }
 
+/// Flags of every run of the body examples: lengths, seed, stiffness, sampling, outputs.
+pub fn run_flags(steps: &'static str) -> Vec<Flag> {
+    vec![
+        flag("steps", steps, "production steps (per run)"),
+        flag("equilibrate", "2000", "steps before sampling (per run)"),
+        flag("seed", "1", "seed"),
+        flag("stiffness", "3000", "spring stiffness H"),
+        flag("sample-every", "10", "steps between samples"),
+        flag("blocks", "20", "blocks for the standard errors"),
+        flag("out", "", "directory for the CSV (and SVG) files"),
+        flag("json", "", "write the results as JSON to this path"),
+    ]
+}
+
 /// The flags every fluid example takes; defaults are the paper's 2D fluid.
 pub fn fluid_flags() -> Vec<Flag> {
     vec![

@@ -1,44 +1,27 @@
 //! A sheared suspension of colloids in the paper's 2D fluid: the scene and the measurements
 //! shared by `shear_temperature` (Fig. 5), `suspension_viscosity` (Fig. 6) and `paper`.
 
-use super::colloid::{Model, Shape};
+use super::colloid::{Model, Setup, Shape};
 use super::progress;
-use dpd_core::bodies::{frozen_suspension, spring_suspension, Constraint, RigidBody, SiteLayout};
+use dpd_core::bodies::{
+    frozen_suspension, spring_suspension, Bodies, Constraint, RigidBody, SiteLayout,
+};
 use dpd_core::forces::ForceVisitor;
 use dpd_core::geometry::{Vect, D2};
 use dpd_core::observe::{kinetic_temperature, kinetic_temperature_where, VelocityProfile};
 use dpd_core::prelude::*;
 
-/// One sheared-suspension run (2D, Lees-Edwards, flow along x, gradient along y).
+/// One sheared-suspension run (2D, Lees-Edwards, flow along x, gradient along y): the
+/// one-colloid scene's settings (`scene.dim` is 2, `scene.rdf` unused) plus the shear and the
+/// number of colloids.
 #[derive(Clone, Copy, Debug)]
 pub struct ShearRun {
-    /// Side of the square box.
-    pub l: f64,
-    /// Total number density (constituents replace solvent).
-    pub density: f64,
-    pub kbt: f64,
+    pub scene: Setup,
     /// Imposed shear rate `U / L`.
     pub rate: f64,
-    pub dt: f64,
-    pub steps: u64,
-    pub equilibrate: u64,
-    pub seed: u64,
-    /// Spring stiffness `H` (spring models).
-    pub stiffness: f64,
-    pub model: Model,
-    pub shape: Shape,
     pub n_colloids: usize,
     /// Smallest distance between two colloid centres at the start.
     pub min_distance: f64,
-    /// Steps between samples.
-    pub every: u64,
-}
-
-impl ShearRun {
-    /// Steps this run takes (for the progress bar).
-    pub fn total_steps(&self) -> u64 {
-        self.steps + self.equilibrate
-    }
 }
 
 /// The sampled series of one run.
@@ -109,49 +92,49 @@ impl ForceVisitor<D2> for Visit {
     type Output = Result<Sheared>;
     fn visit<F: PairForce<D2>>(self, force: F) -> Result<Sheared> {
         let s = self.0;
-        let boundary = LeesEdwards::<D2>::steady(s.l, s.rate)?;
-        let layout: SiteLayout<D2> = s.shape.layout2()?;
-        match s.model {
+        let boundary = LeesEdwards::<D2>::steady(s.scene.l, s.rate)?;
+        let layout: SiteLayout<D2> = s.scene.shape.layout2()?;
+        match s.scene.model {
             Model::Spring(policy) => {
-                let (mut particles, mut bodies) = spring_suspension(
+                let scene = spring_suspension(
                     &boundary,
-                    s.density,
+                    s.scene.density,
                     s.n_colloids,
                     &layout,
                     s.min_distance,
-                    s.stiffness,
+                    s.scene.stiffness,
                     policy,
-                    s.kbt,
-                    s.seed,
+                    s.scene.kbt,
+                    s.scene.seed,
                 )?;
-                stream(
-                    &mut particles,
-                    &mut bodies.bodies,
-                    |b| b.centre(),
-                    &boundary,
-                );
-                sample(s, boundary, particles, force, bodies)
+                start(s, boundary, force, scene, |b| b.centre())
             }
             Model::Frozen => {
-                let (mut particles, mut bodies) = frozen_suspension(
+                let scene = frozen_suspension(
                     &boundary,
-                    s.density,
+                    s.scene.density,
                     s.n_colloids,
                     &layout,
                     s.min_distance,
-                    s.kbt,
-                    s.seed,
+                    s.scene.kbt,
+                    s.scene.seed,
                 )?;
-                stream(
-                    &mut particles,
-                    &mut bodies.bodies,
-                    |b| b.centre(),
-                    &boundary,
-                );
-                sample(s, boundary, particles, force, bodies)
+                start(s, boundary, force, scene, |b| b.centre())
             }
         }
     }
+}
+
+/// Put the scene on the streaming profile and sample it.
+fn start<F: PairForce<D2>, T: RigidBody<D2>>(
+    s: ShearRun,
+    boundary: LeesEdwards<D2>,
+    force: F,
+    (mut particles, mut bodies): (Particles<D2>, Bodies<T>),
+    centre: impl Fn(&T) -> Vect<D2>,
+) -> Result<Sheared> {
+    stream(&mut particles, &mut bodies.bodies, centre, &boundary);
+    sample(s, boundary, particles, force, bodies)
 }
 
 fn sample<F: PairForce<D2>, C: Constraint<D2>>(
@@ -164,22 +147,22 @@ fn sample<F: PairForce<D2>, C: Constraint<D2>>(
     let n_particles = particles.len();
     let mut sim = SimulationBuilder::new(boundary, particles, force)
         .bodies(bodies)
-        .dt(s.dt)
-        .seed(s.seed)
+        .dt(s.scene.dt)
+        .seed(s.scene.seed)
         .build()?;
-    run_ticking(&mut sim, s.equilibrate, &mut [])?;
+    run_ticking(&mut sim, s.scene.equilibrate, &mut [])?;
     let mut sampler = Sampler {
-        every: s.every.max(1),
+        every: s.scene.every.max(1),
         out: Sheared {
             kbt_domain: BlockAverage::new(),
             kbt_solvent: BlockAverage::new(),
             kbt_constituents: BlockAverage::new(),
             pxy: BlockAverage::new(),
-            profile: VelocityProfile::new(20, s.l)?,
+            profile: VelocityProfile::new(20, s.scene.l)?,
             n_particles,
         },
     };
-    run_ticking(&mut sim, s.steps, &mut [&mut sampler])?;
+    run_ticking(&mut sim, s.scene.steps, &mut [&mut sampler])?;
     Ok(sampler.out)
 }
 
@@ -200,10 +183,10 @@ pub fn run_ticking<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C:
     Ok(())
 }
 
-/// Run one sheared suspension with the paper's fluid at `s.kbt`.
+/// Run one sheared suspension with the paper's fluid at `s.scene.kbt`.
 pub fn run(s: ShearRun) -> Result<Sheared> {
     let params = DpdParams {
-        kbt: s.kbt,
+        kbt: s.scene.kbt,
         ..DpdParams::paper()
     };
     params.dispatch::<D2, _>(Visit(s)).and_then(|r| r)
@@ -224,29 +207,23 @@ pub fn area_fraction(n: usize, r: f64, area: f64) -> f64 {
 /// `paper`); `steps` is the default number of production steps per run.
 pub fn suspension_flags(steps: &'static str) -> Vec<super::Flag> {
     use super::flag;
-    vec![
-        flag("steps", steps, "production steps per run"),
-        flag("equilibrate", "2000", "steps before sampling, per run"),
-        flag("seed", "1", "seed (each run adds its own offset)"),
+    let mut spec = super::run_flags(steps);
+    spec.extend([
         flag("box", "10", "side of the square box"),
-        flag("stiffness", "3000", "spring stiffness H"),
         flag(
             "shape",
             "paper",
             "colloid sites: paper (square of side 0.25) | ring:N:RADIUS | rh:R_H (calibrated ring of hydrodynamic radius R_H)",
         ),
-        flag("sample-every", "10", "steps between samples"),
-        flag("blocks", "20", "blocks for the standard errors"),
         flag(
             "r-eff",
             "",
             "exclusion radius per kBT, comma-separated (default: measured by a single-colloid RDF run)",
         ),
         flag("rdf-steps", "30000", "steps of the RDF run that measures r_eff"),
-        flag("out", "", "directory for the CSV and SVG files"),
-        flag("json", "", "write the rows as JSON to this path"),
         flag("quiet", "false", "no progress bar"),
-    ]
+    ]);
+    spec
 }
 
 /// The values of [`suspension_flags`].
@@ -299,6 +276,15 @@ impl Study {
         )
     }
 
+    /// Where r_eff comes from, for the printout.
+    pub fn r_eff_source(&self) -> &'static str {
+        if self.r_eff.is_empty() {
+            "measured"
+        } else {
+            "given"
+        }
+    }
+
     /// Steps one r_eff measurement takes (0 when given by a flag).
     pub fn rdf_cost(&self) -> u64 {
         if self.r_eff.is_empty() {
@@ -318,21 +304,23 @@ impl Study {
         n_colloids: usize,
         r_eff: f64,
     ) -> ShearRun {
-        ShearRun {
-            l: self.l,
-            density: 4.0,
+        let mut scene = Setup::paper(
             kbt,
-            rate,
-            dt: 0.01,
-            steps: self.steps,
-            equilibrate: self.equilibrate,
-            seed: self.seed.wrapping_add(1000 * n_colloids as u64),
-            stiffness: self.stiffness,
+            self.steps,
+            self.seed.wrapping_add(1000 * n_colloids as u64),
             model,
-            shape: self.shape,
+            false,
+        );
+        scene.l = self.l;
+        scene.equilibrate = self.equilibrate;
+        scene.stiffness = self.stiffness;
+        scene.shape = self.shape;
+        scene.every = self.every;
+        ShearRun {
+            scene,
+            rate,
             n_colloids,
             min_distance: 2.0 * r_eff,
-            every: self.every,
         }
     }
 

@@ -68,23 +68,33 @@ pub fn study(
     Ok(rows)
 }
 
-fn line(r: &TemperatureRow) -> String {
-    let pct = |e| {
-        let (p, se) = percent_error(e, r.kbt_target);
-        format!("{p:+7.2} ± {se:.2} %")
+/// `"+x.xx ± y.yy"` percent error of `e`.
+fn percent_text(e: Estimate, target: f64) -> String {
+    let (p, se) = percent_error(e, target);
+    format!("{p:+.2} ± {se:.2}")
+}
+
+/// The (domain, solvent, constituents) percent errors of a row as text, "-" without bodies.
+fn errors_text(r: &TemperatureRow) -> [String; 3] {
+    let c = if r.n_colloids > 0 {
+        percent_text(r.constituents, r.kbt_target)
+    } else {
+        "-".into()
     };
+    [
+        percent_text(r.domain, r.kbt_target),
+        percent_text(r.solvent, r.kbt_target),
+        c,
+    ]
+}
+
+fn line(r: &TemperatureRow) -> String {
+    let [d, s, c] = errors_text(r);
     format!(
-        "{:<20} phi {:.3} ({:>2} colloids): kBT error domain {}, solvent {}, constituents {}",
+        "{:<20} phi {:.3} ({:>2} colloids): kBT error domain {d} %, solvent {s} %, constituents {c} %",
         r.model.name(),
         r.phi,
         r.n_colloids,
-        pct(r.domain),
-        pct(r.solvent),
-        if r.n_colloids > 0 {
-            pct(r.constituents)
-        } else {
-            "-".into()
-        }
     )
 }
 
@@ -94,25 +104,15 @@ pub fn markdown(rows: &[TemperatureRow]) -> String {
         "| model | phi | colloids | kBT domain | error domain % | error solvent % | error constituents % |\n|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let pct = |e| {
-            let (p, se) = percent_error(e, r.kbt_target);
-            format!("{p:+.2} ± {se:.2}")
-        };
+        let [d, s, c] = errors_text(r);
         let _ = writeln!(
             t,
-            "| {} | {:.3} | {} | {:.4} ± {:.4} | {} | {} | {} |",
+            "| {} | {:.3} | {} | {:.4} ± {:.4} | {d} | {s} | {c} |",
             r.model.name(),
             r.phi,
             r.n_colloids,
             r.domain.mean,
             r.domain.stderr,
-            pct(r.domain),
-            pct(r.solvent),
-            if r.n_colloids > 0 {
-                pct(r.constituents)
-            } else {
-                "-".into()
-            }
         );
     }
     t

@@ -218,8 +218,8 @@ pub struct RingCalibration {
 /// relative viscosity of the paper's colloid at phi = 0.2 is the same at rates 0.05, 0.1 and 0.2
 /// within its error), `eta = -<P_xy> / rate` with the tether virial, fluid and suspensions at
 /// area fractions (from the exclusion radius) of about 0.05 and 0.1, `r_h` from the slope of
-/// `eta_r - 1 = 2 pi r_h^2 N_c / A` fitted through the origin. Run lengths are given with each
-/// entry's source in CHANGELOG.md. The first entry is the paper's square of side 0.25.
+/// `eta_r - 1 = 2 pi r_h^2 N_c / A` fitted through the origin. The first entry is the paper's
+/// square of side 0.25.
 ///
 /// Each hydrodynamic radius is from 1,000,000 steps (10,000 time units) for the fluid and for
 /// each suspension; exclusion radii from single-colloid RDF runs of 300,000 steps (the square)
@@ -232,10 +232,14 @@ pub struct RingCalibration {
 /// | 0.35 | 8 | 0.59 | 0.395 +- 0.043 |
 /// | 0.50 | 12 | 0.74 | 0.567 +- 0.047 |
 ///
+/// Checks, same protocol: twelve sites at R = 0.35 (denser) give an exclusion radius of 0.71
+/// but r_h = 0.372 +- 0.049, no larger than eight sites (more sites widen the exclusion zone, not
+/// the hydrodynamic size); the ring of 12 at R = 0.5 at rate 0.1 gives 0.457 +- 0.079, within 1.2
+/// standard errors of its rate-0.2 value.
+///
 /// The hydrodynamic radius is 0.55 to 0.77 of the exclusion radius; it grows with the ring
 /// (`r_h = 0.10 + 0.88 R` by the weighted fit, so r_h from 0.26 to 0.55 can be asked for)
-/// while the exclusion radius stays about
-/// `R + 0.2`. Rings wider than 0.5 are not calibrated: inside a ring of radius above `r_c / 2`
+/// while the exclusion radius is about `R + 0.2` to `R + 0.25`. Rings wider than 0.5 are not calibrated: inside a ring of radius above `r_c / 2`
 /// the soft repulsion no longer pushes a solvent particle out.
 pub const RING_CALIBRATION: [RingCalibration; 4] = [
     RingCalibration {
@@ -290,8 +294,9 @@ impl SiteLayout<D2> {
     /// radius.
     ///
     /// The measured hydrodynamic radius of these colloids is much smaller than their
-    /// exclusion radius (the paper's square: about 0.27 against 0.38), and it barely follows the
-    /// temperature (see README), so ask for the size you need in the flow, not in `g(q)`.
+    /// exclusion radius (the paper's square: 0.273 against 0.38), so ask for the size you need
+    /// in the flow, not in `g(q)`. The calibration holds at `kBT = 1` only: at `kBT = 0.5` the
+    /// paper's square measured `r_h = 0.375 +- 0.030` (rate 0.1; exclusion radius 0.48).
     ///
     /// Errors: `r_h` not finite or outside the calibrated range (between the fitted values at
     /// the smallest and the largest calibrated ring), named `"hydrodynamic_radius"`.
