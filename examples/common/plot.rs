@@ -135,12 +135,16 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(40)
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, y0..y1)?;
-    chart
-        .configure_mesh()
-        .x_desc(p.x_label.as_str())
+    // tiny ranges (a sum of forces that cancel to round-off) in scientific notation
+    let sci = |y: &f64| format!("{y:.1e}");
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
-        .light_line_style(WHITE.mix(0.0))
-        .draw()?;
+        .light_line_style(WHITE.mix(0.0));
+    if (y1 - y0).abs() < 1e-3 {
+        mesh.y_label_formatter(&sci);
+    }
+    mesh.draw()?;
     for s in &p.series {
         let c = PALETTE[s.color % PALETTE.len()];
         // keep inside the axes: curves are cut at the y range, error bars clamped to it

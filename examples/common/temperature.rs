@@ -91,7 +91,7 @@ fn errors_text(r: &TemperatureRow) -> [String; 3] {
 fn line(r: &TemperatureRow) -> String {
     let [d, s, c] = errors_text(r);
     format!(
-        "{:<20} phi {:.3} ({:>2} colloids): kBT error domain {d} %, solvent {s} %, constituents {c} %",
+        "{:<20} phi {:.3} ({:>2} colloids): kBT error (%) domain {d}, solvent {s}, constituents {c}",
         r.model.name(),
         r.phi,
         r.n_colloids,

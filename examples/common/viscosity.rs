@@ -126,7 +126,8 @@ pub fn study(
 }
 
 /// Relative viscosities against the fluid at the same kBT and rate; `phi_h` is filled from the
-/// hydrodynamic radius of each kBT and rate fitted on the points with `phi_ex <= dilute_max`.
+/// hydrodynamic radius of each kBT and rate fitted on the points with `phi_ex <= dilute_max`,
+/// where that radius is known to better than 50 % (the radii are returned either way).
 pub fn relative(
     points: &[EtaPoint],
     area: f64,
@@ -158,9 +159,11 @@ pub fn relative(
     let mut radii = Vec::new();
     for f in points.iter().filter(|f| f.n_colloids == 0) {
         if let Some(h) = hydrodynamic_radius(points, f, area, dilute_max) {
+            // phi_h only where the slope is measured (r_h to better than 50 %)
+            let measured = h.r_h_stderr.is_finite() && h.r_h_stderr < 0.5 * h.r_h;
             for r in rel
                 .iter_mut()
-                .filter(|r| r.p.kbt == f.kbt && r.p.rate == f.rate)
+                .filter(|r| measured && r.p.kbt == f.kbt && r.p.rate == f.rate)
             {
                 r.phi_h = Some(area_fraction(r.p.n_colloids, h.r_h, area));
             }
