@@ -8,7 +8,7 @@ use dpd_core::forces::PairContext;
 use dpd_core::noise::PairNoise;
 use dpd_core::observe::VelocityProfile;
 use dpd_core::prelude::*;
-use glam::DVec2;
+use glam::{DVec2, DVec3};
 
 /// A steadily sheared box whose image offset is `offset` now.
 fn sheared<D: Dim>(l: f64, rate: f64, offset: f64) -> LeesEdwards<D> {
@@ -148,6 +148,23 @@ fn zero_shear_rate_is_bit_identical_to_periodic() {
     assert_eq!(bits(&va), bits(&vb));
 }
 
+/// The x momentum the pushes of one step give (unit masses) and the number of face crossings,
+/// from the positions (by id) before and after: through the top `v_x -= U`, the bottom `+= U`.
+fn pushes(before: &[DVec3], after: &[DVec3], l: f64, u: f64) -> (f64, usize) {
+    let mut dp = 0.0;
+    let mut n = 0;
+    for (a, b) in before.iter().zip(after) {
+        if b.y - a.y < -0.5 * l {
+            dp -= u;
+            n += 1;
+        } else if b.y - a.y > 0.5 * l {
+            dp += u;
+            n += 1;
+        }
+    }
+    (dp, n)
+}
+
 #[test]
 fn momentum_changes_only_by_the_pushes() {
     let l = 8.0;
@@ -179,15 +196,9 @@ fn momentum_changes_only_by_the_pushes() {
         let y0 = by_id(sim.particles(), sim.particles().positions());
         sim.step().expect("step");
         let y1 = by_id(sim.particles(), sim.particles().positions());
-        for (a, b) in y0.iter().zip(&y1) {
-            if b.y - a.y < -0.5 * l {
-                expected.x -= u; // crossed the top: v_x -= U (mass 1)
-                crossings += 1;
-            } else if b.y - a.y > 0.5 * l {
-                expected.x += u;
-                crossings += 1;
-            }
-        }
+        let (dp, n) = pushes(&y0, &y1, l, u);
+        expected.x += dp;
+        crossings += n;
         let p = total_momentum(sim.particles());
         assert!(
             (p - expected).length() <= 1e-12 * scale,
@@ -286,7 +297,7 @@ fn oscillatory_shear_moves_the_images_with_the_strain_and_conserves_momentum() {
         strain_amplitude: amplitude,
         angular_frequency: omega,
     };
-    let b = LeesEdwards::<D3>::new(glam::DVec3::splat(l), protocol).expect("box");
+    let b = LeesEdwards::<D3>::new(DVec3::splat(l), protocol).expect("box");
     let (_, p) = fluid::<D3>(l, 3.0, 1.0, 63);
     let dt = 0.01;
     // Shardlow: the scheme whose pair updates use the sliding images' velocity shift directly
@@ -320,16 +331,10 @@ fn oscillatory_shear_moves_the_images_with_the_strain_and_conserves_momentum() {
         let u = amplitude * omega * (omega * t).cos() * l;
         assert!((sim.boundary().shear_rate() * l - u).abs() < 1e-12);
         let y1 = by_id(sim.particles(), sim.particles().positions());
-        for (a, b) in y0.iter().zip(&y1) {
-            // a crossing in this step takes the image velocity at the end of the step
-            if b.y - a.y < -0.5 * l {
-                expected.x -= u;
-                crossings += 1;
-            } else if b.y - a.y > 0.5 * l {
-                expected.x += u;
-                crossings += 1;
-            }
-        }
+        // a crossing in this step takes the image velocity at the end of the step
+        let (dp, n) = pushes(&y0, &y1, l, u);
+        expected.x += dp;
+        crossings += n;
         let p = total_momentum(sim.particles());
         assert!(
             (p - expected).length() <= 1e-12 * scale,
