@@ -86,8 +86,10 @@ pub struct SpringColloid<D: RigidDim> {
     unit_weights: Vec<f64>,
     /// Tether substeps per step (1: tethers are forces like any other).
     substeps: u32,
-    /// Substeps: the members' velocities next to the centre, and what the drift must add back.
+    /// Substeps: the members' velocities next to the centre, the velocity shift of the image
+    /// each is seen through, and what the drift must add back.
     sub_velocity: Vec<Vect<D>>,
+    sub_shift: Vec<Vect<D>>,
     drift_correction: Vec<Vect<D>>,
 }
 
@@ -177,6 +179,7 @@ impl<D: RigidDim> SpringColloid<D> {
             unit_weights: vec![1.0; n],
             substeps: 1,
             sub_velocity: Vec::new(),
+            sub_shift: Vec::new(),
             drift_correction: Vec::new(),
         };
         // first guess of the centre: the first member; then the rigid fit
@@ -309,6 +312,24 @@ impl<D: RigidDim> SpringColloid<D> {
         }
     }
 
+    /// The DPD force and torque on the constituents (eqs. 20-21) from the particles' forces,
+    /// taking this body's springs out of them when `springs_included`.
+    fn gather_dpd(&mut self, particles: &Particles<D>, springs_included: bool) -> Result<()> {
+        let mut force = Vect::<D>::ZERO;
+        let mut torque = D::AngularVelocity::default();
+        for (k, &id) in self.members.iter().enumerate() {
+            let mut f_dpd = particles.force[index(particles, id)?];
+            if springs_included {
+                f_dpd -= self.spring[k];
+            }
+            force += f_dpd;
+            torque += D::torque(self.unwrapped[k] - self.centre, f_dpd);
+        }
+        self.force = force;
+        self.torque = torque;
+        Ok(())
+    }
+
     /// Site `k` in the lab frame (next to the centre).
     fn site(&self, k: usize) -> Vect<D> {
         self.centre + D::rotate(self.rotation, self.layout.offsets()[k])
@@ -338,14 +359,13 @@ impl<D: RigidDim> SpringColloid<D> {
         let half_h_inv_m = 0.5 * h * n as f64 / self.mass;
         // next to the centre as it is now (the last step may have wrapped it into the box)
         self.unwrap_members(particles, boundary)?;
-        let mut shifts = Vec::with_capacity(n);
         for (k, &id) in self.members.iter().enumerate() {
             let i = index(particles, id)?;
             // the velocity of the image the unwrapped position belongs to
             let shift = boundary.minimum_image(particles.pos[i] - self.centre).1;
             self.sub_velocity[k] = particles.vel[i] + shift;
+            self.sub_shift[k] = shift;
             self.drift_correction[k] = self.unwrapped[k];
-            shifts.push(shift);
         }
         for _ in 0..self.substeps {
             for k in 0..n {
@@ -365,7 +385,7 @@ impl<D: RigidDim> SpringColloid<D> {
             let i = index(particles, id)?;
             let mean = (self.unwrapped[k] - self.drift_correction[k]) / dt;
             self.drift_correction[k] = self.sub_velocity[k] - mean;
-            particles.vel[i] = mean - shifts[k];
+            particles.vel[i] = mean - self.sub_shift[k];
         }
         Ok(())
     }
@@ -523,6 +543,7 @@ impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
         self.substeps = substeps;
         let n = self.members.len();
         self.sub_velocity = vec![Vect::<D>::ZERO; n];
+        self.sub_shift = vec![Vect::<D>::ZERO; n];
         self.drift_correction = vec![Vect::<D>::ZERO; n];
         Ok(())
     }
@@ -557,28 +578,22 @@ impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
         boundary: &B,
         measure: Option<&mut PairMeasure>,
     ) -> Result<()> {
-        let mut force = Vect::<D>::ZERO;
-        let mut torque = D::AngularVelocity::default();
+        // the particles' forces are the pair forces alone at this point
+        self.gather_dpd(particles, false)?;
+        self.update_springs();
         let mut local = [[0.0; 3]; 3];
         let mut energy = 0.0;
         for (k, &id) in self.members.iter().enumerate() {
-            let i = index(particles, id)?;
-            let arm = self.unwrapped[k] - self.centre;
-            let f_dpd = particles.force[i];
-            force += f_dpd;
-            torque += D::torque(arm, f_dpd);
-            let spring = (self.unwrapped[k] - self.site(k)) * (-self.stiffness);
+            let spring = self.spring[k];
             // sub-stepped tethers act inside the substeps, not through the step's forces
             if self.substeps == 1 {
+                let i = index(particles, id)?;
                 particles.force[i] += spring;
             }
-            self.spring[k] = spring;
             // tether virial: sum_i (r_i - R) (x) F_S,i (DESIGN.md section 3)
-            Vect::<D>::add_outer(&mut local, arm, spring);
+            Vect::<D>::add_outer(&mut local, self.unwrapped[k] - self.centre, spring);
             energy += 0.5 * spring.length_squared() / self.stiffness;
         }
-        self.force = force;
-        self.torque = torque;
         add_virial(measure, &local, energy);
         let _ = boundary;
         Ok(())
@@ -589,21 +604,8 @@ impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
         particles: &mut Particles<D>,
         _boundary: &B,
     ) -> Result<()> {
-        // the DPD force and torque on the constituents (eqs. 20-21), springs taken out again
-        let mut force = Vect::<D>::ZERO;
-        let mut torque = D::AngularVelocity::default();
-        for (k, &id) in self.members.iter().enumerate() {
-            let i = index(particles, id)?;
-            let mut f_dpd = particles.force[i];
-            if self.substeps == 1 {
-                f_dpd -= self.spring[k];
-            }
-            force += f_dpd;
-            torque += D::torque(self.unwrapped[k] - self.centre, f_dpd);
-        }
-        self.force = force;
-        self.torque = torque;
-        Ok(())
+        // the springs are among the particles' forces unless sub-stepped
+        self.gather_dpd(particles, self.substeps == 1)
     }
 
     fn after_kick<B: Boundary<D>>(
