@@ -11,6 +11,7 @@ use dpd_core::bodies::{frozen_suspension, spring_suspension, SiteLayout, SitePol
 use dpd_core::forces::{ForceVisitor, Interactions, PairContext};
 use dpd_core::neighbours::VerletList;
 use dpd_core::noise::PairNoise;
+use dpd_core::parallel::Threads;
 use dpd_core::prelude::*;
 
 #[derive(Clone, Copy)]
@@ -148,9 +149,9 @@ impl<D: Dim> Bench<'_, D> {
                 &b,
                 false,
             );
-            let mut list = VerletList::<D>::new(b.lengths(), 1.0, 0.3).expect("list");
+            let mut list = VerletList::<D>::new(&b, 1.0, 0.3).expect("list");
             g.bench_function("neighbour_rebuild", |bench| {
-                bench.iter(|| list.build(&mut p, &b, 0).expect("build"))
+                bench.iter(|| list.build(&mut p, &b, 0, Threads::serial()).expect("build"))
             });
         }
         g.bench_function("full_step", |bench| {
@@ -185,7 +186,7 @@ fn kernel<D: Dim, B: Boundary<D>, F: PairForce<D>>(
     b: &B,
     measure: bool,
 ) {
-    let mut interactions = Interactions::new(force, b.lengths(), 0.3).expect("interactions");
+    let mut interactions = Interactions::new(force, b, 0.3).expect("interactions");
     interactions.refresh(p, b, 0).expect("list");
     let noise = PairNoise::new(3);
     let mut step = 0;

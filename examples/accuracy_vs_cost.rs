@@ -198,7 +198,7 @@ where
         g.sample_pair_list(
             sim.boundary(),
             sim.particles().positions(),
-            sim.interactions().list().pairs().iter().copied(),
+            sim.interactions().list().pairs(),
         )?;
         if let Some(e) = sim.bodies().tether_energy() {
             tethers.push(e);

@@ -18,6 +18,7 @@
 //! | [`system`] | particle storage (structure of arrays) |
 //! | [`simulation`] | builder, step loop, observers |
 //! | [`observe`] | temperatures (whole and by species), pressure tensor, momentum, velocity profile, RDF, block averages |
+//! | [`parallel`] | threads (rayon, feature `parallel`) whose results do not depend on the thread count |
 //!
 //! Composition is static: a scene without a conservative force or at zero temperature uses a
 //! force type without those terms, and the compiler removes their work.
@@ -55,6 +56,7 @@ pub mod integrators;
 pub mod neighbours;
 pub mod noise;
 pub mod observe;
+pub mod parallel;
 pub mod simulation;
 pub mod system;
 

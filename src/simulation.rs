@@ -7,6 +7,7 @@ use crate::forces::{Interactions, PairForce, PairMeasure};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::integrators::{GrootWarren, Integrator, StepParts};
 use crate::noise::PairNoise;
+use crate::parallel::{self, Pool, Threads};
 use crate::system::Particles;
 
 /// What an observer sees after a step.
@@ -51,6 +52,8 @@ pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren<D>, C = NoBodies> {
     skin: f64,
     max_displacement: Option<f64>,
     runaway: f64,
+    /// Threads asked for (`None`: all cores).
+    threads: Option<usize>,
 }
 
 /// Default [`SimulationBuilder::temperature_runaway`] factor.
@@ -71,6 +74,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWa
             skin: 0.3,
             max_displacement: None,
             runaway: DEFAULT_RUNAWAY_FACTOR,
+            threads: None,
         }
     }
 }
@@ -91,6 +95,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             skin: self.skin,
             max_displacement: self.max_displacement,
             runaway: self.runaway,
+            threads: self.threads,
         }
     }
 
@@ -107,7 +112,16 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             skin: self.skin,
             max_displacement: self.max_displacement,
             runaway: self.runaway,
+            threads: self.threads,
         }
+    }
+
+    /// Run on `n` threads (default: all cores; 1 runs every loop in place, without a thread
+    /// pool). The trajectory, the bodies and the measured stress are bitwise the same for every
+    /// `n` (see [`crate::parallel`]). `n = 0` is rejected at [`Self::build`].
+    pub fn threads(mut self, n: usize) -> Self {
+        self.threads = Some(n);
+        self
     }
 
     /// Time step (finite, `> 0`).
@@ -189,7 +203,13 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
         } else {
             f64::INFINITY
         };
-        let interactions = Interactions::new(self.force, self.boundary.lengths(), self.skin)?;
+        let threads = match self.threads {
+            Some(n) => Threads::new(n)?,
+            None => Threads::all_cores(),
+        };
+        let pool = Pool::new(threads)?;
+        let mut interactions = Interactions::new(self.force, &self.boundary, self.skin)?;
+        interactions.set_threads(threads);
         let mut sim = Simulation {
             runaway: Runaway {
                 factor: self.runaway,
@@ -206,10 +226,14 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             dt: self.dt,
             step: 0,
             max_displacement: self.max_displacement.unwrap_or(0.5 * rc),
+            pool,
         };
         sim.guard()?;
-        let (integrator, parts) = sim.split(true);
-        integrator.prepare(parts)?;
+        let pool = sim.pool.clone();
+        pool.install(|| {
+            let (integrator, parts) = sim.split(true);
+            integrator.prepare(parts)
+        })?;
         Ok(sim)
     }
 }
@@ -227,6 +251,24 @@ pub struct Simulation<D: Dim, B, F, I, C = NoBodies> {
     step: u64,
     max_displacement: f64,
     runaway: Runaway,
+    pool: Pool,
+}
+
+/// Two sums reduced together.
+#[derive(Clone, Copy, Debug, Default)]
+struct Sums2(f64, f64);
+
+impl std::ops::AddAssign for Sums2 {
+    fn add_assign(&mut self, o: Self) {
+        self.0 += o.0;
+        self.1 += o.1;
+    }
+}
+
+impl From<Sums2> for (f64, f64) {
+    fn from(s: Sums2) -> Self {
+        (s.0, s.1)
+    }
 }
 
 /// The temperature-runaway check's settings.
@@ -256,6 +298,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
                 dt: self.dt,
                 measure,
                 max_displacement: self.max_displacement,
+                threads: self.pool.threads(),
             },
         )
     }
@@ -272,27 +315,40 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
     }
 
     fn advance(&mut self, measure: bool) -> Result<()> {
-        let (integrator, parts) = self.split(measure);
-        integrator.step(parts)?;
-        self.step += 1;
-        self.guard()
+        let pool = self.pool.clone();
+        pool.install(|| {
+            let (integrator, parts) = self.split(measure);
+            integrator.step(parts)?;
+            self.step += 1;
+            self.guard()
+        })
+    }
+
+    /// The threads the simulation runs on.
+    pub fn threads(&self) -> Threads {
+        self.pool.threads()
     }
 
     /// The blow-up check after every step, before anyone sees the state: every position and
     /// velocity finite, and the kinetic temperature below the runaway bound.
     fn guard(&self) -> Result<()> {
         let p = &self.particles;
-        let mut twice_ke = 0.0;
-        let mut positions = 0.0f64;
-        for ((&r, &v), &m) in p.pos.iter().zip(&p.vel).zip(&p.mass) {
-            let u = if B::SHEARED {
-                v - self.boundary.streaming_velocity(r)
-            } else {
-                v
-            };
-            twice_ke += m * u.length_squared();
-            positions += r.dot(Vect::<D>::splat(1.0));
-        }
+        let boundary = &self.boundary;
+        let (twice_ke, positions) = parallel::sum_chunks(self.pool.threads(), p.len(), |range| {
+            let mut sums = Sums2::default();
+            for k in range {
+                let (r, v) = (p.pos[k], p.vel[k]);
+                let u = if B::SHEARED {
+                    v - boundary.streaming_velocity(r)
+                } else {
+                    v
+                };
+                sums.0 += p.mass[k] * u.length_squared();
+                sums.1 += r.dot(Vect::<D>::splat(1.0));
+            }
+            sums
+        })
+        .into();
         if !(twice_ke.is_finite() && positions.is_finite()) {
             let k = (0..p.len())
                 .find(|&k| !(p.pos[k].is_finite() && p.vel[k].is_finite()))
@@ -421,6 +477,6 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
         let v = std::mem::size_of::<crate::geometry::Vect<D>>();
         // pos, vel, force, scratch; mass, inv_mass, scratch; species and its scratch;
         // id, group, their scratch, index map
-        n * (4 * v + 3 * 8 + 2 * 2 + 4 * 4) + self.interactions.list().memory_bytes()
+        n * (4 * v + 3 * 8 + 2 * 2 + 4 * 4) + self.interactions.memory_bytes()
     }
 }

@@ -14,7 +14,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 pub const NO_GROUP: u32 = u32::MAX;
 
 /// The particles of a simulation.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Particles<D: Dim> {
     pub(crate) pos: Vec<Vect<D>>,
     pub(crate) vel: Vec<Vect<D>>,
@@ -30,10 +30,19 @@ pub struct Particles<D: Dim> {
     pub(crate) grouped: bool,
     /// `index_of_id[id]` = storage index.
     index_of_id: Vec<u32>,
+    /// Changes (to a value no other set has had) whenever particles are added, reordered or
+    /// regrouped; a neighbour list built for another version is stale.
+    version: u64,
     scratch_vec: Vec<Vect<D>>,
     scratch_f64: Vec<f64>,
     scratch_u16: Vec<u16>,
     scratch_u32: Vec<u32>,
+}
+
+impl<D: Dim> Default for Particles<D> {
+    fn default() -> Self {
+        Self::new()
+    }
 }
 
 impl<D: Dim> Particles<D> {
@@ -50,6 +59,7 @@ impl<D: Dim> Particles<D> {
             group: Vec::new(),
             grouped: false,
             index_of_id: Vec::new(),
+            version: next_version(),
             scratch_vec: Vec::new(),
             scratch_f64: Vec::new(),
             scratch_u16: Vec::new(),
@@ -82,6 +92,7 @@ impl<D: Dim> Particles<D> {
         self.species.push(species);
         self.id.push(id);
         self.group.push(NO_GROUP);
+        self.version = next_version();
         Ok(id)
     }
 
@@ -167,7 +178,11 @@ impl<D: Dim> Particles<D> {
         self.pos.is_empty()
     }
 
-    /// Positions, in storage order.
+    /// Positions, in storage order. Between two builds of the neighbour list positions are
+    /// not wrapped into the box: a particle that crossed a face stands outside it (by at most
+    /// the distance the list's skin allows, plus, under shear, the flow's displacement) until
+    /// the next build wraps it back. Use [`crate::boundary::Boundary::wrap`] on a copy for a
+    /// position inside the box.
     pub fn positions(&self) -> &[Vect<D>] {
         &self.pos
     }
@@ -217,6 +232,7 @@ impl<D: Dim> Particles<D> {
         })?;
         self.group[k] = group;
         self.grouped |= group != NO_GROUP;
+        self.version = next_version();
         Ok(())
     }
 
@@ -262,7 +278,22 @@ impl<D: Dim> Particles<D> {
         for (k, &id) in self.id.iter().enumerate() {
             self.index_of_id[id as usize] = k as u32;
         }
+        self.version = next_version();
     }
+
+    /// A value that changes whenever particles are added, reordered or regrouped, and that no
+    /// other particle set has had (a clone shares it until either changes): what a neighbour
+    /// list checks to know it was built for these particles in this order.
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+}
+
+/// A fresh [`Particles::version`].
+fn next_version() -> u64 {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(1);
+    NEXT.fetch_add(1, Ordering::Relaxed)
 }
 
 /// A standard normal variable by Box-Muller (initialisation only; the pair noise is hashed).

@@ -330,7 +330,8 @@ fn dpd_vv_forces_are_the_full_force_at_the_final_velocity() {
         sim.boundary(),
         sim.interactions().force(),
         &ctx,
-    );
+    )
+    .expect("brute force");
     let scale = abs_sum(&reference) / reference.len() as f64;
     for (f, r) in sim.particles().forces().iter().zip(&reference) {
         assert!((*f - *r).length() < 1e-12 * scale, "{f} vs {r}");

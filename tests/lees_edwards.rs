@@ -272,7 +272,8 @@ fn list_stays_valid_while_the_offset_moves() {
     let ctx = PairContext::new(PairNoise::new(0), 0, 0.01);
     for step in 0..300 {
         sim.step().expect("step");
-        let (reference, _) = brute_force(sim.particles(), None, sim.boundary(), &force, &ctx);
+        let (reference, _) =
+            brute_force(sim.particles(), None, sim.boundary(), &force, &ctx).expect("brute force");
         // on a lattice the net forces nearly cancel: judge round-off against one pair's force
         // scale a = 18.75 (a missed pair is an error of that order)
         let scale = reference.iter().map(|f| f.length()).fold(18.75, f64::max);

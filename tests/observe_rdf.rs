@@ -10,6 +10,7 @@ use dpd_core::observe::{
     kinetic_temperature_where, rdf_l2_difference, shell_volume, RadialDistribution,
     EXCLUSION_THRESHOLD,
 };
+use dpd_core::parallel::Threads;
 use dpd_core::prelude::*;
 use dpd_core::DpdError;
 use glam::{DVec2, DVec3};
@@ -250,13 +251,13 @@ fn fluid_fluid_ideal_gas_and_pair_list() {
     for seed in [5, 6] {
         let b3 = Periodic::<D3>::cube(6.0).unwrap();
         let mut p = Particles::random_fluid(&b3, 648, 1.0, 1.0, seed).unwrap();
-        let mut list = VerletList::new(b3.lengths(), 1.0, 0.3).unwrap();
-        list.build(&mut p, &b3, 0).unwrap();
+        let mut list = VerletList::new(&b3, 1.0, 0.3).unwrap();
+        list.build(&mut p, &b3, 0, Threads::serial()).unwrap();
         let mut all = RadialDistribution::new(&b3, 0.01, list.cutoff()).unwrap();
         let mut listed = all.clone();
         all.sample_pairs(&b3, p.positions()).unwrap();
         listed
-            .sample_pair_list(&b3, p.positions(), list.pairs().iter().copied())
+            .sample_pair_list(&b3, p.positions(), list.pairs())
             .unwrap();
         assert_eq!(all.g(), listed.g());
         assert!(all.g().iter().filter(|&&(_, g)| g > 0.0).count() > 80);

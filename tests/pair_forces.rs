@@ -44,16 +44,16 @@ fn forces_do_not_depend_on_storage_order() {
         noise: PairNoise::new(9).at_step(17),
         inv_sqrt_dt: 10.0,
     };
-    let (f1, _) = brute_force(&p, None, &b, &force, &ctx);
+    let (f1, _) = brute_force(&p, None, &b, &force, &ctx).expect("brute force");
     let mut q = p.clone();
-    let mut inter = Interactions::new(force, b.lengths(), 0.3).expect("interactions");
+    let mut inter = Interactions::new(force, &b, 0.3).expect("interactions");
     inter.refresh(&mut q, &b, 0).expect("list"); // reorders q by cell
     assert_ne!(
         q.ids(),
         p.ids(),
         "the build should have reordered the particles"
     );
-    let (f2, _) = brute_force(&q, None, &b, &force, &ctx);
+    let (f2, _) = brute_force(&q, None, &b, &force, &ctx).expect("brute force");
     let (f1, f2) = (by_id(&p, &f1), by_id(&q, &f2));
     let scale = f1.iter().map(|f| f.length()).fold(0.0, f64::max);
     for (a, c) in f1.iter().zip(&f2) {
@@ -76,7 +76,7 @@ fn shardlow_pair_update_is_the_exact_friction_flow() {
     let force =
         Dpd::<WeightSHalf, Uniform, Off, Dissipative, Random>::new(WeightSHalf, Uniform(c), 1.0)
             .expect("force");
-    let mut inter = Interactions::new(force, b.lengths(), 0.3).expect("list");
+    let mut inter = Interactions::new(force, &b, 0.3).expect("list");
     inter.refresh(&mut p, &b, 0).expect("refresh");
     let ctx = PairContext::new(PairNoise::new(1), 0, 0.01);
     let momentum = |p: &Particles<D2>| {

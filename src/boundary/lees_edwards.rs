@@ -215,4 +215,8 @@ impl<D: Dim> Boundary<D> for LeesEdwards<D> {
     fn strain(&self) -> f64 {
         self.protocol.strain(self.time)
     }
+
+    fn image_velocity(&self) -> f64 {
+        self.image_velocity
+    }
 }

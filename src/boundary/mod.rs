@@ -98,6 +98,12 @@ pub trait Boundary<D: Dim>: Clone + Debug + Send + Sync {
         0.0
     }
 
+    /// Velocity along x of the periodic image across the upper y face relative to the box
+    /// (Lees-Edwards `U = shear rate L_y`); zero for a periodic box.
+    fn image_velocity(&self) -> f64 {
+        0.0
+    }
+
     /// Accumulated shear strain `gamma(t)` (zero for a periodic box): the streaming flow has
     /// moved a particle at height `y` by `gamma (y - L_y / 2)` along x since time 0.
     fn strain(&self) -> f64 {

@@ -1,31 +1,49 @@
 //! A pair force together with the neighbour list that serves it.
 
-use super::pair_loop::{fluctuation_dissipation_sweep, pair_forces, pass, PairMeasure};
+use super::pair_loop::{
+    fluctuation_dissipation_sweep, pair_forces, pass, PairMeasure, PassScratch,
+};
 use super::{PairContext, PairForce};
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::geometry::{Dim, Vect};
 use crate::neighbours::VerletList;
+use crate::parallel::Threads;
 use crate::system::Particles;
 
-/// The interactions of a scene: a pair force, its neighbour list, and what the last
-/// measured evaluation found.
+/// The interactions of a scene: a pair force, its neighbour list, the scratch of its passes,
+/// and what the last measured evaluation found.
 #[derive(Clone, Debug)]
 pub struct Interactions<D: Dim, F> {
     force: F,
     list: VerletList<D>,
+    scratch: PassScratch<D>,
     measure: PairMeasure,
+    threads: Threads,
 }
 
 impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
-    /// Interactions of `force` with a Verlet list of `skin` over a box of sides `lengths`.
-    pub fn new(force: F, lengths: Vect<D>, skin: f64) -> Result<Self> {
-        let list = VerletList::new(lengths, force.cutoff(), skin)?;
+    /// Interactions of `force` with a Verlet list of `skin` for the box of `boundary` (the
+    /// list checks at every use that it serves a box of the same size).
+    pub fn new<B: Boundary<D>>(force: F, boundary: &B, skin: f64) -> Result<Self> {
+        let list = VerletList::new(boundary, force.cutoff(), skin)?;
         Ok(Self {
             force,
             list,
+            scratch: PassScratch::default(),
             measure: PairMeasure::default(),
+            threads: Threads::serial(),
         })
+    }
+
+    /// Run the passes on `threads` (the results do not depend on it).
+    pub fn set_threads(&mut self, threads: Threads) {
+        self.threads = threads;
+    }
+
+    /// The threads the passes run on.
+    pub fn threads(&self) -> Threads {
+        self.threads
     }
 
     /// The pair force.
@@ -38,6 +56,11 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         &self.list
     }
 
+    /// Bytes held by the list and the scratch of the passes.
+    pub fn memory_bytes(&self) -> usize {
+        self.list.memory_bytes() + self.scratch.memory_bytes()
+    }
+
     /// Virial and energy of the last evaluation made with `measure = true`.
     pub fn measure(&self) -> &PairMeasure {
         &self.measure
@@ -48,8 +71,9 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         &mut self.measure
     }
 
-    /// Rebuild the neighbour list if stale; may reorder `particles`. Integrators call this
-    /// before filling any per-particle scratch array for the force evaluation.
+    /// Rebuild the neighbour list if stale; may reorder `particles` (and wraps them into the
+    /// box when it does). Integrators call this before filling any per-particle scratch array
+    /// for the force evaluation.
     pub fn refresh<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
@@ -71,14 +95,14 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
                 });
             }
         }
-        self.list.update(particles, boundary, step)
+        self.list.update(particles, boundary, step, self.threads)
     }
 
     /// Overwrite the particles' forces with the pair forces in context `ctx` (which carries
     /// the step's noise). `velocities` replaces the particles' velocities in the dissipative
     /// term. With `measure` the virial and energy are recorded in [`Self::measure`].
-    /// Fails with [`crate::DpdError::LengthMismatch`] if the list was not refreshed for these
-    /// particles (or `velocities` has the wrong length).
+    /// Fails if the list was not refreshed for these particles (or `velocities` has the wrong
+    /// length).
     pub fn compute<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
@@ -100,10 +124,11 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         ctx: &PairContext,
         measure: bool,
     ) -> Result<()> {
-        let (list, force) = (&self.list, &self.force);
+        let (list, force, scratch, threads) =
+            (&self.list, &self.force, &mut self.scratch, self.threads);
         if measure {
             let m = pair_forces::<D, B, F, true, TERMS>(
-                particles, velocities, list, boundary, force, ctx,
+                particles, velocities, list, scratch, boundary, force, ctx, threads,
             )?;
             if TERMS & pass::ACCUMULATE != 0 {
                 self.measure.accumulate(&m);
@@ -112,7 +137,7 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
             }
         } else {
             pair_forces::<D, B, F, false, TERMS>(
-                particles, velocities, list, boundary, force, ctx,
+                particles, velocities, list, scratch, boundary, force, ctx, threads,
             )?;
         }
         Ok(())
@@ -130,14 +155,15 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         dt: f64,
         measure: bool,
     ) -> Result<PairMeasure> {
-        let (list, force) = (&self.list, &self.force);
+        let (list, force, scratch, threads) =
+            (&self.list, &self.force, &mut self.scratch, self.threads);
         if measure {
             fluctuation_dissipation_sweep::<D, B, F, true>(
-                particles, list, boundary, force, ctx, dt,
+                particles, list, scratch, boundary, force, ctx, dt, threads,
             )
         } else {
             fluctuation_dissipation_sweep::<D, B, F, false>(
-                particles, list, boundary, force, ctx, dt,
+                particles, list, scratch, boundary, force, ctx, dt, threads,
             )
         }
     }

@@ -1,18 +1,44 @@
 //! The pair loop: the one place where pairs are visited.
 //!
-//! It owns minimum imaging (through the [`Boundary`]), Newton's third law (each pair once, the
-//! force added to `i` and subtracted from `j`) and, when asked, the virial and the potential energy.
-//! [`brute_force`] visits all `N (N - 1) / 2` pairs with the same rule and serves as the reference
-//! the neighbour-list loop is tested against.
+//! It owns the images (ghosts carry them, so a pair is a plain difference of two stored
+//! positions), Newton's third law (each pair once, the force added to `i` and subtracted from
+//! `j`) and, when asked, the virial and the potential energy. [`brute_force`] visits all
+//! `N (N - 1) / 2` pairs through the boundary's minimum image and is the reference the list
+//! loop is tested against.
+//!
+//! # Why the result does not depend on the thread count
+//!
+//! A pass runs the blocks of the neighbour list ([`crate::neighbours::VerletList`]) colour by
+//! colour. A block's rows touch only the particles and ghosts of the block and of its
+//! neighbouring blocks (blocks are at least the list range wide), and blocks of one colour are
+//! three blocks apart, so within a colour no two blocks write the same force: they run in
+//! parallel without locks or atomics. Each particle's force is then a sum whose order is fixed
+//! by the data alone: colour after colour, at most one block of each colour, and inside a block
+//! the pairs in row order. Ghost forces are folded into their sources at the end, ghost by
+//! ghost. The block measures (virial, energy) are added up in block order. So the same state
+//! gives the same bits with one thread, with seven, and without the `parallel` feature. The
+//! vectorised kernels compute each pair with the same operations as the scalar one (no fused
+//! multiply-add, correctly rounded square roots and divisions), so they also give the same bits
+//! as each other.
+//!
+//! # How a block is computed
+//!
+//! Three phases over chunks of [`CHUNK`] pairs: (1) the candidates of consecutive rows are
+//! filtered to those within `r_c`, compacted without branches (about 60 % of the candidates
+//! are in range, a coin flip a branch would mispredict); (2) the forces of the compacted pairs,
+//! a loop without memory dependences that the compiler vectorises (square roots, weights,
+//! the noise hash); (3) the forces added to `i` and subtracted from `j`, in pair order.
 
 use super::{PairContext, PairForce, PairIds};
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
 use crate::neighbours::VerletList;
+use crate::parallel::{self, Disjoint, Threads};
 use crate::system::Particles;
+use std::mem::MaybeUninit;
 
-/// Candidates handled per pass of the pair loop (stack buffers).
+/// Pairs handled per chunk of the pair loop (stack buffers).
 const CHUNK: usize = 256;
 
 /// What the pair loop measures when asked: `sum_{i<j} r_ij (x) F_ij` and `sum_{i<j} U_ij`.
@@ -63,71 +89,105 @@ pub mod pass {
     pub const DISSIPATIVE_INCREMENT: u8 = DISSIPATIVE | ACCUMULATE | NO_SHIFT;
 }
 
-/// Candidate pairs of one chunk within range, compacted.
-struct Compacted<D: Dim, R> {
-    ij: [[u32; 2]; CHUNK],
-    ds: [Vect<D>; CHUNK],
-    shifts: [Vect<D>; CHUNK],
-    r2s: [f64; CHUNK],
-    radial: [R; CHUNK],
-    len: usize,
+/// The extended arrays of a pass (particles, then the ghosts' sources), the ghosts' shifts now,
+/// and the force accumulator; kept between passes so that a step allocates nothing.
+#[derive(Clone, Debug, Default)]
+pub struct PassScratch<D: Dim> {
+    pos: Vec<Vect<D>>,
+    vel: Vec<Vect<D>>,
+    /// Per ghost: the first shift of the separation (the lattice vector, and under Lees-Edwards
+    /// the sliding offset along x), the second (whole periods along x, Lees-Edwards only), and
+    /// the shift of the velocity difference along x.
+    shift: Vec<Vect<D>>,
+    shift_x: Vec<f64>,
+    shift_v: Vec<f64>,
+    force: Vec<Vect<D>>,
+    measures: Vec<PairMeasure>,
 }
 
-impl<D: Dim, R: Copy + Default> Compacted<D, R> {
-    fn new() -> Self {
-        Self {
-            ij: [[0u32; 2]; CHUNK],
-            ds: [Vect::<D>::ZERO; CHUNK],
-            shifts: [Vect::<D>::ZERO; CHUNK],
-            r2s: [0.0f64; CHUNK],
-            radial: [R::default(); CHUNK],
-            len: 0,
-        }
+impl<D: Dim> PassScratch<D> {
+    /// Bytes held.
+    pub fn memory_bytes(&self) -> usize {
+        std::mem::size_of::<Vect<D>>()
+            * (self.pos.capacity()
+                + self.vel.capacity()
+                + self.shift.capacity()
+                + self.force.capacity())
+            + 8 * (self.shift_x.capacity() + self.shift_v.capacity())
+            + std::mem::size_of::<PairMeasure>() * self.measures.capacity()
     }
 
-    /// Keep the pairs of `chunk` (at most [`CHUNK`]) within range and compute their radial
-    /// parts.
-    ///
-    /// # Safety
-    /// Every index in `chunk` must be below `pos.len()`.
-    #[inline(always)]
-    unsafe fn fill<B: Boundary<D>, F: PairForce<D, Radial = R>>(
+    /// The particles' positions followed by the ghosts' sources', and the shifts that turn
+    /// `r_i - r_src` into the separation from the ghost now, in the order the boundary's
+    /// minimum image applies them: `((r_i - r_src) + s_1) + s_2`, with
+    /// `s_1 = (-k delta, -k L_y, -n_z L_z)` and `s_2 = -m L_x` under Lees-Edwards (`delta` the
+    /// offset as the boundary represents it now, `m` the ghost's whole periods along x now),
+    /// and `s_1 = -(m_x L_x, k L_y, n_z L_z)` in a periodic box.
+    fn fill_positions<B: Boundary<D>>(
         &mut self,
-        chunk: &[[u32; 2]],
+        list: &VerletList<D>,
         pos: &[Vect<D>],
         boundary: &B,
-        force: &F,
-        rc2: f64,
     ) {
-        // Compact those within range without branching, then work only on them. The in-range
-        // test is close to a coin flip (about 60 % of the Verlet candidates are within r_c),
-        // so branching on it would cost more than the force.
-        let mut m = 0usize;
-        for &[i, j] in chunk {
-            // SAFETY: i, j < pos.len() (caller) and m < chunk.len() <= CHUNK.
-            unsafe {
-                let (d, shift) = boundary
-                    .minimum_image(*pos.get_unchecked(i as usize) - *pos.get_unchecked(j as usize));
-                let r2 = d.length_squared();
-                *self.ij.get_unchecked_mut(m) = [i, j];
-                *self.ds.get_unchecked_mut(m) = d;
-                *self.r2s.get_unchecked_mut(m) = r2;
-                if B::SHEARED {
-                    *self.shifts.get_unchecked_mut(m) = shift;
-                }
-                // `&` rather than `&&`: no branch
-                m += ((r2 < rc2) & (r2 > 0.0)) as usize;
+        let g = &list.ghosts;
+        let l = boundary.lengths();
+        self.pos.clear();
+        self.pos.extend_from_slice(pos);
+        self.pos.extend(g.src.iter().map(|&s| pos[s as usize]));
+        self.shift.clear();
+        self.shift_x.clear();
+        let (offset, wraps) = if B::SHEARED {
+            (
+                boundary.image_offset(),
+                list.offset_wraps(boundary) - list.wraps_at_build(),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        for k in 0..g.src.len() {
+            let (face, mx, nz) = (g.face[k], g.periods_x[k], g.periods_z[k]);
+            let mut s1 = Vect::<D>::ZERO;
+            *s1.get_mut(1) = -(face * l.get(1));
+            if D::D == 3 {
+                *s1.get_mut(2) = -(nz * l.get(2));
             }
+            if B::SHEARED {
+                *s1.get_mut(0) = -(face * offset);
+                self.shift_x.push(-((mx + face * wraps) * l.get(0)));
+            } else {
+                *s1.get_mut(0) = -(mx * l.get(0));
+            }
+            self.shift.push(s1);
         }
-        self.len = m;
-        // distance-only work: independent iterations, so the square roots overlap
-        for (rad, &r2) in self.radial.iter_mut().zip(&self.r2s).take(m) {
-            *rad = force.radial(r2);
+    }
+
+    /// The particles' velocities followed by the ghosts' sources', and the shift of the
+    /// velocity difference to each ghost (`-k U` across a sliding face; none when `shifted` is
+    /// false: increments carry no shift).
+    fn fill_velocities<B: Boundary<D>>(
+        &mut self,
+        list: &VerletList<D>,
+        vel: &[Vect<D>],
+        boundary: &B,
+        shifted: bool,
+    ) {
+        let g = &list.ghosts;
+        self.vel.clear();
+        self.vel.extend_from_slice(vel);
+        self.vel.extend(g.src.iter().map(|&s| vel[s as usize]));
+        self.shift_v.clear();
+        if B::SHEARED {
+            let u = if shifted {
+                boundary.image_velocity()
+            } else {
+                0.0
+            };
+            self.shift_v.extend(g.face.iter().map(|&f| -(f * u)));
         }
     }
 }
 
-/// Check that every per-particle array has the length of the positions and the list.
+/// Check that every per-particle array has the length of the positions.
 fn check_lengths(n: usize, lens: &[(&'static str, usize)]) -> Result<()> {
     for &(name, len) in lens {
         if len != n {
@@ -141,13 +201,394 @@ fn check_lengths(n: usize, lens: &[(&'static str, usize)]) -> Result<()> {
     Ok(())
 }
 
-/// Overwrite `particles.force` with the pair forces, visiting the pairs of `list`.
+/// Everything a block's kernel reads, and where it writes.
+struct Kernel<'a, D: Dim, F> {
+    /// Particles, then the ghosts' sources (extended index space).
+    pos: &'a [Vect<D>],
+    vel: &'a [Vect<D>],
+    id: &'a [u32],
+    species: &'a [u16],
+    /// The ghosts' shifts now (by ghost index).
+    shift: &'a [Vect<D>],
+    shift_x: &'a [f64],
+    shift_v: &'a [f64],
+    /// Number of particles: extended index `j >= n` is ghost `j - n`.
+    n: usize,
+    row_start: &'a [u32],
+    row_ghosts: &'a [u32],
+    nbrs: &'a [u32],
+    force: &'a F,
+    ctx: &'a PairContext,
+    rc2: f64,
+    out: Disjoint<Vect<D>>,
+}
+
+/// The compacted pairs of one chunk.
+struct Chunk<D: Dim> {
+    i: [MaybeUninit<u32>; CHUNK],
+    j: [MaybeUninit<u32>; CHUNK],
+    d: [MaybeUninit<Vect<D>>; CHUNK],
+    r2: [MaybeUninit<f64>; CHUNK],
+    /// Shift of the velocity difference along x (Lees-Edwards ghosts; 0 otherwise).
+    shift_v: [MaybeUninit<f64>; CHUNK],
+    factor: [MaybeUninit<f64>; CHUNK],
+    energy: [MaybeUninit<f64>; CHUNK],
+    len: usize,
+}
+
+impl<D: Dim> Chunk<D> {
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            i: [const { MaybeUninit::uninit() }; CHUNK],
+            j: [const { MaybeUninit::uninit() }; CHUNK],
+            d: [const { MaybeUninit::uninit() }; CHUNK],
+            r2: [const { MaybeUninit::uninit() }; CHUNK],
+            shift_v: [const { MaybeUninit::uninit() }; CHUNK],
+            factor: [const { MaybeUninit::uninit() }; CHUNK],
+            energy: [const { MaybeUninit::uninit() }; CHUNK],
+            len: 0,
+        }
+    }
+
+    /// Append the candidates `js` (particles of the box) of row `i` that are within range.
+    ///
+    /// # Safety
+    /// `i` and every `j` are below `k.pos.len()`; `self.len + js.len() <= CHUNK`.
+    #[inline(always)]
+    unsafe fn compact<F, const SHIFTED: bool>(
+        &mut self,
+        k: &Kernel<'_, D, F>,
+        i: u32,
+        ri: Vect<D>,
+        js: &[u32],
+    ) {
+        let mut m = self.len;
+        for &j in js {
+            // SAFETY: j < pos.len() and m < CHUNK (caller)
+            unsafe {
+                let d = ri - *k.pos.get_unchecked(j as usize);
+                let r2 = d.length_squared();
+                self.i.get_unchecked_mut(m).write(i);
+                self.j.get_unchecked_mut(m).write(j);
+                self.d.get_unchecked_mut(m).write(d);
+                self.r2.get_unchecked_mut(m).write(r2);
+                if SHIFTED {
+                    self.shift_v.get_unchecked_mut(m).write(0.0);
+                }
+                // `&` rather than `&&`: no branch
+                m += ((r2 < k.rc2) & (r2 > 0.0)) as usize;
+            }
+        }
+        self.len = m;
+    }
+
+    /// Append the ghost candidates `js` of row `i` that are within range: the separation is
+    /// `((r_i - r_src) + s_1) + s_2`, as the boundary's minimum image forms it.
+    ///
+    /// # Safety
+    /// As [`Self::compact`]; every `j >= k.n`.
+    #[inline(always)]
+    unsafe fn compact_ghosts<F, const SHEARED: bool, const SHIFTED: bool>(
+        &mut self,
+        k: &Kernel<'_, D, F>,
+        i: u32,
+        ri: Vect<D>,
+        js: &[u32],
+    ) {
+        let mut m = self.len;
+        for &j in js {
+            // SAFETY: n <= j < pos.len() and m < CHUNK (caller)
+            unsafe {
+                let g = j as usize - k.n;
+                let mut d = (ri - *k.pos.get_unchecked(j as usize)) + *k.shift.get_unchecked(g);
+                if SHEARED {
+                    *d.get_mut(0) += *k.shift_x.get_unchecked(g);
+                }
+                let r2 = d.length_squared();
+                self.i.get_unchecked_mut(m).write(i);
+                self.j.get_unchecked_mut(m).write(j);
+                self.d.get_unchecked_mut(m).write(d);
+                self.r2.get_unchecked_mut(m).write(r2);
+                if SHIFTED {
+                    self.shift_v
+                        .get_unchecked_mut(m)
+                        .write(*k.shift_v.get_unchecked(g));
+                }
+                m += ((r2 < k.rc2) & (r2 > 0.0)) as usize;
+            }
+        }
+        self.len = m;
+    }
+}
+
+/// Phases 2 and 3 of a chunk: the forces of its pairs, then their accumulation.
 ///
-/// `TERMS` (a set of [`pass`] bits) selects the terms computed and whether they overwrite or
-/// add to the forces. `velocities` replaces the particles' own velocities in the dissipative
-/// term when given (the predicted velocity of Groot-Warren, or DPD-VV's increments). With
-/// `MEASURE = false` nothing but forces is computed. Fails if `list` was built for another
-/// number of particles or `velocities` has the wrong length.
+/// # Safety
+/// Every index in `c` is below the length of the kernel's arrays and of `k.out`, and no other
+/// thread writes the particles this chunk touches.
+#[inline(always)]
+unsafe fn flush<
+    D: Dim,
+    F: PairForce<D>,
+    const MEASURE: bool,
+    const TERMS: u8,
+    const SHIFTED: bool,
+>(
+    k: &Kernel<'_, D, F>,
+    c: &mut Chunk<D>,
+    measure: &mut PairMeasure,
+) {
+    let (with_c, with_d, with_r) = (
+        TERMS & pass::CONSERVATIVE != 0,
+        TERMS & pass::DISSIPATIVE != 0 && F::USES_VELOCITY,
+        TERMS & pass::RANDOM != 0,
+    );
+    let m = c.len;
+    // phase 2: independent iterations; the square roots of many pairs overlap (and vectorise)
+    for p in 0..m {
+        // SAFETY: p < m <= CHUNK, all written by `compact`; indices in bounds (caller)
+        unsafe {
+            let r2 = c.r2.get_unchecked(p).assume_init();
+            let i = c.i.get_unchecked(p).assume_init() as usize;
+            let j = c.j.get_unchecked(p).assume_init() as usize;
+            let d = c.d.get_unchecked(p).assume_init();
+            let dv = if with_d {
+                let mut dv = *k.vel.get_unchecked(i) - *k.vel.get_unchecked(j);
+                if SHIFTED {
+                    *dv.get_mut(0) += c.shift_v.get_unchecked(p).assume_init();
+                }
+                dv
+            } else {
+                Vect::<D>::ZERO
+            };
+            let ids = PairIds {
+                species_i: *k.species.get_unchecked(i),
+                species_j: *k.species.get_unchecked(j),
+                id_i: *k.id.get_unchecked(i),
+                id_j: *k.id.get_unchecked(j),
+            };
+            // unused terms are pure arithmetic the compiler removes
+            let v = k.force.evaluate(k.force.radial(r2), d, dv, ids, k.ctx);
+            let mut factor = 0.0;
+            if with_c {
+                factor += v.conservative;
+            }
+            if with_d {
+                factor += v.dissipative;
+            }
+            if with_r {
+                factor += v.random;
+            }
+            c.factor.get_unchecked_mut(p).write(factor);
+            if MEASURE {
+                c.energy
+                    .get_unchecked_mut(p)
+                    .write(if with_c { v.energy } else { 0.0 });
+            }
+        }
+    }
+    // phase 3: in pair order
+    for p in 0..m {
+        // SAFETY: as above; the writes are this block's alone (caller)
+        unsafe {
+            let i = c.i.get_unchecked(p).assume_init() as usize;
+            let j = c.j.get_unchecked(p).assume_init() as usize;
+            let d = c.d.get_unchecked(p).assume_init();
+            let f = d * c.factor.get_unchecked(p).assume_init();
+            *k.out.get_mut(i) += f;
+            *k.out.get_mut(j) -= f;
+            if MEASURE {
+                measure.add::<D>(d, f, c.energy.get_unchecked(p).assume_init());
+            }
+        }
+    }
+    c.len = 0;
+}
+
+/// The pairs of the rows in `runs` (one block), accumulated into `k.out`. `SHEARED`: the
+/// ghosts' separations take the second, Lees-Edwards shift; `SHIFTED`: their velocity
+/// differences take the image velocity.
+///
+/// # Safety
+/// The list was validated for the kernel's arrays; no other thread writes the particles the
+/// block touches (another block of the same colour never does).
+#[inline(always)]
+unsafe fn block_body<
+    D: Dim,
+    F: PairForce<D>,
+    const MEASURE: bool,
+    const TERMS: u8,
+    const SHEARED: bool,
+    const SHIFTED: bool,
+>(
+    k: &Kernel<'_, D, F>,
+    runs: &[[u32; 2]],
+) -> PairMeasure {
+    let mut measure = PairMeasure::default();
+    let mut c = Chunk::<D>::new();
+    for &[lo, hi] in runs {
+        for i in lo..hi {
+            // SAFETY: i < n (runs come from the list built for these arrays)
+            unsafe {
+                let iu = i as usize;
+                let ri = *k.pos.get_unchecked(iu);
+                let (s, g, e) = (
+                    *k.row_start.get_unchecked(iu) as usize,
+                    *k.row_ghosts.get_unchecked(iu) as usize,
+                    *k.row_start.get_unchecked(iu + 1) as usize,
+                );
+                for piece in k.nbrs.get_unchecked(s..g).chunks(CHUNK) {
+                    if c.len + piece.len() > CHUNK {
+                        flush::<D, F, MEASURE, TERMS, SHIFTED>(k, &mut c, &mut measure);
+                    }
+                    c.compact::<F, SHIFTED>(k, i, ri, piece);
+                }
+                for piece in k.nbrs.get_unchecked(g..e).chunks(CHUNK) {
+                    if c.len + piece.len() > CHUNK {
+                        flush::<D, F, MEASURE, TERMS, SHIFTED>(k, &mut c, &mut measure);
+                    }
+                    c.compact_ghosts::<F, SHEARED, SHIFTED>(k, i, ri, piece);
+                }
+            }
+        }
+    }
+    // SAFETY: as above
+    unsafe { flush::<D, F, MEASURE, TERMS, SHIFTED>(k, &mut c, &mut measure) };
+    measure
+}
+
+type BlockFn<D, F> = unsafe fn(&Kernel<'_, D, F>, &[[u32; 2]]) -> PairMeasure;
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(
+    enable = "avx512f,avx512dq,avx512vl,avx512bw,avx512cd,avx2,fma,bmi1,bmi2,lzcnt,popcnt"
+)]
+unsafe fn block_avx512<
+    D: Dim,
+    F: PairForce<D>,
+    const MEASURE: bool,
+    const TERMS: u8,
+    const SHEARED: bool,
+    const SHIFTED: bool,
+>(
+    k: &Kernel<'_, D, F>,
+    runs: &[[u32; 2]],
+) -> PairMeasure {
+    // SAFETY: the caller's contract of `block_body`
+    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>(k, runs) }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+unsafe fn block_avx2<
+    D: Dim,
+    F: PairForce<D>,
+    const MEASURE: bool,
+    const TERMS: u8,
+    const SHEARED: bool,
+    const SHIFTED: bool,
+>(
+    k: &Kernel<'_, D, F>,
+    runs: &[[u32; 2]],
+) -> PairMeasure {
+    // SAFETY: the caller's contract of `block_body`
+    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>(k, runs) }
+}
+
+unsafe fn block_portable<
+    D: Dim,
+    F: PairForce<D>,
+    const MEASURE: bool,
+    const TERMS: u8,
+    const SHEARED: bool,
+    const SHIFTED: bool,
+>(
+    k: &Kernel<'_, D, F>,
+    runs: &[[u32; 2]],
+) -> PairMeasure {
+    // SAFETY: the caller's contract of `block_body`
+    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>(k, runs) }
+}
+
+/// The instruction set the kernels use, chosen at run time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// AVX-512 (F, DQ, VL, BW, CD): eight doubles per instruction.
+    Avx512,
+    /// AVX2 with FMA units (no fused multiply-add is emitted): four doubles.
+    Avx2,
+    /// Whatever the target guarantees (SSE2 on x86-64, NEON on aarch64).
+    Portable,
+}
+
+impl Simd {
+    /// The best set this processor has (`DPD_SIMD=portable|avx2|avx512` caps it, for
+    /// comparisons).
+    pub fn detect() -> Simd {
+        static CHOSEN: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| {
+            let cap = std::env::var("DPD_SIMD").ok();
+            let allow = |name: &str| match cap.as_deref() {
+                Some("portable") => false,
+                Some("avx2") => name == "avx2",
+                _ => true,
+            };
+            #[cfg(target_arch = "x86_64")]
+            {
+                if allow("avx512")
+                    && std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512dq")
+                    && std::arch::is_x86_feature_detected!("avx512vl")
+                    && std::arch::is_x86_feature_detected!("avx512bw")
+                    && std::arch::is_x86_feature_detected!("avx512cd")
+                    && std::arch::is_x86_feature_detected!("fma")
+                    && std::arch::is_x86_feature_detected!("bmi2")
+                    && std::arch::is_x86_feature_detected!("lzcnt")
+                {
+                    return Simd::Avx512;
+                }
+                if allow("avx2")
+                    && std::arch::is_x86_feature_detected!("avx2")
+                    && std::arch::is_x86_feature_detected!("fma")
+                    && std::arch::is_x86_feature_detected!("bmi2")
+                    && std::arch::is_x86_feature_detected!("lzcnt")
+                {
+                    return Simd::Avx2;
+                }
+            }
+            let _ = allow;
+            Simd::Portable
+        })
+    }
+}
+
+fn block_fn<
+    D: Dim,
+    F: PairForce<D>,
+    const MEASURE: bool,
+    const TERMS: u8,
+    const SHEARED: bool,
+    const SHIFTED: bool,
+>() -> BlockFn<D, F> {
+    match Simd::detect() {
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => block_avx512::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>,
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => block_avx2::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>,
+        _ => block_portable::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>,
+    }
+}
+
+/// Set `particles.force` to the pair forces (or add them, with [`pass::ACCUMULATE`]), visiting
+/// the pairs of `list`.
+///
+/// `TERMS` (a set of [`pass`] bits) selects the terms computed. `velocities` replaces the
+/// particles' own velocities in the dissipative term when given (the predicted velocity of
+/// Groot-Warren, or DPD-VV's increments). With `MEASURE = false` nothing but forces is
+/// computed. Fails if `list` is not current for `particles` or `velocities` has the wrong
+/// length.
+#[allow(clippy::too_many_arguments)]
 #[inline(never)]
 pub fn pair_forces<
     D: Dim,
@@ -159,97 +600,102 @@ pub fn pair_forces<
     particles: &mut Particles<D>,
     velocities: Option<&[Vect<D>]>,
     list: &VerletList<D>,
+    scratch: &mut PassScratch<D>,
     boundary: &B,
     force: &F,
     ctx: &PairContext,
+    threads: Threads,
 ) -> Result<PairMeasure> {
-    let Particles {
-        pos,
-        vel,
-        force: out,
-        species,
-        id,
-        ..
-    } = particles;
-    let vel: &[Vect<D>] = velocities.unwrap_or(vel);
-    let n = pos.len();
+    let n = particles.len();
+    list.check_current(particles, boundary)?;
+    let vel: &[Vect<D>] = velocities.unwrap_or(&particles.vel);
     check_lengths(
         n,
         &[
             ("neighbour list", list.n_particles()),
             ("velocities", vel.len()),
-            ("forces", out.len()),
-            ("species", species.len()),
-            ("ids", id.len()),
+            ("forces", particles.force.len()),
         ],
     )?;
-    // From here on every index is in bounds: pair indices are below `list.n_particles() == n`
-    // (the list is built from these arrays), and `k < m <= CHUNK`. The pair loop is dominated
-    // by bounds checks otherwise (a fifth of its instructions, by callgrind).
-    let (with_c, with_d, with_r) = (
-        TERMS & pass::CONSERVATIVE != 0,
-        TERMS & pass::DISSIPATIVE != 0 && F::USES_VELOCITY,
-        TERMS & pass::RANDOM != 0,
-    );
-    let shifted = B::SHEARED && TERMS & pass::NO_SHIFT == 0;
-    let rc2 = force.cutoff() * force.cutoff();
-    let mut measure = PairMeasure::default();
-    if TERMS & pass::ACCUMULATE == 0 {
-        out.iter_mut().for_each(|f| *f = Vect::<D>::ZERO);
+    let with_d = TERMS & pass::DISSIPATIVE != 0 && F::USES_VELOCITY;
+    scratch.fill_positions(list, &particles.pos, boundary);
+    if with_d {
+        scratch.fill_velocities(list, vel, boundary, TERMS & pass::NO_SHIFT == 0);
     }
-    let mut c = Compacted::<D, F::Radial>::new();
-    for chunk in list.pairs().chunks(CHUNK) {
-        // SAFETY: pair indices are below n (see above).
-        unsafe { c.fill(chunk, pos, boundary, force, rc2) };
-        for k in 0..c.len {
-            // SAFETY: k < c.len <= CHUNK and i, j < n (see above).
-            unsafe {
-                let [i, j] = *c.ij.get_unchecked(k);
-                let (i, j) = (i as usize, j as usize);
-                let d = *c.ds.get_unchecked(k);
-                let dv = if with_d {
-                    let dv = *vel.get_unchecked(i) - *vel.get_unchecked(j);
-                    if shifted {
-                        dv + *c.shifts.get_unchecked(k)
-                    } else {
-                        dv
-                    }
-                } else {
-                    Vect::<D>::ZERO
-                };
-                let ids = PairIds {
-                    species_i: *species.get_unchecked(i),
-                    species_j: *species.get_unchecked(j),
-                    id_i: *id.get_unchecked(i),
-                    id_j: *id.get_unchecked(j),
-                };
-                // unused terms are pure arithmetic the compiler removes
-                let p = force.evaluate(*c.radial.get_unchecked(k), d, dv, ids, ctx);
-                let mut factor = 0.0;
-                if with_c {
-                    factor += p.conservative;
-                }
-                if with_d {
-                    factor += p.dissipative;
-                }
-                if with_r {
-                    factor += p.random;
-                }
-                let fij = d * factor;
-                *out.get_unchecked_mut(i) += fij;
-                *out.get_unchecked_mut(j) -= fij;
-                if MEASURE {
-                    measure.add::<D>(d, fij, if with_c { p.energy } else { 0.0 });
-                }
+    let n_ext = n + list.n_ghosts();
+    scratch.force.clear();
+    scratch.force.resize(n_ext, Vect::<D>::ZERO);
+    let (n_blocks, _) = list.blocks();
+    scratch.measures.clear();
+    scratch.measures.resize(n_blocks, PairMeasure::default());
+    let kernel = Kernel {
+        pos: &scratch.pos,
+        vel: if with_d { &scratch.vel } else { &scratch.pos },
+        id: &list.ext_id,
+        species: &list.ext_species,
+        shift: &scratch.shift,
+        shift_x: &scratch.shift_x,
+        shift_v: &scratch.shift_v,
+        n,
+        row_start: list.row_starts(),
+        row_ghosts: list.row_ghost_starts(),
+        nbrs: list.neighbours(),
+        force,
+        ctx,
+        rc2: force.cutoff() * force.cutoff(),
+        out: Disjoint::new(&mut scratch.force),
+    };
+    debug_assert_eq!(kernel.out.len(), n_ext);
+    let run = if B::SHEARED {
+        if with_d {
+            block_fn::<D, F, MEASURE, TERMS, true, true>()
+        } else {
+            block_fn::<D, F, MEASURE, TERMS, true, false>()
+        }
+    } else {
+        block_fn::<D, F, MEASURE, TERMS, false, false>()
+    };
+    for colour in list.colours() {
+        let results = parallel::map_tasks(threads, colour, list.work(colour), |b| {
+            // SAFETY: the list was built for these arrays (checked above, every index below
+            // n + ghosts), and blocks of one colour write disjoint particles and ghosts
+            unsafe { run(&kernel, list.block(b)) }
+        });
+        if MEASURE {
+            for (&b, m) in colour.iter().zip(results) {
+                scratch.measures[b as usize] = m;
             }
+        }
+    }
+    // ghost forces back to their sources, ghost by ghost
+    let (own, ghost) = scratch.force.split_at_mut(n);
+    for (&s, f) in list.ghosts.src.iter().zip(ghost.iter()) {
+        own[s as usize] += *f;
+    }
+    if TERMS & pass::ACCUMULATE != 0 {
+        parallel::for_chunks_mut(threads, &mut particles.force, |off, out| {
+            for (o, f) in out.iter_mut().zip(&own[off..]) {
+                *o += *f;
+            }
+        });
+    } else {
+        scratch.force.truncate(n);
+        std::mem::swap(&mut particles.force, &mut scratch.force);
+    }
+    let mut measure = PairMeasure::default();
+    if MEASURE {
+        for m in &scratch.measures {
+            measure.accumulate(m);
         }
     }
     Ok(measure)
 }
 
 /// Shardlow's S1 fluctuation-dissipation sweep (Shardlow, SIAM J. Sci. Comput. 24, 1267, 2003):
-/// the dissipative and random terms of every pair within range, solved pair by pair in the
-/// list's fixed order over a step of `dt`, each pair exactly.
+/// the dissipative and random terms of every pair within range, solved pair by pair over a step
+/// of `dt`, each pair exactly, in a fixed order: the blocks colour by colour (blocks of one
+/// colour in parallel, each in row order) for the pairs inside the box, then the pairs through
+/// ghosts one after the other (they reach across the box, where another block may be working).
 ///
 /// For one pair the velocity difference along `e_ij`, `u = e_ij . v_ij` (with the boundary's
 /// velocity shift, so this works under Lees-Edwards), is an Ornstein-Uhlenbeck process
@@ -260,6 +706,7 @@ pub fn pair_forces<
 /// exactly and the stationary `<u^2> = kBT / mu` holds at any `dt` (eq. 10). `theta_ij` is this
 /// step's pair noise (unit variance). Returns the virial of the impulses divided by `dt`
 /// (their mean force) when `MEASURE`.
+#[allow(clippy::too_many_arguments)]
 #[inline(never)]
 pub fn fluctuation_dissipation_sweep<
     D: Dim,
@@ -269,96 +716,197 @@ pub fn fluctuation_dissipation_sweep<
 >(
     particles: &mut Particles<D>,
     list: &VerletList<D>,
+    scratch: &mut PassScratch<D>,
     boundary: &B,
     force: &F,
     ctx: &PairContext,
     dt: f64,
+    threads: Threads,
 ) -> Result<PairMeasure> {
-    let Particles {
-        pos,
-        vel,
-        inv_mass,
-        species,
-        id,
-        ..
-    } = particles;
-    let n = pos.len();
-    check_lengths(
-        n,
-        &[
-            ("neighbour list", list.n_particles()),
-            ("velocities", vel.len()),
-            ("inverse masses", inv_mass.len()),
-            ("species", species.len()),
-            ("ids", id.len()),
-        ],
-    )?;
+    let n = particles.len();
+    list.check_current(particles, boundary)?;
+    check_lengths(n, &[("neighbour list", list.n_particles())])?;
     let mut measure = PairMeasure::default();
     if !F::USES_VELOCITY {
         return Ok(measure);
     }
+    scratch.fill_positions(list, &particles.pos, boundary);
+    if B::SHEARED {
+        // the velocity shifts only (the velocities themselves change pair by pair)
+        scratch.shift_v.clear();
+        let u = boundary.image_velocity();
+        scratch
+            .shift_v
+            .extend(list.ghosts.face.iter().map(|&f| -(f * u)));
+    }
+    let (n_blocks, _) = list.blocks();
+    scratch.measures.clear();
+    scratch.measures.resize(n_blocks, PairMeasure::default());
     let rc2 = force.cutoff() * force.cutoff();
-    let inv_dt = 1.0 / dt;
-    let mut c = Compacted::<D, F::Radial>::new();
-    for chunk in list.pairs().chunks(CHUNK) {
-        // SAFETY: pair indices are below n (the list was built for these arrays).
-        unsafe { c.fill(chunk, pos, boundary, force, rc2) };
-        for k in 0..c.len {
-            // SAFETY: k < c.len <= CHUNK and i, j < n (see above).
-            unsafe {
-                let [i, j] = *c.ij.get_unchecked(k);
-                let (i, j) = (i as usize, j as usize);
-                let ids = PairIds {
-                    species_i: *species.get_unchecked(i),
-                    species_j: *species.get_unchecked(j),
-                    id_i: *id.get_unchecked(i),
-                    id_j: *id.get_unchecked(j),
-                };
-                let fd = force.fluctuation_dissipation(*c.radial.get_unchecked(k), ids);
-                if fd.gamma_wd <= 0.0 {
-                    continue;
-                }
-                let d = *c.ds.get_unchecked(k);
-                let e = d * (1.0 / c.r2s.get_unchecked(k).sqrt());
-                let (mi, mj) = (*inv_mass.get_unchecked(i), *inv_mass.get_unchecked(j));
-                let inv_mu = mi + mj;
-                let mut dv = *vel.get_unchecked(i) - *vel.get_unchecked(j);
-                if B::SHEARED {
-                    dv += *c.shifts.get_unchecked(k);
-                }
-                let u = e.dot(dv);
-                let kappa = fd.gamma_wd * inv_mu;
-                // one exponential: e^(-kappa dt) - 1 without cancellation at small kappa dt,
-                // and 1 - e^(-2 kappa dt) = -em1 (2 + em1)
-                let em1 = (-kappa * dt).exp_m1();
-                let spread = (-em1 * (2.0 + em1) / (2.0 * kappa)).sqrt();
-                let theta = ctx.noise.theta(ids.id_i, ids.id_j);
-                let du = u * em1 + fd.sigma_wr * inv_mu * spread * theta;
-                let impulse = e * (du / inv_mu);
-                *vel.get_unchecked_mut(i) += impulse * mi;
-                *vel.get_unchecked_mut(j) -= impulse * mj;
-                if MEASURE {
-                    measure.add::<D>(d, impulse * inv_dt, 0.0);
+    let sweep = Sweep::<D, F, B> {
+        pos: &scratch.pos,
+        id: &list.ext_id,
+        species: &list.ext_species,
+        inv_mass: &particles.inv_mass,
+        ghost_src: &list.ghosts.src,
+        shift: &scratch.shift,
+        shift_x: &scratch.shift_x,
+        shift_v: &scratch.shift_v,
+        boundary: std::marker::PhantomData,
+        n,
+        force,
+        ctx,
+        dt,
+        rc2,
+        vel: Disjoint::new(&mut particles.vel),
+    };
+    for colour in list.colours() {
+        let results = parallel::map_tasks(threads, colour, list.work(colour), |b| {
+            let mut m = PairMeasure::default();
+            for &[lo, hi] in list.block(b) {
+                for i in lo as usize..hi as usize {
+                    // SAFETY: direct pairs of a block touch only its own and neighbouring
+                    // blocks' particles, which no other block of this colour touches
+                    unsafe { sweep.row::<MEASURE, false>(i, list.row_parts(i).0, &mut m) };
                 }
             }
+            m
+        });
+        if MEASURE {
+            for (&b, m) in colour.iter().zip(results) {
+                scratch.measures[b as usize] = m;
+            }
         }
+    }
+    // the pairs through ghosts, in row order, alone
+    let mut m_ghosts = PairMeasure::default();
+    for i in 0..n {
+        // SAFETY: single-threaded here
+        unsafe { sweep.row::<MEASURE, true>(i, list.row_parts(i).1, &mut m_ghosts) };
+    }
+    if MEASURE {
+        for m in &scratch.measures {
+            measure.accumulate(m);
+        }
+        measure.accumulate(&m_ghosts);
     }
     Ok(measure)
 }
 
-/// Forces by visiting every pair, `O(N^2)`: the reference for [`pair_forces`]. Pairs inside
-/// one rigid group are skipped, as the neighbour list skips them.
-/// Returns the forces in storage order and the measure.
+/// What Shardlow's sweep reads, and the velocities it updates.
+struct Sweep<'a, D: Dim, F, B> {
+    pos: &'a [Vect<D>],
+    id: &'a [u32],
+    species: &'a [u16],
+    inv_mass: &'a [f64],
+    ghost_src: &'a [u32],
+    shift: &'a [Vect<D>],
+    shift_x: &'a [f64],
+    shift_v: &'a [f64],
+    boundary: std::marker::PhantomData<B>,
+    n: usize,
+    force: &'a F,
+    ctx: &'a PairContext,
+    dt: f64,
+    rc2: f64,
+    vel: Disjoint<Vect<D>>,
+}
+
+impl<D: Dim, F: PairForce<D>, B: Boundary<D>> Sweep<'_, D, F, B> {
+    /// The exact pair updates of `row`, a part of row `i`: its particles of the box
+    /// (`GHOSTS = false`) or its ghosts (`GHOSTS = true`).
+    ///
+    /// # Safety
+    /// No other thread touches the velocities of `i` and of the row's particles meanwhile.
+    #[inline(always)]
+    unsafe fn row<const MEASURE: bool, const GHOSTS: bool>(
+        &self,
+        i: usize,
+        row: &[u32],
+        measure: &mut PairMeasure,
+    ) {
+        let ri = self.pos[i];
+        let inv_dt = 1.0 / self.dt;
+        for &j in row {
+            let j = j as usize;
+            let mut d = ri - self.pos[j];
+            if GHOSTS {
+                // as the boundary's minimum image forms it (see `PassScratch::fill_positions`)
+                let g = j - self.n;
+                d += self.shift[g];
+                if B::SHEARED {
+                    *d.get_mut(0) += self.shift_x[g];
+                }
+            }
+            let r2 = d.length_squared();
+            if !(r2 < self.rc2 && r2 > 0.0) {
+                continue;
+            }
+            let ids = PairIds {
+                species_i: self.species[i],
+                species_j: self.species[j],
+                id_i: self.id[i],
+                id_j: self.id[j],
+            };
+            let fd = self
+                .force
+                .fluctuation_dissipation(self.force.radial(r2), ids);
+            if fd.gamma_wd <= 0.0 {
+                continue;
+            }
+            // the particle behind a ghost, and the velocity of the image seen
+            let (s, shift) = if GHOSTS {
+                let g = j - self.n;
+                let sv = if B::SHEARED { self.shift_v[g] } else { 0.0 };
+                (self.ghost_src[g] as usize, sv)
+            } else {
+                (j, 0.0)
+            };
+            let e = d * (1.0 / r2.sqrt());
+            let (mi, mj) = (self.inv_mass[i], self.inv_mass[s]);
+            let inv_mu = mi + mj;
+            // SAFETY: i and s are this caller's (contract)
+            let (vi, vs) = unsafe { (*self.vel.get_mut(i), *self.vel.get_mut(s)) };
+            let mut dv = vi - vs;
+            if GHOSTS && B::SHEARED {
+                *dv.get_mut(0) += shift;
+            }
+            let u = e.dot(dv);
+            let kappa = fd.gamma_wd * inv_mu;
+            // one exponential: e^(-kappa dt) - 1 without cancellation at small kappa dt,
+            // and 1 - e^(-2 kappa dt) = -em1 (2 + em1)
+            let em1 = (-kappa * self.dt).exp_m1();
+            let spread = (-em1 * (2.0 + em1) / (2.0 * kappa)).sqrt();
+            let theta = self.ctx.noise.theta(ids.id_i, ids.id_j);
+            let du = u * em1 + fd.sigma_wr * inv_mu * spread * theta;
+            let impulse = e * (du / inv_mu);
+            // SAFETY: as above
+            unsafe {
+                *self.vel.get_mut(i) = vi + impulse * mi;
+                *self.vel.get_mut(s) = vs - impulse * mj;
+            }
+            if MEASURE {
+                measure.add::<D>(d, impulse * inv_dt, 0.0);
+            }
+        }
+    }
+}
+
+/// Forces by visiting every pair through the boundary's minimum image, `O(N^2)`: the reference
+/// for [`pair_forces`]. Pairs inside one rigid group are skipped, as the neighbour list skips
+/// them. Returns the forces in storage order and the measure; fails when `velocities` does not
+/// have one entry per particle.
 pub fn brute_force<D: Dim, B: Boundary<D>, F: PairForce<D>>(
     particles: &Particles<D>,
     velocities: Option<&[Vect<D>]>,
     boundary: &B,
     force: &F,
     ctx: &PairContext,
-) -> (Vec<Vect<D>>, PairMeasure) {
+) -> Result<(Vec<Vect<D>>, PairMeasure)> {
     let vel = velocities.unwrap_or(&particles.vel);
-    let rc2 = force.cutoff() * force.cutoff();
     let n = particles.len();
+    check_lengths(n, &[("velocities", vel.len())])?;
+    let rc2 = force.cutoff() * force.cutoff();
     let mut out = vec![Vect::<D>::ZERO; n];
     let mut measure = PairMeasure::default();
     for i in 0..n {
@@ -383,5 +931,5 @@ pub fn brute_force<D: Dim, B: Boundary<D>, F: PairForce<D>>(
             }
         }
     }
-    (out, measure)
+    Ok((out, measure))
 }

@@ -70,7 +70,7 @@ impl<D: Dim> Integrator<D> for DpdVv<D> {
         // body's constituents are put back on rigid velocities in `after_kick`)
         self.kicks.clear();
         self.kicks.extend_from_slice(&p.vel);
-        half_kick(p, dt);
+        half_kick(p, dt, s.threads);
         if C::ACTIVE {
             s.bodies.after_kick(p, s.boundary, dt)?;
         }

@@ -104,7 +104,7 @@ impl<D: Dim> Integrator<D> for GrootWarren<D> {
             &ctx,
             s.measure,
         )?;
-        half_kick(p, dt);
+        half_kick(p, dt, s.threads);
         if C::ACTIVE {
             s.bodies.after_kick(p, s.boundary, dt)?;
         }

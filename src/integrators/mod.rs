@@ -32,6 +32,7 @@ use crate::error::{DpdError, Result};
 use crate::forces::{Interactions, PairContext, PairForce};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::noise::PairNoise;
+use crate::parallel::{self, Threads};
 use crate::system::Particles;
 use std::fmt::Debug;
 
@@ -56,6 +57,8 @@ pub struct StepParts<'a, D: Dim, B, F, C> {
     pub measure: bool,
     /// Largest displacement of one particle in one step before the run is declared unstable.
     pub max_displacement: f64,
+    /// The threads the step's loops may use (the result does not depend on it).
+    pub threads: Threads,
 }
 
 /// A time-stepping scheme.
@@ -135,9 +138,11 @@ pub(crate) fn prepare_forces<
 }
 
 /// The start of every velocity-Verlet-like step: the first half kick `v += dt f / 2m`, the
-/// bodies' [`Constraint::before_drift`], the boundary's clock, the drift `r += dt v` with
-/// wrapping (and, under Lees-Edwards, the velocity shift of a particle crossing a sliding
-/// face), the displacement limit, and the bodies' [`Constraint::after_drift`].
+/// bodies' [`Constraint::before_drift`], the boundary's clock, the drift `r += dt v`, the
+/// displacement limit, and the bodies' [`Constraint::after_drift`]. Positions are not wrapped
+/// here: the neighbour list wraps them when it rebuilds (applying, under Lees-Edwards, the
+/// velocity shift of a particle that crossed a sliding face), and its ghost images follow the
+/// particles in between.
 pub(crate) fn kick_and_drift<D: Dim, B: Boundary<D>, F, C: Constraint<D>>(
     s: &mut StepParts<'_, D, B, F, C>,
 ) -> Result<()> {
@@ -145,47 +150,57 @@ pub(crate) fn kick_and_drift<D: Dim, B: Boundary<D>, F, C: Constraint<D>>(
     let p = &mut *s.particles;
     if C::ACTIVE {
         // bodies may sub-step between the kick and the drift
-        half_kick(p, dt);
+        half_kick(p, dt, s.threads);
         s.bodies.before_drift(p, s.boundary, dt)?;
         s.boundary.advance(dt);
-        drift::<D, B, false>(p, s.boundary, dt, s.max_displacement, s.step + 1)?;
+        drift::<D, false>(p, dt, s.max_displacement, s.step + 1, s.threads)?;
         s.bodies.after_drift(p, s.boundary, dt)
     } else {
         s.boundary.advance(dt);
-        drift::<D, B, true>(p, s.boundary, dt, s.max_displacement, s.step + 1)
+        drift::<D, true>(p, dt, s.max_displacement, s.step + 1, s.threads)
     }
 }
 
 /// `r += dt v` for every particle, after the half kick when `KICK`; fails when a particle
 /// moves farther than `limit` (or not by a finite amount).
-fn drift<D: Dim, B: Boundary<D>, const KICK: bool>(
+fn drift<D: Dim, const KICK: bool>(
     p: &mut Particles<D>,
-    boundary: &B,
     dt: f64,
     limit: f64,
     step: u64,
+    threads: Threads,
 ) -> Result<()> {
     let half_dt = 0.5 * dt;
-    let mut max_disp2 = 0.0f64;
-    for k in 0..p.pos.len() {
-        let v = if KICK {
-            p.vel[k] + p.force[k] * (half_dt * p.inv_mass[k])
-        } else {
-            p.vel[k]
-        };
-        let dr = v * dt;
-        // NaN-propagating: a NaN displacement makes the maximum NaN
-        let d2 = dr.length_squared();
-        max_disp2 = if d2 > max_disp2 || d2.is_nan() {
-            d2
-        } else {
-            max_disp2
-        };
-        let mut r = p.pos[k] + dr;
-        let shift = boundary.wrap(&mut r);
-        p.pos[k] = r;
-        p.vel[k] = if B::SHEARED { v + shift } else { v };
-    }
+    let n = p.pos.len();
+    let (pos, vel, force, inv_mass) = (
+        parallel::Disjoint::new(&mut p.pos),
+        parallel::Disjoint::new(&mut p.vel),
+        &p.force,
+        &p.inv_mass,
+    );
+    let maxima = parallel::map_chunks(threads, n, |range| {
+        let mut max_disp2 = 0.0f64;
+        for k in range {
+            // SAFETY: the chunks of `map_chunks` are disjoint index ranges below n
+            let (r, v) = unsafe { (pos.get_mut(k), vel.get_mut(k)) };
+            if KICK {
+                *v += force[k] * (half_dt * inv_mass[k]);
+            }
+            let dr = *v * dt;
+            // NaN-propagating: a NaN displacement makes the maximum NaN
+            let d2 = dr.length_squared();
+            max_disp2 = if d2 > max_disp2 || d2.is_nan() {
+                d2
+            } else {
+                max_disp2
+            };
+            *r += dr;
+        }
+        max_disp2
+    });
+    let max_disp2 = maxima
+        .into_iter()
+        .fold(0.0f64, |a, b| if b > a || b.is_nan() { b } else { a });
     if max_disp2.is_nan() || max_disp2 > limit * limit {
         return Err(displacement_error(p, dt, limit, step));
     }
@@ -193,11 +208,14 @@ fn drift<D: Dim, B: Boundary<D>, const KICK: bool>(
 }
 
 /// `v += dt f / 2m` for every particle.
-pub(crate) fn half_kick<D: Dim>(p: &mut Particles<D>, dt: f64) {
+pub(crate) fn half_kick<D: Dim>(p: &mut Particles<D>, dt: f64, threads: Threads) {
     let half_dt = 0.5 * dt;
-    for ((v, &f), &im) in p.vel.iter_mut().zip(&p.force).zip(&p.inv_mass) {
-        *v += f * (half_dt * im);
-    }
+    let (force, inv_mass) = (&p.force, &p.inv_mass);
+    parallel::for_chunks_mut(threads, &mut p.vel, |off, vel| {
+        for ((v, &f), &im) in vel.iter_mut().zip(&force[off..]).zip(&inv_mass[off..]) {
+            *v += f * (half_dt * im);
+        }
+    });
 }
 
 /// Report a particle that moved more than `limit` in one step.

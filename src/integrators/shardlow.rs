@@ -88,7 +88,7 @@ impl<D: Dim> Integrator<D> for Shardlow<D> {
         if let (true, Some(m)) = (s.measure, sweep) {
             s.interactions.measure_mut().accumulate(&m);
         }
-        half_kick(p, dt);
+        half_kick(p, dt, s.threads);
         if C::ACTIVE {
             s.bodies.after_kick(p, s.boundary, dt)?;
         }

@@ -1,54 +1,133 @@
-//! Half Verlet list with a skin, built from a cell grid, with particle reordering by cell.
+//! Half Verlet list with a skin over ghost images, rows by particle, in blocks of cells.
 
-use super::CellGrid;
+use super::cell_grid::CellGrid;
 use crate::boundary::Boundary;
 use crate::error::{non_negative, positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
+use crate::parallel::{self, Threads};
 use crate::system::Particles;
 
-/// Cells per list range along each axis: half-size cells fit the sphere of the list range more
-/// tightly, so a build tests about 30 % (2D) to 40 % (3D) fewer candidates than with full-size cells.
-const CELL_DIVISIONS: usize = 2;
+/// Particles a block holds on average (about): enough that a block's work dwarfs the cost of
+/// handing it to a thread, few enough that every colour has many blocks to share out.
+const BLOCK_PARTICLES: f64 = 128.0;
 
-/// The pairs `(i, j)`, `j > i` in storage order, within `cutoff + skin` at the last build,
-/// sorted by `i`. Stored flat, so the pair loop runs over one stream without a loop per particle.
+/// The periodic images of particles near the faces ("ghosts"), made at each build.
+///
+/// A ghost is an image of a particle of the box (its source): its source's position plus a
+/// lattice vector of the boundary, `(k delta + m_x L_x, k L_y, n_z L_z)` with `k` the y image,
+/// `delta` the Lees-Edwards image offset and `m_x`, `n_z` whole numbers; it moves with its
+/// source (and, across a sliding face, with the image velocity `k U`). Ghosts stand at the index
+/// `n + g` of the extended arrays the pair loop reads (`n` particles first, then the ghosts), so
+/// a pair across a face needs no search for its image. The pair loop forms the separation to a
+/// ghost as `((r_i - r_src) + s_1) + s_2` with the same shifts, in the same order, as the
+/// boundary's minimum image, so the list's forces equal a brute-force minimum-image sum to
+/// round-off even for pairs a hair apart across a face.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Ghosts<D: Dim> {
+    /// Storage index of each ghost's source.
+    pub(crate) src: Vec<u32>,
+    /// The ghost's position minus its source's at the build (for the search).
+    pub(crate) shift: Vec<Vect<D>>,
+    /// `k`: `-1`, `0` or `+1`, the y image.
+    pub(crate) face: Vec<f64>,
+    /// `m_x`: whole periods along x at the build's image offset.
+    pub(crate) periods_x: Vec<f64>,
+    /// `n_z`: whole periods along z (3D).
+    pub(crate) periods_z: Vec<f64>,
+}
+
+/// The pairs within `cutoff + skin` at the last build, each once, in rows by particle.
+///
+/// Row `i` lists, in a fixed scan order, the neighbours `j` of particle `i` (storage order) in
+/// the extended index space: `j < n` is a particle of the box with `j > i`, and `j >= n` is the
+/// ghost `j - n` whose source comes after `i` in storage. Each pair within range of the box's
+/// periodic (or Lees-Edwards) geometry therefore appears exactly once, either directly or
+/// through one ghost.
+///
+/// Between builds the positions are not wrapped into the box: a particle may stand outside it
+/// by up to what the skin allows, and its ghosts follow it. Each build wraps every particle back
+/// (applying the Lees-Edwards velocity shift of a particle that crossed a sliding face), sorts
+/// the particles by cell, remakes the ghosts and the rows.
+///
+/// The particles' cells are grouped into rectangular blocks at least `cutoff + skin` wide,
+/// coloured by their block coordinates modulo 3: a pair of a row of one block touches only
+/// particles (and ghosts) of that block and its neighbours, so the blocks of one colour write
+/// disjoint particles and run in parallel, colour after colour, in an order that does not depend
+/// on the thread count (see [`crate::forces::pair_loop`]).
 #[derive(Clone, Debug)]
 pub struct VerletList<D: Dim> {
     cutoff: f64,
     skin: f64,
-    grid: CellGrid<D>,
-    pairs: Vec<[u32; 2]>,
-    n_pairs: usize,
+    lengths: Vect<D>,
+    grid: Option<CellGrid<D>>,
+    row_start: Vec<u32>,
+    /// Where the ghosts of row `i` begin in [`Self::neighbours`] (its particles come first).
+    row_ghosts: Vec<u32>,
+    nbrs: Vec<u32>,
+    pub(crate) ghosts: Ghosts<D>,
+    /// Ids and species in the extended index space (particles, then ghosts).
+    pub(crate) ext_id: Vec<u32>,
+    pub(crate) ext_species: Vec<u16>,
+    /// Particle runs `[first, end)` of every block, block after block.
+    block_runs: Vec<[u32; 2]>,
+    /// `block_runs[block_start[b]..block_start[b + 1]]` are block `b`'s runs.
+    block_start: Vec<u32>,
+    /// Particles per block.
+    block_work: Vec<u32>,
+    /// The blocks of each colour, in block order.
+    colours: Vec<Vec<u32>>,
     reference: Vec<Vect<D>>,
-    /// Shear strain at the last build.
     strain_at_build: f64,
+    /// Whole periods of the image offset at the build ([`Self::offset_wraps`]).
+    wraps_at_build: f64,
     builds: u64,
-    // scratch, kept to avoid allocating at every build
+    /// [`Particles::version`] of the set the list was built for.
+    version: u64,
+    // build scratch, kept to avoid allocating at every build
     cell: Vec<u32>,
     cell_start: Vec<u32>,
-    fill: Vec<u32>,
     order: Vec<u32>,
+    ext_lo: Vec<u32>,
+    ext_hi: Vec<u32>,
+    ext_pos: Vec<Vect<D>>,
+    ghost_cell: Vec<u32>,
 }
 
 impl<D: Dim> VerletList<D> {
-    /// A list for interaction range `cutoff` with extra `skin`, over a box of sides `lengths`.
-    /// Not built until [`Self::update`] first runs.
-    pub fn new(lengths: Vect<D>, cutoff: f64, skin: f64) -> Result<Self> {
+    /// A list for interaction range `cutoff` with extra `skin`, for the box of `boundary`.
+    /// Not built until [`Self::update`] first runs. Rejects a box smaller than twice
+    /// `cutoff + skin` on some axis.
+    pub fn new<B: Boundary<D>>(boundary: &B, cutoff: f64, skin: f64) -> Result<Self> {
         positive("r_c", cutoff)?;
         non_negative("skin", skin)?;
+        boundary.check_range(cutoff + skin)?;
         Ok(Self {
             cutoff,
             skin,
-            grid: CellGrid::new(lengths, cutoff + skin, CELL_DIVISIONS)?,
-            pairs: Vec::new(),
-            n_pairs: 0,
+            lengths: boundary.lengths(),
+            grid: None,
+            row_start: Vec::new(),
+            row_ghosts: Vec::new(),
+            nbrs: Vec::new(),
+            ghosts: Ghosts::default(),
+            ext_id: Vec::new(),
+            ext_species: Vec::new(),
+            block_runs: Vec::new(),
+            block_start: Vec::new(),
+            block_work: Vec::new(),
+            colours: Vec::new(),
             reference: Vec::new(),
             strain_at_build: 0.0,
+            wraps_at_build: 0.0,
             builds: 0,
+            version: 0,
             cell: Vec::new(),
             cell_start: Vec::new(),
-            fill: Vec::new(),
             order: Vec::new(),
+            ext_lo: Vec::new(),
+            ext_hi: Vec::new(),
+            ext_pos: Vec::new(),
+            ghost_cell: Vec::new(),
         })
     }
 
@@ -69,29 +148,159 @@ impl<D: Dim> VerletList<D> {
 
     /// Number of stored pairs (candidates within `cutoff + skin` at the last build).
     pub fn n_pairs(&self) -> usize {
-        self.n_pairs
+        self.nbrs.len()
     }
 
-    /// Number of particles the list was built for (0 before the first build). Every index in
-    /// [`Self::pairs`] is below it.
+    /// Number of particles the list was built for (0 before the first build).
     pub fn n_particles(&self) -> usize {
         self.reference.len()
     }
 
-    /// The candidate pairs `[i, j]` (storage indices, `i < j`), sorted by `i`.
+    /// Number of ghost images.
+    pub fn n_ghosts(&self) -> usize {
+        self.ghosts.src.len()
+    }
+
+    /// Number of blocks and of colours.
+    pub fn blocks(&self) -> (usize, usize) {
+        (self.block_work.len(), self.colours.len())
+    }
+
+    /// Whole periods of `L_x` between the boundary's unwrapped image offset `gamma L_y` and the
+    /// offset it represents (in `[-L_x/2, L_x/2)`).
+    pub(crate) fn offset_wraps<B: Boundary<D>>(&self, boundary: &B) -> f64 {
+        let raw = boundary.strain() * self.lengths.get(1);
+        ((raw - boundary.image_offset()) / self.lengths.get(0)).round()
+    }
+
+    /// Whole periods of the image offset at the last build.
+    pub(crate) fn wraps_at_build(&self) -> f64 {
+        self.wraps_at_build
+    }
+
+    /// The candidate pairs `[i, j]` as storage indices (a ghost replaced by its source), each
+    /// pair once, row by row.
+    pub fn pairs(&self) -> impl Iterator<Item = [u32; 2]> + '_ {
+        let n = self.n_particles() as u32;
+        (0..self.n_particles()).flat_map(move |i| {
+            self.row(i).iter().map(move |&j| {
+                let j = if j < n {
+                    j
+                } else {
+                    self.ghosts.src[(j - n) as usize]
+                };
+                [i as u32, j]
+            })
+        })
+    }
+
+    /// Row `i`: extended indices of `i`'s neighbours.
     #[inline(always)]
-    pub fn pairs(&self) -> &[[u32; 2]] {
-        &self.pairs[..self.n_pairs]
+    pub(crate) fn row(&self, i: usize) -> &[u32] {
+        &self.nbrs[self.row_start[i] as usize..self.row_start[i + 1] as usize]
+    }
+
+    /// Row `i` split into its particles of the box and its ghosts.
+    #[inline(always)]
+    pub(crate) fn row_parts(&self, i: usize) -> (&[u32], &[u32]) {
+        let (a, g, b) = (
+            self.row_start[i] as usize,
+            self.row_ghosts[i] as usize,
+            self.row_start[i + 1] as usize,
+        );
+        (&self.nbrs[a..g], &self.nbrs[g..b])
+    }
+
+    /// Row starts (`n + 1` offsets into [`Self::neighbours`]).
+    #[inline(always)]
+    pub(crate) fn row_starts(&self) -> &[u32] {
+        &self.row_start
+    }
+
+    /// Where each row's ghosts start in [`Self::neighbours`].
+    #[inline(always)]
+    pub(crate) fn row_ghost_starts(&self) -> &[u32] {
+        &self.row_ghosts
+    }
+
+    /// Every row, concatenated.
+    #[inline(always)]
+    pub(crate) fn neighbours(&self) -> &[u32] {
+        &self.nbrs
+    }
+
+    /// Block `b`'s particle runs.
+    #[inline(always)]
+    pub(crate) fn block(&self, b: u32) -> &[[u32; 2]] {
+        let b = b as usize;
+        &self.block_runs[self.block_start[b] as usize..self.block_start[b + 1] as usize]
+    }
+
+    /// The colours, each the list of its blocks.
+    pub(crate) fn colours(&self) -> &[Vec<u32>] {
+        &self.colours
+    }
+
+    /// Particles of the blocks `blocks`.
+    pub(crate) fn work(&self, blocks: &[u32]) -> usize {
+        blocks
+            .iter()
+            .map(|&b| self.block_work[b as usize] as usize)
+            .sum()
     }
 
     /// Bytes held by the list (for memory accounting).
     pub fn memory_bytes(&self) -> usize {
-        4 * (2 * self.pairs.capacity()
+        let v = std::mem::size_of::<Vect<D>>();
+        4 * (self.row_start.capacity()
+            + self.nbrs.capacity()
+            + self.row_ghosts.capacity()
+            + self.ghosts.src.capacity()
+            + self.ext_id.capacity()
+            + 2 * self.block_runs.capacity()
+            + self.block_start.capacity()
+            + self.block_work.capacity()
             + self.cell.capacity()
             + self.cell_start.capacity()
-            + self.fill.capacity()
-            + self.order.capacity())
-            + std::mem::size_of::<Vect<D>>() * self.reference.capacity()
+            + self.order.capacity()
+            + self.ext_lo.capacity()
+            + self.ext_hi.capacity()
+            + self.ghost_cell.capacity())
+            + 2 * self.ext_species.capacity()
+            + 8 * (self.ghosts.face.capacity()
+                + self.ghosts.periods_x.capacity()
+                + self.ghosts.periods_z.capacity())
+            + v * (self.reference.capacity()
+                + self.ghosts.shift.capacity()
+                + self.ext_pos.capacity())
+    }
+
+    /// Check that the list belongs to `particles` as they are (built for this set, in this
+    /// order) and to a box of the boundary's size.
+    pub(crate) fn check_current<B: Boundary<D>>(
+        &self,
+        particles: &Particles<D>,
+        boundary: &B,
+    ) -> Result<()> {
+        if self.builds == 0 || self.version != particles.version() {
+            return Err(DpdError::InvalidParameter {
+                name: "neighbour list",
+                value: format!("built for particle set version {}", self.version),
+                reason: "is not current for these particles (refresh it first)",
+            });
+        }
+        self.check_box(boundary)
+    }
+
+    fn check_box<B: Boundary<D>>(&self, boundary: &B) -> Result<()> {
+        if boundary.lengths() != self.lengths {
+            return Err(DpdError::InvalidParameter {
+                name: "boundary",
+                value: format!("{}", boundary.lengths()),
+                reason: "has other side lengths than the box the neighbour list was made for",
+            });
+        }
+        Ok(())
     }
 
     /// Largest displacement since the last build, squared, measured in the frame that moves
@@ -101,102 +310,163 @@ impl<D: Dim> VerletList<D> {
         &self,
         particles: &Particles<D>,
         boundary: &B,
+        threads: Threads,
     ) -> std::result::Result<f64, usize> {
         let strain = boundary.strain() - self.strain_at_build;
-        let mid = 0.5 * boundary.lengths().get(1);
-        let mut max = 0.0f64;
-        for (k, (&r, &r0)) in particles.pos.iter().zip(&self.reference).enumerate() {
-            let (mut d, _) = boundary.minimum_image(r - r0);
-            if B::SHEARED {
-                *d.get_mut(0) -= strain * (r0.get(1) - mid);
+        let mid = 0.5 * self.lengths.get(1);
+        let (pos, reference) = (&particles.pos, &self.reference);
+        let maxima = parallel::map_chunks(threads, pos.len(), |range| {
+            let mut max = 0.0f64;
+            let mut bad = None;
+            for k in range {
+                // no wrapping since the build: the difference is the displacement itself
+                let mut d = pos[k] - reference[k];
+                if B::SHEARED {
+                    *d.get_mut(0) -= strain * (reference[k].get(1) - mid);
+                }
+                let d2 = d.length_squared();
+                if !d2.is_finite() && bad.is_none() {
+                    bad = Some(k);
+                }
+                max = max.max(d2);
             }
-            let d2 = d.length_squared();
-            if !d2.is_finite() {
+            (max, bad)
+        });
+        let mut max = 0.0f64;
+        for (m, bad) in maxima {
+            if let Some(k) = bad {
                 return Err(k);
             }
-            max = max.max(d2);
+            max = max.max(m);
         }
         Ok(max)
     }
 
-    /// Rebuild the list if it is stale: never built, particle count changed, or a pair may have
-    /// come from beyond `cutoff + skin` to within `cutoff` since the build. With displacements
-    /// `d_i` measured in the frame of the streaming flow, a pair's separation changes by at most
-    /// `|d_i| + |d_j|` plus the flow's shearing of the pair, `|strain change| (cutoff + skin)`
-    /// (across a Lees-Edwards face too: the image offset moves with the same strain); the list
-    /// is stale when that can exceed the skin. Reorders `particles` by cell when it rebuilds.
-    /// Returns whether it rebuilt. A non-finite position is reported as
+    /// True when the list must be rebuilt before it serves `particles`: never built, another
+    /// particle set (or a changed one), or a pair may have come from beyond `cutoff + skin` to
+    /// within `cutoff` since the build. With displacements `d_i` measured in the frame of the
+    /// streaming flow, a pair's separation changes by at most `|d_i| + |d_j|` plus the flow's
+    /// shearing of the pair, `|strain change| (cutoff + skin)` (across a Lees-Edwards face too:
+    /// the image offset moves with the same strain); the list is stale when that can exceed
+    /// the skin.
+    pub fn is_stale<B: Boundary<D>>(
+        &self,
+        particles: &Particles<D>,
+        boundary: &B,
+        step: u64,
+        threads: Threads,
+    ) -> Result<bool> {
+        self.check_box(boundary)?;
+        if self.builds == 0 || self.version != particles.version() {
+            return Ok(true);
+        }
+        match self.max_displacement_squared(particles, boundary, threads) {
+            Ok(d2) => {
+                let shearing = if B::SHEARED {
+                    (boundary.strain() - self.strain_at_build).abs() * (self.cutoff + self.skin)
+                } else {
+                    0.0
+                };
+                Ok(2.0 * d2.sqrt() + shearing > self.skin)
+            }
+            Err(k) => Err(DpdError::Unstable {
+                step,
+                particle: particles.id[k],
+                what: format!("non-finite position {}", particles.pos[k]),
+            }),
+        }
+    }
+
+    /// Rebuild the list if it is stale ([`Self::is_stale`]); reorders `particles` by cell
+    /// when it rebuilds. Returns whether it rebuilt. A non-finite position is reported as
     /// [`DpdError::Unstable`].
     pub fn update<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
         boundary: &B,
         step: u64,
+        threads: Threads,
     ) -> Result<bool> {
-        if self.reference.len() == particles.len() && self.builds > 0 {
-            match self.max_displacement_squared(particles, boundary) {
-                Ok(d2) => {
-                    let shearing = if B::SHEARED {
-                        (boundary.strain() - self.strain_at_build).abs() * (self.cutoff + self.skin)
-                    } else {
-                        0.0
-                    };
-                    if 2.0 * d2.sqrt() + shearing <= self.skin {
-                        return Ok(false);
-                    }
-                }
-                Err(k) => {
-                    return Err(DpdError::Unstable {
-                        step,
-                        particle: particles.id[k],
-                        what: format!("non-finite position {}", particles.pos[k]),
-                    })
-                }
-            }
+        if self.is_stale(particles, boundary, step, threads)? {
+            self.build(particles, boundary, step, threads)?;
+            return Ok(true);
         }
-        self.build(particles, boundary, step)?;
-        Ok(true)
+        Ok(false)
     }
 
-    /// Sort the particles by cell and build the list unconditionally.
+    /// Wrap the particles into the box, sort them by cell and build the list unconditionally.
     pub fn build<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
         boundary: &B,
         step: u64,
+        threads: Threads,
     ) -> Result<()> {
+        self.check_box(boundary)?;
         let n = particles.len();
-        if B::SHEARED {
-            self.strain_at_build = boundary.strain();
-            self.grid.set_image_offset(boundary.image_offset());
+        if n > (u32::MAX / 4) as usize {
+            return Err(DpdError::InvalidParameter {
+                name: "n_particles",
+                value: n.to_string(),
+                reason: "a neighbour list serves at most 2^30 particles",
+            });
         }
-        let n_cells = self.grid.n_cells();
-        // 1. cell of each particle, counting sort into `order`
+        let range = self.cutoff + self.skin;
+        let remake = match &self.grid {
+            Some(g) => {
+                // the cell budget follows the particle count: remake on a large change
+                let budget_now = g.n_cells();
+                let wanted = CellGrid::<D>::new(self.lengths, range, n)?.n_cells();
+                budget_now != wanted
+            }
+            None => true,
+        };
+        if remake {
+            self.grid = Some(CellGrid::new(self.lengths, range, n)?);
+        }
+        let Some(grid) = self.grid.as_ref() else {
+            return Err(DpdError::InvalidParameter {
+                name: "neighbour grid",
+                value: "none".into(),
+                reason: "could not be made",
+            });
+        };
+        let grid = grid.clone();
+        // 1. wrap into the box (a particle crossing a sliding face picks up its velocity
+        // shift now), and the cell of each particle
+        let n_cells = grid.n_cells();
         self.cell.clear();
         self.cell_start.clear();
         self.cell_start.resize(n_cells + 1, 0);
-        for (k, &r) in particles.pos.iter().enumerate() {
+        for k in 0..n {
+            let mut r = particles.pos[k];
+            let shift = boundary.wrap(&mut r);
             if !boundary.contains(r) {
                 return Err(DpdError::Unstable {
                     step,
                     particle: particles.id[k],
-                    what: format!("position {r} outside the box or not finite"),
+                    what: format!(
+                        "position {} outside the box or not finite",
+                        particles.pos[k]
+                    ),
                 });
             }
-            let c = self.grid.cell_of(r);
+            particles.pos[k] = r;
+            if B::SHEARED {
+                particles.vel[k] += shift;
+            }
+            let c = grid.cell_in_box(r);
             self.cell.push(c as u32);
             self.cell_start[c + 1] += 1;
         }
         for c in 0..n_cells {
             self.cell_start[c + 1] += self.cell_start[c];
         }
+        // 2. stable counting sort by cell
         self.order.clear();
         self.order.resize(n, 0);
         {
-            // the next free slot of each cell (scratch kept across builds)
-            let fill = &mut self.fill;
-            fill.clear();
-            fill.extend_from_slice(&self.cell_start);
+            let mut fill = self.cell_start.clone();
             for (k, &c) in self.cell.iter().enumerate() {
                 let slot = &mut fill[c as usize];
                 self.order[*slot as usize] = k as u32;
@@ -206,59 +476,353 @@ impl<D: Dim> VerletList<D> {
         particles.permute(&self.order);
         self.reference.clear();
         self.reference.extend_from_slice(&particles.pos);
+        self.strain_at_build = boundary.strain();
+        self.wraps_at_build = self.offset_wraps(boundary);
+        self.version = particles.version();
 
-        // 2. pairs j > i within range, scanning the stencil runs of i's cell
-        let range2 = (self.cutoff + self.skin).powi(2);
-        let pos = &particles.pos;
-        let Self {
-            grid,
-            cell_start,
-            pairs,
-            ..
-        } = self;
-        let mut len = 0usize;
+        // 3. ghosts: the images within `range` of the box
+        self.make_ghosts(particles, boundary, &grid, range);
+        let g = self.ghosts.src.len();
+        if n + g > u32::MAX as usize {
+            return Err(DpdError::InvalidParameter {
+                name: "n_particles",
+                value: n.to_string(),
+                reason: "too many particles and ghost images for 32-bit indices",
+            });
+        }
+
+        // 4. extended arrays at the build, and the extended cells' ranges
+        self.ext_pos.clear();
+        self.ext_pos.extend_from_slice(&particles.pos);
+        self.ext_id.clear();
+        self.ext_id.extend_from_slice(&particles.id);
+        self.ext_species.clear();
+        self.ext_species.extend_from_slice(&particles.species);
+        for k in 0..g {
+            let s = self.ghosts.src[k] as usize;
+            self.ext_pos.push(particles.pos[s] + self.ghosts.shift[k]);
+            self.ext_id.push(particles.id[s]);
+            self.ext_species.push(particles.species[s]);
+        }
+        let n_ext = grid.n_extended_cells();
+        self.ext_lo.clear();
+        self.ext_lo.resize(n_ext, 0);
+        self.ext_hi.clear();
+        self.ext_hi.resize(n_ext, 0);
         for c in 0..n_cells {
-            let stencil = grid.stencil(c);
-            let (first, last) = (cell_start[c] as usize, cell_start[c + 1] as usize);
-            let candidates: usize = stencil
-                .iter()
-                .map(|run| (cell_start[run[1] as usize + 1] - cell_start[run[0] as usize]) as usize)
-                .sum();
-            // room for every candidate of the cell, so the in-range test can be branch-free
-            let need = len + candidates * (last - first);
-            if pairs.len() < need {
-                pairs.resize(need.max(2 * pairs.len()), [0, 0]);
+            let e = grid.extended_of(grid.coords(c));
+            self.ext_lo[e] = self.cell_start[c];
+            self.ext_hi[e] = self.cell_start[c + 1];
+        }
+        {
+            // ghosts are sorted by extended cell (see make_ghosts): consecutive ranges
+            let mut k = 0usize;
+            while k < g {
+                let e = self.ghost_cell[k] as usize;
+                let lo = k;
+                while k < g && self.ghost_cell[k] as usize == e {
+                    k += 1;
+                }
+                self.ext_lo[e] = (n + lo) as u32;
+                self.ext_hi[e] = (n + k) as u32;
             }
-            let buf = &mut pairs[..];
-            for (i, &ri) in pos.iter().enumerate().take(last).skip(first) {
-                for run in stencil {
-                    let lo = (cell_start[run[0] as usize] as usize).max(i + 1);
-                    let hi = cell_start[run[1] as usize + 1] as usize;
-                    if lo < hi {
-                        for (j, &rj) in (lo..hi).zip(&pos[lo..hi]) {
-                            let (d, _) = boundary.minimum_image(ri - rj);
-                            buf[len] = [i as u32, j as u32];
-                            len += (d.length_squared() < range2) as usize;
+        }
+
+        // 5. the rows, cell by cell (pieces of cells in parallel, concatenated in order)
+        self.make_rows(particles, &grid, range, threads);
+
+        // 6. blocks and colours
+        self.make_blocks(&grid, n);
+        self.builds += 1;
+        Ok(())
+    }
+
+    /// Images of the particles within `range` of the box, sorted (stably) by extended cell.
+    fn make_ghosts<B: Boundary<D>>(
+        &mut self,
+        particles: &Particles<D>,
+        boundary: &B,
+        grid: &CellGrid<D>,
+        range: f64,
+    ) {
+        let l = self.lengths;
+        // under Lees-Edwards the image above is shifted by +offset along x
+        let offset = boundary.image_offset();
+        let mut src = Vec::new();
+        let mut shift = Vec::new();
+        let mut face = Vec::new();
+        let mut periods = Vec::new();
+        let near = |x: f64, len: f64| -> [bool; 3] {
+            // which of the images n = -1, 0, +1 along an axis land within range of the box
+            [x >= len - range, true, x < range]
+        };
+        let zs: &[i32] = if D::D == 3 { &[-1, 0, 1] } else { &[0] };
+        let lx = l.get(0);
+        for (k, &r) in particles.pos.iter().enumerate() {
+            let ny_ok = near(r.get(1), l.get(1));
+            for ny in [-1i32, 0, 1] {
+                if !ny_ok[(ny + 1) as usize] {
+                    continue;
+                }
+                // the y image with the sliding offset, then back into the box along x by
+                // whole periods q
+                let shifted = r.get(0) + ny as f64 * offset;
+                let mut q = (shifted / lx).floor();
+                if shifted - q * lx >= lx {
+                    q += 1.0;
+                }
+                let x = shifted - q * lx;
+                let nx_ok = near(x, lx);
+                for nx in [-1i32, 0, 1] {
+                    if !nx_ok[(nx + 1) as usize] {
+                        continue;
+                    }
+                    let mx = nx as f64 - q;
+                    for &nz in zs {
+                        if D::D == 3 && !near(r.get(2), l.get(2))[(nz + 1) as usize] {
+                            continue;
                         }
+                        if ny == 0 && nz == 0 && mx == 0.0 {
+                            continue; // the particle itself
+                        }
+                        let mut s = Vect::<D>::ZERO;
+                        *s.get_mut(0) = ny as f64 * offset + mx * lx;
+                        *s.get_mut(1) = ny as f64 * l.get(1);
+                        if D::D == 3 {
+                            *s.get_mut(2) = nz as f64 * l.get(2);
+                        }
+                        src.push(k as u32);
+                        shift.push(s);
+                        face.push(ny as f64);
+                        periods.push([mx, nz as f64]);
                     }
                 }
             }
         }
-        // pairs inside one rigid group never interact: drop them once here
-        if particles.grouped {
-            let mut kept = 0;
-            for k in 0..len {
-                let [i, j] = self.pairs[k];
-                if !particles.same_group(i as usize, j as usize) {
-                    self.pairs[kept] = [i, j];
-                    kept += 1;
+        // stable counting sort by extended cell
+        let n_ext = grid.n_extended_cells();
+        let cells: Vec<u32> = src
+            .iter()
+            .zip(&shift)
+            .map(|(&s, &sh)| grid.extended_cell(particles.pos[s as usize] + sh) as u32)
+            .collect();
+        let mut start = vec![0u32; n_ext + 1];
+        for &c in &cells {
+            start[c as usize + 1] += 1;
+        }
+        for c in 0..n_ext {
+            start[c + 1] += start[c];
+        }
+        let g = src.len();
+        let mut order = vec![0u32; g];
+        for (k, &c) in cells.iter().enumerate() {
+            let slot = &mut start[c as usize];
+            order[*slot as usize] = k as u32;
+            *slot += 1;
+        }
+        let gh = &mut self.ghosts;
+        gh.src.clear();
+        gh.shift.clear();
+        gh.face.clear();
+        gh.periods_x.clear();
+        gh.periods_z.clear();
+        self.ghost_cell.clear();
+        for &o in &order {
+            let o = o as usize;
+            gh.src.push(src[o]);
+            gh.shift.push(shift[o]);
+            gh.face.push(face[o]);
+            gh.periods_x.push(periods[o][0]);
+            gh.periods_z.push(periods[o][1]);
+            self.ghost_cell.push(cells[o]);
+        }
+    }
+
+    /// The rows of every particle: candidates within `range` in the stencil of its cell.
+    fn make_rows(
+        &mut self,
+        particles: &Particles<D>,
+        grid: &CellGrid<D>,
+        range: f64,
+        threads: Threads,
+    ) {
+        let n = particles.len();
+        let range2 = range * range;
+        let (ext_pos, ext_lo, ext_hi, cell_start) =
+            (&self.ext_pos, &self.ext_lo, &self.ext_hi, &self.cell_start);
+        let ghost_src = &self.ghosts.src;
+        let grouped = particles.grouped;
+        let group = &particles.group;
+        let n_cells = grid.n_cells();
+        // pieces of consecutive cells holding about CHUNK particles each would need a scan;
+        // fixed pieces of cells are simpler and, being fixed, keep the rows deterministic
+        let cells_per_piece = (parallel::CHUNK * n_cells / n.max(1)).clamp(1, n_cells.max(1));
+        let pieces = n_cells.div_ceil(cells_per_piece);
+        let tasks: Vec<u32> = (0..pieces as u32).collect();
+        let width = 2 * super::cell_grid::MARGIN + 1;
+        let rows = parallel::map_tasks(threads, &tasks, n, |piece| {
+            let (c0, c1) = (
+                piece as usize * cells_per_piece,
+                ((piece as usize + 1) * cells_per_piece).min(n_cells),
+            );
+            let mut lens: Vec<[u32; 2]> = Vec::new();
+            let mut out: Vec<u32> = Vec::new();
+            let mut runs: Vec<[u32; 2]> = Vec::with_capacity(64);
+            for c in c0..c1 {
+                // the stencil's runs of consecutive extended indices
+                runs.clear();
+                grid.for_each_stencil_row(c, |e0| {
+                    let mut run: Option<[u32; 2]> = None;
+                    for e in e0..e0 + width {
+                        let (lo, hi) = (ext_lo[e], ext_hi[e]);
+                        if lo == hi {
+                            continue;
+                        }
+                        run = match run {
+                            // a run never spans the end of the particles and the first ghost
+                            Some([a, b]) if b == lo && lo as usize != n => Some([a, hi]),
+                            Some(r) => {
+                                runs.push(r);
+                                Some([lo, hi])
+                            }
+                            None => Some([lo, hi]),
+                        };
+                    }
+                    if let Some(r) = run {
+                        runs.push(r);
+                    }
+                });
+                for i in cell_start[c] as usize..cell_start[c + 1] as usize {
+                    let ri = ext_pos[i];
+                    let before = out.len();
+                    // the particles of the box first, then the ghosts
+                    for &[lo, hi] in &runs {
+                        let (lo, hi) = (lo as usize, hi as usize);
+                        if hi <= n {
+                            for j in lo.max(i + 1)..hi {
+                                if (ri - ext_pos[j]).length_squared() < range2 {
+                                    out.push(j as u32);
+                                }
+                            }
+                        }
+                    }
+                    let mut owned = out.len() - before;
+                    for &[lo, hi] in &runs {
+                        let (lo, hi) = (lo as usize, hi as usize);
+                        if lo >= n {
+                            for j in lo..hi {
+                                // a pair through a ghost is kept from the earlier particle
+                                if ghost_src[j - n] as usize > i
+                                    && (ri - ext_pos[j]).length_squared() < range2
+                                {
+                                    out.push(j as u32);
+                                }
+                            }
+                        }
+                    }
+                    if grouped {
+                        // pairs inside one rigid group never interact: drop them here
+                        let gi = group[i];
+                        if gi != crate::system::NO_GROUP {
+                            let mut kept = before;
+                            for k in before..out.len() {
+                                let j = out[k] as usize;
+                                let s = if j < n { j } else { ghost_src[j - n] as usize };
+                                if group[s] != gi {
+                                    out[kept] = out[k];
+                                    kept += 1;
+                                } else if j < n {
+                                    owned -= 1;
+                                }
+                            }
+                            out.truncate(kept);
+                        }
+                    }
+                    lens.push([(out.len() - before) as u32, owned as u32]);
                 }
             }
-            len = kept;
+            (lens, out)
+        });
+        self.row_start.clear();
+        self.row_start.push(0);
+        self.row_ghosts.clear();
+        self.nbrs.clear();
+        let mut total = 0u32;
+        for (lens, out) in rows {
+            for [len, owned] in lens {
+                self.row_ghosts.push(total + owned);
+                total += len;
+                self.row_start.push(total);
+            }
+            self.nbrs.extend_from_slice(&out);
         }
-        // the buffer keeps its length (no refill of zeros at the next build)
-        self.n_pairs = len;
-        self.builds += 1;
-        Ok(())
+    }
+
+    /// Group the cells into blocks at least `cutoff + skin` wide (about [`BLOCK_PARTICLES`]
+    /// particles each) and colour them.
+    fn make_blocks(&mut self, grid: &CellGrid<D>, n: usize) {
+        let counts = grid.counts();
+        let side = grid.side();
+        let density = n as f64 / self.lengths.product();
+        let want = if density > 0.0 {
+            (BLOCK_PARTICLES / density).powf(1.0 / D::D as f64)
+        } else {
+            f64::INFINITY
+        };
+        let mut per = [1usize; 3];
+        let mut nb = [1usize; 3];
+        for a in 0..D::D {
+            // at least two cells (each at least half the range): a block is range wide
+            let k = ((want / side.get(a)).round() as usize).clamp(2, counts[a].max(2));
+            per[a] = k;
+            nb[a] = (counts[a] / k).max(1);
+        }
+        let block_of = |k: [usize; 3]| -> usize {
+            let b = |a: usize| (k[a] / per[a]).min(nb[a] - 1);
+            b(0) + nb[0] * (b(1) + nb[1] * b(2))
+        };
+        let n_blocks = nb[0] * nb[1] * nb[2];
+        self.block_runs.clear();
+        self.block_start.clear();
+        self.block_work.clear();
+        let cell_index = |x: usize, y: usize, z: usize| x + counts[0] * (y + counts[1] * z);
+        for b in 0..n_blocks {
+            let bk = [b % nb[0], (b / nb[0]) % nb[1], b / (nb[0] * nb[1])];
+            let span = |a: usize| {
+                let lo = bk[a] * per[a];
+                let hi = if bk[a] + 1 == nb[a] {
+                    counts[a]
+                } else {
+                    lo + per[a]
+                };
+                (lo, hi)
+            };
+            let ((x0, x1), (y0, y1), (z0, z1)) = (span(0), span(1), span(2));
+            self.block_start.push(self.block_runs.len() as u32);
+            let mut work = 0u32;
+            for z in z0..z1 {
+                for y in y0..y1 {
+                    let lo = self.cell_start[cell_index(x0, y, z)];
+                    let hi = self.cell_start[cell_index(x1 - 1, y, z) + 1];
+                    if hi > lo {
+                        self.block_runs.push([lo, hi]);
+                        work += hi - lo;
+                    }
+                }
+            }
+            self.block_work.push(work);
+            debug_assert_eq!(block_of([x0, y0, z0]), b);
+        }
+        self.block_start.push(self.block_runs.len() as u32);
+        let n_colours: usize = (0..3).map(|a| nb[a].min(3)).product();
+        self.colours.clear();
+        self.colours.resize(n_colours, Vec::new());
+        let c3 = [nb[0].min(3), nb[1].min(3)];
+        for b in 0..n_blocks {
+            let bk = [b % nb[0], (b / nb[0]) % nb[1], b / (nb[0] * nb[1])];
+            let colour = bk[0] % 3 + c3[0] * (bk[1] % 3 + c3[1] * (bk[2] % 3));
+            self.colours[colour].push(b as u32);
+        }
+        self.colours.retain(|c| !c.is_empty());
     }
 }

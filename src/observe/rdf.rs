@@ -241,7 +241,7 @@ impl<D: Dim> RadialDistribution<D> {
     /// The result equals [`Self::sample_pairs`] only if every pair closer than [`Self::range`]
     /// is listed. A [`crate::neighbours::VerletList`] guarantees that for pairs within its
     /// `cutoff()` while it is current for the positions (right after `update`, as at the start of
-    /// a step): use `list.pairs().iter().copied()` with `particles.positions()` and build this
+    /// a step): use `list.pairs()` with `particles.positions()` and build this
     /// histogram with `q_max <= cutoff`. Rejects an index beyond `positions` (`pairs`).
     pub fn sample_pair_list<B: Boundary<D>>(
         &mut self,

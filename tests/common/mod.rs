@@ -81,11 +81,11 @@ pub fn check_list_against_brute_force<D: Dim, B: Boundary<D>, F: PairForce<D>>(
     skin: f64,
     label: &str,
 ) {
-    let mut inter = Interactions::new(force.clone(), b.lengths(), skin).expect("interactions");
+    let mut inter = Interactions::new(force.clone(), b, skin).expect("interactions");
     inter.refresh(&mut p, b, 0).expect("list");
     let ctx = PairContext::new(PairNoise::new(5), 3, 0.01);
     inter.compute(&mut p, None, b, &ctx, true).expect("compute");
-    let (reference, measure) = brute_force(&p, None, b, &force, &ctx);
+    let (reference, measure) = brute_force(&p, None, b, &force, &ctx).expect("brute force");
     let scale = reference
         .iter()
         .map(|f| f.length_squared().sqrt())

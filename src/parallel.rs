@@ -1,0 +1,277 @@
+//! Threads inside a process, with results that do not depend on the thread count.
+//!
+//! Every parallel loop of the crate goes through the few functions here. Each of them splits
+//! its work into pieces that are fixed by the data alone (a chunk size that is a constant, the
+//! blocks of the neighbour list), never by the number of threads, and combines the pieces'
+//! results in the order of the pieces. Floating-point sums therefore happen in the same order
+//! whatever the thread count, and a run with one thread, with seven, or built without the
+//! `parallel` feature gives the same bits. There are no atomics on floats and no reduction whose
+//! order depends on scheduling.
+//!
+//! With one thread (or without the `parallel` feature) the loops run in place, with no thread
+//! pool and no task overhead. Small loops run in place too: their result is the same either way,
+//! and below a few thousand items the cost of waking a thread exceeds the work.
+//!
+//! The pair loop's own scheme (blocks of cells in `3^d` colours, so that the blocks of one colour
+//! never write the same particle) is described in [`crate::forces::pair_loop`].
+
+use crate::error::{DpdError, Result};
+
+/// Items per piece of an element-wise loop or a reduction. A constant, so that the pieces, and
+/// the order in which their partial results are combined, never depend on the thread count.
+pub const CHUNK: usize = 2048;
+
+/// How many threads a simulation uses. `Copy`, passed to every loop that may run in parallel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Threads {
+    n: usize,
+}
+
+impl Default for Threads {
+    fn default() -> Self {
+        Self::serial()
+    }
+}
+
+impl Threads {
+    /// One thread: every loop runs in place.
+    pub const fn serial() -> Self {
+        Self { n: 1 }
+    }
+
+    /// `n` threads (`n >= 1`). Without the `parallel` feature any `n` runs serially.
+    pub fn new(n: usize) -> Result<Self> {
+        if n == 0 || n > 4096 {
+            return Err(DpdError::InvalidParameter {
+                name: "threads",
+                value: n.to_string(),
+                reason: "must be between 1 and 4096",
+            });
+        }
+        Ok(Self { n })
+    }
+
+    /// As many threads as the machine has cores (1 without the `parallel` feature).
+    pub fn all_cores() -> Self {
+        let n = if cfg!(feature = "parallel") {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            1
+        };
+        Self { n }
+    }
+
+    /// The number of threads asked for.
+    pub fn count(&self) -> usize {
+        self.n
+    }
+
+    /// True when loops of `items` items should be spread over threads.
+    #[inline]
+    pub(crate) fn spread(&self, items: usize) -> bool {
+        cfg!(feature = "parallel") && self.n > 1 && items >= 2 * CHUNK
+    }
+}
+
+/// A thread pool of a given size, or none (serial). Runs a closure with every parallel loop
+/// inside it on this pool.
+#[derive(Debug, Default)]
+pub struct Pool {
+    #[cfg(feature = "parallel")]
+    pool: Option<std::sync::Arc<rayon::ThreadPool>>,
+    threads: Threads,
+}
+
+impl Clone for Pool {
+    fn clone(&self) -> Self {
+        Self {
+            #[cfg(feature = "parallel")]
+            pool: self.pool.clone(),
+            threads: self.threads,
+        }
+    }
+}
+
+impl Pool {
+    /// A pool for `threads` (none when one thread is asked for).
+    pub fn new(threads: Threads) -> Result<Self> {
+        #[cfg(feature = "parallel")]
+        {
+            let pool = if threads.n > 1 {
+                let p = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads.n)
+                    .thread_name(|k| format!("dpd-core-{k}"))
+                    .build()
+                    .map_err(|e| DpdError::Io {
+                        path: "thread pool".into(),
+                        message: e.to_string(),
+                    })?;
+                Some(std::sync::Arc::new(p))
+            } else {
+                None
+            };
+            Ok(Self { pool, threads })
+        }
+        #[cfg(not(feature = "parallel"))]
+        Ok(Self { threads })
+    }
+
+    /// The threads this pool runs.
+    pub fn threads(&self) -> Threads {
+        self.threads
+    }
+
+    /// Run `f` with every parallel loop inside it on this pool.
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        #[cfg(feature = "parallel")]
+        if let Some(p) = &self.pool {
+            return p.install(f);
+        }
+        f()
+    }
+}
+
+/// A raw view of a slice that several threads write at provably disjoint indices.
+///
+/// The pair loop hands one to the blocks of one colour: no two of them touch the same particle
+/// (see [`crate::forces::pair_loop`]). Every write goes through the `unsafe` accessors, whose
+/// callers state why the index is theirs alone.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Disjoint<T> {
+    ptr: *mut T,
+    len: usize,
+}
+
+// SAFETY: a `Disjoint` is only a pointer and a length; the accessors' contracts require the
+// callers to use disjoint indices from different threads.
+unsafe impl<T: Send> Send for Disjoint<T> {}
+unsafe impl<T: Send> Sync for Disjoint<T> {}
+
+impl<T> Disjoint<T> {
+    pub(crate) fn new(slice: &mut [T]) -> Self {
+        Self {
+            ptr: slice.as_mut_ptr(),
+            len: slice.len(),
+        }
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// # Safety
+    /// `k < len`, the slice outlives every use, and no other thread reads or writes index `k`
+    /// while this reference lives.
+    #[inline(always)]
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn get_mut(&self, k: usize) -> &mut T {
+        debug_assert!(k < self.len);
+        // SAFETY: the caller's contract
+        unsafe { &mut *self.ptr.add(k) }
+    }
+}
+
+/// Apply `f(offset, piece)` to consecutive pieces of `data` of [`CHUNK`] items, in parallel when
+/// it pays. `offset` is the index of the piece's first item.
+pub(crate) fn for_chunks_mut<T: Send>(
+    threads: Threads,
+    data: &mut [T],
+    f: impl Fn(usize, &mut [T]) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    if threads.spread(data.len()) {
+        use rayon::prelude::*;
+        data.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(k, piece)| f(k * CHUNK, piece));
+        return;
+    }
+    let _ = threads;
+    for (k, piece) in data.chunks_mut(CHUNK).enumerate() {
+        f(k * CHUNK, piece);
+    }
+}
+
+/// `f` over the index ranges `[k CHUNK, (k + 1) CHUNK)` covering `0..n`, in parallel when it pays;
+/// the results in the order of the ranges.
+pub(crate) fn map_chunks<R: Send>(
+    threads: Threads,
+    n: usize,
+    f: impl Fn(std::ops::Range<usize>) -> R + Sync + Send,
+) -> Vec<R> {
+    let pieces = n.div_ceil(CHUNK);
+    let range = |k: usize| k * CHUNK..((k + 1) * CHUNK).min(n);
+    #[cfg(feature = "parallel")]
+    if threads.spread(n) {
+        use rayon::prelude::*;
+        return (0..pieces).into_par_iter().map(|k| f(range(k))).collect();
+    }
+    let _ = threads;
+    (0..pieces).map(|k| f(range(k))).collect()
+}
+
+/// `f(k)` for every task `k` in `tasks`, in parallel when `work` (a measure of the total work,
+/// in particles) pays for it; results in the order of `tasks`. The tasks must not write the
+/// same memory (the caller's invariant).
+pub(crate) fn map_tasks<R: Send>(
+    threads: Threads,
+    tasks: &[u32],
+    work: usize,
+    f: impl Fn(u32) -> R + Sync + Send,
+) -> Vec<R> {
+    #[cfg(feature = "parallel")]
+    if threads.spread(work) && tasks.len() > 1 {
+        use rayon::prelude::*;
+        return tasks.par_iter().with_max_len(1).map(|&k| f(k)).collect();
+    }
+    let _ = (threads, work);
+    tasks.iter().map(|&k| f(k)).collect()
+}
+
+/// A sum over `0..n` of `f(range)` computed per piece of [`CHUNK`] items and combined in the
+/// pieces' order, so the bits do not depend on the thread count.
+pub(crate) fn sum_chunks<R: Send + Default + std::ops::AddAssign>(
+    threads: Threads,
+    n: usize,
+    f: impl Fn(std::ops::Range<usize>) -> R + Sync + Send,
+) -> R {
+    let mut total = R::default();
+    for part in map_chunks(threads, n, f) {
+        total += part;
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sums_do_not_depend_on_the_thread_count() {
+        let xs: Vec<f64> = (0..100_000)
+            .map(|k| ((k * 7919) % 1000) as f64 * 1e-3 + 1e-9)
+            .collect();
+        let sum = |t: Threads| sum_chunks(t, xs.len(), |r| xs[r].iter().sum::<f64>());
+        let one = sum(Threads::serial());
+        for n in [2, 3, 7] {
+            let pool = Pool::new(Threads::new(n).unwrap()).unwrap();
+            let many = pool.install(|| sum(pool.threads()));
+            assert_eq!(one.to_bits(), many.to_bits(), "{n} threads");
+        }
+        assert!(Threads::new(0).is_err());
+    }
+
+    #[test]
+    fn chunks_cover_every_item_once() {
+        let pool = Pool::new(Threads::new(3).unwrap()).unwrap();
+        let mut v = vec![0u32; 3 * CHUNK + 17];
+        pool.install(|| {
+            for_chunks_mut(pool.threads(), &mut v, |off, piece| {
+                for (k, x) in piece.iter_mut().enumerate() {
+                    *x += (off + k) as u32;
+                }
+            })
+        });
+        assert!(v.iter().enumerate().all(|(k, &x)| x == k as u32));
+    }
+}
