@@ -56,6 +56,17 @@ pub trait Vector:
     fn min_element(self) -> f64;
     /// Product of the components (area or volume of a box with these sides).
     fn product(self) -> f64;
+    /// Write the indices `j` in `lo..hi` (increasing) of the points with `|c - p_j|^2 < r2`
+    /// into `out` and return how many (vectorised where the processor allows; see
+    /// [`crate::simd`]). Needs `out.len() >= hi - lo + crate::simd::SELECT_SLACK`.
+    fn select_within(
+        c: Self,
+        points: &[Self],
+        lo: usize,
+        hi: usize,
+        r2: f64,
+        out: &mut [u32],
+    ) -> usize;
     /// Add the outer product `a (x) b` to `t` (only the `DIM x DIM` block).
     fn add_outer(t: &mut Tensor, a: Self, b: Self) {
         for (al, row) in t.iter_mut().enumerate().take(Self::DIM) {
@@ -98,7 +109,28 @@ impl Vector for DVec2 {
     fn product(self) -> f64 {
         self.x * self.y
     }
+    #[inline]
+    fn select_within(
+        c: Self,
+        points: &[Self],
+        lo: usize,
+        hi: usize,
+        r2: f64,
+        out: &mut [u32],
+    ) -> usize {
+        // SAFETY: DVec2 is two f64 in C layout (checked at compile time below)
+        let pts =
+            unsafe { std::slice::from_raw_parts(points.as_ptr().cast::<[f64; 2]>(), points.len()) };
+        crate::simd::select_within_2d(c.to_array(), pts, lo, hi, r2, out)
+    }
 }
+
+const _: () = assert!(
+    std::mem::size_of::<DVec2>() == 16
+        && std::mem::align_of::<DVec2>() == 8
+        && std::mem::size_of::<DVec3>() == 24
+        && std::mem::align_of::<DVec3>() == 8
+);
 
 impl Vector for DVec3 {
     const DIM: usize = 3;
@@ -130,6 +162,20 @@ impl Vector for DVec3 {
     #[inline(always)]
     fn product(self) -> f64 {
         self.x * self.y * self.z
+    }
+    #[inline]
+    fn select_within(
+        c: Self,
+        points: &[Self],
+        lo: usize,
+        hi: usize,
+        r2: f64,
+        out: &mut [u32],
+    ) -> usize {
+        // SAFETY: DVec3 is three f64 in C layout without padding (checked at compile time)
+        let pts =
+            unsafe { std::slice::from_raw_parts(points.as_ptr().cast::<[f64; 3]>(), points.len()) };
+        crate::simd::select_within_3d(c.to_array(), pts, lo, hi, r2, out)
     }
 }
 

@@ -8,6 +8,7 @@
 //!
 //! | module | holds |
 //! |---|---|
+//! | [`simd`] | vector instructions chosen at run time (AVX-512, AVX2, portable), same bits on every path |
 //! | [`geometry`] | `Dim`, `D2`, `D3`: one source for both dimensions over glam's f64 vectors |
 //! | [`boundary`] | `Boundary` trait, `Periodic` box, `LeesEdwards` sliding images |
 //! | [`neighbours`] | cell grid and half Verlet list with skin, particle reordering by cell |
@@ -57,6 +58,7 @@ pub mod neighbours;
 pub mod noise;
 pub mod observe;
 pub mod parallel;
+pub mod simd;
 pub mod simulation;
 pub mod system;
 

@@ -228,6 +228,30 @@ pub(crate) fn map_tasks<R: Send>(
     tasks.iter().map(|&k| f(k)).collect()
 }
 
+/// `f(k, &mut items[k])` for every item, in parallel when `work` (a measure of the total work,
+/// in particles) pays for it.
+pub(crate) fn for_each_mut<T: Send>(
+    threads: Threads,
+    items: &mut [T],
+    work: usize,
+    f: impl Fn(usize, &mut T) + Sync + Send,
+) {
+    #[cfg(feature = "parallel")]
+    if threads.spread(work) && items.len() > 1 {
+        use rayon::prelude::*;
+        items
+            .par_iter_mut()
+            .with_max_len(1)
+            .enumerate()
+            .for_each(|(k, x)| f(k, x));
+        return;
+    }
+    let _ = (threads, work);
+    for (k, x) in items.iter_mut().enumerate() {
+        f(k, x);
+    }
+}
+
 /// A sum over `0..n` of `f(range)` computed per piece of [`CHUNK`] items and combined in the
 /// pieces' order, so the bits do not depend on the thread count.
 pub(crate) fn sum_chunks<R: Send + Default + std::ops::AddAssign>(

@@ -212,6 +212,11 @@ pub fn fluid_flags() -> Vec<Flag> {
         flag("sample-every", "10", "steps between samples"),
         flag("blocks", "20", "blocks for the standard errors"),
         flag("json", "", "write the results as JSON to this path"),
+        flag(
+            "threads",
+            "0",
+            "threads (0: all cores; results do not depend on it)",
+        ),
     ]
 }
 
@@ -247,7 +252,10 @@ impl FluidSetup {
         W: WithSimulation<D, B, F>,
     {
         use dpd_core::integrators::{DpdVv, GrootWarren, Shardlow};
-        let b = builder.dt(self.dt).seed(self.seed).skin(self.skin);
+        let mut b = builder.dt(self.dt).seed(self.seed).skin(self.skin);
+        if self.threads > 0 {
+            b = b.threads(self.threads);
+        }
         match self.integrator {
             FluidScheme::GrootWarren => {
                 then.run(b.integrator(GrootWarren::new(self.lambda)?).build()?)
@@ -275,6 +283,7 @@ pub struct FluidSetup {
     pub skin: f64,
     pub every: u64,
     pub blocks: usize,
+    pub threads: usize,
 }
 
 impl FluidSetup {
@@ -317,6 +326,7 @@ impl FluidSetup {
             skin: f.get("skin"),
             every: f.get::<u64>("sample-every").max(1),
             blocks: f.get("blocks"),
+            threads: f.get("threads"),
         }
     }
 

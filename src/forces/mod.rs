@@ -14,7 +14,7 @@ pub mod weight;
 pub use coefficients::{Coefficients, PairCoefficients, SpeciesTable, Uniform};
 pub use dpd::{Dpd, DpdParams, DpdRadial, ForceVisitor};
 pub use interactions::Interactions;
-pub use pair_loop::{pass, PairMeasure, PassScratch, Simd};
+pub use pair_loop::{pass, PairMeasure, PassScratch};
 pub use terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Random};
 pub use weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 

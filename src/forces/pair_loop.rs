@@ -35,6 +35,7 @@ use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
 use crate::neighbours::VerletList;
 use crate::parallel::{self, Disjoint, Threads};
+use crate::simd::Simd;
 use crate::system::Particles;
 use std::mem::MaybeUninit;
 
@@ -388,19 +389,30 @@ unsafe fn flush<
             }
         }
     }
-    // phase 3: in pair order
-    for p in 0..m {
+    // phase 3: in pair order; the pairs of a row share `i`, whose sum is kept in a register
+    // (adding into memory pair after pair would chain every pair through a store and a load)
+    if m > 0 {
         // SAFETY: as above; the writes are this block's alone (caller)
         unsafe {
-            let i = c.i.get_unchecked(p).assume_init() as usize;
-            let j = c.j.get_unchecked(p).assume_init() as usize;
-            let d = c.d.get_unchecked(p).assume_init();
-            let f = d * c.factor.get_unchecked(p).assume_init();
-            *k.out.get_mut(i) += f;
-            *k.out.get_mut(j) -= f;
-            if MEASURE {
-                measure.add::<D>(d, f, c.energy.get_unchecked(p).assume_init());
+            let mut row_i = c.i.get_unchecked(0).assume_init() as usize;
+            let mut row_sum = Vect::<D>::ZERO;
+            for p in 0..m {
+                let i = c.i.get_unchecked(p).assume_init() as usize;
+                let j = c.j.get_unchecked(p).assume_init() as usize;
+                let d = c.d.get_unchecked(p).assume_init();
+                let f = d * c.factor.get_unchecked(p).assume_init();
+                if i != row_i {
+                    *k.out.get_mut(row_i) += row_sum;
+                    row_sum = Vect::<D>::ZERO;
+                    row_i = i;
+                }
+                row_sum += f;
+                *k.out.get_mut(j) -= f;
+                if MEASURE {
+                    measure.add::<D>(d, f, c.energy.get_unchecked(p).assume_init());
+                }
             }
+            *k.out.get_mut(row_i) += row_sum;
         }
     }
     c.len = 0;
@@ -509,58 +521,6 @@ unsafe fn block_portable<
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
     unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>(k, runs) }
-}
-
-/// The instruction set the kernels use, chosen at run time.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Simd {
-    /// AVX-512 (F, DQ, VL, BW, CD): eight doubles per instruction.
-    Avx512,
-    /// AVX2 with FMA units (no fused multiply-add is emitted): four doubles.
-    Avx2,
-    /// Whatever the target guarantees (SSE2 on x86-64, NEON on aarch64).
-    Portable,
-}
-
-impl Simd {
-    /// The best set this processor has (`DPD_SIMD=portable|avx2|avx512` caps it, for
-    /// comparisons).
-    pub fn detect() -> Simd {
-        static CHOSEN: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
-        *CHOSEN.get_or_init(|| {
-            let cap = std::env::var("DPD_SIMD").ok();
-            let allow = |name: &str| match cap.as_deref() {
-                Some("portable") => false,
-                Some("avx2") => name == "avx2",
-                _ => true,
-            };
-            #[cfg(target_arch = "x86_64")]
-            {
-                if allow("avx512")
-                    && std::arch::is_x86_feature_detected!("avx512f")
-                    && std::arch::is_x86_feature_detected!("avx512dq")
-                    && std::arch::is_x86_feature_detected!("avx512vl")
-                    && std::arch::is_x86_feature_detected!("avx512bw")
-                    && std::arch::is_x86_feature_detected!("avx512cd")
-                    && std::arch::is_x86_feature_detected!("fma")
-                    && std::arch::is_x86_feature_detected!("bmi2")
-                    && std::arch::is_x86_feature_detected!("lzcnt")
-                {
-                    return Simd::Avx512;
-                }
-                if allow("avx2")
-                    && std::arch::is_x86_feature_detected!("avx2")
-                    && std::arch::is_x86_feature_detected!("fma")
-                    && std::arch::is_x86_feature_detected!("bmi2")
-                    && std::arch::is_x86_feature_detected!("lzcnt")
-                {
-                    return Simd::Avx2;
-                }
-            }
-            let _ = allow;
-            Simd::Portable
-        })
-    }
 }
 
 fn block_fn<

@@ -87,10 +87,15 @@ pub struct VerletList<D: Dim> {
     cell: Vec<u32>,
     cell_start: Vec<u32>,
     order: Vec<u32>,
-    ext_lo: Vec<u32>,
-    ext_hi: Vec<u32>,
+    /// Over the extended cells in their order: particles, and ghosts, in the cells before
+    /// each (prefix sums, one more entry than cells). Both are sorted by extended cell, so a
+    /// run of consecutive cells holds a contiguous range of each.
+    ext_owned: Vec<u32>,
+    ext_ghost: Vec<u32>,
     ext_pos: Vec<Vect<D>>,
     ghost_cell: Vec<u32>,
+    /// Per piece of cells: its rows' lengths (then its length) and its candidates.
+    pieces: Vec<(Vec<[u32; 2]>, Vec<u32>)>,
 }
 
 impl<D: Dim> VerletList<D> {
@@ -124,10 +129,11 @@ impl<D: Dim> VerletList<D> {
             cell: Vec::new(),
             cell_start: Vec::new(),
             order: Vec::new(),
-            ext_lo: Vec::new(),
-            ext_hi: Vec::new(),
+            ext_owned: Vec::new(),
+            ext_ghost: Vec::new(),
             ext_pos: Vec::new(),
             ghost_cell: Vec::new(),
+            pieces: Vec::new(),
         })
     }
 
@@ -263,8 +269,8 @@ impl<D: Dim> VerletList<D> {
             + self.cell.capacity()
             + self.cell_start.capacity()
             + self.order.capacity()
-            + self.ext_lo.capacity()
-            + self.ext_hi.capacity()
+            + self.ext_owned.capacity()
+            + self.ext_ghost.capacity()
             + self.ghost_cell.capacity())
             + 2 * self.ext_species.capacity()
             + 8 * (self.ghosts.face.capacity()
@@ -505,27 +511,20 @@ impl<D: Dim> VerletList<D> {
             self.ext_species.push(particles.species[s]);
         }
         let n_ext = grid.n_extended_cells();
-        self.ext_lo.clear();
-        self.ext_lo.resize(n_ext, 0);
-        self.ext_hi.clear();
-        self.ext_hi.resize(n_ext, 0);
+        self.ext_owned.clear();
+        self.ext_owned.resize(n_ext + 1, 0);
+        self.ext_ghost.clear();
+        self.ext_ghost.resize(n_ext + 1, 0);
         for c in 0..n_cells {
             let e = grid.extended_of(grid.coords(c));
-            self.ext_lo[e] = self.cell_start[c];
-            self.ext_hi[e] = self.cell_start[c + 1];
+            self.ext_owned[e + 1] = self.cell_start[c + 1] - self.cell_start[c];
         }
-        {
-            // ghosts are sorted by extended cell (see make_ghosts): consecutive ranges
-            let mut k = 0usize;
-            while k < g {
-                let e = self.ghost_cell[k] as usize;
-                let lo = k;
-                while k < g && self.ghost_cell[k] as usize == e {
-                    k += 1;
-                }
-                self.ext_lo[e] = (n + lo) as u32;
-                self.ext_hi[e] = (n + k) as u32;
-            }
+        for &e in &self.ghost_cell {
+            self.ext_ghost[e as usize + 1] += 1;
+        }
+        for e in 0..n_ext {
+            self.ext_owned[e + 1] += self.ext_owned[e];
+            self.ext_ghost[e + 1] += self.ext_ghost[e];
         }
 
         // 5. the rows, cell by cell (pieces of cells in parallel, concatenated in order)
@@ -648,113 +647,138 @@ impl<D: Dim> VerletList<D> {
     ) {
         let n = particles.len();
         let range2 = range * range;
-        let (ext_pos, ext_lo, ext_hi, cell_start) =
-            (&self.ext_pos, &self.ext_lo, &self.ext_hi, &self.cell_start);
+        let (ext_pos, ext_owned, ext_ghost, cell_start) = (
+            &self.ext_pos,
+            &self.ext_owned,
+            &self.ext_ghost,
+            &self.cell_start,
+        );
         let ghost_src = &self.ghosts.src;
         let grouped = particles.grouped;
         let group = &particles.group;
         let n_cells = grid.n_cells();
-        // pieces of consecutive cells holding about CHUNK particles each would need a scan;
-        // fixed pieces of cells are simpler and, being fixed, keep the rows deterministic
+        // fixed pieces of consecutive cells (about CHUNK particles each): the rows do not depend
+        // on how the pieces are shared out
         let cells_per_piece = (parallel::CHUNK * n_cells / n.max(1)).clamp(1, n_cells.max(1));
         let pieces = n_cells.div_ceil(cells_per_piece);
-        let tasks: Vec<u32> = (0..pieces as u32).collect();
         let width = 2 * super::cell_grid::MARGIN + 1;
-        let rows = parallel::map_tasks(threads, &tasks, n, |piece| {
-            let (c0, c1) = (
-                piece as usize * cells_per_piece,
-                ((piece as usize + 1) * cells_per_piece).min(n_cells),
-            );
-            let mut lens: Vec<[u32; 2]> = Vec::new();
-            let mut out: Vec<u32> = Vec::new();
-            let mut runs: Vec<[u32; 2]> = Vec::with_capacity(64);
-            for c in c0..c1 {
-                // the stencil's runs of consecutive extended indices
-                runs.clear();
-                grid.for_each_stencil_row(c, |e0| {
-                    let mut run: Option<[u32; 2]> = None;
-                    for e in e0..e0 + width {
-                        let (lo, hi) = (ext_lo[e], ext_hi[e]);
-                        if lo == hi {
-                            continue;
+        self.pieces.resize_with(pieces, Default::default);
+        parallel::for_each_mut(
+            threads,
+            &mut self.pieces[..pieces],
+            n,
+            |piece, (lens, out)| {
+                let (c0, c1) = (
+                    piece * cells_per_piece,
+                    ((piece + 1) * cells_per_piece).min(n_cells),
+                );
+                lens.clear();
+                let mut len = 0usize;
+                let mut owned_runs: Vec<[usize; 2]> = Vec::with_capacity(32);
+                let mut ghost_runs: Vec<[usize; 2]> = Vec::with_capacity(32);
+                for c in c0..c1 {
+                    // the stencil's runs of consecutive extended indices, particles and ghosts apart
+                    owned_runs.clear();
+                    ghost_runs.clear();
+                    grid.for_each_stencil_row(c, |e0| {
+                        let e1 = e0 + width;
+                        let (a, b) = (ext_owned[e0] as usize, ext_owned[e1] as usize);
+                        if a < b {
+                            owned_runs.push([a, b]);
                         }
-                        run = match run {
-                            // a run never spans the end of the particles and the first ghost
-                            Some([a, b]) if b == lo && lo as usize != n => Some([a, hi]),
-                            Some(r) => {
-                                runs.push(r);
-                                Some([lo, hi])
+                        let (a, b) = (ext_ghost[e0] as usize, ext_ghost[e1] as usize);
+                        if a < b {
+                            ghost_runs.push([n + a, n + b]);
+                        }
+                    });
+                    let (first, last) = (cell_start[c] as usize, cell_start[c + 1] as usize);
+                    let candidates: usize = owned_runs
+                        .iter()
+                        .chain(&ghost_runs)
+                        .map(|r| r[1] - r[0])
+                        .sum();
+                    // room for every candidate of the cell (and the vector filter's slack)
+                    let need = len + candidates * (last - first) + crate::simd::SELECT_SLACK;
+                    if out.len() < need {
+                        out.resize(need.max(2 * out.len()), 0);
+                    }
+                    let buf = &mut out[..];
+                    for i in first..last {
+                        let ri = ext_pos[i];
+                        let before = len;
+                        // the particles of the box first (those after i), then the ghosts of
+                        // particles after i: each pair once
+                        for &[lo, hi] in &owned_runs {
+                            let lo = lo.max(i + 1);
+                            if lo < hi {
+                                len += Vect::<D>::select_within(
+                                    ri,
+                                    ext_pos,
+                                    lo,
+                                    hi,
+                                    range2,
+                                    &mut buf[len..],
+                                );
                             }
-                            None => Some([lo, hi]),
-                        };
-                    }
-                    if let Some(r) = run {
-                        runs.push(r);
-                    }
-                });
-                for i in cell_start[c] as usize..cell_start[c + 1] as usize {
-                    let ri = ext_pos[i];
-                    let before = out.len();
-                    // the particles of the box first, then the ghosts
-                    for &[lo, hi] in &runs {
-                        let (lo, hi) = (lo as usize, hi as usize);
-                        if hi <= n {
-                            for j in lo.max(i + 1)..hi {
-                                if (ri - ext_pos[j]).length_squared() < range2 {
-                                    out.push(j as u32);
+                        }
+                        let mut owned = len - before;
+                        for &[lo, hi] in &ghost_runs {
+                            let found = Vect::<D>::select_within(
+                                ri,
+                                ext_pos,
+                                lo,
+                                hi,
+                                range2,
+                                &mut buf[len..],
+                            );
+                            // a pair through a ghost is kept from the earlier particle
+                            let mut kept = len;
+                            for k in len..len + found {
+                                let j = buf[k];
+                                buf[kept] = j;
+                                kept += (ghost_src[j as usize - n] as usize > i) as usize;
+                            }
+                            len = kept;
+                        }
+                        if grouped {
+                            // pairs inside one rigid group never interact: drop them here
+                            let gi = group[i];
+                            if gi != crate::system::NO_GROUP {
+                                let mut kept = before;
+                                for k in before..len {
+                                    let j = buf[k] as usize;
+                                    let s = if j < n { j } else { ghost_src[j - n] as usize };
+                                    if group[s] != gi {
+                                        buf[kept] = buf[k];
+                                        kept += 1;
+                                    } else if j < n {
+                                        owned -= 1;
+                                    }
                                 }
+                                len = kept;
                             }
                         }
+                        lens.push([(len - before) as u32, owned as u32]);
                     }
-                    let mut owned = out.len() - before;
-                    for &[lo, hi] in &runs {
-                        let (lo, hi) = (lo as usize, hi as usize);
-                        if lo >= n {
-                            for j in lo..hi {
-                                // a pair through a ghost is kept from the earlier particle
-                                if ghost_src[j - n] as usize > i
-                                    && (ri - ext_pos[j]).length_squared() < range2
-                                {
-                                    out.push(j as u32);
-                                }
-                            }
-                        }
-                    }
-                    if grouped {
-                        // pairs inside one rigid group never interact: drop them here
-                        let gi = group[i];
-                        if gi != crate::system::NO_GROUP {
-                            let mut kept = before;
-                            for k in before..out.len() {
-                                let j = out[k] as usize;
-                                let s = if j < n { j } else { ghost_src[j - n] as usize };
-                                if group[s] != gi {
-                                    out[kept] = out[k];
-                                    kept += 1;
-                                } else if j < n {
-                                    owned -= 1;
-                                }
-                            }
-                            out.truncate(kept);
-                        }
-                    }
-                    lens.push([(out.len() - before) as u32, owned as u32]);
                 }
-            }
-            (lens, out)
-        });
+                // the buffer keeps its length (no refill of zeros at the next build)
+                lens.push([len as u32, u32::MAX]);
+            },
+        );
         self.row_start.clear();
         self.row_start.push(0);
         self.row_ghosts.clear();
         self.nbrs.clear();
         let mut total = 0u32;
-        for (lens, out) in rows {
-            for [len, owned] in lens {
+        for (lens, out) in &self.pieces[..pieces] {
+            // the last entry is the piece's length, the others its rows
+            let (rows, end) = lens.split_at(lens.len() - 1);
+            for &[len, owned] in rows {
                 self.row_ghosts.push(total + owned);
                 total += len;
                 self.row_start.push(total);
             }
-            self.nbrs.extend_from_slice(&out);
+            self.nbrs.extend_from_slice(&out[..end[0][0] as usize]);
         }
     }
 

@@ -1,0 +1,289 @@
+//! Vector instructions chosen at run time, and the hand-vectorised filters of the neighbour
+//! search.
+//!
+//! The crate is compiled for the baseline of its target (SSE2 on x86-64), so the binary runs on
+//! any machine; the hot loops are compiled a second and a third time for AVX2 and AVX-512 and
+//! picked once, at the first use, by feature detection ([`Simd::detect`]). Every vectorised
+//! path performs the same IEEE operations in the same order as the scalar one (no fused
+//! multiply-add, correctly rounded square roots and divisions, order-preserving compaction), so
+//! all paths give the same bits.
+
+/// The instruction set the kernels use, chosen at run time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Simd {
+    /// AVX-512 (F, DQ, VL, BW, CD): eight doubles per instruction.
+    Avx512,
+    /// AVX2 with FMA units (no fused multiply-add is emitted): four doubles.
+    Avx2,
+    /// Whatever the target guarantees (SSE2 on x86-64, NEON on aarch64).
+    Portable,
+}
+
+impl Simd {
+    /// The best set this processor has. The environment variable `DPD_SIMD=portable|avx2` caps
+    /// it (to compare the paths; the results are the same).
+    pub fn detect() -> Simd {
+        static CHOSEN: std::sync::OnceLock<Simd> = std::sync::OnceLock::new();
+        *CHOSEN.get_or_init(|| {
+            let cap = std::env::var("DPD_SIMD").ok();
+            let allow = |name: &str| match cap.as_deref() {
+                Some("portable") => false,
+                Some("avx2") => name == "avx2",
+                _ => true,
+            };
+            #[cfg(target_arch = "x86_64")]
+            {
+                use std::arch::is_x86_feature_detected as has;
+                let avx2 = has!("avx2") && has!("fma") && has!("bmi2") && has!("lzcnt");
+                if allow("avx512")
+                    && avx2
+                    && has!("avx512f")
+                    && has!("avx512dq")
+                    && has!("avx512vl")
+                    && has!("avx512bw")
+                    && has!("avx512cd")
+                {
+                    return Simd::Avx512;
+                }
+                if allow("avx2") && avx2 {
+                    return Simd::Avx2;
+                }
+            }
+            let _ = allow;
+            Simd::Portable
+        })
+    }
+}
+
+/// Room a caller must leave in `out` beyond `hi - lo` for the `select_*` filters (a vector
+/// path stores whole vectors).
+pub const SELECT_SLACK: usize = 8;
+
+/// Write the indices `j` in `lo..hi` (in increasing order) of the points with
+/// `|c - p_j|^2 < r2` into `out`, returning how many there are. `points` are 2D points as
+/// `[x, y]`; `out.len() >= hi - lo + SELECT_SLACK` and `hi <= points.len()`, else it panics.
+pub fn select_within_2d(
+    c: [f64; 2],
+    points: &[[f64; 2]],
+    lo: usize,
+    hi: usize,
+    r2: f64,
+    out: &mut [u32],
+) -> usize {
+    assert!(hi <= points.len() && lo <= hi && out.len() >= hi - lo + SELECT_SLACK);
+    #[cfg(target_arch = "x86_64")]
+    if Simd::detect() == Simd::Avx512 {
+        // SAFETY: the features were detected; the bounds were checked above
+        return unsafe { x86::select_2d(c, points.as_ptr().cast(), lo, hi, r2, out.as_mut_ptr()) };
+    }
+    select_scalar(lo, hi, out, |j| {
+        let (dx, dy) = (c[0] - points[j][0], c[1] - points[j][1]);
+        dx * dx + dy * dy < r2
+    })
+}
+
+/// [`select_within_2d`] for 3D points `[x, y, z]`.
+pub fn select_within_3d(
+    c: [f64; 3],
+    points: &[[f64; 3]],
+    lo: usize,
+    hi: usize,
+    r2: f64,
+    out: &mut [u32],
+) -> usize {
+    assert!(hi <= points.len() && lo <= hi && out.len() >= hi - lo + SELECT_SLACK);
+    #[cfg(target_arch = "x86_64")]
+    if Simd::detect() == Simd::Avx512 {
+        // SAFETY: the features were detected; the bounds were checked above
+        return unsafe { x86::select_3d(c, points.as_ptr().cast(), lo, hi, r2, out.as_mut_ptr()) };
+    }
+    select_scalar(lo, hi, out, |j| {
+        let p = points[j];
+        let (dx, dy, dz) = (c[0] - p[0], c[1] - p[1], c[2] - p[2]);
+        dx * dx + dy * dy + dz * dz < r2
+    })
+}
+
+/// The scalar filter: branch-free compaction (the test is close to a coin flip).
+#[inline(always)]
+fn select_scalar(lo: usize, hi: usize, out: &mut [u32], keep: impl Fn(usize) -> bool) -> usize {
+    let mut m = 0usize;
+    for j in lo..hi {
+        out[m] = j as u32;
+        m += keep(j) as usize;
+    }
+    m
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    /// # Safety
+    /// AVX-512 F and VL are available; `pts` holds `2 hi` doubles; `out` has room for
+    /// `hi - lo + 8` indices.
+    #[target_feature(enable = "avx512f,avx512vl")]
+    pub(super) unsafe fn select_2d(
+        c: [f64; 2],
+        pts: *const f64,
+        lo: usize,
+        hi: usize,
+        r2: f64,
+        out: *mut u32,
+    ) -> usize {
+        let (cx, cy, r2v) = (
+            _mm512_set1_pd(c[0]),
+            _mm512_set1_pd(c[1]),
+            _mm512_set1_pd(r2),
+        );
+        let ix = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
+        let iy = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let (mut m, mut j) = (0usize, lo);
+        while j < hi {
+            let rem = hi - j;
+            let take: u8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
+            // SAFETY: the lanes loaded are below 2 hi (masked tail); caller's contract
+            unsafe {
+                let p = pts.add(2 * j);
+                let (ma, mb) = (take_lanes(take, 0), take_lanes(take, 4));
+                let a = _mm512_maskz_loadu_pd(ma, p);
+                let b = _mm512_maskz_loadu_pd(mb, p.add(8));
+                let x = _mm512_permutex2var_pd(a, ix, b);
+                let y = _mm512_permutex2var_pd(a, iy, b);
+                let dx = _mm512_sub_pd(cx, x);
+                let dy = _mm512_sub_pd(cy, y);
+                let d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+                let k = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(take, d2, r2v);
+                let js = _mm256_add_epi32(_mm256_set1_epi32(j as i32), lane);
+                _mm256_storeu_si256(out.add(m).cast(), _mm256_maskz_compress_epi32(k, js));
+                m += k.count_ones() as usize;
+            }
+            j += 8;
+        }
+        m
+    }
+
+    /// # Safety
+    /// As [`select_2d`], with `3 hi` doubles.
+    #[target_feature(enable = "avx512f,avx512vl")]
+    pub(super) unsafe fn select_3d(
+        c: [f64; 3],
+        pts: *const f64,
+        lo: usize,
+        hi: usize,
+        r2: f64,
+        out: *mut u32,
+    ) -> usize {
+        let (cx, cy, cz) = (
+            _mm512_set1_pd(c[0]),
+            _mm512_set1_pd(c[1]),
+            _mm512_set1_pd(c[2]),
+        );
+        let r2v = _mm512_set1_pd(r2);
+        // de-interleave 8 points [x y z] held in three vectors a (0-7), b (8-15), c (16-23)
+        let (x1, x2) = (
+            _mm512_setr_epi64(0, 3, 6, 9, 12, 15, 0, 0),
+            _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 10, 13),
+        );
+        let (y1, y2) = (
+            _mm512_setr_epi64(1, 4, 7, 10, 13, 0, 0, 0),
+            _mm512_setr_epi64(0, 1, 2, 3, 4, 8, 11, 14),
+        );
+        let (z1, z2) = (
+            _mm512_setr_epi64(2, 5, 8, 11, 14, 0, 0, 0),
+            _mm512_setr_epi64(0, 1, 2, 3, 4, 9, 12, 15),
+        );
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let (mut m, mut j) = (0usize, lo);
+        while j < hi {
+            let rem = hi - j;
+            let take: u8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
+            // SAFETY: the lanes loaded are below 3 hi (masked tail); caller's contract
+            unsafe {
+                let p = pts.add(3 * j);
+                let n = 3 * rem.min(8);
+                let m0 = lanes_below(n);
+                let m1 = lanes_below(n.saturating_sub(8));
+                let m2 = lanes_below(n.saturating_sub(16));
+                let a = _mm512_maskz_loadu_pd(m0, p);
+                let b = _mm512_maskz_loadu_pd(m1, p.add(8));
+                let cc = _mm512_maskz_loadu_pd(m2, p.add(16));
+                let x = _mm512_permutex2var_pd(_mm512_permutex2var_pd(a, x1, b), x2, cc);
+                let y = _mm512_permutex2var_pd(_mm512_permutex2var_pd(a, y1, b), y2, cc);
+                let z = _mm512_permutex2var_pd(_mm512_permutex2var_pd(a, z1, b), z2, cc);
+                let dx = _mm512_sub_pd(cx, x);
+                let dy = _mm512_sub_pd(cy, y);
+                let dz = _mm512_sub_pd(cz, z);
+                let d2 = _mm512_add_pd(
+                    _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy)),
+                    _mm512_mul_pd(dz, dz),
+                );
+                let k = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(take, d2, r2v);
+                let js = _mm256_add_epi32(_mm256_set1_epi32(j as i32), lane);
+                _mm256_storeu_si256(out.add(m).cast(), _mm256_maskz_compress_epi32(k, js));
+                m += k.count_ones() as usize;
+            }
+            j += 8;
+        }
+        m
+    }
+
+    /// The lanes of doubles `4 first .. 4 first + 8` (two per point) to load for the points of
+    /// mask `take`.
+    #[inline(always)]
+    fn take_lanes(take: u8, first: u32) -> u8 {
+        let mut m = 0u8;
+        for p in 0..4 {
+            if take & (1 << (first + p)) != 0 {
+                m |= 0b11 << (2 * p);
+            }
+        }
+        m
+    }
+
+    /// A mask of the lowest `n` of 8 lanes.
+    #[inline(always)]
+    fn lanes_below(n: usize) -> u8 {
+        if n >= 8 {
+            0xff
+        } else {
+            ((1u16 << n) - 1) as u8
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn vector_and_scalar_filters_agree() {
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 3.0
+        };
+        let p2: Vec<[f64; 2]> = (0..101).map(|_| [next(), next()]).collect();
+        let p3: Vec<[f64; 3]> = (0..101).map(|_| [next(), next(), next()]).collect();
+        for (lo, hi) in [(0, 101), (3, 4), (5, 5), (7, 30), (90, 101)] {
+            let mut a = vec![0u32; hi - lo + SELECT_SLACK];
+            let mut b = a.clone();
+            let n = select_within_2d([1.5, 1.5], &p2, lo, hi, 1.0, &mut a);
+            let m = select_scalar(lo, hi, &mut b, |j| {
+                let (dx, dy) = (1.5 - p2[j][0], 1.5 - p2[j][1]);
+                dx * dx + dy * dy < 1.0
+            });
+            assert_eq!(a[..n], b[..m]);
+            let n = select_within_3d([1.5, 1.5, 1.5], &p3, lo, hi, 1.7, &mut a);
+            let m = select_scalar(lo, hi, &mut b, |j| {
+                let q = p3[j];
+                let (dx, dy, dz) = (1.5 - q[0], 1.5 - q[1], 1.5 - q[2]);
+                dx * dx + dy * dy + dz * dz < 1.7
+            });
+            assert_eq!(a[..n], b[..m]);
+        }
+    }
+}
