@@ -73,7 +73,9 @@ pub mod prelude {
     pub use crate::observe::{
         kinetic_temperature, pressure, pressure_tensor, total_momentum, BlockAverage, Estimate,
     };
-    pub use crate::observe::{kinetic_temperature_where, RadialDistribution, EXCLUSION_THRESHOLD};
+    pub use crate::observe::{
+        kinetic_temperature_of, kinetic_temperature_where, RadialDistribution, EXCLUSION_THRESHOLD,
+    };
     pub use crate::simulation::{Observer, Simulation, SimulationBuilder, Snapshot};
     pub use crate::system::Particles;
 }

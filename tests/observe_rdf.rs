@@ -7,8 +7,8 @@
 use dpd_core::geometry::Vect;
 use dpd_core::neighbours::VerletList;
 use dpd_core::observe::{
-    kinetic_temperature_where, rdf_l2_difference, shell_volume, RadialDistribution,
-    EXCLUSION_THRESHOLD,
+    kinetic_temperature_of, kinetic_temperature_where, rdf_l2_difference, shell_volume,
+    RadialDistribution, EXCLUSION_THRESHOLD,
 };
 use dpd_core::prelude::*;
 use dpd_core::DpdError;
@@ -380,23 +380,33 @@ fn check_groups<D: Dim>() {
     let common = Vect::<D>::from_fn(|a| 0.3 - 0.2 * a as f64);
     let solvent = |sp: u16| sp == 0;
     let bodies = |sp: u16| sp == 1;
+    // each group's share of the `d (N - 1)` degrees of freedom: `N_g - M_g / M`
+    let m_all = n[0] as f64 * m[0] + n[1] as f64 * m[1];
+    let share = [0, 1].map(|g| n[g] as f64 - n[g] as f64 * m[g] / m_all);
+    let n_all = (n[0] + n[1]) as f64;
+    assert!((share[0] + share[1] - (n_all - 1.0)).abs() < 1e-12);
 
-    // no relative drift: each group's temperature is m s^2 / d, to round-off
+    // no relative drift: each group holds `N_g m s^2` of twice the kinetic energy, to round-off
     let p = two_species::<D, _>(&b, n, m, s, [Vect::<D>::ZERO; 2], common);
     let t0 = kinetic_temperature_where(&p, &b, solvent);
     let t1 = kinetic_temperature_where(&p, &b, bodies);
-    assert!((t0 / (m[0] * s[0] * s[0] / d) - 1.0).abs() < 1e-12, "{t0}");
-    assert!((t1 / (m[1] * s[1] * s[1] / d) - 1.0).abs() < 1e-12, "{t1}");
+    let e0 = n[0] as f64 * m[0] * s[0] * s[0] / (d * share[0]);
+    let e1 = n[1] as f64 * m[1] * s[1] * s[1] / (d * share[1]);
+    assert!((t0 / e0 - 1.0).abs() < 1e-12, "{t0} vs {e0}");
+    assert!((t1 / e1 - 1.0).abs() < 1e-12, "{t1} vs {e1}");
     let total = kinetic_temperature(&p, &b);
-    let n_all = (n[0] + n[1]) as f64;
-    let combined = (n[0] as f64 * t0 + n[1] as f64 * t1) / (n_all - 1.0);
+    let combined = (share[0] * t0 + share[1] * t1) / (n_all - 1.0);
     assert!(
         (combined / total - 1.0).abs() < 1e-13,
         "{combined} vs {total}"
     );
-    let every = kinetic_temperature_where(&p, &b, |_| true);
-    assert!((every * n_all / (n_all - 1.0) / total - 1.0).abs() < 1e-13);
+    // the whole system as a group is the domain temperature, through the same code
+    assert_eq!(kinetic_temperature_where(&p, &b, |_| true), total);
+    assert_eq!(kinetic_temperature_of(&p, &b, |_| true), total);
     assert_eq!(kinetic_temperature_where(&p, &b, |sp| sp == 7), 0.0);
+    // selecting by storage index is the same group as selecting by species
+    let by_index = kinetic_temperature_of(&p, &b, |k| p.species()[k] == 1);
+    assert_eq!(by_index, t1);
 
     // the groups drift against each other at zero total momentum: the drift of a group relative
     // to the whole system is part of its temperature (whole-system centre of mass subtracted)
@@ -405,11 +415,11 @@ fn check_groups<D: Dim>() {
     let p = two_species::<D, _>(&b, n, m, s, [w, w1], common);
     let t0 = kinetic_temperature_where(&p, &b, solvent);
     let t1 = kinetic_temperature_where(&p, &b, bodies);
-    let e0 = m[0] * (s[0] * s[0] + w.length_squared()) / d;
-    let e1 = m[1] * (s[1] * s[1] + w1.length_squared()) / d;
+    let e0 = n[0] as f64 * m[0] * (s[0] * s[0] + w.length_squared()) / (d * share[0]);
+    let e1 = n[1] as f64 * m[1] * (s[1] * s[1] + w1.length_squared()) / (d * share[1]);
     assert!((t0 / e0 - 1.0).abs() < 1e-12, "{t0} vs {e0}");
     assert!((t1 / e1 - 1.0).abs() < 1e-12, "{t1} vs {e1}");
-    let combined = (n[0] as f64 * t0 + n[1] as f64 * t1) / (n_all - 1.0);
+    let combined = (share[0] * t0 + share[1] * t1) / (n_all - 1.0);
     assert!((combined / kinetic_temperature(&p, &b) - 1.0).abs() < 1e-13);
 }
 
@@ -455,6 +465,7 @@ fn group_temperatures_thermal() {
         assert!(z.abs() < 5.0);
     }
     let total = kinetic_temperature(&p, &b);
-    let combined = (n[0] as f64 * t[0] + n[1] as f64 * t[1]) / (3000.0 - 1.0);
+    let share = n.map(|k| k as f64 * (1.0 - 1.0 / 3000.0));
+    let combined = (share[0] * t[0] + share[1] * t[1]) / (3000.0 - 1.0);
     assert!((combined / total - 1.0).abs() < 1e-13);
 }

@@ -17,6 +17,6 @@ pub use rdf::{
     rdf_l2_difference, shell_volume, RadialDistribution, DEFAULT_DQ, EXCLUSION_THRESHOLD,
 };
 pub use thermo::{
-    kinetic_energy, kinetic_temperature, kinetic_temperature_where, pressure, pressure_tensor,
-    total_energy, total_momentum,
+    kinetic_energy, kinetic_temperature, kinetic_temperature_of, kinetic_temperature_where,
+    pressure, pressure_tensor, total_energy, total_momentum,
 };

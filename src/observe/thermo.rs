@@ -10,13 +10,19 @@ pub fn total_momentum<D: Dim>(particles: &Particles<D>) -> Vect<D> {
     particles.momentum()
 }
 
+/// Total mass `M = sum_i m_i`, summed in storage order (the group sums below use the same order,
+/// so that the whole system's share `M / M` is exactly 1).
+fn total_mass<D: Dim>(particles: &Particles<D>) -> f64 {
+    particles.mass.iter().fold(0.0, |acc, &m| acc + m)
+}
+
 /// Peculiar velocities `u_i = v_i - v_stream(r_i) - <v - v_stream>` (mass-weighted mean).
 fn peculiar<'a, D: Dim, B: Boundary<D>>(
     particles: &'a Particles<D>,
     boundary: &'a B,
 ) -> impl Iterator<Item = (Vect<D>, f64)> + 'a {
     let rel = move |k: usize| particles.vel[k] - boundary.streaming_velocity(particles.pos[k]);
-    let m_total: f64 = particles.mass.iter().sum();
+    let m_total = total_mass(particles);
     let mean = if m_total > 0.0 {
         (0..particles.len()).fold(Vect::<D>::ZERO, |acc, k| acc + rel(k) * particles.mass[k])
             / m_total
@@ -27,50 +33,79 @@ fn peculiar<'a, D: Dim, B: Boundary<D>>(
 }
 
 /// Kinetic temperature `kBT = sum_i m_i |u_i|^2 / (d (N - 1))` from peculiar velocities `u`
-/// (`d` degrees of freedom are lost to the fixed centre of mass).
+/// (`d` degrees of freedom are lost to the fixed centre of mass); 0 for fewer than 2 particles.
+///
+/// This is [`kinetic_temperature_of`] with every particle selected, through the same code.
 pub fn kinetic_temperature<D: Dim, B: Boundary<D>>(particles: &Particles<D>, boundary: &B) -> f64 {
-    let n = particles.len();
-    if n < 2 {
-        return 0.0;
-    }
-    let twice_ke: f64 = peculiar(particles, boundary)
-        .map(|(u, m)| m * u.length_squared())
-        .sum();
-    twice_ke / (D::D as f64 * (n as f64 - 1.0))
+    kinetic_temperature_of(particles, boundary, |_| true)
 }
 
 /// Kinetic temperature of the particles whose species satisfies `select` (e.g. solvent only or
-/// body constituents only): `kBT_S = sum_{i in S} m_i |u_i|^2 / (d N_S)`, with the same peculiar
-/// velocities `u` as [`kinetic_temperature`] and `N_S` the number of selected particles; 0 when
-/// none is selected.
-///
-/// The subset's velocities are taken relative to the streaming profile and to the centre-of-mass
-/// velocity of the **whole system**, not the subset's own: the `d` degrees of freedom fixed by
-/// momentum conservation belong to the whole system, and a group's drift relative to the rest
-/// (a body's Brownian motion carried by its constituents) is thermal motion that must count.
-/// Subtracting the subset's own mean would remove `d` degrees of freedom from a 4-particle body
-/// and bias its temperature by a quarter. Hence the divisor `d N_S`, and for any split of the
-/// particles into disjoint groups `S_1, S_2, ...`
-///
-/// `sum_g N_g kBT_g = (N - 1) kBT`
-///
-/// exactly, `kBT` from [`kinetic_temperature`]. At equilibrium with equal masses the expectation
-/// of `kBT_S` is `kBT (1 - 1/N)` (the share of the lost degrees of freedom), a bias of `1/N`.
+/// body constituents only): [`kinetic_temperature_of`] with the particles at storage index `k`
+/// selected by `select(species[k])`. Unbiased for any group; with every species selected it
+/// equals [`kinetic_temperature`] bit for bit.
 pub fn kinetic_temperature_where<D: Dim, B: Boundary<D>>(
     particles: &Particles<D>,
     boundary: &B,
     select: impl Fn(u16) -> bool,
 ) -> f64 {
-    let (twice_ke, n) = peculiar(particles, boundary)
-        .zip(&particles.species)
-        .filter(|(_, &s)| select(s))
-        .fold((0.0, 0usize), |(e, n), ((u, m), _)| {
-            (e + m * u.length_squared(), n + 1)
+    let species = &particles.species;
+    kinetic_temperature_of(particles, boundary, |k| select(species[k]))
+}
+
+/// Kinetic temperature of any group `S` of particles, `in_group(k)` selecting the particle at
+/// storage index `k` (select by id through [`Particles::ids`], by species through
+/// [`kinetic_temperature_where`]); 0 when `S` holds no degree of freedom:
+///
+/// `kBT_S = sum_{i in S} m_i |u_i|^2 / (d (N_S - M_S / M))`
+///
+/// with the peculiar velocities `u` of [`kinetic_temperature`], `N_S` and `M_S` the number and
+/// mass of the selected particles and `M` the total mass. For equal masses the divisor is
+/// `d (N_S - N_S / N)`; for the whole system it is `d (N - 1)`.
+///
+/// *Why this divisor.* The velocities are taken relative to the streaming profile and to the
+/// centre-of-mass velocity of the **whole system**, not the group's own: the `d` degrees of
+/// freedom fixed by momentum conservation belong to the whole system, and a group's drift
+/// relative to the rest (a body's Brownian motion carried by its constituents) is thermal
+/// motion that must count. The canonical distribution with the total momentum fixed is that of
+/// `u_i = v_i - V`, the `v_i` independent Maxwell-Boltzmann velocities (variance `kBT / m_i` per
+/// component) and `V = sum_j m_j v_j / M` their centre-of-mass velocity, which is independent
+/// of every `u_i`. Per component `Var(v_i - V) = kBT / m_i - 2 kBT / M + kBT / M`, so
+///
+/// `E[m_i u_i u_i^T] = kBT (1 - m_i / M) I`:
+///
+/// equipartition gives each particle `kBT / 2` per component, less its share `m_i / M` of the
+/// `d` components the fixed momentum removes. Summing over `S` and the `d` components gives the
+/// divisor above, so `E[kBT_S] = kBT` for every group, whatever its size or masses (dividing by
+/// `d N_S` instead reads `kBT (1 - 1/N)` for equal masses: -0.25 % at `N = 400`). The shares add
+/// up to `N - 1` over all particles, so for any split into disjoint groups `S_1, S_2, ...`
+///
+/// `sum_g (N_g - M_g / M) kBT_g = (N - 1) kBT`
+///
+/// exactly, `kBT` from [`kinetic_temperature`]. Under Lees-Edwards the pushes at the sliding
+/// faces change the laboratory momentum but not the peculiar one (the streaming profile is
+/// removed first), so the same count holds.
+pub fn kinetic_temperature_of<D: Dim, B: Boundary<D>>(
+    particles: &Particles<D>,
+    boundary: &B,
+    in_group: impl Fn(usize) -> bool,
+) -> f64 {
+    let m_total = total_mass(particles);
+    let (twice_ke, n, m) = peculiar(particles, boundary)
+        .enumerate()
+        .filter(|&(k, _)| in_group(k))
+        .fold((0.0, 0usize, 0.0), |(e, n, ms), (_, (u, m))| {
+            (e + m * u.length_squared(), n + 1, ms + m)
         });
-    if n == 0 {
+    if n == 0 || m_total <= 0.0 {
         return 0.0;
     }
-    twice_ke / (D::D as f64 * n as f64)
+    // `m / m_total` is exactly 1 for the whole system: same values, same order of summation
+    let share = n as f64 - m / m_total;
+    if share <= 0.0 {
+        return 0.0;
+    }
+    twice_ke / (D::D as f64 * share)
 }
 
 /// Kinetic energy `sum_i m_i |v_i|^2 / 2` (laboratory frame).
