@@ -2,7 +2,9 @@
 //! image speed U = 0.5, shear rate 0.05, dt = 0.01, the paper's fluid and colloids) against the
 //! area fraction `phi = N_c pi r_eff^2 / A`, for the spring colloid with both site policies and
 //! the frozen colloid: percentage error of the domain kBT (peculiar velocities, relative to the
-//! streaming profile), and separately of the solvent and of the constituents.
+//! streaming profile), and separately of the solvent and of the constituents (each group over
+//! its share of the degrees of freedom, `kinetic_temperature_where`, so that all three read kBT
+//! at equilibrium and at phi = 0 the solvent is the domain to the last digit).
 //!
 //! `r_eff` is the exclusion radius of the balanced spring colloid at kBT = 1, measured by a
 //! single-colloid RDF run first (`--rdf-steps`), unless `--r-eff` gives it.
