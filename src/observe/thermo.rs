@@ -63,7 +63,8 @@ pub fn kinetic_temperature_where<D: Dim, B: Boundary<D>>(
 /// mass of the selected particles and `M` the total mass. For equal masses the divisor is
 /// `d (N_S - N_S / N)`; for the whole system it is `d (N - 1)`.
 ///
-/// *Why this divisor.* The velocities are taken relative to the streaming profile and to the
+/// *Why this divisor* (the constrained-momentum count `d N - d` of Allen and Tildesley,
+/// *Computer Simulation of Liquids*, shared out over the particles). The velocities are taken relative to the streaming profile and to the
 /// centre-of-mass velocity of the **whole system**, not the group's own: the `d` degrees of
 /// freedom fixed by momentum conservation belong to the whole system, and a group's drift
 /// relative to the rest (a body's Brownian motion carried by its constituents) is thermal
