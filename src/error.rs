@@ -103,6 +103,83 @@ pub enum DpdError {
         /// The operating system's message.
         message: String,
     },
+    /// A file ends before the data it announces (a write that was cut short, a partial copy).
+    #[error("{path}: truncated: {what} needs {needed} bytes, the file has {found}")]
+    Truncated {
+        /// File concerned.
+        path: String,
+        /// What was being read.
+        what: String,
+        /// Bytes needed to read it.
+        needed: u64,
+        /// Bytes there are.
+        found: u64,
+    },
+    /// A file does not start with the magic number of the format it is read as.
+    #[error("{path}: not a {format} file (it starts with {found})")]
+    WrongMagic {
+        /// File concerned.
+        path: String,
+        /// The format expected (`"dpd-core checkpoint"`, `"GSD"`).
+        format: &'static str,
+        /// The first bytes found, in hexadecimal.
+        found: String,
+    },
+    /// A file, or a section of it, was written by a newer version of its format than this
+    /// build reads.
+    #[error("{path}: {what} has version {found}, newer than the {supported} this build reads")]
+    NewerVersion {
+        /// File concerned.
+        path: String,
+        /// The format or section.
+        what: String,
+        /// The version in the file.
+        found: String,
+        /// The newest version this build reads.
+        supported: String,
+    },
+    /// A file's checksum does not match its content (the file is corrupt).
+    #[error("{path}: checksum mismatch: stored {stored:#010x}, computed {computed:#010x} (the file is corrupt)")]
+    ChecksumMismatch {
+        /// File concerned.
+        path: String,
+        /// The CRC-32 stored in the file.
+        stored: u32,
+        /// The CRC-32 of the content.
+        computed: u32,
+    },
+    /// A section a reader needs is not in the file.
+    #[error("{path}: no section `{section}`")]
+    MissingSection {
+        /// File concerned.
+        path: String,
+        /// Name of the section.
+        section: String,
+    },
+    /// A section of a file is malformed: shorter or longer than its content, an array of the
+    /// wrong length, a value that no valid state has.
+    #[error("{path}: section `{section}`: {reason}")]
+    MalformedSection {
+        /// File concerned.
+        path: String,
+        /// Name of the section (or the part of the file).
+        section: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A file describes another kind of simulation than the one it is loaded into (another
+    /// dimension, boundary, body type, integrator or species count).
+    #[error("{path}: {what} is {found} in the file but {expected} here")]
+    Incompatible {
+        /// File concerned.
+        path: String,
+        /// What differs.
+        what: String,
+        /// What the simulation has.
+        expected: String,
+        /// What the file holds.
+        found: String,
+    },
 }
 
 /// Shorthand for `Result<T, DpdError>`.

@@ -52,6 +52,7 @@ pub mod error;
 pub mod forces;
 pub mod geometry;
 pub mod integrators;
+pub mod io;
 pub mod neighbours;
 pub mod noise;
 pub mod observe;

@@ -265,6 +265,108 @@ impl<D: Dim> Particles<D> {
     }
 }
 
+/// Every array of [`Particles`] in storage order, for the checkpoint codec in [`crate::io`].
+#[derive(Clone, Debug, Default)]
+pub(crate) struct ParticleArrays<D: Dim> {
+    pub(crate) pos: Vec<Vect<D>>,
+    pub(crate) vel: Vec<Vect<D>>,
+    pub(crate) force: Vec<Vect<D>>,
+    pub(crate) mass: Vec<f64>,
+    pub(crate) inv_mass: Vec<f64>,
+    pub(crate) species: Vec<u16>,
+    pub(crate) id: Vec<u32>,
+    pub(crate) group: Vec<u32>,
+    pub(crate) grouped: bool,
+}
+
+impl<D: Dim> Particles<D> {
+    /// Particles from arrays in storage order, bit for bit as given. Rejects arrays of unequal
+    /// lengths, ids that are not a permutation of `0..n`, a mass that is not finite and
+    /// positive, an inverse mass or a position, velocity or force that is not finite (no valid
+    /// state has them); positions are checked against the box by whoever knows it.
+    pub(crate) fn from_arrays(a: ParticleArrays<D>) -> Result<Self> {
+        let n = a.pos.len();
+        for (name, len) in [
+            ("velocities", a.vel.len()),
+            ("forces", a.force.len()),
+            ("masses", a.mass.len()),
+            ("inverse masses", a.inv_mass.len()),
+            ("species", a.species.len()),
+            ("ids", a.id.len()),
+            ("groups", a.group.len()),
+        ] {
+            if len != n {
+                return Err(DpdError::LengthMismatch {
+                    name,
+                    found: len,
+                    expected: n,
+                });
+            }
+        }
+        let bad = |name: &'static str, k: usize, value: String, reason: &'static str| {
+            DpdError::InvalidParameter {
+                name,
+                value: format!("{value} (storage index {k})"),
+                reason,
+            }
+        };
+        let mut index_of_id = vec![u32::MAX; n];
+        for (k, &id) in a.id.iter().enumerate() {
+            match index_of_id.get_mut(id as usize) {
+                Some(slot) if *slot == u32::MAX => *slot = k as u32,
+                _ => {
+                    return Err(bad(
+                        "id",
+                        k,
+                        id.to_string(),
+                        "ids must be a permutation of 0..n",
+                    ))
+                }
+            }
+        }
+        for k in 0..n {
+            let (m, im) = (a.mass[k], a.inv_mass[k]);
+            if !(m.is_finite() && m > 0.0) {
+                return Err(bad("mass", k, m.to_string(), "must be finite and > 0"));
+            }
+            if !(im.is_finite() && im > 0.0) {
+                return Err(bad(
+                    "inverse mass",
+                    k,
+                    im.to_string(),
+                    "must be finite and > 0",
+                ));
+            }
+            for (name, v) in [
+                ("position", a.pos[k]),
+                ("velocity", a.vel[k]),
+                ("force", a.force[k]),
+            ] {
+                if !v.is_finite() {
+                    return Err(bad(name, k, format!("{v}"), "must be finite"));
+                }
+            }
+        }
+        Ok(Self {
+            pos: a.pos,
+            vel: a.vel,
+            force: a.force,
+            mass: a.mass,
+            inv_mass: a.inv_mass,
+            species: a.species,
+            id: a.id,
+            // a group without the flag would let a frozen body's internal pairs interact
+            grouped: a.grouped || a.group.iter().any(|&g| g != NO_GROUP),
+            group: a.group,
+            index_of_id,
+            scratch_vec: Vec::new(),
+            scratch_f64: Vec::new(),
+            scratch_u16: Vec::new(),
+            scratch_u32: Vec::new(),
+        })
+    }
+}
+
 /// A standard normal variable by Box-Muller (initialisation only; the pair noise is hashed).
 pub(crate) fn gaussian(rng: &mut impl Rng) -> f64 {
     let u1: f64 = 1.0 - rng.gen::<f64>();

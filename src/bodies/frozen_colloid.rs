@@ -285,3 +285,90 @@ impl<D: RigidDim> FrozenColloid<D> {
         D::rotate_angular(q, D::inertia_solve(i, t_body - gyro))
     }
 }
+
+/// Every field of a [`FrozenColloid`] (for the checkpoint codec in [`crate::io`]).
+#[derive(Clone, Debug)]
+pub(crate) struct FrozenColloidParts<D: RigidDim> {
+    pub(crate) layout: SiteLayout<D>,
+    pub(crate) members: Vec<u32>,
+    pub(crate) masses: Vec<f64>,
+    pub(crate) mass: f64,
+    pub(crate) centre: Vect<D>,
+    pub(crate) velocity: Vect<D>,
+    pub(crate) rotor: Rotor<D>,
+    pub(crate) axes: D::Rotation,
+    pub(crate) force: Vect<D>,
+    pub(crate) torque: D::AngularVelocity,
+    pub(crate) arms: Vec<Vect<D>>,
+}
+
+impl<D: RigidDim> FrozenColloid<D> {
+    /// Copy out every field.
+    pub(crate) fn to_parts(&self) -> FrozenColloidParts<D> {
+        FrozenColloidParts {
+            layout: self.layout.clone(),
+            members: self.members.clone(),
+            masses: self.masses.clone(),
+            mass: self.mass,
+            centre: self.centre,
+            velocity: self.velocity,
+            rotor: self.rotor,
+            axes: self.axes,
+            force: self.force,
+            torque: self.torque,
+            arms: self.arms.clone(),
+        }
+    }
+
+    /// A frozen body with exactly these fields. Rejects arrays whose lengths differ from the
+    /// layout's, a member twice, masses that are not finite and positive, and axes not of
+    /// unit length.
+    pub(crate) fn from_parts(p: FrozenColloidParts<D>) -> Result<Self> {
+        let n = p.layout.len();
+        for (name, len) in [
+            ("members", p.members.len()),
+            ("masses", p.masses.len()),
+            ("arms", p.arms.len()),
+        ] {
+            if len != n {
+                return Err(crate::error::DpdError::LengthMismatch {
+                    name,
+                    found: len,
+                    expected: n,
+                });
+            }
+        }
+        for (k, &id) in p.members.iter().enumerate() {
+            if p.members[..k].contains(&id) {
+                return Err(crate::error::DpdError::InvalidParameter {
+                    name: "members",
+                    value: id.to_string(),
+                    reason: "a particle can belong to a body only once",
+                });
+            }
+        }
+        for &m in p.masses.iter().chain([&p.mass]) {
+            crate::error::positive("mass", m)?;
+        }
+        if !D::is_unit(p.axes) {
+            return Err(crate::error::DpdError::InvalidParameter {
+                name: "axes",
+                value: format!("{:?}", p.axes),
+                reason: "must be a finite rotation of unit length",
+            });
+        }
+        Ok(Self {
+            layout: p.layout,
+            members: p.members,
+            masses: p.masses,
+            mass: p.mass,
+            centre: p.centre,
+            velocity: p.velocity,
+            rotor: p.rotor,
+            axes: p.axes,
+            force: p.force,
+            torque: p.torque,
+            arms: p.arms,
+        })
+    }
+}

@@ -393,6 +393,29 @@ impl SiteLayout<D3> {
     }
 }
 
+impl<D: Dim> SiteLayout<D> {
+    /// A layout with exactly these offsets, not re-centred (for the checkpoint codec in
+    /// [`crate::io`]: a restored layout must be bit for bit the saved one). Rejects no offsets
+    /// and a non-finite offset.
+    pub(crate) fn from_raw_offsets(offsets: Vec<Vect<D>>) -> Result<Self> {
+        if offsets.is_empty() {
+            return Err(DpdError::InvalidParameter {
+                name: "sites",
+                value: "0".into(),
+                reason: "a body needs at least one site",
+            });
+        }
+        if let Some((i, b)) = offsets.iter().enumerate().find(|(_, b)| !b.is_finite()) {
+            return Err(DpdError::InvalidParameter {
+                name: "site offset",
+                value: format!("{b} (site {i})"),
+                reason: "must be finite",
+            });
+        }
+        Ok(Self { offsets })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -36,3 +36,7 @@ pub use rotation::{Angular, RigidDim};
 pub use rotor::Rotor;
 pub use scene::{frozen_suspension, random_placements, spring_suspension};
 pub use spring_colloid::{SitePolicy, SpringColloid, SpringColloids};
+
+// every field of a body, for the checkpoint codec
+pub(crate) use frozen_colloid::FrozenColloidParts;
+pub(crate) use spring_colloid::SpringColloidParts;

@@ -133,6 +133,38 @@ impl<D: RigidDim> Rotor<D> {
     }
 }
 
+impl<D: RigidDim> Rotor<D> {
+    /// A rotor with exactly these fields (for the checkpoint codec in [`crate::io`]): unlike
+    /// [`Rotor::new`] nothing is converted or renormalised, so a restored rotor continues bit
+    /// for bit. Rejects what [`Rotor::new`] rejects.
+    pub(crate) fn from_raw(
+        inertia: D::Inertia,
+        orientation: D::Rotation,
+        body_momentum: D::AngularVelocity,
+    ) -> Result<Self> {
+        let inertia = D::check_inertia(inertia)?;
+        if !D::is_unit(orientation) {
+            return Err(DpdError::InvalidParameter {
+                name: "orientation",
+                value: format!("{orientation:?}"),
+                reason: "must be a finite rotation of unit length",
+            });
+        }
+        if !body_momentum.all_finite() {
+            return Err(DpdError::InvalidParameter {
+                name: "angular momentum",
+                value: format!("{body_momentum:?}"),
+                reason: "must be finite",
+            });
+        }
+        Ok(Self {
+            inertia,
+            orientation,
+            body_momentum,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -650,3 +650,155 @@ impl<D: RigidDim> RigidBody<D> for SpringColloid<D> {
         (self.mass * u.length_squared(), w.dot(iw))
     }
 }
+
+/// Every field of a [`SpringColloid`] (for the checkpoint codec in [`crate::io`]): what the
+/// next step reads, including the last step's spring forces, gathered force and torque,
+/// unwrapped positions and the substeps' carried arrays.
+#[derive(Clone, Debug)]
+pub(crate) struct SpringColloidParts<D: RigidDim> {
+    pub(crate) layout: SiteLayout<D>,
+    pub(crate) members: Vec<u32>,
+    pub(crate) stiffness: f64,
+    pub(crate) policy: SitePolicy,
+    pub(crate) mass: f64,
+    pub(crate) centre: Vect<D>,
+    pub(crate) rotation: D::Rotation,
+    pub(crate) axes: D::Rotation,
+    pub(crate) moments: D::Inertia,
+    pub(crate) velocity: Vect<D>,
+    pub(crate) angular_velocity: D::AngularVelocity,
+    pub(crate) rotor: Option<Rotor<D>>,
+    pub(crate) force: Vect<D>,
+    pub(crate) torque: D::AngularVelocity,
+    pub(crate) spring: Vec<Vect<D>>,
+    pub(crate) unwrapped: Vec<Vect<D>>,
+    pub(crate) substeps: u32,
+    pub(crate) sub_velocity: Vec<Vect<D>>,
+    pub(crate) sub_shift: Vec<Vect<D>>,
+    pub(crate) drift_correction: Vec<Vect<D>>,
+}
+
+impl<D: RigidDim> SpringColloid<D> {
+    /// Copy out every field.
+    pub(crate) fn to_parts(&self) -> SpringColloidParts<D> {
+        SpringColloidParts {
+            layout: self.layout.clone(),
+            members: self.members.clone(),
+            stiffness: self.stiffness,
+            policy: self.policy,
+            mass: self.mass,
+            centre: self.centre,
+            rotation: self.rotation,
+            axes: self.axes,
+            moments: self.moments,
+            velocity: self.velocity,
+            angular_velocity: self.angular_velocity,
+            rotor: self.rotor,
+            force: self.force,
+            torque: self.torque,
+            spring: self.spring.clone(),
+            unwrapped: self.unwrapped.clone(),
+            substeps: self.substeps,
+            sub_velocity: self.sub_velocity.clone(),
+            sub_shift: self.sub_shift.clone(),
+            drift_correction: self.drift_correction.clone(),
+        }
+    }
+
+    /// A colloid with exactly these fields. Rejects what no colloid can be (so that a bad
+    /// file cannot make a later step index out of bounds): arrays whose lengths differ from
+    /// the layout's, a member twice, a stiffness or mass that is not finite and positive, a
+    /// rotation not of unit length, zero substeps, and a rotor that the policy does not
+    /// have (`NewtonEuler` has one, `Balanced` none).
+    pub(crate) fn from_parts(p: SpringColloidParts<D>) -> Result<Self> {
+        let n = p.layout.len();
+        for (name, len) in [
+            ("members", p.members.len()),
+            ("spring forces", p.spring.len()),
+            ("unwrapped positions", p.unwrapped.len()),
+        ] {
+            if len != n {
+                return Err(DpdError::LengthMismatch {
+                    name,
+                    found: len,
+                    expected: n,
+                });
+            }
+        }
+        let carried = if p.substeps > 1 {
+            n
+        } else {
+            p.sub_velocity.len()
+        };
+        for (name, len) in [
+            ("substep velocities", p.sub_velocity.len()),
+            ("substep shifts", p.sub_shift.len()),
+            ("drift corrections", p.drift_correction.len()),
+        ] {
+            if len != carried || (len != 0 && len != n) {
+                return Err(DpdError::LengthMismatch {
+                    name,
+                    found: len,
+                    expected: n,
+                });
+            }
+        }
+        for (k, &id) in p.members.iter().enumerate() {
+            if p.members[..k].contains(&id) {
+                return Err(DpdError::InvalidParameter {
+                    name: "members",
+                    value: id.to_string(),
+                    reason: "a particle can belong to a colloid only once",
+                });
+            }
+        }
+        positive("stiffness", p.stiffness)?;
+        positive("mass", p.mass)?;
+        if p.substeps == 0 {
+            return Err(DpdError::InvalidParameter {
+                name: "tether substeps",
+                value: "0".into(),
+                reason: "must be at least 1",
+            });
+        }
+        for (name, q) in [("rotation", p.rotation), ("axes", p.axes)] {
+            if !D::is_unit(q) {
+                return Err(DpdError::InvalidParameter {
+                    name,
+                    value: format!("{q:?}"),
+                    reason: "must be a finite rotation of unit length",
+                });
+            }
+        }
+        if p.rotor.is_some() != (p.policy == SitePolicy::NewtonEuler) {
+            return Err(DpdError::InvalidParameter {
+                name: "rotor",
+                value: format!("{:?} with policy {:?}", p.rotor.is_some(), p.policy),
+                reason: "a Newton-Euler base has a rotor, a balanced one none",
+            });
+        }
+        Ok(Self {
+            layout: p.layout,
+            members: p.members,
+            stiffness: p.stiffness,
+            policy: p.policy,
+            mass: p.mass,
+            centre: p.centre,
+            rotation: p.rotation,
+            axes: p.axes,
+            moments: p.moments,
+            velocity: p.velocity,
+            angular_velocity: p.angular_velocity,
+            rotor: p.rotor,
+            force: p.force,
+            torque: p.torque,
+            spring: p.spring,
+            unwrapped: p.unwrapped,
+            unit_weights: vec![1.0; n],
+            substeps: p.substeps,
+            sub_velocity: p.sub_velocity,
+            sub_shift: p.sub_shift,
+            drift_correction: p.drift_correction,
+        })
+    }
+}

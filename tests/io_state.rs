@@ -1,0 +1,467 @@
+//! State codecs: a state saved in a checkpoint and restored continues bit for bit.
+//!
+//! `Simulation` cannot yet be built from a checkpoint, so these tests drive the integrators
+//! through their public `Integrator::step` with the same `StepParts` a `Simulation` lends them
+//! (the first test shows that this is the `Simulation`'s trajectory, bit for bit). A run A is
+//! saved right after a neighbour-list build, where the saved positions are the list's
+//! reference positions; run B is rebuilt from the file (particles, box, bodies, integrator,
+//! step count), builds its list from them, and takes the forces from the file. Both then step
+//! on, and every byte of their states must agree. A control saves between two builds and
+//! rebuilds the list from the current positions instead of the reference ones: that run
+//! departs, which shows that the comparison can fail and why the reference positions are
+//! saved.
+
+mod common;
+
+use common::{paper_force, standard_force};
+use dpd_core::bodies::{
+    frozen_suspension, spring_suspension, Bodies, Constraint, NoBodies, SiteLayout, SitePolicy,
+};
+use dpd_core::forces::Interactions;
+use dpd_core::integrators::StepParts;
+use dpd_core::io::{Checkpoint, Persist, RunState, VerletState};
+use dpd_core::noise::PairNoise;
+use dpd_core::prelude::*;
+use glam::DVec3;
+
+const SKIN: f64 = 0.3;
+const LIMIT: f64 = 0.5;
+
+/// A run driven through `Integrator::step`, as `Simulation::step` drives it.
+struct Run<D: Dim, B, F, I, C> {
+    particles: Particles<D>,
+    bodies: C,
+    boundary: B,
+    interactions: Interactions<D, F>,
+    integrator: I,
+    seed: u64,
+    step: u64,
+    dt: f64,
+}
+
+impl<D, B, F, I, C> Run<D, B, F, I, C>
+where
+    D: Dim,
+    B: Boundary<D> + Persist,
+    F: PairForce<D>,
+    I: Integrator<D> + Persist,
+    C: Constraint<D> + Persist,
+{
+    #[allow(clippy::too_many_arguments)]
+    fn start(
+        boundary: B,
+        particles: Particles<D>,
+        bodies: C,
+        force: F,
+        integrator: I,
+        dt: f64,
+        seed: u64,
+    ) -> Self {
+        let interactions =
+            Interactions::new(force, boundary.lengths(), SKIN).expect("interactions");
+        let mut run = Self {
+            particles,
+            bodies,
+            boundary,
+            interactions,
+            integrator,
+            seed,
+            step: 0,
+            dt,
+        };
+        let parts = StepParts {
+            particles: &mut run.particles,
+            bodies: &mut run.bodies,
+            boundary: &mut run.boundary,
+            interactions: &mut run.interactions,
+            noise: PairNoise::new(seed),
+            step: 0,
+            dt,
+            measure: false,
+            max_displacement: LIMIT,
+        };
+        run.integrator.prepare(parts).expect("prepare");
+        run
+    }
+
+    fn step(&mut self) {
+        let parts = StepParts {
+            particles: &mut self.particles,
+            bodies: &mut self.bodies,
+            boundary: &mut self.boundary,
+            interactions: &mut self.interactions,
+            noise: PairNoise::new(self.seed),
+            step: self.step,
+            dt: self.dt,
+            measure: false,
+            max_displacement: LIMIT,
+        };
+        self.integrator.step(parts).expect("step");
+        self.step += 1;
+    }
+
+    /// Step until a step has rebuilt the neighbour list, at least `min` steps.
+    fn run_to_rebuild(&mut self, min: u64) {
+        for _ in 0..min {
+            self.step();
+        }
+        loop {
+            let before = self.interactions.list().builds();
+            self.step();
+            if self.interactions.list().builds() > before {
+                return;
+            }
+        }
+    }
+
+    /// Step until a step has rebuilt the list, then `after` more steps without a rebuild.
+    fn run_between_rebuilds(&mut self, min: u64, after: u64) {
+        'again: loop {
+            self.run_to_rebuild(min);
+            let builds = self.interactions.list().builds();
+            for _ in 0..after {
+                self.step();
+                if self.interactions.list().builds() > builds {
+                    continue 'again;
+                }
+            }
+            return;
+        }
+    }
+
+    /// Everything a restart needs, saved just after a list build (so the current positions are
+    /// the list's reference positions).
+    fn save(&self) -> Checkpoint {
+        let mut c = Checkpoint::new::<D>();
+        c.put("particles", &self.particles).expect("particles");
+        c.put("boundary", &self.boundary).expect("boundary");
+        c.put("bodies", &self.bodies).expect("bodies");
+        c.put("integrator", &self.integrator).expect("integrator");
+        let run = RunState {
+            step: self.step,
+            dt: self.dt,
+            seed: self.seed,
+            skin: SKIN,
+            max_step_displacement: LIMIT,
+            runaway_factor: f64::INFINITY,
+            runaway_reference: 0.0,
+            n_species: 1,
+        };
+        c.put("run", &run).expect("run");
+        let list = VerletState::<D> {
+            reference: self.particles.positions().to_vec(),
+            strain_at_build: self.boundary.strain(),
+        };
+        c.put("neighbours", &list).expect("neighbours");
+        c
+    }
+
+    /// A run from a checkpoint: the list is built from the saved reference positions (here the
+    /// saved positions themselves), the forces are the saved ones.
+    fn restore(c: &Checkpoint, force: F) -> Self {
+        let mut particles: Particles<D> = c.get("particles").expect("particles");
+        let boundary: B = c.get("boundary").expect("boundary");
+        let bodies: C = c.get("bodies").expect("bodies");
+        let integrator: I = c.get("integrator").expect("integrator");
+        let run: RunState = c.get("run").expect("run");
+        let list: VerletState<D> = c.get("neighbours").expect("neighbours");
+        dpd_core::io::check_restored(&particles, &boundary, c.source()).expect("inside");
+        assert_eq!(list.reference.as_slice(), particles.positions());
+        let mut interactions =
+            Interactions::new(force, boundary.lengths(), run.skin).expect("interactions");
+        interactions
+            .refresh(&mut particles, &boundary, run.step)
+            .expect("list");
+        Self {
+            particles,
+            bodies,
+            boundary,
+            interactions,
+            integrator,
+            seed: run.seed,
+            step: run.step,
+            dt: run.dt,
+        }
+    }
+
+    /// Every byte of the state: particles (all arrays, storage order), box, bodies.
+    fn state(&self) -> Vec<u8> {
+        let mut c = Checkpoint::new::<D>();
+        c.put("particles", &self.particles).expect("particles");
+        c.put("boundary", &self.boundary).expect("boundary");
+        c.put("bodies", &self.bodies).expect("bodies");
+        c.to_bytes()
+    }
+}
+
+/// Save A after a list build (at least `before` steps in), write the file atomically, load
+/// it into B, step both `after` steps, and require every byte of their states to agree, at
+/// the restart and at the end. Returns the number of list builds A made meanwhile.
+fn continues_bit_for_bit<D, B, F, I, C>(
+    mut a: Run<D, B, F, I, C>,
+    force: F,
+    before: u64,
+    after: u64,
+    label: &str,
+) -> u64
+where
+    D: Dim,
+    B: Boundary<D> + Persist,
+    F: PairForce<D>,
+    I: Integrator<D> + Persist,
+    C: Constraint<D> + Persist,
+{
+    a.run_to_rebuild(before);
+    let dir = std::env::temp_dir().join(format!("dpd-io-state-{}-{label}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("run.ckpt");
+    a.save().save_atomic(&path).expect("save");
+    let c = Checkpoint::load(&path).expect("load");
+    std::fs::remove_dir_all(&dir).expect("clean");
+    let mut b = Run::<D, B, F, I, C>::restore(&c, force);
+    assert_eq!(b.step, a.step, "{label}");
+    assert!(
+        a.state() == b.state(),
+        "{label}: the restored state differs from the saved one"
+    );
+    let start = a.state();
+    let builds = a.interactions.list().builds();
+    for k in 0..after {
+        a.step();
+        b.step();
+        if k % 50 == 49 {
+            assert!(
+                a.state() == b.state(),
+                "{label}: departed within {} steps of the restart",
+                k + 1
+            );
+        }
+    }
+    assert!(a.state() == b.state(), "{label}: departed by the end");
+    assert!(a.state() != start, "{label}: the run did not move");
+    a.interactions.list().builds() - builds
+}
+
+#[test]
+fn the_test_harness_is_the_simulation_bit_for_bit() {
+    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 11);
+    let force = paper_force(1.0);
+    let gw = GrootWarren::new(0.65).expect("lambda");
+    let mut sim = SimulationBuilder::new(b, p.clone(), force)
+        .integrator(gw.clone())
+        .dt(0.01)
+        .seed(5)
+        .skin(SKIN)
+        .build()
+        .expect("sim");
+    let mut run = Run::start(b, p, NoBodies, force, gw, 0.01, 5);
+    for _ in 0..200 {
+        sim.step().expect("step");
+        run.step();
+    }
+    let mut c = Checkpoint::new::<D2>();
+    c.put("particles", sim.particles()).expect("particles");
+    c.put("boundary", sim.boundary()).expect("boundary");
+    c.put("bodies", sim.bodies()).expect("bodies");
+    assert!(c.to_bytes() == run.state());
+    assert!(sim.interactions().list().builds() > 1);
+}
+
+#[test]
+fn periodic_fluid_groot_warren_continues_bit_for_bit() {
+    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 3);
+    let force = paper_force(1.0);
+    let a = Run::start(
+        b,
+        p,
+        NoBodies,
+        force,
+        GrootWarren::new(0.65).expect("lambda"),
+        0.01,
+        7,
+    );
+    let builds = continues_bit_for_bit(a, force, 150, 300, "gw");
+    assert!(builds >= 2, "{builds} list builds after the restart");
+}
+
+#[test]
+fn sheared_fluid_dpd_vv_continues_bit_for_bit() {
+    let b = LeesEdwards::<D2>::steady(8.0, 0.3).expect("box");
+    let mut p = Particles::random_fluid(&b, 256, 1.0, 1.0, 4).expect("particles");
+    p.add_streaming_velocity(&b);
+    let force = paper_force(1.0);
+    let a = Run::start(b, p, NoBodies, force, DpdVv::new(), 0.01, 8);
+    let builds = continues_bit_for_bit(a, force, 150, 300, "dpdvv-le");
+    assert!(builds >= 2);
+}
+
+#[test]
+fn oscillatory_shear_3d_shardlow_continues_bit_for_bit() {
+    let protocol = ShearProtocol::Oscillatory {
+        strain_amplitude: 0.5,
+        angular_frequency: 2.0,
+    };
+    let b = LeesEdwards::<D3>::new(DVec3::splat(5.0), protocol).expect("box");
+    let p = Particles::random_fluid(&b, 375, 1.0, 1.0, 5).expect("particles");
+    let force = standard_force(25.0);
+    let a = Run::start(b, p, NoBodies, force, Shardlow::new(), 0.01, 9);
+    let builds = continues_bit_for_bit(a, force, 100, 200, "shardlow-3d");
+    assert!(builds >= 1);
+}
+
+#[test]
+fn balanced_spring_colloids_under_shear_with_tether_substeps_continue_bit_for_bit() {
+    let b = LeesEdwards::<D2>::steady(10.0, 0.2).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (mut p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        6,
+        &layout,
+        2.0,
+        3000.0,
+        SitePolicy::Balanced,
+        1.0,
+        12,
+    )
+    .expect("suspension");
+    p.add_streaming_velocity(&b);
+    let force = paper_force(1.0);
+    let integrator = TetherSplit::new(Shardlow::new(), 4).expect("split");
+    let a = Run::start(b, p, bodies, force, integrator, 0.01, 10);
+    let builds = continues_bit_for_bit(a, force, 100, 300, "spring-balanced");
+    assert!(builds >= 1);
+}
+
+#[test]
+fn newton_euler_spring_colloids_continue_bit_for_bit() {
+    let b = Periodic::<D2>::cube(10.0).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        6,
+        &layout,
+        2.0,
+        3000.0,
+        SitePolicy::NewtonEuler,
+        1.0,
+        13,
+    )
+    .expect("suspension");
+    let force = paper_force(1.0);
+    let a = Run::start(
+        b,
+        p,
+        bodies,
+        force,
+        GrootWarren::velocity_verlet(),
+        0.005,
+        11,
+    );
+    continues_bit_for_bit(a, force, 100, 300, "spring-newton-euler");
+}
+
+#[test]
+fn frozen_colloids_shardlow_continue_bit_for_bit() {
+    let b = Periodic::<D2>::cube(10.0).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (p, bodies) = frozen_suspension(&b, 4.0, 6, &layout, 2.0, 1.0, 14).expect("suspension");
+    let force = paper_force(1.0);
+    let a = Run::start(b, p, bodies, force, Shardlow::new(), 0.01, 12);
+    continues_bit_for_bit(a, force, 100, 300, "frozen");
+}
+
+#[test]
+fn spring_colloids_3d_dpd_vv_continue_bit_for_bit() {
+    let b = Periodic::<D3>::cube(6.0).expect("box");
+    let layout = SiteLayout::tetrahedron(0.3).expect("layout");
+    let (p, bodies) = spring_suspension(
+        &b,
+        3.0,
+        4,
+        &layout,
+        2.0,
+        1000.0,
+        SitePolicy::Balanced,
+        1.0,
+        15,
+    )
+    .expect("suspension");
+    let force = standard_force(25.0);
+    let a = Run::start(b, p, bodies, force, DpdVv::new(), 0.005, 13);
+    continues_bit_for_bit(a, force, 100, 200, "spring-3d");
+}
+
+#[test]
+fn a_list_rebuilt_from_the_current_positions_departs() {
+    // the control: saved between two builds, restored with a list built from the current
+    // positions (not the reference ones), the run is not the same run
+    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 3);
+    let force = paper_force(1.0);
+    let mut a = Run::start(
+        b,
+        p,
+        NoBodies,
+        force,
+        GrootWarren::velocity_verlet(),
+        0.01,
+        7,
+    );
+    a.run_between_rebuilds(100, 3);
+    // `save` records the current positions as the list's reference positions
+    let mut b = Run::<D2, Periodic<D2>, _, GrootWarren<D2>, NoBodies>::restore(&a.save(), force);
+    for _ in 0..100 {
+        a.step();
+        b.step();
+    }
+    assert!(a.state() != b.state());
+}
+
+#[test]
+fn kinds_and_counts_are_in_the_checkpoint() {
+    let b = Periodic::<D2>::cube(10.0).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        3,
+        &layout,
+        2.0,
+        3000.0,
+        SitePolicy::Balanced,
+        1.0,
+        13,
+    )
+    .expect("suspension");
+    let n = p.len();
+    let a = Run::start(
+        b,
+        p,
+        bodies,
+        paper_force(1.0),
+        TetherSplit::new(GrootWarren::velocity_verlet(), 3).expect("split"),
+        0.01,
+        1,
+    );
+    let c = a.save();
+    assert_eq!(c.count("particles"), Some(n as u64));
+    assert_eq!(c.count("bodies"), Some(3));
+    assert_eq!(c.dimension(), 2);
+    let kinds: Vec<(&str, &str)> = c.sections().iter().map(|s| (s.name(), s.kind())).collect();
+    assert_eq!(
+        kinds,
+        [
+            ("particles", "particles"),
+            ("boundary", "periodic"),
+            ("bodies", "bodies/spring-colloid"),
+            ("integrator", "tether-split/groot-warren"),
+            ("run", "run"),
+            ("neighbours", "neighbours/verlet"),
+        ]
+    );
+    // the substep count survives (it is the integrator's parameter)
+    let back: TetherSplit<GrootWarren<D2>> = c.get("integrator").expect("integrator");
+    assert_eq!(back.substeps(), 3);
+    let _: Bodies<dpd_core::bodies::SpringColloid<D2>> = c.get("bodies").expect("bodies");
+}
