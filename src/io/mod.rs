@@ -1,13 +1,37 @@
 //! Files: checkpoints for exact restarts, trajectories (GSD, extended XYZ) and a thermo log.
 //!
-//! - [`checkpoint`]: the container, a versioned binary file of named, versioned sections with
-//!   a magic number and a CRC-32, written atomically; [`Persist`] is what a component
+//! This layer sits above [`crate::simulation`] and [`crate::observe`]: it reads states
+//! through their public accessors (and, for the bodies, whole-state copies made for it) and
+//! writes them; nothing below depends on it.
+//!
+//! - [`checkpoint`]: the container, a versioned binary file of named, versioned sections
+//!   with a magic number and a CRC-32, written atomically; [`Persist`] is what a component
 //!   implements to be saved in it.
-//! - [`state`]: the codecs of the crate's own state: particles, boxes, bodies, integrators,
-//!   the run's counters and the neighbour list's reference positions.
+//! - [`state`]: the codecs of the crate's own state (particles, boxes, bodies, integrators,
+//!   the run's counters, the neighbour list's reference positions), bit for bit.
+//! - [`gsd`]: the GSD 2.x file layer (writer, reader) and HOOMD-schema frames.
+//! - [`frames`]: from a state to a frame: types and bodies, the (tilted) cell, wrapped
+//!   positions, image counts.
+//! - [`trajectory`]: a GSD trajectory as an observer, with `log/` thermodynamics.
+//! - [`xyz`]: extended XYZ as OVITO reads it, and its parser.
+//! - [`thermo`]: a CSV thermo log in the manner of LAMMPS's.
+//!
+//! Per particle, a GSD frame takes 44 bytes (position and velocity in float32, type id,
+//! body, image), a checkpoint 74 bytes in 2D and 98 in 3D (every array in f64, ids, species,
+//! groups), an extended XYZ frame about 100 to 130 bytes of text.
 
 pub mod checkpoint;
+pub mod frames;
+pub mod gsd;
 pub mod state;
+pub mod thermo;
+pub mod trajectory;
+pub mod xyz;
 
 pub use checkpoint::{crc32, Checkpoint, Decoder, Encoder, Persist, Section};
+pub use frames::{BodyMembers, Cell, HoomdFrames, Labels};
+pub use gsd::{Chunk, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry};
 pub use state::{check_restored, BodyCodec, RunState, StateDim, VerletState};
+pub use thermo::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
+pub use trajectory::{frame_log, GsdTrajectory};
+pub use xyz::{parse_xyz, read_xyz, XyzColumn, XyzFrame, XyzWriter};

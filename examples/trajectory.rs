@@ -1,0 +1,372 @@
+//! Trajectories, a thermo log and a checkpoint of a small run: the paper's fluid (2D or 3D)
+//! with a few spring colloids, in a periodic box or under Lees-Edwards shear.
+//!
+//! Writes a GSD trajectory (`--gsd`, HOOMD schema: OVITO, the `gsd` Python package and freud
+//! read it), extended XYZ (`--xyz`), a CSV thermo log (`--log`, shown live in the progress
+//! line), a checkpoint at the end (`--checkpoint`), and a JSON sidecar (`--json`) with what
+//! was written: frame count, N, the first and last frames' boxes and positions, file sizes.
+//! `.ci/check_trajectories.py` reads the files with the `gsd` package and checks them against
+//! the sidecar.
+//!
+//! ```text
+//! cargo run --release --example trajectory -- --gsd target/t.gsd --xyz target/t.xyz \
+//!     --log target/t.csv --json target/t.json
+//! cargo run --release --example trajectory -- --shear 0.5 --gsd target/shear.gsd
+//! ```
+
+mod common;
+
+use common::{fail, flag, progress, Flags, Json};
+use dpd_core::bodies::{spring_suspension, SiteLayout, SitePolicy};
+use dpd_core::io::{
+    frames::placed_by_id, Checkpoint, GsdFrame, GsdTrajectory, Labels, RunState, StateDim,
+    ThermoLog, XyzWriter, DEFAULT_THERMO_COLUMNS,
+};
+use dpd_core::prelude::*;
+use std::fmt::Write as _;
+
+/// The paper's force: a = 18.75, sigma = 3, s = 1/2.
+type Force = Dpd<WeightSHalf, Uniform>;
+
+/// The colloid's layout per dimension: the paper's square of 4 in 2D, a tetrahedron in 3D.
+trait Scene: StateDim {
+    fn layout() -> Result<SiteLayout<Self>>;
+}
+
+impl Scene for D2 {
+    fn layout() -> Result<SiteLayout<D2>> {
+        SiteLayout::square(dpd_core::bodies::PAPER_SQUARE_SIDE)
+    }
+}
+
+impl Scene for D3 {
+    fn layout() -> Result<SiteLayout<D3>> {
+        SiteLayout::tetrahedron(0.2)
+    }
+}
+
+struct Setup {
+    l: f64,
+    density: f64,
+    colloids: usize,
+    kbt: f64,
+    dt: f64,
+    steps: u64,
+    every: u64,
+    log_every: u64,
+    seed: u64,
+    gsd: Option<String>,
+    xyz: Option<String>,
+    log: Option<String>,
+    checkpoint: Option<String>,
+    json: Option<String>,
+    quiet: bool,
+}
+
+/// A number list for JSON.
+fn json_array(values: impl IntoIterator<Item = f64>) -> String {
+    let mut s = String::from("[");
+    for (k, v) in values.into_iter().enumerate() {
+        if k > 0 {
+            s.push_str(", ");
+        }
+        let _ = write!(s, "{v}");
+    }
+    s.push(']');
+    s
+}
+
+fn json_rows(rows: &[[f64; 3]]) -> String {
+    let inner: Vec<String> = rows.iter().map(|r| json_array(r.iter().copied())).collect();
+    format!("[{}]", inner.join(", "))
+}
+
+fn frame_rows(f: &GsdFrame) -> Vec<[f64; 3]> {
+    f.position.iter().map(|p| p.map(f64::from)).collect()
+}
+
+fn file_size(path: &Option<String>) -> u64 {
+    path.as_ref()
+        .and_then(|p| std::fs::metadata(p).ok())
+        .map_or(0, |m| m.len())
+}
+
+fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
+    s: &Setup,
+    boundary: B,
+    sheared: bool,
+) -> Result<()> {
+    let layout = D::layout()?;
+    let (mut particles, bodies) = spring_suspension(
+        &boundary,
+        s.density,
+        s.colloids,
+        &layout,
+        2.0,
+        3000.0,
+        SitePolicy::Balanced,
+        s.kbt,
+        s.seed,
+    )?;
+    if sheared {
+        particles.add_streaming_velocity(&boundary);
+    }
+    let labels =
+        Labels::by_species(&particles, &["solvent", "constituent"])?.with_bodies(&bodies)?;
+    let n = particles.len();
+    let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, s.kbt)?;
+    let force: Force = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
+    let integrator = GrootWarren::velocity_verlet();
+    let mut sim = SimulationBuilder::new(boundary, particles, force)
+        .bodies(bodies)
+        .integrator(integrator.clone())
+        .dt(s.dt)
+        .seed(s.seed)
+        .build()?;
+
+    let mut gsd = match &s.gsd {
+        Some(p) => Some(GsdTrajectory::<D>::create(p, labels.clone(), s.every)?),
+        None => None,
+    };
+    let mut xyz = match &s.xyz {
+        Some(p) => Some(XyzWriter::<D>::create(p, labels.clone(), s.every)?),
+        None => None,
+    };
+    let mut thermo = match &s.log {
+        Some(p) => Some(ThermoLog::create(p, DEFAULT_THERMO_COLUMNS, s.log_every)?),
+        None => None,
+    };
+    // the first frame is the state before the first step, written by hand
+    let snapshot = sim.snapshot();
+    if let Some(g) = gsd.as_mut() {
+        g.write(&snapshot)?;
+    }
+    if let Some(x) = xyz.as_mut() {
+        x.write(
+            snapshot.step,
+            snapshot.time,
+            snapshot.particles,
+            snapshot.boundary,
+        )?;
+    }
+    let first = gsd.as_ref().and_then(|g| g.last_frame().cloned());
+    let first_offset = sim.boundary().image_offset();
+
+    progress::start(s.steps, s.quiet);
+    let chunk = s.every.max(1);
+    let mut done = 0;
+    while done < s.steps {
+        let k = chunk.min(s.steps - done);
+        {
+            let mut observers: Vec<&mut dyn Observer<D, B>> = Vec::new();
+            if let Some(g) = gsd.as_mut() {
+                observers.push(g);
+            }
+            if let Some(x) = xyz.as_mut() {
+                observers.push(x);
+            }
+            if let Some(t) = thermo.as_mut() {
+                observers.push(t);
+            }
+            sim.run(k, &mut observers)?;
+        }
+        done += k;
+        progress::tick(k);
+        if let Some(t) = thermo.as_ref() {
+            progress::message(&t.summary());
+        }
+    }
+    progress::finish();
+
+    if let Some(p) = &s.checkpoint {
+        let mut c = Checkpoint::new::<D>();
+        c.put("particles", sim.particles())?;
+        c.put("boundary", sim.boundary())?;
+        c.put("bodies", sim.bodies())?;
+        c.put("integrator", &integrator)?;
+        c.put(
+            "run",
+            &RunState {
+                step: sim.step_count(),
+                dt: s.dt,
+                seed: s.seed,
+                skin: 0.3,
+                max_step_displacement: 0.5,
+                runaway_factor: dpd_core::simulation::DEFAULT_RUNAWAY_FACTOR,
+                runaway_reference: s.kbt,
+                n_species: 2,
+            },
+        )?;
+        c.save_atomic(p)?;
+    }
+
+    let frames = gsd.as_ref().map_or(0, |g| g.n_frames());
+    let xyz_frames = xyz.as_ref().map_or(0, |x| x.n_frames());
+    let per = |bytes: u64, count: u64| {
+        if count == 0 || n == 0 {
+            0.0
+        } else {
+            bytes as f64 / count as f64 / n as f64
+        }
+    };
+    let (gsd_bytes, xyz_bytes, ckpt_bytes) = (
+        file_size(&s.gsd),
+        file_size(&s.xyz),
+        file_size(&s.checkpoint),
+    );
+    // the empty file: header, the first index and name list
+    let gsd_data = gsd_bytes.saturating_sub(256 + 128 * 32 + 1024);
+    let mut line = format!(
+        "{}D, N = {n} ({} colloids), {} steps{}: ",
+        D::D,
+        s.colloids,
+        s.steps,
+        if sheared { ", sheared" } else { "" }
+    );
+    if frames > 0 {
+        let _ = write!(
+            line,
+            "GSD {frames} frames, {:.1} B per particle and frame; ",
+            per(gsd_data, frames)
+        );
+    }
+    if xyz_frames > 0 {
+        let _ = write!(
+            line,
+            "XYZ {:.1} B per particle and frame; ",
+            per(xyz_bytes, xyz_frames)
+        );
+    }
+    if ckpt_bytes > 0 {
+        let _ = write!(
+            line,
+            "checkpoint {:.1} B per particle; ",
+            per(ckpt_bytes, 1)
+        );
+    }
+    if let Some(t) = thermo.as_ref() {
+        let _ = write!(line, "last log row: {}", t.summary());
+    }
+    println!("{line}");
+
+    if let Some(path) = &s.json {
+        let mut j = Json::new();
+        j.int("dimensions", D::D as u64)
+            .int("n", n as u64)
+            .int("steps", s.steps)
+            .int("every", s.every)
+            .str("sheared", if sheared { "true" } else { "false" })
+            .int("frames", frames)
+            .int("xyz_frames", xyz_frames)
+            .int("thermo_rows", thermo.as_ref().map_or(0, |t| t.rows()))
+            .num("gsd_bytes_per_particle_frame", per(gsd_data, frames))
+            .num("xyz_bytes_per_particle_frame", per(xyz_bytes, xyz_frames))
+            .num("checkpoint_bytes_per_particle", per(ckpt_bytes, 1))
+            .raw(
+                "types",
+                &format!(
+                    "[{}]",
+                    labels
+                        .types()
+                        .iter()
+                        .map(|t| format!("\"{t}\""))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            )
+            .int("n_bodies", s.colloids as u64)
+            .num("offset_first", first_offset)
+            .num("offset_last", sim.boundary().image_offset())
+            .raw(
+                "box_length",
+                &json_array((0..D::D).map(|a| sim.boundary().lengths().get(a))),
+            );
+        if let (Some(f0), Some(g)) = (first.as_ref(), gsd.as_ref()) {
+            let last = g.last_frame().ok_or(DpdError::InvalidParameter {
+                name: "gsd",
+                value: "no frame".into(),
+                reason: "internal: a trajectory without frames",
+            })?;
+            j.raw(
+                "gsd_steps_first_last",
+                &json_array([f0.step as f64, last.step as f64]),
+            )
+            .raw(
+                "box_first",
+                &json_array(f0.cell.iter().map(|&x| f64::from(x))),
+            )
+            .raw(
+                "box_last",
+                &json_array(last.cell.iter().map(|&x| f64::from(x))),
+            )
+            .raw("positions_first", &json_rows(&frame_rows(f0)))
+            .raw("positions_last", &json_rows(&frame_rows(last)));
+        }
+        if xyz_frames > 0 {
+            let cell = dpd_core::io::Cell::of::<D, B>(sim.boundary());
+            j.raw(
+                "xyz_lattice_last",
+                &json_array(cell.vectors().iter().flatten().copied()),
+            )
+            .raw(
+                "xyz_positions_last",
+                &json_rows(&placed_by_id(sim.particles(), sim.boundary(), 0.0)),
+            );
+        }
+        j.write(path);
+    }
+    Ok(())
+}
+
+fn main() {
+    let f = Flags::parse(
+        "Trajectories (GSD, extended XYZ), a thermo log and a checkpoint of a small run: the paper's fluid with spring colloids",
+        &[
+            flag("dim", "2", "spatial dimension, 2 or 3"),
+            flag("box", "10", "side L of the square or cube"),
+            flag("density", "4", "number density n"),
+            flag("colloids", "4", "spring colloids (the paper's square in 2D, a tetrahedron in 3D)"),
+            flag("shear", "0", "Lees-Edwards shear rate (0: periodic box)"),
+            flag("kbt", "1", "temperature kBT"),
+            flag("dt", "0.01", "time step"),
+            flag("steps", "1000", "steps"),
+            flag("every", "100", "steps between trajectory frames"),
+            flag("log-every", "10", "steps between thermo-log rows"),
+            flag("seed", "1", "seed"),
+            flag("gsd", "", "write a GSD trajectory here"),
+            flag("xyz", "", "write an extended XYZ trajectory here"),
+            flag("log", "", "write a CSV thermo log here"),
+            flag("checkpoint", "", "write a checkpoint of the final state here"),
+            flag("json", "", "write a JSON sidecar describing the files here"),
+            flag("quiet", "false", "no progress bar"),
+        ],
+    );
+    let s = Setup {
+        l: f.get("box"),
+        density: f.get("density"),
+        colloids: f.get("colloids"),
+        kbt: f.get("kbt"),
+        dt: f.get("dt"),
+        steps: f.get("steps"),
+        every: f.get::<u64>("every").max(1),
+        log_every: f.get::<u64>("log-every").max(1),
+        seed: f.get("seed"),
+        gsd: f.opt("gsd"),
+        xyz: f.opt("xyz"),
+        log: f.opt("log"),
+        checkpoint: f.opt("checkpoint"),
+        json: f.opt("json"),
+        quiet: f.on("quiet"),
+    };
+    let rate: f64 = f.get("shear");
+    let result = match (f.get::<usize>("dim"), rate != 0.0) {
+        (2, false) => Periodic::<D2>::cube(s.l).and_then(|b| run::<D2, _>(&s, b, false)),
+        (2, true) => LeesEdwards::<D2>::steady(s.l, rate).and_then(|b| run::<D2, _>(&s, b, true)),
+        (3, false) => Periodic::<D3>::cube(s.l).and_then(|b| run::<D3, _>(&s, b, false)),
+        (3, true) => LeesEdwards::<D3>::steady(s.l, rate).and_then(|b| run::<D3, _>(&s, b, true)),
+        _ => fail("--dim must be 2 or 3"),
+    };
+    if let Err(e) = result {
+        fail(&e.to_string());
+    }
+}

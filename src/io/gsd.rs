@@ -1,0 +1,1169 @@
+//! GSD trajectories: the file layer of GSD 2.x (the format of HOOMD-blue, read by OVITO, the
+//! `gsd` Python package and freud), written to its published specification, with the HOOMD
+//! schema's chunks and types.
+//!
+//! # File layer (GSD 2.1)
+//!
+//! A 256-byte header (magic `0x65DF65DF65DF65DF`, the locations and sizes of the index and
+//! the name list, the file-layer version 2.1, the application, the schema `hoomd` and its
+//! version 1.4), an index of 32-byte entries (frame, `N`, location, `M`, name id, type,
+//! flags) sorted by frame and then by name id and ended by the first entry at location 0, a
+//! name list of NUL-terminated chunk names (allocated in 64-byte units, ended by an empty
+//! name), and the data chunks, each `N x M` values of one type in row-major order. Numbers are
+//! little-endian.
+//!
+//! A frame is written in the order that keeps the file valid if the run is killed at any
+//! point: the frame's data at the end of the file, new names into the name list (or a larger
+//! name list at the end of the file, then the header pointing at it), a flush to the disk,
+//! the index entries (after moving the index to a larger block at the end of the file when it
+//! is full, flushed before the header points at it), and a flush. Until the index entries are
+//! written the frame is not part of the file, and every earlier frame stays readable.
+//!
+//! # HOOMD schema
+//!
+//! Each frame holds, with exactly the schema's types (OVITO's reader rejects others):
+//!
+//! | chunk | type | size |
+//! |---|---|---|
+//! | `configuration/step` | `uint64` | 1 x 1 |
+//! | `configuration/dimensions` | `uint8` | 1 x 1 |
+//! | `configuration/box` | `float32` | 6 x 1: `Lx, Ly, Lz, xy, xz, yz` |
+//! | `particles/N` | `uint32` | 1 x 1 |
+//! | `particles/types` | `int8` | NT x M, NUL-padded UTF-8 names |
+//! | `particles/typeid` | `uint32` | N x 1 |
+//! | `particles/body` | `int32` | N x 1, -1 for no body |
+//! | `particles/position` | `float32` | N x 3 |
+//! | `particles/velocity` | `float32` | N x 3 |
+//! | `particles/image` | `int32` | N x 3 |
+//! | `log/...` | `float64` | rows x columns |
+//!
+//! Particles are listed by id (the schema's tag order), not in storage order. How positions,
+//! the box and the images follow from a state is in [`super::frames`].
+
+use super::checkpoint::{hex, io_error};
+use crate::error::{DpdError, Result};
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
+
+/// The magic number of every GSD file.
+pub const GSD_MAGIC: u64 = 0x65DF_65DF_65DF_65DF;
+
+/// The file-layer version written, 2.1 (`major << 16 | minor`).
+pub const GSD_VERSION: u32 = (2 << 16) | 1;
+
+/// The HOOMD schema version written, 1.4.
+pub const HOOMD_SCHEMA_VERSION: u32 = (1 << 16) | 4;
+
+const HEADER_SIZE: u64 = 256;
+const ENTRY_SIZE: u64 = 32;
+const NAME_BLOCK: u64 = 64;
+const INITIAL_INDEX_ENTRIES: u64 = 128;
+const INITIAL_NAME_BYTES: u64 = 1024;
+
+/// The type of a chunk's values (the GSD type ids).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GsdType {
+    /// `uint8`
+    U8 = 1,
+    /// `uint16`
+    U16 = 2,
+    /// `uint32`
+    U32 = 3,
+    /// `uint64`
+    U64 = 4,
+    /// `int8`
+    I8 = 5,
+    /// `int16`
+    I16 = 6,
+    /// `int32`
+    I32 = 7,
+    /// `int64`
+    I64 = 8,
+    /// `float32`
+    F32 = 9,
+    /// `float64`
+    F64 = 10,
+    /// UTF-8 characters (file layer 2.1)
+    Character = 11,
+}
+
+impl GsdType {
+    /// Bytes per value.
+    pub fn size(self) -> u64 {
+        match self {
+            Self::U8 | Self::I8 | Self::Character => 1,
+            Self::U16 | Self::I16 => 2,
+            Self::U32 | Self::I32 | Self::F32 => 4,
+            Self::U64 | Self::I64 | Self::F64 => 8,
+        }
+    }
+
+    /// The type of id `id`, if there is one.
+    pub fn from_id(id: u8) -> Option<Self> {
+        Some(match id {
+            1 => Self::U8,
+            2 => Self::U16,
+            3 => Self::U32,
+            4 => Self::U64,
+            5 => Self::I8,
+            6 => Self::I16,
+            7 => Self::I32,
+            8 => Self::I64,
+            9 => Self::F32,
+            10 => Self::F64,
+            11 => Self::Character,
+            _ => return None,
+        })
+    }
+}
+
+/// One chunk: a named `n x m` array of one type, as little-endian bytes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Chunk {
+    /// Name (`"particles/position"`).
+    pub name: String,
+    /// Type of the values.
+    pub kind: GsdType,
+    /// Rows.
+    pub n: u64,
+    /// Columns.
+    pub m: u32,
+    /// `n * m * kind.size()` bytes.
+    pub data: Vec<u8>,
+}
+
+macro_rules! chunk_of {
+    ($fn:ident, $t:ty, $kind:expr) => {
+        /// A chunk of these values in rows of `m`.
+        pub fn $fn(name: &str, values: &[$t], m: u32) -> Self {
+            let mut data = Vec::with_capacity(values.len() * std::mem::size_of::<$t>());
+            for v in values {
+                data.extend_from_slice(&v.to_le_bytes());
+            }
+            Self {
+                name: name.into(),
+                kind: $kind,
+                n: values.len() as u64 / u64::from(m.max(1)),
+                m,
+                data,
+            }
+        }
+    };
+}
+
+macro_rules! values_of {
+    ($fn:ident, $t:ty, $kind:expr) => {
+        /// The values, or [`DpdError::MalformedSection`] when the chunk is of another type.
+        pub fn $fn(&self, path: &str) -> Result<Vec<$t>> {
+            self.expect_kind(path, $kind)?;
+            const S: usize = std::mem::size_of::<$t>();
+            Ok(self
+                .data
+                .chunks_exact(S)
+                .map(|b| {
+                    let mut a = [0u8; S];
+                    a.copy_from_slice(b);
+                    <$t>::from_le_bytes(a)
+                })
+                .collect())
+        }
+    };
+}
+
+impl Chunk {
+    chunk_of!(u8s, u8, GsdType::U8);
+    chunk_of!(i8s, i8, GsdType::I8);
+    chunk_of!(u32s, u32, GsdType::U32);
+    chunk_of!(i32s, i32, GsdType::I32);
+    chunk_of!(u64s, u64, GsdType::U64);
+    chunk_of!(f32s, f32, GsdType::F32);
+    chunk_of!(f64s, f64, GsdType::F64);
+    values_of!(as_u8s, u8, GsdType::U8);
+    values_of!(as_i8s, i8, GsdType::I8);
+    values_of!(as_u32s, u32, GsdType::U32);
+    values_of!(as_i32s, i32, GsdType::I32);
+    values_of!(as_u64s, u64, GsdType::U64);
+    values_of!(as_f32s, f32, GsdType::F32);
+    values_of!(as_f64s, f64, GsdType::F64);
+
+    fn expect_kind(&self, path: &str, kind: GsdType) -> Result<()> {
+        if self.kind == kind {
+            Ok(())
+        } else {
+            Err(DpdError::MalformedSection {
+                path: path.into(),
+                section: self.name.clone(),
+                reason: format!("type {:?}, the HOOMD schema has {kind:?}", self.kind),
+            })
+        }
+    }
+
+    /// Any numeric chunk as `f64` (log values of any type).
+    pub fn to_f64s(&self, path: &str) -> Result<Vec<f64>> {
+        Ok(match self.kind {
+            GsdType::F64 => self.as_f64s(path)?,
+            GsdType::F32 => self.as_f32s(path)?.into_iter().map(f64::from).collect(),
+            GsdType::U8 => self.as_u8s(path)?.into_iter().map(f64::from).collect(),
+            GsdType::I8 => self.as_i8s(path)?.into_iter().map(f64::from).collect(),
+            GsdType::U32 => self.as_u32s(path)?.into_iter().map(f64::from).collect(),
+            GsdType::I32 => self.as_i32s(path)?.into_iter().map(f64::from).collect(),
+            GsdType::U64 => self.as_u64s(path)?.into_iter().map(|v| v as f64).collect(),
+            other => {
+                return Err(DpdError::MalformedSection {
+                    path: path.into(),
+                    section: self.name.clone(),
+                    reason: format!("type {other:?} is not read as numbers"),
+                })
+            }
+        })
+    }
+}
+
+/// One `log/...` entry of a frame: `rows x columns` values.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogEntry {
+    /// Full chunk name (`"log/kbt"`).
+    pub name: String,
+    /// Rows (1 for a scalar).
+    pub rows: u64,
+    /// Columns (1 for a scalar or a column vector).
+    pub columns: u32,
+    /// The values, row-major.
+    pub values: Vec<f64>,
+}
+
+impl LogEntry {
+    /// A scalar `log/NAME`.
+    pub fn scalar(name: &str, value: f64) -> Self {
+        Self::column(name, &[value])
+    }
+
+    /// `log/NAME` as a column of values.
+    pub fn column(name: &str, values: &[f64]) -> Self {
+        Self {
+            name: format!("log/{name}"),
+            rows: values.len() as u64,
+            columns: 1,
+            values: values.to_vec(),
+        }
+    }
+}
+
+/// One frame of the HOOMD schema, as stored (float32 positions and velocities, particles in
+/// id order).
+#[derive(Clone, Debug, PartialEq)]
+pub struct GsdFrame {
+    /// `configuration/step`.
+    pub step: u64,
+    /// `configuration/dimensions`, 2 or 3.
+    pub dimensions: u8,
+    /// `configuration/box`: `Lx, Ly, Lz, xy, xz, yz`.
+    pub cell: [f32; 6],
+    /// `particles/types`.
+    pub types: Vec<String>,
+    /// `particles/typeid`.
+    pub typeid: Vec<u32>,
+    /// `particles/body`.
+    pub body: Vec<i32>,
+    /// `particles/position`, inside the box centred on the origin.
+    pub position: Vec<[f32; 3]>,
+    /// `particles/velocity`.
+    pub velocity: Vec<[f32; 3]>,
+    /// `particles/image`.
+    pub image: Vec<[i32; 3]>,
+    /// `log/...` chunks.
+    pub log: Vec<LogEntry>,
+}
+
+impl GsdFrame {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// True when the frame has no particles.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// The log entry `name` (with or without the `log/` prefix).
+    pub fn log_value(&self, name: &str) -> Option<&LogEntry> {
+        let full = if name.starts_with("log/") {
+            name.to_string()
+        } else {
+            format!("log/{name}")
+        };
+        self.log.iter().find(|e| e.name == full)
+    }
+
+    /// The chunks of the frame. Rejects arrays of unequal lengths, no types, a type id
+    /// without a type, a type name with a NUL, a log entry that is not `log/...` or whose
+    /// values are not `rows x columns`.
+    pub fn to_chunks(&self) -> Result<Vec<Chunk>> {
+        let n = self.position.len();
+        for (name, len) in [
+            ("velocity", self.velocity.len()),
+            ("typeid", self.typeid.len()),
+            ("body", self.body.len()),
+            ("image", self.image.len()),
+        ] {
+            if len != n {
+                return Err(DpdError::LengthMismatch {
+                    name,
+                    found: len,
+                    expected: n,
+                });
+            }
+        }
+        let n32 = u32::try_from(n).map_err(|_| DpdError::InvalidParameter {
+            name: "particles/N",
+            value: n.to_string(),
+            reason: "the HOOMD schema stores N as uint32",
+        })?;
+        if self.types.is_empty() {
+            return Err(DpdError::InvalidParameter {
+                name: "types",
+                value: "[]".into(),
+                reason: "a frame needs at least one particle type",
+            });
+        }
+        if let Some(t) = self.types.iter().find(|t| t.contains('\0') || t.is_empty()) {
+            return Err(DpdError::InvalidParameter {
+                name: "types",
+                value: format!("{t:?}"),
+                reason: "a type name is non-empty and has no NUL byte",
+            });
+        }
+        if let Some(&t) = self
+            .typeid
+            .iter()
+            .find(|&&t| t as usize >= self.types.len())
+        {
+            return Err(DpdError::InvalidParameter {
+                name: "typeid",
+                value: t.to_string(),
+                reason: "every type id must name one of the frame's types",
+            });
+        }
+        let width = self.types.iter().map(|t| t.len()).max().unwrap_or(0) + 1;
+        let mut names = vec![0i8; width * self.types.len()];
+        for (row, t) in self.types.iter().enumerate() {
+            for (k, &b) in t.as_bytes().iter().enumerate() {
+                names[row * width + k] = b as i8;
+            }
+        }
+        let flat3 = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
+        let mut chunks = vec![
+            Chunk::u64s("configuration/step", &[self.step], 1),
+            Chunk::u8s("configuration/dimensions", &[self.dimensions], 1),
+            Chunk::f32s("configuration/box", &self.cell, 1),
+            Chunk::u32s("particles/N", &[n32], 1),
+            Chunk::i8s("particles/types", &names, width as u32),
+            Chunk::u32s("particles/typeid", &self.typeid, 1),
+            Chunk::i32s("particles/body", &self.body, 1),
+            Chunk::f32s("particles/position", &flat3(&self.position), 3),
+            Chunk::f32s("particles/velocity", &flat3(&self.velocity), 3),
+            Chunk::i32s(
+                "particles/image",
+                &self.image.iter().flatten().copied().collect::<Vec<i32>>(),
+                3,
+            ),
+        ];
+        for e in &self.log {
+            let ok = e.name.starts_with("log/")
+                && e.name.len() > 4
+                && e.columns > 0
+                && e.rows.checked_mul(u64::from(e.columns)) == Some(e.values.len() as u64);
+            if !ok {
+                return Err(DpdError::InvalidParameter {
+                    name: "log entry",
+                    value: format!(
+                        "{} ({} x {}, {} values)",
+                        e.name,
+                        e.rows,
+                        e.columns,
+                        e.values.len()
+                    ),
+                    reason: "a log entry is named log/... and holds rows x columns values",
+                });
+            }
+            chunks.push(Chunk {
+                name: e.name.clone(),
+                kind: GsdType::F64,
+                n: e.rows,
+                m: e.columns,
+                data: e.values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+            });
+        }
+        Ok(chunks)
+    }
+}
+
+/// One index entry of the file layer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct IndexEntry {
+    /// Frame of the chunk.
+    pub frame: u64,
+    /// Rows.
+    pub n: u64,
+    /// Location of the data in the file.
+    pub location: u64,
+    /// Columns.
+    pub m: u32,
+    /// Index of the chunk's name in the name list.
+    pub id: u16,
+    /// Type of the values.
+    pub kind: GsdType,
+}
+
+impl IndexEntry {
+    fn to_bytes(self) -> [u8; ENTRY_SIZE as usize] {
+        let mut b = [0u8; ENTRY_SIZE as usize];
+        b[0..8].copy_from_slice(&self.frame.to_le_bytes());
+        b[8..16].copy_from_slice(&self.n.to_le_bytes());
+        b[16..24].copy_from_slice(&self.location.to_le_bytes());
+        b[24..28].copy_from_slice(&self.m.to_le_bytes());
+        b[28..30].copy_from_slice(&self.id.to_le_bytes());
+        b[30] = self.kind as u8;
+        b[31] = 0;
+        b
+    }
+}
+
+/// The header of a GSD file.
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct Header {
+    index_location: u64,
+    index_allocated: u64,
+    namelist_location: u64,
+    namelist_allocated: u64,
+    schema_version: u32,
+    gsd_version: u32,
+    application: String,
+    schema: String,
+}
+
+impl Header {
+    fn to_bytes(&self) -> [u8; HEADER_SIZE as usize] {
+        let mut b = [0u8; HEADER_SIZE as usize];
+        b[0..8].copy_from_slice(&GSD_MAGIC.to_le_bytes());
+        b[8..16].copy_from_slice(&self.index_location.to_le_bytes());
+        b[16..24].copy_from_slice(&self.index_allocated.to_le_bytes());
+        b[24..32].copy_from_slice(&self.namelist_location.to_le_bytes());
+        b[32..40].copy_from_slice(&self.namelist_allocated.to_le_bytes());
+        b[40..44].copy_from_slice(&self.schema_version.to_le_bytes());
+        b[44..48].copy_from_slice(&self.gsd_version.to_le_bytes());
+        // names of at most 63 bytes, NUL-terminated
+        for (at, s) in [(48, &self.application), (112, &self.schema)] {
+            let bytes = s.as_bytes();
+            let n = bytes.len().min(63);
+            b[at..at + n].copy_from_slice(&bytes[..n]);
+        }
+        b
+    }
+
+    fn from_bytes(b: &[u8; HEADER_SIZE as usize]) -> Self {
+        let u64_at = |at: usize| {
+            let mut a = [0u8; 8];
+            a.copy_from_slice(&b[at..at + 8]);
+            u64::from_le_bytes(a)
+        };
+        let u32_at = |at: usize| u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]);
+        let name = |at: usize| {
+            let field = &b[at..at + 64];
+            let end = field.iter().position(|&c| c == 0).unwrap_or(64);
+            String::from_utf8_lossy(&field[..end]).into_owned()
+        };
+        Self {
+            index_location: u64_at(8),
+            index_allocated: u64_at(16),
+            namelist_location: u64_at(24),
+            namelist_allocated: u64_at(32),
+            schema_version: u32_at(40),
+            gsd_version: u32_at(44),
+            application: name(48),
+            schema: name(112),
+        }
+    }
+}
+
+/// Writes a GSD file frame by frame (module docs: the order that keeps it valid).
+#[derive(Debug)]
+pub struct GsdWriter {
+    file: File,
+    path: PathBuf,
+    header: Header,
+    /// Index entries in use.
+    n_index: u64,
+    /// Names in the name list, in id order.
+    names: Vec<String>,
+    /// Bytes of the name list in use.
+    names_bytes: u64,
+    file_len: u64,
+    frames: u64,
+    durable: bool,
+}
+
+impl GsdWriter {
+    /// Create (or overwrite) the GSD file `path` with the HOOMD schema, naming `application` as
+    /// its writer (at most 63 bytes are kept).
+    pub fn create(path: impl AsRef<Path>, application: &str) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        let header = Header {
+            index_location: HEADER_SIZE,
+            index_allocated: INITIAL_INDEX_ENTRIES,
+            namelist_location: HEADER_SIZE + ENTRY_SIZE * INITIAL_INDEX_ENTRIES,
+            namelist_allocated: INITIAL_NAME_BYTES / NAME_BLOCK,
+            schema_version: HOOMD_SCHEMA_VERSION,
+            gsd_version: GSD_VERSION,
+            application: application.into(),
+            schema: "hoomd".into(),
+        };
+        let file_len = header.namelist_location + INITIAL_NAME_BYTES;
+        let mut file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .open(&path)
+            .map_err(|e| io_error(&path, &e))?;
+        let e = |err: std::io::Error| io_error(&path, &err);
+        file.write_all(&header.to_bytes()).map_err(e)?;
+        // the empty index and name list: zeros
+        file.set_len(file_len).map_err(e)?;
+        file.sync_all().map_err(e)?;
+        Ok(Self {
+            file,
+            path,
+            header,
+            n_index: 0,
+            names: Vec::new(),
+            names_bytes: 0,
+            file_len,
+            frames: 0,
+            durable: true,
+        })
+    }
+
+    /// Open the GSD file `path` to append frames after those it has (a run restarted from a
+    /// checkpoint continues its trajectory). The file is checked as [`GsdReader::open`] checks
+    /// it; a file of file layer 1.x is refused, since appending would mix name layouts.
+    pub fn append(path: impl AsRef<Path>) -> Result<Self> {
+        let reader = GsdReader::open(path.as_ref())?;
+        if reader.header.gsd_version >> 16 != 2 {
+            return Err(DpdError::MalformedSection {
+                path: reader.path.clone(),
+                section: "header".into(),
+                reason: "frames are appended to GSD 2.x files only".into(),
+            });
+        }
+        let path = path.as_ref().to_path_buf();
+        let file = OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(&path)
+            .map_err(|e| io_error(&path, &e))?;
+        let names_bytes = reader.names.iter().map(|n| n.len() as u64 + 1).sum();
+        let mut header = reader.header.clone();
+        header.gsd_version = GSD_VERSION;
+        let mut w = Self {
+            file,
+            path,
+            n_index: reader.index.len() as u64,
+            names: reader.names.clone(),
+            names_bytes,
+            file_len: reader.file_len,
+            frames: reader.n_frames(),
+            durable: true,
+            header,
+        };
+        w.write_header()?;
+        Ok(w)
+    }
+
+    /// Flush every frame to the disk before the next call returns (the default; a frame is
+    /// then kept even if the machine fails). Without it, frames are still written in an order
+    /// that survives a killed process, and the file is flushed on drop.
+    pub fn set_durable(&mut self, durable: bool) {
+        self.durable = durable;
+    }
+
+    /// Frames in the file.
+    pub fn n_frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// The file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn io(&self, e: std::io::Error) -> DpdError {
+        io_error(&self.path, &e)
+    }
+
+    fn write_at(&mut self, at: u64, bytes: &[u8]) -> Result<()> {
+        self.file
+            .seek(SeekFrom::Start(at))
+            .map_err(|e| self.io(e))?;
+        self.file.write_all(bytes).map_err(|e| self.io(e))
+    }
+
+    fn sync(&mut self) -> Result<()> {
+        if self.durable {
+            self.file.sync_all().map_err(|e| self.io(e))?;
+        }
+        Ok(())
+    }
+
+    fn write_header(&mut self) -> Result<()> {
+        let h = self.header.to_bytes();
+        self.write_at(0, &h)
+    }
+
+    /// Write one frame of the HOOMD schema.
+    pub fn write_frame(&mut self, frame: &GsdFrame) -> Result<()> {
+        self.write_chunks(&frame.to_chunks()?)
+    }
+
+    /// Write one frame made of `chunks` (any schema). Rejects two chunks of one name and more
+    /// than 65,535 names in a file.
+    pub fn write_chunks(&mut self, chunks: &[Chunk]) -> Result<()> {
+        // 1. name ids, new names
+        let mut ids = Vec::with_capacity(chunks.len());
+        let mut new_names: Vec<u8> = Vec::new();
+        let mut added = 0usize;
+        for (k, c) in chunks.iter().enumerate() {
+            if chunks[..k].iter().any(|o| o.name == c.name) {
+                return Err(DpdError::InvalidParameter {
+                    name: "chunk name",
+                    value: c.name.clone(),
+                    reason: "a frame holds one chunk of each name",
+                });
+            }
+            if c.name.is_empty() || c.name.contains('\0') {
+                return Err(DpdError::InvalidParameter {
+                    name: "chunk name",
+                    value: format!("{:?}", c.name),
+                    reason: "a chunk name is non-empty and has no NUL byte",
+                });
+            }
+            if c.data.len() as u64 != c.n * u64::from(c.m) * c.kind.size() {
+                return Err(DpdError::LengthMismatch {
+                    name: "chunk data",
+                    found: c.data.len(),
+                    expected: (c.n * u64::from(c.m) * c.kind.size()) as usize,
+                });
+            }
+            let id = match self.names.iter().position(|n| *n == c.name) {
+                Some(id) => id,
+                None => {
+                    self.names.push(c.name.clone());
+                    added += 1;
+                    new_names.extend_from_slice(c.name.as_bytes());
+                    new_names.push(0);
+                    self.names.len() - 1
+                }
+            };
+            if id >= usize::from(u16::MAX) {
+                self.names.truncate(self.names.len() - added);
+                return Err(DpdError::InvalidParameter {
+                    name: "chunk name",
+                    value: c.name.clone(),
+                    reason: "a GSD file holds at most 65,535 chunk names",
+                });
+            }
+            ids.push(id as u16);
+        }
+        let result = self.commit(chunks, &ids, &new_names);
+        if result.is_err() {
+            // the names were not recorded in the file: forget them too
+            self.names.truncate(self.names.len() - added);
+        }
+        result
+    }
+
+    fn commit(&mut self, chunks: &[Chunk], ids: &[u16], new_names: &[u8]) -> Result<()> {
+        // 2. the data, at the end of the file
+        let mut entries = Vec::with_capacity(chunks.len());
+        let mut data = Vec::with_capacity(chunks.iter().map(|c| c.data.len()).sum());
+        for (c, &id) in chunks.iter().zip(ids) {
+            entries.push(IndexEntry {
+                frame: self.frames,
+                n: c.n,
+                location: self.file_len + data.len() as u64,
+                m: c.m,
+                id,
+                kind: c.kind,
+            });
+            data.extend_from_slice(&c.data);
+        }
+        let at = self.file_len;
+        self.write_at(at, &data)?;
+        self.file_len += data.len() as u64;
+        // 3. the new names: in place while a NUL still ends the block, else a larger block
+        if !new_names.is_empty() {
+            let capacity = self.header.namelist_allocated * NAME_BLOCK;
+            let used = self.names_bytes + new_names.len() as u64;
+            if used < capacity {
+                let at = self.header.namelist_location + self.names_bytes;
+                self.write_at(at, new_names)?;
+            } else {
+                let blocks = (2 * used).div_ceil(NAME_BLOCK).max(1);
+                let mut block = vec![0u8; (blocks * NAME_BLOCK) as usize];
+                let mut k = 0;
+                for n in &self.names {
+                    block[k..k + n.len()].copy_from_slice(n.as_bytes());
+                    k += n.len() + 1;
+                }
+                let at = self.file_len;
+                self.write_at(at, &block)?;
+                self.file_len += block.len() as u64;
+                self.sync()?;
+                self.header.namelist_location = at;
+                self.header.namelist_allocated = blocks;
+                self.write_header()?;
+            }
+            self.names_bytes = used;
+        }
+        self.sync()?;
+        // 4. the index entries, sorted by name id, after moving a full index
+        entries.sort_by_key(|e| e.id);
+        let needed = self.n_index + entries.len() as u64;
+        if needed > self.header.index_allocated {
+            let mut allocated = self.header.index_allocated.max(1) * 2;
+            while allocated <= needed {
+                allocated *= 2;
+            }
+            let mut old = vec![0u8; (self.n_index * ENTRY_SIZE) as usize];
+            self.file
+                .seek(SeekFrom::Start(self.header.index_location))
+                .map_err(|e| self.io(e))?;
+            self.file.read_exact(&mut old).map_err(|e| self.io(e))?;
+            let at = self.file_len;
+            self.write_at(at, &old)?;
+            self.file_len += allocated * ENTRY_SIZE;
+            self.file.set_len(self.file_len).map_err(|e| self.io(e))?;
+            self.sync()?;
+            self.header.index_location = at;
+            self.header.index_allocated = allocated;
+            self.write_header()?;
+            self.sync()?;
+        }
+        let bytes: Vec<u8> = entries.iter().flat_map(|e| e.to_bytes()).collect();
+        let at = self.header.index_location + self.n_index * ENTRY_SIZE;
+        self.write_at(at, &bytes)?;
+        self.sync()?;
+        self.n_index = needed;
+        self.frames += 1;
+        Ok(())
+    }
+}
+
+impl Drop for GsdWriter {
+    fn drop(&mut self) {
+        let _ = self.file.sync_all();
+    }
+}
+
+/// Reads a GSD file: the index and names at [`GsdReader::open`], chunks on demand.
+#[derive(Debug)]
+pub struct GsdReader {
+    file: File,
+    path: String,
+    header: Header,
+    names: Vec<String>,
+    index: Vec<IndexEntry>,
+    file_len: u64,
+}
+
+impl GsdReader {
+    /// Open `path` and check it: the magic number ([`DpdError::WrongMagic`]), the file-layer
+    /// version (3.0 and later: [`DpdError::NewerVersion`]), that the index, the name list and
+    /// every chunk lie inside the file ([`DpdError::Truncated`]), and the structure (a valid
+    /// type, a known name, frames in order, zero flags: else [`DpdError::MalformedSection`]).
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let p = path.as_ref();
+        let name = p.display().to_string();
+        let mut file = File::open(p).map_err(|e| io_error(p, &e))?;
+        let file_len = file.metadata().map_err(|e| io_error(p, &e))?.len();
+        let mut head = [0u8; HEADER_SIZE as usize];
+        let got = read_up_to(&mut file, &mut head).map_err(|e| io_error(p, &e))?;
+        let magic = GSD_MAGIC.to_le_bytes();
+        let k = got.min(8);
+        if head[..k] != magic[..k] {
+            return Err(DpdError::WrongMagic {
+                path: name,
+                format: "GSD",
+                found: hex(&head[..k]),
+            });
+        }
+        if (got as u64) < HEADER_SIZE {
+            return Err(DpdError::Truncated {
+                path: name,
+                what: "the GSD header".into(),
+                needed: HEADER_SIZE,
+                found: got as u64,
+            });
+        }
+        let header = Header::from_bytes(&head);
+        let v = header.gsd_version;
+        let version = format!("{}.{}", v >> 16, v & 0xFFFF);
+        if v >= 3 << 16 {
+            return Err(DpdError::NewerVersion {
+                path: name,
+                what: "GSD file layer".into(),
+                found: version,
+                supported: "2.1".into(),
+            });
+        }
+        let malformed = |section: &str, reason: String| DpdError::MalformedSection {
+            path: name.clone(),
+            section: section.into(),
+            reason,
+        };
+        if v < 1 << 16 && v != 3 {
+            return Err(malformed(
+                "header",
+                format!("file-layer version {version} does not exist"),
+            ));
+        }
+        let inside = |what: &str, at: u64, count: u64, size: u64| -> Result<()> {
+            let end = count.checked_mul(size).and_then(|b| b.checked_add(at));
+            match end {
+                Some(end) if end <= file_len => Ok(()),
+                _ => Err(DpdError::Truncated {
+                    path: name.clone(),
+                    what: what.into(),
+                    needed: end.unwrap_or(u64::MAX),
+                    found: file_len,
+                }),
+            }
+        };
+        // the name list
+        if header.namelist_allocated == 0 {
+            return Err(malformed("name list", "no bytes allocated".into()));
+        }
+        inside(
+            "the name list",
+            header.namelist_location,
+            header.namelist_allocated,
+            NAME_BLOCK,
+        )?;
+        let mut block = vec![0u8; (header.namelist_allocated * NAME_BLOCK) as usize];
+        file.seek(SeekFrom::Start(header.namelist_location))
+            .and_then(|_| file.read_exact(&mut block))
+            .map_err(|e| io_error(p, &e))?;
+        if block.last() != Some(&0) {
+            return Err(malformed(
+                "name list",
+                "does not end with a NUL byte".into(),
+            ));
+        }
+        let mut names = Vec::new();
+        let mut at = 0usize;
+        while at < block.len() && block[at] != 0 {
+            let end = at
+                + block[at..]
+                    .iter()
+                    .position(|&c| c == 0)
+                    .unwrap_or(block.len() - at);
+            let s = std::str::from_utf8(&block[at..end]).map_err(|_| {
+                malformed("name list", format!("name {} is not UTF-8", names.len()))
+            })?;
+            names.push(s.to_string());
+            // file layer 1.x: names in fixed 64-byte fields
+            at = if v < 2 << 16 {
+                at + NAME_BLOCK as usize
+            } else {
+                end + 1
+            };
+        }
+        // the index
+        if header.index_allocated == 0 {
+            return Err(malformed("index", "no entries allocated".into()));
+        }
+        inside(
+            "the index",
+            header.index_location,
+            header.index_allocated,
+            ENTRY_SIZE,
+        )?;
+        let mut raw = vec![0u8; (header.index_allocated * ENTRY_SIZE) as usize];
+        file.seek(SeekFrom::Start(header.index_location))
+            .and_then(|_| file.read_exact(&mut raw))
+            .map_err(|e| io_error(p, &e))?;
+        let mut index: Vec<IndexEntry> = Vec::new();
+        for (k, b) in raw.chunks_exact(ENTRY_SIZE as usize).enumerate() {
+            let u64_at = |at: usize| {
+                let mut a = [0u8; 8];
+                a.copy_from_slice(&b[at..at + 8]);
+                u64::from_le_bytes(a)
+            };
+            let location = u64_at(16);
+            if location == 0 {
+                break;
+            }
+            let entry_error = |reason: String| malformed("index", format!("entry {k}: {reason}"));
+            let kind = GsdType::from_id(b[30])
+                .ok_or_else(|| entry_error(format!("unknown type {}", b[30])))?;
+            if b[31] != 0 {
+                return Err(entry_error(format!("flags {} (must be 0)", b[31])));
+            }
+            let e = IndexEntry {
+                frame: u64_at(0),
+                n: u64_at(8),
+                location,
+                m: u32::from_le_bytes([b[24], b[25], b[26], b[27]]),
+                id: u16::from_le_bytes([b[28], b[29]]),
+                kind,
+            };
+            let chunk_name = names
+                .get(usize::from(e.id))
+                .ok_or_else(|| entry_error(format!("name id {} of {} names", e.id, names.len())))?;
+            if let Some(last) = index.last() {
+                if e.frame < last.frame {
+                    return Err(entry_error(format!(
+                        "frame {} after frame {}",
+                        e.frame, last.frame
+                    )));
+                }
+            }
+            let values =
+                e.n.checked_mul(u64::from(e.m))
+                    .ok_or_else(|| entry_error("size overflows".into()))?;
+            inside(
+                &format!("chunk `{chunk_name}` of frame {}", e.frame),
+                e.location,
+                values,
+                kind.size(),
+            )?;
+            index.push(e);
+        }
+        Ok(Self {
+            file,
+            path: name,
+            header,
+            names,
+            index,
+            file_len,
+        })
+    }
+
+    /// Frames in the file.
+    pub fn n_frames(&self) -> u64 {
+        self.index.last().map_or(0, |e| e.frame + 1)
+    }
+
+    /// The application that wrote the file.
+    pub fn application(&self) -> &str {
+        &self.header.application
+    }
+
+    /// The schema (`"hoomd"`) and its version as `(major, minor)`.
+    pub fn schema(&self) -> (&str, (u32, u32)) {
+        let v = self.header.schema_version;
+        (&self.header.schema, (v >> 16, v & 0xFFFF))
+    }
+
+    /// The file-layer version as `(major, minor)`.
+    pub fn file_version(&self) -> (u32, u32) {
+        (
+            self.header.gsd_version >> 16,
+            self.header.gsd_version & 0xFFFF,
+        )
+    }
+
+    /// Every chunk name in the file.
+    pub fn chunk_names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// The index entries, in file order.
+    pub fn index(&self) -> &[IndexEntry] {
+        &self.index
+    }
+
+    /// The entry of chunk `name` in frame `frame`, if the frame has it.
+    pub fn find(&self, frame: u64, name: &str) -> Option<&IndexEntry> {
+        let id = self.names.iter().position(|n| n == name)?;
+        let start = self.index.partition_point(|e| e.frame < frame);
+        self.index[start..]
+            .iter()
+            .take_while(|e| e.frame == frame)
+            .find(|e| usize::from(e.id) == id)
+    }
+
+    /// Chunk `name` of frame `frame`, `None` if the frame does not have it.
+    pub fn read_chunk(&mut self, frame: u64, name: &str) -> Result<Option<Chunk>> {
+        let Some(&e) = self.find(frame, name) else {
+            return Ok(None);
+        };
+        // inside the file: checked at open
+        let mut data = vec![0u8; (e.n * u64::from(e.m) * e.kind.size()) as usize];
+        let p = PathBuf::from(&self.path);
+        self.file
+            .seek(SeekFrom::Start(e.location))
+            .and_then(|_| self.file.read_exact(&mut data))
+            .map_err(|err| io_error(&p, &err))?;
+        Ok(Some(Chunk {
+            name: name.into(),
+            kind: e.kind,
+            n: e.n,
+            m: e.m,
+            data,
+        }))
+    }
+
+    /// Chunk `name` of `frame`, or of frame 0 when `frame` does not have it and frame 0 has as
+    /// many particles (the schema's rule for chunks left out), or `None`.
+    fn chunk_or_first(&mut self, frame: u64, name: &str, same_n: bool) -> Result<Option<Chunk>> {
+        match self.read_chunk(frame, name)? {
+            Some(c) => Ok(Some(c)),
+            None if frame > 0 && same_n => self.read_chunk(0, name),
+            None => Ok(None),
+        }
+    }
+
+    fn bad(&self, section: &str, reason: String) -> DpdError {
+        DpdError::MalformedSection {
+            path: self.path.clone(),
+            section: section.into(),
+            reason,
+        }
+    }
+
+    /// Frame `frame` in the HOOMD schema, chunks that the frame leaves out taken from frame 0
+    /// and then the schema's defaults. Errors: no such frame, a chunk of another type or size
+    /// than the schema's ([`DpdError::MalformedSection`]).
+    pub fn read_frame(&mut self, frame: u64) -> Result<GsdFrame> {
+        if frame >= self.n_frames() {
+            return Err(DpdError::InvalidParameter {
+                name: "frame",
+                value: frame.to_string(),
+                reason: "beyond the last frame of the file",
+            });
+        }
+        let path = self.path.clone();
+        let n_of = |r: &mut Self, f: u64| -> Result<Option<u32>> {
+            Ok(match r.read_chunk(f, "particles/N")? {
+                Some(c) => c.as_u32s(&path)?.first().copied(),
+                None => None,
+            })
+        };
+        let n = match n_of(self, frame)? {
+            Some(n) => n,
+            None if frame > 0 => n_of(self, 0)?.unwrap_or(0),
+            None => 0,
+        };
+        let same_n = frame == 0 || n_of(self, 0)?.unwrap_or(0) == n;
+        let n = n as usize;
+        let step = match self.read_chunk(frame, "configuration/step")? {
+            Some(c) => c.as_u64s(&path)?.first().copied().unwrap_or(0),
+            None => 0,
+        };
+        let dimensions = match self.chunk_or_first(frame, "configuration/dimensions", true)? {
+            Some(c) => c.as_u8s(&path)?.first().copied().unwrap_or(3),
+            None => 3,
+        };
+        let cell = match self.chunk_or_first(frame, "configuration/box", true)? {
+            Some(c) => {
+                let v = c.as_f32s(&path)?;
+                let mut b = [0f32; 6];
+                if v.len() != 6 {
+                    return Err(self.bad("configuration/box", format!("{} values, not 6", v.len())));
+                }
+                b.copy_from_slice(&v);
+                b
+            }
+            None => [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+        };
+        let types = match self.chunk_or_first(frame, "particles/types", true)? {
+            Some(c) => {
+                let m = c.m.max(1) as usize;
+                let raw: Vec<u8> = c.as_i8s(&path)?.into_iter().map(|b| b as u8).collect();
+                raw.chunks(m)
+                    .map(|row| {
+                        let end = row.iter().position(|&b| b == 0).unwrap_or(row.len());
+                        String::from_utf8_lossy(&row[..end]).into_owned()
+                    })
+                    .collect()
+            }
+            None => vec!["A".to_string()],
+        };
+        let per_particle = |r: &mut Self, name: &str, m: usize| -> Result<Option<Chunk>> {
+            match r.chunk_or_first(frame, name, same_n)? {
+                Some(c) if c.n as usize == n && c.m as usize == m => Ok(Some(c)),
+                Some(c) => Err(r.bad(name, format!("{} x {}, expected {n} x {m}", c.n, c.m))),
+                None => Ok(None),
+            }
+        };
+        let rows3f = |v: Vec<f32>| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let typeid = match per_particle(self, "particles/typeid", 1)? {
+            Some(c) => c.as_u32s(&path)?,
+            None => vec![0; n],
+        };
+        let body = match per_particle(self, "particles/body", 1)? {
+            Some(c) => c.as_i32s(&path)?,
+            None => vec![-1; n],
+        };
+        let position = match per_particle(self, "particles/position", 3)? {
+            Some(c) => rows3f(c.as_f32s(&path)?),
+            None => vec![[0.0; 3]; n],
+        };
+        let velocity = match per_particle(self, "particles/velocity", 3)? {
+            Some(c) => rows3f(c.as_f32s(&path)?),
+            None => vec![[0.0; 3]; n],
+        };
+        let image = match per_particle(self, "particles/image", 3)? {
+            Some(c) => c
+                .as_i32s(&path)?
+                .chunks_exact(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect(),
+            None => vec![[0; 3]; n],
+        };
+        let log_names: Vec<String> = self
+            .names
+            .iter()
+            .filter(|s| s.starts_with("log/"))
+            .cloned()
+            .collect();
+        let mut log = Vec::new();
+        for name in log_names {
+            if let Some(c) = self.read_chunk(frame, &name)? {
+                log.push(LogEntry {
+                    values: c.to_f64s(&path)?,
+                    name,
+                    rows: c.n,
+                    columns: c.m,
+                });
+            }
+        }
+        Ok(GsdFrame {
+            step,
+            dimensions,
+            cell,
+            types,
+            typeid,
+            body,
+            position,
+            velocity,
+            image,
+            log,
+        })
+    }
+}
+
+/// Read as many bytes as there are, up to `buf.len()`.
+fn read_up_to(file: &mut File, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut got = 0;
+    while got < buf.len() {
+        match file.read(&mut buf[got..])? {
+            0 => break,
+            n => got += n,
+        }
+    }
+    Ok(got)
+}

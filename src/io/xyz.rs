@@ -1,0 +1,350 @@
+//! Extended XYZ for quick looks, as OVITO and ASE read it, and a parser of it.
+//!
+//! Each frame is the particle count, a comment line of `key=value` pairs, and one line per
+//! particle (by id):
+//!
+//! ```text
+//! 400
+//! Lattice="10 0 0 0.25 10 0 0 0 1" Properties=species:S:1:pos:R:3:velo:R:3:id:I:1:body:I:1 pbc="T T F" Time=0.5 Step=50
+//! solvent 1.25 3.5 0 0.1 -0.3 0 0 -1
+//! ...
+//! ```
+//!
+//! `Lattice` holds the three cell vectors, the cell's corner at the origin: `(L_x, 0, 0)`,
+//! `(delta, L_y, 0)` with `delta` the Lees-Edwards offset (so a sheared box is its triclinic
+//! cell) and `(0, 0, L_z)`, which is `(0, 0, 1)` in 2D, where `pbc="T T F"`. Positions are
+//! placed inside that cell (see [`super::frames`]); numbers are written in the shortest form
+//! that reads back to the same `f64`, so the parser returns the positions bit for bit.
+
+use super::checkpoint::io_error;
+use super::frames::{placed_by_id, Cell, Labels};
+use crate::boundary::Boundary;
+use crate::error::{DpdError, Result};
+use crate::geometry::{Dim, Vector};
+use crate::simulation::{Observer, Snapshot};
+use crate::system::Particles;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::Write;
+use std::marker::PhantomData;
+use std::path::{Path, PathBuf};
+
+/// The `Properties` of the frames written.
+pub const XYZ_PROPERTIES: &str = "species:S:1:pos:R:3:velo:R:3:id:I:1:body:I:1";
+
+/// Writes an extended XYZ trajectory, a frame every `interval` steps (as an observer) or
+/// whenever [`XyzWriter::write`] is called.
+#[derive(Debug)]
+pub struct XyzWriter<D: Dim> {
+    file: File,
+    path: PathBuf,
+    labels: Labels,
+    interval: u64,
+    frames: u64,
+    text: String,
+    _dim: PhantomData<D>,
+}
+
+impl<D: Dim> XyzWriter<D> {
+    /// Create (or overwrite) `path` for the particles `labels` describes.
+    pub fn create(path: impl AsRef<Path>, labels: Labels, interval: u64) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        let file = File::create(&path).map_err(|e| io_error(&path, &e))?;
+        Ok(Self {
+            file,
+            path,
+            labels,
+            interval: interval.max(1),
+            frames: 0,
+            text: String::new(),
+            _dim: PhantomData,
+        })
+    }
+
+    /// Frames written.
+    pub fn n_frames(&self) -> u64 {
+        self.frames
+    }
+
+    /// Append the frame of `particles` in `boundary` at `step` and `time` (one write to the
+    /// operating system). Rejects a particle count other than the labels'.
+    pub fn write<B: Boundary<D>>(
+        &mut self,
+        step: u64,
+        time: f64,
+        particles: &Particles<D>,
+        boundary: &B,
+    ) -> Result<()> {
+        let n = particles.len();
+        self.labels.check_len(n)?;
+        let cell = Cell::of::<D, B>(boundary);
+        let lattice = cell.vectors();
+        let pos = placed_by_id(particles, boundary, 0.0);
+        let mut vel = vec![[0.0; 3]; n];
+        for (k, &id) in particles.ids().iter().enumerate() {
+            let v = particles.velocities()[k];
+            vel[id as usize] = [v.get(0), v.get(1), if D::D == 3 { v.get(2) } else { 0.0 }];
+        }
+        let t = &mut self.text;
+        t.clear();
+        let _ = writeln!(t, "{n}");
+        t.push_str("Lattice=\"");
+        for (k, x) in lattice.iter().flatten().enumerate() {
+            if k > 0 {
+                t.push(' ');
+            }
+            let _ = write!(t, "{x}");
+        }
+        let pbc = if D::D == 3 { "T T T" } else { "T T F" };
+        let _ = writeln!(
+            t,
+            "\" Properties={XYZ_PROPERTIES} pbc=\"{pbc}\" Time={time} Step={step}"
+        );
+        for id in 0..n {
+            let (p, v) = (pos[id], vel[id]);
+            let name = self.labels.type_name(id as u32).unwrap_or("X");
+            let body = self.labels.bodies()[id];
+            let _ = writeln!(
+                t,
+                "{name} {} {} {} {} {} {} {id} {body}",
+                p[0], p[1], p[2], v[0], v[1], v[2]
+            );
+        }
+        self.file
+            .write_all(self.text.as_bytes())
+            .map_err(|e| io_error(&self.path, &e))?;
+        self.frames += 1;
+        Ok(())
+    }
+}
+
+impl<D: Dim, B: Boundary<D>> Observer<D, B> for XyzWriter<D> {
+    fn interval(&self) -> u64 {
+        self.interval
+    }
+    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
+        self.write(s.step, s.time, s.particles, s.boundary)
+    }
+}
+
+/// One column of an extended XYZ frame: a `Properties` entry and its values, row by row
+/// (numbers for `R`, `I` and `L` columns, `L` as 1 or 0; text for `S`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct XyzColumn {
+    /// Property name (`"pos"`).
+    pub name: String,
+    /// Its type letter: `S`, `R`, `I` or `L`.
+    pub kind: char,
+    /// Values per particle.
+    pub width: usize,
+    /// The numbers, `width` per particle (empty for `S`).
+    pub numbers: Vec<f64>,
+    /// The strings, `width` per particle (empty unless `S`).
+    pub strings: Vec<String>,
+}
+
+/// One frame of an extended XYZ file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct XyzFrame {
+    /// The cell vectors, as rows (zeros when the frame has no `Lattice`).
+    pub lattice: [[f64; 3]; 3],
+    /// Periodicity along each cell vector (`pbc`, default all true with a lattice).
+    pub pbc: [bool; 3],
+    /// Every `key=value` pair of the comment line, quotes removed.
+    pub info: BTreeMap<String, String>,
+    /// The columns, in `Properties` order.
+    pub columns: Vec<XyzColumn>,
+    /// Number of particles.
+    pub n: usize,
+}
+
+impl XyzFrame {
+    /// Column `name`.
+    pub fn column(&self, name: &str) -> Option<&XyzColumn> {
+        self.columns.iter().find(|c| c.name == name)
+    }
+
+    /// Column `name` as rows of three numbers (`pos`, `velo`).
+    pub fn vectors(&self, name: &str) -> Option<Vec<[f64; 3]>> {
+        let c = self.column(name)?;
+        if c.width != 3 || c.kind == 'S' {
+            return None;
+        }
+        Some(
+            c.numbers
+                .chunks_exact(3)
+                .map(|r| [r[0], r[1], r[2]])
+                .collect(),
+        )
+    }
+}
+
+/// Split a comment line into `key=value` pairs (values may be double-quoted).
+fn key_values(line: &str) -> std::result::Result<BTreeMap<String, String>, String> {
+    let mut out = BTreeMap::new();
+    let mut rest = line.trim();
+    while !rest.is_empty() {
+        let eq = rest
+            .find('=')
+            .ok_or_else(|| format!("`{rest}` is not key=value"))?;
+        let key = rest[..eq].trim().to_string();
+        let after = &rest[eq + 1..];
+        let (value, next) = if let Some(q) = after.strip_prefix('"') {
+            let end = q.find('"').ok_or("an unterminated quote")?;
+            (q[..end].to_string(), &q[end + 1..])
+        } else {
+            let end = after.find(char::is_whitespace).unwrap_or(after.len());
+            (after[..end].to_string(), &after[end..])
+        };
+        if key.is_empty() || key.contains(char::is_whitespace) {
+            return Err(format!("bad key `{key}`"));
+        }
+        out.insert(key, value);
+        rest = next.trim_start();
+    }
+    Ok(out)
+}
+
+/// Parse the extended XYZ text `text`; `source` names it in errors. Every problem is a
+/// [`DpdError::MalformedSection`] naming the frame and the line: a count that is not a
+/// number, a missing line, a malformed `Lattice`, `Properties` or value.
+pub fn parse_xyz(text: &str, source: &str) -> Result<Vec<XyzFrame>> {
+    let lines: Vec<&str> = text.lines().collect();
+    let mut frames = Vec::new();
+    let mut at = 0;
+    while at < lines.len() {
+        if lines[at].trim().is_empty() {
+            at += 1;
+            continue;
+        }
+        let frame_no = frames.len();
+        let bad = |line: usize, reason: String| DpdError::MalformedSection {
+            path: source.into(),
+            section: format!("frame {frame_no}, line {}", line + 1),
+            reason,
+        };
+        let n: usize = lines[at].trim().parse().map_err(|_| {
+            bad(
+                at,
+                format!("`{}` is not a particle count", lines[at].trim()),
+            )
+        })?;
+        let comment = lines
+            .get(at + 1)
+            .ok_or_else(|| bad(at + 1, "the comment line is missing".into()))?;
+        let info = key_values(comment).map_err(|r| bad(at + 1, r))?;
+        let mut lattice = [[0.0; 3]; 3];
+        if let Some(l) = info.get("Lattice") {
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .map(str::parse)
+                .collect::<std::result::Result<_, _>>()
+                .map_err(|_| bad(at + 1, format!("Lattice `{l}` is not nine numbers")))?;
+            if v.len() != 9 {
+                return Err(bad(
+                    at + 1,
+                    format!("Lattice has {} numbers, not 9", v.len()),
+                ));
+            }
+            for (k, x) in v.into_iter().enumerate() {
+                lattice[k / 3][k % 3] = x;
+            }
+        }
+        let mut pbc = [info.contains_key("Lattice"); 3];
+        if let Some(p) = info.get("pbc") {
+            let flags: Vec<&str> = p.split_whitespace().collect();
+            if flags.len() != 3 {
+                return Err(bad(at + 1, format!("pbc `{p}` is not three flags")));
+            }
+            for (k, f) in flags.iter().enumerate() {
+                pbc[k] = match *f {
+                    "T" | "t" | "True" | "true" | "1" => true,
+                    "F" | "f" | "False" | "false" | "0" => false,
+                    other => return Err(bad(at + 1, format!("pbc flag `{other}`"))),
+                };
+            }
+        }
+        let props = info
+            .get("Properties")
+            .map(String::as_str)
+            .unwrap_or("species:S:1:pos:R:3");
+        let parts: Vec<&str> = props.split(':').collect();
+        if parts.len() % 3 != 0 {
+            return Err(bad(
+                at + 1,
+                format!("Properties `{props}` is not name:type:count triples"),
+            ));
+        }
+        let mut columns = Vec::new();
+        for t in parts.chunks(3) {
+            let kind = match t[1] {
+                "S" | "R" | "I" | "L" => t[1].chars().next().unwrap_or('S'),
+                other => return Err(bad(at + 1, format!("property type `{other}`"))),
+            };
+            let width: usize = t[2]
+                .parse()
+                .ok()
+                .filter(|&w| w > 0)
+                .ok_or_else(|| bad(at + 1, format!("property count `{}`", t[2])))?;
+            columns.push(XyzColumn {
+                name: t[0].into(),
+                kind,
+                width,
+                numbers: Vec::new(),
+                strings: Vec::new(),
+            });
+        }
+        let per_line: usize = columns.iter().map(|c| c.width).sum();
+        for row in 0..n {
+            let line_no = at + 2 + row;
+            let line = lines.get(line_no).ok_or_else(|| {
+                bad(
+                    line_no,
+                    format!("the file ends after {row} of {n} particles"),
+                )
+            })?;
+            let fields: Vec<&str> = line.split_whitespace().collect();
+            if fields.len() != per_line {
+                return Err(bad(
+                    line_no,
+                    format!("{} fields, Properties has {per_line}", fields.len()),
+                ));
+            }
+            let mut f = fields.iter();
+            for c in columns.iter_mut() {
+                for _ in 0..c.width {
+                    let s = f.next().copied().unwrap_or("");
+                    match c.kind {
+                        'S' => c.strings.push(s.into()),
+                        'L' => c.numbers.push(match s {
+                            "T" | "True" | "true" | "1" => 1.0,
+                            "F" | "False" | "false" | "0" => 0.0,
+                            _ => return Err(bad(line_no, format!("`{s}` is not a logical"))),
+                        }),
+                        _ => c.numbers.push(
+                            s.parse()
+                                .map_err(|_| bad(line_no, format!("`{s}` is not a number")))?,
+                        ),
+                    }
+                }
+            }
+        }
+        frames.push(XyzFrame {
+            lattice,
+            pbc,
+            info,
+            columns,
+            n,
+        });
+        at += 2 + n;
+    }
+    Ok(frames)
+}
+
+/// Read and parse the extended XYZ file `path` ([`parse_xyz`]).
+pub fn read_xyz(path: impl AsRef<Path>) -> Result<Vec<XyzFrame>> {
+    let p = path.as_ref();
+    let text = std::fs::read_to_string(p).map_err(|e| io_error(p, &e))?;
+    parse_xyz(&text, &p.display().to_string())
+}
