@@ -5,11 +5,11 @@
 //! (the first test shows that this is the `Simulation`'s trajectory, bit for bit). A run A is
 //! saved right after a neighbour-list build, where the saved positions are the list's
 //! reference positions; run B is rebuilt from the file (particles, box, bodies, integrator,
-//! step count), builds its list from them, and takes the forces from the file. Both then step
-//! on, and every byte of their states must agree. A control saves between two builds and
-//! rebuilds the list from the current positions instead of the reference ones: that run
-//! departs, which shows that the comparison can fail and why the reference positions are
-//! saved.
+//! step count), builds its list from the saved reference positions, and takes the forces
+//! from the file. Both then step on, and every byte of their states must agree. A periodic run
+//! saved between two builds does the same; its control, a list built from the current
+//! positions instead of the reference ones, departs, which shows that the comparison can fail
+//! and why the reference positions are saved.
 
 mod common;
 
@@ -19,7 +19,7 @@ use dpd_core::bodies::{
 };
 use dpd_core::forces::Interactions;
 use dpd_core::integrators::StepParts;
-use dpd_core::io::{Checkpoint, Persist, RunState, VerletState};
+use dpd_core::io::{Checkpoint, Encoder, Persist, RunState, VerletState};
 use dpd_core::noise::PairNoise;
 use dpd_core::prelude::*;
 use glam::DVec3;
@@ -37,6 +37,28 @@ struct Run<D: Dim, B, F, I, C> {
     seed: u64,
     step: u64,
     dt: f64,
+    /// The list's last build as this harness saw it: the positions at the end of a step that
+    /// rebuilt the list are its reference positions (nothing moves them after the build).
+    list: VerletState<D>,
+}
+
+/// `p` with positions `pos` (through the codec: `Particles` has no public setter).
+fn with_positions<D: Dim>(p: &Particles<D>, pos: &[D::Vector]) -> Particles<D> {
+    let mut e = Encoder::new();
+    e.put_u32(D::D as u32);
+    e.put_vectors(pos);
+    e.put_vectors(p.velocities());
+    e.put_vectors(p.forces());
+    e.put_f64s(p.masses());
+    e.put_f64s(&p.masses().iter().map(|m| 1.0 / m).collect::<Vec<_>>());
+    e.put_u16s(p.species());
+    e.put_u32s(p.ids());
+    e.put_u32s(p.groups());
+    e.put_bool(p.groups().iter().any(|&g| g != dpd_core::system::NO_GROUP));
+    let mut c = Checkpoint::new::<D>();
+    c.put_section("particles", "particles", 1, e.into_bytes())
+        .expect("put");
+    c.get("particles").expect("particles")
 }
 
 impl<D, B, F, I, C> Run<D, B, F, I, C>
@@ -68,6 +90,11 @@ where
             seed,
             step: 0,
             dt,
+            list: VerletState {
+                reference: Vec::new(),
+                strain_at_build: 0.0,
+                offset_at_build: 0.0,
+            },
         };
         let parts = StepParts {
             particles: &mut run.particles,
@@ -81,10 +108,23 @@ where
             max_displacement: LIMIT,
         };
         run.integrator.prepare(parts).expect("prepare");
+        run.note_build(0);
         run
     }
 
+    /// Record the list's build if the last step (or the preparation) made one.
+    fn note_build(&mut self, builds_before: u64) {
+        if self.interactions.list().builds() > builds_before {
+            self.list = VerletState {
+                reference: self.particles.positions().to_vec(),
+                strain_at_build: self.boundary.strain(),
+                offset_at_build: self.boundary.image_offset(),
+            };
+        }
+    }
+
     fn step(&mut self) {
+        let builds = self.interactions.list().builds();
         let parts = StepParts {
             particles: &mut self.particles,
             bodies: &mut self.bodies,
@@ -98,6 +138,7 @@ where
         };
         self.integrator.step(parts).expect("step");
         self.step += 1;
+        self.note_build(builds);
     }
 
     /// Step until a step has rebuilt the neighbour list, at least `min` steps.
@@ -129,9 +170,8 @@ where
         }
     }
 
-    /// Everything a restart needs, saved just after a list build (so the current positions are
-    /// the list's reference positions).
-    fn save(&self) -> Checkpoint {
+    /// Everything a restart needs, with `list` as the neighbour list's section.
+    fn save_with(&self, list: &VerletState<D>) -> Checkpoint {
         let mut c = Checkpoint::new::<D>();
         c.put("particles", &self.particles).expect("particles");
         c.put("boundary", &self.boundary).expect("boundary");
@@ -148,30 +188,86 @@ where
             n_species: 1,
         };
         c.put("run", &run).expect("run");
-        let list = VerletState::<D> {
-            reference: self.particles.positions().to_vec(),
-            strain_at_build: self.boundary.strain(),
-        };
-        c.put("neighbours", &list).expect("neighbours");
+        c.put("neighbours", list).expect("neighbours");
         c
     }
 
-    /// A run from a checkpoint: the list is built from the saved reference positions (here the
-    /// saved positions themselves), the forces are the saved ones.
+    /// Everything a restart needs.
+    fn save(&self) -> Checkpoint {
+        self.save_with(&self.list)
+    }
+
+    /// A run from a checkpoint: the list built from the saved reference positions, the
+    /// forces the saved ones. Through the public API the list can be built only with the
+    /// boundary as it is now, so under shear the checkpoint must be of a step that rebuilt
+    /// the list (the boundary's clock then is that of the build).
     fn restore(c: &Checkpoint, force: F) -> Self {
-        let mut particles: Particles<D> = c.get("particles").expect("particles");
+        let particles: Particles<D> = c.get("particles").expect("particles");
         let boundary: B = c.get("boundary").expect("boundary");
         let bodies: C = c.get("bodies").expect("bodies");
         let integrator: I = c.get("integrator").expect("integrator");
         let run: RunState = c.get("run").expect("run");
         let list: VerletState<D> = c.get("neighbours").expect("neighbours");
         dpd_core::io::check_restored(&particles, &boundary, c.source()).expect("inside");
-        assert_eq!(list.reference.as_slice(), particles.positions());
+        assert_eq!(list.strain_at_build, boundary.strain());
+        assert_eq!(list.offset_at_build, boundary.image_offset());
+        let mut interactions =
+            Interactions::new(force, boundary.lengths(), run.skin).expect("interactions");
+        // the build sorts the particles by cell: at the reference positions they are sorted
+        let mut at_build = with_positions(&particles, &list.reference);
+        interactions
+            .refresh(&mut at_build, &boundary, run.step)
+            .expect("list");
+        assert_eq!(
+            at_build.ids(),
+            particles.ids(),
+            "the build reordered particles"
+        );
+        Self::assemble(
+            particles,
+            bodies,
+            boundary,
+            interactions,
+            integrator,
+            run,
+            list,
+        )
+    }
+
+    /// The control: a restart that builds the list from the current positions (and so sorts
+    /// the particles anew), as one that did not save the reference positions would.
+    fn restore_naively(c: &Checkpoint, force: F) -> Self {
+        let mut particles: Particles<D> = c.get("particles").expect("particles");
+        let boundary: B = c.get("boundary").expect("boundary");
+        let run: RunState = c.get("run").expect("run");
         let mut interactions =
             Interactions::new(force, boundary.lengths(), run.skin).expect("interactions");
         interactions
             .refresh(&mut particles, &boundary, run.step)
             .expect("list");
+        let list = c.get("neighbours").expect("neighbours");
+        let bodies = c.get("bodies").expect("bodies");
+        let integrator = c.get("integrator").expect("integrator");
+        Self::assemble(
+            particles,
+            bodies,
+            boundary,
+            interactions,
+            integrator,
+            run,
+            list,
+        )
+    }
+
+    fn assemble(
+        particles: Particles<D>,
+        bodies: C,
+        boundary: B,
+        interactions: Interactions<D, F>,
+        integrator: I,
+        run: RunState,
+        list: VerletState<D>,
+    ) -> Self {
         Self {
             particles,
             bodies,
@@ -181,7 +277,22 @@ where
             seed: run.seed,
             step: run.step,
             dt: run.dt,
+            list,
         }
+    }
+
+    /// Positions and velocities by id, as bit patterns: the physical state, whatever the
+    /// storage order.
+    fn physical(&self) -> Vec<u64> {
+        let p = &self.particles;
+        let mut out = vec![0u64; 2 * D::D * p.len()];
+        for (k, &id) in p.ids().iter().enumerate() {
+            for a in 0..D::D {
+                out[2 * D::D * id as usize + a] = p.positions()[k].get(a).to_bits();
+                out[2 * D::D * id as usize + D::D + a] = p.velocities()[k].get(a).to_bits();
+            }
+        }
+        out
     }
 
     /// Every byte of the state: particles (all arrays, storage order), box, bodies.
@@ -393,13 +504,44 @@ fn spring_colloids_3d_dpd_vv_continue_bit_for_bit() {
     continues_bit_for_bit(a, force, 100, 200, "spring-3d");
 }
 
+/// A periodic run saved between two list builds (5 steps after one): restored with the list
+/// built from the saved reference positions it continues bit for bit; the control, a restart
+/// that builds the list from the current positions, ends elsewhere (its particles by id).
+fn between_builds<F: PairForce<D2>, I: Integrator<D2> + Persist, C: Constraint<D2> + Persist>(
+    mut a: Run<D2, Periodic<D2>, F, I, C>,
+    force: F,
+    label: &str,
+) {
+    a.run_between_rebuilds(100, 5);
+    assert_ne!(
+        a.list.reference.as_slice(),
+        a.particles.positions(),
+        "{label}"
+    );
+    let c = a.save();
+    let mut exact = Run::<D2, Periodic<D2>, F, I, C>::restore(&c, force.clone());
+    let mut control = Run::<D2, Periodic<D2>, F, I, C>::restore_naively(&c, force);
+    assert!(a.state() == exact.state(), "{label}");
+    assert!(a.physical() == control.physical(), "{label}");
+    let builds = a.interactions.list().builds();
+    for _ in 0..200 {
+        a.step();
+        exact.step();
+        control.step();
+    }
+    assert!(a.interactions.list().builds() > builds, "{label}");
+    assert!(a.state() == exact.state(), "{label}: departed");
+    assert!(
+        a.physical() != control.physical(),
+        "{label}: the control did not depart"
+    );
+}
+
 #[test]
-fn a_list_rebuilt_from_the_current_positions_departs() {
-    // the control: saved between two builds, restored with a list built from the current
-    // positions (not the reference ones), the run is not the same run
+fn a_run_saved_between_list_builds_continues_from_the_reference_positions() {
     let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 3);
     let force = paper_force(1.0);
-    let mut a = Run::start(
+    let a = Run::start(
         b,
         p,
         NoBodies,
@@ -408,14 +550,13 @@ fn a_list_rebuilt_from_the_current_positions_departs() {
         0.01,
         7,
     );
-    a.run_between_rebuilds(100, 3);
-    // `save` records the current positions as the list's reference positions
-    let mut b = Run::<D2, Periodic<D2>, _, GrootWarren<D2>, NoBodies>::restore(&a.save(), force);
-    for _ in 0..100 {
-        a.step();
-        b.step();
-    }
-    assert!(a.state() != b.state());
+    between_builds(a, force, "fluid");
+    let b = Periodic::<D2>::cube(10.0).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (p, bodies) = frozen_suspension(&b, 4.0, 6, &layout, 2.0, 1.0, 21).expect("suspension");
+    let force = paper_force(1.0);
+    let a = Run::start(b, p, bodies, force, Shardlow::new(), 0.01, 5);
+    between_builds(a, force, "frozen");
 }
 
 #[test]

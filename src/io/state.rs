@@ -11,7 +11,7 @@
 //! | [`Bodies`] of [`FrozenColloid`] | `bodies/frozen-colloid` | per body: layout, members, masses, centre, velocity, rotor, principal axes, gathered force and torque, arms |
 //! | [`GrootWarren`], [`DpdVv`], [`Shardlow`], [`TetherSplit`] | `groot-warren`, `dpd-vv`, `shardlow-s1`, `tether-split/INNER` | the parameters (`lambda`, substeps); their scratch arrays are refilled before every use and carry nothing between steps |
 //! | [`RunState`] | `run` | step count, dt, seed, skin, the blow-up checks' settings, species count |
-//! | [`VerletState`] | `neighbours/verlet` | what rebuilds the neighbour list exactly as it was: the reference positions of its last build and the strain then |
+//! | [`VerletState`] | `neighbours/verlet` | what rebuilds the neighbour list exactly as it was: the reference positions of its last build, the strain and image offset then |
 //!
 //! A restored state continues bit for bit when the neighbour list is rebuilt from the saved
 //! reference positions (storage order is the list's cell order, so that build sorts nothing
@@ -541,13 +541,18 @@ impl Persist for RunState {
 }
 
 /// What rebuilds a Verlet list exactly as it was: the positions of its last build (in
-/// storage order, which that build sorted by cell) and the shear strain at that build.
+/// storage order, which that build sorted by cell, so building again from them sorts nothing
+/// and finds the same pairs in the same order), and the boundary's strain and image offset at
+/// that build (the staleness test measures the strain since the build; the cell stencil is
+/// shifted by the offset).
 #[derive(Clone, Debug, PartialEq)]
 pub struct VerletState<D: Dim> {
     /// Positions at the last build, in storage order.
     pub reference: Vec<Vect<D>>,
     /// The boundary's strain at the last build (0 for a periodic box).
     pub strain_at_build: f64,
+    /// The boundary's image offset at the last build (0 for a periodic box).
+    pub offset_at_build: f64,
 }
 
 impl<D: Dim> Persist for VerletState<D> {
@@ -560,6 +565,7 @@ impl<D: Dim> Persist for VerletState<D> {
         e.put_u32(D::D as u32);
         e.put_vectors(&self.reference);
         e.put_f64(self.strain_at_build);
+        e.put_f64(self.offset_at_build);
     }
     fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
         expect_dim::<D>(d)?;
@@ -570,6 +576,7 @@ impl<D: Dim> Persist for VerletState<D> {
         Ok(Self {
             reference,
             strain_at_build: d.get_finite("the strain at the last build")?,
+            offset_at_build: d.get_finite("the image offset at the last build")?,
         })
     }
 }
