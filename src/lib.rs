@@ -18,6 +18,7 @@
 //! | [`system`] | particle storage (structure of arrays) |
 //! | [`simulation`] | builder, step loop, observers |
 //! | [`observe`] | temperatures (whole and by species), pressure tensor, momentum, velocity profile, RDF, block averages |
+//! | [`io`] | checkpoints (named, versioned sections, CRC-32, atomic writes) and the state codecs for exact restarts; GSD and extended XYZ trajectories; a CSV thermo log |
 //!
 //! Composition is static: a scene without a conservative force or at zero temperature uses a
 //! force type without those terms, and the compiler removes their work.

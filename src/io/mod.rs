@@ -17,8 +17,10 @@
 //! - [`thermo`]: a CSV thermo log in the manner of LAMMPS's.
 //!
 //! Per particle, a GSD frame takes 44 bytes (position and velocity in float32, type id,
-//! body, image), a checkpoint 74 bytes in 2D and 98 in 3D (every array in f64, ids, species,
-//! groups), an extended XYZ frame about 100 to 130 bytes of text.
+//! body, image; 46 with the index and log chunks of a frame of 400 particles), a checkpoint
+//! 74 bytes in 2D and 98 in 3D for the particles (every array in f64, ids, species, groups;
+//! 79 and 101 with the `trajectory` example's colloids), an extended XYZ frame about 95 bytes
+//! of text in 2D and 130 in 3D.
 
 pub mod checkpoint;
 pub mod frames;
