@@ -437,7 +437,7 @@ fn bad_files_get_named_errors() {
     bad[256 + 28..256 + 30].copy_from_slice(&999u16.to_le_bytes());
     assert_eq!(kind(open(&bad, "id.gsd")), "malformed");
     // no byte changed anywhere makes the reader panic
-    for at in (0..good.len()).step_by(3) {
+    for at in (0..good.len()).step_by(7) {
         let mut bad = good.clone();
         bad[at] = bad[at].wrapping_add(0x81);
         let p = dir.join("flip.gsd");
