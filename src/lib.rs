@@ -20,6 +20,7 @@
 //! | [`simulation`] | builder, step loop, observers |
 //! | [`observe`] | temperatures (whole and by species), pressure tensor, momentum, velocity profile, RDF, block averages |
 //! | [`parallel`] | threads (rayon, feature `parallel`) whose results do not depend on the thread count |
+//! | [`io`] | checkpoints (named, versioned sections, CRC-32, atomic writes) and the state codecs for exact restarts; GSD and extended XYZ trajectories; a CSV thermo log |
 //!
 //! Composition is static: a scene without a conservative force or at zero temperature uses a
 //! force type without those terms, and the compiler removes their work.
@@ -54,6 +55,7 @@ pub mod error;
 pub mod forces;
 pub mod geometry;
 pub mod integrators;
+pub mod io;
 pub mod neighbours;
 pub mod noise;
 pub mod observe;

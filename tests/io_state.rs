@@ -1,0 +1,607 @@
+//! State codecs: a state saved in a checkpoint and restored continues bit for bit.
+//!
+//! `Simulation` cannot yet be built from a checkpoint, so these tests drive the integrators
+//! through their public `Integrator::step` with the same `StepParts` a `Simulation` lends them
+//! (the first test shows that this is the `Simulation`'s trajectory, bit for bit). A run A is
+//! saved right after a neighbour-list build, where the saved positions are the list's
+//! reference positions; run B is rebuilt from the file (particles, box, bodies, integrator,
+//! step count), builds its list from the saved reference positions, and takes the forces
+//! from the file. Both then step on, and every byte of their states must agree. A periodic run
+//! saved between two builds does the same; its control, a list built from the current
+//! positions instead of the reference ones, departs, which shows that the comparison can fail
+//! and why the reference positions are saved.
+
+mod common;
+
+use common::{paper_force, standard_force};
+use dpd_core::bodies::{
+    frozen_suspension, spring_suspension, Bodies, Constraint, NoBodies, SiteLayout, SitePolicy,
+};
+use dpd_core::forces::Interactions;
+use dpd_core::integrators::StepParts;
+use dpd_core::io::{Checkpoint, Encoder, Persist, RunState, VerletState};
+use dpd_core::noise::PairNoise;
+use dpd_core::prelude::*;
+use glam::DVec3;
+
+const SKIN: f64 = 0.3;
+const LIMIT: f64 = 0.5;
+
+/// A run driven through `Integrator::step`, as `Simulation::step` drives it.
+struct Run<D: Dim, B, F, I, C> {
+    particles: Particles<D>,
+    bodies: C,
+    boundary: B,
+    interactions: Interactions<D, F>,
+    integrator: I,
+    seed: u64,
+    step: u64,
+    dt: f64,
+    /// The list's last build as this harness saw it: the positions at the end of a step that
+    /// rebuilt the list are its reference positions (nothing moves them after the build).
+    list: VerletState<D>,
+}
+
+/// `p` with positions `pos` (through the codec: `Particles` has no public setter).
+fn with_positions<D: Dim>(p: &Particles<D>, pos: &[D::Vector]) -> Particles<D> {
+    let mut e = Encoder::new();
+    e.put_u32(D::D as u32);
+    e.put_vectors(pos);
+    e.put_vectors(p.velocities());
+    e.put_vectors(p.forces());
+    e.put_f64s(p.masses());
+    e.put_f64s(&p.masses().iter().map(|m| 1.0 / m).collect::<Vec<_>>());
+    e.put_u16s(p.species());
+    e.put_u32s(p.ids());
+    e.put_u32s(p.groups());
+    e.put_bool(p.groups().iter().any(|&g| g != dpd_core::system::NO_GROUP));
+    let mut c = Checkpoint::new::<D>();
+    c.put_section("particles", "particles", 1, e.into_bytes())
+        .expect("put");
+    c.get("particles").expect("particles")
+}
+
+impl<D, B, F, I, C> Run<D, B, F, I, C>
+where
+    D: Dim,
+    B: Boundary<D> + Persist,
+    F: PairForce<D>,
+    I: Integrator<D> + Persist,
+    C: Constraint<D> + Persist,
+{
+    #[allow(clippy::too_many_arguments)]
+    fn start(
+        boundary: B,
+        particles: Particles<D>,
+        bodies: C,
+        force: F,
+        integrator: I,
+        dt: f64,
+        seed: u64,
+    ) -> Self {
+        let interactions = Interactions::new(force, &boundary, SKIN).expect("interactions");
+        let mut run = Self {
+            particles,
+            bodies,
+            boundary,
+            interactions,
+            integrator,
+            seed,
+            step: 0,
+            dt,
+            list: VerletState {
+                reference: Vec::new(),
+                strain_at_build: 0.0,
+                offset_at_build: 0.0,
+            },
+        };
+        let parts = StepParts {
+            particles: &mut run.particles,
+            bodies: &mut run.bodies,
+            boundary: &mut run.boundary,
+            interactions: &mut run.interactions,
+            noise: PairNoise::new(seed),
+            step: 0,
+            dt,
+            measure: false,
+            max_displacement: LIMIT,
+            threads: dpd_core::parallel::Threads::serial(),
+        };
+        run.integrator.prepare(parts).expect("prepare");
+        run.note_build(0);
+        run
+    }
+
+    /// Record the list's build if the last step (or the preparation) made one.
+    fn note_build(&mut self, builds_before: u64) {
+        if self.interactions.list().builds() > builds_before {
+            self.list = VerletState {
+                reference: self.particles.positions().to_vec(),
+                strain_at_build: self.boundary.strain(),
+                offset_at_build: self.boundary.image_offset(),
+            };
+        }
+    }
+
+    fn step(&mut self) {
+        let builds = self.interactions.list().builds();
+        let parts = StepParts {
+            particles: &mut self.particles,
+            bodies: &mut self.bodies,
+            boundary: &mut self.boundary,
+            interactions: &mut self.interactions,
+            noise: PairNoise::new(self.seed),
+            step: self.step,
+            dt: self.dt,
+            measure: false,
+            max_displacement: LIMIT,
+            threads: dpd_core::parallel::Threads::serial(),
+        };
+        self.integrator.step(parts).expect("step");
+        self.step += 1;
+        self.note_build(builds);
+    }
+
+    /// Step until a step has rebuilt the neighbour list, at least `min` steps.
+    fn run_to_rebuild(&mut self, min: u64) {
+        for _ in 0..min {
+            self.step();
+        }
+        loop {
+            let before = self.interactions.list().builds();
+            self.step();
+            if self.interactions.list().builds() > before {
+                return;
+            }
+        }
+    }
+
+    /// Step until a step has rebuilt the list, then `after` more steps without a rebuild.
+    fn run_between_rebuilds(&mut self, min: u64, after: u64) {
+        'again: loop {
+            self.run_to_rebuild(min);
+            let builds = self.interactions.list().builds();
+            for _ in 0..after {
+                self.step();
+                if self.interactions.list().builds() > builds {
+                    continue 'again;
+                }
+            }
+            return;
+        }
+    }
+
+    /// Everything a restart needs, with `list` as the neighbour list's section.
+    fn save_with(&self, list: &VerletState<D>) -> Checkpoint {
+        let mut c = Checkpoint::new::<D>();
+        c.put("particles", &self.particles).expect("particles");
+        c.put("boundary", &self.boundary).expect("boundary");
+        c.put("bodies", &self.bodies).expect("bodies");
+        c.put("integrator", &self.integrator).expect("integrator");
+        let run = RunState {
+            step: self.step,
+            dt: self.dt,
+            seed: self.seed,
+            skin: SKIN,
+            max_step_displacement: LIMIT,
+            runaway_factor: f64::INFINITY,
+            runaway_reference: 0.0,
+            n_species: 1,
+        };
+        c.put("run", &run).expect("run");
+        c.put("neighbours", list).expect("neighbours");
+        c
+    }
+
+    /// Everything a restart needs.
+    fn save(&self) -> Checkpoint {
+        self.save_with(&self.list)
+    }
+
+    /// A run from a checkpoint: the list built from the saved reference positions, the
+    /// forces the saved ones. Through the public API the list can be built only with the
+    /// boundary as it is now, so under shear the checkpoint must be of a step that rebuilt
+    /// the list (the boundary's clock then is that of the build).
+    fn restore(c: &Checkpoint, force: F) -> Self {
+        let particles: Particles<D> = c.get("particles").expect("particles");
+        let boundary: B = c.get("boundary").expect("boundary");
+        let bodies: C = c.get("bodies").expect("bodies");
+        let integrator: I = c.get("integrator").expect("integrator");
+        let run: RunState = c.get("run").expect("run");
+        let list: VerletState<D> = c.get("neighbours").expect("neighbours");
+        dpd_core::io::check_restored(&particles, &boundary, c.source()).expect("inside");
+        assert_eq!(list.strain_at_build, boundary.strain());
+        assert_eq!(list.offset_at_build, boundary.image_offset());
+        let mut interactions = Interactions::new(force, &boundary, run.skin).expect("interactions");
+        // the build sorts the particles by cell: at the reference positions they are sorted
+        let mut at_build = with_positions(&particles, &list.reference);
+        interactions
+            .refresh(&mut at_build, &boundary, run.step)
+            .expect("list");
+        assert_eq!(
+            at_build.ids(),
+            particles.ids(),
+            "the build reordered particles"
+        );
+        Self::assemble(
+            particles,
+            bodies,
+            boundary,
+            interactions,
+            integrator,
+            run,
+            list,
+        )
+    }
+
+    /// The control: a restart that builds the list from the current positions (and so sorts
+    /// the particles anew), as one that did not save the reference positions would.
+    fn restore_naively(c: &Checkpoint, force: F) -> Self {
+        let mut particles: Particles<D> = c.get("particles").expect("particles");
+        let boundary: B = c.get("boundary").expect("boundary");
+        let run: RunState = c.get("run").expect("run");
+        let mut interactions = Interactions::new(force, &boundary, run.skin).expect("interactions");
+        interactions
+            .refresh(&mut particles, &boundary, run.step)
+            .expect("list");
+        let list = c.get("neighbours").expect("neighbours");
+        let bodies = c.get("bodies").expect("bodies");
+        let integrator = c.get("integrator").expect("integrator");
+        Self::assemble(
+            particles,
+            bodies,
+            boundary,
+            interactions,
+            integrator,
+            run,
+            list,
+        )
+    }
+
+    fn assemble(
+        particles: Particles<D>,
+        bodies: C,
+        boundary: B,
+        interactions: Interactions<D, F>,
+        integrator: I,
+        run: RunState,
+        list: VerletState<D>,
+    ) -> Self {
+        Self {
+            particles,
+            bodies,
+            boundary,
+            interactions,
+            integrator,
+            seed: run.seed,
+            step: run.step,
+            dt: run.dt,
+            list,
+        }
+    }
+
+    /// Positions and velocities by id, as bit patterns: the physical state, whatever the
+    /// storage order.
+    fn physical(&self) -> Vec<u64> {
+        let p = &self.particles;
+        let mut out = vec![0u64; 2 * D::D * p.len()];
+        for (k, &id) in p.ids().iter().enumerate() {
+            for a in 0..D::D {
+                out[2 * D::D * id as usize + a] = p.positions()[k].get(a).to_bits();
+                out[2 * D::D * id as usize + D::D + a] = p.velocities()[k].get(a).to_bits();
+            }
+        }
+        out
+    }
+
+    /// Every byte of the state: particles (all arrays, storage order), box, bodies.
+    fn state(&self) -> Vec<u8> {
+        let mut c = Checkpoint::new::<D>();
+        c.put("particles", &self.particles).expect("particles");
+        c.put("boundary", &self.boundary).expect("boundary");
+        c.put("bodies", &self.bodies).expect("bodies");
+        c.to_bytes()
+    }
+}
+
+/// Save A after a list build (at least `before` steps in), write the file atomically, load
+/// it into B, step both `after` steps, and require every byte of their states to agree, at
+/// the restart and at the end. Returns the number of list builds A made meanwhile.
+fn continues_bit_for_bit<D, B, F, I, C>(
+    mut a: Run<D, B, F, I, C>,
+    force: F,
+    before: u64,
+    after: u64,
+    label: &str,
+) -> u64
+where
+    D: Dim,
+    B: Boundary<D> + Persist,
+    F: PairForce<D>,
+    I: Integrator<D> + Persist,
+    C: Constraint<D> + Persist,
+{
+    a.run_to_rebuild(before);
+    let dir = std::env::temp_dir().join(format!("dpd-io-state-{}-{label}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = dir.join("run.ckpt");
+    a.save().save_atomic(&path).expect("save");
+    let c = Checkpoint::load(&path).expect("load");
+    std::fs::remove_dir_all(&dir).expect("clean");
+    let mut b = Run::<D, B, F, I, C>::restore(&c, force);
+    assert_eq!(b.step, a.step, "{label}");
+    assert!(
+        a.state() == b.state(),
+        "{label}: the restored state differs from the saved one"
+    );
+    let start = a.state();
+    let builds = a.interactions.list().builds();
+    for k in 0..after {
+        a.step();
+        b.step();
+        if k % 50 == 49 {
+            assert!(
+                a.state() == b.state(),
+                "{label}: departed within {} steps of the restart",
+                k + 1
+            );
+        }
+    }
+    assert!(a.state() == b.state(), "{label}: departed by the end");
+    assert!(a.state() != start, "{label}: the run did not move");
+    a.interactions.list().builds() - builds
+}
+
+#[test]
+fn the_test_harness_is_the_simulation_bit_for_bit() {
+    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 11);
+    let force = paper_force(1.0);
+    let gw = GrootWarren::new(0.65).expect("lambda");
+    let mut sim = SimulationBuilder::new(b, p.clone(), force)
+        .integrator(gw.clone())
+        .dt(0.01)
+        .seed(5)
+        .skin(SKIN)
+        .build()
+        .expect("sim");
+    let mut run = Run::start(b, p, NoBodies, force, gw, 0.01, 5);
+    for _ in 0..200 {
+        sim.step().expect("step");
+        run.step();
+    }
+    let mut c = Checkpoint::new::<D2>();
+    c.put("particles", sim.particles()).expect("particles");
+    c.put("boundary", sim.boundary()).expect("boundary");
+    c.put("bodies", sim.bodies()).expect("bodies");
+    assert!(c.to_bytes() == run.state());
+    assert!(sim.interactions().list().builds() > 1);
+}
+
+#[test]
+fn periodic_fluid_groot_warren_continues_bit_for_bit() {
+    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 3);
+    let force = paper_force(1.0);
+    let a = Run::start(
+        b,
+        p,
+        NoBodies,
+        force,
+        GrootWarren::new(0.65).expect("lambda"),
+        0.01,
+        7,
+    );
+    let builds = continues_bit_for_bit(a, force, 150, 300, "gw");
+    assert!(builds >= 2, "{builds} list builds after the restart");
+}
+
+#[test]
+fn sheared_fluid_dpd_vv_continues_bit_for_bit() {
+    let b = LeesEdwards::<D2>::steady(8.0, 0.3).expect("box");
+    let mut p = Particles::random_fluid(&b, 256, 1.0, 1.0, 4).expect("particles");
+    p.add_streaming_velocity(&b);
+    let force = paper_force(1.0);
+    let a = Run::start(b, p, NoBodies, force, DpdVv::new(), 0.01, 8);
+    let builds = continues_bit_for_bit(a, force, 150, 300, "dpdvv-le");
+    assert!(builds >= 2);
+}
+
+#[test]
+fn oscillatory_shear_3d_shardlow_continues_bit_for_bit() {
+    let protocol = ShearProtocol::Oscillatory {
+        strain_amplitude: 0.5,
+        angular_frequency: 2.0,
+    };
+    let b = LeesEdwards::<D3>::new(DVec3::splat(5.0), protocol).expect("box");
+    let p = Particles::random_fluid(&b, 375, 1.0, 1.0, 5).expect("particles");
+    let force = standard_force(25.0);
+    let a = Run::start(b, p, NoBodies, force, Shardlow::new(), 0.01, 9);
+    let builds = continues_bit_for_bit(a, force, 100, 200, "shardlow-3d");
+    assert!(builds >= 1);
+}
+
+#[test]
+fn balanced_spring_colloids_under_shear_with_tether_substeps_continue_bit_for_bit() {
+    let b = LeesEdwards::<D2>::steady(10.0, 0.2).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (mut p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        6,
+        &layout,
+        2.0,
+        3000.0,
+        SitePolicy::Balanced,
+        1.0,
+        12,
+    )
+    .expect("suspension");
+    p.add_streaming_velocity(&b);
+    let force = paper_force(1.0);
+    let integrator = TetherSplit::new(Shardlow::new(), 4).expect("split");
+    let a = Run::start(b, p, bodies, force, integrator, 0.01, 10);
+    let builds = continues_bit_for_bit(a, force, 100, 300, "spring-balanced");
+    assert!(builds >= 1);
+}
+
+#[test]
+fn newton_euler_spring_colloids_continue_bit_for_bit() {
+    let b = Periodic::<D2>::cube(10.0).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        6,
+        &layout,
+        2.0,
+        3000.0,
+        SitePolicy::NewtonEuler,
+        1.0,
+        13,
+    )
+    .expect("suspension");
+    let force = paper_force(1.0);
+    let a = Run::start(
+        b,
+        p,
+        bodies,
+        force,
+        GrootWarren::velocity_verlet(),
+        0.005,
+        11,
+    );
+    continues_bit_for_bit(a, force, 100, 300, "spring-newton-euler");
+}
+
+#[test]
+fn frozen_colloids_shardlow_continue_bit_for_bit() {
+    let b = Periodic::<D2>::cube(10.0).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (p, bodies) = frozen_suspension(&b, 4.0, 6, &layout, 2.0, 1.0, 14).expect("suspension");
+    let force = paper_force(1.0);
+    let a = Run::start(b, p, bodies, force, Shardlow::new(), 0.01, 12);
+    continues_bit_for_bit(a, force, 100, 300, "frozen");
+}
+
+#[test]
+fn spring_colloids_3d_dpd_vv_continue_bit_for_bit() {
+    let b = Periodic::<D3>::cube(6.0).expect("box");
+    let layout = SiteLayout::tetrahedron(0.3).expect("layout");
+    let (p, bodies) = spring_suspension(
+        &b,
+        3.0,
+        4,
+        &layout,
+        2.0,
+        1000.0,
+        SitePolicy::Balanced,
+        1.0,
+        15,
+    )
+    .expect("suspension");
+    let force = standard_force(25.0);
+    let a = Run::start(b, p, bodies, force, DpdVv::new(), 0.005, 13);
+    continues_bit_for_bit(a, force, 100, 200, "spring-3d");
+}
+
+/// A periodic run saved between two list builds (5 steps after one): restored with the list
+/// built from the saved reference positions it continues bit for bit; the control, a restart
+/// that builds the list from the current positions, ends elsewhere (its particles by id).
+fn between_builds<F: PairForce<D2>, I: Integrator<D2> + Persist, C: Constraint<D2> + Persist>(
+    mut a: Run<D2, Periodic<D2>, F, I, C>,
+    force: F,
+    label: &str,
+) {
+    a.run_between_rebuilds(100, 5);
+    assert_ne!(
+        a.list.reference.as_slice(),
+        a.particles.positions(),
+        "{label}"
+    );
+    let c = a.save();
+    let mut exact = Run::<D2, Periodic<D2>, F, I, C>::restore(&c, force.clone());
+    let mut control = Run::<D2, Periodic<D2>, F, I, C>::restore_naively(&c, force);
+    assert!(a.state() == exact.state(), "{label}");
+    assert!(a.physical() == control.physical(), "{label}");
+    let builds = a.interactions.list().builds();
+    for _ in 0..200 {
+        a.step();
+        exact.step();
+        control.step();
+    }
+    assert!(a.interactions.list().builds() > builds, "{label}");
+    assert!(a.state() == exact.state(), "{label}: departed");
+    assert!(
+        a.physical() != control.physical(),
+        "{label}: the control did not depart"
+    );
+}
+
+#[test]
+fn a_run_saved_between_list_builds_continues_from_the_reference_positions() {
+    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 3);
+    let force = paper_force(1.0);
+    let a = Run::start(
+        b,
+        p,
+        NoBodies,
+        force,
+        GrootWarren::velocity_verlet(),
+        0.01,
+        7,
+    );
+    between_builds(a, force, "fluid");
+    let b = Periodic::<D2>::cube(10.0).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (p, bodies) = frozen_suspension(&b, 4.0, 6, &layout, 2.0, 1.0, 21).expect("suspension");
+    let force = paper_force(1.0);
+    let a = Run::start(b, p, bodies, force, Shardlow::new(), 0.01, 5);
+    between_builds(a, force, "frozen");
+}
+
+#[test]
+fn kinds_and_counts_are_in_the_checkpoint() {
+    let b = Periodic::<D2>::cube(10.0).expect("box");
+    let layout = SiteLayout::square(0.25).expect("layout");
+    let (p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        3,
+        &layout,
+        2.0,
+        3000.0,
+        SitePolicy::Balanced,
+        1.0,
+        13,
+    )
+    .expect("suspension");
+    let n = p.len();
+    let a = Run::start(
+        b,
+        p,
+        bodies,
+        paper_force(1.0),
+        TetherSplit::new(GrootWarren::velocity_verlet(), 3).expect("split"),
+        0.01,
+        1,
+    );
+    let c = a.save();
+    assert_eq!(c.count("particles"), Some(n as u64));
+    assert_eq!(c.count("bodies"), Some(3));
+    assert_eq!(c.dimension(), 2);
+    let kinds: Vec<(&str, &str)> = c.sections().iter().map(|s| (s.name(), s.kind())).collect();
+    assert_eq!(
+        kinds,
+        [
+            ("particles", "particles"),
+            ("boundary", "periodic"),
+            ("bodies", "bodies/spring-colloid"),
+            ("integrator", "tether-split/groot-warren"),
+            ("run", "run"),
+            ("neighbours", "neighbours/verlet"),
+        ]
+    );
+    // the substep count survives (it is the integrator's parameter)
+    let back: TetherSplit<GrootWarren<D2>> = c.get("integrator").expect("integrator");
+    assert_eq!(back.substeps(), 3);
+    let _: Bodies<dpd_core::bodies::SpringColloid<D2>> = c.get("bodies").expect("bodies");
+}
