@@ -210,9 +210,14 @@ pub(crate) fn map_chunks<R: Send>(
     (0..pieces).map(|k| f(range(k))).collect()
 }
 
+/// Work (in particles) below which a set of tasks runs in place: waking a thread costs about
+/// as much as a few hundred particles' pair forces.
+pub(crate) const MIN_TASK_WORK: usize = 512;
+
 /// `f(k)` for every task `k` in `tasks`, in parallel when `work` (a measure of the total work,
 /// in particles) pays for it; results in the order of `tasks`. The tasks must not write the
-/// same memory (the caller's invariant).
+/// same memory (the caller's invariant). How the tasks are shared out between threads does
+/// not change any result: each task's result depends on the task alone.
 pub(crate) fn map_tasks<R: Send>(
     threads: Threads,
     tasks: &[u32],
@@ -220,9 +225,16 @@ pub(crate) fn map_tasks<R: Send>(
     f: impl Fn(u32) -> R + Sync + Send,
 ) -> Vec<R> {
     #[cfg(feature = "parallel")]
-    if threads.spread(work) && tasks.len() > 1 {
+    if cfg!(feature = "parallel") && threads.n > 1 && work >= MIN_TASK_WORK && tasks.len() > 1 {
         use rayon::prelude::*;
-        return tasks.par_iter().with_max_len(1).map(|&k| f(k)).collect();
+        // jobs of about MIN_TASK_WORK / 2 particles each, so that small tasks are batched
+        let per_task = (work / tasks.len()).max(1);
+        let batch = (MIN_TASK_WORK / 2 / per_task).max(1);
+        return tasks
+            .par_iter()
+            .with_min_len(batch)
+            .map(|&k| f(k))
+            .collect();
     }
     let _ = (threads, work);
     tasks.iter().map(|&k| f(k)).collect()
@@ -237,7 +249,7 @@ pub(crate) fn for_each_mut<T: Send>(
     f: impl Fn(usize, &mut T) + Sync + Send,
 ) {
     #[cfg(feature = "parallel")]
-    if threads.spread(work) && items.len() > 1 {
+    if threads.n > 1 && work >= MIN_TASK_WORK && items.len() > 1 {
         use rayon::prelude::*;
         items
             .par_iter_mut()

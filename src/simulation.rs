@@ -389,7 +389,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
     pub fn run(&mut self, steps: u64, observers: &mut [&mut dyn Observer<D, B>]) -> Result<()> {
         for _ in 0..steps {
             let next = self.step + 1;
-            let due = |o: &&mut dyn Observer<D, B>| next % o.interval().max(1) == 0;
+            let due = |o: &&mut dyn Observer<D, B>| next.is_multiple_of(o.interval().max(1));
             let measure = observers.iter().any(due);
             self.advance(measure)?;
             if measure {
@@ -401,7 +401,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
                     pair: self.interactions.measure(),
                 };
                 for o in observers.iter_mut() {
-                    if self.step % o.interval().max(1) == 0 {
+                    if self.step.is_multiple_of(o.interval().max(1)) {
                         o.observe(&snapshot)?;
                     }
                 }

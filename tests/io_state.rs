@@ -19,7 +19,7 @@ use dpd_core::bodies::{
 };
 use dpd_core::forces::Interactions;
 use dpd_core::integrators::StepParts;
-use dpd_core::io::{Checkpoint, Encoder, Persist, RunState, VerletState};
+use dpd_core::io::{Checkpoint, Persist, RunState, VerletState};
 use dpd_core::noise::PairNoise;
 use dpd_core::prelude::*;
 use glam::DVec3;
@@ -40,25 +40,6 @@ struct Run<D: Dim, B, F, I, C> {
     /// The list's last build as this harness saw it: the positions at the end of a step that
     /// rebuilt the list are its reference positions (nothing moves them after the build).
     list: VerletState<D>,
-}
-
-/// `p` with positions `pos` (through the codec: `Particles` has no public setter).
-fn with_positions<D: Dim>(p: &Particles<D>, pos: &[D::Vector]) -> Particles<D> {
-    let mut e = Encoder::new();
-    e.put_u32(D::D as u32);
-    e.put_vectors(pos);
-    e.put_vectors(p.velocities());
-    e.put_vectors(p.forces());
-    e.put_f64s(p.masses());
-    e.put_f64s(&p.masses().iter().map(|m| 1.0 / m).collect::<Vec<_>>());
-    e.put_u16s(p.species());
-    e.put_u32s(p.ids());
-    e.put_u32s(p.groups());
-    e.put_bool(p.groups().iter().any(|&g| g != dpd_core::system::NO_GROUP));
-    let mut c = Checkpoint::new::<D>();
-    c.put_section("particles", "particles", 1, e.into_bytes())
-        .expect("put");
-    c.get("particles").expect("particles")
 }
 
 impl<D, B, F, I, C> Run<D, B, F, I, C>
@@ -93,6 +74,8 @@ where
                 reference: Vec::new(),
                 strain_at_build: 0.0,
                 offset_at_build: 0.0,
+                wraps_at_build: 0.0,
+                builds: 0,
             },
         };
         let parts = StepParts {
@@ -115,11 +98,7 @@ where
     /// Record the list's build if the last step (or the preparation) made one.
     fn note_build(&mut self, builds_before: u64) {
         if self.interactions.list().builds() > builds_before {
-            self.list = VerletState {
-                reference: self.particles.positions().to_vec(),
-                strain_at_build: self.boundary.strain(),
-                offset_at_build: self.boundary.image_offset(),
-            };
+            self.list = self.interactions.list().state().expect("built");
         }
     }
 
@@ -209,20 +188,12 @@ where
         let integrator: I = c.get("integrator").expect("integrator");
         let run: RunState = c.get("run").expect("run");
         let list: VerletState<D> = c.get("neighbours").expect("neighbours");
-        dpd_core::io::check_restored(&particles, &boundary, c.source()).expect("inside");
-        assert_eq!(list.strain_at_build, boundary.strain());
-        assert_eq!(list.offset_at_build, boundary.image_offset());
+        dpd_core::io::check_restored(&particles, &list, &boundary, c.source()).expect("inside");
         let mut interactions = Interactions::new(force, &boundary, run.skin).expect("interactions");
-        // the build sorts the particles by cell: at the reference positions they are sorted
-        let mut at_build = with_positions(&particles, &list.reference);
+        // the list as it was: built from the saved reference positions and sliding state
         interactions
-            .refresh(&mut at_build, &boundary, run.step)
+            .restore_list(&particles, &boundary, &list)
             .expect("list");
-        assert_eq!(
-            at_build.ids(),
-            particles.ids(),
-            "the build reordered particles"
-        );
         Self::assemble(
             particles,
             bodies,
@@ -280,15 +251,16 @@ where
         }
     }
 
-    /// Positions and velocities by id, as bit patterns: the physical state, whatever the
-    /// storage order.
+    /// Positions and velocities by id, wrapped into the box, as bit patterns: the physical
+    /// state, whatever the storage order (and whether a list build has wrapped them yet).
     fn physical(&self) -> Vec<u64> {
         let p = &self.particles;
         let mut out = vec![0u64; 2 * D::D * p.len()];
         for (k, &id) in p.ids().iter().enumerate() {
+            let (r, v) = p.wrapped(&self.boundary, k).expect("particle");
             for a in 0..D::D {
-                out[2 * D::D * id as usize + a] = p.positions()[k].get(a).to_bits();
-                out[2 * D::D * id as usize + D::D + a] = p.velocities()[k].get(a).to_bits();
+                out[2 * D::D * id as usize + a] = r.get(a).to_bits();
+                out[2 * D::D * id as usize + D::D + a] = v.get(a).to_bits();
             }
         }
         out

@@ -135,9 +135,11 @@ impl<D: RigidDim> FrozenColloid<D> {
             let i = index(particles, id)?;
             let arm = D::rotate(q, self.layout.offsets()[k]);
             self.arms[k] = arm;
-            let mut r = self.centre + arm;
-            let shift = boundary.wrap(&mut r);
-            particles.pos[i] = r;
+            // the image of the site nearest the constituent's stored position: positions are
+            // wrapped into the box only when the neighbour list rebuilds, and its ghost images
+            // follow the stored positions in between
+            let (d, shift) = boundary.minimum_image(self.centre + arm - particles.pos[i]);
+            particles.pos[i] += d;
             // a constituent on the other side of a sliding face moves with that image
             particles.vel[i] = self.velocity + D::cross(w, arm) + shift;
         }

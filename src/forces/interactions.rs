@@ -98,6 +98,17 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         self.list.update(particles, boundary, step, self.threads)
     }
 
+    /// Rebuild the neighbour list as it was when `state` was taken, for `particles` in the
+    /// storage order of that build (a restart; see [`VerletList::restore`]).
+    pub fn restore_list<B: Boundary<D>>(
+        &mut self,
+        particles: &Particles<D>,
+        boundary: &B,
+        state: &crate::neighbours::ListState<D>,
+    ) -> Result<()> {
+        self.list.restore(particles, boundary, state, self.threads)
+    }
+
     /// Overwrite the particles' forces with the pair forces in context `ctx` (which carries
     /// the step's noise). `velocities` replaces the particles' velocities in the dissipative
     /// term. With `measure` the virial and energy are recorded in [`Self::measure`].

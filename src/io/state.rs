@@ -11,7 +11,7 @@
 //! | [`Bodies`] of [`FrozenColloid`] | `bodies/frozen-colloid` | per body: layout, members, masses, centre, velocity, rotor, principal axes, gathered force and torque, arms |
 //! | [`GrootWarren`], [`DpdVv`], [`Shardlow`], [`TetherSplit`] | `groot-warren`, `dpd-vv`, `shardlow-s1`, `tether-split/INNER` | the parameters (`lambda`, substeps); their scratch arrays are refilled before every use and carry nothing between steps |
 //! | [`RunState`] | `run` | step count, dt, seed, skin, the blow-up checks' settings, species count |
-//! | [`VerletState`] | `neighbours/verlet` | what rebuilds the neighbour list exactly as it was: the reference positions of its last build, the strain and image offset then |
+//! | [`VerletState`] | `neighbours/verlet` | what rebuilds the neighbour list exactly as it was: the reference positions of its last build, the strain, image offset and its periods then |
 //!
 //! A restored state continues bit for bit when the neighbour list is rebuilt from the saved
 //! reference positions (storage order is the list's cell order, so that build sorts nothing
@@ -30,6 +30,7 @@ use crate::boundary::{Boundary, LeesEdwards, Periodic, ShearProtocol};
 use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector, D2, D3};
 use crate::integrators::{DpdVv, GrootWarren, Shardlow, TetherSplit};
+use crate::neighbours::ListState;
 use crate::system::{ParticleArrays, Particles};
 use glam::{DQuat, DVec2, DVec3};
 use std::borrow::Cow;
@@ -540,32 +541,24 @@ impl Persist for RunState {
     }
 }
 
-/// What rebuilds a Verlet list exactly as it was: the positions of its last build (in
-/// storage order, which that build sorted by cell, so building again from them sorts nothing
-/// and finds the same pairs in the same order), and the boundary's strain and image offset at
-/// that build (the staleness test measures the strain since the build; the cell stencil is
-/// shifted by the offset).
-#[derive(Clone, Debug, PartialEq)]
-pub struct VerletState<D: Dim> {
-    /// Positions at the last build, in storage order.
-    pub reference: Vec<Vect<D>>,
-    /// The boundary's strain at the last build (0 for a periodic box).
-    pub strain_at_build: f64,
-    /// The boundary's image offset at the last build (0 for a periodic box).
-    pub offset_at_build: f64,
-}
+/// The neighbour list's section: what rebuilds it exactly as it was
+/// ([`crate::neighbours::VerletList::restore`]): the reference positions of its last build,
+/// the strain, image offset and whole periods of the offset then, and the build count.
+pub type VerletState<D> = ListState<D>;
 
-impl<D: Dim> Persist for VerletState<D> {
+impl<D: Dim> Persist for ListState<D> {
     fn kind() -> Cow<'static, str> {
         "neighbours/verlet".into()
     }
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DIMENSION: Option<usize> = Some(D::D);
     fn encode(&self, e: &mut Encoder) {
         e.put_u32(D::D as u32);
         e.put_vectors(&self.reference);
         e.put_f64(self.strain_at_build);
         e.put_f64(self.offset_at_build);
+        e.put_f64(self.wraps_at_build);
+        e.put_u64(self.builds);
     }
     fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
         expect_dim::<D>(d)?;
@@ -577,24 +570,56 @@ impl<D: Dim> Persist for VerletState<D> {
             reference,
             strain_at_build: d.get_finite("the strain at the last build")?,
             offset_at_build: d.get_finite("the image offset at the last build")?,
+            wraps_at_build: d.get_finite("the image offset's periods at the last build")?,
+            builds: d.get_u64()?,
         })
     }
 }
 
-/// [`DpdError::Incompatible`] unless `particles` fit `boundary` (every position inside the
-/// box): the check a restored state needs before it runs, since the particles' section does
-/// not know the box.
+/// [`DpdError::Incompatible`] unless `particles` and the neighbour list's `list` fit `boundary`:
+/// one reference position per particle, every reference position inside the box (they were
+/// wrapped at the build) and every position finite (between builds a position may stand
+/// outside the box). The check a restored state needs before it runs, since the particles'
+/// section does not know the box.
 pub fn check_restored<D: Dim, B: Boundary<D>>(
     particles: &Particles<D>,
+    list: &ListState<D>,
     boundary: &B,
     source: &str,
 ) -> Result<()> {
-    particles
-        .check_inside(boundary)
-        .map_err(|e| DpdError::Incompatible {
-            path: source.into(),
-            what: "particles and box".into(),
-            expected: "every particle inside the box".into(),
-            found: e.to_string(),
-        })
+    let bad = |expected: &str, found: String| DpdError::Incompatible {
+        path: source.into(),
+        what: "particles and box".into(),
+        expected: expected.into(),
+        found,
+    };
+    if list.reference.len() != particles.len() {
+        return Err(bad(
+            "one reference position per particle",
+            format!("{} for {} particles", list.reference.len(), particles.len()),
+        ));
+    }
+    if let Some((k, r)) = list
+        .reference
+        .iter()
+        .enumerate()
+        .find(|(_, &r)| !boundary.contains(r))
+    {
+        return Err(bad(
+            "every reference position inside the box",
+            format!("reference position {r} of particle {k} (storage index)"),
+        ));
+    }
+    if let Some((k, r)) = particles
+        .positions()
+        .iter()
+        .enumerate()
+        .find(|(_, r)| !r.is_finite())
+    {
+        return Err(bad(
+            "every position finite",
+            format!("position {r} of particle {k} (storage index)"),
+        ));
+    }
+    Ok(())
 }

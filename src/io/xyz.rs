@@ -272,7 +272,7 @@ pub fn parse_xyz(text: &str, source: &str) -> Result<Vec<XyzFrame>> {
             .map(String::as_str)
             .unwrap_or("species:S:1:pos:R:3");
         let parts: Vec<&str> = props.split(':').collect();
-        if parts.len() % 3 != 0 {
+        if !parts.len().is_multiple_of(3) {
             return Err(bad(
                 at + 1,
                 format!("Properties `{props}` is not name:type:count triples"),

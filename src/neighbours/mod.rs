@@ -13,4 +13,4 @@ mod cell_grid;
 mod verlet;
 
 pub use cell_grid::CellGrid;
-pub use verlet::VerletList;
+pub use verlet::{ListState, VerletList};

@@ -9,7 +9,7 @@ use crate::system::Particles;
 
 /// Particles a block holds on average (about): enough that a block's work dwarfs the cost of
 /// handing it to a thread, few enough that every colour has many blocks to share out.
-const BLOCK_PARTICLES: f64 = 128.0;
+const BLOCK_PARTICLES: f64 = 48.0;
 
 /// The periodic images of particles near the faces ("ghosts"), made at each build.
 ///
@@ -34,6 +34,30 @@ pub(crate) struct Ghosts<D: Dim> {
     pub(crate) periods_x: Vec<f64>,
     /// `n_z`: whole periods along z (3D).
     pub(crate) periods_z: Vec<f64>,
+}
+
+/// The boundary's sliding state a build is made for.
+#[derive(Clone, Copy, Debug)]
+struct BuildFrame {
+    strain: f64,
+    offset: f64,
+    wraps: f64,
+}
+
+/// What rebuilds a [`VerletList`] exactly as it was ([`VerletList::state`],
+/// [`VerletList::restore`]): what a checkpoint keeps of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ListState<D: Dim> {
+    /// Positions at the last build, in storage order (wrapped into the box).
+    pub reference: Vec<Vect<D>>,
+    /// The boundary's shear strain at the last build (0 in a periodic box).
+    pub strain_at_build: f64,
+    /// The boundary's image offset at the last build, as it represents it.
+    pub offset_at_build: f64,
+    /// Whole periods of `L_x` between the unwrapped offset `strain L_y` and that offset.
+    pub wraps_at_build: f64,
+    /// Builds made until then.
+    pub builds: u64,
 }
 
 /// The pairs within `cutoff + skin` at the last build, each once, in rows by particle.
@@ -78,7 +102,8 @@ pub struct VerletList<D: Dim> {
     colours: Vec<Vec<u32>>,
     reference: Vec<Vect<D>>,
     strain_at_build: f64,
-    /// Whole periods of the image offset at the build ([`Self::offset_wraps`]).
+    /// The boundary's image offset at the build, and its whole periods ([`Self::offset_wraps`]).
+    offset_at_build: f64,
     wraps_at_build: f64,
     builds: u64,
     /// [`Particles::version`] of the set the list was built for.
@@ -123,6 +148,7 @@ impl<D: Dim> VerletList<D> {
             colours: Vec::new(),
             reference: Vec::new(),
             strain_at_build: 0.0,
+            offset_at_build: 0.0,
             wraps_at_build: 0.0,
             builds: 0,
             version: 0,
@@ -408,6 +434,73 @@ impl<D: Dim> VerletList<D> {
         step: u64,
         threads: Threads,
     ) -> Result<()> {
+        let frame = BuildFrame {
+            strain: boundary.strain(),
+            offset: boundary.image_offset(),
+            wraps: self.offset_wraps(boundary),
+        };
+        self.build_at(particles, boundary, step, threads, frame)
+    }
+
+    /// What [`Self::restore`] needs to rebuild this list exactly as it was: the positions and
+    /// the boundary's sliding state at the last build (`None` before the first build).
+    pub fn state(&self) -> Option<ListState<D>> {
+        (self.builds > 0).then(|| ListState {
+            reference: self.reference.clone(),
+            strain_at_build: self.strain_at_build,
+            offset_at_build: self.offset_at_build,
+            wraps_at_build: self.wraps_at_build,
+            builds: self.builds,
+        })
+    }
+
+    /// Rebuild the list as it was when `state` was taken, for `particles` as they are now
+    /// (their storage order must be the one of that build, as a checkpoint keeps it): the
+    /// rows, ghosts and blocks come from the reference positions and the boundary's sliding
+    /// state of that build, so a restored run continues bit for bit. Fails when the state does
+    /// not fit the particles (count, or an order the build would have changed).
+    pub fn restore<B: Boundary<D>>(
+        &mut self,
+        particles: &Particles<D>,
+        boundary: &B,
+        state: &ListState<D>,
+        threads: Threads,
+    ) -> Result<()> {
+        if state.reference.len() != particles.len() {
+            return Err(DpdError::LengthMismatch {
+                name: "reference positions",
+                found: state.reference.len(),
+                expected: particles.len(),
+            });
+        }
+        let mut at_build = particles.clone();
+        at_build.pos.clone_from(&state.reference);
+        let frame = BuildFrame {
+            strain: state.strain_at_build,
+            offset: state.offset_at_build,
+            wraps: state.wraps_at_build,
+        };
+        self.build_at(&mut at_build, boundary, 0, threads, frame)?;
+        if at_build.id != particles.id {
+            return Err(DpdError::InvalidParameter {
+                name: "reference positions",
+                value: format!("{} particles", particles.len()),
+                reason: "are not in the cell order of their build (not the state of this list)",
+            });
+        }
+        self.builds = state.builds;
+        self.version = particles.version();
+        Ok(())
+    }
+
+    fn build_at<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        step: u64,
+        threads: Threads,
+        frame: BuildFrame,
+    ) -> Result<()> {
         self.check_box(boundary)?;
         let n = particles.len();
         if n > (u32::MAX / 4) as usize {
@@ -479,15 +572,19 @@ impl<D: Dim> VerletList<D> {
                 *slot += 1;
             }
         }
-        particles.permute(&self.order);
+        // (an order that is already sorted, as at a restore, keeps the particle set's version)
+        if self.order.iter().enumerate().any(|(k, &o)| o as usize != k) {
+            particles.permute(&self.order);
+        }
         self.reference.clear();
         self.reference.extend_from_slice(&particles.pos);
-        self.strain_at_build = boundary.strain();
-        self.wraps_at_build = self.offset_wraps(boundary);
+        self.strain_at_build = frame.strain;
+        self.offset_at_build = frame.offset;
+        self.wraps_at_build = frame.wraps;
         self.version = particles.version();
 
         // 3. ghosts: the images within `range` of the box
-        self.make_ghosts(particles, boundary, &grid, range);
+        self.make_ghosts(particles, frame.offset, &grid, range);
         let g = self.ghosts.src.len();
         if n + g > u32::MAX as usize {
             return Err(DpdError::InvalidParameter {
@@ -537,16 +634,15 @@ impl<D: Dim> VerletList<D> {
     }
 
     /// Images of the particles within `range` of the box, sorted (stably) by extended cell.
-    fn make_ghosts<B: Boundary<D>>(
+    fn make_ghosts(
         &mut self,
         particles: &Particles<D>,
-        boundary: &B,
+        offset: f64,
         grid: &CellGrid<D>,
         range: f64,
     ) {
         let l = self.lengths;
         // under Lees-Edwards the image above is shifted by +offset along x
-        let offset = boundary.image_offset();
         let mut src = Vec::new();
         let mut shift = Vec::new();
         let mut face = Vec::new();

@@ -1,0 +1,249 @@
+//! The same state, seed and inputs give bitwise the same trajectory, bodies and measured stress
+//! whatever the number of threads (DESIGN.md section 7): 1, 2, 3 and 7 threads (more than the
+//! machine has is fine), in 2D and 3D, periodic and under Lees-Edwards shear, for every
+//! integrator, with spring and with frozen colloids.
+//!
+//! The systems are large enough that the loops do spread over threads (a colour of blocks
+//! holds more than a few hundred particles, an element-wise loop more than two chunks).
+
+mod common;
+
+use common::*;
+use dpd_core::bodies::{frozen_suspension, spring_suspension, Constraint, SiteLayout, SitePolicy};
+use dpd_core::io::{Checkpoint, Persist};
+use dpd_core::prelude::*;
+
+/// Everything a step leaves behind, as bytes: every particle array in storage order, the
+/// bodies' full state, the box, and the stress measured on the last step.
+fn fingerprint<D, B, F, I, C>(sim: &Simulation<D, B, F, I, C>) -> Vec<u8>
+where
+    D: Dim,
+    B: Boundary<D> + Persist,
+    F: PairForce<D>,
+    I: Integrator<D>,
+    C: Constraint<D> + Persist,
+{
+    let mut c = Checkpoint::new::<D>();
+    c.put("particles", sim.particles()).expect("particles");
+    c.put("bodies", sim.bodies()).expect("bodies");
+    c.put("boundary", sim.boundary()).expect("boundary");
+    let mut bytes = c.to_bytes();
+    let p = pressure_tensor(sim.particles(), sim.boundary(), sim.pair_measure());
+    for row in p {
+        for x in row {
+            bytes.extend_from_slice(&x.to_bits().to_le_bytes());
+        }
+    }
+    bytes
+}
+
+/// Run `steps` steps (measuring every 10th) of the scene `make` builds on each thread count,
+/// and require every fingerprint to equal the one-thread run's.
+fn same_for_every_thread_count<D, B, F, I, C>(
+    label: &str,
+    steps: u64,
+    make: impl Fn(usize) -> Simulation<D, B, F, I, C>,
+) where
+    D: Dim,
+    B: Boundary<D> + Persist,
+    F: PairForce<D>,
+    I: Integrator<D>,
+    C: Constraint<D> + Persist,
+{
+    let run = |threads: usize| {
+        let mut sim = make(threads);
+        assert_eq!(sim.threads().count(), threads);
+        for s in 0..steps {
+            if s % 10 == 9 {
+                sim.step_measured().expect("step");
+            } else {
+                sim.step().expect("step");
+            }
+        }
+        (fingerprint(&sim), sim.interactions().list().builds())
+    };
+    let (one, builds) = run(1);
+    assert!(
+        builds > 2,
+        "{label}: the list should be rebuilt during the run"
+    );
+    for threads in [2, 3, 7] {
+        let (many, _) = run(threads);
+        assert!(one == many, "{label}: {threads} threads differ from one");
+    }
+}
+
+/// The paper's 2D fluid in a box of side `l` (N = 4 l^2), started on the streaming profile
+/// when sheared.
+fn fluid_2d<B: Boundary<D2>>(boundary: B) -> Particles<D2> {
+    let n = (4.0 * boundary.lengths().product()).round() as usize;
+    let mut p = Particles::random_fluid(&boundary, n, 1.0, 1.0, 3).expect("fluid");
+    p.add_streaming_velocity(&boundary);
+    p
+}
+
+fn fluid_3d<B: Boundary<D3>>(boundary: B) -> Particles<D3> {
+    let n = (3.0 * boundary.lengths().product()).round() as usize;
+    let mut p = Particles::random_fluid(&boundary, n, 1.0, 1.0, 4).expect("fluid");
+    p.add_streaming_velocity(&boundary);
+    p
+}
+
+macro_rules! every_integrator {
+    ($label:expr, $steps:expr, $make_builder:expr) => {{
+        let label = $label;
+        same_for_every_thread_count(&format!("{label}, velocity Verlet"), $steps, |t| {
+            $make_builder().threads(t).build().expect("sim")
+        });
+        same_for_every_thread_count(&format!("{label}, Groot-Warren 0.65"), $steps, |t| {
+            $make_builder()
+                .integrator(GrootWarren::new(0.65).expect("lambda"))
+                .threads(t)
+                .build()
+                .expect("sim")
+        });
+        same_for_every_thread_count(&format!("{label}, DPD-VV"), $steps, |t| {
+            $make_builder()
+                .integrator(DpdVv::new())
+                .threads(t)
+                .build()
+                .expect("sim")
+        });
+        same_for_every_thread_count(&format!("{label}, Shardlow"), $steps, |t| {
+            $make_builder()
+                .integrator(Shardlow::new())
+                .threads(t)
+                .build()
+                .expect("sim")
+        });
+    }};
+}
+
+#[test]
+fn fluid_2d_periodic_and_sheared() {
+    let periodic = Periodic::<D2>::cube(40.0).expect("box");
+    every_integrator!("2D periodic", 60, || SimulationBuilder::new(
+        periodic,
+        fluid_2d(periodic),
+        paper_force(1.0)
+    ));
+    let sheared = LeesEdwards::<D2>::steady(40.0, 0.2).expect("box");
+    every_integrator!("2D Lees-Edwards", 60, || SimulationBuilder::new(
+        sheared,
+        fluid_2d(sheared),
+        paper_force(1.0)
+    ));
+}
+
+#[test]
+fn fluid_3d_periodic_and_sheared() {
+    let periodic = Periodic::<D3>::cube(16.0).expect("box");
+    every_integrator!("3D periodic", 40, || SimulationBuilder::new(
+        periodic,
+        fluid_3d(periodic),
+        standard_force(25.0)
+    )
+    .dt(0.02));
+    let sheared = LeesEdwards::<D3>::steady(16.0, 0.3).expect("box");
+    every_integrator!("3D Lees-Edwards", 40, || SimulationBuilder::new(
+        sheared,
+        fluid_3d(sheared),
+        standard_force(25.0)
+    )
+    .dt(0.02));
+}
+
+#[test]
+fn spring_and_frozen_colloids_2d_sheared() {
+    let b = LeesEdwards::<D2>::steady(40.0, 0.1).expect("box");
+    let layout = SiteLayout::<D2>::square(0.25).expect("layout");
+    let (p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        400,
+        &layout,
+        0.8,
+        3000.0,
+        SitePolicy::Balanced,
+        1.0,
+        5,
+    )
+    .expect("suspension");
+    every_integrator!("2D spring colloids", 50, || SimulationBuilder::new(
+        b,
+        p.clone(),
+        paper_force(1.0)
+    )
+    .bodies(bodies.clone()));
+    same_for_every_thread_count("2D spring colloids, tether substeps", 50, |t| {
+        SimulationBuilder::new(b, p.clone(), paper_force(1.0))
+            .bodies(bodies.clone())
+            .integrator(TetherSplit::new(Shardlow::new(), 9).expect("split"))
+            .threads(t)
+            .build()
+            .expect("sim")
+    });
+    let (p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        200,
+        &layout,
+        0.8,
+        3000.0,
+        SitePolicy::NewtonEuler,
+        1.0,
+        6,
+    )
+    .expect("suspension");
+    same_for_every_thread_count("2D Newton-Euler colloids", 50, |t| {
+        SimulationBuilder::new(b, p.clone(), paper_force(1.0))
+            .bodies(bodies.clone())
+            .threads(t)
+            .build()
+            .expect("sim")
+    });
+    let (p, bodies) = frozen_suspension(&b, 4.0, 400, &layout, 0.8, 1.0, 7).expect("frozen");
+    every_integrator!("2D frozen colloids", 50, || SimulationBuilder::new(
+        b,
+        p.clone(),
+        paper_force(1.0)
+    )
+    .bodies(bodies.clone()));
+}
+
+#[test]
+fn spring_and_frozen_colloids_3d() {
+    let b = LeesEdwards::<D3>::steady(16.0, 0.2).expect("box");
+    let layout = SiteLayout::<D3>::octahedron(0.3).expect("layout");
+    let (p, bodies) = spring_suspension(
+        &b,
+        3.0,
+        120,
+        &layout,
+        1.2,
+        1000.0,
+        SitePolicy::Balanced,
+        1.0,
+        8,
+    )
+    .expect("suspension");
+    same_for_every_thread_count("3D spring colloids, DPD-VV", 40, |t| {
+        SimulationBuilder::new(b, p.clone(), standard_force(25.0))
+            .bodies(bodies.clone())
+            .integrator(DpdVv::new())
+            .dt(0.005)
+            .threads(t)
+            .build()
+            .expect("sim")
+    });
+    let (p, bodies) = frozen_suspension(&b, 3.0, 120, &layout, 1.2, 1.0, 9).expect("frozen");
+    same_for_every_thread_count("3D frozen colloids, Shardlow", 40, |t| {
+        SimulationBuilder::new(b, p.clone(), standard_force(25.0))
+            .bodies(bodies.clone())
+            .integrator(Shardlow::new())
+            .dt(0.005)
+            .threads(t)
+            .build()
+            .expect("sim")
+    });
+}
