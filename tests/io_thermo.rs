@@ -79,11 +79,13 @@ fn the_default_columns_are_the_runs_quantities() {
     assert_eq!(last[6], t[0][1]);
     assert_eq!(last[7], bx.image_offset());
     assert!(last[7] != 0.0);
-    // solvent and constituents split the temperature: N_s T_s + N_c T_c = (N - 1) T
+    // solvent and constituents split the temperature over their shares of the degrees of
+    // freedom (equal masses): (N_s - N_s / N) T_s + (N_c - N_c / N) T_c = (N - 1) T
     let n_c = 24.0;
     let n = parts.len() as f64;
+    let n_s = n - n_c;
     for r in &rows {
-        let split = (n - n_c) * r[3] + n_c * r[4];
+        let split = (n_s - n_s / n) * r[3] + (n_c - n_c / n) * r[4];
         assert!(
             (split - (n - 1.0) * r[2]).abs() < 1e-9 * n,
             "{split} vs {}",
