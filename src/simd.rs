@@ -104,6 +104,109 @@ pub fn select_within_3d(
     })
 }
 
+/// Write the `j` in `lo..hi` (increasing) with `|c - p_j|^2 < r2` and, when `keys` is given,
+/// `keys[j - lo] > key_min`, into `out`, returning how many. The points' coordinates are in
+/// `coords[0..DIM]`, one slice per axis; needs every `coords[a].len() >= hi`,
+/// `keys.len() >= hi - lo` and `out.len() >= hi - lo + SELECT_SLACK`, else it panics.
+#[allow(clippy::too_many_arguments)]
+pub fn select_range<const DIM: usize>(
+    c: [f64; DIM],
+    coords: [&[f64]; DIM],
+    lo: usize,
+    hi: usize,
+    keys: Option<&[u32]>,
+    key_min: u32,
+    r2: f64,
+    out: &mut [u32],
+) -> usize {
+    assert!(
+        (DIM == 2 || DIM == 3)
+            && lo <= hi
+            && coords.iter().all(|x| x.len() >= hi)
+            && keys.is_none_or(|k| k.len() >= hi - lo)
+            && out.len() >= hi - lo + SELECT_SLACK
+            && hi <= u32::MAX as usize
+    );
+    #[cfg(target_arch = "x86_64")]
+    if Simd::detect() == Simd::Avx512 {
+        // SAFETY: the features were detected; the lengths were checked above
+        return unsafe {
+            x86::select_range::<DIM>(
+                c,
+                coords.map(|x| x.as_ptr()),
+                lo,
+                hi,
+                keys.map_or(std::ptr::null(), |k| k.as_ptr()),
+                key_min,
+                r2,
+                out.as_mut_ptr(),
+            )
+        };
+    }
+    let mut m = 0usize;
+    for j in lo..hi {
+        let mut d2 = 0.0;
+        for a in 0..DIM {
+            let d = c[a] - coords[a][j];
+            d2 += d * d;
+        }
+        out[m] = j as u32;
+        let key_ok = keys.is_none_or(|k| k[j - lo] > key_min);
+        m += (key_ok & (d2 < r2)) as usize;
+    }
+    m
+}
+
+/// Write `ids[k]` for the `k` (in increasing order) with `keys[k] > key_min` and
+/// `|c - points[k]|^2 < r2` into `out`, returning how many. `points` are 2D points `[x, y]`
+/// (`D = 2`) or 3D points `[x, y, z]` (`D = 3`) laid out flat, `DIM` numbers each; `ids` and
+/// `keys` have one entry per point and `out.len() >= ids.len() + SELECT_SLACK`, else it panics.
+pub fn select_keyed<const DIM: usize>(
+    c: [f64; DIM],
+    points: &[f64],
+    ids: &[u32],
+    keys: &[u32],
+    key_min: u32,
+    r2: f64,
+    out: &mut [u32],
+) -> usize {
+    let n = ids.len();
+    assert!(
+        (DIM == 2 || DIM == 3)
+            && points.len() == DIM * n
+            && keys.len() == n
+            && out.len() >= n + SELECT_SLACK
+    );
+    #[cfg(target_arch = "x86_64")]
+    if Simd::detect() == Simd::Avx512 {
+        // SAFETY: the features were detected; the lengths were checked above
+        return unsafe {
+            x86::select_keyed::<DIM>(
+                c,
+                points.as_ptr(),
+                ids.as_ptr(),
+                keys.as_ptr(),
+                n,
+                key_min,
+                r2,
+                out.as_mut_ptr(),
+            )
+        };
+    }
+    let mut m = 0usize;
+    for k in 0..n {
+        let p = &points[DIM * k..DIM * k + DIM];
+        let mut d2 = 0.0;
+        for a in 0..DIM {
+            let d = c[a] - p[a];
+            d2 += d * d;
+        }
+        out[m] = ids[k];
+        m += ((keys[k] > key_min) & (d2 < r2)) as usize;
+    }
+    m
+}
+
 /// The scalar filter: branch-free compaction (the test is close to a coin flip).
 #[inline(always)]
 fn select_scalar(lo: usize, hi: usize, out: &mut [u32], keep: impl Fn(usize) -> bool) -> usize {
@@ -122,7 +225,7 @@ mod x86 {
     /// # Safety
     /// AVX-512 F and VL are available; `pts` holds `2 hi` doubles; `out` has room for
     /// `hi - lo + 8` indices.
-    #[target_feature(enable = "avx512f,avx512vl")]
+    #[target_feature(enable = "avx512f,avx512vl,popcnt,bmi2")]
     pub(super) unsafe fn select_2d(
         c: [f64; 2],
         pts: *const f64,
@@ -166,7 +269,7 @@ mod x86 {
 
     /// # Safety
     /// As [`select_2d`], with `3 hi` doubles.
-    #[target_feature(enable = "avx512f,avx512vl")]
+    #[target_feature(enable = "avx512f,avx512vl,popcnt,bmi2")]
     pub(super) unsafe fn select_3d(
         c: [f64; 3],
         pts: *const f64,
@@ -223,6 +326,131 @@ mod x86 {
                 let js = _mm256_add_epi32(_mm256_set1_epi32(j as i32), lane);
                 _mm256_storeu_si256(out.add(m).cast(), _mm256_maskz_compress_epi32(k, js));
                 m += k.count_ones() as usize;
+            }
+            j += 8;
+        }
+        m
+    }
+
+    /// # Safety
+    /// AVX-512 F and VL are available; `pts` holds `DIM n` doubles, `ids` and `keys` `n`
+    /// indices, `out` room for `n + 8`.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx512f,avx512vl,popcnt,bmi2")]
+    pub(super) unsafe fn select_keyed<const DIM: usize>(
+        c: [f64; DIM],
+        pts: *const f64,
+        ids: *const u32,
+        keys: *const u32,
+        n: usize,
+        key_min: u32,
+        r2: f64,
+        out: *mut u32,
+    ) -> usize {
+        let centre: [__m512d; 3] = [
+            _mm512_set1_pd(c[0]),
+            _mm512_set1_pd(c[1]),
+            _mm512_set1_pd(if DIM == 3 { c[DIM - 1] } else { 0.0 }),
+        ];
+        let r2v = _mm512_set1_pd(r2);
+        let kmin = _mm256_set1_epi32(key_min as i32);
+        // de-interleave 8 points laid out [x y] or [x y z]
+        let i2 = [
+            _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14),
+            _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15),
+        ];
+        let i3a = [
+            _mm512_setr_epi64(0, 3, 6, 9, 12, 15, 0, 0),
+            _mm512_setr_epi64(1, 4, 7, 10, 13, 0, 0, 0),
+            _mm512_setr_epi64(2, 5, 8, 11, 14, 0, 0, 0),
+        ];
+        let i3b = [
+            _mm512_setr_epi64(0, 1, 2, 3, 4, 5, 10, 13),
+            _mm512_setr_epi64(0, 1, 2, 3, 4, 8, 11, 14),
+            _mm512_setr_epi64(0, 1, 2, 3, 4, 9, 12, 15),
+        ];
+        let (mut m, mut k) = (0usize, 0usize);
+        while k < n {
+            let rem = n - k;
+            let take: u8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
+            // SAFETY: lanes loaded are below the lengths (masked tail); caller's contract
+            unsafe {
+                let p = pts.add(DIM * k);
+                let words = DIM * rem.min(8);
+                let v0 = _mm512_maskz_loadu_pd(lanes_below(words), p);
+                let v1 = _mm512_maskz_loadu_pd(lanes_below(words.saturating_sub(8)), p.add(8));
+                let mut d2;
+                if DIM == 2 {
+                    let dx = _mm512_sub_pd(centre[0], _mm512_permutex2var_pd(v0, i2[0], v1));
+                    let dy = _mm512_sub_pd(centre[1], _mm512_permutex2var_pd(v0, i2[1], v1));
+                    d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+                } else {
+                    let v2 =
+                        _mm512_maskz_loadu_pd(lanes_below(words.saturating_sub(16)), p.add(16));
+                    let coord = |a: usize| {
+                        _mm512_permutex2var_pd(_mm512_permutex2var_pd(v0, i3a[a], v1), i3b[a], v2)
+                    };
+                    let dx = _mm512_sub_pd(centre[0], coord(0));
+                    let dy = _mm512_sub_pd(centre[1], coord(1));
+                    let dz = _mm512_sub_pd(centre[2], coord(2));
+                    d2 = _mm512_add_pd(_mm512_mul_pd(dx, dx), _mm512_mul_pd(dy, dy));
+                    d2 = _mm512_add_pd(d2, _mm512_mul_pd(dz, dz));
+                }
+                let key = _mm256_maskz_loadu_epi32(take, keys.add(k).cast());
+                let id = _mm256_maskz_loadu_epi32(take, ids.add(k).cast());
+                let keep = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(take, d2, r2v)
+                    & _mm256_cmpgt_epu32_mask(key, kmin);
+                _mm256_storeu_si256(out.add(m).cast(), _mm256_maskz_compress_epi32(keep, id));
+                m += keep.count_ones() as usize;
+            }
+            k += 8;
+        }
+        m
+    }
+
+    /// # Safety
+    /// AVX-512 F and VL are available; each `coords[a]` holds `hi` doubles, `keys` (unless
+    /// null) `hi - lo` indices, `out` room for `hi - lo + 8`.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx512f,avx512vl,popcnt,bmi2")]
+    pub(super) unsafe fn select_range<const DIM: usize>(
+        c: [f64; DIM],
+        coords: [*const f64; DIM],
+        lo: usize,
+        hi: usize,
+        keys: *const u32,
+        key_min: u32,
+        r2: f64,
+        out: *mut u32,
+    ) -> usize {
+        let r2v = _mm512_set1_pd(r2);
+        let kmin = _mm256_set1_epi32(key_min as i32);
+        let lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
+        let (mut m, mut j) = (0usize, lo);
+        while j < hi {
+            let rem = hi - j;
+            let take: u8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
+            // SAFETY: lanes loaded are below the lengths (masked tail); caller's contract
+            unsafe {
+                let mut d2 = _mm512_setzero_pd();
+                for a in 0..DIM {
+                    let x = _mm512_maskz_loadu_pd(take, coords[a].add(j));
+                    let d = _mm512_sub_pd(_mm512_set1_pd(c[a]), x);
+                    // the first term as a product alone, as the scalar sum 0 + d^2 is d^2
+                    d2 = if a == 0 {
+                        _mm512_mul_pd(d, d)
+                    } else {
+                        _mm512_add_pd(d2, _mm512_mul_pd(d, d))
+                    };
+                }
+                let mut keep = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(take, d2, r2v);
+                if !keys.is_null() {
+                    let key = _mm256_maskz_loadu_epi32(take, keys.add(j - lo).cast());
+                    keep &= _mm256_cmpgt_epu32_mask(key, kmin);
+                }
+                let js = _mm256_add_epi32(_mm256_set1_epi32(j as i32), lane);
+                _mm256_storeu_si256(out.add(m).cast(), _mm256_maskz_compress_epi32(keep, js));
+                m += keep.count_ones() as usize;
             }
             j += 8;
         }

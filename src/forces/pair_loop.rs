@@ -224,32 +224,92 @@ struct Kernel<'a, D: Dim, F> {
     out: Disjoint<Vect<D>>,
 }
 
-/// The compacted pairs of one chunk.
-struct Chunk<D: Dim> {
-    i: [MaybeUninit<u32>; CHUNK],
-    j: [MaybeUninit<u32>; CHUNK],
-    d: [MaybeUninit<Vect<D>>; CHUNK],
-    r2: [MaybeUninit<f64>; CHUNK],
+/// Room a chunk keeps beyond [`CHUNK`]: a vector compaction stores whole vectors.
+const SLACK: usize = 8;
+/// A chunk's array length.
+const CAP: usize = CHUNK + SLACK;
+
+/// The compacted pairs of one chunk, one array per quantity (so that the vector paths store
+/// whole vectors and the force loop reads them contiguously).
+struct Chunk {
+    i: [MaybeUninit<u32>; CAP],
+    j: [MaybeUninit<u32>; CAP],
+    /// The separation's components.
+    d: [[MaybeUninit<f64>; CAP]; 3],
+    r2: [MaybeUninit<f64>; CAP],
     /// Shift of the velocity difference along x (Lees-Edwards ghosts; 0 otherwise).
-    shift_v: [MaybeUninit<f64>; CHUNK],
-    factor: [MaybeUninit<f64>; CHUNK],
-    energy: [MaybeUninit<f64>; CHUNK],
+    shift_v: [MaybeUninit<f64>; CAP],
+    factor: [MaybeUninit<f64>; CAP],
+    energy: [MaybeUninit<f64>; CAP],
     len: usize,
 }
 
-impl<D: Dim> Chunk<D> {
+impl Chunk {
     #[inline(always)]
     fn new() -> Self {
         Self {
-            i: [const { MaybeUninit::uninit() }; CHUNK],
-            j: [const { MaybeUninit::uninit() }; CHUNK],
-            d: [const { MaybeUninit::uninit() }; CHUNK],
-            r2: [const { MaybeUninit::uninit() }; CHUNK],
-            shift_v: [const { MaybeUninit::uninit() }; CHUNK],
-            factor: [const { MaybeUninit::uninit() }; CHUNK],
-            energy: [const { MaybeUninit::uninit() }; CHUNK],
+            i: [const { MaybeUninit::uninit() }; CAP],
+            j: [const { MaybeUninit::uninit() }; CAP],
+            d: [const { [const { MaybeUninit::uninit() }; CAP] }; 3],
+            r2: [const { MaybeUninit::uninit() }; CAP],
+            shift_v: [const { MaybeUninit::uninit() }; CAP],
+            factor: [const { MaybeUninit::uninit() }; CAP],
+            energy: [const { MaybeUninit::uninit() }; CAP],
             len: 0,
         }
+    }
+
+    /// The separation of pair `p` (component by component: a closure over the axis keeps the
+    /// compiler from vectorising the loops that call this).
+    ///
+    /// # Safety
+    /// `p < self.len`.
+    #[inline(always)]
+    unsafe fn d<D: Dim>(&self, p: usize) -> Vect<D> {
+        let mut d = Vect::<D>::ZERO;
+        // SAFETY: written by a compaction (caller)
+        unsafe {
+            *d.get_mut(0) = self.d[0].get_unchecked(p).assume_init();
+            *d.get_mut(1) = self.d[1].get_unchecked(p).assume_init();
+            if D::D == 3 {
+                *d.get_mut(2) = self.d[2].get_unchecked(p).assume_init();
+            }
+        }
+        d
+    }
+
+    /// Append a candidate (kept when `keep`; otherwise the next one overwrites it).
+    ///
+    /// # Safety
+    /// `self.len < CAP`.
+    #[inline(always)]
+    unsafe fn push<D: Dim, const SHIFTED: bool>(
+        &mut self,
+        i: u32,
+        j: u32,
+        d: Vect<D>,
+        r2: f64,
+        shift_v: f64,
+        keep: bool,
+    ) {
+        let m = self.len;
+        // SAFETY: m < CAP (caller)
+        unsafe {
+            self.i.get_unchecked_mut(m).write(i);
+            self.j.get_unchecked_mut(m).write(j);
+            for a in 0..D::D {
+                self.d
+                    .get_unchecked_mut(a)
+                    .get_unchecked_mut(m)
+                    .write(d.get(a));
+            }
+            self.r2.get_unchecked_mut(m).write(r2);
+            if SHIFTED {
+                self.shift_v.get_unchecked_mut(m).write(shift_v);
+            }
+        }
+        // no branch: the test is close to a coin flip
+        self.len = m + keep as usize;
     }
 
     /// Append the candidates `js` (particles of the box) of row `i` that are within range.
@@ -257,31 +317,21 @@ impl<D: Dim> Chunk<D> {
     /// # Safety
     /// `i` and every `j` are below `k.pos.len()`; `self.len + js.len() <= CHUNK`.
     #[inline(always)]
-    unsafe fn compact<F, const SHIFTED: bool>(
+    unsafe fn compact<D: Dim, F, const SHIFTED: bool>(
         &mut self,
         k: &Kernel<'_, D, F>,
         i: u32,
         ri: Vect<D>,
         js: &[u32],
     ) {
-        let mut m = self.len;
         for &j in js {
-            // SAFETY: j < pos.len() and m < CHUNK (caller)
+            // SAFETY: j < pos.len() and len < CHUNK (caller)
             unsafe {
                 let d = ri - *k.pos.get_unchecked(j as usize);
                 let r2 = d.length_squared();
-                self.i.get_unchecked_mut(m).write(i);
-                self.j.get_unchecked_mut(m).write(j);
-                self.d.get_unchecked_mut(m).write(d);
-                self.r2.get_unchecked_mut(m).write(r2);
-                if SHIFTED {
-                    self.shift_v.get_unchecked_mut(m).write(0.0);
-                }
-                // `&` rather than `&&`: no branch
-                m += ((r2 < k.rc2) & (r2 > 0.0)) as usize;
+                self.push::<D, SHIFTED>(i, j, d, r2, 0.0, (r2 < k.rc2) & (r2 > 0.0));
             }
         }
-        self.len = m;
     }
 
     /// Append the ghost candidates `js` of row `i` that are within range: the separation is
@@ -290,16 +340,15 @@ impl<D: Dim> Chunk<D> {
     /// # Safety
     /// As [`Self::compact`]; every `j >= k.n`.
     #[inline(always)]
-    unsafe fn compact_ghosts<F, const SHEARED: bool, const SHIFTED: bool>(
+    unsafe fn compact_ghosts<D: Dim, F, const SHEARED: bool, const SHIFTED: bool>(
         &mut self,
         k: &Kernel<'_, D, F>,
         i: u32,
         ri: Vect<D>,
         js: &[u32],
     ) {
-        let mut m = self.len;
         for &j in js {
-            // SAFETY: n <= j < pos.len() and m < CHUNK (caller)
+            // SAFETY: n <= j < pos.len() and len < CHUNK (caller)
             unsafe {
                 let g = j as usize - k.n;
                 let mut d = (ri - *k.pos.get_unchecked(j as usize)) + *k.shift.get_unchecked(g);
@@ -307,19 +356,121 @@ impl<D: Dim> Chunk<D> {
                     *d.get_mut(0) += *k.shift_x.get_unchecked(g);
                 }
                 let r2 = d.length_squared();
-                self.i.get_unchecked_mut(m).write(i);
-                self.j.get_unchecked_mut(m).write(j);
-                self.d.get_unchecked_mut(m).write(d);
-                self.r2.get_unchecked_mut(m).write(r2);
-                if SHIFTED {
-                    self.shift_v
-                        .get_unchecked_mut(m)
-                        .write(*k.shift_v.get_unchecked(g));
-                }
-                m += ((r2 < k.rc2) & (r2 > 0.0)) as usize;
+                let sv = if SHIFTED {
+                    *k.shift_v.get_unchecked(g)
+                } else {
+                    0.0
+                };
+                self.push::<D, SHIFTED>(i, j, d, r2, sv, (r2 < k.rc2) & (r2 > 0.0));
             }
         }
-        self.len = m;
+    }
+
+    /// [`Self::compact`] and [`Self::compact_ghosts`] with AVX-512: eight candidates at a time,
+    /// their positions gathered, those within range compressed into the chunk in order (the
+    /// same values, in the same order, as the scalar paths).
+    ///
+    /// # Safety
+    /// As [`Self::compact`] (and [`Self::compact_ghosts`] when `GHOSTS`); AVX-512 F and VL are
+    /// available.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn compact_avx512<
+        D: Dim,
+        F,
+        const GHOSTS: bool,
+        const SHEARED: bool,
+        const SHIFTED: bool,
+    >(
+        &mut self,
+        k: &Kernel<'_, D, F>,
+        i: u32,
+        ri: Vect<D>,
+        js: &[u32],
+    ) {
+        use std::arch::x86_64::*;
+        let dim = D::D;
+        // SAFETY: the caller's contract: every gathered index is in bounds, and the chunk has
+        // room for `js.len()` more pairs plus a vector of slack
+        unsafe {
+            let pos = k.pos.as_ptr().cast::<f64>();
+            let shift = k.shift.as_ptr().cast::<f64>();
+            let zero = _mm512_setzero_pd();
+            let rc2 = _mm512_set1_pd(k.rc2);
+            let centre = [
+                _mm512_set1_pd(ri.get(0)),
+                _mm512_set1_pd(ri.get(1)),
+                _mm512_set1_pd(if dim == 3 { ri.get(2) } else { 0.0 }),
+            ];
+            let iv = _mm256_set1_epi32(i as i32);
+            let nv = _mm256_set1_epi32(k.n as i32);
+            let dimv = _mm256_set1_epi32(dim as i32);
+            let mut p = 0usize;
+            while p < js.len() {
+                let rem = js.len() - p;
+                let take: u8 = if rem >= 8 { 0xff } else { (1u8 << rem) - 1 };
+                let jv = _mm256_maskz_loadu_epi32(take, js.as_ptr().add(p).cast());
+                let base = _mm256_mullo_epi32(jv, dimv);
+                let gv = _mm256_sub_epi32(jv, nv);
+                let gbase = _mm256_mullo_epi32(gv, dimv);
+                let mut d = [zero; 3];
+                for (a, da) in d.iter_mut().enumerate().take(dim) {
+                    let off = _mm256_set1_epi32(a as i32);
+                    let x =
+                        _mm512_mask_i32gather_pd::<8>(zero, take, _mm256_add_epi32(base, off), pos);
+                    *da = _mm512_sub_pd(centre[a], x);
+                    if GHOSTS {
+                        let s = _mm512_mask_i32gather_pd::<8>(
+                            zero,
+                            take,
+                            _mm256_add_epi32(gbase, off),
+                            shift,
+                        );
+                        *da = _mm512_add_pd(*da, s);
+                        if SHEARED && a == 0 {
+                            let s2 =
+                                _mm512_mask_i32gather_pd::<8>(zero, take, gv, k.shift_x.as_ptr());
+                            *da = _mm512_add_pd(*da, s2);
+                        }
+                    }
+                }
+                let mut r2 = _mm512_add_pd(_mm512_mul_pd(d[0], d[0]), _mm512_mul_pd(d[1], d[1]));
+                if dim == 3 {
+                    r2 = _mm512_add_pd(r2, _mm512_mul_pd(d[2], d[2]));
+                }
+                let keep = _mm512_mask_cmp_pd_mask::<_CMP_LT_OQ>(take, r2, rc2)
+                    & _mm512_cmp_pd_mask::<_CMP_GT_OQ>(r2, zero);
+                let m = self.len;
+                _mm256_storeu_si256(self.i.as_mut_ptr().add(m).cast(), iv);
+                _mm256_storeu_si256(
+                    self.j.as_mut_ptr().add(m).cast(),
+                    _mm256_maskz_compress_epi32(keep, jv),
+                );
+                for (a, &da) in d.iter().enumerate().take(dim) {
+                    _mm512_storeu_pd(
+                        self.d[a].as_mut_ptr().add(m).cast(),
+                        _mm512_maskz_compress_pd(keep, da),
+                    );
+                }
+                _mm512_storeu_pd(
+                    self.r2.as_mut_ptr().add(m).cast(),
+                    _mm512_maskz_compress_pd(keep, r2),
+                );
+                if SHIFTED {
+                    let sv = if GHOSTS {
+                        _mm512_mask_i32gather_pd::<8>(zero, take, gv, k.shift_v.as_ptr())
+                    } else {
+                        zero
+                    };
+                    _mm512_storeu_pd(
+                        self.shift_v.as_mut_ptr().add(m).cast(),
+                        _mm512_maskz_compress_pd(keep, sv),
+                    );
+                }
+                self.len = m + keep.count_ones() as usize;
+                p += 8;
+            }
+        }
     }
 }
 
@@ -337,7 +488,7 @@ unsafe fn flush<
     const SHIFTED: bool,
 >(
     k: &Kernel<'_, D, F>,
-    c: &mut Chunk<D>,
+    c: &mut Chunk,
     measure: &mut PairMeasure,
 ) {
     let (with_c, with_d, with_r) = (
@@ -346,18 +497,45 @@ unsafe fn flush<
         TERMS & pass::RANDOM != 0,
     );
     let m = c.len;
-    // phase 2: independent iterations; the square roots of many pairs overlap (and vectorise)
+    // phase 2: independent iterations; the square roots of many pairs overlap (and vectorise).
+    // Plain slices of what the compaction wrote, so the compiler sees the loop's reads and
+    // writes apart.
+    // SAFETY: the first m entries of each array were written by a compaction
+    let (ii, jj, r2s, sv, dx, dy, dz) = unsafe {
+        let init =
+            |a: &[MaybeUninit<f64>; CAP]| std::slice::from_raw_parts(a.as_ptr().cast::<f64>(), m);
+        (
+            std::slice::from_raw_parts(c.i.as_ptr().cast::<u32>(), m),
+            std::slice::from_raw_parts(c.j.as_ptr().cast::<u32>(), m),
+            init(&c.r2),
+            if SHIFTED {
+                init(&c.shift_v)
+            } else {
+                init(&c.r2)
+            },
+            init(&c.d[0]),
+            init(&c.d[1]),
+            init(&c.d[2]),
+        )
+    };
+    let factors = &mut c.factor[..m];
+    let energies = &mut c.energy[..m];
     for p in 0..m {
-        // SAFETY: p < m <= CHUNK, all written by `compact`; indices in bounds (caller)
+        // SAFETY: p < m; indices in bounds (caller)
         unsafe {
-            let r2 = c.r2.get_unchecked(p).assume_init();
-            let i = c.i.get_unchecked(p).assume_init() as usize;
-            let j = c.j.get_unchecked(p).assume_init() as usize;
-            let d = c.d.get_unchecked(p).assume_init();
+            let r2 = *r2s.get_unchecked(p);
+            let i = *ii.get_unchecked(p) as usize;
+            let j = *jj.get_unchecked(p) as usize;
+            let mut d = Vect::<D>::ZERO;
+            *d.get_mut(0) = *dx.get_unchecked(p);
+            *d.get_mut(1) = *dy.get_unchecked(p);
+            if D::D == 3 {
+                *d.get_mut(2) = *dz.get_unchecked(p);
+            }
             let dv = if with_d {
                 let mut dv = *k.vel.get_unchecked(i) - *k.vel.get_unchecked(j);
                 if SHIFTED {
-                    *dv.get_mut(0) += c.shift_v.get_unchecked(p).assume_init();
+                    *dv.get_mut(0) += *sv.get_unchecked(p);
                 }
                 dv
             } else {
@@ -381,9 +559,9 @@ unsafe fn flush<
             if with_r {
                 factor += v.random;
             }
-            c.factor.get_unchecked_mut(p).write(factor);
+            factors.get_unchecked_mut(p).write(factor);
             if MEASURE {
-                c.energy
+                energies
                     .get_unchecked_mut(p)
                     .write(if with_c { v.energy } else { 0.0 });
             }
@@ -399,7 +577,7 @@ unsafe fn flush<
             for p in 0..m {
                 let i = c.i.get_unchecked(p).assume_init() as usize;
                 let j = c.j.get_unchecked(p).assume_init() as usize;
-                let d = c.d.get_unchecked(p).assume_init();
+                let d = c.d::<D>(p);
                 let f = d * c.factor.get_unchecked(p).assume_init();
                 if i != row_i {
                     *k.out.get_mut(row_i) += row_sum;
@@ -433,12 +611,13 @@ unsafe fn block_body<
     const TERMS: u8,
     const SHEARED: bool,
     const SHIFTED: bool,
+    const AVX512: bool,
 >(
     k: &Kernel<'_, D, F>,
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     let mut measure = PairMeasure::default();
-    let mut c = Chunk::<D>::new();
+    let mut c = Chunk::new();
     for &[lo, hi] in runs {
         for i in lo..hi {
             // SAFETY: i < n (runs come from the list built for these arrays)
@@ -454,13 +633,23 @@ unsafe fn block_body<
                     if c.len + piece.len() > CHUNK {
                         flush::<D, F, MEASURE, TERMS, SHIFTED>(k, &mut c, &mut measure);
                     }
-                    c.compact::<F, SHIFTED>(k, i, ri, piece);
+                    #[cfg(target_arch = "x86_64")]
+                    if AVX512 {
+                        c.compact_avx512::<D, F, false, SHEARED, SHIFTED>(k, i, ri, piece);
+                        continue;
+                    }
+                    c.compact::<D, F, SHIFTED>(k, i, ri, piece);
                 }
                 for piece in k.nbrs.get_unchecked(g..e).chunks(CHUNK) {
                     if c.len + piece.len() > CHUNK {
                         flush::<D, F, MEASURE, TERMS, SHIFTED>(k, &mut c, &mut measure);
                     }
-                    c.compact_ghosts::<F, SHEARED, SHIFTED>(k, i, ri, piece);
+                    #[cfg(target_arch = "x86_64")]
+                    if AVX512 {
+                        c.compact_avx512::<D, F, true, SHEARED, SHIFTED>(k, i, ri, piece);
+                        continue;
+                    }
+                    c.compact_ghosts::<D, F, SHEARED, SHIFTED>(k, i, ri, piece);
                 }
             }
         }
@@ -488,7 +677,7 @@ unsafe fn block_avx512<
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>(k, runs) }
+    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED, true>(k, runs) }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -505,7 +694,7 @@ unsafe fn block_avx2<
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>(k, runs) }
+    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED, false>(k, runs) }
 }
 
 unsafe fn block_portable<
@@ -520,7 +709,7 @@ unsafe fn block_portable<
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>(k, runs) }
+    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED, false>(k, runs) }
 }
 
 fn block_fn<

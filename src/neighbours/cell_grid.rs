@@ -3,9 +3,15 @@
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 
-/// Cells of margin beyond each face: cells are at least `range / 2` wide, so two of them hold
-/// every ghost image within `range` of the box.
-pub(crate) const MARGIN: usize = 2;
+/// Cells per list range along each axis: cells are at least `range / CELLS_PER_RANGE` wide.
+/// Full-size cells (1) make a build test more candidates than half-size ones (2) but in a
+/// third as many contiguous runs (2D: 2 against 3, 3D: 5 against 13 per particle for the half
+/// stencil), and the runs are what a vectorised range test pays for.
+pub(crate) const CELLS_PER_RANGE: usize = 1;
+
+/// Cells of margin beyond each face: enough to hold every ghost image within `range` of the
+/// box.
+pub(crate) const MARGIN: usize = CELLS_PER_RANGE;
 
 /// Most cells the primary grid may have per particle (at least [`MIN_CELL_BUDGET`]): memory
 /// follows the particle count, not the box, so a huge box holds few large cells.
@@ -13,7 +19,7 @@ const CELLS_PER_PARTICLE: usize = 4;
 /// Cells a grid may always have, however few the particles.
 const MIN_CELL_BUDGET: usize = 4096;
 
-/// Cells of side `>= range / 2` covering the box `[0, L)` (the primary cells, numbered x
+/// Cells of side `>= range / CELLS_PER_RANGE` covering the box `[0, L)` (the primary cells, numbered x
 /// fastest), surrounded by [`MARGIN`] cells on every side for ghost images (the extended grid).
 /// A particle within `range` of a particle in primary cell `c` lies in the `5^d` extended cells
 /// around `c`.
@@ -46,8 +52,7 @@ impl<D: Dim> CellGrid<D> {
                     required: 2.0 * range,
                 });
             }
-            // half-size cells fit the sphere of radius `range` more tightly than full ones
-            *c = ((2.0 * l / range).floor()).min(f64::from(1u32 << 20)) as usize;
+            *c = ((CELLS_PER_RANGE as f64 * l / range).floor()).min(f64::from(1u32 << 20)) as usize;
         }
         let budget = (CELLS_PER_PARTICLE * n_particles).max(MIN_CELL_BUDGET) as f64;
         let total = |c: &[usize; 3]| c.iter().take(D::D).map(|&k| k as f64).product::<f64>();
@@ -59,8 +64,8 @@ impl<D: Dim> CellGrid<D> {
                         .total_cmp(&(counts[y] as f64 / lengths.get(y)))
                 })
                 .unwrap_or(0);
-            counts[a] = (counts[a] / 2).max(4);
-            if counts.iter().take(D::D).all(|&k| k == 4) {
+            counts[a] = (counts[a] / 2).max(2 * CELLS_PER_RANGE);
+            if counts.iter().take(D::D).all(|&k| k == 2 * CELLS_PER_RANGE) {
                 break;
             }
         }
@@ -211,15 +216,20 @@ mod tests {
     use glam::{DVec2, DVec3};
 
     #[test]
-    fn cells_are_at_least_half_the_range_and_capped_by_particles() {
+    fn cells_cover_the_range_and_are_capped_by_particles() {
+        let k = CELLS_PER_RANGE;
         let g = CellGrid::<D2>::new(DVec2::new(10.0, 10.0), 1.3, 400).unwrap();
-        assert_eq!(g.counts()[..2], [15, 15]);
-        assert!(g.side().min_element() >= 0.65);
-        assert_eq!(g.extended_counts()[..2], [19, 19]);
+        let per_axis = (k as f64 * 10.0 / 1.3).floor() as usize;
+        assert_eq!(g.counts()[..2], [per_axis, per_axis]);
+        assert!(g.side().min_element() >= 1.3 / k as f64);
+        assert_eq!(
+            g.extended_counts()[..2],
+            [per_axis + 2 * k, per_axis + 2 * k]
+        );
         // a huge box with few particles: the cell count follows the particles
         let g = CellGrid::<D3>::new(DVec3::splat(1e6), 1.3, 10).unwrap();
         assert!(g.n_cells() <= MIN_CELL_BUDGET);
-        assert!(g.side().min_element() >= 0.65);
+        assert!(g.side().min_element() >= 1.3 / k as f64);
         assert!(CellGrid::<D2>::new(DVec2::new(2.5, 10.0), 1.3, 10).is_err());
         assert!(CellGrid::<D2>::new(DVec2::new(f64::NAN, 10.0), 1.3, 10).is_err());
     }
@@ -228,7 +238,7 @@ mod tests {
     fn stencil_rows_cover_the_range() {
         let g = CellGrid::<D3>::new(DVec3::new(7.0, 6.5, 5.2), 1.3, 100).unwrap();
         let rows = g.stencil_rows(0).unwrap();
-        assert_eq!(rows.len(), 25);
+        assert_eq!(rows.len(), (2 * MARGIN + 1).pow(2));
         // the first row of primary cell 0 starts at extended cell 0 (the margin corner)
         assert_eq!(rows[0], 0);
         assert!(g.stencil_rows(g.n_cells()).is_err());

@@ -36,6 +36,16 @@ pub(crate) struct Ghosts<D: Dim> {
     pub(crate) periods_z: Vec<f64>,
 }
 
+/// A ghost before the sort by cell.
+#[derive(Clone, Copy, Debug)]
+struct GhostDraft<D: Dim> {
+    src: u32,
+    shift: Vect<D>,
+    face: f64,
+    periods: [f64; 2],
+    cell: u32,
+}
+
 /// The boundary's sliding state a build is made for.
 #[derive(Clone, Copy, Debug)]
 struct BuildFrame {
@@ -118,6 +128,10 @@ pub struct VerletList<D: Dim> {
     ext_owned: Vec<u32>,
     ext_ghost: Vec<u32>,
     ext_pos: Vec<Vect<D>>,
+    /// The same positions one axis at a time.
+    ext_axes: [Vec<f64>; 3],
+    ghost_tmp: Vec<GhostDraft<D>>,
+    ghost_start: Vec<u32>,
     ghost_cell: Vec<u32>,
     /// Per piece of cells: its rows' lengths (then its length) and its candidates.
     pieces: Vec<(Vec<[u32; 2]>, Vec<u32>)>,
@@ -158,6 +172,9 @@ impl<D: Dim> VerletList<D> {
             ext_owned: Vec::new(),
             ext_ghost: Vec::new(),
             ext_pos: Vec::new(),
+            ext_axes: Default::default(),
+            ghost_tmp: Vec::new(),
+            ghost_start: Vec::new(),
             ghost_cell: Vec::new(),
             pieces: Vec::new(),
         })
@@ -643,93 +660,105 @@ impl<D: Dim> VerletList<D> {
     ) {
         let l = self.lengths;
         // under Lees-Edwards the image above is shifted by +offset along x
-        let mut src = Vec::new();
-        let mut shift = Vec::new();
-        let mut face = Vec::new();
-        let mut periods = Vec::new();
+        let tmp = &mut self.ghost_tmp;
+        tmp.clear();
         let near = |x: f64, len: f64| -> [bool; 3] {
             // which of the images n = -1, 0, +1 along an axis land within range of the box
             [x >= len - range, true, x < range]
         };
         let zs: &[i32] = if D::D == 3 { &[-1, 0, 1] } else { &[0] };
         let lx = l.get(0);
-        for (k, &r) in particles.pos.iter().enumerate() {
-            let ny_ok = near(r.get(1), l.get(1));
-            for ny in [-1i32, 0, 1] {
-                if !ny_ok[(ny + 1) as usize] {
-                    continue;
-                }
-                // the y image with the sliding offset, then back into the box along x by
-                // whole periods q
-                let shifted = r.get(0) + ny as f64 * offset;
-                let mut q = (shifted / lx).floor();
-                if shifted - q * lx >= lx {
-                    q += 1.0;
-                }
-                let x = shifted - q * lx;
-                let nx_ok = near(x, lx);
-                for nx in [-1i32, 0, 1] {
-                    if !nx_ok[(nx + 1) as usize] {
+        // only particles in the cells along the faces can have images within range (cells are
+        // at least range / CELLS_PER_RANGE wide)
+        let counts = grid.counts();
+        let layer = super::cell_grid::CELLS_PER_RANGE;
+        let on_face = |c: usize| {
+            let k = grid.coords(c);
+            (0..D::D).any(|a| k[a] < layer || k[a] + layer >= counts[a])
+        };
+        for c in (0..grid.n_cells()).filter(|&c| on_face(c)) {
+            let (first, last) = (self.cell_start[c] as usize, self.cell_start[c + 1] as usize);
+            for (k, &r) in particles.pos.iter().enumerate().take(last).skip(first) {
+                let ny_ok = near(r.get(1), l.get(1));
+                for ny in [-1i32, 0, 1] {
+                    if !ny_ok[(ny + 1) as usize] {
                         continue;
                     }
-                    let mx = nx as f64 - q;
-                    for &nz in zs {
-                        if D::D == 3 && !near(r.get(2), l.get(2))[(nz + 1) as usize] {
+                    // the y image with the sliding offset, then back into the box along x by
+                    // whole periods q
+                    let shifted = r.get(0) + ny as f64 * offset;
+                    let mut q = (shifted / lx).floor();
+                    if shifted - q * lx >= lx {
+                        q += 1.0;
+                    }
+                    let x = shifted - q * lx;
+                    let nx_ok = near(x, lx);
+                    for nx in [-1i32, 0, 1] {
+                        if !nx_ok[(nx + 1) as usize] {
                             continue;
                         }
-                        if ny == 0 && nz == 0 && mx == 0.0 {
-                            continue; // the particle itself
+                        let mx = nx as f64 - q;
+                        for &nz in zs {
+                            if D::D == 3 && !near(r.get(2), l.get(2))[(nz + 1) as usize] {
+                                continue;
+                            }
+                            if ny == 0 && nz == 0 && mx == 0.0 {
+                                continue; // the particle itself
+                            }
+                            let mut s = Vect::<D>::ZERO;
+                            *s.get_mut(0) = ny as f64 * offset + mx * lx;
+                            *s.get_mut(1) = ny as f64 * l.get(1);
+                            if D::D == 3 {
+                                *s.get_mut(2) = nz as f64 * l.get(2);
+                            }
+                            let cell = grid.extended_cell(r + s) as u32;
+                            tmp.push(GhostDraft {
+                                src: k as u32,
+                                shift: s,
+                                face: ny as f64,
+                                periods: [mx, nz as f64],
+                                cell,
+                            });
                         }
-                        let mut s = Vect::<D>::ZERO;
-                        *s.get_mut(0) = ny as f64 * offset + mx * lx;
-                        *s.get_mut(1) = ny as f64 * l.get(1);
-                        if D::D == 3 {
-                            *s.get_mut(2) = nz as f64 * l.get(2);
-                        }
-                        src.push(k as u32);
-                        shift.push(s);
-                        face.push(ny as f64);
-                        periods.push([mx, nz as f64]);
                     }
                 }
             }
         }
         // stable counting sort by extended cell
         let n_ext = grid.n_extended_cells();
-        let cells: Vec<u32> = src
-            .iter()
-            .zip(&shift)
-            .map(|(&s, &sh)| grid.extended_cell(particles.pos[s as usize] + sh) as u32)
-            .collect();
-        let mut start = vec![0u32; n_ext + 1];
-        for &c in &cells {
-            start[c as usize + 1] += 1;
+        let start = &mut self.ghost_start;
+        start.clear();
+        start.resize(n_ext + 1, 0);
+        for t in tmp.iter() {
+            start[t.cell as usize + 1] += 1;
         }
         for c in 0..n_ext {
             start[c + 1] += start[c];
         }
-        let g = src.len();
-        let mut order = vec![0u32; g];
-        for (k, &c) in cells.iter().enumerate() {
-            let slot = &mut start[c as usize];
-            order[*slot as usize] = k as u32;
-            *slot += 1;
-        }
+        let g = tmp.len();
         let gh = &mut self.ghosts;
         gh.src.clear();
+        gh.src.resize(g, 0);
         gh.shift.clear();
+        gh.shift.resize(g, Vect::<D>::ZERO);
         gh.face.clear();
+        gh.face.resize(g, 0.0);
         gh.periods_x.clear();
+        gh.periods_x.resize(g, 0.0);
         gh.periods_z.clear();
+        gh.periods_z.resize(g, 0.0);
         self.ghost_cell.clear();
-        for &o in &order {
-            let o = o as usize;
-            gh.src.push(src[o]);
-            gh.shift.push(shift[o]);
-            gh.face.push(face[o]);
-            gh.periods_x.push(periods[o][0]);
-            gh.periods_z.push(periods[o][1]);
-            self.ghost_cell.push(cells[o]);
+        self.ghost_cell.resize(g, 0);
+        for t in tmp.iter() {
+            let slot = &mut start[t.cell as usize];
+            let o = *slot as usize;
+            *slot += 1;
+            gh.src[o] = t.src;
+            gh.shift[o] = t.shift;
+            gh.face[o] = t.face;
+            gh.periods_x[o] = t.periods[0];
+            gh.periods_z[o] = t.periods[1];
+            self.ghost_cell[o] = t.cell;
         }
     }
 
@@ -753,6 +782,17 @@ impl<D: Dim> VerletList<D> {
         let grouped = particles.grouped;
         let group = &particles.group;
         let n_cells = grid.n_cells();
+        for (a, axis) in self.ext_axes.iter_mut().enumerate() {
+            axis.clear();
+            if a < D::D {
+                axis.extend(ext_pos.iter().map(|r| r.get(a)));
+            }
+        }
+        let ext_axes = [
+            &self.ext_axes[0][..],
+            &self.ext_axes[1][..],
+            &self.ext_axes[2][..],
+        ];
         // fixed pieces of consecutive cells (about CHUNK particles each): the rows do not depend
         // on how the pieces are shared out
         let cells_per_piece = (parallel::CHUNK * n_cells / n.max(1)).clamp(1, n_cells.max(1));
@@ -772,8 +812,45 @@ impl<D: Dim> VerletList<D> {
                 let mut len = 0usize;
                 let mut owned_runs: Vec<[usize; 2]> = Vec::with_capacity(32);
                 let mut ghost_runs: Vec<[usize; 2]> = Vec::with_capacity(32);
+                // the extended positions one axis at a time, for the vectorised range test
+                let select = |ri: Vect<D>,
+                              lo: usize,
+                              hi: usize,
+                              keys: Option<&[u32]>,
+                              i: usize,
+                              out: &mut [u32]| {
+                    let [x, y, z] = ext_axes;
+                    if D::D == 2 {
+                        crate::simd::select_range::<2>(
+                            [ri.get(0), ri.get(1)],
+                            [x, y],
+                            lo,
+                            hi,
+                            keys,
+                            i as u32,
+                            range2,
+                            out,
+                        )
+                    } else {
+                        crate::simd::select_range::<3>(
+                            [ri.get(0), ri.get(1), ri.get(D::D - 1)],
+                            [x, y, z],
+                            lo,
+                            hi,
+                            keys,
+                            i as u32,
+                            range2,
+                            out,
+                        )
+                    }
+                };
                 for c in c0..c1 {
-                    // the stencil's runs of consecutive extended indices, particles and ghosts apart
+                    let (first, last) = (cell_start[c] as usize, cell_start[c + 1] as usize);
+                    if first == last {
+                        continue;
+                    }
+                    // the stencil's runs of consecutive extended indices, particles and ghosts
+                    // apart
                     owned_runs.clear();
                     ghost_runs.clear();
                     grid.for_each_stencil_row(c, |e0| {
@@ -787,7 +864,6 @@ impl<D: Dim> VerletList<D> {
                             ghost_runs.push([n + a, n + b]);
                         }
                     });
-                    let (first, last) = (cell_start[c] as usize, cell_start[c + 1] as usize);
                     let candidates: usize = owned_runs
                         .iter()
                         .chain(&ghost_runs)
@@ -798,43 +874,22 @@ impl<D: Dim> VerletList<D> {
                     if out.len() < need {
                         out.resize(need.max(2 * out.len()), 0);
                     }
-                    let buf = &mut out[..];
                     for i in first..last {
                         let ri = ext_pos[i];
                         let before = len;
-                        // the particles of the box first (those after i), then the ghosts of
-                        // particles after i: each pair once
+                        // the particles of the box after i (cells are in storage order, so a
+                        // run ends before i or holds the particles after it at its end), then
+                        // the ghosts of particles after i: each pair once
                         for &[lo, hi] in &owned_runs {
                             let lo = lo.max(i + 1);
                             if lo < hi {
-                                len += Vect::<D>::select_within(
-                                    ri,
-                                    ext_pos,
-                                    lo,
-                                    hi,
-                                    range2,
-                                    &mut buf[len..],
-                                );
+                                len += select(ri, lo, hi, None, i, &mut out[len..]);
                             }
                         }
-                        let mut owned = len - before;
+                        let mut n_owned = len - before;
                         for &[lo, hi] in &ghost_runs {
-                            let found = Vect::<D>::select_within(
-                                ri,
-                                ext_pos,
-                                lo,
-                                hi,
-                                range2,
-                                &mut buf[len..],
-                            );
-                            // a pair through a ghost is kept from the earlier particle
-                            let mut kept = len;
-                            for k in len..len + found {
-                                let j = buf[k];
-                                buf[kept] = j;
-                                kept += (ghost_src[j as usize - n] as usize > i) as usize;
-                            }
-                            len = kept;
+                            let keys = &ghost_src[lo - n..hi - n];
+                            len += select(ri, lo, hi, Some(keys), i, &mut out[len..]);
                         }
                         if grouped {
                             // pairs inside one rigid group never interact: drop them here
@@ -842,19 +897,19 @@ impl<D: Dim> VerletList<D> {
                             if gi != crate::system::NO_GROUP {
                                 let mut kept = before;
                                 for k in before..len {
-                                    let j = buf[k] as usize;
+                                    let j = out[k] as usize;
                                     let s = if j < n { j } else { ghost_src[j - n] as usize };
                                     if group[s] != gi {
-                                        buf[kept] = buf[k];
+                                        out[kept] = out[k];
                                         kept += 1;
                                     } else if j < n {
-                                        owned -= 1;
+                                        n_owned -= 1;
                                     }
                                 }
                                 len = kept;
                             }
                         }
-                        lens.push([(len - before) as u32, owned as u32]);
+                        lens.push([(len - before) as u32, n_owned as u32]);
                     }
                 }
                 // the buffer keeps its length (no refill of zeros at the next build)
@@ -892,8 +947,9 @@ impl<D: Dim> VerletList<D> {
         let mut per = [1usize; 3];
         let mut nb = [1usize; 3];
         for a in 0..D::D {
-            // at least two cells (each at least half the range): a block is range wide
-            let k = ((want / side.get(a)).round() as usize).clamp(2, counts[a].max(2));
+            // at least a range wide (CELLS_PER_RANGE cells)
+            let least = super::cell_grid::CELLS_PER_RANGE;
+            let k = ((want / side.get(a)).round() as usize).clamp(least, counts[a].max(least));
             per[a] = k;
             nb[a] = (counts[a] / k).max(1);
         }
