@@ -49,7 +49,8 @@ pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren<D>, C = NoBodies> {
     integrator: I,
     dt: f64,
     seed: u64,
-    skin: f64,
+    /// Fixed skin (`None`: chosen at every build from the measured motion).
+    skin: Option<f64>,
     max_displacement: Option<f64>,
     runaway: f64,
     /// Threads asked for (`None`: all cores).
@@ -61,7 +62,8 @@ pub const DEFAULT_RUNAWAY_FACTOR: f64 = 10.0;
 
 impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWarren<D>, NoBodies> {
     /// Start from a box, its particles and the pair force. Defaults: velocity Verlet,
-    /// `dt = 0.01`, seed 0, skin 0.3, largest step displacement `r_c / 2`.
+    /// `dt = 0.01`, seed 0, the neighbour skin chosen at every build (starting at `0.3 r_c`),
+    /// largest step displacement `r_c / 2`.
     pub fn new(boundary: B, particles: Particles<D>, force: F) -> Self {
         Self {
             boundary,
@@ -71,7 +73,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWa
             integrator: GrootWarren::velocity_verlet(),
             dt: 0.01,
             seed: 0,
-            skin: 0.3,
+            skin: None,
             max_displacement: None,
             runaway: DEFAULT_RUNAWAY_FACTOR,
             threads: None,
@@ -136,9 +138,11 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
         self
     }
 
-    /// Verlet skin (finite, `>= 0`): larger means fewer rebuilds and more candidate pairs.
+    /// A fixed Verlet skin (finite, `>= 0`): larger means fewer rebuilds and more candidate
+    /// pairs. Without it the skin is chosen at every build from the measured motion
+    /// ([`crate::neighbours::VerletList::set_auto_skin`]).
     pub fn skin(mut self, skin: f64) -> Self {
-        self.skin = skin;
+        self.skin = Some(skin);
         self
     }
 
@@ -163,7 +167,12 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
     /// Check everything and compute the initial forces.
     pub fn build(self) -> Result<Simulation<D, B, F, I, C>> {
         positive("dt", self.dt)?;
-        crate::error::non_negative("skin", self.skin)?;
+        let rc0 = self.force.cutoff();
+        let skin = match self.skin {
+            Some(s) => crate::error::non_negative("skin", s)?,
+            // the first lifetime's skin (the box must allow it)
+            None => 0.3 * rc0,
+        };
         let rc = self.force.cutoff();
         positive("r_c", rc)?;
         if let Some(l) = self.max_displacement {
@@ -178,7 +187,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
                 reason: "must be > 1 (f64::INFINITY switches the check off)",
             });
         }
-        self.boundary.check_range(rc + self.skin)?;
+        self.boundary.check_range(rc + skin)?;
         self.particles.check_inside(&self.boundary)?;
         let n_species = self.force.n_species();
         for (k, &s) in self.particles.species.iter().enumerate() {
@@ -208,8 +217,9 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             None => Threads::all_cores(),
         };
         let pool = Pool::new(threads)?;
-        let mut interactions = Interactions::new(self.force, &self.boundary, self.skin)?;
+        let mut interactions = Interactions::new(self.force, &self.boundary, skin)?;
         interactions.set_threads(threads);
+        interactions.set_auto_skin(self.skin.is_none());
         let mut sim = Simulation {
             runaway: Runaway {
                 factor: self.runaway,

@@ -76,6 +76,9 @@ where
                 offset_at_build: 0.0,
                 wraps_at_build: 0.0,
                 builds: 0,
+                skin: SKIN,
+                steps_since_build: 0,
+                displacement_rate: 0.0,
             },
         };
         let parts = StepParts {

@@ -36,6 +36,12 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         })
     }
 
+    /// Let the neighbour list choose its skin at every build (see
+    /// [`VerletList::set_auto_skin`]), or keep the one given to [`Self::new`].
+    pub fn set_auto_skin(&mut self, auto: bool) {
+        self.list.set_auto_skin(auto);
+    }
+
     /// Run the passes on `threads` (the results do not depend on it).
     pub fn set_threads(&mut self, threads: Threads) {
         self.threads = threads;

@@ -550,7 +550,7 @@ impl<D: Dim> Persist for ListState<D> {
     fn kind() -> Cow<'static, str> {
         "neighbours/verlet".into()
     }
-    const VERSION: u32 = 2;
+    const VERSION: u32 = 3;
     const DIMENSION: Option<usize> = Some(D::D);
     fn encode(&self, e: &mut Encoder) {
         e.put_u32(D::D as u32);
@@ -559,6 +559,9 @@ impl<D: Dim> Persist for ListState<D> {
         e.put_f64(self.offset_at_build);
         e.put_f64(self.wraps_at_build);
         e.put_u64(self.builds);
+        e.put_f64(self.skin);
+        e.put_u64(self.steps_since_build);
+        e.put_f64(self.displacement_rate);
     }
     fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
         expect_dim::<D>(d)?;
@@ -572,6 +575,9 @@ impl<D: Dim> Persist for ListState<D> {
             offset_at_build: d.get_finite("the image offset at the last build")?,
             wraps_at_build: d.get_finite("the image offset's periods at the last build")?,
             builds: d.get_u64()?,
+            skin: d.get_finite("the skin")?,
+            steps_since_build: d.get_u64()?,
+            displacement_rate: d.get_finite("the displacement rate")?,
         })
     }
 }

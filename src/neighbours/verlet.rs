@@ -68,6 +68,12 @@ pub struct ListState<D: Dim> {
     pub wraps_at_build: f64,
     /// Builds made until then.
     pub builds: u64,
+    /// The skin of that build.
+    pub skin: f64,
+    /// Steps since that build, and the displacement rate the automatic skin uses.
+    pub steps_since_build: u64,
+    /// Largest displacement per step over the lifetime before that build.
+    pub displacement_rate: f64,
 }
 
 /// The pairs within `cutoff + skin` at the last build, each once, in rows by particle.
@@ -111,6 +117,13 @@ pub struct VerletList<D: Dim> {
     /// The blocks of each colour, in block order.
     colours: Vec<Vec<u32>>,
     reference: Vec<Vect<D>>,
+    /// Choose the skin at each build from the measured displacement rate (see
+    /// [`Self::set_auto_skin`]).
+    auto_skin: bool,
+    /// Refreshes (steps) since the last build, and the displacement rate measured when the
+    /// last lifetime ended (largest displacement per step, streaming frame).
+    steps_since_build: u64,
+    displacement_rate: f64,
     strain_at_build: f64,
     /// The boundary's image offset at the build, and its whole periods ([`Self::offset_wraps`]).
     offset_at_build: f64,
@@ -161,6 +174,9 @@ impl<D: Dim> VerletList<D> {
             block_work: Vec::new(),
             colours: Vec::new(),
             reference: Vec::new(),
+            auto_skin: false,
+            steps_since_build: 0,
+            displacement_rate: 0.0,
             strain_at_build: 0.0,
             offset_at_build: 0.0,
             wraps_at_build: 0.0,
@@ -180,9 +196,48 @@ impl<D: Dim> VerletList<D> {
         })
     }
 
-    /// The skin.
+    /// The skin now.
     pub fn skin(&self) -> f64 {
         self.skin
+    }
+
+    /// Let every build choose the skin for the list's next lifetime (or keep it fixed).
+    ///
+    /// A larger skin means more candidate pairs in every pass, a smaller one more frequent
+    /// builds. With `u` the largest displacement per step measured over the last lifetime,
+    /// a list of skin `s` lasts about `s / (2 u)` steps, so the cost per particle and step is
+    /// modelled as `c_p n V_d (r_c + s)^d / 2 + c_b 2 u / s` (`V_d` the unit ball's volume,
+    /// `n` the number density): the candidates' share of a pass plus a build spread over the
+    /// lifetime. The costs `c_p` (one candidate) and `c_b` (a build, per particle) are the
+    /// ratios measured on an AVX-512 machine (`c_b / c_p` = 28 in 2D, 77 in 3D); the optimum is
+    /// flat, so they need not be exact. The skin is kept within `[0.05 r_c, r_c]` and what the
+    /// box allows. The choice depends only on the particles' motion, so it is the same for every
+    /// thread count.
+    pub fn set_auto_skin(&mut self, auto: bool) {
+        self.auto_skin = auto;
+    }
+
+    /// The skin that minimises the cost model of [`Self::set_auto_skin`] for displacement rate
+    /// `u` at number density `density`.
+    fn best_skin(&self, u: f64, density: f64) -> f64 {
+        let rc = self.cutoff;
+        let (ball, ratio) = if D::D == 2 {
+            (std::f64::consts::PI, 28.0)
+        } else {
+            (4.0 / 3.0 * std::f64::consts::PI, 77.0)
+        };
+        let s_max = (0.5 * self.lengths.min_element() - rc).min(rc);
+        let s_min = (0.05 * rc).min(s_max);
+        let cost = |s: f64| 0.5 * density * ball * (rc + s).powi(D::D as i32) + ratio * 2.0 * u / s;
+        let mut best = (cost(s_min), s_min);
+        for k in 1..=64 {
+            let s = s_min + (s_max - s_min) * k as f64 / 64.0;
+            let c = cost(s);
+            if c < best.0 {
+                best = (c, s);
+            }
+        }
+        best.1
     }
 
     /// The interaction range the list guarantees.
@@ -436,7 +491,16 @@ impl<D: Dim> VerletList<D> {
         step: u64,
         threads: Threads,
     ) -> Result<bool> {
+        self.steps_since_build += 1;
         if self.is_stale(particles, boundary, step, threads)? {
+            if self.auto_skin && self.builds > 0 && self.version == particles.version() {
+                // the lifetime that ends: its largest displacement per step
+                if let Ok(d2) = self.max_displacement_squared(particles, boundary, threads) {
+                    self.displacement_rate = d2.sqrt() / self.steps_since_build.max(1) as f64;
+                    let density = particles.len() as f64 / self.lengths.product();
+                    self.skin = self.best_skin(self.displacement_rate, density);
+                }
+            }
             self.build(particles, boundary, step, threads)?;
             return Ok(true);
         }
@@ -468,6 +532,9 @@ impl<D: Dim> VerletList<D> {
             offset_at_build: self.offset_at_build,
             wraps_at_build: self.wraps_at_build,
             builds: self.builds,
+            skin: self.skin,
+            steps_since_build: self.steps_since_build,
+            displacement_rate: self.displacement_rate,
         })
     }
 
@@ -490,6 +557,9 @@ impl<D: Dim> VerletList<D> {
                 expected: particles.len(),
             });
         }
+        non_negative("skin", state.skin)?;
+        boundary.check_range(self.cutoff + state.skin)?;
+        self.skin = state.skin;
         let mut at_build = particles.clone();
         at_build.pos.clone_from(&state.reference);
         let frame = BuildFrame {
@@ -506,6 +576,8 @@ impl<D: Dim> VerletList<D> {
             });
         }
         self.builds = state.builds;
+        self.steps_since_build = state.steps_since_build;
+        self.displacement_rate = state.displacement_rate;
         self.version = particles.version();
         Ok(())
     }
@@ -530,10 +602,10 @@ impl<D: Dim> VerletList<D> {
         let range = self.cutoff + self.skin;
         let remake = match &self.grid {
             Some(g) => {
-                // the cell budget follows the particle count: remake on a large change
-                let budget_now = g.n_cells();
-                let wanted = CellGrid::<D>::new(self.lengths, range, n)?.n_cells();
-                budget_now != wanted
+                // the cell budget follows the particle count, the cells the range (the skin
+                // may have changed)
+                g.range() != range
+                    || g.n_cells() != CellGrid::<D>::new(self.lengths, range, n)?.n_cells()
             }
             None => true,
         };
@@ -595,6 +667,7 @@ impl<D: Dim> VerletList<D> {
         }
         self.reference.clear();
         self.reference.extend_from_slice(&particles.pos);
+        self.steps_since_build = 0;
         self.strain_at_build = frame.strain;
         self.offset_at_build = frame.offset;
         self.wraps_at_build = frame.wraps;
