@@ -234,7 +234,7 @@ fn main() {
     if dims.iter().any(|&d| d != 2 && d != 3) {
         fail("--dims takes 2 and 3");
     }
-    if sizes.iter().any(|&n| n < 100) || threads.iter().any(|&t| t == 0) {
+    if sizes.iter().any(|&n| n < 100) || threads.contains(&0) {
         fail("--sizes must be at least 100 and --threads at least 1");
     }
     println!(
