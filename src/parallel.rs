@@ -68,6 +68,7 @@ impl Threads {
 
     /// True when loops of `items` items should be spread over threads.
     #[inline]
+    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
     pub(crate) fn spread(&self, items: usize) -> bool {
         cfg!(feature = "parallel") && self.n > 1 && items >= 2 * CHUNK
     }
@@ -212,6 +213,7 @@ pub(crate) fn map_chunks<R: Send>(
 
 /// Work (in particles) below which a set of tasks runs in place: waking a thread costs about
 /// as much as a few hundred particles' pair forces.
+#[cfg_attr(not(feature = "parallel"), allow(dead_code))]
 pub(crate) const MIN_TASK_WORK: usize = 512;
 
 /// `f(k)` for every task `k` in `tasks`, in parallel when `work` (a measure of the total work,

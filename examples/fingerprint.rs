@@ -1,0 +1,144 @@
+//! A fingerprint of the state after a few hundred steps of several scenes: a 64-bit hash of
+//! every particle array (storage order), the bodies' state and the measured stress, one line
+//! per scene.
+//!
+//! The same seed and inputs give the same bits whatever the thread count and whether or not
+//! the crate was built with its `parallel` feature (DESIGN.md section 7). CI compares the lines
+//! of a default build on several thread counts with those of a build without default features:
+//!
+//! ```text
+//! cargo run --release --example fingerprint -- --threads 3
+//! cargo run --release --no-default-features --example fingerprint -- --threads 1
+//! ```
+
+mod common;
+
+use common::{fail, flag, Flags};
+use dpd_core::bodies::{frozen_suspension, spring_suspension, Constraint, SiteLayout, SitePolicy};
+use dpd_core::io::{Checkpoint, Persist};
+use dpd_core::prelude::*;
+
+/// FNV-1a over bytes.
+fn fnv(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// Step `sim` `steps` times (every tenth measured) and hash its state.
+fn hash<D, B, F, I, C>(mut sim: Simulation<D, B, F, I, C>, steps: u64) -> Result<u64>
+where
+    D: Dim,
+    B: Boundary<D> + Persist,
+    F: PairForce<D>,
+    I: Integrator<D>,
+    C: Constraint<D> + Persist,
+{
+    for s in 0..steps {
+        if s % 10 == 9 {
+            sim.step_measured()?;
+        } else {
+            sim.step()?;
+        }
+    }
+    let mut c = Checkpoint::new::<D>();
+    c.put("particles", sim.particles())?;
+    c.put("bodies", sim.bodies())?;
+    c.put("boundary", sim.boundary())?;
+    let mut bytes = c.to_bytes();
+    for row in pressure_tensor(sim.particles(), sim.boundary(), sim.pair_measure()) {
+        for x in row {
+            bytes.extend_from_slice(&x.to_bits().to_le_bytes());
+        }
+    }
+    Ok(fnv(&bytes))
+}
+
+fn force_2d() -> Result<Dpd<WeightSHalf, Uniform>> {
+    Dpd::new(
+        WeightSHalf,
+        Uniform(DpdParams::paper().coefficients()?),
+        1.0,
+    )
+}
+
+fn force_3d() -> Result<Dpd<WeightS2, Uniform>> {
+    Dpd::new(
+        WeightS2,
+        Uniform(DpdParams::groot_warren().coefficients()?),
+        1.0,
+    )
+}
+
+fn run(threads: usize) -> Result<Vec<(&'static str, u64)>> {
+    let mut out = Vec::new();
+    // 2D fluid under shear, Shardlow
+    let b = LeesEdwards::<D2>::steady(40.0, 0.1)?;
+    let mut p = Particles::random_fluid(&b, 6400, 1.0, 1.0, 1)?;
+    p.add_streaming_velocity(&b);
+    let sim = SimulationBuilder::new(b, p, force_2d()?)
+        .integrator(Shardlow::new())
+        .threads(threads)
+        .build()?;
+    out.push(("2d-lees-edwards-shardlow", hash(sim, 200)?));
+    // 3D fluid, Groot-Warren 0.65
+    let b = Periodic::<D3>::cube(16.0)?;
+    let p = Particles::random_fluid(&b, 12288, 1.0, 1.0, 2)?;
+    let sim = SimulationBuilder::new(b, p, force_3d()?)
+        .integrator(GrootWarren::new(0.65)?)
+        .dt(0.02)
+        .threads(threads)
+        .build()?;
+    out.push(("3d-periodic-groot-warren", hash(sim, 100)?));
+    // 2D spring colloids under shear, DPD-VV
+    let b = LeesEdwards::<D2>::steady(40.0, 0.1)?;
+    let layout = SiteLayout::<D2>::square(0.25)?;
+    let (p, bodies) = spring_suspension(
+        &b,
+        4.0,
+        400,
+        &layout,
+        0.8,
+        3000.0,
+        SitePolicy::Balanced,
+        1.0,
+        3,
+    )?;
+    let sim = SimulationBuilder::new(b, p, force_2d()?)
+        .bodies(bodies)
+        .integrator(DpdVv::new())
+        .threads(threads)
+        .build()?;
+    out.push(("2d-spring-colloids-dpd-vv", hash(sim, 200)?));
+    // 3D frozen colloids, velocity Verlet
+    let b = LeesEdwards::<D3>::steady(16.0, 0.2)?;
+    let layout = SiteLayout::<D3>::octahedron(0.3)?;
+    let (p, bodies) = frozen_suspension(&b, 3.0, 120, &layout, 1.2, 1.0, 4)?;
+    let sim = SimulationBuilder::new(b, p, force_3d()?)
+        .bodies(bodies)
+        .dt(0.005)
+        .threads(threads)
+        .build()?;
+    out.push(("3d-frozen-colloids-velocity-verlet", hash(sim, 100)?));
+    Ok(out)
+}
+
+fn main() {
+    let f = Flags::parse(
+        "A hash of the state after a few hundred steps of four scenes; the same on every \
+         thread count and with or without the `parallel` feature.",
+        &[flag("threads", "1", "threads")],
+    );
+    let threads: usize = f.get("threads");
+    if threads == 0 {
+        fail("--threads must be at least 1");
+    }
+    match run(threads) {
+        Ok(lines) => {
+            for (scene, h) in lines {
+                println!("{scene} {h:016x}");
+            }
+        }
+        Err(e) => fail(&e.to_string()),
+    }
+}
