@@ -7,7 +7,7 @@
 
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
-use dpd_core::bodies::{frozen_suspension, spring_suspension, SiteLayout, SitePolicy};
+use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::forces::{ForceVisitor, Interactions, PairContext};
 use dpd_core::neighbours::VerletList;
 use dpd_core::noise::PairNoise;
@@ -249,17 +249,17 @@ fn colloids(c: &mut Criterion) {
     g.bench_function("full_step_fluid", |bench| {
         bench.iter(|| sim.step().expect("step"))
     });
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        40,
-        &layout,
-        0.8,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        3,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 40,
+        layout: layout.clone(),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 3,
+    }
+    .springs(&b)
     .expect("suspension");
     let mut sim = SimulationBuilder::new(b, p, force())
         .bodies(bodies)
@@ -278,7 +278,18 @@ fn colloids(c: &mut Criterion) {
     g.bench_function("full_step_40_spring_colloids_tether_substeps", |bench| {
         bench.iter(|| split.step().expect("step"))
     });
-    let (p, bodies) = frozen_suspension(&b, 4.0, 40, &layout, 0.8, 1.0, 3).expect("suspension");
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 40,
+        layout: layout.clone(),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: dpd_core::bodies::SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 3,
+    }
+    .frozen(&b)
+    .expect("suspension");
     let mut sim = SimulationBuilder::new(b, p, force())
         .bodies(bodies)
         .build()

@@ -28,7 +28,7 @@ mod common;
 use common::plot::{write_svg, Mark, Panel, Series};
 use common::schemes::{self, with_integrator, Scheme};
 use common::{fail, flag, Flags, Json};
-use dpd_core::bodies::{spring_suspension, Constraint, NoBodies, SiteLayout, SitePolicy};
+use dpd_core::bodies::{BodyHooks, NoBodies, SiteLayout, SitePolicy};
 use dpd_core::bodies::{RigidDim, SpringColloids};
 use dpd_core::forces::WeightFunction;
 use dpd_core::observe::{kinetic_temperature_where, rdf_l2_difference};
@@ -162,7 +162,7 @@ impl Rdf for D3 {
 
 /// Equilibrate for `equilibrate` and sample for `time` units of simulated time.
 fn measure<D, B, F, I, C>(
-    builder: SimulationBuilder<D, B, F, GrootWarren<D>, C>,
+    builder: SimulationBuilder<D, B, F, GrootWarren, C>,
     integrator: I,
     dt: f64,
     equilibrate: f64,
@@ -174,7 +174,7 @@ where
     B: Boundary<D>,
     F: PairForce<D>,
     I: Integrator<D>,
-    C: Constraint<D> + TetherEnergy,
+    C: BodyHooks<D> + TetherEnergy,
 {
     let mut sim = builder.integrator(integrator).dt(dt).seed(seed).build()?;
     let steps = |t: f64| (t / dt).round() as u64;
@@ -282,17 +282,17 @@ fn run(
         Scene::Colloids2d => {
             let b = Periodic::<D2>::cube(10.0)?;
             let layout = SiteLayout::square(0.25)?;
-            let (p, bodies) = spring_suspension(
-                &b,
-                4.0,
-                20,
-                &layout,
-                0.8,
-                STIFFNESS,
-                SitePolicy::Balanced,
-                1.0,
-                seed,
-            )?;
+            let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+                density: 4.0,
+                n_bodies: 20,
+                layout: layout.clone(),
+                min_distance: 0.8,
+                stiffness: STIFFNESS,
+                policy: SitePolicy::Balanced,
+                kbt: 1.0,
+                seed: seed,
+            }
+            .springs(&b)?;
             let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
                 WeightSHalf,
                 Uniform(DpdParams::paper().coefficients()?),

@@ -19,7 +19,7 @@ mod common;
 
 use common::schemes::{self, with_integrator, Scheme};
 use common::{fail, flag, Flags, Json};
-use dpd_core::bodies::{spring_suspension, SiteLayout, SitePolicy, SpringColloids};
+use dpd_core::bodies::{SiteLayout, SitePolicy, SpringColloids};
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
 
@@ -29,24 +29,24 @@ const DT_MIN: f64 = 0.001;
 const DT_MAX: f64 = 0.2;
 
 type Force = Dpd<WeightSHalf, Uniform, Conservative, Dissipative, Random>;
-type Start = SimulationBuilder<D2, Periodic<D2>, Force, GrootWarren<D2>, SpringColloids<D2>>;
+type Start = SimulationBuilder<D2, Periodic<D2>, Force, GrootWarren, SpringColloids<D2>>;
 
 /// The scene at `a` and `H`, relaxed from its random start (where overlapping particles at
 /// large `a` would trip the runaway check at any `dt`) by one unit of time at `dt = 0.001`
 /// with the checks off and the thermostat on.
 fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
     let b = Periodic::<D2>::cube(10.0)?;
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        20,
-        &SiteLayout::square(0.25)?,
-        0.8,
-        stiffness,
-        SitePolicy::Balanced,
-        1.0,
-        seed,
-    )?;
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 20,
+        layout: SiteLayout::square(0.25)?.clone(),
+        min_distance: 0.8,
+        stiffness: stiffness,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: seed,
+    }
+    .springs(&b)?;
     let c = PairCoefficients::from_sigma_kbt(a, 3.0, 1.0)?;
     let f: Force = Dpd::new(WeightSHalf, Uniform(c), 1.0)?;
     let mut sim = SimulationBuilder::new(b, p, f)
@@ -57,7 +57,10 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
         .temperature_runaway(f64::INFINITY)
         .build()?;
     sim.run(1000, &mut [])?;
-    Ok(SimulationBuilder::new(b, sim.particles().clone(), f)
+    // a running simulation wraps positions only at list builds: bring them into the box
+    let mut relaxed = sim.particles().clone();
+    relaxed.wrap_into(&b);
+    Ok(SimulationBuilder::new(b, relaxed, f)
         .bodies(sim.bodies().clone())
         .seed(seed + 1))
 }

@@ -17,7 +17,7 @@
 mod common;
 
 use common::{fail, flag, progress, Flags, Json};
-use dpd_core::bodies::{spring_suspension, SiteLayout, SitePolicy};
+use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::{
     frames::placed_by_id, Checkpoint, GsdFrame, GsdTrajectory, Labels, RunState, StateDim,
     ThermoLog, XyzWriter, DEFAULT_THERMO_COLUMNS,
@@ -97,17 +97,17 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
     sheared: bool,
 ) -> Result<()> {
     let layout = D::layout()?;
-    let (mut particles, bodies) = spring_suspension(
-        &boundary,
-        s.density,
-        s.colloids,
-        &layout,
-        2.0,
-        3000.0,
-        SitePolicy::Balanced,
-        s.kbt,
-        s.seed,
-    )?;
+    let (mut particles, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: s.density,
+        n_bodies: s.colloids,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: s.kbt,
+        seed: s.seed,
+    }
+    .springs(&boundary)?;
     if sheared {
         particles.add_streaming_velocity(&boundary);
     }

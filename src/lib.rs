@@ -14,7 +14,7 @@
 //! | [`neighbours`] | cell grid and half Verlet list with skin, particle reordering by cell |
 //! | [`noise`] | stateless symmetric pair noise keyed by (seed, step, ids) |
 //! | [`forces`] | weight functions, DPD terms, coefficient tables, the one pair loop |
-//! | [`bodies`] | rotations per dimension, site layouts, best rigid fit, `Rotor`; the `Constraint` trait, `SpringColloid`, `FrozenColloid` |
+//! | [`bodies`] | rotations per dimension, site layouts, best rigid fit, `Rotor`; the `BodyHooks` trait, `SpringColloid`, `FrozenColloid` |
 //! | [`integrators`] | `Integrator` trait; Groot-Warren velocity Verlet, DPD-VV, Shardlow S1, sub-stepped tethers |
 //! | [`system`] | particle storage (structure of arrays) |
 //! | [`simulation`] | builder, step loop, observers |
@@ -51,6 +51,7 @@
 
 pub mod bodies;
 pub mod boundary;
+pub mod compose;
 pub mod error;
 pub mod forces;
 pub mod geometry;
@@ -60,6 +61,7 @@ pub mod neighbours;
 pub mod noise;
 pub mod observe;
 pub mod parallel;
+pub mod rheology;
 pub mod simd;
 pub mod simulation;
 pub mod system;
@@ -68,11 +70,16 @@ pub use error::{DpdError, Result};
 
 /// The names most programs need.
 pub mod prelude {
+    pub use crate::bodies::{
+        Bodies, Body, BodyHooks, FrozenColloid, FrozenColloidSpec, FrozenColloids, NoBodies,
+        SiteLayout, SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids, SuspensionSpec,
+    };
     pub use crate::boundary::{Boundary, LeesEdwards, Periodic, ShearProtocol};
     pub use crate::error::{DpdError, Result};
     pub use crate::forces::{
         Conservative, Dissipative, Dpd, DpdParams, ForceVisitor, Off, PairCoefficients, PairForce,
-        Random, SpeciesTable, Uniform, WeightGeneral, WeightS1, WeightS2, WeightSHalf,
+        PaperDpd, Random, SpeciesTable, StandardDpd, Uniform, VirialEnergy, WeightGeneral,
+        WeightS1, WeightS2, WeightSHalf,
     };
     pub use crate::geometry::{Dim, Vector, D2, D3};
     pub use crate::integrators::{DpdVv, GrootWarren, Integrator, Shardlow, TetherSplit};
@@ -82,7 +89,11 @@ pub mod prelude {
     pub use crate::observe::{
         kinetic_temperature_of, kinetic_temperature_where, RadialDistribution, EXCLUSION_THRESHOLD,
     };
-    pub use crate::simulation::{Observer, Simulation, SimulationBuilder, Snapshot};
+    pub use crate::rheology::{relative_viscosity, shear_viscosity, RheologySampler};
+    pub use crate::simulation::{
+        FluidSimulation, FrozenSuspension, Observer, Simulation, SimulationBuilder, Snapshot,
+        SpringSuspension,
+    };
     pub use crate::system::Particles;
 }
 

@@ -1,9 +1,10 @@
 //! The simulation: a builder that composes the pieces a scene needs, and the step loop.
 
-use crate::bodies::{Constraint, NoBodies};
+pub use crate::bodies::body_temperatures;
+use crate::bodies::{BodyHooks, BodyState, NoBodies};
 use crate::boundary::Boundary;
 use crate::error::{positive, DpdError, Result};
-use crate::forces::{Interactions, PairForce, PairMeasure};
+use crate::forces::{Interactions, PairForce, VirialEnergy};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::integrators::{GrootWarren, Integrator, StepParts};
 use crate::noise::PairNoise;
@@ -21,8 +22,20 @@ pub struct Snapshot<'a, D: Dim, B> {
     pub particles: &'a Particles<D>,
     /// The box.
     pub boundary: &'a B,
-    /// Pair virial and potential energy of this step's force evaluation.
-    pub pair: &'a PairMeasure,
+    /// Virial and potential energy of this step's force evaluation: the pairs' and the
+    /// bodies' (tethers, constraint forces).
+    pub pair: &'a VirialEnergy,
+    /// Every body's centre, velocity and kinetic energies ([`BodyHooks::states`]; empty
+    /// without bodies). [`Snapshot::body_temperatures`] reduces them.
+    pub bodies: &'a [BodyState<D>],
+}
+
+impl<D: Dim, B> Snapshot<'_, D, B> {
+    /// Translational and rotational temperature of the bodies ([`body_temperatures`]),
+    /// `None` without bodies.
+    pub fn body_temperatures(&self) -> Option<(f64, f64)> {
+        (!self.bodies.is_empty()).then(|| body_temperatures(self.bodies))
+    }
 }
 
 /// Something that looks at the simulation every `interval()` steps.
@@ -41,7 +54,7 @@ pub trait Observer<D: Dim, B: Boundary<D>> {
 /// Builds a [`Simulation`]; every value is checked in [`SimulationBuilder::build`]. Clone it
 /// to start several runs from one scene.
 #[derive(Clone, Debug)]
-pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren<D>, C = NoBodies> {
+pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren, C = NoBodies> {
     boundary: B,
     particles: Particles<D>,
     bodies: C,
@@ -56,10 +69,37 @@ pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren<D>, C = NoBodies> {
     threads: Option<usize>,
 }
 
+/// A fluid without bodies: `Simulation<D, B, F, I, NoBodies>` with the paper's force and
+/// velocity Verlet unless said.
+pub type FluidSimulation<
+    D,
+    B = crate::boundary::Periodic<D>,
+    F = crate::forces::PaperDpd,
+    I = GrootWarren,
+> = Simulation<D, B, F, I, NoBodies>;
+
+/// A suspension of spring colloids, under Lees-Edwards shear with the paper's force and velocity
+/// Verlet unless said.
+pub type SpringSuspension<
+    D,
+    B = crate::boundary::LeesEdwards<D>,
+    F = crate::forces::PaperDpd,
+    I = GrootWarren,
+> = Simulation<D, B, F, I, crate::bodies::SpringColloids<D>>;
+
+/// A suspension of frozen colloids, under Lees-Edwards shear with the paper's force and
+/// velocity Verlet unless said.
+pub type FrozenSuspension<
+    D,
+    B = crate::boundary::LeesEdwards<D>,
+    F = crate::forces::PaperDpd,
+    I = GrootWarren,
+> = Simulation<D, B, F, I, crate::bodies::FrozenColloids<D>>;
+
 /// Default [`SimulationBuilder::temperature_runaway`] factor.
 pub const DEFAULT_RUNAWAY_FACTOR: f64 = 10.0;
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWarren<D>, NoBodies> {
+impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWarren, NoBodies> {
     /// Start from a box, its particles and the pair force. Defaults: velocity Verlet,
     /// `dt = 0.01`, seed 0, skin 0.3, largest step displacement `r_c / 2`.
     pub fn new(boundary: B, particles: Particles<D>, force: F) -> Self {
@@ -79,7 +119,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWa
     }
 }
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>>
+impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
     SimulationBuilder<D, B, F, I, C>
 {
     /// Use integrator `integrator`.
@@ -100,7 +140,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
     }
 
     /// The scene's bodies (their constituents must already be among the particles).
-    pub fn bodies<K: Constraint<D>>(self, bodies: K) -> SimulationBuilder<D, B, F, I, K> {
+    pub fn bodies<K: BodyHooks<D>>(self, bodies: K) -> SimulationBuilder<D, B, F, I, K> {
         SimulationBuilder {
             boundary: self.boundary,
             particles: self.particles,
@@ -227,6 +267,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             step: 0,
             max_displacement: self.max_displacement.unwrap_or(0.5 * rc),
             pool,
+            scratch: Vec::new(),
+            body_states: Vec::new(),
         };
         sim.guard()?;
         let pool = sim.pool.clone();
@@ -234,6 +276,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             let (integrator, parts) = sim.split(true);
             integrator.prepare(parts)
         })?;
+        sim.update_body_states();
         Ok(sim)
     }
 }
@@ -252,6 +295,10 @@ pub struct Simulation<D: Dim, B, F, I, C = NoBodies> {
     max_displacement: f64,
     runaway: Runaway,
     pool: Pool,
+    /// The integrator's per-step scratch array ([`StepParts::scratch`]).
+    scratch: Vec<Vect<D>>,
+    /// The bodies' states after the last measured step.
+    body_states: Vec<BodyState<D>>,
 }
 
 /// Two sums reduced together.
@@ -281,7 +328,7 @@ struct Runaway {
     dof: f64,
 }
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>>
+impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
     Simulation<D, B, F, I, C>
 {
     /// Split the simulation into the integrator and the parts a step borrows.
@@ -299,8 +346,16 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
                 measure,
                 max_displacement: self.max_displacement,
                 threads: self.pool.threads(),
+                scratch: &mut self.scratch,
             },
         )
+    }
+
+    /// Read the bodies' states for observers.
+    fn update_body_states(&mut self) {
+        if C::ACTIVE {
+            self.bodies.states(&self.boundary, &mut self.body_states);
+        }
     }
 
     /// One step without measuring the virial.
@@ -309,8 +364,9 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
     }
 
     /// One step that also measures the pair virial and energy ([`Self::pair_measure`]).
-    pub fn step_measured(&mut self) -> Result<&PairMeasure> {
+    pub fn step_measured(&mut self) -> Result<&VirialEnergy> {
         self.advance(true)?;
+        self.update_body_states();
         Ok(self.interactions.measure())
     }
 
@@ -393,12 +449,14 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             let measure = observers.iter().any(due);
             self.advance(measure)?;
             if measure {
+                self.update_body_states();
                 let snapshot = Snapshot {
                     step: self.step,
                     time: self.time(),
                     particles: &self.particles,
                     boundary: &self.boundary,
                     pair: self.interactions.measure(),
+                    bodies: &self.body_states,
                 };
                 for o in observers.iter_mut() {
                     if self.step.is_multiple_of(o.interval().max(1)) {
@@ -441,7 +499,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
     }
 
     /// Pair virial and energy of the last measured step.
-    pub fn pair_measure(&self) -> &PairMeasure {
+    pub fn pair_measure(&self) -> &VirialEnergy {
         self.interactions.measure()
     }
 
@@ -460,7 +518,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
         self.dt
     }
 
-    /// A snapshot of the current state (with the last measured pair virial).
+    /// A snapshot of the current state (with the last measured virial and the bodies' states
+    /// of the last measured step).
     pub fn snapshot(&self) -> Snapshot<'_, D, B> {
         Snapshot {
             step: self.step,
@@ -468,6 +527,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>
             particles: &self.particles,
             boundary: &self.boundary,
             pair: self.interactions.measure(),
+            bodies: &self.body_states,
         }
     }
 

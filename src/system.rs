@@ -138,7 +138,7 @@ impl<D: Dim> Particles<D> {
 
     /// Subtract the centre-of-mass velocity so that the total momentum is zero; returns the
     /// velocity removed (bodies holding their own velocity must be boosted by minus it, see
-    /// [`crate::bodies::RigidBody::boost`]).
+    /// [`crate::bodies::Body::boost`]).
     pub fn remove_drift(&mut self) -> Vect<D> {
         let m: f64 = self.mass.iter().sum();
         if m > 0.0 {
@@ -196,6 +196,15 @@ impl<D: Dim> Particles<D> {
         Some((r, self.vel[k] + shift))
     }
 
+    /// Bring every particle into the box ([`Self::wrapped`] for all of them, in place): what a
+    /// state taken from a running simulation needs before it starts another one, since a
+    /// simulation wraps positions only when its neighbour list rebuilds.
+    pub fn wrap_into<B: Boundary<D>>(&mut self, boundary: &B) {
+        for (r, v) in self.pos.iter_mut().zip(self.vel.iter_mut()) {
+            *v += boundary.wrap(r);
+        }
+    }
+
     /// Velocities, in storage order.
     pub fn velocities(&self) -> &[Vect<D>] {
         &self.vel
@@ -209,6 +218,13 @@ impl<D: Dim> Particles<D> {
     /// Forces of the last evaluation, in storage order.
     pub fn forces(&self) -> &[Vect<D>] {
         &self.force
+    }
+
+    /// The forces, mutable: what a body type adds its tether, trap or constraint forces to
+    /// (in [`crate::bodies::BodyHooks::add_forces`]), and what an integrator written outside
+    /// the crate may fill.
+    pub fn forces_mut(&mut self) -> &mut [Vect<D>] {
+        &mut self.force
     }
 
     /// Masses, in storage order.

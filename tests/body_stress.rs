@@ -9,7 +9,7 @@ mod common;
 
 use common::*;
 use dpd_core::bodies::{
-    FrozenColloid, FrozenColloids, RigidBody, SiteLayout, SitePolicy, SpringColloid, SpringColloids,
+    Body, FrozenColloid, FrozenColloids, SiteLayout, SitePolicy, SpringColloid, SpringColloids,
 };
 use dpd_core::observe::pressure_tensor;
 use dpd_core::prelude::*;
@@ -24,14 +24,16 @@ fn a_rotating_frozen_body_exerts_no_pressure() {
     let body = FrozenColloid::attach(
         &mut p,
         &b,
-        layout,
-        DVec2::splat(5.0),
-        DVec2::X,
-        4.0,
-        1.0,
-        1,
-        0,
-        11,
+        dpd_core::bodies::FrozenColloidSpec {
+            layout: layout,
+            centre: DVec2::splat(5.0),
+            rotation: DVec2::X,
+            kbt: 4.0,
+            mass: 1.0,
+            species: 1,
+            group: 0,
+            seed: 11,
+        },
     )
     .expect("frozen");
     let w0 = body.angular_velocity();
@@ -66,15 +68,17 @@ fn a_vibrating_spring_colloid_exerts_no_pressure_on_average() {
     let body = SpringColloid::attach(
         &mut p,
         &b,
-        layout,
-        DVec2::splat(5.0),
-        DVec2::X,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        1.0,
-        1,
-        12,
+        dpd_core::bodies::SpringColloidSpec {
+            layout: layout,
+            centre: DVec2::splat(5.0),
+            rotation: DVec2::X,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            seed: 12,
+        },
     )
     .expect("colloid");
     let mut sim = SimulationBuilder::new(b, p, conservative_force(18.75))

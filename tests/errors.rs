@@ -20,7 +20,7 @@ fn invalid(r: dpd_core::Result<impl std::fmt::Debug>, name: &str, value: &str) {
 fn sim_with(
     dt: f64,
     skin: f64,
-) -> dpd_core::Result<Simulation<D2, Periodic<D2>, PaperForce, GrootWarren<D2>>> {
+) -> dpd_core::Result<Simulation<D2, Periodic<D2>, PaperForce, GrootWarren>> {
     let (b, p) = fluid::<D2>(5.0, 4.0, 1.0, 1);
     SimulationBuilder::new(b, p, paper_force(1.0))
         .dt(dt)
@@ -34,7 +34,7 @@ fn time_step_and_skin() {
     invalid(sim_with(-0.01, 0.3), "dt", "-0.01");
     invalid(sim_with(f64::NAN, 0.3), "dt", "NaN");
     invalid(sim_with(0.01, -0.1), "skin", "-0.1");
-    invalid(GrootWarren::<D2>::new(f64::INFINITY), "lambda", "inf");
+    invalid(GrootWarren::new(f64::INFINITY), "lambda", "inf");
 }
 
 #[test]

@@ -9,7 +9,7 @@
 mod common;
 
 use common::*;
-use dpd_core::bodies::{spring_suspension, Bodies, SiteLayout, SitePolicy, SpringColloid};
+use dpd_core::bodies::{Bodies, SiteLayout, SitePolicy, SpringColloid};
 use dpd_core::prelude::*;
 use glam::DVec2;
 
@@ -66,7 +66,7 @@ fn measured_kbt<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C>(
     steps: u64,
 ) -> Estimate
 where
-    C: dpd_core::bodies::Constraint<D>,
+    C: dpd_core::bodies::BodyHooks<D>,
 {
     let mut sim = builder.build().expect("sim");
     sim.run(equilibrate, &mut []).expect("equilibrate");
@@ -106,17 +106,17 @@ fn every_integrator_holds_kbt_on_the_paper_fluid() {
 #[test]
 fn sub_stepped_tethers_hold_kbt_with_spring_colloids() {
     let b = Periodic::<D2>::cube(15.0).expect("box");
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        20,
-        &SiteLayout::square(0.25).expect("layout"),
-        0.8,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        58,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 20,
+        layout: SiteLayout::square(0.25).expect("layout").clone(),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 58,
+    }
+    .springs(&b)
     .expect("suspension");
     let builder = SimulationBuilder::new(b, p, paper_force(1.0))
         .bodies(bodies)
@@ -158,7 +158,7 @@ fn shardlow_holds_kbt_under_lees_edwards() {
 
 /// The largest component of the total momentum over `steps` steps, relative to the momentum
 /// scale `sqrt(N m kBT)`.
-fn momentum_drift<I: Integrator<D2>, C: dpd_core::bodies::Constraint<D2>>(
+fn momentum_drift<I: Integrator<D2>, C: dpd_core::bodies::BodyHooks<D2>>(
     sim: &mut Simulation<D2, Periodic<D2>, PaperForce, I, C>,
     steps: u64,
 ) -> f64 {
@@ -184,17 +184,17 @@ fn every_integrator_conserves_momentum() {
         });
         // balanced spring colloids: the springs cancel on each body
         let b = Periodic::<D2>::cube(10.0).expect("box");
-        let (p, bodies) = spring_suspension(
-            &b,
-            4.0,
-            10,
-            &SiteLayout::square(0.25).expect("layout"),
-            0.8,
-            3000.0,
-            SitePolicy::Balanced,
-            1.0,
-            47,
-        )
+        let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+            density: 4.0,
+            n_bodies: 10,
+            layout: SiteLayout::square(0.25).expect("layout").clone(),
+            min_distance: 0.8,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            seed: 47,
+        }
+        .springs(&b)
         .expect("suspension");
         let builder = SimulationBuilder::new(b, p, paper_force(1.0))
             .bodies(bodies)
@@ -204,15 +204,17 @@ fn every_integrator_conserves_momentum() {
         });
         // frozen colloids: the bodies take up every impulse on their constituents
         let b = Periodic::<D2>::cube(10.0).expect("box");
-        let (p, bodies) = dpd_core::bodies::frozen_suspension(
-            &b,
-            4.0,
-            10,
-            &SiteLayout::square(0.25).expect("layout"),
-            0.8,
-            1.0,
-            49,
-        )
+        let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+            density: 4.0,
+            n_bodies: 10,
+            layout: SiteLayout::square(0.25).expect("layout").clone(),
+            min_distance: 0.8,
+            stiffness: 3000.0,
+            policy: dpd_core::bodies::SitePolicy::Balanced,
+            kbt: 1.0,
+            seed: 49,
+        }
+        .frozen(&b)
         .expect("suspension");
         let builder = SimulationBuilder::new(b, p, paper_force(1.0))
             .bodies(bodies)
@@ -252,17 +254,17 @@ fn trajectory<I: Integrator<D2>, B: Boundary<D2>>(
 }
 
 fn reduction_scene<B: Boundary<D2>>(b: &B) -> (Particles<D2>, Bodies<SpringColloid<D2>>) {
-    spring_suspension(
-        b,
-        4.0,
-        6,
-        &SiteLayout::square(0.25).expect("layout"),
-        0.8,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        51,
-    )
+    dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 6,
+        layout: SiteLayout::square(0.25).expect("layout").clone(),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 51,
+    }
+    .springs(b)
     .expect("suspension")
 }
 
@@ -370,17 +372,17 @@ fn blow_up<I: Integrator<D2>>(
     steps: u64,
 ) -> (Option<DpdError>, Watch) {
     let b = Periodic::<D2>::cube(10.0).expect("box");
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        20,
-        &SiteLayout::square(0.25).expect("layout"),
-        0.8,
-        30000.0,
-        SitePolicy::Balanced,
-        1.0,
-        56,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 20,
+        layout: SiteLayout::square(0.25).expect("layout").clone(),
+        min_distance: 0.8,
+        stiffness: 30000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 56,
+    }
+    .springs(&b)
     .expect("suspension");
     let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
         .bodies(bodies)
@@ -474,15 +476,17 @@ fn tether_energy_error<I: Integrator<D2>>(integrator: I, dt: f64, steps: u64) ->
     let body = SpringColloid::attach(
         &mut p,
         &b,
-        SiteLayout::square(0.25).expect("layout"),
-        DVec2::new(4.0, 4.0),
-        <D2 as dpd_core::bodies::RigidDim>::IDENTITY,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        1.0,
-        1,
-        57,
+        dpd_core::bodies::SpringColloidSpec {
+            layout: SiteLayout::square(0.25).expect("layout"),
+            centre: DVec2::new(4.0, 4.0),
+            rotation: <D2 as dpd_core::bodies::RigidDim>::IDENTITY,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            seed: 57,
+        },
     )
     .expect("colloid");
     let no_pairs = PairCoefficients {

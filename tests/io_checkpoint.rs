@@ -2,10 +2,7 @@
 
 mod common;
 
-use dpd_core::bodies::{
-    frozen_suspension, spring_suspension, FrozenColloids, NoBodies, SiteLayout, SitePolicy,
-    SpringColloids,
-};
+use dpd_core::bodies::{FrozenColloids, NoBodies, SiteLayout, SitePolicy, SpringColloids};
 use dpd_core::io::{Checkpoint, Encoder, RunState};
 use dpd_core::prelude::*;
 use std::path::PathBuf;
@@ -23,23 +20,23 @@ fn scratch(name: &str) -> PathBuf {
 fn sample() -> Checkpoint {
     let b = LeesEdwards::<D2>::steady(6.0, 0.1).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (p, bodies) = spring_suspension(
-        &b,
-        1.0,
-        2,
-        &layout,
-        2.0,
-        3000.0,
-        SitePolicy::NewtonEuler,
-        1.0,
-        3,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 1.0,
+        n_bodies: 2,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: SitePolicy::NewtonEuler,
+        kbt: 1.0,
+        seed: 3,
+    }
+    .springs(&b)
     .expect("suspension");
     let mut c = Checkpoint::new::<D2>();
     c.put("particles", &p).expect("particles");
     c.put("boundary", &b).expect("boundary");
     c.put("bodies", &bodies).expect("bodies");
-    c.put("integrator", &GrootWarren::<D2>::new(0.65).expect("lambda"))
+    c.put("integrator", &GrootWarren::new(0.65).expect("lambda"))
         .expect("integrator");
     c.put("run", &run_state(1)).expect("run");
     c
@@ -243,13 +240,9 @@ fn another_box_body_type_integrator_or_species_count_is_incompatible() {
     incompatible(c.get::<Periodic<D2>>("boundary").map(|_| ()), "boundary");
     incompatible(c.get::<FrozenColloids<D2>>("bodies").map(|_| ()), "bodies");
     incompatible(c.get::<NoBodies>("bodies").map(|_| ()), "bodies");
+    incompatible(c.get::<Shardlow>("integrator").map(|_| ()), "integrator");
     incompatible(
-        c.get::<Shardlow<D2>>("integrator").map(|_| ()),
-        "integrator",
-    );
-    incompatible(
-        c.get::<TetherSplit<GrootWarren<D2>>>("integrator")
-            .map(|_| ()),
+        c.get::<TetherSplit<GrootWarren>>("integrator").map(|_| ()),
         "integrator",
     );
     let run: RunState = c.get("run").expect("run");
@@ -259,11 +252,22 @@ fn another_box_body_type_integrator_or_species_count_is_incompatible() {
     );
     // and the right types read
     let _: SpringColloids<D2> = c.get("bodies").expect("bodies");
-    let _: GrootWarren<D2> = c.get("integrator").expect("integrator");
+    let _: GrootWarren = c.get("integrator").expect("integrator");
     // frozen bodies the other way round
     let b = Periodic::<D2>::cube(6.0).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (_, frozen) = frozen_suspension(&b, 1.0, 2, &layout, 2.0, 1.0, 4).expect("frozen");
+    let (_, frozen) = dpd_core::bodies::SuspensionSpec {
+        density: 1.0,
+        n_bodies: 2,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: dpd_core::bodies::SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 4,
+    }
+    .frozen(&b)
+    .expect("frozen");
     let mut f = Checkpoint::new::<D2>();
     f.put("bodies", &frozen).expect("bodies");
     incompatible(f.get::<SpringColloids<D2>>("bodies").map(|_| ()), "bodies");
@@ -420,7 +424,7 @@ fn corrupt_sections_behind_a_valid_checksum_never_panic() {
                 "particles" => back.get::<Particles<D2>>("particles").map(|_| ()),
                 "boundary" => back.get::<LeesEdwards<D2>>("boundary").map(|_| ()),
                 "bodies" => back.get::<SpringColloids<D2>>("bodies").map(|_| ()),
-                "integrator" => back.get::<GrootWarren<D2>>("integrator").map(|_| ()),
+                "integrator" => back.get::<GrootWarren>("integrator").map(|_| ()),
                 _ => back.get::<RunState>("run").map(|_| ()),
             };
             tries += 1;

@@ -5,7 +5,7 @@
 mod common;
 
 use common::paper_force;
-use dpd_core::bodies::{spring_suspension, SiteLayout, SitePolicy};
+use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::{
     Chunk, GsdFrame, GsdReader, GsdTrajectory, GsdType, GsdWriter, HoomdFrames, Labels, LogEntry,
 };
@@ -44,17 +44,17 @@ fn frames_read_back_exactly_with_the_schema_types() {
     let path = dir.join("fluid.gsd");
     let b = Periodic::<D2>::cube(10.0).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        5,
-        &layout,
-        2.0,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        3,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 5,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 3,
+    }
+    .springs(&b)
     .expect("suspension");
     let labels = Labels::by_species(&p, &["solvent", "constituent"])
         .and_then(|l| l.with_bodies(&bodies))

@@ -14,9 +14,7 @@
 mod common;
 
 use common::{paper_force, standard_force};
-use dpd_core::bodies::{
-    frozen_suspension, spring_suspension, Bodies, Constraint, NoBodies, SiteLayout, SitePolicy,
-};
+use dpd_core::bodies::{Bodies, BodyHooks, NoBodies, SiteLayout, SitePolicy};
 use dpd_core::forces::Interactions;
 use dpd_core::integrators::StepParts;
 use dpd_core::io::{Checkpoint, Persist, RunState, VerletState};
@@ -40,6 +38,8 @@ struct Run<D: Dim, B, F, I, C> {
     /// The list's last build as this harness saw it: the positions at the end of a step that
     /// rebuilt the list are its reference positions (nothing moves them after the build).
     list: VerletState<D>,
+    /// The integrator's scratch array (`StepParts::scratch`).
+    scratch: Vec<D::Vector>,
 }
 
 impl<D, B, F, I, C> Run<D, B, F, I, C>
@@ -48,7 +48,7 @@ where
     B: Boundary<D> + Persist,
     F: PairForce<D>,
     I: Integrator<D> + Persist,
-    C: Constraint<D> + Persist,
+    C: BodyHooks<D> + Persist,
 {
     #[allow(clippy::too_many_arguments)]
     fn start(
@@ -77,6 +77,7 @@ where
                 wraps_at_build: 0.0,
                 builds: 0,
             },
+            scratch: Vec::new(),
         };
         let parts = StepParts {
             particles: &mut run.particles,
@@ -89,6 +90,7 @@ where
             measure: false,
             max_displacement: LIMIT,
             threads: dpd_core::parallel::Threads::serial(),
+            scratch: &mut run.scratch,
         };
         run.integrator.prepare(parts).expect("prepare");
         run.note_build(0);
@@ -115,6 +117,7 @@ where
             measure: false,
             max_displacement: LIMIT,
             threads: dpd_core::parallel::Threads::serial(),
+            scratch: &mut self.scratch,
         };
         self.integrator.step(parts).expect("step");
         self.step += 1;
@@ -248,6 +251,7 @@ where
             step: run.step,
             dt: run.dt,
             list,
+            scratch: Vec::new(),
         }
     }
 
@@ -291,7 +295,7 @@ where
     B: Boundary<D> + Persist,
     F: PairForce<D>,
     I: Integrator<D> + Persist,
-    C: Constraint<D> + Persist,
+    C: BodyHooks<D> + Persist,
 {
     a.run_to_rebuild(before);
     let dir = std::env::temp_dir().join(format!("dpd-io-state-{}-{label}", std::process::id()));
@@ -395,17 +399,17 @@ fn oscillatory_shear_3d_shardlow_continues_bit_for_bit() {
 fn balanced_spring_colloids_under_shear_with_tether_substeps_continue_bit_for_bit() {
     let b = LeesEdwards::<D2>::steady(10.0, 0.2).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (mut p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        6,
-        &layout,
-        2.0,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        12,
-    )
+    let (mut p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 6,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 12,
+    }
+    .springs(&b)
     .expect("suspension");
     p.add_streaming_velocity(&b);
     let force = paper_force(1.0);
@@ -419,17 +423,17 @@ fn balanced_spring_colloids_under_shear_with_tether_substeps_continue_bit_for_bi
 fn newton_euler_spring_colloids_continue_bit_for_bit() {
     let b = Periodic::<D2>::cube(10.0).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        6,
-        &layout,
-        2.0,
-        3000.0,
-        SitePolicy::NewtonEuler,
-        1.0,
-        13,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 6,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: SitePolicy::NewtonEuler,
+        kbt: 1.0,
+        seed: 13,
+    }
+    .springs(&b)
     .expect("suspension");
     let force = paper_force(1.0);
     let a = Run::start(
@@ -448,7 +452,18 @@ fn newton_euler_spring_colloids_continue_bit_for_bit() {
 fn frozen_colloids_shardlow_continue_bit_for_bit() {
     let b = Periodic::<D2>::cube(10.0).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (p, bodies) = frozen_suspension(&b, 4.0, 6, &layout, 2.0, 1.0, 14).expect("suspension");
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 6,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: dpd_core::bodies::SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 14,
+    }
+    .frozen(&b)
+    .expect("suspension");
     let force = paper_force(1.0);
     let a = Run::start(b, p, bodies, force, Shardlow::new(), 0.01, 12);
     continues_bit_for_bit(a, force, 100, 300, "frozen");
@@ -458,17 +473,17 @@ fn frozen_colloids_shardlow_continue_bit_for_bit() {
 fn spring_colloids_3d_dpd_vv_continue_bit_for_bit() {
     let b = Periodic::<D3>::cube(6.0).expect("box");
     let layout = SiteLayout::tetrahedron(0.3).expect("layout");
-    let (p, bodies) = spring_suspension(
-        &b,
-        3.0,
-        4,
-        &layout,
-        2.0,
-        1000.0,
-        SitePolicy::Balanced,
-        1.0,
-        15,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 3.0,
+        n_bodies: 4,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 1000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 15,
+    }
+    .springs(&b)
     .expect("suspension");
     let force = standard_force(25.0);
     let a = Run::start(b, p, bodies, force, DpdVv::new(), 0.005, 13);
@@ -478,7 +493,7 @@ fn spring_colloids_3d_dpd_vv_continue_bit_for_bit() {
 /// A periodic run saved between two list builds (5 steps after one): restored with the list
 /// built from the saved reference positions it continues bit for bit; the control, a restart
 /// that builds the list from the current positions, ends elsewhere (its particles by id).
-fn between_builds<F: PairForce<D2>, I: Integrator<D2> + Persist, C: Constraint<D2> + Persist>(
+fn between_builds<F: PairForce<D2>, I: Integrator<D2> + Persist, C: BodyHooks<D2> + Persist>(
     mut a: Run<D2, Periodic<D2>, F, I, C>,
     force: F,
     label: &str,
@@ -524,7 +539,18 @@ fn a_run_saved_between_list_builds_continues_from_the_reference_positions() {
     between_builds(a, force, "fluid");
     let b = Periodic::<D2>::cube(10.0).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (p, bodies) = frozen_suspension(&b, 4.0, 6, &layout, 2.0, 1.0, 21).expect("suspension");
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 6,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: dpd_core::bodies::SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 21,
+    }
+    .frozen(&b)
+    .expect("suspension");
     let force = paper_force(1.0);
     let a = Run::start(b, p, bodies, force, Shardlow::new(), 0.01, 5);
     between_builds(a, force, "frozen");
@@ -534,17 +560,17 @@ fn a_run_saved_between_list_builds_continues_from_the_reference_positions() {
 fn kinds_and_counts_are_in_the_checkpoint() {
     let b = Periodic::<D2>::cube(10.0).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        3,
-        &layout,
-        2.0,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        13,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 3,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 13,
+    }
+    .springs(&b)
     .expect("suspension");
     let n = p.len();
     let a = Run::start(
@@ -573,7 +599,7 @@ fn kinds_and_counts_are_in_the_checkpoint() {
         ]
     );
     // the substep count survives (it is the integrator's parameter)
-    let back: TetherSplit<GrootWarren<D2>> = c.get("integrator").expect("integrator");
+    let back: TetherSplit<GrootWarren> = c.get("integrator").expect("integrator");
     assert_eq!(back.substeps(), 3);
     let _: Bodies<dpd_core::bodies::SpringColloid<D2>> = c.get("bodies").expect("bodies");
 }

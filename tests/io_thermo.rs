@@ -4,7 +4,7 @@
 mod common;
 
 use common::{paper_force, standard_force};
-use dpd_core::bodies::{spring_suspension, SiteLayout, SitePolicy};
+use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
 use dpd_core::observe::{kinetic_temperature_where, pressure_tensor};
 use dpd_core::prelude::*;
@@ -38,17 +38,17 @@ fn the_default_columns_are_the_runs_quantities() {
     let path = dir.join("log.csv");
     let b = LeesEdwards::<D2>::steady(10.0, 0.1).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
-    let (mut p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        6,
-        &layout,
-        2.0,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        8,
-    )
+    let (mut p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 6,
+        layout: layout.clone(),
+        min_distance: 2.0,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 8,
+    }
+    .springs(&b)
     .expect("suspension");
     p.add_streaming_velocity(&b);
     let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))

@@ -21,15 +21,17 @@ fn scene(
     let body = SpringColloid::attach(
         &mut p,
         &b,
-        layout,
-        centre,
-        DVec2::X,
-        3000.0,
-        policy,
-        1.0,
-        1.0,
-        1,
-        seed,
+        dpd_core::bodies::SpringColloidSpec {
+            layout: layout,
+            centre: centre,
+            rotation: DVec2::X,
+            stiffness: 3000.0,
+            policy: policy,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            seed: seed,
+        },
     )
     .expect("colloid");
     let n = (4.0 * l * l) as usize - 4;
@@ -42,7 +44,7 @@ fn scene(
 /// Run `steps` steps and check that momentum is conserved to 1e-12 relative and that the
 /// balanced base's springs cancel to round-off (paper Fig. 3, bottom) while working.
 fn check_balanced<D: dpd_core::bodies::RigidDim, B: Boundary<D>, F: PairForce<D>>(
-    mut sim: Simulation<D, B, F, GrootWarren<D>, SpringColloids<D>>,
+    mut sim: Simulation<D, B, F, GrootWarren, SpringColloids<D>>,
     steps: u64,
 ) {
     let p0 = total_momentum(sim.particles());
@@ -93,15 +95,17 @@ fn balanced_base_conserves_angular_momentum_of_an_isolated_cluster() {
     let body = SpringColloid::attach(
         &mut p,
         &b,
-        layout,
-        c,
-        DVec2::X,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        1.0,
-        1,
-        9,
+        dpd_core::bodies::SpringColloidSpec {
+            layout: layout,
+            centre: c,
+            rotation: DVec2::X,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            seed: 9,
+        },
     )
     .expect("colloid");
     let local = Periodic::<D2>::cube(3.0).expect("droplet box");
@@ -202,15 +206,17 @@ fn a_body_on_a_lees_edwards_face_stays_whole() {
         let body = SpringColloid::attach(
             &mut p,
             &b,
-            layout,
-            DVec2::new(5.0, 0.0),
-            DVec2::X,
-            3000.0,
-            policy,
-            1.0,
-            1.0,
-            1,
-            5,
+            dpd_core::bodies::SpringColloidSpec {
+                layout: layout,
+                centre: DVec2::new(5.0, 0.0),
+                rotation: DVec2::X,
+                stiffness: 3000.0,
+                policy: policy,
+                kbt: 1.0,
+                mass: 1.0,
+                species: 1,
+                seed: 5,
+            },
         )
         .expect("colloid");
         p.add_random_fluid(&b, 396, 1.0, 1.0, 0, 6).expect("fluid");
@@ -247,15 +253,17 @@ fn bad_bodies_are_rejected() {
         SpringColloid::attach(
             p,
             &b,
-            layout,
-            DVec2::splat(5.0),
-            DVec2::X,
-            h,
-            SitePolicy::Balanced,
-            1.0,
-            m,
-            1,
-            0,
+            dpd_core::bodies::SpringColloidSpec {
+                layout: layout,
+                centre: DVec2::splat(5.0),
+                rotation: DVec2::X,
+                stiffness: h,
+                policy: SitePolicy::Balanced,
+                kbt: 1.0,
+                mass: m,
+                species: 1,
+                seed: 0,
+            },
         )
     };
     let sq = || SiteLayout::<D2>::square(0.25).expect("layout");
@@ -302,14 +310,16 @@ mod frozen {
         let body = FrozenColloid::attach(
             &mut p,
             &b,
-            layout,
-            DVec2::new(9.9, 0.1),
-            DVec2::X,
-            1.0,
-            1.0,
-            1,
-            0,
-            3,
+            dpd_core::bodies::FrozenColloidSpec {
+                layout: layout,
+                centre: DVec2::new(9.9, 0.1),
+                rotation: DVec2::X,
+                kbt: 1.0,
+                mass: 1.0,
+                species: 1,
+                group: 0,
+                seed: 3,
+            },
         )
         .expect("frozen");
         p.add_random_fluid(&b, 395, 1.0, 1.0, 0, 4).expect("fluid");
@@ -371,14 +381,16 @@ mod frozen {
         let body = FrozenColloid::attach(
             &mut p,
             &b,
-            layout,
-            DVec3::new(3.0, 5.9, 3.0),
-            q,
-            1.0,
-            1.0,
-            1,
-            0,
-            3,
+            dpd_core::bodies::FrozenColloidSpec {
+                layout: layout,
+                centre: DVec3::new(3.0, 5.9, 3.0),
+                rotation: q,
+                kbt: 1.0,
+                mass: 1.0,
+                species: 1,
+                group: 0,
+                seed: 3,
+            },
         )
         .expect("frozen");
         p.add_random_fluid(&b, 642, 1.0, 1.0, 0, 4).expect("fluid");
@@ -405,23 +417,22 @@ mod frozen {
 
 mod scenes {
     use super::*;
-    use dpd_core::bodies::{frozen_suspension, spring_suspension};
 
     #[test]
     fn constituents_replace_solvent_and_bodies_keep_their_distance() {
         let b = Periodic::<D2>::cube(10.0).expect("box");
         let layout = SiteLayout::<D2>::square(0.25).expect("layout");
-        let (p, bodies) = spring_suspension(
-            &b,
-            4.0,
-            40,
-            &layout,
-            0.8,
-            3000.0,
-            SitePolicy::Balanced,
-            1.0,
-            7,
-        )
+        let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+            density: 4.0,
+            n_bodies: 40,
+            layout: layout.clone(),
+            min_distance: 0.8,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            seed: 7,
+        }
+        .springs(&b)
         .expect("suspension");
         assert_eq!(p.len(), 400, "total density must stay n = 4");
         assert_eq!(p.species().iter().filter(|&&s| s == 1).count(), 160);
@@ -433,22 +444,33 @@ mod scenes {
                 assert!(d >= 0.8 - 1e-9, "bodies {i} and {j} only {d} apart");
             }
         }
-        let (p, frozen) = frozen_suspension(&b, 4.0, 40, &layout, 0.8, 1.0, 8).expect("frozen");
+        let (p, frozen) = dpd_core::bodies::SuspensionSpec {
+            density: 4.0,
+            n_bodies: 40,
+            layout: layout.clone(),
+            min_distance: 0.8,
+            stiffness: 3000.0,
+            policy: dpd_core::bodies::SitePolicy::Balanced,
+            kbt: 1.0,
+            seed: 8,
+        }
+        .frozen(&b)
+        .expect("frozen");
         assert_eq!(p.len(), 400);
         assert_eq!(frozen.bodies.len(), 40);
         // the box cannot hold 400 bodies 0.8 apart
         assert!(matches!(
-            spring_suspension(
-                &b,
-                4.0,
-                400,
-                &layout,
-                0.8,
-                3000.0,
-                SitePolicy::Balanced,
-                1.0,
-                7
-            ),
+            dpd_core::bodies::SuspensionSpec {
+                density: 4.0,
+                n_bodies: 400,
+                layout: layout.clone(),
+                min_distance: 0.8,
+                stiffness: 3000.0,
+                policy: SitePolicy::Balanced,
+                kbt: 1.0,
+                seed: 7
+            }
+            .springs(&b),
             Err(DpdError::InvalidParameter {
                 name: "n_bodies",
                 ..
@@ -475,15 +497,17 @@ fn balanced_base_conserves_momentum_in_3d() {
     let body = SpringColloid::attach(
         &mut p,
         &b,
-        layout,
-        DVec3::new(0.1, 5.95, 3.0),
-        q,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        1.0,
-        1,
-        2,
+        dpd_core::bodies::SpringColloidSpec {
+            layout: layout,
+            centre: DVec3::new(0.1, 5.95, 3.0),
+            rotation: q,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            seed: 2,
+        },
     )
     .expect("colloid");
     p.add_random_fluid(&b, 642, 1.0, 1.0, 0, 3).expect("fluid");
@@ -498,7 +522,7 @@ fn balanced_base_conserves_momentum_in_3d() {
 
 #[test]
 fn review_findings_stay_fixed() {
-    use dpd_core::bodies::{frozen_suspension, FrozenColloid};
+    use dpd_core::bodies::FrozenColloid;
     use dpd_core::system::NO_GROUP;
     let b = Periodic::<D2>::cube(10.0).expect("box");
     let sq = || SiteLayout::<D2>::square(0.25).expect("layout");
@@ -507,28 +531,32 @@ fn review_findings_stay_fixed() {
     FrozenColloid::attach(
         &mut p,
         &b,
-        sq(),
-        DVec2::splat(2.0),
-        DVec2::X,
-        1.0,
-        1.0,
-        1,
-        0,
-        1,
+        dpd_core::bodies::FrozenColloidSpec {
+            layout: sq(),
+            centre: DVec2::splat(2.0),
+            rotation: DVec2::X,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            group: 0,
+            seed: 1,
+        },
     )
     .expect("first");
     for g in [0, NO_GROUP] {
         let r = FrozenColloid::attach(
             &mut p,
             &b,
-            sq(),
-            DVec2::splat(7.0),
-            DVec2::X,
-            1.0,
-            1.0,
-            1,
-            g,
-            2,
+            dpd_core::bodies::FrozenColloidSpec {
+                layout: sq(),
+                centre: DVec2::splat(7.0),
+                rotation: DVec2::X,
+                kbt: 1.0,
+                mass: 1.0,
+                species: 1,
+                group: g,
+                seed: 2,
+            },
         );
         assert!(
             matches!(r, Err(DpdError::InvalidParameter { name: "group", .. })),
@@ -536,7 +564,18 @@ fn review_findings_stay_fixed() {
         );
     }
     // the suspension's total momentum is zero with the bodies' own velocities in step
-    let (p, bodies) = frozen_suspension(&b, 4.0, 10, &sq(), 0.8, 1.0, 5).expect("suspension");
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 10,
+        layout: sq().clone(),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: dpd_core::bodies::SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 5,
+    }
+    .frozen(&b)
+    .expect("suspension");
     let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
         .bodies(bodies)
         .build()
@@ -593,15 +632,17 @@ fn a_linear_balanced_colloid_in_3d_has_a_finite_angular_velocity() {
     let body = SpringColloid::attach(
         &mut p,
         &b,
-        layout,
-        glam::DVec3::splat(2.5),
-        glam::DQuat::IDENTITY,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        1.0,
-        1,
-        62,
+        dpd_core::bodies::SpringColloidSpec {
+            layout: layout,
+            centre: glam::DVec3::splat(2.5),
+            rotation: glam::DQuat::IDENTITY,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            seed: 62,
+        },
     )
     .expect("colloid");
     let mut sim = SimulationBuilder::new(b, p, standard_force(25.0))

@@ -9,7 +9,7 @@
 mod common;
 
 use common::*;
-use dpd_core::bodies::{frozen_suspension, spring_suspension, Constraint, SiteLayout, SitePolicy};
+use dpd_core::bodies::{BodyHooks, SiteLayout, SitePolicy};
 use dpd_core::io::{Checkpoint, Persist};
 use dpd_core::prelude::*;
 
@@ -21,7 +21,7 @@ where
     B: Boundary<D> + Persist,
     F: PairForce<D>,
     I: Integrator<D>,
-    C: Constraint<D> + Persist,
+    C: BodyHooks<D> + Persist,
 {
     let mut c = Checkpoint::new::<D>();
     c.put("particles", sim.particles()).expect("particles");
@@ -48,7 +48,7 @@ fn same_for_every_thread_count<D, B, F, I, C>(
     B: Boundary<D> + Persist,
     F: PairForce<D>,
     I: Integrator<D>,
-    C: Constraint<D> + Persist,
+    C: BodyHooks<D> + Persist,
 {
     let run = |threads: usize| {
         let mut sim = make(threads);
@@ -157,17 +157,17 @@ fn fluid_3d_periodic_and_sheared() {
 fn spring_and_frozen_colloids_2d_sheared() {
     let b = LeesEdwards::<D2>::steady(40.0, 0.1).expect("box");
     let layout = SiteLayout::<D2>::square(0.25).expect("layout");
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        400,
-        &layout,
-        0.8,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        5,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 400,
+        layout: layout.clone(),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 5,
+    }
+    .springs(&b)
     .expect("suspension");
     every_integrator!("2D spring colloids", 50, || SimulationBuilder::new(
         b,
@@ -183,17 +183,17 @@ fn spring_and_frozen_colloids_2d_sheared() {
             .build()
             .expect("sim")
     });
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        200,
-        &layout,
-        0.8,
-        3000.0,
-        SitePolicy::NewtonEuler,
-        1.0,
-        6,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 200,
+        layout: layout.clone(),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: SitePolicy::NewtonEuler,
+        kbt: 1.0,
+        seed: 6,
+    }
+    .springs(&b)
     .expect("suspension");
     same_for_every_thread_count("2D Newton-Euler colloids", 50, |t| {
         SimulationBuilder::new(b, p.clone(), paper_force(1.0))
@@ -202,7 +202,18 @@ fn spring_and_frozen_colloids_2d_sheared() {
             .build()
             .expect("sim")
     });
-    let (p, bodies) = frozen_suspension(&b, 4.0, 400, &layout, 0.8, 1.0, 7).expect("frozen");
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 400,
+        layout: layout.clone(),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: dpd_core::bodies::SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 7,
+    }
+    .frozen(&b)
+    .expect("frozen");
     every_integrator!("2D frozen colloids", 50, || SimulationBuilder::new(
         b,
         p.clone(),
@@ -215,17 +226,17 @@ fn spring_and_frozen_colloids_2d_sheared() {
 fn spring_and_frozen_colloids_3d() {
     let b = LeesEdwards::<D3>::steady(16.0, 0.2).expect("box");
     let layout = SiteLayout::<D3>::octahedron(0.3).expect("layout");
-    let (p, bodies) = spring_suspension(
-        &b,
-        3.0,
-        120,
-        &layout,
-        1.2,
-        1000.0,
-        SitePolicy::Balanced,
-        1.0,
-        8,
-    )
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 3.0,
+        n_bodies: 120,
+        layout: layout.clone(),
+        min_distance: 1.2,
+        stiffness: 1000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 8,
+    }
+    .springs(&b)
     .expect("suspension");
     same_for_every_thread_count("3D spring colloids, DPD-VV", 40, |t| {
         SimulationBuilder::new(b, p.clone(), standard_force(25.0))
@@ -236,7 +247,18 @@ fn spring_and_frozen_colloids_3d() {
             .build()
             .expect("sim")
     });
-    let (p, bodies) = frozen_suspension(&b, 3.0, 120, &layout, 1.2, 1.0, 9).expect("frozen");
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 3.0,
+        n_bodies: 120,
+        layout: layout.clone(),
+        min_distance: 1.2,
+        stiffness: 3000.0,
+        policy: dpd_core::bodies::SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 9,
+    }
+    .frozen(&b)
+    .expect("frozen");
     same_for_every_thread_count("3D frozen colloids, Shardlow", 40, |t| {
         SimulationBuilder::new(b, p.clone(), standard_force(25.0))
             .bodies(bodies.clone())

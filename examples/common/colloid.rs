@@ -3,7 +3,7 @@
 
 use super::{fail, flag, Flag, Flags};
 use dpd_core::bodies::{
-    Constraint, FrozenColloid, FrozenColloids, RigidDim, SiteLayout, SitePolicy, SpringColloid,
+    BodyHooks, FrozenColloid, FrozenColloids, RigidDim, SiteLayout, SitePolicy, SpringColloid,
     SpringColloids,
 };
 use dpd_core::forces::ForceVisitor;
@@ -197,7 +197,7 @@ pub struct Measured {
 }
 
 /// Read-only view of the one body, whatever its model.
-trait OneBody<D: RigidDim>: Constraint<D> {
+trait OneBody<D: RigidDim>: BodyHooks<D> {
     fn centre(&self) -> Vect<D>;
     fn springs(&self) -> Option<(Vect<D>, Vect<D>)>;
 }
@@ -267,15 +267,17 @@ impl<D: RigidDim> ForceVisitor<D> for Run<D> {
                 let body = SpringColloid::attach(
                     &mut particles,
                     &boundary,
-                    layout(s.shape)?,
-                    centre,
-                    D::IDENTITY,
-                    s.stiffness,
-                    policy,
-                    s.kbt,
-                    1.0,
-                    1,
-                    seed,
+                    dpd_core::bodies::SpringColloidSpec {
+                        layout: layout(s.shape)?,
+                        centre: centre,
+                        rotation: D::IDENTITY,
+                        stiffness: s.stiffness,
+                        policy: policy,
+                        kbt: s.kbt,
+                        mass: 1.0,
+                        species: 1,
+                        seed: seed,
+                    },
                 )?;
                 let n_body = body.members().len();
                 particles.add_random_fluid(&boundary, n_total - n_body, s.kbt, 1.0, 0, s.seed)?;
@@ -287,14 +289,16 @@ impl<D: RigidDim> ForceVisitor<D> for Run<D> {
                 let body = FrozenColloid::attach(
                     &mut particles,
                     &boundary,
-                    layout(s.shape)?,
-                    centre,
-                    D::IDENTITY,
-                    s.kbt,
-                    1.0,
-                    1,
-                    0,
-                    seed,
+                    dpd_core::bodies::FrozenColloidSpec {
+                        layout: layout(s.shape)?,
+                        centre: centre,
+                        rotation: D::IDENTITY,
+                        kbt: s.kbt,
+                        mass: 1.0,
+                        species: 1,
+                        group: 0,
+                        seed: seed,
+                    },
                 )?;
                 let n_body = body.members().len();
                 particles.add_random_fluid(&boundary, n_total - n_body, s.kbt, 1.0, 0, s.seed)?;

@@ -58,31 +58,29 @@ macro_rules! with_integrator {
         let substeps = || TetherSplit::<()>::substeps_for($stiffness, 1.0, $dt, TETHER_TOLERANCE);
         match $scheme {
             Scheme::VelocityVerlet => {
-                let $i = GrootWarren::<$d>::velocity_verlet();
+                let $i = GrootWarren::velocity_verlet();
                 $body
             }
-            Scheme::GrootWarren => match GrootWarren::<$d>::new(0.65) {
+            Scheme::GrootWarren => match GrootWarren::new(0.65) {
                 Ok($i) => $body,
                 Err(e) => Err(e),
             },
             Scheme::DpdVv => {
-                let $i = DpdVv::<$d>::new();
+                let $i = DpdVv::new();
                 $body
             }
             Scheme::Shardlow => {
-                let $i = Shardlow::<$d>::new();
+                let $i = Shardlow::new();
                 $body
             }
             Scheme::VelocityVerletTethers => {
-                match substeps()
-                    .and_then(|n| TetherSplit::new(GrootWarren::<$d>::velocity_verlet(), n))
-                {
+                match substeps().and_then(|n| TetherSplit::new(GrootWarren::velocity_verlet(), n)) {
                     Ok($i) => $body,
                     Err(e) => Err(e),
                 }
             }
             Scheme::ShardlowTethers => {
-                match substeps().and_then(|n| TetherSplit::new(Shardlow::<$d>::new(), n)) {
+                match substeps().and_then(|n| TetherSplit::new(Shardlow::new(), n)) {
                     Ok($i) => $body,
                     Err(e) => Err(e),
                 }

@@ -3,9 +3,7 @@
 
 use super::colloid::{Model, Setup, Shape};
 use super::progress;
-use dpd_core::bodies::{
-    frozen_suspension, spring_suspension, Bodies, Constraint, RigidBody, SiteLayout,
-};
+use dpd_core::bodies::{Bodies, Body, BodyHooks, SiteLayout};
 use dpd_core::forces::ForceVisitor;
 use dpd_core::geometry::{Vect, D2};
 use dpd_core::observe::{kinetic_temperature, kinetic_temperature_where, VelocityProfile};
@@ -73,7 +71,7 @@ impl<B: Boundary<D2>> Observer<D2, B> for Sampler {
 
 /// Start every particle and body on the streaming profile, so that the start-up of the shear
 /// flow (a diffusion time `L^2 n / eta`, about 130 time units in the paper's box) is skipped.
-fn stream<T: RigidBody<D2>>(
+fn stream<T: Body<D2>>(
     particles: &mut Particles<D2>,
     bodies: &mut [T],
     centre: impl Fn(&T) -> Vect<D2>,
@@ -96,29 +94,31 @@ impl ForceVisitor<D2> for Visit {
         let layout: SiteLayout<D2> = s.scene.shape.layout2()?;
         match s.scene.model {
             Model::Spring(policy) => {
-                let scene = spring_suspension(
-                    &boundary,
-                    s.scene.density,
-                    s.n_colloids,
-                    &layout,
-                    s.min_distance,
-                    s.scene.stiffness,
-                    policy,
-                    s.scene.kbt,
-                    s.scene.seed,
-                )?;
+                let scene = dpd_core::bodies::SuspensionSpec {
+                    density: s.scene.density,
+                    n_bodies: s.n_colloids,
+                    layout: layout.clone(),
+                    min_distance: s.min_distance,
+                    stiffness: s.scene.stiffness,
+                    policy: policy,
+                    kbt: s.scene.kbt,
+                    seed: s.scene.seed,
+                }
+                .springs(&boundary)?;
                 start(s, boundary, force, scene, |b| b.centre())
             }
             Model::Frozen => {
-                let scene = frozen_suspension(
-                    &boundary,
-                    s.scene.density,
-                    s.n_colloids,
-                    &layout,
-                    s.min_distance,
-                    s.scene.kbt,
-                    s.scene.seed,
-                )?;
+                let scene = dpd_core::bodies::SuspensionSpec {
+                    density: s.scene.density,
+                    n_bodies: s.n_colloids,
+                    layout: layout.clone(),
+                    min_distance: s.min_distance,
+                    stiffness: 3000.0,
+                    policy: dpd_core::bodies::SitePolicy::Balanced,
+                    kbt: s.scene.kbt,
+                    seed: s.scene.seed,
+                }
+                .frozen(&boundary)?;
                 start(s, boundary, force, scene, |b| b.centre())
             }
         }
@@ -126,7 +126,7 @@ impl ForceVisitor<D2> for Visit {
 }
 
 /// Put the scene on the streaming profile and sample it.
-fn start<F: PairForce<D2>, T: RigidBody<D2>>(
+fn start<F: PairForce<D2>, T: Body<D2>>(
     s: ShearRun,
     boundary: LeesEdwards<D2>,
     force: F,
@@ -137,7 +137,7 @@ fn start<F: PairForce<D2>, T: RigidBody<D2>>(
     sample(s, boundary, particles, force, bodies)
 }
 
-fn sample<F: PairForce<D2>, C: Constraint<D2>>(
+fn sample<F: PairForce<D2>, C: BodyHooks<D2>>(
     s: ShearRun,
     boundary: LeesEdwards<D2>,
     particles: Particles<D2>,
@@ -167,7 +167,7 @@ fn sample<F: PairForce<D2>, C: Constraint<D2>>(
 }
 
 /// Run `steps` steps in chunks, counting them on the progress bar.
-pub fn run_ticking<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>>(
+pub fn run_ticking<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>(
     sim: &mut Simulation<D, B, F, I, C>,
     steps: u64,
     observers: &mut [&mut dyn Observer<D, B>],

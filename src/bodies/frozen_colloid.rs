@@ -1,16 +1,56 @@
 //! The frozen-particle baseline (Koelman and Hoogerbrugge 1993): constituents held exactly on
 //! the sites of a rigid body.
 
-use super::constraint::{add_virial, impulses, Bodies, Constraint, RigidBody};
+use super::hooks::{Bodies, Body, BodyHooks};
 use super::layout::SiteLayout;
+use super::members::{add_virial, impulses, index, momenta, push_constituents};
 use super::rotation::RigidDim;
 use super::rotor::Rotor;
-use super::spring_colloid::{index, momenta, push_constituents};
 use crate::boundary::Boundary;
 use crate::error::Result;
-use crate::forces::PairMeasure;
+use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
 use crate::system::Particles;
+
+/// How to make one [`FrozenColloid`] with [`FrozenColloid::attach`].
+/// [`FrozenColloidSpec::new`] gives a body at the origin with constituents of mass 1 and
+/// species 1 at `kBT = 1`, in group 0 (every frozen body needs a group of its own: set `group`
+/// for the second and later ones).
+#[derive(Clone, Debug)]
+pub struct FrozenColloidSpec<D: RigidDim> {
+    /// The sites in the body frame.
+    pub layout: SiteLayout<D>,
+    /// Where the layout's origin goes.
+    pub centre: Vect<D>,
+    /// Orientation (layout frame to lab frame).
+    pub rotation: D::Rotation,
+    /// Temperature of the velocities drawn for the constituents.
+    pub kbt: f64,
+    /// Mass of each constituent.
+    pub mass: f64,
+    /// Species of the constituents.
+    pub species: u16,
+    /// The body's rigid group (pairs inside it are excluded from the forces).
+    pub group: u32,
+    /// Seed of the velocities.
+    pub seed: u64,
+}
+
+impl<D: RigidDim> FrozenColloidSpec<D> {
+    /// The defaults around `layout` (see the type).
+    pub fn new(layout: SiteLayout<D>) -> Self {
+        Self {
+            layout,
+            centre: Vect::<D>::ZERO,
+            rotation: D::IDENTITY,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            group: 0,
+            seed: 0,
+        }
+    }
+}
 
 /// A rigid body whose constituents sit exactly on its sites, `r_i = R + Q b_i`, and move with it,
 /// `v_i = V + w x (r_i - R)`. The body is driven by the summed DPD forces and torques on its
@@ -38,23 +78,46 @@ pub struct FrozenColloid<D: RigidDim> {
 }
 
 impl<D: RigidDim> FrozenColloid<D> {
-    /// Add the constituents of a frozen body to `particles` (group `group`, species `species`)
-    /// at the sites of `layout` placed at `centre` with orientation `rotation`. The body starts
-    /// with the centre-of-mass velocity and angular momentum of Maxwell-Boltzmann velocities
-    /// drawn at `kbt` for its constituents.
-    #[allow(clippy::too_many_arguments)]
+    /// Add the constituents of a frozen body made as `spec` says to `particles` (its own
+    /// group `spec.group`, on the sites of its layout placed at its centre and orientation).
+    /// The body starts with the centre-of-mass velocity and angular momentum of
+    /// Maxwell-Boltzmann velocities drawn at `kbt` for its constituents.
+    ///
+    /// ```
+    /// use dpd_core::prelude::*;
+    /// use glam::DVec2;
+    ///
+    /// let boundary = Periodic::<D2>::cube(10.0)?;
+    /// let mut particles = Particles::new();
+    /// let spec = FrozenColloidSpec {
+    ///     centre: DVec2::splat(5.0),
+    ///     ..FrozenColloidSpec::new(SiteLayout::square(0.25)?)
+    /// };
+    /// let body = FrozenColloid::attach(&mut particles, &boundary, spec)?;
+    /// particles.add_random_fluid(&boundary, 396, 1.0, 1.0, 0, 7)?;
+    /// let mut bodies = Bodies::new(vec![body]);
+    /// bodies.remove_drift(&mut particles);
+    /// let force = PaperDpd::paper(1.0)?;
+    /// let mut sim = SimulationBuilder::new(boundary, particles, force).bodies(bodies).build()?;
+    /// sim.run(50, &mut [])?;
+    /// assert!(sim.bodies().bodies[0].velocity().length() < 1.0);
+    /// # Ok::<(), dpd_core::DpdError>(())
+    /// ```
     pub fn attach<B: Boundary<D>>(
         particles: &mut Particles<D>,
         boundary: &B,
-        layout: SiteLayout<D>,
-        centre: Vect<D>,
-        rotation: D::Rotation,
-        kbt: f64,
-        mass: f64,
-        species: u16,
-        group: u32,
-        seed: u64,
+        spec: FrozenColloidSpec<D>,
     ) -> Result<Self> {
+        let FrozenColloidSpec {
+            layout,
+            centre,
+            rotation,
+            kbt,
+            mass,
+            species,
+            group,
+            seed,
+        } = spec;
         if group == crate::system::NO_GROUP || particles.groups().contains(&group) {
             return Err(crate::error::DpdError::InvalidParameter {
                 name: "group",
@@ -169,7 +232,7 @@ impl<D: RigidDim> FrozenColloid<D> {
 /// A set of frozen bodies.
 pub type FrozenColloids<D> = Bodies<FrozenColloid<D>>;
 
-impl<D: RigidDim> Constraint<D> for FrozenColloid<D> {
+impl<D: RigidDim> BodyHooks<D> for FrozenColloid<D> {
     const ACTIVE: bool = true;
 
     fn prepare<B: Boundary<D>>(
@@ -228,7 +291,7 @@ impl<D: RigidDim> Constraint<D> for FrozenColloid<D> {
         &mut self,
         particles: &mut Particles<D>,
         _boundary: &B,
-        measure: Option<&mut PairMeasure>,
+        measure: Option<&mut VirialEnergy>,
     ) -> Result<()> {
         self.gather(particles)?;
         let force = self.force;
@@ -262,7 +325,15 @@ impl<D: RigidDim> Constraint<D> for FrozenColloid<D> {
     }
 }
 
-impl<D: RigidDim> RigidBody<D> for FrozenColloid<D> {
+impl<D: RigidDim> Body<D> for FrozenColloid<D> {
+    fn centre(&self) -> Vect<D> {
+        FrozenColloid::centre(self)
+    }
+
+    fn velocity(&self) -> Vect<D> {
+        FrozenColloid::velocity(self)
+    }
+
     fn boost(&mut self, dv: Vect<D>) {
         self.velocity += dv;
     }

@@ -10,32 +10,36 @@
 //! - [`Rotor`]: symplectic, time-reversible integration of Euler's equations
 //!   `I dw/dt = T - w x (I w)` (the sign of the paper's eq. 23 corrected).
 //!
-//! - [`Constraint`]: what a set of bodies does inside a step; [`NoBodies`] costs nothing;
-//!   [`Bodies`] drives any [`RigidBody`] type through it.
+//! - [`BodyHooks`]: the step hooks of a set of bodies, each with a default that does nothing;
+//!   [`NoBodies`] costs nothing; [`Bodies`] drives a set of any [`Body`] type through them.
+//! - [`members`]: what the body types share (members by id, their momenta and impulses, the
+//!   virial of a body), public for body types written in other crates.
 //! - [`SpringColloid`]: the paper's oscillating body, with the [`SitePolicy`] of its base.
 //! - [`FrozenColloid`]: the rigid baseline, constituents held on the sites.
 
-mod constraint;
 mod eigen;
 mod fit;
 mod frozen_colloid;
+mod hooks;
 mod layout;
+pub mod members;
 mod rotation;
 mod rotor;
 mod scene;
 mod spring_colloid;
 
-pub use constraint::{Bodies, Constraint, NoBodies, RigidBody};
 pub use fit::{best_rigid_fit, RigidFit};
-pub use frozen_colloid::{FrozenColloid, FrozenColloids};
+pub use frozen_colloid::{FrozenColloid, FrozenColloidSpec, FrozenColloids};
+pub use hooks::{body_temperatures, Bodies, Body, BodyHooks, BodyState, NoBodies};
 pub use layout::{
     PrincipalInertia, RingCalibration, SiteLayout, MIN_SITE_SEPARATION, PAPER_SQUARE_SIDE,
     RING_CALIBRATION, RING_SPACING,
 };
+pub use members::add_virial;
 pub use rotation::{Angular, RigidDim};
 pub use rotor::Rotor;
-pub use scene::{frozen_suspension, random_placements, spring_suspension};
-pub use spring_colloid::{SitePolicy, SpringColloid, SpringColloids};
+pub use scene::{random_placements, SuspensionSpec};
+pub use spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
 
 // every field of a body, for the checkpoint codec
 pub(crate) use frozen_colloid::FrozenColloidParts;

@@ -1,11 +1,11 @@
 //! Placing bodies in a box: random non-overlapping centres and random orientations.
 
-use super::frozen_colloid::{FrozenColloid, FrozenColloids};
+use super::frozen_colloid::{FrozenColloid, FrozenColloidSpec, FrozenColloids};
 use super::layout::SiteLayout;
 use super::rotation::{Angular, RigidDim};
-use super::spring_colloid::{SitePolicy, SpringColloid, SpringColloids};
+use super::spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
 use crate::boundary::Boundary;
-use crate::error::{non_negative, DpdError, Result};
+use crate::error::{non_negative, positive, DpdError, Result};
 use crate::geometry::{Vect, Vector};
 use crate::system::{gaussian, Particles};
 use rand::{Rng, SeedableRng};
@@ -76,95 +76,166 @@ fn random_angular<D: RigidDim>(rng: &mut impl Rng) -> D::AngularVelocity {
     D::torque(a, b)
 }
 
-/// A suspension of `n_bodies` spring colloids of `layout` at random non-overlapping positions
-/// (centres at least `min_distance` apart) and random orientations, in a solvent that fills
-/// the box to number density `density`: constituents (species 1) replace solvent particles
-/// (species 0), so the total stays `round(density V)`. Velocities are Maxwell-Boltzmann at
-/// `kbt` with zero total momentum.
-#[allow(clippy::too_many_arguments)]
-pub fn spring_suspension<D: RigidDim, B: Boundary<D>>(
-    boundary: &B,
-    density: f64,
-    n_bodies: usize,
-    layout: &SiteLayout<D>,
-    min_distance: f64,
-    stiffness: f64,
-    policy: SitePolicy,
-    kbt: f64,
-    seed: u64,
-) -> Result<(Particles<D>, SpringColloids<D>)> {
-    let mut particles = Particles::new();
-    let mut bodies = Vec::with_capacity(n_bodies);
-    for (k, (c, q)) in random_placements::<D, B>(boundary, n_bodies, min_distance, seed)?
-        .into_iter()
-        .enumerate()
-    {
-        bodies.push(SpringColloid::attach(
-            &mut particles,
-            boundary,
-            layout.clone(),
-            c,
-            q,
-            stiffness,
-            policy,
-            kbt,
-            1.0,
-            1,
-            seed.wrapping_add(1 + k as u64),
-        )?);
-    }
-    fill_solvent(boundary, density, &mut particles, kbt, seed)?;
-    let mut bodies = SpringColloids { bodies };
-    bodies.remove_drift(&mut particles);
-    Ok((particles, bodies))
+/// A suspension: `n_bodies` bodies of `layout` at random non-overlapping positions (centres at
+/// least `min_distance` apart, [`random_placements`]) and random orientations, in a solvent
+/// that fills the box to number density `density`: constituents (species 1) replace solvent
+/// particles (species 0), so the total stays `round(density V)`. Velocities are
+/// Maxwell-Boltzmann at `kbt` with zero total momentum. [`SuspensionSpec::springs`] makes spring
+/// colloids (`stiffness`, `policy`), [`SuspensionSpec::frozen`] frozen ones.
+///
+/// Every value is checked before anything is placed: a count whose constituents alone exceed
+/// `round(density V)` is rejected at once (a tiny exclusion radius asks for millions of
+/// bodies), and placement gives up after 10,000 tries per body.
+///
+/// ```
+/// use dpd_core::prelude::*;
+///
+/// let boundary = LeesEdwards::<D2>::steady(10.0, 0.1)?;
+/// let spec = SuspensionSpec {
+///     n_bodies: 11,
+///     min_distance: 0.76,
+///     ..SuspensionSpec::new(SiteLayout::square(0.25)?)
+/// };
+/// let (mut particles, mut bodies) = spec.springs(&boundary)?;
+/// assert_eq!(particles.len(), 400);
+/// bodies.start_on_flow(&mut particles, &boundary);
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct SuspensionSpec<D: RigidDim> {
+    /// Number density of all particles, constituents included (4, the paper's).
+    pub density: f64,
+    /// Number of bodies (0: the fluid alone).
+    pub n_bodies: usize,
+    /// The sites of every body.
+    pub layout: SiteLayout<D>,
+    /// Smallest distance between two centres at the start (0.8).
+    pub min_distance: f64,
+    /// Spring colloids: stiffness `H` (3000, the paper's).
+    pub stiffness: f64,
+    /// Spring colloids: how the base moves (balanced).
+    pub policy: SitePolicy,
+    /// Temperature of the initial velocities (1).
+    pub kbt: f64,
+    /// Seed of the placement and of the velocities.
+    pub seed: u64,
 }
 
-/// The same suspension with frozen bodies (each its own rigid group).
-#[allow(clippy::too_many_arguments)]
-pub fn frozen_suspension<D: RigidDim, B: Boundary<D>>(
-    boundary: &B,
-    density: f64,
-    n_bodies: usize,
-    layout: &SiteLayout<D>,
-    min_distance: f64,
-    kbt: f64,
-    seed: u64,
-) -> Result<(Particles<D>, FrozenColloids<D>)> {
-    let mut particles = Particles::new();
-    let mut bodies = Vec::with_capacity(n_bodies);
-    for (k, (c, q)) in random_placements::<D, B>(boundary, n_bodies, min_distance, seed)?
-        .into_iter()
-        .enumerate()
-    {
-        bodies.push(FrozenColloid::attach(
-            &mut particles,
-            boundary,
-            layout.clone(),
-            c,
-            q,
-            kbt,
-            1.0,
-            1,
-            k as u32,
-            seed.wrapping_add(1 + k as u64),
-        )?);
+impl<D: RigidDim> SuspensionSpec<D> {
+    /// The paper's suspension settings with no bodies yet, around `layout` (see the fields).
+    pub fn new(layout: SiteLayout<D>) -> Self {
+        Self {
+            density: 4.0,
+            n_bodies: 0,
+            layout,
+            min_distance: 0.8,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            seed: 0,
+        }
     }
-    fill_solvent(boundary, density, &mut particles, kbt, seed)?;
-    let mut bodies = FrozenColloids { bodies };
-    bodies.remove_drift(&mut particles);
-    Ok((particles, bodies))
+
+    /// The number of particles in all, `round(density V)`, after checking that the bodies'
+    /// constituents fit among them.
+    fn total<B: Boundary<D>>(&self, boundary: &B) -> Result<usize> {
+        crate::error::positive("density", self.density)?;
+        non_negative("kbt", self.kbt)?;
+        let total = (self.density * boundary.volume()).round();
+        if !(total < 1e9) {
+            return Err(DpdError::InvalidParameter {
+                name: "density",
+                value: format!("{}", self.density),
+                reason: "asks for more than 10^9 particles in this box",
+            });
+        }
+        let total = total as usize;
+        let needed = self.n_bodies.saturating_mul(self.layout.len());
+        if needed > total {
+            return Err(DpdError::InvalidParameter {
+                name: "n_bodies",
+                value: self.n_bodies.to_string(),
+                reason: "the bodies' constituents alone exceed the particles of this density",
+            });
+        }
+        Ok(total)
+    }
+
+    /// The suspension with spring colloids.
+    pub fn springs<B: Boundary<D>>(
+        &self,
+        boundary: &B,
+    ) -> Result<(Particles<D>, SpringColloids<D>)> {
+        let total = self.total(boundary)?;
+        positive("stiffness", self.stiffness)?;
+        let mut particles = Particles::new();
+        let mut bodies = Vec::with_capacity(self.n_bodies);
+        let placements =
+            random_placements::<D, B>(boundary, self.n_bodies, self.min_distance, self.seed)?;
+        for (k, (centre, rotation)) in placements.into_iter().enumerate() {
+            bodies.push(SpringColloid::attach(
+                &mut particles,
+                boundary,
+                SpringColloidSpec {
+                    layout: self.layout.clone(),
+                    centre,
+                    rotation,
+                    stiffness: self.stiffness,
+                    policy: self.policy,
+                    kbt: self.kbt,
+                    mass: 1.0,
+                    species: 1,
+                    seed: self.seed.wrapping_add(1 + k as u64),
+                },
+            )?);
+        }
+        fill_solvent(boundary, total, &mut particles, self.kbt, self.seed)?;
+        let mut bodies = SpringColloids::new(bodies);
+        bodies.remove_drift(&mut particles);
+        Ok((particles, bodies))
+    }
+
+    /// The same suspension with frozen bodies (each its own rigid group).
+    pub fn frozen<B: Boundary<D>>(
+        &self,
+        boundary: &B,
+    ) -> Result<(Particles<D>, FrozenColloids<D>)> {
+        let total = self.total(boundary)?;
+        let mut particles = Particles::new();
+        let mut bodies = Vec::with_capacity(self.n_bodies);
+        let placements =
+            random_placements::<D, B>(boundary, self.n_bodies, self.min_distance, self.seed)?;
+        for (k, (centre, rotation)) in placements.into_iter().enumerate() {
+            bodies.push(FrozenColloid::attach(
+                &mut particles,
+                boundary,
+                FrozenColloidSpec {
+                    layout: self.layout.clone(),
+                    centre,
+                    rotation,
+                    kbt: self.kbt,
+                    mass: 1.0,
+                    species: 1,
+                    group: k as u32,
+                    seed: self.seed.wrapping_add(1 + k as u64),
+                },
+            )?);
+        }
+        fill_solvent(boundary, total, &mut particles, self.kbt, self.seed)?;
+        let mut bodies = FrozenColloids::new(bodies);
+        bodies.remove_drift(&mut particles);
+        Ok((particles, bodies))
+    }
 }
 
-/// Add solvent up to `round(density V)` particles in all.
+/// Add solvent up to `total` particles in all.
 fn fill_solvent<D: RigidDim, B: Boundary<D>>(
     boundary: &B,
-    density: f64,
+    total: usize,
     particles: &mut Particles<D>,
     kbt: f64,
     seed: u64,
 ) -> Result<()> {
-    crate::error::positive("density", density)?;
-    let total = (density * boundary.volume()).round() as usize;
     if particles.len() > total {
         return Err(DpdError::InvalidParameter {
             name: "n_bodies",

@@ -1,18 +1,17 @@
 //! The paper's oscillating solid body: constituents tied by linear springs to rigid, massless
 //! reference sites (eqs. 13-24), with two site-update policies.
 
-use super::constraint::{add_virial, impulses, Bodies, Constraint, RigidBody};
 use super::fit::best_rigid_fit;
+use super::hooks::{Bodies, Body, BodyHooks};
 use super::layout::SiteLayout;
+use super::members::{add_virial, impulses, index, momenta, push_constituents};
 use super::rotation::{Angular, RigidDim};
 use super::rotor::Rotor;
 use crate::boundary::Boundary;
 use crate::error::{positive, DpdError, Result};
-use crate::forces::PairMeasure;
+use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
-use crate::system::{gaussian, Particles};
-use rand::SeedableRng;
-use rand_xoshiro::Xoshiro256PlusPlus;
+use crate::system::Particles;
 
 /// How the reference sites of a [`SpringColloid`] move.
 ///
@@ -51,6 +50,48 @@ pub enum SitePolicy {
     /// `I dw/dt = T - w x (I w)`; the sites move rigidly with the `V` and `w` of the previous
     /// step.
     NewtonEuler,
+}
+
+/// How to make one [`SpringColloid`] with [`SpringColloid::attach`]. [`SpringColloidSpec::new`]
+/// gives the paper's colloid at the origin: `H = 3000`, the balanced base, constituents of mass
+/// 1 and species 1 at `kBT = 1`.
+#[derive(Clone, Debug)]
+pub struct SpringColloidSpec<D: RigidDim> {
+    /// The sites in the body frame.
+    pub layout: SiteLayout<D>,
+    /// Where the layout's origin goes.
+    pub centre: Vect<D>,
+    /// Orientation (layout frame to lab frame).
+    pub rotation: D::Rotation,
+    /// Spring stiffness `H` (eq. 15).
+    pub stiffness: f64,
+    /// How the base moves.
+    pub policy: SitePolicy,
+    /// Temperature of the constituents' Maxwell-Boltzmann velocities.
+    pub kbt: f64,
+    /// Mass of each constituent.
+    pub mass: f64,
+    /// Species of the constituents.
+    pub species: u16,
+    /// Seed of the velocities.
+    pub seed: u64,
+}
+
+impl<D: RigidDim> SpringColloidSpec<D> {
+    /// The paper's defaults around `layout` (see the type).
+    pub fn new(layout: SiteLayout<D>) -> Self {
+        Self {
+            layout,
+            centre: Vect::<D>::ZERO,
+            rotation: D::IDENTITY,
+            stiffness: 3000.0,
+            policy: SitePolicy::Balanced,
+            kbt: 1.0,
+            mass: 1.0,
+            species: 1,
+            seed: 0,
+        }
+    }
 }
 
 /// One spring colloid: `p` constituent particles (by id), each tied by a spring of stiffness
@@ -94,29 +135,57 @@ pub struct SpringColloid<D: RigidDim> {
 }
 
 impl<D: RigidDim> SpringColloid<D> {
-    /// Add the constituents of a colloid to `particles`, on the sites of `layout` placed at
-    /// `centre` with orientation `rotation`, with Maxwell-Boltzmann velocities at `kbt`, mass
-    /// `mass` and species `species`; returns the colloid. Rejects a non-positive `stiffness`
-    /// or `mass`, and a body wider than half the smallest box side.
-    #[allow(clippy::too_many_arguments)]
+    /// Add the constituents of a colloid made as `spec` says to `particles` (on the sites of
+    /// its layout placed at its centre and orientation, with Maxwell-Boltzmann velocities at
+    /// its `kbt`); returns the colloid. Rejects a non-positive `stiffness` or `mass`, and a
+    /// body wider than half the smallest box side.
+    ///
+    /// ```
+    /// use dpd_core::prelude::*;
+    /// use glam::DVec2;
+    ///
+    /// let boundary = Periodic::<D2>::cube(10.0)?;
+    /// let mut particles = Particles::new();
+    /// let spec = SpringColloidSpec {
+    ///     centre: DVec2::splat(5.0),
+    ///     ..SpringColloidSpec::new(SiteLayout::square(0.25)?)
+    /// };
+    /// let colloid = SpringColloid::attach(&mut particles, &boundary, spec)?;
+    /// particles.add_random_fluid(&boundary, 396, 1.0, 1.0, 0, 7)?;
+    /// let mut bodies = Bodies::new(vec![colloid]);
+    /// bodies.remove_drift(&mut particles);
+    /// let force = PaperDpd::paper(1.0)?;
+    /// let mut sim = SimulationBuilder::new(boundary, particles, force).bodies(bodies).build()?;
+    /// sim.run(50, &mut [])?;
+    /// // the balanced base keeps the springs in force balance
+    /// assert!(sim.bodies().bodies[0].spring_force_sum().length() < 1e-9);
+    /// # Ok::<(), dpd_core::DpdError>(())
+    /// ```
     pub fn attach<B: Boundary<D>>(
         particles: &mut Particles<D>,
         boundary: &B,
-        layout: SiteLayout<D>,
-        centre: Vect<D>,
-        rotation: D::Rotation,
-        stiffness: f64,
-        policy: SitePolicy,
-        kbt: f64,
-        mass: f64,
-        species: u16,
-        seed: u64,
+        spec: SpringColloidSpec<D>,
     ) -> Result<Self> {
-        positive("stiffness", stiffness)?;
+        positive("stiffness", spec.stiffness)?;
         let members = push_constituents(
-            particles, boundary, &layout, centre, rotation, kbt, mass, species, seed,
+            particles,
+            boundary,
+            &spec.layout,
+            spec.centre,
+            spec.rotation,
+            spec.kbt,
+            spec.mass,
+            spec.species,
+            spec.seed,
         )?;
-        Self::new(particles, boundary, layout, members, stiffness, policy)
+        Self::new(
+            particles,
+            boundary,
+            spec.layout,
+            members,
+            spec.stiffness,
+            spec.policy,
+        )
     }
 
     /// A colloid over existing particles `members` (ids, one per site of `layout`), with its
@@ -346,7 +415,7 @@ impl<D: RigidDim> SpringColloid<D> {
     /// Tether substeps of one step of `dt`: velocity Verlet of the members under their springs
     /// alone with step `dt / substeps`, the sites following (the fit, or the base's own
     /// motion). The drift that follows moves the members by their mean velocity over the step,
-    /// which lands them where the substeps did; [`Constraint::after_drift`] then adds back the
+    /// which lands them where the substeps did; [`BodyHooks::after_drift`] then adds back the
     /// difference to their final velocity.
     fn tether_substeps<B: Boundary<D>>(
         &mut self,
@@ -399,98 +468,10 @@ impl<D: RigidDim> SpringColloid<D> {
     }
 }
 
-/// Storage index of particle `id`, or an error naming it.
-pub(super) fn index<D: crate::geometry::Dim>(particles: &Particles<D>, id: u32) -> Result<usize> {
-    particles.index_of(id).ok_or(DpdError::InvalidParameter {
-        name: "member id",
-        value: id.to_string(),
-        reason: "no particle has this id",
-    })
-}
-
-/// Add one particle per site of `layout` placed at `centre` with orientation `rotation`, with
-/// Maxwell-Boltzmann velocities at `kbt`; returns their ids. Rejects a non-positive `mass` and
-/// a body wider than half the smallest box side.
-#[allow(clippy::too_many_arguments)]
-pub(super) fn push_constituents<D: RigidDim, B: Boundary<D>>(
-    particles: &mut Particles<D>,
-    boundary: &B,
-    layout: &SiteLayout<D>,
-    centre: Vect<D>,
-    rotation: D::Rotation,
-    kbt: f64,
-    mass: f64,
-    species: u16,
-    seed: u64,
-) -> Result<Vec<u32>> {
-    positive("mass", mass)?;
-    crate::error::non_negative("kbt", kbt)?;
-    if !D::is_unit(rotation) {
-        return Err(DpdError::InvalidParameter {
-            name: "rotation",
-            value: format!("{rotation:?}"),
-            reason: "must be a finite rotation of unit length (e.g. RigidDim::IDENTITY)",
-        });
-    }
-    let width = 2.0 * layout.max_radius();
-    let half_box = 0.5 * boundary.lengths().min_element();
-    if width > half_box {
-        return Err(DpdError::InvalidParameter {
-            name: "body width",
-            value: format!("{width}"),
-            reason: "a body must be narrower than half the smallest box side",
-        });
-    }
-    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
-    let scale = (kbt / mass).sqrt();
-    let mut members = Vec::with_capacity(layout.len());
-    for &b in layout.offsets() {
-        let mut r = centre + D::rotate(rotation, b);
-        let shift = boundary.wrap(&mut r);
-        // a constituent placed across a sliding face moves with that image
-        let v = Vect::<D>::from_fn(|_| gaussian(&mut rng) * scale) + shift;
-        members.push(particles.push(r, v, mass, species)?);
-    }
-    Ok(members)
-}
-
-/// Centre-of-mass velocity of `members` and their angular momentum about `centre`, each
-/// member seen through the boundary's minimum image from `centre` (position and velocity: a
-/// member across a sliding face moves with that image).
-pub(super) fn momenta<D: RigidDim, B: Boundary<D>>(
-    particles: &Particles<D>,
-    boundary: &B,
-    members: &[u32],
-    centre: Vect<D>,
-) -> Result<(Vect<D>, D::AngularVelocity)> {
-    let seen = |id: u32| -> Result<(Vect<D>, Vect<D>, f64)> {
-        let i = index(particles, id)?;
-        let (arm, shift) = boundary.minimum_image(particles.positions()[i] - centre);
-        Ok((
-            arm,
-            particles.velocities()[i] + shift,
-            particles.masses()[i],
-        ))
-    };
-    let (mut p, mut m_total) = (Vect::<D>::ZERO, 0.0);
-    for &id in members {
-        let (_, v, m) = seen(id)?;
-        p += v * m;
-        m_total += m;
-    }
-    let v_cm = p / m_total;
-    let mut l = D::AngularVelocity::default();
-    for &id in members {
-        let (arm, v, m) = seen(id)?;
-        l += D::torque(arm, (v - v_cm) * m);
-    }
-    Ok((v_cm, l))
-}
-
-/// A set of spring colloids, driven by any integrator through [`super::Constraint`].
+/// A set of spring colloids, driven by any integrator through [`super::BodyHooks`].
 pub type SpringColloids<D> = Bodies<SpringColloid<D>>;
 
-impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
+impl<D: RigidDim> BodyHooks<D> for SpringColloid<D> {
     const ACTIVE: bool = true;
 
     fn prepare<B: Boundary<D>>(
@@ -576,7 +557,7 @@ impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
         &mut self,
         particles: &mut Particles<D>,
         boundary: &B,
-        measure: Option<&mut PairMeasure>,
+        measure: Option<&mut VirialEnergy>,
     ) -> Result<()> {
         // the particles' forces are the pair forces alone at this point
         self.gather_dpd(particles, false)?;
@@ -637,7 +618,15 @@ impl<D: RigidDim> Constraint<D> for SpringColloid<D> {
     }
 }
 
-impl<D: RigidDim> RigidBody<D> for SpringColloid<D> {
+impl<D: RigidDim> Body<D> for SpringColloid<D> {
+    fn centre(&self) -> Vect<D> {
+        SpringColloid::centre(self)
+    }
+
+    fn velocity(&self) -> Vect<D> {
+        SpringColloid::velocity(self)
+    }
+
     fn boost(&mut self, dv: Vect<D>) {
         self.velocity += dv;
     }

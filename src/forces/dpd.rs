@@ -223,13 +223,52 @@ impl DpdParams {
         let c = self.coefficients()?;
         positive("s", self.s)?;
         non_negative("kbt", self.kbt)?;
-        let u = Uniform(c);
-        let rc = self.rc;
-        let thermostat = c.gamma != 0.0;
+        dispatch_with(self.s, self.rc, Uniform(c), visitor)
+    }
+
+    /// [`Self::dispatch`] with per-species coefficients: the weight exponent `s` and the
+    /// cutoff `r_c` from `self`, the coefficients from `table` (`a`, `sigma` and `kBT` of
+    /// `self` are not used). A term absent from every entry of the table (all `a = 0`, or all
+    /// `gamma = sigma = 0`) is left out of the force type, as with uniform coefficients.
+    ///
+    /// ```
+    /// use dpd_core::prelude::*;
+    /// struct Species;
+    /// impl ForceVisitor<D2> for Species {
+    ///     type Output = usize;
+    ///     fn visit<F: PairForce<D2>>(self, force: F) -> usize { force.n_species() }
+    /// }
+    /// let solvent = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0)?;
+    /// let mut table = SpeciesTable::new(2, solvent)?;
+    /// table.set(0, 1, PairCoefficients::from_sigma_kbt(30.0, 3.0, 1.0)?)?;
+    /// assert_eq!(DpdParams::paper().dispatch_table::<D2, _>(table, Species)?, 2);
+    /// # Ok::<(), dpd_core::DpdError>(())
+    /// ```
+    pub fn dispatch_table<D: Dim, V: ForceVisitor<D>>(
+        &self,
+        table: super::SpeciesTable,
+        visitor: V,
+    ) -> Result<V::Output> {
+        positive("s", self.s)?;
+        dispatch_with(self.s, self.rc, table, visitor)
+    }
+}
+
+/// The force type of weight exponent `s`, cutoff `rc` and coefficients `coefficients`, with
+/// the terms the coefficients have, handed to `visitor`.
+fn dispatch_with<D: Dim, T: Coefficients, V: ForceVisitor<D>>(
+    s: f64,
+    rc: f64,
+    u: T,
+    visitor: V,
+) -> Result<V::Output> {
+    {
+        let thermostat = u.any_dissipative() || u.any_random();
+        let conservative = u.any_conservative();
         macro_rules! with_weight {
             ($w:expr) => {{
                 let w = $w;
-                match (c.a != 0.0, thermostat) {
+                match (conservative, thermostat) {
                     (true, true) => {
                         Ok(
                             visitor.visit(Dpd::<_, _, Conservative, Dissipative, Random>::new(
@@ -250,14 +289,14 @@ impl DpdParams {
                 }
             }};
         }
-        if self.s == 2.0 {
+        if s == 2.0 {
             with_weight!(WeightS2)
-        } else if self.s == 0.5 {
+        } else if s == 0.5 {
             with_weight!(WeightSHalf)
-        } else if self.s == 1.0 {
+        } else if s == 1.0 {
             with_weight!(WeightS1)
         } else {
-            with_weight!(WeightGeneral::new(self.s)?)
+            with_weight!(WeightGeneral::new(s)?)
         }
     }
 }
@@ -315,5 +354,32 @@ mod tests {
         assert!(
             Dpd::<_, _, Conservative, Dissipative, Random>::new(WeightS2, Uniform(c), 0.0).is_err()
         );
+    }
+}
+
+/// The paper's pair force (`s = 1/2`, every term), the type of
+/// [`DpdParams::paper`]'s fluid: `Dpd<WeightSHalf, Uniform>`.
+pub type PaperDpd = Dpd<WeightSHalf, Uniform>;
+
+/// The standard pair force of Groot and Warren (`s = 2`, every term).
+pub type StandardDpd = Dpd<WeightS2, Uniform>;
+
+impl Dpd<WeightSHalf, Uniform> {
+    /// The paper's fluid at `kbt`: `a = 18.75`, `sigma = 3`, `gamma = sigma^2 / (2 kBT)`
+    /// (eq. 10), `s = 1/2`, `r_c = 1`.
+    ///
+    /// ```
+    /// use dpd_core::prelude::*;
+    /// let force = PaperDpd::paper(1.0)?;
+    /// assert_eq!(PairForce::<D2>::temperature(&force), Some(1.0));
+    /// # Ok::<(), dpd_core::DpdError>(())
+    /// ```
+    pub fn paper(kbt: f64) -> Result<Self> {
+        let p = DpdParams::paper();
+        Dpd::new(
+            WeightSHalf,
+            Uniform(PairCoefficients::from_sigma_kbt(p.a, p.sigma, kbt)?),
+            p.rc,
+        )
     }
 }

@@ -1,7 +1,7 @@
 //! A pair force together with the neighbour list that serves it.
 
 use super::pair_loop::{
-    fluctuation_dissipation_sweep, pair_forces, pass, PairMeasure, PassScratch,
+    fluctuation_dissipation_sweep, pair_forces, pass, PairMeasure as VirialEnergy, PassScratch,
 };
 use super::{PairContext, PairForce};
 use crate::boundary::Boundary;
@@ -18,7 +18,7 @@ pub struct Interactions<D: Dim, F> {
     force: F,
     list: VerletList<D>,
     scratch: PassScratch<D>,
-    measure: PairMeasure,
+    measure: VirialEnergy,
     threads: Threads,
 }
 
@@ -31,7 +31,7 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
             force,
             list,
             scratch: PassScratch::default(),
-            measure: PairMeasure::default(),
+            measure: VirialEnergy::default(),
             threads: Threads::serial(),
         })
     }
@@ -62,12 +62,13 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
     }
 
     /// Virial and energy of the last evaluation made with `measure = true`.
-    pub fn measure(&self) -> &PairMeasure {
+    pub fn measure(&self) -> &VirialEnergy {
         &self.measure
     }
 
-    /// The measure, for the bodies to add their virial to.
-    pub(crate) fn measure_mut(&mut self) -> &mut PairMeasure {
+    /// The measure, for the bodies to add their virial to (see
+    /// [`crate::integrators::all_forces`], which hands it to [`crate::bodies::BodyHooks::add_forces`]).
+    pub fn measure_mut(&mut self) -> &mut VirialEnergy {
         &mut self.measure
     }
 
@@ -165,7 +166,7 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         ctx: &PairContext,
         dt: f64,
         measure: bool,
-    ) -> Result<PairMeasure> {
+    ) -> Result<VirialEnergy> {
         let (list, force, scratch, threads) =
             (&self.list, &self.force, &mut self.scratch, self.threads);
         if measure {

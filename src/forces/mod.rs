@@ -12,9 +12,9 @@ pub mod terms;
 pub mod weight;
 
 pub use coefficients::{Coefficients, PairCoefficients, SpeciesTable, Uniform};
-pub use dpd::{Dpd, DpdParams, DpdRadial, ForceVisitor};
+pub use dpd::{Dpd, DpdParams, DpdRadial, ForceVisitor, PaperDpd, StandardDpd};
 pub use interactions::Interactions;
-pub use pair_loop::{pass, PairMeasure, PassScratch};
+pub use pair_loop::{pass, PairMeasure as VirialEnergy, PassScratch};
 pub use terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Random};
 pub use weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 

@@ -1,11 +1,11 @@
 //! DPD-VV: velocity Verlet with the dissipative force brought up to date after the final kick.
 
 use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
-use crate::bodies::Constraint;
+use crate::bodies::BodyHooks;
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::forces::{pass, PairContext, PairForce};
-use crate::geometry::{Dim, Vect};
+use crate::geometry::Dim;
 
 /// Besold, Vattulainen, Karttunen and Polson's DPD-VV (Phys. Rev. E 62, R7611, 2000):
 ///
@@ -21,33 +21,31 @@ use crate::geometry::{Dim, Vect};
 /// kick as velocities (in which a Lees-Edwards velocity shift cancels) and no noise, added to the
 /// forces. The forces the next step starts from, and the measured virial, then hold the
 /// dissipative force at the final velocity, and bodies gather the updated force on their
-/// constituents ([`Constraint::after_force_update`]). With `gamma = sigma = 0` the scheme is
+/// constituents ([`BodyHooks::after_force_update`]). With `gamma = sigma = 0` the scheme is
 /// velocity Verlet, trajectory for trajectory.
-#[derive(Clone, Debug, Default)]
-pub struct DpdVv<D: Dim> {
-    kicks: Vec<Vect<D>>,
-}
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct DpdVv;
 
-impl<D: Dim> DpdVv<D> {
+impl DpdVv {
     /// The scheme.
     pub fn new() -> Self {
-        Self { kicks: Vec::new() }
+        Self
     }
 }
 
-impl<D: Dim> Integrator<D> for DpdVv<D> {
+impl<D: Dim> Integrator<D> for DpdVv {
     fn name(&self) -> String {
         "dpd-vv".into()
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
         prepare_forces::<D, B, F, C, { pass::ALL }>(s)
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         mut s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
@@ -68,20 +66,20 @@ impl<D: Dim> Integrator<D> for DpdVv<D> {
         )?;
         // the increments are the velocity changes as they happened, bodies' included (a rigid
         // body's constituents are put back on rigid velocities in `after_kick`)
-        self.kicks.clear();
-        self.kicks.extend_from_slice(&p.vel);
+        s.scratch.clear();
+        s.scratch.extend_from_slice(&p.vel);
         half_kick(p, dt, s.threads);
         if C::ACTIVE {
             s.bodies.after_kick(p, s.boundary, dt)?;
         }
         if F::USES_VELOCITY {
-            for (k, v) in self.kicks.iter_mut().zip(&p.vel) {
+            for (k, v) in s.scratch.iter_mut().zip(&p.vel) {
                 *k = *v - *k;
             }
             s.interactions
                 .compute_pass::<B, { pass::DISSIPATIVE_INCREMENT }>(
                     p,
-                    Some(&self.kicks),
+                    Some(&s.scratch),
                     s.boundary,
                     &ctx,
                     s.measure,

@@ -1,11 +1,11 @@
 //! Groot-Warren modified velocity Verlet.
 
 use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
-use crate::bodies::Constraint;
+use crate::bodies::BodyHooks;
 use crate::boundary::Boundary;
 use crate::error::{finite, Result};
 use crate::forces::{pass, PairContext, PairForce};
-use crate::geometry::{Dim, Vect};
+use crate::geometry::Dim;
 
 /// Groot and Warren's modified velocity Verlet (J. Chem. Phys. 107, 4423, 1997):
 ///
@@ -20,27 +20,22 @@ use crate::geometry::{Dim, Vect};
 /// velocity and no extra array is used); Groot and Warren recommend 0.65 for `a = 25`.
 /// Under a sheared boundary the predicted velocity gets the same shift as the velocity when a
 /// particle crosses a face, because it is derived from the already shifted velocity.
-#[derive(Clone, Debug)]
-pub struct GrootWarren<D: Dim> {
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GrootWarren {
     lambda: f64,
-    predicted: Vec<Vect<D>>,
 }
 
-impl<D: Dim> GrootWarren<D> {
+impl GrootWarren {
     /// The scheme with parameter `lambda` (finite).
     pub fn new(lambda: f64) -> Result<Self> {
         Ok(Self {
             lambda: finite("lambda", lambda)?,
-            predicted: Vec::new(),
         })
     }
 
     /// Plain velocity Verlet (`lambda = 1/2`).
     pub fn velocity_verlet() -> Self {
-        Self {
-            lambda: 0.5,
-            predicted: Vec::new(),
-        }
+        Self { lambda: 0.5 }
     }
 
     /// The parameter `lambda`.
@@ -49,13 +44,13 @@ impl<D: Dim> GrootWarren<D> {
     }
 }
 
-impl<D: Dim> Default for GrootWarren<D> {
+impl Default for GrootWarren {
     fn default() -> Self {
         Self::velocity_verlet()
     }
 }
 
-impl<D: Dim> Integrator<D> for GrootWarren<D> {
+impl<D: Dim> Integrator<D> for GrootWarren {
     fn name(&self) -> String {
         if self.lambda == 0.5 {
             "velocity-verlet".into()
@@ -64,14 +59,14 @@ impl<D: Dim> Integrator<D> for GrootWarren<D> {
         }
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
         prepare_forces::<D, B, F, C, { pass::ALL }>(s)
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         mut s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
@@ -84,15 +79,15 @@ impl<D: Dim> Integrator<D> for GrootWarren<D> {
             None
         } else {
             let extra = (self.lambda - 0.5) * dt;
-            self.predicted.clear();
-            self.predicted.extend(
+            s.scratch.clear();
+            s.scratch.extend(
                 p.vel
                     .iter()
                     .zip(&p.force)
                     .zip(&p.inv_mass)
                     .map(|((&v, &f), &im)| v + f * (extra * im)),
             );
-            Some(self.predicted.as_slice())
+            Some(s.scratch.as_slice())
         };
         let ctx = PairContext::new(s.noise, next, dt);
         all_forces::<D, B, F, C, { pass::ALL }>(

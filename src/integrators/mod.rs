@@ -26,7 +26,7 @@ pub use groot_warren::GrootWarren;
 pub use shardlow::Shardlow;
 pub use tether_split::TetherSplit;
 
-use crate::bodies::Constraint;
+use crate::bodies::BodyHooks;
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::forces::{Interactions, PairContext, PairForce};
@@ -59,6 +59,10 @@ pub struct StepParts<'a, D: Dim, B, F, C> {
     pub max_displacement: f64,
     /// The threads the step's loops may use (the result does not depend on it).
     pub threads: Threads,
+    /// A per-particle scratch array the integrator may fill and use within a step (predicted
+    /// velocities, velocity increments); nothing in it is kept from one step to the next, so
+    /// integrators need not carry the dimension for scratch space of their own.
+    pub scratch: &'a mut Vec<Vect<D>>,
 }
 
 /// A time-stepping scheme.
@@ -67,29 +71,25 @@ pub trait Integrator<D: Dim>: Clone + Debug + Send + Sync {
     fn name(&self) -> String;
 
     /// Compute whatever the first step needs (the forces at step 0).
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         parts: StepParts<'_, D, B, F, C>,
     ) -> Result<()>;
 
     /// Advance by one step.
-    fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         parts: StepParts<'_, D, B, F, C>,
     ) -> Result<()>;
 }
 
-/// Pair forces (the terms of `TERMS`, a set of [`crate::forces::pass`] bits), then the bodies'
-/// forces (tethers or constraints) with their virial: the force evaluation every integrator
-/// uses.
+/// Pair forces (the terms of `TERMS`, a set of [`crate::forces::pass`] bits, e.g.
+/// [`pass::ALL`](crate::forces::pass::ALL)), then the bodies' forces (tethers or constraints)
+/// with their virial: the force evaluation every integrator uses. `velocities` replaces the
+/// particles' velocities in the dissipative term (Groot-Warren's predicted velocity). Call
+/// [`Interactions::refresh`] first.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn all_forces<
-    D: Dim,
-    B: Boundary<D>,
-    F: PairForce<D>,
-    C: Constraint<D>,
-    const TERMS: u8,
->(
+pub fn all_forces<D: Dim, B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>, const TERMS: u8>(
     interactions: &mut Interactions<D, F>,
     bodies: &mut C,
     particles: &mut Particles<D>,
@@ -112,13 +112,7 @@ pub(crate) fn all_forces<
 
 /// What every integrator's [`Integrator::prepare`] does: the bodies' preparation, the
 /// neighbour list, and the forces of step 0 (the terms of `TERMS`).
-pub(crate) fn prepare_forces<
-    D: Dim,
-    B: Boundary<D>,
-    F: PairForce<D>,
-    C: Constraint<D>,
-    const TERMS: u8,
->(
+pub fn prepare_forces<D: Dim, B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>, const TERMS: u8>(
     s: StepParts<'_, D, B, F, C>,
 ) -> Result<()> {
     if C::ACTIVE {
@@ -138,12 +132,12 @@ pub(crate) fn prepare_forces<
 }
 
 /// The start of every velocity-Verlet-like step: the first half kick `v += dt f / 2m`, the
-/// bodies' [`Constraint::before_drift`], the boundary's clock, the drift `r += dt v`, the
-/// displacement limit, and the bodies' [`Constraint::after_drift`]. Positions are not wrapped
+/// bodies' [`BodyHooks::before_drift`], the boundary's clock, the drift `r += dt v`, the
+/// displacement limit, and the bodies' [`BodyHooks::after_drift`]. Positions are not wrapped
 /// here: the neighbour list wraps them when it rebuilds (applying, under Lees-Edwards, the
 /// velocity shift of a particle that crossed a sliding face), and its ghost images follow the
 /// particles in between.
-pub(crate) fn kick_and_drift<D: Dim, B: Boundary<D>, F, C: Constraint<D>>(
+pub fn kick_and_drift<D: Dim, B: Boundary<D>, F, C: BodyHooks<D>>(
     s: &mut StepParts<'_, D, B, F, C>,
 ) -> Result<()> {
     let dt = s.dt;
@@ -208,7 +202,7 @@ fn drift<D: Dim, const KICK: bool>(
 }
 
 /// `v += dt f / 2m` for every particle.
-pub(crate) fn half_kick<D: Dim>(p: &mut Particles<D>, dt: f64, threads: Threads) {
+pub fn half_kick<D: Dim>(p: &mut Particles<D>, dt: f64, threads: Threads) {
     let half_dt = 0.5 * dt;
     let (force, inv_mass) = (&p.force, &p.inv_mass);
     parallel::for_chunks_mut(threads, &mut p.vel, |off, vel| {
@@ -219,7 +213,7 @@ pub(crate) fn half_kick<D: Dim>(p: &mut Particles<D>, dt: f64, threads: Threads)
 }
 
 /// Report a particle that moved more than `limit` in one step.
-pub(crate) fn displacement_error<D: Dim>(
+pub fn displacement_error<D: Dim>(
     particles: &Particles<D>,
     dt: f64,
     limit: f64,

@@ -2,11 +2,11 @@
 //! velocity Verlet.
 
 use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
-use crate::bodies::Constraint;
+use crate::bodies::BodyHooks;
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::forces::{pass, PairContext, PairForce};
-use crate::geometry::{Dim, Vect};
+use crate::geometry::Dim;
 
 /// Shardlow's S1 splitting (SIAM J. Sci. Comput. 24, 1267, 2003), as in the "DPD-S1" of
 /// Nikunen, Karttunen and Vattulainen (Comput. Phys. Commun. 153, 407, 2003):
@@ -14,7 +14,7 @@ use crate::geometry::{Dim, Vect};
 /// 1. the fluctuation-dissipation part (eqs. 5-6) over `dt`, pair by pair in the neighbour
 ///    list's fixed order, each pair's Ornstein-Uhlenbeck velocity update solved exactly
 ///    ([`crate::forces::pair_loop::fluctuation_dissipation_sweep`]); bodies then take up the
-///    impulses on their constituents ([`Constraint::after_impulses`]);
+///    impulses on their constituents ([`BodyHooks::after_impulses`]);
 /// 2. velocity Verlet with the conservative force (eq. 4) and the bodies' forces.
 ///
 /// Each pair update conserves momentum exactly and leaves the pair's Maxwell-Boltzmann
@@ -24,31 +24,29 @@ use crate::geometry::{Dim, Vect};
 /// shear). With `gamma = sigma = 0` it is velocity Verlet, trajectory for trajectory. It is
 /// sequential by construction: the same seed gives the same trajectory because the order of
 /// the pairs is the list's, which depends only on the particles.
-#[derive(Clone, Debug, Default)]
-pub struct Shardlow<D: Dim> {
-    before: Vec<Vect<D>>,
-}
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Shardlow;
 
-impl<D: Dim> Shardlow<D> {
+impl Shardlow {
     /// The scheme.
     pub fn new() -> Self {
-        Self { before: Vec::new() }
+        Self
     }
 }
 
-impl<D: Dim> Integrator<D> for Shardlow<D> {
+impl<D: Dim> Integrator<D> for Shardlow {
     fn name(&self) -> String {
         "shardlow-s1".into()
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
         prepare_forces::<D, B, F, C, { pass::CONSERVATIVE }>(s)
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         mut s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
@@ -57,8 +55,8 @@ impl<D: Dim> Integrator<D> for Shardlow<D> {
         // the list is valid for the current positions: the last step refreshed it there
         let sweep = if F::USES_VELOCITY {
             if C::ACTIVE {
-                self.before.clear();
-                self.before.extend_from_slice(&s.particles.vel);
+                s.scratch.clear();
+                s.scratch.extend_from_slice(&s.particles.vel);
             }
             let ctx = PairContext::new(s.noise, s.step, dt);
             let m = s
@@ -66,7 +64,7 @@ impl<D: Dim> Integrator<D> for Shardlow<D> {
                 .sweep(s.particles, s.boundary, &ctx, dt, s.measure)?;
             if C::ACTIVE {
                 s.bodies
-                    .after_impulses(s.particles, s.boundary, &self.before)?;
+                    .after_impulses(s.particles, s.boundary, &s.scratch)?;
             }
             Some(m)
         } else {

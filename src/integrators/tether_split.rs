@@ -1,7 +1,7 @@
 //! Sub-stepped tethers around any integrator.
 
 use super::{Integrator, StepParts};
-use crate::bodies::Constraint;
+use crate::bodies::BodyHooks;
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::forces::PairForce;
@@ -77,7 +77,7 @@ impl<D: Dim, I: Integrator<D>> Integrator<D> for TetherSplit<I> {
         format!("{}+tethers/{}", self.inner.name(), self.substeps)
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
@@ -85,7 +85,7 @@ impl<D: Dim, I: Integrator<D>> Integrator<D> for TetherSplit<I> {
         self.inner.prepare(s)
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {

@@ -415,7 +415,7 @@ impl<D: StateDim> BodyCodec for FrozenColloid<D> {
     }
 }
 
-impl<D: Dim> Persist for GrootWarren<D> {
+impl Persist for GrootWarren {
     fn kind() -> Cow<'static, str> {
         "groot-warren".into()
     }
@@ -430,7 +430,7 @@ impl<D: Dim> Persist for GrootWarren<D> {
     }
 }
 
-impl<D: Dim> Persist for DpdVv<D> {
+impl Persist for DpdVv {
     fn kind() -> Cow<'static, str> {
         "dpd-vv".into()
     }
@@ -442,7 +442,7 @@ impl<D: Dim> Persist for DpdVv<D> {
     }
 }
 
-impl<D: Dim> Persist for Shardlow<D> {
+impl Persist for Shardlow {
     fn kind() -> Cow<'static, str> {
         "shardlow-s1".into()
     }

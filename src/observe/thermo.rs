@@ -1,7 +1,7 @@
 //! Temperature, pressure tensor, momentum and energy.
 
 use crate::boundary::Boundary;
-use crate::forces::PairMeasure;
+use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Tensor, Vect, Vector};
 use crate::system::Particles;
 
@@ -120,7 +120,7 @@ pub fn kinetic_energy<D: Dim>(particles: &Particles<D>) -> f64 {
 }
 
 /// Kinetic plus conservative potential energy, the latter from the last measured step.
-pub fn total_energy<D: Dim>(particles: &Particles<D>, pair: &PairMeasure) -> f64 {
+pub fn total_energy<D: Dim>(particles: &Particles<D>, pair: &VirialEnergy) -> f64 {
     kinetic_energy(particles) + pair.energy
 }
 
@@ -129,7 +129,7 @@ pub fn total_energy<D: Dim>(particles: &Particles<D>, pair: &PairMeasure) -> f64
 pub fn pressure_tensor<D: Dim, B: Boundary<D>>(
     particles: &Particles<D>,
     boundary: &B,
-    pair: &PairMeasure,
+    pair: &VirialEnergy,
 ) -> Tensor {
     let mut t = pair.virial;
     for (u, m) in peculiar(particles, boundary) {
@@ -148,7 +148,7 @@ pub fn pressure_tensor<D: Dim, B: Boundary<D>>(
 pub fn pressure<D: Dim, B: Boundary<D>>(
     particles: &Particles<D>,
     boundary: &B,
-    pair: &PairMeasure,
+    pair: &VirialEnergy,
 ) -> f64 {
     let t = pressure_tensor(particles, boundary, pair);
     (0..D::D).map(|a| t[a][a]).sum::<f64>() / D::D as f64

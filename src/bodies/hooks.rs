@@ -1,0 +1,384 @@
+//! What a set of bodies does inside a time step, so that any integrator can drive any body
+//! type: [`BodyHooks`], the step hooks; [`Body`], one body of a [`Bodies`] set; [`NoBodies`].
+
+use crate::boundary::Boundary;
+use crate::error::Result;
+use crate::forces::VirialEnergy;
+use crate::geometry::{Dim, Vect};
+use crate::system::Particles;
+use std::fmt::Debug;
+
+/// The step hooks of the bodies of a scene, called by the integrators. A
+/// velocity-Verlet-like step calls, in order:
+///
+/// 0. (Shardlow's splitting only) the pair impulses of the thermostat, then
+///    [`BodyHooks::after_impulses`];
+/// 1. the particles' half kick, [`BodyHooks::before_drift`] (bodies that sub-step their
+///    tethers run the substeps here), the drift (constituents included), then
+///    [`BodyHooks::after_drift`] (bodies place their sites or their constituents for the new
+///    positions);
+/// 2. the pair forces, then [`BodyHooks::add_forces`] (bodies gather the force and torque on
+///    themselves, add tether or constraint forces to their constituents, and their virial);
+/// 3. the particles' second half kick, then [`BodyHooks::after_kick`] (bodies finish their
+///    own step).
+///
+/// Every hook has a default that does nothing, so a body type implements only the moments it
+/// needs. [`NoBodies`] has `ACTIVE = false` and costs nothing.
+///
+/// A body type written in another crate: a harmonic trap that pulls particle 0 towards a
+/// point, with its potential energy and virial in the measured stress.
+///
+/// ```
+/// use dpd_core::bodies::{add_virial, BodyHooks};
+/// use dpd_core::forces::VirialEnergy;
+/// use dpd_core::prelude::*;
+/// use glam::DVec2;
+///
+/// #[derive(Clone, Debug)]
+/// struct Trap { anchor: DVec2, k: f64 }
+///
+/// impl BodyHooks<D2> for Trap {
+///     fn add_forces<B: Boundary<D2>>(
+///         &mut self,
+///         particles: &mut Particles<D2>,
+///         boundary: &B,
+///         measure: Option<&mut VirialEnergy>,
+///     ) -> Result<()> {
+///         let i = particles.index_of(0).ok_or(DpdError::InvalidParameter {
+///             name: "trap", value: "0".into(), reason: "no particle 0" })?;
+///         let d = boundary.minimum_image(particles.positions()[i] - self.anchor).0;
+///         let f = -self.k * d;
+///         particles.forces_mut()[i] += f;
+///         let mut virial = [[0.0; 3]; 3];
+///         DVec2::add_outer(&mut virial, d, f);
+///         add_virial(measure, &virial, 0.5 * self.k * d.length_squared());
+///         Ok(())
+///     }
+/// }
+///
+/// let boundary = Periodic::<D2>::cube(6.0)?;
+/// let particles = Particles::random_fluid(&boundary, 144, 1.0, 1.0, 5)?;
+/// let force = PaperDpd::paper(1.0)?;
+/// let trap = Trap { anchor: DVec2::splat(3.0), k: 10.0 };
+/// let mut sim = SimulationBuilder::new(boundary, particles, force).bodies(trap).build()?;
+/// sim.run(100, &mut [])?;
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
+pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
+    /// `false` when there are no bodies: integrators skip every call.
+    const ACTIVE: bool = true;
+
+    /// Called once before the first force evaluation.
+    fn prepare<B: Boundary<D>>(
+        &mut self,
+        _particles: &mut Particles<D>,
+        _boundary: &B,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// After the particles' first half kick, before they drift by `dt`.
+    fn before_drift<B: Boundary<D>>(
+        &mut self,
+        _particles: &mut Particles<D>,
+        _boundary: &B,
+        _dt: f64,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// After velocities were changed by pair impulses (Shardlow's sweep); `before` holds every
+    /// particle's velocity before them, in storage order. Bodies take up the impulses on their
+    /// constituents: a rigid body absorbs them and puts its constituents back on rigid
+    /// velocities, a Newton-Euler base is kicked by them.
+    fn after_impulses<B: Boundary<D>>(
+        &mut self,
+        _particles: &mut Particles<D>,
+        _boundary: &B,
+        _before: &[Vect<D>],
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// Integrate tethers with `substeps` velocity-Verlet substeps of `dt / substeps` inside
+    /// each step ([`crate::integrators::TetherSplit`]); 1 (the default) leaves the tether forces
+    /// among the particles' forces like any other. Bodies without tethers ignore it.
+    fn set_tether_substeps(&mut self, _substeps: u32) -> Result<()> {
+        Ok(())
+    }
+
+    /// After the particles drifted by `dt` (positions are wrapped only when the neighbour
+    /// list rebuilds: see [`Particles::wrapped`]).
+    fn after_drift<B: Boundary<D>>(
+        &mut self,
+        _particles: &mut Particles<D>,
+        _boundary: &B,
+        _dt: f64,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// After the pair forces were computed: add the bodies' own forces to the particles
+    /// ([`Particles::forces_mut`]), and their contribution to the virial and the potential
+    /// energy when `measure` is given ([`add_virial`](super::add_virial)).
+    fn add_forces<B: Boundary<D>>(
+        &mut self,
+        _particles: &mut Particles<D>,
+        _boundary: &B,
+        _measure: Option<&mut VirialEnergy>,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// The pair forces on the particles changed after [`BodyHooks::add_forces`] (DPD-VV's
+    /// dissipative update): bodies that gather the force and torque on themselves gather them
+    /// again (without adding anything to the particles).
+    fn after_force_update<B: Boundary<D>>(
+        &mut self,
+        _particles: &mut Particles<D>,
+        _boundary: &B,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// After the particles' final half kick of a step of `dt`.
+    fn after_kick<B: Boundary<D>>(
+        &mut self,
+        _particles: &mut Particles<D>,
+        _boundary: &B,
+        _dt: f64,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// The state of every body for observers ([`crate::simulation::Snapshot::bodies`]),
+    /// written into `out` (cleared first). The default reports none.
+    fn states<B: Boundary<D>>(&self, _boundary: &B, out: &mut Vec<BodyState<D>>) {
+        out.clear();
+    }
+
+    /// Add the streaming velocity `u(R)` of `boundary` at each body's centre to the body's own
+    /// velocity, after [`Particles::add_streaming_velocity`] did so for the particles (a
+    /// sheared run started on its flow). The default does nothing: bodies that keep no
+    /// velocity of their own follow their constituents.
+    fn add_streaming_velocity<B: Boundary<D>>(&mut self, _boundary: &B) {}
+}
+
+/// What an observer sees of one body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyState<D: Dim> {
+    /// Centre (inside the box).
+    pub centre: Vect<D>,
+    /// Velocity of the centre.
+    pub velocity: Vect<D>,
+    /// Twice the translational kinetic energy relative to the streaming profile,
+    /// `M |V - u(R)|^2`.
+    pub twice_translational: f64,
+    /// Twice the rotational kinetic energy `w . I w`.
+    pub twice_rotational: f64,
+}
+
+/// Translational and rotational temperatures of bodies, `sum M |V - u|^2 / (d N_b)` and
+/// `sum w . I w / (n_rot N_b)` with `n_rot` = 1 in 2D and 3 in 3D (equipartition; no degrees
+/// of freedom removed for the total momentum). `(0, 0)` without bodies.
+pub fn body_temperatures<D: Dim>(states: &[BodyState<D>]) -> (f64, f64) {
+    let (mut t, mut r) = (0.0, 0.0);
+    for s in states {
+        t += s.twice_translational;
+        r += s.twice_rotational;
+    }
+    let n = states.len().max(1) as f64;
+    let n_rot = if D::D == 2 { 1.0 } else { 3.0 };
+    (t / (D::D as f64 * n), r / (n_rot * n))
+}
+
+/// A scene without bodies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NoBodies;
+
+impl<D: Dim> BodyHooks<D> for NoBodies {
+    const ACTIVE: bool = false;
+}
+
+/// One body of a [`Bodies`] set: its own [`BodyHooks`] (the same moments of a step), plus what
+/// a set needs to report on it.
+pub trait Body<D: Dim>: BodyHooks<D> {
+    /// Centre of the body (inside the box).
+    fn centre(&self) -> Vect<D>;
+    /// Velocity of the centre.
+    fn velocity(&self) -> Vect<D>;
+    /// Translational and rotational kinetic energy, twice: `M |V - u(R)|^2` (with `u` the
+    /// streaming profile) and `w . I w`.
+    fn twice_kinetic_energies<B: Boundary<D>>(&self, boundary: &B) -> (f64, f64);
+    /// Add `dv` to the body's own velocity (after the particles were boosted by the same, e.g.
+    /// by [`Particles::remove_drift`]).
+    fn boost(&mut self, dv: Vect<D>);
+}
+
+/// A set of bodies of one type, driven by any integrator through [`BodyHooks`].
+#[derive(Clone, Debug, Default)]
+pub struct Bodies<T> {
+    /// The bodies.
+    pub bodies: Vec<T>,
+}
+
+impl<T> Bodies<T> {
+    /// A set of `bodies`.
+    pub fn new(bodies: Vec<T>) -> Self {
+        Self { bodies }
+    }
+
+    /// Number of bodies.
+    pub fn len(&self) -> usize {
+        self.bodies.len()
+    }
+
+    /// True without bodies.
+    pub fn is_empty(&self) -> bool {
+        self.bodies.is_empty()
+    }
+
+    /// Remove the particles' total momentum and boost every body with them, so that bodies
+    /// holding their own velocity stay in step with their constituents.
+    pub fn remove_drift<D: Dim>(&mut self, particles: &mut Particles<D>)
+    where
+        T: Body<D>,
+    {
+        let v = particles.remove_drift();
+        for b in &mut self.bodies {
+            b.boost(-v);
+        }
+    }
+
+    /// Start the particles and the bodies on the streaming profile of `boundary`: every
+    /// particle gets `u(r)` ([`Particles::add_streaming_velocity`]) and every body `u(R)` at
+    /// its centre, so that the start-up of the shear flow (a diffusion time `L^2 n / eta`,
+    /// about 130 time units in the paper's box) is skipped.
+    pub fn start_on_flow<D: Dim, B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+    ) where
+        T: Body<D>,
+    {
+        particles.add_streaming_velocity(boundary);
+        <Self as BodyHooks<D>>::add_streaming_velocity(self, boundary);
+    }
+
+    /// Translational and rotational temperatures of the bodies ([`body_temperatures`]).
+    pub fn temperatures<D: Dim, B: Boundary<D>>(&self, boundary: &B) -> (f64, f64)
+    where
+        T: Body<D>,
+    {
+        let mut states = Vec::with_capacity(self.bodies.len());
+        <Self as BodyHooks<D>>::states(self, boundary, &mut states);
+        body_temperatures(&states)
+    }
+}
+
+// The loops over the bodies of a set: every hook runs them here, in one place.
+impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
+    const ACTIVE: bool = true;
+
+    fn prepare<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.prepare(particles, boundary))
+    }
+
+    fn before_drift<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        dt: f64,
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.before_drift(particles, boundary, dt))
+    }
+
+    fn after_impulses<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        before: &[Vect<D>],
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.after_impulses(particles, boundary, before))
+    }
+
+    fn set_tether_substeps(&mut self, substeps: u32) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.set_tether_substeps(substeps))
+    }
+
+    fn after_drift<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        dt: f64,
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.after_drift(particles, boundary, dt))
+    }
+
+    fn add_forces<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        mut measure: Option<&mut VirialEnergy>,
+    ) -> Result<()> {
+        for b in &mut self.bodies {
+            b.add_forces(particles, boundary, measure.as_deref_mut())?;
+        }
+        Ok(())
+    }
+
+    fn after_force_update<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.after_force_update(particles, boundary))
+    }
+
+    fn after_kick<B: Boundary<D>>(
+        &mut self,
+        particles: &mut Particles<D>,
+        boundary: &B,
+        dt: f64,
+    ) -> Result<()> {
+        self.bodies
+            .iter_mut()
+            .try_for_each(|b| b.after_kick(particles, boundary, dt))
+    }
+
+    fn states<B: Boundary<D>>(&self, boundary: &B, out: &mut Vec<BodyState<D>>) {
+        out.clear();
+        out.extend(self.bodies.iter().map(|b| {
+            let (t, r) = b.twice_kinetic_energies(boundary);
+            BodyState {
+                centre: b.centre(),
+                velocity: b.velocity(),
+                twice_translational: t,
+                twice_rotational: r,
+            }
+        }));
+    }
+
+    fn add_streaming_velocity<B: Boundary<D>>(&mut self, boundary: &B) {
+        for b in &mut self.bodies {
+            let u = boundary.streaming_velocity(b.centre());
+            b.boost(u);
+        }
+    }
+}
