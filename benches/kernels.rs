@@ -258,6 +258,7 @@ fn colloids(c: &mut Criterion) {
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 3,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -287,6 +288,7 @@ fn colloids(c: &mut Criterion) {
         policy: dpd_core::bodies::SitePolicy::Balanced,
         kbt: 1.0,
         seed: 3,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .frozen(&b)
     .expect("suspension");

@@ -25,11 +25,12 @@
 
 mod common;
 
+use clap::Parser;
 use common::plot::{write_svg, Mark, Panel, Series};
-use common::schemes::{self, with_integrator, Scheme};
-use common::{fail, flag, Flags, Json};
+use common::{fail, non_negative, positive, Json, ThreadsArg};
 use dpd_core::bodies::{BodyHooks, NoBodies, SiteLayout, SitePolicy};
 use dpd_core::bodies::{RigidDim, SpringColloids};
+use dpd_core::compose::IntegratorKind;
 use dpd_core::forces::WeightFunction;
 use dpd_core::observe::{kinetic_temperature_where, rdf_l2_difference};
 use dpd_core::prelude::*;
@@ -42,6 +43,26 @@ const STIFFNESS: f64 = 3000.0;
 const BLOCKS: usize = 20;
 /// Simulated time between samples.
 const SAMPLE_TIME: f64 = 0.06;
+
+/// The integrators compared, by name (`dpd_core::compose::IntegratorKind`); the last two
+/// differ from their inner scheme only when there are tethers.
+const ALL_SCHEMES: [&str; 6] = [
+    "velocity-verlet",
+    "groot-warren-0.65",
+    "dpd-vv",
+    "shardlow-s1",
+    "velocity-verlet+tethers",
+    "shardlow-s1+tethers",
+];
+
+/// An integrator of the table by name.
+fn scheme(name: &str) -> IntegratorKind {
+    name.parse()
+        .unwrap_or_else(|e| fail(&format!("integrator {name}: {e}")))
+}
+
+/// `--threads`, for every run.
+static THREADS: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
 
 /// The scenes.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,11 +80,12 @@ impl Scene {
             Scene::Colloids2d => "colloids-2d",
         }
     }
-    fn schemes(self) -> &'static [Scheme] {
-        match self {
-            Scene::Colloids2d => &schemes::ALL,
-            _ => &schemes::WITHOUT_TETHERS,
-        }
+    fn schemes(self) -> Vec<IntegratorKind> {
+        let names: &[&str] = match self {
+            Scene::Colloids2d => &ALL_SCHEMES,
+            _ => &ALL_SCHEMES[..4],
+        };
+        names.iter().map(|n| scheme(n)).collect()
     }
 }
 
@@ -176,7 +198,12 @@ where
     I: Integrator<D>,
     C: BodyHooks<D> + TetherEnergy,
 {
-    let mut sim = builder.integrator(integrator).dt(dt).seed(seed).build()?;
+    let builder = builder.integrator(integrator).dt(dt).seed(seed);
+    let mut sim = match THREADS.get().copied().flatten() {
+        Some(n) => builder.threads(n),
+        None => builder,
+    }
+    .build()?;
     let steps = |t: f64| (t / dt).round() as u64;
     sim.run(steps(equilibrate), &mut [])?;
     let every = steps(SAMPLE_TIME).max(1);
@@ -224,7 +251,7 @@ fn fluid<D: Rdf, W: WeightFunction>(
     n: usize,
     params: DpdParams,
     weight: W,
-    scheme: Scheme,
+    scheme: IntegratorKind,
     dt: f64,
     equilibrate: f64,
     time: f64,
@@ -237,20 +264,21 @@ fn fluid<D: Rdf, W: WeightFunction>(
         Uniform(params.coefficients()?),
         params.rc,
     )?;
-    with_integrator!(scheme, D, dt, STIFFNESS, |i| measure(
+    let i = scheme.build(STIFFNESS, 1.0, dt)?;
+    measure(
         SimulationBuilder::new(b, p, f),
         i,
         dt,
         equilibrate,
         time,
-        seed
-    ))
+        seed,
+    )
 }
 
 /// Build the scene and run it with `scheme` at `dt`.
 fn run(
     scene: Scene,
-    scheme: Scheme,
+    scheme: IntegratorKind,
     dt: f64,
     equilibrate: f64,
     time: f64,
@@ -290,7 +318,8 @@ fn run(
                 stiffness: STIFFNESS,
                 policy: SitePolicy::Balanced,
                 kbt: 1.0,
-                seed: seed,
+                seed,
+                placement: dpd_core::bodies::Placement::Random,
             }
             .springs(&b)?;
             let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
@@ -298,14 +327,15 @@ fn run(
                 Uniform(DpdParams::paper().coefficients()?),
                 1.0,
             )?;
-            with_integrator!(scheme, D2, dt, STIFFNESS, |i| measure(
+            let i = scheme.build(STIFFNESS, 1.0, dt)?;
+            measure(
                 SimulationBuilder::new(b, p, f).bodies(bodies),
                 i,
                 dt,
                 equilibrate,
                 time,
-                seed
-            ))
+                seed,
+            )
         }
     }
 }
@@ -313,7 +343,7 @@ fn run(
 /// One row of the table.
 struct Row {
     scene: Scene,
-    scheme: &'static str,
+    scheme: String,
     dt: f64,
     /// `None` when the run went unstable (with the message).
     result: std::result::Result<Errors, String>,
@@ -443,10 +473,10 @@ fn read_csv(text: &str) -> Vec<Row> {
         other => fail(&format!("unknown scene {other} in the CSV")),
     };
     let scheme = |s: &str| {
-        schemes::ALL
+        ALL_SCHEMES
             .iter()
-            .find(|k| k.name() == s)
-            .map(|k| k.name())
+            .find(|k| **k == s)
+            .map(|k| k.to_string())
             .unwrap_or_else(|| fail(&format!("unknown integrator {s} in the CSV")))
     };
     let num = |s: &str| s.parse::<f64>().unwrap_or(f64::NAN);
@@ -487,7 +517,7 @@ fn json(rows: &[Row]) -> String {
         .map(|r| {
             let mut j = Json::new();
             j.str("scene", r.scene.name())
-                .str("integrator", r.scheme)
+                .str("integrator", &r.scheme)
                 .num("dt", r.dt);
             match &r.result {
                 Ok(e) => {
@@ -548,7 +578,7 @@ fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), S
             for (k, scheme) in scene.schemes().iter().enumerate() {
                 let mut points: Vec<(f64, f64, f64)> = rows
                     .iter()
-                    .filter(|r| r.scene == scene && r.scheme == scheme.name())
+                    .filter(|r| r.scene == scene && r.scheme == scheme.to_string())
                     .filter_map(|r| r.result.as_ref().ok())
                     .filter_map(|e| {
                         let (v, se) = pick(e)?;
@@ -556,7 +586,7 @@ fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), S
                     })
                     .collect();
                 points.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let mut line = Series::new(scheme.name(), Mark::Line, k);
+                let mut line = Series::new(scheme.to_string(), Mark::Line, k);
                 line.points = points.clone();
                 let mut marks = Series::new("", Mark::Points, k);
                 marks.points = points;
@@ -569,50 +599,77 @@ fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), S
     write_svg(path, &panels, 3, (560, 420))
 }
 
+/// Run time against error for every integrator and dt.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    /// Short runs, a few minutes in all (`--quick`, or `--quick true|false`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
+          value_parser = clap::builder::BoolishValueParser::new())]
+    quick: bool,
+    /// Simulated time per run (--quick: 15).
+    #[arg(long, default_value_t = 300.0, value_parser = positive)]
+    time: f64,
+    /// Simulated time of each dt = 0.001 reference (--quick: 15).
+    #[arg(long = "reference-time", default_value_t = 300.0, value_parser = positive)]
+    reference_time: f64,
+    /// Simulated time before sampling.
+    #[arg(long, default_value_t = 10.0, value_parser = non_negative)]
+    equilibrate: f64,
+    /// Comma-separated scenes: fluid-2d, fluid-3d, colloids-2d.
+    #[arg(long, default_value = "fluid-2d,fluid-3d,colloids-2d", value_parser = scene_list)]
+    scenes: String,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output directory.
+    #[arg(long, default_value = "target/accuracy", value_name = "DIR")]
+    out: String,
+    /// Redraw accuracy.svg and accuracy.md from this accuracy.csv instead of running.
+    #[arg(long, value_name = "CSV")]
+    replot: Option<String>,
+    /// Write the rows as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    json: Option<String>,
+    #[command(flatten)]
+    threads: ThreadsArg,
+}
+
+/// A list of scene names, checked.
+fn scene_list(s: &str) -> std::result::Result<String, String> {
+    for t in s.split(',') {
+        if !["fluid-2d", "fluid-3d", "colloids-2d"].contains(&t.trim()) {
+            return Err(format!(
+                "unknown scene `{}` (fluid-2d | fluid-3d | colloids-2d)",
+                t.trim()
+            ));
+        }
+    }
+    Ok(s.to_string())
+}
+
 fn main() {
-    let spec = [
-        flag("quick", "false", "short runs (a few minutes in all)"),
-        flag("time", "300", "simulated time per run (--quick: 15)"),
-        flag(
-            "reference-time",
-            "300",
-            "simulated time of each dt = 0.001 reference (--quick: 15)",
-        ),
-        flag("equilibrate", "10", "simulated time before sampling"),
-        flag(
-            "scenes",
-            "fluid-2d,fluid-3d,colloids-2d",
-            "comma-separated scenes",
-        ),
-        flag("seed", "1", "seed"),
-        flag("out", "target/accuracy", "output directory"),
-        flag(
-            "replot",
-            "",
-            "redraw accuracy.svg and accuracy.md from this accuracy.csv instead of running",
-        ),
-        flag("json", "", "write the rows as JSON to this path"),
-    ];
-    let f = Flags::parse("Run time against error for every integrator and dt.", &spec);
-    let quick = f.on("quick");
-    let time: f64 = if quick { 15.0 } else { f.get("time") };
-    let ref_time: f64 = if quick { 15.0 } else { f.get("reference-time") };
-    let equilibrate: f64 = f.get("equilibrate");
-    let seed: u64 = f.get("seed");
-    let out: String = f.get("out");
-    let scenes: Vec<Scene> = f
-        .get::<String>("scenes")
+    let cli: Cli = common::parse();
+    let _ = THREADS.set(cli.threads.get());
+    let (time, ref_time) = if cli.quick {
+        (15.0, 15.0)
+    } else {
+        (cli.time, cli.reference_time)
+    };
+    let (equilibrate, seed, out) = (cli.equilibrate, cli.seed, cli.out.clone());
+    let scenes: Vec<Scene> = cli
+        .scenes
         .split(',')
         .map(|s| match s.trim() {
             "fluid-2d" => Scene::Fluid2d,
             "fluid-3d" => Scene::Fluid3d,
             "colloids-2d" => Scene::Colloids2d,
-            other => fail(&format!("unknown scene {other}")),
+            other => fail(&format!("--scenes: unknown scene {other}")),
         })
         .collect();
     std::fs::create_dir_all(&out).unwrap_or_else(|e| fail(&format!("cannot create {out}: {e}")));
-    if let Some(path) = f.opt("replot") {
-        let text = std::fs::read_to_string(&path)
+    if let Some(path) = &cli.replot {
+        let text = std::fs::read_to_string(path)
             .unwrap_or_else(|e| fail(&format!("cannot read {path}: {e}")));
         let rows = read_csv(&text);
         let svg = format!("{out}/accuracy.svg");
@@ -628,7 +685,7 @@ fn main() {
         eprintln!("{}: reference at dt = {REFERENCE_DT}", scene.name());
         let reference = run(
             scene,
-            Scheme::VelocityVerlet,
+            scheme("velocity-verlet"),
             REFERENCE_DT,
             equilibrate,
             ref_time,
@@ -643,27 +700,31 @@ fn main() {
                 .constituents
                 .map_or(String::new(), |c| format!("  constituents' kBT {c}"))
         );
-        for &scheme in scene.schemes() {
+        for scheme in scene.schemes() {
             for &dt in &DTS {
                 let result = match run(scene, scheme, dt, equilibrate, time, seed + 1) {
                     Ok(m) => errors(&m, &reference).map_err(|e| e.to_string()),
                     Err(e @ DpdError::Unstable { .. }) => Err(e.to_string()),
-                    Err(e) => fail(&format!("{} {} dt {dt}: {e}", scene.name(), scheme.name())),
+                    Err(e) => fail(&format!(
+                        "{} {} dt {dt}: {e}",
+                        scene.name(),
+                        scheme.to_string()
+                    )),
                 };
                 match &result {
                     Ok(e) => eprintln!(
                         "  {:<24} dt {dt:<5} kBT {:>+.4} p {:>+.4} g {:.4} cost {:.3} us",
-                        scheme.name(),
+                        scheme.to_string(),
                         e.kbt.0,
                         e.pressure.0,
                         e.g_l2,
                         e.cost
                     ),
-                    Err(w) => eprintln!("  {:<24} dt {dt:<5} unstable: {w}", scheme.name()),
+                    Err(w) => eprintln!("  {:<24} dt {dt:<5} unstable: {w}", scheme.to_string()),
                 }
                 rows.push(Row {
                     scene,
-                    scheme: scheme.name(),
+                    scheme: scheme.to_string(),
                     dt,
                     result,
                 });
@@ -678,8 +739,8 @@ fn main() {
         let path = format!("{out}/{name}");
         std::fs::write(&path, text).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
     }
-    if let Some(path) = f.opt("json") {
-        std::fs::write(&path, json(&rows))
+    if let Some(path) = &cli.json {
+        std::fs::write(path, json(&rows))
             .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
     }
     eprintln!("wrote {out}/accuracy.md, {out}/accuracy.csv and {svg}");

@@ -11,48 +11,67 @@
 
 mod common;
 
-use common::colloid::{colloid_flags, run, Setup};
-use common::{fail, write_file, write_json_rows, Flags, Json};
+use clap::Parser;
+use common::colloid::{run, ColloidArgs, Setup};
+use common::{non_negative, write_file, write_json_rows, Json};
+
+/// Radial distribution of the solvent around one colloid (paper Fig. 4) and exclusion radii.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    #[command(flatten)]
+    colloid: ColloidArgs,
+    /// One temperature (default: both 1 and 0.5).
+    #[arg(long, value_parser = non_negative)]
+    kbt: Option<f64>,
+    /// Production steps.
+    #[arg(long, default_value_t = 100_000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    /// Directory for the rdf_kbt*.csv files.
+    #[arg(long, value_name = "DIR")]
+    out: Option<String>,
+    /// Write the results as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    json: Option<String>,
+}
 
 fn main() {
-    let mut spec = colloid_flags("100000");
-    for f in spec.iter_mut() {
-        if f.name == "kbt" {
-            *f = common::flag("kbt", "", "one temperature (default: both 1 and 0.5)");
-        }
-    }
-    let f = Flags::parse(
-        "Radial distribution of the solvent around one colloid (paper Fig. 4) and exclusion radii.",
-        &spec,
-    );
-    let temperatures: Vec<f64> = match f.opt("kbt") {
-        Some(t) => vec![t.parse().unwrap_or_else(|_| fail("--kbt must be a number"))],
+    let cli: Cli = common::parse();
+    let temperatures = match cli.kbt {
+        Some(t) => vec![t],
         None => vec![1.0, 0.5],
     };
-    let blocks: usize = f.get("blocks");
+    // every value is checked before the first run starts
+    let setups: Vec<Setup> = temperatures
+        .iter()
+        .map(|&kbt| Setup::from_args(&cli.colloid, kbt, cli.steps, true))
+        .collect();
+    let blocks = cli.colloid.sampling.blocks();
     let mut rows = Vec::new();
-    for &kbt in &temperatures {
-        let mut s = Setup::from_flags(&f, true);
-        s.kbt = kbt;
+    for s in setups {
+        let kbt = s.kbt;
         let m = run(s);
         let sum = m.summary(blocks);
         let (ts, tc, td) = (sum.kbt_solvent, sum.kbt_constituents, sum.kbt_domain);
-        let r = m.exclusion_radius.unwrap_or(f64::NAN);
+        let r = m.exclusion_radius;
+        let shown = r.map_or("none (g(q) never reached 0.01)".to_string(), |r| {
+            format!("{r:.2}")
+        });
         println!(
-            "kBT = {kbt}: exclusion radius {r:.2} (g >= 0.01), kBT solvent {ts}, constituents {tc}, domain {td}"
+            "kBT = {kbt}: exclusion radius {shown} (g >= 0.01), kBT solvent {ts}, constituents {tc}, domain {td}"
         );
-        if let Some(dir) = f.opt("out") {
-            write_file(&dir, &format!("rdf_kbt{kbt}.csv"), &m.rdf_csv());
+        if let Some(dir) = &cli.out {
+            write_file(dir, &format!("rdf_kbt{kbt}.csv"), &m.rdf_csv());
         }
         let mut j = Json::new();
         j.num("kbt_target", kbt)
-            .str("model", &f.get::<String>("model"))
+            .str("model", s.model.name())
             .int("steps", s.steps)
-            .num("exclusion_radius", r);
+            .num("exclusion_radius", r.unwrap_or(f64::NAN));
         sum.write_json(&mut j);
         rows.push(j.finish());
     }
-    if let Some(path) = f.opt("json") {
-        write_json_rows(&path, &rows);
+    if let Some(path) = &cli.json {
+        write_json_rows(path, &rows);
     }
 }

@@ -10,31 +10,36 @@
 
 mod common;
 
-use common::{fail, Flags, FluidSetup, Json, WithSimulation};
+use clap::Parser;
+use common::{or_fail, FluidArgs, Json, Sampling, ThreadsArg};
+use dpd_core::compose::AnyIntegrator;
 use dpd_core::forces::ForceVisitor;
-use dpd_core::observe::{kinetic_temperature, pressure, BlockAverage, Estimate};
 use dpd_core::prelude::*;
 use std::time::Instant;
 
-struct Sampler {
-    every: u64,
-    kbt: BlockAverage,
-    pressure: BlockAverage,
+/// A DPD fluid: measured kBT, pressure, momentum drift and ns per particle-step.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    #[command(flatten)]
+    fluid: FluidArgs,
+    /// Production steps.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    #[command(flatten)]
+    sampling: Sampling,
+    /// Write the results as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    json: Option<String>,
+    #[command(flatten)]
+    threads: ThreadsArg,
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Sampler {
-    fn interval(&self) -> u64 {
-        self.every
-    }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
-        self.kbt.push(kinetic_temperature(s.particles, s.boundary));
-        self.pressure
-            .push(pressure(s.particles, s.boundary, s.pair));
-        Ok(())
-    }
+struct Run<'a> {
+    cli: &'a Cli,
+    n: usize,
+    integrator: AnyIntegrator,
 }
-
-struct Run<D: Dim>(FluidSetup, std::marker::PhantomData<D>);
 
 struct Outcome {
     kbt: Estimate,
@@ -46,20 +51,18 @@ struct Outcome {
     memory_per_particle: f64,
 }
 
-impl<D: Dim> ForceVisitor<D> for Run<D> {
+impl<D: Dim> ForceVisitor<D> for Run<'_> {
     type Output = Result<Outcome>;
     fn visit<F: PairForce<D>>(self, force: F) -> Result<Outcome> {
-        let s = self.0;
-        let boundary = Periodic::<D>::cube(s.l)?;
-        let particles = Particles::random_fluid(&boundary, s.n, s.params.kbt, 1.0, s.seed)?;
-        s.build(SimulationBuilder::new(boundary, particles, force), self)
-    }
-}
-
-impl<D: Dim, F: PairForce<D>> WithSimulation<D, Periodic<D>, F> for Run<D> {
-    type Output = Outcome;
-    fn run<I: Integrator<D>>(self, mut sim: Simulation<D, Periodic<D>, F, I>) -> Result<Outcome> {
-        let s = self.0;
+        let (c, s) = (&self.cli, &self.cli.sampling);
+        let boundary = Periodic::<D>::cube(c.fluid.l)?;
+        let particles = Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
+        let builder = SimulationBuilder::new(boundary, particles, force)
+            .integrator(self.integrator)
+            .dt(c.fluid.dt)
+            .seed(s.seed)
+            .skin(c.fluid.skin);
+        let mut sim = c.threads.apply(builder).build()?;
         sim.run(s.equilibrate, &mut [])?;
         let p0 = total_momentum(sim.particles());
         let momentum_scale: f64 = sim
@@ -69,45 +72,46 @@ impl<D: Dim, F: PairForce<D>> WithSimulation<D, Periodic<D>, F> for Run<D> {
             .zip(sim.particles().masses())
             .map(|(v, m)| m * v.length_squared().sqrt())
             .sum();
-        let mut sampler = Sampler {
-            every: s.every,
-            kbt: BlockAverage::new(),
-            pressure: BlockAverage::new(),
-        };
+        let mut sampler = RheologySampler::<D>::new(s.sample_every)?;
         let builds0 = sim.interactions().list().builds();
         let t0 = Instant::now();
-        sim.run(s.steps, &mut [&mut sampler])?;
+        sim.run(c.steps, &mut [&mut sampler])?;
         let wall = t0.elapsed().as_secs_f64();
         let drift = total_momentum(sim.particles()) - p0;
-        let steps = s.steps.max(1) as f64;
+        let steps = c.steps as f64;
+        let n = self.n as f64;
         Ok(Outcome {
-            kbt: sampler.kbt.estimate(s.blocks),
-            pressure: sampler.pressure.estimate(s.blocks),
-            ns_per_particle_step: wall * 1e9 / (s.n as f64 * steps),
+            kbt: sampler.kbt.estimate(s.blocks()),
+            pressure: sampler.pressure.estimate(s.blocks()),
+            ns_per_particle_step: wall * 1e9 / (n * steps),
             momentum_drift: drift.length_squared().sqrt() / momentum_scale,
             rebuilds_per_step: (sim.interactions().list().builds() - builds0) as f64 / steps,
-            pairs_per_particle: sim.interactions().list().n_pairs() as f64 / s.n as f64,
-            memory_per_particle: sim.memory_bytes() as f64 / s.n as f64,
+            pairs_per_particle: sim.interactions().list().n_pairs() as f64 / n,
+            memory_per_particle: sim.memory_bytes() as f64 / n,
         })
     }
 }
 
 fn main() {
-    let f = Flags::parse(
-        "A DPD fluid: measured kBT, pressure, momentum drift and ns per particle-step.",
-        &common::fluid_flags(),
+    let cli: Cli = common::parse();
+    cli.sampling.check_steps(cli.steps);
+    let n = cli.fluid.n_particles();
+    let integrator = or_fail(cli.fluid.integrator().build(3000.0, 1.0, cli.fluid.dt));
+    let run = Run {
+        cli: &cli,
+        n,
+        integrator,
+    };
+    let params = cli.fluid.params();
+    let o = or_fail(
+        match cli.fluid.dim {
+            2 => params.dispatch::<D2, _>(run),
+            _ => params.dispatch::<D3, _>(run),
+        }
+        .and_then(|r| r),
     );
-    let s = FluidSetup::from_flags(&f);
-    let result = match s.dim {
-        2 => s.params.dispatch::<D2, _>(Run::<D2>(s, Default::default())),
-        _ => s.params.dispatch::<D3, _>(Run::<D3>(s, Default::default())),
-    };
-    let o = match result.and_then(|r| r) {
-        Ok(o) => o,
-        Err(e) => fail(&e.to_string()),
-    };
-    println!("DPD fluid, {}", s.describe());
-    println!("  kBT        = {}  (target {})", o.kbt, s.params.kbt);
+    println!("DPD fluid, {}", cli.fluid.describe(n, cli.steps));
+    println!("  kBT        = {}  (target {})", o.kbt, cli.fluid.kbt);
     println!("  pressure   = {}", o.pressure);
     println!("  |dP| / sum m|v| over the run = {:.3e}", o.momentum_drift);
     println!(
@@ -118,13 +122,13 @@ fn main() {
         "  memory     = {:.0} bytes per particle",
         o.memory_per_particle
     );
-    if let Some(path) = f.opt("json") {
+    if let Some(path) = &cli.json {
         let mut j = Json::new();
-        j.int("dim", s.dim as u64)
-            .int("n_particles", s.n as u64)
-            .int("steps", s.steps)
-            .num("dt", s.dt)
-            .num("kbt_target", s.params.kbt)
+        j.int("dim", cli.fluid.dim)
+            .int("n_particles", n as u64)
+            .int("steps", cli.steps)
+            .num("dt", cli.fluid.dt)
+            .num("kbt_target", cli.fluid.kbt)
             .num("kbt", o.kbt.mean)
             .num("kbt_stderr", o.kbt.stderr)
             .num("pressure", o.pressure.mean)
@@ -133,6 +137,6 @@ fn main() {
             .num("momentum_drift", o.momentum_drift)
             .num("rebuilds_per_step", o.rebuilds_per_step)
             .num("memory_bytes_per_particle", o.memory_per_particle);
-        j.write(&path);
+        j.write(path);
     }
 }

@@ -16,12 +16,54 @@
 
 mod common;
 
-use common::colloid::{self, Model, Setup, Shape, Summary};
+use clap::Parser;
+use common::colloid::{self, Setup, Summary};
+use common::figures::{self as fig, Study};
 use common::plot::{write_svg, Mark, Panel, Series};
-use common::suspension::Study;
-use common::{fail, flag, parse_list, progress, temperature, viscosity, write_file, Flags, Json};
-use dpd_core::bodies::SitePolicy;
+use common::{fail, nonzero_list, positive, progress, write_file, Json, List, ThreadsArg};
+use dpd_core::compose::{BodyModel, LayoutKind};
 use std::fmt::Write as _;
+
+/// The paper's Figs. 3-6 in one command: CSV + SVG per figure and summary.md.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    /// The paper's lengths: 300,000 steps per run (`--full`, or `--full true|false`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
+          value_parser = clap::builder::BoolishValueParser::new())]
+    full: bool,
+    /// Production steps of every run (overrides the defaults; samples every 10 steps, at
+    /// least as many samples as blocks).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: Option<u64>,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output directory.
+    #[arg(long, default_value = "target/paper", value_name = "DIR")]
+    out: String,
+    /// Also write every figure's rows as one JSON object.
+    #[arg(long, value_name = "PATH")]
+    json: Option<String>,
+    /// Colloid model of Fig. 6: spring | spring-newton-euler | frozen.
+    #[arg(long, default_value = "spring")]
+    model: BodyModel,
+    /// Shear rates of Fig. 6 (the spread between them is the zero-shear check).
+    #[arg(long, default_value = "0.05,0.1", value_parser = nonzero_list)]
+    rates: List,
+    /// Largest phi_ex in the Einstein fit for r_h (the runs at phi 0.05 and 0.1).
+    #[arg(long = "dilute-max", default_value_t = 0.12, value_parser = positive)]
+    dilute_max: f64,
+    /// Blocks for the standard errors (at least 2).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(2..))]
+    blocks: u64,
+    /// No progress bar (`--quiet`, or `--quiet true|false`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
+          value_parser = clap::builder::BoolishValueParser::new())]
+    quiet: bool,
+    #[command(flatten)]
+    threads: ThreadsArg,
+}
 
 /// Steps per run of each figure.
 #[derive(Clone, Copy, Debug)]
@@ -54,57 +96,33 @@ const KBTS: [f64; 2] = [1.0, 0.5];
 /// The paper's exclusion radii (read from its Fig. 4).
 const PAPER_R_EX: [f64; 2] = [0.4, 0.5];
 
-fn one_colloid(kbt: f64, steps: u64, lengths: Lengths, seed: u64, rdf: bool) -> colloid::Measured {
-    let mut s = Setup::paper(kbt, steps, seed, Model::Spring(SitePolicy::Balanced), rdf);
+fn one_colloid(
+    kbt: f64,
+    steps: u64,
+    lengths: Lengths,
+    seed: u64,
+    rdf: bool,
+    threads: Option<usize>,
+) -> colloid::Measured {
+    let mut s = Setup::paper(kbt, steps, seed, BodyModel::default(), rdf);
     s.equilibrate = lengths.equilibrate;
+    s.threads = threads;
     colloid::run(s)
 }
 
 fn main() {
-    let f = Flags::parse(
-        "The paper's Figs. 3-6 in one command: CSV + SVG per figure and summary.md.",
-        &[
-            flag(
-                "full",
-                "false",
-                "the paper's lengths: 300,000 steps per run",
-            ),
-            flag(
-                "steps",
-                "",
-                "production steps of every run (overrides the defaults)",
-            ),
-            flag("seed", "1", "seed"),
-            flag("out", "target/paper", "output directory"),
-            flag(
-                "json",
-                "",
-                "also write every figure's rows as one JSON object",
-            ),
-            flag(
-                "model",
-                "spring",
-                "colloid model of Fig. 6: spring | spring-newton-euler | frozen",
-            ),
-            flag(
-                "rates",
-                "0.05,0.1",
-                "shear rates of Fig. 6 (the spread between them is the zero-shear check)",
-            ),
-            flag(
-                "dilute-max",
-                "0.12",
-                "largest phi_ex in the Einstein fit for r_h (the runs at phi 0.05 and 0.1)",
-            ),
-            flag("blocks", "20", "blocks for the standard errors"),
-            flag("quiet", "false", "no progress bar"),
-        ],
-    );
-    let mut len = if f.on("full") { FULL } else { DEFAULT };
-    if let Some(s) = f.opt("steps") {
-        let s: u64 = s
-            .parse()
-            .unwrap_or_else(|_| fail("--steps must be a whole number"));
+    let cli: Cli = common::parse();
+    if let Some(st) = cli.steps {
+        if st / 10 < cli.blocks {
+            fail(&format!(
+                "--steps {st}: gives {} samples (every 10 steps), fewer than the {} blocks of --blocks",
+                st / 10,
+                cli.blocks
+            ));
+        }
+    }
+    let mut len = if cli.full { FULL } else { DEFAULT };
+    if let Some(s) = cli.steps {
         len = Lengths {
             fig3: s,
             fig4: s,
@@ -113,30 +131,32 @@ fn main() {
             equilibrate: len.equilibrate.min(s.max(100)),
         };
     }
-    let seed: u64 = f.get("seed");
-    let blocks: usize = f.get("blocks");
-    let out: String = f.get("out");
-    let model6 = Model::parse(&f.get::<String>("model"));
-    let rates = parse_list(&f.get::<String>("rates"), "rates");
-    let models5 = ["spring", "spring-newton-euler", "frozen"].map(Model::parse);
+    let seed = cli.seed;
+    let blocks = cli.blocks as usize;
+    let out = cli.out.clone();
+    let model6 = cli.model;
+    let rates = cli.rates.0.clone();
+    let threads = cli.threads.get();
+    let models5 = BodyModel::ALL;
     let study = |steps| Study {
         steps,
         equilibrate: len.equilibrate,
         seed,
         l: 10.0,
         stiffness: 3000.0,
-        shape: Shape::Paper,
+        shape: LayoutKind::Paper,
         every: 10,
         blocks,
         r_eff: Vec::new(),
         rdf_steps: 0,
+        threads,
     };
     let (s5, s6) = (study(len.fig5), study(len.fig6));
     let total = (len.fig3 + len.equilibrate)
         + 2 * (len.fig4 + len.equilibrate)
-        + temperature::cost(&s5, &models5, &PHIS)
-        + viscosity::cost(&s6, &KBTS, &rates, &PHIS);
-    progress::start(total, f.on("quiet"));
+        + fig::temperature_cost(&s5, &models5, &PHIS)
+        + fig::viscosity_cost(&s6, &KBTS, &rates, &PHIS);
+    progress::start(total, cli.quiet);
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -147,7 +167,7 @@ fn main() {
 
     // Fig. 3
     progress::message("Fig. 3: one colloid, spring forces");
-    let m3 = one_colloid(1.0, len.fig3, len, seed, false);
+    let m3 = one_colloid(1.0, len.fig3, len, seed, false, threads);
     let sum3 = m3.summary(blocks);
     fig3(&out, &m3, &sum3);
     let _ = writeln!(
@@ -165,7 +185,7 @@ fn main() {
     let mut m4 = Vec::new();
     for &kbt in &KBTS {
         progress::message(&format!("Fig. 4: RDF at kBT = {kbt}"));
-        let m = one_colloid(kbt, len.fig4, len, seed, true);
+        let m = one_colloid(kbt, len.fig4, len, seed, true, threads);
         let r = m
             .exclusion_radius
             .unwrap_or_else(|| fail("Fig. 4: no exclusion radius (run too short?)"));
@@ -186,22 +206,20 @@ fn main() {
     );
 
     // Fig. 5
-    let rows5 = temperature::study(&s5, 1.0, r_ex[0], &models5, &PHIS)
-        .unwrap_or_else(|e| fail(&e.to_string()));
-    temperature::write(&out, &rows5, &format!("{} steps per run", len.fig5))
+    let rows5 = fig::temperature_study(&s5, 1.0, r_ex[0], &models5, &PHIS);
+    fig::temperature_write(&out, &rows5, &format!("{} steps per run", len.fig5))
         .unwrap_or_else(|e| fail(&e));
     let _ = writeln!(
         md,
         "## Fig. 5: kBT error under shear (kBT = 1, U = 0.5, rate 0.05)\n\n![Fig. 5](fig5_temperature.svg)\n\nThe paper shows the spring model's domain kBT much closer to the target than the frozen model's at every phi (values only in its plot).\n\n{}",
-        temperature::markdown(&rows5)
+        fig::temperature_markdown(&rows5)
     );
-    json.raw("fig5", &rows_array(&temperature::json_rows(&rows5)));
+    json.raw("fig5", &rows_array(&fig::temperature_json(&rows5)));
 
     // Fig. 6
-    let points = viscosity::study(&s6, model6, &KBTS, &rates, &PHIS, &r_ex)
-        .unwrap_or_else(|e| fail(&e.to_string()));
-    let (rel, radii) = viscosity::relative(&points, s6.area(), f.get("dilute-max"));
-    viscosity::write(
+    let points = fig::viscosity_study(&s6, model6, &KBTS, &rates, &PHIS, &r_ex);
+    let (rel, radii) = fig::relative(&points, s6.area(), cli.dilute_max);
+    fig::viscosity_write(
         &out,
         &rel,
         &format!("{}, {} steps per run", model6.name(), len.fig6),
@@ -211,16 +229,16 @@ fn main() {
         md,
         "## Fig. 6: relative viscosity (model {})\n\n![Fig. 6](fig6_viscosity.svg)\n\neta = -<P_xy> / rate with the full virial (pairs and tethers or constraint forces); eta_r = eta(phi) / eta(0) at the same kBT and rate, errors of both propagated. The paper reports good agreement with the Krieger-Dougherty and Quemada curves over the whole range. r_h from the dilute Einstein slope eta_r = 1 + 2 phi_h (fit through the origin on phi_ex <= {}).\n\n{}\n{}",
         model6.name(),
-        f.get::<f64>("dilute-max"),
-        viscosity::markdown(&rel, &radii),
-        viscosity::rate_check(&rel)
+        cli.dilute_max,
+        fig::viscosity_markdown(&rel, &radii),
+        fig::rate_check(&rel)
     );
-    json.raw("fig6", &rows_array(&viscosity::json_rows(&rel)));
+    json.raw("fig6", &rows_array(&fig::viscosity_json(&rel)));
     progress::finish();
 
     write_file(&out, "summary.md", &md);
-    if let Some(path) = f.opt("json") {
-        json.write(&path);
+    if let Some(path) = &cli.json {
+        json.write(path);
     }
     println!("{md}");
     println!("wrote {out}/summary.md and the figures' CSV and SVG files");

@@ -2,8 +2,8 @@
 //!
 //! Flow along x, gradient along y. Defaults are the paper's 2D fluid at shear rate 0.05 (image
 //! speed 0.5 over a box of 10). The viscosity is `eta = -<P_xy> / shear_rate` with the kinetic
-//! stress taken relative to the streaming profile; it is printed next to the 2D mean-field
-//! kinetic-theory estimate.
+//! stress taken relative to the streaming profile (`dpd_core::rheology::shear_viscosity`); it
+//! is printed next to the 2D mean-field kinetic-theory estimate.
 //!
 //! ```text
 //! cargo run --release --example shear -- --help
@@ -12,47 +12,52 @@
 
 mod common;
 
-use common::{fail, flag, Flags, FluidSetup, Json, WithSimulation};
+use clap::Parser;
+use common::{fail, nonzero_list, or_fail, FluidArgs, Json, Sampling, ThreadsArg};
+use dpd_core::compose::AnyIntegrator;
 use dpd_core::forces::ForceVisitor;
-use dpd_core::observe::{
-    kinetic_temperature, pressure_tensor, BlockAverage, Estimate, LinearFit, VelocityProfile,
-};
+use dpd_core::observe::LinearFit;
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
 use std::time::Instant;
 
-struct Sampler {
-    every: u64,
-    kbt: BlockAverage,
-    pxy: BlockAverage,
-    profile: VelocityProfile,
+/// A DPD fluid under Lees-Edwards shear: viscosity, velocity profile and kBT.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    #[command(flatten)]
+    fluid: FluidArgs,
+    /// Production steps.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    /// Imposed shear rate dv_x/dy (finite, non-zero).
+    #[arg(long = "shear-rate", default_value = "0.05", value_parser = nonzero_list)]
+    shear_rate: common::List,
+    /// Slabs of the velocity profile (at least 2).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(2..=1_000_000))]
+    bins: u64,
+    #[command(flatten)]
+    sampling: Sampling,
+    /// Directory for profile.csv.
+    #[arg(long, value_name = "DIR")]
+    out: Option<String>,
+    /// Write the results as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    json: Option<String>,
+    #[command(flatten)]
+    threads: ThreadsArg,
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Sampler {
-    fn interval(&self) -> u64 {
-        self.every
-    }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
-        self.kbt.push(kinetic_temperature(s.particles, s.boundary));
-        self.pxy
-            .push(pressure_tensor(s.particles, s.boundary, s.pair)[0][1]);
-        self.profile.sample(s.particles);
-        Ok(())
-    }
-}
-
-#[derive(Clone, Copy)]
-struct Shear {
-    fluid: FluidSetup,
+struct Run<'a> {
+    cli: &'a Cli,
     rate: f64,
-    bins: usize,
+    n: usize,
+    integrator: AnyIntegrator,
 }
-
-struct Run<D: Dim>(Shear, std::marker::PhantomData<D>);
 
 struct Outcome {
     kbt: Estimate,
-    pxy: Estimate,
+    eta: Estimate,
     fit: LinearFit,
     profile: Vec<(f64, Estimate)>,
     ns_per_particle_step: f64,
@@ -60,55 +65,48 @@ struct Outcome {
     pairs_per_particle: f64,
 }
 
-impl<D: Dim> ForceVisitor<D> for Run<D> {
+impl<D: Dim> ForceVisitor<D> for Run<'_> {
     type Output = Result<Outcome>;
     fn visit<F: PairForce<D>>(self, force: F) -> Result<Outcome> {
-        let Shear { fluid: s, rate, .. } = self.0;
-        let boundary = LeesEdwards::<D>::steady(s.l, rate)?;
-        let mut particles = Particles::random_fluid(&boundary, s.n, s.params.kbt, 1.0, s.seed)?;
+        let (c, s) = (&self.cli, &self.cli.sampling);
+        let boundary = LeesEdwards::<D>::steady(c.fluid.l, self.rate)?;
+        let mut particles = Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
         // start on the streaming profile so that equilibration is short
         particles.add_streaming_velocity(&boundary);
-        s.build(SimulationBuilder::new(boundary, particles, force), self)
-    }
-}
-
-impl<D: Dim, F: PairForce<D>> WithSimulation<D, LeesEdwards<D>, F> for Run<D> {
-    type Output = Outcome;
-    fn run<I: Integrator<D>>(
-        self,
-        mut sim: Simulation<D, LeesEdwards<D>, F, I>,
-    ) -> Result<Outcome> {
-        let Shear {
-            fluid: s,
-            rate: _,
-            bins,
-        } = self.0;
+        let builder = SimulationBuilder::new(boundary, particles, force)
+            .integrator(self.integrator)
+            .dt(c.fluid.dt)
+            .seed(s.seed)
+            .skin(c.fluid.skin);
+        let mut sim = c.threads.apply(builder).build()?;
         sim.run(s.equilibrate, &mut [])?;
-        let mut sampler = Sampler {
-            every: s.every,
-            kbt: BlockAverage::new(),
-            pxy: BlockAverage::new(),
-            profile: VelocityProfile::new(bins, s.l)?,
-        };
+        let mut sampler =
+            RheologySampler::<D>::new(s.sample_every)?.with_profile(c.bins as usize, c.fluid.l)?;
         let builds0 = sim.interactions().list().builds();
         let t0 = Instant::now();
-        sim.run(s.steps, &mut [&mut sampler])?;
+        sim.run(c.steps, &mut [&mut sampler])?;
         let wall = t0.elapsed().as_secs_f64();
-        let profile = sampler
-            .profile
-            .centres()
-            .into_iter()
-            .zip(sampler.profile.estimates(s.blocks))
-            .collect();
+        let blocks = s.blocks();
+        let profile = match &sampler.profile {
+            Some(p) => p.centres().into_iter().zip(p.estimates(blocks)).collect(),
+            None => Vec::new(),
+        };
+        let fit = sampler
+            .profile_fit(blocks)
+            .ok_or(DpdError::InvalidParameter {
+                name: "bins",
+                value: c.bins.to_string(),
+                reason: "no profile was sampled",
+            })?;
+        let steps = c.steps as f64;
         Ok(Outcome {
-            kbt: sampler.kbt.estimate(s.blocks),
-            pxy: sampler.pxy.estimate(s.blocks),
-            fit: sampler.profile.fit(s.blocks),
+            kbt: sampler.kbt.estimate(blocks),
+            eta: sampler.shear_viscosity(self.rate, blocks)?,
+            fit,
             profile,
-            ns_per_particle_step: wall * 1e9 / (s.n as f64 * s.steps.max(1) as f64),
-            rebuilds_per_step: (sim.interactions().list().builds() - builds0) as f64
-                / s.steps.max(1) as f64,
-            pairs_per_particle: sim.interactions().list().n_pairs() as f64 / s.n as f64,
+            ns_per_particle_step: wall * 1e9 / (self.n as f64 * steps),
+            rebuilds_per_step: (sim.interactions().list().builds() - builds0) as f64 / steps,
+            pairs_per_particle: sim.interactions().list().n_pairs() as f64 / self.n as f64,
         })
     }
 }
@@ -123,46 +121,37 @@ fn kinetic_theory_2d(kbt: f64, gamma: f64, n: f64, s: f64, rc: f64) -> f64 {
 }
 
 fn main() {
-    let mut spec = common::fluid_flags();
-    spec.push(flag("shear-rate", "0.05", "imposed shear rate dv_x/dy"));
-    spec.push(flag("bins", "20", "slabs of the velocity profile"));
-    spec.push(flag("out", "", "directory for profile.csv"));
-    let f = Flags::parse(
-        "A DPD fluid under Lees-Edwards shear: viscosity, velocity profile and kBT.",
-        &spec,
+    let cli: Cli = common::parse();
+    cli.sampling.check_steps(cli.steps);
+    let [rate] = cli.shear_rate.0[..] else {
+        fail("--shear-rate takes one rate")
+    };
+    let n = cli.fluid.n_particles();
+    let integrator = or_fail(cli.fluid.integrator().build(3000.0, 1.0, cli.fluid.dt));
+    let run = Run {
+        cli: &cli,
+        rate,
+        n,
+        integrator,
+    };
+    let params = cli.fluid.params();
+    let o = or_fail(
+        match cli.fluid.dim {
+            2 => params.dispatch::<D2, _>(run),
+            _ => params.dispatch::<D3, _>(run),
+        }
+        .and_then(|r| r),
     );
-    let run = Shear {
-        fluid: FluidSetup::from_flags(&f),
-        rate: f.get("shear-rate"),
-        bins: f.get("bins"),
-    };
-    if run.rate == 0.0 {
-        fail("--shear-rate must be non-zero to measure a viscosity");
-    }
-    let s = run.fluid;
-    let result = match s.dim {
-        2 => s
-            .params
-            .dispatch::<D2, _>(Run::<D2>(run, Default::default())),
-        _ => s
-            .params
-            .dispatch::<D3, _>(Run::<D3>(run, Default::default())),
-    };
-    let o = match result.and_then(|r| r) {
-        Ok(o) => o,
-        Err(e) => fail(&e.to_string()),
-    };
-    let eta = -o.pxy.mean / run.rate;
-    let eta_se = o.pxy.stderr / run.rate.abs();
-    let gamma = s.params.coefficients().map(|c| c.gamma).unwrap_or(f64::NAN);
+    let (eta, eta_se) = (o.eta.mean, o.eta.stderr);
+    let gamma = params.coefficients().map(|c| c.gamma).unwrap_or(f64::NAN);
     println!(
         "Sheared DPD fluid, {}, shear rate {}",
-        s.describe(),
-        run.rate
+        cli.fluid.describe(n, cli.steps),
+        rate
     );
     println!("  viscosity   = {eta:.4} ± {eta_se:.4}");
-    if s.dim == 2 {
-        let kt = kinetic_theory_2d(s.params.kbt, gamma, s.density, s.params.s, s.params.rc);
+    if cli.fluid.dim == 2 {
+        let kt = kinetic_theory_2d(params.kbt, gamma, cli.fluid.density, params.s, params.rc);
         println!(
             "  2D kinetic theory: {kt:.4} (measured / theory = {:.3})",
             eta / kt
@@ -170,7 +159,7 @@ fn main() {
     }
     println!(
         "  shear rate  = {:.5} measured from the profile, {} imposed",
-        o.fit.slope, run.rate
+        o.fit.slope, rate
     );
     println!(
         "  profile     : largest deviation from the fit {:.4} ({:.1} standard errors)",
@@ -178,36 +167,34 @@ fn main() {
     );
     println!(
         "  kBT         = {} (peculiar, target {})",
-        o.kbt, s.params.kbt
+        o.kbt, params.kbt
     );
     println!(
         "  speed       = {:.1} ns per particle-step ({:.3} rebuilds per step, {:.2} listed pairs per particle)",
         o.ns_per_particle_step, o.rebuilds_per_step, o.pairs_per_particle
     );
-    if let Some(dir) = f.opt("out") {
+    if let Some(dir) = &cli.out {
         let mut csv = String::from("y,vx,vx_stderr\n");
         for (y, e) in &o.profile {
             let _ = writeln!(csv, "{y},{},{}", e.mean, e.stderr);
         }
-        std::fs::create_dir_all(&dir)
-            .and_then(|_| std::fs::write(format!("{dir}/profile.csv"), csv))
-            .unwrap_or_else(|e| fail(&format!("cannot write {dir}/profile.csv: {e}")));
+        common::write_file(dir, "profile.csv", &csv);
     }
-    if let Some(path) = f.opt("json") {
+    if let Some(path) = &cli.json {
         let mut j = Json::new();
-        j.int("dim", s.dim as u64)
-            .int("n_particles", s.n as u64)
-            .int("steps", s.steps)
-            .num("dt", s.dt)
-            .num("kbt_target", s.params.kbt)
+        j.int("dim", cli.fluid.dim)
+            .int("n_particles", n as u64)
+            .int("steps", cli.steps)
+            .num("dt", cli.fluid.dt)
+            .num("kbt_target", params.kbt)
             .num("viscosity", eta)
             .num("viscosity_stderr", eta_se)
-            .num("shear_rate_imposed", run.rate)
+            .num("shear_rate_imposed", rate)
             .num("shear_rate_measured", o.fit.slope)
             .num("profile_max_deviation", o.fit.max_deviation)
             .num("kbt", o.kbt.mean)
             .num("kbt_stderr", o.kbt.stderr)
             .num("ns_per_particle_step", o.ns_per_particle_step);
-        j.write(&path);
+        j.write(path);
     }
 }

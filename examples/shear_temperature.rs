@@ -16,33 +16,43 @@
 
 mod common;
 
-use common::colloid::Model;
-use common::suspension::{suspension_flags, Study};
-use common::{fail, flag, parse_list, progress, temperature, write_json_rows, Flags};
+use clap::Parser;
+use common::figures::{self as fig, Study, SuspensionArgs};
+use common::{fail, fraction_list, progress, write_json_rows, List};
+use dpd_core::compose::BodyModel;
+
+/// Paper Fig. 5: kBT error of a sheared suspension against its area fraction.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    #[command(flatten)]
+    suspension: SuspensionArgs,
+    /// spring | spring-newton-euler | frozen (default: all three).
+    #[arg(long)]
+    model: Option<BodyModel>,
+    /// Area fractions (exclusion radius), each in [0, 1).
+    #[arg(long, default_value = "0,0.05,0.1,0.2,0.3,0.4", value_parser = fraction_list)]
+    phis: List,
+}
 
 fn main() {
-    let mut spec = suspension_flags("50000");
-    spec.push(flag(
-        "model",
-        "",
-        "spring | spring-newton-euler | frozen (default: all three)",
-    ));
-    spec.push(flag("phis", "0,0.05,0.1,0.2,0.3,0.4", "area fractions"));
-    let f = Flags::parse(
-        "Paper Fig. 5: kBT error of a sheared suspension against its area fraction.",
-        &spec,
-    );
-    let s = Study::from_flags(&f);
-    let models: Vec<Model> = match f.opt("model") {
-        Some(m) => vec![Model::parse(&m)],
-        None => ["spring", "spring-newton-euler", "frozen"]
-            .map(Model::parse)
-            .to_vec(),
+    let cli: Cli = common::parse();
+    let s = Study::from_args(&cli.suspension);
+    let models: Vec<BodyModel> = match cli.model {
+        Some(m) => vec![m],
+        None => BodyModel::ALL.to_vec(),
     };
-    let phis = parse_list(&f.get::<String>("phis"), "phis");
+    let phis = &cli.phis.0;
+    // the colloid counts are checked before anything runs (a given r_eff)
+    if let Some(&r) = s.r_eff.first() {
+        for &phi in phis {
+            s.colloids(phi, r);
+        }
+    }
+    let out = &cli.suspension.outputs;
     progress::start(
-        temperature::cost(&s, &models, &phis) + s.rdf_cost(),
-        f.on("quiet"),
+        fig::temperature_cost(&s, &models, phis) + s.rdf_cost(),
+        out.quiet,
     );
     let r_eff = s.exclusion_radius(0, 1.0);
     progress::println(&format!(
@@ -50,15 +60,14 @@ fn main() {
         s.r_eff_source(),
         s.steps
     ));
-    let rows =
-        temperature::study(&s, 1.0, r_eff, &models, &phis).unwrap_or_else(|e| fail(&e.to_string()));
+    let rows = fig::temperature_study(&s, 1.0, r_eff, &models, phis);
     progress::finish();
-    println!("{}", temperature::markdown(&rows));
-    if let Some(dir) = f.opt("out") {
+    println!("{}", fig::temperature_markdown(&rows));
+    if let Some(dir) = &out.out {
         let caption = format!("{} steps per run", s.steps);
-        temperature::write(&dir, &rows, &caption).unwrap_or_else(|e| fail(&e));
+        fig::temperature_write(dir, &rows, &caption).unwrap_or_else(|e| fail(&e));
     }
-    if let Some(path) = f.opt("json") {
-        write_json_rows(&path, &temperature::json_rows(&rows));
+    if let Some(path) = &out.json {
+        write_json_rows(path, &fig::temperature_json(&rows));
     }
 }

@@ -8,23 +8,45 @@
 
 mod common;
 
-use common::colloid::{colloid_flags, run, Setup};
-use common::{write_file, Flags, Json};
+use clap::Parser;
+use common::colloid::{run, ColloidArgs, Setup};
+use common::{non_negative, write_file, Json};
+
+/// One colloid in the paper's DPD fluid (Fig. 3): spring forces and temperatures.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    #[command(flatten)]
+    colloid: ColloidArgs,
+    /// Temperature; gamma = sigma^2 / (2 kBT) with sigma = 3.
+    #[arg(long, default_value_t = 1.0, value_parser = non_negative)]
+    kbt: f64,
+    /// Production steps.
+    #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    /// Directory for spring_forces.csv.
+    #[arg(long, value_name = "DIR")]
+    out: Option<String>,
+    /// Write the results as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    json: Option<String>,
+}
 
 fn main() {
-    let f = Flags::parse(
-        "One colloid in the paper's DPD fluid (Fig. 3): spring forces and temperatures.",
-        &colloid_flags("20000"),
-    );
-    let s = Setup::from_flags(&f, false);
+    let cli: Cli = common::parse();
+    let s = Setup::from_args(&cli.colloid, cli.kbt, cli.steps, false);
     let m = run(s);
-    let sum = m.summary(f.get("blocks"));
+    let sum = m.summary(cli.colloid.sampling.blocks());
     let (ts, tc, td) = (sum.kbt_solvent, sum.kbt_constituents, sum.kbt_domain);
     let ([fx_mean, fy_mean], [fx_rms, fy_rms]) = (sum.spring_mean, sum.spring_rms);
     let [sx_rms, sy_rms] = sum.sum_rms;
+    let model = match s.model {
+        dpd_core::compose::BodyModel::Spring(p) => format!("Spring({p:?})"),
+        dpd_core::compose::BodyModel::Frozen => "Frozen".into(),
+    };
     println!(
-        "One colloid ({:?}), {}D box {}, kBT = {}, dt = {}, H = {}, {} steps",
-        s.model, s.dim, s.l, s.kbt, s.dt, s.stiffness, s.steps
+        "One colloid ({model}), {}D box {}, kBT = {}, dt = {}, H = {}, {} steps",
+        s.dim, s.l, s.kbt, s.dt, s.stiffness, s.steps
     );
     println!("  kBT solvent      = {ts}");
     println!("  kBT constituents = {tc}");
@@ -35,16 +57,16 @@ fn main() {
         );
         println!("  sum over the body: rms ({sx_rms:.3e}, {sy_rms:.3e})");
     }
-    if let Some(dir) = f.opt("out") {
-        write_file(&dir, "spring_forces.csv", &m.spring_csv(1));
+    if let Some(dir) = &cli.out {
+        write_file(dir, "spring_forces.csv", &m.spring_csv(1));
     }
-    if let Some(path) = f.opt("json") {
+    if let Some(path) = &cli.json {
         let mut j = Json::new();
-        j.str("model", &f.get::<String>("model"))
+        j.str("model", s.model.name())
             .num("kbt_target", s.kbt)
             .num("dt", s.dt)
             .int("steps", s.steps);
         sum.write_json(&mut j);
-        j.write(&path);
+        j.write(path);
     }
 }

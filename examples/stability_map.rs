@@ -17,11 +17,22 @@
 
 mod common;
 
-use common::schemes::{self, with_integrator, Scheme};
-use common::{fail, flag, Flags, Json};
+use clap::Parser;
+use common::{fail, Json, ThreadsArg};
 use dpd_core::bodies::{SiteLayout, SitePolicy, SpringColloids};
+use dpd_core::compose::IntegratorKind;
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
+
+/// The integrators compared, by name (`dpd_core::compose::IntegratorKind`).
+const ALL_SCHEMES: [&str; 6] = [
+    "velocity-verlet",
+    "groot-warren-0.65",
+    "dpd-vv",
+    "shardlow-s1",
+    "velocity-verlet+tethers",
+    "shardlow-s1+tethers",
+];
 
 const STIFFNESSES: [f64; 5] = [300.0, 1000.0, 3000.0, 10000.0, 30000.0];
 const AMPLITUDES: [f64; 3] = [18.75, 75.0, 300.0];
@@ -39,17 +50,18 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
     let (p, bodies) = dpd_core::bodies::SuspensionSpec {
         density: 4.0,
         n_bodies: 20,
-        layout: SiteLayout::square(0.25)?.clone(),
+        layout: SiteLayout::square(0.25)?,
         min_distance: 0.8,
-        stiffness: stiffness,
+        stiffness,
         policy: SitePolicy::Balanced,
         kbt: 1.0,
-        seed: seed,
+        seed,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)?;
     let c = PairCoefficients::from_sigma_kbt(a, 3.0, 1.0)?;
     let f: Force = Dpd::new(WeightSHalf, Uniform(c), 1.0)?;
-    let mut sim = SimulationBuilder::new(b, p, f)
+    let mut sim = with_threads(SimulationBuilder::new(b, p, f))
         .bodies(bodies)
         .dt(DT_MIN)
         .seed(seed)
@@ -66,14 +78,18 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
 }
 
 /// Whether `steps` steps at `dt` from `start` run without an `Unstable` error.
-fn stable(scheme: Scheme, start: &Start, stiffness: f64, dt: f64, steps: u64) -> Result<bool> {
+fn stable(
+    scheme: IntegratorKind,
+    start: &Start,
+    stiffness: f64,
+    dt: f64,
+    steps: u64,
+) -> Result<bool> {
     let builder = start.clone().dt(dt);
-    let outcome = with_integrator!(scheme, D2, dt, stiffness, |i| {
-        builder
-            .integrator(i)
-            .build()
-            .and_then(|mut sim| sim.run(steps, &mut []))
-    });
+    let i = scheme.build(stiffness, 1.0, dt)?;
+    let outcome = with_threads(builder.integrator(i))
+        .build()
+        .and_then(|mut sim| sim.run(steps, &mut []));
     match outcome {
         Ok(()) => Ok(true),
         Err(DpdError::Unstable { .. }) => Ok(false),
@@ -84,7 +100,7 @@ fn stable(scheme: Scheme, start: &Start, stiffness: f64, dt: f64, steps: u64) ->
 /// Bisection in `log dt`: the largest stable `dt` found within `iterations` halvings of the
 /// log interval (`None` if even `DT_MIN` is unstable).
 fn largest_stable(
-    scheme: Scheme,
+    scheme: IntegratorKind,
     start: &Start,
     stiffness: f64,
     steps: u64,
@@ -108,23 +124,53 @@ fn largest_stable(
     Ok(Some(lo.exp()))
 }
 
+/// Largest stable dt per integrator against H and a.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    /// 10^3 steps per trial and a coarser bisection (`--quick`, or `--quick true|false`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
+          value_parser = clap::builder::BoolishValueParser::new())]
+    quick: bool,
+    /// Steps a stable dt must survive.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    /// Bisection steps in log dt.
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(0..=60))]
+    iterations: u32,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Write the table as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    json: Option<String>,
+    #[command(flatten)]
+    threads: ThreadsArg,
+}
+
+/// `--threads`, for every run.
+static THREADS: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
+
+/// Apply `--threads` to a builder.
+fn with_threads<I, C>(
+    b: SimulationBuilder<D2, Periodic<D2>, Force, I, C>,
+) -> SimulationBuilder<D2, Periodic<D2>, Force, I, C>
+where
+    I: Integrator<D2>,
+    C: BodyHooks<D2>,
+{
+    match THREADS.get().copied().flatten() {
+        Some(n) => b.threads(n),
+        None => b,
+    }
+}
+
 fn main() {
-    let spec = [
-        flag(
-            "quick",
-            "false",
-            "10^3 steps per trial and a coarser bisection",
-        ),
-        flag("steps", "10000", "steps a stable dt must survive"),
-        flag("iterations", "8", "bisection steps in log dt"),
-        flag("seed", "1", "seed"),
-        flag("json", "", "write the table as JSON to this path"),
-    ];
-    let f = Flags::parse("Largest stable dt per integrator against H and a.", &spec);
-    let quick = f.on("quick");
-    let steps: u64 = if quick { 1000 } else { f.get("steps") };
-    let iterations: u32 = if quick { 5 } else { f.get("iterations") };
-    let seed: u64 = f.get("seed");
+    let cli: Cli = common::parse();
+    let steps = if cli.quick { 1000 } else { cli.steps };
+    let iterations = if cli.quick { 5 } else { cli.iterations };
+    let seed = cli.seed;
+    let _ = THREADS.set(cli.threads.get());
     let mut md = String::from("| integrator | a |");
     for h in STIFFNESSES {
         let _ = write!(md, " H = {h} |");
@@ -142,21 +188,22 @@ fn main() {
             );
         }
     }
-    for scheme in schemes::ALL {
+    for scheme in ALL_SCHEMES.map(|n| n.parse::<IntegratorKind>()) {
+        let scheme = scheme.unwrap_or_else(|e| fail(&e.to_string()));
         for (ia, a) in AMPLITUDES.into_iter().enumerate() {
-            let _ = write!(md, "| {} | {a} |", scheme.name());
+            let _ = write!(md, "| {} | {a} |", scheme.to_string());
             for (ih, h) in STIFFNESSES.into_iter().enumerate() {
                 let start = &starts[ia * STIFFNESSES.len() + ih];
                 let dt = largest_stable(scheme, start, h, steps, iterations)
-                    .unwrap_or_else(|e| fail(&format!("{}: {e}", scheme.name())));
+                    .unwrap_or_else(|e| fail(&format!("{}: {e}", scheme.to_string())));
                 let shown = dt.map_or("< 0.001".to_string(), |d| format!("{d:.4}"));
                 eprintln!(
                     "{:<24} a {a:<6} H {h:<6} largest stable dt {shown}",
-                    scheme.name()
+                    scheme.to_string()
                 );
                 let _ = write!(md, " {shown} |");
                 let mut j = Json::new();
-                j.str("integrator", scheme.name())
+                j.str("integrator", &scheme.to_string())
                     .num("a", a)
                     .num("stiffness", h)
                     .num("largest_stable_dt", dt.unwrap_or(f64::NAN))
@@ -167,8 +214,8 @@ fn main() {
         }
     }
     print!("{md}");
-    if let Some(path) = f.opt("json") {
-        std::fs::write(&path, format!("[\n{}]\n", rows.join(",\n")))
+    if let Some(path) = &cli.json {
+        std::fs::write(path, format!("[\n{}]\n", rows.join(",\n")))
             .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
     }
 }

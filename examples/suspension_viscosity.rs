@@ -1,7 +1,8 @@
 //! Paper Fig. 6: relative viscosity `eta(phi) / eta(0)` of a sheared suspension (box 10 x 10,
 //! dt = 0.01, the paper's fluid and colloids) for kBT = 1 and 0.5, with
 //! `eta = -<P_xy> / shear_rate` from the full virial (pairs plus the tether or constraint
-//! virial of the bodies) and error bars from block averages of both viscosities.
+//! virial of the bodies) and error bars from block averages of both viscosities
+//! (`dpd_core::rheology`).
 //!
 //! `phi` is given two ways: from the exclusion radius `r_eff` (measured by a single-colloid RDF
 //! run unless `--r-eff`), and from the hydrodynamic radius `r_h` fitted to the dilute Einstein
@@ -17,46 +18,50 @@
 
 mod common;
 
-use common::colloid::Model;
-use common::suspension::{suspension_flags, Study};
-use common::{fail, flag, parse_list, progress, viscosity, write_json_rows, Flags};
+use clap::Parser;
+use common::figures::{self as fig, Study, SuspensionArgs};
+use common::{fail, fraction_list, nonzero_list, positive, positive_list, progress};
+use common::{write_json_rows, List};
+use dpd_core::compose::BodyModel;
+
+/// Paper Fig. 6: relative viscosity of a sheared suspension, phi from the exclusion and the
+/// hydrodynamic radius.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    #[command(flatten)]
+    suspension: SuspensionArgs,
+    /// spring | spring-newton-euler | frozen.
+    #[arg(long, default_value = "spring")]
+    model: BodyModel,
+    /// Area fractions (exclusion radius), each in [0, 1).
+    #[arg(long, default_value = "0,0.05,0.1,0.2,0.3,0.4", value_parser = fraction_list)]
+    phis: List,
+    /// Temperatures.
+    #[arg(long, default_value = "1,0.5", value_parser = positive_list)]
+    kbts: List,
+    /// Shear rates, non-zero (two or more: the zero-shear check).
+    #[arg(long, default_value = "0.05,0.1", value_parser = nonzero_list)]
+    rates: List,
+    /// Largest phi_ex in the Einstein fit for r_h (the runs at phi 0.05 and 0.1).
+    #[arg(long = "dilute-max", default_value_t = 0.12, value_parser = positive)]
+    dilute_max: f64,
+}
 
 fn main() {
-    let mut spec = suspension_flags("50000");
-    spec.push(flag(
-        "model",
-        "spring",
-        "spring | spring-newton-euler | frozen",
-    ));
-    spec.push(flag(
-        "phis",
-        "0,0.05,0.1,0.2,0.3,0.4",
-        "area fractions (exclusion radius)",
-    ));
-    spec.push(flag("kbts", "1,0.5", "temperatures"));
-    spec.push(flag(
-        "rates",
-        "0.05,0.1",
-        "shear rates (two or more: the zero-shear check)",
-    ));
-    spec.push(flag(
-        "dilute-max",
-        "0.12",
-        "largest phi_ex in the Einstein fit for r_h (the runs at phi 0.05 and 0.1)",
-    ));
-    let f = Flags::parse(
-        "Paper Fig. 6: relative viscosity of a sheared suspension, phi from the exclusion and the hydrodynamic radius.",
-        &spec,
-    );
-    let s = Study::from_flags(&f);
-    let model = Model::parse(&f.get::<String>("model"));
-    let kbts = parse_list(&f.get::<String>("kbts"), "kbts");
-    let rates = parse_list(&f.get::<String>("rates"), "rates");
-    let phis = parse_list(&f.get::<String>("phis"), "phis");
-    if rates.contains(&0.0) {
-        fail("--rates must be non-zero");
+    let cli: Cli = common::parse();
+    let s = Study::from_args(&cli.suspension);
+    let (kbts, rates, phis) = (&cli.kbts.0, &cli.rates.0, &cli.phis.0);
+    // the colloid counts are checked before anything runs (given radii)
+    for (k, _) in kbts.iter().enumerate() {
+        if let Some(&r) = s.r_eff.get(k).or(s.r_eff.last()) {
+            for &phi in phis {
+                s.colloids(phi, r);
+            }
+        }
     }
-    progress::start(viscosity::cost(&s, &kbts, &rates, &phis), f.on("quiet"));
+    let out = &cli.suspension.outputs;
+    progress::start(fig::viscosity_cost(&s, kbts, rates, phis), out.quiet);
     let r_eff: Vec<f64> = kbts
         .iter()
         .enumerate()
@@ -67,17 +72,16 @@ fn main() {
         s.r_eff_source(),
         s.steps
     ));
-    let points = viscosity::study(&s, model, &kbts, &rates, &phis, &r_eff)
-        .unwrap_or_else(|e| fail(&e.to_string()));
+    let points = fig::viscosity_study(&s, cli.model, kbts, rates, phis, &r_eff);
     progress::finish();
-    let (rel, radii) = viscosity::relative(&points, s.area(), f.get("dilute-max"));
-    println!("{}", viscosity::markdown(&rel, &radii));
-    println!("{}", viscosity::rate_check(&rel));
-    if let Some(dir) = f.opt("out") {
-        let caption = format!("{}, {} steps per run", model.name(), s.steps);
-        viscosity::write(&dir, &rel, &caption).unwrap_or_else(|e| fail(&e));
+    let (rel, radii) = fig::relative(&points, s.area(), cli.dilute_max);
+    println!("{}", fig::viscosity_markdown(&rel, &radii));
+    println!("{}", fig::rate_check(&rel));
+    if let Some(dir) = &out.out {
+        let caption = format!("{}, {} steps per run", cli.model.name(), s.steps);
+        fig::viscosity_write(dir, &rel, &caption).unwrap_or_else(|e| fail(&e));
     }
-    if let Some(path) = f.opt("json") {
-        write_json_rows(&path, &viscosity::json_rows(&rel));
+    if let Some(path) = &out.json {
+        write_json_rows(path, &fig::viscosity_json(&rel));
     }
 }

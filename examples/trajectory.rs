@@ -16,7 +16,8 @@
 
 mod common;
 
-use common::{fail, flag, progress, Flags, Json};
+use clap::Parser;
+use common::{fail, finite, non_negative, or_fail, positive, progress, Json, ThreadsArg};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::{
     frames::placed_by_id, Checkpoint, GsdFrame, GsdTrajectory, Labels, RunState, StateDim,
@@ -61,6 +62,7 @@ struct Setup {
     checkpoint: Option<String>,
     json: Option<String>,
     quiet: bool,
+    threads: Option<usize>,
 }
 
 /// A number list for JSON.
@@ -106,6 +108,7 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
         policy: SitePolicy::Balanced,
         kbt: s.kbt,
         seed: s.seed,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&boundary)?;
     if sheared {
@@ -117,12 +120,15 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
     let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, s.kbt)?;
     let force: Force = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
     let integrator = GrootWarren::velocity_verlet();
-    let mut sim = SimulationBuilder::new(boundary, particles, force)
+    let mut builder = SimulationBuilder::new(boundary, particles, force)
         .bodies(bodies)
-        .integrator(integrator.clone())
+        .integrator(integrator)
         .dt(s.dt)
-        .seed(s.seed)
-        .build()?;
+        .seed(s.seed);
+    if let Some(n) = s.threads {
+        builder = builder.threads(n);
+    }
+    let mut sim = builder.build()?;
 
     let mut gsd = match &s.gsd {
         Some(p) => Some(GsdTrajectory::<D>::create(p, labels.clone(), s.every)?),
@@ -318,55 +324,117 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
     Ok(())
 }
 
+/// Trajectories (GSD, extended XYZ), a thermo log and a checkpoint of a small run: the
+/// paper's fluid with spring colloids.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    /// Spatial dimension, 2 or 3.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(2..=3))]
+    dim: u64,
+    /// Side L of the square or cube.
+    #[arg(long = "box", default_value_t = 10.0, value_parser = positive)]
+    l: f64,
+    /// Number density n.
+    #[arg(long, default_value_t = 4.0, value_parser = positive)]
+    density: f64,
+    /// Spring colloids (the paper's square in 2D, a tetrahedron in 3D).
+    #[arg(long, default_value_t = 4)]
+    colloids: usize,
+    /// Lees-Edwards shear rate (0: periodic box).
+    #[arg(long, default_value_t = 0.0, value_parser = finite)]
+    shear: f64,
+    /// Temperature kBT.
+    #[arg(long, default_value_t = 1.0, value_parser = non_negative)]
+    kbt: f64,
+    /// Time step.
+    #[arg(long, default_value_t = 0.01, value_parser = positive)]
+    dt: f64,
+    /// Steps.
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..))]
+    steps: u64,
+    /// Steps between trajectory frames.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    every: u64,
+    /// Steps between thermo-log rows.
+    #[arg(long = "log-every", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+    log_every: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Write a GSD trajectory here.
+    #[arg(long, value_name = "PATH")]
+    gsd: Option<String>,
+    /// Write an extended XYZ trajectory here.
+    #[arg(long, value_name = "PATH")]
+    xyz: Option<String>,
+    /// Write a CSV thermo log here.
+    #[arg(long, value_name = "PATH")]
+    log: Option<String>,
+    /// Write a checkpoint of the final state here.
+    #[arg(long, value_name = "PATH")]
+    checkpoint: Option<String>,
+    /// Write a JSON sidecar describing the files here.
+    #[arg(long, value_name = "PATH")]
+    json: Option<String>,
+    /// No progress bar (`--quiet`, or `--quiet true|false`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
+          value_parser = clap::builder::BoolishValueParser::new())]
+    quiet: bool,
+    #[command(flatten)]
+    threads: ThreadsArg,
+}
+
 fn main() {
-    let f = Flags::parse(
-        "Trajectories (GSD, extended XYZ), a thermo log and a checkpoint of a small run: the paper's fluid with spring colloids",
-        &[
-            flag("dim", "2", "spatial dimension, 2 or 3"),
-            flag("box", "10", "side L of the square or cube"),
-            flag("density", "4", "number density n"),
-            flag("colloids", "4", "spring colloids (the paper's square in 2D, a tetrahedron in 3D)"),
-            flag("shear", "0", "Lees-Edwards shear rate (0: periodic box)"),
-            flag("kbt", "1", "temperature kBT"),
-            flag("dt", "0.01", "time step"),
-            flag("steps", "1000", "steps"),
-            flag("every", "100", "steps between trajectory frames"),
-            flag("log-every", "10", "steps between thermo-log rows"),
-            flag("seed", "1", "seed"),
-            flag("gsd", "", "write a GSD trajectory here"),
-            flag("xyz", "", "write an extended XYZ trajectory here"),
-            flag("log", "", "write a CSV thermo log here"),
-            flag("checkpoint", "", "write a checkpoint of the final state here"),
-            flag("json", "", "write a JSON sidecar describing the files here"),
-            flag("quiet", "false", "no progress bar"),
-        ],
-    );
-    let s = Setup {
-        l: f.get("box"),
-        density: f.get("density"),
-        colloids: f.get("colloids"),
-        kbt: f.get("kbt"),
-        dt: f.get("dt"),
-        steps: f.get("steps"),
-        every: f.get::<u64>("every").max(1),
-        log_every: f.get::<u64>("log-every").max(1),
-        seed: f.get("seed"),
-        gsd: f.opt("gsd"),
-        xyz: f.opt("xyz"),
-        log: f.opt("log"),
-        checkpoint: f.opt("checkpoint"),
-        json: f.opt("json"),
-        quiet: f.on("quiet"),
+    let cli: Cli = common::parse();
+    // the scene's checks before any work: box against the range, density, colloid count
+    let scene = dpd_core::scene::Scene {
+        dim: cli.dim as usize,
+        box_length: cli.l,
+        density: cli.density,
+        dt: cli.dt,
+        fluid: dpd_core::scene::FluidSpec {
+            kbt: cli.kbt,
+            ..Default::default()
+        },
+        bodies: Some(dpd_core::scene::BodiesSpec {
+            layout: if cli.dim == 2 {
+                dpd_core::compose::LayoutKind::Paper
+            } else {
+                dpd_core::compose::LayoutKind::Tetrahedron(0.2)
+            },
+            count: Some(cli.colloids),
+            ..Default::default()
+        }),
+        ..Default::default()
     };
-    let rate: f64 = f.get("shear");
-    let result = match (f.get::<usize>("dim"), rate != 0.0) {
+    or_fail(scene.validate());
+    let s = Setup {
+        l: cli.l,
+        density: cli.density,
+        colloids: cli.colloids,
+        kbt: cli.kbt,
+        dt: cli.dt,
+        steps: cli.steps,
+        every: cli.every,
+        log_every: cli.log_every,
+        seed: cli.seed,
+        gsd: cli.gsd.clone(),
+        xyz: cli.xyz.clone(),
+        log: cli.log.clone(),
+        checkpoint: cli.checkpoint.clone(),
+        json: cli.json.clone(),
+        quiet: cli.quiet,
+        threads: cli.threads.get(),
+    };
+    let rate = cli.shear;
+    let result = match (cli.dim, rate != 0.0) {
         (2, false) => Periodic::<D2>::cube(s.l).and_then(|b| run::<D2, _>(&s, b, false)),
         (2, true) => LeesEdwards::<D2>::steady(s.l, rate).and_then(|b| run::<D2, _>(&s, b, true)),
         (3, false) => Periodic::<D3>::cube(s.l).and_then(|b| run::<D3, _>(&s, b, false)),
-        (3, true) => LeesEdwards::<D3>::steady(s.l, rate).and_then(|b| run::<D3, _>(&s, b, true)),
-        _ => fail("--dim must be 2 or 3"),
+        _ => LeesEdwards::<D3>::steady(s.l, rate).and_then(|b| run::<D3, _>(&s, b, true)),
     };
     if let Err(e) = result {
-        fail(&e.to_string());
+        fail(&common::message(&e));
     }
 }

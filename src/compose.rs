@@ -690,3 +690,56 @@ impl Display for WeightKind {
         }
     }
 }
+
+impl FromStr for crate::bodies::Placement {
+    type Err = DpdError;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "random" => Ok(crate::bodies::Placement::Random),
+            "centre" | "center" => Ok(crate::bodies::Placement::Centre),
+            _ => Err(unknown(
+                "placement",
+                s,
+                "unknown placement (random | centre)",
+            )),
+        }
+    }
+}
+
+impl Display for crate::bodies::Placement {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            crate::bodies::Placement::Random => "random",
+            crate::bodies::Placement::Centre => "centre",
+        })
+    }
+}
+
+/// Serde through the names of [`FromStr`] and [`Display`], so that a scene file says
+/// `integrator = "shardlow-s1+tethers"`.
+#[cfg(feature = "serde")]
+macro_rules! serde_by_name {
+    ($($t:ty),*) => {$(
+        impl serde::Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+                s.collect_str(self)
+            }
+        }
+        impl<'de> serde::Deserialize<'de> for $t {
+            fn deserialize<De: serde::Deserializer<'de>>(d: De) -> std::result::Result<Self, De::Error> {
+                let text = String::deserialize(d)?;
+                text.parse().map_err(|e: DpdError| serde::de::Error::custom(e))
+            }
+        }
+    )*};
+}
+
+#[cfg(feature = "serde")]
+serde_by_name!(
+    IntegratorKind,
+    BodyModel,
+    LayoutKind,
+    BoundaryKind,
+    WeightKind,
+    crate::bodies::Placement
+);

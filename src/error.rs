@@ -180,6 +180,19 @@ pub enum DpdError {
         /// What the file holds.
         found: String,
     },
+    /// A scene file ([`crate::scene`]) does not describe a valid scene: a syntax error, an
+    /// unknown key, a value of the wrong type or out of range.
+    #[error("{path}:{line}: `{key}`: {message}")]
+    SceneFile {
+        /// File concerned.
+        path: String,
+        /// Line of the offending key or value (1-based; 0 when it cannot be told).
+        line: usize,
+        /// The key, dotted with its table (`bodies.stiffness`).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 /// Shorthand for `Result<T, DpdError>`.

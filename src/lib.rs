@@ -15,15 +15,19 @@
 //! | [`noise`] | stateless symmetric pair noise keyed by (seed, step, ids) |
 //! | [`forces`] | weight functions, DPD terms, coefficient tables, the one pair loop |
 //! | [`bodies`] | rotations per dimension, site layouts, best rigid fit, `Rotor`; the `BodyHooks` trait, `SpringColloid`, `FrozenColloid` |
-//! | [`integrators`] | `Integrator` trait; Groot-Warren velocity Verlet, DPD-VV, Shardlow S1, sub-stepped tethers |
+//! | [`integrators`] | `Integrator` trait and the public step helpers; Groot-Warren velocity Verlet, DPD-VV, Shardlow S1, sub-stepped tethers |
 //! | [`system`] | particle storage (structure of arrays) |
 //! | [`simulation`] | builder, step loop, observers |
 //! | [`observe`] | temperatures (whole and by species), pressure tensor, momentum, velocity profile, RDF, block averages |
+//! | [`rheology`] | the sampler of a sheared run, `eta = -<P_xy> / rate`, relative viscosities with propagated errors, the dilute fit of the hydrodynamic radius, reference curves |
+//! | [`compose`] | runtime choices by name (integrator, body model, layout, boundary, weight) and the types that carry them into static code |
+//! | [`scene`] | a whole run as data, validated, read from TOML (feature `serde`) |
 //! | [`parallel`] | threads (rayon, feature `parallel`) whose results do not depend on the thread count |
 //! | [`io`] | checkpoints (named, versioned sections, CRC-32, atomic writes) and the state codecs for exact restarts; GSD and extended XYZ trajectories; a CSV thermo log |
 //!
 //! Composition is static: a scene without a conservative force or at zero temperature uses a
-//! force type without those terms, and the compiler removes their work.
+//! force type without those terms, and the compiler removes their work. `docs/ARCHITECTURE.md`
+//! tells who may use whom and how to add a weight, an integrator or a body.
 //!
 //! ```
 //! use dpd_core::prelude::*;
@@ -62,6 +66,7 @@ pub mod noise;
 pub mod observe;
 pub mod parallel;
 pub mod rheology;
+pub mod scene;
 pub mod simd;
 pub mod simulation;
 pub mod system;

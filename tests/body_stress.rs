@@ -25,7 +25,7 @@ fn a_rotating_frozen_body_exerts_no_pressure() {
         &mut p,
         &b,
         dpd_core::bodies::FrozenColloidSpec {
-            layout: layout,
+            layout,
             centre: DVec2::splat(5.0),
             rotation: DVec2::X,
             kbt: 4.0,
@@ -69,7 +69,7 @@ fn a_vibrating_spring_colloid_exerts_no_pressure_on_average() {
         &mut p,
         &b,
         dpd_core::bodies::SpringColloidSpec {
-            layout: layout,
+            layout,
             centre: DVec2::splat(5.0),
             rotation: DVec2::X,
             stiffness: 3000.0,

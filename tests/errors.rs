@@ -1,4 +1,4 @@
-//! Every bad input a fluid can meet (DESIGN.md section 5) is rejected with an error that names
+//! Every bad input a fluid can meet is rejected with an error that names
 //! the parameter and the value; a run that blows up stops with `Unstable`.
 
 mod common;

@@ -109,12 +109,13 @@ fn sub_stepped_tethers_hold_kbt_with_spring_colloids() {
     let (p, bodies) = dpd_core::bodies::SuspensionSpec {
         density: 4.0,
         n_bodies: 20,
-        layout: SiteLayout::square(0.25).expect("layout").clone(),
+        layout: SiteLayout::square(0.25).expect("layout"),
         min_distance: 0.8,
         stiffness: 3000.0,
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 58,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -187,12 +188,13 @@ fn every_integrator_conserves_momentum() {
         let (p, bodies) = dpd_core::bodies::SuspensionSpec {
             density: 4.0,
             n_bodies: 10,
-            layout: SiteLayout::square(0.25).expect("layout").clone(),
+            layout: SiteLayout::square(0.25).expect("layout"),
             min_distance: 0.8,
             stiffness: 3000.0,
             policy: SitePolicy::Balanced,
             kbt: 1.0,
             seed: 47,
+            placement: dpd_core::bodies::Placement::Random,
         }
         .springs(&b)
         .expect("suspension");
@@ -207,12 +209,13 @@ fn every_integrator_conserves_momentum() {
         let (p, bodies) = dpd_core::bodies::SuspensionSpec {
             density: 4.0,
             n_bodies: 10,
-            layout: SiteLayout::square(0.25).expect("layout").clone(),
+            layout: SiteLayout::square(0.25).expect("layout"),
             min_distance: 0.8,
             stiffness: 3000.0,
             policy: dpd_core::bodies::SitePolicy::Balanced,
             kbt: 1.0,
             seed: 49,
+            placement: dpd_core::bodies::Placement::Random,
         }
         .frozen(&b)
         .expect("suspension");
@@ -257,12 +260,13 @@ fn reduction_scene<B: Boundary<D2>>(b: &B) -> (Particles<D2>, Bodies<SpringCollo
     dpd_core::bodies::SuspensionSpec {
         density: 4.0,
         n_bodies: 6,
-        layout: SiteLayout::square(0.25).expect("layout").clone(),
+        layout: SiteLayout::square(0.25).expect("layout"),
         min_distance: 0.8,
         stiffness: 3000.0,
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 51,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(b)
     .expect("suspension")
@@ -375,12 +379,13 @@ fn blow_up<I: Integrator<D2>>(
     let (p, bodies) = dpd_core::bodies::SuspensionSpec {
         density: 4.0,
         n_bodies: 20,
-        layout: SiteLayout::square(0.25).expect("layout").clone(),
+        layout: SiteLayout::square(0.25).expect("layout"),
         min_distance: 0.8,
         stiffness: 30000.0,
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 56,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");

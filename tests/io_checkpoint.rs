@@ -29,6 +29,7 @@ fn sample() -> Checkpoint {
         policy: SitePolicy::NewtonEuler,
         kbt: 1.0,
         seed: 3,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -265,6 +266,7 @@ fn another_box_body_type_integrator_or_species_count_is_incompatible() {
         policy: dpd_core::bodies::SitePolicy::Balanced,
         kbt: 1.0,
         seed: 4,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .frozen(&b)
     .expect("frozen");

@@ -53,6 +53,7 @@ fn frames_read_back_exactly_with_the_schema_types() {
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 3,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");

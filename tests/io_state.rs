@@ -408,6 +408,7 @@ fn balanced_spring_colloids_under_shear_with_tether_substeps_continue_bit_for_bi
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 12,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -432,6 +433,7 @@ fn newton_euler_spring_colloids_continue_bit_for_bit() {
         policy: SitePolicy::NewtonEuler,
         kbt: 1.0,
         seed: 13,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -461,6 +463,7 @@ fn frozen_colloids_shardlow_continue_bit_for_bit() {
         policy: dpd_core::bodies::SitePolicy::Balanced,
         kbt: 1.0,
         seed: 14,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .frozen(&b)
     .expect("suspension");
@@ -482,6 +485,7 @@ fn spring_colloids_3d_dpd_vv_continue_bit_for_bit() {
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 15,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -548,6 +552,7 @@ fn a_run_saved_between_list_builds_continues_from_the_reference_positions() {
         policy: dpd_core::bodies::SitePolicy::Balanced,
         kbt: 1.0,
         seed: 21,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .frozen(&b)
     .expect("suspension");
@@ -569,6 +574,7 @@ fn kinds_and_counts_are_in_the_checkpoint() {
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 13,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");

@@ -47,6 +47,7 @@ fn the_default_columns_are_the_runs_quantities() {
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 8,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");

@@ -22,15 +22,15 @@ fn scene(
         &mut p,
         &b,
         dpd_core::bodies::SpringColloidSpec {
-            layout: layout,
-            centre: centre,
+            layout,
+            centre,
             rotation: DVec2::X,
             stiffness: 3000.0,
-            policy: policy,
+            policy,
             kbt: 1.0,
             mass: 1.0,
             species: 1,
-            seed: seed,
+            seed,
         },
     )
     .expect("colloid");
@@ -96,7 +96,7 @@ fn balanced_base_conserves_angular_momentum_of_an_isolated_cluster() {
         &mut p,
         &b,
         dpd_core::bodies::SpringColloidSpec {
-            layout: layout,
+            layout,
             centre: c,
             rotation: DVec2::X,
             stiffness: 3000.0,
@@ -207,11 +207,11 @@ fn a_body_on_a_lees_edwards_face_stays_whole() {
             &mut p,
             &b,
             dpd_core::bodies::SpringColloidSpec {
-                layout: layout,
+                layout,
                 centre: DVec2::new(5.0, 0.0),
                 rotation: DVec2::X,
                 stiffness: 3000.0,
-                policy: policy,
+                policy,
                 kbt: 1.0,
                 mass: 1.0,
                 species: 1,
@@ -254,7 +254,7 @@ fn bad_bodies_are_rejected() {
             p,
             &b,
             dpd_core::bodies::SpringColloidSpec {
-                layout: layout,
+                layout,
                 centre: DVec2::splat(5.0),
                 rotation: DVec2::X,
                 stiffness: h,
@@ -311,7 +311,7 @@ mod frozen {
             &mut p,
             &b,
             dpd_core::bodies::FrozenColloidSpec {
-                layout: layout,
+                layout,
                 centre: DVec2::new(9.9, 0.1),
                 rotation: DVec2::X,
                 kbt: 1.0,
@@ -382,7 +382,7 @@ mod frozen {
             &mut p,
             &b,
             dpd_core::bodies::FrozenColloidSpec {
-                layout: layout,
+                layout,
                 centre: DVec3::new(3.0, 5.9, 3.0),
                 rotation: q,
                 kbt: 1.0,
@@ -431,6 +431,7 @@ mod scenes {
             policy: SitePolicy::Balanced,
             kbt: 1.0,
             seed: 7,
+            placement: dpd_core::bodies::Placement::Random,
         }
         .springs(&b)
         .expect("suspension");
@@ -453,6 +454,7 @@ mod scenes {
             policy: dpd_core::bodies::SitePolicy::Balanced,
             kbt: 1.0,
             seed: 8,
+            placement: dpd_core::bodies::Placement::Random,
         }
         .frozen(&b)
         .expect("frozen");
@@ -468,7 +470,8 @@ mod scenes {
                 stiffness: 3000.0,
                 policy: SitePolicy::Balanced,
                 kbt: 1.0,
-                seed: 7
+                seed: 7,
+                placement: dpd_core::bodies::Placement::Random
             }
             .springs(&b),
             Err(DpdError::InvalidParameter {
@@ -498,7 +501,7 @@ fn balanced_base_conserves_momentum_in_3d() {
         &mut p,
         &b,
         dpd_core::bodies::SpringColloidSpec {
-            layout: layout,
+            layout,
             centre: DVec3::new(0.1, 5.95, 3.0),
             rotation: q,
             stiffness: 3000.0,
@@ -573,6 +576,7 @@ fn review_findings_stay_fixed() {
         policy: dpd_core::bodies::SitePolicy::Balanced,
         kbt: 1.0,
         seed: 5,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .frozen(&b)
     .expect("suspension");
@@ -633,7 +637,7 @@ fn a_linear_balanced_colloid_in_3d_has_a_finite_angular_velocity() {
         &mut p,
         &b,
         dpd_core::bodies::SpringColloidSpec {
-            layout: layout,
+            layout,
             centre: glam::DVec3::splat(2.5),
             rotation: glam::DQuat::IDENTITY,
             stiffness: 3000.0,

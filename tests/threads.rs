@@ -1,5 +1,5 @@
 //! The same state, seed and inputs give bitwise the same trajectory, bodies and measured stress
-//! whatever the number of threads (DESIGN.md section 7): 1, 2, 3 and 7 threads (more than the
+//! whatever the number of threads: 1, 2, 3 and 7 threads (more than the
 //! machine has is fine), in 2D and 3D, periodic and under Lees-Edwards shear, for every
 //! integrator, with spring and with frozen colloids.
 //!
@@ -166,6 +166,7 @@ fn spring_and_frozen_colloids_2d_sheared() {
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 5,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -192,6 +193,7 @@ fn spring_and_frozen_colloids_2d_sheared() {
         policy: SitePolicy::NewtonEuler,
         kbt: 1.0,
         seed: 6,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -211,6 +213,7 @@ fn spring_and_frozen_colloids_2d_sheared() {
         policy: dpd_core::bodies::SitePolicy::Balanced,
         kbt: 1.0,
         seed: 7,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .frozen(&b)
     .expect("frozen");
@@ -235,6 +238,7 @@ fn spring_and_frozen_colloids_3d() {
         policy: SitePolicy::Balanced,
         kbt: 1.0,
         seed: 8,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .springs(&b)
     .expect("suspension");
@@ -256,6 +260,7 @@ fn spring_and_frozen_colloids_3d() {
         policy: dpd_core::bodies::SitePolicy::Balanced,
         kbt: 1.0,
         seed: 9,
+        placement: dpd_core::bodies::Placement::Random,
     }
     .frozen(&b)
     .expect("frozen");

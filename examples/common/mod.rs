@@ -1,110 +1,229 @@
-//! Helpers shared by the examples: flag parsing and a tiny JSON writer.
-//! (Kept dependency-free; each example declares its flags with defaults and help text.)
+//! What the examples share: their command-line flags (clap, derive), one-line errors with
+//! status 2, a small JSON writer, the figures' plots and tables, and the progress bar. Every
+//! computation is the library's (`dpd_core::rheology`, `dpd_core::scene`, `dpd_core::compose`).
 #![allow(dead_code)]
 
 pub mod colloid;
+pub mod figures;
 pub mod plot;
 pub mod progress;
-pub mod schemes;
-pub mod suspension;
-pub mod temperature;
-pub mod viscosity;
 
-use dpd_core::forces::DpdParams;
-use std::collections::BTreeMap;
+use clap::error::ErrorKind;
+use clap::{Args, Parser};
+use dpd_core::DpdError;
 use std::fmt::Write as _;
-use std::str::FromStr;
 
-/// One command-line flag: `--name VALUE`, or a switch when `default` is "false".
-pub struct Flag {
-    pub name: &'static str,
-    pub default: &'static str,
-    pub help: &'static str,
-}
-
-/// Shorthand constructor.
-pub const fn flag(name: &'static str, default: &'static str, help: &'static str) -> Flag {
-    Flag {
-        name,
-        default,
-        help,
-    }
-}
-
-/// Parsed flags.
-pub struct Flags {
-    values: BTreeMap<&'static str, String>,
-}
-
-impl Flags {
-    /// Parse `std::env::args`; prints help and exits on `--help`, exits with 2 on a bad flag.
-    pub fn parse(about: &str, spec: &[Flag]) -> Flags {
-        let mut values: BTreeMap<&'static str, String> = spec
-            .iter()
-            .map(|f| (f.name, f.default.to_string()))
-            .collect();
-        let mut args = std::env::args().skip(1);
-        while let Some(arg) = args.next() {
-            if arg == "--help" || arg == "-h" {
-                println!("{about}\n\nFlags:");
-                for f in spec {
-                    let d = if f.default.is_empty() {
-                        "(none)"
-                    } else {
-                        f.default
-                    };
-                    println!("  --{:<22} {} [default: {}]", f.name, f.help, d);
-                }
-                std::process::exit(0);
+/// Parse the command line into `T`. `--help` prints the generated help and exits with 0; any
+/// bad flag or value prints one line, `error: ...` naming the flag, and exits with 2, before
+/// any work starts.
+pub fn parse<T: Parser>() -> T {
+    match T::try_parse() {
+        Ok(t) => t,
+        Err(e) => match e.kind() {
+            ErrorKind::DisplayHelp
+            | ErrorKind::DisplayVersion
+            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+                let _ = e.print();
+                std::process::exit(0)
             }
-            let (name, inline) = match arg.strip_prefix("--") {
-                Some(rest) => match rest.split_once('=') {
-                    Some((n, v)) => (n.to_string(), Some(v.to_string())),
-                    None => (rest.to_string(), None),
-                },
-                None => fail(&format!("unexpected argument `{arg}` (try --help)")),
-            };
-            let Some(f) = spec.iter().find(|f| f.name == name) else {
-                fail(&format!("unknown flag `--{name}` (try --help)"))
-            };
-            let value = if f.default == "false" && inline.is_none() {
-                "true".to_string()
-            } else {
-                match inline.or_else(|| args.next()) {
-                    Some(v) => v,
-                    None => fail(&format!("flag `--{name}` needs a value")),
-                }
-            };
-            values.insert(f.name, value);
-        }
-        Flags { values }
-    }
-
-    /// The value of `name` parsed as `T` (exits with a message if it does not parse).
-    pub fn get<T: FromStr>(&self, name: &str) -> T {
-        let raw = self
-            .values
-            .get(name)
-            .unwrap_or_else(|| fail(&format!("internal: flag `{name}` not declared")));
-        raw.parse()
-            .unwrap_or_else(|_| fail(&format!("flag `--{name}`: cannot parse `{raw}`")))
-    }
-
-    /// The value of `name` as a string; `None` when empty.
-    pub fn opt(&self, name: &str) -> Option<String> {
-        self.values.get(name).filter(|v| !v.is_empty()).cloned()
-    }
-
-    /// A switch.
-    pub fn on(&self, name: &str) -> bool {
-        self.get::<bool>(name)
+            _ => {
+                let text = e.to_string();
+                let first = text.lines().next().unwrap_or("error: bad command line");
+                eprintln!("{first} (try --help)");
+                std::process::exit(2)
+            }
+        },
     }
 }
 
-/// Print a message and exit with status 2.
+/// Print `error: msg` and exit with status 2.
 pub fn fail(msg: &str) -> ! {
     eprintln!("error: {msg}");
     std::process::exit(2)
+}
+
+/// The flag of a scene key: `run.sample_every` is `--sample-every`.
+pub fn flag_of(key: &str) -> String {
+    let name = key.rsplit('.').next().unwrap_or(key);
+    match name {
+        "box_length" => "--box".into(),
+        "count" | "n_bodies" => "--colloids".into(),
+        "fractions" => "--phis".into(),
+        "radius" => "--r-eff".into(),
+        "shear_rate" => "--shear-rate".into(),
+        other => format!("--{}", other.replace('_', "-")),
+    }
+}
+
+/// The library's error in the words of the command line: a rejected parameter is named by
+/// its flag.
+pub fn message(e: &DpdError) -> String {
+    match e {
+        DpdError::InvalidParameter {
+            name,
+            value,
+            reason,
+        } => format!("{} {value}: {reason}", flag_of(name)),
+        other => other.to_string(),
+    }
+}
+
+/// The value, or a one-line error naming the flag and exit status 2.
+pub fn or_fail<T>(r: dpd_core::Result<T>) -> T {
+    r.unwrap_or_else(|e| fail(&message(&e)))
+}
+
+/// A number that is finite and `> 0`.
+pub fn positive(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
+        Ok(_) => Err("must be finite and > 0".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A number that is finite and `>= 0`.
+pub fn non_negative(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        Ok(_) => Err("must be finite and >= 0".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A finite number.
+pub fn finite(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() => Ok(x),
+        Ok(_) => Err("must be finite".into()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// A comma-separated list of numbers, each checked by `each`.
+fn list_of(s: &str, each: fn(&str) -> Result<f64, String>) -> Result<List, String> {
+    let v = s
+        .split(',')
+        .filter(|t| !t.trim().is_empty())
+        .map(|t| each(t.trim()).map_err(|e| format!("`{}`: {e}", t.trim())))
+        .collect::<Result<Vec<f64>, String>>()?;
+    if v.is_empty() {
+        return Err("needs at least one number".into());
+    }
+    Ok(List(v))
+}
+
+/// Positive numbers, comma-separated.
+pub fn positive_list(s: &str) -> Result<List, String> {
+    list_of(s, positive)
+}
+
+/// Fractions in `[0, 1)`, comma-separated.
+pub fn fraction_list(s: &str) -> Result<List, String> {
+    list_of(s, |t| match t.parse::<f64>() {
+        Ok(x) if x.is_finite() && (0.0..1.0).contains(&x) => Ok(x),
+        Ok(_) => Err("a fraction must be in [0, 1)".into()),
+        Err(e) => Err(e.to_string()),
+    })
+}
+
+/// Non-zero finite numbers, comma-separated.
+pub fn nonzero_list(s: &str) -> Result<List, String> {
+    list_of(s, |t| match t.parse::<f64>() {
+        Ok(x) if x.is_finite() && x != 0.0 => Ok(x),
+        Ok(_) => Err("must be finite and non-zero".into()),
+        Err(e) => Err(e.to_string()),
+    })
+}
+
+/// A list of numbers from the command line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct List(pub Vec<f64>);
+
+/// Sampling and run lengths shared by every example that averages (the production length,
+/// `--steps`, is each example's own: its default differs).
+#[derive(Args, Clone, Copy, Debug)]
+pub struct Sampling {
+    /// Steps before sampling (per run).
+    #[arg(long, default_value_t = 2000)]
+    pub equilibrate: u64,
+    /// Seed of the initial state and of the pair noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Steps between samples (at least 1).
+    #[arg(long = "sample-every", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+    pub sample_every: u64,
+    /// Blocks for the standard errors (at least 2).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(2..))]
+    pub blocks: u64,
+}
+
+impl Sampling {
+    /// Blocks as a count.
+    pub fn blocks(&self) -> usize {
+        self.blocks as usize
+    }
+
+    /// Refuse production lengths that cannot give `blocks` block means.
+    pub fn check_steps(&self, steps: u64) {
+        if steps / self.sample_every < self.blocks {
+            fail(&format!(
+                "--steps {steps}: gives {} samples (every {} steps), fewer than the {} blocks of --blocks",
+                steps / self.sample_every,
+                self.sample_every,
+                self.blocks
+            ));
+        }
+    }
+}
+
+/// Where results go. (A later change adds trajectory, log and checkpoint flags here, for every
+/// example at once.)
+#[derive(Args, Clone, Debug, Default)]
+pub struct Outputs {
+    /// Directory for the CSV (and SVG) files.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<String>,
+    /// Write the results as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<String>,
+    /// No progress bar (`--quiet`, or `--quiet true|false`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
+          value_parser = clap::builder::BoolishValueParser::new())]
+    pub quiet: bool,
+}
+
+/// Threads.
+#[derive(Args, Clone, Copy, Debug, Default)]
+pub struct ThreadsArg {
+    /// Threads to run on (default: all cores; results do not depend on it).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub threads: Option<u64>,
+}
+
+impl ThreadsArg {
+    /// As the scene wants it.
+    pub fn get(&self) -> Option<usize> {
+        self.threads.map(|n| n as usize)
+    }
+
+    /// Apply to a builder.
+    pub fn apply<D, B, F, I, C>(
+        &self,
+        b: dpd_core::simulation::SimulationBuilder<D, B, F, I, C>,
+    ) -> dpd_core::simulation::SimulationBuilder<D, B, F, I, C>
+    where
+        D: dpd_core::geometry::Dim,
+        B: dpd_core::boundary::Boundary<D>,
+        F: dpd_core::forces::PairForce<D>,
+        I: dpd_core::integrators::Integrator<D>,
+        C: dpd_core::bodies::BodyHooks<D>,
+    {
+        match self.threads {
+            Some(n) => b.threads(n as usize),
+            None => b,
+        }
+    }
 }
 
 /// A flat JSON object written in insertion order.
@@ -166,192 +285,6 @@ impl Json {
     }
 }
 
-/// Flags of every run of the body examples: lengths, seed, stiffness, sampling, outputs.
-pub fn run_flags(steps: &'static str) -> Vec<Flag> {
-    vec![
-        flag("steps", steps, "production steps (per run)"),
-        flag("equilibrate", "2000", "steps before sampling (per run)"),
-        flag("seed", "1", "seed"),
-        flag("stiffness", "3000", "spring stiffness H"),
-        flag("sample-every", "10", "steps between samples"),
-        flag("blocks", "20", "blocks for the standard errors"),
-        flag("out", "", "directory for the CSV (and SVG) files"),
-        flag("json", "", "write the results as JSON to this path"),
-    ]
-}
-
-/// The flags every fluid example takes; defaults are the paper's 2D fluid.
-pub fn fluid_flags() -> Vec<Flag> {
-    vec![
-        flag("dim", "2", "spatial dimension, 2 or 3"),
-        flag("box", "10", "side L of the square or cube"),
-        flag("density", "4", "number density n"),
-        flag("a", "18.75", "conservative amplitude a (eq. 4)"),
-        flag("sigma", "3", "random amplitude sigma (eq. 6)"),
-        flag(
-            "kbt",
-            "1",
-            "temperature kBT; gamma = sigma^2 / (2 kBT) (eq. 10)",
-        ),
-        flag("s", "0.5", "weight exponent s, w_D = (1 - r/rc)^s (eq. 12)"),
-        flag("dt", "0.01", "time step"),
-        flag("steps", "10000", "production steps"),
-        flag("equilibrate", "2000", "steps before sampling"),
-        flag(
-            "integrator",
-            "groot-warren",
-            "groot-warren (with --lambda) | dpd-vv | shardlow-s1",
-        ),
-        flag(
-            "lambda",
-            "0.5",
-            "Groot-Warren lambda (0.5 = velocity Verlet)",
-        ),
-        flag("seed", "1", "seed of the initial state and the pair noise"),
-        flag("skin", "0.3", "Verlet-list skin"),
-        flag("sample-every", "10", "steps between samples"),
-        flag("blocks", "20", "blocks for the standard errors"),
-        flag("json", "", "write the results as JSON to this path"),
-        flag(
-            "threads",
-            "0",
-            "threads (0: all cores; results do not depend on it)",
-        ),
-    ]
-}
-
-/// The integrator a fluid example runs (`--integrator`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum FluidScheme {
-    GrootWarren,
-    DpdVv,
-    Shardlow,
-}
-
-/// What a fluid example does with its simulation once built, whatever the integrator.
-pub trait WithSimulation<D: dpd_core::geometry::Dim, B, F> {
-    type Output;
-    fn run<I: dpd_core::integrators::Integrator<D>>(
-        self,
-        sim: dpd_core::simulation::Simulation<D, B, F, I>,
-    ) -> dpd_core::Result<Self::Output>;
-}
-
-impl FluidSetup {
-    /// Build `builder` with the chosen integrator (and this setup's dt, seed, skin) and hand
-    /// the simulation to `then`.
-    pub fn build<D, B, F, W>(
-        &self,
-        builder: dpd_core::simulation::SimulationBuilder<D, B, F>,
-        then: W,
-    ) -> dpd_core::Result<W::Output>
-    where
-        D: dpd_core::geometry::Dim,
-        B: dpd_core::boundary::Boundary<D>,
-        F: dpd_core::forces::PairForce<D>,
-        W: WithSimulation<D, B, F>,
-    {
-        use dpd_core::integrators::{DpdVv, GrootWarren, Shardlow};
-        let mut b = builder.dt(self.dt).seed(self.seed).skin(self.skin);
-        if self.threads > 0 {
-            b = b.threads(self.threads);
-        }
-        match self.integrator {
-            FluidScheme::GrootWarren => {
-                then.run(b.integrator(GrootWarren::new(self.lambda)?).build()?)
-            }
-            FluidScheme::DpdVv => then.run(b.integrator(DpdVv::new()).build()?),
-            FluidScheme::Shardlow => then.run(b.integrator(Shardlow::new()).build()?),
-        }
-    }
-}
-
-/// The values of [`fluid_flags`].
-#[derive(Clone, Copy, Debug)]
-pub struct FluidSetup {
-    pub dim: usize,
-    pub l: f64,
-    pub density: f64,
-    pub n: usize,
-    pub params: DpdParams,
-    pub dt: f64,
-    pub steps: u64,
-    pub equilibrate: u64,
-    pub integrator: FluidScheme,
-    pub lambda: f64,
-    pub seed: u64,
-    pub skin: f64,
-    pub every: u64,
-    pub blocks: usize,
-    pub threads: usize,
-}
-
-impl FluidSetup {
-    /// Read the fluid flags.
-    pub fn from_flags(f: &Flags) -> Self {
-        let dim: usize = f.get("dim");
-        if dim != 2 && dim != 3 {
-            fail("--dim must be 2 or 3");
-        }
-        let l: f64 = f.get("box");
-        let density: f64 = f.get("density");
-        if !(density > 0.0 && density.is_finite() && l > 0.0 && l.is_finite()) {
-            fail("--density and --box must be positive");
-        }
-        Self {
-            dim,
-            l,
-            density,
-            n: (density * l.powi(dim as i32)).round() as usize,
-            params: DpdParams {
-                a: f.get("a"),
-                sigma: f.get("sigma"),
-                kbt: f.get("kbt"),
-                s: f.get("s"),
-                rc: 1.0,
-            },
-            dt: f.get("dt"),
-            steps: f.get("steps"),
-            equilibrate: f.get("equilibrate"),
-            integrator: match f.get::<String>("integrator").as_str() {
-                "groot-warren" => FluidScheme::GrootWarren,
-                "dpd-vv" => FluidScheme::DpdVv,
-                "shardlow-s1" => FluidScheme::Shardlow,
-                other => fail(&format!(
-                    "unknown --integrator {other} (groot-warren | dpd-vv | shardlow-s1)"
-                )),
-            },
-            lambda: f.get("lambda"),
-            seed: f.get("seed"),
-            skin: f.get("skin"),
-            every: f.get::<u64>("sample-every").max(1),
-            blocks: f.get("blocks"),
-            threads: f.get("threads"),
-        }
-    }
-
-    /// One line describing the run.
-    pub fn describe(&self) -> String {
-        let p = self.params;
-        format!(
-            "{}D, N = {}, box {}, n = {}, a = {}, sigma = {}, kBT = {}, s = {}, dt = {}, {:?} (lambda = {}), {} steps",
-            self.dim, self.n, self.l, self.density, p.a, p.sigma, p.kbt, p.s, self.dt, self.integrator, self.lambda, self.steps
-        )
-    }
-}
-
-/// A comma-separated list of numbers (exits with a message naming `flag` if one does not parse).
-pub fn parse_list(s: &str, flag: &str) -> Vec<f64> {
-    s.split(',')
-        .filter(|t| !t.trim().is_empty())
-        .map(|t| {
-            t.trim()
-                .parse()
-                .unwrap_or_else(|_| fail(&format!("--{flag}: cannot parse `{t}`")))
-        })
-        .collect()
-}
-
 /// Write JSON objects (each from [`Json::finish`]) as one array.
 pub fn write_json_rows(path: &str, rows: &[String]) {
     let body = format!("[\n{}]\n", rows.join(",\n"));
@@ -364,4 +297,112 @@ pub fn write_file(dir: &str, name: &str, text: &str) {
     std::fs::create_dir_all(dir)
         .and_then(|_| std::fs::write(&path, text))
         .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+}
+
+/// An integrator name ([`dpd_core::compose::IntegratorKind`]), checked when parsed.
+pub fn integrator_name(s: &str) -> Result<String, String> {
+    s.parse::<dpd_core::compose::IntegratorKind>()
+        .map(|_| s.to_string())
+        .map_err(|e| message(&e))
+}
+
+/// The flags of the fluid examples; defaults are the paper's 2D fluid.
+#[derive(Args, Clone, Debug)]
+pub struct FluidArgs {
+    /// Spatial dimension, 2 or 3.
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(2..=3))]
+    pub dim: u64,
+    /// Side L of the square or cube.
+    #[arg(long = "box", default_value_t = 10.0, value_parser = positive)]
+    pub l: f64,
+    /// Number density n.
+    #[arg(long, default_value_t = 4.0, value_parser = positive)]
+    pub density: f64,
+    /// Conservative amplitude a (eq. 4).
+    #[arg(long, default_value_t = 18.75, value_parser = finite)]
+    pub a: f64,
+    /// Random amplitude sigma (eq. 6).
+    #[arg(long, default_value_t = 3.0, value_parser = non_negative)]
+    pub sigma: f64,
+    /// Temperature kBT; gamma = sigma^2 / (2 kBT) (eq. 10).
+    #[arg(long, default_value_t = 1.0, value_parser = non_negative)]
+    pub kbt: f64,
+    /// Weight exponent s, w_D = (1 - r/rc)^s (eq. 12).
+    #[arg(long, default_value_t = 0.5, value_parser = positive)]
+    pub s: f64,
+    /// Time step.
+    #[arg(long, default_value_t = 0.01, value_parser = positive)]
+    pub dt: f64,
+    /// velocity-verlet | groot-warren (lambda from --lambda) | groot-warren-LAMBDA | dpd-vv |
+    /// shardlow-s1.
+    #[arg(long, default_value = "groot-warren", value_parser = integrator_name)]
+    pub integrator: String,
+    /// Lambda of plain `groot-warren` (0.5 = velocity Verlet).
+    #[arg(long, default_value_t = 0.5, value_parser = finite)]
+    pub lambda: f64,
+    /// Verlet-list skin.
+    #[arg(long, default_value_t = 0.3, value_parser = non_negative)]
+    pub skin: f64,
+}
+
+impl FluidArgs {
+    /// The integrator: plain `groot-warren` takes `--lambda`.
+    pub fn integrator(&self) -> dpd_core::compose::IntegratorKind {
+        use dpd_core::compose::{IntegratorKind, Scheme};
+        let mut kind: IntegratorKind = or_fail(self.integrator.parse());
+        if self.integrator == "groot-warren" {
+            kind.scheme = Scheme::GrootWarren {
+                lambda: self.lambda,
+            };
+        }
+        kind
+    }
+
+    /// The fluid's parameters.
+    pub fn params(&self) -> dpd_core::forces::DpdParams {
+        dpd_core::forces::DpdParams {
+            a: self.a,
+            sigma: self.sigma,
+            kbt: self.kbt,
+            s: self.s,
+            rc: 1.0,
+        }
+    }
+
+    /// The particle count `round(n L^d)`, checked (the box must hold the interaction range,
+    /// the count must be sane) before any work.
+    pub fn n_particles(&self) -> usize {
+        let scene = dpd_core::scene::Scene {
+            dim: self.dim as usize,
+            box_length: self.l,
+            density: self.density,
+            dt: self.dt,
+            skin: self.skin,
+            fluid: dpd_core::scene::FluidSpec {
+                a: self.a,
+                sigma: self.sigma,
+                kbt: self.kbt,
+                s: self.s,
+            },
+            ..Default::default()
+        };
+        or_fail(scene.validate());
+        scene.n_particles()
+    }
+
+    /// One line describing the run.
+    pub fn describe(&self, n: usize, steps: u64) -> String {
+        use dpd_core::compose::Scheme;
+        let kind = self.integrator();
+        let (name, lambda) = match kind.scheme {
+            Scheme::VelocityVerlet => ("GrootWarren", 0.5),
+            Scheme::GrootWarren { lambda } => ("GrootWarren", lambda),
+            Scheme::DpdVv => ("DpdVv", self.lambda),
+            Scheme::Shardlow => ("Shardlow", self.lambda),
+        };
+        format!(
+            "{}D, N = {}, box {}, n = {}, a = {}, sigma = {}, kBT = {}, s = {}, dt = {}, {} (lambda = {}), {} steps",
+            self.dim, n, self.l, self.density, self.a, self.sigma, self.kbt, self.s, self.dt, name, lambda, steps
+        )
+    }
 }

@@ -38,7 +38,7 @@ pub use layout::{
 pub use members::add_virial;
 pub use rotation::{Angular, RigidDim};
 pub use rotor::Rotor;
-pub use scene::{random_placements, SuspensionSpec};
+pub use scene::{random_placements, Placement, SuspensionSpec};
 pub use spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
 
 // every field of a body, for the checkpoint codec

@@ -119,6 +119,20 @@ pub struct SuspensionSpec<D: RigidDim> {
     pub kbt: f64,
     /// Seed of the placement and of the velocities.
     pub seed: u64,
+    /// Where the bodies go.
+    pub placement: Placement,
+}
+
+/// Where [`SuspensionSpec`] puts its bodies.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Placement {
+    /// At random non-overlapping centres with random orientations ([`random_placements`];
+    /// seeds: the placement `seed`, body `k` `seed + 1 + k`, the solvent `seed ^ 0x5017`).
+    #[default]
+    Random,
+    /// One body at the centre of the box, in its layout's orientation (the paper's Figs. 3
+    /// and 4; seeds: the body `seed ^ 0xC0`, the solvent `seed`). Needs `n_bodies = 1`.
+    Centre,
 }
 
 impl<D: RigidDim> SuspensionSpec<D> {
@@ -133,6 +147,42 @@ impl<D: RigidDim> SuspensionSpec<D> {
             policy: SitePolicy::Balanced,
             kbt: 1.0,
             seed: 0,
+            placement: Placement::Random,
+        }
+    }
+
+    /// Centres, orientations and velocity seeds of the bodies, and the seed of the solvent.
+    #[allow(clippy::type_complexity)]
+    fn placements<B: Boundary<D>>(
+        &self,
+        boundary: &B,
+    ) -> Result<(Vec<(Vect<D>, D::Rotation, u64)>, u64)> {
+        match self.placement {
+            Placement::Random => {
+                let p = random_placements::<D, B>(
+                    boundary,
+                    self.n_bodies,
+                    self.min_distance,
+                    self.seed,
+                )?;
+                let seeded = p
+                    .into_iter()
+                    .enumerate()
+                    .map(|(k, (c, q))| (c, q, self.seed.wrapping_add(1 + k as u64)))
+                    .collect();
+                Ok((seeded, self.seed ^ 0x5017))
+            }
+            Placement::Centre => {
+                if self.n_bodies != 1 {
+                    return Err(DpdError::InvalidParameter {
+                        name: "n_bodies",
+                        value: self.n_bodies.to_string(),
+                        reason: "the centred placement holds exactly one body",
+                    });
+                }
+                let centre = boundary.lengths() * 0.5;
+                Ok((vec![(centre, D::IDENTITY, self.seed ^ 0xC0)], self.seed))
+            }
         }
     }
 
@@ -170,9 +220,8 @@ impl<D: RigidDim> SuspensionSpec<D> {
         positive("stiffness", self.stiffness)?;
         let mut particles = Particles::new();
         let mut bodies = Vec::with_capacity(self.n_bodies);
-        let placements =
-            random_placements::<D, B>(boundary, self.n_bodies, self.min_distance, self.seed)?;
-        for (k, (centre, rotation)) in placements.into_iter().enumerate() {
+        let (placements, solvent_seed) = self.placements(boundary)?;
+        for (centre, rotation, seed) in placements {
             bodies.push(SpringColloid::attach(
                 &mut particles,
                 boundary,
@@ -185,11 +234,11 @@ impl<D: RigidDim> SuspensionSpec<D> {
                     kbt: self.kbt,
                     mass: 1.0,
                     species: 1,
-                    seed: self.seed.wrapping_add(1 + k as u64),
+                    seed,
                 },
             )?);
         }
-        fill_solvent(boundary, total, &mut particles, self.kbt, self.seed)?;
+        fill_solvent(boundary, total, &mut particles, self.kbt, solvent_seed)?;
         let mut bodies = SpringColloids::new(bodies);
         bodies.remove_drift(&mut particles);
         Ok((particles, bodies))
@@ -203,9 +252,8 @@ impl<D: RigidDim> SuspensionSpec<D> {
         let total = self.total(boundary)?;
         let mut particles = Particles::new();
         let mut bodies = Vec::with_capacity(self.n_bodies);
-        let placements =
-            random_placements::<D, B>(boundary, self.n_bodies, self.min_distance, self.seed)?;
-        for (k, (centre, rotation)) in placements.into_iter().enumerate() {
+        let (placements, solvent_seed) = self.placements(boundary)?;
+        for (k, (centre, rotation, seed)) in placements.into_iter().enumerate() {
             bodies.push(FrozenColloid::attach(
                 &mut particles,
                 boundary,
@@ -217,11 +265,11 @@ impl<D: RigidDim> SuspensionSpec<D> {
                     mass: 1.0,
                     species: 1,
                     group: k as u32,
-                    seed: self.seed.wrapping_add(1 + k as u64),
+                    seed,
                 },
             )?);
         }
-        fill_solvent(boundary, total, &mut particles, self.kbt, self.seed)?;
+        fill_solvent(boundary, total, &mut particles, self.kbt, solvent_seed)?;
         let mut bodies = FrozenColloids::new(bodies);
         bodies.remove_drift(&mut particles);
         Ok((particles, bodies))
@@ -243,12 +291,5 @@ fn fill_solvent<D: RigidDim, B: Boundary<D>>(
             reason: "the bodies' constituents alone exceed the requested density",
         });
     }
-    particles.add_random_fluid(
-        boundary,
-        total - particles.len(),
-        kbt,
-        1.0,
-        0,
-        seed ^ 0x5017,
-    )
+    particles.add_random_fluid(boundary, total - particles.len(), kbt, 1.0, 0, seed)
 }

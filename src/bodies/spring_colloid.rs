@@ -571,7 +571,7 @@ impl<D: RigidDim> BodyHooks<D> for SpringColloid<D> {
                 let i = index(particles, id)?;
                 particles.force[i] += spring;
             }
-            // tether virial: sum_i (r_i - R) (x) F_S,i (DESIGN.md section 3)
+            // tether virial: sum_i (r_i - R) (x) F_S,i (docs/ARCHITECTURE.md, "The stress of bodies")
             Vect::<D>::add_outer(&mut local, self.unwrapped[k] - self.centre, spring);
             energy += 0.5 * spring.length_squared() / self.stiffness;
         }

@@ -23,8 +23,8 @@ pub struct GroupSeries {
 
 /// Samples, every `interval` steps: the kinetic temperature of the whole domain and of groups
 /// of species (peculiar velocities, relative to the streaming profile), the pressure tensor
-/// with every virial (pairs and the bodies' tether or constraint forces, DESIGN eq. for
-/// `P = (sum m u u + sum r (x) F) / V`), optionally the velocity profile `v_x(y)`, the
+/// with every virial (`P = (sum m u (x) u + W) / V`, `W` the pairs' and the bodies' tether or
+/// constraint virial; docs/ARCHITECTURE.md, "The stress of bodies"), optionally the velocity profile `v_x(y)`, the
 /// bodies' translational and rotational temperatures, and the radial distribution of chosen
 /// species around the body centres (paper eq. 25). Each series is a [`BlockAverage`], so every
 /// reported number carries a standard error.

@@ -1,0 +1,754 @@
+//! The paper's Figs. 5 and 6 as tables and plots: the sheared-suspension studies are runs of the
+//! library's `Scene`, reduced with `dpd_core::rheology`; what is here is the flags, the loops
+//! over kBT, rate, model and phi, and the CSV, SVG, markdown and JSON of the figures. Shared by
+//! `shear_temperature`, `suspension_viscosity` and `paper`.
+
+use super::plot::{write_svg, Mark, Panel, Series};
+use super::{fail, or_fail, positive, positive_list, progress, write_file, Json, List, Outputs};
+use super::{Sampling, ThreadsArg};
+use clap::Args;
+use dpd_core::compose::{BodyModel, IntegratorKind, LayoutKind};
+use dpd_core::observe::Estimate;
+use dpd_core::rheology::{
+    bodies_for_fraction, einstein, fraction_of, hydrodynamic_radius, krieger_dougherty, quemada,
+    relative_viscosity, DilutePoint, DISK_PACKINGS,
+};
+use dpd_core::scene::{BodiesSpec, BoundarySpec, FluidSpec, Progress, RunReport, RunSpec, Scene};
+use std::fmt::Write as _;
+
+/// Image speed of the paper's Fig. 5 (`U = 0.5` over a box of 10: shear rate 0.05).
+pub const PAPER_RATE: f64 = 0.05;
+
+/// The flags shared by the suspension examples.
+#[derive(Args, Clone, Debug)]
+pub struct SuspensionArgs {
+    /// Production steps (per run).
+    #[arg(long, default_value_t = 50_000, value_parser = clap::value_parser!(u64).range(1..))]
+    pub steps: u64,
+    #[command(flatten)]
+    pub sampling: Sampling,
+    /// Side of the square box.
+    #[arg(long = "box", default_value_t = 10.0, value_parser = positive)]
+    pub l: f64,
+    /// Spring stiffness H.
+    #[arg(long, default_value_t = 3000.0, value_parser = positive)]
+    pub stiffness: f64,
+    /// Colloid sites: paper (square of side 0.25) | ring:N:RADIUS | rh:R_H (calibrated ring of
+    /// hydrodynamic radius R_H) | square:SIDE.
+    #[arg(long, default_value = "paper")]
+    pub shape: LayoutKind,
+    /// Exclusion radius per kBT, comma-separated (default: measured by a single-colloid RDF run).
+    #[arg(long = "r-eff", value_parser = positive_list)]
+    pub r_eff: Option<List>,
+    /// Steps of the RDF run that measures r_eff.
+    #[arg(long = "rdf-steps", default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
+    pub rdf_steps: u64,
+    #[command(flatten)]
+    pub outputs: Outputs,
+    #[command(flatten)]
+    pub threads: ThreadsArg,
+}
+
+/// The settings of a study of sheared suspensions.
+#[derive(Clone, Debug)]
+pub struct Study {
+    pub steps: u64,
+    pub equilibrate: u64,
+    pub seed: u64,
+    pub l: f64,
+    pub stiffness: f64,
+    pub shape: LayoutKind,
+    pub every: u64,
+    pub blocks: usize,
+    pub r_eff: Vec<f64>,
+    pub rdf_steps: u64,
+    pub threads: Option<usize>,
+}
+
+impl Study {
+    /// From the flags.
+    pub fn from_args(a: &SuspensionArgs) -> Study {
+        a.sampling.check_steps(a.steps);
+        if !a.shape.fits(2) {
+            fail(&format!("--shape {}: the suspensions are 2D", a.shape));
+        }
+        Study {
+            steps: a.steps,
+            equilibrate: a.sampling.equilibrate,
+            seed: a.sampling.seed,
+            l: a.l,
+            stiffness: a.stiffness,
+            shape: a.shape,
+            every: a.sampling.sample_every,
+            blocks: a.sampling.blocks(),
+            r_eff: a.r_eff.as_ref().map_or_else(Vec::new, |l| l.0.clone()),
+            rdf_steps: a.rdf_steps,
+            threads: a.threads.get(),
+        }
+    }
+
+    /// Box area.
+    pub fn area(&self) -> f64 {
+        self.l * self.l
+    }
+
+    /// The exclusion radius at the `k`-th temperature `kbt`: from `--r-eff`, or measured with
+    /// the balanced spring colloid (the one radius that defines phi for every model).
+    pub fn exclusion_radius(&self, k: usize, kbt: f64) -> f64 {
+        if let Some(&r) = self.r_eff.get(k).or(self.r_eff.last()) {
+            return r;
+        }
+        progress::message(&format!("RDF for r_eff at kBT = {kbt}"));
+        super::colloid::exclusion_radius(
+            kbt,
+            BodyModel::default(),
+            self.shape,
+            self.rdf_steps,
+            self.seed,
+        )
+    }
+
+    /// Where r_eff comes from, for the printout.
+    pub fn r_eff_source(&self) -> &'static str {
+        if self.r_eff.is_empty() {
+            "measured"
+        } else {
+            "given"
+        }
+    }
+
+    /// Steps one r_eff measurement takes (0 when given by a flag).
+    pub fn rdf_cost(&self) -> u64 {
+        if self.r_eff.is_empty() {
+            self.rdf_steps + 1000
+        } else {
+            0
+        }
+    }
+
+    /// The number of colloids at fraction `phi` of radius `r`, checked.
+    pub fn colloids(&self, phi: f64, r: f64) -> usize {
+        let n = or_fail(bodies_for_fraction(2, phi, r, self.area()));
+        // constituents replace solvent: they must fit among the particles
+        let sites = or_fail(self.shape.layout::<dpd_core::geometry::D2>()).len();
+        if n * sites > (4.0 * self.area()).round() as usize {
+            fail(&format!(
+                "--phis {phi} with --r-eff {r}: {n} colloids do not fit in the box (their constituents exceed the particles)"
+            ));
+        }
+        n
+    }
+
+    /// The scene of one run: `n` colloids of `model` at `kbt` and `rate`, centres at least
+    /// `2 r_eff` apart at the start, seeded `seed + 1000 n`.
+    pub fn scene(&self, kbt: f64, rate: f64, model: BodyModel, n: usize, r_eff: f64) -> Scene {
+        Scene {
+            dim: 2,
+            box_length: self.l,
+            density: 4.0,
+            dt: 0.01,
+            seed: self.seed.wrapping_add(1000 * n as u64),
+            skin: 0.3,
+            threads: self.threads,
+            integrator: IntegratorKind::default(),
+            fluid: FluidSpec {
+                kbt,
+                ..FluidSpec::default()
+            },
+            boundary: BoundarySpec {
+                kind: dpd_core::compose::BoundaryKind::LeesEdwards,
+                shear_rate: rate,
+            },
+            bodies: Some(BodiesSpec {
+                model,
+                layout: self.shape,
+                stiffness: self.stiffness,
+                count: Some(n),
+                min_distance: Some(2.0 * r_eff),
+                ..BodiesSpec::default()
+            }),
+            run: RunSpec {
+                steps: self.steps,
+                equilibrate: self.equilibrate,
+                sample_every: self.every,
+                blocks: self.blocks,
+                profile_bins: 20,
+            },
+            output: Default::default(),
+        }
+    }
+
+    /// Run one scene, counting its steps on the progress bar.
+    pub fn run(&self, scene: &Scene) -> RunReport {
+        let report = or_fail(scene.run(&mut |p| {
+            if let Progress::Steps(n) = p {
+                progress::tick(n)
+            }
+        }));
+        report
+            .runs
+            .into_iter()
+            .next()
+            .unwrap_or_else(|| fail("a scene without runs"))
+    }
+}
+
+/// One run's temperatures (Fig. 5).
+#[derive(Clone, Copy, Debug)]
+pub struct TemperatureRow {
+    /// Area fraction `N_c pi r_eff^2 / A` of the whole number of colloids run.
+    pub phi: f64,
+    pub n_colloids: usize,
+    pub model: BodyModel,
+    pub kbt_target: f64,
+    pub domain: Estimate,
+    pub solvent: Estimate,
+    pub constituents: Estimate,
+}
+
+/// `100 (x - target) / target` with its standard error.
+pub fn percent_error(e: Estimate, target: f64) -> (f64, f64) {
+    (
+        100.0 * (e.mean - target) / target,
+        100.0 * e.stderr / target,
+    )
+}
+
+/// Steps the Fig. 5 study takes (for the progress bar).
+pub fn temperature_cost(study: &Study, models: &[BodyModel], phis: &[f64]) -> u64 {
+    (study.steps + study.equilibrate) * (models.len() * phis.len()) as u64
+}
+
+/// Fig. 5: every model at every area fraction at `kbt` and the paper's rate, `phi` from `r_eff`.
+pub fn temperature_study(
+    s: &Study,
+    kbt: f64,
+    r_eff: f64,
+    models: &[BodyModel],
+    phis: &[f64],
+) -> Vec<TemperatureRow> {
+    let counts: Vec<usize> = phis.iter().map(|&phi| s.colloids(phi, r_eff)).collect();
+    let mut rows = Vec::new();
+    for &model in models {
+        for (&phi, &n) in phis.iter().zip(&counts) {
+            progress::message(&format!("Fig. 5: {} phi = {phi}", model.name()));
+            let m = s.run(&s.scene(kbt, PAPER_RATE, model, n, r_eff));
+            let missing = |e: Option<Estimate>| e.unwrap_or_else(|| fail("no group temperature"));
+            let row = TemperatureRow {
+                phi: or_fail(fraction_of(2, n, r_eff, s.area())),
+                n_colloids: n,
+                model,
+                kbt_target: kbt,
+                domain: m.kbt,
+                solvent: missing(m.kbt_solvent),
+                constituents: missing(m.kbt_constituents),
+            };
+            progress::println(&temperature_line(&row));
+            rows.push(row);
+        }
+    }
+    rows
+}
+
+/// `"+x.xx ± y.yy"` percent error of `e`.
+fn percent_text(e: Estimate, target: f64) -> String {
+    let (p, se) = percent_error(e, target);
+    format!("{p:+.2} ± {se:.2}")
+}
+
+/// The (domain, solvent, constituents) percent errors of a row as text, "-" without bodies.
+fn errors_text(r: &TemperatureRow) -> [String; 3] {
+    let c = if r.n_colloids > 0 {
+        percent_text(r.constituents, r.kbt_target)
+    } else {
+        "-".into()
+    };
+    [
+        percent_text(r.domain, r.kbt_target),
+        percent_text(r.solvent, r.kbt_target),
+        c,
+    ]
+}
+
+fn temperature_line(r: &TemperatureRow) -> String {
+    let [d, s, c] = errors_text(r);
+    format!(
+        "{:<20} phi {:.3} ({:>2} colloids): kBT error (%) domain {d}, solvent {s}, constituents {c}",
+        r.model.name(),
+        r.phi,
+        r.n_colloids,
+    )
+}
+
+/// The Fig. 5 rows as a markdown table.
+pub fn temperature_markdown(rows: &[TemperatureRow]) -> String {
+    let mut t = String::from(
+        "| model | phi | colloids | kBT domain | error domain % | error solvent % | error constituents % |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let [d, s, c] = errors_text(r);
+        let _ = writeln!(
+            t,
+            "| {} | {:.3} | {} | {:.4} ± {:.4} | {d} | {s} | {c} |",
+            r.model.name(),
+            r.phi,
+            r.n_colloids,
+            r.domain.mean,
+            r.domain.stderr,
+        );
+    }
+    t
+}
+
+/// One JSON object per Fig. 5 row.
+pub fn temperature_json(rows: &[TemperatureRow]) -> Vec<String> {
+    rows.iter()
+        .map(|r| {
+            let (p, se) = percent_error(r.domain, r.kbt_target);
+            let (ps, ses) = percent_error(r.solvent, r.kbt_target);
+            let (pc, sec) = percent_error(r.constituents, r.kbt_target);
+            let mut j = Json::new();
+            j.num("phi", r.phi)
+                .num("kbt_target", r.kbt_target)
+                .str("model", r.model.name())
+                .num("kbt_domain", r.domain.mean)
+                .num("kbt_error_percent", p)
+                .num("kbt_error_stderr", se)
+                .int("n_colloids", r.n_colloids as u64)
+                .num("kbt_solvent_error_percent", ps)
+                .num("kbt_solvent_error_stderr", ses);
+            if r.n_colloids > 0 {
+                j.num("kbt_constituents_error_percent", pc)
+                    .num("kbt_constituents_error_stderr", sec);
+            }
+            j.finish()
+        })
+        .collect()
+}
+
+/// `fig5_temperature.csv` and `fig5_temperature.svg` in `dir`.
+pub fn temperature_write(dir: &str, rows: &[TemperatureRow], caption: &str) -> Result<(), String> {
+    let mut csv = String::from(
+        "model,phi,n_colloids,kbt_target,kbt_domain,kbt_domain_stderr,kbt_solvent,kbt_solvent_stderr,kbt_constituents,kbt_constituents_stderr\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            r.model.name(),
+            r.phi,
+            r.n_colloids,
+            r.kbt_target,
+            r.domain.mean,
+            r.domain.stderr,
+            r.solvent.mean,
+            r.solvent.stderr,
+            r.constituents.mean,
+            r.constituents.stderr
+        );
+    }
+    write_file(dir, "fig5_temperature.csv", &csv);
+    let mut models: Vec<BodyModel> = Vec::new();
+    for r in rows {
+        if !models.contains(&r.model) {
+            models.push(r.model);
+        }
+    }
+    type Pick = fn(&TemperatureRow) -> Estimate;
+    let parts: [(&str, Pick); 3] = [
+        ("whole domain", |r| r.domain),
+        ("solvent", |r| r.solvent),
+        ("constituents", |r| r.constituents),
+    ];
+    let panels: Vec<Panel> = parts
+        .iter()
+        .map(|(what, pick)| {
+            let mut p = Panel::new(
+                format!("Fig. 5: kBT error, {what} ({caption})"),
+                "area fraction phi (exclusion radius)",
+                "error of kBT (%)",
+            );
+            for (c, m) in models.iter().enumerate() {
+                let mut s = Series::new(m.name(), Mark::Points, c);
+                s.points = rows
+                    .iter()
+                    .filter(|r| r.model == *m && (r.n_colloids > 0 || *what != "constituents"))
+                    .map(|r| {
+                        let (e, se) = percent_error(pick(r), r.kbt_target);
+                        (r.phi, e, se)
+                    })
+                    .collect();
+                p.series.push(s);
+            }
+            p.series
+                .push(Series::curve("exact", Mark::Dashed, 7, (0.0, 0.4), |_| 0.0));
+            p
+        })
+        .collect();
+    write_svg(
+        &format!("{dir}/fig5_temperature.svg"),
+        &panels,
+        3,
+        (560, 420),
+    )
+}
+
+/// One sheared run's viscosity (Fig. 6).
+#[derive(Clone, Copy, Debug)]
+pub struct EtaPoint {
+    pub kbt: f64,
+    pub rate: f64,
+    pub model: BodyModel,
+    pub n_colloids: usize,
+    /// Exclusion radius at this kBT (defines `phi_ex`).
+    pub r_eff: f64,
+    /// `-<P_xy> / rate` (full virial).
+    pub eta: Estimate,
+    pub kbt_domain: Estimate,
+    /// Shear rate measured from the velocity profile, and its standard error.
+    pub rate_measured: (f64, f64),
+}
+
+/// A point relative to the fluid (`n_colloids = 0`) at the same kBT and rate.
+#[derive(Clone, Copy, Debug)]
+pub struct Relative {
+    pub p: EtaPoint,
+    pub phi_ex: f64,
+    /// `phi_h = N_c pi r_h^2 / A`, once `r_h` is known for this kBT and rate.
+    pub phi_h: Option<f64>,
+    pub eta_r: f64,
+    /// Errors of both viscosities propagated (`dpd_core::rheology::relative_viscosity`).
+    pub eta_r_stderr: f64,
+}
+
+/// The hydrodynamic radius from the dilute Einstein slope at one kBT and rate.
+#[derive(Clone, Copy, Debug)]
+pub struct Hydrodynamic {
+    pub kbt: f64,
+    pub rate: f64,
+    pub r_h: f64,
+    pub r_h_stderr: f64,
+    /// Largest `phi_ex` used in the fit, and the number of suspension points.
+    pub phi_ex_max: f64,
+    pub points: usize,
+}
+
+/// Steps the Fig. 6 study takes.
+pub fn viscosity_cost(study: &Study, kbts: &[f64], rates: &[f64], phis: &[f64]) -> u64 {
+    let runs = (kbts.len() * rates.len() * phis.len()) as u64;
+    runs * (study.steps + study.equilibrate) + kbts.len() as u64 * study.rdf_cost()
+}
+
+/// Fig. 6: `model` at every kBT, rate and area fraction (`phi` from the exclusion radius; phi
+/// = 0 is always run, as the reference).
+pub fn viscosity_study(
+    s: &Study,
+    model: BodyModel,
+    kbts: &[f64],
+    rates: &[f64],
+    phis: &[f64],
+    r_eff: &[f64],
+) -> Vec<EtaPoint> {
+    let mut phis = phis.to_vec();
+    if !phis.contains(&0.0) {
+        phis.insert(0, 0.0);
+    }
+    // every count is checked before the first run starts
+    let counts: Vec<Vec<usize>> = r_eff
+        .iter()
+        .map(|&r| phis.iter().map(|&phi| s.colloids(phi, r)).collect())
+        .collect();
+    let mut out = Vec::new();
+    for (k, &kbt) in kbts.iter().enumerate() {
+        let r = r_eff[k];
+        for &rate in rates {
+            for (&phi, &n) in phis.iter().zip(&counts[k]) {
+                progress::message(&format!("Fig. 6: kBT = {kbt}, rate {rate}, phi = {phi}"));
+                let m = s.run(&s.scene(kbt, rate, model, n, r));
+                let eta = m.viscosity.unwrap_or_else(|| fail("no viscosity"));
+                let fit = m.measured_rate.unwrap_or((f64::NAN, f64::NAN));
+                let p = EtaPoint {
+                    kbt,
+                    rate,
+                    model,
+                    n_colloids: n,
+                    r_eff: r,
+                    eta,
+                    kbt_domain: m.kbt,
+                    rate_measured: fit,
+                };
+                progress::println(&format!(
+                    "kBT {kbt} rate {rate} {:>2} colloids (phi_ex {:.3}): eta = {:.3} ± {:.3}, kBT {:.4}, measured rate {:.4} ± {:.4}",
+                    n,
+                    or_fail(fraction_of(2, n, r, s.area())),
+                    p.eta.mean,
+                    p.eta.stderr,
+                    p.kbt_domain.mean,
+                    fit.0,
+                    fit.1
+                ));
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Relative viscosities against the fluid at the same kBT and rate; `phi_h` is filled from the
+/// hydrodynamic radius of each kBT and rate fitted on the points with `phi_ex <= dilute_max`,
+/// where that radius is known to better than 50 % (the radii are returned either way).
+pub fn relative(
+    points: &[EtaPoint],
+    area: f64,
+    dilute_max: f64,
+) -> (Vec<Relative>, Vec<Hydrodynamic>) {
+    let phi_ex = |p: &EtaPoint| or_fail(fraction_of(2, p.n_colloids, p.r_eff, area));
+    let mut rel = Vec::new();
+    for p in points {
+        let Some(f) = points
+            .iter()
+            .find(|f| f.n_colloids == 0 && f.kbt == p.kbt && f.rate == p.rate)
+        else {
+            continue;
+        };
+        let r = or_fail(relative_viscosity(p.eta, f.eta));
+        rel.push(Relative {
+            p: *p,
+            phi_ex: phi_ex(p),
+            phi_h: None,
+            eta_r: r.mean,
+            // the fluid against itself is exactly 1
+            eta_r_stderr: if p.n_colloids == 0 { 0.0 } else { r.stderr },
+        });
+    }
+    let mut radii = Vec::new();
+    for f in points.iter().filter(|f| f.n_colloids == 0) {
+        let dilute: Vec<&EtaPoint> = points
+            .iter()
+            .filter(|p| p.kbt == f.kbt && p.rate == f.rate && p.n_colloids > 0)
+            .filter(|p| phi_ex(p) <= dilute_max + 1e-9)
+            .collect();
+        let fit_points: Vec<DilutePoint> = dilute
+            .iter()
+            .map(|p| DilutePoint {
+                n_bodies: p.n_colloids,
+                eta: p.eta,
+            })
+            .collect();
+        let Ok(fit) = hydrodynamic_radius(2, area, &fit_points, f.eta) else {
+            continue;
+        };
+        let h = Hydrodynamic {
+            kbt: f.kbt,
+            rate: f.rate,
+            r_h: fit.radius,
+            r_h_stderr: fit.radius_stderr,
+            phi_ex_max: dilute.iter().map(|p| phi_ex(p)).fold(0.0, f64::max),
+            points: fit.points,
+        };
+        // phi_h only where the slope is measured (r_h to better than 50 %)
+        let measured = h.r_h_stderr.is_finite() && h.r_h_stderr < 0.5 * h.r_h;
+        for r in rel
+            .iter_mut()
+            .filter(|r| measured && r.p.kbt == f.kbt && r.p.rate == f.rate)
+        {
+            r.phi_h = Some(or_fail(fraction_of(2, r.p.n_colloids, h.r_h, area)));
+        }
+        radii.push(h);
+    }
+    (rel, radii)
+}
+
+/// A reference curve at `phi`, or NaN where it is not defined (the plot drops those points).
+fn curve(r: dpd_core::Result<f64>) -> f64 {
+    r.unwrap_or(f64::NAN)
+}
+
+/// JSON rows, one per run and definition of phi (`exclusion`, and `hydrodynamic` where `r_h`
+/// is known).
+pub fn viscosity_json(rel: &[Relative]) -> Vec<String> {
+    let mut rows = Vec::new();
+    for r in rel {
+        let defs = [("exclusion", Some(r.phi_ex)), ("hydrodynamic", r.phi_h)];
+        for (def, phi) in defs {
+            let Some(phi) = phi else { continue };
+            let mut j = Json::new();
+            j.num("phi", phi)
+                .str("phi_definition", def)
+                .num("kbt_target", r.p.kbt)
+                .num("eta", r.p.eta.mean)
+                .num("eta_r", r.eta_r)
+                .num("eta_r_stderr", r.eta_r_stderr)
+                .num("shear_rate", r.p.rate)
+                .num("eta_stderr", r.p.eta.stderr)
+                .int("n_colloids", r.p.n_colloids as u64)
+                .str("model", r.p.model.name());
+            rows.push(j.finish());
+        }
+    }
+    rows
+}
+
+/// Markdown tables: relative viscosity by run, and the hydrodynamic radii.
+pub fn viscosity_markdown(rel: &[Relative], radii: &[Hydrodynamic]) -> String {
+    let mut t = String::from(
+        "| kBT | rate | colloids | phi_ex | phi_h | eta | eta_r | Einstein(phi_ex) | KD 0.82 (phi_ex) |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rel {
+        let _ = writeln!(
+            t,
+            "| {} | {} | {} | {:.3} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.3} |",
+            r.p.kbt,
+            r.p.rate,
+            r.p.n_colloids,
+            r.phi_ex,
+            r.phi_h.map_or("-".into(), |x| format!("{x:.3}")),
+            r.p.eta.mean,
+            r.p.eta.stderr,
+            r.eta_r,
+            r.eta_r_stderr,
+            curve(einstein(r.phi_ex, 2)),
+            curve(krieger_dougherty(r.phi_ex, DISK_PACKINGS[0], 2.0))
+        );
+    }
+    t.push_str("\n| kBT | rate | r_eff (exclusion) | r_h (dilute Einstein slope) | r_h / r_eff | fit points (phi_ex <=) |\n|---|---|---|---|---|---|\n");
+    for h in radii {
+        let r_eff = rel
+            .iter()
+            .find(|r| r.p.kbt == h.kbt)
+            .map_or(f64::NAN, |r| r.p.r_eff);
+        let _ = writeln!(
+            t,
+            "| {} | {} | {:.2} | {:.3} ± {:.3} | {:.2} | {} ({:.3}) |",
+            h.kbt,
+            h.rate,
+            r_eff,
+            h.r_h,
+            h.r_h_stderr,
+            h.r_h / r_eff,
+            h.points,
+            h.phi_ex_max
+        );
+    }
+    t
+}
+
+/// `fig6_viscosity.csv` and `fig6_viscosity.svg` (two panels: phi from the exclusion radius and
+/// from the hydrodynamic radius) in `dir`.
+pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(), String> {
+    let mut csv = String::from(
+        "kbt,shear_rate,model,n_colloids,r_eff,phi_exclusion,phi_hydrodynamic,eta,eta_stderr,eta_r,eta_r_stderr\n",
+    );
+    for r in rel {
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.p.kbt,
+            r.p.rate,
+            r.p.model.name(),
+            r.p.n_colloids,
+            r.p.r_eff,
+            r.phi_ex,
+            r.phi_h.map_or(String::new(), |x| x.to_string()),
+            r.p.eta.mean,
+            r.p.eta.stderr,
+            r.eta_r,
+            r.eta_r_stderr
+        );
+    }
+    write_file(dir, "fig6_viscosity.csv", &csv);
+    let mut keys: Vec<(f64, f64)> = Vec::new();
+    for r in rel {
+        if !keys.contains(&(r.p.kbt, r.p.rate)) {
+            keys.push((r.p.kbt, r.p.rate));
+        }
+    }
+    type Pick = fn(&Relative) -> Option<f64>;
+    let defs: [(&str, Pick); 2] = [
+        ("exclusion radius", |r| Some(r.phi_ex)),
+        ("hydrodynamic radius", |r| r.phi_h),
+    ];
+    let panels: Vec<Panel> = defs
+        .iter()
+        .map(|(what, pick)| {
+            let mut p = Panel::new(
+                format!("Fig. 6: eta(phi)/eta(0), phi from the {what} ({caption})"),
+                &format!("area fraction phi ({what})"),
+                "relative viscosity",
+            );
+            for (c, &(kbt, rate)) in keys.iter().enumerate() {
+                let mut s = Series::new(format!("kBT = {kbt}, rate {rate}"), Mark::Points, c);
+                s.points = rel
+                    .iter()
+                    .filter(|r| r.p.kbt == kbt && r.p.rate == rate)
+                    .filter_map(|r| pick(r).map(|phi| (phi, r.eta_r, r.eta_r_stderr)))
+                    .collect();
+                p.series.push(s);
+            }
+            // the data's range, not its error bars, sets the axes (0.8 to at most 4)
+            let top = rel.iter().map(|r| r.eta_r).fold(2.0, f64::max).min(4.0);
+            p.y_range = Some((0.8, top + 0.1));
+            let x1 = rel.iter().filter_map(pick).fold(0.1, f64::max);
+            let range = (0.0, x1);
+            p.series.push(Series::curve(
+                "Einstein 1 + 2 phi",
+                Mark::Line,
+                7,
+                range,
+                |x| curve(einstein(x, 2)),
+            ));
+            for (k, &pm) in DISK_PACKINGS.iter().enumerate() {
+                let mark = if k == 0 { Mark::Line } else { Mark::Dashed };
+                p.series.push(Series::curve(
+                    format!("Krieger-Dougherty, phi_m = {pm}"),
+                    mark,
+                    4,
+                    range,
+                    move |x| curve(krieger_dougherty(x, pm, 2.0)),
+                ));
+                p.series.push(Series::curve(
+                    format!("Quemada, phi_m = {pm}"),
+                    mark,
+                    5,
+                    range,
+                    move |x| curve(quemada(x, pm)),
+                ));
+            }
+            p
+        })
+        .collect();
+    write_svg(&format!("{dir}/fig6_viscosity.svg"), &panels, 2, (640, 480))
+}
+
+/// The zero-shear check: for each kBT and phi run at more than one rate, the spread of `eta_r`
+/// between the lowest and every other rate in standard errors.
+pub fn rate_check(rel: &[Relative]) -> String {
+    let mut t = String::new();
+    for r in rel.iter().filter(|r| r.p.n_colloids > 0) {
+        let lowest = rel
+            .iter()
+            .filter(|o| o.p.kbt == r.p.kbt && o.p.n_colloids == r.p.n_colloids)
+            .min_by(|a, b| a.p.rate.total_cmp(&b.p.rate));
+        let Some(low) = lowest else { continue };
+        if low.p.rate == r.p.rate {
+            continue;
+        }
+        let diff = r.eta_r - low.eta_r;
+        let se = (r.eta_r_stderr.powi(2) + low.eta_r_stderr.powi(2)).sqrt();
+        let _ = writeln!(
+            t,
+            "zero-shear check, kBT {} phi_ex {:.3}: eta_r {:.3} ± {:.3} at rate {} against {:.3} ± {:.3} at rate {}: difference {:+.3} ({:.1} standard errors)",
+            r.p.kbt,
+            r.phi_ex,
+            r.eta_r,
+            r.eta_r_stderr,
+            r.p.rate,
+            low.eta_r,
+            low.eta_r_stderr,
+            low.p.rate,
+            diff,
+            diff.abs() / se
+        );
+    }
+    t
+}

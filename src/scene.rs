@@ -1,0 +1,1058 @@
+//! A scene described as data: the box, the fluid, the boundary, the integrator, the bodies, the
+//! run lengths and what to write, in one struct ([`Scene`]) that a command line builds from
+//! flags and that (feature `serde`) reads from a TOML file ([`Scene::from_toml`]). Running it
+//! ([`Scene::run`]) composes the statically typed simulation through [`crate::compose`] and
+//! returns what a rheology run reports ([`SceneReport`]).
+//!
+//! A scene file (every key optional; the defaults are the paper's 2D fluid):
+//!
+//! ```toml
+//! dim = 2
+//! box = 10.0
+//! density = 4.0
+//! dt = 0.01
+//! seed = 1
+//! integrator = "velocity-verlet"
+//!
+//! [fluid]            # a, sigma, kBT, s (eqs. 4-12)
+//! kbt = 1.0
+//!
+//! [boundary]
+//! kind = "lees-edwards"
+//! shear_rate = 0.1
+//!
+//! [bodies]
+//! model = "spring"   # spring | spring-newton-euler | frozen
+//! layout = "paper"
+//! radius = 0.38      # the exclusion radius that defines phi
+//! fractions = [0.0, 0.05, 0.1]
+//!
+//! [run]
+//! steps = 20000
+//! equilibrate = 2000
+//!
+//! [output]
+//! json = "target/scene.json"
+//! ```
+//!
+//! With `fractions`, one run per fraction (`N = round(phi V / v(r))` bodies, [`bodies_for_fraction`];
+//! run `k` seeded `seed + 1000 N`, as the paper examples do); under Lees-Edwards each run reports
+//! `eta = -<P_xy> / rate`, and against the run at `phi = 0` the relative viscosity and the
+//! dilute fit of the hydrodynamic radius.
+
+use crate::bodies::{Placement, RigidDim, SuspensionSpec};
+use crate::boundary::{Boundary, LeesEdwards, Periodic};
+use crate::compose::{AnyBodies, BodyModel, BoundaryKind, IntegratorKind, LayoutKind};
+use crate::error::{DpdError, Result};
+use crate::forces::{DpdParams, ForceVisitor, PairForce};
+use crate::geometry::{Dim, D2, D3};
+use crate::observe::{Estimate, EXCLUSION_THRESHOLD};
+use crate::rheology::{
+    bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, DilutePoint,
+    HydrodynamicFit, RheologySampler,
+};
+use crate::simulation::{Simulation, SimulationBuilder};
+use crate::system::Particles;
+use std::fmt::Write as _;
+
+/// A whole run, as data. [`Scene::default`] is the paper's 2D fluid in a periodic 10 x 10 box,
+/// velocity Verlet at `dt = 0.01`, 10,000 steps after 2,000 of equilibration.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct Scene {
+    /// Spatial dimension, 2 or 3.
+    pub dim: usize,
+    /// Side of the square or cube (key `box`).
+    #[cfg_attr(feature = "serde", serde(rename = "box"))]
+    pub box_length: f64,
+    /// Number density of all particles, constituents included.
+    pub density: f64,
+    /// Time step.
+    pub dt: f64,
+    /// Seed of the initial state and of the pair noise.
+    pub seed: u64,
+    /// Verlet-list skin.
+    pub skin: f64,
+    /// Threads (`None`: all cores; results do not depend on it).
+    pub threads: Option<usize>,
+    /// The integrator by name ([`IntegratorKind`]).
+    pub integrator: IntegratorKind,
+    /// The DPD fluid.
+    pub fluid: FluidSpec,
+    /// The box's boundary.
+    pub boundary: BoundarySpec,
+    /// Bodies, if any.
+    pub bodies: Option<BodiesSpec>,
+    /// Run lengths and sampling.
+    pub run: RunSpec,
+    /// What to write.
+    pub output: OutputSpec,
+}
+
+/// The fluid: amplitudes of eqs. 4 and 6, the temperature (`gamma = sigma^2 / (2 kBT)`, eq. 10)
+/// and the weight exponent `s` (eq. 12). Default: the paper's fluid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct FluidSpec {
+    /// Conservative amplitude `a`.
+    pub a: f64,
+    /// Random amplitude `sigma`.
+    pub sigma: f64,
+    /// Temperature `kBT`.
+    pub kbt: f64,
+    /// Weight exponent `s`.
+    pub s: f64,
+}
+
+impl Default for FluidSpec {
+    fn default() -> Self {
+        let p = DpdParams::paper();
+        Self {
+            a: p.a,
+            sigma: p.sigma,
+            kbt: p.kbt,
+            s: p.s,
+        }
+    }
+}
+
+impl FluidSpec {
+    /// The parameters as [`DpdParams`] (`r_c = 1`).
+    pub fn params(&self) -> DpdParams {
+        DpdParams {
+            a: self.a,
+            sigma: self.sigma,
+            kbt: self.kbt,
+            s: self.s,
+            rc: 1.0,
+        }
+    }
+}
+
+/// The boundary: periodic, or Lees-Edwards steady shear at `shear_rate` (flow along x,
+/// gradient along y).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct BoundarySpec {
+    /// `periodic` or `lees-edwards`.
+    pub kind: BoundaryKind,
+    /// Shear rate `dv_x / dy` (Lees-Edwards only).
+    pub shear_rate: f64,
+}
+
+impl Default for BoundarySpec {
+    fn default() -> Self {
+        Self {
+            kind: BoundaryKind::Periodic,
+            shear_rate: 0.05,
+        }
+    }
+}
+
+/// The bodies: a model, a layout, and either a `count` or a list of `fractions` (one run per
+/// fraction, phi defined by `radius`).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct BodiesSpec {
+    /// The body model ([`BodyModel`]).
+    pub model: BodyModel,
+    /// The site layout ([`LayoutKind`]).
+    pub layout: LayoutKind,
+    /// Spring stiffness `H` (spring models).
+    pub stiffness: f64,
+    /// Number of bodies (one run).
+    pub count: Option<usize>,
+    /// Area (2D) or volume (3D) fractions, one run each.
+    pub fractions: Vec<f64>,
+    /// The radius that defines the fraction (the exclusion radius, paper Fig. 4).
+    pub radius: Option<f64>,
+    /// Smallest distance between two centres at the start (default `2 radius`, or 0.8).
+    pub min_distance: Option<f64>,
+    /// `random` or `centre` (one body at the box centre).
+    pub placement: Placement,
+    /// Also sample the solvent's radial distribution around the bodies (and the exclusion
+    /// radius).
+    pub rdf: bool,
+    /// Largest fraction of the runs in the dilute fit of the hydrodynamic radius.
+    pub dilute_max: f64,
+}
+
+impl Default for BodiesSpec {
+    fn default() -> Self {
+        Self {
+            model: BodyModel::default(),
+            layout: LayoutKind::Paper,
+            stiffness: 3000.0,
+            count: None,
+            fractions: Vec::new(),
+            radius: None,
+            min_distance: None,
+            placement: Placement::Random,
+            rdf: false,
+            dilute_max: 0.12,
+        }
+    }
+}
+
+/// Run lengths and sampling.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct RunSpec {
+    /// Production steps (per run).
+    pub steps: u64,
+    /// Steps before sampling (per run).
+    pub equilibrate: u64,
+    /// Steps between samples.
+    pub sample_every: u64,
+    /// Blocks for the standard errors (at least 2).
+    pub blocks: usize,
+    /// Slabs of the velocity profile (Lees-Edwards).
+    pub profile_bins: usize,
+}
+
+impl Default for RunSpec {
+    fn default() -> Self {
+        Self {
+            steps: 10_000,
+            equilibrate: 2_000,
+            sample_every: 10,
+            blocks: 20,
+            profile_bins: 20,
+        }
+    }
+}
+
+/// What to write besides the printed report.
+#[derive(Clone, Debug, Default, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+pub struct OutputSpec {
+    /// The report as JSON ([`SceneReport::to_json`]).
+    pub json: Option<String>,
+    /// The report as CSV, one row per run ([`SceneReport::to_csv`]).
+    pub csv: Option<String>,
+}
+
+impl Default for Scene {
+    fn default() -> Self {
+        Self {
+            dim: 2,
+            box_length: 10.0,
+            density: 4.0,
+            dt: 0.01,
+            seed: 1,
+            skin: 0.3,
+            threads: None,
+            integrator: IntegratorKind::default(),
+            fluid: FluidSpec::default(),
+            boundary: BoundarySpec::default(),
+            bodies: None,
+            run: RunSpec::default(),
+            output: OutputSpec::default(),
+        }
+    }
+}
+
+fn invalid(name: &'static str, value: impl std::fmt::Display, reason: &'static str) -> DpdError {
+    DpdError::InvalidParameter {
+        name,
+        value: value.to_string(),
+        reason,
+    }
+}
+
+fn check_positive(name: &'static str, x: f64) -> Result<()> {
+    if x.is_finite() && x > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(name, x, "must be finite and > 0"))
+    }
+}
+
+fn check_non_negative(name: &'static str, x: f64) -> Result<()> {
+    if x.is_finite() && x >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(name, x, "must be finite and >= 0"))
+    }
+}
+
+/// Largest number of particles a scene may ask for.
+pub const MAX_PARTICLES: f64 = 1e8;
+
+impl Scene {
+    /// The box volume `L^d`.
+    pub fn volume(&self) -> f64 {
+        self.box_length.powi(self.dim as i32)
+    }
+
+    /// The number of particles, `round(density L^d)`.
+    pub fn n_particles(&self) -> usize {
+        (self.density * self.volume()).round() as usize
+    }
+
+    /// The bodies of each run: `count`, or one count per fraction.
+    pub fn body_counts(&self) -> Result<Vec<usize>> {
+        let Some(b) = &self.bodies else {
+            return Ok(vec![0]);
+        };
+        if let Some(n) = b.count {
+            return Ok(vec![n]);
+        }
+        let r = b.radius.ok_or(invalid(
+            "bodies.radius",
+            "none",
+            "fractions need the radius that defines them",
+        ))?;
+        b.fractions
+            .iter()
+            .map(|&phi| {
+                bodies_for_fraction(self.dim, phi, r, self.volume()).map_err(|e| match e {
+                    DpdError::InvalidParameter {
+                        name: "phi",
+                        value,
+                        reason,
+                    } => DpdError::InvalidParameter {
+                        name: "bodies.fractions",
+                        value,
+                        reason,
+                    },
+                    DpdError::InvalidParameter { value, reason, .. } => {
+                        DpdError::InvalidParameter {
+                            name: "bodies.radius",
+                            value,
+                            reason,
+                        }
+                    }
+                    other => other,
+                })
+            })
+            .collect()
+    }
+
+    /// Check every value before any work starts; the error names the scene key (`box`,
+    /// `fluid.kbt`, `bodies.stiffness`, `run.blocks`, ...) and the value.
+    pub fn validate(&self) -> Result<()> {
+        if self.dim != 2 && self.dim != 3 {
+            return Err(invalid("dim", self.dim, "must be 2 or 3"));
+        }
+        check_positive("box", self.box_length)?;
+        check_positive("density", self.density)?;
+        if !(self.density * self.volume() <= MAX_PARTICLES) {
+            return Err(invalid(
+                "density",
+                self.density,
+                "asks for more than 10^8 particles in this box",
+            ));
+        }
+        if self.n_particles() < 2 {
+            return Err(invalid(
+                "density",
+                self.density,
+                "gives fewer than 2 particles in this box",
+            ));
+        }
+        check_positive("dt", self.dt)?;
+        check_non_negative("skin", self.skin)?;
+        if 2.0 * (1.0 + self.skin) > self.box_length {
+            return Err(invalid(
+                "box",
+                self.box_length,
+                "must be at least 2 (r_c + skin) = 2.6 with the default skin",
+            ));
+        }
+        if self.threads == Some(0) {
+            return Err(invalid("threads", 0, "must be at least 1"));
+        }
+        let f = &self.fluid;
+        for (name, x) in [("fluid.a", f.a)] {
+            if !x.is_finite() {
+                return Err(invalid(name, x, "must be finite"));
+            }
+        }
+        check_non_negative("fluid.sigma", f.sigma)?;
+        check_non_negative("fluid.kbt", f.kbt)?;
+        check_positive("fluid.s", f.s)?;
+        if f.kbt == 0.0 && f.sigma != 0.0 {
+            return Err(invalid(
+                "fluid.sigma",
+                f.sigma,
+                "must be 0 at kBT = 0 (kBT = sigma^2 / (2 gamma), eq. 10)",
+            ));
+        }
+        if self.boundary.kind == BoundaryKind::LeesEdwards
+            && !(self.boundary.shear_rate.is_finite() && self.boundary.shear_rate != 0.0)
+        {
+            return Err(invalid(
+                "boundary.shear_rate",
+                self.boundary.shear_rate,
+                "must be finite and non-zero under Lees-Edwards",
+            ));
+        }
+        if let crate::compose::Scheme::GrootWarren { lambda } = self.integrator.scheme {
+            if !lambda.is_finite() {
+                return Err(invalid(
+                    "integrator",
+                    self.integrator,
+                    "lambda must be finite",
+                ));
+            }
+        }
+        let r = &self.run;
+        if r.steps == 0 {
+            return Err(invalid("run.steps", 0, "must be at least 1"));
+        }
+        if r.sample_every == 0 {
+            return Err(invalid("run.sample_every", 0, "must be at least 1"));
+        }
+        if r.blocks < 2 {
+            return Err(invalid(
+                "run.blocks",
+                r.blocks,
+                "a standard error needs at least 2 blocks",
+            ));
+        }
+        if r.steps / r.sample_every < r.blocks as u64 {
+            return Err(invalid(
+                "run.steps",
+                r.steps,
+                "gives fewer samples (steps / sample_every) than blocks",
+            ));
+        }
+        if r.profile_bins < 2 {
+            return Err(invalid(
+                "run.profile_bins",
+                r.profile_bins,
+                "must be at least 2",
+            ));
+        }
+        if let Some(b) = &self.bodies {
+            if !b.layout.fits(self.dim) {
+                return Err(invalid(
+                    "bodies.layout",
+                    b.layout,
+                    "this layout does not exist in this dimension",
+                ));
+            }
+            check_positive("bodies.stiffness", b.stiffness)?;
+            check_positive("bodies.dilute_max", b.dilute_max)?;
+            if let Some(r) = b.radius {
+                check_positive("bodies.radius", r)?;
+            }
+            if let Some(d) = b.min_distance {
+                check_non_negative("bodies.min_distance", d)?;
+            }
+            match (b.count, b.fractions.is_empty()) {
+                (Some(_), false) => {
+                    return Err(invalid(
+                        "bodies.count",
+                        "count and fractions",
+                        "give either count or fractions, not both",
+                    ))
+                }
+                (None, true) => {
+                    return Err(invalid("bodies.count", "none", "give count or fractions"))
+                }
+                _ => {}
+            }
+            if b.placement == Placement::Centre && b.count != Some(1) {
+                return Err(invalid(
+                    "bodies.placement",
+                    "centre",
+                    "the centred placement holds exactly one body (count = 1)",
+                ));
+            }
+            let sites = match self.dim {
+                2 => b.layout.layout::<D2>()?.len(),
+                _ => b.layout.layout::<D3>()?.len(),
+            };
+            for n in self.body_counts()? {
+                if n.saturating_mul(sites) > self.n_particles() {
+                    let name = if b.count.is_some() {
+                        "bodies.count"
+                    } else {
+                        "bodies.fractions"
+                    };
+                    return Err(invalid(
+                        name,
+                        n,
+                        "the bodies' constituents alone exceed the particles of this density",
+                    ));
+                }
+            }
+        }
+        self.fluid.params().coefficients().map_err(|e| match e {
+            DpdError::InvalidParameter { value, reason, .. } => DpdError::InvalidParameter {
+                name: "fluid",
+                value,
+                reason,
+            },
+            other => other,
+        })?;
+        Ok(())
+    }
+
+    /// Steps the scene takes in all (for a progress bar).
+    pub fn total_steps(&self) -> u64 {
+        let runs = self.body_counts().map_or(1, |c| c.len()) as u64;
+        runs * (self.run.steps + self.run.equilibrate)
+    }
+
+    /// Run the scene: one run per body count, each sampled by a [`RheologySampler`]; then,
+    /// under Lees-Edwards, the relative viscosities against the run without bodies and the
+    /// dilute fit of the hydrodynamic radius. `progress` is told about every chunk of steps
+    /// done (at most 1,000 at a time) and each run's start.
+    pub fn run(&self, progress: &mut dyn FnMut(Progress<'_>)) -> Result<SceneReport> {
+        self.validate()?;
+        let counts = self.body_counts()?;
+        let mut runs = Vec::with_capacity(counts.len());
+        for &n in &counts {
+            let seed = match &self.bodies {
+                Some(b) if b.count.is_none() => self.seed.wrapping_add(1000 * n as u64),
+                _ => self.seed,
+            };
+            progress(Progress::Run {
+                n_bodies: n,
+                of: counts.len(),
+            });
+            let one = OneRun {
+                scene: self,
+                n_bodies: n,
+                seed,
+                progress: &mut *progress,
+            };
+            let report = match self.dim {
+                2 => self.fluid.params().dispatch::<D2, _>(one)?,
+                _ => self.fluid.params().dispatch::<D3, _>(one)?,
+            }?;
+            runs.push(report);
+        }
+        Ok(self.reduce(runs))
+    }
+
+    /// Relative viscosities and the hydrodynamic fit from the runs.
+    fn reduce(&self, mut runs: Vec<RunReport>) -> SceneReport {
+        let reference = runs
+            .iter()
+            .find(|r| r.n_bodies == 0)
+            .and_then(|r| r.viscosity);
+        let mut hydrodynamic = None;
+        if let Some(eta0) = reference {
+            for r in runs.iter_mut() {
+                r.relative_viscosity = r.viscosity.and_then(|eta| {
+                    if r.n_bodies == 0 {
+                        Some(Estimate {
+                            mean: 1.0,
+                            stderr: 0.0,
+                            blocks: eta.blocks,
+                        })
+                    } else {
+                        relative_viscosity(eta, eta0).ok()
+                    }
+                });
+            }
+            if let (Some(b), Some(_)) = (&self.bodies, self.bodies.as_ref().and_then(|b| b.radius))
+            {
+                let points: Vec<DilutePoint> = runs
+                    .iter()
+                    .filter(|r| r.n_bodies > 0)
+                    .filter(|r| r.fraction.is_some_and(|phi| phi <= b.dilute_max + 1e-9))
+                    .filter_map(|r| {
+                        r.viscosity.map(|eta| DilutePoint {
+                            n_bodies: r.n_bodies,
+                            eta,
+                        })
+                    })
+                    .collect();
+                hydrodynamic = hydrodynamic_radius(self.dim, self.volume(), &points, eta0).ok();
+            }
+        }
+        SceneReport { runs, hydrodynamic }
+    }
+}
+
+/// What [`Scene::run`] tells its progress callback.
+#[derive(Clone, Copy, Debug)]
+pub enum Progress<'a> {
+    /// A run of `n_bodies` bodies starts (one of `of`).
+    Run {
+        /// Bodies in it.
+        n_bodies: usize,
+        /// Runs in the scene.
+        of: usize,
+    },
+    /// This many more steps are done.
+    Steps(u64),
+    /// A message.
+    Note(&'a str),
+}
+
+/// What one run of a scene measured (block-averaged, `blocks` blocks).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunReport {
+    /// Bodies in the run.
+    pub n_bodies: usize,
+    /// Their area or volume fraction (when the scene gives a radius).
+    pub fraction: Option<f64>,
+    /// Particles in all.
+    pub n_particles: usize,
+    /// `kBT` of the whole domain.
+    pub kbt: Estimate,
+    /// `kBT` of the solvent (species 0) and of the constituents (species 1), with bodies.
+    pub kbt_solvent: Option<Estimate>,
+    /// `kBT` of the constituents.
+    pub kbt_constituents: Option<Estimate>,
+    /// Translational and rotational temperatures of the bodies.
+    pub kbt_bodies: Option<(Estimate, Estimate)>,
+    /// Pressure `tr P / d`.
+    pub pressure: Estimate,
+    /// `P_xy`.
+    pub pxy: Estimate,
+    /// `eta = -<P_xy> / rate` (Lees-Edwards).
+    pub viscosity: Option<Estimate>,
+    /// `eta / eta_0` against the run without bodies.
+    pub relative_viscosity: Option<Estimate>,
+    /// The shear rate measured from the velocity profile, with its standard error.
+    pub measured_rate: Option<(f64, f64)>,
+    /// Exclusion radius from the RDF around the bodies (when sampled and reached).
+    pub exclusion_radius: Option<f64>,
+}
+
+/// What [`Scene::run`] returns.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneReport {
+    /// One per run.
+    pub runs: Vec<RunReport>,
+    /// The dilute fit of the hydrodynamic radius (Lees-Edwards runs with fractions).
+    pub hydrodynamic: Option<HydrodynamicFit>,
+}
+
+fn est_json(out: &mut String, key: &str, e: &Estimate) {
+    let num = |x: f64| {
+        if x.is_finite() {
+            format!("{x}")
+        } else {
+            "null".into()
+        }
+    };
+    let _ = write!(
+        out,
+        ", \"{key}\": {}, \"{key}_stderr\": {}",
+        num(e.mean),
+        num(e.stderr)
+    );
+}
+
+impl SceneReport {
+    /// The report as JSON: `{"runs": [{"n_bodies", "fraction", "n_particles", "kbt",
+    /// "kbt_stderr", ...}], "hydrodynamic_radius", "hydrodynamic_radius_stderr"}`.
+    pub fn to_json(&self) -> String {
+        let mut s = String::from("{\n  \"runs\": [\n");
+        for (k, r) in self.runs.iter().enumerate() {
+            let _ = write!(
+                s,
+                "    {{\"n_bodies\": {}, \"n_particles\": {}",
+                r.n_bodies, r.n_particles
+            );
+            if let Some(phi) = r.fraction {
+                let _ = write!(s, ", \"fraction\": {phi}");
+            }
+            est_json(&mut s, "kbt", &r.kbt);
+            if let Some(e) = &r.kbt_solvent {
+                est_json(&mut s, "kbt_solvent", e);
+            }
+            if let Some(e) = &r.kbt_constituents {
+                est_json(&mut s, "kbt_constituents", e);
+            }
+            if let Some((t, rot)) = &r.kbt_bodies {
+                est_json(&mut s, "kbt_bodies_translational", t);
+                est_json(&mut s, "kbt_bodies_rotational", rot);
+            }
+            est_json(&mut s, "pressure", &r.pressure);
+            est_json(&mut s, "pxy", &r.pxy);
+            if let Some(e) = &r.viscosity {
+                est_json(&mut s, "viscosity", e);
+            }
+            if let Some(e) = &r.relative_viscosity {
+                est_json(&mut s, "relative_viscosity", e);
+            }
+            if let Some((m, se)) = r.measured_rate {
+                let _ = write!(
+                    s,
+                    ", \"shear_rate_measured\": {m}, \"shear_rate_measured_stderr\": {se}"
+                );
+            }
+            if let Some(x) = r.exclusion_radius {
+                let _ = write!(s, ", \"exclusion_radius\": {x}");
+            }
+            s.push('}');
+            if k + 1 < self.runs.len() {
+                s.push(',');
+            }
+            s.push('\n');
+        }
+        s.push_str("  ]");
+        if let Some(h) = &self.hydrodynamic {
+            let _ = write!(
+                s,
+                ",\n  \"hydrodynamic_radius\": {},\n  \"hydrodynamic_radius_stderr\": {}",
+                h.radius,
+                if h.radius_stderr.is_finite() {
+                    h.radius_stderr.to_string()
+                } else {
+                    "null".into()
+                }
+            );
+        }
+        s.push_str("\n}\n");
+        s
+    }
+
+    /// One CSV row per run: `n_bodies,fraction,kbt,kbt_stderr,pressure,pressure_stderr,
+    /// viscosity,viscosity_stderr,relative_viscosity,relative_viscosity_stderr` (empty cells
+    /// where a run has no value).
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from(
+            "n_bodies,fraction,kbt,kbt_stderr,pressure,pressure_stderr,viscosity,viscosity_stderr,relative_viscosity,relative_viscosity_stderr\n",
+        );
+        let pair = |e: Option<&Estimate>| {
+            e.map_or(",".to_string(), |e| format!("{},{}", e.mean, e.stderr))
+        };
+        for r in &self.runs {
+            let _ = writeln!(
+                s,
+                "{},{},{},{},{},{}",
+                r.n_bodies,
+                r.fraction.map_or(String::new(), |x| x.to_string()),
+                pair(Some(&r.kbt)),
+                pair(Some(&r.pressure)),
+                pair(r.viscosity.as_ref()),
+                pair(r.relative_viscosity.as_ref())
+            );
+        }
+        s
+    }
+
+    /// A readable summary, one line per run.
+    pub fn summary(&self) -> String {
+        let mut s = String::new();
+        for r in &self.runs {
+            let _ = write!(s, "{:>4} bodies", r.n_bodies);
+            if let Some(phi) = r.fraction {
+                let _ = write!(s, " (phi {phi:.3})");
+            }
+            let _ = write!(s, ": kBT {}, pressure {}", r.kbt, r.pressure);
+            if let Some(e) = &r.kbt_constituents {
+                let _ = write!(s, ", constituents kBT {e}");
+            }
+            if let Some(e) = &r.viscosity {
+                let _ = write!(s, ", eta {e}");
+            }
+            if let Some(e) = &r.relative_viscosity {
+                let _ = write!(s, ", eta_r {e}");
+            }
+            if let Some(x) = r.exclusion_radius {
+                let _ = write!(s, ", exclusion radius {x:.2}");
+            }
+            s.push('\n');
+        }
+        if let Some(h) = &self.hydrodynamic {
+            let _ = writeln!(
+                s,
+                "hydrodynamic radius (dilute Einstein slope, {} points): {:.4} ± {:.4}",
+                h.points, h.radius, h.radius_stderr
+            );
+        }
+        s
+    }
+}
+
+/// One run, handed the statically composed force by [`DpdParams::dispatch`].
+struct OneRun<'a, 'p> {
+    scene: &'a Scene,
+    n_bodies: usize,
+    seed: u64,
+    progress: &'p mut dyn FnMut(Progress<'_>),
+}
+
+impl<D: RigidDim> ForceVisitor<D> for OneRun<'_, '_> {
+    type Output = Result<RunReport>;
+    fn visit<F: PairForce<D>>(self, force: F) -> Result<RunReport> {
+        let sc = self.scene;
+        match sc.boundary.kind {
+            BoundaryKind::Periodic => {
+                let b = Periodic::<D>::cube(sc.box_length)?;
+                self.start(b, force)
+            }
+            BoundaryKind::LeesEdwards => {
+                let b = LeesEdwards::<D>::steady(sc.box_length, sc.boundary.shear_rate)?;
+                self.start(b, force)
+            }
+        }
+    }
+}
+
+impl OneRun<'_, '_> {
+    fn start<D: RigidDim, B: Boundary<D>, F: PairForce<D>>(
+        self,
+        boundary: B,
+        force: F,
+    ) -> Result<RunReport> {
+        let sc = self.scene;
+        let kbt = sc.fluid.kbt;
+        let (mut particles, mut bodies) = match &sc.bodies {
+            None => (
+                Particles::random_fluid(&boundary, sc.n_particles(), kbt, 1.0, self.seed)?,
+                AnyBodies::None,
+            ),
+            Some(b) => {
+                let spec = SuspensionSpec {
+                    density: sc.density,
+                    n_bodies: self.n_bodies,
+                    layout: b.layout.layout::<D>()?,
+                    min_distance: b.min_distance.or(b.radius.map(|r| 2.0 * r)).unwrap_or(0.8),
+                    stiffness: b.stiffness,
+                    policy: Default::default(),
+                    kbt,
+                    seed: self.seed,
+                    placement: b.placement,
+                };
+                b.model.suspension(&spec, &boundary)?
+            }
+        };
+        if B::SHEARED {
+            bodies.start_on_flow(&mut particles, &boundary);
+        }
+        let n_particles = particles.len();
+        let stiffness = sc.bodies.as_ref().map_or(3000.0, |b| b.stiffness);
+        let integrator = sc.integrator.build(stiffness, 1.0, sc.dt)?;
+        let mut builder = SimulationBuilder::new(boundary, particles, force)
+            .bodies(bodies)
+            .integrator(integrator)
+            .dt(sc.dt)
+            .seed(self.seed)
+            .skin(sc.skin);
+        if let Some(n) = sc.threads {
+            builder = builder.threads(n);
+        }
+        let mut sim = builder.build()?;
+        let progress = self.progress;
+        run_chunked(&mut sim, sc.run.equilibrate, None, progress)?;
+        let run = sc.run;
+        let mut sampler = RheologySampler::<D>::new(run.sample_every)?;
+        if B::SHEARED {
+            sampler = sampler.with_profile(run.profile_bins, sc.box_length)?;
+        }
+        let with_bodies = self.n_bodies > 0;
+        // a scene with bodies reports the solvent and the constituents even where a run has
+        // none (the fluid reference), as the groups they are
+        if sc.bodies.is_some() {
+            sampler = sampler
+                .with_group("solvent", &[0])
+                .with_group("constituents", &[1]);
+            if with_bodies && sc.bodies.as_ref().is_some_and(|b| b.rdf) {
+                let q_max = (0.5 * sc.box_length).min(3.0);
+                sampler = sampler.with_body_rdf(sim.boundary(), &[0], 0.01, q_max, 10)?;
+            }
+        }
+        run_chunked(&mut sim, run.steps, Some(&mut sampler), progress)?;
+        let blocks = run.blocks;
+        let group = |name: &str| sampler.group(name).map(|g| g.kbt.estimate(blocks));
+        let viscosity = if B::SHEARED {
+            Some(sampler.shear_viscosity(sc.boundary.shear_rate, blocks)?)
+        } else {
+            None
+        };
+        let fraction = sc
+            .bodies
+            .as_ref()
+            .and_then(|b| b.radius)
+            .map(|r| fraction_of(D::D, self.n_bodies, r, sc.volume()))
+            .transpose()?;
+        Ok(RunReport {
+            n_bodies: self.n_bodies,
+            fraction,
+            n_particles,
+            kbt: sampler.kbt.estimate(blocks),
+            kbt_solvent: group("solvent"),
+            kbt_constituents: group("constituents"),
+            kbt_bodies: (with_bodies && !sampler.body_kbt.0.is_empty()).then(|| {
+                (
+                    sampler.body_kbt.0.estimate(blocks),
+                    sampler.body_kbt.1.estimate(blocks),
+                )
+            }),
+            pressure: sampler.pressure.estimate(blocks),
+            pxy: sampler.pressure_component(0, 1, blocks)?,
+            viscosity,
+            relative_viscosity: None,
+            measured_rate: sampler
+                .profile_fit(blocks)
+                .map(|f| (f.slope, f.slope_stderr)),
+            exclusion_radius: sampler
+                .body_rdf(EXCLUSION_THRESHOLD)
+                .and_then(|(_, _, r)| r),
+        })
+    }
+}
+
+/// Run `steps` steps in chunks of at most 1,000, with `sampler` observing when given, telling
+/// `progress` after each chunk.
+pub fn run_chunked<D, B, F, I, C>(
+    sim: &mut Simulation<D, B, F, I, C>,
+    steps: u64,
+    mut sampler: Option<&mut RheologySampler<D>>,
+    progress: &mut dyn FnMut(Progress<'_>),
+) -> Result<()>
+where
+    D: Dim,
+    B: Boundary<D>,
+    F: PairForce<D>,
+    I: crate::integrators::Integrator<D>,
+    C: crate::bodies::BodyHooks<D>,
+{
+    const CHUNK: u64 = 1000;
+    let mut done = 0;
+    while done < steps {
+        let n = CHUNK.min(steps - done);
+        match sampler.as_deref_mut() {
+            Some(s) => sim.run(n, &mut [s])?,
+            None => sim.run(n, &mut [])?,
+        }
+        progress(Progress::Steps(n));
+        done += n;
+    }
+    Ok(())
+}
+
+#[cfg(feature = "serde")]
+mod file {
+    use super::Scene;
+    use crate::error::{DpdError, Result};
+
+    /// The 1-based line of byte `offset` in `text`.
+    fn line_of(text: &str, offset: usize) -> usize {
+        text[..offset.min(text.len())].matches('\n').count() + 1
+    }
+
+    /// The line where the dotted `key` (`bodies.stiffness`) is set, if it is.
+    fn find_key(text: &str, key: &str) -> Option<usize> {
+        let (table, name) = match key.rsplit_once('.') {
+            Some((t, n)) => (t, n),
+            None => ("", key),
+        };
+        let mut current = String::new();
+        let mut table_line = None;
+        for (k, raw) in text.lines().enumerate() {
+            let line = raw.split('#').next().unwrap_or("").trim();
+            if let Some(h) = line.strip_prefix('[') {
+                current = h.trim_end_matches(']').trim().to_string();
+                if current == key {
+                    table_line = Some(k + 1);
+                }
+                continue;
+            }
+            if let Some((lhs, _)) = line.split_once('=') {
+                if current == table && lhs.trim() == name {
+                    return Some(k + 1);
+                }
+            }
+        }
+        table_line
+    }
+
+    /// The key set on line `line` (1-based), dotted with its table.
+    fn key_on(text: &str, line: usize) -> String {
+        let mut current = String::new();
+        for (k, raw) in text.lines().enumerate() {
+            let l = raw.split('#').next().unwrap_or("").trim();
+            if let Some(h) = l.strip_prefix('[') {
+                current = h.trim_end_matches(']').trim().to_string();
+                if k + 1 == line {
+                    return current;
+                }
+                continue;
+            }
+            if k + 1 == line {
+                let name = l.split_once('=').map_or(l, |(lhs, _)| lhs).trim();
+                return if current.is_empty() {
+                    name.to_string()
+                } else {
+                    format!("{current}.{name}")
+                };
+            }
+        }
+        String::new()
+    }
+
+    impl Scene {
+        /// Read a scene from TOML `text` (from the file `path`, for messages) and validate it
+        /// ([`Scene::validate`]). Every error is a [`DpdError::SceneFile`] naming the key and
+        /// its line: a syntax error, an unknown key, a value of the wrong type, an unknown
+        /// name (integrator, model, layout, boundary), a value out of range.
+        ///
+        /// ```
+        /// use dpd_core::scene::Scene;
+        /// let scene = Scene::from_toml("dt = 0.005\n[fluid]\nkbt = 0.5\n", "inline")?;
+        /// assert_eq!((scene.dt, scene.fluid.kbt), (0.005, 0.5));
+        /// let err = Scene::from_toml("[run]\nsteps = 100\nblocks = 1\n", "inline").unwrap_err();
+        /// assert_eq!(err.to_string().split(':').take(2).collect::<Vec<_>>(), ["inline", "3"]);
+        /// # Ok::<(), dpd_core::DpdError>(())
+        /// ```
+        pub fn from_toml(text: &str, path: &str) -> Result<Scene> {
+            let scene: Scene = toml::from_str(text).map_err(|e| {
+                let line = e.span().map_or(0, |s| line_of(text, s.start));
+                let message = e.message().trim().to_string();
+                // serde names an unknown key in its message: point at the key itself
+                let key = message
+                    .strip_prefix("unknown field `")
+                    .and_then(|m| m.split('`').next())
+                    .map(str::to_string)
+                    .unwrap_or_else(|| key_on(text, line));
+                DpdError::SceneFile {
+                    path: path.to_string(),
+                    line,
+                    key,
+                    message,
+                }
+            })?;
+            scene.validate().map_err(|e| {
+                let key = match &e {
+                    DpdError::InvalidParameter { name, .. } => name.to_string(),
+                    _ => String::new(),
+                };
+                DpdError::SceneFile {
+                    path: path.to_string(),
+                    line: find_key(text, &key).unwrap_or(0),
+                    key,
+                    message: e.to_string(),
+                }
+            })?;
+            Ok(scene)
+        }
+
+        /// Read and validate the scene file at `path` ([`Scene::from_toml`]).
+        pub fn from_file(path: impl AsRef<std::path::Path>) -> Result<Scene> {
+            let p = path.as_ref();
+            let text = std::fs::read_to_string(p).map_err(|e| DpdError::Io {
+                path: p.display().to_string(),
+                message: e.to_string(),
+            })?;
+            Self::from_toml(&text, &p.display().to_string())
+        }
+
+        /// The scene as TOML text (which [`Scene::from_toml`] reads back).
+        pub fn to_toml(&self) -> Result<String> {
+            toml::to_string(self).map_err(|e| DpdError::InvalidParameter {
+                name: "scene",
+                value: e.to_string(),
+                reason: "cannot be written as TOML",
+            })
+        }
+    }
+}

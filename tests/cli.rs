@@ -1,0 +1,267 @@
+//! The examples' command lines: every example run with a table of bad arguments exits with
+//! status 2 and one line, `error: ...`, that names the flag, before any work starts, and never
+//! panics; `--help` exits with 0.
+//!
+//! The example binaries are the ones cargo builds next to this test (`cargo test` builds every
+//! example in the same profile, into `target/<profile>/examples/`). When one is missing (a
+//! `cargo test --test cli` that built no examples), the test builds them first with
+//! `cargo build --examples` in its own profile.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+/// `target/<profile>/examples/`, next to this test's own `target/<profile>/deps/`.
+fn examples_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    exe.parent()
+        .and_then(|deps| deps.parent())
+        .expect("target/<profile>")
+        .join("examples")
+}
+
+fn binary(name: &str) -> PathBuf {
+    let path = examples_dir().join(name);
+    if !path.exists() {
+        let release = examples_dir().to_string_lossy().contains("release");
+        let mut cargo = Command::new(env!("CARGO"));
+        cargo
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["build", "--examples"]);
+        if release {
+            cargo.arg("--release");
+        }
+        let status = cargo.status().expect("cargo build --examples");
+        assert!(status.success(), "building the examples failed");
+    }
+    assert!(path.exists(), "no example binary at {}", path.display());
+    path
+}
+
+/// Run `name` with `args`; returns (status code, stdout, stderr).
+fn run(name: &str, args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(binary(name))
+        .args(args)
+        .current_dir(std::env::temp_dir())
+        .output()
+        .expect("run example");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Bad arguments for every example that has these flags, and the flag each message must name.
+const COMMON: &[(&[&str], &str)] = &[
+    (&["--bogus"], "--bogus"),
+    (&["--seed", "x"], "--seed"),
+    (&["--threads", "0"], "--threads"),
+    (&["--threads", "many"], "--threads"),
+];
+
+const SAMPLING: &[(&[&str], &str)] = &[
+    (&["--steps", "0"], "--steps"),
+    (&["--steps", "-5"], "--steps"),
+    (&["--steps", "1e3"], "--steps"),
+    (&["--blocks", "0"], "--blocks"),
+    (&["--blocks", "1"], "--blocks"),
+    (&["--sample-every", "0"], "--sample-every"),
+    (&["--equilibrate", "lots"], "--equilibrate"),
+    // 100 steps sampled every 10 give 10 samples, fewer than the 20 blocks
+    (&["--steps", "100"], "--steps"),
+];
+
+const JSON: &[(&[&str], &str)] = &[
+    (&["--json"], "--json"),
+    // the next flag is not taken as the file name
+    (&["--json", "--steps", "10"], "--json"),
+];
+
+/// Each example's own bad arguments.
+fn own(name: &str) -> Vec<(&'static [&'static str], &'static str)> {
+    match name {
+        "shear" => {
+            let mut v = own("fluid");
+            v.push((&["--shear-rate", "0"], "--shear-rate"));
+            v.push((&["--bins", "1"], "--bins"));
+            v
+        }
+        "fluid" => vec![
+            (&["--dim", "4"], "--dim"),
+            (&["--box", "0"], "--box"),
+            (&["--box", "1"], "--box"),
+            (&["--density", "-1"], "--density"),
+            (&["--density", "nan"], "--density"),
+            (&["--dt", "0"], "--dt"),
+            (&["--kbt", "-1"], "--kbt"),
+            (&["--integrator", "leapfrog"], "--integrator"),
+            (&["--s", "0"], "--s"),
+            (&["--skin", "-0.1"], "--skin"),
+            // at kBT = 0 a random force contradicts the fluctuation-dissipation relation
+            (&["--kbt", "0"], "--sigma"),
+        ],
+        "single_colloid" | "colloid_rdf" => vec![
+            // the colloid's 4 constituents alone exceed round(0.01 * 100) = 1 particle
+            (&["--density", "0.01"], "--density"),
+            (&["--density", "0"], "--density"),
+            (&["--box", "2"], "--box"),
+            (&["--dim", "1"], "--dim"),
+            (&["--model", "glass"], "--model"),
+            (&["--stiffness", "0"], "--stiffness"),
+            (&["--kbt", "-0.5"], "--kbt"),
+        ],
+        "shear_temperature" | "suspension_viscosity" => vec![
+            (&["--r-eff", "0", "--phis", "0,0.1"], "--r-eff"),
+            (&["--r-eff", "0.001", "--phis", "0,0.1"], "--r-eff"),
+            (&["--phis", "0,1.5"], "--phis"),
+            (&["--phis", "a,b"], "--phis"),
+            (&["--shape", "triangle"], "--shape"),
+            (&["--shape", "octahedron:0.2"], "--shape"),
+            (&["--model", "glass"], "--model"),
+            (&["--rdf-steps", "0"], "--rdf-steps"),
+            (&["--quiet", "maybe"], "--quiet"),
+        ],
+        "paper" => vec![
+            (&["--steps", "5"], "--steps"),
+            (&["--rates", "0"], "--rates"),
+            (&["--blocks", "1"], "--blocks"),
+            (&["--model", "glass"], "--model"),
+            (&["--full", "maybe"], "--full"),
+        ],
+        "accuracy_vs_cost" => vec![
+            (&["--time", "0"], "--time"),
+            (&["--scenes", "fluid-4d"], "--scenes"),
+            (&["--quick", "perhaps"], "--quick"),
+        ],
+        "stability_map" => vec![
+            (&["--iterations", "x"], "--iterations"),
+            (&["--steps", "0"], "--steps"),
+        ],
+        "trajectory" => vec![
+            (&["--every", "0"], "--every"),
+            (&["--dim", "5"], "--dim"),
+            (&["--density", "0.01"], "--density"),
+            (&["--colloids", "500"], "--colloids"),
+        ],
+        "run" => vec![],
+        _ => vec![],
+    }
+}
+
+/// Which shared tables apply to `name`.
+fn tables(name: &str) -> Vec<(&'static [&'static str], &'static str)> {
+    let mut t: Vec<(&'static [&'static str], &'static str)> = COMMON.to_vec();
+    if !matches!(
+        name,
+        "run" | "paper" | "stability_map" | "accuracy_vs_cost" | "trajectory"
+    ) {
+        t.extend_from_slice(SAMPLING);
+    }
+    t.extend_from_slice(JSON);
+    t.extend(own(name));
+    t
+}
+
+const EXAMPLES: [&str; 11] = [
+    "fluid",
+    "shear",
+    "single_colloid",
+    "colloid_rdf",
+    "shear_temperature",
+    "suspension_viscosity",
+    "paper",
+    "accuracy_vs_cost",
+    "stability_map",
+    "trajectory",
+    "run",
+];
+
+#[test]
+fn every_example_refuses_bad_arguments_in_one_line_naming_the_flag() {
+    let mut checked = 0;
+    for name in EXAMPLES {
+        for (args, flag) in tables(name) {
+            let mut full: Vec<&str> = args.to_vec();
+            if name == "run" {
+                // the scene file is positional; a good one, so only the flag can be wrong
+                full.insert(
+                    0,
+                    concat!(env!("CARGO_MANIFEST_DIR"), "/examples/scenes/fig3.toml"),
+                );
+            }
+            let (code, _, err) = run(name, &full);
+            let what = format!("{name} {}", full.join(" "));
+            assert!(!err.contains("panicked"), "{what}: panicked: {err}");
+            assert_eq!(code, Some(2), "{what}: exit code {code:?}, stderr {err}");
+            let lines: Vec<&str> = err.lines().collect();
+            assert_eq!(lines.len(), 1, "{what}: not one line: {err}");
+            assert!(lines[0].starts_with("error: "), "{what}: {err}");
+            assert!(
+                lines[0].contains(flag),
+                "{what}: `{}` does not name {flag}",
+                lines[0]
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 100, "{checked} cases");
+}
+
+#[test]
+fn every_example_prints_its_help() {
+    for name in EXAMPLES {
+        let (code, out, err) = run(name, &["--help"]);
+        assert_eq!(code, Some(0), "{name} --help: {err}");
+        assert!(out.contains("Usage:"), "{name} --help: {out}");
+        assert!(out.contains("--threads"), "{name} --help lists --threads");
+    }
+}
+
+#[test]
+fn switches_take_an_optional_value() {
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/scenes/fig3.toml");
+    for args in [
+        vec![scene, "--check"],
+        vec![scene, "--check", "true", "--quiet", "false"],
+        vec!["--quiet", "false", "--check=true", scene],
+    ] {
+        let (code, out, err) = run("run", &args);
+        assert_eq!(code, Some(0), "run {}: {err}", args.join(" "));
+        assert!(out.contains("a valid scene"), "{out}");
+    }
+}
+
+#[test]
+fn a_bad_scene_file_is_reported_with_its_line() {
+    let dir = std::env::temp_dir().join(format!("dpd-core-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let cases = [
+        ("unknown.toml", "dim = 2\nboxx = 10.0\n", ":2:", "boxx"),
+        (
+            "type.toml",
+            "dim = 2\n[run]\nsteps = \"many\"\n",
+            ":3:",
+            "run.steps",
+        ),
+        (
+            "name.toml",
+            "integrator = \"leapfrog\"\n",
+            ":1:",
+            "integrator",
+        ),
+        ("range.toml", "dim = 2\ndensity = -1.0\n", ":2:", "density"),
+    ];
+    for (file, text, line, key) in cases {
+        let path = dir.join(file);
+        std::fs::write(&path, text).expect("write");
+        let (code, _, err) = run("run", &[path.to_str().expect("path")]);
+        assert_eq!(code, Some(2), "{file}: {err}");
+        assert_eq!(err.lines().count(), 1, "{file}: {err}");
+        assert!(err.contains(line) && err.contains(key), "{file}: {err}");
+        assert!(!err.contains("panicked"), "{file}: {err}");
+    }
+    let (code, _, err) = run("run", &["/nonexistent/scene.toml"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("/nonexistent/scene.toml"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

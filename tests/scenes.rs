@@ -1,0 +1,130 @@
+//! Scene files: every file in `examples/scenes/` parses and runs a few steps; a scene writes
+//! and reads back as TOML; a bad file gives an error that names the key and its line.
+
+use dpd_core::compose::{BodyModel, IntegratorKind};
+use dpd_core::scene::Scene;
+use dpd_core::DpdError;
+
+fn scenes_dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes")
+}
+
+#[test]
+fn every_scene_file_parses_and_runs_a_few_steps() {
+    let mut files: Vec<_> = std::fs::read_dir(scenes_dir())
+        .expect("examples/scenes")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    assert!(files.len() >= 4, "one scene per paper figure: {files:?}");
+    for path in files {
+        let mut scene = Scene::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+        scene.run.steps = 40;
+        scene.run.equilibrate = 10;
+        scene.run.sample_every = 10;
+        scene.run.blocks = 2;
+        scene.output = Default::default();
+        let mut steps = 0;
+        let report = scene
+            .run(&mut |p| {
+                if let dpd_core::scene::Progress::Steps(n) = p {
+                    steps += n
+                }
+            })
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_eq!(steps, scene.total_steps(), "{}", path.display());
+        assert_eq!(
+            report.runs.len(),
+            scene.body_counts().expect("counts").len()
+        );
+        for r in &report.runs {
+            assert!(
+                r.kbt.mean.is_finite() && r.kbt.mean > 0.0,
+                "{}",
+                path.display()
+            );
+            assert_eq!(
+                r.viscosity.is_some(),
+                scene.boundary.kind.to_string() == "lees-edwards"
+            );
+        }
+        // the JSON holds a row per run
+        assert_eq!(
+            report.to_json().matches("\"n_bodies\"").count(),
+            report.runs.len()
+        );
+    }
+}
+
+#[test]
+fn a_scene_writes_and_reads_back() {
+    let mut scene = Scene::default();
+    scene.integrator = "shardlow-s1+tethers/4".parse().expect("integrator");
+    scene.bodies = Some(dpd_core::scene::BodiesSpec {
+        model: BodyModel::Frozen,
+        fractions: vec![0.0, 0.1],
+        radius: Some(0.38),
+        ..Default::default()
+    });
+    let text = scene.to_toml().expect("toml");
+    let back = Scene::from_toml(&text, "written").expect("read back");
+    assert_eq!(back, scene);
+    assert_eq!(
+        back.integrator,
+        "shardlow-s1+tethers/4"
+            .parse::<IntegratorKind>()
+            .expect("i")
+    );
+}
+
+/// The error of a bad scene: its line and key.
+fn bad(text: &str) -> (usize, String, String) {
+    match Scene::from_toml(text, "bad.toml") {
+        Err(DpdError::SceneFile {
+            path,
+            line,
+            key,
+            message,
+        }) => {
+            assert_eq!(path, "bad.toml");
+            (line, key, message)
+        }
+        other => panic!("expected a scene-file error, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_bad_scene_file_names_the_key_and_the_line() {
+    let (line, key, msg) = bad("dim = 2\ndtt = 0.01\n");
+    assert_eq!((line, key.as_str()), (2, "dtt"), "{msg}");
+    assert!(msg.contains("unknown field"), "{msg}");
+
+    let (line, key, msg) = bad("dim = 2\n\n[bodies]\nmodel = \"spring\"\nmodle = \"frozen\"\n");
+    assert_eq!((line, key.as_str()), (5, "bodies.modle"), "{msg}");
+
+    let (line, key, msg) = bad("seed = 3\ndt = \"fast\"\n");
+    assert_eq!((line, key.as_str()), (2, "dt"), "{msg}");
+    assert!(msg.contains("invalid type"), "{msg}");
+
+    let (line, key, msg) = bad("dim = 2\n# the scheme\nintegrator = \"leapfrog\"\n");
+    assert_eq!((line, key.as_str()), (3, "integrator"), "{msg}");
+    assert!(msg.contains("leapfrog"), "{msg}");
+
+    let (line, key, msg) = bad("dim = 2\nbox = 10.0\ndensity = -4.0\n");
+    assert_eq!((line, key.as_str()), (3, "density"), "{msg}");
+    assert!(msg.contains("-4"), "{msg}");
+
+    let (line, key, msg) = bad("[fluid]\nkbt = 1.0\n\n[run]\nsteps = 100\nblocks = 1\n");
+    assert_eq!((line, key.as_str()), (6, "run.blocks"), "{msg}");
+
+    let (line, key, msg) = bad("[bodies]\nmodel = \"glass\"\ncount = 3\n");
+    assert_eq!((line, key.as_str()), (2, "bodies.model"), "{msg}");
+
+    let (line, key, msg) = bad("[bodies]\nlayout = \"paper\"\nradius = 0.001\nfractions = [0.2]\n");
+    assert_eq!(key.as_str(), "bodies.fractions", "{msg}");
+    assert_eq!(line, 4, "{msg}");
+
+    let (line, _, msg) = bad("dim = 2\n[run\nsteps = 3\n");
+    assert_eq!(line, 2, "a syntax error is located too: {msg}");
+}
