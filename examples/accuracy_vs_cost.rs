@@ -601,7 +601,7 @@ fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), S
 
 /// Run time against error for every integrator and dt.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     /// Short runs, a few minutes in all (`--quick`, or `--quick true|false`).
     #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
@@ -705,22 +705,14 @@ fn main() {
                 let result = match run(scene, scheme, dt, equilibrate, time, seed + 1) {
                     Ok(m) => errors(&m, &reference).map_err(|e| e.to_string()),
                     Err(e @ DpdError::Unstable { .. }) => Err(e.to_string()),
-                    Err(e) => fail(&format!(
-                        "{} {} dt {dt}: {e}",
-                        scene.name(),
-                        scheme.to_string()
-                    )),
+                    Err(e) => fail(&format!("{} {} dt {dt}: {e}", scene.name(), scheme)),
                 };
                 match &result {
                     Ok(e) => eprintln!(
                         "  {:<24} dt {dt:<5} kBT {:>+.4} p {:>+.4} g {:.4} cost {:.3} us",
-                        scheme.to_string(),
-                        e.kbt.0,
-                        e.pressure.0,
-                        e.g_l2,
-                        e.cost
+                        scheme, e.kbt.0, e.pressure.0, e.g_l2, e.cost
                     ),
-                    Err(w) => eprintln!("  {:<24} dt {dt:<5} unstable: {w}", scheme.to_string()),
+                    Err(w) => eprintln!("  {:<24} dt {dt:<5} unstable: {w}", scheme),
                 }
                 rows.push(Row {
                     scene,

@@ -17,7 +17,7 @@ use common::{non_negative, write_file, write_json_rows, Json};
 
 /// Radial distribution of the solvent around one colloid (paper Fig. 4) and exclusion radii.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     #[command(flatten)]
     colloid: ColloidArgs,

@@ -19,7 +19,7 @@ use std::time::Instant;
 
 /// A DPD fluid: measured kBT, pressure, momentum drift and ns per particle-step.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     #[command(flatten)]
     fluid: FluidArgs,

@@ -26,7 +26,7 @@ use std::fmt::Write as _;
 
 /// The paper's Figs. 3-6 in one command: CSV + SVG per figure and summary.md.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     /// The paper's lengths: 300,000 steps per run (`--full`, or `--full true|false`).
     #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",

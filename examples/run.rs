@@ -17,7 +17,7 @@ use dpd_core::scene::{Progress, Scene};
 
 /// Run the scene described in a TOML file (see examples/scenes/).
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     /// The scene file.
     #[arg(value_name = "SCENE.toml")]

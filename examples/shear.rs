@@ -23,7 +23,7 @@ use std::time::Instant;
 
 /// A DPD fluid under Lees-Edwards shear: viscosity, velocity profile and kBT.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     #[command(flatten)]
     fluid: FluidArgs,

@@ -23,7 +23,7 @@ use dpd_core::compose::BodyModel;
 
 /// Paper Fig. 5: kBT error of a sheared suspension against its area fraction.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     #[command(flatten)]
     suspension: SuspensionArgs,

@@ -14,7 +14,7 @@ use common::{non_negative, write_file, Json};
 
 /// One colloid in the paper's DPD fluid (Fig. 3): spring forces and temperatures.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     #[command(flatten)]
     colloid: ColloidArgs,

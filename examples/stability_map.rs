@@ -126,7 +126,7 @@ fn largest_stable(
 
 /// Largest stable dt per integrator against H and a.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     /// 10^3 steps per trial and a coarser bisection (`--quick`, or `--quick true|false`).
     #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
@@ -191,16 +191,13 @@ fn main() {
     for scheme in ALL_SCHEMES.map(|n| n.parse::<IntegratorKind>()) {
         let scheme = scheme.unwrap_or_else(|e| fail(&e.to_string()));
         for (ia, a) in AMPLITUDES.into_iter().enumerate() {
-            let _ = write!(md, "| {} | {a} |", scheme.to_string());
+            let _ = write!(md, "| {} | {a} |", scheme);
             for (ih, h) in STIFFNESSES.into_iter().enumerate() {
                 let start = &starts[ia * STIFFNESSES.len() + ih];
                 let dt = largest_stable(scheme, start, h, steps, iterations)
-                    .unwrap_or_else(|e| fail(&format!("{}: {e}", scheme.to_string())));
+                    .unwrap_or_else(|e| fail(&format!("{}: {e}", scheme)));
                 let shown = dt.map_or("< 0.001".to_string(), |d| format!("{d:.4}"));
-                eprintln!(
-                    "{:<24} a {a:<6} H {h:<6} largest stable dt {shown}",
-                    scheme.to_string()
-                );
+                eprintln!("{:<24} a {a:<6} H {h:<6} largest stable dt {shown}", scheme);
                 let _ = write!(md, " {shown} |");
                 let mut j = Json::new();
                 j.str("integrator", &scheme.to_string())

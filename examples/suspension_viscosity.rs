@@ -27,7 +27,7 @@ use dpd_core::compose::BodyModel;
 /// Paper Fig. 6: relative viscosity of a sheared suspension, phi from the exclusion and the
 /// hydrodynamic radius.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     #[command(flatten)]
     suspension: SuspensionArgs,

@@ -327,7 +327,7 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
 /// Trajectories (GSD, extended XYZ), a thermo log and a checkpoint of a small run: the
 /// paper's fluid with spring colloids.
 #[derive(Parser, Debug)]
-#[command(about)]
+#[command(about, allow_negative_numbers = true)]
 struct Cli {
     /// Spatial dimension, 2 or 3.
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(2..=3))]

@@ -130,17 +130,19 @@ impl FromStr for IntegratorKind {
 
 impl Display for IntegratorKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self.scheme {
-            Scheme::VelocityVerlet => write!(f, "velocity-verlet")?,
-            Scheme::GrootWarren { lambda } => write!(f, "groot-warren-{lambda}")?,
-            Scheme::DpdVv => write!(f, "dpd-vv")?,
-            Scheme::Shardlow => write!(f, "shardlow-s1")?,
-        }
-        match self.tethers {
-            Tethers::Off => Ok(()),
-            Tethers::Auto => write!(f, "+tethers"),
-            Tethers::Substeps(n) => write!(f, "+tethers/{n}"),
-        }
+        let scheme = match self.scheme {
+            Scheme::VelocityVerlet => "velocity-verlet".to_string(),
+            Scheme::GrootWarren { lambda } => format!("groot-warren-{lambda}"),
+            Scheme::DpdVv => "dpd-vv".into(),
+            Scheme::Shardlow => "shardlow-s1".into(),
+        };
+        let tethers = match self.tethers {
+            Tethers::Off => String::new(),
+            Tethers::Auto => "+tethers".into(),
+            Tethers::Substeps(n) => format!("+tethers/{n}"),
+        };
+        // `pad`, so that widths and alignment apply (`{:<24}` in tables)
+        f.pad(&format!("{scheme}{tethers}"))
     }
 }
 
@@ -321,7 +323,7 @@ impl FromStr for BodyModel {
 
 impl Display for BodyModel {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 

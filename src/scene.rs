@@ -343,7 +343,8 @@ impl Scene {
         }
         check_positive("box", self.box_length)?;
         check_positive("density", self.density)?;
-        if !(self.density * self.volume() <= MAX_PARTICLES) {
+        let wanted = self.density * self.volume();
+        if wanted.is_nan() || wanted > MAX_PARTICLES {
             return Err(invalid(
                 "density",
                 self.density,
@@ -507,6 +508,20 @@ impl Scene {
     /// under Lees-Edwards, the relative viscosities against the run without bodies and the
     /// dilute fit of the hydrodynamic radius. `progress` is told about every chunk of steps
     /// done (at most 1,000 at a time) and each run's start.
+    ///
+    /// ```
+    /// use dpd_core::scene::Scene;
+    /// // the paper's fluid, sheared at rate 0.1, a short run
+    /// let mut scene = Scene::default();
+    /// scene.boundary.kind = "lees-edwards".parse()?;
+    /// scene.boundary.shear_rate = 0.1;
+    /// (scene.run.steps, scene.run.equilibrate, scene.run.blocks) = (40, 0, 2);
+    /// let report = scene.run(&mut |_| {})?;
+    /// let run = &report.runs[0];
+    /// assert_eq!(run.n_particles, 400);
+    /// assert!((run.kbt.mean - 1.0).abs() < 0.3 && run.viscosity.is_some());
+    /// # Ok::<(), dpd_core::DpdError>(())
+    /// ```
     pub fn run(&self, progress: &mut dyn FnMut(Progress<'_>)) -> Result<SceneReport> {
         self.validate()?;
         let counts = self.body_counts()?;

@@ -334,7 +334,7 @@ fn the_test_harness_is_the_simulation_bit_for_bit() {
     let force = paper_force(1.0);
     let gw = GrootWarren::new(0.65).expect("lambda");
     let mut sim = SimulationBuilder::new(b, p.clone(), force)
-        .integrator(gw.clone())
+        .integrator(gw)
         .dt(0.01)
         .seed(5)
         .skin(SKIN)

@@ -192,7 +192,7 @@ impl<D: RigidDim> SuspensionSpec<D> {
         crate::error::positive("density", self.density)?;
         non_negative("kbt", self.kbt)?;
         let total = (self.density * boundary.volume()).round();
-        if !(total < 1e9) {
+        if total.is_nan() || total >= 1e9 {
             return Err(DpdError::InvalidParameter {
                 name: "density",
                 value: format!("{}", self.density),

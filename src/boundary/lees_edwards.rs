@@ -68,6 +68,21 @@ impl ShearProtocol {
 /// `v_x`), and the minimum image that returns the separation together with the shift of the
 /// relative velocity. Forces, the virial and the neighbour list all use it; there is no second
 /// copy.
+///
+/// ```
+/// use dpd_core::prelude::*;
+/// use glam::DVec2;
+/// let mut b = LeesEdwards::<D2>::steady(10.0, 0.1)?;
+/// // the streaming profile u_x = rate (y - L/2)
+/// assert_eq!(b.streaming_velocity(DVec2::new(3.0, 10.0)).x, 0.5);
+/// // a particle leaving through the top comes back through the bottom, offset by the image
+/// // and slowed by U = rate L
+/// b.advance(2.0); // offset 2 after 2 time units at U = 1
+/// let mut r = DVec2::new(5.0, 10.25);
+/// let dv = b.wrap(&mut r);
+/// assert!((r - DVec2::new(3.0, 0.25)).length() < 1e-12 && dv.x == -1.0);
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LeesEdwards<D: Dim> {
     extent: Extent<D>,

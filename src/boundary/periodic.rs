@@ -5,6 +5,20 @@ use crate::error::Result;
 use crate::geometry::{Dim, Vect, Vector};
 
 /// A rectangular box periodic along every axis, `[0, L_x) x [0, L_y) (x [0, L_z))`.
+///
+/// ```
+/// use dpd_core::prelude::*;
+/// use glam::DVec3;
+/// let b = Periodic::<D3>::cube(5.0)?;
+/// let mut r = DVec3::new(5.5, -0.5, 2.0);
+/// b.wrap(&mut r);
+/// assert!((r - DVec3::new(0.5, 4.5, 2.0)).length() < 1e-12);
+/// // the nearest image of a separation across a face
+/// let (d, shift) = b.minimum_image(DVec3::new(4.0, 0.0, 0.0));
+/// assert_eq!((d.x, shift.length()), (-1.0, 0.0));
+/// assert!(Periodic::<D3>::cube(-1.0).is_err());
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Periodic<D: Dim> {
     extent: Extent<D>,

@@ -309,6 +309,33 @@ pub trait ForceVisitor<D: Dim> {
     fn visit<F: PairForce<D>>(self, force: F) -> Self::Output;
 }
 
+/// The paper's pair force (`s = 1/2`, every term), the type of
+/// [`DpdParams::paper`]'s fluid: `Dpd<WeightSHalf, Uniform>`.
+pub type PaperDpd = Dpd<WeightSHalf, Uniform>;
+
+/// The standard pair force of Groot and Warren (`s = 2`, every term).
+pub type StandardDpd = Dpd<WeightS2, Uniform>;
+
+impl Dpd<WeightSHalf, Uniform> {
+    /// The paper's fluid at `kbt`: `a = 18.75`, `sigma = 3`, `gamma = sigma^2 / (2 kBT)`
+    /// (eq. 10), `s = 1/2`, `r_c = 1`.
+    ///
+    /// ```
+    /// use dpd_core::prelude::*;
+    /// let force = PaperDpd::paper(1.0)?;
+    /// assert_eq!(PairForce::<D2>::temperature(&force), Some(1.0));
+    /// # Ok::<(), dpd_core::DpdError>(())
+    /// ```
+    pub fn paper(kbt: f64) -> Result<Self> {
+        let p = DpdParams::paper();
+        Dpd::new(
+            WeightSHalf,
+            Uniform(PairCoefficients::from_sigma_kbt(p.a, p.sigma, kbt)?),
+            p.rc,
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -354,32 +381,5 @@ mod tests {
         assert!(
             Dpd::<_, _, Conservative, Dissipative, Random>::new(WeightS2, Uniform(c), 0.0).is_err()
         );
-    }
-}
-
-/// The paper's pair force (`s = 1/2`, every term), the type of
-/// [`DpdParams::paper`]'s fluid: `Dpd<WeightSHalf, Uniform>`.
-pub type PaperDpd = Dpd<WeightSHalf, Uniform>;
-
-/// The standard pair force of Groot and Warren (`s = 2`, every term).
-pub type StandardDpd = Dpd<WeightS2, Uniform>;
-
-impl Dpd<WeightSHalf, Uniform> {
-    /// The paper's fluid at `kbt`: `a = 18.75`, `sigma = 3`, `gamma = sigma^2 / (2 kBT)`
-    /// (eq. 10), `s = 1/2`, `r_c = 1`.
-    ///
-    /// ```
-    /// use dpd_core::prelude::*;
-    /// let force = PaperDpd::paper(1.0)?;
-    /// assert_eq!(PairForce::<D2>::temperature(&force), Some(1.0));
-    /// # Ok::<(), dpd_core::DpdError>(())
-    /// ```
-    pub fn paper(kbt: f64) -> Result<Self> {
-        let p = DpdParams::paper();
-        Dpd::new(
-            WeightSHalf,
-            Uniform(PairCoefficients::from_sigma_kbt(p.a, p.sigma, kbt)?),
-            p.rc,
-        )
     }
 }

@@ -23,6 +23,19 @@ use crate::geometry::Dim;
 /// dissipative force at the final velocity, and bodies gather the updated force on their
 /// constituents ([`BodyHooks::after_force_update`]). With `gamma = sigma = 0` the scheme is
 /// velocity Verlet, trajectory for trajectory.
+///
+/// ```
+/// use dpd_core::prelude::*;
+/// let boundary = Periodic::<D2>::cube(6.0)?;
+/// let particles = Particles::random_fluid(&boundary, 144, 1.0, 1.0, 2)?;
+/// let mut sim = SimulationBuilder::new(boundary, particles, PaperDpd::paper(1.0)?)
+///     .integrator(DpdVv::new())
+///     .build()?;
+/// let p0 = total_momentum(sim.particles());
+/// sim.run(20, &mut [])?;
+/// assert!((total_momentum(sim.particles()) - p0).length() < 1e-10);
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct DpdVv;
 
@@ -79,7 +92,7 @@ impl<D: Dim> Integrator<D> for DpdVv {
             s.interactions
                 .compute_pass::<B, { pass::DISSIPATIVE_INCREMENT }>(
                     p,
-                    Some(&s.scratch),
+                    Some(s.scratch),
                     s.boundary,
                     &ctx,
                     s.measure,

@@ -20,6 +20,22 @@ use crate::geometry::Dim;
 /// velocity and no extra array is used); Groot and Warren recommend 0.65 for `a = 25`.
 /// Under a sheared boundary the predicted velocity gets the same shift as the velocity when a
 /// particle crosses a face, because it is derived from the already shifted velocity.
+///
+/// ```
+/// use dpd_core::prelude::*;
+/// // Groot and Warren's 3D fluid (a = 25, s = 2) with their lambda = 0.65
+/// let boundary = Periodic::<D3>::cube(4.0)?;
+/// let particles = Particles::random_fluid(&boundary, 192, 1.0, 1.0, 1)?;
+/// let force = StandardDpd::new(WeightS2, Uniform(DpdParams::groot_warren().coefficients()?), 1.0)?;
+/// let mut sim = SimulationBuilder::new(boundary, particles, force)
+///     .integrator(GrootWarren::new(0.65)?)
+///     .dt(0.04)
+///     .build()?;
+/// sim.run(20, &mut [])?;
+/// assert_eq!(Integrator::<D3>::name(sim.integrator()), "groot-warren-0.65");
+/// assert!(GrootWarren::new(f64::NAN).is_err());
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GrootWarren {
     lambda: f64,

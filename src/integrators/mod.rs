@@ -65,7 +65,54 @@ pub struct StepParts<'a, D: Dim, B, F, C> {
     pub scratch: &'a mut Vec<Vect<D>>,
 }
 
-/// A time-stepping scheme.
+/// A time-stepping scheme. Implement it in any crate from the public helpers
+/// ([`prepare_forces`], [`kick_and_drift`], [`all_forces`], [`half_kick`]); velocity Verlet
+/// takes a dozen lines:
+///
+/// ```
+/// use dpd_core::bodies::BodyHooks;
+/// use dpd_core::forces::{pass, PairContext};
+/// use dpd_core::integrators::{all_forces, half_kick, kick_and_drift, prepare_forces, StepParts};
+/// use dpd_core::prelude::*;
+///
+/// #[derive(Clone, Copy, Debug)]
+/// struct MyVerlet;
+///
+/// impl<D: Dim> Integrator<D> for MyVerlet {
+///     fn name(&self) -> String { "my-verlet".into() }
+///     fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
+///         &mut self, s: StepParts<'_, D, B, F, C>,
+///     ) -> Result<()> {
+///         prepare_forces::<D, B, F, C, { pass::ALL }>(s)
+///     }
+///     fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
+///         &mut self, mut s: StepParts<'_, D, B, F, C>,
+///     ) -> Result<()> {
+///         let (dt, next) = (s.dt, s.step + 1);
+///         kick_and_drift(&mut s)?;
+///         s.interactions.refresh(s.particles, s.boundary, next)?;
+///         let ctx = PairContext::new(s.noise, next, dt);
+///         all_forces::<D, B, F, C, { pass::ALL }>(
+///             s.interactions, s.bodies, s.particles, None, s.boundary, &ctx, s.measure,
+///         )?;
+///         half_kick(s.particles, dt, s.threads);
+///         if C::ACTIVE {
+///             s.bodies.after_kick(s.particles, s.boundary, dt)?;
+///         }
+///         Ok(())
+///     }
+/// }
+///
+/// let boundary = Periodic::<D2>::cube(6.0)?;
+/// let particles = Particles::random_fluid(&boundary, 144, 1.0, 1.0, 4)?;
+/// let force = PaperDpd::paper(1.0)?;
+/// let mut mine = SimulationBuilder::new(boundary, particles.clone(), force).integrator(MyVerlet).build()?;
+/// let mut theirs = SimulationBuilder::new(boundary, particles, force).build()?;
+/// mine.run(10, &mut [])?;
+/// theirs.run(10, &mut [])?;
+/// assert_eq!(mine.particles().positions(), theirs.particles().positions());
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
 pub trait Integrator<D: Dim>: Clone + Debug + Send + Sync {
     /// Short name, for tables.
     fn name(&self) -> String;

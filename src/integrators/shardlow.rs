@@ -24,6 +24,21 @@ use crate::geometry::Dim;
 /// shear). With `gamma = sigma = 0` it is velocity Verlet, trajectory for trajectory. It is
 /// sequential by construction: the same seed gives the same trajectory because the order of
 /// the pairs is the list's, which depends only on the particles.
+///
+/// ```
+/// use dpd_core::prelude::*;
+/// // the paper's fluid under Lees-Edwards shear, where Shardlow's sweep uses the velocity shift
+/// let boundary = LeesEdwards::<D2>::steady(6.0, 0.1)?;
+/// let mut particles = Particles::random_fluid(&boundary, 144, 1.0, 1.0, 3)?;
+/// particles.add_streaming_velocity(&boundary);
+/// let mut sim = SimulationBuilder::new(boundary, particles, PaperDpd::paper(1.0)?)
+///     .integrator(Shardlow::new())
+///     .dt(0.03)
+///     .build()?;
+/// sim.run(20, &mut [])?;
+/// assert_eq!(Integrator::<D2>::name(sim.integrator()), "shardlow-s1");
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Shardlow;
 
@@ -64,7 +79,7 @@ impl<D: Dim> Integrator<D> for Shardlow {
                 .sweep(s.particles, s.boundary, &ctx, dt, s.measure)?;
             if C::ACTIVE {
                 s.bodies
-                    .after_impulses(s.particles, s.boundary, &s.scratch)?;
+                    .after_impulses(s.particles, s.boundary, s.scratch)?;
             }
             Some(m)
         } else {

@@ -19,6 +19,23 @@ use crate::geometry::Dim;
 /// stretched `1 / (1 - w^2 dt^2 / 4)` times too much in energy): 7.5 % at the paper's
 /// `H = 3000`, `dt = 0.01` (`w dt = 0.548`), and unstable beyond `w dt = 2`. With `n`
 /// substeps the error is `w^2 dt^2 / (4 n^2)` and the limit `w dt < 2 n`.
+///
+/// ```
+/// use dpd_core::prelude::*;
+/// // the paper's tethers (H = 3000, m = 1) at dt = 0.01 for a harmonic error of 1e-3: 9 substeps
+/// let n = TetherSplit::<Shardlow>::substeps_for(3000.0, 1.0, 0.01, 1e-3)?;
+/// assert_eq!(n, 9);
+/// let boundary = Periodic::<D2>::cube(6.0)?;
+/// let spec = SuspensionSpec { n_bodies: 3, ..SuspensionSpec::new(SiteLayout::square(0.25)?) };
+/// let (particles, bodies) = spec.springs(&boundary)?;
+/// let mut sim = SimulationBuilder::new(boundary, particles, PaperDpd::paper(1.0)?)
+///     .bodies(bodies)
+///     .integrator(TetherSplit::new(Shardlow::new(), n)?)
+///     .build()?;
+/// sim.run(10, &mut [])?;
+/// assert!(TetherSplit::new(Shardlow::new(), 0).is_err());
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct TetherSplit<I> {
     inner: I,

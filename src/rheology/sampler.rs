@@ -196,9 +196,9 @@ impl<D: Dim, B: Boundary<D>> Observer<D, B> for RheologySampler<D> {
                 .push(kinetic_temperature_where(p, b, |sp| species.contains(&sp)));
         }
         let t = pressure_tensor(p, b, s.pair);
-        for a in 0..D::D {
-            for c in 0..D::D {
-                self.tensor[a][c].push(t[a][c]);
+        for (series, row) in self.tensor.iter_mut().zip(&t).take(D::D) {
+            for (s, &x) in series.iter_mut().zip(row).take(D::D) {
+                s.push(x);
             }
         }
         self.pressure

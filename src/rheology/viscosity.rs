@@ -298,7 +298,7 @@ pub fn bodies_for_fraction(dim: usize, phi: f64, radius: f64, volume: f64) -> Re
         phi * volume / body_volume(dim, radius)?
     };
     let n = n.round();
-    if !(n <= 1e9) {
+    if n.is_nan() || n > 1e9 {
         return Err(DpdError::InvalidParameter {
             name: "radius",
             value: format!("{radius}"),
