@@ -1,11 +1,11 @@
 //! Groot-Warren modified velocity Verlet.
 
 use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
-use crate::bodies::Constraint;
+use crate::bodies::BodyHooks;
 use crate::boundary::Boundary;
 use crate::error::{finite, Result};
 use crate::forces::{pass, PairContext, PairForce};
-use crate::geometry::{Dim, Vect};
+use crate::geometry::Dim;
 
 /// Groot and Warren's modified velocity Verlet (J. Chem. Phys. 107, 4423, 1997):
 ///
@@ -20,27 +20,38 @@ use crate::geometry::{Dim, Vect};
 /// velocity and no extra array is used); Groot and Warren recommend 0.65 for `a = 25`.
 /// Under a sheared boundary the predicted velocity gets the same shift as the velocity when a
 /// particle crosses a face, because it is derived from the already shifted velocity.
-#[derive(Clone, Debug)]
-pub struct GrootWarren<D: Dim> {
+///
+/// ```
+/// use dpd_core::prelude::*;
+/// // Groot and Warren's 3D fluid (a = 25, s = 2) with their lambda = 0.65
+/// let boundary = Periodic::<D3>::cube(4.0)?;
+/// let particles = Particles::random_fluid(&boundary, 192, 1.0, 1.0, 1)?;
+/// let force = StandardDpd::new(WeightS2, Uniform(DpdParams::groot_warren().coefficients()?), 1.0)?;
+/// let mut sim = SimulationBuilder::new(boundary, particles, force)
+///     .integrator(GrootWarren::new(0.65)?)
+///     .dt(0.04)
+///     .build()?;
+/// sim.run(20, &mut [])?;
+/// assert_eq!(Integrator::<D3>::name(sim.integrator()), "groot-warren-0.65");
+/// assert!(GrootWarren::new(f64::NAN).is_err());
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GrootWarren {
     lambda: f64,
-    predicted: Vec<Vect<D>>,
 }
 
-impl<D: Dim> GrootWarren<D> {
+impl GrootWarren {
     /// The scheme with parameter `lambda` (finite).
     pub fn new(lambda: f64) -> Result<Self> {
         Ok(Self {
             lambda: finite("lambda", lambda)?,
-            predicted: Vec::new(),
         })
     }
 
     /// Plain velocity Verlet (`lambda = 1/2`).
     pub fn velocity_verlet() -> Self {
-        Self {
-            lambda: 0.5,
-            predicted: Vec::new(),
-        }
+        Self { lambda: 0.5 }
     }
 
     /// The parameter `lambda`.
@@ -49,13 +60,13 @@ impl<D: Dim> GrootWarren<D> {
     }
 }
 
-impl<D: Dim> Default for GrootWarren<D> {
+impl Default for GrootWarren {
     fn default() -> Self {
         Self::velocity_verlet()
     }
 }
 
-impl<D: Dim> Integrator<D> for GrootWarren<D> {
+impl<D: Dim> Integrator<D> for GrootWarren {
     fn name(&self) -> String {
         if self.lambda == 0.5 {
             "velocity-verlet".into()
@@ -64,14 +75,14 @@ impl<D: Dim> Integrator<D> for GrootWarren<D> {
         }
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
         prepare_forces::<D, B, F, C, { pass::ALL }>(s)
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &mut self,
         mut s: StepParts<'_, D, B, F, C>,
     ) -> Result<()> {
@@ -84,15 +95,15 @@ impl<D: Dim> Integrator<D> for GrootWarren<D> {
             None
         } else {
             let extra = (self.lambda - 0.5) * dt;
-            self.predicted.clear();
-            self.predicted.extend(
+            s.scratch.clear();
+            s.scratch.extend(
                 p.vel
                     .iter()
                     .zip(&p.force)
                     .zip(&p.inv_mass)
                     .map(|((&v, &f), &im)| v + f * (extra * im)),
             );
-            Some(self.predicted.as_slice())
+            Some(s.scratch.as_slice())
         };
         let ctx = PairContext::new(s.noise, next, dt);
         all_forces::<D, B, F, C, { pass::ALL }>(
