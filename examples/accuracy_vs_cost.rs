@@ -331,7 +331,12 @@ struct Errors {
 }
 
 fn difference(a: Estimate, b: Estimate) -> (f64, f64) {
-    (a.mean - b.mean, a.stderr.hypot(b.stderr))
+    (
+        a.mean - b.mean,
+        a.stderr
+            .unwrap_or(f64::NAN)
+            .hypot(b.stderr.unwrap_or(f64::NAN)),
+    )
 }
 
 fn relative(a: Estimate, b: Estimate) -> (f64, f64) {
@@ -347,7 +352,9 @@ fn errors(m: &Measured, r: &Measured) -> Result<Errors> {
             (Some(a), Some(b)) => a.l2(b)?,
             _ => f64::NAN,
         },
-        constituents: m.constituents.map(|c| (c.mean - 1.0, c.stderr)),
+        constituents: m
+            .constituents
+            .map(|c| (c.mean - 1.0, c.stderr.unwrap_or(f64::NAN))),
         tethers: match (m.tethers, r.tethers) {
             (Some(a), Some(b)) => Some(relative(a, b)),
             _ => None,

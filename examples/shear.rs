@@ -153,7 +153,7 @@ fn main() {
         Err(e) => fail(&e.to_string()),
     };
     let eta = -o.pxy.mean / run.rate;
-    let eta_se = o.pxy.stderr / run.rate.abs();
+    let eta_se = o.pxy.stderr.unwrap_or(f64::NAN) / run.rate.abs();
     let gamma = s.params.coefficients().map(|c| c.gamma).unwrap_or(f64::NAN);
     println!(
         "Sheared DPD fluid, {}, shear rate {}",
@@ -174,7 +174,8 @@ fn main() {
     );
     println!(
         "  profile     : largest deviation from the fit {:.4} ({:.1} standard errors)",
-        o.fit.max_deviation, o.fit.max_deviation_in_stderr
+        o.fit.max_deviation,
+        o.fit.max_deviation_in_stderr.unwrap_or(f64::NAN)
     );
     println!(
         "  kBT         = {} (peculiar, target {})",
@@ -187,7 +188,7 @@ fn main() {
     if let Some(dir) = f.opt("out") {
         let mut csv = String::from("y,vx,vx_stderr\n");
         for (y, e) in &o.profile {
-            let _ = writeln!(csv, "{y},{},{}", e.mean, e.stderr);
+            let _ = writeln!(csv, "{y},{},{}", e.mean, e.stderr.unwrap_or(f64::NAN));
         }
         std::fs::create_dir_all(&dir)
             .and_then(|_| std::fs::write(format!("{dir}/profile.csv"), csv))
@@ -206,7 +207,7 @@ fn main() {
             .num("shear_rate_measured", o.fit.slope)
             .num("profile_max_deviation", o.fit.max_deviation)
             .num("kbt", o.kbt.mean)
-            .num("kbt_stderr", o.kbt.stderr)
+            .num("kbt_stderr", o.kbt.stderr.unwrap_or(f64::NAN))
             .num("ns_per_particle_step", o.ns_per_particle_step);
         j.write(&path);
     }

@@ -91,12 +91,13 @@ fn a_vibrating_spring_colloid_exerts_no_pressure_on_average() {
         kinetic.push(k[0][0] + k[1][1]);
     }
     let (t, k) = (total.estimate(20), kinetic.estimate(20));
+    let (t_se, k_se) = (t.stderr.expect("20 blocks"), k.stderr.expect("20 blocks"));
     assert!(
-        k.mean > 20.0 * k.stderr,
+        k.mean > 20.0 * k_se,
         "the kinetic part must be clearly non-zero: {k}"
     );
     assert!(
-        t.mean.abs() < 5.0 * t.stderr.max(1e-3 * k.mean),
+        t.mean.abs() < 5.0 * t_se.max(1e-3 * k.mean),
         "trace of P {t} against kinetic {k}"
     );
 }

@@ -72,23 +72,19 @@ fn gaussian(rng: &mut Xoshiro256PlusPlus) -> f64 {
 
 /// `|mean - target| < 3 SE`, with the standard error small enough to mean something.
 fn reads(label: &str, e: Estimate, target: f64, max_stderr: f64) {
-    let z = (e.mean - target) / e.stderr;
+    let se = e.stderr.expect("blocks");
+    let z = (e.mean - target) / se;
     eprintln!("{label}: {e} (z = {z:+.2} against {target})");
-    assert!(
-        e.stderr <= max_stderr,
-        "{label}: standard error of {e} too large"
-    );
+    assert!(se <= max_stderr, "{label}: standard error of {e} too large");
     assert!(z.abs() < 3.0, "{label}: {e}, expected {target}");
 }
 
 /// `mean < target - 3 SE`: the old estimator is measurably biased low.
 fn reads_low(label: &str, e: Estimate, target: f64, max_stderr: f64) {
-    let z = (e.mean - target) / e.stderr;
+    let se = e.stderr.expect("blocks");
+    let z = (e.mean - target) / se;
     eprintln!("{label}: {e} (z = {z:+.2} against {target})");
-    assert!(
-        e.stderr <= max_stderr,
-        "{label}: standard error of {e} too large"
-    );
+    assert!(se <= max_stderr, "{label}: standard error of {e} too large");
     assert!(
         z < -3.0,
         "{label}: {e} should lie more than 3 SE below {target}"

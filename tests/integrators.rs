@@ -77,8 +77,9 @@ where
 
 fn check_kbt(name: &str, e: Estimate) {
     eprintln!("{name}: kBT = {e}");
-    assert!(e.stderr < 0.006, "{name}: standard error {e} too large");
-    assert!((e.mean - 1.0).abs() < 5.0 * e.stderr, "{name}: kBT = {e}");
+    let se = e.stderr.expect("20 blocks");
+    assert!(se < 0.006, "{name}: standard error {e} too large");
+    assert!((e.mean - 1.0).abs() < 5.0 * se, "{name}: kBT = {e}");
 }
 
 #[test]

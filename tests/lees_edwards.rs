@@ -13,7 +13,7 @@ use glam::{DVec2, DVec3};
 /// A steadily sheared box whose image offset is `offset` now.
 fn sheared<D: Dim>(l: f64, rate: f64, offset: f64) -> LeesEdwards<D> {
     let mut b = LeesEdwards::<D>::steady(l, rate).expect("box");
-    b.set_time(offset / (rate * l));
+    b.set_time(offset / (rate * l)).expect("clock");
     b
 }
 
@@ -239,16 +239,16 @@ fn conservative_fluid_keeps_a_linear_profile() {
         }
     }
     let fit = profile.fit(10);
+    let strays = fit.max_deviation_in_stderr.expect("10 blocks");
     assert!(
-        fit.max_deviation_in_stderr < 5.0,
-        "profile strays {} standard errors from linear",
-        fit.max_deviation_in_stderr
+        strays < 5.0,
+        "profile strays {strays} standard errors from linear"
     );
+    let slope_se = fit.slope_stderr.expect("10 blocks");
     assert!(
-        (fit.slope - rate).abs() < 5.0 * fit.slope_stderr && fit.slope_stderr < 0.2 * rate,
-        "slope {} +- {} vs imposed {rate}",
-        fit.slope,
-        fit.slope_stderr
+        (fit.slope - rate).abs() < 5.0 * slope_se && slope_se < 0.2 * rate,
+        "slope {} +- {slope_se} vs imposed {rate}",
+        fit.slope
     );
 }
 

@@ -42,8 +42,9 @@ fn assert_flat<D: Dim>(rdf: &RadialDistribution<D>, what: &str) -> (f64, f64) {
     let mut max_z = 0.0f64;
     let mut z2 = 0.0;
     for (k, e) in est.iter().enumerate() {
-        assert!(e.stderr > 0.0, "{what}: bin {k} has no error bar: {e}");
-        let z = (e.mean - 1.0) / e.stderr;
+        let se = e.stderr.unwrap_or(0.0);
+        assert!(se > 0.0, "{what}: bin {k} has no error bar: {e}");
+        let z = (e.mean - 1.0) / se;
         assert!(z.abs() < 5.0, "{what}: bin {k}: g = {e}, z = {z:.2}");
         max_z = max_z.max(z.abs());
         z2 += z * z;

@@ -581,8 +581,12 @@ fn review_findings_stay_fixed() {
 }
 
 #[test]
-fn a_linear_balanced_colloid_in_3d_has_a_finite_angular_velocity() {
-    // the turn about the line has no moment of inertia: it gets no angular velocity
+fn a_linear_balanced_colloid_in_3d_carries_its_angular_momentum_by_the_pseudo_inverse() {
+    // The inertia of three sites on a line is singular about the line: a turn about it has no
+    // moment, so its angular velocity is undefined. The colloid reports w = I^+ L: no
+    // component along the line, and I w equal to the part of the constituents' angular
+    // momentum L (about the centre, from their velocities) across the line, with
+    // I = 2 m (0.2)^2 about both axes across it.
     let (b, mut p) = fluid::<D3>(5.0, 3.0, 1.0, 61);
     let layout = SiteLayout::<D3>::from_offsets(vec![
         glam::DVec3::new(-0.2, 0.0, 0.0),
@@ -608,9 +612,44 @@ fn a_linear_balanced_colloid_in_3d_has_a_finite_angular_velocity() {
         .bodies(SpringColloids { bodies: vec![body] })
         .build()
         .expect("sim");
+    let across = 2.0 * 1.0 * 0.2 * 0.2;
+    let mut largest_along = 0.0f64;
     for _ in 0..50 {
         sim.step().expect("step");
-        let w = sim.bodies().bodies[0].angular_velocity();
+        let colloid = &sim.bodies().bodies[0];
+        let w = colloid.angular_velocity();
         assert!(w.is_finite(), "angular velocity {w}");
+        // the constituents' angular momentum about the centre, from scratch
+        let (ps, centre) = (sim.particles(), colloid.centre());
+        let members: Vec<usize> = colloid
+            .members()
+            .iter()
+            .map(|&id| ps.index_of(id).expect("member"))
+            .collect();
+        let v_cm = members
+            .iter()
+            .fold(glam::DVec3::ZERO, |s, &i| s + ps.velocities()[i])
+            / members.len() as f64;
+        let l = members.iter().fold(glam::DVec3::ZERO, |s, &i| {
+            let arm = sim.boundary().minimum_image(ps.positions()[i] - centre).0;
+            s + arm.cross(ps.velocities()[i] - v_cm)
+        });
+        let axis = colloid.rotation() * glam::DVec3::X;
+        let l_across = l - axis * l.dot(axis);
+        largest_along = largest_along.max(l.dot(axis).abs() / l.length());
+        assert!(
+            w.dot(axis).abs() <= 1e-12 * w.length(),
+            "w {w} has a component along the line {axis}"
+        );
+        assert!(
+            (w * across - l_across).length() <= 1e-10 * l_across.length(),
+            "I w = {} but L across the line is {l_across} (L = {l})",
+            w * across
+        );
     }
+    // the constituents leave the line, so L has a part along it, which w leaves out
+    assert!(
+        largest_along > 1e-6,
+        "L never had a part along the line: {largest_along}"
+    );
 }

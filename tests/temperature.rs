@@ -37,14 +37,12 @@ fn measure<D: Dim, F: PairForce<D>>(
 
 fn check(e: Estimate, kbt: f64) {
     eprintln!("kBT = {e} (target {kbt})");
+    let se = e.stderr.expect("20 blocks");
     assert!(
-        e.stderr < 0.006 * kbt,
+        se < 0.006 * kbt,
         "standard error {e} too large to test anything"
     );
-    assert!(
-        (e.mean - kbt).abs() < 5.0 * e.stderr,
-        "kBT = {e}, target {kbt}"
-    );
+    assert!((e.mean - kbt).abs() < 5.0 * se, "kBT = {e}, target {kbt}");
 }
 
 #[test]

@@ -407,11 +407,20 @@ impl Summary {
     pub fn write_json(&self, j: &mut super::Json) {
         let pair = |v: [f64; 2]| format!("[{}, {}]", v[0], v[1]);
         j.num("kbt_solvent", self.kbt_solvent.mean)
-            .num("kbt_solvent_stderr", self.kbt_solvent.stderr)
+            .num(
+                "kbt_solvent_stderr",
+                self.kbt_solvent.stderr.unwrap_or(f64::NAN),
+            )
             .num("kbt_constituents", self.kbt_constituents.mean)
-            .num("kbt_constituents_stderr", self.kbt_constituents.stderr)
+            .num(
+                "kbt_constituents_stderr",
+                self.kbt_constituents.stderr.unwrap_or(f64::NAN),
+            )
             .num("kbt_domain", self.kbt_domain.mean)
-            .num("kbt_domain_stderr", self.kbt_domain.stderr)
+            .num(
+                "kbt_domain_stderr",
+                self.kbt_domain.stderr.unwrap_or(f64::NAN),
+            )
             .raw("spring_force_mean", &pair(self.spring_mean))
             .raw("spring_force_rms", &pair(self.spring_rms))
             .raw("spring_sum_rms", &pair(self.sum_rms));

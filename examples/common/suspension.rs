@@ -41,7 +41,7 @@ impl Sheared {
         let e = self.pxy.estimate(blocks);
         Estimate {
             mean: -e.mean / rate,
-            stderr: e.stderr / rate.abs(),
+            stderr: e.stderr.map(|se| se / rate.abs()),
             blocks: e.blocks,
         }
     }

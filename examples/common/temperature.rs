@@ -29,7 +29,7 @@ pub struct TemperatureRow {
 pub fn percent_error(e: Estimate, target: f64) -> (f64, f64) {
     (
         100.0 * (e.mean - target) / target,
-        100.0 * e.stderr / target,
+        100.0 * e.stderr.unwrap_or(f64::NAN) / target,
     )
 }
 
@@ -112,7 +112,7 @@ pub fn markdown(rows: &[TemperatureRow]) -> String {
             r.phi,
             r.n_colloids,
             r.domain.mean,
-            r.domain.stderr,
+            r.domain.stderr.unwrap_or(f64::NAN),
         );
     }
     t
@@ -160,11 +160,11 @@ pub fn write(dir: &str, rows: &[TemperatureRow], caption: &str) -> Result<(), St
             r.n_colloids,
             r.kbt_target,
             r.domain.mean,
-            r.domain.stderr,
+            r.domain.stderr.unwrap_or(f64::NAN),
             r.solvent.mean,
-            r.solvent.stderr,
+            r.solvent.stderr.unwrap_or(f64::NAN),
             r.constituents.mean,
-            r.constituents.stderr
+            r.constituents.stderr.unwrap_or(f64::NAN)
         );
     }
     write_file(dir, "fig5_temperature.csv", &csv);

@@ -106,17 +106,17 @@ pub fn study(
                     r_eff: r,
                     eta: m.viscosity(rate, s.blocks),
                     kbt_domain: m.kbt_domain.estimate(s.blocks),
-                    rate_measured: (fit.slope, fit.slope_stderr),
+                    rate_measured: (fit.slope, fit.slope_stderr.unwrap_or(f64::NAN)),
                 };
                 progress::println(&format!(
                     "kBT {kbt} rate {rate} {:>2} colloids (phi_ex {:.3}): eta = {:.3} ± {:.3}, kBT {:.4}, measured rate {:.4} ± {:.4}",
                     n,
                     area_fraction(n, r, s.area()),
                     p.eta.mean,
-                    p.eta.stderr,
+                    p.eta.stderr.unwrap_or(f64::NAN),
                     p.kbt_domain.mean,
                     fit.slope,
-                    fit.slope_stderr
+                    fit.slope_stderr.unwrap_or(f64::NAN)
                 ));
                 out.push(p);
             }
@@ -146,7 +146,9 @@ pub fn relative(
             0.0
         } else {
             eta_r.abs()
-                * ((p.eta.stderr / p.eta.mean).powi(2) + (f.eta.stderr / f.eta.mean).powi(2)).sqrt()
+                * ((p.eta.stderr.unwrap_or(f64::NAN) / p.eta.mean).powi(2)
+                    + (f.eta.stderr.unwrap_or(f64::NAN) / f.eta.mean).powi(2))
+                .sqrt()
         };
         rel.push(Relative {
             p: *p,
@@ -201,14 +203,14 @@ pub fn hydrodynamic_radius(
     // d slope / d eta_k = x_k / (eta0 sxx); d slope / d eta0 = -sum x_k eta_k / (eta0^2 sxx)
     let var_k: f64 = pts
         .iter()
-        .map(|p| (p.n_colloids as f64 * p.eta.stderr / (eta0 * sxx)).powi(2))
+        .map(|p| (p.n_colloids as f64 * p.eta.stderr.unwrap_or(f64::NAN) / (eta0 * sxx)).powi(2))
         .sum();
     let d0: f64 = pts
         .iter()
         .map(|p| p.n_colloids as f64 * p.eta.mean)
         .sum::<f64>()
         / (eta0 * eta0 * sxx);
-    let slope_se = (var_k + (d0 * f.eta.stderr).powi(2)).sqrt();
+    let slope_se = (var_k + (d0 * f.eta.stderr.unwrap_or(f64::NAN)).powi(2)).sqrt();
     let r_h = (slope.max(0.0) * area / (2.0 * PI)).sqrt();
     // r_h = sqrt(c slope): dr/dslope = r_h / (2 slope)
     let r_h_se = if slope > 0.0 {
@@ -245,7 +247,7 @@ pub fn json_rows(rel: &[Relative]) -> Vec<String> {
                 .num("eta_r", r.eta_r)
                 .num("eta_r_stderr", r.eta_r_stderr)
                 .num("shear_rate", r.p.rate)
-                .num("eta_stderr", r.p.eta.stderr)
+                .num("eta_stderr", r.p.eta.stderr.unwrap_or(f64::NAN))
                 .int("n_colloids", r.p.n_colloids as u64)
                 .str("model", r.p.model.name());
             rows.push(j.finish());
@@ -269,7 +271,7 @@ pub fn markdown(rel: &[Relative], radii: &[Hydrodynamic]) -> String {
             r.phi_ex,
             r.phi_h.map_or("-".into(), |x| format!("{x:.3}")),
             r.p.eta.mean,
-            r.p.eta.stderr,
+            r.p.eta.stderr.unwrap_or(f64::NAN),
             r.eta_r,
             r.eta_r_stderr,
             einstein(r.phi_ex),
@@ -316,7 +318,7 @@ pub fn write(dir: &str, rel: &[Relative], caption: &str) -> Result<(), String> {
             r.phi_ex,
             r.phi_h.map_or(String::new(), |x| x.to_string()),
             r.p.eta.mean,
-            r.p.eta.stderr,
+            r.p.eta.stderr.unwrap_or(f64::NAN),
             r.eta_r,
             r.eta_r_stderr
         );

@@ -97,6 +97,21 @@ pub fn best_rigid_fit<D: RigidDim>(
     let (bb, rb) = (mean(offsets), mean(positions));
     let b: Vec<Vect<D>> = offsets.iter().map(|&v| v - bb).collect();
     let r: Vec<Vect<D>> = positions.iter().map(|&v| v - rb).collect();
+    // finite inputs can still overflow in the means or in the covariance sums; these bound
+    // every entry of the covariance, so the rotation comes from finite numbers
+    let spread: f64 = b
+        .iter()
+        .zip(&r)
+        .zip(weights)
+        .map(|((b, r), w)| w * (b.length_squared() + r.length_squared()))
+        .sum();
+    if !(total.is_finite() && spread.is_finite()) {
+        return Err(DpdError::InvalidParameter {
+            name: "position",
+            value: format!("weighted spread {spread}, total weight {total}"),
+            reason: "positions, offsets or weights so large that the fit overflows",
+        });
+    }
     let rotation = D::best_rotation(&b, &r, weights);
     Ok(RigidFit {
         centre: rb - D::rotate(rotation, bb),

@@ -13,6 +13,21 @@ pub const PAPER_SQUARE_SIDE: f64 = 0.25;
 /// [`SiteLayout::with_min_separation`] for another bound.
 pub const MIN_SITE_SEPARATION: f64 = 1e-3;
 
+/// Most sites a layout may have. The overlap check is `O(n^2)` and every site becomes a
+/// particle, so a bound keeps a mistyped radius or count (a ring of radius `1e8` would ask for
+/// 2.4e9 sites, about 39 GB) an error instead of an allocation; a ring of this many sites at
+/// [`RING_SPACING`] has radius about 170 `r_c`, far beyond any calibrated colloid.
+pub const MAX_SITES: usize = 4096;
+
+/// The error for a site count above [`MAX_SITES`].
+fn too_many_sites(name: &'static str, value: String) -> DpdError {
+    DpdError::InvalidParameter {
+        name,
+        value,
+        reason: "asks for more sites than MAX_SITES (4096)",
+    }
+}
+
 /// The reference sites of a rigid body as offsets in the body frame, centred on their centroid
 /// (the centre of mass when all constituents have equal mass).
 ///
@@ -42,7 +57,8 @@ impl<D: Dim> SiteLayout<D> {
     /// A layout from body-frame offsets, re-centred on their centroid, with the default
     /// minimum separation [`MIN_SITE_SEPARATION`].
     ///
-    /// Errors: no offsets (`InvalidParameter` named `"sites"`), a non-finite offset
+    /// Errors: no offsets or more than [`MAX_SITES`] (`InvalidParameter` named `"sites"`), a
+    /// non-finite offset or one whose squared length overflows, before or after centring
     /// (`"site offset"`), two sites closer than the minimum ([`DpdError::OverlappingSites`]).
     pub fn from_offsets(offsets: Vec<Vect<D>>) -> Result<Self> {
         Self::with_min_separation(offsets, MIN_SITE_SEPARATION)
@@ -59,15 +75,14 @@ impl<D: Dim> SiteLayout<D> {
                 reason: "a body needs at least one site",
             });
         }
-        if let Some((i, b)) = offsets.iter().enumerate().find(|(_, b)| !b.is_finite()) {
-            return Err(DpdError::InvalidParameter {
-                name: "site offset",
-                value: format!("{b} (site {i})"),
-                reason: "must be finite",
-            });
+        if offsets.len() > MAX_SITES {
+            return Err(too_many_sites("sites", offsets.len().to_string()));
         }
+        check_finite_offsets(&offsets)?;
         let centroid = offsets.iter().fold(Vect::<D>::ZERO, |s, &b| s + b) / offsets.len() as f64;
         let offsets: Vec<Vect<D>> = offsets.into_iter().map(|b| b - centroid).collect();
+        // huge offsets can overflow the centroid's sum: check again after centring
+        check_finite_offsets(&offsets)?;
         for (i, &a) in offsets.iter().enumerate() {
             for (j, &b) in offsets.iter().enumerate().skip(i + 1) {
                 let distance = (a - b).length_squared().sqrt();
@@ -150,6 +165,20 @@ impl<D: RigidDim> SiteLayout<D> {
             .fold(Vect::<D>::ZERO, |s, (&b, &m)| s + b * m)
             / total;
         let relative: Vec<Vect<D>> = self.offsets.iter().map(|&b| b - centre).collect();
+        // finite masses can still overflow in their sum or in the moments; every moment is at
+        // most the second moment sum m |b|^2, so that one being finite is enough
+        let second: f64 = relative
+            .iter()
+            .zip(masses)
+            .map(|(b, m)| m * b.length_squared())
+            .sum();
+        if !(total.is_finite() && centre.is_finite() && second.is_finite()) {
+            return Err(DpdError::InvalidParameter {
+                name: "mass",
+                value: format!("total {total}"),
+                reason: "the total mass, the centre of mass or the moments of inertia overflow",
+            });
+        }
         let (moments, axes) = D::principal_inertia(&relative, masses);
         Ok(PrincipalInertia {
             moments,
@@ -174,6 +203,7 @@ impl SiteLayout<D2> {
 
     /// `n` sites at the vertices of a regular polygon of circumradius `radius` (finite, `> 0`),
     /// the first on the `+x` axis. `n = 1` is a single site at the origin, `n = 2` a dumbbell.
+    /// `n` is at most [`MAX_SITES`] (checked before anything is allocated).
     pub fn polygon(n: usize, radius: f64) -> Result<Self> {
         positive("radius", radius)?;
         if n == 0 {
@@ -182,6 +212,9 @@ impl SiteLayout<D2> {
                 value: "0".into(),
                 reason: "a polygon needs at least one site",
             });
+        }
+        if n > MAX_SITES {
+            return Err(too_many_sites("sites", n.to_string()));
         }
         let step = std::f64::consts::TAU / n as f64;
         Self::from_offsets(
@@ -275,17 +308,23 @@ pub const RING_CALIBRATION: [RingCalibration; 4] = [
 impl SiteLayout<D2> {
     /// Number of sites [`SiteLayout::ring`] puts on a ring of `radius`:
     /// `max(4, round(2 pi radius / RING_SPACING))` (4 for the paper's colloid, whose corners
-    /// are at radius `0.25 / sqrt 2`).
+    /// are at radius `0.25 / sqrt 2`); saturates at `usize::MAX` for a huge radius, 4 for a
+    /// non-positive or NaN one.
     pub fn ring_sites(radius: f64) -> usize {
         ((std::f64::consts::TAU * radius / RING_SPACING).round() as usize).max(4)
     }
 
     /// A ring of [`SiteLayout::ring_sites`] sites at `radius` (finite, `> 0`): the family of
     /// colloids calibrated in [`RING_CALIBRATION`]. `ring(PAPER_SQUARE_SIDE / sqrt 2)` is the
-    /// paper's square turned by 45 degrees.
+    /// paper's square turned by 45 degrees. Errors: `radius` not finite and `> 0`, or so large
+    /// that the ring would have more than [`MAX_SITES`] sites (both named `"radius"`).
     pub fn ring(radius: f64) -> Result<Self> {
         positive("radius", radius)?;
-        Self::polygon(Self::ring_sites(radius), radius)
+        let n = Self::ring_sites(radius);
+        if n > MAX_SITES {
+            return Err(too_many_sites("radius", format!("{radius} ({n} sites)")));
+        }
+        Self::polygon(n, radius)
     }
 
     /// The ring ([`SiteLayout::ring`]) whose hydrodynamic radius in the paper's fluid at
@@ -320,6 +359,22 @@ impl SiteLayout<D2> {
             });
         }
         Ok((Self::ring(radius.clamp(lo, hi))?, radius.clamp(lo, hi)))
+    }
+}
+
+/// Reject a non-finite offset, or one too large to square (its distances would overflow).
+fn check_finite_offsets<V: Vector>(offsets: &[V]) -> Result<()> {
+    match offsets
+        .iter()
+        .enumerate()
+        .find(|(_, b)| !b.length_squared().is_finite())
+    {
+        Some((i, b)) => Err(DpdError::InvalidParameter {
+            name: "site offset",
+            value: format!("{b} (site {i})"),
+            reason: "must be finite, with a finite squared length",
+        }),
+        None => Ok(()),
     }
 }
 

@@ -29,8 +29,8 @@ pub use constraint::{Bodies, Constraint, NoBodies, RigidBody};
 pub use fit::{best_rigid_fit, RigidFit};
 pub use frozen_colloid::{FrozenColloid, FrozenColloids};
 pub use layout::{
-    PrincipalInertia, RingCalibration, SiteLayout, MIN_SITE_SEPARATION, PAPER_SQUARE_SIDE,
-    RING_CALIBRATION, RING_SPACING,
+    PrincipalInertia, RingCalibration, SiteLayout, MAX_SITES, MIN_SITE_SEPARATION,
+    PAPER_SQUARE_SIDE, RING_CALIBRATION, RING_SPACING,
 };
 pub use rotation::{Angular, RigidDim};
 pub use rotor::Rotor;

@@ -69,10 +69,20 @@ impl<D: RigidDim> Rotor<D> {
         }
         let orientation = D::renormalise(orientation);
         let body_w = D::unrotate_angular(orientation, angular_velocity);
+        let body_momentum = D::inertia_mul(inertia, body_w);
+        // finite moments and angular velocity can still overflow in their product, or in the
+        // rotations of it (which square its components)
+        if !body_momentum.norm_squared().is_finite() {
+            return Err(DpdError::InvalidParameter {
+                name: "angular velocity",
+                value: format!("{angular_velocity:?}"),
+                reason: "its angular momentum I w is too large to square",
+            });
+        }
         Ok(Self {
             inertia,
             orientation,
-            body_momentum: D::inertia_mul(inertia, body_w),
+            body_momentum,
         })
     }
 

@@ -91,7 +91,7 @@ impl<D: Dim> LeesEdwards<D> {
             offset: 0.0,
             image_velocity: 0.0,
         };
-        b.set_time(0.0);
+        b.set_time(0.0)?;
         Ok(b)
     }
 
@@ -115,15 +115,34 @@ impl<D: Dim> LeesEdwards<D> {
         self.protocol.shear_rate(self.time)
     }
 
-    /// Set the clock (offset and image velocity follow from the protocol).
-    pub fn set_time(&mut self, t: f64) {
+    /// Set the clock (offset and image velocity follow from the protocol). Errors, leaving
+    /// the boundary unchanged: `t` not finite (`InvalidParameter` named `"time"`), or a time
+    /// at which the displacement `gamma(t) L_y` or the image velocity is not finite (a steady
+    /// rate times a huge time; named `"time"` too), since the offset would be NaN.
+    pub fn set_time(&mut self, t: f64) -> Result<()> {
+        finite("time", t)?;
+        let (offset, image_velocity) = self.offset_at(t);
+        if !(offset.is_finite() && image_velocity.is_finite()) {
+            return Err(crate::error::DpdError::InvalidParameter {
+                name: "time",
+                value: format!("{t}"),
+                reason: "the shear displacement or image velocity at this time is not finite",
+            });
+        }
+        self.time = t;
+        self.offset = offset;
+        self.image_velocity = image_velocity;
+        Ok(())
+    }
+
+    /// The image offset in `[-L_x/2, L_x/2)` and the image velocity at time `t`.
+    fn offset_at(&self, t: f64) -> (f64, f64) {
         let lx = self.extent.lengths.get(0);
         let ly = self.extent.lengths.get(1);
-        self.time = t;
         // from the strain itself, not by accumulating increments: no drift of the offset
         let raw = (self.protocol.strain(t) * ly).rem_euclid(lx);
-        self.offset = if raw >= 0.5 * lx { raw - lx } else { raw };
-        self.image_velocity = self.protocol.shear_rate(t) * ly;
+        let offset = if raw >= 0.5 * lx { raw - lx } else { raw };
+        (offset, self.protocol.shear_rate(t) * ly)
     }
 }
 
@@ -190,7 +209,10 @@ impl<D: Dim> Boundary<D> for LeesEdwards<D> {
     }
 
     fn advance(&mut self, dt: f64) {
-        self.set_time(self.time + dt);
+        // dt is checked finite and > 0 by the builder; a clock run so far that the offset
+        // overflows gives NaN separations, which the step's guard reports as `Unstable`
+        self.time += dt;
+        (self.offset, self.image_velocity) = self.offset_at(self.time);
     }
 
     #[inline(always)]

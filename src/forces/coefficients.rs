@@ -36,11 +36,14 @@ impl PairCoefficients {
                 sigma: 0.0,
             });
         }
-        Ok(Self {
+        // gamma can overflow (a huge sigma, a subnormal kBT) or vanish: checked as a whole
+        let c = Self {
             a,
             gamma: sigma * sigma / (2.0 * kbt),
             sigma,
-        })
+        };
+        c.validate()?;
+        Ok(c)
     }
 
     /// Coefficients from `a`, `gamma` and the temperature: `sigma = sqrt(2 gamma kBT)` (eq. 10).
@@ -49,11 +52,14 @@ impl PairCoefficients {
         finite("a", a)?;
         non_negative("gamma", gamma)?;
         non_negative("kbt", kbt)?;
-        Ok(Self {
+        // sigma can overflow for a huge gamma kBT: checked as a whole
+        let c = Self {
             a,
             gamma,
             sigma: (2.0 * gamma * kbt).sqrt(),
-        })
+        };
+        c.validate()?;
+        Ok(c)
     }
 
     /// All three given: checked against eq. 10 to a relative `1e-12`.
@@ -67,7 +73,8 @@ impl PairCoefficients {
     }
 
     /// Check the values: `a` finite, `gamma` and `sigma` finite and `>= 0`, and no noise without
-    /// friction (that would be an infinite temperature, eq. 10).
+    /// friction, nor a temperature `sigma^2 / (2 gamma)` that overflows (both would be an
+    /// infinite temperature, eq. 10).
     pub fn validate(&self) -> Result<()> {
         finite("a", self.a)?;
         non_negative("gamma", self.gamma)?;
@@ -77,6 +84,14 @@ impl PairCoefficients {
                 kbt: f64::INFINITY,
                 sigma: self.sigma,
                 gamma: self.gamma,
+            });
+        }
+        // finite sigma and gamma can still imply an infinite temperature
+        if !self.kbt().is_finite() {
+            return Err(DpdError::InvalidParameter {
+                name: "sigma",
+                value: format!("{}", self.sigma),
+                reason: "the temperature it implies, sigma^2 / (2 gamma), overflows",
             });
         }
         Ok(())
@@ -164,6 +179,11 @@ impl Coefficients for Uniform {
     }
 }
 
+/// Most species a [`SpeciesTable`] may have: the table holds `n^2` entries of 24 bytes, so
+/// 256 species take 1.5 MB, where the 65,535 that the `u16` species index allows would take
+/// about 100 GB.
+pub const MAX_SPECIES: usize = 256;
+
 /// A symmetric table of coefficients indexed by species.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpeciesTable {
@@ -172,14 +192,14 @@ pub struct SpeciesTable {
 }
 
 impl SpeciesTable {
-    /// A table of `n` species, every entry `default` (checked).
+    /// A table of `n` species (1 to [`MAX_SPECIES`]), every entry `default` (checked).
     pub fn new(n: usize, default: PairCoefficients) -> Result<Self> {
         default.validate()?;
-        if n == 0 || n > u16::MAX as usize {
+        if n == 0 || n > MAX_SPECIES {
             return Err(DpdError::InvalidParameter {
                 name: "n_species",
                 value: n.to_string(),
-                reason: "must be between 1 and 65535",
+                reason: "must be between 1 and MAX_SPECIES (256)",
             });
         }
         Ok(Self {
@@ -205,12 +225,45 @@ impl SpeciesTable {
         self.table[sj * self.n + si] = c;
         Ok(())
     }
+
+    /// The coefficients of the pair `(si, sj)`, checked: a species outside the table is
+    /// [`DpdError::UnknownSpecies`] (with `index` the offending species' position in the
+    /// pair, 0 or 1). The pair loop uses the unchecked [`Coefficients::get`].
+    pub fn pair(&self, si: usize, sj: usize) -> Result<PairCoefficients> {
+        for (index, species) in [(0, si), (1, sj)] {
+            if species >= self.n {
+                return Err(DpdError::UnknownSpecies {
+                    index,
+                    species,
+                    n_species: self.n,
+                });
+            }
+        }
+        Ok(self.table[si * self.n + sj])
+    }
 }
 
+/// What [`Coefficients::get`] of a [`SpeciesTable`] returns for a species outside the table:
+/// NaN everywhere, so that a force computed from it is not finite and the run stops with
+/// [`DpdError::Unstable`] rather than using another pair's entry.
+const UNKNOWN_PAIR: PairCoefficients = PairCoefficients {
+    a: f64::NAN,
+    gamma: f64::NAN,
+    sigma: f64::NAN,
+};
+
 impl Coefficients for SpeciesTable {
+    /// Species outside the table (which a simulation refuses at its build and when particles
+    /// are added, [`DpdError::UnknownSpecies`]) give NaN coefficients, never a panic and never
+    /// another pair's entry; [`SpeciesTable::pair`] is the checked lookup.
     #[inline(always)]
     fn get(&self, si: u16, sj: u16) -> PairCoefficients {
-        self.table[si as usize * self.n + sj as usize]
+        let (si, sj) = (si as usize, sj as usize);
+        if si < self.n && sj < self.n {
+            self.table[si * self.n + sj]
+        } else {
+            UNKNOWN_PAIR
+        }
     }
     fn n_species(&self) -> usize {
         self.n

@@ -11,7 +11,7 @@ pub mod pair_loop;
 pub mod terms;
 pub mod weight;
 
-pub use coefficients::{Coefficients, PairCoefficients, SpeciesTable, Uniform};
+pub use coefficients::{Coefficients, PairCoefficients, SpeciesTable, Uniform, MAX_SPECIES};
 pub use dpd::{Dpd, DpdParams, DpdRadial, ForceVisitor};
 pub use interactions::Interactions;
 pub use pair_loop::{pass, PairMeasure, PassScratch};

@@ -210,7 +210,7 @@ impl<D: Dim> Persist for LeesEdwards<D> {
         let time = d.get_finite("the Lees-Edwards clock")?;
         let mut b = LeesEdwards::new(lengths, protocol).map_err(|e| d.invalid(e))?;
         // the offset is a function of the clock: no drift, no state of its own
-        b.set_time(time);
+        b.set_time(time).map_err(|e| d.invalid(e))?;
         Ok(b)
     }
 }

@@ -1,19 +1,43 @@
 //! Block averages with standard errors.
 
-/// A mean with its standard error.
+/// A mean with its standard error, when there is one.
+///
+/// The standard error comes from the scatter of block means, so it needs at least two blocks:
+/// with fewer (a short run, `n_blocks < 2`) there is no error bar, and the type says so
+/// (`stderr` is `None`), as does [`std::fmt::Display`] ("no estimate"), instead of a `NaN`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Estimate {
-    /// Sample mean.
+    /// Sample mean (`NaN` only when there are no samples at all, `blocks == 0`).
     pub mean: f64,
-    /// Standard error of the mean (from block means; `NaN` with fewer than 2 blocks).
-    pub stderr: f64,
+    /// Standard error of the mean from the block means; `None` with fewer than 2 blocks.
+    pub stderr: Option<f64>,
     /// Number of complete blocks used.
     pub blocks: usize,
 }
 
+impl Estimate {
+    /// The standard error, or an error saying that there is none (fewer than 2 blocks), named
+    /// `what` (the quantity), for callers that cannot go on without it.
+    pub fn error_bar(&self, what: &'static str) -> crate::Result<f64> {
+        self.stderr.ok_or(crate::DpdError::InvalidParameter {
+            name: what,
+            value: format!("{} blocks", self.blocks),
+            reason: "no error estimate: a standard error needs at least 2 blocks of samples",
+        })
+    }
+}
+
 impl std::fmt::Display for Estimate {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{:.5} ± {:.5}", self.mean, self.stderr)
+        match self.stderr {
+            _ if self.blocks == 0 => write!(f, "no estimate (no samples)"),
+            Some(se) => write!(f, "{:.5} ± {:.5}", self.mean, se),
+            None => write!(
+                f,
+                "{:.5} ± no estimate ({} block; an error bar needs 2)",
+                self.mean, self.blocks
+            ),
+        }
     }
 }
 
@@ -51,13 +75,14 @@ impl BlockAverage {
         &self.samples
     }
 
-    /// Mean of all samples.
+    /// Mean of all samples (`NaN` with none).
     pub fn mean(&self) -> f64 {
         self.samples.iter().sum::<f64>() / self.samples.len() as f64
     }
 
     /// Mean and standard error from `n_blocks` equal blocks (a trailing remainder is dropped
-    /// from the error estimate but kept in the mean).
+    /// from the error estimate but kept in the mean). With fewer than 2 blocks (or samples)
+    /// the estimate has no standard error (`stderr: None`).
     pub fn estimate(&self, n_blocks: usize) -> Estimate {
         let n = self.samples.len();
         let mean = self.mean();
@@ -65,7 +90,7 @@ impl BlockAverage {
         if b < 2 {
             return Estimate {
                 mean,
-                stderr: f64::NAN,
+                stderr: None,
                 blocks: b,
             };
         }
@@ -78,7 +103,7 @@ impl BlockAverage {
         let var = means.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (b as f64 - 1.0);
         Estimate {
             mean,
-            stderr: (var / b as f64).sqrt(),
+            stderr: Some((var / b as f64).sqrt()),
             blocks: b,
         }
     }
@@ -97,13 +122,43 @@ mod tests {
         }
         let e = b.estimate(10);
         assert_eq!(e.mean, 0.0);
-        assert_eq!(e.stderr, 0.0);
+        assert_eq!(e.stderr, Some(0.0));
         assert_eq!(e.blocks, 10);
         let mut c = BlockAverage::new();
         for k in 0..10 {
             c.push(k as f64);
         }
         let e = c.estimate(2); // block means 2 and 7
-        assert!((e.stderr - 2.5).abs() < 1e-12);
+        assert!((e.stderr.unwrap() - 2.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn fewer_than_two_blocks_have_no_error_bar_and_say_so() {
+        let mut b = BlockAverage::new();
+        let none = b.estimate(20);
+        assert_eq!((none.stderr, none.blocks), (None, 0));
+        assert_eq!(none.to_string(), "no estimate (no samples)");
+        b.push(1.5);
+        b.push(2.5);
+        for n_blocks in [0, 1] {
+            let e = b.estimate(n_blocks);
+            assert_eq!(e.stderr, None);
+            assert_eq!(e.mean, 2.0);
+            let text = e.to_string();
+            assert!(
+                text.contains("no estimate") && !text.contains("NaN"),
+                "{text}"
+            );
+            assert!(e.error_bar("kbt").is_err());
+        }
+        // one sample cannot make two blocks however many are asked for
+        let mut one = BlockAverage::new();
+        one.push(3.0);
+        assert_eq!(one.estimate(20).stderr, None);
+        // two samples in two blocks: an error bar, |a - b| / 2
+        let e = b.estimate(2);
+        assert_eq!(e.stderr, Some(0.5));
+        assert_eq!(e.error_bar("kbt"), Ok(0.5));
+        assert_eq!(e.to_string(), "2.00000 ± 0.50000");
     }
 }

@@ -20,14 +20,16 @@ pub struct VelocityProfile {
 pub struct LinearFit {
     /// `d v_x / d y`: the measured shear rate.
     pub slope: f64,
-    /// Standard error of the slope, propagated from the slabs' standard errors.
-    pub slope_stderr: f64,
+    /// Standard error of the slope, propagated from the slabs' standard errors; `None` when a
+    /// slab has none (fewer than 2 blocks).
+    pub slope_stderr: Option<f64>,
     /// `v_x` at `y = 0`.
     pub intercept: f64,
     /// Largest `|v_x(y_k) - fit(y_k)|` over the slabs.
     pub max_deviation: f64,
-    /// Largest ratio of that deviation to the slab's standard error.
-    pub max_deviation_in_stderr: f64,
+    /// Largest ratio of that deviation to the slab's standard error; `None` when a slab has
+    /// no standard error.
+    pub max_deviation_in_stderr: Option<f64>,
 }
 
 impl VelocityProfile {
@@ -95,22 +97,23 @@ impl VelocityProfile {
             .sum();
         let sxx: f64 = y.iter().map(|y| (y - my).powi(2)).sum();
         let slope = sxy / sxx;
-        let slope_var: f64 = y
+        // errors only when every slab has one (at least 2 blocks)
+        let slope_var: Option<f64> = y
             .iter()
             .zip(&e)
-            .map(|(y, e)| ((y - my) / sxx).powi(2) * e.stderr * e.stderr)
+            .map(|(y, e)| e.stderr.map(|se| ((y - my) / sxx).powi(2) * se * se))
             .sum();
         let intercept = mv - slope * my;
         let mut max_deviation = 0.0f64;
-        let mut max_in_se = 0.0f64;
+        let mut max_in_se = Some(0.0f64);
         for (y, e) in y.iter().zip(&e) {
             let dev = (e.mean - (intercept + slope * y)).abs();
             max_deviation = max_deviation.max(dev);
-            max_in_se = max_in_se.max(dev / e.stderr);
+            max_in_se = max_in_se.zip(e.stderr).map(|(m, se)| m.max(dev / se));
         }
         LinearFit {
             slope,
-            slope_stderr: slope_var.sqrt(),
+            slope_stderr: slope_var.map(f64::sqrt),
             intercept,
             max_deviation,
             max_deviation_in_stderr: max_in_se,
