@@ -4,12 +4,14 @@
 //! streaming profile and to the centre-of-mass velocity.
 //!
 //! [`RadialDistribution`] measures `g(q)` around body centres (paper eq. 25) and among fluid
-//! particles, with per-bin error bars.
+//! particles, with per-bin error bars. [`StressAutocorrelation`] (Green-Kubo) and
+//! [`OscillatoryShear`] (`G'`, `G''`) measure the viscosity without steady shear.
 
 mod block;
 mod profile;
 mod rdf;
 mod thermo;
+mod viscosity;
 
 pub use block::{BlockAverage, Estimate};
 pub use profile::{LinearFit, VelocityProfile};
@@ -20,3 +22,4 @@ pub use thermo::{
     kinetic_energy, kinetic_temperature, kinetic_temperature_of, kinetic_temperature_where,
     pressure, pressure_tensor, total_energy, total_momentum,
 };
+pub use viscosity::{OscillatoryShear, StressAutocorrelation, StressComponents, MAX_LAGS};

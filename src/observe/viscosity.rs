@@ -1,0 +1,576 @@
+//! Equilibrium and oscillatory estimators of the shear viscosity, to check the Lees-Edwards
+//! value `eta = -<P_xy> / rate` two independent ways.
+//!
+//! - [`StressAutocorrelation`]: the Green-Kubo integral of the shear-stress autocorrelation
+//!   in an unsheared box, `eta = V / kBT int_0^inf <P_xy(0) P_xy(t)> dt` (Green 1954, Kubo
+//!   1957; Allen and Tildesley, *Computer Simulation of Liquids*, 2nd ed., eq. 2.119), averaged
+//!   over the off-diagonal components or over the whole traceless symmetric stress (Daivis and
+//!   Evans, J. Chem. Phys. 100, 541 (1994)), with the error from the scatter of block
+//!   integrals.
+//! - [`OscillatoryShear`]: the storage and loss moduli `G'`, `G''` under the strain
+//!   `gamma(t) = gamma_0 sin(omega t)` of [`crate::boundary::ShearProtocol::Oscillatory`],
+//!   from a least-squares fit of the shear stress `sigma_xy = -P_xy` to
+//!   `c + gamma_0 (G' sin(omega t) + G'' cos(omega t))` over whole periods; a Newtonian fluid
+//!   has `G'' / omega = eta` and `G' = 0`. The box average of the stress is `eta` times the
+//!   imposed rate at any frequency (the departure of the flow from the linear profile is
+//!   periodic in `y`, so its mean gradient vanishes), so a small box serves.
+
+use super::block::{BlockAverage, Estimate};
+use crate::boundary::Boundary;
+use crate::error::{positive, DpdError, Result};
+use crate::geometry::Dim;
+use std::marker::PhantomData;
+
+/// Which parts of the stress tensor [`StressAutocorrelation`] correlates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StressComponents {
+    /// The off-diagonal components (`xy` in 2D; `xy`, `xz`, `yz` in 3D), averaged.
+    OffDiagonal,
+    /// The traceless symmetric part `P_ab - delta_ab tr(P) / d`, whose full contraction has
+    /// `(d - 1)(d + 2)` times the autocorrelation of one off-diagonal component in an
+    /// isotropic fluid (4 in 2D, 10 in 3D; Daivis and Evans 1994): more independent signal
+    /// from the same run. The default.
+    #[default]
+    Traceless,
+}
+
+/// Most lags [`StressAutocorrelation`] keeps.
+pub const MAX_LAGS: usize = 1_000_000;
+
+/// The shear-stress autocorrelation of an equilibrium run and its Green-Kubo integral
+/// (module docs), sampled every `interval` time units from the pressure tensor of each
+/// measured step ([`crate::observe::pressure_tensor`]).
+///
+/// The samples are cut into blocks of `block_samples`; each product `x(i) x(i - k)` belongs
+/// to the block of sample `i`. Each block gives its own autocorrelation and integral, and the
+/// error of the viscosity is the standard error of the block integrals (which are nearly
+/// independent once a block is much longer than the lag window).
+#[derive(Clone, Debug)]
+pub struct StressAutocorrelation<D: Dim> {
+    interval: f64,
+    max_lag: usize,
+    block_samples: usize,
+    components: StressComponents,
+    volume: f64,
+    /// Components per sample (the last `max_lag + 1` samples, a ring).
+    width: usize,
+    history: Vec<f64>,
+    samples: usize,
+    /// Sums of products per lag in the current block, and their counts.
+    current: Vec<f64>,
+    current_counts: Vec<u64>,
+    /// The autocorrelation (per lag, normalised per component) of each finished block.
+    blocks: Vec<Vec<f64>>,
+    _dim: PhantomData<D>,
+}
+
+impl<D: Dim> StressAutocorrelation<D> {
+    /// An autocorrelation of the stress in `boundary` (its volume enters the Green-Kubo
+    /// integral), sampled every `interval` time units (finite, `> 0`), over lags `0 ..=
+    /// max_lag` samples (`1 ..= MAX_LAGS`), in blocks of `block_samples` samples (at least
+    /// `max_lag + 1`; ten times that or more for nearly independent blocks).
+    pub fn new<B: Boundary<D>>(
+        boundary: &B,
+        interval: f64,
+        max_lag: usize,
+        block_samples: usize,
+        components: StressComponents,
+    ) -> Result<Self> {
+        positive("interval", interval)?;
+        if !(1..=MAX_LAGS).contains(&max_lag) {
+            return Err(DpdError::InvalidParameter {
+                name: "max_lag",
+                value: max_lag.to_string(),
+                reason: "must be between 1 and MAX_LAGS (10^6) samples",
+            });
+        }
+        if block_samples <= max_lag {
+            return Err(DpdError::InvalidParameter {
+                name: "block_samples",
+                value: block_samples.to_string(),
+                reason: "a block must be longer than the lag window (max_lag + 1 samples)",
+            });
+        }
+        let width = match components {
+            StressComponents::OffDiagonal => D::D * (D::D - 1) / 2,
+            StressComponents::Traceless => D::D * D::D,
+        };
+        Ok(Self {
+            interval,
+            max_lag,
+            block_samples,
+            components,
+            volume: boundary.volume(),
+            width,
+            history: vec![0.0; width * (max_lag + 1)],
+            samples: 0,
+            current: vec![0.0; max_lag + 1],
+            current_counts: vec![0; max_lag + 1],
+            blocks: Vec::new(),
+            _dim: PhantomData,
+        })
+    }
+
+    /// The components of a sample, and the factor that turns the contraction of two samples
+    /// into the autocorrelation of one off-diagonal component.
+    fn components_of(&self, p: &[[f64; 3]; 3], out: &mut [f64]) {
+        let d = D::D;
+        match self.components {
+            StressComponents::OffDiagonal => {
+                let mut k = 0;
+                for a in 0..d {
+                    for b in a + 1..d {
+                        // the symmetric part: the virial of pair forces is symmetric, a body's
+                        // tether virial need not be exactly
+                        out[k] = 0.5 * (p[a][b] + p[b][a]);
+                        k += 1;
+                    }
+                }
+            }
+            StressComponents::Traceless => {
+                let trace = (0..d).map(|a| p[a][a]).sum::<f64>() / d as f64;
+                for a in 0..d {
+                    for b in 0..d {
+                        let sym = 0.5 * (p[a][b] + p[b][a]);
+                        out[a * d + b] = if a == b { sym - trace } else { sym };
+                    }
+                }
+            }
+        }
+    }
+
+    fn normaliser(&self) -> f64 {
+        let d = D::D as f64;
+        match self.components {
+            StressComponents::OffDiagonal => self.width as f64,
+            StressComponents::Traceless => (d - 1.0) * (d + 2.0),
+        }
+    }
+
+    /// Add the pressure tensor of one measured step. Non-finite entries are refused (a run
+    /// going unstable), leaving the series as it was.
+    pub fn push(&mut self, pressure_tensor: &[[f64; 3]; 3]) -> Result<()> {
+        if let Some(x) = pressure_tensor.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(DpdError::InvalidParameter {
+                name: "pressure tensor",
+                value: x.to_string(),
+                reason: "every entry must be finite",
+            });
+        }
+        let (w, lags) = (self.width, self.max_lag + 1);
+        let slot = self.samples % lags;
+        let mut x = [0.0; 9];
+        self.components_of(pressure_tensor, &mut x[..w]);
+        self.history[slot * w..(slot + 1) * w].copy_from_slice(&x[..w]);
+        let reach = self.samples.min(self.max_lag);
+        for k in 0..=reach {
+            let past = (slot + lags - k) % lags;
+            let y = &self.history[past * w..(past + 1) * w];
+            self.current[k] += x[..w].iter().zip(y).map(|(a, b)| a * b).sum::<f64>();
+            self.current_counts[k] += 1;
+        }
+        self.samples += 1;
+        if self.samples.is_multiple_of(self.block_samples) {
+            let norm = self.normaliser();
+            let acf = self
+                .current
+                .iter()
+                .zip(&self.current_counts)
+                .map(|(&s, &n)| if n > 0 { s / (n as f64 * norm) } else { 0.0 })
+                .collect();
+            self.blocks.push(acf);
+            self.current.iter_mut().for_each(|s| *s = 0.0);
+            self.current_counts.iter_mut().for_each(|n| *n = 0);
+        }
+        Ok(())
+    }
+
+    /// Samples pushed.
+    pub fn len(&self) -> usize {
+        self.samples
+    }
+
+    /// True before the first sample.
+    pub fn is_empty(&self) -> bool {
+        self.samples == 0
+    }
+
+    /// Finished blocks.
+    pub fn n_blocks(&self) -> usize {
+        self.blocks.len()
+    }
+
+    /// Time between samples.
+    pub fn interval(&self) -> f64 {
+        self.interval
+    }
+
+    /// The longest lag, in time: `max_lag * interval`.
+    pub fn max_lag_time(&self) -> f64 {
+        self.max_lag as f64 * self.interval
+    }
+
+    /// The autocorrelation `C(t) = <P_xy(0) P_xy(t)>` per lag, averaged over the finished
+    /// blocks, as `(t, C(t))`; empty before the first block ends.
+    pub fn autocorrelation(&self) -> Vec<(f64, f64)> {
+        if self.blocks.is_empty() {
+            return Vec::new();
+        }
+        let nb = self.blocks.len() as f64;
+        (0..=self.max_lag)
+            .map(|k| {
+                let c = self.blocks.iter().map(|b| b[k]).sum::<f64>() / nb;
+                (k as f64 * self.interval, c)
+            })
+            .collect()
+    }
+
+    /// The Green-Kubo viscosity `V / kBT int_0^t_cut C(t) dt` (trapezoid rule over the
+    /// samples) at temperature `kbt` (finite, `> 0`; the thermostat's), with its standard
+    /// error from the finished blocks (`None` with fewer than 2). `t_cut` (finite, `>= 0`, at
+    /// most [`Self::max_lag_time`]) should lie on the plateau of [`Self::running_integral`]:
+    /// past the decay of `C`, before its noise dominates.
+    pub fn viscosity(&self, kbt: f64, t_cut: f64) -> Result<Estimate> {
+        positive("kbt", kbt)?;
+        crate::error::non_negative("t_cut", t_cut)?;
+        if t_cut > self.max_lag_time() * (1.0 + 1e-12) {
+            return Err(DpdError::InvalidParameter {
+                name: "t_cut",
+                value: t_cut.to_string(),
+                reason: "beyond the longest lag kept (max_lag * interval)",
+            });
+        }
+        let k_cut = ((t_cut / self.interval).round() as usize).min(self.max_lag);
+        let scale = self.volume / kbt * self.interval;
+        let mut per_block = BlockAverage::new();
+        for b in &self.blocks {
+            per_block.push(scale * trapezoid(&b[..=k_cut]));
+        }
+        Ok(per_block.estimate(self.blocks.len()))
+    }
+
+    /// [`Self::viscosity`] at every lag: `(t_cut, eta(t_cut))` for `t_cut = 0, interval, ...,
+    /// max_lag_time`, to find the plateau.
+    pub fn running_integral(&self, kbt: f64) -> Result<Vec<(f64, Estimate)>> {
+        positive("kbt", kbt)?;
+        let scale = self.volume / kbt * self.interval;
+        let mut running: Vec<f64> = vec![0.0; self.blocks.len()];
+        let mut out = Vec::with_capacity(self.max_lag + 1);
+        for k in 0..=self.max_lag {
+            let mut series = BlockAverage::new();
+            for (r, b) in running.iter_mut().zip(&self.blocks) {
+                if k > 0 {
+                    *r += 0.5 * (b[k - 1] + b[k]);
+                }
+                series.push(scale * *r);
+            }
+            out.push((k as f64 * self.interval, series.estimate(self.blocks.len())));
+        }
+        Ok(out)
+    }
+}
+
+/// `sum` of the trapezoid rule with unit spacing over `y`.
+fn trapezoid(y: &[f64]) -> f64 {
+    match y.len() {
+        0 | 1 => 0.0,
+        n => y.iter().sum::<f64>() - 0.5 * (y[0] + y[n - 1]),
+    }
+}
+
+/// Storage and loss moduli from an oscillatory shear run (module docs): the shear stress
+/// `sigma = -P_xy` fitted by least squares to `c + gamma_0 (G' sin(omega t) + G'' cos(omega
+/// t))`, block by block, each block a whole number of periods from the first sample.
+#[derive(Clone, Debug)]
+pub struct OscillatoryShear {
+    strain_amplitude: f64,
+    angular_frequency: f64,
+    periods_per_block: u32,
+    start: Option<f64>,
+    block: u64,
+    /// Normal equations of the current block: sums of `f_i f_j` and `f_i sigma` over the
+    /// basis `(1, sin, cos)`.
+    normal: [[f64; 3]; 3],
+    rhs: [f64; 3],
+    storage: BlockAverage,
+    loss: BlockAverage,
+}
+
+impl OscillatoryShear {
+    /// A fit for strain amplitude `strain_amplitude` (finite, `!= 0`) and angular frequency
+    /// `angular_frequency` (finite, `> 0`), as in the boundary's
+    /// [`crate::boundary::ShearProtocol::Oscillatory`], with blocks of `periods_per_block`
+    /// (`>= 1`) whole periods.
+    pub fn new(
+        strain_amplitude: f64,
+        angular_frequency: f64,
+        periods_per_block: u32,
+    ) -> Result<Self> {
+        if !(strain_amplitude.is_finite() && strain_amplitude != 0.0) {
+            return Err(DpdError::InvalidParameter {
+                name: "strain_amplitude",
+                value: strain_amplitude.to_string(),
+                reason: "must be finite and non-zero",
+            });
+        }
+        positive("angular_frequency", angular_frequency)?;
+        if periods_per_block == 0 {
+            return Err(DpdError::InvalidParameter {
+                name: "periods_per_block",
+                value: "0".into(),
+                reason: "a block needs at least one whole period",
+            });
+        }
+        Ok(Self {
+            strain_amplitude,
+            angular_frequency,
+            periods_per_block,
+            start: None,
+            block: 0,
+            normal: [[0.0; 3]; 3],
+            rhs: [0.0; 3],
+            storage: BlockAverage::new(),
+            loss: BlockAverage::new(),
+        })
+    }
+
+    /// Add the stress at time `t` (the boundary's clock, [`crate::boundary::LeesEdwards::time`]):
+    /// `p_xy` is the `xy` entry of the pressure tensor. Times must not decrease; non-finite
+    /// values are refused.
+    pub fn push(&mut self, t: f64, p_xy: f64) -> Result<()> {
+        crate::error::finite("time", t)?;
+        crate::error::finite("p_xy", p_xy)?;
+        let start = *self.start.get_or_insert(t);
+        let period = std::f64::consts::TAU / self.angular_frequency;
+        let block_len = period * f64::from(self.periods_per_block);
+        let elapsed = t - start;
+        if elapsed < 0.0 {
+            return Err(DpdError::InvalidParameter {
+                name: "time",
+                value: t.to_string(),
+                reason: "earlier than the first sample",
+            });
+        }
+        let block = (elapsed / block_len).floor() as u64;
+        if block != self.block {
+            self.close_block();
+            self.block = block;
+        }
+        let (s, c) = (self.angular_frequency * t).sin_cos();
+        let f = [1.0, s, c];
+        let sigma = -p_xy;
+        for i in 0..3 {
+            for j in 0..3 {
+                self.normal[i][j] += f[i] * f[j];
+            }
+            self.rhs[i] += f[i] * sigma;
+        }
+        Ok(())
+    }
+
+    /// Solve the current block's normal equations (if it has enough samples to) and start a
+    /// new block.
+    fn close_block(&mut self) {
+        if let Some([_, a, b]) = solve3(self.normal, self.rhs) {
+            self.storage.push(a / self.strain_amplitude);
+            self.loss.push(b / self.strain_amplitude);
+        }
+        self.normal = [[0.0; 3]; 3];
+        self.rhs = [0.0; 3];
+    }
+
+    /// Finished blocks (the one in progress is not counted).
+    pub fn n_blocks(&self) -> usize {
+        self.storage.len()
+    }
+
+    /// The storage modulus `G'` over the finished blocks, with its standard error.
+    pub fn storage_modulus(&self) -> Estimate {
+        self.storage.estimate(self.storage.len())
+    }
+
+    /// The loss modulus `G''` over the finished blocks, with its standard error.
+    pub fn loss_modulus(&self) -> Estimate {
+        self.loss.estimate(self.loss.len())
+    }
+
+    /// The dynamic viscosity `eta' = G'' / omega`, which is `eta` for a Newtonian fluid.
+    pub fn dynamic_viscosity(&self) -> Estimate {
+        let g = self.loss_modulus();
+        Estimate {
+            mean: g.mean / self.angular_frequency,
+            stderr: g.stderr.map(|s| s / self.angular_frequency),
+            blocks: g.blocks,
+        }
+    }
+}
+
+/// Solve the symmetric 3 x 3 system `m x = r` by Cramer's rule; `None` when it is singular
+/// (fewer than three distinct sample phases).
+fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |m: &[[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let d = det(&m);
+    let scale = m[0][0].abs().max(1e-300).powi(3);
+    if !(d.is_finite() && d.abs() > 1e-12 * scale) {
+        return None;
+    }
+    let mut x = [0.0; 3];
+    for (k, xk) in x.iter_mut().enumerate() {
+        let mut mk = m;
+        for (row, &rv) in mk.iter_mut().zip(&r) {
+            row[k] = rv;
+        }
+        *xk = det(&mk) / d;
+    }
+    Some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::boundary::Periodic;
+    use crate::geometry::{D2, D3};
+
+    #[test]
+    fn a_constant_stress_gives_its_exact_integral() {
+        // a constant stress s gives C = s^2 at every lag, so eta(t_cut) = V / kBT s^2 t_cut
+        let b = Periodic::<D2>::cube(5.0).unwrap();
+        let mut acf =
+            StressAutocorrelation::new(&b, 0.01, 50, 200, StressComponents::OffDiagonal).unwrap();
+        let s = 0.3;
+        let p = [[1.0, s, 0.0], [s, 1.0, 0.0], [0.0, 0.0, 0.0]];
+        for _ in 0..1000 {
+            acf.push(&p).unwrap();
+        }
+        assert_eq!(acf.n_blocks(), 5);
+        let eta = acf.viscosity(2.0, 0.5).unwrap();
+        let want = 25.0 / 2.0 * s * s * 0.5;
+        assert!((eta.mean - want).abs() < 1e-12 * want, "{eta}");
+        assert!(eta.stderr.unwrap() < 1e-12);
+        for (t, c) in acf.autocorrelation() {
+            assert!((c - s * s).abs() < 1e-15, "C({t}) = {c}");
+        }
+    }
+
+    #[test]
+    fn traceless_contractions_are_normalised_by_d_minus_1_times_d_plus_2() {
+        // a normal stress difference (P_xx - P_yy) / 2 = s in 2D: traceless part diag(s, -s),
+        // contraction 2 s^2 over (d - 1)(d + 2) = 4
+        let b = Periodic::<D2>::cube(5.0).unwrap();
+        let mut acf =
+            StressAutocorrelation::new(&b, 0.1, 3, 10, StressComponents::Traceless).unwrap();
+        let s = 0.7;
+        let p = [[2.0 + s, 0.0, 0.0], [0.0, 2.0 - s, 0.0], [0.0, 0.0, 0.0]];
+        for _ in 0..20 {
+            acf.push(&p).unwrap();
+        }
+        for (_, c) in acf.autocorrelation() {
+            assert!((c - 0.5 * s * s).abs() < 1e-14, "{c}");
+        }
+        // in 3D, a pure xy stress s: contraction 2 s^2 over (d - 1)(d + 2) = 10
+        let b3 = Periodic::<D3>::cube(5.0).unwrap();
+        let mut acf3 =
+            StressAutocorrelation::new(&b3, 0.1, 3, 10, StressComponents::Traceless).unwrap();
+        let p3 = [[0.0, s, 0.0], [s, 0.0, 0.0], [0.0, 0.0, 0.0]];
+        for _ in 0..10 {
+            acf3.push(&p3).unwrap();
+        }
+        assert!((acf3.autocorrelation()[0].1 - 0.2 * s * s).abs() < 1e-14);
+    }
+
+    #[test]
+    fn an_uncorrelated_signal_integrates_to_its_first_half_bin() {
+        // alternating +-s: C(0) = s^2, C(k) = (-1)^k s^2; the trapezoid over two lags is
+        // (s^2 - s^2) / 2 = 0 and over one lag 0 too; over zero lags 0
+        let b = Periodic::<D2>::cube(4.0).unwrap();
+        let mut acf =
+            StressAutocorrelation::new(&b, 1.0, 4, 40, StressComponents::OffDiagonal).unwrap();
+        let s = 2.0;
+        for i in 0..400 {
+            let x = if i % 2 == 0 { s } else { -s };
+            acf.push(&[[0.0, x, 0.0], [x, 0.0, 0.0], [0.0; 3]]).unwrap();
+        }
+        let curve = acf.running_integral(1.0).unwrap();
+        // V / kBT * interval * trapezoid: 0, 16 (s^2 - s^2)/2 = 0, ...
+        for (t, e) in &curve {
+            assert!(e.mean.abs() < 1e-9, "eta({t}) = {e}");
+        }
+        assert_eq!(curve.len(), 5);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let b = Periodic::<D2>::cube(5.0).unwrap();
+        let name = |r: Result<StressAutocorrelation<D2>>| match r {
+            Err(DpdError::InvalidParameter { name, .. }) => name,
+            other => panic!("{other:?}"),
+        };
+        let c = StressComponents::Traceless;
+        assert_eq!(
+            name(StressAutocorrelation::new(&b, 0.0, 10, 100, c)),
+            "interval"
+        );
+        assert_eq!(
+            name(StressAutocorrelation::new(&b, 0.1, 0, 100, c)),
+            "max_lag"
+        );
+        assert_eq!(
+            name(StressAutocorrelation::new(
+                &b,
+                0.1,
+                MAX_LAGS + 1,
+                usize::MAX,
+                c
+            )),
+            "max_lag"
+        );
+        assert_eq!(
+            name(StressAutocorrelation::new(&b, 0.1, 10, 10, c)),
+            "block_samples"
+        );
+        let mut a = StressAutocorrelation::new(&b, 0.1, 10, 11, c).unwrap();
+        assert!(a.push(&[[f64::NAN; 3]; 3]).is_err());
+        assert!(a.is_empty());
+        assert!(a.viscosity(1.0, 1.5).is_err());
+        assert!(a.viscosity(0.0, 0.5).is_err());
+        // no finished block: an estimate without samples, which says so
+        assert_eq!(a.viscosity(1.0, 0.5).unwrap().stderr, None);
+        assert!(OscillatoryShear::new(0.0, 1.0, 1).is_err());
+        assert!(OscillatoryShear::new(0.1, -1.0, 1).is_err());
+        assert!(OscillatoryShear::new(0.1, 1.0, 0).is_err());
+        let mut o = OscillatoryShear::new(0.1, 1.0, 1).unwrap();
+        assert!(o.push(f64::NAN, 1.0).is_err());
+        o.push(5.0, 1.0).unwrap();
+        assert!(o.push(4.0, 1.0).is_err());
+    }
+
+    #[test]
+    fn the_oscillatory_fit_recovers_known_moduli() {
+        // sigma = c + gamma_0 (G' sin + G'' cos), sampled every 0.05 over 10 periods
+        let (g0, w, gs, gl, c) = (0.4, 0.7, 1.3, 2.1, -0.8);
+        let mut o = OscillatoryShear::new(g0, w, 2).unwrap();
+        let dt = 0.05;
+        let period = std::f64::consts::TAU / w;
+        let n = (10.0 * period / dt) as usize + 2;
+        for i in 0..n {
+            let t = 3.0 + i as f64 * dt;
+            let sigma = c + g0 * (gs * (w * t).sin() + gl * (w * t).cos());
+            o.push(t, -sigma).unwrap();
+        }
+        assert_eq!(o.n_blocks(), 5);
+        let (s, l) = (o.storage_modulus(), o.loss_modulus());
+        assert!(
+            (s.mean - gs).abs() < 1e-9 && s.stderr.unwrap() < 1e-9,
+            "{s}"
+        );
+        assert!(
+            (l.mean - gl).abs() < 1e-9 && l.stderr.unwrap() < 1e-9,
+            "{l}"
+        );
+        assert!((o.dynamic_viscosity().mean - gl / w).abs() < 1e-9);
+    }
+}
