@@ -57,7 +57,10 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
         .temperature_runaway(f64::INFINITY)
         .build()?;
     sim.run(1000, &mut [])?;
-    Ok(SimulationBuilder::new(b, sim.particles().clone(), f)
+    // between neighbour-list builds particles may stand just outside the box
+    let mut relaxed = sim.particles().clone();
+    relaxed.wrap_into(&b);
+    Ok(SimulationBuilder::new(b, relaxed, f)
         .bodies(sim.bodies().clone())
         .seed(seed + 1))
 }

@@ -160,6 +160,20 @@ impl<D: Dim> Particles<D> {
         }
     }
 
+    /// Wrap every position into the box of `boundary`, with the velocity shift of each
+    /// crossing (the Lees-Edwards push), as a neighbour-list build does. Between builds a
+    /// running simulation's particles may stand slightly outside the box, which
+    /// [`crate::simulation::SimulationBuilder::build`] refuses: wrap a copy of them to start a
+    /// new simulation from that state. Non-finite positions are left as they are (and then
+    /// refused by the build).
+    pub fn wrap_into<B: Boundary<D>>(&mut self, boundary: &B) {
+        for (r, v) in self.pos.iter_mut().zip(self.vel.iter_mut()) {
+            if r.is_finite() {
+                *v += boundary.wrap(r);
+            }
+        }
+    }
+
     /// Total momentum `sum m v`.
     pub fn momentum(&self) -> Vect<D> {
         self.vel

@@ -14,6 +14,7 @@ use dpd_core::forces::pair_loop::brute_force;
 use dpd_core::forces::{Coefficients, Interactions, PairContext, MAX_SPECIES};
 use dpd_core::neighbours::CellGrid;
 use dpd_core::noise::PairNoise;
+use dpd_core::observe::total_momentum;
 use dpd_core::prelude::*;
 use glam::{DVec2, DVec3};
 
@@ -409,4 +410,50 @@ fn a_box_with_one_huge_side_builds_or_refuses() {
         Ok(r) => assert!(r.is_ok() || matches!(r, Err(DpdError::InvalidParameter { .. }))),
         Err(_) => panic!("building a simulation in a box of 8 x 7 x 1e300 did not end"),
     }
+}
+
+#[test]
+fn a_new_simulation_starts_from_a_running_ones_particles_once_wrapped() {
+    // Positions are wrapped into the box only at neighbour-list builds, so a running
+    // simulation's particles may stand outside it; a new builder refuses them by name, and
+    // `wrap_into` brings them in (with the Lees-Edwards push) so the state carries over.
+    let b = LeesEdwards::<D2>::steady(6.0, 0.5).expect("box");
+    let mut p = Particles::random_fluid(&b, 144, 1.0, 1.0, 41).expect("particles");
+    p.add_streaming_velocity(&b);
+    let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
+        .threads(1)
+        .build()
+        .expect("sim");
+    let mut outside = None;
+    for _ in 0..400 {
+        sim.step().expect("step");
+        if sim.particles().check_inside(sim.boundary()).is_err() {
+            outside = Some(sim.particles().clone());
+            break;
+        }
+    }
+    let mut state = outside.expect("some particle outside the box between builds");
+    let boundary = *sim.boundary();
+    assert!(matches!(
+        SimulationBuilder::new(boundary, state.clone(), paper_force(1.0)).build(),
+        Err(DpdError::ParticleOutsideBox { .. })
+    ));
+    let momentum = total_momentum(&state);
+    let wrapped: Vec<_> = (0..state.len())
+        .map(|k| state.wrapped(&boundary, k).expect("k"))
+        .collect();
+    state.wrap_into(&boundary);
+    assert!(state.check_inside(&boundary).is_ok());
+    for (k, (r, v)) in wrapped.iter().enumerate() {
+        assert_eq!((state.positions()[k], state.velocities()[k]), (*r, *v));
+    }
+    // the pushes change x momentum by whole multiples of m U only
+    let u = boundary.image_velocity();
+    let dp = (total_momentum(&state) - momentum).x / u;
+    assert!((dp - dp.round()).abs() < 1e-9, "{dp}");
+    let mut next = SimulationBuilder::new(boundary, state, paper_force(1.0))
+        .threads(1)
+        .build()
+        .expect("a wrapped state builds");
+    next.step().expect("and steps");
 }

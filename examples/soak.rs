@@ -1,0 +1,330 @@
+//! A soak run: the paper's sheared suspension (box 10 x 10, n = 4, a = 18.75, sigma = 3,
+//! s = 1/2, kBT = 1, 44 spring colloids of the square of 4 with H = 3000 and the balanced
+//! base, phi_ex = 0.2, Lees-Edwards rate 0.1, dt = 0.01) for 10^7 steps by default, reporting
+//! how the temperature drifts, how well the conserved momentum components hold, the largest
+//! tether stretch, and writing checkpoints as it goes.
+//!
+//! ```sh
+//! cargo run --release --example soak -- --help
+//! cargo run --release --example soak -- --steps 100000 --json soak.json
+//! ```
+
+use clap::Parser;
+use dpd_core::bodies::{spring_suspension, SiteLayout, SitePolicy, PAPER_SQUARE_SIDE};
+use dpd_core::io::{Checkpoint, RunState};
+use dpd_core::observe::{kinetic_temperature, total_momentum, BlockAverage, Estimate};
+use dpd_core::prelude::*;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Soak run of the paper's sheared suspension: temperature drift, momentum, tether stretch.
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Args {
+    /// Steps to run.
+    #[arg(long, default_value_t = 10_000_000)]
+    steps: u64,
+    /// Lees-Edwards shear rate (0: an unsheared box with the same sliding images at rest).
+    #[arg(long, default_value_t = 0.1)]
+    rate: f64,
+    /// Number of colloids (44 is the paper's phi_ex = 0.2 at kBT = 1).
+    #[arg(long, default_value_t = 44)]
+    colloids: usize,
+    /// Tether stiffness H.
+    #[arg(long, default_value_t = 3000.0)]
+    stiffness: f64,
+    /// Temperature kBT (sigma = 3, gamma = sigma^2 / (2 kBT)).
+    #[arg(long, default_value_t = 1.0)]
+    kbt: f64,
+    /// Time step.
+    #[arg(long, default_value_t = 0.01)]
+    dt: f64,
+    /// Box side.
+    #[arg(long = "box", default_value_t = 10.0)]
+    side: f64,
+    /// Steps at the start left out of the temperature statistics (the suspension starts out
+    /// of equilibrium); momentum and tether stretch are watched from the first step.
+    #[arg(long, default_value_t = 10_000)]
+    equilibrate: u64,
+    /// Sample the observables every this many steps.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
+    sample_every: u64,
+    /// Blocks for the error bars and the drift fit (at least 3).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u64).range(3..=100_000))]
+    blocks: u64,
+    /// Seed of the initial state and of the pair noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Threads (default: all cores); the trajectory does not depend on it.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=4096))]
+    threads: Option<u64>,
+    /// Write a checkpoint (atomically) to this file every `--checkpoint-every` steps and at
+    /// the end.
+    #[arg(long)]
+    checkpoint: Option<PathBuf>,
+    /// Steps between checkpoints.
+    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u64).range(1..))]
+    checkpoint_every: u64,
+    /// Write the results as JSON to this file.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// No progress line.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// What the run measured.
+struct Soak {
+    n: usize,
+    steps: u64,
+    kbt: Estimate,
+    first_tenth: f64,
+    last_tenth: f64,
+    /// Slope of the block means of kBT (after the equilibration) against time, per 10^6
+    /// steps, and its standard error.
+    drift: (f64, Option<f64>),
+    /// Largest `|P_a(t) - P_a(0)|` over the run and the conserved axes (y in 2D), per
+    /// particle.
+    momentum_conserved: f64,
+    /// `P_x(end) - P_x(0)` per particle (changed by the Lees-Edwards pushes).
+    momentum_x: f64,
+    max_stretch: f64,
+    rms_stretch: f64,
+    checkpoints: u64,
+    wall: f64,
+}
+
+/// Least-squares slope of `y` against `0, 1, ...` with its standard error (`None` below 3
+/// points).
+fn slope(y: &[f64]) -> (f64, Option<f64>) {
+    let n = y.len() as f64;
+    let mx = (n - 1.0) / 2.0;
+    let my = y.iter().sum::<f64>() / n;
+    let sxx: f64 = (0..y.len()).map(|i| (i as f64 - mx).powi(2)).sum();
+    let sxy: f64 = y
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (i as f64 - mx) * (v - my))
+        .sum();
+    let b = sxy / sxx;
+    if y.len() < 3 {
+        return (b, None);
+    }
+    let rss: f64 = y
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (v - my - b * (i as f64 - mx)).powi(2))
+        .sum();
+    (b, Some((rss / (n - 2.0) / sxx).sqrt()))
+}
+
+fn run(a: &Args) -> dpd_core::Result<Soak> {
+    let boundary = LeesEdwards::<D2>::steady(a.side, a.rate)?;
+    let layout = SiteLayout::square(PAPER_SQUARE_SIDE)?;
+    let (mut particles, bodies) = spring_suspension(
+        &boundary,
+        4.0,
+        a.colloids,
+        &layout,
+        0.8,
+        a.stiffness,
+        SitePolicy::Balanced,
+        a.kbt,
+        a.seed,
+    )?;
+    particles.add_streaming_velocity(&boundary);
+    let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, a.kbt)?;
+    let force: Dpd<WeightSHalf, Uniform> = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
+    let mut builder = SimulationBuilder::new(boundary, particles, force)
+        .bodies(bodies)
+        .dt(a.dt)
+        .seed(a.seed);
+    if let Some(t) = a.threads {
+        builder = builder.threads(t as usize);
+    }
+    let mut sim = builder.build()?;
+    let n = sim.particles().len();
+    let p0 = total_momentum(sim.particles());
+    let mut kbt = BlockAverage::new();
+    let (mut max_stretch, mut stretch2, mut n_stretch) = (0.0f64, 0.0, 0u64);
+    let mut momentum_conserved = 0.0f64;
+    let mut checkpoints = 0;
+    let start = Instant::now();
+    let every = a.steps.div_ceil(200).max(1);
+    let save = |sim: &Simulation<D2, _, _, _, _>, path: &PathBuf| -> dpd_core::Result<()> {
+        let mut c = Checkpoint::new::<D2>();
+        c.put("particles", sim.particles())?;
+        c.put("boundary", sim.boundary())?;
+        c.put("bodies", sim.bodies())?;
+        c.put("integrator", sim.integrator())?;
+        c.put(
+            "run",
+            &RunState {
+                step: sim.step_count(),
+                dt: a.dt,
+                seed: a.seed,
+                skin: 0.3,
+                max_step_displacement: 0.5,
+                runaway_factor: dpd_core::simulation::DEFAULT_RUNAWAY_FACTOR,
+                runaway_reference: a.kbt,
+                n_species: 2,
+            },
+        )?;
+        if let Some(list) = sim.interactions().list().state() {
+            c.put("neighbour-list", &list)?;
+        }
+        c.save_atomic(path)
+    };
+    for step in 1..=a.steps {
+        sim.step()?;
+        if step % a.sample_every == 0 {
+            if step > a.equilibrate {
+                kbt.push(kinetic_temperature(sim.particles(), sim.boundary()));
+            }
+            let dp = total_momentum(sim.particles()) - p0;
+            momentum_conserved = momentum_conserved.max(dp.y.abs() / n as f64);
+            for body in &sim.bodies().bodies {
+                for f in body.spring_forces() {
+                    let s = f.length() / a.stiffness;
+                    max_stretch = max_stretch.max(s);
+                    stretch2 += s * s;
+                    n_stretch += 1;
+                }
+            }
+        }
+        if let Some(path) = &a.checkpoint {
+            if step % a.checkpoint_every == 0 || step == a.steps {
+                save(&sim, path)?;
+                checkpoints += 1;
+            }
+        }
+        if !a.quiet && (step % every == 0 || step == a.steps) {
+            let rate = step as f64 / start.elapsed().as_secs_f64().max(1e-9);
+            eprint!(
+                "\rstep {step}/{} ({:.0} %): kBT {:.4}, largest tether stretch {:.4}, {:.0} steps/s   ",
+                a.steps,
+                100.0 * step as f64 / a.steps as f64,
+                kbt.mean(),
+                max_stretch,
+                rate
+            );
+            let _ = std::io::stderr().flush();
+        }
+    }
+    if !a.quiet {
+        eprintln!();
+    }
+    let blocks = a.blocks as usize;
+    let samples = kbt.samples();
+    let tenth = (samples.len() / 10).max(1).min(samples.len());
+    let mean = |s: &[f64]| s.iter().sum::<f64>() / s.len() as f64;
+    let b = blocks.min(samples.len()).max(1);
+    let len = samples.len() / b;
+    let block_means: Vec<f64> = if len > 0 {
+        samples[..len * b].chunks_exact(len).map(mean).collect()
+    } else {
+        Vec::new()
+    };
+    let (s, se) = slope(&block_means);
+    let steps_per_block = (len as u64 * a.sample_every) as f64;
+    let per_million = 1e6 / steps_per_block.max(1.0);
+    Ok(Soak {
+        n,
+        steps: sim.step_count(),
+        kbt: kbt.estimate(blocks),
+        first_tenth: mean(&samples[..tenth]),
+        last_tenth: mean(&samples[samples.len() - tenth..]),
+        drift: (s * per_million, se.map(|e| e * per_million)),
+        momentum_conserved,
+        momentum_x: (total_momentum(sim.particles()) - p0).x / n as f64,
+        max_stretch,
+        rms_stretch: (stretch2 / n_stretch.max(1) as f64).sqrt(),
+        checkpoints,
+        wall: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// A JSON number, or the string "no estimate".
+fn num(v: Option<f64>) -> String {
+    match v {
+        Some(x) if x.is_finite() => format!("{x}"),
+        _ => "\"no estimate\"".into(),
+    }
+}
+
+fn main() {
+    let args = Args::parse();
+    let sampled = args.steps.saturating_sub(args.equilibrate);
+    if sampled / args.sample_every < args.blocks {
+        eprintln!(
+            "error: --steps {} after --equilibrate {} give fewer samples than --blocks {} (one \
+             sample every {} steps)",
+            args.steps, args.equilibrate, args.blocks, args.sample_every
+        );
+        std::process::exit(2);
+    }
+    let r = match run(&args) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(1);
+        }
+    };
+    let words = |v: Option<f64>| v.map_or("no estimate".into(), |x| format!("{x:.2e}"));
+    println!(
+        "Soak: the paper's suspension ({} colloids, H = {}, {} particles), rate {}, dt {}, {} steps in {:.0} s",
+        args.colloids, args.stiffness, r.n, args.rate, args.dt, r.steps, r.wall
+    );
+    println!(
+        "  kBT {} (target {}); first tenth {:.5}, last tenth {:.5}; drift {:+.2e} ± {} per 10^6 steps",
+        r.kbt,
+        args.kbt,
+        r.first_tenth,
+        r.last_tenth,
+        r.drift.0,
+        words(r.drift.1)
+    );
+    println!(
+        "  momentum: largest |P_y - P_y(0)| / N = {:.3e} (conserved); P_x - P_x(0) = {:+.3e} per particle (Lees-Edwards pushes)",
+        r.momentum_conserved, r.momentum_x
+    );
+    println!(
+        "  tethers: largest stretch {:.5}, rms {:.5} (r_c units); {} checkpoints written",
+        r.max_stretch, r.rms_stretch, r.checkpoints
+    );
+    if let Some(path) = &args.json {
+        let fields = [
+            ("steps", format!("{}", r.steps)),
+            ("equilibrate", format!("{}", args.equilibrate)),
+            ("dt", format!("{}", args.dt)),
+            ("shear_rate", format!("{}", args.rate)),
+            ("n_particles", format!("{}", r.n)),
+            ("n_colloids", format!("{}", args.colloids)),
+            ("kbt_target", format!("{}", args.kbt)),
+            ("kbt", num(Some(r.kbt.mean))),
+            ("kbt_stderr", num(r.kbt.stderr)),
+            ("kbt_first_tenth", num(Some(r.first_tenth))),
+            ("kbt_last_tenth", num(Some(r.last_tenth))),
+            ("kbt_drift_per_million_steps", num(Some(r.drift.0))),
+            ("kbt_drift_stderr", num(r.drift.1)),
+            (
+                "momentum_conserved_max_per_particle",
+                num(Some(r.momentum_conserved)),
+            ),
+            ("momentum_x_change_per_particle", num(Some(r.momentum_x))),
+            ("max_tether_stretch", num(Some(r.max_stretch))),
+            ("rms_tether_stretch", num(Some(r.rms_stretch))),
+            ("checkpoints", format!("{}", r.checkpoints)),
+            ("wall_seconds", num(Some(r.wall))),
+        ];
+        let body: Vec<String> = fields
+            .iter()
+            .map(|(k, v)| format!("  \"{k}\": {v}"))
+            .collect();
+        if let Err(e) = std::fs::write(path, format!("{{\n{}\n}}\n", body.join(",\n"))) {
+            eprintln!("error: cannot write {}: {e}", path.display());
+            std::process::exit(2);
+        }
+    }
+}
