@@ -110,7 +110,7 @@ struct Report {
 /// Steps of `time` time units at `dt`.
 fn steps_of(time: f64, dt: f64) -> dpd_core::Result<u64> {
     let n = time / dt;
-    if !(n.is_finite() && n >= 0.0 && n < 1e12) {
+    if !(0.0..1e12).contains(&n) {
         return Err(DpdError::InvalidParameter {
             name: "time",
             value: format!("{time} at dt {dt}"),
@@ -213,7 +213,7 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
             if k < equilibrate {
                 sim.step()?;
             } else {
-                let m = sim.step_measured()?.clone();
+                let m = *sim.step_measured()?;
                 acf.push(&pressure_tensor(sim.particles(), sim.boundary(), &m))?;
                 kbt_eq.push(kinetic_temperature(sim.particles(), sim.boundary()));
             }
@@ -240,7 +240,7 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
             if k < equilibrate {
                 sim.step()?;
             } else {
-                let m = sim.step_measured()?.clone();
+                let m = *sim.step_measured()?;
                 let p = pressure_tensor(sim.particles(), sim.boundary(), &m);
                 eta.push(-p[0][1] / a.rate);
                 kbt_sh.push(kinetic_temperature(sim.particles(), sim.boundary()));
@@ -273,7 +273,7 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
             if k < equilibrate {
                 sim.step()?;
             } else {
-                let m = sim.step_measured()?.clone();
+                let m = *sim.step_measured()?;
                 let p = pressure_tensor(sim.particles(), sim.boundary(), &m);
                 fit.push(sim.boundary().time(), p[0][1])?;
             }

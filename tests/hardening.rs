@@ -295,7 +295,7 @@ fn a_list_serves_only_the_particle_set_it_was_built_for() {
     let (b, mut a) = fluid::<D2>(8.0, 4.0, 1.0, 6);
     let (_, mut other) = fluid::<D2>(8.0, 4.0, 1.0, 7);
     assert_eq!(a.len(), other.len());
-    let mut inter = Interactions::new(force.clone(), &b, 0.3).expect("interactions");
+    let mut inter = Interactions::new(force, &b, 0.3).expect("interactions");
     inter.refresh(&mut a, &b, 0).expect("built for a");
     // another set of the same size: computing with a's list is an error, not a's pairs
     assert_eq!(
@@ -337,7 +337,7 @@ fn a_simulation_whose_particles_are_swapped_rebuilds_and_steps_on_them() {
     // so its pairs are summed in another order.)
     let force = conservative_force(25.0);
     let build = |p: Particles<D2>| {
-        SimulationBuilder::new(Periodic::<D2>::cube(8.0).expect("box"), p, force.clone())
+        SimulationBuilder::new(Periodic::<D2>::cube(8.0).expect("box"), p, force)
             .dt(0.005)
             .threads(1)
             .build()

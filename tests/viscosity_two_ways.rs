@@ -53,7 +53,7 @@ fn green_kubo() -> (Estimate, Vec<(f64, Estimate)>) {
     )
     .expect("acf");
     for _ in 0..STEPS {
-        let m = sim.step_measured().expect("step").clone();
+        let m = *sim.step_measured().expect("step");
         acf.push(&pressure_tensor(sim.particles(), sim.boundary(), &m))
             .expect("finite stress");
     }
@@ -77,7 +77,7 @@ fn lees_edwards() -> Estimate {
     }
     let mut eta = BlockAverage::new();
     for _ in 0..STEPS {
-        let m = sim.step_measured().expect("step").clone();
+        let m = *sim.step_measured().expect("step");
         eta.push(-pressure_tensor(sim.particles(), sim.boundary(), &m)[0][1] / RATE);
     }
     eta.estimate(BLOCKS)
@@ -106,7 +106,7 @@ fn oscillatory(omega: f64) -> (Estimate, Estimate) {
     let per_block = (periods / BLOCKS as f64).floor() as u32;
     let mut fit = OscillatoryShear::new(strain_amplitude, omega, per_block).expect("fit");
     for _ in 0..STEPS {
-        let m = sim.step_measured().expect("step").clone();
+        let m = *sim.step_measured().expect("step");
         let p = pressure_tensor(sim.particles(), sim.boundary(), &m);
         fit.push(sim.boundary().time(), p[0][1]).expect("finite");
     }

@@ -111,8 +111,9 @@ impl<D: Dim> StressAutocorrelation<D> {
         })
     }
 
-    /// The components of a sample, and the factor that turns the contraction of two samples
-    /// into the autocorrelation of one off-diagonal component.
+    /// The components of a sample (the tensor is indexed by axis pairs, hence the index
+    /// loops).
+    #[allow(clippy::needless_range_loop)]
     fn components_of(&self, p: &[[f64; 3]; 3], out: &mut [f64]) {
         let d = D::D;
         match self.components {
@@ -139,6 +140,8 @@ impl<D: Dim> StressAutocorrelation<D> {
         }
     }
 
+    /// The factor that turns the contraction of two samples into the autocorrelation of one
+    /// off-diagonal component.
     fn normaliser(&self) -> f64 {
         let d = D::D as f64;
         match self.components {
