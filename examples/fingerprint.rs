@@ -13,8 +13,9 @@
 
 mod common;
 
-use common::{fail, flag, Flags};
-use dpd_core::bodies::{frozen_suspension, spring_suspension, Constraint, SiteLayout, SitePolicy};
+use clap::Parser;
+use common::{fail, ThreadsArg};
+use dpd_core::bodies::{BodyHooks, SiteLayout, SitePolicy, SuspensionSpec};
 use dpd_core::io::{Checkpoint, Persist};
 use dpd_core::prelude::*;
 
@@ -32,7 +33,7 @@ where
     B: Boundary<D> + Persist,
     F: PairForce<D>,
     I: Integrator<D>,
-    C: Constraint<D> + Persist,
+    C: BodyHooks<D> + Persist,
 {
     for s in 0..steps {
         if s % 10 == 9 {
@@ -93,17 +94,13 @@ fn run(threads: usize) -> Result<Vec<(&'static str, u64)>> {
     // 2D spring colloids under shear, DPD-VV
     let b = LeesEdwards::<D2>::steady(40.0, 0.1)?;
     let layout = SiteLayout::<D2>::square(0.25)?;
-    let (p, bodies) = spring_suspension(
-        &b,
-        4.0,
-        400,
-        &layout,
-        0.8,
-        3000.0,
-        SitePolicy::Balanced,
-        1.0,
-        3,
-    )?;
+    let (p, bodies) = SuspensionSpec {
+        n_bodies: 400,
+        policy: SitePolicy::Balanced,
+        seed: 3,
+        ..SuspensionSpec::new(layout)
+    }
+    .springs(&b)?;
     let sim = SimulationBuilder::new(b, p, force_2d()?)
         .bodies(bodies)
         .integrator(DpdVv::new())
@@ -113,7 +110,14 @@ fn run(threads: usize) -> Result<Vec<(&'static str, u64)>> {
     // 3D frozen colloids, velocity Verlet
     let b = LeesEdwards::<D3>::steady(16.0, 0.2)?;
     let layout = SiteLayout::<D3>::octahedron(0.3)?;
-    let (p, bodies) = frozen_suspension(&b, 3.0, 120, &layout, 1.2, 1.0, 4)?;
+    let (p, bodies) = SuspensionSpec {
+        density: 3.0,
+        n_bodies: 120,
+        min_distance: 1.2,
+        seed: 4,
+        ..SuspensionSpec::new(layout)
+    }
+    .frozen(&b)?;
     let sim = SimulationBuilder::new(b, p, force_3d()?)
         .bodies(bodies)
         .dt(0.005)
@@ -123,16 +127,21 @@ fn run(threads: usize) -> Result<Vec<(&'static str, u64)>> {
     Ok(out)
 }
 
+/// A hash of the state after a few hundred steps of four scenes; the same on every thread
+/// count and with or without the `parallel` feature.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    #[command(flatten)]
+    threads: ThreadsArg,
+}
+
 fn main() {
-    let f = Flags::parse(
-        "A hash of the state after a few hundred steps of four scenes; the same on every \
-         thread count and with or without the `parallel` feature.",
-        &[flag("threads", "1", "threads")],
-    );
-    let threads: usize = f.get("threads");
-    if threads == 0 {
-        fail("--threads must be at least 1");
-    }
+    let cli = Cli::parse();
+    let threads = cli
+        .threads
+        .get()
+        .unwrap_or_else(|| dpd_core::parallel::Threads::all_cores().count());
     match run(threads) {
         Ok(lines) => {
             for (scene, h) in lines {

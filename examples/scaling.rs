@@ -15,8 +15,9 @@
 
 mod common;
 
-use common::{fail, flag, parse_list, Flags, Json};
-use dpd_core::bodies::{spring_suspension, Constraint, SiteLayout, SitePolicy};
+use clap::Parser;
+use common::{fail, Json};
+use dpd_core::bodies::{BodyHooks, SiteLayout, SitePolicy, SuspensionSpec};
 use dpd_core::forces::ForceVisitor;
 use dpd_core::geometry::Vect;
 use dpd_core::prelude::*;
@@ -50,7 +51,7 @@ impl Scene {
 }
 
 /// Time `sim` over rounds of steps: the median of three rounds' ns per particle-step.
-fn time<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: Constraint<D>>(
+fn time<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>(
     sim: &mut Simulation<D, B, F, I, C>,
     budget_ns: f64,
 ) -> Result<f64> {
@@ -92,9 +93,9 @@ impl<D: Dim> Measure<D> {
         (self.n as f64 / Self::density()).powf(1.0 / D::D as f64)
     }
 
-    fn finish<B: Boundary<D>, F: PairForce<D>, C: Constraint<D>>(
+    fn finish<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
         &self,
-        mut sim: Simulation<D, B, F, GrootWarren<D>, C>,
+        mut sim: Simulation<D, B, F, GrootWarren, C>,
     ) -> Result<(f64, f64)> {
         sim.run(20, &mut [])?;
         let ns = time(&mut sim, self.budget_ns)?;
@@ -139,17 +140,14 @@ impl<D: Dim + dpd_core::bodies::RigidDim> ForceVisitor<D> for &Measure<D> {
                         .map(|c| Vect::<D>::from_fn(|a| if a < 2 { c[a] } else { 0.0 }))
                         .collect(),
                 )?;
-                let (p, colloids) = spring_suspension(
-                    &b,
-                    Measure::<D>::density(),
-                    bodies,
-                    &layout,
-                    0.8,
-                    3000.0,
-                    SitePolicy::Balanced,
-                    1.0,
-                    3,
-                )?;
+                let (p, colloids) = SuspensionSpec {
+                    density: Measure::<D>::density(),
+                    n_bodies: bodies,
+                    policy: SitePolicy::Balanced,
+                    seed: 3,
+                    ..SuspensionSpec::new(layout)
+                }
+                .springs(&b)?;
                 self.finish(
                     SimulationBuilder::new(b, p, force)
                         .bodies(colloids)
@@ -182,61 +180,50 @@ fn measure<D: Dim + dpd_core::bodies::RigidDim>(
     params.dispatch::<D, _>(&m)?
 }
 
+/// ns per particle-step against the particle count and the thread count (fluid,
+/// Lees-Edwards, 2D suspension), with the memory per particle.
+#[derive(Parser, Debug)]
+#[command(about)]
+struct Cli {
+    /// Dimensions.
+    #[arg(long, value_delimiter = ',', default_value = "2,3",
+          value_parser = clap::value_parser!(u64).range(2..=3))]
+    dims: Vec<u64>,
+    /// Particle counts (at least 100 each).
+    #[arg(long, value_delimiter = ',', default_value = "1000,10000,40000,100000,1000000",
+          value_parser = clap::value_parser!(u64).range(100..=100_000_000))]
+    sizes: Vec<u64>,
+    /// Thread counts.
+    #[arg(long, value_delimiter = ',', default_value = "1,2",
+          value_parser = clap::value_parser!(u64).range(1..=1024))]
+    threads: Vec<u64>,
+    /// Scenes: fluid, lees-edwards, suspension.
+    #[arg(long, value_delimiter = ',', default_value = "fluid,lees-edwards,suspension",
+          value_parser = ["fluid", "lees-edwards", "suspension"])]
+    scenes: Vec<String>,
+    /// Timed seconds per round (three rounds per row).
+    #[arg(long, default_value_t = 1.5, value_parser = common::positive)]
+    seconds: f64,
+    /// Write the rows as JSON to this path.
+    #[arg(long)]
+    json: Option<String>,
+}
+
 fn main() {
-    let f = Flags::parse(
-        "ns per particle-step against the particle count and the thread count (fluid, \
-         Lees-Edwards, 2D suspension), with the memory per particle.",
-        &[
-            flag("dims", "2,3", "dimensions"),
-            flag(
-                "sizes",
-                "1000,10000,40000,100000,1000000",
-                "particle counts",
-            ),
-            flag("threads", "1,2", "thread counts"),
-            flag("scenes", "fluid,lees-edwards,suspension", "scenes"),
-            flag(
-                "seconds",
-                "1.5",
-                "timed seconds per round (three rounds per row)",
-            ),
-            flag("json", "", "write the rows as JSON to this path"),
-        ],
-    );
-    let dims: Vec<usize> = parse_list(&f.get::<String>("dims"), "dims")
-        .into_iter()
-        .map(|d| d as usize)
-        .collect();
-    let sizes: Vec<usize> = parse_list(&f.get::<String>("sizes"), "sizes")
-        .into_iter()
-        .map(|n| n as usize)
-        .collect();
-    let threads: Vec<usize> = parse_list(&f.get::<String>("threads"), "threads")
-        .into_iter()
-        .map(|t| t as usize)
-        .collect();
-    let scenes: Vec<Scene> = f
-        .get::<String>("scenes")
-        .split(',')
-        .map(|s| match s.trim() {
+    let cli = Cli::parse();
+    let dims: Vec<usize> = cli.dims.iter().map(|&d| d as usize).collect();
+    let sizes: Vec<usize> = cli.sizes.iter().map(|&n| n as usize).collect();
+    let threads: Vec<usize> = cli.threads.iter().map(|&t| t as usize).collect();
+    let scenes: Vec<Scene> = cli
+        .scenes
+        .iter()
+        .map(|s| match s.as_str() {
             "fluid" => Scene::Fluid,
             "lees-edwards" => Scene::Sheared,
-            "suspension" => Scene::Suspension,
-            other => fail(&format!(
-                "unknown scene `{other}` in --scenes (fluid, lees-edwards, suspension)"
-            )),
+            _ => Scene::Suspension,
         })
         .collect();
-    let seconds: f64 = f.get("seconds");
-    if !(seconds > 0.0 && seconds.is_finite()) {
-        fail("--seconds must be positive");
-    }
-    if dims.iter().any(|&d| d != 2 && d != 3) {
-        fail("--dims takes 2 and 3");
-    }
-    if sizes.iter().any(|&n| n < 100) || threads.contains(&0) {
-        fail("--sizes must be at least 100 and --threads at least 1");
-    }
+    let seconds = cli.seconds;
     println!(
         "{:<13} {:>3} {:>9} {:>7} {:>22} {:>9} {:>16}",
         "scene", "dim", "N", "threads", "ns per particle-step", "speed-up", "bytes / particle"
@@ -283,7 +270,7 @@ fn main() {
             }
         }
     }
-    if let Some(path) = f.opt("json") {
+    if let Some(path) = cli.json {
         let rows: Vec<String> = rows
             .iter()
             .map(|r| {

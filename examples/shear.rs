@@ -142,7 +142,7 @@ fn main() {
         }
         .and_then(|r| r),
     );
-    let (eta, eta_se) = (o.eta.mean, o.eta.stderr);
+    let (eta, eta_se) = (o.eta.mean, common::se(&o.eta));
     let gamma = params.coefficients().map(|c| c.gamma).unwrap_or(f64::NAN);
     println!(
         "Sheared DPD fluid, {}, shear rate {}",
@@ -163,7 +163,8 @@ fn main() {
     );
     println!(
         "  profile     : largest deviation from the fit {:.4} ({:.1} standard errors)",
-        o.fit.max_deviation, o.fit.max_deviation_in_stderr
+        o.fit.max_deviation,
+        o.fit.max_deviation_in_stderr.unwrap_or(f64::NAN)
     );
     println!(
         "  kBT         = {} (peculiar, target {})",
@@ -176,7 +177,7 @@ fn main() {
     if let Some(dir) = &cli.out {
         let mut csv = String::from("y,vx,vx_stderr\n");
         for (y, e) in &o.profile {
-            let _ = writeln!(csv, "{y},{},{}", e.mean, e.stderr);
+            let _ = writeln!(csv, "{y},{},{}", e.mean, e.stderr.unwrap_or(f64::NAN));
         }
         common::write_file(dir, "profile.csv", &csv);
     }
@@ -193,7 +194,7 @@ fn main() {
             .num("shear_rate_measured", o.fit.slope)
             .num("profile_max_deviation", o.fit.max_deviation)
             .num("kbt", o.kbt.mean)
-            .num("kbt_stderr", o.kbt.stderr)
+            .num("kbt_stderr", o.kbt.stderr.unwrap_or(f64::NAN))
             .num("ns_per_particle_step", o.ns_per_particle_step);
         j.write(path);
     }

@@ -511,11 +511,11 @@ impl Scene {
     ///
     /// ```
     /// use dpd_core::scene::Scene;
-    /// // the paper's fluid, sheared at rate 0.1, a short run
+    /// // the paper's fluid, sheared at rate 0.1, a short run after relaxing the random start
     /// let mut scene = Scene::default();
     /// scene.boundary.kind = "lees-edwards".parse()?;
     /// scene.boundary.shear_rate = 0.1;
-    /// (scene.run.steps, scene.run.equilibrate, scene.run.blocks) = (40, 0, 2);
+    /// (scene.run.steps, scene.run.equilibrate, scene.run.blocks) = (100, 200, 2);
     /// let report = scene.run(&mut |_| {})?;
     /// let run = &report.runs[0];
     /// assert_eq!(run.n_particles, 400);
@@ -557,13 +557,14 @@ impl Scene {
             .find(|r| r.n_bodies == 0)
             .and_then(|r| r.viscosity);
         let mut hydrodynamic = None;
+        let mut hydrodynamic_failure = None;
         if let Some(eta0) = reference {
             for r in runs.iter_mut() {
                 r.relative_viscosity = r.viscosity.and_then(|eta| {
                     if r.n_bodies == 0 {
                         Some(Estimate {
                             mean: 1.0,
-                            stderr: 0.0,
+                            stderr: Some(0.0),
                             blocks: eta.blocks,
                         })
                     } else {
@@ -584,10 +585,17 @@ impl Scene {
                         })
                     })
                     .collect();
-                hydrodynamic = hydrodynamic_radius(self.dim, self.volume(), &points, eta0).ok();
+                match hydrodynamic_radius(self.dim, self.volume(), &points, eta0) {
+                    Ok(h) => hydrodynamic = Some(h),
+                    Err(e) => hydrodynamic_failure = Some(e.to_string()),
+                }
             }
         }
-        SceneReport { runs, hydrodynamic }
+        SceneReport {
+            runs,
+            hydrodynamic,
+            hydrodynamic_failure,
+        }
     }
 }
 
@@ -633,7 +641,7 @@ pub struct RunReport {
     /// `eta / eta_0` against the run without bodies.
     pub relative_viscosity: Option<Estimate>,
     /// The shear rate measured from the velocity profile, with its standard error.
-    pub measured_rate: Option<(f64, f64)>,
+    pub measured_rate: Option<(f64, Option<f64>)>,
     /// Exclusion radius from the RDF around the bodies (when sampled and reached).
     pub exclusion_radius: Option<f64>,
 }
@@ -645,6 +653,8 @@ pub struct SceneReport {
     pub runs: Vec<RunReport>,
     /// The dilute fit of the hydrodynamic radius (Lees-Edwards runs with fractions).
     pub hydrodynamic: Option<HydrodynamicFit>,
+    /// Why the dilute fit gave no radius, when it was tried and failed (in words).
+    pub hydrodynamic_failure: Option<String>,
 }
 
 fn est_json(out: &mut String, key: &str, e: &Estimate) {
@@ -659,7 +669,7 @@ fn est_json(out: &mut String, key: &str, e: &Estimate) {
         out,
         ", \"{key}\": {}, \"{key}_stderr\": {}",
         num(e.mean),
-        num(e.stderr)
+        num(e.stderr.unwrap_or(f64::NAN))
     );
 }
 
@@ -697,6 +707,7 @@ impl SceneReport {
                 est_json(&mut s, "relative_viscosity", e);
             }
             if let Some((m, se)) = r.measured_rate {
+                let se = se.map_or("null".to_string(), |x| x.to_string());
                 let _ = write!(
                     s,
                     ", \"shear_rate_measured\": {m}, \"shear_rate_measured_stderr\": {se}"
@@ -717,11 +728,13 @@ impl SceneReport {
                 s,
                 ",\n  \"hydrodynamic_radius\": {},\n  \"hydrodynamic_radius_stderr\": {}",
                 h.radius,
-                if h.radius_stderr.is_finite() {
-                    h.radius_stderr.to_string()
-                } else {
-                    "null".into()
-                }
+                h.radius_stderr
+                    .map_or("null".to_string(), |x| x.to_string())
+            );
+        } else if let Some(why) = &self.hydrodynamic_failure {
+            let _ = write!(
+                s,
+                ",\n  \"hydrodynamic_radius\": null,\n  \"hydrodynamic_radius_reason\": {why:?}"
             );
         }
         s.push_str("\n}\n");
@@ -736,7 +749,10 @@ impl SceneReport {
             "n_bodies,fraction,kbt,kbt_stderr,pressure,pressure_stderr,viscosity,viscosity_stderr,relative_viscosity,relative_viscosity_stderr\n",
         );
         let pair = |e: Option<&Estimate>| {
-            e.map_or(",".to_string(), |e| format!("{},{}", e.mean, e.stderr))
+            e.map_or(",".to_string(), |e| {
+                let se = e.stderr.map_or(String::new(), |x| x.to_string());
+                format!("{},{se}", e.mean)
+            })
         };
         for r in &self.runs {
             let _ = writeln!(
@@ -777,11 +793,16 @@ impl SceneReport {
             s.push('\n');
         }
         if let Some(h) = &self.hydrodynamic {
+            let se = h
+                .radius_stderr
+                .map_or("no error estimate".to_string(), |x| format!("{x:.4}"));
             let _ = writeln!(
                 s,
-                "hydrodynamic radius (dilute Einstein slope, {} points): {:.4} ± {:.4}",
-                h.points, h.radius, h.radius_stderr
+                "hydrodynamic radius (dilute Einstein slope, {} points): {:.4} ± {se}",
+                h.points, h.radius
             );
+        } else if let Some(why) = &self.hydrodynamic_failure {
+            let _ = writeln!(s, "hydrodynamic radius: none ({why})");
         }
         s
     }
@@ -1023,12 +1044,16 @@ mod file {
             let scene: Scene = toml::from_str(text).map_err(|e| {
                 let line = e.span().map_or(0, |s| line_of(text, s.start));
                 let message = e.message().trim().to_string();
-                // serde names an unknown key in its message: point at the key itself
-                let key = message
+                // serde names an unknown key in its message, without its table: take the
+                // dotted key set on the error's line when it is that key
+                let on_line = key_on(text, line);
+                let key = match message
                     .strip_prefix("unknown field `")
                     .and_then(|m| m.split('`').next())
-                    .map(str::to_string)
-                    .unwrap_or_else(|| key_on(text, line));
+                {
+                    Some(name) if on_line.rsplit('.').next() != Some(name) => name.to_string(),
+                    _ => on_line,
+                };
                 DpdError::SceneFile {
                     path: path.to_string(),
                     line,

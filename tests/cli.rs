@@ -74,7 +74,7 @@ const SAMPLING: &[(&[&str], &str)] = &[
 const JSON: &[(&[&str], &str)] = &[
     (&["--json"], "--json"),
     // the next flag is not taken as the file name
-    (&["--json", "--steps", "10"], "--json"),
+    (&["--json", "--threads", "1"], "--json"),
 ];
 
 /// Each example's own bad arguments.

@@ -101,12 +101,16 @@ impl<D: Dim> Integrator<D> for MyVerlet {
     }
 }
 
-fn traps(n: usize) -> Bodies<Trap> {
+/// Traps on the particles of ids `0..n`, each anchored 0.3 from where its particle starts
+/// (so that the spring stays far shorter than half the box, where the nearest image of the
+/// anchor would jump).
+fn traps(p: &Particles<D2>, n: usize) -> Bodies<Trap> {
     Bodies::new(
         (0..n)
             .map(|k| Trap {
                 id: k as u32,
-                anchor: DVec2::new(1.0 + k as f64, 3.0),
+                anchor: p.positions()[p.index_of(k as u32).expect("particle")]
+                    + DVec2::new(0.3, 0.0),
                 k: 40.0,
                 seen: (DVec2::ZERO, DVec2::ZERO),
                 mass: 1.0,
@@ -118,13 +122,14 @@ fn traps(n: usize) -> Bodies<Trap> {
 #[test]
 fn an_outside_integrator_steps_bit_for_bit_like_velocity_verlet() {
     let (b, p) = fluid::<D2>(6.0, 4.0, 1.0, 21);
+    let t = traps(&p, 3);
     let mine = SimulationBuilder::new(b, p.clone(), paper_force(1.0))
         .integrator(MyVerlet)
-        .bodies(traps(3))
+        .bodies(t.clone())
         .seed(4)
         .build();
     let theirs = SimulationBuilder::new(b, p, paper_force(1.0))
-        .bodies(traps(3))
+        .bodies(t.clone())
         .seed(4)
         .build();
     let (mut mine, mut theirs) = (mine.expect("mine"), theirs.expect("theirs"));
@@ -166,12 +171,18 @@ fn the_outside_integrator_conserves_momentum_with_the_thermostat() {
 fn an_outside_body_conserves_energy_with_its_potential_in_the_measure() {
     // conservative fluid, no thermostat: kinetic + pair + trap energy is a constant of motion
     let (b, p) = fluid::<D2>(6.0, 4.0, 1.0, 23);
+    let t = traps(&p, 4);
     let mut sim = SimulationBuilder::new(b, p, conservative_force(25.0))
         .integrator(MyVerlet)
-        .bodies(traps(4))
+        .bodies(t)
         .dt(0.001)
         .build()
         .expect("sim");
+    // relax the random start (its overlaps carry a lot of potential energy) before measuring,
+    // as tests/conservation.rs does
+    for _ in 0..500 {
+        sim.step().expect("step");
+    }
     let pair = *sim.step_measured().expect("step");
     let e0 = total_energy(sim.particles(), &pair);
     let trap_energy0 = pair.energy;
@@ -204,11 +215,10 @@ fn a_trapped_particle_oscillates_with_the_trap_frequency() {
         .expect("push");
     p.push(DVec2::new(9.0, 9.0), DVec2::ZERO, 1.0, 0)
         .expect("push");
-    let mut t = traps(1);
+    let mut t = traps(&p, 1);
     t.bodies[0].anchor = DVec2::new(4.0, 3.0);
     let dt = 0.001;
     let mut sim = SimulationBuilder::new(b, p, conservative_force(25.0))
-        .integrator(MyVerlet)
         .bodies(t)
         .dt(dt)
         .build()

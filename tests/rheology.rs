@@ -14,7 +14,7 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 fn est(mean: f64, stderr: f64) -> Estimate {
     Estimate {
         mean,
-        stderr,
+        stderr: Some(stderr),
         blocks: 20,
     }
 }
@@ -64,7 +64,7 @@ fn a_linear_profile_gives_its_slope_and_the_viscosity_of_its_stress() {
     // the kinetic stress of particles on the profile is zero: P_xy is the virial's alone
     let e = sampler.shear_viscosity(rate, 2).expect("eta");
     assert!((e.mean - eta).abs() < 1e-12, "eta {}", e.mean);
-    assert_eq!(e.stderr, 0.0);
+    assert_eq!(e.stderr, Some(0.0));
     // and kBT of particles without peculiar motion is zero
     assert!(sampler.kbt.mean().abs() < 1e-24);
 }
@@ -75,7 +75,7 @@ fn shear_viscosity_rejects_a_zero_rate() {
         assert!(shear_viscosity(est(-1.0, 0.1), rate).is_err());
     }
     let e = shear_viscosity(est(-0.3, 0.02), -0.1).expect("eta");
-    assert!((e.mean + 3.0).abs() < 1e-12 && (e.stderr - 0.2).abs() < 1e-12);
+    assert!((e.mean + 3.0).abs() < 1e-12 && (e.stderr.unwrap() - 0.2).abs() < 1e-12);
 }
 
 #[test]
@@ -85,7 +85,7 @@ fn the_propagated_error_of_a_ratio_matches_the_spread_of_sampled_ratios() {
     let r = relative_viscosity(eta, eta0).expect("ratio");
     assert_eq!(r.mean, 2.0);
     let exact = 2.0 * (0.01f64.powi(2) + 0.015f64.powi(2)).sqrt();
-    assert!((r.stderr - exact).abs() < 1e-15);
+    assert!((r.stderr.unwrap() - exact).abs() < 1e-15);
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
     let n = 200_000;
     let (mut s, mut s2) = (0.0, 0.0);
@@ -99,9 +99,9 @@ fn the_propagated_error_of_a_ratio_matches_the_spread_of_sampled_ratios() {
     // the sample sd of 2e5 draws is within 0.5 % of the truth (its own error is 0.16 %);
     // the second-order terms the formula drops are 0.02 %
     assert!(
-        (sd / r.stderr - 1.0).abs() < 0.005,
+        (sd / r.stderr.unwrap() - 1.0).abs() < 0.005,
         "sampled {sd}, propagated {}",
-        r.stderr
+        r.stderr.unwrap()
     );
 }
 
@@ -194,7 +194,7 @@ fn the_dilute_fit_error_matches_the_spread_of_fits_on_noisy_data() {
             .collect();
         let fit = hydrodynamic_radius(2, area, &points, e0).expect("fit");
         slopes.push(fit.slope);
-        predicted += fit.slope_stderr / trials as f64;
+        predicted += fit.slope_stderr.unwrap() / trials as f64;
     }
     let m = slopes.iter().sum::<f64>() / trials as f64;
     let sd = (slopes.iter().map(|s| (s - m).powi(2)).sum::<f64>() / trials as f64).sqrt();
@@ -237,7 +237,7 @@ fn the_reference_curves_have_their_limits() {
 fn fractions_and_counts_are_each_others_inverse_and_reject_bad_radii() {
     for dim in [2usize, 3] {
         let volume = if dim == 2 { 100.0 } else { 1000.0 };
-        for n in [1usize, 7, 44, 300] {
+        for n in [1usize, 7, 44, 200] {
             let phi = fraction_of(dim, n, 0.38, volume).expect("phi");
             assert_eq!(bodies_for_fraction(dim, phi, 0.38, volume).expect("n"), n);
         }

@@ -5,7 +5,7 @@
 
 use super::plot::{write_svg, Mark, Panel, Series};
 use super::{fail, or_fail, positive, positive_list, progress, write_file, Json, List, Outputs};
-use super::{Sampling, ThreadsArg};
+use super::{se, Sampling, ThreadsArg};
 use clap::Args;
 use dpd_core::compose::{BodyModel, IntegratorKind, LayoutKind};
 use dpd_core::observe::Estimate;
@@ -208,10 +208,7 @@ pub struct TemperatureRow {
 
 /// `100 (x - target) / target` with its standard error.
 pub fn percent_error(e: Estimate, target: f64) -> (f64, f64) {
-    (
-        100.0 * (e.mean - target) / target,
-        100.0 * e.stderr / target,
-    )
+    (100.0 * (e.mean - target) / target, 100.0 * se(&e) / target)
 }
 
 /// Steps the Fig. 5 study takes (for the progress bar).
@@ -294,7 +291,7 @@ pub fn temperature_markdown(rows: &[TemperatureRow]) -> String {
             r.phi,
             r.n_colloids,
             r.domain.mean,
-            r.domain.stderr,
+            se(&r.domain),
         );
     }
     t
@@ -340,11 +337,11 @@ pub fn temperature_write(dir: &str, rows: &[TemperatureRow], caption: &str) -> R
             r.n_colloids,
             r.kbt_target,
             r.domain.mean,
-            r.domain.stderr,
+            se(&r.domain),
             r.solvent.mean,
-            r.solvent.stderr,
+            se(&r.solvent),
             r.constituents.mean,
-            r.constituents.stderr
+            se(&r.constituents)
         );
     }
     write_file(dir, "fig5_temperature.csv", &csv);
@@ -466,7 +463,9 @@ pub fn viscosity_study(
                 progress::message(&format!("Fig. 6: kBT = {kbt}, rate {rate}, phi = {phi}"));
                 let m = s.run(&s.scene(kbt, rate, model, n, r));
                 let eta = m.viscosity.unwrap_or_else(|| fail("no viscosity"));
-                let fit = m.measured_rate.unwrap_or((f64::NAN, f64::NAN));
+                let fit = m
+                    .measured_rate
+                    .map_or((f64::NAN, f64::NAN), |(m, s)| (m, s.unwrap_or(f64::NAN)));
                 let p = EtaPoint {
                     kbt,
                     rate,
@@ -482,7 +481,7 @@ pub fn viscosity_study(
                     n,
                     or_fail(fraction_of(2, n, r, s.area())),
                     p.eta.mean,
-                    p.eta.stderr,
+                    se(&p.eta),
                     p.kbt_domain.mean,
                     fit.0,
                     fit.1
@@ -518,7 +517,7 @@ pub fn relative(
             phi_h: None,
             eta_r: r.mean,
             // the fluid against itself is exactly 1
-            eta_r_stderr: if p.n_colloids == 0 { 0.0 } else { r.stderr },
+            eta_r_stderr: if p.n_colloids == 0 { 0.0 } else { se(&r) },
         });
     }
     let mut radii = Vec::new();
@@ -542,7 +541,7 @@ pub fn relative(
             kbt: f.kbt,
             rate: f.rate,
             r_h: fit.radius,
-            r_h_stderr: fit.radius_stderr,
+            r_h_stderr: fit.radius_stderr.unwrap_or(f64::NAN),
             phi_ex_max: dilute.iter().map(|p| phi_ex(p)).fold(0.0, f64::max),
             points: fit.points,
         };
@@ -580,7 +579,7 @@ pub fn viscosity_json(rel: &[Relative]) -> Vec<String> {
                 .num("eta_r", r.eta_r)
                 .num("eta_r_stderr", r.eta_r_stderr)
                 .num("shear_rate", r.p.rate)
-                .num("eta_stderr", r.p.eta.stderr)
+                .num("eta_stderr", se(&r.p.eta))
                 .int("n_colloids", r.p.n_colloids as u64)
                 .str("model", r.p.model.name());
             rows.push(j.finish());
@@ -604,7 +603,7 @@ pub fn viscosity_markdown(rel: &[Relative], radii: &[Hydrodynamic]) -> String {
             r.phi_ex,
             r.phi_h.map_or("-".into(), |x| format!("{x:.3}")),
             r.p.eta.mean,
-            r.p.eta.stderr,
+            se(&r.p.eta),
             r.eta_r,
             r.eta_r_stderr,
             curve(einstein(r.phi_ex, 2)),
@@ -651,7 +650,7 @@ pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(),
             r.phi_ex,
             r.phi_h.map_or(String::new(), |x| x.to_string()),
             r.p.eta.mean,
-            r.p.eta.stderr,
+            se(&r.p.eta),
             r.eta_r,
             r.eta_r_stderr
         );

@@ -83,6 +83,12 @@ pub fn positive(s: &str) -> Result<f64, String> {
 }
 
 /// A number that is finite and `>= 0`.
+/// The standard error of `e` for a table cell: the examples refuse fewer than 2 blocks, so
+/// `None` (no error bar) does not reach their output; `NaN` marks it if it ever did.
+pub fn se(e: &dpd_core::observe::Estimate) -> f64 {
+    e.stderr.unwrap_or(f64::NAN)
+}
+
 pub fn non_negative(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),

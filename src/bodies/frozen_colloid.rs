@@ -100,7 +100,11 @@ impl<D: RigidDim> FrozenColloid<D> {
     /// let force = PaperDpd::paper(1.0)?;
     /// let mut sim = SimulationBuilder::new(boundary, particles, force).bodies(bodies).build()?;
     /// sim.run(50, &mut [])?;
-    /// assert!(sim.bodies().bodies[0].velocity().length() < 1.0);
+    /// // the constituents (ids 0-3, the square's corners) move as one rigid body
+    /// let p = sim.particles();
+    /// let at = |id| p.positions()[p.index_of(id).unwrap()];
+    /// let (side, _) = sim.boundary().minimum_image(at(1) - at(0));
+    /// assert!((side.length() - 0.25).abs() < 1e-9);
     /// # Ok::<(), dpd_core::DpdError>(())
     /// ```
     pub fn attach<B: Boundary<D>>(

@@ -32,8 +32,8 @@ pub use fit::{best_rigid_fit, RigidFit};
 pub use frozen_colloid::{FrozenColloid, FrozenColloidSpec, FrozenColloids};
 pub use hooks::{body_temperatures, Bodies, Body, BodyHooks, BodyState, NoBodies};
 pub use layout::{
-    PrincipalInertia, RingCalibration, SiteLayout, MIN_SITE_SEPARATION, PAPER_SQUARE_SIDE,
-    RING_CALIBRATION, RING_SPACING,
+    PrincipalInertia, RingCalibration, SiteLayout, MAX_SITES, MIN_SITE_SEPARATION,
+    PAPER_SQUARE_SIDE, RING_CALIBRATION, RING_SPACING,
 };
 pub use members::add_virial;
 pub use rotation::{Angular, RigidDim};

@@ -171,7 +171,8 @@ impl<D: Dim> CellGrid<D> {
         m(0) + e[0] * (m(1) + e[1] * m(2))
     }
 
-    /// The extended cells of the `5^d` stencil of primary cell `c` (itself included), as rows
+    /// The extended cells of the `(2 MARGIN + 1)^d` stencil of primary cell `c` (itself
+    /// included; `3^d` with cells as wide as the interaction range), as rows
     /// along x: each item is the first extended cell of a row of `2 MARGIN + 1` consecutive
     /// cells. Fails for a cell outside the grid.
     pub fn stencil_rows(&self, c: usize) -> Result<Vec<usize>> {

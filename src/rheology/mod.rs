@@ -35,7 +35,7 @@
 //! };
 //! let n = bodies_for_fraction(2, 0.1, 0.38, 100.0)?;
 //! let eta_r = relative_viscosity(eta(n)?, eta(0)?)?;
-//! assert!(eta_r.mean.is_finite() && eta_r.stderr > 0.0);
+//! assert!(eta_r.mean.is_finite() && eta_r.stderr.is_some_and(|se| se > 0.0));
 //! # Ok::<(), dpd_core::DpdError>(())
 //! ```
 

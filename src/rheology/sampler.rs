@@ -42,7 +42,7 @@ pub struct GroupSeries {
 /// sim.run(200, &mut [&mut sampler])?;
 /// assert_eq!(sampler.kbt.len(), 20);
 /// let eta = sampler.shear_viscosity(0.1, 4)?;
-/// assert!(eta.mean.is_finite() && eta.stderr >= 0.0);
+/// assert!(eta.mean.is_finite() && eta.stderr.is_some_and(|se| se >= 0.0));
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
 #[derive(Clone, Debug)]

@@ -8,14 +8,14 @@ use std::f64::consts::PI;
 /// The shear viscosity of a steady Lees-Edwards run, `eta = -<P_xy> / rate` (flow along x,
 /// gradient along y, `P` the pressure tensor with the kinetic part taken relative to the
 /// streaming profile and every virial, pairs' and bodies', included), with the standard error
-/// `se(P_xy) / |rate|`.
+/// `se(P_xy) / |rate|` (`None` when `P_xy` has none).
 ///
 /// ```
 /// use dpd_core::observe::Estimate;
 /// use dpd_core::rheology::shear_viscosity;
-/// let pxy = Estimate { mean: -0.15, stderr: 0.01, blocks: 20 };
+/// let pxy = Estimate { mean: -0.15, stderr: Some(0.01), blocks: 20 };
 /// let eta = shear_viscosity(pxy, 0.05)?;
-/// assert!((eta.mean - 3.0).abs() < 1e-12 && (eta.stderr - 0.2).abs() < 1e-12);
+/// assert!((eta.mean - 3.0).abs() < 1e-12 && (eta.stderr.unwrap() - 0.2).abs() < 1e-12);
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
 pub fn shear_viscosity(pxy: Estimate, rate: f64) -> Result<Estimate> {
@@ -28,23 +28,23 @@ pub fn shear_viscosity(pxy: Estimate, rate: f64) -> Result<Estimate> {
     }
     Ok(Estimate {
         mean: -pxy.mean / rate,
-        stderr: pxy.stderr / rate.abs(),
+        stderr: pxy.stderr.map(|se| se / rate.abs()),
         blocks: pxy.blocks,
     })
 }
 
 /// The relative viscosity `eta_r = eta / eta_0` of a suspension against its fluid, with the
 /// independent errors of both propagated to first order:
-/// `se(eta_r) = |eta_r| sqrt((se / eta)^2 + (se_0 / eta_0)^2)`.
+/// `se(eta_r) = |eta_r| sqrt((se / eta)^2 + (se_0 / eta_0)^2)` (`None` unless both have one).
 ///
 /// ```
 /// use dpd_core::observe::Estimate;
 /// use dpd_core::rheology::relative_viscosity;
-/// let eta = Estimate { mean: 4.0, stderr: 0.3, blocks: 20 };
-/// let eta0 = Estimate { mean: 2.0, stderr: 0.2, blocks: 20 };
+/// let eta = Estimate { mean: 4.0, stderr: Some(0.3), blocks: 20 };
+/// let eta0 = Estimate { mean: 2.0, stderr: Some(0.2), blocks: 20 };
 /// let r = relative_viscosity(eta, eta0)?;
 /// // 2 sqrt(0.075^2 + 0.1^2) = 0.25
-/// assert!((r.mean - 2.0).abs() < 1e-15 && (r.stderr - 0.25).abs() < 1e-12);
+/// assert!((r.mean - 2.0).abs() < 1e-15 && (r.stderr.unwrap() - 0.25).abs() < 1e-12);
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
 pub fn relative_viscosity(eta: Estimate, eta0: Estimate) -> Result<Estimate> {
@@ -56,8 +56,9 @@ pub fn relative_viscosity(eta: Estimate, eta0: Estimate) -> Result<Estimate> {
         });
     }
     let eta_r = eta.mean / eta0.mean;
-    let stderr =
-        eta_r.abs() * ((eta.stderr / eta.mean).powi(2) + (eta0.stderr / eta0.mean).powi(2)).sqrt();
+    let stderr = eta.stderr.zip(eta0.stderr).map(|(se, se0)| {
+        eta_r.abs() * ((se / eta.mean).powi(2) + (se0 / eta0.mean).powi(2)).sqrt()
+    });
     Ok(Estimate {
         mean: eta_r,
         stderr,
@@ -83,7 +84,7 @@ impl SharedReference {
     /// ```
     /// use dpd_core::observe::Estimate;
     /// use dpd_core::rheology::SharedReference;
-    /// let e = |mean, stderr| Estimate { mean, stderr, blocks: 20 };
+    /// let e = |mean, se| Estimate { mean, stderr: Some(se), blocks: 20 };
     /// let s = SharedReference::new(&[e(3.0, 0.0), e(4.0, 0.0)], e(2.0, 0.1))?;
     /// // only the shared reference is uncertain: the two are fully correlated
     /// let c = &s.covariance;
@@ -95,13 +96,18 @@ impl SharedReference {
             .iter()
             .map(|&e| relative_viscosity(e, eta0))
             .collect::<Result<Vec<_>>>()?;
-        let shared = (eta0.stderr / eta0.mean).powi(2);
+        let se0 = eta0.error_bar("eta0")?;
+        let diagonal = relative
+            .iter()
+            .map(|r| r.error_bar("etas"))
+            .collect::<Result<Vec<_>>>()?;
+        let shared = (se0 / eta0.mean).powi(2);
         let covariance = (0..relative.len())
             .map(|j| {
                 (0..relative.len())
                     .map(|k| {
                         if j == k {
-                            relative[j].stderr.powi(2)
+                            diagonal[j].powi(2)
                         } else {
                             relative[j].mean * relative[k].mean * shared
                         }
@@ -147,12 +153,13 @@ pub struct DilutePoint {
 pub struct HydrodynamicFit {
     /// Slope of `eta_r - 1` against the number of bodies, through the origin.
     pub slope: f64,
-    /// Its standard error (the points' errors and, correlated over all, the reference's).
-    pub slope_stderr: f64,
-    /// The hydrodynamic radius `r_h` (0 when the slope is not positive).
+    /// Its standard error (the points' errors and, correlated over all, the reference's);
+    /// `None` when a point or the reference has no error bar.
+    pub slope_stderr: Option<f64>,
+    /// The hydrodynamic radius `r_h`.
     pub radius: f64,
-    /// Its standard error (`NaN` when the slope is not positive).
-    pub radius_stderr: f64,
+    /// Its standard error, `None` with [`Self::slope_stderr`].
+    pub radius_stderr: Option<f64>,
     /// Suspension points in the fit.
     pub points: usize,
 }
@@ -164,17 +171,18 @@ pub struct HydrodynamicFit {
 /// their fluid `eta0` (one run shared by all points); then `r_h = (s V / ([eta] c_d))^(1/d)`.
 /// The slope's error carries each point's error (`d s / d eta_k = N_k / (eta_0 S_xx)`) and the
 /// reference's, which is common to every point (`d s / d eta_0 = -sum N_k eta_k /
-/// (eta_0^2 S_xx)`); `se(r_h) = r_h se(s) / (d s)`.
+/// (eta_0^2 S_xx)`); `se(r_h) = r_h se(s) / (d s)`. A slope that is not positive (viscosities
+/// at or below the fluid's, within noise) has no radius: that is an error saying so.
 ///
 /// ```
 /// use dpd_core::observe::Estimate;
 /// use dpd_core::rheology::{hydrodynamic_radius, DilutePoint};
 /// // synthetic: 2D box of area 100, r_h = 0.3, exactly on Einstein's line
 /// let (area, r_h) = (100.0, 0.3f64);
-/// let eta0 = Estimate { mean: 3.0, stderr: 0.0, blocks: 20 };
+/// let eta0 = Estimate { mean: 3.0, stderr: Some(0.0), blocks: 20 };
 /// let point = |n: usize| {
 ///     let eta_r = 1.0 + 2.0 * n as f64 * std::f64::consts::PI * r_h * r_h / area;
-///     DilutePoint { n_bodies: n, eta: Estimate { mean: 3.0 * eta_r, stderr: 0.0, blocks: 20 } }
+///     DilutePoint { n_bodies: n, eta: Estimate { mean: 3.0 * eta_r, stderr: Some(0.0), blocks: 20 } }
 /// };
 /// let fit = hydrodynamic_radius(2, area, &[point(10), point(20)], eta0)?;
 /// assert!((fit.radius - r_h).abs() < 1e-12);
@@ -210,26 +218,35 @@ pub fn hydrodynamic_radius(
         .map(|p| p.n_bodies as f64 * (p.eta.mean / eta0_mean - 1.0))
         .sum();
     let slope = sxy / sxx;
-    let var_k: f64 = pts
+    if slope.is_nan() || slope <= 0.0 {
+        return Err(DpdError::InvalidParameter {
+            name: "points",
+            value: format!("dilute slope {slope:.4}"),
+            reason: "the viscosity does not rise above the fluid's: no hydrodynamic radius",
+        });
+    }
+    let var_k: Option<f64> = pts
         .iter()
-        .map(|p| (p.n_bodies as f64 * p.eta.stderr / (eta0_mean * sxx)).powi(2))
+        .map(|p| {
+            p.eta
+                .stderr
+                .map(|se| (p.n_bodies as f64 * se / (eta0_mean * sxx)).powi(2))
+        })
         .sum();
     let d0: f64 = pts
         .iter()
         .map(|p| p.n_bodies as f64 * p.eta.mean)
         .sum::<f64>()
         / (eta0_mean * eta0_mean * sxx);
-    let slope_stderr = (var_k + (d0 * eta0.stderr).powi(2)).sqrt();
+    let slope_stderr = var_k
+        .zip(eta0.stderr)
+        .map(|(v, se0)| (v + (d0 * se0).powi(2)).sqrt());
     let radius = if dim == 2 {
-        (slope.max(0.0) * volume / (intrinsic * PI)).sqrt()
+        (slope * volume / (intrinsic * PI)).sqrt()
     } else {
-        (slope.max(0.0) * volume / (intrinsic * 4.0 / 3.0 * PI)).cbrt()
+        (slope * volume / (intrinsic * 4.0 / 3.0 * PI)).cbrt()
     };
-    let radius_stderr = if slope > 0.0 {
-        radius * slope_stderr / (dim as f64 * slope)
-    } else {
-        f64::NAN
-    };
+    let radius_stderr = slope_stderr.map(|se| radius * se / (dim as f64 * slope));
     Ok(HydrodynamicFit {
         slope,
         slope_stderr,
