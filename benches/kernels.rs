@@ -154,10 +154,7 @@ impl<D: Dim> Bench<'_, D> {
                 bench.iter(|| list.build(&mut p, &b, 0, Threads::serial()).expect("build"))
             });
         }
-        g.bench_function("full_step", |bench| {
-            bench.iter(|| sim.step().expect("step"))
-        });
-        // the other integrators from the same state
+        // the full step on 1 and 2 threads, and the other integrators, from the same state
         let start = SimulationBuilder::new(
             sim.boundary().clone(),
             sim.particles().clone(),
@@ -165,6 +162,11 @@ impl<D: Dim> Bench<'_, D> {
         )
         .dt(0.01)
         .seed(2);
+        for (threads, name) in [(1, "full_step_1_thread"), (2, "full_step_2_threads")] {
+            let mut on = start.clone().threads(threads).build().expect("sim");
+            g.bench_function(name, |bench| bench.iter(|| on.step().expect("step")));
+        }
+        let start = start.threads(1);
         let mut dpd_vv = start.clone().integrator(DpdVv::new()).build().expect("sim");
         g.bench_function("full_step_dpd_vv", |bench| {
             bench.iter(|| dpd_vv.step().expect("step"))

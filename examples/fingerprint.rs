@@ -80,6 +80,7 @@ fn run(threads: usize) -> Result<Vec<(&'static str, u64)>> {
     let sim = SimulationBuilder::new(b, p, force_2d()?)
         .integrator(Shardlow::new())
         .threads(threads)
+        .parallel_from(0)
         .build()?;
     out.push(("2d-lees-edwards-shardlow", hash(sim, 200)?));
     // 3D fluid, Groot-Warren 0.65
@@ -89,6 +90,7 @@ fn run(threads: usize) -> Result<Vec<(&'static str, u64)>> {
         .integrator(GrootWarren::new(0.65)?)
         .dt(0.02)
         .threads(threads)
+        .parallel_from(0)
         .build()?;
     out.push(("3d-periodic-groot-warren", hash(sim, 100)?));
     // 2D spring colloids under shear, DPD-VV
@@ -105,6 +107,7 @@ fn run(threads: usize) -> Result<Vec<(&'static str, u64)>> {
         .bodies(bodies)
         .integrator(DpdVv::new())
         .threads(threads)
+        .parallel_from(0)
         .build()?;
     out.push(("2d-spring-colloids-dpd-vv", hash(sim, 200)?));
     // 3D frozen colloids, velocity Verlet
@@ -122,6 +125,7 @@ fn run(threads: usize) -> Result<Vec<(&'static str, u64)>> {
         .bodies(bodies)
         .dt(0.005)
         .threads(threads)
+        .parallel_from(0)
         .build()?;
     out.push(("3d-frozen-colloids-velocity-verlet", hash(sim, 100)?));
     Ok(out)

@@ -12,7 +12,7 @@
 //! pool and no task overhead. Small loops run in place too: their result is the same either way,
 //! and below a few thousand items the cost of waking a thread exceeds the work.
 //!
-//! The pair loop's own scheme (blocks of cells in `3^d` colours, so that the blocks of one colour
+//! The pair loop's own scheme (slabs of cells in two colours, so that the blocks of one colour
 //! never write the same particle) is described in [`crate::forces::pair_loop`].
 
 use crate::error::{DpdError, Result};
@@ -210,6 +210,11 @@ pub(crate) fn map_chunks<R: Send>(
     let _ = threads;
     (0..pieces).map(|k| f(range(k))).collect()
 }
+
+/// Particles below which a simulation steps on one thread whatever it was given: handing a
+/// step to a pool and waking its threads costs tens of microseconds, more than half of a small
+/// system's step (measured with the example `scaling`). The results do not change.
+pub const MIN_PARALLEL_PARTICLES: usize = 16_384;
 
 /// Work (in particles) below which a set of tasks runs in place: waking a thread costs about
 /// as much as a few hundred particles' pair forces.

@@ -68,6 +68,8 @@ pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren, C = NoBodies> {
     runaway: f64,
     /// Threads asked for (`None`: all cores).
     threads: Option<usize>,
+    /// Particles from which the steps use the threads.
+    parallel_from: usize,
 }
 
 /// A fluid without bodies: `Simulation<D, B, F, I, NoBodies>` with the paper's force and
@@ -117,6 +119,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWa
             max_displacement: None,
             runaway: DEFAULT_RUNAWAY_FACTOR,
             threads: None,
+            parallel_from: parallel::MIN_PARALLEL_PARTICLES,
         }
     }
 }
@@ -138,6 +141,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             max_displacement: self.max_displacement,
             runaway: self.runaway,
             threads: self.threads,
+            parallel_from: self.parallel_from,
         }
     }
 
@@ -155,6 +159,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             max_displacement: self.max_displacement,
             runaway: self.runaway,
             threads: self.threads,
+            parallel_from: self.parallel_from,
         }
     }
 
@@ -163,6 +168,15 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
     /// `n` (see [`crate::parallel`]). `n = 0` is rejected at [`Self::build`].
     pub fn threads(mut self, n: usize) -> Self {
         self.threads = Some(n);
+        self
+    }
+
+    /// Use the threads only for systems of at least `n` particles (default
+    /// [`parallel::MIN_PARALLEL_PARTICLES`]; smaller ones step in place, where a pool costs
+    /// more than it gives). `0` spreads every system: the thread-count tests use it to run the
+    /// parallel path on small systems. The results do not depend on it.
+    pub fn parallel_from(mut self, n: usize) -> Self {
+        self.parallel_from = n;
         self
     }
 
@@ -277,13 +291,16 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             step: 0,
             max_displacement: self.max_displacement.unwrap_or(0.5 * rc),
             pool,
+            parallel_from: self.parallel_from,
             scratch: Vec::new(),
             body_states: Vec::new(),
         };
-        sim.guard()?;
+        let threads = sim.step_threads();
+        sim.interactions.set_threads(threads);
+        sim.guard(threads)?;
         let pool = sim.pool.clone();
         pool.install(|| {
-            let (integrator, parts) = sim.split(true);
+            let (integrator, parts) = sim.split(true, threads);
             integrator.prepare(parts)
         })?;
         sim.update_body_states();
@@ -305,6 +322,8 @@ pub struct Simulation<D: Dim, B, F, I, C = NoBodies> {
     max_displacement: f64,
     runaway: Runaway,
     pool: Pool,
+    /// Particles from which the steps use the pool.
+    parallel_from: usize,
     /// The integrator's per-step scratch array ([`StepParts::scratch`]).
     scratch: Vec<Vect<D>>,
     /// The bodies' states after the last measured step.
@@ -342,7 +361,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
     Simulation<D, B, F, I, C>
 {
     /// Split the simulation into the integrator and the parts a step borrows.
-    fn split(&mut self, measure: bool) -> (&mut I, StepParts<'_, D, B, F, C>) {
+    fn split(&mut self, measure: bool, threads: Threads) -> (&mut I, StepParts<'_, D, B, F, C>) {
         (
             &mut self.integrator,
             StepParts {
@@ -355,7 +374,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
                 dt: self.dt,
                 measure,
                 max_displacement: self.max_displacement,
-                threads: self.pool.threads(),
+                threads,
                 scratch: &mut self.scratch,
             },
         )
@@ -381,13 +400,34 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
     }
 
     fn advance(&mut self, measure: bool) -> Result<()> {
+        let threads = self.step_threads();
+        // the passes' threads follow the particle count too (a plain copy)
+        self.interactions.set_threads(threads);
         let pool = self.pool.clone();
-        pool.install(|| {
-            let (integrator, parts) = self.split(measure);
+        let mut step = || {
+            let (integrator, parts) = self.split(measure, threads);
             integrator.step(parts)?;
             self.step += 1;
-            self.guard()
-        })
+            self.guard(threads)
+        };
+        if threads.count() == 1 {
+            // in place: no hand-over to the pool's threads, whose wake-up costs more than a
+            // small system's step
+            return step();
+        }
+        pool.install(step)
+    }
+
+    /// The threads this step runs on: the pool's, or one for a system below
+    /// [`SimulationBuilder::parallel_from`] particles. The results are the same either way
+    /// (every loop's pieces are fixed by the data, see [`crate::parallel`]); only the time
+    /// differs.
+    fn step_threads(&self) -> Threads {
+        if self.particles.len() < self.parallel_from {
+            Threads::serial()
+        } else {
+            self.pool.threads()
+        }
     }
 
     /// The threads the simulation runs on.
@@ -397,10 +437,10 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
 
     /// The blow-up check after every step, before anyone sees the state: every position and
     /// velocity finite, and the kinetic temperature below the runaway bound.
-    fn guard(&self) -> Result<()> {
+    fn guard(&self, threads: Threads) -> Result<()> {
         let p = &self.particles;
         let boundary = &self.boundary;
-        let (twice_ke, positions) = parallel::sum_chunks(self.pool.threads(), p.len(), |range| {
+        let (twice_ke, positions) = parallel::sum_chunks(threads, p.len(), |range| {
             let mut sums = Sums2::default();
             for k in range {
                 let (r, v) = (p.pos[k], p.vel[k]);

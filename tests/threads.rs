@@ -93,12 +93,17 @@ macro_rules! every_integrator {
     ($label:expr, $steps:expr, $make_builder:expr) => {{
         let label = $label;
         same_for_every_thread_count(&format!("{label}, velocity Verlet"), $steps, |t| {
-            $make_builder().threads(t).build().expect("sim")
+            $make_builder()
+                .threads(t)
+                .parallel_from(0)
+                .build()
+                .expect("sim")
         });
         same_for_every_thread_count(&format!("{label}, Groot-Warren 0.65"), $steps, |t| {
             $make_builder()
                 .integrator(GrootWarren::new(0.65).expect("lambda"))
                 .threads(t)
+                .parallel_from(0)
                 .build()
                 .expect("sim")
         });
@@ -106,6 +111,7 @@ macro_rules! every_integrator {
             $make_builder()
                 .integrator(DpdVv::new())
                 .threads(t)
+                .parallel_from(0)
                 .build()
                 .expect("sim")
         });
@@ -113,6 +119,7 @@ macro_rules! every_integrator {
             $make_builder()
                 .integrator(Shardlow::new())
                 .threads(t)
+                .parallel_from(0)
                 .build()
                 .expect("sim")
         });
@@ -181,6 +188,7 @@ fn spring_and_frozen_colloids_2d_sheared() {
             .bodies(bodies.clone())
             .integrator(TetherSplit::new(Shardlow::new(), 9).expect("split"))
             .threads(t)
+            .parallel_from(0)
             .build()
             .expect("sim")
     });
@@ -201,6 +209,7 @@ fn spring_and_frozen_colloids_2d_sheared() {
         SimulationBuilder::new(b, p.clone(), paper_force(1.0))
             .bodies(bodies.clone())
             .threads(t)
+            .parallel_from(0)
             .build()
             .expect("sim")
     });
@@ -248,6 +257,7 @@ fn spring_and_frozen_colloids_3d() {
             .integrator(DpdVv::new())
             .dt(0.005)
             .threads(t)
+            .parallel_from(0)
             .build()
             .expect("sim")
     });
@@ -270,6 +280,7 @@ fn spring_and_frozen_colloids_3d() {
             .integrator(Shardlow::new())
             .dt(0.005)
             .threads(t)
+            .parallel_from(0)
             .build()
             .expect("sim")
     });

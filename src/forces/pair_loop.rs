@@ -9,12 +9,13 @@
 //! # Why the result does not depend on the thread count
 //!
 //! A pass runs the blocks of the neighbour list ([`crate::neighbours::VerletList`]) colour by
-//! colour. A block's rows touch only the particles and ghosts of the block and of its
-//! neighbouring blocks (blocks are at least the list range wide), and blocks of one colour are
-//! three blocks apart, so within a colour no two blocks write the same force: they run in
-//! parallel without locks or atomics. Each particle's force is then a sum whose order is fixed
-//! by the data alone: colour after colour, at most one block of each colour, and inside a block
-//! the pairs in row order. Ghost forces are folded into their sources at the end, ghost by
+//! colour. A block is a slab of cells across the last axis, one list range thick; its rows
+//! touch only the particles and ghosts of that slab and of the next one (a row lists only
+//! particles stored later, and storage is sorted by cell with the last axis slowest), and the
+//! slabs of one colour are every other slab, so within a colour no two blocks write the same
+//! force: they run in parallel without locks or atomics. Each particle's force is then a sum
+//! whose order is fixed by the data alone: colour after colour, at most one block of each
+//! colour, and inside a block the pairs in row order. Ghost forces are folded into their sources at the end, ghost by
 //! ghost. The block measures (virial, energy) are added up in block order. So the same state
 //! gives the same bits with one thread, with seven, and without the `parallel` feature. The
 //! vectorised kernels compute each pair with the same operations as the scalar one (no fused

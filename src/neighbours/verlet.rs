@@ -7,10 +7,6 @@ use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::{self, Threads};
 use crate::system::Particles;
 
-/// Particles a block holds on average (about): enough that a block's work dwarfs the cost of
-/// handing it to a thread, few enough that every colour has many blocks to share out.
-const BLOCK_PARTICLES: f64 = 48.0;
-
 /// The periodic images of particles near the faces ("ghosts"), made at each build.
 ///
 /// A ghost is an image of a particle of the box (its source): its source's position plus a
@@ -89,11 +85,11 @@ pub struct ListState<D: Dim> {
 /// (applying the Lees-Edwards velocity shift of a particle that crossed a sliding face), sorts
 /// the particles by cell, remakes the ghosts and the rows.
 ///
-/// The particles' cells are grouped into rectangular blocks at least `cutoff + skin` wide,
-/// coloured by their block coordinates modulo 3: a pair of a row of one block touches only
-/// particles (and ghosts) of that block and its neighbours, so the blocks of one colour write
-/// disjoint particles and run in parallel, colour after colour, in an order that does not depend
-/// on the thread count (see [`crate::forces::pair_loop`]).
+/// The particles' cells are grouped into blocks, one slab of cells across the last axis each,
+/// coloured by the slab's parity: the rows of a slab touch only particles (and ghosts) of that
+/// slab and of the next, so the blocks of one colour write disjoint particles and run in
+/// parallel, colour after colour, in an order that does not depend on the thread count (see
+/// [`crate::forces::pair_loop`]).
 #[derive(Clone, Debug)]
 pub struct VerletList<D: Dim> {
     cutoff: f64,
@@ -1006,25 +1002,32 @@ impl<D: Dim> VerletList<D> {
         }
     }
 
-    /// Group the cells into blocks at least `cutoff + skin` wide (about [`BLOCK_PARTICLES`]
-    /// particles each) and colour them.
-    fn make_blocks(&mut self, grid: &CellGrid<D>, n: usize) {
+    /// Group the cells into blocks and colour them: each block is one slab of cells across
+    /// the last axis (y in 2D, z in 3D), one cell (at least `cutoff + skin`) thick, and the
+    /// slabs alternate between two colours.
+    ///
+    /// Why two colours suffice: the particles are stored sorted by cell with the last axis
+    /// slowest, and row `i` lists only `j > i` (a particle stored later, so in the same slab or
+    /// a later one, and within range, so at most the next slab) or ghosts whose source is
+    /// stored later (a ghost across a side face stands level with its source: the same or the
+    /// next slab; a ghost across the last axis's low face, of a particle of the top slab, is
+    /// reached only from slab 0). So slab `s` writes slabs `s` and `s + 1` only, and slabs of
+    /// one parity write disjoint particles and ghosts. Two colours mean two hand-overs to the
+    /// threads per pass (instead of the `3^d` of blocks coloured in every axis) and slabs as
+    /// evenly shared as their count allows.
+    fn make_blocks(&mut self, grid: &CellGrid<D>, _n: usize) {
         let counts = grid.counts();
-        let side = grid.side();
-        let density = n as f64 / self.lengths.product();
-        let want = if density > 0.0 {
-            (BLOCK_PARTICLES / density).powf(1.0 / D::D as f64)
-        } else {
-            f64::INFINITY
-        };
+        let last = D::D - 1;
         let mut per = [1usize; 3];
         let mut nb = [1usize; 3];
         for a in 0..D::D {
-            // at least a range wide (CELLS_PER_RANGE cells)
-            let least = super::cell_grid::CELLS_PER_RANGE;
-            let k = ((want / side.get(a)).round() as usize).clamp(least, counts[a].max(least));
-            per[a] = k;
-            nb[a] = (counts[a] / k).max(1);
+            if a == last {
+                per[a] = super::cell_grid::CELLS_PER_RANGE;
+                nb[a] = (counts[a] / per[a]).max(1);
+            } else {
+                per[a] = counts[a].max(1);
+                nb[a] = 1;
+            }
         }
         let block_of = |k: [usize; 3]| -> usize {
             let b = |a: usize| (k[a] / per[a]).min(nb[a] - 1);
@@ -1063,14 +1066,11 @@ impl<D: Dim> VerletList<D> {
             debug_assert_eq!(block_of([x0, y0, z0]), b);
         }
         self.block_start.push(self.block_runs.len() as u32);
-        let n_colours: usize = (0..3).map(|a| nb[a].min(3)).product();
         self.colours.clear();
-        self.colours.resize(n_colours, Vec::new());
-        let c3 = [nb[0].min(3), nb[1].min(3)];
+        self.colours.resize(nb[last].min(2), Vec::new());
         for b in 0..n_blocks {
-            let bk = [b % nb[0], (b / nb[0]) % nb[1], b / (nb[0] * nb[1])];
-            let colour = bk[0] % 3 + c3[0] * (bk[1] % 3 + c3[1] * (bk[2] % 3));
-            self.colours[colour].push(b as u32);
+            // one block per slab: the block index is the slab's
+            self.colours[b % 2].push(b as u32);
         }
         self.colours.retain(|c| !c.is_empty());
     }
