@@ -7,6 +7,7 @@
 use crate::boundary::Boundary;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
+use crate::parallel::{self, Threads};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
@@ -291,20 +292,32 @@ impl<D: Dim> Particles<D> {
     }
 
     /// Reorder storage so that new index `k` holds what was at `order[k]`.
-    pub(crate) fn permute(&mut self, order: &[u32]) {
-        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
+    pub(crate) fn permute(&mut self, order: &[u32], threads: Threads) {
+        // a gather per array, in pieces (in parallel when it pays; a copy, so the same bits)
+        fn apply<T: Copy + Default + Send + Sync>(
+            v: &mut Vec<T>,
+            order: &[u32],
+            scratch: &mut Vec<T>,
+            threads: Threads,
+        ) {
             scratch.clear();
-            scratch.extend(order.iter().map(|&o| v[o as usize]));
+            scratch.resize(order.len(), T::default());
+            let src: &[T] = v;
+            parallel::for_chunks_mut(threads, scratch, |off, out| {
+                for (o, &k) in out.iter_mut().zip(&order[off..]) {
+                    *o = src[k as usize];
+                }
+            });
             std::mem::swap(v, scratch);
         }
-        apply(&mut self.pos, order, &mut self.scratch_vec);
-        apply(&mut self.vel, order, &mut self.scratch_vec);
-        apply(&mut self.force, order, &mut self.scratch_vec);
-        apply(&mut self.mass, order, &mut self.scratch_f64);
-        apply(&mut self.inv_mass, order, &mut self.scratch_f64);
-        apply(&mut self.species, order, &mut self.scratch_u16);
-        apply(&mut self.id, order, &mut self.scratch_u32);
-        apply(&mut self.group, order, &mut self.scratch_u32);
+        apply(&mut self.pos, order, &mut self.scratch_vec, threads);
+        apply(&mut self.vel, order, &mut self.scratch_vec, threads);
+        apply(&mut self.force, order, &mut self.scratch_vec, threads);
+        apply(&mut self.mass, order, &mut self.scratch_f64, threads);
+        apply(&mut self.inv_mass, order, &mut self.scratch_f64, threads);
+        apply(&mut self.species, order, &mut self.scratch_u16, threads);
+        apply(&mut self.id, order, &mut self.scratch_u32, threads);
+        apply(&mut self.group, order, &mut self.scratch_u32, threads);
         for (k, &id) in self.id.iter().enumerate() {
             self.index_of_id[id as usize] = k as u32;
         }
@@ -449,7 +462,7 @@ mod tests {
         let mut p = Particles::<D2>::random_fluid(&b, 50, 1.0, 1.0, 3).unwrap();
         let before: Vec<(u32, DVec2)> = p.ids().iter().copied().zip(p.pos.clone()).collect();
         let order: Vec<u32> = (0..50).rev().collect();
-        p.permute(&order);
+        p.permute(&order, crate::parallel::Threads::serial());
         for (id, r) in before {
             assert_eq!(p.positions()[p.index_of(id).unwrap()], r);
         }

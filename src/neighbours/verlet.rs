@@ -4,7 +4,7 @@ use super::cell_grid::CellGrid;
 use crate::boundary::Boundary;
 use crate::error::{non_negative, positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
-use crate::parallel::{self, Threads};
+use crate::parallel::{self, Disjoint, Threads};
 use crate::system::Particles;
 
 /// The periodic images of particles near the faces ("ghosts"), made at each build.
@@ -622,26 +622,42 @@ impl<D: Dim> VerletList<D> {
         self.cell.clear();
         self.cell_start.clear();
         self.cell_start.resize(n_cells + 1, 0);
-        for k in 0..n {
-            let mut r = particles.pos[k];
-            let shift = boundary.wrap(&mut r);
-            if !boundary.contains(r) {
-                return Err(DpdError::Unstable {
-                    step,
-                    particle: particles.id[k],
-                    what: format!(
-                        "position {} outside the box or not finite",
-                        particles.pos[k]
-                    ),
-                });
+        self.cell.resize(n, 0);
+        let (pos, vel, cell) = (
+            Disjoint::new(&mut particles.pos),
+            Disjoint::new(&mut particles.vel),
+            Disjoint::new(&mut self.cell),
+        );
+        // pieces in parallel; each reports its first particle outside the box, if any
+        let bad = parallel::map_chunks(threads, n, |range| {
+            let mut first = None;
+            for k in range {
+                // SAFETY: the ranges of `map_chunks` are disjoint and below n, the length of
+                // the three arrays
+                let (p, v, c) = unsafe { (pos.get_mut(k), vel.get_mut(k), cell.get_mut(k)) };
+                let mut r = *p;
+                let shift = boundary.wrap(&mut r);
+                if !boundary.contains(r) {
+                    first = first.or(Some((k, *p)));
+                    continue;
+                }
+                *p = r;
+                if B::SHEARED {
+                    *v += shift;
+                }
+                *c = grid.cell_in_box(r) as u32;
             }
-            particles.pos[k] = r;
-            if B::SHEARED {
-                particles.vel[k] += shift;
-            }
-            let c = grid.cell_in_box(r);
-            self.cell.push(c as u32);
-            self.cell_start[c + 1] += 1;
+            first
+        });
+        if let Some((k, r)) = bad.into_iter().flatten().next() {
+            return Err(DpdError::Unstable {
+                step,
+                particle: particles.id[k],
+                what: format!("position {r} outside the box or not finite"),
+            });
+        }
+        for &c in &self.cell {
+            self.cell_start[c as usize + 1] += 1;
         }
         for c in 0..n_cells {
             self.cell_start[c + 1] += self.cell_start[c];
@@ -659,7 +675,7 @@ impl<D: Dim> VerletList<D> {
         }
         // (an order that is already sorted, as at a restore, keeps the particle set's version)
         if self.order.iter().enumerate().any(|(k, &o)| o as usize != k) {
-            particles.permute(&self.order);
+            particles.permute(&self.order, threads);
         }
         self.reference.clear();
         self.reference.extend_from_slice(&particles.pos);
