@@ -57,11 +57,13 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
         let (c, s) = (&self.cli, &self.cli.sampling);
         let boundary = Periodic::<D>::cube(c.fluid.l)?;
         let particles = Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
-        let builder = SimulationBuilder::new(boundary, particles, force)
+        let mut builder = SimulationBuilder::new(boundary, particles, force)
             .integrator(self.integrator)
             .dt(c.fluid.dt)
-            .seed(s.seed)
-            .skin(c.fluid.skin);
+            .seed(s.seed);
+        if let Some(skin) = c.fluid.skin {
+            builder = builder.skin(skin);
+        }
         let mut sim = c.threads.apply(builder).build()?;
         sim.run(s.equilibrate, &mut [])?;
         let p0 = total_momentum(sim.particles());

@@ -73,11 +73,13 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
         let mut particles = Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
         // start on the streaming profile so that equilibration is short
         particles.add_streaming_velocity(&boundary);
-        let builder = SimulationBuilder::new(boundary, particles, force)
+        let mut builder = SimulationBuilder::new(boundary, particles, force)
             .integrator(self.integrator)
             .dt(c.fluid.dt)
-            .seed(s.seed)
-            .skin(c.fluid.skin);
+            .seed(s.seed);
+        if let Some(skin) = c.fluid.skin {
+            builder = builder.skin(skin);
+        }
         let mut sim = c.threads.apply(builder).build()?;
         sim.run(s.equilibrate, &mut [])?;
         let mut sampler =

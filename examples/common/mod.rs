@@ -346,9 +346,9 @@ pub struct FluidArgs {
     /// Lambda of plain `groot-warren` (0.5 = velocity Verlet).
     #[arg(long, default_value_t = 0.5, value_parser = finite)]
     pub lambda: f64,
-    /// Verlet-list skin.
-    #[arg(long, default_value_t = 0.3, value_parser = non_negative)]
-    pub skin: f64,
+    /// Verlet-list skin (default: chosen at every list build from the measured motion).
+    #[arg(long, value_parser = non_negative)]
+    pub skin: Option<f64>,
 }
 
 impl FluidArgs {
@@ -383,7 +383,8 @@ impl FluidArgs {
             box_length: self.l,
             density: self.density,
             dt: self.dt,
-            skin: self.skin,
+            // the box must hold the range with the smallest skin the list starts from
+            skin: self.skin.unwrap_or(0.3),
             fluid: dpd_core::scene::FluidSpec {
                 a: self.a,
                 sigma: self.sigma,
