@@ -256,11 +256,13 @@ impl<D: Dim> Particles<D> {
     /// Put particle `id` in rigid group `group`: its pairs with other members of the group are
     /// excluded from the pair forces and the virial (a frozen body's internal forces cancel).
     pub fn set_group(&mut self, id: u32, group: u32) -> Result<()> {
-        let k = self.index_of(id).ok_or(DpdError::InvalidParameter {
-            name: "id",
-            value: id.to_string(),
-            reason: "no particle has this id",
-        })?;
+        let k = self
+            .index_of(id)
+            .ok_or_else(|| DpdError::InvalidParameter {
+                name: "id",
+                value: id.to_string(),
+                reason: "no particle has this id",
+            })?;
         self.group[k] = group;
         self.grouped |= group != NO_GROUP;
         self.version = next_version();

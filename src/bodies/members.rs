@@ -51,11 +51,13 @@ pub fn impulses<D: RigidDim>(
 }
 /// Storage index of particle `id`, or an error naming it.
 pub fn index<D: crate::geometry::Dim>(particles: &Particles<D>, id: u32) -> Result<usize> {
-    particles.index_of(id).ok_or(DpdError::InvalidParameter {
-        name: "member id",
-        value: id.to_string(),
-        reason: "no particle has this id",
-    })
+    particles
+        .index_of(id)
+        .ok_or_else(|| DpdError::InvalidParameter {
+            name: "member id",
+            value: id.to_string(),
+            reason: "no particle has this id",
+        })
 }
 
 /// Add one particle per site of `layout` placed at `centre` with orientation `rotation`, with

@@ -24,7 +24,7 @@
 //!
 //! # How a block is computed
 //!
-//! Three phases over chunks of [`CHUNK`] pairs: (1) the candidates of consecutive rows are
+//! Three phases over chunks of `CHUNK` pairs: (1) the candidates of consecutive rows are
 //! filtered to those within `r_c`, compacted without branches (about 60 % of the candidates
 //! are in range, a coin flip a branch would mispredict); (2) the forces of the compacted pairs,
 //! a loop without memory dependences that the compiler vectorises (square roots, weights,
@@ -225,7 +225,7 @@ struct Kernel<'a, D: Dim, F> {
     out: Disjoint<Vect<D>>,
 }
 
-/// Room a chunk keeps beyond [`CHUNK`]: a vector compaction stores whole vectors.
+/// Room a chunk keeps beyond `CHUNK`: a vector compaction stores whole vectors.
 const SLACK: usize = 8;
 /// A chunk's array length.
 const CAP: usize = CHUNK + SLACK;

@@ -118,14 +118,14 @@ impl Labels {
                 reason: "body indices are int32 in GSD",
             })?;
             for &id in b.member_ids() {
-                let slot = self
-                    .body
-                    .get_mut(id as usize)
-                    .ok_or(DpdError::InvalidParameter {
-                        name: "member id",
-                        value: id.to_string(),
-                        reason: "beyond the labelled particles",
-                    })?;
+                let slot =
+                    self.body
+                        .get_mut(id as usize)
+                        .ok_or_else(|| DpdError::InvalidParameter {
+                            name: "member id",
+                            value: id.to_string(),
+                            reason: "beyond the labelled particles",
+                        })?;
                 *slot = index;
             }
         }

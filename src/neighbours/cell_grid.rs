@@ -20,7 +20,7 @@ const CELLS_PER_PARTICLE: usize = 4;
 const MIN_CELL_BUDGET: usize = 4096;
 
 /// Cells of side `>= range / CELLS_PER_RANGE` covering the box `[0, L)` (the primary cells, numbered x
-/// fastest), surrounded by [`MARGIN`] cells on every side for ghost images (the extended grid).
+/// fastest), surrounded by `MARGIN` cells on every side for ghost images (the extended grid).
 /// A particle within `range` of a particle in primary cell `c` lies in the `5^d` extended cells
 /// around `c`.
 #[derive(Clone, Debug, PartialEq)]

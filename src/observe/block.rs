@@ -19,11 +19,12 @@ impl Estimate {
     /// The standard error, or an error saying that there is none (fewer than 2 blocks), named
     /// `what` (the quantity), for callers that cannot go on without it.
     pub fn error_bar(&self, what: &'static str) -> crate::Result<f64> {
-        self.stderr.ok_or(crate::DpdError::InvalidParameter {
-            name: what,
-            value: format!("{} blocks", self.blocks),
-            reason: "no error estimate: a standard error needs at least 2 blocks of samples",
-        })
+        self.stderr
+            .ok_or_else(|| crate::DpdError::InvalidParameter {
+                name: what,
+                value: format!("{} blocks", self.blocks),
+                reason: "no error estimate: a standard error needs at least 2 blocks of samples",
+            })
     }
 }
 

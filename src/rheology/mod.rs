@@ -63,7 +63,7 @@ use crate::observe::{RadialDistribution, EXCLUSION_THRESHOLD};
 /// see any solvent near the body).
 pub fn exclusion_radius<D: Dim>(rdf: &RadialDistribution<D>) -> Result<f64> {
     rdf.exclusion_radius(EXCLUSION_THRESHOLD)
-        .ok_or(DpdError::InvalidParameter {
+        .ok_or_else(|| DpdError::InvalidParameter {
             name: "rdf",
             value: format!("{} samples", rdf.samples()),
             reason: "g(q) never reaches the exclusion threshold 0.01: sample longer",
