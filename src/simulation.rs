@@ -11,6 +11,25 @@ use crate::noise::PairNoise;
 use crate::parallel::{self, Pool, Threads};
 use crate::system::Particles;
 
+mod restart;
+pub use restart::CHECKPOINT_SECTIONS;
+
+/// What a builder made from a checkpoint carries beyond the components: what restores the
+/// run's counters and neighbour list instead of starting afresh ([`SimulationBuilder::restore`]).
+#[derive(Clone, Debug)]
+struct Resume<D: Dim> {
+    /// The neighbour list's last build.
+    list: crate::neighbours::ListState<D>,
+    /// Steps taken (keys the pair noise).
+    step: u64,
+    /// The temperature-runaway reference of the saved run.
+    runaway_reference: f64,
+    /// The last measured virial and energy.
+    measure: VirialEnergy,
+    /// Where the state came from (for errors).
+    source: String,
+}
+
 /// What an observer sees after a step.
 #[derive(Debug)]
 pub struct Snapshot<'a, D: Dim, B> {
@@ -68,6 +87,8 @@ pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren, C = NoBodies> {
     runaway: f64,
     /// Threads asked for (`None`: all cores).
     threads: Option<usize>,
+    /// Set when the builder was made from a checkpoint.
+    resume: Option<Box<Resume<D>>>,
 }
 
 /// A fluid without bodies: `Simulation<D, B, F, I, NoBodies>` with the paper's force and
@@ -117,6 +138,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWa
             max_displacement: None,
             runaway: DEFAULT_RUNAWAY_FACTOR,
             threads: None,
+            resume: None,
         }
     }
 }
@@ -138,6 +160,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             max_displacement: self.max_displacement,
             runaway: self.runaway,
             threads: self.threads,
+            resume: self.resume,
         }
     }
 
@@ -155,6 +178,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             max_displacement: self.max_displacement,
             runaway: self.runaway,
             threads: self.threads,
+            resume: self.resume,
         }
     }
 
@@ -228,7 +252,13 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             });
         }
         self.boundary.check_range(rc + skin)?;
-        self.particles.check_inside(&self.boundary)?;
+        match &self.resume {
+            // between list builds a position may stand outside the box
+            Some(r) => {
+                crate::io::check_restored(&self.particles, &r.list, &self.boundary, &r.source)?
+            }
+            None => self.particles.check_inside(&self.boundary)?,
+        }
         let n_species = self.force.n_species();
         for (k, &s) in self.particles.species.iter().enumerate() {
             if s as usize >= n_species {
@@ -241,9 +271,11 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         }
         // a run may start hotter than its thermostat (a quench): the larger one is the scale
         let initial = crate::observe::kinetic_temperature(&self.particles, &self.boundary);
-        let reference = match self.force.temperature() {
-            Some(t) if t > 0.0 => t.max(initial),
-            _ => initial,
+        let reference = match (&self.resume, self.force.temperature()) {
+            // the saved run's reference, not the temperature at the restart
+            (Some(r), _) => r.runaway_reference,
+            (None, Some(t)) if t > 0.0 => t.max(initial),
+            (None, _) => initial,
         };
         let dof = D::D as f64 * (self.particles.len().max(2) - 1) as f64;
         // the check compares twice the kinetic energy with this bound
@@ -260,6 +292,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         let mut interactions = Interactions::new(self.force, &self.boundary, skin)?;
         interactions.set_threads(threads);
         interactions.set_auto_skin(self.skin.is_none());
+        let resume = self.resume;
         let mut sim = Simulation {
             runaway: Runaway {
                 factor: self.runaway,
@@ -274,18 +307,29 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             integrator: self.integrator,
             noise: PairNoise::new(self.seed),
             dt: self.dt,
-            step: 0,
+            step: resume.as_ref().map_or(0, |r| r.step),
             max_displacement: self.max_displacement.unwrap_or(0.5 * rc),
             pool,
             scratch: Vec::new(),
             body_states: Vec::new(),
+            auto_skin: self.skin.is_none(),
         };
         sim.guard()?;
         let pool = sim.pool.clone();
-        pool.install(|| {
-            let (integrator, parts) = sim.split(true);
-            integrator.prepare(parts)
-        })?;
+        match resume {
+            Some(r) => {
+                // the list as it was at its last build, the forces as saved (they were
+                // computed with the last step's half-step velocities): no preparation
+                let (particles, boundary) = (&sim.particles, &sim.boundary);
+                let interactions = &mut sim.interactions;
+                pool.install(|| interactions.restore_list(particles, boundary, &r.list))?;
+                *sim.interactions.measure_mut() = r.measure;
+            }
+            None => pool.install(|| {
+                let (integrator, parts) = sim.split(true);
+                integrator.prepare(parts)
+            })?,
+        }
         sim.update_body_states();
         Ok(sim)
     }
@@ -309,6 +353,8 @@ pub struct Simulation<D: Dim, B, F, I, C = NoBodies> {
     scratch: Vec<Vect<D>>,
     /// The bodies' states after the last measured step.
     body_states: Vec<BodyState<D>>,
+    /// Whether the neighbour skin is chosen at every build (for checkpoints).
+    auto_skin: bool,
 }
 
 /// Two sums reduced together.

@@ -53,6 +53,7 @@ fn run_state(n_species: u64) -> RunState {
         runaway_factor: 10.0,
         runaway_reference: 1.0,
         n_species,
+        auto_skin: true,
     }
 }
 

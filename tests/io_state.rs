@@ -172,6 +172,7 @@ where
             runaway_factor: f64::INFINITY,
             runaway_reference: 0.0,
             n_species: 1,
+            auto_skin: false,
         };
         c.put("run", &run).expect("run");
         c.put("neighbours", list).expect("neighbours");

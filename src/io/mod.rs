@@ -2,7 +2,9 @@
 //!
 //! This layer sits above [`crate::simulation`] and [`crate::observe`]: it reads states
 //! through their public accessors (and, for the bodies, whole-state copies made for it) and
-//! writes them; nothing below depends on it.
+//! writes them; below it only [`crate::simulation::Simulation::checkpoint`] and
+//! [`crate::simulation::SimulationBuilder::restore`] use it, to save and restore a whole run
+//! through these codecs.
 //!
 //! - [`checkpoint`]: the container, a versioned binary file of named, versioned sections
 //!   with a magic number and a CRC-32, written atomically; [`Persist`] is what a component
@@ -15,6 +17,8 @@
 //! - [`trajectory`]: a GSD trajectory as an observer, with `log/` thermodynamics.
 //! - [`xyz`]: extended XYZ as OVITO reads it, and its parser.
 //! - [`thermo`]: a CSV thermo log in the manner of LAMMPS's.
+//! - [`outputs`]: an output plan (trajectory, log, checkpoints, restart) checked before any
+//!   work and carried out while a simulation runs ([`run_with_outputs`]).
 //!
 //! Per particle, a GSD frame takes 44 bytes (position and velocity in float32, type id,
 //! body, image; 46 with the index and log chunks of a frame of 400 particles), a checkpoint
@@ -25,6 +29,7 @@
 pub mod checkpoint;
 pub mod frames;
 pub mod gsd;
+pub mod outputs;
 pub mod state;
 pub mod thermo;
 pub mod trajectory;
@@ -33,6 +38,7 @@ pub mod xyz;
 pub use checkpoint::{crc32, Checkpoint, Decoder, Encoder, Persist, Section};
 pub use frames::{BodyMembers, Cell, HoomdFrames, Labels};
 pub use gsd::{Chunk, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry};
+pub use outputs::{remaining, run_path, run_with_outputs, Outputs, TrajectoryFormat, Writers};
 pub use state::{check_restored, BodyCodec, RunState, StateDim, VerletState};
 pub use thermo::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
 pub use trajectory::{frame_log, GsdTrajectory};

@@ -10,7 +10,9 @@
 //! | [`Bodies`] of [`SpringColloid`] | `bodies/spring-colloid` | per body: layout, members, stiffness, policy, mass, centre, rotation, principal axes and moments, velocity, angular velocity, the Newton-Euler rotor (orientation and body-frame angular momentum), the last gathered DPD force and torque, spring forces, unwrapped positions, tether substeps and the arrays they carry |
 //! | [`Bodies`] of [`FrozenColloid`] | `bodies/frozen-colloid` | per body: layout, members, masses, centre, velocity, rotor, principal axes, gathered force and torque, arms |
 //! | [`GrootWarren`], [`DpdVv`], [`Shardlow`], [`TetherSplit`] | `groot-warren`, `dpd-vv`, `shardlow-s1`, `tether-split/INNER` | the parameters (`lambda`, substeps); their scratch arrays are refilled before every use and carry nothing between steps |
-//! | [`RunState`] | `run` | step count, dt, seed, skin, the blow-up checks' settings, species count |
+//! | [`RunState`] | `run` | step count, dt, seed, skin (and whether it is chosen at every build), the blow-up checks' settings, species count |
+//! | [`VirialEnergy`] | `pair-measure` | the pair virial and energy of the last measured step (what [`crate::simulation::Simulation::pair_measure`] returns) |
+//! | [`PlainIntegrator`], [`AnyIntegrator`] | `plain-integrator`, `any-integrator` | a tag for the scheme (and the tether substeps), then the scheme's parameters |
 //! | [`VerletState`] | `neighbours/verlet` | what rebuilds the neighbour list exactly as it was: the reference positions of its last build, the strain, image offset and its periods then |
 //!
 //! A restored state continues bit for bit when the neighbour list is rebuilt from the saved
@@ -27,7 +29,9 @@ use crate::bodies::{
     SpringColloid, SpringColloidParts,
 };
 use crate::boundary::{Boundary, LeesEdwards, Periodic, ShearProtocol};
+use crate::compose::{AnyIntegrator, PlainIntegrator};
 use crate::error::{DpdError, Result};
+use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Vect, Vector, D2, D3};
 use crate::integrators::{DpdVv, GrootWarren, Shardlow, TetherSplit};
 use crate::neighbours::ListState;
@@ -480,6 +484,87 @@ impl<I: Persist> Persist for TetherSplit<I> {
     }
 }
 
+impl Persist for PlainIntegrator {
+    fn kind() -> Cow<'static, str> {
+        "plain-integrator".into()
+    }
+    const VERSION: u32 = 1;
+    const DIMENSION: Option<usize> = None;
+    fn encode(&self, e: &mut Encoder) {
+        match self {
+            Self::GrootWarren(g) => {
+                e.put_u8(0);
+                g.encode(e);
+            }
+            Self::DpdVv(_) => e.put_u8(1),
+            Self::Shardlow(_) => e.put_u8(2),
+        }
+    }
+    fn decode(d: &mut Decoder<'_>, version: u32) -> Result<Self> {
+        match d.get_u8()? {
+            0 => Ok(Self::GrootWarren(GrootWarren::decode(d, version)?)),
+            1 => Ok(Self::DpdVv(DpdVv::new())),
+            2 => Ok(Self::Shardlow(Shardlow::new())),
+            t => Err(d.malformed(format!("unknown integrator scheme {t}"))),
+        }
+    }
+}
+
+impl Persist for AnyIntegrator {
+    fn kind() -> Cow<'static, str> {
+        "any-integrator".into()
+    }
+    const VERSION: u32 = 1;
+    const DIMENSION: Option<usize> = None;
+    fn encode(&self, e: &mut Encoder) {
+        match self {
+            Self::Plain(p) => {
+                e.put_u8(0);
+                p.encode(e);
+            }
+            Self::Tethers(t) => {
+                e.put_u8(1);
+                t.encode(e);
+            }
+        }
+    }
+    fn decode(d: &mut Decoder<'_>, version: u32) -> Result<Self> {
+        match d.get_u8()? {
+            0 => Ok(Self::Plain(PlainIntegrator::decode(d, version)?)),
+            1 => Ok(Self::Tethers(TetherSplit::<PlainIntegrator>::decode(
+                d, version,
+            )?)),
+            t => Err(d.malformed(format!("unknown integrator composition {t}"))),
+        }
+    }
+}
+
+impl Persist for VirialEnergy {
+    fn kind() -> Cow<'static, str> {
+        "pair-measure".into()
+    }
+    const VERSION: u32 = 1;
+    const DIMENSION: Option<usize> = None;
+    fn encode(&self, e: &mut Encoder) {
+        for row in &self.virial {
+            for &x in row {
+                e.put_f64(x);
+            }
+        }
+        e.put_f64(self.energy);
+    }
+    fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
+        let mut m = VirialEnergy::default();
+        for row in m.virial.iter_mut() {
+            for x in row.iter_mut() {
+                *x = d.get_f64()?;
+            }
+        }
+        m.energy = d.get_f64()?;
+        Ok(m)
+    }
+}
+
 /// What a run is beyond its components: the step count (which keys the pair noise), the time
 /// step, the noise seed, the neighbour skin, the blow-up checks' settings and the species
 /// count of the pair force (a checkpoint of a two-species run does not load into a
@@ -502,13 +587,17 @@ pub struct RunState {
     pub runaway_reference: f64,
     /// Species the pair force has coefficients for.
     pub n_species: u64,
+    /// Whether the skin is chosen at every build from the measured motion (`skin` is then
+    /// the current one); a restart must choose it the same way to rebuild the list on the
+    /// same steps. Layout version 1 has no flag and reads as `false`.
+    pub auto_skin: bool,
 }
 
 impl Persist for RunState {
     fn kind() -> Cow<'static, str> {
         "run".into()
     }
-    const VERSION: u32 = 1;
+    const VERSION: u32 = 2;
     const DIMENSION: Option<usize> = None;
     fn encode(&self, e: &mut Encoder) {
         e.put_u64(self.step);
@@ -519,8 +608,9 @@ impl Persist for RunState {
         e.put_f64(self.runaway_factor);
         e.put_f64(self.runaway_reference);
         e.put_u64(self.n_species);
+        e.put_bool(self.auto_skin);
     }
-    fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
+    fn decode(d: &mut Decoder<'_>, version: u32) -> Result<Self> {
         let s = RunState {
             step: d.get_u64()?,
             dt: d.get_f64()?,
@@ -530,6 +620,7 @@ impl Persist for RunState {
             runaway_factor: d.get_f64()?,
             runaway_reference: d.get_f64()?,
             n_species: d.get_u64()?,
+            auto_skin: if version >= 2 { d.get_bool()? } else { false },
         };
         if !(s.dt.is_finite() && s.dt > 0.0) {
             return Err(d.malformed(format!("dt is {}, not finite and > 0", s.dt)));
