@@ -6,6 +6,13 @@ bodies, the first and last frames' positions, the log chunks; the XYZ lattice, p
 positions.
 
     check_trajectories.py --json SIDECAR [--gsd FILE] [--xyz FILE]
+    check_trajectories.py --pair GSD XYZ --frames K --n N [--dim D] [--sheared]
+
+The second form checks two trajectories of one run written by an example's `--trajectory`
+flag (the run made twice, once per format: the examples are deterministic): both have K
+frames of N particles, the GSD box and tilt are the XYZ lattice, and the first and last
+frames' positions agree (float32 against the text's full precision; the GSD box is centred,
+the XYZ cell starts at the origin, and x may differ by whole periods of the tilted cell).
 
 Prints one line per check and `N passed, N failed`; exits 1 when a check fails.
 """
@@ -165,12 +172,69 @@ def check_xyz(path, side):
     check("XYZ species are the type names", {r[ks] for r in rows} <= set(side["types"]))
 
 
+def check_pair(gsd_path, xyz_path, frames, n, dim, sheared):
+    traj = gsd.hoomd.open(gsd_path, "r")
+    xyz = parse_xyz(xyz_path)
+    check("GSD frame count", len(traj) == frames, f"{len(traj)} != {frames}")
+    check("XYZ frame count", len(xyz) == frames, f"{len(xyz)} != {frames}")
+    check("N in every GSD frame", all(fr.particles.N == n for fr in traj))
+    check("N in every XYZ frame", all(fx[0] == n for fx in xyz))
+    check("dimensions", all(fr.configuration.dimensions == dim for fr in traj))
+    for label, k in (("first", 0), ("last", frames - 1)):
+        if k >= len(traj) or k >= len(xyz):
+            check(f"{label} frame present", False)
+            continue
+        fr = traj[k]
+        _, info, cols, rows = xyz[k]
+        box = np.asarray(fr.configuration.box, dtype=np.float64)
+        lattice = [float(v) for v in info["Lattice"].split()]
+        check(f"step of the {label} frame", int(fr.configuration.step) == int(info["Step"]))
+        check(f"box lengths = lattice ({label} frame)",
+              np.allclose(box[:2], [lattice[0], lattice[4]], rtol=1e-6)
+              and (dim == 2 and box[2] == 0 or dim == 3 and np.isclose(box[2], lattice[8])))
+        offset = lattice[3]
+        check(f"tilt xy = offset / L_y ({label} frame)",
+              np.isclose(box[3], offset / lattice[4], rtol=1e-6, atol=1e-7), f"{box[3]} vs {offset}")
+        if sheared and label == "last":
+            check("the sheared box has tilted", abs(box[3]) > 0)
+        _, kp, _ = cols["pos"]
+        _, kid, _ = cols["id"]
+        pos_x = np.zeros((n, 3))
+        for r in rows:
+            pos_x[int(r[kid])] = [float(r[kp]), float(r[kp + 1]), float(r[kp + 2])]
+        pos_g = fr.particles.position.astype(np.float64)
+        lengths = np.array([box[0], box[1], box[2] if dim == 3 else 0.0])
+        d = pos_g - (pos_x - lengths / 2)
+        tol = 1e-5 * max(lengths)
+        periods = d[:, 0] / lengths[0]
+        check(f"positions of the {label} frame agree (y, z)",
+              np.abs(d[:, 1:]).max() < tol, f"largest difference {np.abs(d[:, 1:]).max()}")
+        check(f"positions of the {label} frame agree (x, up to whole periods)",
+              np.abs(periods - np.round(periods)).max() * lengths[0] < tol,
+              f"largest difference {np.abs(periods - np.round(periods)).max() * lengths[0]}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", required=True)
+    ap.add_argument("--json")
     ap.add_argument("--gsd")
     ap.add_argument("--xyz")
+    ap.add_argument("--pair", nargs=2, metavar=("GSD", "XYZ"))
+    ap.add_argument("--frames", type=int)
+    ap.add_argument("--n", type=int)
+    ap.add_argument("--dim", type=int, default=2)
+    ap.add_argument("--sheared", action="store_true")
     a = ap.parse_args()
+    if a.pair:
+        if a.frames is None or a.n is None:
+            ap.error("--pair needs --frames and --n")
+        print(f"== {a.pair[0]} and {a.pair[1]} ({a.dim}D, N = {a.n}, {a.frames} frames)")
+        check_pair(a.pair[0], a.pair[1], a.frames, a.n, a.dim, a.sheared)
+        failed = results.count(False)
+        print(f"{results.count(True)} passed, {failed} failed")
+        sys.exit(1 if failed or not results else 0)
+    if not a.json:
+        ap.error("--json is required without --pair")
     with open(a.json) as fh:
         side = json.load(fh)
     print(f"== {a.gsd or ''} {a.xyz or ''} ({side['dimensions']}D, N = {side['n']}, sheared: {side['sheared']})")

@@ -14,6 +14,7 @@ use clap::Parser;
 use common::{or_fail, FluidArgs, Json, Sampling, ThreadsArg};
 use dpd_core::compose::AnyIntegrator;
 use dpd_core::forces::ForceVisitor;
+use dpd_core::io::{remaining, run_with_outputs, Labels};
 use dpd_core::prelude::*;
 use std::time::Instant;
 
@@ -33,6 +34,8 @@ struct Cli {
     json: Option<String>,
     #[command(flatten)]
     threads: ThreadsArg,
+    #[command(flatten)]
+    files: common::RunFiles,
 }
 
 struct Run<'a> {
@@ -57,13 +60,18 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
         let (c, s) = (&self.cli, &self.cli.sampling);
         let boundary = Periodic::<D>::cube(c.fluid.l)?;
         let particles = Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
-        let builder = SimulationBuilder::new(boundary, particles, force)
+        let plan = c.files.plan();
+        let fresh = SimulationBuilder::new(boundary, particles, force.clone())
             .integrator(self.integrator)
             .dt(c.fluid.dt)
             .seed(s.seed)
             .skin(c.fluid.skin);
+        // a restart continues the saved run: only what is left of the two phases runs
+        let builder = plan.builder(fresh, force)?;
         let mut sim = c.threads.apply(builder).build()?;
-        sim.run(s.equilibrate, &mut [])?;
+        let mut files = plan.open::<D>(Labels::by_species(sim.particles(), &["fluid"])?)?;
+        let [equilibrate, production] = remaining(sim.step_count(), [s.equilibrate, c.steps]);
+        run_with_outputs(&mut sim, equilibrate, &mut [], &mut files)?;
         let p0 = total_momentum(sim.particles());
         let momentum_scale: f64 = sim
             .particles()
@@ -75,10 +83,10 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
         let mut sampler = RheologySampler::<D>::new(s.sample_every)?;
         let builds0 = sim.interactions().list().builds();
         let t0 = Instant::now();
-        sim.run(c.steps, &mut [&mut sampler])?;
+        run_with_outputs(&mut sim, production, &mut [&mut sampler], &mut files)?;
         let wall = t0.elapsed().as_secs_f64();
         let drift = total_momentum(sim.particles()) - p0;
-        let steps = c.steps as f64;
+        let steps = production.max(1) as f64;
         let n = self.n as f64;
         Ok(Outcome {
             kbt: sampler.kbt.estimate(s.blocks()),
@@ -94,6 +102,7 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
 
 fn main() {
     let cli: Cli = common::parse();
+    cli.files.plan();
     cli.sampling.check_steps(cli.steps);
     let n = cli.fluid.n_particles();
     let integrator = or_fail(cli.fluid.integrator().build(3000.0, 1.0, cli.fluid.dt));

@@ -16,6 +16,7 @@ use clap::Parser;
 use common::{fail, nonzero_list, or_fail, FluidArgs, Json, Sampling, ThreadsArg};
 use dpd_core::compose::AnyIntegrator;
 use dpd_core::forces::ForceVisitor;
+use dpd_core::io::{remaining, run_with_outputs, Labels};
 use dpd_core::observe::LinearFit;
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
@@ -46,6 +47,8 @@ struct Cli {
     json: Option<String>,
     #[command(flatten)]
     threads: ThreadsArg,
+    #[command(flatten)]
+    files: common::RunFiles,
 }
 
 struct Run<'a> {
@@ -73,18 +76,23 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
         let mut particles = Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
         // start on the streaming profile so that equilibration is short
         particles.add_streaming_velocity(&boundary);
-        let builder = SimulationBuilder::new(boundary, particles, force)
+        let plan = c.files.plan();
+        let fresh = SimulationBuilder::new(boundary, particles, force.clone())
             .integrator(self.integrator)
             .dt(c.fluid.dt)
             .seed(s.seed)
             .skin(c.fluid.skin);
+        // a restart continues the saved run: only what is left of the two phases runs
+        let builder = plan.builder(fresh, force)?;
         let mut sim = c.threads.apply(builder).build()?;
-        sim.run(s.equilibrate, &mut [])?;
+        let mut files = plan.open::<D>(Labels::by_species(sim.particles(), &["fluid"])?)?;
+        let [equilibrate, production] = remaining(sim.step_count(), [s.equilibrate, c.steps]);
+        run_with_outputs(&mut sim, equilibrate, &mut [], &mut files)?;
         let mut sampler =
             RheologySampler::<D>::new(s.sample_every)?.with_profile(c.bins as usize, c.fluid.l)?;
         let builds0 = sim.interactions().list().builds();
         let t0 = Instant::now();
-        sim.run(c.steps, &mut [&mut sampler])?;
+        run_with_outputs(&mut sim, production, &mut [&mut sampler], &mut files)?;
         let wall = t0.elapsed().as_secs_f64();
         let blocks = s.blocks();
         let profile = match &sampler.profile {
@@ -98,7 +106,7 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
                 value: c.bins.to_string(),
                 reason: "no profile was sampled",
             })?;
-        let steps = c.steps as f64;
+        let steps = production.max(1) as f64;
         Ok(Outcome {
             kbt: sampler.kbt.estimate(blocks),
             eta: sampler.shear_viscosity(self.rate, blocks)?,
@@ -122,6 +130,7 @@ fn kinetic_theory_2d(kbt: f64, gamma: f64, n: f64, s: f64, rc: f64) -> f64 {
 
 fn main() {
     let cli: Cli = common::parse();
+    cli.files.plan();
     cli.sampling.check_steps(cli.steps);
     let [rate] = cli.shear_rate.0[..] else {
         fail("--shear-rate takes one rate")

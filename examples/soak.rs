@@ -167,6 +167,7 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
                 runaway_factor: dpd_core::simulation::DEFAULT_RUNAWAY_FACTOR,
                 runaway_reference: a.kbt,
                 n_species: 2,
+                auto_skin: false,
             },
         )?;
         if let Some(list) = sim.interactions().list().state() {

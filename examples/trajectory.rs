@@ -20,8 +20,8 @@ use clap::Parser;
 use common::{fail, finite, non_negative, or_fail, positive, progress, Json, ThreadsArg};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::{
-    frames::placed_by_id, Checkpoint, GsdFrame, GsdTrajectory, Labels, RunState, StateDim,
-    ThermoLog, XyzWriter, DEFAULT_THERMO_COLUMNS,
+    frames::placed_by_id, GsdFrame, GsdTrajectory, Labels, StateDim, ThermoLog, XyzWriter,
+    DEFAULT_THERMO_COLUMNS,
 };
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
@@ -185,25 +185,8 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
     progress::finish();
 
     if let Some(p) = &s.checkpoint {
-        let mut c = Checkpoint::new::<D>();
-        c.put("particles", sim.particles())?;
-        c.put("boundary", sim.boundary())?;
-        c.put("bodies", sim.bodies())?;
-        c.put("integrator", &integrator)?;
-        c.put(
-            "run",
-            &RunState {
-                step: sim.step_count(),
-                dt: s.dt,
-                seed: s.seed,
-                skin: 0.3,
-                max_step_displacement: 0.5,
-                runaway_factor: dpd_core::simulation::DEFAULT_RUNAWAY_FACTOR,
-                runaway_reference: s.kbt,
-                n_species: 2,
-            },
-        )?;
-        c.save_atomic(p)?;
+        // everything an exact restart needs (SimulationBuilder::restore_file)
+        sim.checkpoint(p)?;
     }
 
     let frames = gsd.as_ref().map_or(0, |g| g.n_frames());

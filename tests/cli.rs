@@ -77,6 +77,22 @@ const JSON: &[(&[&str], &str)] = &[
     (&["--json", "--threads", "1"], "--json"),
 ];
 
+/// The trajectory, log and checkpoint flags (`RunFiles`), for the examples that have them.
+const RUN_FILES: &[(&[&str], &str)] = &[
+    (&["--trajectory-every", "0"], "--trajectory-every"),
+    (&["--log-every", "0"], "--log-every"),
+    (&["--checkpoint-every", "x"], "--checkpoint-every"),
+    (&["--trajectory", "t.txt"], "--trajectory"),
+    (&["--trajectory", "/nonexistent-dir/t.gsd"], "--trajectory"),
+    (&["--trajectory"], "--trajectory"),
+    (&["--log", "/nonexistent-dir/log.csv"], "--log"),
+    (
+        &["--checkpoint", "/nonexistent-dir/run.ckpt"],
+        "--checkpoint",
+    ),
+    (&["--restart", "/nonexistent-dir/run.ckpt"], "--restart"),
+];
+
 /// Each example's own bad arguments.
 fn own(name: &str) -> Vec<(&'static [&'static str], &'static str)> {
     match name {
@@ -158,6 +174,9 @@ fn tables(name: &str) -> Vec<(&'static [&'static str], &'static str)> {
         t.extend_from_slice(SAMPLING);
     }
     t.extend_from_slice(JSON);
+    if matches!(name, "fluid" | "shear") {
+        t.extend_from_slice(RUN_FILES);
+    }
     t.extend(own(name));
     t
 }
@@ -263,5 +282,52 @@ fn a_bad_scene_file_is_reported_with_its_line() {
     let (code, _, err) = run("run", &["/nonexistent/scene.toml"]);
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("/nonexistent/scene.toml"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// An example killed after a checkpoint and started again from it ends, bit for bit, where
+/// the uninterrupted run ends: 150 steps and a checkpoint, then the remaining 150 from it on
+/// two threads, against 300 steps on one (the final checkpoints are the same bytes).
+#[test]
+fn an_example_restarted_from_its_checkpoint_ends_where_the_whole_run_ends() {
+    let dir = std::env::temp_dir().join(format!("dpd-core-restart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    let common = [
+        "--box",
+        "8",
+        "--equilibrate",
+        "100",
+        "--blocks",
+        "5",
+        "--shear-rate",
+        "0.2",
+    ];
+    let go = |extra: &[&str]| {
+        let mut args: Vec<&str> = common.to_vec();
+        args.extend_from_slice(extra);
+        let (code, _, err) = run("shear", &args);
+        assert_eq!(code, Some(0), "shear {}: {err}", args.join(" "));
+    };
+    let (whole, half, continued) = (path("whole.ckpt"), path("half.ckpt"), path("cont.ckpt"));
+    go(&["--steps", "200", "--threads", "1", "--checkpoint", &whole]);
+    go(&["--steps", "50", "--threads", "1", "--checkpoint", &half]);
+    go(&[
+        "--steps",
+        "200",
+        "--threads",
+        "2",
+        "--restart",
+        &half,
+        "--checkpoint",
+        &continued,
+    ]);
+    let (a, b, h) = (
+        std::fs::read(&whole).expect("whole"),
+        std::fs::read(&continued).expect("continued"),
+        std::fs::read(&half).expect("half"),
+    );
+    assert!(a == b, "the restarted run ends elsewhere");
+    assert!(a != h, "the second half did not move");
     let _ = std::fs::remove_dir_all(&dir);
 }

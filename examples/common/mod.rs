@@ -199,6 +199,56 @@ pub struct Outputs {
     pub quiet: bool,
 }
 
+/// Trajectory, thermo log and checkpoint files, the same flags in every example that runs one
+/// simulation. Values are checked before any work (`dpd_core::io::Outputs::validate`).
+#[derive(Args, Clone, Debug, Default)]
+pub struct RunFiles {
+    /// Trajectory file: GSD (.gsd) or extended XYZ (.xyz), by extension (OVITO opens both).
+    #[arg(long, value_name = "PATH")]
+    pub trajectory: Option<std::path::PathBuf>,
+    /// Steps between trajectory frames (at least 1).
+    #[arg(long = "trajectory-every", value_name = "N", default_value_t = 100,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub trajectory_every: u64,
+    /// Thermo log (CSV: step, time, kBT, pressure, stress, energy, ...).
+    #[arg(long, value_name = "PATH")]
+    pub log: Option<std::path::PathBuf>,
+    /// Steps between log rows (at least 1).
+    #[arg(long = "log-every", value_name = "N", default_value_t = 100,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub log_every: u64,
+    /// Checkpoint for an exact restart, rewritten atomically every --checkpoint-every steps
+    /// and at the end.
+    #[arg(long, value_name = "PATH")]
+    pub checkpoint: Option<std::path::PathBuf>,
+    /// Steps between checkpoints (at least 1).
+    #[arg(long = "checkpoint-every", value_name = "N", default_value_t = 10_000,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: u64,
+    /// Continue the run saved in this checkpoint (give the same flags): the trajectory
+    /// continues bit for bit; averages cover the steps run after the restart; trajectory and
+    /// log files are written anew.
+    #[arg(long, value_name = "PATH")]
+    pub restart: Option<std::path::PathBuf>,
+}
+
+impl RunFiles {
+    /// The library's output plan, checked (a bad value exits with a line naming its flag).
+    pub fn plan(&self) -> dpd_core::io::Outputs {
+        let plan = dpd_core::io::Outputs {
+            trajectory: self.trajectory.clone(),
+            trajectory_every: self.trajectory_every,
+            log: self.log.clone(),
+            log_every: self.log_every,
+            checkpoint: self.checkpoint.clone(),
+            checkpoint_every: self.checkpoint_every,
+            restart: self.restart.clone(),
+        };
+        or_fail(plan.validate());
+        plan
+    }
+}
+
 /// Threads.
 #[derive(Args, Clone, Copy, Debug, Default)]
 pub struct ThreadsArg {
