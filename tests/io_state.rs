@@ -1,8 +1,10 @@
 //! State codecs: a state saved in a checkpoint and restored continues bit for bit.
 //!
-//! `Simulation` cannot yet be built from a checkpoint, so these tests drive the integrators
-//! through their public `Integrator::step` with the same `StepParts` a `Simulation` lends them
-//! (the first test shows that this is the `Simulation`'s trajectory, bit for bit). A run A is
+//! These tests check the section codecs on their own: they drive the integrators through
+//! their public `Integrator::step` with the same `StepParts` a `Simulation` lends them (the
+//! first test shows that this is the `Simulation`'s trajectory, bit for bit).
+//! `tests/restart.rs` checks the same through `Simulation::checkpoint` and
+//! `SimulationBuilder::restore`. A run A is
 //! saved right after a neighbour-list build, where the saved positions are the list's
 //! reference positions; run B is rebuilt from the file (particles, box, bodies, integrator,
 //! step count), builds its list from the saved reference positions, and takes the forces
