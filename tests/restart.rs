@@ -477,3 +477,172 @@ fn a_failed_or_killed_save_leaves_the_previous_checkpoint_loadable() {
     assert!(!tmp.exists());
     std::fs::remove_dir_all(&dir).expect("clean");
 }
+
+#[test]
+fn the_output_plan_is_checked_and_names_what_is_wrong() {
+    use dpd_core::io::{remaining, run_path, Outputs};
+    let name_of = |o: &Outputs| match o.validate() {
+        Err(DpdError::InvalidParameter { name, .. }) => name,
+        other => panic!("expected InvalidParameter, got {other:?}"),
+    };
+    let dir = scratch("plan");
+    let good = Outputs {
+        trajectory: Some(dir.join("t.gsd")),
+        log: Some(dir.join("log.csv")),
+        checkpoint: Some(dir.join("run.ckpt")),
+        ..Outputs::default()
+    };
+    good.validate().expect("good plan");
+    let bad = [
+        (
+            Outputs {
+                trajectory_every: 0,
+                ..good.clone()
+            },
+            "trajectory_every",
+        ),
+        (
+            Outputs {
+                log_every: 0,
+                ..good.clone()
+            },
+            "log_every",
+        ),
+        (
+            Outputs {
+                checkpoint_every: 0,
+                ..good.clone()
+            },
+            "checkpoint_every",
+        ),
+        (
+            Outputs {
+                trajectory: Some(dir.join("t.dcd")),
+                ..good.clone()
+            },
+            "trajectory",
+        ),
+        (
+            Outputs {
+                log: Some(dir.join("absent/log.csv")),
+                ..good.clone()
+            },
+            "log",
+        ),
+        (
+            Outputs {
+                checkpoint: Some(dir.clone()),
+                ..good.clone()
+            },
+            "checkpoint",
+        ),
+        (
+            Outputs {
+                restart: Some(dir.join("none.ckpt")),
+                ..good.clone()
+            },
+            "restart",
+        ),
+    ];
+    for (plan, name) in bad {
+        assert_eq!(name_of(&plan), name);
+    }
+    assert_eq!(
+        run_path(&dir.join("x.gsd"), 3),
+        dir.join("x.run3.gsd"),
+        "a sweep's per-run name"
+    );
+    assert_eq!(good.for_run(2).checkpoint, Some(dir.join("run.run2.ckpt")));
+    // after a restart at step 150 of 100 + 300: nothing of the first phase, 250 of the second
+    assert_eq!(remaining(150, [100, 300]), [0, 250]);
+    assert_eq!(remaining(40, [100, 300]), [60, 300]);
+    assert_eq!(remaining(500, [100, 300]), [0, 0]);
+    std::fs::remove_dir_all(&dir).expect("clean");
+}
+
+#[test]
+fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
+    use dpd_core::io::{read_xyz, remaining, run_with_outputs, GsdReader, Labels, Outputs};
+    let dir = scratch("through-plan");
+    let b = LeesEdwards::<D2>::steady(8.0, 0.4).expect("box");
+    let p = fluid(&b, 4.0, 5);
+    let labels = || Labels::by_species(&p, &["fluid"]).expect("labels");
+    let fresh = || SimulationBuilder::new(b, p.clone(), paper_force(1.0)).threads(1);
+    let whole_plan = Outputs {
+        trajectory: Some(dir.join("whole.gsd")),
+        trajectory_every: 25,
+        log: Some(dir.join("whole.csv")),
+        log_every: 10,
+        checkpoint: Some(dir.join("whole.ckpt")),
+        checkpoint_every: 60,
+        restart: None,
+    };
+    whole_plan.validate().expect("plan");
+    let mut whole = whole_plan
+        .builder(fresh(), paper_force(1.0))
+        .expect("builder")
+        .build()
+        .expect("build");
+    let mut files = whole_plan.open::<D2>(labels()).expect("open");
+    let [a, b2] = remaining(whole.step_count(), [50, 150]);
+    run_with_outputs(&mut whole, a, &mut [], &mut files).expect("run");
+    run_with_outputs(&mut whole, b2, &mut [], &mut files).expect("run");
+    assert_eq!(files.frames(), 8);
+    assert_eq!(files.log_rows(), 20);
+    drop(files);
+    let gsd = GsdReader::open(dir.join("whole.gsd")).expect("gsd");
+    assert_eq!(gsd.n_frames(), 8);
+    let log = std::fs::read_to_string(dir.join("whole.csv")).expect("log");
+    assert_eq!(log.lines().count(), 21, "a header and 20 rows");
+    // the last checkpoint is the end of the run
+    let saved = Checkpoint::load(dir.join("whole.ckpt")).expect("load");
+    assert!(saved.to_bytes() == whole.to_checkpoint().expect("checkpoint").to_bytes());
+
+    // the same run stopped at step 120 (a checkpoint there), then continued through the plan
+    let first_plan = Outputs {
+        trajectory: Some(dir.join("first.xyz")),
+        checkpoint: Some(dir.join("first.ckpt")),
+        log: None,
+        ..whole_plan.clone()
+    };
+    let mut first = first_plan
+        .builder(fresh(), paper_force(1.0))
+        .expect("builder")
+        .build()
+        .expect("build");
+    let mut files = first_plan.open::<D2>(labels()).expect("open");
+    run_with_outputs(&mut first, 50, &mut [], &mut files).expect("run");
+    run_with_outputs(&mut first, 70, &mut [], &mut files).expect("run");
+    drop(files);
+    drop(first);
+    assert_eq!(read_xyz(dir.join("first.xyz")).expect("xyz").len(), 4);
+    // the log measures the virial on the same steps as in the whole run, so the last
+    // measured virial (a section of the checkpoint) is that of the same step
+    let second_plan = Outputs {
+        trajectory: None,
+        log: Some(dir.join("second.csv")),
+        checkpoint: Some(dir.join("second.ckpt")),
+        restart: Some(dir.join("first.ckpt")),
+        ..whole_plan.clone()
+    };
+    second_plan.validate().expect("plan");
+    let mut second = second_plan
+        .builder(fresh(), paper_force(1.0))
+        .expect("builder")
+        .threads(3)
+        .build()
+        .expect("build");
+    assert_eq!(second.step_count(), 120);
+    let mut files = second_plan.open::<D2>(labels()).expect("open");
+    let [a, b2] = remaining(second.step_count(), [50, 150]);
+    assert_eq!((a, b2), (0, 80));
+    run_with_outputs(&mut second, b2, &mut [], &mut files).expect("run");
+    drop(files);
+    let continued = std::fs::read(dir.join("second.ckpt")).expect("second");
+    let uninterrupted = std::fs::read(dir.join("whole.ckpt")).expect("whole");
+    assert!(
+        continued == uninterrupted,
+        "the continued run ends elsewhere"
+    );
+    std::fs::remove_dir_all(&dir).expect("clean");
+}
