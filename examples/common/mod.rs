@@ -210,7 +210,8 @@ pub struct RunFiles {
     #[arg(long = "trajectory-every", value_name = "N", default_value_t = 100,
           value_parser = clap::value_parser!(u64).range(1..))]
     pub trajectory_every: u64,
-    /// Thermo log (CSV: step, time, kBT, pressure, stress, energy, ...).
+    /// Thermo log (CSV: step, time, kBT of all, solvent and constituents, pressure, P_xy, shear
+    /// offset).
     #[arg(long, value_name = "PATH")]
     pub log: Option<std::path::PathBuf>,
     /// Steps between log rows (at least 1).
