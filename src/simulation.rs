@@ -11,6 +11,25 @@ use crate::noise::PairNoise;
 use crate::parallel::{self, Pool, Threads};
 use crate::system::Particles;
 
+mod restart;
+pub use restart::CHECKPOINT_SECTIONS;
+
+/// What a builder made from a checkpoint carries beyond the components: what restores the
+/// run's counters and neighbour list instead of starting afresh ([`SimulationBuilder::restore`]).
+#[derive(Clone, Debug)]
+struct Resume<D: Dim> {
+    /// The neighbour list's last build.
+    list: crate::neighbours::ListState<D>,
+    /// Steps taken (keys the pair noise).
+    step: u64,
+    /// The temperature-runaway reference of the saved run.
+    runaway_reference: f64,
+    /// The last measured virial and energy.
+    measure: VirialEnergy,
+    /// Where the state came from (for errors).
+    source: String,
+}
+
 /// What an observer sees after a step.
 #[derive(Debug)]
 pub struct Snapshot<'a, D: Dim, B> {
@@ -70,6 +89,8 @@ pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren, C = NoBodies> {
     threads: Option<usize>,
     /// Particles from which the steps use the threads.
     parallel_from: usize,
+    /// Set when the builder was made from a checkpoint.
+    resume: Option<Box<Resume<D>>>,
 }
 
 /// A fluid without bodies: `Simulation<D, B, F, I, NoBodies>` with the paper's force and
@@ -120,6 +141,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWa
             runaway: DEFAULT_RUNAWAY_FACTOR,
             threads: None,
             parallel_from: parallel::MIN_PARALLEL_PARTICLES,
+            resume: None,
         }
     }
 }
@@ -142,6 +164,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             runaway: self.runaway,
             threads: self.threads,
             parallel_from: self.parallel_from,
+            resume: self.resume,
         }
     }
 
@@ -160,6 +183,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             runaway: self.runaway,
             threads: self.threads,
             parallel_from: self.parallel_from,
+            resume: self.resume,
         }
     }
 
@@ -242,7 +266,13 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             });
         }
         self.boundary.check_range(rc + skin)?;
-        self.particles.check_inside(&self.boundary)?;
+        match &self.resume {
+            // between list builds a position may stand outside the box
+            Some(r) => {
+                crate::io::check_restored(&self.particles, &r.list, &self.boundary, &r.source)?
+            }
+            None => self.particles.check_inside(&self.boundary)?,
+        }
         let n_species = self.force.n_species();
         for (k, &s) in self.particles.species.iter().enumerate() {
             if s as usize >= n_species {
@@ -255,9 +285,11 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         }
         // a run may start hotter than its thermostat (a quench): the larger one is the scale
         let initial = crate::observe::kinetic_temperature(&self.particles, &self.boundary);
-        let reference = match self.force.temperature() {
-            Some(t) if t > 0.0 => t.max(initial),
-            _ => initial,
+        let reference = match (&self.resume, self.force.temperature()) {
+            // the saved run's reference, not the temperature at the restart
+            (Some(r), _) => r.runaway_reference,
+            (None, Some(t)) if t > 0.0 => t.max(initial),
+            (None, _) => initial,
         };
         let dof = D::D as f64 * (self.particles.len().max(2) - 1) as f64;
         // the check compares twice the kinetic energy with this bound
@@ -274,6 +306,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         let mut interactions = Interactions::new(self.force, &self.boundary, skin)?;
         interactions.set_threads(threads);
         interactions.set_auto_skin(self.skin.is_none());
+        let resume = self.resume;
         let mut sim = Simulation {
             runaway: Runaway {
                 factor: self.runaway,
@@ -288,21 +321,32 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             integrator: self.integrator,
             noise: PairNoise::new(self.seed),
             dt: self.dt,
-            step: 0,
+            step: resume.as_ref().map_or(0, |r| r.step),
             max_displacement: self.max_displacement.unwrap_or(0.5 * rc),
             pool,
             parallel_from: self.parallel_from,
             scratch: Vec::new(),
             body_states: Vec::new(),
+            auto_skin: self.skin.is_none(),
         };
         let threads = sim.step_threads();
         sim.interactions.set_threads(threads);
         sim.guard(threads)?;
         let pool = sim.pool.clone();
-        pool.install(|| {
-            let (integrator, parts) = sim.split(true, threads);
-            integrator.prepare(parts)
-        })?;
+        match resume {
+            Some(r) => {
+                // the list as it was at its last build, the forces as saved (they were
+                // computed with the last step's half-step velocities): no preparation
+                let (particles, boundary) = (&sim.particles, &sim.boundary);
+                let interactions = &mut sim.interactions;
+                pool.install(|| interactions.restore_list(particles, boundary, &r.list))?;
+                *sim.interactions.measure_mut() = r.measure;
+            }
+            None => pool.install(|| {
+                let (integrator, parts) = sim.split(true, threads);
+                integrator.prepare(parts)
+            })?,
+        }
         sim.update_body_states();
         Ok(sim)
     }
@@ -328,6 +372,8 @@ pub struct Simulation<D: Dim, B, F, I, C = NoBodies> {
     scratch: Vec<Vect<D>>,
     /// The bodies' states after the last measured step.
     body_states: Vec<BodyState<D>>,
+    /// Whether the neighbour skin is chosen at every build (for checkpoints).
+    auto_skin: bool,
 }
 
 /// Two sums reduced together.
