@@ -67,7 +67,11 @@ fn main() {
         j.num("kbt_target", kbt)
             .str("model", s.model.name())
             .int("steps", s.steps)
-            .num("exclusion_radius", r.unwrap_or(f64::NAN));
+            .opt(
+                "exclusion_radius",
+                r,
+                "g(q) never reached 0.01 (run longer)",
+            );
         sum.write_json(&mut j);
         rows.push(j.finish());
     }

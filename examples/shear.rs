@@ -142,14 +142,14 @@ fn main() {
         }
         .and_then(|r| r),
     );
-    let (eta, eta_se) = (o.eta.mean, common::se(&o.eta));
+    let eta = o.eta.mean;
     let gamma = params.coefficients().map(|c| c.gamma).unwrap_or(f64::NAN);
     println!(
         "Sheared DPD fluid, {}, shear rate {}",
         cli.fluid.describe(n, cli.steps),
         rate
     );
-    println!("  viscosity   = {eta:.4} ± {eta_se:.4}");
+    println!("  viscosity   = {}", common::pm_est(&o.eta, 4));
     if cli.fluid.dim == 2 {
         let kt = kinetic_theory_2d(params.kbt, gamma, cli.fluid.density, params.s, params.rc);
         println!(
@@ -161,10 +161,15 @@ fn main() {
         "  shear rate  = {:.5} measured from the profile, {} imposed",
         o.fit.slope, rate
     );
+    let in_se = o
+        .fit
+        .max_deviation_in_stderr
+        .map_or(common::NO_ERROR_BAR.to_string(), |z| {
+            format!("{z:.1} standard errors")
+        });
     println!(
-        "  profile     : largest deviation from the fit {:.4} ({:.1} standard errors)",
-        o.fit.max_deviation,
-        o.fit.max_deviation_in_stderr.unwrap_or(f64::NAN)
+        "  profile     : largest deviation from the fit {:.4} ({in_se})",
+        o.fit.max_deviation
     );
     println!(
         "  kBT         = {} (peculiar, target {})",
@@ -175,9 +180,10 @@ fn main() {
         o.ns_per_particle_step, o.rebuilds_per_step, o.pairs_per_particle
     );
     if let Some(dir) = &cli.out {
+        // an empty cell: no error bar (fewer than 2 blocks)
         let mut csv = String::from("y,vx,vx_stderr\n");
         for (y, e) in &o.profile {
-            let _ = writeln!(csv, "{y},{},{}", e.mean, e.stderr.unwrap_or(f64::NAN));
+            let _ = writeln!(csv, "{y},{},{}", e.mean, common::cell(e.stderr));
         }
         common::write_file(dir, "profile.csv", &csv);
     }
@@ -188,13 +194,13 @@ fn main() {
             .int("steps", cli.steps)
             .num("dt", cli.fluid.dt)
             .num("kbt_target", params.kbt)
-            .num("viscosity", eta)
-            .num("viscosity_stderr", eta_se)
+            .mean("viscosity", &o.eta)
+            .stderr("viscosity_stderr", &o.eta)
             .num("shear_rate_imposed", rate)
             .num("shear_rate_measured", o.fit.slope)
             .num("profile_max_deviation", o.fit.max_deviation)
-            .num("kbt", o.kbt.mean)
-            .num("kbt_stderr", o.kbt.stderr.unwrap_or(f64::NAN))
+            .mean("kbt", &o.kbt)
+            .stderr("kbt_stderr", &o.kbt)
             .num("ns_per_particle_step", o.ns_per_particle_step);
         j.write(path);
     }

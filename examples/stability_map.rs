@@ -203,7 +203,11 @@ fn main() {
                 j.str("integrator", &scheme.to_string())
                     .num("a", a)
                     .num("stiffness", h)
-                    .num("largest_stable_dt", dt.unwrap_or(f64::NAN))
+                    .opt(
+                        "largest_stable_dt",
+                        dt,
+                        "unstable at every dt tried (< 0.001)",
+                    )
                     .int("steps", steps);
                 rows.push(j.finish());
             }

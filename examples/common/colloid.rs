@@ -3,7 +3,7 @@
 //! the library's (`SuspensionSpec` with `Placement::Centre`), the sampling its
 //! `RheologySampler`.
 
-use super::{fail, or_fail, positive, se, Json, Sampling, ThreadsArg};
+use super::{fail, or_fail, positive, Json, Sampling, ThreadsArg};
 use clap::Args;
 use dpd_core::bodies::{Placement, RigidDim, SuspensionSpec};
 use dpd_core::compose::{BodyModel, LayoutKind};
@@ -285,13 +285,21 @@ impl Measured {
 impl Summary {
     /// Add the summary's keys to `j`.
     pub fn write_json(&self, j: &mut Json) {
-        let pair = |v: [f64; 2]| format!("[{}, {}]", v[0], v[1]);
-        j.num("kbt_solvent", self.kbt_solvent.mean)
-            .num("kbt_solvent_stderr", se(&self.kbt_solvent))
-            .num("kbt_constituents", self.kbt_constituents.mean)
-            .num("kbt_constituents_stderr", se(&self.kbt_constituents))
-            .num("kbt_domain", self.kbt_domain.mean)
-            .num("kbt_domain_stderr", se(&self.kbt_domain))
+        // the series are finite (the engine stops a run at a non-finite state); null if not
+        let num = |x: f64| {
+            if x.is_finite() {
+                x.to_string()
+            } else {
+                "null".into()
+            }
+        };
+        let pair = |v: [f64; 2]| format!("[{}, {}]", num(v[0]), num(v[1]));
+        j.mean("kbt_solvent", &self.kbt_solvent)
+            .stderr("kbt_solvent_stderr", &self.kbt_solvent)
+            .mean("kbt_constituents", &self.kbt_constituents)
+            .stderr("kbt_constituents_stderr", &self.kbt_constituents)
+            .mean("kbt_domain", &self.kbt_domain)
+            .stderr("kbt_domain_stderr", &self.kbt_domain)
             .raw("spring_force_mean", &pair(self.spring_mean))
             .raw("spring_force_rms", &pair(self.spring_rms))
             .raw("spring_sum_rms", &pair(self.sum_rms));

@@ -4,8 +4,8 @@
 //! `shear_temperature`, `suspension_viscosity` and `paper`.
 
 use super::plot::{write_svg, Mark, Panel, Series};
-use super::{fail, or_fail, positive, positive_list, progress, write_file, Json, List, Outputs};
-use super::{se, Sampling, ThreadsArg};
+use super::{cell, fail, or_fail, positive, positive_list, progress, write_file, Json, List};
+use super::{pm, pm_est, Outputs, Sampling, ThreadsArg, NO_ERROR_BAR};
 use clap::Args;
 use dpd_core::compose::{BodyModel, IntegratorKind, LayoutKind};
 use dpd_core::observe::Estimate;
@@ -98,7 +98,7 @@ impl Study {
         if let Some(&r) = self.r_eff.get(k).or(self.r_eff.last()) {
             return r;
         }
-        progress::message(&format!("RDF for r_eff at kBT = {kbt}"));
+        progress::run(&format!("RDF for r_eff at kBT = {kbt}"));
         super::colloid::exclusion_radius(
             kbt,
             BodyModel::default(),
@@ -206,14 +206,25 @@ pub struct TemperatureRow {
     pub constituents: Estimate,
 }
 
-/// `100 (x - target) / target` with its standard error.
-pub fn percent_error(e: Estimate, target: f64) -> (f64, f64) {
-    (100.0 * (e.mean - target) / target, 100.0 * se(&e) / target)
+/// `100 (x - target) / target` with its standard error (`None`: no error bar).
+pub fn percent_error(e: Estimate, target: f64) -> (f64, Option<f64>) {
+    (
+        100.0 * (e.mean - target) / target,
+        e.stderr.map(|s| 100.0 * s / target),
+    )
+}
+
+/// Runs the Fig. 5 study makes: every model at every phi, but phi = 0 (no colloids, the same
+/// fluid for every model) once.
+pub fn temperature_runs(models: &[BodyModel], phis: &[f64]) -> u64 {
+    let fluid = phis.iter().filter(|&&p| p == 0.0).count().min(1);
+    let per_model = phis.len() - fluid;
+    (models.len() * per_model + if models.is_empty() { 0 } else { fluid }) as u64
 }
 
 /// Steps the Fig. 5 study takes (for the progress bar).
 pub fn temperature_cost(study: &Study, models: &[BodyModel], phis: &[f64]) -> u64 {
-    (study.steps + study.equilibrate) * (models.len() * phis.len()) as u64
+    (study.steps + study.equilibrate) * temperature_runs(models, phis)
 }
 
 /// Fig. 5: every model at every area fraction at `kbt` and the paper's rate, `phi` from `r_eff`.
@@ -225,10 +236,17 @@ pub fn temperature_study(
     phis: &[f64],
 ) -> Vec<TemperatureRow> {
     let counts: Vec<usize> = phis.iter().map(|&phi| s.colloids(phi, r_eff)).collect();
-    let mut rows = Vec::new();
+    let mut rows: Vec<TemperatureRow> = Vec::new();
     for &model in models {
         for (&phi, &n) in phis.iter().zip(&counts) {
-            progress::message(&format!("Fig. 5: {} phi = {phi}", model.name()));
+            // without colloids the model plays no part: the fluid is run once
+            if let Some(fluid) = rows.iter().find(|r| n == 0 && r.n_colloids == 0) {
+                let row = TemperatureRow { model, ..*fluid };
+                progress::println(&temperature_line(&row));
+                rows.push(row);
+                continue;
+            }
+            progress::run(&format!("Fig. 5: {}, phi {phi}", model.name()));
             let m = s.run(&s.scene(kbt, PAPER_RATE, model, n, r_eff));
             let missing = |e: Option<Estimate>| e.unwrap_or_else(|| fail("no group temperature"));
             let row = TemperatureRow {
@@ -247,10 +265,13 @@ pub fn temperature_study(
     rows
 }
 
-/// `"+x.xx ± y.yy"` percent error of `e`.
+/// `"+x.xx ± y.yy"` percent error of `e` (or the error and why it has no error bar).
 fn percent_text(e: Estimate, target: f64) -> String {
-    let (p, se) = percent_error(e, target);
-    format!("{p:+.2} ± {se:.2}")
+    match percent_error(e, target) {
+        _ if e.blocks == 0 => super::NO_SAMPLES.into(),
+        (p, Some(se)) => format!("{p:+.2} ± {se:.2}"),
+        (p, None) => format!("{p:+.2} ({NO_ERROR_BAR})"),
+    }
 }
 
 /// The (domain, solvent, constituents) percent errors of a row as text, "-" without bodies.
@@ -286,12 +307,11 @@ pub fn temperature_markdown(rows: &[TemperatureRow]) -> String {
         let [d, s, c] = errors_text(r);
         let _ = writeln!(
             t,
-            "| {} | {:.3} | {} | {:.4} ± {:.4} | {d} | {s} | {c} |",
+            "| {} | {:.3} | {} | {} | {d} | {s} | {c} |",
             r.model.name(),
             r.phi,
             r.n_colloids,
-            r.domain.mean,
-            se(&r.domain),
+            pm_est(&r.domain, 4),
         );
     }
     t
@@ -308,15 +328,18 @@ pub fn temperature_json(rows: &[TemperatureRow]) -> Vec<String> {
             j.num("phi", r.phi)
                 .num("kbt_target", r.kbt_target)
                 .str("model", r.model.name())
-                .num("kbt_domain", r.domain.mean)
+                .mean("kbt_domain", &r.domain)
                 .num("kbt_error_percent", p)
-                .num("kbt_error_stderr", se)
+                .opt("kbt_error_stderr", se, NO_ERROR_BAR)
                 .int("n_colloids", r.n_colloids as u64)
                 .num("kbt_solvent_error_percent", ps)
-                .num("kbt_solvent_error_stderr", ses);
+                .opt("kbt_solvent_error_stderr", ses, NO_ERROR_BAR);
             if r.n_colloids > 0 {
-                j.num("kbt_constituents_error_percent", pc)
-                    .num("kbt_constituents_error_stderr", sec);
+                j.num("kbt_constituents_error_percent", pc).opt(
+                    "kbt_constituents_error_stderr",
+                    sec,
+                    NO_ERROR_BAR,
+                );
             }
             j.finish()
         })
@@ -326,22 +349,39 @@ pub fn temperature_json(rows: &[TemperatureRow]) -> Vec<String> {
 /// `fig5_temperature.csv` and `fig5_temperature.svg` in `dir`.
 pub fn temperature_write(dir: &str, rows: &[TemperatureRow], caption: &str) -> Result<(), String> {
     let mut csv = String::from(
-        "model,phi,n_colloids,kbt_target,kbt_domain,kbt_domain_stderr,kbt_solvent,kbt_solvent_stderr,kbt_constituents,kbt_constituents_stderr\n",
+        "model,phi,n_colloids,kbt_target,kbt_domain,kbt_domain_stderr,kbt_solvent,kbt_solvent_stderr,kbt_constituents,kbt_constituents_stderr,note\n",
     );
     for r in rows {
+        let has = r.n_colloids > 0;
+        let mean = |e: &Estimate, on: bool| cell(Some(e.mean).filter(|_| on && e.blocks > 0));
+        let err = |e: &Estimate, on: bool| cell(e.stderr.filter(|_| on));
+        let mut notes = Vec::new();
+        if !has {
+            notes.push("no constituents at phi 0".to_string());
+        }
+        for (what, e, on) in [
+            ("domain", &r.domain, true),
+            ("solvent", &r.solvent, true),
+            ("constituents", &r.constituents, has),
+        ] {
+            if on && e.stderr.is_none() {
+                notes.push(format!("{what}: {NO_ERROR_BAR}"));
+            }
+        }
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{}",
             r.model.name(),
             r.phi,
             r.n_colloids,
             r.kbt_target,
-            r.domain.mean,
-            se(&r.domain),
-            r.solvent.mean,
-            se(&r.solvent),
-            r.constituents.mean,
-            se(&r.constituents)
+            mean(&r.domain, true),
+            err(&r.domain, true),
+            mean(&r.solvent, true),
+            err(&r.solvent, true),
+            mean(&r.constituents, has),
+            err(&r.constituents, has),
+            notes.join("; ")
         );
     }
     write_file(dir, "fig5_temperature.csv", &csv);
@@ -371,8 +411,9 @@ pub fn temperature_write(dir: &str, rows: &[TemperatureRow], caption: &str) -> R
                     .iter()
                     .filter(|r| r.model == *m && (r.n_colloids > 0 || *what != "constituents"))
                     .map(|r| {
+                        // no error bar is drawn as none
                         let (e, se) = percent_error(pick(r), r.kbt_target);
-                        (r.phi, e, se)
+                        (r.phi, e, se.unwrap_or(0.0))
                     })
                     .collect();
                 p.series.push(s);
@@ -402,8 +443,9 @@ pub struct EtaPoint {
     /// `-<P_xy> / rate` (full virial).
     pub eta: Estimate,
     pub kbt_domain: Estimate,
-    /// Shear rate measured from the velocity profile, and its standard error.
-    pub rate_measured: (f64, f64),
+    /// Shear rate measured from the velocity profile and its standard error (`None`: no fit of
+    /// the profile, or no error bar).
+    pub rate_measured: Option<(f64, Option<f64>)>,
 }
 
 /// A point relative to the fluid (`n_colloids = 0`) at the same kBT and rate.
@@ -414,26 +456,63 @@ pub struct Relative {
     /// `phi_h = N_c pi r_h^2 / A`, once `r_h` is known for this kBT and rate.
     pub phi_h: Option<f64>,
     pub eta_r: f64,
-    /// Errors of both viscosities propagated (`dpd_core::rheology::relative_viscosity`).
-    pub eta_r_stderr: f64,
+    /// Errors of both viscosities propagated (`dpd_core::rheology::relative_viscosity`); the
+    /// fluid against itself is exactly 1 (error 0); `None`: no error bar.
+    pub eta_r_stderr: Option<f64>,
 }
 
-/// The hydrodynamic radius from the dilute Einstein slope at one kBT and rate.
-#[derive(Clone, Copy, Debug)]
+impl Relative {
+    /// The fluid run, the reference of its kBT and rate.
+    pub fn is_reference(&self) -> bool {
+        self.p.n_colloids == 0
+    }
+}
+
+/// The hydrodynamic radius from the dilute Einstein slope at one kBT and rate, or why there
+/// is none.
+#[derive(Clone, Debug)]
 pub struct Hydrodynamic {
     pub kbt: f64,
     pub rate: f64,
-    pub r_h: f64,
-    pub r_h_stderr: f64,
+    /// The exclusion radius at this kBT.
+    pub r_eff: f64,
+    /// `r_h` and its standard error, or why the fit failed, in words.
+    pub fit: Result<(f64, Option<f64>), String>,
     /// Largest `phi_ex` used in the fit, and the number of suspension points.
     pub phi_ex_max: f64,
     pub points: usize,
+    /// `None` when `r_h` defines `phi_h`; otherwise why not.
+    pub unused: Option<String>,
+}
+
+impl Hydrodynamic {
+    /// `r_h` when it is known well enough to define `phi_h`.
+    pub fn used_radius(&self) -> Option<f64> {
+        match (&self.fit, &self.unused) {
+            (Ok((r, _)), None) => Some(*r),
+            _ => None,
+        }
+    }
+
+    /// `r_h ± se` as text, or why there is none.
+    pub fn text(&self) -> String {
+        match &self.fit {
+            Ok((r, se)) => pm(*r, *se, 3),
+            Err(why) => format!("none: {why}"),
+        }
+    }
 }
 
 /// Steps the Fig. 6 study takes.
 pub fn viscosity_cost(study: &Study, kbts: &[f64], rates: &[f64], phis: &[f64]) -> u64 {
-    let runs = (kbts.len() * rates.len() * phis.len()) as u64;
-    runs * (study.steps + study.equilibrate) + kbts.len() as u64 * study.rdf_cost()
+    viscosity_runs(kbts, rates, phis) * (study.steps + study.equilibrate)
+        + kbts.len() as u64 * study.rdf_cost()
+}
+
+/// Runs the Fig. 6 study makes (phi = 0 is always run, as the reference).
+pub fn viscosity_runs(kbts: &[f64], rates: &[f64], phis: &[f64]) -> u64 {
+    let n_phi = phis.len() + usize::from(!phis.contains(&0.0));
+    (kbts.len() * rates.len() * n_phi) as u64
 }
 
 /// Fig. 6: `model` at every kBT, rate and area fraction (`phi` from the exclusion radius; phi
@@ -460,12 +539,9 @@ pub fn viscosity_study(
         let r = r_eff[k];
         for &rate in rates {
             for (&phi, &n) in phis.iter().zip(&counts[k]) {
-                progress::message(&format!("Fig. 6: kBT = {kbt}, rate {rate}, phi = {phi}"));
+                progress::run(&format!("Fig. 6: kBT {kbt}, rate {rate}, phi {phi}"));
                 let m = s.run(&s.scene(kbt, rate, model, n, r));
                 let eta = m.viscosity.unwrap_or_else(|| fail("no viscosity"));
-                let fit = m
-                    .measured_rate
-                    .map_or((f64::NAN, f64::NAN), |(m, s)| (m, s.unwrap_or(f64::NAN)));
                 let p = EtaPoint {
                     kbt,
                     rate,
@@ -474,17 +550,18 @@ pub fn viscosity_study(
                     r_eff: r,
                     eta,
                     kbt_domain: m.kbt,
-                    rate_measured: fit,
+                    rate_measured: m.measured_rate,
+                };
+                let measured = match p.rate_measured {
+                    Some((m, se)) => pm(m, se, 4),
+                    None => "not fitted".into(),
                 };
                 progress::println(&format!(
-                    "kBT {kbt} rate {rate} {:>2} colloids (phi_ex {:.3}): eta = {:.3} ± {:.3}, kBT {:.4}, measured rate {:.4} ± {:.4}",
+                    "kBT {kbt} rate {rate} {:>2} colloids (phi_ex {:.3}): eta = {}, kBT {}, measured rate {measured}",
                     n,
                     or_fail(fraction_of(2, n, r, s.area())),
-                    p.eta.mean,
-                    se(&p.eta),
-                    p.kbt_domain.mean,
-                    fit.0,
-                    fit.1
+                    pm_est(&p.eta, 3),
+                    pm_est(&p.kbt_domain, 4),
                 ));
                 out.push(p);
             }
@@ -493,9 +570,20 @@ pub fn viscosity_study(
     out
 }
 
+/// The library's reason for a failed fit, in words (without the parameter's name).
+fn reason(e: &dpd_core::DpdError) -> String {
+    match e {
+        dpd_core::DpdError::InvalidParameter { value, reason, .. } => {
+            format!("{reason} ({value})")
+        }
+        other => other.to_string(),
+    }
+}
+
 /// Relative viscosities against the fluid at the same kBT and rate; `phi_h` is filled from the
 /// hydrodynamic radius of each kBT and rate fitted on the points with `phi_ex <= dilute_max`,
-/// where that radius is known to better than 50 % (the radii are returned either way).
+/// where that radius is known to better than 50 % (the radii, or why there is none, are
+/// returned either way).
 pub fn relative(
     points: &[EtaPoint],
     area: f64,
@@ -517,7 +605,11 @@ pub fn relative(
             phi_h: None,
             eta_r: r.mean,
             // the fluid against itself is exactly 1
-            eta_r_stderr: if p.n_colloids == 0 { 0.0 } else { se(&r) },
+            eta_r_stderr: if p.n_colloids == 0 {
+                Some(0.0)
+            } else {
+                r.stderr
+            },
         });
     }
     let mut radii = Vec::new();
@@ -534,24 +626,40 @@ pub fn relative(
                 eta: p.eta,
             })
             .collect();
-        let Ok(fit) = hydrodynamic_radius(2, area, &fit_points, f.eta) else {
-            continue;
+        let fit = if fit_points.is_empty() {
+            Err(format!(
+                "not enough dilute points (no run with colloids at phi_ex <= {dilute_max})"
+            ))
+        } else {
+            hydrodynamic_radius(2, area, &fit_points, f.eta)
+                .map(|fit| (fit.radius, fit.radius_stderr))
+                .map_err(|e| reason(&e))
+        };
+        // phi_h only where the slope is measured (r_h to better than 50 %)
+        let unused = match &fit {
+            Err(_) => Some("no r_h".to_string()),
+            Ok((_, None)) => Some(format!("r_h has {NO_ERROR_BAR}")),
+            Ok((r, Some(se))) if se.is_nan() || *se >= 0.5 * r => {
+                Some("r_h known to worse than 50 %".to_string())
+            }
+            Ok(_) => None,
         };
         let h = Hydrodynamic {
             kbt: f.kbt,
             rate: f.rate,
-            r_h: fit.radius,
-            r_h_stderr: fit.radius_stderr.unwrap_or(f64::NAN),
+            r_eff: f.r_eff,
+            fit,
             phi_ex_max: dilute.iter().map(|p| phi_ex(p)).fold(0.0, f64::max),
-            points: fit.points,
+            points: dilute.len(),
+            unused,
         };
-        // phi_h only where the slope is measured (r_h to better than 50 %)
-        let measured = h.r_h_stderr.is_finite() && h.r_h_stderr < 0.5 * h.r_h;
-        for r in rel
-            .iter_mut()
-            .filter(|r| measured && r.p.kbt == f.kbt && r.p.rate == f.rate)
-        {
-            r.phi_h = Some(or_fail(fraction_of(2, r.p.n_colloids, h.r_h, area)));
+        if let Some(r_h) = h.used_radius() {
+            for r in rel
+                .iter_mut()
+                .filter(|r| r.p.kbt == f.kbt && r.p.rate == f.rate)
+            {
+                r.phi_h = Some(or_fail(fraction_of(2, r.p.n_colloids, r_h, area)));
+            }
         }
         radii.push(h);
     }
@@ -561,6 +669,14 @@ pub fn relative(
 /// A reference curve at `phi`, or NaN where it is not defined (the plot drops those points).
 fn curve(r: dpd_core::Result<f64>) -> f64 {
     r.unwrap_or(f64::NAN)
+}
+
+/// A reference curve's value for a table cell, or "undefined" (beyond its maximum packing).
+fn curve_text(r: dpd_core::Result<f64>) -> String {
+    match r {
+        Ok(v) if v.is_finite() => format!("{v:.3}"),
+        _ => "undefined".into(),
+    }
 }
 
 /// JSON rows, one per run and definition of phi (`exclusion`, and `hydrodynamic` where `r_h`
@@ -575,17 +691,47 @@ pub fn viscosity_json(rel: &[Relative]) -> Vec<String> {
             j.num("phi", phi)
                 .str("phi_definition", def)
                 .num("kbt_target", r.p.kbt)
-                .num("eta", r.p.eta.mean)
+                .mean("eta", &r.p.eta)
                 .num("eta_r", r.eta_r)
-                .num("eta_r_stderr", r.eta_r_stderr)
+                .opt("eta_r_stderr", r.eta_r_stderr, NO_ERROR_BAR)
                 .num("shear_rate", r.p.rate)
-                .num("eta_stderr", se(&r.p.eta))
+                .stderr("eta_stderr", &r.p.eta)
                 .int("n_colloids", r.p.n_colloids as u64)
                 .str("model", r.p.model.name());
             rows.push(j.finish());
         }
     }
     rows
+}
+
+/// JSON rows of the hydrodynamic radii: `r_h` and its error, `null` and a reason where the fit
+/// failed.
+pub fn hydrodynamic_json(radii: &[Hydrodynamic]) -> Vec<String> {
+    radii
+        .iter()
+        .map(|h| {
+            let mut j = Json::new();
+            j.num("kbt", h.kbt)
+                .num("shear_rate", h.rate)
+                .num("r_eff", h.r_eff);
+            match &h.fit {
+                Ok((r, se)) => j.num("r_h", *r).opt("r_h_stderr", *se, NO_ERROR_BAR),
+                Err(why) => j.opt("r_h", None, why).opt("r_h_stderr", None, why),
+            };
+            j.int("fit_points", h.points as u64)
+                .str("defines_phi_h", h.unused.as_deref().unwrap_or("yes"));
+            j.finish()
+        })
+        .collect()
+}
+
+/// `eta_r ± se` as a table cell ("1 (reference)" for the fluid).
+fn eta_r_text(r: &Relative) -> String {
+    if r.is_reference() {
+        "1 (reference)".into()
+    } else {
+        pm(r.eta_r, r.eta_r_stderr, 3)
+    }
 }
 
 /// Markdown tables: relative viscosity by run, and the hydrodynamic radii.
@@ -596,37 +742,37 @@ pub fn viscosity_markdown(rel: &[Relative], radii: &[Hydrodynamic]) -> String {
     for r in rel {
         let _ = writeln!(
             t,
-            "| {} | {} | {} | {:.3} | {} | {:.3} ± {:.3} | {:.3} ± {:.3} | {:.3} | {:.3} |",
+            "| {} | {} | {} | {:.3} | {} | {} | {} | {} | {} |",
             r.p.kbt,
             r.p.rate,
             r.p.n_colloids,
             r.phi_ex,
             r.phi_h.map_or("-".into(), |x| format!("{x:.3}")),
-            r.p.eta.mean,
-            se(&r.p.eta),
-            r.eta_r,
-            r.eta_r_stderr,
-            curve(einstein(r.phi_ex, 2)),
-            curve(krieger_dougherty(r.phi_ex, DISK_PACKINGS[0], 2.0))
+            pm_est(&r.p.eta, 3),
+            eta_r_text(r),
+            curve_text(einstein(r.phi_ex, 2)),
+            curve_text(krieger_dougherty(r.phi_ex, DISK_PACKINGS[0], 2.0))
         );
     }
-    t.push_str("\n| kBT | rate | r_eff (exclusion) | r_h (dilute Einstein slope) | r_h / r_eff | fit points (phi_ex <=) |\n|---|---|---|---|---|---|\n");
+    t.push_str("\n| kBT | rate | r_eff (exclusion) | r_h (dilute Einstein slope) | r_h / r_eff | fit points (phi_ex <=) | defines phi_h |\n|---|---|---|---|---|---|---|\n");
     for h in radii {
-        let r_eff = rel
-            .iter()
-            .find(|r| r.p.kbt == h.kbt)
-            .map_or(f64::NAN, |r| r.p.r_eff);
+        let ratio = match &h.fit {
+            Ok((r, _)) => format!("{:.2}", r / h.r_eff),
+            Err(_) => "-".into(),
+        };
+        let fit_range = if h.points > 0 {
+            format!("{} ({:.3})", h.points, h.phi_ex_max)
+        } else {
+            "none".into()
+        };
         let _ = writeln!(
             t,
-            "| {} | {} | {:.2} | {:.3} ± {:.3} | {:.2} | {} ({:.3}) |",
+            "| {} | {} | {:.2} | {} | {ratio} | {fit_range} | {} |",
             h.kbt,
             h.rate,
-            r_eff,
-            h.r_h,
-            h.r_h_stderr,
-            h.r_h / r_eff,
-            h.points,
-            h.phi_ex_max
+            h.r_eff,
+            h.text(),
+            h.unused.as_deref().unwrap_or("yes"),
         );
     }
     t
@@ -636,23 +782,34 @@ pub fn viscosity_markdown(rel: &[Relative], radii: &[Hydrodynamic]) -> String {
 /// from the hydrodynamic radius) in `dir`.
 pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(), String> {
     let mut csv = String::from(
-        "kbt,shear_rate,model,n_colloids,r_eff,phi_exclusion,phi_hydrodynamic,eta,eta_stderr,eta_r,eta_r_stderr\n",
+        "kbt,shear_rate,model,n_colloids,r_eff,phi_exclusion,phi_hydrodynamic,eta,eta_stderr,eta_r,eta_r_stderr,note\n",
     );
     for r in rel {
+        let mut notes = Vec::new();
+        if r.is_reference() {
+            notes.push("the reference: eta_r = 1 exactly".to_string());
+        }
+        if r.phi_h.is_none() {
+            notes.push("no phi_hydrodynamic: r_h not measured (see summary.md)".to_string());
+        }
+        if r.p.eta.stderr.is_none() || r.eta_r_stderr.is_none() {
+            notes.push(NO_ERROR_BAR.to_string());
+        }
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{}",
             r.p.kbt,
             r.p.rate,
             r.p.model.name(),
             r.p.n_colloids,
             r.p.r_eff,
             r.phi_ex,
-            r.phi_h.map_or(String::new(), |x| x.to_string()),
-            r.p.eta.mean,
-            se(&r.p.eta),
-            r.eta_r,
-            r.eta_r_stderr
+            cell(r.phi_h),
+            cell(Some(r.p.eta.mean).filter(|_| r.p.eta.blocks > 0)),
+            cell(r.p.eta.stderr),
+            cell(Some(r.eta_r)),
+            cell(r.eta_r_stderr),
+            notes.join("; ")
         );
     }
     write_file(dir, "fig6_viscosity.csv", &csv);
@@ -680,12 +837,19 @@ pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(),
                 s.points = rel
                     .iter()
                     .filter(|r| r.p.kbt == kbt && r.p.rate == rate)
-                    .filter_map(|r| pick(r).map(|phi| (phi, r.eta_r, r.eta_r_stderr)))
+                    .filter_map(|r| {
+                        pick(r).map(|phi| (phi, r.eta_r, r.eta_r_stderr.unwrap_or(0.0)))
+                    })
                     .collect();
                 p.series.push(s);
             }
             // the data's range, not its error bars, sets the axes (0.8 to at most 4)
-            let top = rel.iter().map(|r| r.eta_r).fold(2.0, f64::max).min(4.0);
+            let top = rel
+                .iter()
+                .map(|r| r.eta_r)
+                .filter(|x| x.is_finite())
+                .fold(2.0, f64::max)
+                .min(4.0);
             p.y_range = Some((0.8, top + 0.1));
             let x1 = rel.iter().filter_map(pick).fold(0.1, f64::max);
             let range = (0.0, x1);
@@ -720,10 +884,11 @@ pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(),
 }
 
 /// The zero-shear check: for each kBT and phi run at more than one rate, the spread of `eta_r`
-/// between the lowest and every other rate in standard errors.
+/// between the lowest and every other rate in standard errors (a sentence saying so where
+/// every kBT was run at one rate).
 pub fn rate_check(rel: &[Relative]) -> String {
     let mut t = String::new();
-    for r in rel.iter().filter(|r| r.p.n_colloids > 0) {
+    for r in rel.iter().filter(|r| !r.is_reference()) {
         let lowest = rel
             .iter()
             .filter(|o| o.p.kbt == r.p.kbt && o.p.n_colloids == r.p.n_colloids)
@@ -733,21 +898,28 @@ pub fn rate_check(rel: &[Relative]) -> String {
             continue;
         }
         let diff = r.eta_r - low.eta_r;
-        let se = (r.eta_r_stderr.powi(2) + low.eta_r_stderr.powi(2)).sqrt();
+        let se = r
+            .eta_r_stderr
+            .zip(low.eta_r_stderr)
+            .map(|(a, b)| a.hypot(b))
+            .filter(|&s| s > 0.0);
+        let spread = match se {
+            Some(se) => format!("{:.1} standard errors", diff.abs() / se),
+            None => NO_ERROR_BAR.to_string(),
+        };
         let _ = writeln!(
             t,
-            "zero-shear check, kBT {} phi_ex {:.3}: eta_r {:.3} ± {:.3} at rate {} against {:.3} ± {:.3} at rate {}: difference {:+.3} ({:.1} standard errors)",
+            "zero-shear check, kBT {} phi_ex {:.3}: eta_r {} at rate {} against {} at rate {}: difference {diff:+.3} ({spread})",
             r.p.kbt,
             r.phi_ex,
-            r.eta_r,
-            r.eta_r_stderr,
+            eta_r_text(r),
             r.p.rate,
-            low.eta_r,
-            low.eta_r_stderr,
+            eta_r_text(low),
             low.p.rate,
-            diff,
-            diff.abs() / se
         );
+    }
+    if t.is_empty() {
+        t.push_str("Zero shear: each kBT was run at one rate (no check between rates here; `--rates A,B` runs one).\n");
     }
     t
 }

@@ -82,13 +82,47 @@ pub fn positive(s: &str) -> Result<f64, String> {
     }
 }
 
-/// A number that is finite and `>= 0`.
-/// The standard error of `e` for a table cell: the examples refuse fewer than 2 blocks, so
-/// `None` (no error bar) does not reach their output; `NaN` marks it if it ever did.
-pub fn se(e: &dpd_core::observe::Estimate) -> f64 {
-    e.stderr.unwrap_or(f64::NAN)
+/// Why a value has no error bar, in the words every table, CSV note and JSON reason uses.
+pub const NO_ERROR_BAR: &str = "no error bar: fewer than 2 blocks";
+
+/// Why an estimate has no value at all.
+pub const NO_SAMPLES: &str = "no estimate: no samples";
+
+/// `mean ± stderr` with `prec` decimals for a table cell, or the mean and, in words, why there
+/// is no error bar; never `NaN` or `inf`.
+pub fn pm(mean: f64, stderr: Option<f64>, prec: usize) -> String {
+    if !mean.is_finite() {
+        return NO_SAMPLES.into();
+    }
+    match stderr.filter(|s| s.is_finite()) {
+        Some(s) => format!("{mean:.prec$} ± {s:.prec$}"),
+        None => format!("{mean:.prec$} ({NO_ERROR_BAR})"),
+    }
 }
 
+/// An estimate as a table cell (see [`pm`]).
+pub fn pm_est(e: &dpd_core::observe::Estimate, prec: usize) -> String {
+    if e.blocks == 0 {
+        return NO_SAMPLES.into();
+    }
+    pm(e.mean, e.stderr, prec)
+}
+
+/// A CSV cell: the number, or empty where there is none or it is not finite (the row's `note`
+/// column says why).
+pub fn cell(x: Option<f64>) -> String {
+    match x.filter(|v| v.is_finite()) {
+        Some(v) => v.to_string(),
+        None => String::new(),
+    }
+}
+
+/// A finite number, else `None` (for [`cell`] and [`Json::opt`]).
+pub fn finite_value(x: f64) -> Option<f64> {
+    Some(x).filter(|v| v.is_finite())
+}
+
+/// A number that is finite and `>= 0`.
 pub fn non_negative(s: &str) -> Result<f64, String> {
     match s.parse::<f64>() {
         Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
@@ -248,15 +282,41 @@ impl Json {
         }
         let _ = write!(self.body, "  \"{k}\": ");
     }
-    /// A number (non-finite values become `null`).
+    /// A number. A non-finite value is written as `null` with a key `<k>_reason` that says
+    /// so (callers that know why use [`Json::opt`]).
     pub fn num(&mut self, k: &str, v: f64) -> &mut Self {
-        self.key(k);
         if v.is_finite() {
+            self.key(k);
             let _ = write!(self.body, "{v}");
+            self
         } else {
-            self.body.push_str("null");
+            self.opt(k, None, "not a finite number")
         }
-        self
+    }
+    /// A number that may be missing: `null` and a key `<k>_reason` with `why` when it is `None`
+    /// or not finite.
+    pub fn opt(&mut self, k: &str, v: Option<f64>, why: &str) -> &mut Self {
+        match v.filter(|x| x.is_finite()) {
+            Some(x) => self.num(k, x),
+            None => {
+                self.key(k);
+                self.body.push_str("null");
+                self.str(&format!("{k}_reason"), why)
+            }
+        }
+    }
+    /// The standard error of `e` under key `k` (`null` and the reason without one).
+    pub fn stderr(&mut self, k: &str, e: &dpd_core::observe::Estimate) -> &mut Self {
+        let why = if e.blocks == 0 {
+            NO_SAMPLES
+        } else {
+            NO_ERROR_BAR
+        };
+        self.opt(k, e.stderr, why)
+    }
+    /// The mean of `e` under key `k` (`null` and the reason without samples).
+    pub fn mean(&mut self, k: &str, e: &dpd_core::observe::Estimate) -> &mut Self {
+        self.opt(k, finite_value(e.mean), NO_SAMPLES)
     }
     /// An integer.
     pub fn int(&mut self, k: &str, v: u64) -> &mut Self {

@@ -77,7 +77,12 @@ impl Panel {
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
         for s in &self.series {
-            for &(x, y, e) in &s.points {
+            // a point without a finite position is not drawn (and sets no range)
+            for &(x, y, e) in s
+                .points
+                .iter()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+            {
                 let e = if e.is_finite() { e } else { 0.0 };
                 x0 = x0.min(x);
                 x1 = x1.max(x);
@@ -152,16 +157,16 @@ fn draw_panel<DB: DrawingBackend>(
         let xy = s
             .points
             .iter()
-            .filter(|p| inside(p.1))
+            .filter(|p| p.0.is_finite() && inside(p.1))
             .map(|&(x, y, _)| (x, y));
         let anno = match s.mark {
             Mark::Points => {
-                chart.draw_series(s.points.iter().filter(|p| p.2.is_finite()).map(
-                    |&(x, y, e)| {
-                        let (lo, hi) = ((y - e).max(y0), (y + e).min(y1));
-                        ErrorBar::new_vertical(x, lo, y.clamp(y0, y1), hi, c.stroke_width(1), 6)
-                    },
-                ))?;
+                let drawn =
+                    |p: &&(f64, f64, f64)| p.0.is_finite() && p.1.is_finite() && p.2.is_finite();
+                chart.draw_series(s.points.iter().filter(drawn).map(|&(x, y, e)| {
+                    let (lo, hi) = ((y - e).max(y0), (y + e).min(y1));
+                    ErrorBar::new_vertical(x, lo, y.clamp(y0, y1), hi, c.stroke_width(1), 6)
+                }))?;
                 chart.draw_series(xy.map(|(x, y)| Circle::new((x, y), 3, c.filled())))?
             }
             Mark::Line => chart.draw_series(LineSeries::new(xy, c.stroke_width(2)))?,

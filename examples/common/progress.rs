@@ -1,12 +1,40 @@
 //! Progress on stderr for long example runs (`indicatif`), silenced with `--quiet`.
 //!
 //! One bar per process, counting simulation steps; the scene runners call [`tick`] as they go,
-//! so a figure that chains many runs shows one bar for all of them.
+//! so a figure that chains many runs shows one bar for all of them: elapsed time, the share of
+//! steps done, the estimated time left, and the run it is on ([`run`]: "Fig. 6: kBT 1, rate
+//! 0.2, phi 0.2 (run 25 of 30)").
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::Mutex;
 
 static BAR: Mutex<Option<ProgressBar>> = Mutex::new(None);
+
+/// Runs started and runs expected (0: not counted).
+static RUNS: Mutex<(u64, u64)> = Mutex::new((0, 0));
+
+/// Count the runs: [`run`] then shows "(run k of `total`)".
+pub fn expect_runs(total: u64) {
+    if let Ok(mut r) = RUNS.lock() {
+        *r = (0, total);
+    }
+}
+
+/// A new run starts: its name, and where it stands among the expected runs, after the bar.
+pub fn run(what: &str) {
+    let text = match RUNS.lock() {
+        Ok(mut r) => {
+            r.0 += 1;
+            if r.1 > 0 {
+                format!("{what} (run {} of {})", r.0, r.1.max(r.0))
+            } else {
+                what.to_string()
+            }
+        }
+        Err(_) => what.to_string(),
+    };
+    message(&text);
+}
 
 /// Start a bar of `total_steps` steps (replacing any earlier one); nothing is drawn when
 /// `quiet` or when stderr is not a terminal.
