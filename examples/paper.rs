@@ -5,9 +5,13 @@
 //! the hydrodynamic radius, with the Einstein, Krieger-Dougherty and Quemada curves).
 //!
 //! Writes under `--out` (default `target/paper`) a CSV and an SVG per figure and `summary.md`,
-//! every headline number next to the paper's. The default lengths finish in a few minutes;
-//! `--full` runs the paper's 300,000 steps per run. The exclusion radii measured for Fig. 4
-//! define phi in Figs. 5 and 6.
+//! which opens with a five-line verdict (each figure reproduced or not, with the number that
+//! says so) and puts every headline number next to the paper's. The default lengths finish in
+//! a few minutes and are chosen so that every figure's error bars are smaller than its effect
+//! (`docs/paper-defaults.md` derives them from the measured statistics); `--full` runs the
+//! paper's 300,000 steps per run. The exclusion radii measured for Fig. 4 define phi in Figs. 5
+//! and 6. Fig. 6 runs each kBT at a rate on its zero-shear plateau (0.2 at kBT = 1, 0.1 at
+//! kBT = 0.5; `docs/suspensions.md`).
 //!
 //! ```text
 //! cargo run --release --example paper
@@ -20,7 +24,7 @@ use clap::Parser;
 use common::colloid::{self, Setup, Summary};
 use common::figures::{self as fig, Study};
 use common::plot::{write_svg, Mark, Panel, Series};
-use common::{fail, nonzero_list, positive, progress, write_file, Json, List, ThreadsArg};
+use common::{fail, nonzero_list, pm, positive, progress, write_file, Json, List, ThreadsArg};
 use dpd_core::compose::{BodyModel, LayoutKind};
 use std::fmt::Write as _;
 
@@ -48,9 +52,11 @@ struct Cli {
     /// Colloid model of Fig. 6: spring | spring-newton-euler | frozen.
     #[arg(long, default_value = "spring")]
     model: BodyModel,
-    /// Shear rates of Fig. 6 (the spread between them is the zero-shear check).
-    #[arg(long, default_value = "0.05,0.1", value_parser = nonzero_list)]
-    rates: List,
+    /// Shear rates of Fig. 6, the same for every kBT (two or more: the spread between them is
+    /// the zero-shear check). Default: each kBT at the rate its zero-shear plateau reaches to
+    /// (0.2 at kBT = 1, 0.1 at kBT = 0.5), the most signal for the cost.
+    #[arg(long, value_parser = nonzero_list)]
+    rates: Option<List>,
     /// Largest phi_ex in the Einstein fit for r_h (the runs at phi 0.05 and 0.1).
     #[arg(long = "dilute-max", default_value_t = 0.12, value_parser = positive)]
     dilute_max: f64,
@@ -75,11 +81,14 @@ struct Lengths {
     equilibrate: u64,
 }
 
+/// The default lengths (`docs/paper-defaults.md`): Figs. 3 to 5 need little (their effects
+/// are tens of standard errors at these lengths); Fig. 6 gets the rest, enough for error bars
+/// of eta_r below 0.05 at kBT = 1 at the zero-shear rates.
 const DEFAULT: Lengths = Lengths {
     fig3: 20_000,
     fig4: 100_000,
-    fig5: 50_000,
-    fig6: 100_000,
+    fig5: 20_000,
+    fig6: 500_000,
     equilibrate: 2_000,
 };
 
@@ -95,6 +104,10 @@ const PHIS: [f64; 6] = [0.0, 0.05, 0.1, 0.2, 0.3, 0.4];
 const KBTS: [f64; 2] = [1.0, 0.5];
 /// The paper's exclusion radii (read from its Fig. 4).
 const PAPER_R_EX: [f64; 2] = [0.4, 0.5];
+/// The shear rate of Fig. 6 at each of `KBTS`: the largest rate still on the zero-shear
+/// plateau in the study of `docs/suspensions.md` (at kBT = 1 eta_r is the same at 0.05, 0.1
+/// and 0.2; at kBT = 0.5 it shear-thins by 0.2). The error of eta falls as 1 / rate.
+const ZERO_SHEAR_RATES: [f64; 2] = [0.2, 0.1];
 
 fn one_colloid(
     kbt: f64,
@@ -135,8 +148,13 @@ fn main() {
     let blocks = cli.blocks as usize;
     let out = cli.out.clone();
     let model6 = cli.model;
-    let rates = cli.rates.0.clone();
+    // the rates of each kBT
+    let rates: Vec<Vec<f64>> = match &cli.rates {
+        Some(l) => KBTS.iter().map(|_| l.0.clone()).collect(),
+        None => ZERO_SHEAR_RATES.iter().map(|&r| vec![r]).collect(),
+    };
     let threads = cli.threads.get();
+    let started = std::time::Instant::now();
     let models5 = BodyModel::ALL;
     let study = |steps| Study {
         steps,
@@ -155,18 +173,26 @@ fn main() {
     let total = (len.fig3 + len.equilibrate)
         + 2 * (len.fig4 + len.equilibrate)
         + fig::temperature_cost(&s5, &models5, &PHIS)
-        + fig::viscosity_cost(&s6, &KBTS, &rates, &PHIS);
+        + (KBTS.iter().zip(&rates))
+            .map(|(&t, r)| fig::viscosity_cost(&s6, &[t], r, &PHIS))
+            .sum::<u64>();
     progress::start(total, cli.quiet);
+    progress::expect_runs(
+        3 + fig::temperature_runs(&models5, &PHIS)
+            + (KBTS.iter().zip(&rates))
+                .map(|(&t, r)| fig::viscosity_runs(&[t], r, &PHIS))
+                .sum::<u64>(),
+    );
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "# The paper's figures, reproduced\n\nSteps per run: Fig. 3 {}, Fig. 4 {}, Fig. 5 {}, Fig. 6 {} (after {} of equilibration); dt = 0.01, box 10 x 10, the paper's fluid (a = 18.75, sigma = 3, s = 1/2, n = 4) and colloids (4 constituents on a square of side 0.25, H = 3000). Error bars: standard errors of {blocks} block means.\n",
+        "Steps per run: Fig. 3 {}, Fig. 4 {}, Fig. 5 {}, Fig. 6 {} (after {} of equilibration); dt = 0.01, box 10 x 10, the paper's fluid (a = 18.75, sigma = 3, s = 1/2, n = 4) and colloids (4 constituents on a square of side 0.25, H = 3000). Error bars: standard errors of {blocks} block means.\n",
         len.fig3, len.fig4, len.fig5, len.fig6, len.equilibrate
     );
     let mut json = Json::new();
 
     // Fig. 3
-    progress::message("Fig. 3: one colloid, spring forces");
+    progress::run("Fig. 3: one colloid, spring forces");
     let m3 = one_colloid(1.0, len.fig3, len, seed, false, threads);
     let sum3 = m3.summary(blocks);
     fig3(&out, &m3, &sum3);
@@ -179,12 +205,13 @@ fn main() {
     let mut j3 = Json::new();
     sum3.write_json(&mut j3);
     json.raw("fig3", j3.finish().trim_end());
+    let mut took = vec![("Fig. 3", started.elapsed().as_secs_f64())];
 
     // Fig. 4
     let mut r_ex = Vec::new();
     let mut m4 = Vec::new();
     for &kbt in &KBTS {
-        progress::message(&format!("Fig. 4: RDF at kBT = {kbt}"));
+        progress::run(&format!("Fig. 4: RDF at kBT {kbt}"));
         let m = one_colloid(kbt, len.fig4, len, seed, true, threads);
         let r = m
             .exclusion_radius
@@ -195,6 +222,7 @@ fn main() {
         m4.push(m);
     }
     fig4(&out, &m4);
+    took.push(("Fig. 4", started.elapsed().as_secs_f64()));
     let _ = writeln!(
         md,
         "## Fig. 4: radial distributions and exclusion radius (no flow)\n\n![Fig. 4](fig4_rdf.svg)\n\nExclusion radius: the smallest q with g(q) >= 0.01 (bins of 0.01, lower edge).\n\n| kBT | measured r_ex | paper |\n|---|---|---|\n| 1 | {:.2} | {} |\n| 0.5 | {:.2} | {} |\n\nThese radii define phi = N_c pi r_ex^2 / A in Figs. 5 and 6.\n",
@@ -215,9 +243,21 @@ fn main() {
         fig::temperature_markdown(&rows5)
     );
     json.raw("fig5", &rows_array(&fig::temperature_json(&rows5)));
+    took.push(("Fig. 5", started.elapsed().as_secs_f64()));
 
-    // Fig. 6
-    let points = fig::viscosity_study(&s6, model6, &KBTS, &rates, &PHIS, &r_ex);
+    // Fig. 6, each kBT at its rates
+    let mut points = Vec::new();
+    for (k, &kbt) in KBTS.iter().enumerate() {
+        let r = [r_ex[k]];
+        points.extend(fig::viscosity_study(
+            &s6,
+            model6,
+            &[kbt],
+            &rates[k],
+            &PHIS,
+            &r,
+        ));
+    }
     let (rel, radii) = fig::relative(&points, s6.area(), cli.dilute_max);
     fig::viscosity_write(
         &out,
@@ -227,21 +267,220 @@ fn main() {
     .unwrap_or_else(|e| fail(&e));
     let _ = writeln!(
         md,
-        "## Fig. 6: relative viscosity (model {})\n\n![Fig. 6](fig6_viscosity.svg)\n\neta = -<P_xy> / rate with the full virial (pairs and tethers or constraint forces); eta_r = eta(phi) / eta(0) at the same kBT and rate, errors of both propagated. The paper reports good agreement with the Krieger-Dougherty and Quemada curves over the whole range. r_h from the dilute Einstein slope eta_r = 1 + 2 phi_h (fit through the origin on phi_ex <= {}).\n\n{}\n{}",
+        "## Fig. 6: relative viscosity (model {})\n\n![Fig. 6](fig6_viscosity.svg)\n\neta = -<P_xy> / rate with the full virial (pairs and tethers or constraint forces); eta_r = eta(phi) / eta(0) at the same kBT and rate, errors of both propagated. Rates: {}. The paper reports good agreement with the Krieger-Dougherty and Quemada curves over the whole range. r_h from the dilute Einstein slope eta_r = 1 + 2 phi_h (fit through the origin on phi_ex <= {}).\n\n{}\n{}",
         model6.name(),
+        rates_text(&rates),
         cli.dilute_max,
         fig::viscosity_markdown(&rel, &radii),
         fig::rate_check(&rel)
     );
     json.raw("fig6", &rows_array(&fig::viscosity_json(&rel)));
+    json.raw(
+        "fig6_hydrodynamic",
+        &rows_array(&fig::hydrodynamic_json(&radii)),
+    );
     progress::finish();
+    took.push(("Fig. 6", started.elapsed().as_secs_f64()));
 
+    let md = format!(
+        "# The paper's figures, reproduced\n\n{}\n{md}",
+        verdict(&sum3, &r_ex, &rows5, &rel, &radii)
+    );
     write_file(&out, "summary.md", &md);
     if let Some(path) = &cli.json {
         json.write(path);
     }
     println!("{md}");
-    println!("wrote {out}/summary.md and the figures' CSV and SVG files");
+    // the run time on stdout only: summary.md and the data files stay the same from run to run
+    let mut at = 0.0;
+    let each: Vec<String> = took
+        .iter()
+        .map(|&(fig, t)| {
+            let d = t - at;
+            at = t;
+            format!("{fig} {d:.1} s")
+        })
+        .collect();
+    println!(
+        "wrote {out}/summary.md and the figures' CSV and SVG files in {:.1} s ({})",
+        started.elapsed().as_secs_f64(),
+        each.join(", ")
+    );
+}
+
+/// "0.2 at kBT 1, 0.1 at kBT 0.5".
+fn rates_text(rates: &[Vec<f64>]) -> String {
+    let each: Vec<String> = KBTS
+        .iter()
+        .zip(rates)
+        .map(|(t, r)| {
+            let r: Vec<String> = r.iter().map(|x| x.to_string()).collect();
+            format!("{} at kBT {t}", r.join(" and "))
+        })
+        .collect();
+    each.join(", ")
+}
+
+/// The five-line verdict that opens `summary.md`: each figure reproduced or not, and the one
+/// number that says so.
+fn verdict(
+    s3: &Summary,
+    r_ex: &[f64],
+    rows5: &[fig::TemperatureRow],
+    rel: &[fig::Relative],
+    radii: &[fig::Hydrodynamic],
+) -> String {
+    let mut v = String::from("## Verdict\n\n");
+    // Fig. 3: the balanced base's springs cancel over the body
+    let ratio = s3.sum_rms[0].max(s3.sum_rms[1]) / s3.spring_rms[0].min(s3.spring_rms[1]);
+    let line3 = if !ratio.is_finite() {
+        "not decided: no spring forces recorded".to_string()
+    } else if ratio < 1e-6 {
+        format!(
+            "reproduced: over the body the spring forces sum to {ratio:.1e} of one constituent's (rms {:.1}; the paper: \"very small\")",
+            s3.spring_rms[0]
+        )
+    } else {
+        format!("not reproduced: the springs' sum over the body is {ratio:.1e} of a constituent's spring force")
+    };
+    let _ = writeln!(v, "1. **Fig. 3** {line3}.");
+    // Fig. 4: the exclusion radii within the 0.01 bins and the threshold of the paper's reading
+    let off = r_ex
+        .iter()
+        .zip(PAPER_R_EX)
+        .map(|(r, p)| (r - p).abs())
+        .fold(0.0, f64::max);
+    let word = if off <= 0.03 {
+        "reproduced"
+    } else {
+        "not reproduced"
+    };
+    let _ = writeln!(
+        v,
+        "2. **Fig. 4** {word}: exclusion radius {:.2} at kBT 1 and {:.2} at kBT 0.5 against the paper's {} and {} (largest difference {off:.2}; bins of 0.01).",
+        r_ex[0], r_ex[1], PAPER_R_EX[0], PAPER_R_EX[1]
+    );
+    let _ = writeln!(v, "3. **Fig. 5** {}.", verdict5(rows5));
+    let (l6a, l6b) = verdict6(rel, radii);
+    let _ = writeln!(
+        v,
+        "4. **Fig. 6, phi from the exclusion radius** (as the paper) {l6a}."
+    );
+    let _ = writeln!(v, "5. **Fig. 6, phi from the hydrodynamic radius** {l6b}.");
+    v
+}
+
+/// Fig. 5: the balanced spring colloid holds the domain kBT, the frozen one does not.
+fn verdict5(rows: &[fig::TemperatureRow]) -> String {
+    let errors = |m: BodyModel| -> Vec<(f64, f64, Option<f64>)> {
+        rows.iter()
+            .filter(|r| r.model == m && r.n_colloids > 0)
+            .map(|r| {
+                let (e, se) = fig::percent_error(r.domain, r.kbt_target);
+                (r.phi, e, se)
+            })
+            .collect()
+    };
+    let (spring, frozen) = (errors(BodyModel::default()), errors(BodyModel::Frozen));
+    let worst = spring.iter().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+    let least = frozen.iter().min_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+    let most = frozen.iter().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()));
+    let (Some(w), Some(l), Some(m)) = (worst, least, most) else {
+        return "not decided: no run with colloids".into();
+    };
+    let (Some(sw), Some(sl)) = (w.2, l.2) else {
+        return format!("not decided: {}", common::NO_ERROR_BAR);
+    };
+    if sw.max(sl) > 1.0 {
+        return format!(
+            "not decided: error bars up to {:.1} % (run longer)",
+            sw.max(sl)
+        );
+    }
+    // apart by more than 3 standard errors each, and the spring's error under a third of the
+    // frozen one's
+    let held = w.1.abs() + 3.0 * sw < l.1.abs() - 3.0 * sl && w.1.abs() < l.1.abs() / 3.0;
+    format!(
+        "{}: the spring colloid's domain kBT is off by at most {:+.2} ± {sw:.2} % (phi {:.2}), the frozen colloid's by {:+.1} % (phi {:.2}) to {:+.1} % (phi {:.2})",
+        if held { "reproduced" } else { "not reproduced" },
+        w.1, w.0, l.1, l.0, m.1, m.0
+    )
+}
+
+/// Fig. 6: the paper's agreement with Krieger-Dougherty and Quemada (phi from the exclusion
+/// radius), and the hydrodynamic radius.
+fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, String) {
+    use dpd_core::rheology::{krieger_dougherty, quemada, DISK_PACKINGS};
+    let pm0 = DISK_PACKINGS[0];
+    // each suspension point's distance in standard errors to the nearer of the two curves
+    let mut worst: Option<(f64, &fig::Relative, f64)> = None;
+    let mut missing = false;
+    for r in rel.iter().filter(|r| !r.is_reference()) {
+        let (Ok(kd), Ok(q)) = (
+            krieger_dougherty(r.phi_ex, pm0, 2.0),
+            quemada(r.phi_ex, pm0),
+        ) else {
+            continue;
+        };
+        let Some(se) = r.eta_r_stderr.filter(|&s| s > 0.0) else {
+            missing = true;
+            continue;
+        };
+        let near = if (r.eta_r - kd).abs() < (r.eta_r - q).abs() {
+            kd
+        } else {
+            q
+        };
+        let z = (r.eta_r - near).abs() / se;
+        if worst.is_none_or(|w| z > w.0) {
+            worst = Some((z, r, kd));
+        }
+    }
+    let widest = rel
+        .iter()
+        .filter(|r| !r.is_reference())
+        .filter_map(|r| r.eta_r_stderr)
+        .fold(0.0, f64::max);
+    let a = match worst {
+        Some(_) if widest > 0.1 => {
+            format!("not decided: error bars of eta_r up to {widest:.2} (run longer)")
+        }
+        None if missing => format!("not decided: {}", common::NO_ERROR_BAR),
+        None => "not decided: no suspension run".into(),
+        Some((z, r, kd)) => format!(
+            "{}: at phi_ex {:.2} (kBT {}) eta_r = {} against Krieger-Dougherty's {kd:.2} (phi_m {pm0}), {z:.1} standard errors from the nearer of it and Quemada",
+            if z <= 3.0 { "reproduced" } else { "not reproduced" },
+            r.phi_ex,
+            r.p.kbt,
+            pm(r.eta_r, r.eta_r_stderr, 3),
+        ),
+    };
+    let largest = rel
+        .iter()
+        .filter(|r| !r.is_reference() && r.p.kbt == KBTS[0])
+        .filter_map(|r| r.eta_r_stderr)
+        .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))));
+    let each: Vec<String> = radii
+        .iter()
+        .map(|h| match &h.fit {
+            Ok((r, _)) => format!(
+                "r_h = {} = {:.2} r_ex at kBT {}",
+                h.text(),
+                r / h.r_eff,
+                h.kbt
+            ),
+            Err(_) => format!("no r_h at kBT {} ({})", h.kbt, h.text()),
+        })
+        .collect();
+    let bars = match largest {
+        Some(x) => format!("largest eta_r error bar at kBT 1: {x:.3}"),
+        None => format!("kBT 1: {}", common::NO_ERROR_BAR),
+    };
+    let b = format!(
+        "(our reading, not the paper's): the colloid is smaller in the flow than in g(q): {}; {bars}",
+        each.join(", ")
+    );
+    (a, b)
 }
 
 fn rows_array(rows: &[String]) -> String {
@@ -305,14 +544,10 @@ fn fig4(out: &str, m: &[colloid::Measured]) {
         let mut s = Series::new(format!("kBT = {kbt}"), Mark::Line, k);
         s.points = m.g_fluid.iter().map(|&(q, g)| (q, g, 0.0)).collect();
         solvent.series.push(s);
-        let mut c = Series::new(
-            format!(
-                "kBT = {kbt}, r_ex = {:.2}",
-                m.exclusion_radius.unwrap_or(f64::NAN)
-            ),
-            Mark::Line,
-            k,
-        );
+        let r = m
+            .exclusion_radius
+            .map_or("not found".into(), |r| format!("{r:.2}"));
+        let mut c = Series::new(format!("kBT = {kbt}, r_ex = {r}"), Mark::Line, k);
         c.points = m.g_body.iter().map(|&(q, g)| (q, g, 0.0)).collect();
         around.series.push(c);
     }

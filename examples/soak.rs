@@ -198,11 +198,18 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
             }
         }
         if !a.quiet && (step % every == 0 || step == a.steps) {
-            let rate = step as f64 / start.elapsed().as_secs_f64().max(1e-9);
+            let elapsed = start.elapsed().as_secs_f64();
+            let rate = step as f64 / elapsed.max(1e-9);
+            let clock = |s: f64| {
+                let s = s.max(0.0).round() as u64;
+                format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+            };
             eprint!(
-                "\rstep {step}/{} ({:.0} %): kBT {:.4}, largest tether stretch {:.4}, {:.0} steps/s   ",
+                "\rstep {step}/{} ({:.0} %, elapsed {}, eta {}): kBT {:.4}, largest tether stretch {:.4}, {:.0} steps/s   ",
                 a.steps,
                 100.0 * step as f64 / a.steps as f64,
+                clock(elapsed),
+                clock((a.steps - step) as f64 / rate),
                 kbt.mean(),
                 max_stretch,
                 rate

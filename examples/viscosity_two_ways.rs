@@ -120,12 +120,20 @@ fn steps_of(time: f64, dt: f64) -> dpd_core::Result<u64> {
     Ok(n.round() as u64)
 }
 
-/// A progress line on stderr, about every percent.
+/// A progress line on stderr, about every percent: the run, the share done, the elapsed time
+/// and the estimated time left.
 struct Progress {
     label: &'static str,
     total: u64,
     shown: u64,
     quiet: bool,
+    started: std::time::Instant,
+}
+
+/// `m:ss`.
+fn clock(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    format!("{}:{:02}", s / 60, s % 60)
 }
 
 impl Progress {
@@ -135,6 +143,7 @@ impl Progress {
             total,
             shown: u64::MAX,
             quiet,
+            started: std::time::Instant::now(),
         }
     }
     fn at(&mut self, step: u64) {
@@ -144,7 +153,14 @@ impl Progress {
         let pct = 100 * step / self.total;
         if pct != self.shown {
             self.shown = pct;
-            eprint!("\r{}: {pct:3}%", self.label);
+            let elapsed = self.started.elapsed().as_secs_f64();
+            let left = elapsed * (self.total - step) as f64 / step.max(1) as f64;
+            eprint!(
+                "\r{}: {pct:3}%, elapsed {}, eta {}   ",
+                self.label,
+                clock(elapsed),
+                clock(left)
+            );
             let _ = std::io::stderr().flush();
             if step == self.total {
                 eprintln!();
@@ -208,7 +224,7 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
             StressComponents::Traceless,
         )?;
         let mut kbt_eq = BlockAverage::new();
-        let mut progress = Progress::new("Green-Kubo", equilibrate + steps, a.quiet);
+        let mut progress = Progress::new("run 1 of 3, Green-Kubo", equilibrate + steps, a.quiet);
         for k in 0..equilibrate + steps {
             if k < equilibrate {
                 sim.step()?;
@@ -235,7 +251,7 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
         .build()?;
         let mut eta = BlockAverage::new();
         let mut kbt_sh = BlockAverage::new();
-        let mut progress = Progress::new("Lees-Edwards", equilibrate + steps, a.quiet);
+        let mut progress = Progress::new("run 2 of 3, Lees-Edwards", equilibrate + steps, a.quiet);
         for k in 0..equilibrate + steps {
             if k < equilibrate {
                 sim.step()?;
@@ -268,7 +284,7 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
         let periods = a.time * a.omega / std::f64::consts::TAU;
         let per_block = (periods / blocks as f64).floor().max(1.0) as u32;
         let mut fit = OscillatoryShear::new(strain_amplitude, a.omega, per_block)?;
-        let mut progress = Progress::new("oscillatory", equilibrate + steps, a.quiet);
+        let mut progress = Progress::new("run 3 of 3, oscillatory", equilibrate + steps, a.quiet);
         for k in 0..equilibrate + steps {
             if k < equilibrate {
                 sim.step()?;
