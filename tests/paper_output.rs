@@ -1,0 +1,160 @@
+//! The main job's output holds only finite numbers: `paper --steps 300` (the built example
+//! binary, as `tests/cli.rs` runs it) writes CSV files, a JSON file and `summary.md` in which
+//! no number is NaN or infinite, a missing value is said in words (an empty CSV cell with a
+//! note, `null` with a `_reason` key in JSON), and the summary opens with its five-line
+//! verdict. 300 steps per run give error bars of one sample per block and dilute fits that
+//! may fail: the output must say so rather than print `NaN`.
+//!
+//! The binary is the one cargo builds next to this test (`cargo test` builds every example
+//! in the same profile); when it is missing, the test builds the examples first.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// `target/<profile>/examples/`, next to this test's own `target/<profile>/deps/`.
+fn examples_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    exe.parent()
+        .and_then(|deps| deps.parent())
+        .expect("target/<profile>")
+        .join("examples")
+}
+
+fn binary(name: &str) -> PathBuf {
+    let path = examples_dir().join(name);
+    if !path.exists() {
+        let release = examples_dir().to_string_lossy().contains("release");
+        let mut cargo = Command::new(env!("CARGO"));
+        cargo
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(["build", "--examples"]);
+        if release {
+            cargo.arg("--release");
+        }
+        let status = cargo.status().expect("cargo build --examples");
+        assert!(status.success(), "building the examples failed");
+    }
+    assert!(path.exists(), "no example binary at {}", path.display());
+    path
+}
+
+/// Every token of `text` that reads as a number but is not finite (`NaN`, `inf`, `-inf`,
+/// `1e999`), with its line.
+fn non_finite(text: &str) -> Vec<(usize, String)> {
+    let mut bad = Vec::new();
+    for (k, line) in text.lines().enumerate() {
+        let tokens = line.split(|c: char| !(c.is_ascii_alphanumeric() || "+-._".contains(c)));
+        for t in tokens.filter(|t| !t.is_empty()) {
+            // Rust reads "NaN", "inf", "infinity" (any case, signed) as numbers
+            if let Ok(x) = t.parse::<f64>() {
+                if !x.is_finite() {
+                    bad.push((k + 1, line.to_string()));
+                }
+            }
+        }
+    }
+    bad
+}
+
+fn files_with(dir: &Path, ext: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .expect("output directory")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == ext))
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn checker_finds_non_finite_numbers() {
+    // the scan itself must be able to fail
+    assert_eq!(non_finite("a,NaN,1").len(), 1);
+    assert_eq!(non_finite("r_h 0.000 ± NaN").len(), 1);
+    assert_eq!(non_finite("\"eta\": inf,").len(), 1);
+    assert_eq!(non_finite("x = -inf").len(), 1);
+    assert_eq!(non_finite("1e999").len(), 1);
+    assert!(non_finite("1.5e-3, -2, +0.19 ± 0.03, information, infinite, nano, null").is_empty());
+}
+
+#[test]
+fn paper_on_tiny_lengths_writes_only_finite_numbers() {
+    let dir = std::env::temp_dir().join(format!("dpd_core_paper_output_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temporary directory");
+    let json = dir.join("paper.json");
+    let out = Command::new(binary("paper"))
+        .args(["--steps", "300", "--quiet", "--out"])
+        .arg(&dir)
+        .arg("--json")
+        .arg(&json)
+        .current_dir(&dir)
+        .output()
+        .expect("run paper");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "paper failed: {stderr}");
+
+    let csvs = files_with(&dir, "csv");
+    let mut checked = csvs.clone();
+    checked.push(json.clone());
+    checked.push(dir.join("summary.md"));
+    // every figure's table
+    for name in [
+        "fig3_spring_forces.csv",
+        "fig4_rdf_kbt1.csv",
+        "fig5_temperature.csv",
+        "fig6_viscosity.csv",
+    ] {
+        assert!(
+            csvs.iter().any(|p| p.ends_with(name)),
+            "{name} missing among {csvs:?}"
+        );
+    }
+    let mut failures = Vec::new();
+    for path in &checked {
+        let text = std::fs::read_to_string(path)
+            .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+        assert!(!text.trim().is_empty(), "{} is empty", path.display());
+        for (line, content) in non_finite(&text) {
+            failures.push(format!("{}:{line}: {content}", path.display()));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "non-finite numbers in the output:\n{}",
+        failures.join("\n")
+    );
+
+    // a null in JSON comes with its reason
+    let text = std::fs::read_to_string(&json).expect("json");
+    for line in text.lines().filter(|l| l.contains(": null")) {
+        let key = line.trim().split('"').nth(1).expect("a key");
+        assert!(
+            text.contains(&format!("\"{key}_reason\"")),
+            "{key} is null without a reason"
+        );
+    }
+    // the summary opens with the verdict, one line per figure
+    let summary = std::fs::read_to_string(dir.join("summary.md")).expect("summary");
+    let verdict: Vec<&str> = summary
+        .lines()
+        .skip_while(|l| !l.starts_with("## Verdict"))
+        .skip(1)
+        .filter(|l| !l.trim().is_empty())
+        .take_while(|l| !l.starts_with('#') && !l.starts_with("Steps per run"))
+        .collect();
+    assert_eq!(verdict.len(), 5, "verdict: {verdict:?}");
+    for (k, fig) in ["Fig. 3", "Fig. 4", "Fig. 5", "Fig. 6", "Fig. 6"]
+        .iter()
+        .enumerate()
+    {
+        assert!(verdict[k].contains(fig), "line {k}: {}", verdict[k]);
+    }
+    let first_table = summary.find('|').expect("a table");
+    let verdict_at = summary.find("## Verdict").expect("a verdict");
+    assert!(
+        verdict_at < first_table,
+        "the verdict comes before the tables"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
