@@ -7,9 +7,9 @@
 //! Writes under `--out` (default `target/paper`) a CSV and an SVG per figure and `summary.md`,
 //! which opens with a five-line verdict (each figure reproduced or not, with the number that
 //! says so) and puts every headline number next to the paper's. The default lengths finish in
-//! a few minutes and are chosen so that every figure's error bars are smaller than its effect
-//! (`docs/paper-defaults.md` derives them from the measured statistics); `--full` runs the
-//! paper's 300,000 steps per run. The exclusion radii measured for Fig. 4 define phi in Figs. 5
+//! about 3 minutes on 2 cores (estimated) and are chosen so that every figure's error bars are
+//! smaller than its effect (`docs/paper-defaults.md` derives them from the measured
+//! statistics); `--full` runs the paper's 300,000 steps per run. The exclusion radii measured for Fig. 4 define phi in Figs. 5
 //! and 6. Fig. 6 runs each kBT at a rate on its zero-shear plateau (0.2 at kBT = 1, 0.1 at
 //! kBT = 0.5; `docs/suspensions.md`).
 //!
@@ -78,17 +78,21 @@ struct Lengths {
     fig4: u64,
     fig5: u64,
     fig6: u64,
+    /// Fig. 6's fluid runs take this many times `fig6` (their error is in every eta_r).
+    fig6_reference: u64,
     equilibrate: u64,
 }
 
 /// The default lengths (`docs/paper-defaults.md`): Figs. 3 to 5 need little (their effects
 /// are tens of standard errors at these lengths); Fig. 6 gets the rest, enough for error bars
-/// of eta_r below 0.05 at kBT = 1 at the zero-shear rates.
+/// of eta_r below 0.05 at kBT = 1 at the zero-shear rates, its fluid runs twice as long (the
+/// fluid's error enters all five relative viscosities of its kBT).
 const DEFAULT: Lengths = Lengths {
     fig3: 20_000,
     fig4: 100_000,
     fig5: 20_000,
-    fig6: 500_000,
+    fig6: 400_000,
+    fig6_reference: 2,
     equilibrate: 2_000,
 };
 
@@ -97,6 +101,7 @@ const FULL: Lengths = Lengths {
     fig4: 300_000,
     fig5: 300_000,
     fig6: 300_000,
+    fig6_reference: 1,
     equilibrate: 5_000,
 };
 
@@ -141,6 +146,7 @@ fn main() {
             fig4: s,
             fig5: s,
             fig6: s,
+            fig6_reference: 1,
             equilibrate: len.equilibrate.min(s.max(100)),
         };
     }
@@ -168,8 +174,10 @@ fn main() {
         r_eff: Vec::new(),
         rdf_steps: 0,
         threads,
+        reference_factor: 1,
     };
-    let (s5, s6) = (study(len.fig5), study(len.fig6));
+    let (s5, mut s6) = (study(len.fig5), study(len.fig6));
+    s6.reference_factor = len.fig6_reference;
     let total = (len.fig3 + len.equilibrate)
         + 2 * (len.fig4 + len.equilibrate)
         + fig::temperature_cost(&s5, &models5, &PHIS)
@@ -186,8 +194,17 @@ fn main() {
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "Steps per run: Fig. 3 {}, Fig. 4 {}, Fig. 5 {}, Fig. 6 {} (after {} of equilibration); dt = 0.01, box 10 x 10, the paper's fluid (a = 18.75, sigma = 3, s = 1/2, n = 4) and colloids (4 constituents on a square of side 0.25, H = 3000). Error bars: standard errors of {blocks} block means.\n",
-        len.fig3, len.fig4, len.fig5, len.fig6, len.equilibrate
+        "Steps per run: Fig. 3 {}, Fig. 4 {}, Fig. 5 {}, Fig. 6 {}{} (after {} of equilibration); dt = 0.01, box 10 x 10, the paper's fluid (a = 18.75, sigma = 3, s = 1/2, n = 4) and colloids (4 constituents on a square of side 0.25, H = 3000). Error bars: standard errors of {blocks} block means.\n",
+        len.fig3,
+        len.fig4,
+        len.fig5,
+        len.fig6,
+        if len.fig6_reference > 1 {
+            format!(" (its fluid runs {})", len.fig6 * len.fig6_reference)
+        } else {
+            String::new()
+        },
+        len.equilibrate
     );
     let mut json = Json::new();
 

@@ -63,6 +63,9 @@ pub struct Study {
     pub r_eff: Vec<f64>,
     pub rdf_steps: u64,
     pub threads: Option<usize>,
+    /// The fluid run without colloids (the reference of every eta_r at its kBT and rate) runs
+    /// this many times `steps`: its error enters every relative viscosity (1: the same length).
+    pub reference_factor: u64,
 }
 
 impl Study {
@@ -84,6 +87,7 @@ impl Study {
             r_eff: a.r_eff.as_ref().map_or_else(Vec::new, |l| l.0.clone()),
             rdf_steps: a.rdf_steps,
             threads: a.threads.get(),
+            reference_factor: 1,
         }
     }
 
@@ -168,7 +172,11 @@ impl Study {
                 ..BodiesSpec::default()
             }),
             run: RunSpec {
-                steps: self.steps,
+                steps: if n == 0 {
+                    self.steps * self.reference_factor.max(1)
+                } else {
+                    self.steps
+                },
                 equilibrate: self.equilibrate,
                 sample_every: self.every,
                 blocks: self.blocks,
@@ -505,7 +513,9 @@ impl Hydrodynamic {
 
 /// Steps the Fig. 6 study takes.
 pub fn viscosity_cost(study: &Study, kbts: &[f64], rates: &[f64], phis: &[f64]) -> u64 {
+    let references = (kbts.len() * rates.len()) as u64;
     viscosity_runs(kbts, rates, phis) * (study.steps + study.equilibrate)
+        + references * study.steps * (study.reference_factor.max(1) - 1)
         + kbts.len() as u64 * study.rdf_cost()
 }
 
