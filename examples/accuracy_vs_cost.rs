@@ -688,6 +688,12 @@ fn main() {
         return;
     }
     let mut rows = Vec::new();
+    let mut clock = common::progress::RunClock::new(
+        scenes
+            .iter()
+            .map(|s| 1 + (s.schemes().len() * DTS.len()) as u64)
+            .sum(),
+    );
     for &scene in &scenes {
         eprintln!("{}: reference at dt = {REFERENCE_DT}", scene.name());
         let reference = run(
@@ -700,12 +706,13 @@ fn main() {
         )
         .unwrap_or_else(|e| fail(&format!("reference run failed: {e}")));
         eprintln!(
-            "  kBT {}  p {}{}",
+            "  kBT {}  p {}{} {}",
             reference.kbt,
             reference.pressure,
             reference
                 .constituents
-                .map_or(String::new(), |c| format!("  constituents' kBT {c}"))
+                .map_or(String::new(), |c| format!("  constituents' kBT {c}")),
+            clock.tick()
         );
         for scheme in scene.schemes() {
             for &dt in &DTS {
@@ -716,10 +723,17 @@ fn main() {
                 };
                 match &result {
                     Ok(e) => eprintln!(
-                        "  {:<24} dt {dt:<5} kBT {:>+.4} p {:>+.4} g {:.4} cost {:.3} us",
-                        scheme, e.kbt.0, e.pressure.0, e.g_l2, e.cost
+                        "  {:<24} dt {dt:<5} kBT {:>+.4} p {:>+.4} g {:.4} cost {:.3} us {}",
+                        scheme,
+                        e.kbt.0,
+                        e.pressure.0,
+                        e.g_l2,
+                        e.cost,
+                        clock.tick()
                     ),
-                    Err(w) => eprintln!("  {:<24} dt {dt:<5} unstable: {w}", scheme),
+                    Err(w) => {
+                        eprintln!("  {:<24} dt {dt:<5} unstable: {w} {}", scheme, clock.tick())
+                    }
                 }
                 rows.push(Row {
                     scene,

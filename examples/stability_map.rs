@@ -188,6 +188,9 @@ fn main() {
             );
         }
     }
+    let mut clock = common::progress::RunClock::new(
+        (ALL_SCHEMES.len() * AMPLITUDES.len() * STIFFNESSES.len()) as u64,
+    );
     for scheme in ALL_SCHEMES.map(|n| n.parse::<IntegratorKind>()) {
         let scheme = scheme.unwrap_or_else(|e| fail(&e.to_string()));
         for (ia, a) in AMPLITUDES.into_iter().enumerate() {
@@ -197,7 +200,11 @@ fn main() {
                 let dt = largest_stable(scheme, start, h, steps, iterations)
                     .unwrap_or_else(|e| fail(&format!("{}: {e}", scheme)));
                 let shown = dt.map_or("< 0.001".to_string(), |d| format!("{d:.4}"));
-                eprintln!("{:<24} a {a:<6} H {h:<6} largest stable dt {shown}", scheme);
+                eprintln!(
+                    "{:<24} a {a:<6} H {h:<6} largest stable dt {shown} {}",
+                    scheme,
+                    clock.tick()
+                );
                 let _ = write!(md, " {shown} |");
                 let mut j = Json::new();
                 j.str("integrator", &scheme.to_string())

@@ -89,3 +89,42 @@ pub fn finish() {
         }
     }
 }
+
+/// A count of runs with elapsed time and an estimate of the time left (from the runs done so
+/// far), for examples that print one line per run instead of a bar.
+pub struct RunClock {
+    total: u64,
+    done: u64,
+    started: std::time::Instant,
+}
+
+/// `h:mm:ss`.
+fn clock(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+impl RunClock {
+    /// Start counting `total` runs.
+    pub fn new(total: u64) -> Self {
+        Self {
+            total,
+            done: 0,
+            started: std::time::Instant::now(),
+        }
+    }
+
+    /// One more run done: "[run 3 of 57, elapsed 0:01:02, eta 0:18:40]".
+    pub fn tick(&mut self) -> String {
+        self.done += 1;
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let total = self.total.max(self.done);
+        let left = elapsed * (total - self.done) as f64 / self.done as f64;
+        format!(
+            "[run {} of {total}, elapsed {}, eta {}]",
+            self.done,
+            clock(elapsed),
+            clock(left)
+        )
+    }
+}
