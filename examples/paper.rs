@@ -9,9 +9,9 @@
 //! says so) and puts every headline number next to the paper's. The default lengths finish in
 //! about 3 minutes on 2 cores (estimated) and are chosen so that every figure's error bars are
 //! smaller than its effect (`docs/paper-defaults.md` derives them from the measured
-//! statistics); `--full` runs the paper's 300,000 steps per run. The exclusion radii measured for Fig. 4 define phi in Figs. 5
-//! and 6. Fig. 6 runs each kBT at a rate on its zero-shear plateau (0.2 at kBT = 1, 0.1 at
-//! kBT = 0.5; `docs/suspensions.md`).
+//! statistics); `--full` runs the paper's 300,000 steps per run. The exclusion radii measured
+//! for Fig. 4 define phi in Figs. 5 and 6. Fig. 6 runs each kBT at a rate on its zero-shear
+//! plateau (0.2 at kBT = 1, 0.1 at kBT = 0.5; `docs/suspensions.md`).
 //!
 //! ```text
 //! cargo run --release --example paper
@@ -493,8 +493,18 @@ fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, Stri
         Some(x) => format!("largest eta_r error bar at kBT 1: {x:.3}"),
         None => format!("kBT 1: {}", common::NO_ERROR_BAR),
     };
+    // the message only where every fitted radius says it
+    let smaller = radii.iter().any(|h| h.fit.is_ok())
+        && radii
+            .iter()
+            .all(|h| h.fit.as_ref().map_or(true, |(r, _)| *r < h.r_eff));
+    let lead = if smaller {
+        "the colloid is smaller in the flow than in g(q): "
+    } else {
+        ""
+    };
     let b = format!(
-        "(our reading, not the paper's): the colloid is smaller in the flow than in g(q): {}; {bars}",
+        "(our reading, not the paper's): {lead}{}; {bars}",
         each.join(", ")
     );
     (a, b)

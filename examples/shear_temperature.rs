@@ -54,6 +54,7 @@ fn main() {
         fig::temperature_cost(&s, &models, phis) + s.rdf_cost(),
         out.quiet,
     );
+    progress::expect_runs(fig::temperature_runs(&models, phis) + u64::from(s.r_eff.is_empty()));
     let r_eff = s.exclusion_radius(0, 1.0);
     progress::println(&format!(
         "r_eff = {r_eff:.2} at kBT = 1 ({}); {} steps per run",

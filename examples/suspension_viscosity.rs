@@ -62,6 +62,8 @@ fn main() {
     }
     let out = &cli.suspension.outputs;
     progress::start(fig::viscosity_cost(&s, kbts, rates, phis), out.quiet);
+    let rdf_runs = if s.r_eff.is_empty() { kbts.len() } else { 0 };
+    progress::expect_runs(fig::viscosity_runs(kbts, rates, phis) + rdf_runs as u64);
     let r_eff: Vec<f64> = kbts
         .iter()
         .enumerate()

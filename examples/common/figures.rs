@@ -800,7 +800,9 @@ pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(),
             notes.push("the reference: eta_r = 1 exactly".to_string());
         }
         if r.phi_h.is_none() {
-            notes.push("no phi_hydrodynamic: r_h not measured (see summary.md)".to_string());
+            notes.push(
+                "no phi_hydrodynamic: no r_h measured to 50 % at this kBT and rate".to_string(),
+            );
         }
         if r.p.eta.stderr.is_none() || r.eta_r_stderr.is_none() {
             notes.push(NO_ERROR_BAR.to_string());
