@@ -121,9 +121,10 @@ impl Study {
         }
     }
 
-    /// Steps one r_eff measurement takes (0 when given by a flag).
+    /// Steps one r_eff measurement takes (0 when given by a flag, or when the caller measures
+    /// it, `rdf_steps = 0`, as `paper` does in its Fig. 4).
     pub fn rdf_cost(&self) -> u64 {
-        if self.r_eff.is_empty() {
+        if self.r_eff.is_empty() && self.rdf_steps > 0 {
             self.rdf_steps + 1000
         } else {
             0
