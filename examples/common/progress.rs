@@ -1,12 +1,40 @@
 //! Progress on stderr for long example runs (`indicatif`), silenced with `--quiet`.
 //!
 //! One bar per process, counting simulation steps; the scene runners call [`tick`] as they go,
-//! so a figure that chains many runs shows one bar for all of them.
+//! so a figure that chains many runs shows one bar for all of them: elapsed time, the share of
+//! steps done, the estimated time left, and the run it is on ([`run`]: "Fig. 6: kBT 1, rate
+//! 0.2, phi 0.2 (run 25 of 30)").
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::Mutex;
 
 static BAR: Mutex<Option<ProgressBar>> = Mutex::new(None);
+
+/// Runs started and runs expected (0: not counted).
+static RUNS: Mutex<(u64, u64)> = Mutex::new((0, 0));
+
+/// Count the runs: [`run`] then shows "(run k of `total`)".
+pub fn expect_runs(total: u64) {
+    if let Ok(mut r) = RUNS.lock() {
+        *r = (0, total);
+    }
+}
+
+/// A new run starts: its name, and where it stands among the expected runs, after the bar.
+pub fn run(what: &str) {
+    let text = match RUNS.lock() {
+        Ok(mut r) => {
+            r.0 += 1;
+            if r.1 > 0 {
+                format!("{what} (run {} of {})", r.0, r.1.max(r.0))
+            } else {
+                what.to_string()
+            }
+        }
+        Err(_) => what.to_string(),
+    };
+    message(&text);
+}
 
 /// Start a bar of `total_steps` steps (replacing any earlier one); nothing is drawn when
 /// `quiet` or when stderr is not a terminal.
@@ -59,5 +87,44 @@ pub fn finish() {
         if let Some(b) = g.take() {
             b.finish_and_clear();
         }
+    }
+}
+
+/// A count of runs with elapsed time and an estimate of the time left (from the runs done so
+/// far), for examples that print one line per run instead of a bar.
+pub struct RunClock {
+    total: u64,
+    done: u64,
+    started: std::time::Instant,
+}
+
+/// `h:mm:ss`.
+fn clock(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
+}
+
+impl RunClock {
+    /// Start counting `total` runs.
+    pub fn new(total: u64) -> Self {
+        Self {
+            total,
+            done: 0,
+            started: std::time::Instant::now(),
+        }
+    }
+
+    /// One more run done: "[run 3 of 57, elapsed 0:01:02, eta 0:18:40]".
+    pub fn tick(&mut self) -> String {
+        self.done += 1;
+        let elapsed = self.started.elapsed().as_secs_f64();
+        let total = self.total.max(self.done);
+        let left = elapsed * (total - self.done) as f64 / self.done as f64;
+        format!(
+            "[run {} of {total}, elapsed {}, eta {}]",
+            self.done,
+            clock(elapsed),
+            clock(left)
+        )
     }
 }
