@@ -545,38 +545,73 @@ pub fn viscosity_study(
         .iter()
         .map(|&r| phis.iter().map(|&phi| s.colloids(phi, r)).collect())
         .collect();
-    let mut out = Vec::new();
+    let mut jobs = Vec::new();
     for (k, &kbt) in kbts.iter().enumerate() {
-        let r = r_eff[k];
         for &rate in rates {
             for (&phi, &n) in phis.iter().zip(&counts[k]) {
-                progress::run(&format!("Fig. 6: kBT {kbt}, rate {rate}, phi {phi}"));
-                let m = s.run(&s.scene(kbt, rate, model, n, r));
-                let eta = m.viscosity.unwrap_or_else(|| fail("no viscosity"));
-                let p = EtaPoint {
-                    kbt,
-                    rate,
-                    model,
-                    n_colloids: n,
-                    r_eff: r,
-                    eta,
-                    kbt_domain: m.kbt,
-                    rate_measured: m.measured_rate,
-                };
-                let measured = match p.rate_measured {
-                    Some((m, se)) => pm(m, se, 4),
-                    None => "not fitted".into(),
-                };
-                progress::println(&format!(
-                    "kBT {kbt} rate {rate} {:>2} colloids (phi_ex {:.3}): eta = {}, kBT {}, measured rate {measured}",
-                    n,
-                    or_fail(fraction_of(2, n, r, s.area())),
-                    pm_est(&p.eta, 3),
-                    pm_est(&p.kbt_domain, 4),
-                ));
-                out.push(p);
+                jobs.push((kbt, rate, phi, n, r_eff[k]));
             }
         }
+    }
+    // the runs are independent (each its own seed), so they run side by side on the cores:
+    // the paper's box (400 particles) is too small to spread one run over threads. The
+    // numbers do not depend on it; the lines are printed in the runs' order.
+    let workers = s
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+        .clamp(1, jobs.len().max(1));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done: Vec<std::sync::Mutex<Option<EtaPoint>>> =
+        jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let one = |j: usize| {
+        let (kbt, rate, phi, n, r) = jobs[j];
+        progress::run(&format!("Fig. 6: kBT {kbt}, rate {rate}, phi {phi}"));
+        let m = s.run(&s.scene(kbt, rate, model, n, r));
+        let eta = m.viscosity.unwrap_or_else(|| fail("no viscosity"));
+        EtaPoint {
+            kbt,
+            rate,
+            model,
+            n_colloids: n,
+            r_eff: r,
+            eta,
+            kbt_domain: m.kbt,
+            rate_measured: m.measured_rate,
+        }
+    };
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let j = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                if j >= jobs.len() {
+                    break;
+                }
+                let p = one(j);
+                if let Ok(mut slot) = done[j].lock() {
+                    *slot = Some(p);
+                }
+            });
+        }
+    });
+    let mut out = Vec::new();
+    for slot in done {
+        let Some(p) = slot.into_inner().ok().flatten() else {
+            fail("a Fig. 6 run did not finish");
+        };
+        let measured = match p.rate_measured {
+            Some((m, se)) => pm(m, se, 4),
+            None => "not fitted".into(),
+        };
+        progress::println(&format!(
+            "kBT {} rate {} {:>2} colloids (phi_ex {:.3}): eta = {}, kBT {}, measured rate {measured}",
+            p.kbt,
+            p.rate,
+            p.n_colloids,
+            or_fail(fraction_of(2, p.n_colloids, p.r_eff, s.area())),
+            pm_est(&p.eta, 3),
+            pm_est(&p.kbt_domain, 4),
+        ));
+        out.push(p);
     }
     out
 }
