@@ -11,32 +11,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// `target/<profile>/examples/`, next to this test's own `target/<profile>/deps/`.
-fn examples_dir() -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable");
-    exe.parent()
-        .and_then(|deps| deps.parent())
-        .expect("target/<profile>")
-        .join("examples")
-}
-
-fn binary(name: &str) -> PathBuf {
-    let path = examples_dir().join(name);
-    if !path.exists() {
-        let release = examples_dir().to_string_lossy().contains("release");
-        let mut cargo = Command::new(env!("CARGO"));
-        cargo
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .args(["build", "--examples"]);
-        if release {
-            cargo.arg("--release");
-        }
-        let status = cargo.status().expect("cargo build --examples");
-        assert!(status.success(), "building the examples failed");
-    }
-    assert!(path.exists(), "no example binary at {}", path.display());
-    path
-}
+mod examples_bin;
+use examples_bin::binary;
 
 /// Every token of `text` that reads as a number but is not finite (`NaN`, `inf`, `-inf`,
 /// `1e999`), with its line.
