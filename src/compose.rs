@@ -410,6 +410,9 @@ impl<D: RigidDim> BodyHooks<D> for AnyBodies<D> {
     fn set_tether_substeps(&mut self, substeps: u32) -> Result<()> {
         each!(self, b => b.set_tether_substeps(substeps), Ok(()))
     }
+    fn set_threads(&mut self, threads: crate::parallel::Threads) {
+        each!(self, b => b.set_threads(threads), ())
+    }
     fn after_drift<B: Boundary<D>>(
         &mut self,
         p: &mut Particles<D>,

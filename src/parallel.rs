@@ -271,6 +271,34 @@ pub(crate) fn for_each_mut<T: Send>(
     }
 }
 
+/// `f(offset, piece)` for consecutive pieces of `piece_len` items of `items`, in parallel when
+/// there are at least two pieces and more than one thread; returns the first error in piece
+/// order, whatever the scheduling (what the other pieces did is then undefined: an error ends
+/// the run).
+pub(crate) fn try_for_pieces_mut<T: Send>(
+    threads: Threads,
+    items: &mut [T],
+    piece_len: usize,
+    f: impl Fn(usize, &mut [T]) -> Result<()> + Sync + Send,
+) -> Result<()> {
+    let piece_len = piece_len.max(1);
+    #[cfg(feature = "parallel")]
+    if threads.n > 1 && items.len() >= 2 * piece_len {
+        use rayon::prelude::*;
+        let results: Vec<Result<()>> = items
+            .par_chunks_mut(piece_len)
+            .enumerate()
+            .map(|(k, piece)| f(k * piece_len, piece))
+            .collect();
+        return results.into_iter().collect();
+    }
+    let _ = threads;
+    for (k, piece) in items.chunks_mut(piece_len).enumerate() {
+        f(k * piece_len, piece)?;
+    }
+    Ok(())
+}
+
 /// A sum over `0..n` of `f(range)` computed per piece of [`CHUNK`] items and combined in the
 /// pieces' order, so the bits do not depend on the thread count.
 pub(crate) fn sum_chunks<R: Send + Default + std::ops::AddAssign>(

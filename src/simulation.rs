@@ -408,6 +408,9 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
 {
     /// Split the simulation into the integrator and the parts a step borrows.
     fn split(&mut self, measure: bool, threads: Threads) -> (&mut I, StepParts<'_, D, B, F, C>) {
+        if C::ACTIVE {
+            self.bodies.set_threads(threads);
+        }
         (
             &mut self.integrator,
             StepParts {

@@ -39,7 +39,7 @@ fn a_rotating_frozen_body_exerts_no_pressure() {
     let w0 = body.angular_velocity();
     assert!(w0.abs() > 0.1, "the body should rotate, w = {w0}");
     let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
-        .bodies(FrozenColloids { bodies: vec![body] })
+        .bodies(FrozenColloids::new(vec![body]))
         .build()
         .expect("sim");
     for step in 0..500 {
@@ -82,7 +82,7 @@ fn a_vibrating_spring_colloid_exerts_no_pressure_on_average() {
     )
     .expect("colloid");
     let mut sim = SimulationBuilder::new(b, p, conservative_force(18.75))
-        .bodies(SpringColloids { bodies: vec![body] })
+        .bodies(SpringColloids::new(vec![body]))
         .dt(0.001)
         .build()
         .expect("sim");

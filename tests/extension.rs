@@ -5,7 +5,7 @@
 mod common;
 
 use common::*;
-use dpd_core::bodies::{add_virial, Bodies, Body, BodyHooks};
+use dpd_core::bodies::{add_virial, Bodies, Body, BodyHooks, Constituents};
 use dpd_core::forces::{pass, PairContext, PairForce, VirialEnergy};
 use dpd_core::integrators::{all_forces, half_kick, kick_and_drift, prepare_forces, StepParts};
 use dpd_core::observe::total_energy;
@@ -23,32 +23,26 @@ struct Trap {
     mass: f64,
 }
 
-impl BodyHooks<D2> for Trap {
+// A body sees only its own particles (here one), through its `Constituents`.
+impl Body<D2> for Trap {
+    fn members(&self) -> &[u32] {
+        std::slice::from_ref(&self.id)
+    }
     fn add_forces<B: Boundary<D2>>(
         &mut self,
-        particles: &mut Particles<D2>,
+        c: &mut Constituents<'_, D2>,
         boundary: &B,
         measure: Option<&mut VirialEnergy>,
     ) -> Result<()> {
-        let i = particles
-            .index_of(self.id)
-            .ok_or(DpdError::InvalidParameter {
-                name: "trap",
-                value: self.id.to_string(),
-                reason: "no such particle",
-            })?;
-        let (d, shift) = boundary.minimum_image(particles.positions()[i] - self.anchor);
+        let (d, shift) = boundary.minimum_image(c.position(0) - self.anchor);
         let f = -self.k * d;
-        particles.forces_mut()[i] += f;
-        self.seen = (self.anchor + d, particles.velocities()[i] + shift);
+        c.add_force(0, f);
+        self.seen = (self.anchor + d, c.velocity(0) + shift);
         let mut virial = [[0.0; 3]; 3];
         DVec2::add_outer(&mut virial, d, f);
         add_virial(measure, &virial, 0.5 * self.k * d.length_squared());
         Ok(())
     }
-}
-
-impl Body<D2> for Trap {
     fn centre(&self) -> DVec2 {
         self.seen.0
     }

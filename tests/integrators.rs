@@ -502,7 +502,7 @@ fn tether_energy_error<I: Integrator<D2>>(integrator: I, dt: f64, steps: u64) ->
     };
     let force: PaperForce = Dpd::new(WeightSHalf, Uniform(no_pairs), 1.0).expect("force");
     let mut sim = SimulationBuilder::new(b, p, force)
-        .bodies(Bodies { bodies: vec![body] })
+        .bodies(Bodies::new(vec![body]))
         .integrator(integrator)
         .dt(dt)
         .build()

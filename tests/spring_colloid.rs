@@ -38,7 +38,7 @@ fn scene(
     p.add_random_fluid(&b, n, 1.0, 1.0, 0, seed + 1)
         .expect("fluid");
     p.remove_drift();
-    (b, p, SpringColloids { bodies: vec![body] })
+    (b, p, SpringColloids::new(vec![body]))
 }
 
 /// Run `steps` steps and check that momentum is conserved to 1e-12 relative and that the
@@ -115,7 +115,7 @@ fn balanced_base_conserves_angular_momentum_of_an_isolated_cluster() {
         p.push(r, drop.velocities_mut()[k], 1.0, 0).expect("push");
     }
     let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
-        .bodies(SpringColloids { bodies: vec![body] })
+        .bodies(SpringColloids::new(vec![body]))
         .build()
         .expect("sim");
     let l_of = |p: &Particles<D2>| -> (f64, f64) {
@@ -172,9 +172,7 @@ fn a_body_on_the_periodic_faces_behaves_like_one_in_the_middle() {
         .build()
         .expect("a");
     let mut c = SimulationBuilder::new(b, q, paper_force(1.0))
-        .bodies(SpringColloids {
-            bodies: vec![moved],
-        })
+        .bodies(SpringColloids::new(vec![moved]))
         .build()
         .expect("c");
     for step in 0..100 {
@@ -222,7 +220,7 @@ fn a_body_on_a_lees_edwards_face_stays_whole() {
         p.add_random_fluid(&b, 396, 1.0, 1.0, 0, 6).expect("fluid");
         p.add_streaming_velocity(&b);
         let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
-            .bodies(SpringColloids { bodies: vec![body] })
+            .bodies(SpringColloids::new(vec![body]))
             .build()
             .expect("sim");
         for _ in 0..2000 {
@@ -326,7 +324,7 @@ mod frozen {
         p.remove_drift();
         let ids = body.members().to_vec();
         let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
-            .bodies(FrozenColloids { bodies: vec![body] })
+            .bodies(FrozenColloids::new(vec![body]))
             .build()
             .expect("sim");
         let distances = |p: &Particles<D2>| -> Vec<f64> {
@@ -396,7 +394,7 @@ mod frozen {
         p.add_random_fluid(&b, 642, 1.0, 1.0, 0, 4).expect("fluid");
         let ids = body.members().to_vec();
         let mut sim = SimulationBuilder::new(b, p, standard_force(25.0))
-            .bodies(FrozenColloids { bodies: vec![body] })
+            .bodies(FrozenColloids::new(vec![body]))
             .build()
             .expect("sim");
         let far = |p: &Particles<D3>, b: &LeesEdwards<D3>| -> f64 {
@@ -514,7 +512,7 @@ fn balanced_base_conserves_momentum_in_3d() {
     )
     .expect("colloid");
     p.add_random_fluid(&b, 642, 1.0, 1.0, 0, 3).expect("fluid");
-    let mut bodies = SpringColloids { bodies: vec![body] };
+    let mut bodies = SpringColloids::new(vec![body]);
     bodies.remove_drift(&mut p);
     let sim = SimulationBuilder::new(b, p, paper_force(1.0))
         .bodies(bodies)
@@ -654,7 +652,7 @@ fn a_linear_balanced_colloid_in_3d_carries_its_angular_momentum_by_the_pseudo_in
     )
     .expect("colloid");
     let mut sim = SimulationBuilder::new(b, p, standard_force(25.0))
-        .bodies(SpringColloids { bodies: vec![body] })
+        .bodies(SpringColloids::new(vec![body]))
         .build()
         .expect("sim");
     let across = 2.0 * 1.0 * 0.2 * 0.2;

@@ -1,9 +1,10 @@
 //! The frozen-particle baseline (Koelman and Hoogerbrugge 1993): constituents held exactly on
 //! the sites of a rigid body.
 
-use super::hooks::{Bodies, Body, BodyHooks};
+use super::constituents::Constituents;
+use super::hooks::{Bodies, Body};
 use super::layout::SiteLayout;
-use super::members::{add_virial, impulses, index, momenta, push_constituents};
+use super::members::{add_virial, impulses, member_states, momenta, push_constituents};
 use super::rotation::RigidDim;
 use super::rotor::Rotor;
 use crate::boundary::Boundary;
@@ -133,17 +134,17 @@ impl<D: RigidDim> FrozenColloid<D> {
         let members = push_constituents(
             particles, boundary, &layout, centre, rotation, kbt, mass, species, seed,
         )?;
-        let mut masses = Vec::with_capacity(members.len());
         for &id in &members {
             particles.set_group(id, group)?;
-            masses.push(particles.masses()[index(particles, id)?]);
         }
+        let states = member_states(particles, &members)?;
+        let masses: Vec<f64> = states.iter().map(|s| s.2).collect();
         let arms: Vec<Vect<D>> = layout
             .offsets()
             .iter()
             .map(|&b| D::rotate(rotation, b))
             .collect();
-        let (v, l) = momenta(particles, boundary, &members, centre)?;
+        let (v, l) = momenta(boundary, centre, states.iter().copied());
         let inertia = layout.inertia(&masses)?;
         let q = D::compose(rotation, inertia.axes);
         let w_body = D::inertia_solve(inertia.moments, D::unrotate_angular(q, l));
@@ -195,36 +196,34 @@ impl<D: RigidDim> FrozenColloid<D> {
     }
 
     /// Put the constituents on the sites with the rigid-body velocities.
-    fn place<B: Boundary<D>>(&mut self, particles: &mut Particles<D>, boundary: &B) -> Result<()> {
+    fn place<B: Boundary<D>>(&mut self, c: &mut Constituents<'_, D>, boundary: &B) {
         let q = self.rotation();
         let w = self.rotor.angular_velocity();
-        for (k, &id) in self.members.iter().enumerate() {
-            let i = index(particles, id)?;
+        for k in 0..self.members.len() {
             let arm = D::rotate(q, self.layout.offsets()[k]);
             self.arms[k] = arm;
             // the image of the site nearest the constituent's stored position: positions are
             // wrapped into the box only when the neighbour list rebuilds, and its ghost images
             // follow the stored positions in between
-            let (d, shift) = boundary.minimum_image(self.centre + arm - particles.pos[i]);
-            particles.pos[i] += d;
+            let r = c.position(k);
+            let (d, shift) = boundary.minimum_image(self.centre + arm - r);
+            c.set_position(k, r + d);
             // a constituent on the other side of a sliding face moves with that image
-            particles.vel[i] = self.velocity + D::cross(w, arm) + shift;
+            c.set_velocity(k, self.velocity + D::cross(w, arm) + shift);
         }
-        Ok(())
     }
 
     /// The force and torque of the constituents' forces on the body.
-    fn gather(&mut self, particles: &Particles<D>) -> Result<()> {
+    fn gather(&mut self, c: &Constituents<'_, D>) {
         let mut force = Vect::<D>::ZERO;
         let mut torque = D::AngularVelocity::default();
-        for (k, &id) in self.members.iter().enumerate() {
-            let f = particles.force[index(particles, id)?];
+        for k in 0..self.members.len() {
+            let f = c.force(k);
             force += f;
             torque += D::torque(self.arms[k], f);
         }
         self.force = force;
         self.torque = torque;
-        Ok(())
     }
 
     fn half_kick(&mut self, dt: f64) {
@@ -236,42 +235,33 @@ impl<D: RigidDim> FrozenColloid<D> {
 /// A set of frozen bodies.
 pub type FrozenColloids<D> = Bodies<FrozenColloid<D>>;
 
-impl<D: RigidDim> BodyHooks<D> for FrozenColloid<D> {
-    const ACTIVE: bool = true;
-
-    fn prepare<B: Boundary<D>>(
-        &mut self,
-        particles: &mut Particles<D>,
-        boundary: &B,
-    ) -> Result<()> {
-        self.place(particles, boundary)
+impl<D: RigidDim> Body<D> for FrozenColloid<D> {
+    fn members(&self) -> &[u32] {
+        &self.members
     }
 
-    fn before_drift<B: Boundary<D>>(&mut self, _: &mut Particles<D>, _: &B, _: f64) -> Result<()> {
+    fn prepare<B: Boundary<D>>(&mut self, c: &mut Constituents<'_, D>, boundary: &B) -> Result<()> {
+        self.place(c, boundary);
         Ok(())
     }
 
     fn after_impulses<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         boundary: &B,
         before: &[Vect<D>],
     ) -> Result<()> {
         // the body takes up the impulses on its constituents, which return to rigid motion
-        let (p, l) = impulses::<D>(particles, &self.members, self.arms.iter().copied(), before)?;
+        let (p, l) = impulses::<D>(c, self.arms.iter().copied(), before);
         self.velocity += p / self.mass;
         self.rotor.kick(1.0, l);
-        self.place(particles, boundary)
-    }
-
-    /// Frozen bodies have no tethers: ignored.
-    fn set_tether_substeps(&mut self, _: u32) -> Result<()> {
+        self.place(c, boundary);
         Ok(())
     }
 
     fn after_drift<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
@@ -280,24 +270,26 @@ impl<D: RigidDim> BodyHooks<D> for FrozenColloid<D> {
         self.rotor.drift(dt);
         let shift = boundary.wrap(&mut self.centre);
         self.velocity += shift;
-        self.place(particles, boundary)
+        self.place(c, boundary);
+        Ok(())
     }
 
     fn after_force_update<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         _boundary: &B,
     ) -> Result<()> {
-        self.gather(particles)
+        self.gather(c);
+        Ok(())
     }
 
     fn add_forces<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         _boundary: &B,
         measure: Option<&mut VirialEnergy>,
     ) -> Result<()> {
-        self.gather(particles)?;
+        self.gather(c);
         let force = self.force;
         if measure.is_some() {
             // constraint forces m_i a_i - F_i with the rigid acceleration
@@ -306,11 +298,10 @@ impl<D: RigidDim> BodyHooks<D> for FrozenColloid<D> {
             let alpha = self.angular_acceleration();
             let acc = force / self.mass;
             let mut local = [[0.0; 3]; 3];
-            for (k, &id) in self.members.iter().enumerate() {
-                let i = index(particles, id)?;
+            for k in 0..self.members.len() {
                 let arm = self.arms[k];
                 let a = acc + D::cross(alpha, arm) + D::cross(w, D::cross(w, arm));
-                let constraint = a * self.masses[k] - particles.force[i];
+                let constraint = a * self.masses[k] - c.force(k);
                 Vect::<D>::add_outer(&mut local, arm, constraint);
             }
             add_virial(measure, &local, 0.0);
@@ -320,16 +311,15 @@ impl<D: RigidDim> BodyHooks<D> for FrozenColloid<D> {
 
     fn after_kick<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
         self.half_kick(dt);
-        self.place(particles, boundary)
+        self.place(c, boundary);
+        Ok(())
     }
-}
 
-impl<D: RigidDim> Body<D> for FrozenColloid<D> {
     fn centre(&self) -> Vect<D> {
         FrozenColloid::centre(self)
     }

@@ -1,10 +1,12 @@
 //! What a set of bodies does inside a time step, so that any integrator can drive any body
 //! type: [`BodyHooks`], the step hooks; [`Body`], one body of a [`Bodies`] set; [`NoBodies`].
 
+use super::constituents::{Constituents, MemberTable};
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Vect};
+use crate::parallel::Threads;
 use crate::system::Particles;
 use std::fmt::Debug;
 
@@ -107,6 +109,10 @@ pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
         Ok(())
     }
 
+    /// The threads the next hooks may use (the simulation sets them before every step; the
+    /// results do not depend on them). The default ignores them.
+    fn set_threads(&mut self, _threads: Threads) {}
+
     /// After the particles drifted by `dt` (positions are wrapped only when the neighbour
     /// list rebuilds: see [`Particles::wrapped`]).
     fn after_drift<B: Boundary<D>>(
@@ -200,9 +206,90 @@ impl<D: Dim> BodyHooks<D> for NoBodies {
     const ACTIVE: bool = false;
 }
 
-/// One body of a [`Bodies`] set: its own [`BodyHooks`] (the same moments of a step), plus what
-/// a set needs to report on it.
-pub trait Body<D: Dim>: BodyHooks<D> {
+/// One body of a [`Bodies`] set. Its hooks are the moments of a step of [`BodyHooks`], each
+/// seeing only the body's own particles ([`Constituents`], in the order of
+/// [`Body::members`]), so that [`Bodies`] can run the bodies of a set on several threads with
+/// the same bits as on one. A particle belongs to at most one body of a set (checked).
+pub trait Body<D: Dim>: Clone + Debug + Send + Sync {
+    /// Ids of the body's particles; its [`Constituents`] follow this order.
+    fn members(&self) -> &[u32];
+
+    /// Once before the first force evaluation ([`BodyHooks::prepare`]).
+    fn prepare<B: Boundary<D>>(
+        &mut self,
+        _c: &mut Constituents<'_, D>,
+        _boundary: &B,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// After the first half kick, before the drift ([`BodyHooks::before_drift`]).
+    fn before_drift<B: Boundary<D>>(
+        &mut self,
+        _c: &mut Constituents<'_, D>,
+        _boundary: &B,
+        _dt: f64,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// After pair impulses ([`BodyHooks::after_impulses`]); `before` holds every particle's
+    /// velocity before them in storage order ([`Constituents::storage_index`]).
+    fn after_impulses<B: Boundary<D>>(
+        &mut self,
+        _c: &mut Constituents<'_, D>,
+        _boundary: &B,
+        _before: &[Vect<D>],
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// Tether substeps per step ([`BodyHooks::set_tether_substeps`]).
+    fn set_tether_substeps(&mut self, _substeps: u32) -> Result<()> {
+        Ok(())
+    }
+
+    /// After the drift ([`BodyHooks::after_drift`]).
+    fn after_drift<B: Boundary<D>>(
+        &mut self,
+        _c: &mut Constituents<'_, D>,
+        _boundary: &B,
+        _dt: f64,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// After the pair forces ([`BodyHooks::add_forces`]): add the body's forces to its
+    /// constituents, and its virial and potential energy to `measure` when given (a
+    /// body's own, summed over the set in body order).
+    fn add_forces<B: Boundary<D>>(
+        &mut self,
+        _c: &mut Constituents<'_, D>,
+        _boundary: &B,
+        _measure: Option<&mut VirialEnergy>,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// The pair forces changed after [`Body::add_forces`] ([`BodyHooks::after_force_update`]).
+    fn after_force_update<B: Boundary<D>>(
+        &mut self,
+        _c: &mut Constituents<'_, D>,
+        _boundary: &B,
+    ) -> Result<()> {
+        Ok(())
+    }
+
+    /// After the final half kick ([`BodyHooks::after_kick`]).
+    fn after_kick<B: Boundary<D>>(
+        &mut self,
+        _c: &mut Constituents<'_, D>,
+        _boundary: &B,
+        _dt: f64,
+    ) -> Result<()> {
+        Ok(())
+    }
+
     /// Centre of the body (inside the box).
     fn centre(&self) -> Vect<D>;
     /// Velocity of the centre.
@@ -215,17 +302,43 @@ pub trait Body<D: Dim>: BodyHooks<D> {
     fn boost(&mut self, dv: Vect<D>);
 }
 
-/// A set of bodies of one type, driven by any integrator through [`BodyHooks`].
+/// A set of bodies of one type, driven by any integrator through [`BodyHooks`]. Its hooks run
+/// the bodies on the simulation's threads ([`BodyHooks::set_threads`]) when there are enough
+/// of them; the results are the same bits for any thread count.
 #[derive(Clone, Debug, Default)]
 pub struct Bodies<T> {
     /// The bodies.
     pub bodies: Vec<T>,
+    /// Where every body's members are stored.
+    table: MemberTable,
+    threads: Threads,
+    /// Each body's virial and energy at the last measured force evaluation, summed in body
+    /// order.
+    measures: Vec<VirialEnergy>,
 }
 
 impl<T> Bodies<T> {
     /// A set of `bodies`.
     pub fn new(bodies: Vec<T>) -> Self {
-        Self { bodies }
+        Self {
+            bodies,
+            table: MemberTable::default(),
+            threads: Threads::serial(),
+            measures: Vec::new(),
+        }
+    }
+
+    /// `f(index, body, its constituents)` for every body, on the set's threads.
+    fn each<D: Dim>(
+        &mut self,
+        particles: &mut Particles<D>,
+        f: impl Fn(usize, &mut T, &mut Constituents<'_, D>) -> Result<()> + Sync + Send,
+    ) -> Result<()>
+    where
+        T: Body<D>,
+    {
+        self.table
+            .for_each(&mut self.bodies, particles, self.threads, f)
     }
 
     /// Number of bodies.
@@ -285,9 +398,7 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
         particles: &mut Particles<D>,
         boundary: &B,
     ) -> Result<()> {
-        self.bodies
-            .iter_mut()
-            .try_for_each(|b| b.prepare(particles, boundary))
+        self.each(particles, |_, b, c| b.prepare(c, boundary))
     }
 
     fn before_drift<B: Boundary<D>>(
@@ -296,9 +407,7 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
-        self.bodies
-            .iter_mut()
-            .try_for_each(|b| b.before_drift(particles, boundary, dt))
+        self.each(particles, |_, b, c| b.before_drift(c, boundary, dt))
     }
 
     fn after_impulses<B: Boundary<D>>(
@@ -307,9 +416,14 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
         boundary: &B,
         before: &[Vect<D>],
     ) -> Result<()> {
-        self.bodies
-            .iter_mut()
-            .try_for_each(|b| b.after_impulses(particles, boundary, before))
+        if before.len() != particles.len() {
+            return Err(crate::error::DpdError::LengthMismatch {
+                name: "velocities before the impulses",
+                found: before.len(),
+                expected: particles.len(),
+            });
+        }
+        self.each(particles, |_, b, c| b.after_impulses(c, boundary, before))
     }
 
     fn set_tether_substeps(&mut self, substeps: u32) -> Result<()> {
@@ -318,27 +432,43 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
             .try_for_each(|b| b.set_tether_substeps(substeps))
     }
 
+    fn set_threads(&mut self, threads: Threads) {
+        self.threads = threads;
+    }
+
     fn after_drift<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
-        self.bodies
-            .iter_mut()
-            .try_for_each(|b| b.after_drift(particles, boundary, dt))
+        self.each(particles, |_, b, c| b.after_drift(c, boundary, dt))
     }
 
     fn add_forces<B: Boundary<D>>(
         &mut self,
         particles: &mut Particles<D>,
         boundary: &B,
-        mut measure: Option<&mut VirialEnergy>,
+        measure: Option<&mut VirialEnergy>,
     ) -> Result<()> {
-        for b in &mut self.bodies {
-            b.add_forces(particles, boundary, measure.as_deref_mut())?;
+        let Some(measure) = measure else {
+            return self.each(particles, |_, b, c| b.add_forces(c, boundary, None));
+        };
+        // each body's virial in its own slot, then summed in body order
+        let mut slots = std::mem::take(&mut self.measures);
+        slots.clear();
+        slots.resize(self.bodies.len(), VirialEnergy::default());
+        let out = crate::parallel::Disjoint::new(&mut slots);
+        let done = self.each(particles, |k, b, c| {
+            // SAFETY: slot k belongs to body k alone, and k < bodies.len() == slots.len()
+            let slot = unsafe { out.get_mut(k) };
+            b.add_forces(c, boundary, Some(slot))
+        });
+        for m in &slots {
+            measure.accumulate(m);
         }
-        Ok(())
+        self.measures = slots;
+        done
     }
 
     fn after_force_update<B: Boundary<D>>(
@@ -346,9 +476,7 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
         particles: &mut Particles<D>,
         boundary: &B,
     ) -> Result<()> {
-        self.bodies
-            .iter_mut()
-            .try_for_each(|b| b.after_force_update(particles, boundary))
+        self.each(particles, |_, b, c| b.after_force_update(c, boundary))
     }
 
     fn after_kick<B: Boundary<D>>(
@@ -357,9 +485,7 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
-        self.bodies
-            .iter_mut()
-            .try_for_each(|b| b.after_kick(particles, boundary, dt))
+        self.each(particles, |_, b, c| b.after_kick(c, boundary, dt))
     }
 
     fn states<B: Boundary<D>>(&self, boundary: &B, out: &mut Vec<BodyState<D>>) {

@@ -1,7 +1,8 @@
 //! What the body types share: finding their members, placing constituents, the momenta and
-//! impulses of a set of members, and adding a body's virial to the step's measure. Public so
+//! impulses of a body's constituents, and adding a body's virial to the step's measure. Public so
 //! that a body type written in another crate can use the same pieces.
 
+use super::constituents::Constituents;
 use super::layout::SiteLayout;
 use super::rotation::RigidDim;
 use crate::boundary::Boundary;
@@ -24,31 +25,24 @@ pub fn add_virial(measure: Option<&mut VirialEnergy>, local: &Tensor, energy: f6
 }
 
 /// Momentum and angular momentum (about the body's centre, arms `arms[k]`) that pair impulses
-/// gave the particles `members`: `sum m_i (v_i - before_i)` and `sum arm_i x m_i (v_i - before_i)`.
+/// gave the constituents `c`: `sum m_i (v_i - before_i)` and `sum arm_i x m_i (v_i - before_i)`,
+/// with `before` every particle's velocity before the impulses, in storage order.
 pub fn impulses<D: RigidDim>(
-    particles: &Particles<D>,
-    members: &[u32],
+    c: &Constituents<'_, D>,
     arms: impl Iterator<Item = Vect<D>>,
     before: &[Vect<D>],
-) -> Result<(Vect<D>, D::AngularVelocity)> {
-    if before.len() != particles.len() {
-        return Err(crate::error::DpdError::LengthMismatch {
-            name: "velocities before the impulses",
-            found: before.len(),
-            expected: particles.len(),
-        });
-    }
+) -> (Vect<D>, D::AngularVelocity) {
     let mut p = Vect::<D>::ZERO;
     let mut l = D::AngularVelocity::default();
-    for (&id, arm) in members.iter().zip(arms) {
-        let i = index(particles, id)?;
-        let dv = particles.vel[i] - before[i];
-        let dp = dv * particles.mass[i];
+    for (k, arm) in (0..c.len()).zip(arms) {
+        let dv = c.velocity(k) - before[c.storage_index(k)];
+        let dp = dv * c.mass(k);
         p += dp;
         l += D::torque(arm, dp);
     }
-    Ok((p, l))
+    (p, l)
 }
+
 /// Storage index of particle `id`, or an error naming it.
 pub fn index<D: crate::geometry::Dim>(particles: &Particles<D>, id: u32) -> Result<usize> {
     particles
@@ -106,35 +100,50 @@ pub(crate) fn push_constituents<D: RigidDim, B: Boundary<D>>(
     Ok(members)
 }
 
-/// Centre-of-mass velocity of `members` and their angular momentum about `centre`, each
-/// member seen through the boundary's minimum image from `centre` (position and velocity: a
-/// member across a sliding face moves with that image).
+/// Centre-of-mass velocity of a body's members and their angular momentum about `centre`,
+/// from each member's `(position, velocity, mass)` (e.g. [`Constituents::iter`]), each member
+/// seen through the boundary's minimum image from `centre` (position and velocity: a member
+/// across a sliding face moves with that image).
 pub fn momenta<D: RigidDim, B: Boundary<D>>(
-    particles: &Particles<D>,
     boundary: &B,
-    members: &[u32],
     centre: Vect<D>,
-) -> Result<(Vect<D>, D::AngularVelocity)> {
-    let seen = |id: u32| -> Result<(Vect<D>, Vect<D>, f64)> {
-        let i = index(particles, id)?;
-        let (arm, shift) = boundary.minimum_image(particles.positions()[i] - centre);
-        Ok((
-            arm,
-            particles.velocities()[i] + shift,
-            particles.masses()[i],
-        ))
+    members: impl Iterator<Item = MemberState<D>> + Clone,
+) -> (Vect<D>, D::AngularVelocity) {
+    let seen = |(r, v, m): MemberState<D>| {
+        let (arm, shift) = boundary.minimum_image(r - centre);
+        (arm, v + shift, m)
     };
     let (mut p, mut m_total) = (Vect::<D>::ZERO, 0.0);
-    for &id in members {
-        let (_, v, m) = seen(id)?;
+    for (_, v, m) in members.clone().map(seen) {
         p += v * m;
         m_total += m;
     }
     let v_cm = p / m_total;
     let mut l = D::AngularVelocity::default();
-    for &id in members {
-        let (arm, v, m) = seen(id)?;
+    for (arm, v, m) in members.map(seen) {
         l += D::torque(arm, (v - v_cm) * m);
     }
-    Ok((v_cm, l))
+    (v_cm, l)
+}
+
+/// A member's `(position, velocity, mass)`.
+pub type MemberState<D> = (Vect<D>, Vect<D>, f64);
+
+/// `(position, velocity, mass)` of the particles `members` (ids), in order: what the body
+/// types' constructors read before the bodies join a set.
+pub fn member_states<D: crate::geometry::Dim>(
+    particles: &Particles<D>,
+    members: &[u32],
+) -> Result<Vec<MemberState<D>>> {
+    members
+        .iter()
+        .map(|&id| {
+            let i = index(particles, id)?;
+            Ok((
+                particles.positions()[i],
+                particles.velocities()[i],
+                particles.masses()[i],
+            ))
+        })
+        .collect()
 }

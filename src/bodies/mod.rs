@@ -11,12 +11,14 @@
 //!   `I dw/dt = T - w x (I w)` (the sign of the paper's eq. 23 corrected).
 //!
 //! - [`BodyHooks`]: the step hooks of a set of bodies, each with a default that does nothing;
-//!   [`NoBodies`] costs nothing; [`Bodies`] drives a set of any [`Body`] type through them.
+//!   [`NoBodies`] costs nothing; [`Bodies`] drives a set of any [`Body`] type through them, on
+//!   several threads, each body seeing only its own particles ([`Constituents`]).
 //! - [`members`]: what the body types share (members by id, their momenta and impulses, the
 //!   virial of a body), public for body types written in other crates.
 //! - [`SpringColloid`]: the paper's oscillating body, with the [`SitePolicy`] of its base.
 //! - [`FrozenColloid`]: the rigid baseline, constituents held on the sites.
 
+mod constituents;
 mod eigen;
 mod fit;
 mod frozen_colloid;
@@ -28,6 +30,7 @@ mod rotor;
 mod scene;
 mod spring_colloid;
 
+pub use constituents::Constituents;
 pub use fit::{best_rigid_fit, RigidFit};
 pub use frozen_colloid::{FrozenColloid, FrozenColloidSpec, FrozenColloids};
 pub use hooks::{body_temperatures, Bodies, Body, BodyHooks, BodyState, NoBodies};

@@ -1,10 +1,11 @@
 //! The paper's oscillating solid body: constituents tied by linear springs to rigid, massless
 //! reference sites (eqs. 13-24), with two site-update policies.
 
+use super::constituents::Constituents;
 use super::fit::best_rigid_fit;
-use super::hooks::{Bodies, Body, BodyHooks};
+use super::hooks::{Bodies, Body};
 use super::layout::SiteLayout;
-use super::members::{add_virial, impulses, index, momenta, push_constituents};
+use super::members::{add_virial, impulses, member_states, momenta, push_constituents};
 use super::rotation::{Angular, RigidDim};
 use super::rotor::Rotor;
 use crate::boundary::Boundary;
@@ -206,7 +207,6 @@ impl<D: RigidDim> SpringColloid<D> {
                 expected: layout.len(),
             });
         }
-        let mut masses = Vec::with_capacity(members.len());
         for (k, &id) in members.iter().enumerate() {
             if members[..k].contains(&id) {
                 return Err(DpdError::InvalidParameter {
@@ -215,9 +215,9 @@ impl<D: RigidDim> SpringColloid<D> {
                     reason: "a particle can belong to a colloid only once",
                 });
             }
-            let i = index(particles, id)?;
-            masses.push(particles.masses()[i]);
         }
+        let states = member_states(particles, &members)?;
+        let masses: Vec<f64> = states.iter().map(|s| s.2).collect();
         if masses.iter().any(|&m| m != masses[0]) {
             return Err(DpdError::InvalidParameter {
                 name: "members",
@@ -252,10 +252,11 @@ impl<D: RigidDim> SpringColloid<D> {
             drift_correction: Vec::new(),
         };
         // first guess of the centre: the first member; then the rigid fit
-        body.centre = particles.positions()[index(particles, body.members[0])?];
-        body.fit_sites(particles, boundary)?;
+        body.centre = states[0].0;
+        body.unwrap_from(boundary, |k| states[k].0);
+        body.fit_unwrapped()?;
         if policy == SitePolicy::NewtonEuler {
-            let (v, l) = body.members_momenta(particles, boundary)?;
+            let (v, l) = momenta(boundary, body.centre, states.iter().copied());
             body.velocity = v;
             let q = D::compose(body.rotation, body.axes);
             let w_body = D::inertia_solve(inertia.moments, D::unrotate_angular(q, l));
@@ -344,21 +345,21 @@ impl<D: RigidDim> SpringColloid<D> {
 
     /// Constituent positions next to the current centre (minimum image through the boundary,
     /// so a body straddling a face, periodic or Lees-Edwards, is seen whole).
-    fn unwrap_members<B: Boundary<D>>(
-        &mut self,
-        particles: &Particles<D>,
-        boundary: &B,
-    ) -> Result<()> {
-        for (k, &id) in self.members.iter().enumerate() {
-            let r = particles.positions()[index(particles, id)?];
+    fn unwrap_from<B: Boundary<D>>(&mut self, boundary: &B, position: impl Fn(usize) -> Vect<D>) {
+        for k in 0..self.members.len() {
+            let r = position(k);
             self.unwrapped[k] = self.centre + boundary.minimum_image(r - self.centre).0;
         }
-        Ok(())
     }
 
-    /// Place the base at the members' best rigid fit and bring its centre into the box.
-    fn fit_sites<B: Boundary<D>>(&mut self, particles: &Particles<D>, boundary: &B) -> Result<()> {
-        self.unwrap_members(particles, boundary)?;
+    /// [`Self::unwrap_from`] the constituents' stored positions.
+    fn unwrap_members<B: Boundary<D>>(&mut self, c: &Constituents<'_, D>, boundary: &B) {
+        self.unwrap_from(boundary, |k| c.position(k));
+    }
+
+    /// Place the base at the members' best rigid fit.
+    fn fit_sites<B: Boundary<D>>(&mut self, c: &Constituents<'_, D>, boundary: &B) -> Result<()> {
+        self.unwrap_members(c, boundary);
         self.fit_unwrapped()
     }
 
@@ -383,11 +384,11 @@ impl<D: RigidDim> SpringColloid<D> {
 
     /// The DPD force and torque on the constituents (eqs. 20-21) from the particles' forces,
     /// taking this body's springs out of them when `springs_included`.
-    fn gather_dpd(&mut self, particles: &Particles<D>, springs_included: bool) -> Result<()> {
+    fn gather_dpd(&mut self, c: &Constituents<'_, D>, springs_included: bool) {
         let mut force = Vect::<D>::ZERO;
         let mut torque = D::AngularVelocity::default();
-        for (k, &id) in self.members.iter().enumerate() {
-            let mut f_dpd = particles.force[index(particles, id)?];
+        for k in 0..self.members.len() {
+            let mut f_dpd = c.force(k);
             if springs_included {
                 f_dpd -= self.spring[k];
             }
@@ -396,7 +397,6 @@ impl<D: RigidDim> SpringColloid<D> {
         }
         self.force = force;
         self.torque = torque;
-        Ok(())
     }
 
     /// Site `k` in the lab frame (next to the centre).
@@ -419,7 +419,7 @@ impl<D: RigidDim> SpringColloid<D> {
     /// difference to their final velocity.
     fn tether_substeps<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
@@ -427,12 +427,11 @@ impl<D: RigidDim> SpringColloid<D> {
         let h = dt / f64::from(self.substeps);
         let half_h_inv_m = 0.5 * h * n as f64 / self.mass;
         // next to the centre as it is now (the last step may have wrapped it into the box)
-        self.unwrap_members(particles, boundary)?;
-        for (k, &id) in self.members.iter().enumerate() {
-            let i = index(particles, id)?;
+        self.unwrap_members(c, boundary);
+        for k in 0..n {
             // the velocity of the image the unwrapped position belongs to
-            let shift = boundary.minimum_image(particles.pos[i] - self.centre).1;
-            self.sub_velocity[k] = particles.vel[i] + shift;
+            let shift = boundary.minimum_image(c.position(k) - self.centre).1;
+            self.sub_velocity[k] = c.velocity(k) + shift;
             self.sub_shift[k] = shift;
             self.drift_correction[k] = self.unwrapped[k];
         }
@@ -450,53 +449,43 @@ impl<D: RigidDim> SpringColloid<D> {
                 self.sub_velocity[k] += self.spring[k] * half_h_inv_m;
             }
         }
-        for (k, &id) in self.members.iter().enumerate() {
-            let i = index(particles, id)?;
+        for k in 0..n {
             let mean = (self.unwrapped[k] - self.drift_correction[k]) / dt;
             self.drift_correction[k] = self.sub_velocity[k] - mean;
-            particles.vel[i] = mean - self.sub_shift[k];
+            c.set_velocity(k, mean - self.sub_shift[k]);
         }
         Ok(())
-    }
-
-    fn members_momenta<B: Boundary<D>>(
-        &self,
-        particles: &Particles<D>,
-        boundary: &B,
-    ) -> Result<(Vect<D>, D::AngularVelocity)> {
-        momenta(particles, boundary, &self.members, self.centre)
     }
 }
 
 /// A set of spring colloids, driven by any integrator through [`super::BodyHooks`].
 pub type SpringColloids<D> = Bodies<SpringColloid<D>>;
 
-impl<D: RigidDim> BodyHooks<D> for SpringColloid<D> {
-    const ACTIVE: bool = true;
+impl<D: RigidDim> Body<D> for SpringColloid<D> {
+    fn members(&self) -> &[u32] {
+        &self.members
+    }
 
-    fn prepare<B: Boundary<D>>(
-        &mut self,
-        particles: &mut Particles<D>,
-        boundary: &B,
-    ) -> Result<()> {
-        self.unwrap_members(particles, boundary)
+    fn prepare<B: Boundary<D>>(&mut self, c: &mut Constituents<'_, D>, boundary: &B) -> Result<()> {
+        self.unwrap_members(c, boundary);
+        Ok(())
     }
 
     fn before_drift<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
         if self.substeps > 1 {
-            self.tether_substeps(particles, boundary, dt)?;
+            self.tether_substeps(c, boundary, dt)?;
         }
         Ok(())
     }
 
     fn after_impulses<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         _boundary: &B,
         before: &[Vect<D>],
     ) -> Result<()> {
@@ -504,7 +493,7 @@ impl<D: RigidDim> BodyHooks<D> for SpringColloid<D> {
         // on them as it feels their DPD forces (eqs. 20-21)
         if self.policy == SitePolicy::NewtonEuler {
             let arms = self.unwrapped.iter().map(|&r| r - self.centre);
-            let (p, l) = impulses::<D>(particles, &self.members, arms, before)?;
+            let (p, l) = impulses::<D>(c, arms, before);
             self.velocity += p / self.mass;
             if let Some(rotor) = self.rotor.as_mut() {
                 rotor.kick(1.0, l);
@@ -531,73 +520,72 @@ impl<D: RigidDim> BodyHooks<D> for SpringColloid<D> {
 
     fn after_drift<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
         if self.substeps > 1 {
-            for (k, &id) in self.members.iter().enumerate() {
-                let i = index(particles, id)?;
-                particles.vel[i] += self.drift_correction[k];
+            for k in 0..self.members.len() {
+                c.set_velocity(k, c.velocity(k) + self.drift_correction[k]);
             }
         }
         match self.policy {
-            SitePolicy::Balanced => self.fit_sites(particles, boundary),
+            SitePolicy::Balanced => self.fit_sites(c, boundary),
             SitePolicy::NewtonEuler => {
                 // eq. 24 with V and w of the previous step (done by the substeps when split)
                 if self.substeps == 1 {
                     self.drift_base(dt);
                 }
-                self.unwrap_members(particles, boundary)
+                self.unwrap_members(c, boundary);
+                Ok(())
             }
         }
     }
 
     fn add_forces<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
-        boundary: &B,
+        c: &mut Constituents<'_, D>,
+        _boundary: &B,
         measure: Option<&mut VirialEnergy>,
     ) -> Result<()> {
         // the particles' forces are the pair forces alone at this point
-        self.gather_dpd(particles, false)?;
+        self.gather_dpd(c, false);
         self.update_springs();
         let mut local = [[0.0; 3]; 3];
         let mut energy = 0.0;
-        for (k, &id) in self.members.iter().enumerate() {
+        for k in 0..self.members.len() {
             let spring = self.spring[k];
             // sub-stepped tethers act inside the substeps, not through the step's forces
             if self.substeps == 1 {
-                let i = index(particles, id)?;
-                particles.force[i] += spring;
+                c.add_force(k, spring);
             }
             // tether virial: sum_i (r_i - R) (x) F_S,i (docs/ARCHITECTURE.md, "The stress of bodies")
             Vect::<D>::add_outer(&mut local, self.unwrapped[k] - self.centre, spring);
             energy += 0.5 * spring.length_squared() / self.stiffness;
         }
         add_virial(measure, &local, energy);
-        let _ = boundary;
         Ok(())
     }
 
     fn after_force_update<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         _boundary: &B,
     ) -> Result<()> {
         // the springs are among the particles' forces unless sub-stepped
-        self.gather_dpd(particles, self.substeps == 1)
+        self.gather_dpd(c, self.substeps == 1);
+        Ok(())
     }
 
     fn after_kick<B: Boundary<D>>(
         &mut self,
-        particles: &mut Particles<D>,
+        c: &mut Constituents<'_, D>,
         boundary: &B,
         dt: f64,
     ) -> Result<()> {
         match self.policy {
             SitePolicy::Balanced => {
-                let (v, l) = self.members_momenta(particles, boundary)?;
+                let (v, l) = momenta(boundary, self.centre, c.iter());
                 self.velocity = v;
                 let q = D::compose(self.rotation, self.axes);
                 let w_body = D::inertia_solve(self.moments, D::unrotate_angular(q, l));
@@ -616,9 +604,7 @@ impl<D: RigidDim> BodyHooks<D> for SpringColloid<D> {
         self.velocity += shift;
         Ok(())
     }
-}
 
-impl<D: RigidDim> Body<D> for SpringColloid<D> {
     fn centre(&self) -> Vect<D> {
         SpringColloid::centre(self)
     }

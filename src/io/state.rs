@@ -269,7 +269,7 @@ impl<T: BodyCodec> Persist for Bodies<T> {
         for _ in 0..n {
             bodies.push(T::decode_body(d, version)?);
         }
-        Ok(Bodies { bodies })
+        Ok(Bodies::new(bodies))
     }
 
     fn count(&self) -> Option<(&'static str, u64)> {
