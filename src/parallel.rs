@@ -211,6 +211,27 @@ pub(crate) fn map_chunks<R: Send>(
     (0..pieces).map(|k| f(range(k))).collect()
 }
 
+/// `f` over the index ranges `[k piece, (k + 1) piece)` covering `0..n`, in parallel when
+/// there are at least two and more than one thread; the results in the order of the ranges.
+/// `piece` must be fixed by the data, never by the thread count.
+pub(crate) fn map_pieces<R: Send>(
+    threads: Threads,
+    n: usize,
+    piece: usize,
+    f: impl Fn(std::ops::Range<usize>) -> R + Sync + Send,
+) -> Vec<R> {
+    let piece = piece.max(1);
+    let pieces = n.div_ceil(piece);
+    let range = |k: usize| k * piece..((k + 1) * piece).min(n);
+    #[cfg(feature = "parallel")]
+    if threads.n > 1 && pieces > 1 {
+        use rayon::prelude::*;
+        return (0..pieces).into_par_iter().map(|k| f(range(k))).collect();
+    }
+    let _ = threads;
+    (0..pieces).map(|k| f(range(k))).collect()
+}
+
 /// Particles below which a simulation steps on one thread whatever it was given: handing a
 /// step to a pool and waking its threads costs tens of microseconds, more than half of a small
 /// system's step (measured with the example `scaling`). The results do not change.

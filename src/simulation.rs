@@ -47,9 +47,24 @@ pub struct Snapshot<'a, D: Dim, B> {
     /// Every body's centre, velocity and kinetic energies ([`BodyHooks::states`]; empty
     /// without bodies). [`Snapshot::body_temperatures`] reduces them.
     pub bodies: &'a [BodyState<D>],
+    /// The threads an observer may use ([`Snapshot::in_pool`]); the crate's observers give
+    /// the same bits for any count.
+    pub threads: Threads,
+    /// The simulation's thread pool (`None`: everything runs in place).
+    pub pool: Option<&'a Pool>,
 }
 
 impl<D: Dim, B> Snapshot<'_, D, B> {
+    /// Run `f(threads)` on the simulation's pool (in place without one, or with one thread),
+    /// so that an observer's parallel sums ([`crate::parallel`]) use the simulation's threads.
+    pub fn in_pool<R: Send>(&self, f: impl FnOnce(Threads) -> R + Send) -> R {
+        let threads = self.threads;
+        match self.pool {
+            Some(pool) if threads.count() > 1 => pool.install(move || f(threads)),
+            _ => f(Threads::serial()),
+        }
+    }
+
     /// Translational and rotational temperature of the bodies ([`body_temperatures`]),
     /// `None` without bodies.
     pub fn body_temperatures(&self) -> Option<(f64, f64)> {
@@ -556,6 +571,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
                     boundary: &self.boundary,
                     pair: self.interactions.measure(),
                     bodies: &self.body_states,
+                    threads: self.step_threads(),
+                    pool: Some(&self.pool),
                 };
                 for o in observers.iter_mut() {
                     if self.step.is_multiple_of(o.interval().max(1)) {
@@ -627,6 +644,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             boundary: &self.boundary,
             pair: self.interactions.measure(),
             bodies: &self.body_states,
+            threads: self.step_threads(),
+            pool: Some(&self.pool),
         }
     }
 

@@ -55,6 +55,8 @@ fn a_linear_profile_gives_its_slope_and_the_viscosity_of_its_stress() {
             boundary: &boundary,
             pair: &pair,
             bodies: &[],
+            threads: dpd_core::parallel::Threads::serial(),
+            pool: None,
         };
         sampler.observe(&snapshot).expect("observe");
     }

@@ -285,3 +285,47 @@ fn spring_and_frozen_colloids_3d() {
             .expect("sim")
     });
 }
+
+#[test]
+fn the_rheology_sampler_reads_the_same_on_every_thread_count() {
+    // every sum a sampler takes (temperatures of the domain and of groups, the pressure
+    // tensor, the velocity profile, g(q) around the bodies and among the solvent) runs on
+    // the simulation's threads: the samples must be the same bits
+    let b = LeesEdwards::<D2>::steady(40.0, 0.1).expect("box");
+    let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        density: 4.0,
+        n_bodies: 400,
+        layout: SiteLayout::<D2>::square(0.25).expect("layout"),
+        min_distance: 0.8,
+        stiffness: 3000.0,
+        policy: SitePolicy::Balanced,
+        kbt: 1.0,
+        seed: 8,
+        placement: dpd_core::bodies::Placement::Random,
+    }
+    .springs(&b)
+    .expect("suspension");
+    let run = |threads: usize| {
+        let mut sim = SimulationBuilder::new(b, p.clone(), paper_force(1.0))
+            .bodies(bodies.clone())
+            .threads(threads)
+            .parallel_from(0)
+            .build()
+            .expect("sim");
+        let mut sampler = dpd_core::rheology::RheologySampler::<D2>::new(5)
+            .expect("sampler")
+            .with_profile(20, 40.0)
+            .expect("profile")
+            .with_group("solvent", &[0])
+            .with_group("constituents", &[1])
+            .with_body_rdf(&b, &[0], 0.05, 2.0, 2)
+            .expect("rdf");
+        sim.run(40, &mut [&mut sampler]).expect("run");
+        assert_eq!(sampler.kbt.len(), 8);
+        format!("{sampler:?}")
+    };
+    let one = run(1);
+    for threads in [2, 3, 7] {
+        assert!(run(threads) == one, "{threads} threads sample other bits");
+    }
+}

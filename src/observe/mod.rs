@@ -10,7 +10,7 @@
 mod block;
 mod profile;
 mod rdf;
-mod thermo;
+pub(crate) mod thermo;
 mod viscosity;
 
 pub use block::{BlockAverage, Estimate};

@@ -3,6 +3,7 @@
 use super::block::{BlockAverage, Estimate};
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vector};
+use crate::parallel::{self, Threads};
 use crate::system::Particles;
 
 /// `v_x` averaged in `n` slabs along y, one [`BlockAverage`] per slab (one sample per call of
@@ -53,13 +54,31 @@ impl VelocityProfile {
 
     /// Add one sample: the mean `v_x` of the particles in each slab now.
     pub fn sample<D: Dim>(&mut self, particles: &Particles<D>) {
+        self.sample_on(particles, Threads::serial());
+    }
+
+    /// [`Self::sample`] on `threads`: per-piece slab sums combined in piece order, so the
+    /// same bits for any thread count.
+    pub(crate) fn sample_on<D: Dim>(&mut self, particles: &Particles<D>, threads: Threads) {
         let n = self.bins.len();
+        let (ly, pos, vel) = (self.ly, particles.positions(), particles.velocities());
+        let parts = parallel::map_chunks(threads, particles.len(), |range| {
+            let mut sum = vec![0.0; n];
+            let mut count = vec![0usize; n];
+            for k in range {
+                let b = ((pos[k].get(1) / ly * n as f64) as usize).min(n - 1);
+                sum[b] += vel[k].get(0);
+                count[b] += 1;
+            }
+            (sum, count)
+        });
         self.sum.iter_mut().for_each(|s| *s = 0.0);
         self.count.iter_mut().for_each(|c| *c = 0);
-        for (r, v) in particles.positions().iter().zip(particles.velocities()) {
-            let k = ((r.get(1) / self.ly * n as f64) as usize).min(n - 1);
-            self.sum[k] += v.get(0);
-            self.count[k] += 1;
+        for (sum, count) in parts {
+            for k in 0..n {
+                self.sum[k] += sum[k];
+                self.count[k] += count[k];
+            }
         }
         for k in 0..n {
             if self.count[k] > 0 {

@@ -5,6 +5,7 @@ use super::block::{BlockAverage, Estimate};
 use crate::boundary::Boundary;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
+use crate::parallel::{self, Threads};
 use std::marker::PhantomData;
 
 /// The paper's bin width `dq = 0.01` (Section 4, Fig. 4).
@@ -174,6 +175,19 @@ impl<D: Dim> RadialDistribution<D> {
         centres: &[Vect<D>],
         targets: impl IntoIterator<Item = Vect<D>>,
     ) -> Result<()> {
+        let targets: Vec<Vect<D>> = targets.into_iter().collect();
+        self.sample_on(boundary, centres, &targets, Threads::serial())
+    }
+
+    /// [`Self::sample`] over a slice of targets on `threads` (integer counts per piece of
+    /// targets, added up: the same counts for any thread count).
+    pub(crate) fn sample_on<B: Boundary<D>>(
+        &mut self,
+        boundary: &B,
+        centres: &[Vect<D>],
+        targets: &[Vect<D>],
+        threads: Threads,
+    ) -> Result<()> {
         if centres.is_empty() {
             return Err(DpdError::InvalidParameter {
                 name: "centres",
@@ -181,33 +195,56 @@ impl<D: Dim> RadialDistribution<D> {
                 reason: "need at least one centre",
             });
         }
-        let mut n_targets = 0usize;
-        for t in targets {
-            n_targets += 1;
-            for &c in centres {
-                let (d, _) = boundary.minimum_image(t - c);
-                let r2 = d.length_squared();
-                if !r2.is_finite() {
-                    self.counts.iter_mut().for_each(|c| *c = 0);
-                    return Err(DpdError::InvalidParameter {
-                        name: "targets",
-                        value: format!("{t} (centre {c})"),
-                        reason: "distance must be finite",
-                    });
-                }
-                if let Some(k) = self.bin(r2) {
-                    self.counts[k] += 1;
-                }
-            }
-        }
-        if n_targets == 0 {
+        if targets.is_empty() {
             return Err(DpdError::InvalidParameter {
                 name: "targets",
                 value: "[]".into(),
                 reason: "need at least one target",
             });
         }
-        self.push_counts(centres.len() as f64 * n_targets as f64 / self.volume);
+        let this = &*self;
+        // pieces of about CHUNK minimum images: targets x centres
+        let piece = (parallel::CHUNK / centres.len()).max(1);
+        let parts = parallel::map_pieces(threads, targets.len(), piece, |range| {
+            let mut counts = vec![0u64; this.n_bins];
+            for &t in &targets[range] {
+                for &c in centres {
+                    let (d, _) = boundary.minimum_image(t - c);
+                    let r2 = d.length_squared();
+                    if !r2.is_finite() {
+                        return Err(DpdError::InvalidParameter {
+                            name: "targets",
+                            value: format!("{t} (centre {c})"),
+                            reason: "distance must be finite",
+                        });
+                    }
+                    if let Some(k) = this.bin(r2) {
+                        counts[k] += 1;
+                    }
+                }
+            }
+            Ok(counts)
+        });
+        self.add_counts(parts)?;
+        self.push_counts(centres.len() as f64 * targets.len() as f64 / self.volume);
+        Ok(())
+    }
+
+    /// Add per-piece counts into the histogram, or (on the first error) clear it.
+    fn add_counts(&mut self, parts: Vec<Result<Vec<u64>>>) -> Result<()> {
+        for part in parts {
+            match part {
+                Ok(counts) => {
+                    for (c, p) in self.counts.iter_mut().zip(counts) {
+                        *c += p;
+                    }
+                }
+                Err(e) => {
+                    self.counts.iter_mut().for_each(|c| *c = 0);
+                    return Err(e);
+                }
+            }
+        }
         Ok(())
     }
 
@@ -223,13 +260,44 @@ impl<D: Dim> RadialDistribution<D> {
         boundary: &B,
         positions: &[Vect<D>],
     ) -> Result<()> {
+        self.sample_pairs_on(boundary, positions, Threads::serial())
+    }
+
+    /// [`Self::sample_pairs`] on `threads` (integer counts per piece of rows, added up: the
+    /// same counts for any thread count).
+    pub(crate) fn sample_pairs_on<B: Boundary<D>>(
+        &mut self,
+        boundary: &B,
+        positions: &[Vect<D>],
+        threads: Threads,
+    ) -> Result<()> {
         let n = positions.len();
         self.check_pair_count(n)?;
-        for (i, &ri) in positions.iter().enumerate() {
-            for &rj in &positions[i + 1..] {
-                self.count_pair(boundary, ri, rj)?;
+        let this = &*self;
+        // rows of about CHUNK pairs on average
+        let piece = (2 * parallel::CHUNK / n).max(1);
+        let parts = parallel::map_pieces(threads, n, piece, |rows| {
+            let mut counts = vec![0u64; this.n_bins];
+            for i in rows {
+                let ri = positions[i];
+                for &rj in &positions[i + 1..] {
+                    let (d, _) = boundary.minimum_image(ri - rj);
+                    let r2 = d.length_squared();
+                    if !r2.is_finite() {
+                        return Err(DpdError::InvalidParameter {
+                            name: "positions",
+                            value: format!("{ri} - {rj}"),
+                            reason: "distance must be finite",
+                        });
+                    }
+                    if let Some(k) = this.bin(r2) {
+                        counts[k] += 2; // once from each end
+                    }
+                }
             }
-        }
+            Ok(counts)
+        });
+        self.add_counts(parts)?;
         self.push_pair_counts(n);
         Ok(())
     }

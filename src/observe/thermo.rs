@@ -3,6 +3,7 @@
 use crate::boundary::Boundary;
 use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Tensor, Vect, Vector};
+use crate::parallel::{self, Threads};
 use crate::system::Particles;
 
 /// Total momentum `sum_i m_i v_i`.
@@ -10,26 +11,121 @@ pub fn total_momentum<D: Dim>(particles: &Particles<D>) -> Vect<D> {
     particles.momentum()
 }
 
-/// Total mass `M = sum_i m_i`, summed in storage order (the group sums below use the same order,
-/// so that the whole system's share `M / M` is exactly 1).
-fn total_mass<D: Dim>(particles: &Particles<D>) -> f64 {
-    particles.mass.iter().fold(0.0, |acc, &m| acc + m)
+/// The streaming-frame drift every kinetic observable removes: total mass `M` and the
+/// mass-weighted mean of `v - v_stream(r)`. Every sum here and below runs over fixed pieces of
+/// particles combined in piece order ([`crate::parallel`]), so its bits do not depend on the
+/// thread count, and a group holding every particle sums its mass in the same order as `M`
+/// (its share `M_S / M` is then exactly 1).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Drift<D: Dim> {
+    mass: f64,
+    mean: Vect<D>,
 }
 
-/// Peculiar velocities `u_i = v_i - v_stream(r_i) - <v - v_stream>` (mass-weighted mean).
-fn peculiar<'a, D: Dim, B: Boundary<D>>(
-    particles: &'a Particles<D>,
-    boundary: &'a B,
-) -> impl Iterator<Item = (Vect<D>, f64)> + 'a {
-    let rel = move |k: usize| particles.vel[k] - boundary.streaming_velocity(particles.pos[k]);
-    let m_total = total_mass(particles);
-    let mean = if m_total > 0.0 {
-        (0..particles.len()).fold(Vect::<D>::ZERO, |acc, k| acc + rel(k) * particles.mass[k])
-            / m_total
+/// `v - v_stream(r)` of particle `k`.
+#[inline]
+fn relative<D: Dim, B: Boundary<D>>(p: &Particles<D>, b: &B, k: usize) -> Vect<D> {
+    p.vel[k] - b.streaming_velocity(p.pos[k])
+}
+
+pub(crate) fn drift<D: Dim, B: Boundary<D>>(p: &Particles<D>, b: &B, threads: Threads) -> Drift<D> {
+    let parts = parallel::map_chunks(threads, p.len(), |range| {
+        let (mut m, mut mom) = (0.0, Vect::<D>::ZERO);
+        for k in range {
+            m += p.mass[k];
+            mom += relative(p, b, k) * p.mass[k];
+        }
+        (m, mom)
+    });
+    let (mut mass, mut momentum) = (0.0, Vect::<D>::ZERO);
+    for (m, mom) in parts {
+        mass += m;
+        momentum += mom;
+    }
+    let mean = if mass > 0.0 {
+        momentum / mass
     } else {
         Vect::<D>::ZERO
     };
-    (0..particles.len()).map(move |k| (rel(k) - mean, particles.mass[k]))
+    Drift { mass, mean }
+}
+
+/// Temperature of the group `in_group` from its sums (see [`kinetic_temperature_of`]).
+pub(crate) fn group_temperature<D: Dim, B: Boundary<D>>(
+    p: &Particles<D>,
+    b: &B,
+    drift: Drift<D>,
+    threads: Threads,
+    in_group: impl Fn(usize) -> bool + Sync + Send,
+) -> f64 {
+    let parts = parallel::map_chunks(threads, p.len(), |range| {
+        let (mut e, mut n, mut ms) = (0.0, 0usize, 0.0);
+        for k in range.filter(|&k| in_group(k)) {
+            let u = relative(p, b, k) - drift.mean;
+            e += p.mass[k] * u.length_squared();
+            n += 1;
+            ms += p.mass[k];
+        }
+        (e, n, ms)
+    });
+    let (mut twice_ke, mut n, mut m) = (0.0, 0usize, 0.0);
+    for (e, c, ms) in parts {
+        twice_ke += e;
+        n += c;
+        m += ms;
+    }
+    if n == 0 || drift.mass <= 0.0 {
+        return 0.0;
+    }
+    // `m / drift.mass` is exactly 1 for the whole system: same values, same order of summation
+    let share = n as f64 - m / drift.mass;
+    if share <= 0.0 {
+        return 0.0;
+    }
+    twice_ke / (D::D as f64 * share)
+}
+
+/// `sum_i m_i u_i (x) u_i` over peculiar velocities (the kinetic part of the pressure tensor,
+/// times the volume).
+pub(crate) fn kinetic_tensor<D: Dim, B: Boundary<D>>(
+    p: &Particles<D>,
+    b: &B,
+    drift: Drift<D>,
+    threads: Threads,
+) -> Tensor {
+    let parts = parallel::map_chunks(threads, p.len(), |range| {
+        let mut t = [[0.0; 3]; 3];
+        for k in range {
+            let u = relative(p, b, k) - drift.mean;
+            Vect::<D>::add_outer(&mut t, u * p.mass[k], u);
+        }
+        t
+    });
+    let mut t = [[0.0; 3]; 3];
+    for part in parts {
+        for (row, prow) in t.iter_mut().zip(&part) {
+            for (x, y) in row.iter_mut().zip(prow) {
+                *x += y;
+            }
+        }
+    }
+    t
+}
+
+/// The pressure tensor from a kinetic tensor and the pair virial.
+pub(crate) fn pressure_from<D: Dim, B: Boundary<D>>(
+    kinetic: &Tensor,
+    boundary: &B,
+    pair: &VirialEnergy,
+) -> Tensor {
+    let mut t = pair.virial;
+    let inv_v = 1.0 / boundary.volume();
+    for (row, krow) in t.iter_mut().zip(kinetic) {
+        for (x, k) in row.iter_mut().zip(krow) {
+            *x = (*x + k) * inv_v;
+        }
+    }
+    t
 }
 
 /// Kinetic temperature `kBT = sum_i m_i |u_i|^2 / (d (N - 1))` from peculiar velocities `u`
@@ -47,7 +143,7 @@ pub fn kinetic_temperature<D: Dim, B: Boundary<D>>(particles: &Particles<D>, bou
 pub fn kinetic_temperature_where<D: Dim, B: Boundary<D>>(
     particles: &Particles<D>,
     boundary: &B,
-    select: impl Fn(u16) -> bool,
+    select: impl Fn(u16) -> bool + Sync + Send,
 ) -> f64 {
     let species = &particles.species;
     kinetic_temperature_of(particles, boundary, |k| select(species[k]))
@@ -89,24 +185,11 @@ pub fn kinetic_temperature_where<D: Dim, B: Boundary<D>>(
 pub fn kinetic_temperature_of<D: Dim, B: Boundary<D>>(
     particles: &Particles<D>,
     boundary: &B,
-    in_group: impl Fn(usize) -> bool,
+    in_group: impl Fn(usize) -> bool + Sync + Send,
 ) -> f64 {
-    let m_total = total_mass(particles);
-    let (twice_ke, n, m) = peculiar(particles, boundary)
-        .enumerate()
-        .filter(|&(k, _)| in_group(k))
-        .fold((0.0, 0usize, 0.0), |(e, n, ms), (_, (u, m))| {
-            (e + m * u.length_squared(), n + 1, ms + m)
-        });
-    if n == 0 || m_total <= 0.0 {
-        return 0.0;
-    }
-    // `m / m_total` is exactly 1 for the whole system: same values, same order of summation
-    let share = n as f64 - m / m_total;
-    if share <= 0.0 {
-        return 0.0;
-    }
-    twice_ke / (D::D as f64 * share)
+    let serial = Threads::serial();
+    let d = drift(particles, boundary, serial);
+    group_temperature(particles, boundary, d, serial, in_group)
 }
 
 /// Kinetic energy `sum_i m_i |v_i|^2 / 2` (laboratory frame).
@@ -131,17 +214,13 @@ pub fn pressure_tensor<D: Dim, B: Boundary<D>>(
     boundary: &B,
     pair: &VirialEnergy,
 ) -> Tensor {
-    let mut t = pair.virial;
-    for (u, m) in peculiar(particles, boundary) {
-        Vect::<D>::add_outer(&mut t, u * m, u);
-    }
-    let inv_v = 1.0 / boundary.volume();
-    for row in t.iter_mut() {
-        for x in row.iter_mut() {
-            *x *= inv_v;
-        }
-    }
-    t
+    let serial = Threads::serial();
+    let d = drift(particles, boundary, serial);
+    pressure_from(
+        &kinetic_tensor(particles, boundary, d, serial),
+        boundary,
+        pair,
+    )
 }
 
 /// Scalar pressure `tr(P) / d`.

@@ -4,8 +4,7 @@ use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Vect};
 use crate::observe::{
-    kinetic_temperature, kinetic_temperature_where, pressure_tensor, BlockAverage, Estimate,
-    LinearFit, RadialDistribution, VelocityProfile,
+    thermo, BlockAverage, Estimate, LinearFit, RadialDistribution, VelocityProfile,
 };
 use crate::simulation::{body_temperatures, Observer, Snapshot};
 
@@ -17,7 +16,7 @@ pub struct GroupSeries {
     /// The species of the group.
     pub species: Vec<u16>,
     /// `kBT` of the group over its share of the degrees of freedom
-    /// ([`kinetic_temperature_where`]), one sample per observation.
+    /// ([`crate::observe::kinetic_temperature_where`]), one sample per observation.
     pub kbt: BlockAverage,
 }
 
@@ -188,14 +187,26 @@ impl<D: Dim, B: Boundary<D>> Observer<D, B> for RheologySampler<D> {
     }
 
     fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
-        let (p, b) = (s.particles, s.boundary);
-        self.kbt.push(kinetic_temperature(p, b));
-        for g in &mut self.groups {
-            let species = &g.species;
-            g.kbt
-                .push(kinetic_temperature_where(p, b, |sp| species.contains(&sp)));
+        let (p, b, pair) = (s.particles, s.boundary, s.pair);
+        let groups: Vec<&[u16]> = self.groups.iter().map(|g| g.species.as_slice()).collect();
+        // the sums over particles on the simulation's threads (the same bits on any count)
+        let (kbt, group_kbt, t) = s.in_pool(|threads| {
+            let drift = thermo::drift(p, b, threads);
+            let kbt = thermo::group_temperature(p, b, drift, threads, |_| true);
+            let species = p.species();
+            let group_kbt: Vec<f64> = groups
+                .iter()
+                .map(|g| {
+                    thermo::group_temperature(p, b, drift, threads, |k| g.contains(&species[k]))
+                })
+                .collect();
+            let kinetic = thermo::kinetic_tensor(p, b, drift, threads);
+            (kbt, group_kbt, thermo::pressure_from(&kinetic, b, pair))
+        });
+        self.kbt.push(kbt);
+        for (g, x) in self.groups.iter_mut().zip(group_kbt) {
+            g.kbt.push(x);
         }
-        let t = pressure_tensor(p, b, s.pair);
         for (series, row) in self.tensor.iter_mut().zip(&t).take(D::D) {
             for (s, &x) in series.iter_mut().zip(row).take(D::D) {
                 s.push(x);
@@ -204,7 +215,7 @@ impl<D: Dim, B: Boundary<D>> Observer<D, B> for RheologySampler<D> {
         self.pressure
             .push((0..D::D).map(|a| t[a][a]).sum::<f64>() / D::D as f64);
         if let Some(profile) = self.profile.as_mut() {
-            profile.sample(p);
+            s.in_pool(|threads| profile.sample_on(p, threads));
         }
         if !s.bodies.is_empty() {
             let (t, r) = body_temperatures(s.bodies);
@@ -223,11 +234,13 @@ impl<D: Dim, B: Boundary<D>> Observer<D, B> for RheologySampler<D> {
             rdf.centres.clear();
             rdf.centres.extend(s.bodies.iter().map(|body| body.centre));
             if !rdf.centres.is_empty() {
-                rdf.around_bodies
-                    .sample(b, &rdf.centres, rdf.targets.iter().copied())?;
+                let (around, centres, targets) =
+                    (&mut rdf.around_bodies, &rdf.centres, &rdf.targets);
+                s.in_pool(|threads| around.sample_on(b, centres, targets, threads))?;
             }
             if rdf.seen % rdf.among_every == 0 {
-                rdf.among.sample_pairs(b, &rdf.targets)?;
+                let (among, targets) = (&mut rdf.among, &rdf.targets);
+                s.in_pool(|threads| among.sample_pairs_on(b, targets, threads))?;
             }
             rdf.seen += 1;
         }
