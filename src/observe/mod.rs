@@ -10,6 +10,7 @@
 mod block;
 mod profile;
 mod rdf;
+mod rdf_cells;
 pub(crate) mod thermo;
 mod viscosity;
 

@@ -2,6 +2,7 @@
 //! the particles of one set (fluid-fluid), with per-bin error bars from block averages.
 
 use super::block::{BlockAverage, Estimate};
+use super::rdf_cells::TargetCells;
 use crate::boundary::Boundary;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
@@ -164,7 +165,10 @@ impl<D: Dim> RadialDistribution<D> {
     }
 
     /// Add one sample of distances from every centre to every target (paper eq. 25: centres are
-    /// body centres, targets the solvent particles). Cost: `centres x targets` minimum images.
+    /// body centres, targets the solvent particles). The targets are sorted into cells at least
+    /// [`Self::range`] wide, so the cost is `centres x` (targets in the 3^d cells around one),
+    /// with the counts of the brute-force loop exactly (every distance is the boundary's minimum
+    /// image; boxes of fewer than three cells along an axis use the brute-force loop).
     ///
     /// Targets are taken by value (`slice.iter().copied()`, or a filter over particles by
     /// species); a target at the position of a centre counts at distance 0. Rejects an empty set
@@ -202,55 +206,62 @@ impl<D: Dim> RadialDistribution<D> {
                 reason: "need at least one target",
             });
         }
+        check_finite::<D>("targets", targets)?;
+        check_finite::<D>("centres", centres)?;
         let this = &*self;
-        // pieces of about CHUNK minimum images: targets x centres
-        let piece = (parallel::CHUNK / centres.len()).max(1);
-        let parts = parallel::map_pieces(threads, targets.len(), piece, |range| {
-            let mut counts = vec![0u64; this.n_bins];
-            for &t in &targets[range] {
-                for &c in centres {
-                    let (d, _) = boundary.minimum_image(t - c);
-                    let r2 = d.length_squared();
-                    if !r2.is_finite() {
-                        return Err(DpdError::InvalidParameter {
-                            name: "targets",
-                            value: format!("{t} (centre {c})"),
-                            reason: "distance must be finite",
+        let parts = match TargetCells::new(boundary, targets, self.range()) {
+            // each centre against the targets in the cells around it
+            Some(cells) => {
+                let piece = (parallel::CHUNK / 64).max(1);
+                parallel::map_pieces(threads, centres.len(), piece, |range| {
+                    let mut counts = vec![0u64; this.n_bins];
+                    for &c in &centres[range] {
+                        cells.for_candidates(boundary, c, |k| {
+                            let t = targets[k as usize];
+                            let (d, _) = boundary.minimum_image(t - c);
+                            if let Some(b) = this.bin(d.length_squared()) {
+                                counts[b] += 1;
+                            }
                         });
                     }
-                    if let Some(k) = this.bin(r2) {
-                        counts[k] += 1;
-                    }
-                }
+                    counts
+                })
             }
-            Ok(counts)
-        });
-        self.add_counts(parts)?;
+            // pieces of about CHUNK minimum images: targets x centres
+            None => {
+                let piece = (parallel::CHUNK / centres.len()).max(1);
+                parallel::map_pieces(threads, targets.len(), piece, |range| {
+                    let mut counts = vec![0u64; this.n_bins];
+                    for &t in &targets[range] {
+                        for &c in centres {
+                            let (d, _) = boundary.minimum_image(t - c);
+                            if let Some(k) = this.bin(d.length_squared()) {
+                                counts[k] += 1;
+                            }
+                        }
+                    }
+                    counts
+                })
+            }
+        };
+        self.add_counts(parts);
         self.push_counts(centres.len() as f64 * targets.len() as f64 / self.volume);
         Ok(())
     }
 
-    /// Add per-piece counts into the histogram, or (on the first error) clear it.
-    fn add_counts(&mut self, parts: Vec<Result<Vec<u64>>>) -> Result<()> {
+    /// Add per-piece counts into the histogram.
+    fn add_counts(&mut self, parts: Vec<Vec<u64>>) {
         for part in parts {
-            match part {
-                Ok(counts) => {
-                    for (c, p) in self.counts.iter_mut().zip(counts) {
-                        *c += p;
-                    }
-                }
-                Err(e) => {
-                    self.counts.iter_mut().for_each(|c| *c = 0);
-                    return Err(e);
-                }
+            for (c, p) in self.counts.iter_mut().zip(part) {
+                *c += p;
             }
         }
-        Ok(())
     }
 
-    /// Add one sample of the fluid-fluid `g(r)` among `positions`, every pair once, by brute
-    /// force: `N (N - 1) / 2` minimum images, so keep it to small `N` (a few thousand) or use
-    /// [`Self::sample_pair_list`].
+    /// Add one sample of the fluid-fluid `g(r)` among `positions`, every pair closer than
+    /// [`Self::range`] once: through cells as [`Self::sample`] does (`N x` neighbours in the
+    /// cells; the counts of the brute-force `N (N - 1) / 2` loop exactly), or that loop in a box
+    /// of fewer than three cells along an axis.
     ///
     /// Every particle is a centre and the other `N - 1` its targets, so the normalisation is
     /// `N (N - 1) / V` (each pair counted for both ends); an ideal gas gives `g = 1` exactly in
@@ -273,31 +284,47 @@ impl<D: Dim> RadialDistribution<D> {
     ) -> Result<()> {
         let n = positions.len();
         self.check_pair_count(n)?;
+        check_finite::<D>("positions", positions)?;
         let this = &*self;
-        // rows of about CHUNK pairs on average
-        let piece = (2 * parallel::CHUNK / n).max(1);
-        let parts = parallel::map_pieces(threads, n, piece, |rows| {
-            let mut counts = vec![0u64; this.n_bins];
-            for i in rows {
-                let ri = positions[i];
-                for &rj in &positions[i + 1..] {
-                    let (d, _) = boundary.minimum_image(ri - rj);
-                    let r2 = d.length_squared();
-                    if !r2.is_finite() {
-                        return Err(DpdError::InvalidParameter {
-                            name: "positions",
-                            value: format!("{ri} - {rj}"),
-                            reason: "distance must be finite",
+        let parts = match TargetCells::new(boundary, positions, self.range()) {
+            // each pair once, from its lower index, with the brute force's difference
+            Some(cells) => {
+                let piece = (parallel::CHUNK / 64).max(1);
+                parallel::map_pieces(threads, n, piece, |rows| {
+                    let mut counts = vec![0u64; this.n_bins];
+                    for i in rows {
+                        let ri = positions[i];
+                        cells.for_candidates(boundary, ri, |j| {
+                            if (j as usize) > i {
+                                let (d, _) = boundary.minimum_image(ri - positions[j as usize]);
+                                if let Some(k) = this.bin(d.length_squared()) {
+                                    counts[k] += 2; // once from each end
+                                }
+                            }
                         });
                     }
-                    if let Some(k) = this.bin(r2) {
-                        counts[k] += 2; // once from each end
-                    }
-                }
+                    counts
+                })
             }
-            Ok(counts)
-        });
-        self.add_counts(parts)?;
+            // rows of about CHUNK pairs on average
+            None => {
+                let piece = (2 * parallel::CHUNK / n).max(1);
+                parallel::map_pieces(threads, n, piece, |rows| {
+                    let mut counts = vec![0u64; this.n_bins];
+                    for i in rows {
+                        let ri = positions[i];
+                        for &rj in &positions[i + 1..] {
+                            let (d, _) = boundary.minimum_image(ri - rj);
+                            if let Some(k) = this.bin(d.length_squared()) {
+                                counts[k] += 2; // once from each end
+                            }
+                        }
+                    }
+                    counts
+                })
+            }
+        };
+        self.add_counts(parts);
         self.push_pair_counts(n);
         Ok(())
     }
@@ -463,6 +490,18 @@ pub fn rdf_l2_difference<D: Dim>(
         .map(|((_, ga), (_, gb))| (ga - gb).powi(2))
         .sum();
     Ok((sum * a.dq).sqrt())
+}
+
+/// Reject a non-finite position (naming `what`): its distances would be NaN.
+fn check_finite<D: Dim>(what: &'static str, positions: &[Vect<D>]) -> Result<()> {
+    match positions.iter().find(|r| !r.is_finite()) {
+        Some(r) => Err(DpdError::InvalidParameter {
+            name: what,
+            value: format!("{r}"),
+            reason: "positions must be finite",
+        }),
+        None => Ok(()),
+    }
 }
 
 #[cfg(test)]
