@@ -227,3 +227,27 @@ fn a_trapped_particle_oscillates_with_the_trap_frequency() {
         assert!((x - exact).abs() < 1e-4, "step {step}: {x} against {exact}");
     }
 }
+
+#[test]
+fn a_particle_in_two_bodies_of_a_set_is_refused() {
+    // the bodies of a set run side by side, each on its own particles: two traps on one
+    // particle would race for it, so the set refuses them by name
+    let (b, p) = fluid::<D2>(6.0, 4.0, 1.0, 22);
+    let mut t = traps(&p, 3);
+    let twin = t.bodies[0].clone();
+    t.bodies.push(twin);
+    let e = SimulationBuilder::new(b, p, paper_force(1.0))
+        .bodies(t)
+        .build()
+        .expect_err("a shared particle");
+    assert!(
+        matches!(
+            e,
+            DpdError::InvalidParameter {
+                name: "members",
+                ..
+            }
+        ),
+        "{e}"
+    );
+}

@@ -156,6 +156,8 @@ pub(crate) struct MemberTable {
     index: Vec<u32>,
     /// The [`Particles::version`] and length the storage indices were found for.
     version: Option<(u64, usize)>,
+    /// The bodies' members were compared with the table since the last [`Self::recheck`].
+    checked: bool,
 }
 
 impl MemberTable {
@@ -169,8 +171,14 @@ impl MemberTable {
         particles: &Particles<D>,
         threads: Threads,
     ) -> Result<()> {
-        if !self.same_members(bodies, threads) {
-            self.rebuild_ids(bodies, particles)?;
+        // comparing every body's members costs about 5 % of a suspension's step if done at
+        // every hook: it is done at the first hook after `recheck` (every step), and whenever
+        // the number of bodies changed
+        if !self.checked || self.offsets.len() != bodies.len() + 1 {
+            if !self.same_members(bodies, threads) {
+                self.rebuild_ids(bodies, particles)?;
+            }
+            self.checked = true;
         }
         let key = (particles.version(), particles.len());
         if self.version != Some(key) {
@@ -194,15 +202,27 @@ impl MemberTable {
         Ok(())
     }
 
+    /// Compare the bodies' members with the table again at the next hook.
+    pub(crate) fn recheck(&mut self) {
+        self.checked = false;
+    }
+
     /// True when every body's members equal the table's (compared in parallel pieces).
     fn same_members<D: Dim, T: Body<D>>(&self, bodies: &[T], threads: Threads) -> bool {
         if self.offsets.len() != bodies.len() + 1 {
             return false;
         }
+        // an inline loop: the members are a handful of ids, where a call to memcmp per body
+        // cost about 4 % of a suspension's step
+        let same =
+            |a: &[u32], b: &[u32]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x == y);
         let pieces = parallel::map_chunks(threads, bodies.len(), |range| {
-            range
-                .into_iter()
-                .all(|b| bodies[b].members() == &self.ids[self.offsets[b]..self.offsets[b + 1]])
+            range.into_iter().all(|b| {
+                same(
+                    bodies[b].members(),
+                    &self.ids[self.offsets[b]..self.offsets[b + 1]],
+                )
+            })
         });
         pieces.into_iter().all(|same| same)
     }

@@ -25,6 +25,7 @@
 //! Positions must be unwrapped (imaged next to each other), not folded into a periodic box.
 
 use super::eigen::symmetric_eigen;
+use super::layout::SiteLayout;
 use super::rotation::RigidDim;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Vect, Vector};
@@ -119,6 +120,35 @@ pub fn best_rigid_fit<D: RigidDim>(
     })
 }
 
+/// The offsets of a layout about their unweighted centroid, and the centroid: what
+/// [`fit_centred`] takes.
+pub(crate) fn centred_offsets<D: RigidDim>(layout: &SiteLayout<D>) -> (Vec<Vect<D>>, Vect<D>) {
+    let offsets = layout.offsets();
+    let centroid =
+        offsets.iter().fold(Vect::<D>::ZERO, |s, &v| s + v) / offsets.len().max(1) as f64;
+    (offsets.iter().map(|&v| v - centroid).collect(), centroid)
+}
+
+/// [`best_rigid_fit`] with unit weights for a checked layout given as [`centred_offsets`], and
+/// positions trusted to be finite (a body's own, every step): the same arithmetic without the
+/// checks or the allocations (`scratch` holds the centred positions).
+pub(crate) fn fit_centred<D: RigidDim>(
+    centred: &[Vect<D>],
+    centroid: Vect<D>,
+    positions: &[Vect<D>],
+    unit_weights: &[f64],
+    scratch: &mut Vec<Vect<D>>,
+) -> RigidFit<D> {
+    let rb = positions.iter().fold(Vect::<D>::ZERO, |s, &v| s + v) / positions.len().max(1) as f64;
+    scratch.clear();
+    scratch.extend(positions.iter().map(|&v| v - rb));
+    let rotation = D::best_rotation(centred, scratch, unit_weights);
+    RigidFit {
+        centre: rb - D::rotate(rotation, centroid),
+        rotation,
+    }
+}
+
 /// 2D: the unit complex number `(C, S) / |(C, S)|` for centred data (module docs).
 pub(crate) fn best_rotation_2d(b: &[DVec2], r: &[DVec2], w: &[f64]) -> DVec2 {
     let (mut c, mut s) = (0.0, 0.0);
@@ -126,7 +156,9 @@ pub(crate) fn best_rotation_2d(b: &[DVec2], r: &[DVec2], w: &[f64]) -> DVec2 {
         c += w * b.dot(*r);
         s += w * b.perp_dot(*r);
     }
-    let norm = c.hypot(s);
+    // not `hypot`: its overflow guard costs more than the whole sum, and C and S are sums of
+    // products of distances of a few units
+    let norm = (c * c + s * s).sqrt();
     if norm > 0.0 {
         DVec2::new(c / norm, s / norm)
     } else {

@@ -432,8 +432,12 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
             .try_for_each(|b| b.set_tether_substeps(substeps))
     }
 
+    /// Also has the set compare its bodies' members with its table of storage indices at the
+    /// next hook (the simulation calls this before every step; drive the hooks by hand after
+    /// changing [`Bodies::bodies`], and call it again).
     fn set_threads(&mut self, threads: Threads) {
         self.threads = threads;
+        self.table.recheck();
     }
 
     fn after_drift<B: Boundary<D>>(

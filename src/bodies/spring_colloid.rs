@@ -2,7 +2,7 @@
 //! reference sites (eqs. 13-24), with two site-update policies.
 
 use super::constituents::Constituents;
-use super::fit::best_rigid_fit;
+use super::fit::{centred_offsets, fit_centred};
 use super::hooks::{Bodies, Body};
 use super::layout::SiteLayout;
 use super::members::{add_virial, impulses, member_states, momenta, push_constituents};
@@ -126,6 +126,11 @@ pub struct SpringColloid<D: RigidDim> {
     unwrapped: Vec<Vect<D>>,
     /// Weights of the rigid fit (all 1: the springs share one stiffness).
     unit_weights: Vec<f64>,
+    /// The layout's offsets about their centroid, and the centroid (derived from `layout`).
+    centred: Vec<Vect<D>>,
+    centroid: Vect<D>,
+    /// The centred member positions of the last fit.
+    fit_scratch: Vec<Vect<D>>,
     /// Tether substeps per step (1: tethers are forces like any other).
     substeps: u32,
     /// Substeps: the members' velocities next to the centre, the velocity shift of the image
@@ -228,6 +233,7 @@ impl<D: RigidDim> SpringColloid<D> {
         let mass = masses.iter().sum();
         let inertia = layout.inertia(&masses)?;
         let n = members.len();
+        let (centred, centroid) = centred_offsets(&layout);
         let mut body = Self {
             layout,
             members,
@@ -246,6 +252,9 @@ impl<D: RigidDim> SpringColloid<D> {
             spring: vec![Vect::<D>::ZERO; n],
             unwrapped: vec![Vect::<D>::ZERO; n],
             unit_weights: vec![1.0; n],
+            centred,
+            centroid,
+            fit_scratch: Vec::new(),
             substeps: 1,
             sub_velocity: Vec::new(),
             sub_shift: Vec::new(),
@@ -366,7 +375,15 @@ impl<D: RigidDim> SpringColloid<D> {
     /// Place the base at the best rigid fit of the unwrapped member positions.
     fn fit_unwrapped(&mut self) -> Result<()> {
         // equal weights: every spring has the same H, so this fit balances the springs
-        let fit = best_rigid_fit::<D>(self.layout.offsets(), &self.unwrapped, &self.unit_weights)?;
+        // the layout was checked when the body was made, and the positions are the members'
+        // (finite while the step's guard passes): the fit without its checks or allocations
+        let fit = fit_centred::<D>(
+            &self.centred,
+            self.centroid,
+            &self.unwrapped,
+            &self.unit_weights,
+            &mut self.fit_scratch,
+        );
         self.centre = fit.centre;
         self.rotation = fit.rotation;
         Ok(())
@@ -752,6 +769,7 @@ impl<D: RigidDim> SpringColloid<D> {
                 reason: "a Newton-Euler base has a rotor, a balanced one none",
             });
         }
+        let (centred, centroid) = centred_offsets(&p.layout);
         Ok(Self {
             layout: p.layout,
             members: p.members,
@@ -770,6 +788,9 @@ impl<D: RigidDim> SpringColloid<D> {
             spring: p.spring,
             unwrapped: p.unwrapped,
             unit_weights: vec![1.0; n],
+            centred,
+            centroid,
+            fit_scratch: Vec::new(),
             substeps: p.substeps,
             sub_velocity: p.sub_velocity,
             sub_shift: p.sub_shift,
