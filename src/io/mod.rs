@@ -17,6 +17,10 @@
 //! - [`trajectory`]: a GSD trajectory as an observer, with `log/` thermodynamics.
 //! - [`xyz`]: extended XYZ as OVITO reads it, and its parser.
 //! - [`thermo`]: a CSV thermo log in the manner of LAMMPS's.
+//! - [`observers`]: the codecs of what observers accumulate (block averages, profiles,
+//!   radial distributions, the rheology sampler, the Green-Kubo and oscillatory estimators)
+//!   and of the bodies chosen at run time, so a restarted run reports the uninterrupted
+//!   run's numbers.
 //! - [`outputs`]: an output plan (trajectory, log, checkpoints, restart) checked before any
 //!   work and carried out while a simulation runs ([`run_with_outputs`]).
 //!
@@ -29,6 +33,7 @@
 pub mod checkpoint;
 pub mod frames;
 pub mod gsd;
+pub mod observers;
 pub mod outputs;
 pub mod state;
 pub mod thermo;

@@ -56,6 +56,11 @@ impl BlockAverage {
         Self::default()
     }
 
+    /// A series of these samples (a series read back from a checkpoint, `crate::io::Persist`).
+    pub fn from_samples(samples: Vec<f64>) -> Self {
+        Self { samples }
+    }
+
     /// Add one sample.
     pub fn push(&mut self, x: f64) {
         self.samples.push(x);

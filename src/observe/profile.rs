@@ -9,8 +9,9 @@ use crate::system::Particles;
 /// [`VelocityProfile::sample`]), so each slab's mean carries its own error bar.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VelocityProfile {
-    ly: f64,
-    bins: Vec<BlockAverage>,
+    pub(crate) ly: f64,
+    pub(crate) bins: Vec<BlockAverage>,
+    /// Scratch of one sample (emptied at every sample).
     sum: Vec<f64>,
     count: Vec<usize>,
 }

@@ -64,12 +64,13 @@ pub fn shell_volume<D: Dim>(q: f64, dq: f64) -> f64 {
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct RadialDistribution<D: Dim> {
-    dq: f64,
-    n_bins: usize,
-    volume: f64,
-    bins: Vec<BlockAverage>,
-    counts: Vec<u64>,
-    _dim: PhantomData<D>,
+    pub(crate) dq: f64,
+    pub(crate) n_bins: usize,
+    pub(crate) volume: f64,
+    pub(crate) bins: Vec<BlockAverage>,
+    /// Scratch of one sample (zero between samples).
+    pub(crate) counts: Vec<u64>,
+    pub(crate) _dim: PhantomData<D>,
 }
 
 impl<D: Dim> RadialDistribution<D> {

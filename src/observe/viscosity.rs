@@ -47,20 +47,20 @@ pub const MAX_LAGS: usize = 1_000_000;
 /// independent once a block is much longer than the lag window).
 #[derive(Clone, Debug)]
 pub struct StressAutocorrelation<D: Dim> {
-    interval: f64,
-    max_lag: usize,
-    block_samples: usize,
-    components: StressComponents,
-    volume: f64,
+    pub(crate) interval: f64,
+    pub(crate) max_lag: usize,
+    pub(crate) block_samples: usize,
+    pub(crate) components: StressComponents,
+    pub(crate) volume: f64,
     /// Components per sample (the last `max_lag + 1` samples, a ring).
-    width: usize,
-    history: Vec<f64>,
-    samples: usize,
+    pub(crate) width: usize,
+    pub(crate) history: Vec<f64>,
+    pub(crate) samples: usize,
     /// Sums of products per lag in the current block, and their counts.
-    current: Vec<f64>,
-    current_counts: Vec<u64>,
+    pub(crate) current: Vec<f64>,
+    pub(crate) current_counts: Vec<u64>,
     /// The autocorrelation (per lag, normalised per component) of each finished block.
-    blocks: Vec<Vec<f64>>,
+    pub(crate) blocks: Vec<Vec<f64>>,
     _dim: PhantomData<D>,
 }
 
@@ -76,6 +76,24 @@ impl<D: Dim> StressAutocorrelation<D> {
         block_samples: usize,
         components: StressComponents,
     ) -> Result<Self> {
+        Self::with_volume(
+            boundary.volume(),
+            interval,
+            max_lag,
+            block_samples,
+            components,
+        )
+    }
+
+    /// [`Self::new`] for a box of volume `volume` (finite, `> 0`).
+    pub(crate) fn with_volume(
+        volume: f64,
+        interval: f64,
+        max_lag: usize,
+        block_samples: usize,
+        components: StressComponents,
+    ) -> Result<Self> {
+        positive("volume", volume)?;
         positive("interval", interval)?;
         if !(1..=MAX_LAGS).contains(&max_lag) {
             return Err(DpdError::InvalidParameter {
@@ -100,7 +118,7 @@ impl<D: Dim> StressAutocorrelation<D> {
             max_lag,
             block_samples,
             components,
-            volume: boundary.volume(),
+            volume,
             width,
             history: vec![0.0; width * (max_lag + 1)],
             samples: 0,
@@ -286,17 +304,17 @@ fn trapezoid(y: &[f64]) -> f64 {
 /// t))`, block by block, each block a whole number of periods from the first sample.
 #[derive(Clone, Debug)]
 pub struct OscillatoryShear {
-    strain_amplitude: f64,
-    angular_frequency: f64,
-    periods_per_block: u32,
-    start: Option<f64>,
-    block: u64,
+    pub(crate) strain_amplitude: f64,
+    pub(crate) angular_frequency: f64,
+    pub(crate) periods_per_block: u32,
+    pub(crate) start: Option<f64>,
+    pub(crate) block: u64,
     /// Normal equations of the current block: sums of `f_i f_j` and `f_i sigma` over the
     /// basis `(1, sin, cos)`.
-    normal: [[f64; 3]; 3],
-    rhs: [f64; 3],
-    storage: BlockAverage,
-    loss: BlockAverage,
+    pub(crate) normal: [[f64; 3]; 3],
+    pub(crate) rhs: [f64; 3],
+    pub(crate) storage: BlockAverage,
+    pub(crate) loss: BlockAverage,
 }
 
 impl OscillatoryShear {

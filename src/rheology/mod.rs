@@ -47,6 +47,7 @@ pub use curves::{
     batchelor, einstein, intrinsic_viscosity, krieger_dougherty, quemada, DISK_PACKINGS,
     INTRINSIC_2D, INTRINSIC_3D,
 };
+pub(crate) use sampler::BodyRdf;
 pub use sampler::{GroupSeries, RheologySampler};
 pub use viscosity::{
     bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, shear_viscosity,

@@ -47,7 +47,7 @@ pub struct GroupSeries {
 /// ```
 #[derive(Clone, Debug)]
 pub struct RheologySampler<D: Dim> {
-    interval: u64,
+    pub(crate) interval: u64,
     /// `kBT` of the whole domain.
     pub kbt: BlockAverage,
     /// `kBT` of each group.
@@ -60,20 +60,21 @@ pub struct RheologySampler<D: Dim> {
     pub profile: Option<VelocityProfile>,
     /// Translational and rotational temperature of the bodies (when the scene has bodies).
     pub body_kbt: (BlockAverage, BlockAverage),
-    rdf: Option<BodyRdf<D>>,
+    pub(crate) rdf: Option<BodyRdf<D>>,
 }
 
 /// `g(q)` of some species around the body centres, and among themselves.
 #[derive(Clone, Debug)]
-struct BodyRdf<D: Dim> {
-    species: Vec<u16>,
-    around_bodies: RadialDistribution<D>,
-    among: RadialDistribution<D>,
+pub(crate) struct BodyRdf<D: Dim> {
+    pub(crate) species: Vec<u16>,
+    pub(crate) around_bodies: RadialDistribution<D>,
+    pub(crate) among: RadialDistribution<D>,
     /// Sample the (costlier) distribution among the targets every this many observations.
-    among_every: u64,
-    seen: u64,
-    targets: Vec<Vect<D>>,
-    centres: Vec<Vect<D>>,
+    pub(crate) among_every: u64,
+    pub(crate) seen: u64,
+    /// Scratch of one observation.
+    pub(crate) targets: Vec<Vect<D>>,
+    pub(crate) centres: Vec<Vect<D>>,
 }
 
 impl<D: Dim> RheologySampler<D> {
