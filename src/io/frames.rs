@@ -34,6 +34,7 @@
 use super::gsd::GsdFrame;
 use crate::bodies::{Bodies, FrozenColloid, RigidDim, SpringColloid};
 use crate::boundary::Boundary;
+use crate::compose::AnyBodies;
 use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::system::Particles;
@@ -130,6 +131,16 @@ impl Labels {
             }
         }
         Ok(self)
+    }
+
+    /// [`Self::with_bodies`] for the bodies a scene chose at run time (none, spring or
+    /// frozen colloids).
+    pub fn with_any_bodies<D: RigidDim>(self, bodies: &AnyBodies<D>) -> Result<Self> {
+        match bodies {
+            AnyBodies::None => Ok(self),
+            AnyBodies::Spring(b) => self.with_bodies(b),
+            AnyBodies::Frozen(b) => self.with_bodies(b),
+        }
     }
 
     /// Set the type and body of particle `id`.
@@ -297,6 +308,33 @@ impl<D: Dim> HoomdFrames<D> {
             started: false,
             _dim: PhantomData,
         }
+    }
+
+    /// Frames that continue a trajectory whose last frame is `last` (a run restarted from a
+    /// checkpoint): the images of the next frame follow from `last`'s positions and images in
+    /// its box. Since those are stored in float32, the counts are those of the uninterrupted
+    /// run unless a particle moves about half a box side between two frames, where image
+    /// counts are ambiguous anyway (module docs). Rejects a frame of another particle count.
+    pub fn resume(labels: Labels, last: &GsdFrame) -> Result<Self> {
+        labels.check_len(last.len())?;
+        let [lx, ly, lz] = [0, 1, 2].map(|a| f64::from(last.cell[a]));
+        let offset = f64::from(last.cell[3]) * ly;
+        let unwrapped = last
+            .position
+            .iter()
+            .zip(&last.image)
+            .map(|(p, i)| {
+                let [x, y, z] = p.map(f64::from);
+                let [ix, iy, iz] = i.map(f64::from);
+                [x + ix * lx + iy * offset, y + iy * ly, z + iz * lz]
+            })
+            .collect();
+        Ok(Self {
+            labels,
+            unwrapped,
+            started: true,
+            _dim: PhantomData,
+        })
     }
 
     /// The labels.

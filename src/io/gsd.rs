@@ -19,6 +19,24 @@
 //! is full, flushed before the header points at it), and a flush. Until the index entries are
 //! written the frame is not part of the file, and every earlier frame stays readable.
 //!
+//! # Flushing to the disk
+//!
+//! A process that is killed loses nothing the writer handed to the operating system, in
+//! whatever order it reaches the disk; only a machine that fails loses what was not yet
+//! flushed. Flushing every frame (`fsync`, twice per frame) doubled the cost of a run writing
+//! a frame every 50 steps, so by default a [`GsdWriter`] flushes at most every
+//! [`FLUSH_SECONDS`] seconds of wall time (checked when a frame is written), whenever
+//! [`GsdWriter::flush`] is called (a run's output plan calls it before every checkpoint, so
+//! the frames a checkpoint follows are on the disk before it), and when it is dropped.
+//! [`GsdWriter::set_durable`] restores the flush of every frame, in the order above.
+//!
+//! # Continuing a file
+//!
+//! [`GsdWriter::append`] adds frames after those a file has; [`GsdWriter::resume`] first drops
+//! every frame written after a given step (those a killed run wrote after its last
+//! checkpoint), so that a run restarted from that checkpoint writes the file the
+//! uninterrupted run writes, frame for frame.
+//!
 //! # HOOMD schema
 //!
 //! Each frame holds, with exactly the schema's types (OVITO's reader rejects others):
@@ -45,6 +63,11 @@ use crate::error::{DpdError, Result};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Seconds of wall time between two flushes of a [`GsdWriter`] that is not durable (module
+/// docs).
+pub const FLUSH_SECONDS: u64 = 5;
 
 /// The magic number of every GSD file.
 pub const GSD_MAGIC: u64 = 0x65DF_65DF_65DF_65DF;
@@ -503,6 +526,8 @@ pub struct GsdWriter {
     file_len: u64,
     frames: u64,
     durable: bool,
+    /// When the file was last flushed to the disk.
+    flushed: Instant,
 }
 
 impl GsdWriter {
@@ -542,7 +567,8 @@ impl GsdWriter {
             names_bytes: 0,
             file_len,
             frames: 0,
-            durable: true,
+            durable: false,
+            flushed: Instant::now(),
         })
     }
 
@@ -575,18 +601,85 @@ impl GsdWriter {
             names_bytes,
             file_len: reader.file_len,
             frames: reader.n_frames(),
-            durable: true,
+            durable: false,
+            flushed: Instant::now(),
             header,
         };
         w.write_header()?;
         Ok(w)
     }
 
-    /// Flush every frame to the disk before the next call returns (the default; a frame is
-    /// then kept even if the machine fails). Without it, frames are still written in an order
-    /// that survives a killed process, and the file is flushed on drop.
+    /// Open the GSD file `path` to continue it after step `step`: the first frame whose
+    /// `configuration/step` is after `step` and every frame after it are dropped (their index
+    /// entries cleared, the file cut after the data it keeps), then frames are appended as by
+    /// [`Self::append`]. A run restarted from a checkpoint of step `step` so continues the
+    /// trajectory it wrote before it was killed as if it had never stopped. A frame without
+    /// `configuration/step` is [`DpdError::MalformedSection`].
+    pub fn resume(path: impl AsRef<Path>, step: u64) -> Result<Self> {
+        let mut reader = GsdReader::open(path.as_ref())?;
+        let mut keep = 0;
+        for f in 0..reader.n_frames() {
+            let at = match reader.read_chunk(f, "configuration/step")? {
+                Some(c) => c.as_u64s(&reader.path)?.first().copied(),
+                None => None,
+            };
+            let at = at.ok_or_else(|| {
+                reader.bad(
+                    "configuration/step",
+                    format!("frame {f} has no step: the file cannot be continued at a step"),
+                )
+            })?;
+            if at > step {
+                break;
+            }
+            keep = f + 1;
+        }
+        let kept = reader.index.partition_point(|e| e.frame < keep) as u64;
+        let dropped = reader.index.len() as u64 - kept;
+        let h = &reader.header;
+        let end_of_data = reader.index[..kept as usize]
+            .iter()
+            .map(|e| e.location + e.n * u64::from(e.m) * e.kind.size())
+            .max()
+            .unwrap_or(0);
+        let new_len = [
+            HEADER_SIZE,
+            h.index_location + h.index_allocated * ENTRY_SIZE,
+            h.namelist_location + h.namelist_allocated * NAME_BLOCK,
+            end_of_data,
+        ]
+        .into_iter()
+        .max()
+        .unwrap_or(HEADER_SIZE)
+        .min(reader.file_len);
+        drop(reader);
+        let mut w = Self::append(path.as_ref())?;
+        if dropped > 0 {
+            // the index ends at its first zero entry
+            let at = w.header.index_location + kept * ENTRY_SIZE;
+            w.write_at(at, &vec![0u8; (dropped * ENTRY_SIZE) as usize])?;
+            w.file.set_len(new_len).map_err(|e| w.io(e))?;
+            w.file.sync_all().map_err(|e| w.io(e))?;
+            w.n_index = kept;
+            w.file_len = new_len;
+            w.frames = keep;
+        }
+        Ok(w)
+    }
+
+    /// Flush every frame to the disk before the next call returns (a frame is then kept even
+    /// if the machine fails). Without it (the default), frames are still written in an order
+    /// that survives a killed process, and the file is flushed every [`FLUSH_SECONDS`]
+    /// seconds, by [`Self::flush`] and on drop (module docs).
     pub fn set_durable(&mut self, durable: bool) {
         self.durable = durable;
+    }
+
+    /// Flush every frame written so far to the disk.
+    pub fn flush(&mut self) -> Result<()> {
+        self.file.sync_all().map_err(|e| self.io(e))?;
+        self.flushed = Instant::now();
+        Ok(())
     }
 
     /// Frames in the file.
@@ -757,6 +850,9 @@ impl GsdWriter {
         self.sync()?;
         self.n_index = needed;
         self.frames += 1;
+        if !self.durable && self.flushed.elapsed() >= Duration::from_secs(FLUSH_SECONDS) {
+            self.flush()?;
+        }
         Ok(())
     }
 }

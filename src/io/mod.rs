@@ -42,7 +42,7 @@ pub mod xyz;
 
 pub use checkpoint::{crc32, Checkpoint, Decoder, Encoder, Persist, Section};
 pub use frames::{BodyMembers, Cell, HoomdFrames, Labels};
-pub use gsd::{Chunk, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry};
+pub use gsd::{Chunk, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry, FLUSH_SECONDS};
 pub use outputs::{remaining, run_path, run_with_outputs, Outputs, TrajectoryFormat, Writers};
 pub use state::{check_restored, BodyCodec, RunState, StateDim, VerletState};
 pub use thermo::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};

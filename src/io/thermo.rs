@@ -28,7 +28,7 @@ use crate::observe::{
 };
 use crate::simulation::{Observer, Snapshot};
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Write};
+use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 /// Every column name a thermo log knows (`kbt_species_S` stands for any species `S`).
@@ -192,6 +192,74 @@ impl ThermoLog {
             .open(&path)
             .map_err(|e| io_error(&path, &e))?;
         Ok(Self::with(file, path, columns, parsed, interval))
+    }
+
+    /// Continue the log `path` after step `step` (a run restarted from a checkpoint of that
+    /// step): the rows before the first whose `step` is after `step` are kept, the rest of the
+    /// file (later rows, and a row a killed run left unfinished) is cut off, and rows are
+    /// appended from there. A missing file is created with its header. Rejects a log whose
+    /// header is not `columns` ([`DpdError::Incompatible`]) and columns without `step`
+    /// (rows could not be matched to the checkpoint).
+    pub fn resume(
+        path: impl AsRef<Path>,
+        columns: &[&str],
+        interval: u64,
+        step: u64,
+    ) -> Result<Self> {
+        let parsed = Self::parse_columns(columns)?;
+        let Some(at_step) = columns.iter().position(|&c| c == "step") else {
+            return Err(DpdError::InvalidParameter {
+                name: "thermo columns",
+                value: columns.join(","),
+                reason: "a log continued after a restart needs a `step` column",
+            });
+        };
+        let path = path.as_ref().to_path_buf();
+        if !path.exists() {
+            return Self::create(&path, columns, interval);
+        }
+        let bytes = std::fs::read(&path).map_err(|e| io_error(&path, &e))?;
+        let mut lines = bytes.split_inclusive(|&b| b == b'\n');
+        let header = lines.next().unwrap_or_default();
+        let want = columns.join(",");
+        let found = String::from_utf8_lossy(header);
+        if found.trim_end() != want {
+            return Err(DpdError::Incompatible {
+                path: path.display().to_string(),
+                what: "thermo log columns".into(),
+                expected: want,
+                found: found.trim_end().to_string(),
+            });
+        }
+        let mut keep = header.len();
+        for line in lines {
+            if line.last() != Some(&b'\n') {
+                break;
+            }
+            let text = String::from_utf8_lossy(line);
+            let row_step = text
+                .trim_end()
+                .split(',')
+                .nth(at_step)
+                .and_then(|v| v.parse::<u64>().ok());
+            match row_step {
+                Some(s) if s <= step => keep += line.len(),
+                _ => break,
+            }
+        }
+        let mut file = OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .map_err(|e| io_error(&path, &e))?;
+        file.set_len(keep as u64)
+            .and_then(|_| file.seek(SeekFrom::End(0)).map(|_| ()))
+            .map_err(|e| io_error(&path, &e))?;
+        Ok(Self::with(file, path, columns, parsed, interval))
+    }
+
+    /// Flush the rows written so far to the disk.
+    pub fn flush(&mut self) -> Result<()> {
+        self.file.sync_all().map_err(|e| io_error(&self.path, &e))
     }
 
     fn parse_columns(columns: &[&str]) -> Result<Vec<Quantity>> {

@@ -2,7 +2,7 @@
 //! schema's particle data and `log/` chunks of the run's thermodynamics.
 
 use super::frames::{HoomdFrames, Labels};
-use super::gsd::{GsdFrame, GsdWriter, LogEntry};
+use super::gsd::{GsdFrame, GsdReader, GsdWriter, LogEntry};
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::geometry::Dim;
@@ -51,6 +51,37 @@ impl<D: Dim> GsdTrajectory<D> {
             interval: interval.max(1),
             last: None,
         })
+    }
+
+    /// Continue the trajectory `path` after step `step` (a run restarted from a checkpoint of
+    /// that step): frames after `step` are dropped ([`GsdWriter::resume`]) and the image
+    /// counts continue from the last frame kept ([`HoomdFrames::resume`]). Rejects a file
+    /// whose frames hold another particle count than `labels`.
+    pub fn resume(
+        path: impl AsRef<Path>,
+        labels: Labels,
+        interval: u64,
+        step: u64,
+    ) -> Result<Self> {
+        let writer = GsdWriter::resume(path.as_ref(), step)?;
+        let (frames, last) = match writer.n_frames() {
+            0 => (HoomdFrames::new(labels), None),
+            n => {
+                let last = GsdReader::open(path.as_ref())?.read_frame(n - 1)?;
+                (HoomdFrames::resume(labels, &last)?, Some(last))
+            }
+        };
+        Ok(Self {
+            writer,
+            frames,
+            interval: interval.max(1),
+            last,
+        })
+    }
+
+    /// Flush the frames written so far to the disk ([`GsdWriter::flush`]).
+    pub fn flush(&mut self) -> Result<()> {
+        self.writer.flush()
     }
 
     /// Write the frame of `snapshot` with [`frame_log`]'s entries.

@@ -25,8 +25,8 @@ use crate::simulation::{Observer, Snapshot};
 use crate::system::Particles;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::fs::File;
-use std::io::Write;
+use std::fs::{File, OpenOptions};
+use std::io::{Seek, SeekFrom, Write};
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
@@ -62,7 +62,89 @@ impl<D: Dim> XyzWriter<D> {
         })
     }
 
-    /// Frames written.
+    /// Continue the file `path` after step `step` (a run restarted from a checkpoint of that
+    /// step): the frames before the first whose `Step=` is after `step` are kept, the rest
+    /// of the file (later frames, and a frame a killed run left unfinished) is cut off, and
+    /// frames are appended from there. A missing file is created. Rejects a kept frame of
+    /// another particle count than `labels` ([`DpdError::Incompatible`]).
+    pub fn resume(
+        path: impl AsRef<Path>,
+        labels: Labels,
+        interval: u64,
+        step: u64,
+    ) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        if !path.exists() {
+            return Self::create(&path, labels, interval);
+        }
+        let bytes = std::fs::read(&path).map_err(|e| io_error(&path, &e))?;
+        let (mut at, mut keep, mut frames) = (0usize, 0usize, 0u64);
+        let line_end = |from: usize| {
+            bytes[from..]
+                .iter()
+                .position(|&b| b == b'\n')
+                .map(|k| from + k + 1)
+        };
+        while at < bytes.len() {
+            let Some(after_count) = line_end(at) else {
+                break;
+            };
+            let count = String::from_utf8_lossy(&bytes[at..after_count]);
+            let Ok(n) = count.trim().parse::<usize>() else {
+                break;
+            };
+            let Some(after_comment) = line_end(after_count) else {
+                break;
+            };
+            let comment = String::from_utf8_lossy(&bytes[after_count..after_comment]);
+            let frame_step = comment
+                .split_whitespace()
+                .find_map(|t| t.strip_prefix("Step="))
+                .and_then(|v| v.parse::<u64>().ok());
+            let mut end = Some(after_comment);
+            for _ in 0..n {
+                end = end.and_then(line_end);
+            }
+            let (Some(end), Some(frame_step)) = (end, frame_step) else {
+                break;
+            };
+            if frame_step > step {
+                break;
+            }
+            if n != labels.len() {
+                return Err(DpdError::Incompatible {
+                    path: path.display().to_string(),
+                    what: "particles in a frame".into(),
+                    expected: labels.len().to_string(),
+                    found: n.to_string(),
+                });
+            }
+            (at, keep, frames) = (end, end, frames + 1);
+        }
+        let mut file = OpenOptions::new()
+            .write(true)
+            .open(&path)
+            .map_err(|e| io_error(&path, &e))?;
+        file.set_len(keep as u64).map_err(|e| io_error(&path, &e))?;
+        file.seek(SeekFrom::End(0))
+            .map_err(|e| io_error(&path, &e))?;
+        Ok(Self {
+            file,
+            path,
+            labels,
+            interval: interval.max(1),
+            frames,
+            text: String::new(),
+            _dim: PhantomData,
+        })
+    }
+
+    /// Flush the frames written so far to the disk.
+    pub fn flush(&mut self) -> Result<()> {
+        self.file.sync_all().map_err(|e| io_error(&self.path, &e))
+    }
+
+    /// Frames in the file.
     pub fn n_frames(&self) -> u64 {
         self.frames
     }
