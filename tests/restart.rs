@@ -646,3 +646,107 @@ fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
     );
     std::fs::remove_dir_all(&dir).expect("clean");
 }
+
+/// GSD frames of a file, as read back.
+fn gsd_frames(path: &std::path::Path) -> Vec<dpd_core::io::GsdFrame> {
+    let mut r = dpd_core::io::GsdReader::open(path).expect("gsd");
+    (0..r.n_frames())
+        .map(|f| r.read_frame(f).expect("frame"))
+        .collect()
+}
+
+/// Point 4 of the output plan: a run killed after its checkpoint (frames and rows written
+/// past it) and restarted from it writes the trajectory and the log of the uninterrupted
+/// run, frame for frame and row for row: what the killed run wrote after the checkpoint is
+/// dropped, the GSD image counts continue from the last frame kept.
+#[test]
+fn a_killed_run_restarted_from_its_checkpoint_continues_its_trajectory_and_log_exactly() {
+    use dpd_core::io::{remaining, run_with_outputs, Labels, Outputs};
+    let dir = scratch("killed-files");
+    let b = LeesEdwards::<D2>::steady(8.0, 0.6).expect("box");
+    let p = fluid(&b, 4.0, 9);
+    let labels = || Labels::by_species(&p, &["fluid"]).expect("labels");
+    let fresh = || SimulationBuilder::new(b, p.clone(), paper_force(1.0)).threads(1);
+    for ext in ["gsd", "xyz"] {
+        let plan = |name: &str| Outputs {
+            trajectory: Some(dir.join(format!("{name}.{ext}"))),
+            trajectory_every: 20,
+            log: Some(dir.join(format!("{name}.{ext}.csv"))),
+            log_every: 10,
+            checkpoint: Some(dir.join(format!("{name}.{ext}.ckpt"))),
+            checkpoint_every: 50,
+            restart: None,
+        };
+        // 250 steps through
+        let whole = plan("whole");
+        let mut sim = fresh().build().expect("build");
+        let mut files = whole.open_at::<D2>(labels(), 0).expect("open");
+        run_with_outputs(&mut sim, 250, &mut [], &mut files).expect("run");
+        drop(files);
+        // 100 steps with their checkpoints, then 35 more steps written but not checkpointed
+        // (the checkpoint at step 100 is the last one when the run is killed)
+        let killed = plan("killed");
+        let mut sim = fresh().build().expect("build");
+        let mut files = killed.open_at::<D2>(labels(), 0).expect("open");
+        run_with_outputs(&mut sim, 100, &mut [], &mut files).expect("run");
+        let kill_ckpt = dir.join(format!("kill.{ext}.ckpt"));
+        std::fs::copy(killed.checkpoint.as_ref().expect("ckpt"), &kill_ckpt).expect("copy");
+        files
+            .run(&mut sim, 35, &mut [])
+            .expect("run past the checkpoint");
+        drop(files);
+        drop(sim);
+        let log = |name: &str| {
+            std::fs::read_to_string(dir.join(format!("{name}.{ext}.csv"))).expect("log")
+        };
+        assert_eq!(log("killed").lines().count(), 1 + 13, "rows up to step 130");
+        // continued from the checkpoint of step 100
+        let again = Outputs {
+            restart: Some(kill_ckpt),
+            ..killed.clone()
+        };
+        again.validate().expect("plan");
+        let mut sim = again
+            .builder(fresh(), paper_force(1.0))
+            .expect("builder")
+            .threads(2)
+            .build()
+            .expect("build");
+        assert_eq!(sim.step_count(), 100);
+        let mut files = again.open_at::<D2>(labels(), 100).expect("open");
+        assert_eq!(
+            files.frames(),
+            5,
+            "{ext}: the frames after step 100 are dropped"
+        );
+        let [left] = remaining(sim.step_count(), [250]);
+        run_with_outputs(&mut sim, left, &mut [], &mut files).expect("run");
+        drop(files);
+        assert_eq!(log("killed"), log("whole"), "{ext}: the log");
+        let (w, k) = (
+            dir.join(format!("whole.{ext}")),
+            dir.join(format!("killed.{ext}")),
+        );
+        if ext == "gsd" {
+            let (fw, fk) = (gsd_frames(&w), gsd_frames(&k));
+            assert_eq!(fw.len(), 12, "frames every 20 steps up to 240");
+            assert!(
+                fw.iter().any(|f| f.image.iter().any(|i| i != &[0, 0, 0])),
+                "some particle crossed a face: the image counts are tested"
+            );
+            for (a, b) in fw.iter().zip(&fk) {
+                assert!(a == b, "gsd frame of step {} differs", a.step);
+            }
+            assert_eq!(fw.len(), fk.len());
+        } else {
+            let (a, b) = (std::fs::read(&w).expect("w"), std::fs::read(&k).expect("k"));
+            assert!(a == b, "the XYZ files differ");
+        }
+        let (a, b) = (
+            std::fs::read(dir.join(format!("whole.{ext}.ckpt"))).expect("whole"),
+            std::fs::read(dir.join(format!("killed.{ext}.ckpt"))).expect("continued"),
+        );
+        assert!(a == b, "{ext}: the continued run ends elsewhere");
+    }
+    std::fs::remove_dir_all(&dir).expect("clean");
+}

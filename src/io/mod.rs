@@ -22,7 +22,8 @@
 //!   and of the bodies chosen at run time, so a restarted run reports the uninterrupted
 //!   run's numbers.
 //! - [`outputs`]: an output plan (trajectory, log, checkpoints, restart) checked before any
-//!   work and carried out while a simulation runs ([`run_with_outputs`]).
+//!   work and carried out while a simulation runs ([`run_with_outputs`], [`run_with_state`]
+//!   with the observers' state in every checkpoint), files continued after a restart.
 //!
 //! Per particle, a GSD frame takes 44 bytes (position and velocity in float32, type id,
 //! body, image; 46 with the index and log chunks of a frame of 400 particles), a checkpoint
@@ -43,7 +44,11 @@ pub mod xyz;
 pub use checkpoint::{crc32, Checkpoint, Decoder, Encoder, Persist, Section};
 pub use frames::{BodyMembers, Cell, HoomdFrames, Labels};
 pub use gsd::{Chunk, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry, FLUSH_SECONDS};
-pub use outputs::{remaining, run_path, run_with_outputs, Outputs, TrajectoryFormat, Writers};
+pub use outputs::{
+    check_description, remaining, restore_states, run_path, run_with_outputs, run_with_state,
+    run_with_state_reporting, state_section, Outputs, SaveState, SavedObserver, TrajectoryFormat,
+    Writers, DESCRIPTION_SECTION,
+};
 pub use state::{check_restored, BodyCodec, RunState, StateDim, VerletState};
 pub use thermo::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
 pub use trajectory::{frame_log, GsdTrajectory};
