@@ -40,12 +40,16 @@
 //! `eta = -<P_xy> / rate`, and against the run at `phi = 0` the relative viscosity and the
 //! dilute fit of the hydrodynamic radius.
 
-use crate::bodies::{Placement, RigidDim, SuspensionSpec};
+use crate::bodies::{Placement, SuspensionSpec};
 use crate::boundary::{Boundary, LeesEdwards, Periodic};
 use crate::compose::{AnyBodies, BodyModel, BoundaryKind, IntegratorKind, LayoutKind};
 use crate::error::{DpdError, Result};
 use crate::forces::{DpdParams, ForceVisitor, PairForce};
 use crate::geometry::{Dim, D2, D3};
+use crate::io::{
+    check_description, remaining, run_with_state_reporting, Labels, Outputs, Persist, SaveState,
+    StateDim, Writers,
+};
 use crate::observe::{Estimate, EXCLUSION_THRESHOLD};
 use crate::rheology::{
     bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, DilutePoint,
@@ -227,7 +231,9 @@ impl Default for RunSpec {
     }
 }
 
-/// What to write besides the printed report.
+/// What to write besides the printed report: the report's files, and the files of the run
+/// ([`OutputSpec::plan`], an [`Outputs`] plan: trajectory, thermo log, checkpoints; in a
+/// scene of several runs, one file per run, [`crate::io::run_path`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
 #[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
@@ -236,6 +242,35 @@ pub struct OutputSpec {
     pub json: Option<String>,
     /// The report as CSV, one row per run ([`SceneReport::to_csv`]).
     pub csv: Option<String>,
+    /// Trajectory file, `.gsd` or `.xyz`.
+    pub trajectory: Option<String>,
+    /// Steps between trajectory frames (default 100).
+    pub trajectory_every: Option<u64>,
+    /// Thermo log (CSV).
+    pub log: Option<String>,
+    /// Steps between log rows (default 100).
+    pub log_every: Option<u64>,
+    /// Checkpoint file, rewritten atomically.
+    pub checkpoint: Option<String>,
+    /// Steps between checkpoints (default 10,000).
+    pub checkpoint_every: Option<u64>,
+}
+
+impl OutputSpec {
+    /// The run's files as an output plan (defaults where the scene gives no interval; no
+    /// restart: that is the command line's).
+    pub fn plan(&self) -> Outputs {
+        let d = Outputs::default();
+        Outputs {
+            trajectory: self.trajectory.as_ref().map(Into::into),
+            trajectory_every: self.trajectory_every.unwrap_or(d.trajectory_every),
+            log: self.log.as_ref().map(Into::into),
+            log_every: self.log_every.unwrap_or(d.log_every),
+            checkpoint: self.checkpoint.as_ref().map(Into::into),
+            checkpoint_every: self.checkpoint_every.unwrap_or(d.checkpoint_every),
+            restart: None,
+        }
+    }
 }
 
 impl Default for Scene {
@@ -487,6 +522,26 @@ impl Scene {
                 }
             }
         }
+        self.output.plan().validate().map_err(|e| match e {
+            DpdError::InvalidParameter {
+                name,
+                value,
+                reason,
+            } => DpdError::InvalidParameter {
+                name: match name {
+                    "trajectory" => "output.trajectory",
+                    "trajectory_every" => "output.trajectory_every",
+                    "log" => "output.log",
+                    "log_every" => "output.log_every",
+                    "checkpoint" => "output.checkpoint",
+                    "checkpoint_every" => "output.checkpoint_every",
+                    other => other,
+                },
+                value,
+                reason,
+            },
+            other => other,
+        })?;
         self.fluid.params().coefficients().map_err(|e| match e {
             DpdError::InvalidParameter { value, reason, .. } => DpdError::InvalidParameter {
                 name: "fluid",
@@ -523,10 +578,36 @@ impl Scene {
     /// # Ok::<(), dpd_core::DpdError>(())
     /// ```
     pub fn run(&self, progress: &mut dyn FnMut(Progress<'_>)) -> Result<SceneReport> {
+        self.run_with(&Outputs::default(), progress)
+    }
+
+    /// [`Self::run`], writing the files of `outputs` (trajectory, thermo log, checkpoints;
+    /// [`OutputSpec::plan`] is the scene's own) and, with a restart file, continuing the run
+    /// saved there: the simulation, the sampler's series (saved with every checkpoint) and
+    /// the files continue where the checkpoint was written, so the report is the one of the
+    /// uninterrupted run, bit for bit. A scene of several runs writes and restarts run `k`
+    /// from [`crate::io::run_path`]`(path, k)`; a run without a checkpoint of its own starts
+    /// afresh, and a finished run comes back from its last checkpoint without stepping.
+    ///
+    /// Every checkpoint holds a description of its run (the scene without its threads and
+    /// files, the run's body count and seed): continuing it with other settings is
+    /// [`DpdError::Incompatible`] naming the first setting that differs
+    /// ([`crate::io::check_description`]). The progress callback is told, at a restart, the
+    /// steps the checkpoint had done.
+    pub fn run_with(
+        &self,
+        outputs: &Outputs,
+        progress: &mut dyn FnMut(Progress<'_>),
+    ) -> Result<SceneReport> {
         self.validate()?;
         let counts = self.body_counts()?;
+        if counts.len() > 1 {
+            outputs.validate_sweep()?;
+        } else {
+            outputs.validate()?;
+        }
         let mut runs = Vec::with_capacity(counts.len());
-        for &n in &counts {
+        for (k, &n) in counts.iter().enumerate() {
             let seed = match &self.bodies {
                 Some(b) if b.count.is_none() => self.seed.wrapping_add(1000 * n as u64),
                 _ => self.seed,
@@ -535,10 +616,16 @@ impl Scene {
                 n_bodies: n,
                 of: counts.len(),
             });
+            let plan = if counts.len() > 1 {
+                outputs.for_run_continuing(k)
+            } else {
+                outputs.clone()
+            };
             let one = OneRun {
                 scene: self,
                 n_bodies: n,
                 seed,
+                plan,
                 progress: &mut *progress,
             };
             let report = match self.dim {
@@ -548,6 +635,18 @@ impl Scene {
             runs.push(report);
         }
         Ok(self.reduce(runs))
+    }
+
+    /// The description of the run of `n_bodies` bodies seeded `seed` that its checkpoints
+    /// hold ([`crate::io::Writers::describe`]): the scene without what does not change the
+    /// numbers (threads) or is not the run's (the files).
+    pub fn run_description(&self, n_bodies: usize, seed: u64) -> String {
+        let scene = Scene {
+            threads: None,
+            output: OutputSpec::default(),
+            ..self.clone()
+        };
+        format!("n_bodies: {n_bodies}, seed: {seed}, scene: {scene:?}")
     }
 
     /// Relative viscosities and the hydrodynamic fit from the runs.
@@ -813,10 +912,14 @@ struct OneRun<'a, 'p> {
     scene: &'a Scene,
     n_bodies: usize,
     seed: u64,
+    plan: Outputs,
     progress: &'p mut dyn FnMut(Progress<'_>),
 }
 
-impl<D: RigidDim> ForceVisitor<D> for OneRun<'_, '_> {
+/// The checkpoint section of a scene run's sampler.
+const SAMPLER: &str = "rheology";
+
+impl<D: StateDim> ForceVisitor<D> for OneRun<'_, '_> {
     type Output = Result<RunReport>;
     fn visit<F: PairForce<D>>(self, force: F) -> Result<RunReport> {
         let sc = self.scene;
@@ -834,12 +937,17 @@ impl<D: RigidDim> ForceVisitor<D> for OneRun<'_, '_> {
 }
 
 impl OneRun<'_, '_> {
-    fn start<D: RigidDim, B: Boundary<D>, F: PairForce<D>>(
+    fn start<D: StateDim, B: Boundary<D> + Persist, F: PairForce<D>>(
         self,
         boundary: B,
         force: F,
     ) -> Result<RunReport> {
         let sc = self.scene;
+        let description = sc.run_description(self.n_bodies, self.seed);
+        let resume = self.plan.load_restart()?;
+        if let Some(c) = &resume {
+            check_description(c, &description)?;
+        }
         let kbt = sc.fluid.kbt;
         let (mut particles, mut bodies) = match &sc.bodies {
             None => (
@@ -867,19 +975,47 @@ impl OneRun<'_, '_> {
         let n_particles = particles.len();
         let stiffness = sc.bodies.as_ref().map_or(3000.0, |b| b.stiffness);
         let integrator = sc.integrator.build(stiffness, 1.0, sc.dt)?;
-        let mut builder = SimulationBuilder::new(boundary, particles, force)
+        let fresh = SimulationBuilder::new(boundary, particles, force.clone())
             .bodies(bodies)
             .integrator(integrator)
             .dt(sc.dt)
             .seed(self.seed)
             .skin(sc.skin);
+        let mut builder = match &resume {
+            Some(c) => SimulationBuilder::restore(c, force)?,
+            None => fresh,
+        };
         if let Some(n) = sc.threads {
             builder = builder.threads(n);
         }
         let mut sim = builder.build()?;
         let progress = self.progress;
-        run_chunked(&mut sim, sc.run.equilibrate, None, progress)?;
+        let done = sim.step_count();
         let run = sc.run;
+        let total = run.equilibrate.saturating_add(run.steps);
+        if done > 0 {
+            progress(Progress::Steps(done.min(total)));
+        }
+        let mut files = if self.plan.is_empty() {
+            Writers::none()
+        } else {
+            let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
+                .with_any_bodies(sim.bodies())?;
+            let mut w = self.plan.open_at(labels, done)?;
+            w.describe(description);
+            w
+        };
+        let [equilibrate, production] = remaining(done, [run.equilibrate, run.steps]);
+        let mut tick = |n: u64| progress(Progress::Steps(n));
+        run_with_state_reporting(
+            &mut sim,
+            equilibrate,
+            &mut [],
+            &mut [],
+            &mut files,
+            1000,
+            &mut tick,
+        )?;
         let mut sampler = RheologySampler::<D>::new(run.sample_every)?;
         if B::SHEARED {
             sampler = sampler.with_profile(run.profile_bins, sc.box_length)?;
@@ -896,7 +1032,19 @@ impl OneRun<'_, '_> {
                 sampler = sampler.with_body_rdf(sim.boundary(), &[0], 0.01, q_max, 10)?;
             }
         }
-        run_chunked(&mut sim, run.steps, Some(&mut sampler), progress)?;
+        if let Some(c) = resume.as_ref().filter(|_| done > run.equilibrate) {
+            sampler.restore_state(SAMPLER, c)?;
+        }
+        run_with_state_reporting(
+            &mut sim,
+            production,
+            &mut [],
+            &mut [(SAMPLER, &mut sampler)],
+            &mut files,
+            1000,
+            &mut tick,
+        )?;
+        drop(files);
         let blocks = run.blocks;
         let group = |name: &str| sampler.group(name).map(|g| g.kbt.estimate(blocks));
         let viscosity = if B::SHEARED {

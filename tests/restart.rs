@@ -750,3 +750,112 @@ fn a_killed_run_restarted_from_its_checkpoint_continues_its_trajectory_and_log_e
     }
     std::fs::remove_dir_all(&dir).expect("clean");
 }
+
+/// A scene of two runs (phi 0 and 0.1, sheared spring colloids), killed mid-way through the
+/// production of its second run (a checkpoint with the sampler's series at step 1,500, frames
+/// and rows written up to 2,500), restarted from its checkpoints: the first run comes back
+/// from its last checkpoint without stepping, the second continues, and the report, every
+/// trajectory frame, every log row and the final checkpoints are those of the uninterrupted
+/// scene. A restart with another seed is refused by name.
+#[test]
+fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
+    use dpd_core::io::{run_path, Outputs};
+    use dpd_core::scene::{BodiesSpec, BoundarySpec, Progress, RunSpec, Scene};
+    let dir = scratch("scene-killed");
+    let scene = Scene {
+        box_length: 8.0,
+        threads: Some(1),
+        boundary: BoundarySpec {
+            kind: "lees-edwards".parse().expect("kind"),
+            shear_rate: 0.2,
+        },
+        bodies: Some(BodiesSpec {
+            fractions: vec![0.0, 0.1],
+            radius: Some(0.38),
+            ..BodiesSpec::default()
+        }),
+        run: RunSpec {
+            steps: 2800,
+            equilibrate: 200,
+            sample_every: 10,
+            blocks: 5,
+            profile_bins: 8,
+        },
+        ..Scene::default()
+    };
+    let plan = |name: &str| Outputs {
+        trajectory: Some(dir.join(format!("{name}.gsd"))),
+        trajectory_every: 250,
+        log: Some(dir.join(format!("{name}.csv"))),
+        log_every: 100,
+        checkpoint: Some(dir.join(format!("{name}.ckpt"))),
+        checkpoint_every: 1500,
+        restart: None,
+    };
+    let whole = scene.run_with(&plan("whole"), &mut |_| {}).expect("whole");
+    // the kill: a panic out of the progress callback once 5,500 steps are done (the first
+    // run's 3,000 and 2,500 of the second; its last checkpoint is that of step 1,500)
+    let killed = plan("killed");
+    let mut done = 0;
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        scene.run_with(&killed, &mut |p| {
+            if let Progress::Steps(n) = p {
+                done += n;
+                if done == 5500 {
+                    panic!("killed");
+                }
+            }
+        })
+    }));
+    assert!(outcome.is_err(), "the run was not killed");
+    let saved = Checkpoint::load(run_path(killed.checkpoint.as_ref().expect("c"), 1))
+        .expect("checkpoint of the second run");
+    assert!(
+        saved.section("state/rheology").is_ok(),
+        "the sampler is saved"
+    );
+    let again = Outputs {
+        restart: killed.checkpoint.clone(),
+        ..killed.clone()
+    };
+    let mut told = 0;
+    let continued = scene
+        .run_with(&again, &mut |p| {
+            if let Progress::Steps(n) = p {
+                told += n;
+            }
+        })
+        .expect("continued");
+    assert_eq!(told, 6000, "the restored steps are told too");
+    assert!(whole.runs[1].viscosity.is_some());
+    assert_eq!(continued.to_json(), whole.to_json(), "the reports differ");
+    assert_eq!(continued, whole);
+    for k in 0..2 {
+        let w = run_path(&dir.join("whole.gsd"), k);
+        let c = run_path(&dir.join("killed.gsd"), k);
+        assert!(
+            gsd_frames(&w) == gsd_frames(&c),
+            "run {k}: trajectories differ"
+        );
+        assert_eq!(gsd_frames(&w).len(), 12);
+        for ext in ["csv", "ckpt"] {
+            let w = std::fs::read(run_path(&dir.join(format!("whole.{ext}")), k)).expect("w");
+            let c = std::fs::read(run_path(&dir.join(format!("killed.{ext}")), k)).expect("c");
+            assert!(w == c, "run {k}: the {ext} files differ");
+        }
+    }
+    // the same checkpoints continued by a scene of another seed: refused, naming it
+    let other = Scene { seed: 2, ..scene };
+    let err = other
+        .run_with(&again, &mut |_| {})
+        .expect_err("another seed");
+    match &err {
+        DpdError::Incompatible {
+            expected, found, ..
+        } => {
+            assert!(expected.contains("seed") && found.contains("seed"), "{err}")
+        }
+        e => panic!("expected Incompatible, got {e}"),
+    }
+    std::fs::remove_dir_all(&dir).expect("clean");
+}
