@@ -14,7 +14,8 @@ use clap::Parser;
 use common::{or_fail, FluidArgs, Json, Sampling, ThreadsArg};
 use dpd_core::compose::AnyIntegrator;
 use dpd_core::forces::ForceVisitor;
-use dpd_core::io::{remaining, run_with_outputs, Labels};
+use dpd_core::geometry::Vect;
+use dpd_core::io::{remaining, run_with_outputs, run_with_state, Labels, SaveState};
 use dpd_core::prelude::*;
 use std::time::Instant;
 
@@ -69,24 +70,48 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
             Some(skin) => fresh.skin(skin),
             None => fresh,
         };
-        // a restart continues the saved run: only what is left of the two phases runs
-        let builder = plan.builder(fresh, force)?;
+        // a restart continues the saved run: only what is left of the two phases runs, and
+        // the sampler and the momentum at the start of production come back from the file
+        let resume = plan.load_restart()?;
+        let builder = match &resume {
+            Some(ckpt) => SimulationBuilder::restore(ckpt, force)?,
+            None => fresh,
+        };
         let mut sim = c.threads.apply(builder).build()?;
-        let mut files = plan.open::<D>(Labels::by_species(sim.particles(), &["fluid"])?)?;
-        let [equilibrate, production] = remaining(sim.step_count(), [s.equilibrate, c.steps]);
+        let done = sim.step_count();
+        let labels = Labels::by_species(sim.particles(), &["fluid"])?;
+        let mut files = plan.open_at::<D>(labels, done)?;
+        let [equilibrate, production] = remaining(done, [s.equilibrate, c.steps]);
         run_with_outputs(&mut sim, equilibrate, &mut [], &mut files)?;
-        let p0 = total_momentum(sim.particles());
-        let momentum_scale: f64 = sim
-            .particles()
-            .velocities()
-            .iter()
-            .zip(sim.particles().masses())
-            .map(|(v, m)| m * v.length_squared().sqrt())
-            .sum();
         let mut sampler = RheologySampler::<D>::new(s.sample_every)?;
+        // the total momentum at the start of production and the sum of m |v| then
+        let mut start: Vec<f64> = {
+            let p0 = total_momentum(sim.particles());
+            let scale: f64 = sim
+                .particles()
+                .velocities()
+                .iter()
+                .zip(sim.particles().masses())
+                .map(|(v, m)| m * v.length_squared().sqrt())
+                .sum();
+            (0..D::D).map(|a| p0.get(a)).chain([scale]).collect()
+        };
+        if let Some(ckpt) = resume.as_ref().filter(|_| done > s.equilibrate) {
+            sampler.restore_state("rheology", ckpt)?;
+            start.restore_state("production-start", ckpt)?;
+        }
+        files.keep("production-start", &start)?;
+        let p0 = Vect::<D>::from_fn(|a| start[a]);
+        let momentum_scale = start[D::D];
         let builds0 = sim.interactions().list().builds();
         let t0 = Instant::now();
-        run_with_outputs(&mut sim, production, &mut [&mut sampler], &mut files)?;
+        run_with_state(
+            &mut sim,
+            production,
+            &mut [],
+            &mut [("rheology", &mut sampler)],
+            &mut files,
+        )?;
         let wall = t0.elapsed().as_secs_f64();
         let drift = total_momentum(sim.particles()) - p0;
         let steps = production.max(1) as f64;

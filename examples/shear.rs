@@ -16,7 +16,7 @@ use clap::Parser;
 use common::{fail, nonzero_list, or_fail, FluidArgs, Json, Sampling, ThreadsArg};
 use dpd_core::compose::AnyIntegrator;
 use dpd_core::forces::ForceVisitor;
-use dpd_core::io::{remaining, run_with_outputs, Labels};
+use dpd_core::io::{remaining, run_with_outputs, run_with_state, Labels, SaveState};
 use dpd_core::observe::LinearFit;
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
@@ -85,17 +85,33 @@ impl<D: Dim> ForceVisitor<D> for Run<'_> {
             Some(skin) => fresh.skin(skin),
             None => fresh,
         };
-        // a restart continues the saved run: only what is left of the two phases runs
-        let builder = plan.builder(fresh, force)?;
+        // a restart continues the saved run: only what is left of the two phases runs, and
+        // the sampler comes back from the file
+        let resume = plan.load_restart()?;
+        let builder = match &resume {
+            Some(ckpt) => SimulationBuilder::restore(ckpt, force)?,
+            None => fresh,
+        };
         let mut sim = c.threads.apply(builder).build()?;
-        let mut files = plan.open::<D>(Labels::by_species(sim.particles(), &["fluid"])?)?;
-        let [equilibrate, production] = remaining(sim.step_count(), [s.equilibrate, c.steps]);
+        let done = sim.step_count();
+        let labels = Labels::by_species(sim.particles(), &["fluid"])?;
+        let mut files = plan.open_at::<D>(labels, done)?;
+        let [equilibrate, production] = remaining(done, [s.equilibrate, c.steps]);
         run_with_outputs(&mut sim, equilibrate, &mut [], &mut files)?;
         let mut sampler =
             RheologySampler::<D>::new(s.sample_every)?.with_profile(c.bins as usize, c.fluid.l)?;
+        if let Some(ckpt) = resume.as_ref().filter(|_| done > s.equilibrate) {
+            sampler.restore_state("rheology", ckpt)?;
+        }
         let builds0 = sim.interactions().list().builds();
         let t0 = Instant::now();
-        run_with_outputs(&mut sim, production, &mut [&mut sampler], &mut files)?;
+        run_with_state(
+            &mut sim,
+            production,
+            &mut [],
+            &mut [("rheology", &mut sampler)],
+            &mut files,
+        )?;
         let wall = t0.elapsed().as_secs_f64();
         let blocks = s.blocks();
         let profile = match &sampler.profile {

@@ -217,8 +217,7 @@ impl Sampling {
     }
 }
 
-/// Where results go. (A later change adds trajectory, log and checkpoint flags here, for every
-/// example at once.)
+/// Where results go.
 #[derive(Args, Clone, Debug, Default)]
 pub struct Outputs {
     /// Directory for the CSV (and SVG) files.
@@ -233,53 +232,76 @@ pub struct Outputs {
     pub quiet: bool,
 }
 
-/// Trajectory, thermo log and checkpoint files, the same flags in every example that runs one
+/// Trajectory, thermo log and checkpoint files, the same flags in every example that runs a
 /// simulation. Values are checked before any work (`dpd_core::io::Outputs::validate`).
 #[derive(Args, Clone, Debug, Default)]
 pub struct RunFiles {
     /// Trajectory file: GSD (.gsd) or extended XYZ (.xyz), by extension (OVITO opens both).
     #[arg(long, value_name = "PATH")]
     pub trajectory: Option<std::path::PathBuf>,
-    /// Steps between trajectory frames (at least 1).
-    #[arg(long = "trajectory-every", value_name = "N", default_value_t = 100,
+    /// Steps between trajectory frames (at least 1; default 100).
+    #[arg(long = "trajectory-every", value_name = "N",
           value_parser = clap::value_parser!(u64).range(1..))]
-    pub trajectory_every: u64,
+    pub trajectory_every: Option<u64>,
     /// Thermo log (CSV: step, time, kBT of all, solvent and constituents, pressure, P_xy, shear
     /// offset).
     #[arg(long, value_name = "PATH")]
     pub log: Option<std::path::PathBuf>,
-    /// Steps between log rows (at least 1).
-    #[arg(long = "log-every", value_name = "N", default_value_t = 100,
+    /// Steps between log rows (at least 1; default 100).
+    #[arg(long = "log-every", value_name = "N",
           value_parser = clap::value_parser!(u64).range(1..))]
-    pub log_every: u64,
+    pub log_every: Option<u64>,
     /// Checkpoint for an exact restart, rewritten atomically every --checkpoint-every steps
-    /// and at the end.
+    /// and at the end, with the run's averages so far.
     #[arg(long, value_name = "PATH")]
     pub checkpoint: Option<std::path::PathBuf>,
-    /// Steps between checkpoints (at least 1).
-    #[arg(long = "checkpoint-every", value_name = "N", default_value_t = 10_000,
+    /// Steps between checkpoints (at least 1; default 10,000, soak 1,000,000, paper 100,000).
+    #[arg(long = "checkpoint-every", value_name = "N",
           value_parser = clap::value_parser!(u64).range(1..))]
-    pub checkpoint_every: u64,
-    /// Continue the run saved in this checkpoint (give the same flags): the trajectory
-    /// continues bit for bit; averages cover the steps run after the restart; trajectory and
-    /// log files are written anew.
+    pub checkpoint_every: Option<u64>,
+    /// Continue the run saved in this checkpoint (give the same flags): the run, its averages,
+    /// its trajectory and its log continue as if it had not stopped (frames and rows written
+    /// after the checkpoint are dropped); the numbers are those of the uninterrupted run.
     #[arg(long, value_name = "PATH")]
     pub restart: Option<std::path::PathBuf>,
 }
 
+/// What the --help of an example of several runs says of their files.
+pub const SWEEP_FILES: &str =
+    "Files of several runs: run K writes the --trajectory, --log and --checkpoint \
+paths with .runK before the extension (t.gsd: t.run0.gsd, t.run1.gsd, ...) and --restart PATH \
+continues run K from PATH.runK; a run without a checkpoint of its own starts afresh, a finished \
+one comes back from its last checkpoint without stepping.";
+
 impl RunFiles {
-    /// The library's output plan, checked (a bad value exits with a line naming its flag).
-    pub fn plan(&self) -> dpd_core::io::Outputs {
-        let plan = dpd_core::io::Outputs {
+    /// The library's output plan, unchecked, `checkpoint_every` steps between checkpoints
+    /// unless the flag gives it.
+    pub fn outputs(&self, checkpoint_every: u64) -> dpd_core::io::Outputs {
+        let d = dpd_core::io::Outputs::default();
+        dpd_core::io::Outputs {
             trajectory: self.trajectory.clone(),
-            trajectory_every: self.trajectory_every,
+            trajectory_every: self.trajectory_every.unwrap_or(d.trajectory_every),
             log: self.log.clone(),
-            log_every: self.log_every,
+            log_every: self.log_every.unwrap_or(d.log_every),
             checkpoint: self.checkpoint.clone(),
-            checkpoint_every: self.checkpoint_every,
+            checkpoint_every: self.checkpoint_every.unwrap_or(checkpoint_every),
             restart: self.restart.clone(),
-        };
+        }
+    }
+
+    /// The plan of an example of one run (a checkpoint every 10,000 steps by default),
+    /// checked (a bad value exits with a line naming its flag).
+    pub fn plan(&self) -> dpd_core::io::Outputs {
+        let plan = self.outputs(10_000);
         or_fail(plan.validate());
+        plan
+    }
+
+    /// The plan of an example of several runs, checked as a sweep (`Outputs::validate_sweep`:
+    /// the restart file of run 0 must exist); each run takes `plan.for_run_continuing(k)`.
+    pub fn sweep(&self, checkpoint_every: u64) -> dpd_core::io::Outputs {
+        let plan = self.outputs(checkpoint_every);
+        or_fail(plan.validate_sweep());
         plan
     }
 }

@@ -6,7 +6,22 @@
 //! 0.2, phi 0.2 (run 25 of 30)").
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
+
+/// Steps counted by [`tick`] so far, and the count at which the process stops as if killed
+/// ([`stop_after`]).
+static TICKED: AtomicU64 = AtomicU64::new(0);
+static STOP_AT: AtomicU64 = AtomicU64::new(u64::MAX);
+
+/// The exit status of a run stopped by [`stop_after`].
+pub const STOPPED: i32 = 3;
+
+/// Stop the process, with status [`STOPPED`] and no clean-up, once [`tick`] has counted
+/// `steps` steps: a kill at a known place, for the tests of restarts (a hidden flag).
+pub fn stop_after(steps: Option<u64>) {
+    STOP_AT.store(steps.unwrap_or(u64::MAX), Ordering::SeqCst);
+}
 
 static BAR: Mutex<Option<ProgressBar>> = Mutex::new(None);
 
@@ -70,6 +85,11 @@ pub fn tick(steps: u64) {
         if let Some(b) = g.as_ref() {
             b.inc(steps);
         }
+    }
+    let done = TICKED.fetch_add(steps, Ordering::SeqCst) + steps;
+    if done >= STOP_AT.load(Ordering::SeqCst) {
+        eprintln!("stopped after {done} steps, as if killed (--stop-after-steps)");
+        std::process::exit(STOPPED);
     }
 }
 
