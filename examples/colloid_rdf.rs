@@ -17,7 +17,7 @@ use common::{non_negative, write_file, write_json_rows, Json};
 
 /// Radial distribution of the solvent around one colloid (paper Fig. 4) and exclusion radii.
 #[derive(Parser, Debug)]
-#[command(about, allow_negative_numbers = true)]
+#[command(about, allow_negative_numbers = true, after_help = common::SWEEP_FILES)]
 struct Cli {
     #[command(flatten)]
     colloid: ColloidArgs,
@@ -33,10 +33,14 @@ struct Cli {
     /// Write the results as JSON to this path.
     #[arg(long, value_name = "PATH")]
     json: Option<String>,
+    #[command(flatten)]
+    files: common::RunFiles,
 }
 
 fn main() {
     let cli: Cli = common::parse();
+    // one run per temperature: run k writes (and restarts from) its own files
+    let plan = cli.files.sweep(10_000);
     let temperatures = match cli.kbt {
         Some(t) => vec![t],
         None => vec![1.0, 0.5],
@@ -48,9 +52,9 @@ fn main() {
         .collect();
     let blocks = cli.colloid.sampling.blocks();
     let mut rows = Vec::new();
-    for s in setups {
+    for (k, s) in setups.into_iter().enumerate() {
         let kbt = s.kbt;
-        let m = run(s);
+        let m = run(s, &plan.for_run_continuing(k));
         let sum = m.summary(blocks);
         let (ts, tc, td) = (sum.kbt_solvent, sum.kbt_constituents, sum.kbt_domain);
         let r = m.exclusion_radius;

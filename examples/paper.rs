@@ -13,6 +13,13 @@
 //! for Fig. 4 define phi in Figs. 5 and 6. Fig. 6 runs each kBT at a rate on its zero-shear
 //! plateau (0.2 at kBT = 1, 0.1 at kBT = 0.5; `docs/suspensions.md`).
 //!
+//! Every run is checkpointed in `OUT/checkpoints` (every 100,000 steps by default, and at its
+//! end, with its samplers' series): started again with the same flags after being killed,
+//! `paper` continues each run from its checkpoint, brings finished runs back without
+//! stepping, and writes the same files, bit for bit, as a run that was never interrupted.
+//! A checkpoint of other flags is refused by name. The checkpoints are removed when
+//! `summary.md` is written (`--keep-checkpoints` keeps them).
+//!
 //! ```text
 //! cargo run --release --example paper
 //! cargo run --release --example paper -- --full --out docs
@@ -30,7 +37,7 @@ use std::fmt::Write as _;
 
 /// The paper's Figs. 3-6 in one command: CSV + SVG per figure and summary.md.
 #[derive(Parser, Debug)]
-#[command(about, allow_negative_numbers = true)]
+#[command(about, allow_negative_numbers = true, after_help = PAPER_FILES)]
 struct Cli {
     /// The paper's lengths: 300,000 steps per run (`--full`, or `--full true|false`).
     #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
@@ -69,7 +76,26 @@ struct Cli {
     quiet: bool,
     #[command(flatten)]
     threads: ThreadsArg,
+    /// Keep OUT/checkpoints when the run ends (`--keep-checkpoints`, or `--keep-checkpoints
+    /// true|false`; default: removed once summary.md is written).
+    #[arg(long = "keep-checkpoints", num_args = 0..=1, default_missing_value = "true",
+          default_value = "false", value_parser = clap::builder::BoolishValueParser::new())]
+    keep_checkpoints: bool,
+    #[command(flatten)]
+    files: common::RunFiles,
+    /// Stop, as if killed (exit status 3), after this many steps in all: for the tests of the
+    /// restart.
+    #[arg(long = "stop-after-steps", hide = true)]
+    stop_after_steps: Option<u64>,
 }
+
+/// What --help says of the files of the runs.
+const PAPER_FILES: &str =
+    "Files: every run k (Fig. 3 is run 0, Fig. 4 runs 1 and 2, then Fig. 5 and Fig. 6 in \
+order) is checkpointed at OUT/checkpoints/paper.runK.ckpt (or --checkpoint PATH with .runK \
+before its extension) every --checkpoint-every steps (default 100,000) and at its end; started \
+again with the same flags, paper continues every run from its checkpoint (or from --restart \
+PATH.runK). --trajectory and --log write one file per run the same way.";
 
 /// Steps per run of each figure.
 #[derive(Clone, Copy, Debug)]
@@ -114,6 +140,7 @@ const PAPER_R_EX: [f64; 2] = [0.4, 0.5];
 /// and 0.2; at kBT = 0.5 it shear-thins by 0.2). The error of eta falls as 1 / rate.
 const ZERO_SHEAR_RATES: [f64; 2] = [0.2, 0.1];
 
+#[allow(clippy::too_many_arguments)]
 fn one_colloid(
     kbt: f64,
     steps: u64,
@@ -121,11 +148,33 @@ fn one_colloid(
     seed: u64,
     rdf: bool,
     threads: Option<usize>,
+    plan: &dpd_core::io::Outputs,
 ) -> colloid::Measured {
     let mut s = Setup::paper(kbt, steps, seed, BodyModel::default(), rdf);
     s.equilibrate = lengths.equilibrate;
     s.threads = threads;
-    colloid::run(s)
+    colloid::run(s, plan)
+}
+
+/// The runs' files: checkpoints in `OUT/checkpoints` unless `--checkpoint` says where, and
+/// each run continued from its checkpoint when there is one (from `--restart` if given).
+/// Returns the plan and the folder of default checkpoints (removed at the end).
+fn plan_of(cli: &Cli) -> (dpd_core::io::Outputs, Option<std::path::PathBuf>) {
+    let mut plan = cli.files.outputs(100_000);
+    // every value is checked before the folder of the checkpoints is made
+    common::or_fail(plan.validate_sweep());
+    let mut own = None;
+    if plan.checkpoint.is_none() {
+        let dir = std::path::Path::new(&cli.out).join("checkpoints");
+        std::fs::create_dir_all(&dir)
+            .unwrap_or_else(|e| fail(&format!("cannot create {}: {e}", dir.display())));
+        plan.checkpoint = Some(dir.join("paper.ckpt"));
+        own = Some(dir);
+    }
+    if plan.restart.is_none() {
+        plan.restart = plan.checkpoint.clone();
+    }
+    (plan, own)
 }
 
 fn main() {
@@ -150,6 +199,8 @@ fn main() {
             equilibrate: len.equilibrate.min(s.max(100)),
         };
     }
+    let (plan, own_checkpoints) = plan_of(&cli);
+    progress::stop_after(cli.stop_after_steps);
     let seed = cli.seed;
     let blocks = cli.blocks as usize;
     let out = cli.out.clone();
@@ -162,6 +213,8 @@ fn main() {
     let threads = cli.threads.get();
     let started = std::time::Instant::now();
     let models5 = BodyModel::ALL;
+    // every run has its number (Fig. 3 is run 0, Fig. 4 runs 1 and 2)
+    let runs = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(3));
     let study = |steps| Study {
         steps,
         equilibrate: len.equilibrate,
@@ -175,6 +228,8 @@ fn main() {
         rdf_steps: 0,
         threads,
         reference_factor: 1,
+        plan: plan.clone(),
+        runs: runs.clone(),
     };
     let (s5, mut s6) = (study(len.fig5), study(len.fig6));
     s6.reference_factor = len.fig6_reference;
@@ -210,7 +265,15 @@ fn main() {
 
     // Fig. 3
     progress::run("Fig. 3: one colloid, spring forces");
-    let m3 = one_colloid(1.0, len.fig3, len, seed, false, threads);
+    let m3 = one_colloid(
+        1.0,
+        len.fig3,
+        len,
+        seed,
+        false,
+        threads,
+        &plan.for_run_continuing(0),
+    );
     let sum3 = m3.summary(blocks);
     fig3(&out, &m3, &sum3);
     let _ = writeln!(
@@ -227,9 +290,10 @@ fn main() {
     // Fig. 4
     let mut r_ex = Vec::new();
     let mut m4 = Vec::new();
-    for &kbt in &KBTS {
+    for (k, &kbt) in KBTS.iter().enumerate() {
         progress::run(&format!("Fig. 4: RDF at kBT {kbt}"));
-        let m = one_colloid(kbt, len.fig4, len, seed, true, threads);
+        let files = plan.for_run_continuing(1 + k);
+        let m = one_colloid(kbt, len.fig4, len, seed, true, threads, &files);
         let r = m
             .exclusion_radius
             .unwrap_or_else(|| fail("Fig. 4: no exclusion radius (run too short?)"));
@@ -306,6 +370,11 @@ fn main() {
     write_file(&out, "summary.md", &md);
     if let Some(path) = &cli.json {
         json.write(path);
+    }
+    if let (Some(dir), false) = (&own_checkpoints, cli.keep_checkpoints) {
+        // every figure is written: the runs' checkpoints have served
+        std::fs::remove_dir_all(dir)
+            .unwrap_or_else(|e| fail(&format!("cannot remove {}: {e}", dir.display())));
     }
     println!("{md}");
     // the run time on stdout only: summary.md and the data files stay the same from run to run

@@ -23,7 +23,7 @@ use dpd_core::compose::BodyModel;
 
 /// Paper Fig. 5: kBT error of a sheared suspension against its area fraction.
 #[derive(Parser, Debug)]
-#[command(about, allow_negative_numbers = true)]
+#[command(about, allow_negative_numbers = true, after_help = common::SWEEP_FILES)]
 struct Cli {
     #[command(flatten)]
     suspension: SuspensionArgs,

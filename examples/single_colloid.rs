@@ -30,12 +30,15 @@ struct Cli {
     /// Write the results as JSON to this path.
     #[arg(long, value_name = "PATH")]
     json: Option<String>,
+    #[command(flatten)]
+    files: common::RunFiles,
 }
 
 fn main() {
     let cli: Cli = common::parse();
+    let plan = cli.files.plan();
     let s = Setup::from_args(&cli.colloid, cli.kbt, cli.steps, false);
-    let m = run(s);
+    let m = run(s, &plan);
     let sum = m.summary(cli.colloid.sampling.blocks());
     let (ts, tc, td) = (sum.kbt_solvent, sum.kbt_constituents, sum.kbt_domain);
     let ([fx_mean, fy_mean], [fx_rms, fy_rms]) = (sum.spring_mean, sum.spring_rms);

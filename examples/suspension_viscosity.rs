@@ -27,7 +27,7 @@ use dpd_core::compose::BodyModel;
 /// Paper Fig. 6: relative viscosity of a sheared suspension, phi from the exclusion and the
 /// hydrodynamic radius.
 #[derive(Parser, Debug)]
-#[command(about, allow_negative_numbers = true)]
+#[command(about, allow_negative_numbers = true, after_help = common::SWEEP_FILES)]
 struct Cli {
     #[command(flatten)]
     suspension: SuspensionArgs,

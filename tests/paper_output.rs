@@ -134,3 +134,115 @@ fn paper_on_tiny_lengths_writes_only_finite_numbers() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Every file under `dir` (relative paths, sorted), but those under the folders `skip`.
+fn tree(dir: &Path, skip: &[&str]) -> Vec<PathBuf> {
+    fn walk(root: &Path, at: &Path, skip: &[&str], out: &mut Vec<PathBuf>) {
+        for e in std::fs::read_dir(at)
+            .expect("read dir")
+            .filter_map(|e| e.ok())
+        {
+            let p = e.path();
+            let rel = p.strip_prefix(root).expect("inside").to_path_buf();
+            if p.is_dir() {
+                if !skip.iter().any(|s| rel == Path::new(s)) {
+                    walk(root, &p, skip, out);
+                }
+            } else {
+                out.push(rel);
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(dir, dir, skip, &mut out);
+    out.sort();
+    out
+}
+
+/// `paper` killed three times (a hidden flag stops it as a kill would, status 3: in Fig. 3's
+/// production, where the spring-force series and the sampler come back from a checkpoint of
+/// step 3,000 with frames and rows written up to 4,000; in Fig. 5's first run at the same
+/// place; in Fig. 6, whose runs go side by side) and started again with the same flags each
+/// time writes, bit for bit, the CSV, SVG, JSON and summary files of a run that was never
+/// interrupted, the same thermo logs and the same trajectories frame for frame, and removes
+/// its checkpoints at the end.
+#[test]
+fn paper_killed_and_started_again_writes_the_files_of_an_uninterrupted_run() {
+    let base = std::env::temp_dir().join(format!("dpd_core_paper_restart_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    let run = |out: &Path, extra: &[&str]| -> Option<i32> {
+        std::fs::create_dir_all(out.join("files")).expect("dir");
+        let o = Command::new(binary("paper"))
+            .args(["--steps", "2500", "--quiet", "--checkpoint-every", "1500"])
+            .args(["--trajectory-every", "500", "--log-every", "250"])
+            .arg("--out")
+            .arg(out)
+            .arg("--json")
+            .arg(out.join("paper.json"))
+            .arg("--trajectory")
+            .arg(out.join("files/t.gsd"))
+            .arg("--log")
+            .arg(out.join("files/log.csv"))
+            .args(extra)
+            .current_dir(&base)
+            .output()
+            .expect("run paper");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!err.contains("panicked"), "{err}");
+        o.status.code()
+    };
+    std::fs::create_dir_all(&base).expect("dir");
+    let (whole, killed) = (base.join("whole"), base.join("killed"));
+    assert_eq!(run(&whole, &["--threads", "1"]), Some(0));
+    for stop in ["4000", "16000", "100000"] {
+        let code = run(&killed, &["--threads", "2", "--stop-after-steps", stop]);
+        assert_eq!(code, Some(3), "stopped after {stop} steps");
+        assert!(killed.join("checkpoints").is_dir(), "checkpoints kept");
+    }
+    assert!(
+        !killed.join("summary.md").exists(),
+        "the killed runs wrote no summary"
+    );
+    assert_eq!(run(&killed, &[]), Some(0));
+    assert!(
+        !killed.join("checkpoints").exists(),
+        "checkpoints removed at the end"
+    );
+    let files = tree(&whole, &["files"]);
+    assert_eq!(files, tree(&killed, &["files"]), "the same files");
+    assert!(files.len() >= 10, "{files:?}");
+    for f in &files {
+        let (a, b) = (
+            std::fs::read(whole.join(f)).expect("whole"),
+            std::fs::read(killed.join(f)).expect("killed"),
+        );
+        assert!(a == b, "{} differs", f.display());
+    }
+    let logs = tree(&whole.join("files"), &[]);
+    assert_eq!(logs, tree(&killed.join("files"), &[]));
+    // 31 runs (Figs. 3 and 4: 3, Fig. 5: 16, Fig. 6: 12), a trajectory and a log each
+    assert_eq!(logs.len(), 62, "{logs:?}");
+    for f in &logs {
+        let (a, b) = (whole.join("files").join(f), killed.join("files").join(f));
+        if f.extension().is_some_and(|e| e == "gsd") {
+            let frames = |p: &Path| {
+                let mut r = dpd_core::io::GsdReader::open(p).expect("gsd");
+                (0..r.n_frames())
+                    .map(|k| r.read_frame(k).expect("frame"))
+                    .collect::<Vec<_>>()
+            };
+            let (fa, fb) = (frames(&a), frames(&b));
+            assert_eq!(
+                fa.len(),
+                9,
+                "{}: a frame every 500 of 4,500 steps",
+                f.display()
+            );
+            assert!(fa == fb, "{}: the trajectories differ", f.display());
+        } else {
+            let (ta, tb) = (std::fs::read(&a).expect("a"), std::fs::read(&b).expect("b"));
+            assert!(ta == tb, "{} differs", f.display());
+        }
+    }
+    let _ = std::fs::remove_dir_all(&base);
+}

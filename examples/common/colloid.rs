@@ -1,13 +1,18 @@
 //! One colloid at the centre of the paper's box (Figs. 3 and 4): the flags of `single_colloid`
 //! and `colloid_rdf`, and the loop that records the spring forces of every step. The scene is
 //! the library's (`SuspensionSpec` with `Placement::Centre`), the sampling its
-//! `RheologySampler`.
+//! `RheologySampler`; trajectory, log and checkpoints (with the sampler and the spring series,
+//! so a restart continues them exactly) its `io::Writers`.
 
 use super::{fail, or_fail, positive, Json, Sampling, ThreadsArg};
 use clap::Args;
-use dpd_core::bodies::{Placement, RigidDim, SuspensionSpec};
+use dpd_core::bodies::{Placement, SuspensionSpec};
 use dpd_core::compose::{BodyModel, LayoutKind};
 use dpd_core::forces::ForceVisitor;
+use dpd_core::io::{
+    check_description, remaining, run_with_state_reporting, Labels, Outputs, SaveState, StateDim,
+    Writers,
+};
 use dpd_core::observe::Estimate;
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
@@ -156,12 +161,22 @@ pub struct Measured {
     pub exclusion_radius: Option<f64>,
 }
 
-struct Run(Setup);
+struct Run<'a>(Setup, &'a Outputs);
 
-impl<D: RigidDim> ForceVisitor<D> for Run {
+/// Checkpoint sections of a one-colloid run's sampler and spring-force series.
+const SAMPLER: &str = "rheology";
+const SPRINGS: &str = "springs";
+
+impl<D: StateDim> ForceVisitor<D> for Run<'_> {
     type Output = Result<Measured>;
     fn visit<F: PairForce<D>>(self, force: F) -> Result<Measured> {
-        let s = self.0;
+        let (s, plan) = (self.0, self.1);
+        // a checkpoint is continued only by the run that wrote it (threads do not matter)
+        let description = format!("{:?}", Setup { threads: None, ..s });
+        let resume = plan.load_restart()?;
+        if let Some(c) = &resume {
+            check_description(c, &description)?;
+        }
         let boundary = Periodic::<D>::cube(s.l)?;
         let spec = SuspensionSpec {
             density: s.density,
@@ -175,19 +190,42 @@ impl<D: RigidDim> ForceVisitor<D> for Run {
             placement: Placement::Centre,
         };
         let (particles, bodies) = s.model.suspension(&spec, &boundary)?;
-        let mut builder = SimulationBuilder::new(boundary, particles, force)
+        let fresh = SimulationBuilder::new(boundary, particles, force.clone())
             .bodies(bodies)
             .dt(s.dt)
             .seed(s.seed);
+        let mut builder = match &resume {
+            Some(c) => SimulationBuilder::restore(c, force)?,
+            None => fresh,
+        };
         if let Some(n) = s.threads {
             builder = builder.threads(n);
         }
         let mut sim = builder.build()?;
-        dpd_core::scene::run_chunked(&mut sim, s.equilibrate, None, &mut |p| {
-            if let dpd_core::scene::Progress::Steps(n) = p {
-                super::progress::tick(n)
-            }
-        })?;
+        let done = sim.step_count();
+        if done > 0 {
+            super::progress::tick(done.min(s.equilibrate + s.steps));
+        }
+        let mut files = if plan.is_empty() {
+            Writers::none()
+        } else {
+            let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
+                .with_any_bodies(sim.bodies())?;
+            let mut w = plan.open_at(labels, done)?;
+            w.describe(description);
+            w
+        };
+        let [equilibrate, production] = remaining(done, [s.equilibrate, s.steps]);
+        let mut tick = super::progress::tick;
+        run_with_state_reporting(
+            &mut sim,
+            equilibrate,
+            &mut [],
+            &mut [],
+            &mut files,
+            1000,
+            &mut tick,
+        )?;
         let mut sampler = RheologySampler::<D>::new(1)?
             .with_group("solvent", &[0])
             .with_group("constituents", &[1]);
@@ -195,25 +233,34 @@ impl<D: RigidDim> ForceVisitor<D> for Run {
             let q_max = (0.5 * s.l).min(3.0);
             sampler = sampler.with_body_rdf(sim.boundary(), &[0], 0.01, q_max, 10)?;
         }
-        let mut spring = Vec::new();
-        for k in 0..s.steps {
+        // per step: spring force on constituent 0 (x, y) and the sum over the body (x, y)
+        let mut spring: Vec<f64> = Vec::new();
+        if let Some(c) = resume.as_ref().filter(|_| done > s.equilibrate) {
+            sampler.restore_state(SAMPLER, c)?;
+            spring.restore_state(SPRINGS, c)?;
+        }
+        for k in s.steps - production..s.steps {
             // sample after the first step of every interval, as the paper's figures were made
             let sample = k % s.every == 0;
-            if sample {
-                sim.step_measured()?;
-            } else {
-                sim.step()?;
-            }
-            if k % 1000 == 999 {
-                super::progress::tick(1000);
-            }
+            files.step(&mut sim, sample)?;
             if let Some((f0, sum)) = sim.bodies().first_springs() {
-                spring.push([f0.get(0), f0.get(1), sum.get(0), sum.get(1)]);
+                spring.extend([f0.get(0), f0.get(1), sum.get(0), sum.get(1)]);
             }
             if sample {
                 Observer::<D, Periodic<D>>::observe(&mut sampler, &sim.snapshot())?;
             }
+            files.checkpoint_if_due(
+                &sim,
+                &[(SAMPLER, &sampler as &dyn SaveState), (SPRINGS, &spring)],
+            )?;
+            if k % 1000 == 999 {
+                super::progress::tick(1000);
+            }
         }
+        files.finish(
+            &sim,
+            &[(SAMPLER, &sampler as &dyn SaveState), (SPRINGS, &spring)],
+        )?;
         let group = |name: &str| {
             sampler
                 .group(name)
@@ -225,7 +272,10 @@ impl<D: RigidDim> ForceVisitor<D> for Run {
             .unwrap_or_default();
         Ok(Measured {
             sampler_kbt: [group("solvent"), group("constituents"), sampler.kbt.clone()],
-            spring,
+            spring: spring
+                .chunks_exact(4)
+                .map(|c| [c[0], c[1], c[2], c[3]])
+                .collect(),
             g_body,
             g_fluid,
             exclusion_radius,
@@ -323,25 +373,27 @@ pub fn exclusion_radius(
     shape: LayoutKind,
     steps: u64,
     seed: u64,
+    plan: &Outputs,
 ) -> f64 {
     let mut s = Setup::paper(kbt, steps, seed, model, true);
     s.equilibrate = 1000;
     s.shape = shape;
-    run(s).exclusion_radius.unwrap_or_else(|| {
+    run(s, plan).exclusion_radius.unwrap_or_else(|| {
         fail("no exclusion radius: g(q) never reached the threshold (--rdf-steps too short?)")
     })
 }
 
-/// Run one colloid in 2D or 3D with the paper's fluid at `s.kbt`.
-pub fn run(s: Setup) -> Measured {
+/// Run one colloid in 2D or 3D with the paper's fluid at `s.kbt`, writing the files of
+/// `plan` (and continuing from its restart file).
+pub fn run(s: Setup, plan: &Outputs) -> Measured {
     let params = DpdParams {
         kbt: s.kbt,
         ..DpdParams::paper()
     };
     or_fail(
         match s.dim {
-            2 => params.dispatch::<dpd_core::geometry::D2, _>(Run(s)),
-            _ => params.dispatch::<dpd_core::geometry::D3, _>(Run(s)),
+            2 => params.dispatch::<dpd_core::geometry::D2, _>(Run(s, plan)),
+            _ => params.dispatch::<dpd_core::geometry::D3, _>(Run(s, plan)),
         }
         .and_then(|r| r),
     )

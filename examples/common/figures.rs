@@ -47,6 +47,8 @@ pub struct SuspensionArgs {
     pub outputs: Outputs,
     #[command(flatten)]
     pub threads: ThreadsArg,
+    #[command(flatten)]
+    pub files: super::RunFiles,
 }
 
 /// The settings of a study of sheared suspensions.
@@ -66,6 +68,11 @@ pub struct Study {
     /// The fluid run without colloids (the reference of every eta_r at its kBT and rate) runs
     /// this many times `steps`: its error enters every relative viscosity (1: the same length).
     pub reference_factor: u64,
+    /// The files of the runs: run `k` writes (and restarts from) `plan.for_run_continuing(k)`.
+    pub plan: dpd_core::io::Outputs,
+    /// Runs numbered so far (shared by the studies of one program, so every run has its own
+    /// number, the same in every invocation).
+    pub runs: std::sync::Arc<std::sync::atomic::AtomicUsize>,
 }
 
 impl Study {
@@ -88,7 +95,19 @@ impl Study {
             rdf_steps: a.rdf_steps,
             threads: a.threads.get(),
             reference_factor: 1,
+            plan: a.files.sweep(10_000),
+            runs: Default::default(),
         }
+    }
+
+    /// Number the next `n` runs; returns the first number.
+    pub fn take_runs(&self, n: usize) -> usize {
+        self.runs.fetch_add(n, std::sync::atomic::Ordering::SeqCst)
+    }
+
+    /// The files of run `k`.
+    pub fn files(&self, k: usize) -> dpd_core::io::Outputs {
+        self.plan.for_run_continuing(k)
     }
 
     /// Box area.
@@ -103,12 +122,14 @@ impl Study {
             return r;
         }
         progress::run(&format!("RDF for r_eff at kBT = {kbt}"));
+        let k = self.take_runs(1);
         super::colloid::exclusion_radius(
             kbt,
             BodyModel::default(),
             self.shape,
             self.rdf_steps,
             self.seed,
+            &self.files(k),
         )
     }
 
@@ -187,9 +208,9 @@ impl Study {
         }
     }
 
-    /// Run one scene, counting its steps on the progress bar.
-    pub fn run(&self, scene: &Scene) -> RunReport {
-        let report = or_fail(scene.run(&mut |p| {
+    /// Run one scene as run number `k`, counting its steps on the progress bar.
+    pub fn run(&self, scene: &Scene, k: usize) -> RunReport {
+        let report = or_fail(scene.run_with(&self.files(k), &mut |p| {
             if let Progress::Steps(n) = p {
                 progress::tick(n)
             }
@@ -256,7 +277,8 @@ pub fn temperature_study(
                 continue;
             }
             progress::run(&format!("Fig. 5: {}, phi {phi}", model.name()));
-            let m = s.run(&s.scene(kbt, PAPER_RATE, model, n, r_eff));
+            let k = s.take_runs(1);
+            let m = s.run(&s.scene(kbt, PAPER_RATE, model, n, r_eff), k);
             let missing = |e: Option<Estimate>| e.unwrap_or_else(|| fail("no group temperature"));
             let row = TemperatureRow {
                 phi: or_fail(fraction_of(2, n, r_eff, s.area())),
@@ -560,13 +582,14 @@ pub fn viscosity_study(
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
         .clamp(1, jobs.len().max(1));
+    let first = s.take_runs(jobs.len());
     let next = std::sync::atomic::AtomicUsize::new(0);
     let done: Vec<std::sync::Mutex<Option<EtaPoint>>> =
         jobs.iter().map(|_| std::sync::Mutex::new(None)).collect();
     let one = |j: usize| {
         let (kbt, rate, phi, n, r) = jobs[j];
         progress::run(&format!("Fig. 6: kBT {kbt}, rate {rate}, phi {phi}"));
-        let m = s.run(&s.scene(kbt, rate, model, n, r));
+        let m = s.run(&s.scene(kbt, rate, model, n, r), first + j);
         let eta = m.viscosity.unwrap_or_else(|| fail("no viscosity"));
         EtaPoint {
             kbt,
