@@ -32,6 +32,10 @@ use dpd_core::bodies::{BodyHooks, NoBodies, SiteLayout, SitePolicy};
 use dpd_core::bodies::{RigidDim, SpringColloids};
 use dpd_core::compose::IntegratorKind;
 use dpd_core::forces::WeightFunction;
+use dpd_core::io::{
+    check_description, remaining, run_with_outputs, Decoder, Encoder, Labels, Outputs, Persist,
+    SaveState, Writers,
+};
 use dpd_core::observe::{kinetic_temperature_where, rdf_l2_difference};
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
@@ -133,6 +137,29 @@ struct Sampler {
     constituents: BlockAverage,
 }
 
+/// The sampler's series, saved with the run's checkpoints so a restart continues them.
+impl Persist for Sampler {
+    fn kind() -> std::borrow::Cow<'static, str> {
+        "accuracy-sampler".into()
+    }
+    const VERSION: u32 = 1;
+    const DIMENSION: Option<usize> = None;
+    fn encode(&self, e: &mut Encoder) {
+        e.put_u64(self.every);
+        self.kbt.encode(e);
+        self.pressure.encode(e);
+        self.constituents.encode(e);
+    }
+    fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
+        Ok(Self {
+            every: d.get_u64()?,
+            kbt: BlockAverage::decode(d, 1)?,
+            pressure: BlockAverage::decode(d, 1)?,
+            constituents: BlockAverage::decode(d, 1)?,
+        })
+    }
+}
+
 impl<D: Dim, B: Boundary<D>> Observer<D, B> for Sampler {
     fn interval(&self) -> u64 {
         self.every
@@ -182,32 +209,68 @@ impl Rdf for D3 {
     }
 }
 
-/// Equilibrate for `equilibrate` and sample for `time` units of simulated time.
+/// The output flags' plan of every run (run `k` writes `plan.for_run_continuing(k)`) and the
+/// runs numbered so far.
+static PLAN: std::sync::OnceLock<Outputs> = std::sync::OnceLock::new();
+static RUNS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// The files of the next run.
+fn next_files() -> Outputs {
+    let k = RUNS.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    PLAN.get()
+        .map_or_else(Outputs::default, |p| p.for_run_continuing(k))
+}
+
+/// Equilibrate for `equilibrate` and sample for `time` units of simulated time, writing the
+/// files of the next run (and continuing from its checkpoint, samples and the measured time
+/// included); `what` names the run in its checkpoints.
+#[allow(clippy::too_many_arguments)]
 fn measure<D, B, F, I, C>(
     builder: SimulationBuilder<D, B, F, GrootWarren, C>,
+    force: F,
     integrator: I,
     dt: f64,
     equilibrate: f64,
     time: f64,
     seed: u64,
+    what: &str,
 ) -> Result<Measured>
 where
     D: Rdf,
-    B: Boundary<D>,
+    B: Boundary<D> + Persist,
     F: PairForce<D>,
-    I: Integrator<D>,
-    C: BodyHooks<D> + TetherEnergy,
+    I: Integrator<D> + Persist,
+    C: BodyHooks<D> + TetherEnergy + Persist,
 {
-    let builder = builder.integrator(integrator).dt(dt).seed(seed);
+    let plan = next_files();
+    let description =
+        format!("{what}, dt {dt}, seed {seed}, equilibrate {equilibrate}, time {time}");
+    let resume = plan.load_restart()?;
+    if let Some(c) = &resume {
+        check_description(c, &description)?;
+    }
+    let builder = match &resume {
+        Some(c) => SimulationBuilder::restore(c, force)?,
+        None => builder.integrator(integrator).dt(dt).seed(seed),
+    };
     let mut sim = match THREADS.get().copied().flatten() {
         Some(n) => builder.threads(n),
         None => builder,
     }
     .build()?;
+    let mut files = if plan.is_empty() {
+        Writers::none()
+    } else {
+        let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?;
+        let mut w = plan.open_at(labels, sim.step_count())?;
+        w.describe(description);
+        w
+    };
     let steps = |t: f64| (t / dt).round() as u64;
-    sim.run(steps(equilibrate), &mut [])?;
     let every = steps(SAMPLE_TIME).max(1);
     let chunks = (steps(time) / every).max(2 * BLOCKS as u64);
+    let [equilibrate, _] = remaining(sim.step_count(), [steps(equilibrate), chunks * every]);
+    run_with_outputs(&mut sim, equilibrate, &mut [], &mut files)?;
     let mut sampler = Sampler {
         every,
         kbt: BlockAverage::new(),
@@ -216,11 +279,19 @@ where
     };
     let mut tethers = BlockAverage::new();
     let mut g = RadialDistribution::<D>::with_default_dq(sim.boundary(), 1.0)?;
-    let mut seconds = 0.0;
-    for _ in 0..chunks {
+    // seconds spent stepping in the production chunks (of every invocation)
+    let mut seconds = vec![0.0];
+    if let Some(c) = &resume {
+        sampler.restore_state("sampler", c)?;
+        tethers.restore_state("tethers", c)?;
+        g.restore_state("rdf", c)?;
+        seconds.restore_state("seconds", c)?;
+    }
+    // checkpoints fall between chunks: g has one sample per chunk done
+    for _ in g.samples() as u64..chunks {
         let t0 = Instant::now();
-        sim.run(every, &mut [&mut sampler])?;
-        seconds += t0.elapsed().as_secs_f64();
+        files.run(&mut sim, every, &mut [&mut sampler])?;
+        seconds[0] += t0.elapsed().as_secs_f64();
         // the list is current for the positions right after a step
         g.sample_pair_list(
             sim.boundary(),
@@ -230,7 +301,22 @@ where
         if let Some(e) = sim.bodies().tether_energy() {
             tethers.push(e);
         }
+        let saved: [(&str, &dyn SaveState); 4] = [
+            ("sampler", &sampler),
+            ("tethers", &tethers),
+            ("rdf", &g),
+            ("seconds", &seconds),
+        ];
+        files.checkpoint_if_due(&sim, &saved)?;
     }
+    let saved: [(&str, &dyn SaveState); 4] = [
+        ("sampler", &sampler),
+        ("tethers", &tethers),
+        ("rdf", &g),
+        ("seconds", &seconds),
+    ];
+    files.finish(&sim, &saved)?;
+    let seconds = seconds[0];
     let has_bodies = C::ACTIVE;
     Ok(Measured {
         kbt: sampler.kbt.estimate(BLOCKS),
@@ -265,13 +351,16 @@ fn fluid<D: Rdf, W: WeightFunction>(
         params.rc,
     )?;
     let i = scheme.build(STIFFNESS, 1.0, dt)?;
+    let what = format!("{} fluid, N {n}, box {l}, {scheme}", D::D);
     measure(
         SimulationBuilder::new(b, p, f),
+        f,
         i,
         dt,
         equilibrate,
         time,
         seed,
+        &what,
     )
 }
 
@@ -330,11 +419,13 @@ fn run(
             let i = scheme.build(STIFFNESS, 1.0, dt)?;
             measure(
                 SimulationBuilder::new(b, p, f).bodies(bodies),
+                f,
                 i,
                 dt,
                 equilibrate,
                 time,
                 seed,
+                &format!("colloids-2d, {scheme}"),
             )
         }
     }
@@ -608,7 +699,7 @@ fn plot(rows: &[Row], scenes: &[Scene], path: &str) -> std::result::Result<(), S
 
 /// Run time against error for every integrator and dt.
 #[derive(Parser, Debug)]
-#[command(about, allow_negative_numbers = true)]
+#[command(about, allow_negative_numbers = true, after_help = common::SWEEP_FILES)]
 struct Cli {
     /// Short runs, a few minutes in all (`--quick`, or `--quick true|false`).
     #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
@@ -640,6 +731,8 @@ struct Cli {
     json: Option<String>,
     #[command(flatten)]
     threads: ThreadsArg,
+    #[command(flatten)]
+    files: common::RunFiles,
 }
 
 /// A list of scene names, checked.
@@ -658,6 +751,8 @@ fn scene_list(s: &str) -> std::result::Result<String, String> {
 fn main() {
     let cli: Cli = common::parse();
     let _ = THREADS.set(cli.threads.get());
+    // the runs in order: each scene's reference, then every integrator at every dt
+    let _ = PLAN.set(cli.files.sweep(10_000));
     let (time, ref_time) = if cli.quick {
         (15.0, 15.0)
     } else {

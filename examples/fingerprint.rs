@@ -10,6 +10,11 @@
 //! cargo run --release --example fingerprint -- --threads 3
 //! cargo run --release --no-default-features --example fingerprint -- --threads 1
 //! ```
+//!
+//! It takes none of the trajectory, log and checkpoint flags of the other examples: its runs
+//! are a few hundred steps whose only output is the hash CI compares, and a restart would
+//! only repeat what `tests/restart.rs` checks (the hash is taken over the state's checkpoint
+//! codecs already).
 
 mod common;
 

@@ -7,7 +7,11 @@
 //! cargo run --release --example run -- examples/scenes/fig5.toml --steps 2000 --quiet
 //! ```
 //!
-//! `--steps`, `--equilibrate`, `--seed`, `--threads` and `--json` override the file.
+//! `--steps`, `--equilibrate`, `--seed`, `--threads` and `--json` override the file, and so do
+//! `--trajectory`, `--trajectory-every`, `--log`, `--log-every`, `--checkpoint` and
+//! `--checkpoint-every` the `[output]` keys of the same names; `--restart PATH` continues the
+//! run saved there (a scene of several runs: run K from PATH with `.runK` before its
+//! extension), and the report is that of the uninterrupted run.
 
 mod common;
 
@@ -17,7 +21,7 @@ use dpd_core::scene::{Progress, Scene};
 
 /// Run the scene described in a TOML file (see examples/scenes/).
 #[derive(Parser, Debug)]
-#[command(about, allow_negative_numbers = true)]
+#[command(about, allow_negative_numbers = true, after_help = common::SWEEP_FILES)]
 struct Cli {
     /// The scene file.
     #[arg(value_name = "SCENE.toml")]
@@ -44,6 +48,8 @@ struct Cli {
     quiet: bool,
     #[command(flatten)]
     threads: ThreadsArg,
+    #[command(flatten)]
+    files: common::RunFiles,
 }
 
 fn main() {
@@ -65,7 +71,31 @@ fn main() {
     if let Some(p) = &cli.json {
         scene.output.json = Some(p.clone());
     }
+    // the files: the scene's [output] keys, each overridden by its flag
+    let f = &cli.files;
+    let out = &mut scene.output;
+    let path = |p: &Option<std::path::PathBuf>| p.as_ref().map(|p| p.display().to_string());
+    if f.trajectory.is_some() {
+        out.trajectory = path(&f.trajectory);
+    }
+    if f.log.is_some() {
+        out.log = path(&f.log);
+    }
+    if f.checkpoint.is_some() {
+        out.checkpoint = path(&f.checkpoint);
+    }
+    out.trajectory_every = f.trajectory_every.or(out.trajectory_every);
+    out.log_every = f.log_every.or(out.log_every);
+    out.checkpoint_every = f.checkpoint_every.or(out.checkpoint_every);
     or_fail(scene.validate());
+    let mut plan = scene.output.plan();
+    plan.restart = f.restart.clone();
+    let runs = or_fail(scene.body_counts()).len();
+    or_fail(if runs > 1 {
+        plan.validate_sweep()
+    } else {
+        plan.validate()
+    });
     if cli.check {
         println!(
             "{}: a valid scene of {} steps",
@@ -75,7 +105,7 @@ fn main() {
         return;
     }
     progress::start(scene.total_steps(), cli.quiet);
-    let report = or_fail(scene.run(&mut |p| match p {
+    let report = or_fail(scene.run_with(&plan, &mut |p| match p {
         Progress::Steps(n) => progress::tick(n),
         Progress::Run { n_bodies, of } => {
             progress::message(&format!("run with {n_bodies} bodies (of {of} runs)"))

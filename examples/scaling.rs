@@ -12,6 +12,10 @@
 //! cargo run --release --example scaling
 //! cargo run --release --example scaling -- --sizes 1000,40000,1000000 --threads 1,2 --json target/scaling.json
 //! ```
+//!
+//! It takes none of the trajectory, log and checkpoint flags of the other examples: it times
+//! bare steps, and writing files would put the cost of the disk into the figures it reports;
+//! its runs are short, and restarting one would change what is timed.
 
 mod common;
 

@@ -4,44 +4,54 @@
 //! how the temperature drifts, how well the conserved momentum components hold, the largest
 //! tether stretch, and writing checkpoints as it goes.
 //!
+//! Checkpoints (`--checkpoint`, every `--checkpoint-every` steps, default 10^6) are
+//! `Simulation::to_checkpoint` files (`SimulationBuilder::restore` loads them) that also hold
+//! the soak's own statistics; `--restart` continues a killed soak where its checkpoint was
+//! written and reports what the uninterrupted soak reports. `--trajectory` and `--log` write
+//! a trajectory and a thermo log as in every example.
+//!
 //! ```sh
 //! cargo run --release --example soak -- --help
 //! cargo run --release --example soak -- --steps 100000 --json soak.json
+//! cargo run --release --example soak -- --checkpoint soak.ckpt --restart soak.ckpt
 //! ```
 
+mod common;
+
 use clap::Parser;
-use dpd_core::bodies::{SiteLayout, SitePolicy, SuspensionSpec, PAPER_SQUARE_SIDE};
-use dpd_core::io::{Checkpoint, RunState};
+use dpd_core::bodies::{SiteLayout, SitePolicy, SpringColloids, SuspensionSpec, PAPER_SQUARE_SIDE};
+use dpd_core::io::{Labels, SaveState};
 use dpd_core::observe::{kinetic_temperature, total_momentum, BlockAverage, Estimate};
 use dpd_core::prelude::*;
+use glam::DVec2;
 use std::io::Write;
 use std::path::PathBuf;
 use std::time::Instant;
 
 /// Soak run of the paper's sheared suspension: temperature drift, momentum, tether stretch.
 #[derive(Parser, Debug)]
-#[command(version, about)]
+#[command(version, about, allow_negative_numbers = true)]
 struct Args {
     /// Steps to run.
-    #[arg(long, default_value_t = 10_000_000)]
+    #[arg(long, default_value_t = 10_000_000, value_parser = clap::value_parser!(u64).range(1..))]
     steps: u64,
     /// Lees-Edwards shear rate (0: an unsheared box with the same sliding images at rest).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, value_parser = common::finite)]
     rate: f64,
     /// Number of colloids (44 is the paper's phi_ex = 0.2 at kBT = 1).
     #[arg(long, default_value_t = 44)]
     colloids: usize,
     /// Tether stiffness H.
-    #[arg(long, default_value_t = 3000.0)]
+    #[arg(long, default_value_t = 3000.0, value_parser = common::positive)]
     stiffness: f64,
     /// Temperature kBT (sigma = 3, gamma = sigma^2 / (2 kBT)).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = common::positive)]
     kbt: f64,
     /// Time step.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, value_parser = common::positive)]
     dt: f64,
     /// Box side.
-    #[arg(long = "box", default_value_t = 10.0)]
+    #[arg(long = "box", default_value_t = 10.0, value_parser = common::positive)]
     side: f64,
     /// Steps at the start left out of the temperature statistics (the suspension starts out
     /// of equilibrium); momentum and tether stretch are watched from the first step.
@@ -59,19 +69,61 @@ struct Args {
     /// Threads (default: all cores); the trajectory does not depend on it.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=4096))]
     threads: Option<u64>,
-    /// Write a checkpoint (atomically) to this file every `--checkpoint-every` steps and at
-    /// the end.
-    #[arg(long)]
-    checkpoint: Option<PathBuf>,
-    /// Steps between checkpoints.
-    #[arg(long, default_value_t = 1_000_000, value_parser = clap::value_parser!(u64).range(1..))]
-    checkpoint_every: u64,
     /// Write the results as JSON to this file.
     #[arg(long)]
     json: Option<PathBuf>,
     /// No progress line.
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    files: common::RunFiles,
+    /// Stop, as if killed (exit status 3), after this step: for the tests of the restart.
+    #[arg(long = "stop-after-steps", hide = true)]
+    stop_after_steps: Option<u64>,
+}
+
+/// The paper's force: a = 18.75, sigma = 3, s = 1/2.
+type Force = Dpd<WeightSHalf, Uniform>;
+
+/// What the soak accumulates as it goes, saved with every checkpoint (section `state/soak`).
+struct Watch {
+    /// The total momentum at the start.
+    p0: DVec2,
+    kbt: BlockAverage,
+    max_stretch: f64,
+    stretch2: f64,
+    n_stretch: u64,
+    momentum_conserved: f64,
+}
+
+impl Watch {
+    /// The numbers beside the kBT series, for the checkpoint.
+    fn numbers(&self) -> Vec<f64> {
+        vec![
+            self.p0.x,
+            self.p0.y,
+            self.max_stretch,
+            self.stretch2,
+            self.n_stretch as f64,
+            self.momentum_conserved,
+        ]
+    }
+
+    fn restore(&mut self, c: &dpd_core::io::Checkpoint) -> dpd_core::Result<()> {
+        self.kbt.restore_state("soak-kbt", c)?;
+        let mut v: Vec<f64> = Vec::new();
+        v.restore_state("soak", c)?;
+        let [px, py, max, s2, n, mc] = v[..] else {
+            return Err(DpdError::MalformedSection {
+                path: c.source().into(),
+                section: "state/soak".into(),
+                reason: format!("{} numbers, not 6", v.len()),
+            });
+        };
+        (self.p0, self.max_stretch, self.stretch2) = (DVec2::new(px, py), max, s2);
+        (self.n_stretch, self.momentum_conserved) = (n as u64, mc);
+        Ok(())
+    }
 }
 
 /// What the run measured.
@@ -119,7 +171,16 @@ fn slope(y: &[f64]) -> (f64, Option<f64>) {
     (b, Some((rss / (n - 2.0) / sxx).sqrt()))
 }
 
+/// The soak's description in its checkpoints (its settings but the threads and the files).
+fn files_description(a: &Args) -> String {
+    format!(
+        "soak: rate {}, colloids {}, stiffness {}, kbt {}, dt {}, box {}, seed {}, steps {}, equilibrate {}, sample_every {}",
+        a.rate, a.colloids, a.stiffness, a.kbt, a.dt, a.side, a.seed, a.steps, a.equilibrate, a.sample_every
+    )
+}
+
 fn run(a: &Args) -> dpd_core::Result<Soak> {
+    let plan = a.files.outputs(1_000_000);
     let boundary = LeesEdwards::<D2>::steady(a.side, a.rate)?;
     let layout = SiteLayout::square(PAPER_SQUARE_SIDE)?;
     let spec = SuspensionSpec {
@@ -133,74 +194,74 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
     let (mut particles, bodies) = spec.springs(&boundary)?;
     particles.add_streaming_velocity(&boundary);
     let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, a.kbt)?;
-    let force: Dpd<WeightSHalf, Uniform> = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
-    let mut builder = SimulationBuilder::new(boundary, particles, force)
-        .bodies(bodies)
-        .dt(a.dt)
-        .seed(a.seed);
+    let force: Force = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
+    let resume = plan.load_restart()?;
+    if let Some(c) = &resume {
+        // a checkpoint is continued only by the soak that wrote it
+        dpd_core::io::check_description(c, &files_description(a))?;
+    }
+    let mut builder = match &resume {
+        Some(c) => {
+            SimulationBuilder::<D2, _, Force, GrootWarren, SpringColloids<D2>>::restore(c, force)?
+        }
+        None => SimulationBuilder::new(boundary, particles, force)
+            .bodies(bodies)
+            .dt(a.dt)
+            .seed(a.seed),
+    };
     if let Some(t) = a.threads {
         builder = builder.threads(t as usize);
     }
     let mut sim = builder.build()?;
     let n = sim.particles().len();
-    let p0 = total_momentum(sim.particles());
-    let mut kbt = BlockAverage::new();
-    let (mut max_stretch, mut stretch2, mut n_stretch) = (0.0f64, 0.0, 0u64);
-    let mut momentum_conserved = 0.0f64;
-    let mut checkpoints = 0;
+    let done = sim.step_count();
+    let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
+        .with_bodies(sim.bodies())?;
+    let mut files = plan.open_at::<D2>(labels, done)?;
+    files.describe(files_description(a));
+    let mut w = Watch {
+        p0: total_momentum(sim.particles()),
+        kbt: BlockAverage::new(),
+        max_stretch: 0.0,
+        stretch2: 0.0,
+        n_stretch: 0,
+        momentum_conserved: 0.0,
+    };
+    if let Some(c) = &resume {
+        w.restore(c)?;
+    }
     let start = Instant::now();
     let every = a.steps.div_ceil(200).max(1);
-    let save = |sim: &Simulation<D2, _, _, _, _>, path: &PathBuf| -> dpd_core::Result<()> {
-        let mut c = Checkpoint::new::<D2>();
-        c.put("particles", sim.particles())?;
-        c.put("boundary", sim.boundary())?;
-        c.put("bodies", sim.bodies())?;
-        c.put("integrator", sim.integrator())?;
-        c.put(
-            "run",
-            &RunState {
-                step: sim.step_count(),
-                dt: a.dt,
-                seed: a.seed,
-                skin: 0.3,
-                max_step_displacement: 0.5,
-                runaway_factor: dpd_core::simulation::DEFAULT_RUNAWAY_FACTOR,
-                runaway_reference: a.kbt,
-                n_species: 2,
-                auto_skin: false,
-            },
-        )?;
-        if let Some(list) = sim.interactions().list().state() {
-            c.put("neighbour-list", &list)?;
-        }
-        c.save_atomic(path)
-    };
-    for step in 1..=a.steps {
-        sim.step()?;
+    for step in done + 1..=a.steps {
+        files.step(&mut sim, false)?;
         if step % a.sample_every == 0 {
             if step > a.equilibrate {
-                kbt.push(kinetic_temperature(sim.particles(), sim.boundary()));
+                w.kbt
+                    .push(kinetic_temperature(sim.particles(), sim.boundary()));
             }
-            let dp = total_momentum(sim.particles()) - p0;
-            momentum_conserved = momentum_conserved.max(dp.y.abs() / n as f64);
+            let dp = total_momentum(sim.particles()) - w.p0;
+            w.momentum_conserved = w.momentum_conserved.max(dp.y.abs() / n as f64);
             for body in &sim.bodies().bodies {
                 for f in body.spring_forces() {
                     let s = f.length() / a.stiffness;
-                    max_stretch = max_stretch.max(s);
-                    stretch2 += s * s;
-                    n_stretch += 1;
+                    w.max_stretch = w.max_stretch.max(s);
+                    w.stretch2 += s * s;
+                    w.n_stretch += 1;
                 }
             }
         }
-        if let Some(path) = &a.checkpoint {
-            if step % a.checkpoint_every == 0 || step == a.steps {
-                save(&sim, path)?;
-                checkpoints += 1;
-            }
+        let numbers = w.numbers();
+        files.checkpoint_if_due(
+            &sim,
+            &[("soak", &numbers as &dyn SaveState), ("soak-kbt", &w.kbt)],
+        )?;
+        if a.stop_after_steps == Some(step) {
+            eprintln!("stopped after step {step}, as if killed (--stop-after-steps)");
+            std::process::exit(3);
         }
         if !a.quiet && (step % every == 0 || step == a.steps) {
             let elapsed = start.elapsed().as_secs_f64();
-            let rate = step as f64 / elapsed.max(1e-9);
+            let rate = (step - done) as f64 / elapsed.max(1e-9);
             let clock = |s: f64| {
                 let s = s.max(0.0).round() as u64;
                 format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
@@ -211,13 +272,31 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
                 100.0 * step as f64 / a.steps as f64,
                 clock(elapsed),
                 clock((a.steps - step) as f64 / rate),
-                kbt.mean(),
-                max_stretch,
+                w.kbt.mean(),
+                w.max_stretch,
                 rate
             );
             let _ = std::io::stderr().flush();
         }
     }
+    let numbers = w.numbers();
+    files.finish(
+        &sim,
+        &[("soak", &numbers as &dyn SaveState), ("soak-kbt", &w.kbt)],
+    )?;
+    let checkpoints = if plan.checkpoint.is_some() {
+        a.steps.div_ceil(plan.checkpoint_every)
+    } else {
+        0
+    };
+    let (kbt, max_stretch, stretch2, n_stretch, momentum_conserved, p0) = (
+        w.kbt,
+        w.max_stretch,
+        w.stretch2,
+        w.n_stretch,
+        w.momentum_conserved,
+        w.p0,
+    );
     if !a.quiet {
         eprintln!();
     }
@@ -260,7 +339,11 @@ fn num(v: Option<f64>) -> String {
 }
 
 fn main() {
-    let args = Args::parse();
+    let args: Args = common::parse();
+    args.files
+        .outputs(1_000_000)
+        .validate()
+        .unwrap_or_else(|e| common::fail(&common::message(&e)));
     let sampled = args.steps.saturating_sub(args.equilibrate);
     if sampled / args.sample_every < args.blocks {
         eprintln!(
@@ -273,7 +356,7 @@ fn main() {
     let r = match run(&args) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", common::message(&e));
             std::process::exit(1);
         }
     };

@@ -21,6 +21,7 @@ use clap::Parser;
 use common::{fail, Json, ThreadsArg};
 use dpd_core::bodies::{SiteLayout, SitePolicy, SpringColloids};
 use dpd_core::compose::IntegratorKind;
+use dpd_core::io::{check_description, remaining, run_with_outputs, Labels, Outputs, Writers};
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
 
@@ -40,7 +41,19 @@ const DT_MIN: f64 = 0.001;
 const DT_MAX: f64 = 0.2;
 
 type Force = Dpd<WeightSHalf, Uniform, Conservative, Dissipative, Random>;
-type Start = SimulationBuilder<D2, Periodic<D2>, Force, GrootWarren, SpringColloids<D2>>;
+
+/// A relaxed scene every trial at its `a` and `H` starts from.
+struct Start {
+    builder: SimulationBuilder<D2, Periodic<D2>, Force, GrootWarren, SpringColloids<D2>>,
+    force: Force,
+    /// Its settings, for the trials' checkpoints.
+    what: String,
+}
+
+/// The output flags' plan of every trial (trial `k` writes `plan.for_run_continuing(k)`)
+/// and the trials numbered so far.
+static PLAN: std::sync::OnceLock<Outputs> = std::sync::OnceLock::new();
+static TRIALS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
 /// The scene at `a` and `H`, relaxed from its random start (where overlapping particles at
 /// large `a` would trip the runaway check at any `dt`) by one unit of time at `dt = 0.001`
@@ -72,9 +85,13 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
     // a running simulation wraps positions only at list builds: bring them into the box
     let mut relaxed = sim.particles().clone();
     relaxed.wrap_into(&b);
-    Ok(SimulationBuilder::new(b, relaxed, f)
-        .bodies(sim.bodies().clone())
-        .seed(seed + 1))
+    Ok(Start {
+        builder: SimulationBuilder::new(b, relaxed, f)
+            .bodies(sim.bodies().clone())
+            .seed(seed + 1),
+        force: f,
+        what: format!("a {a}, H {stiffness}, seed {seed}"),
+    })
 }
 
 /// Whether `steps` steps at `dt` from `start` run without an `Unstable` error.
@@ -85,11 +102,37 @@ fn stable(
     dt: f64,
     steps: u64,
 ) -> Result<bool> {
-    let builder = start.clone().dt(dt);
-    let i = scheme.build(stiffness, 1.0, dt)?;
-    let outcome = with_threads(builder.integrator(i))
-        .build()
-        .and_then(|mut sim| sim.run(steps, &mut []));
+    // every trial is a run with its own files, continued from its checkpoint after a
+    // restart (a trial that went unstable goes unstable again from its last checkpoint)
+    let k = TRIALS.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+    let plan = PLAN
+        .get()
+        .map_or_else(Outputs::default, |p| p.for_run_continuing(k));
+    let description = format!("{}, {scheme}, dt {dt}, steps {steps}", start.what);
+    let resume = plan.load_restart()?;
+    if let Some(c) = &resume {
+        check_description(c, &description)?;
+    }
+    let builder = match &resume {
+        Some(c) => SimulationBuilder::restore(c, start.force)?,
+        None => {
+            let i = scheme.build(stiffness, 1.0, dt)?;
+            start.builder.clone().dt(dt).integrator(i)
+        }
+    };
+    let outcome = with_threads(builder).build().and_then(|mut sim| {
+        let mut files = if plan.is_empty() {
+            Writers::none()
+        } else {
+            let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
+                .with_bodies(sim.bodies())?;
+            let mut w = plan.open_at(labels, sim.step_count())?;
+            w.describe(description);
+            w
+        };
+        let [left] = remaining(sim.step_count(), [steps]);
+        run_with_outputs(&mut sim, left, &mut [], &mut files)
+    });
     match outcome {
         Ok(()) => Ok(true),
         Err(DpdError::Unstable { .. }) => Ok(false),
@@ -126,7 +169,7 @@ fn largest_stable(
 
 /// Largest stable dt per integrator against H and a.
 #[derive(Parser, Debug)]
-#[command(about, allow_negative_numbers = true)]
+#[command(about, allow_negative_numbers = true, after_help = common::SWEEP_FILES)]
 struct Cli {
     /// 10^3 steps per trial and a coarser bisection (`--quick`, or `--quick true|false`).
     #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
@@ -146,6 +189,8 @@ struct Cli {
     json: Option<String>,
     #[command(flatten)]
     threads: ThreadsArg,
+    #[command(flatten)]
+    files: common::RunFiles,
 }
 
 /// `--threads`, for every run.
@@ -171,6 +216,8 @@ fn main() {
     let iterations = if cli.quick { 5 } else { cli.iterations };
     let seed = cli.seed;
     let _ = THREADS.set(cli.threads.get());
+    // the trials in the order they run (the relaxations of the starts are not written)
+    let _ = PLAN.set(cli.files.sweep(10_000));
     let mut md = String::from("| integrator | a |");
     for h in STIFFNESSES {
         let _ = write!(md, " H = {h} |");

@@ -2,11 +2,13 @@
 //! with a few spring colloids, in a periodic box or under Lees-Edwards shear.
 //!
 //! Writes a GSD trajectory (`--gsd`, HOOMD schema: OVITO, the `gsd` Python package and freud
-//! read it), extended XYZ (`--xyz`), a CSV thermo log (`--log`, shown live in the progress
-//! line), a checkpoint at the end (`--checkpoint`), and a JSON sidecar (`--json`) with what
-//! was written: frame count, N, the first and last frames' boxes and positions, file sizes.
-//! `.ci/check_trajectories.py` reads the files with the `gsd` package and checks them against
-//! the sidecar.
+//! read it) and extended XYZ (`--xyz`), both with the state before the first step and a frame
+//! every `--trajectory-every` steps, and, as every example does, the output flags' files:
+//! `--trajectory` (either format), a CSV thermo log (`--log`, a row every `--log-every` steps,
+//! default 10 here, shown live in the progress line), checkpoints (`--checkpoint`) and
+//! `--restart`; and a JSON sidecar (`--json`) with what was written: frame count, N, the
+//! first and last frames' boxes and positions, file sizes. `.ci/check_trajectories.py` reads
+//! the files with the `gsd` package and checks them against the sidecar.
 //!
 //! ```text
 //! cargo run --release --example trajectory -- --gsd target/t.gsd --xyz target/t.xyz \
@@ -19,10 +21,7 @@ mod common;
 use clap::Parser;
 use common::{fail, finite, non_negative, or_fail, positive, progress, Json, ThreadsArg};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
-use dpd_core::io::{
-    frames::placed_by_id, GsdFrame, GsdTrajectory, Labels, StateDim, ThermoLog, XyzWriter,
-    DEFAULT_THERMO_COLUMNS,
-};
+use dpd_core::io::{frames::placed_by_id, GsdFrame, GsdTrajectory, Labels, StateDim, XyzWriter};
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
 
@@ -54,12 +53,10 @@ struct Setup {
     dt: f64,
     steps: u64,
     every: u64,
-    log_every: u64,
     seed: u64,
     gsd: Option<String>,
     xyz: Option<String>,
-    log: Option<String>,
-    checkpoint: Option<String>,
+    plan: dpd_core::io::Outputs,
     json: Option<String>,
     quiet: bool,
     threads: Option<usize>,
@@ -114,55 +111,70 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
     if sheared {
         particles.add_streaming_velocity(&boundary);
     }
-    let labels =
-        Labels::by_species(&particles, &["solvent", "constituent"])?.with_bodies(&bodies)?;
-    let n = particles.len();
     let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, s.kbt)?;
     let force: Force = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
     let integrator = GrootWarren::velocity_verlet();
-    let mut builder = SimulationBuilder::new(boundary, particles, force)
+    let fresh = SimulationBuilder::new(boundary, particles, force)
         .bodies(bodies)
         .integrator(integrator)
         .dt(s.dt)
         .seed(s.seed);
+    // a restart continues the run saved in the checkpoint, and its files after its step
+    let mut builder = s.plan.builder(fresh, force)?;
     if let Some(n) = s.threads {
         builder = builder.threads(n);
     }
     let mut sim = builder.build()?;
-
+    let done = sim.step_count();
+    let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
+        .with_bodies(sim.bodies())?;
+    let n = sim.particles().len();
+    let mut files = s.plan.open_at::<D>(labels.clone(), done)?;
+    let resumed = s.plan.restart.is_some();
     let mut gsd = match &s.gsd {
+        Some(p) if resumed => Some(GsdTrajectory::<D>::resume(
+            p,
+            labels.clone(),
+            s.every,
+            done,
+        )?),
         Some(p) => Some(GsdTrajectory::<D>::create(p, labels.clone(), s.every)?),
         None => None,
     };
     let mut xyz = match &s.xyz {
+        Some(p) if resumed => Some(XyzWriter::<D>::resume(p, labels.clone(), s.every, done)?),
         Some(p) => Some(XyzWriter::<D>::create(p, labels.clone(), s.every)?),
         None => None,
     };
-    let mut thermo = match &s.log {
-        Some(p) => Some(ThermoLog::create(p, DEFAULT_THERMO_COLUMNS, s.log_every)?),
-        None => None,
-    };
     // the first frame is the state before the first step, written by hand
-    let snapshot = sim.snapshot();
-    if let Some(g) = gsd.as_mut() {
-        g.write(&snapshot)?;
+    if done == 0 {
+        let snapshot = sim.snapshot();
+        if let Some(g) = gsd.as_mut() {
+            g.write(&snapshot)?;
+        }
+        if let Some(x) = xyz.as_mut() {
+            x.write(
+                snapshot.step,
+                snapshot.time,
+                snapshot.particles,
+                snapshot.boundary,
+            )?;
+        }
     }
-    if let Some(x) = xyz.as_mut() {
-        x.write(
-            snapshot.step,
-            snapshot.time,
-            snapshot.particles,
-            snapshot.boundary,
-        )?;
-    }
-    let first = gsd.as_ref().and_then(|g| g.last_frame().cloned());
-    let first_offset = sim.boundary().image_offset();
+    let first = match (&s.gsd, done) {
+        (Some(_), 0) => gsd.as_ref().and_then(|g| g.last_frame().cloned()),
+        (Some(p), _) => Some(dpd_core::io::GsdReader::open(p)?.read_frame(0)?),
+        (None, _) => None,
+    };
+    let first_offset = first.as_ref().map_or(sim.boundary().image_offset(), |f| {
+        f64::from(f.cell[3]) * sim.boundary().lengths().get(1)
+    });
 
     progress::start(s.steps, s.quiet);
+    progress::tick(done.min(s.steps));
     let chunk = s.every.max(1);
-    let mut done = 0;
-    while done < s.steps {
-        let k = chunk.min(s.steps - done);
+    while sim.step_count() < s.steps {
+        let k = chunk.min(s.steps - sim.step_count());
         {
             let mut observers: Vec<&mut dyn Observer<D, B>> = Vec::new();
             if let Some(g) = gsd.as_mut() {
@@ -171,23 +183,17 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
             if let Some(x) = xyz.as_mut() {
                 observers.push(x);
             }
-            if let Some(t) = thermo.as_mut() {
-                observers.push(t);
-            }
-            sim.run(k, &mut observers)?;
+            files.run(&mut sim, k, &mut observers)?;
         }
-        done += k;
+        files.checkpoint_if_due(&sim, &[])?;
         progress::tick(k);
-        if let Some(t) = thermo.as_ref() {
-            progress::message(&t.summary());
+        if let Some(t) = files.log_summary() {
+            progress::message(&t);
         }
     }
     progress::finish();
-
-    if let Some(p) = &s.checkpoint {
-        // everything an exact restart needs (SimulationBuilder::restore_file)
-        sim.checkpoint(p)?;
-    }
+    // everything an exact restart needs (SimulationBuilder::restore_file), at the end
+    files.finish(&sim, &[])?;
 
     let frames = gsd.as_ref().map_or(0, |g| g.n_frames());
     let xyz_frames = xyz.as_ref().map_or(0, |x| x.n_frames());
@@ -198,11 +204,9 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
             bytes as f64 / count as f64 / n as f64
         }
     };
-    let (gsd_bytes, xyz_bytes, ckpt_bytes) = (
-        file_size(&s.gsd),
-        file_size(&s.xyz),
-        file_size(&s.checkpoint),
-    );
+    let ckpt = s.plan.checkpoint.as_ref().map(|p| p.display().to_string());
+    let (gsd_bytes, xyz_bytes, ckpt_bytes) =
+        (file_size(&s.gsd), file_size(&s.xyz), file_size(&ckpt));
     // the empty file: header, the first index and name list
     let gsd_data = gsd_bytes.saturating_sub(256 + 128 * 32 + 1024);
     let mut line = format!(
@@ -233,8 +237,8 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
             per(ckpt_bytes, 1)
         );
     }
-    if let Some(t) = thermo.as_ref() {
-        let _ = write!(line, "last log row: {}", t.summary());
+    if let Some(t) = files.log_summary() {
+        let _ = write!(line, "last log row: {t}");
     }
     println!("{line}");
 
@@ -247,7 +251,7 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
             .str("sheared", if sheared { "true" } else { "false" })
             .int("frames", frames)
             .int("xyz_frames", xyz_frames)
-            .int("thermo_rows", thermo.as_ref().map_or(0, |t| t.rows()))
+            .int("thermo_rows", files.log_rows())
             .num("gsd_bytes_per_particle_frame", per(gsd_data, frames))
             .num("xyz_bytes_per_particle_frame", per(xyz_bytes, xyz_frames))
             .num("checkpoint_bytes_per_particle", per(ckpt_bytes, 1))
@@ -336,12 +340,6 @@ struct Cli {
     /// Steps.
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..))]
     steps: u64,
-    /// Steps between trajectory frames.
-    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
-    every: u64,
-    /// Steps between thermo-log rows.
-    #[arg(long = "log-every", default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
-    log_every: u64,
     /// Seed.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -351,12 +349,6 @@ struct Cli {
     /// Write an extended XYZ trajectory here.
     #[arg(long, value_name = "PATH")]
     xyz: Option<String>,
-    /// Write a CSV thermo log here.
-    #[arg(long, value_name = "PATH")]
-    log: Option<String>,
-    /// Write a checkpoint of the final state here.
-    #[arg(long, value_name = "PATH")]
-    checkpoint: Option<String>,
     /// Write a JSON sidecar describing the files here.
     #[arg(long, value_name = "PATH")]
     json: Option<String>,
@@ -366,6 +358,8 @@ struct Cli {
     quiet: bool,
     #[command(flatten)]
     threads: ThreadsArg,
+    #[command(flatten)]
+    files: common::RunFiles,
 }
 
 fn main() {
@@ -392,6 +386,9 @@ fn main() {
         ..Default::default()
     };
     or_fail(scene.validate());
+    let mut plan = cli.files.plan();
+    // a log row every 10 steps here unless --log-every says otherwise
+    plan.log_every = cli.files.log_every.unwrap_or(10);
     let s = Setup {
         l: cli.l,
         density: cli.density,
@@ -399,13 +396,11 @@ fn main() {
         kbt: cli.kbt,
         dt: cli.dt,
         steps: cli.steps,
-        every: cli.every,
-        log_every: cli.log_every,
+        every: plan.trajectory_every,
         seed: cli.seed,
         gsd: cli.gsd.clone(),
         xyz: cli.xyz.clone(),
-        log: cli.log.clone(),
-        checkpoint: cli.checkpoint.clone(),
+        plan,
         json: cli.json.clone(),
         quiet: cli.quiet,
         threads: cli.threads.get(),

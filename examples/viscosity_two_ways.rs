@@ -9,13 +9,20 @@
 //! The Lees-Edwards and Green-Kubo values must agree within their errors; the report gives
 //! their difference in combined standard errors.
 //!
+//! The three runs write the output flags' files one per run (run 0 Green-Kubo, 1 steady, 2
+//! oscillatory: `PATH` with `.runK` before its extension) and restart from them, the
+//! estimators' state included, so a killed run continues to the uninterrupted numbers.
+//!
 //! ```sh
 //! cargo run --release --example viscosity_two_ways -- --help
 //! cargo run --release --example viscosity_two_ways -- --time 1000 --json eta.json
 //! ```
 
+mod common;
+
 use clap::Parser;
 use dpd_core::geometry::Vect;
+use dpd_core::io::{check_description, Checkpoint, Labels, Outputs, SaveState, Writers};
 use dpd_core::observe::{
     kinetic_temperature, pressure_tensor, BlockAverage, Estimate, OscillatoryShear,
     StressAutocorrelation, StressComponents,
@@ -27,7 +34,7 @@ use std::path::PathBuf;
 /// The shear viscosity of one DPD fluid from Lees-Edwards shear, from the Green-Kubo
 /// integral of the equilibrium stress autocorrelation, and from oscillatory shear.
 #[derive(Parser, Debug, Clone)]
-#[command(version, about)]
+#[command(version, about, allow_negative_numbers = true, after_help = common::SWEEP_FILES)]
 struct Args {
     /// Dimension (2 or 3).
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u8).range(2..=3))]
@@ -92,6 +99,60 @@ struct Args {
     /// No progress line.
     #[arg(long)]
     quiet: bool,
+    #[command(flatten)]
+    files: common::RunFiles,
+}
+
+impl Args {
+    /// What the checkpoints of run `k` hold to say which run they are: the settings that
+    /// change its numbers.
+    fn description(&self, k: usize) -> String {
+        let a = Args {
+            threads: None,
+            json: None,
+            csv: None,
+            quiet: false,
+            files: Default::default(),
+            ..self.clone()
+        };
+        format!("viscosity_two_ways run {k}: {a:?}")
+    }
+}
+
+/// A run's simulation, its files and the checkpoint it continues from (if any).
+type Started<D, B, F> = (
+    Simulation<D, B, F, GrootWarren, NoBodies>,
+    Writers<D>,
+    Option<Checkpoint>,
+);
+
+/// A run of the three, built fresh or from its checkpoint, with its files open; the
+/// checkpoint is returned to restore the estimators from.
+fn start<D, B, F>(
+    plan: &Outputs,
+    description: String,
+    fresh: SimulationBuilder<D, B, F>,
+    force: F,
+    threads: Option<usize>,
+) -> dpd_core::Result<Started<D, B, F>>
+where
+    D: Dim,
+    B: Boundary<D> + dpd_core::io::Persist,
+    F: PairForce<D>,
+{
+    let resume = plan.load_restart()?;
+    if let Some(c) = &resume {
+        check_description(c, &description)?;
+    }
+    let builder = match &resume {
+        Some(c) => SimulationBuilder::restore(c, force)?,
+        None => fresh,
+    };
+    let sim = with_threads(threads, builder).build()?;
+    let labels = Labels::by_species(sim.particles(), &["fluid"])?;
+    let mut files = plan.open_at(labels, sim.step_count())?;
+    files.describe(description);
+    Ok((sim, files, resume))
 }
 
 /// What the three runs measured.
@@ -204,16 +265,21 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
         }
         let n = n as usize;
 
+        let plan = a.files.outputs(10_000);
+
         // 1. Green-Kubo in the periodic box
         let periodic = Periodic::<D>::cube(a.side)?;
         let particles = Particles::random_fluid(&periodic, n, a.kbt, 1.0, a.seed)?;
-        let mut sim = with_threads(
+        let fresh = SimulationBuilder::new(periodic, particles, force.clone())
+            .dt(a.dt)
+            .seed(a.seed);
+        let (mut sim, mut files, resume) = start(
+            &plan.for_run_continuing(0),
+            a.description(0),
+            fresh,
+            force.clone(),
             threads,
-            SimulationBuilder::new(periodic, particles, force.clone())
-                .dt(a.dt)
-                .seed(a.seed),
-        )
-        .build()?;
+        )?;
         let max_lag = steps_of(a.max_lag, a.dt)?.max(1) as usize;
         let block_samples = ((steps as usize) / blocks).max(max_lag + 1);
         let mut acf = StressAutocorrelation::new(
@@ -224,17 +290,25 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
             StressComponents::Traceless,
         )?;
         let mut kbt_eq = BlockAverage::new();
+        if let Some(c) = &resume {
+            acf.restore_state("acf", c)?;
+            kbt_eq.restore_state("kbt", c)?;
+        }
         let mut progress = Progress::new("run 1 of 3, Green-Kubo", equilibrate + steps, a.quiet);
-        for k in 0..equilibrate + steps {
-            if k < equilibrate {
-                sim.step()?;
-            } else {
-                let m = *sim.step_measured()?;
-                acf.push(&pressure_tensor(sim.particles(), sim.boundary(), &m))?;
+        for k in sim.step_count()..equilibrate + steps {
+            files.step(&mut sim, k >= equilibrate)?;
+            if k >= equilibrate {
+                acf.push(&pressure_tensor(
+                    sim.particles(),
+                    sim.boundary(),
+                    sim.pair_measure(),
+                ))?;
                 kbt_eq.push(kinetic_temperature(sim.particles(), sim.boundary()));
             }
+            files.checkpoint_if_due(&sim, &[("acf", &acf as &dyn SaveState), ("kbt", &kbt_eq)])?;
             progress.at(k + 1);
         }
+        files.finish(&sim, &[("acf", &acf as &dyn SaveState), ("kbt", &kbt_eq)])?;
         let green_kubo = acf.viscosity(a.kbt, a.t_cut)?;
         let running = acf.running_integral(a.kbt)?;
 
@@ -242,27 +316,34 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
         let sheared = LeesEdwards::<D>::steady(a.side, a.rate)?;
         let mut particles = Particles::random_fluid(&sheared, n, a.kbt, 1.0, a.seed + 1)?;
         particles.add_streaming_velocity(&sheared);
-        let mut sim = with_threads(
+        let fresh = SimulationBuilder::new(sheared, particles, force.clone())
+            .dt(a.dt)
+            .seed(a.seed + 1);
+        let (mut sim, mut files, resume) = start(
+            &plan.for_run_continuing(1),
+            a.description(1),
+            fresh,
+            force.clone(),
             threads,
-            SimulationBuilder::new(sheared, particles, force.clone())
-                .dt(a.dt)
-                .seed(a.seed + 1),
-        )
-        .build()?;
+        )?;
         let mut eta = BlockAverage::new();
         let mut kbt_sh = BlockAverage::new();
+        if let Some(c) = &resume {
+            eta.restore_state("eta", c)?;
+            kbt_sh.restore_state("kbt", c)?;
+        }
         let mut progress = Progress::new("run 2 of 3, Lees-Edwards", equilibrate + steps, a.quiet);
-        for k in 0..equilibrate + steps {
-            if k < equilibrate {
-                sim.step()?;
-            } else {
-                let m = *sim.step_measured()?;
-                let p = pressure_tensor(sim.particles(), sim.boundary(), &m);
+        for k in sim.step_count()..equilibrate + steps {
+            files.step(&mut sim, k >= equilibrate)?;
+            if k >= equilibrate {
+                let p = pressure_tensor(sim.particles(), sim.boundary(), sim.pair_measure());
                 eta.push(-p[0][1] / a.rate);
                 kbt_sh.push(kinetic_temperature(sim.particles(), sim.boundary()));
             }
+            files.checkpoint_if_due(&sim, &[("eta", &eta as &dyn SaveState), ("kbt", &kbt_sh)])?;
             progress.at(k + 1);
         }
+        files.finish(&sim, &[("eta", &eta as &dyn SaveState), ("kbt", &kbt_sh)])?;
         let lees_edwards = eta.estimate(blocks);
 
         // 3. oscillatory Lees-Edwards shear, blocks of whole periods
@@ -274,27 +355,33 @@ impl<D: Dim> ForceVisitor<D> for Runs<'_> {
         let oscillating = LeesEdwards::<D>::new(Vect::<D>::splat(a.side), protocol)?;
         let mut particles = Particles::random_fluid(&oscillating, n, a.kbt, 1.0, a.seed + 2)?;
         particles.add_streaming_velocity(&oscillating);
-        let mut sim = with_threads(
+        let fresh = SimulationBuilder::new(oscillating, particles, force.clone())
+            .dt(a.dt)
+            .seed(a.seed + 2);
+        let (mut sim, mut files, resume) = start(
+            &plan.for_run_continuing(2),
+            a.description(2),
+            fresh,
+            force,
             threads,
-            SimulationBuilder::new(oscillating, particles, force)
-                .dt(a.dt)
-                .seed(a.seed + 2),
-        )
-        .build()?;
+        )?;
         let periods = a.time * a.omega / std::f64::consts::TAU;
         let per_block = (periods / blocks as f64).floor().max(1.0) as u32;
         let mut fit = OscillatoryShear::new(strain_amplitude, a.omega, per_block)?;
+        if let Some(c) = &resume {
+            fit.restore_state("oscillatory", c)?;
+        }
         let mut progress = Progress::new("run 3 of 3, oscillatory", equilibrate + steps, a.quiet);
-        for k in 0..equilibrate + steps {
-            if k < equilibrate {
-                sim.step()?;
-            } else {
-                let m = *sim.step_measured()?;
-                let p = pressure_tensor(sim.particles(), sim.boundary(), &m);
+        for k in sim.step_count()..equilibrate + steps {
+            files.step(&mut sim, k >= equilibrate)?;
+            if k >= equilibrate {
+                let p = pressure_tensor(sim.particles(), sim.boundary(), sim.pair_measure());
                 fit.push(sim.boundary().time(), p[0][1])?;
             }
+            files.checkpoint_if_due(&sim, &[("oscillatory", &fit)])?;
             progress.at(k + 1);
         }
+        files.finish(&sim, &[("oscillatory", &fit)])?;
         Ok(Report {
             n,
             lees_edwards,
@@ -324,7 +411,8 @@ fn json_num(v: Option<f64>) -> String {
 }
 
 fn main() {
-    let args = Args::parse();
+    let args: Args = common::parse();
+    args.files.sweep(10_000);
     let params = DpdParams {
         a: args.a,
         sigma: args.sigma,
@@ -341,7 +429,7 @@ fn main() {
     let r = match result.and_then(|r| r) {
         Ok(r) => r,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: {}", common::message(&e));
             std::process::exit(2);
         }
     };
