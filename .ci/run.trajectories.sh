@@ -15,7 +15,7 @@ fi
 PY=target/ci/venv/bin/python
 test -f .ci/check_trajectories.py
 # the trajectory example's own sidecar checks (GSD with colloids, XYZ)
-./target/release/examples/trajectory --steps 200 --every 50 --gsd target/ci/t.gsd \
+./target/release/examples/trajectory --steps 200 --trajectory-every 50 --gsd target/ci/t.gsd \
   --xyz target/ci/t.xyz --json target/ci/t.json --quiet
 $PY .ci/check_trajectories.py --json target/ci/t.json --gsd target/ci/t.gsd --xyz target/ci/t.xyz
 # fluid and shear: the same run written as GSD and as XYZ (runs are deterministic), 400 steps,
@@ -39,3 +39,20 @@ test "$(wc -l < target/ci/fluid_log.csv)" -eq 21
 ./target/release/examples/shear --steps 300 --equilibrate 100 --blocks 5 --threads 2 \
   --restart target/ci/half.ckpt --checkpoint target/ci/continued.ckpt
 cmp target/ci/whole.ckpt target/ci/continued.ckpt
+# a soak killed after step 2,500 (hidden test flag, status 3; last checkpoint at 2,000) and
+# restarted: the same checkpoint bytes, log and JSON numbers (but the wall time) as the whole
+# soak; its GSD read back by the gsd package with the same frame count
+soak_ci() {
+  ./target/release/examples/soak --steps 3000 --equilibrate 500 --sample-every 10 --blocks 5 \
+    --colloids 4 --checkpoint-every 1000 --trajectory-every 250 --log-every 100 --quiet \
+    --checkpoint "target/ci/soak_$1.ckpt" --log "target/ci/soak_$1.csv" \
+    --trajectory "target/ci/soak_$1.gsd" --json "target/ci/soak_$1.json" "${@:2}"
+}
+soak_ci whole
+if soak_ci killed --stop-after-steps 2500; then exit 1; fi
+soak_ci killed --restart target/ci/soak_killed.ckpt --threads 2
+cmp target/ci/soak_whole.ckpt target/ci/soak_killed.ckpt
+cmp target/ci/soak_whole.csv target/ci/soak_killed.csv
+diff <(grep -v wall_seconds target/ci/soak_whole.json) <(grep -v wall_seconds target/ci/soak_killed.json)
+$PY -c 'import gsd.hoomd, sys; a, b = (gsd.hoomd.open(p, "r") for p in sys.argv[1:]); assert len(a) == len(b) == 12, (len(a), len(b)); import numpy as np; assert all(np.array_equal(x.particles.position, y.particles.position) and np.array_equal(x.particles.image, y.particles.image) for x, y in zip(a, b))' \
+  target/ci/soak_whole.gsd target/ci/soak_killed.gsd

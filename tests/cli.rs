@@ -52,20 +52,31 @@ const JSON: &[(&[&str], &str)] = &[
     (&["--json", "--threads", "1"], "--json"),
 ];
 
-/// The trajectory, log and checkpoint flags (`RunFiles`), for the examples that have them.
+/// The trajectory, log and checkpoint flags (`RunFiles`), which every example but
+/// `fingerprint` and `scaling` has.
 const RUN_FILES: &[(&[&str], &str)] = &[
     (&["--trajectory-every", "0"], "--trajectory-every"),
+    (&["--trajectory-every", "-3"], "--trajectory-every"),
+    (&["--trajectory-every", "often"], "--trajectory-every"),
     (&["--log-every", "0"], "--log-every"),
+    (&["--log-every", "1.5"], "--log-every"),
     (&["--checkpoint-every", "x"], "--checkpoint-every"),
+    (&["--checkpoint-every", "0"], "--checkpoint-every"),
     (&["--trajectory", "t.txt"], "--trajectory"),
+    (&["--trajectory", "t"], "--trajectory"),
     (&["--trajectory", "/nonexistent-dir/t.gsd"], "--trajectory"),
+    (&["--trajectory", "/nonexistent-dir/t.xyz"], "--trajectory"),
+    (&["--trajectory", "/tmp"], "--trajectory"),
     (&["--trajectory"], "--trajectory"),
     (&["--log", "/nonexistent-dir/log.csv"], "--log"),
+    (&["--log"], "--log"),
     (
         &["--checkpoint", "/nonexistent-dir/run.ckpt"],
         "--checkpoint",
     ),
+    (&["--checkpoint", "/tmp"], "--checkpoint"),
     (&["--restart", "/nonexistent-dir/run.ckpt"], "--restart"),
+    (&["--restart"], "--restart"),
 ];
 
 /// Each example's own bad arguments.
@@ -118,7 +129,17 @@ fn own(name: &str) -> Vec<(&'static [&'static str], &'static str)> {
             (&["--blocks", "1"], "--blocks"),
             (&["--model", "glass"], "--model"),
             (&["--full", "maybe"], "--full"),
+            (&["--keep-checkpoints", "maybe"], "--keep-checkpoints"),
         ],
+        "soak" => vec![
+            (&["--steps", "0"], "--steps"),
+            (&["--rate", "nan"], "--rate"),
+            (&["--blocks", "2"], "--blocks"),
+            (&["--stiffness", "0"], "--stiffness"),
+            (&["--sample-every", "0"], "--sample-every"),
+            (&["--colloids", "x"], "--colloids"),
+        ],
+        "viscosity_two_ways" => vec![(&["--dim", "4"], "--dim"), (&["--blocks", "1"], "--blocks")],
         "accuracy_vs_cost" => vec![
             (&["--time", "0"], "--time"),
             (&["--scenes", "fluid-4d"], "--scenes"),
@@ -129,7 +150,6 @@ fn own(name: &str) -> Vec<(&'static [&'static str], &'static str)> {
             (&["--steps", "0"], "--steps"),
         ],
         "trajectory" => vec![
-            (&["--every", "0"], "--every"),
             (&["--dim", "5"], "--dim"),
             (&["--density", "0.01"], "--density"),
             (&["--colloids", "500"], "--colloids"),
@@ -144,19 +164,25 @@ fn tables(name: &str) -> Vec<(&'static [&'static str], &'static str)> {
     let mut t: Vec<(&'static [&'static str], &'static str)> = COMMON.to_vec();
     if !matches!(
         name,
-        "run" | "paper" | "stability_map" | "accuracy_vs_cost" | "trajectory"
+        "run"
+            | "paper"
+            | "stability_map"
+            | "accuracy_vs_cost"
+            | "trajectory"
+            | "soak"
+            | "viscosity_two_ways"
     ) {
         t.extend_from_slice(SAMPLING);
     }
     t.extend_from_slice(JSON);
-    if matches!(name, "fluid" | "shear") {
-        t.extend_from_slice(RUN_FILES);
-    }
+    t.extend_from_slice(RUN_FILES);
     t.extend(own(name));
     t
 }
 
-const EXAMPLES: [&str; 11] = [
+/// Every example that runs a simulation (`fingerprint` and `scaling`, a hash and a timing,
+/// take none of the output flags and are checked by CI).
+const EXAMPLES: [&str; 13] = [
     "fluid",
     "shear",
     "single_colloid",
@@ -168,6 +194,8 @@ const EXAMPLES: [&str; 11] = [
     "stability_map",
     "trajectory",
     "run",
+    "soak",
+    "viscosity_two_ways",
 ];
 
 #[test]
@@ -198,7 +226,7 @@ fn every_example_refuses_bad_arguments_in_one_line_naming_the_flag() {
             checked += 1;
         }
     }
-    assert!(checked > 100, "{checked} cases");
+    assert!(checked > 400, "{checked} cases");
 }
 
 #[test]
@@ -208,6 +236,31 @@ fn every_example_prints_its_help() {
         assert_eq!(code, Some(0), "{name} --help: {err}");
         assert!(out.contains("Usage:"), "{name} --help: {out}");
         assert!(out.contains("--threads"), "{name} --help lists --threads");
+        for flag in [
+            "--trajectory ",
+            "--trajectory-every",
+            "--log ",
+            "--log-every",
+            "--checkpoint ",
+            "--checkpoint-every",
+            "--restart",
+        ] {
+            assert!(out.contains(flag), "{name} --help lists {flag}");
+        }
+        // the examples of several runs say how their files are named
+        let sweep = !matches!(
+            name,
+            "fluid" | "shear" | "single_colloid" | "trajectory" | "soak"
+        );
+        assert_eq!(
+            out.contains(".runK"),
+            sweep,
+            "{name} --help on files per run"
+        );
+        assert!(
+            !out.contains("stop-after-steps"),
+            "{name}: the test flag is hidden"
+        );
     }
 }
 
@@ -304,5 +357,106 @@ fn an_example_restarted_from_its_checkpoint_ends_where_the_whole_run_ends() {
     );
     assert!(a == b, "the restarted run ends elsewhere");
     assert!(a != h, "the second half did not move");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `soak` killed after step 2,500 (a hidden flag stops it as a kill would, status 3; its last
+/// checkpoint is that of step 2,000, its trajectory and log go on to 2,500) and restarted
+/// from its checkpoint reports what the whole soak reports (every JSON number but the wall
+/// time), ends on the same checkpoint bytes, and writes the same log and trajectory; its
+/// checkpoint loads with `SimulationBuilder::restore_file`.
+#[test]
+fn soak_killed_and_restarted_reports_what_the_whole_soak_reports() {
+    use dpd_core::bodies::SpringColloids;
+    use dpd_core::prelude::*;
+    let dir = std::env::temp_dir().join(format!("dpd-core-soak-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let path = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    let go = |name: &str, extra: &[&str]| {
+        let mut args: Vec<String> = [
+            "--steps",
+            "3000",
+            "--equilibrate",
+            "500",
+            "--sample-every",
+            "10",
+            "--blocks",
+            "5",
+            "--colloids",
+            "4",
+            "--checkpoint-every",
+            "1000",
+            "--trajectory-every",
+            "250",
+            "--log-every",
+            "100",
+            "--quiet",
+        ]
+        .map(String::from)
+        .to_vec();
+        for (flag, ext) in [
+            ("--checkpoint", "ckpt"),
+            ("--json", "json"),
+            ("--log", "csv"),
+            ("--trajectory", "gsd"),
+        ] {
+            args.push(flag.into());
+            args.push(path(&format!("{name}.{ext}")));
+        }
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, _, err) = run("soak", &refs);
+        assert!(!err.contains("panicked"), "{err}");
+        code
+    };
+    assert_eq!(go("whole", &[]), Some(0));
+    assert_eq!(go("killed", &["--stop-after-steps", "2500"]), Some(3));
+    let restart = path("killed.ckpt");
+    assert_eq!(
+        go("killed", &["--restart", &restart, "--threads", "2"]),
+        Some(0)
+    );
+    let json = |name: &str| {
+        std::fs::read_to_string(path(&format!("{name}.json")))
+            .expect("json")
+            .lines()
+            .filter(|l| !l.contains("wall_seconds"))
+            .map(String::from)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(json("killed"), json("whole"));
+    assert!(json("whole")
+        .iter()
+        .any(|l| l.contains("\"kbt\": 0.") || l.contains("\"kbt\": 1.")));
+    for ext in ["ckpt", "csv"] {
+        let (a, b) = (
+            std::fs::read(path(&format!("whole.{ext}"))).expect("whole"),
+            std::fs::read(path(&format!("killed.{ext}"))).expect("killed"),
+        );
+        assert!(a == b, "the {ext} files differ");
+    }
+    let frames = |name: &str| {
+        let mut r = dpd_core::io::GsdReader::open(path(&format!("{name}.gsd"))).expect("gsd");
+        (0..r.n_frames())
+            .map(|k| r.read_frame(k).expect("frame"))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(frames("whole").len(), 12);
+    assert!(
+        frames("whole") == frames("killed"),
+        "the trajectories differ"
+    );
+    // the soak's checkpoint is a simulation's
+    let c = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).expect("coefficients");
+    let force: Dpd<WeightSHalf, Uniform> = Dpd::new(WeightSHalf, Uniform(c), 1.0).expect("force");
+    let sim =
+        SimulationBuilder::<D2, LeesEdwards<D2>, _, GrootWarren, SpringColloids<D2>>::restore_file(
+            path("whole.ckpt"),
+            force,
+        )
+        .expect("restore")
+        .build()
+        .expect("build");
+    assert_eq!(sim.step_count(), 3000);
     let _ = std::fs::remove_dir_all(&dir);
 }
