@@ -646,3 +646,216 @@ fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
     );
     std::fs::remove_dir_all(&dir).expect("clean");
 }
+
+/// GSD frames of a file, as read back.
+fn gsd_frames(path: &std::path::Path) -> Vec<dpd_core::io::GsdFrame> {
+    let mut r = dpd_core::io::GsdReader::open(path).expect("gsd");
+    (0..r.n_frames())
+        .map(|f| r.read_frame(f).expect("frame"))
+        .collect()
+}
+
+/// Point 4 of the output plan: a run killed after its checkpoint (frames and rows written
+/// past it) and restarted from it writes the trajectory and the log of the uninterrupted
+/// run, frame for frame and row for row: what the killed run wrote after the checkpoint is
+/// dropped, the GSD image counts continue from the last frame kept.
+#[test]
+fn a_killed_run_restarted_from_its_checkpoint_continues_its_trajectory_and_log_exactly() {
+    use dpd_core::io::{remaining, run_with_outputs, Labels, Outputs};
+    let dir = scratch("killed-files");
+    let b = LeesEdwards::<D2>::steady(8.0, 0.6).expect("box");
+    let p = fluid(&b, 4.0, 9);
+    let labels = || Labels::by_species(&p, &["fluid"]).expect("labels");
+    let fresh = || SimulationBuilder::new(b, p.clone(), paper_force(1.0)).threads(1);
+    for ext in ["gsd", "xyz"] {
+        let plan = |name: &str| Outputs {
+            trajectory: Some(dir.join(format!("{name}.{ext}"))),
+            trajectory_every: 20,
+            log: Some(dir.join(format!("{name}.{ext}.csv"))),
+            log_every: 10,
+            checkpoint: Some(dir.join(format!("{name}.{ext}.ckpt"))),
+            checkpoint_every: 50,
+            restart: None,
+        };
+        // 250 steps through
+        let whole = plan("whole");
+        let mut sim = fresh().build().expect("build");
+        let mut files = whole.open_at::<D2>(labels(), 0).expect("open");
+        run_with_outputs(&mut sim, 250, &mut [], &mut files).expect("run");
+        drop(files);
+        // 100 steps with their checkpoints, then 35 more steps written but not checkpointed
+        // (the checkpoint at step 100 is the last one when the run is killed)
+        let killed = plan("killed");
+        let mut sim = fresh().build().expect("build");
+        let mut files = killed.open_at::<D2>(labels(), 0).expect("open");
+        run_with_outputs(&mut sim, 100, &mut [], &mut files).expect("run");
+        let kill_ckpt = dir.join(format!("kill.{ext}.ckpt"));
+        std::fs::copy(killed.checkpoint.as_ref().expect("ckpt"), &kill_ckpt).expect("copy");
+        files
+            .run(&mut sim, 35, &mut [])
+            .expect("run past the checkpoint");
+        drop(files);
+        drop(sim);
+        let log = |name: &str| {
+            std::fs::read_to_string(dir.join(format!("{name}.{ext}.csv"))).expect("log")
+        };
+        assert_eq!(log("killed").lines().count(), 1 + 13, "rows up to step 130");
+        // continued from the checkpoint of step 100
+        let again = Outputs {
+            restart: Some(kill_ckpt),
+            ..killed.clone()
+        };
+        again.validate().expect("plan");
+        let mut sim = again
+            .builder(fresh(), paper_force(1.0))
+            .expect("builder")
+            .threads(2)
+            .build()
+            .expect("build");
+        assert_eq!(sim.step_count(), 100);
+        let mut files = again.open_at::<D2>(labels(), 100).expect("open");
+        assert_eq!(
+            files.frames(),
+            5,
+            "{ext}: the frames after step 100 are dropped"
+        );
+        let [left] = remaining(sim.step_count(), [250]);
+        run_with_outputs(&mut sim, left, &mut [], &mut files).expect("run");
+        drop(files);
+        assert_eq!(log("killed"), log("whole"), "{ext}: the log");
+        let (w, k) = (
+            dir.join(format!("whole.{ext}")),
+            dir.join(format!("killed.{ext}")),
+        );
+        if ext == "gsd" {
+            let (fw, fk) = (gsd_frames(&w), gsd_frames(&k));
+            assert_eq!(fw.len(), 12, "frames every 20 steps up to 240");
+            assert!(
+                fw.iter().any(|f| f.image.iter().any(|i| i != &[0, 0, 0])),
+                "some particle crossed a face: the image counts are tested"
+            );
+            for (a, b) in fw.iter().zip(&fk) {
+                assert!(a == b, "gsd frame of step {} differs", a.step);
+            }
+            assert_eq!(fw.len(), fk.len());
+        } else {
+            let (a, b) = (std::fs::read(&w).expect("w"), std::fs::read(&k).expect("k"));
+            assert!(a == b, "the XYZ files differ");
+        }
+        let (a, b) = (
+            std::fs::read(dir.join(format!("whole.{ext}.ckpt"))).expect("whole"),
+            std::fs::read(dir.join(format!("killed.{ext}.ckpt"))).expect("continued"),
+        );
+        assert!(a == b, "{ext}: the continued run ends elsewhere");
+    }
+    std::fs::remove_dir_all(&dir).expect("clean");
+}
+
+/// A scene of two runs (phi 0 and 0.1, sheared spring colloids), killed mid-way through the
+/// production of its second run (a checkpoint with the sampler's series at step 1,500, frames
+/// and rows written up to 2,500), restarted from its checkpoints: the first run comes back
+/// from its last checkpoint without stepping, the second continues, and the report, every
+/// trajectory frame, every log row and the final checkpoints are those of the uninterrupted
+/// scene. A restart with another seed is refused by name.
+#[test]
+fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
+    use dpd_core::io::{run_path, Outputs};
+    use dpd_core::scene::{BodiesSpec, BoundarySpec, Progress, RunSpec, Scene};
+    let dir = scratch("scene-killed");
+    let scene = Scene {
+        box_length: 8.0,
+        threads: Some(1),
+        boundary: BoundarySpec {
+            kind: "lees-edwards".parse().expect("kind"),
+            shear_rate: 0.2,
+        },
+        bodies: Some(BodiesSpec {
+            fractions: vec![0.0, 0.1],
+            radius: Some(0.38),
+            ..BodiesSpec::default()
+        }),
+        run: RunSpec {
+            steps: 2800,
+            equilibrate: 200,
+            sample_every: 10,
+            blocks: 5,
+            profile_bins: 8,
+        },
+        ..Scene::default()
+    };
+    let plan = |name: &str| Outputs {
+        trajectory: Some(dir.join(format!("{name}.gsd"))),
+        trajectory_every: 250,
+        log: Some(dir.join(format!("{name}.csv"))),
+        log_every: 100,
+        checkpoint: Some(dir.join(format!("{name}.ckpt"))),
+        checkpoint_every: 1500,
+        restart: None,
+    };
+    let whole = scene.run_with(&plan("whole"), &mut |_| {}).expect("whole");
+    // the kill: a panic out of the progress callback once 5,500 steps are done (the first
+    // run's 3,000 and 2,500 of the second; its last checkpoint is that of step 1,500)
+    let killed = plan("killed");
+    let mut done = 0;
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        scene.run_with(&killed, &mut |p| {
+            if let Progress::Steps(n) = p {
+                done += n;
+                if done == 5500 {
+                    panic!("killed");
+                }
+            }
+        })
+    }));
+    assert!(outcome.is_err(), "the run was not killed");
+    let saved = Checkpoint::load(run_path(killed.checkpoint.as_ref().expect("c"), 1))
+        .expect("checkpoint of the second run");
+    assert!(
+        saved.section("state/rheology").is_ok(),
+        "the sampler is saved"
+    );
+    let again = Outputs {
+        restart: killed.checkpoint.clone(),
+        ..killed.clone()
+    };
+    let mut told = 0;
+    let continued = scene
+        .run_with(&again, &mut |p| {
+            if let Progress::Steps(n) = p {
+                told += n;
+            }
+        })
+        .expect("continued");
+    assert_eq!(told, 6000, "the restored steps are told too");
+    assert!(whole.runs[1].viscosity.is_some());
+    assert_eq!(continued.to_json(), whole.to_json(), "the reports differ");
+    assert_eq!(continued, whole);
+    for k in 0..2 {
+        let w = run_path(&dir.join("whole.gsd"), k);
+        let c = run_path(&dir.join("killed.gsd"), k);
+        assert!(
+            gsd_frames(&w) == gsd_frames(&c),
+            "run {k}: trajectories differ"
+        );
+        assert_eq!(gsd_frames(&w).len(), 12);
+        for ext in ["csv", "ckpt"] {
+            let w = std::fs::read(run_path(&dir.join(format!("whole.{ext}")), k)).expect("w");
+            let c = std::fs::read(run_path(&dir.join(format!("killed.{ext}")), k)).expect("c");
+            assert!(w == c, "run {k}: the {ext} files differ");
+        }
+    }
+    // the same checkpoints continued by a scene of another seed: refused, naming it
+    let other = Scene { seed: 2, ..scene };
+    let err = other
+        .run_with(&again, &mut |_| {})
+        .expect_err("another seed");
+    match &err {
+        DpdError::Incompatible {
+            expected, found, ..
+        } => {
+            assert!(expected.contains("seed") && found.contains("seed"), "{err}")
+        }
+        e => panic!("expected Incompatible, got {e}"),
+    }
+    std::fs::remove_dir_all(&dir).expect("clean");
+}
