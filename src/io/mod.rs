@@ -26,10 +26,12 @@
 //!   with the observers' state in every checkpoint), files continued after a restart.
 //!
 //! Per particle, a GSD frame takes 44 bytes (position and velocity in float32, type id,
-//! body, image; 46 with the index and log chunks of a frame of 400 particles), a checkpoint
-//! 74 bytes in 2D and 98 in 3D for the particles (every array in f64, ids, species, groups;
-//! 79 and 101 with the `trajectory` example's colloids), an extended XYZ frame about 95 bytes
-//! of text in 2D and 130 in 3D.
+//! body, image; 46 with the index and log chunks of a frame of 400 particles), a checkpoint's
+//! particle section 74 bytes in 2D and 98 in 3D (every array in f64, ids, species, groups;
+//! 79 and 101 with the `trajectory` example's colloids) and a whole simulation's checkpoint,
+//! with the neighbour list's reference positions, 92 bytes per particle for the 2D fluid and
+//! 96 for the `trajectory` example's suspension; an extended XYZ frame about 95 bytes of text
+//! in 2D and 130 in 3D.
 
 pub mod checkpoint;
 pub mod frames;
