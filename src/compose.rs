@@ -455,7 +455,10 @@ impl<D: RigidDim> BodyHooks<D> for AnyBodies<D> {
 /// A site layout by name: `paper` (2D: the paper's square of side 0.25; 3D: an octahedron of
 /// six sites at the same distance from the centre), `square:SIDE`, `ring:N:RADIUS`, `rh:R_H`
 /// (the calibrated ring of hydrodynamic radius `R_H`, [`SiteLayout::with_hydrodynamic_radius`])
-/// in 2D; `tetrahedron:R`, `octahedron:R`, `icosahedron:R` in 3D.
+/// in 2D; `tetrahedron:R`, `octahedron:R`, `icosahedron:R`, `sphere:R` (geodesic shell at
+/// [`crate::bodies::SPHERE_SPACING`], [`SiteLayout::sphere`]), `geodesic:F:R`
+/// ([`SiteLayout::geodesic`]), `filled-sphere:R` ([`SiteLayout::filled_sphere`]) and `rh:R_H`
+/// (the calibrated sphere, [`crate::bodies::SPHERE_CALIBRATION`]) in 3D.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum LayoutKind {
     /// The paper's colloid.
@@ -470,7 +473,7 @@ pub enum LayoutKind {
         /// Radius.
         radius: f64,
     },
-    /// The calibrated ring of this hydrodynamic radius (2D).
+    /// The calibrated ring (2D) or sphere (3D) of this hydrodynamic radius.
     Hydrodynamic(f64),
     /// A tetrahedron of this circumradius (3D).
     Tetrahedron(f64),
@@ -478,6 +481,17 @@ pub enum LayoutKind {
     Octahedron(f64),
     /// An icosahedron of this circumradius (3D).
     Icosahedron(f64),
+    /// A geodesic shell of this radius at the standard spacing (3D).
+    Sphere(f64),
+    /// A geodesic shell of this frequency and radius (3D).
+    Geodesic {
+        /// Frequency (`10 f^2 + 2` sites).
+        frequency: usize,
+        /// Radius.
+        radius: f64,
+    },
+    /// A sphere with inner shells and a centre site (3D).
+    FilledSphere(f64),
 }
 
 impl FromStr for LayoutKind {
@@ -487,7 +501,7 @@ impl FromStr for LayoutKind {
             unknown(
                 "layout",
                 s,
-                "expected paper | square:SIDE | ring:N:RADIUS | rh:R_H | tetrahedron:R | octahedron:R | icosahedron:R",
+                "expected paper | square:SIDE | ring:N:RADIUS | rh:R_H | tetrahedron:R | octahedron:R | icosahedron:R | sphere:R | geodesic:F:R | filled-sphere:R",
             )
         };
         if s == "paper" {
@@ -505,6 +519,15 @@ impl FromStr for LayoutKind {
             "tetrahedron" => one(LayoutKind::Tetrahedron),
             "octahedron" => one(LayoutKind::Octahedron),
             "icosahedron" => one(LayoutKind::Icosahedron),
+            "sphere" => one(LayoutKind::Sphere),
+            "filled-sphere" => one(LayoutKind::FilledSphere),
+            "geodesic" => match parts.as_slice() {
+                [_, n, r] => match (n.parse::<usize>(), num(r)) {
+                    (Ok(frequency), Some(radius)) => Ok(LayoutKind::Geodesic { frequency, radius }),
+                    _ => Err(bad()),
+                },
+                _ => Err(bad()),
+            },
             "ring" => match parts.as_slice() {
                 [_, n, r] => match (n.parse::<usize>(), num(r)) {
                     (Ok(n), Some(radius)) => Ok(LayoutKind::Ring { n, radius }),
@@ -527,6 +550,11 @@ impl Display for LayoutKind {
             LayoutKind::Tetrahedron(r) => write!(f, "tetrahedron:{r}"),
             LayoutKind::Octahedron(r) => write!(f, "octahedron:{r}"),
             LayoutKind::Icosahedron(r) => write!(f, "icosahedron:{r}"),
+            LayoutKind::Sphere(r) => write!(f, "sphere:{r}"),
+            LayoutKind::Geodesic { frequency, radius } => {
+                write!(f, "geodesic:{frequency}:{radius}")
+            }
+            LayoutKind::FilledSphere(r) => write!(f, "filled-sphere:{r}"),
         }
     }
 }
@@ -535,10 +563,8 @@ impl LayoutKind {
     /// Whether the layout exists in dimension `dim`.
     pub fn fits(&self, dim: usize) -> bool {
         match self {
-            LayoutKind::Paper => true,
-            LayoutKind::Square(_) | LayoutKind::Ring { .. } | LayoutKind::Hydrodynamic(_) => {
-                dim == 2
-            }
+            LayoutKind::Paper | LayoutKind::Hydrodynamic(_) => true,
+            LayoutKind::Square(_) | LayoutKind::Ring { .. } => dim == 2,
             _ => dim == 3,
         }
     }
@@ -572,6 +598,12 @@ impl LayoutKind {
                 LayoutKind::Tetrahedron(r) => SiteLayout::<D3>::tetrahedron(r)?,
                 LayoutKind::Octahedron(r) => SiteLayout::<D3>::octahedron(r)?,
                 LayoutKind::Icosahedron(r) => SiteLayout::<D3>::icosahedron(r)?,
+                LayoutKind::Sphere(r) => SiteLayout::<D3>::sphere(r)?,
+                LayoutKind::Geodesic { frequency, radius } => {
+                    SiteLayout::<D3>::geodesic(frequency, radius)?
+                }
+                LayoutKind::FilledSphere(r) => SiteLayout::<D3>::filled_sphere(r)?,
+                LayoutKind::Hydrodynamic(r) => SiteLayout::<D3>::with_hydrodynamic_radius(r)?.0,
                 _ => unreachable_layout()?,
             };
             l.offsets().iter().map(|o| [o.x, o.y, o.z]).collect()
@@ -748,3 +780,43 @@ serde_by_name!(
     WeightKind,
     crate::bodies::Placement
 );
+
+#[cfg(test)]
+mod layout_tests {
+    use super::*;
+
+    #[test]
+    fn layout_names_round_trip_and_build_in_their_dimension() {
+        for (name, dim, sites) in [
+            ("paper", 2, 4),
+            ("square:0.3", 2, 4),
+            ("ring:6:0.25", 2, 6),
+            ("paper", 3, 6),
+            ("icosahedron:0.5", 3, 12),
+            ("sphere:1", 3, 42),
+            ("geodesic:3:1.4", 3, 92),
+            ("filled-sphere:1", 3, 42 + 12 + 1),
+        ] {
+            let kind: LayoutKind = name.parse().unwrap();
+            assert_eq!(kind.to_string(), name);
+            assert!(kind.fits(dim), "{name} in {dim}D");
+            let n = if dim == 2 {
+                kind.layout::<D2>().unwrap().len()
+            } else {
+                kind.layout::<D3>().unwrap().len()
+            };
+            assert_eq!(n, sites, "{name}");
+        }
+        for (name, dim) in [("sphere:1", 2), ("ring:6:0.25", 3), ("geodesic:0:1", 3)] {
+            let ok = name
+                .parse::<LayoutKind>()
+                .map(|k| k.fits(dim) && k.layout::<D3>().is_ok() && dim == 3);
+            assert!(!ok.unwrap_or(false), "{name} in {dim}D must be refused");
+        }
+        assert!("sphere".parse::<LayoutKind>().is_err());
+        assert!("geodesic:2".parse::<LayoutKind>().is_err());
+        // the calibrated sizes exist in both dimensions
+        let rh: LayoutKind = "rh:0.3".parse().unwrap();
+        assert!(rh.fits(2) && rh.fits(3));
+    }
+}

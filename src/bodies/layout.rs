@@ -381,17 +381,28 @@ fn check_finite_offsets<V: Vector>(offsets: &[V]) -> Result<()> {
 /// Weighted least-squares line `r_h = c0 + c1 R` through the calibration (weights
 /// `1 / stderr^2`); `(NaN, NaN)` with fewer than two distinct radii.
 fn calibration_line(table: &[RingCalibration]) -> (f64, f64) {
-    let (mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
-    for c in table {
-        let w = 1.0 / (c.hydrodynamic_stderr * c.hydrodynamic_stderr);
+    weighted_line(
+        table
+            .iter()
+            .map(|c| (c.ring_radius, c.hydrodynamic_radius, c.hydrodynamic_stderr)),
+    )
+}
+
+/// Weighted least-squares line `y = c0 + c1 x` through `(x, y, stderr of y)` points (weights
+/// `1 / stderr^2`); `(NaN, NaN)` with fewer than two distinct `x`.
+pub fn weighted_line(points: impl Iterator<Item = (f64, f64, f64)>) -> (f64, f64) {
+    let (mut n, mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for (x, y, se) in points {
+        let w = 1.0 / (se * se);
+        n += 1;
         sw += w;
-        sx += w * c.ring_radius;
-        sy += w * c.hydrodynamic_radius;
-        sxx += w * c.ring_radius * c.ring_radius;
-        sxy += w * c.ring_radius * c.hydrodynamic_radius;
+        sx += w * x;
+        sy += w * y;
+        sxx += w * x * x;
+        sxy += w * x * y;
     }
     let det = sw * sxx - sx * sx;
-    if table.len() < 2 || det.abs() < 1e-300 {
+    if n < 2 || det.abs() < 1e-300 {
         return (f64::NAN, f64::NAN);
     }
     ((sxx * sy - sx * sxy) / det, (sw * sxy - sx * sy) / det)
@@ -496,14 +507,17 @@ mod tests {
         let (c0, c1) = calibration_line(&RING_CALIBRATION);
         assert!(c1 > 0.0);
         for r in [0.2, 0.3, 0.45] {
-            let (layout, radius) = SiteLayout::with_hydrodynamic_radius(c0 + c1 * r).unwrap();
+            let (layout, radius) = SiteLayout::<D2>::with_hydrodynamic_radius(c0 + c1 * r).unwrap();
             assert!((radius - r).abs() < 1e-9);
             assert_eq!(layout.len(), SiteLayout::ring_sites(r));
         }
         let lo = c0 + c1 * RING_CALIBRATION[0].ring_radius;
         let hi = c0 + c1 * RING_CALIBRATION[3].ring_radius;
         for bad in [lo - 0.01, hi + 0.01, f64::NAN, -1.0] {
-            assert!(SiteLayout::with_hydrodynamic_radius(bad).is_err(), "{bad}");
+            assert!(
+                SiteLayout::<D2>::with_hydrodynamic_radius(bad).is_err(),
+                "{bad}"
+            );
         }
         // a line through exact points is recovered
         let exact: Vec<RingCalibration> = [0.1, 0.2, 0.4]

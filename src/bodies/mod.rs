@@ -3,8 +3,8 @@
 //! - [`RigidDim`]: rotations, angular velocities, torques and inertia per dimension (2D angle as a
 //!   unit complex number and scalar `w`; 3D unit quaternion and `DVec3`).
 //! - [`SiteLayout`]: where a body's reference sites sit in its frame (the paper's square of 4,
-//!   regular polygons, tetrahedron, octahedron, icosahedron, any offsets), and its principal
-//!   inertia.
+//!   regular polygons, tetrahedron, octahedron, icosahedron, geodesic spheres and filled
+//!   spheres, any offsets), and its principal inertia.
 //! - [`best_rigid_fit`]: the placement of a layout closest to a set of particle positions
 //!   (closed form in 2D, Horn's quaternion method in 3D).
 //! - [`Rotor`]: symplectic, time-reversible integration of Euler's equations
@@ -28,6 +28,7 @@ pub mod members;
 mod rotation;
 mod rotor;
 mod scene;
+mod shells;
 mod spring_colloid;
 
 pub use constituents::Constituents;
@@ -35,13 +36,17 @@ pub use fit::{best_rigid_fit, RigidFit};
 pub use frozen_colloid::{FrozenColloid, FrozenColloidSpec, FrozenColloids};
 pub use hooks::{body_temperatures, Bodies, Body, BodyHooks, BodyState, NoBodies};
 pub use layout::{
-    PrincipalInertia, RingCalibration, SiteLayout, MAX_SITES, MIN_SITE_SEPARATION,
+    weighted_line, PrincipalInertia, RingCalibration, SiteLayout, MAX_SITES, MIN_SITE_SEPARATION,
     PAPER_SQUARE_SIDE, RING_CALIBRATION, RING_SPACING,
 };
 pub use members::add_virial;
 pub use rotation::{Angular, RigidDim};
 pub use rotor::Rotor;
-pub use scene::{random_placements, Placement, SuspensionSpec};
+pub use scene::{random_placements, Placement, SuspensionSpec, SHELL_CLEARANCE};
+pub use shells::{
+    sphere_calibration_line, SphereCalibration, MAX_GEODESIC_FREQUENCY, SPHERE_CALIBRATION,
+    SPHERE_SPACING,
+};
 pub use spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
 
 // every field of a body, for the checkpoint codec

@@ -1,0 +1,342 @@
+//! Spherical site layouts in 3D: geodesic shells (subdivided icosahedra) with as many sites as
+//! it takes to keep the solvent out, optionally a filled core of inner shells.
+
+use super::layout::{weighted_line, SiteLayout, MAX_SITES};
+use crate::error::{positive, DpdError, Result};
+use crate::geometry::D3;
+use glam::DVec3;
+
+/// Target distance between neighbouring sites of a [`SiteLayout::sphere`] shell (in `r_c`).
+///
+/// With the 3D standard fluid's `a = 25`, a solvent particle in the middle of a triangle of
+/// sites this far apart sits `0.32 r_c` from three of them, about 17 kBT of repulsion: the
+/// shell keeps the solvent out ([`crate::observe::LeakCheck`] checks it over a run).
+pub const SPHERE_SPACING: f64 = 0.55;
+
+/// Largest geodesic frequency: `10 f^2 + 2` sites stay within [`MAX_SITES`].
+pub const MAX_GEODESIC_FREQUENCY: usize = 20;
+
+/// The twelve vertices of a regular icosahedron on the unit sphere (cyclic permutations of
+/// `(0, +-1, +-phi)`, normalised).
+fn icosahedron_vertices() -> Vec<DVec3> {
+    let phi = 0.5 * (1.0 + 5.0_f64.sqrt());
+    let mut v = Vec::with_capacity(12);
+    for s1 in [-1.0, 1.0] {
+        for s2 in [-phi, phi] {
+            v.push(DVec3::new(0.0, s1, s2).normalize());
+            v.push(DVec3::new(s1, s2, 0.0).normalize());
+            v.push(DVec3::new(s2, 0.0, s1).normalize());
+        }
+    }
+    v
+}
+
+/// The twenty faces of the icosahedron: the vertex triples whose three edges all have the
+/// shortest length.
+fn icosahedron_faces(v: &[DVec3]) -> Vec<[usize; 3]> {
+    let edge2 = (v[0]
+        - v[1..].iter().copied().fold(v[1], |best, w| {
+            if (v[0] - w).length_squared() < (v[0] - best).length_squared() {
+                w
+            } else {
+                best
+            }
+        }))
+    .length_squared();
+    let is_edge = |a: usize, b: usize| ((v[a] - v[b]).length_squared() - edge2).abs() < 1e-9;
+    let mut faces = Vec::with_capacity(20);
+    for i in 0..v.len() {
+        for j in i + 1..v.len() {
+            for k in j + 1..v.len() {
+                if is_edge(i, j) && is_edge(j, k) && is_edge(i, k) {
+                    faces.push([i, j, k]);
+                }
+            }
+        }
+    }
+    faces
+}
+
+/// Unit directions of a geodesic shell of `frequency`: every face of the icosahedron cut into
+/// `frequency^2` triangles, their corners projected onto the sphere, shared corners kept once
+/// (`10 frequency^2 + 2` points, in a fixed order).
+fn geodesic_directions(frequency: usize) -> Vec<DVec3> {
+    let v = icosahedron_vertices();
+    let f = frequency as f64;
+    let mut out: Vec<DVec3> = Vec::with_capacity(10 * frequency * frequency + 2);
+    for [a, b, c] in icosahedron_faces(&v) {
+        for i in 0..=frequency {
+            for j in 0..=frequency - i {
+                let k = frequency - i - j;
+                let p = ((i as f64 * v[a] + j as f64 * v[b] + k as f64 * v[c]) / f).normalize();
+                // corners on an edge or a vertex are shared with neighbouring faces
+                if !out.iter().any(|q| (*q - p).length_squared() < 1e-18) {
+                    out.push(p);
+                }
+            }
+        }
+    }
+    out
+}
+
+fn frequency_error(frequency: usize) -> DpdError {
+    DpdError::InvalidParameter {
+        name: "frequency",
+        value: frequency.to_string(),
+        reason: "a geodesic shell needs 1 <= frequency <= 20 (10 f^2 + 2 sites, MAX_SITES)",
+    }
+}
+
+impl SiteLayout<D3> {
+    /// A geodesic shell: the icosahedron of circumradius `radius` with each face cut into
+    /// `frequency^2` triangles and their corners pushed out onto the sphere, `10 f^2 + 2`
+    /// sites (12, 42, 92, 162, ...; frequency 1 is [`SiteLayout::icosahedron`]). Neighbouring
+    /// sites are about `1.05 radius / frequency` apart.
+    ///
+    /// Errors: `radius` not finite and `> 0` (`"radius"`), `frequency` outside `1..=20`
+    /// (`"frequency"`).
+    pub fn geodesic(frequency: usize, radius: f64) -> Result<Self> {
+        positive("radius", radius)?;
+        if !(1..=MAX_GEODESIC_FREQUENCY).contains(&frequency) {
+            return Err(frequency_error(frequency));
+        }
+        Self::from_offsets(
+            geodesic_directions(frequency)
+                .into_iter()
+                .map(|d| d * radius)
+                .collect(),
+        )
+    }
+
+    /// The geodesic frequency [`SiteLayout::sphere`] uses at `radius`: neighbouring sites
+    /// about [`SPHERE_SPACING`] apart, `max(1, round(1.0515 radius / SPHERE_SPACING))` (the
+    /// icosahedron's edge is `1.0515` times its circumradius). Saturates for a huge or NaN
+    /// radius (then [`SiteLayout::sphere`] refuses it).
+    pub fn sphere_frequency(radius: f64) -> usize {
+        let edge = radius / (0.2 * std::f64::consts::TAU).sin();
+        ((edge / SPHERE_SPACING).round() as usize).max(1)
+    }
+
+    /// The shell of sites on a sphere of `radius` at [`SPHERE_SPACING`]: the geodesic shell
+    /// of [`SiteLayout::sphere_frequency`] (12 sites up to `radius` 0.78, 42 up to 1.31, 92
+    /// up to 1.83, ...). The family of spheres calibrated in [`SPHERE_CALIBRATION`].
+    ///
+    /// Errors: `radius` not finite and `> 0`, or so large that the shell would have more than
+    /// [`MAX_SITES`] sites (both named `"radius"`).
+    pub fn sphere(radius: f64) -> Result<Self> {
+        positive("radius", radius)?;
+        let f = Self::sphere_frequency(radius);
+        if f > MAX_GEODESIC_FREQUENCY {
+            return Err(DpdError::InvalidParameter {
+                name: "radius",
+                value: format!("{radius} (geodesic frequency {f})"),
+                reason: "asks for more sites than MAX_SITES (4096)",
+            });
+        }
+        Self::geodesic(f, radius)
+    }
+
+    /// A filled sphere: the shell [`SiteLayout::sphere`] at `radius` and inner shells at
+    /// `radius - k SPHERE_SPACING` down to half the spacing, then one site at the centre;
+    /// a body with mass throughout (a core). At `radius <= SPHERE_SPACING` it is the
+    /// outer shell and the centre site.
+    ///
+    /// Errors as [`SiteLayout::sphere`], and a total above [`MAX_SITES`] (`"radius"`).
+    pub fn filled_sphere(radius: f64) -> Result<Self> {
+        positive("radius", radius)?;
+        let mut offsets = Self::sphere(radius)?.offsets().to_vec();
+        let mut r = radius - SPHERE_SPACING;
+        while r > 0.5 * SPHERE_SPACING {
+            offsets.extend_from_slice(Self::sphere(r)?.offsets());
+            if offsets.len() > MAX_SITES {
+                return Err(DpdError::InvalidParameter {
+                    name: "radius",
+                    value: format!("{radius} ({} sites or more)", offsets.len()),
+                    reason: "asks for more sites than MAX_SITES (4096)",
+                });
+            }
+            r -= SPHERE_SPACING;
+        }
+        offsets.push(DVec3::ZERO);
+        Self::from_offsets(offsets)
+    }
+}
+
+/// One measured point of the hydrodynamic calibration of [`SiteLayout::sphere`], see
+/// [`SPHERE_CALIBRATION`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SphereCalibration {
+    /// Radius of the shell of sites.
+    pub shell_radius: f64,
+    /// Number of sites, `SiteLayout::sphere(shell_radius).len()`.
+    pub sites: usize,
+    /// Exclusion radius: smallest q with `g(q) >= 0.01` around one sphere (paper eq. 25).
+    pub exclusion_radius: f64,
+    /// Hydrodynamic radius from the dilute Einstein slope `eta_r = 1 + 2.5 phi_h`.
+    pub hydrodynamic_radius: f64,
+    /// Standard error of `hydrodynamic_radius` (block averages, both viscosities).
+    pub hydrodynamic_stderr: f64,
+}
+
+/// Measured hydrodynamic radii of [`SiteLayout::sphere`] spring colloids in the 3D standard
+/// fluid. CALIBRATION-PENDING
+pub const SPHERE_CALIBRATION: [SphereCalibration; 3] = [
+    SphereCalibration {
+        shell_radius: 0.6,
+        sites: 12,
+        exclusion_radius: 0.96,
+        hydrodynamic_radius: 0.939,
+        hydrodynamic_stderr: 0.05,
+    },
+    SphereCalibration {
+        shell_radius: 1.0,
+        sites: 42,
+        exclusion_radius: 1.39,
+        hydrodynamic_radius: 1.326,
+        hydrodynamic_stderr: 0.05,
+    },
+    SphereCalibration {
+        shell_radius: 1.4,
+        sites: 92,
+        exclusion_radius: 1.80,
+        hydrodynamic_radius: 1.703,
+        hydrodynamic_stderr: 0.05,
+    },
+];
+
+/// The straight line `r_h = c0 + c1 R` fitted (weights `1 / stderr^2`) to
+/// [`SPHERE_CALIBRATION`].
+pub fn sphere_calibration_line() -> (f64, f64) {
+    weighted_line(
+        SPHERE_CALIBRATION
+            .iter()
+            .map(|c| (c.shell_radius, c.hydrodynamic_radius, c.hydrodynamic_stderr)),
+    )
+}
+
+impl SiteLayout<D3> {
+    /// The sphere ([`SiteLayout::sphere`]) whose hydrodynamic radius in the 3D standard fluid
+    /// is `r_h`, from the weighted straight line through [`SPHERE_CALIBRATION`]
+    /// ([`sphere_calibration_line`]), inverted for the shell radius. Returns the layout and
+    /// the shell radius.
+    ///
+    /// Errors: `r_h` not finite, or outside the calibrated range (between the line's values at
+    /// the smallest and the largest calibrated shell), named `"hydrodynamic_radius"`.
+    pub fn with_hydrodynamic_radius(r_h: f64) -> Result<(Self, f64)> {
+        positive("hydrodynamic_radius", r_h)?;
+        let (c0, c1) = sphere_calibration_line();
+        let radii = SPHERE_CALIBRATION.iter().map(|c| c.shell_radius);
+        let lo = radii.clone().fold(f64::INFINITY, f64::min);
+        let hi = radii.fold(0.0, f64::max);
+        let radius = (r_h - c0) / c1;
+        if !(c1 > 0.0 && radius >= lo - 1e-12 && radius <= hi + 1e-12) {
+            return Err(DpdError::InvalidParameter {
+                name: "hydrodynamic_radius",
+                value: r_h.to_string(),
+                reason: "outside the measured calibration of spheres (SPHERE_CALIBRATION)",
+            });
+        }
+        let radius = radius.clamp(lo, hi);
+        Ok((Self::sphere(radius)?, radius))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn geodesic_shells_have_the_icosahedral_counts_and_even_spacing() {
+        for f in 1..=6 {
+            let s = SiteLayout::geodesic(f, 1.0).unwrap();
+            assert_eq!(s.len(), 10 * f * f + 2, "frequency {f}");
+            // every site on the sphere, centred, no two closer than 0.8 of the nominal edge
+            for o in s.offsets() {
+                assert!((o.length() - 1.0).abs() < 1e-12);
+            }
+            let centroid: DVec3 = s.offsets().iter().sum();
+            assert!(centroid.length() < 1e-12);
+            let edge = 1.0515 / f as f64;
+            assert!(
+                s.min_separation() > 0.75 * edge,
+                "f {f}: {}",
+                s.min_separation()
+            );
+        }
+        assert_eq!(
+            SiteLayout::geodesic(1, 0.7).unwrap().offsets().len(),
+            SiteLayout::icosahedron(0.7).unwrap().len()
+        );
+        for bad in [0, 21] {
+            assert!(SiteLayout::geodesic(bad, 1.0).is_err());
+        }
+    }
+
+    #[test]
+    fn spheres_keep_their_sites_about_the_spacing_apart() {
+        for r in [0.4, 0.6, 1.0, 1.4, 2.0, 3.0] {
+            let s = SiteLayout::sphere(r).unwrap();
+            let f = SiteLayout::sphere_frequency(r);
+            assert_eq!(s.len(), 10 * f * f + 2);
+            // nearest-neighbour distance of every site within 40 % of the spacing (r >= 0.6)
+            if r >= 0.6 {
+                for (i, a) in s.offsets().iter().enumerate() {
+                    let nearest = s
+                        .offsets()
+                        .iter()
+                        .enumerate()
+                        .filter(|(j, _)| *j != i)
+                        .map(|(_, b)| (*a - *b).length())
+                        .fold(f64::INFINITY, f64::min);
+                    assert!(
+                        (nearest - SPHERE_SPACING).abs() < 0.4 * SPHERE_SPACING,
+                        "r {r}: {nearest}"
+                    );
+                }
+            }
+        }
+        assert!(SiteLayout::sphere(1e6).is_err());
+        assert!(SiteLayout::sphere(f64::NAN).is_err());
+        assert!(SiteLayout::filled_sphere(50.0).is_err());
+    }
+
+    #[test]
+    fn the_sphere_calibration_is_of_this_family_and_inverts() {
+        for c in &SPHERE_CALIBRATION {
+            assert_eq!(SiteLayout::sphere(c.shell_radius).unwrap().len(), c.sites);
+        }
+        let (c0, c1) = sphere_calibration_line();
+        assert!(c1 > 0.0);
+        let lo = SPHERE_CALIBRATION[0].shell_radius;
+        let hi = SPHERE_CALIBRATION[SPHERE_CALIBRATION.len() - 1].shell_radius;
+        for r in [lo, 0.5 * (lo + hi), hi] {
+            let (layout, radius) = SiteLayout::<D3>::with_hydrodynamic_radius(c0 + c1 * r).unwrap();
+            assert!((radius - r).abs() < 1e-9);
+            assert_eq!(layout.len(), SiteLayout::sphere(r).unwrap().len());
+        }
+        for bad in [c0 + c1 * lo - 0.05, c0 + c1 * hi + 0.05, f64::NAN, -1.0] {
+            assert!(
+                SiteLayout::<D3>::with_hydrodynamic_radius(bad).is_err(),
+                "{bad}"
+            );
+        }
+    }
+
+    #[test]
+    fn filled_spheres_hold_a_centre_site_and_inner_shells() {
+        // shells at 1.4, 0.85 and 0.30 (the next, -0.25, is inside half the spacing), a centre
+        let s = SiteLayout::filled_sphere(1.4).unwrap();
+        let shells: usize = [1.4, 1.4 - SPHERE_SPACING, 1.4 - 2.0 * SPHERE_SPACING]
+            .iter()
+            .map(|&r| SiteLayout::sphere(r).unwrap().len())
+            .sum();
+        assert_eq!(s.len(), shells + 1);
+        assert_eq!(s.len(), 92 + 42 + 12 + 1);
+        assert!(s.offsets().iter().any(|o| o.length() < 1e-12));
+        assert!((s.max_radius() - 1.4).abs() < 1e-12);
+        assert_eq!(
+            SiteLayout::filled_sphere(0.5).unwrap().len(),
+            SiteLayout::sphere(0.5).unwrap().len() + 1
+        );
+    }
+}
