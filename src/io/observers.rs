@@ -11,6 +11,8 @@
 //! | [`RheologySampler`] | `rheology-sampler` | the interval, every series (domain, groups with their species, the pressure tensor, the pressure, the velocity profile, the bodies' temperatures) and the RDF around the bodies with its observation count |
 //! | [`StressAutocorrelation`] | `stress-autocorrelation` | its settings, the ring of past samples, the sums of the block in progress and every finished block's autocorrelation |
 //! | [`OscillatoryShear`] | `oscillatory-shear` | its settings, the first sample's time, the block in progress and its normal equations, the moduli of the finished blocks |
+//! | [`LeakCheck`] | `leak-check` | its interval, radius and solvent species, the four counters |
+//! | [`CentreDiffusion`] | `centre-diffusion` | its settings, the centres at the last sample, the displacements of the window in progress and at its middle, the window's times, every finished window's `D` |
 //! | [`AnyBodies`] | `any-bodies` | which body type (none, spring, frozen), its layout version, then the section of that [`crate::bodies::Bodies`] set |
 //!
 //! Scratch arrays refilled at every sample (an RDF's counts, the profile's slab sums, the
@@ -25,8 +27,8 @@ use crate::compose::AnyBodies;
 use crate::error::Result;
 use crate::geometry::Dim;
 use crate::observe::{
-    BlockAverage, OscillatoryShear, RadialDistribution, StressAutocorrelation, StressComponents,
-    VelocityProfile,
+    BlockAverage, CentreDiffusion, LeakCheck, OscillatoryShear, RadialDistribution,
+    StressAutocorrelation, StressComponents, VelocityProfile,
 };
 use crate::rheology::{BodyRdf, GroupSeries, RheologySampler};
 use std::borrow::Cow;
@@ -393,5 +395,79 @@ impl<D: StateDim> Persist for AnyBodies<D> {
     }
     fn count(&self) -> Option<(&'static str, u64)> {
         Some(("bodies", self.len() as u64))
+    }
+}
+
+impl Persist for LeakCheck {
+    fn kind() -> Cow<'static, str> {
+        "leak-check".into()
+    }
+    const VERSION: u32 = 1;
+    const DIMENSION: Option<usize> = None;
+    fn encode(&self, e: &mut Encoder) {
+        e.put_u64(self.every());
+        e.put_f64(self.radius());
+        e.put_u16s(self.species());
+        for c in self.counters() {
+            e.put_u64(c);
+        }
+    }
+    fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
+        let interval = d.get_u64()?;
+        let radius = d.get_f64()?;
+        let species = d.get_u16s("species")?;
+        let mut c = [0; 4];
+        for x in c.iter_mut() {
+            *x = d.get_u64()?;
+        }
+        let mut l = LeakCheck::new(interval, radius)
+            .map_err(|e| d.invalid(e))?
+            .with_species(&species);
+        l.set_counters(c);
+        Ok(l)
+    }
+}
+
+impl<D: Dim> Persist for CentreDiffusion<D> {
+    fn kind() -> Cow<'static, str> {
+        "centre-diffusion".into()
+    }
+    const VERSION: u32 = 1;
+    const DIMENSION: Option<usize> = Some(D::D);
+    fn encode(&self, e: &mut Encoder) {
+        e.put_u64(self.interval);
+        e.put_u64(self.window);
+        e.put_len(self.axes.len());
+        for &a in &self.axes {
+            e.put_u64(a as u64);
+        }
+        e.put_vectors(&self.last);
+        e.put_vectors(&self.moved);
+        e.put_vectors(&self.half);
+        e.put_u64(self.in_window);
+        e.put_f64(self.t_start);
+        e.put_f64(self.t_half);
+        self.series.encode(e);
+    }
+    fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
+        let interval = d.get_u64()?;
+        let window = d.get_u64()?;
+        let n = d.get_len(8, "axes")?;
+        let mut axes = Vec::with_capacity(n);
+        for _ in 0..n {
+            axes.push(d.get_u64()? as usize);
+        }
+        let mut c = CentreDiffusion::<D>::new(interval, window, &axes).map_err(|e| d.invalid(e))?;
+        c.last = d.get_vectors("centres")?;
+        c.moved = d.get_vectors("displacements")?;
+        c.half = d.get_vectors("half-window displacements")?;
+        c.in_window = d.get_u64()?;
+        c.t_start = d.get_f64()?;
+        c.t_half = d.get_f64()?;
+        c.series = BlockAverage::decode(d, 1)?;
+        if c.moved.len() != c.last.len() {
+            return Err(d.malformed("displacements and centres differ in number".to_string()));
+        }
+        Ok(c)
     }
 }

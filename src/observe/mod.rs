@@ -6,8 +6,12 @@
 //! [`RadialDistribution`] measures `g(q)` around body centres (paper eq. 25) and among fluid
 //! particles, with per-bin error bars. [`StressAutocorrelation`] (Green-Kubo) and
 //! [`OscillatoryShear`] (`G'`, `G''`) measure the viscosity without steady shear.
+//! [`CentreDiffusion`] measures the bodies' self-diffusion (for Peclet numbers) and
+//! [`LeakCheck`] whether a body's shell keeps the solvent out.
 
 mod block;
+mod diffusion;
+mod leaks;
 mod profile;
 mod rdf;
 mod rdf_cells;
@@ -15,6 +19,8 @@ pub(crate) mod thermo;
 mod viscosity;
 
 pub use block::{BlockAverage, Estimate};
+pub use diffusion::CentreDiffusion;
+pub use leaks::{LeakCheck, LEAK_DEPTH};
 pub use profile::{LinearFit, VelocityProfile};
 pub use rdf::{
     rdf_l2_difference, shell_volume, RadialDistribution, DEFAULT_DQ, EXCLUSION_THRESHOLD,
