@@ -11,6 +11,13 @@ use crate::system::{gaussian, Particles};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
+/// How far beyond a 3D layout's outer radius the solvent starts ([`SuspensionSpec::new`]), in
+/// units of `r_c = 1`. A particle started in the shell itself, in a gap between sites, sits on
+/// the ridge of their repulsion and may be pushed inwards; half a cut-off beyond the sites it
+/// is only pushed out. (Measured: with the clearance at the outer radius alone, one solvent
+/// particle of 1,536 started inside a shell of 92 sites of radius 1.4 and stayed there.)
+pub const SHELL_CLEARANCE: f64 = 0.5;
+
 /// `n` centres uniformly at random in `boundary`, every two at least `min_distance` apart
 /// (minimum image), each with a random orientation (2D: uniform angle; 3D: a rotation by an
 /// angle uniform in `[0, pi)` about a uniformly random axis, which is random but not uniform on
@@ -121,6 +128,23 @@ pub struct SuspensionSpec<D: RigidDim> {
     pub seed: u64,
     /// Where the bodies go.
     pub placement: Placement,
+    /// No solvent particle starts closer than this to a body's centre. [`SuspensionSpec::new`]
+    /// sets the layout's outer radius plus [`SHELL_CLEARANCE`] in 3D, so that no solvent is
+    /// trapped inside a closed shell (a sphere's interior is not fluid: a particle there stays,
+    /// see [`crate::observe::LeakCheck`]), and 0 in 2D, where the paper's colloids are four
+    /// sites the solvent passes between (this keeps the paper's starting states).
+    pub solvent_clearance: f64,
+    /// How much solvent there is. `None` (the paper's convention, [`SuspensionSpec::new`]):
+    /// constituents replace solvent particles, `round(density V)` particles in all.
+    /// `Some(v)`: the solvent fills the volume the bodies leave it, `round(density (V - N v))`
+    /// solvent particles, the constituents in addition, where `v` is the volume one body takes
+    /// from the solvent (its excess volume `integral (1 - g(q)) dV`, from the solvent's g(q)
+    /// around one body: [`crate::scene::RunReport::excess_volume`]). Hollow 3D shells need it:
+    /// with the paper's convention a shell's constituents take the solvent's place while the
+    /// shell keeps it out of its interior too, so the solvent thins (measured: the pressure of
+    /// the 3D standard fluid falls from 23.70 to 22.78 with 27 shells of 12 sites in a box of
+    /// 1,000) and with it the viscosity the relative viscosity is taken against.
+    pub excluded_volume: Option<f64>,
 }
 
 /// Where [`SuspensionSpec`] puts its bodies.
@@ -138,7 +162,14 @@ pub enum Placement {
 impl<D: RigidDim> SuspensionSpec<D> {
     /// The paper's suspension settings with no bodies yet, around `layout` (see the fields).
     pub fn new(layout: SiteLayout<D>) -> Self {
+        let solvent_clearance = if D::D == 3 {
+            layout.max_radius() + SHELL_CLEARANCE
+        } else {
+            0.0
+        };
         Self {
+            solvent_clearance,
+            excluded_volume: None,
             density: 4.0,
             n_bodies: 0,
             layout,
@@ -186,29 +217,47 @@ impl<D: RigidDim> SuspensionSpec<D> {
         }
     }
 
-    /// The number of particles in all, `round(density V)`, after checking that the bodies'
-    /// constituents fit among them.
+    /// The number of particles in all: `round(density V)` after checking that the bodies'
+    /// constituents fit among them, or with an excluded volume the solvent of the free volume
+    /// and the constituents.
     fn total<B: Boundary<D>>(&self, boundary: &B) -> Result<usize> {
         crate::error::positive("density", self.density)?;
         non_negative("kbt", self.kbt)?;
-        let total = (self.density * boundary.volume()).round();
-        if total.is_nan() || total >= 1e9 {
+        let needed = self.n_bodies.saturating_mul(self.layout.len());
+        let volume = match self.excluded_volume {
+            None => boundary.volume(),
+            Some(v) => {
+                non_negative("excluded_volume", v)?;
+                boundary.volume() - self.n_bodies as f64 * v
+            }
+        };
+        if !(volume >= 0.0) {
+            return Err(DpdError::InvalidParameter {
+                name: "excluded_volume",
+                value: format!("{:?}", self.excluded_volume),
+                reason: "the bodies' excluded volumes exceed the box",
+            });
+        }
+        let solvent = (self.density * volume).round();
+        if solvent.is_nan() || solvent >= 1e9 {
             return Err(DpdError::InvalidParameter {
                 name: "density",
                 value: format!("{}", self.density),
                 reason: "asks for more than 10^9 particles in this box",
             });
         }
-        let total = total as usize;
-        let needed = self.n_bodies.saturating_mul(self.layout.len());
-        if needed > total {
+        let solvent = solvent as usize;
+        if self.excluded_volume.is_some() {
+            return Ok(solvent + needed);
+        }
+        if needed > solvent {
             return Err(DpdError::InvalidParameter {
                 name: "n_bodies",
                 value: self.n_bodies.to_string(),
                 reason: "the bodies' constituents alone exceed the particles of this density",
             });
         }
-        Ok(total)
+        Ok(solvent)
     }
 
     /// The suspension with spring colloids.
@@ -221,6 +270,7 @@ impl<D: RigidDim> SuspensionSpec<D> {
         let mut particles = Particles::new();
         let mut bodies = Vec::with_capacity(self.n_bodies);
         let (placements, solvent_seed) = self.placements(boundary)?;
+        let centres: Vec<Vect<D>> = placements.iter().map(|p| p.0).collect();
         for (centre, rotation, seed) in placements {
             bodies.push(SpringColloid::attach(
                 &mut particles,
@@ -238,7 +288,14 @@ impl<D: RigidDim> SuspensionSpec<D> {
                 },
             )?);
         }
-        fill_solvent(boundary, total, &mut particles, self.kbt, solvent_seed)?;
+        fill_solvent(
+            boundary,
+            total,
+            &mut particles,
+            self.kbt,
+            solvent_seed,
+            (self.solvent_clearance, centres),
+        )?;
         let mut bodies = SpringColloids::new(bodies);
         bodies.remove_drift(&mut particles);
         Ok((particles, bodies))
@@ -253,6 +310,7 @@ impl<D: RigidDim> SuspensionSpec<D> {
         let mut particles = Particles::new();
         let mut bodies = Vec::with_capacity(self.n_bodies);
         let (placements, solvent_seed) = self.placements(boundary)?;
+        let centres: Vec<Vect<D>> = placements.iter().map(|p| p.0).collect();
         for (k, (centre, rotation, seed)) in placements.into_iter().enumerate() {
             bodies.push(FrozenColloid::attach(
                 &mut particles,
@@ -269,20 +327,28 @@ impl<D: RigidDim> SuspensionSpec<D> {
                 },
             )?);
         }
-        fill_solvent(boundary, total, &mut particles, self.kbt, solvent_seed)?;
+        fill_solvent(
+            boundary,
+            total,
+            &mut particles,
+            self.kbt,
+            solvent_seed,
+            (self.solvent_clearance, centres),
+        )?;
         let mut bodies = FrozenColloids::new(bodies);
         bodies.remove_drift(&mut particles);
         Ok((particles, bodies))
     }
 }
 
-/// Add solvent up to `total` particles in all.
+/// Add solvent up to `total` particles in all, none closer than `clearance` to a centre.
 fn fill_solvent<D: RigidDim, B: Boundary<D>>(
     boundary: &B,
     total: usize,
     particles: &mut Particles<D>,
     kbt: f64,
     seed: u64,
+    (clearance, centres): (f64, Vec<Vect<D>>),
 ) -> Result<()> {
     if particles.len() > total {
         return Err(DpdError::InvalidParameter {
@@ -291,5 +357,38 @@ fn fill_solvent<D: RigidDim, B: Boundary<D>>(
             reason: "the bodies' constituents alone exceed the requested density",
         });
     }
-    particles.add_random_fluid(boundary, total - particles.len(), kbt, 1.0, 0, seed)
+    let n = total - particles.len();
+    if clearance <= 0.0 || centres.is_empty() {
+        return particles.add_random_fluid(boundary, n, kbt, 1.0, 0, seed);
+    }
+    non_negative("kbt", kbt)?;
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let l = boundary.lengths();
+    let scale = kbt.sqrt();
+    let c2 = clearance * clearance;
+    // the clearances overlap in a dense suspension, so the room left is not known in advance:
+    // give up after a generous number of tries instead
+    let max_tries = 1000 * n as u64 + 100_000;
+    let (mut added, mut tries) = (0, 0u64);
+    while added < n {
+        tries += 1;
+        if tries > max_tries {
+            return Err(DpdError::InvalidParameter {
+                name: "solvent_clearance",
+                value: clearance.to_string(),
+                reason: "the bodies' clearances leave the solvent no room (1,000 tries a particle)",
+            });
+        }
+        let r = Vect::<D>::from_fn(|a| rng.gen::<f64>() * l.get(a));
+        if centres
+            .iter()
+            .any(|c| boundary.minimum_image(r - *c).0.length_squared() < c2)
+        {
+            continue;
+        }
+        let v = Vect::<D>::from_fn(|_| gaussian(&mut rng) * scale);
+        particles.push(r, v, 1.0, 0)?;
+        added += 1;
+    }
+    Ok(())
 }
