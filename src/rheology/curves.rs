@@ -112,3 +112,173 @@ pub fn quemada(phi: f64, phi_m: f64) -> Result<f64> {
     let phi_m = packing(phi, phi_m)?;
     Ok((1.0 - phi / phi_m).powi(-2))
 }
+
+/// Random close packing of monodisperse spheres, the usual `phi_m` of the Krieger-Dougherty
+/// and Quemada curves in 3D (about 0.64).
+pub const SPHERE_RANDOM_CLOSE_PACKING: f64 = 0.64;
+
+/// Which curve [`fit_max_packing`] fits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PackingCurve {
+    /// [`krieger_dougherty`] with the dimension's intrinsic viscosity.
+    KriegerDougherty,
+    /// [`quemada`].
+    Quemada,
+}
+
+/// The maximum packing `phi_m` that fits measured relative viscosities best, with its error.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PackingFit {
+    /// The best `phi_m`.
+    pub phi_m: f64,
+    /// Half the width of the interval where `chi^2` stays within 1 of its minimum (one
+    /// standard error for one fitted parameter); `None` when that interval reaches the end of
+    /// the search range (`phi_m` not bounded by the data).
+    pub stderr: Option<f64>,
+    /// `chi^2` at the best `phi_m`, and the number of points.
+    pub chi2: f64,
+    /// Points in the fit.
+    pub points: usize,
+}
+
+/// Fit `phi_m` of `curve` (dimension `dim`: its intrinsic viscosity for Krieger-Dougherty) to
+/// points `(phi, eta_r, stderr of eta_r)` by weighted least squares: `chi^2(phi_m) =
+/// sum ((eta_r - curve(phi; phi_m)) / stderr)^2`, minimised over `phi_m` in
+/// `(max phi, 1]` on a fine grid refined by golden sections. The error is from `chi^2 <=
+/// chi^2_min + 1`.
+///
+/// Errors: fewer than one point, a point with a non-finite value, `phi` outside `[0, 1)` or a
+/// standard error that is not finite and `> 0` (named `"points"`); `dim` not 2 or 3.
+///
+/// ```
+/// use dpd_core::rheology::{fit_max_packing, krieger_dougherty, PackingCurve};
+/// let points: Vec<(f64, f64, f64)> = [0.1, 0.2, 0.3, 0.4]
+///     .iter()
+///     .map(|&phi| (phi, krieger_dougherty(phi, 0.6, 2.5).unwrap(), 0.01))
+///     .collect();
+/// let fit = fit_max_packing(3, &points, PackingCurve::KriegerDougherty)?;
+/// assert!((fit.phi_m - 0.6).abs() < 1e-6);
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
+pub fn fit_max_packing(
+    dim: usize,
+    points: &[(f64, f64, f64)],
+    curve: PackingCurve,
+) -> Result<PackingFit> {
+    let intrinsic = intrinsic_viscosity(dim)?;
+    let bad = |reason: &'static str| DpdError::InvalidParameter {
+        name: "points",
+        value: format!("{points:?}"),
+        reason,
+    };
+    if points.is_empty() {
+        return Err(bad("a fit needs at least one point"));
+    }
+    for &(phi, eta, se) in points {
+        if !(phi.is_finite() && (0.0..1.0).contains(&phi) && eta.is_finite()) {
+            return Err(bad("every phi must be in [0, 1) and every eta_r finite"));
+        }
+        if !(se.is_finite() && se > 0.0) {
+            return Err(bad("every standard error must be finite and > 0"));
+        }
+    }
+    let largest = points.iter().map(|p| p.0).fold(0.0, f64::max);
+    let lo = largest + 1e-6;
+    let hi = 1.0;
+    let chi2 = |phi_m: f64| -> f64 {
+        points
+            .iter()
+            .map(|&(phi, eta, se)| {
+                let model = match curve {
+                    PackingCurve::KriegerDougherty => krieger_dougherty(phi, phi_m, intrinsic),
+                    PackingCurve::Quemada => quemada(phi, phi_m),
+                };
+                model.map_or(f64::INFINITY, |m| ((eta - m) / se).powi(2))
+            })
+            .sum()
+    };
+    // a grid first (chi^2 need not be unimodal near the pole), then golden sections
+    let n = 2000;
+    let grid: Vec<f64> = (0..=n)
+        .map(|k| lo + (hi - lo) * k as f64 / n as f64)
+        .collect();
+    let values: Vec<f64> = grid.iter().map(|&x| chi2(x)).collect();
+    let k = values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))
+        .map_or(0, |(k, _)| k);
+    let (mut a, mut b) = (grid[k.saturating_sub(1)], grid[(k + 1).min(n)]);
+    let g = 0.5 * (5.0_f64.sqrt() - 1.0);
+    for _ in 0..100 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if chi2(c) < chi2(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    let phi_m = 0.5 * (a + b);
+    let best = chi2(phi_m);
+    // where chi^2 crosses best + 1 on each side, by bisection from the best point
+    let crossing = |end: f64| -> Option<f64> {
+        if chi2(end) <= best + 1.0 {
+            return None;
+        }
+        let (mut inside, mut outside) = (phi_m, end);
+        for _ in 0..100 {
+            let m = 0.5 * (inside + outside);
+            if chi2(m) <= best + 1.0 {
+                inside = m;
+            } else {
+                outside = m;
+            }
+        }
+        Some(0.5 * (inside + outside))
+    };
+    let stderr = match (crossing(lo), crossing(hi)) {
+        (Some(l), Some(h)) => Some(0.5 * (h - l)),
+        _ => None,
+    };
+    Ok(PackingFit {
+        phi_m,
+        stderr,
+        chi2: best,
+        points: points.len(),
+    })
+}
+
+#[cfg(test)]
+mod packing_tests {
+    use super::*;
+
+    #[test]
+    fn the_best_packing_is_recovered_with_an_error_that_shrinks_with_the_noise() {
+        for curve in [PackingCurve::KriegerDougherty, PackingCurve::Quemada] {
+            let model = |phi: f64| match curve {
+                PackingCurve::KriegerDougherty => krieger_dougherty(phi, 0.64, 2.5).unwrap(),
+                PackingCurve::Quemada => quemada(phi, 0.64).unwrap(),
+            };
+            let mut widths = Vec::new();
+            for se in [0.04, 0.01] {
+                let pts: Vec<(f64, f64, f64)> = [0.1, 0.2, 0.3, 0.4]
+                    .iter()
+                    .map(|&phi| (phi, model(phi), se))
+                    .collect();
+                let fit = fit_max_packing(3, &pts, curve).unwrap();
+                assert!((fit.phi_m - 0.64).abs() < 1e-6, "{curve:?}: {fit:?}");
+                assert!(fit.chi2 < 1e-9);
+                widths.push(fit.stderr.unwrap());
+            }
+            // the error scales with the noise (linear in se near the minimum)
+            assert!((widths[0] / widths[1] - 4.0).abs() < 0.2, "{widths:?}");
+        }
+        // no curvature in the data: phi_m is not bounded above
+        let flat = [(0.05, 1.0, 0.1), (0.1, 1.0, 0.1)];
+        let fit = fit_max_packing(3, &flat, PackingCurve::Quemada).unwrap();
+        assert!(fit.stderr.is_none());
+        assert!(fit_max_packing(3, &[], PackingCurve::Quemada).is_err());
+        assert!(fit_max_packing(3, &[(0.1, 1.2, 0.0)], PackingCurve::Quemada).is_err());
+        assert!(fit_max_packing(4, &[(0.1, 1.2, 0.1)], PackingCurve::Quemada).is_err());
+    }
+}

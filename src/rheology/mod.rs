@@ -44,8 +44,9 @@ mod sampler;
 mod viscosity;
 
 pub use curves::{
-    batchelor, einstein, intrinsic_viscosity, krieger_dougherty, quemada, DISK_PACKINGS,
-    INTRINSIC_2D, INTRINSIC_3D,
+    batchelor, einstein, fit_max_packing, intrinsic_viscosity, krieger_dougherty, quemada,
+    PackingCurve, PackingFit, DISK_PACKINGS, INTRINSIC_2D, INTRINSIC_3D,
+    SPHERE_RANDOM_CLOSE_PACKING,
 };
 pub(crate) use sampler::BodyRdf;
 pub use sampler::{GroupSeries, RheologySampler};
