@@ -50,7 +50,7 @@ use crate::io::{
     check_description, remaining, run_with_state_reporting, Labels, Outputs, Persist, SaveState,
     StateDim, Writers,
 };
-use crate::observe::{Estimate, EXCLUSION_THRESHOLD};
+use crate::observe::{CentreDiffusion, Estimate, LeakCheck, EXCLUSION_THRESHOLD};
 use crate::rheology::{
     bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, DilutePoint,
     HydrodynamicFit, RheologySampler,
@@ -183,6 +183,14 @@ pub struct BodiesSpec {
     pub rdf: bool,
     /// Largest fraction of the runs in the dilute fit of the hydrodynamic radius.
     pub dilute_max: f64,
+    /// The volume one body takes from the solvent: with it the solvent fills `V - N v` at
+    /// `density` and the constituents come in addition (for hollow shells,
+    /// [`SuspensionSpec::excluded_volume`]; the run of one body with `rdf` reports it as
+    /// `excess_volume`); without it constituents replace solvent, the paper's convention.
+    pub excluded_volume: Option<f64>,
+    /// Time window of the bodies' self-diffusion ([`CentreDiffusion`]; across the flow under
+    /// Lees-Edwards), in time units (default 20).
+    pub diffusion_window: f64,
 }
 
 impl Default for BodiesSpec {
@@ -198,6 +206,8 @@ impl Default for BodiesSpec {
             placement: Placement::Random,
             rdf: false,
             dilute_max: 0.12,
+            excluded_volume: None,
+            diffusion_window: 20.0,
         }
     }
 }
@@ -477,6 +487,14 @@ impl Scene {
             }
             check_positive("bodies.stiffness", b.stiffness)?;
             check_positive("bodies.dilute_max", b.dilute_max)?;
+            check_positive("bodies.diffusion_window", b.diffusion_window)?;
+            if b.diffusion_window < 2.0 * self.dt * self.run.sample_every as f64 {
+                return Err(invalid(
+                    "bodies.diffusion_window",
+                    b.diffusion_window,
+                    "must span at least two samples (2 dt run.sample_every)",
+                ));
+            }
             if let Some(r) = b.radius {
                 check_positive("bodies.radius", r)?;
             }
@@ -507,7 +525,20 @@ impl Scene {
                 2 => b.layout.layout::<D2>()?.len(),
                 _ => b.layout.layout::<D3>()?.len(),
             };
+            if let Some(v) = b.excluded_volume {
+                check_non_negative("bodies.excluded_volume", v)?;
+            }
             for n in self.body_counts()? {
+                if let Some(v) = b.excluded_volume {
+                    if n as f64 * v >= self.volume() {
+                        return Err(invalid(
+                            "bodies.excluded_volume",
+                            v,
+                            "the bodies' excluded volumes fill the box",
+                        ));
+                    }
+                    continue;
+                }
                 if n.saturating_mul(sites) > self.n_particles() {
                     let name = if b.count.is_some() {
                         "bodies.count"
@@ -743,6 +774,16 @@ pub struct RunReport {
     pub measured_rate: Option<(f64, Option<f64>)>,
     /// Exclusion radius from the RDF around the bodies (when sampled and reached).
     pub exclusion_radius: Option<f64>,
+    /// The volume a body takes from the solvent, `integral (1 - g(q)) dV` over the sampled
+    /// range of the solvent's g(q) around the bodies (when sampled): what
+    /// `bodies.excluded_volume` asks for.
+    pub excess_volume: Option<f64>,
+    /// The bodies' self-diffusion coefficient (all axes; across the flow under Lees-Edwards),
+    /// one sample per window of `bodies.diffusion_window`; with bodies.
+    pub diffusion: Option<Estimate>,
+    /// Solvent found inside the bodies' shells ([`LeakCheck`], every `10 run.sample_every`
+    /// steps); with bodies.
+    pub leaks: Option<LeakCheck>,
 }
 
 /// What [`Scene::run`] returns.
@@ -815,6 +856,21 @@ impl SceneReport {
             if let Some(x) = r.exclusion_radius {
                 let _ = write!(s, ", \"exclusion_radius\": {x}");
             }
+            if let Some(x) = r.excess_volume {
+                let _ = write!(s, ", \"excess_volume\": {x}");
+            }
+            if let Some(e) = &r.diffusion {
+                est_json(&mut s, "diffusion", e);
+            }
+            if let Some(l) = &r.leaks {
+                let _ = write!(
+                    s,
+                    ", \"leak_samples\": {}, \"leaking_samples\": {}, \"leak_max_inside\": {}",
+                    l.samples(),
+                    l.leaking_samples(),
+                    l.max_inside()
+                );
+            }
             s.push('}');
             if k + 1 < self.runs.len() {
                 s.push(',');
@@ -841,11 +897,13 @@ impl SceneReport {
     }
 
     /// One CSV row per run: `n_bodies,fraction,kbt,kbt_stderr,pressure,pressure_stderr,
-    /// viscosity,viscosity_stderr,relative_viscosity,relative_viscosity_stderr` (empty cells
+    /// viscosity,viscosity_stderr,relative_viscosity,relative_viscosity_stderr,kbt_solvent,
+    /// kbt_solvent_stderr,kbt_constituents,kbt_constituents_stderr,exclusion_radius,diffusion,
+    /// diffusion_stderr,leak_samples,leaking_samples,n_particles,excess_volume` (empty cells
     /// where a run has no value).
     pub fn to_csv(&self) -> String {
         let mut s = String::from(
-            "n_bodies,fraction,kbt,kbt_stderr,pressure,pressure_stderr,viscosity,viscosity_stderr,relative_viscosity,relative_viscosity_stderr\n",
+            "n_bodies,fraction,kbt,kbt_stderr,pressure,pressure_stderr,viscosity,viscosity_stderr,relative_viscosity,relative_viscosity_stderr,kbt_solvent,kbt_solvent_stderr,kbt_constituents,kbt_constituents_stderr,exclusion_radius,diffusion,diffusion_stderr,leak_samples,leaking_samples,n_particles,excess_volume\n",
         );
         let pair = |e: Option<&Estimate>| {
             e.map_or(",".to_string(), |e| {
@@ -853,16 +911,25 @@ impl SceneReport {
                 format!("{},{se}", e.mean)
             })
         };
+        let opt = |x: Option<String>| x.unwrap_or_default();
         for r in &self.runs {
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
                 r.n_bodies,
                 r.fraction.map_or(String::new(), |x| x.to_string()),
                 pair(Some(&r.kbt)),
                 pair(Some(&r.pressure)),
                 pair(r.viscosity.as_ref()),
-                pair(r.relative_viscosity.as_ref())
+                pair(r.relative_viscosity.as_ref()),
+                pair(r.kbt_solvent.as_ref()),
+                pair(r.kbt_constituents.as_ref()),
+                opt(r.exclusion_radius.map(|x| x.to_string())),
+                pair(r.diffusion.as_ref()),
+                opt(r.leaks.as_ref().map(|l| l.samples().to_string())),
+                opt(r.leaks.as_ref().map(|l| l.leaking_samples().to_string())),
+                r.n_particles,
+                opt(r.excess_volume.map(|x| x.to_string()))
             );
         }
         s
@@ -889,6 +956,18 @@ impl SceneReport {
             if let Some(x) = r.exclusion_radius {
                 let _ = write!(s, ", exclusion radius {x:.2}");
             }
+            if let Some(e) = &r.diffusion {
+                let _ = write!(s, ", D {e}");
+            }
+            if let Some(l) = r.leaks.as_ref().filter(|l| l.leaks()) {
+                let _ = write!(
+                    s,
+                    ", LEAKS: solvent inside in {} of {} samples (at most {})",
+                    l.leaking_samples(),
+                    l.samples(),
+                    l.max_inside()
+                );
+            }
             s.push('\n');
         }
         if let Some(h) = &self.hydrodynamic {
@@ -907,6 +986,33 @@ impl SceneReport {
     }
 }
 
+/// `integral (1 - g(q) / g_far) dV` over the bins `(q, g)` of equal width (bin centres): the
+/// volume the solvent leaves to a body. `g_far` is g's volume-weighted mean over the outer
+/// fifth of the range: in a finite box the bodies' own excluded volume raises the solvent's
+/// density above the `N / V` that normalises g, and g tends to that ratio, not to 1.
+fn excess_volume(dim: usize, g: &[(f64, f64)]) -> f64 {
+    let dq = match g {
+        [a, b, ..] => b.0 - a.0,
+        _ => return f64::NAN,
+    };
+    let shell = |q: f64| {
+        let (lo, hi) = (q - 0.5 * dq, q + 0.5 * dq);
+        if dim == 2 {
+            std::f64::consts::PI * (hi * hi - lo * lo)
+        } else {
+            4.0 / 3.0 * std::f64::consts::PI * (hi.powi(3) - lo.powi(3))
+        }
+    };
+    let q_max = g.last().map_or(0.0, |b| b.0);
+    let (mut w, mut wg) = (0.0, 0.0);
+    for &(q, g) in g.iter().filter(|b| b.0 > 0.8 * q_max) {
+        w += shell(q);
+        wg += shell(q) * g;
+    }
+    let far = wg / w;
+    g.iter().map(|&(q, g)| shell(q) * (1.0 - g / far)).sum()
+}
+
 /// One run, handed the statically composed force by [`DpdParams::dispatch`].
 struct OneRun<'a, 'p> {
     scene: &'a Scene,
@@ -918,6 +1024,9 @@ struct OneRun<'a, 'p> {
 
 /// The checkpoint section of a scene run's sampler.
 const SAMPLER: &str = "rheology";
+/// The checkpoint sections of the bodies' diffusion and leak check.
+const DIFFUSION: &str = "diffusion";
+const LEAKS: &str = "leaks";
 
 impl<D: StateDim> ForceVisitor<D> for OneRun<'_, '_> {
     type Output = Result<RunReport>;
@@ -958,13 +1067,14 @@ impl OneRun<'_, '_> {
                 let spec = SuspensionSpec {
                     density: sc.density,
                     n_bodies: self.n_bodies,
-                    layout: b.layout.layout::<D>()?,
                     min_distance: b.min_distance.or(b.radius.map(|r| 2.0 * r)).unwrap_or(0.8),
                     stiffness: b.stiffness,
                     policy: Default::default(),
                     kbt,
                     seed: self.seed,
                     placement: b.placement,
+                    excluded_volume: b.excluded_volume,
+                    ..SuspensionSpec::new(b.layout.layout::<D>()?)
                 };
                 b.model.suspension(&spec, &boundary)?
             }
@@ -1032,18 +1142,57 @@ impl OneRun<'_, '_> {
                 sampler = sampler.with_body_rdf(sim.boundary(), &[0], 0.01, q_max, 10)?;
             }
         }
+        // the bodies' diffusion and the leak check, where there are bodies
+        let mut motion = match &sc.bodies {
+            Some(b) if with_bodies => {
+                let window = (b.diffusion_window / (sc.dt * run.sample_every as f64) / 2.0)
+                    .round()
+                    .max(1.0) as u64
+                    * 2;
+                let diffusion = if B::SHEARED {
+                    CentreDiffusion::<D>::across_flow(run.sample_every, window)?
+                } else {
+                    CentreDiffusion::<D>::all_axes(run.sample_every, window)?
+                };
+                let every = run.sample_every.saturating_mul(10);
+                Some((
+                    diffusion,
+                    LeakCheck::for_layout(every, &b.layout.layout::<D>()?)?,
+                ))
+            }
+            _ => None,
+        };
         if let Some(c) = resume.as_ref().filter(|_| done > run.equilibrate) {
             sampler.restore_state(SAMPLER, c)?;
+            if let Some((diffusion, leaks)) = motion.as_mut() {
+                diffusion.restore_state(DIFFUSION, c)?;
+                leaks.restore_state(LEAKS, c)?;
+            }
         }
-        run_with_state_reporting(
-            &mut sim,
-            production,
-            &mut [],
-            &mut [(SAMPLER, &mut sampler)],
-            &mut files,
-            1000,
-            &mut tick,
-        )?;
+        match motion.as_mut() {
+            Some((diffusion, leaks)) => run_with_state_reporting(
+                &mut sim,
+                production,
+                &mut [],
+                &mut [
+                    (SAMPLER, &mut sampler),
+                    (DIFFUSION, diffusion),
+                    (LEAKS, leaks),
+                ],
+                &mut files,
+                1000,
+                &mut tick,
+            )?,
+            None => run_with_state_reporting(
+                &mut sim,
+                production,
+                &mut [],
+                &mut [(SAMPLER, &mut sampler)],
+                &mut files,
+                1000,
+                &mut tick,
+            )?,
+        }
         drop(files);
         let blocks = run.blocks;
         let group = |name: &str| sampler.group(name).map(|g| g.kbt.estimate(blocks));
@@ -1081,6 +1230,11 @@ impl OneRun<'_, '_> {
             exclusion_radius: sampler
                 .body_rdf(EXCLUSION_THRESHOLD)
                 .and_then(|(_, _, r)| r),
+            excess_volume: sampler
+                .body_rdf(EXCLUSION_THRESHOLD)
+                .map(|(g, _, _)| excess_volume(D::D, &g)),
+            diffusion: motion.as_ref().map(|(d, _)| d.diffusion(blocks)),
+            leaks: motion.map(|(_, l)| l),
         })
     }
 }

@@ -9,6 +9,30 @@ fn scenes_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes")
 }
 
+/// The long studies (`examples/scenes/spheres/`, `examples/scenes/kbt0.5/`, run by the
+/// `spheres` example) are too long to run here: each parses and validates, with its bodies'
+/// counts within the box.
+#[test]
+fn every_study_scene_file_is_valid() {
+    let mut n = 0;
+    for dir in ["spheres", "kbt0.5"] {
+        for e in std::fs::read_dir(scenes_dir().join(dir)).expect("study folder") {
+            let path = e.expect("entry").path();
+            if path.extension().is_some_and(|x| x == "toml") {
+                let mut scene = Scene::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
+                assert!(scene.output.csv.is_some(), "{}", path.display());
+                // their files go under target/, which a clean checkout has not made yet
+                scene.output = Default::default();
+                scene
+                    .validate()
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                n += 1;
+            }
+        }
+    }
+    assert!(n >= 10, "{n} study scenes");
+}
+
 #[test]
 fn every_scene_file_parses_and_runs_a_few_steps() {
     let mut files: Vec<_> = std::fs::read_dir(scenes_dir())
