@@ -409,6 +409,7 @@ fn run(
                 kbt: 1.0,
                 seed,
                 placement: dpd_core::bodies::Placement::Random,
+                solvent_clearance: 0.0,
             }
             .springs(&b)?;
             let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(

@@ -99,13 +99,13 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
     let (mut particles, bodies) = dpd_core::bodies::SuspensionSpec {
         density: s.density,
         n_bodies: s.colloids,
-        layout: layout.clone(),
         min_distance: 2.0,
         stiffness: 3000.0,
         policy: SitePolicy::Balanced,
         kbt: s.kbt,
         seed: s.seed,
         placement: dpd_core::bodies::Placement::Random,
+        ..dpd_core::bodies::SuspensionSpec::new(layout.clone())
     }
     .springs(&boundary)?;
     if sheared {

@@ -181,13 +181,13 @@ impl<D: StateDim> ForceVisitor<D> for Run<'_> {
         let spec = SuspensionSpec {
             density: s.density,
             n_bodies: 1,
-            layout: s.shape.layout::<D>()?,
             min_distance: 0.0,
             stiffness: s.stiffness,
             policy: Default::default(),
             kbt: s.kbt,
             seed: s.seed,
             placement: Placement::Centre,
+            ..SuspensionSpec::new(s.shape.layout::<D>()?)
         };
         let (particles, bodies) = s.model.suspension(&spec, &boundary)?;
         let fresh = SimulationBuilder::new(boundary, particles, force.clone())
