@@ -23,6 +23,7 @@
 //! | [`compose`] | runtime choices by name (integrator, body model, layout, boundary, weight) and the types that carry them into static code |
 //! | [`scene`] | a whole run as data, validated, read from TOML (feature `serde`) |
 //! | [`parallel`] | threads (rayon, feature `parallel`) whose results do not depend on the thread count |
+//! | [`distributed`] | domain decomposition over MPI ranks (feature `mpi`): rank grids, halos, migration, Lees-Edwards across ranks |
 //! | [`io`] | checkpoints (named, versioned sections, CRC-32, atomic writes) and the state codecs for exact restarts; GSD and extended XYZ trajectories; a CSV thermo log |
 //!
 //! Composition is static: a scene without a conservative force or at zero temperature uses a
@@ -56,6 +57,7 @@
 pub mod bodies;
 pub mod boundary;
 pub mod compose;
+pub mod distributed;
 pub mod error;
 pub mod forces;
 pub mod geometry;

@@ -277,7 +277,11 @@ impl<D: Dim> Particles<D> {
 
     /// Storage index of the particle with id `id`.
     pub fn index_of(&self, id: u32) -> Option<usize> {
-        self.index_of_id.get(id as usize).map(|&i| i as usize)
+        // a set holding part of the ids (a rank's share of a domain decomposition) has holes
+        self.index_of_id
+            .get(id as usize)
+            .filter(|&&i| i != u32::MAX)
+            .map(|&i| i as usize)
     }
 
     /// Check every position against the box.
@@ -362,6 +366,14 @@ impl<D: Dim> Particles<D> {
     /// state has them); positions are checked against the box by whoever knows it.
     pub(crate) fn from_arrays(a: ParticleArrays<D>) -> Result<Self> {
         let n = a.pos.len();
+        Self::from_arrays_in(a, n)
+    }
+
+    /// [`Self::from_arrays`] for a part of a larger set: the ids are distinct and below
+    /// `n_ids` (a rank's particles and halo copies in a domain decomposition keep their global
+    /// ids, so that the pair noise, keyed by ids, is the one the whole set would draw).
+    pub(crate) fn from_arrays_in(a: ParticleArrays<D>, n_ids: usize) -> Result<Self> {
+        let n = a.pos.len();
         for (name, len) in [
             ("velocities", a.vel.len()),
             ("forces", a.force.len()),
@@ -386,7 +398,7 @@ impl<D: Dim> Particles<D> {
                 reason,
             }
         };
-        let mut index_of_id = vec![u32::MAX; n];
+        let mut index_of_id = vec![u32::MAX; n_ids];
         for (k, &id) in a.id.iter().enumerate() {
             match index_of_id.get_mut(id as usize) {
                 Some(slot) if *slot == u32::MAX => *slot = k as u32,
@@ -395,7 +407,7 @@ impl<D: Dim> Particles<D> {
                         "id",
                         k,
                         id.to_string(),
-                        "ids must be a permutation of 0..n",
+                        "ids must be distinct and below the number of particles",
                     ))
                 }
             }

@@ -67,6 +67,12 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
         self.list.memory_bytes() + self.scratch.memory_bytes()
     }
 
+    /// Count each pair's virial and energy with weight `(w_i + w_j) / 2`, `w` indexed by
+    /// particle id (empty: every pair whole); see [`PassScratch::set_measure_weights`].
+    pub fn set_measure_weights(&mut self, weight_by_id: Vec<f64>) {
+        self.scratch.set_measure_weights(weight_by_id);
+    }
+
     /// Virial and energy of the last evaluation made with `measure = true`.
     pub fn measure(&self) -> &VirialEnergy {
         &self.measure

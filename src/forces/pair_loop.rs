@@ -105,9 +105,21 @@ pub struct PassScratch<D: Dim> {
     shift_v: Vec<f64>,
     force: Vec<Vect<D>>,
     measures: Vec<PairMeasure>,
+    /// Share of each pair's virial and energy by particle id (see
+    /// [`PassScratch::set_measure_weights`]); empty: every pair counts whole.
+    weight_by_id: Vec<f64>,
 }
 
 impl<D: Dim> PassScratch<D> {
+    /// Count each pair's virial and energy with weight `(w_i + w_j) / 2`, `w` indexed by
+    /// particle id (an empty vector: weight 1 for every pair, the default). A rank of a domain
+    /// decomposition gives its own particles 1 and the copies of other ranks' particles 0, so
+    /// that a pair across two ranks is counted half on each and the ranks' sums add up to the
+    /// whole box's measure.
+    pub fn set_measure_weights(&mut self, weight_by_id: Vec<f64>) {
+        self.weight_by_id = weight_by_id;
+    }
+
     /// Bytes held.
     pub fn memory_bytes(&self) -> usize {
         std::mem::size_of::<Vect<D>>()
@@ -117,6 +129,7 @@ impl<D: Dim> PassScratch<D> {
                 + self.force.capacity())
             + 8 * (self.shift_x.capacity() + self.shift_v.capacity())
             + std::mem::size_of::<PairMeasure>() * self.measures.capacity()
+            + 8 * self.weight_by_id.capacity()
     }
 
     /// The particles' positions followed by the ghosts' sources', and the shifts that turn
@@ -222,6 +235,8 @@ struct Kernel<'a, D: Dim, F> {
     force: &'a F,
     ctx: &'a PairContext,
     rc2: f64,
+    /// Measure weights by id (empty: 1).
+    weight_by_id: &'a [f64],
     out: Disjoint<Vect<D>>,
 }
 
@@ -588,7 +603,15 @@ unsafe fn flush<
                 row_sum += f;
                 *k.out.get_mut(j) -= f;
                 if MEASURE {
-                    measure.add::<D>(d, f, c.energy.get_unchecked(p).assume_init());
+                    let e = c.energy.get_unchecked(p).assume_init();
+                    if k.weight_by_id.is_empty() {
+                        measure.add::<D>(d, f, e);
+                    } else {
+                        let w = 0.5
+                            * (k.weight_by_id[*k.id.get_unchecked(i) as usize]
+                                + k.weight_by_id[*k.id.get_unchecked(j) as usize]);
+                        measure.add::<D>(d, f * w, e * w);
+                    }
                 }
             }
             *k.out.get_mut(row_i) += row_sum;
@@ -793,6 +816,7 @@ pub fn pair_forces<
         force,
         ctx,
         rc2: force.cutoff() * force.cutoff(),
+        weight_by_id: &scratch.weight_by_id,
         out: Disjoint::new(&mut scratch.force),
     };
     debug_assert_eq!(kernel.out.len(), n_ext);

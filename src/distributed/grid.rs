@@ -1,0 +1,307 @@
+//! The rank grid of a spatial domain decomposition: which rank owns which part of the box, and
+//! which ranks need a copy of a particle (its halo destinations).
+//!
+//! Pure geometry, without MPI, so that it is tested in every build.
+
+use crate::error::{DpdError, Result};
+use crate::geometry::{Dim, Vect, Vector};
+
+/// A grid of `n_x x n_y (x n_z)` ranks over the box: rank `r` owns the brick of grid
+/// coordinates `c` (x fastest: `r = c_x + n_x (c_y + n_y c_z)`), the points with
+/// `c_a L_a / n_a <= r_a < (c_a + 1) L_a / n_a` on every axis. One axis split gives slabs,
+/// two or three give bricks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RankGrid<D: Dim> {
+    dims: [usize; 3],
+    lengths: Vect<D>,
+}
+
+impl<D: Dim> RankGrid<D> {
+    /// The grid `dims` (`n_x, n_y[, n_z]`; the entries beyond the dimension must be 1) over a
+    /// box of side lengths `lengths`.
+    pub fn new(dims: &[usize], lengths: Vect<D>) -> Result<Self> {
+        if dims.len() != D::D || dims.contains(&0) {
+            return Err(DpdError::InvalidParameter {
+                name: "rank grid",
+                value: format!("{dims:?}"),
+                reason: "needs one positive count per axis of the box",
+            });
+        }
+        check_lengths::<D>(lengths)?;
+        let mut d = [1; 3];
+        d[..D::D].copy_from_slice(dims);
+        Ok(Self { dims: d, lengths })
+    }
+
+    /// The grid for `n_ranks` ranks whose domains have the smallest halo of width `halo`
+    /// (`r_c + skin`): among all ways of writing `n_ranks` as a product of one count per axis,
+    /// the one that minimises `prod_a (w_a + 2 halo [n_a > 1]) - prod_a w_a` with
+    /// `w_a = L_a / n_a` (an axis left whole needs no halo: the rank's own periodic images
+    /// serve it), which is the number of halo copies per rank at uniform density; the first
+    /// in lexicographic order of `(n_x, n_y, n_z)` on a tie. A long box is cut across its long
+    /// axis; a small box is cut into slabs (thin bricks would be all halo), a large one into
+    /// bricks.
+    pub fn choose(n_ranks: usize, lengths: Vect<D>, halo: f64) -> Result<Self> {
+        if n_ranks == 0 {
+            return Err(DpdError::InvalidParameter {
+                name: "ranks",
+                value: "0".into(),
+                reason: "must be at least 1",
+            });
+        }
+        if !(halo.is_finite() && halo >= 0.0) {
+            return Err(DpdError::InvalidParameter {
+                name: "halo",
+                value: halo.to_string(),
+                reason: "must be finite and >= 0",
+            });
+        }
+        check_lengths::<D>(lengths)?;
+        let mut best: Option<([usize; 3], f64)> = None;
+        let nz_range = if D::D == 3 { n_ranks } else { 1 };
+        for nx in 1..=n_ranks {
+            for ny in 1..=n_ranks {
+                for nz in 1..=nz_range {
+                    if nx * ny * nz != n_ranks {
+                        continue;
+                    }
+                    let dims = [nx, ny, nz];
+                    let (mut widened, mut own) = (1.0, 1.0);
+                    for (a, &n) in dims.iter().enumerate().take(D::D) {
+                        let w = lengths.get(a) / n as f64;
+                        own *= w;
+                        widened *= if n > 1 { w + 2.0 * halo } else { w };
+                    }
+                    let volume = widened - own;
+                    // strictly smaller only: the first of equal volumes stays
+                    if best.is_none_or(|(_, b)| volume < b - 1e-12 * (1.0 + b.abs())) {
+                        best = Some((dims, volume));
+                    }
+                }
+            }
+        }
+        let (dims, _) = best.ok_or(DpdError::InvalidParameter {
+            name: "ranks",
+            value: n_ranks.to_string(),
+            reason: "has no rank grid",
+        })?;
+        Self::new(&dims[..D::D], lengths)
+    }
+
+    /// Ranks per axis (`n_x, n_y, n_z`; `n_z = 1` in 2D).
+    pub fn dims(&self) -> [usize; 3] {
+        self.dims
+    }
+
+    /// Number of ranks.
+    pub fn n_ranks(&self) -> usize {
+        self.dims.iter().product()
+    }
+
+    /// Side lengths of the box.
+    pub fn lengths(&self) -> Vect<D> {
+        self.lengths
+    }
+
+    /// Grid coordinates of `rank`.
+    pub fn coords(&self, rank: usize) -> [usize; 3] {
+        let [nx, ny, _] = self.dims;
+        [rank % nx, (rank / nx) % ny, rank / (nx * ny)]
+    }
+
+    /// The rank at grid coordinates `c`.
+    pub fn rank_at(&self, c: [usize; 3]) -> usize {
+        c[0] + self.dims[0] * (c[1] + self.dims[1] * c[2])
+    }
+
+    /// Lower and upper corners of the domain of `rank`.
+    pub fn bounds(&self, rank: usize) -> (Vect<D>, Vect<D>) {
+        let c = self.coords(rank);
+        let w = |a: usize| self.lengths.get(a) / self.dims[a] as f64;
+        (
+            Vect::<D>::from_fn(|a| c[a] as f64 * w(a)),
+            Vect::<D>::from_fn(|a| (c[a] + 1) as f64 * w(a)),
+        )
+    }
+
+    /// Grid coordinate along `axis` of the domain holding coordinate `x` of a point in the
+    /// box (clamped, so that round-off at the upper face cannot name a rank beyond the grid).
+    fn cell(&self, axis: usize, x: f64) -> usize {
+        let n = self.dims[axis];
+        let c = (x / self.lengths.get(axis) * n as f64).floor();
+        if c >= 0.0 {
+            (c as usize).min(n - 1)
+        } else {
+            0
+        }
+    }
+
+    /// The rank that owns a point `r` inside the box.
+    pub fn owner(&self, r: Vect<D>) -> usize {
+        let mut c = [0; 3];
+        for (a, slot) in c.iter_mut().enumerate().take(D::D) {
+            *slot = self.cell(a, r.get(a));
+        }
+        self.rank_at(c)
+    }
+
+    /// Range of grid coordinates along `axis` whose domains, widened by `halo` on both sides,
+    /// contain coordinate `x` (of an image: it may lie outside the box); `None` when none does.
+    fn cells_near(&self, axis: usize, x: f64, halo: f64) -> Option<(usize, usize)> {
+        let (n, l) = (self.dims[axis], self.lengths.get(axis));
+        if !(x >= -halo && x < l + halo) {
+            return None;
+        }
+        let w = l / n as f64;
+        // domain c widened covers [c w - halo, (c + 1) w + halo)
+        let lo = ((x - halo) / w).floor();
+        let hi = ((x + halo) / w).floor();
+        let lo = if lo < 0.0 {
+            0
+        } else {
+            (lo as usize).min(n - 1)
+        };
+        let hi = if hi < 0.0 {
+            0
+        } else {
+            (hi as usize).min(n - 1)
+        };
+        Some((lo, hi))
+    }
+
+    /// Add to `out` (a flag per rank) every rank whose domain widened by `halo` contains some
+    /// periodic image of the point `r` (inside the box). `offset` is the Lees-Edwards image
+    /// offset along x of the image across the upper y face (`r + (offset, L_y)`; 0 for a
+    /// periodic box): the image across a sliding face is shifted along x by it, so the ranks
+    /// a sliding face connects follow the offset as it moves. Images are enumerated, each
+    /// tested against the widened bricks, so any grid (slabs or bricks, any number of ranks
+    /// along an axis, down to one) is served by the same rule.
+    pub fn mark_halo_ranks(&self, r: Vect<D>, offset: f64, halo: f64, out: &mut [bool]) {
+        let l = self.lengths;
+        let z_images: &[f64] = if D::D == 3 { &[-1.0, 0.0, 1.0] } else { &[0.0] };
+        for ky in [-1.0, 0.0, 1.0] {
+            let y = r.get(1) + ky * l.get(1);
+            let Some((y0, y1)) = self.cells_near(1, y, halo) else {
+                continue;
+            };
+            let x_base = r.get(0) + ky * offset;
+            for &kz in z_images {
+                let (z0, z1) = if D::D == 3 {
+                    match self.cells_near(2, r.get(2) + kz * l.get(2), halo) {
+                        Some(z) => z,
+                        None => continue,
+                    }
+                } else {
+                    (0, 0)
+                };
+                // the sliding offset can move the image by up to L_x / 2: two periods either way
+                for kx in [-2.0, -1.0, 0.0, 1.0, 2.0] {
+                    let Some((x0, x1)) = self.cells_near(0, x_base + kx * l.get(0), halo) else {
+                        continue;
+                    };
+                    for cz in z0..=z1 {
+                        for cy in y0..=y1 {
+                            for cx in x0..=x1 {
+                                out[self.rank_at([cx, cy, cz])] = true;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn check_lengths<D: Dim>(lengths: Vect<D>) -> Result<()> {
+    if !(lengths.is_finite() && lengths.min_element() > 0.0) {
+        return Err(DpdError::InvalidParameter {
+            name: "box lengths",
+            value: format!("{lengths}"),
+            reason: "must be finite and > 0",
+        });
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{D2, D3};
+    use glam::{DVec2, DVec3};
+
+    #[test]
+    fn chosen_grids_have_the_least_halo() {
+        let h = 1.3;
+        let cube = DVec3::splat(10.0);
+        assert_eq!(
+            RankGrid::<D3>::choose(1, cube, h).unwrap().dims(),
+            [1, 1, 1]
+        );
+        // equal halos: the first in (n_x, n_y, n_z) order
+        assert_eq!(
+            RankGrid::<D3>::choose(2, cube, h).unwrap().dims(),
+            [1, 1, 2]
+        );
+        // a small cube: slabs (halo 260 per rank) beat 2 x 2 x 2 bricks (314)
+        assert_eq!(
+            RankGrid::<D3>::choose(8, cube, h).unwrap().dims(),
+            [1, 1, 8]
+        );
+        // a large one: bricks; of 8, 1 x 2 x 4 (3390) beats 2 x 2 x 2 (3543) and slabs (4160),
+        // of 64, 4 x 4 x 4 (1000) beats 2 x 4 x 8 (1164)
+        let big = DVec3::splat(40.0);
+        assert_eq!(RankGrid::<D3>::choose(8, big, h).unwrap().dims(), [1, 2, 4]);
+        assert_eq!(
+            RankGrid::<D3>::choose(64, big, h).unwrap().dims(),
+            [4, 4, 4]
+        );
+        assert_eq!(
+            RankGrid::<D2>::choose(16, DVec2::splat(40.0), h)
+                .unwrap()
+                .dims(),
+            [4, 4, 1]
+        );
+        // a long box is cut across its long axis
+        let long = DVec2::new(10.0, 40.0);
+        assert_eq!(
+            RankGrid::<D2>::choose(4, long, h).unwrap().dims(),
+            [1, 4, 1]
+        );
+        assert!(RankGrid::<D2>::choose(0, long, h).is_err());
+        assert!(RankGrid::<D2>::choose(2, long, f64::NAN).is_err());
+        assert!(RankGrid::<D2>::new(&[2, 0], long).is_err());
+        assert!(RankGrid::<D2>::new(&[2, 1, 1], long).is_err());
+    }
+
+    #[test]
+    fn every_point_has_one_owner_inside_its_bounds() {
+        let g = RankGrid::<D3>::new(&[3, 2, 2], DVec3::new(9.0, 4.0, 5.0)).unwrap();
+        for k in 0..1000 {
+            let t = k as f64 * 0.618_033_988_75;
+            let r = DVec3::new((t * 9.1) % 9.0, (t * 4.3) % 4.0, (t * 5.7) % 5.0);
+            let o = g.owner(r);
+            let (lo, hi) = g.bounds(o);
+            assert!(r.cmpge(lo).all() && r.cmplt(hi).all(), "{r} in {lo}..{hi}");
+            assert_eq!(g.rank_at(g.coords(o)), o);
+        }
+    }
+
+    #[test]
+    fn halo_ranks_follow_the_sliding_offset() {
+        // slabs along x: a particle near the top face, seen through the sliding face, is
+        // needed by the slab its shifted image lands in
+        let g = RankGrid::<D2>::new(&[4, 1], DVec2::new(8.0, 8.0)).unwrap();
+        let r = DVec2::new(1.0, 7.9);
+        let with = |offset: f64| {
+            let mut out = vec![false; 4];
+            g.mark_halo_ranks(r, offset, 0.5, &mut out);
+            out
+        };
+        // offset 0: only its own slab (0) in x
+        assert_eq!(with(0.0), [true, false, false, false]);
+        // the image below sits at x = 1 - offset: offset -4 puts it in slab 2
+        assert_eq!(with(-4.0), [true, false, true, false]);
+        // and near a slab boundary both neighbours see it
+        assert_eq!(with(-2.8), [true, true, true, false]);
+    }
+}

@@ -1,0 +1,324 @@
+//! The domain decomposition against the serial run, under `mpirun -np P` (P = 1, 2, 3, 4):
+//!
+//! ```text
+//! cargo build --release --features mpi --test mpi
+//! mpirun -np 2 target/release/deps/mpi-*   # or: cargo test --release --features mpi --test mpi
+//! ```
+//!
+//! Every rank also runs the serial simulation of the same scene and seed; rank 0 compares.
+//! For each scene (2D and 3D, periodic and Lees-Edwards, slabs across x and across y, bricks
+//! on 4 ranks): positions after 100 steps within 1e-10 of the serial run (velocities 1e-9),
+//! the whole-box kBT and pressure tensor of a measured step within 1e-9, the
+//! total momentum conserved to 1e-12 at every step (across the sliding faces only its
+//! components other than x, which the Lees-Edwards pushes change), every id owned by exactly
+//! one rank after every rebuild, and the same momentum as the serial run. A longer run checks
+//! that the mean temperature and pressure agree with the serial run's.
+
+use dpd_core::distributed::mpi;
+use dpd_core::distributed::{DistributedConfig, DistributedSimulation, RankGrid};
+use dpd_core::parallel::Threads;
+use dpd_core::prelude::*;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+
+struct Case<'a> {
+    name: &'a str,
+    grid: Option<&'a [usize]>,
+    steps: u64,
+    threads: usize,
+}
+
+/// Run `case` serially and distributed; returns (max position difference, max velocity
+/// difference, max momentum drift, rebuilds) on rank 0.
+fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>>(
+    world: &SimpleCommunicator,
+    case: &Case<'_>,
+    boundary: B,
+    particles: &Particles<D>,
+    force: F,
+    config: DistributedConfig,
+) -> Option<(f64, f64, f64, u64)> {
+    let mut serial = SimulationBuilder::new(boundary.clone(), particles.clone(), force.clone())
+        .integrator(config.integrator)
+        .dt(config.dt)
+        .seed(config.seed)
+        .skin(config.skin)
+        .build()
+        .unwrap();
+    let grid = case
+        .grid
+        .map(|dims| RankGrid::<D>::new(dims, boundary.lengths()).unwrap());
+    let config = DistributedConfig {
+        threads: Threads::new(case.threads).unwrap(),
+        ..config
+    };
+    let mut dist =
+        DistributedSimulation::new(world.duplicate(), grid, boundary, particles, force, config)
+            .unwrap();
+    dist.check_ids().unwrap();
+    let p0 = dist.thermo().unwrap().momentum;
+    let serial_p0 = serial.particles().momentum();
+    let mut drift = 0.0f64;
+    let mut rebuilds = 0;
+    for _ in 0..case.steps {
+        serial.step().unwrap();
+        dist.step(false).unwrap();
+        if dist.rebuilt_last_step() {
+            dist.check_ids().unwrap();
+            rebuilds += 1;
+        }
+        let p = dist.thermo().unwrap().momentum;
+        let first = if B::SHEARED { 1 } else { 0 };
+        for a in first..D::D {
+            drift = drift.max((p.get(a) - p0.get(a)).abs());
+        }
+    }
+    // one measured step more: the whole-box measures reduced over the ranks (a pair across
+    // two ranks counted half on each) against the serial ones
+    let t = {
+        serial.step_measured().unwrap();
+        dist.step(true).unwrap();
+        dist.thermo().unwrap()
+    };
+    let serial_kbt = kinetic_temperature(serial.particles(), serial.boundary());
+    let serial_p = pressure_tensor(serial.particles(), serial.boundary(), serial.pair_measure());
+    let dp = (0..D::D * D::D)
+        .map(|k| (t.pressure_tensor[k / D::D][k % D::D] - serial_p[k / D::D][k % D::D]).abs())
+        .fold(0.0f64, f64::max);
+    assert!(
+        (t.kbt - serial_kbt).abs() < 1e-9 && dp < 1e-9,
+        "{}: kBT {} vs serial {serial_kbt}, pressure differs by {dp:e}",
+        case.name,
+        t.kbt
+    );
+    assert!(
+        (p0 - serial_p0).length_squared().sqrt() < 1e-12,
+        "{}: initial momentum {p0} vs serial {serial_p0}",
+        case.name
+    );
+    let gathered = dist.gather().unwrap();
+    let stats = dist.gather_stats();
+    let all = gathered?;
+    let b = serial.boundary();
+    let sp = serial.particles();
+    let (mut dr, mut dv) = (0.0f64, 0.0f64);
+    for k in 0..sp.len() {
+        let id = sp.ids()[k] as usize;
+        let (r, v) = sp.wrapped(b, k).unwrap();
+        let (d, shift) = b.minimum_image(all.positions()[id] - r);
+        dr = dr.max(d.length_squared().sqrt());
+        dv = dv.max((all.velocities()[id] - v + shift).length_squared().sqrt());
+    }
+    let stats = stats.unwrap();
+    let halo: Vec<usize> = stats.iter().map(|s| s.halo).collect();
+    let bytes: Vec<usize> = stats.iter().map(|s| s.bytes_sent_last_step).collect();
+    println!(
+        "{:<34} grid {:?}: max |dr| {dr:.3e}, max |dv| {dv:.3e}, momentum drift {drift:.3e}, \
+         kBT and P vs serial {:.1e} {dp:.1e}, {rebuilds} rebuilds (ids checked), halo per rank \
+         {halo:?}, bytes sent last step {bytes:?}",
+        case.name,
+        dist.grid().dims(),
+        (t.kbt - serial_kbt).abs(),
+    );
+    Some((dr, dv, drift, rebuilds))
+}
+
+fn check(name: &str, out: Option<(f64, f64, f64, u64)>) {
+    if let Some((dr, dv, drift, rebuilds)) = out {
+        assert!(dr < 1e-10, "{name}: positions differ by {dr:e}");
+        // the bound of the positions, scaled by their ratio in a chaotic run: the differences
+        // grow from the last bits of the forces, which reach the velocities first (measured:
+        // |dv| / |dr| is 5 to 10)
+        assert!(dv < 1e-9, "{name}: velocities differ by {dv:e}");
+        assert!(drift < 1e-12, "{name}: momentum drifted by {drift:e}");
+        assert!(rebuilds > 0, "{name}: no rebuild (migration untested)");
+    }
+}
+
+fn paper_fluid_2d() -> (Particles<D2>, PaperDpd) {
+    let b = Periodic::<D2>::cube(10.0).unwrap();
+    (
+        Particles::random_fluid(&b, 400, 1.0, 1.0, 11).unwrap(),
+        PaperDpd::paper(1.0).unwrap(),
+    )
+}
+
+fn standard_fluid_3d() -> (Particles<D3>, StandardDpd) {
+    let b = Periodic::<D3>::cube(6.0).unwrap();
+    let force = StandardDpd::new(
+        WeightS2,
+        Uniform(DpdParams::groot_warren().coefficients().unwrap()),
+        1.0,
+    )
+    .unwrap();
+    (
+        Particles::random_fluid(&b, 648, 1.0, 1.0, 12).unwrap(),
+        force,
+    )
+}
+
+/// Mean kBT and pressure over `steps` after `skip`, measured every 10 steps, serial and
+/// distributed, with the standard error of the serial means from 10 blocks.
+fn statistics(world: &SimpleCommunicator) {
+    let (particles, force) = paper_fluid_2d();
+    let boundary = LeesEdwards::<D2>::steady(10.0, 0.5).unwrap();
+    let config = DistributedConfig {
+        seed: 5,
+        ..DistributedConfig::default()
+    };
+    let mut serial = SimulationBuilder::new(boundary, particles.clone(), force)
+        .dt(config.dt)
+        .seed(config.seed)
+        .skin(config.skin)
+        .build()
+        .unwrap();
+    let mut dist =
+        DistributedSimulation::new(world.duplicate(), None, boundary, &particles, force, config)
+            .unwrap();
+    let (skip, steps, every) = (500u64, 4000u64, 10u64);
+    let (mut s_kbt, mut d_kbt, mut s_p, mut d_p) = (vec![], vec![], vec![], vec![]);
+    for step in 1..=skip + steps {
+        let measure = step > skip && step % every == 0;
+        dist.step(measure).unwrap();
+        if measure {
+            serial.step_measured().unwrap();
+        } else {
+            serial.step().unwrap();
+        }
+        if measure {
+            let t = dist.thermo().unwrap();
+            d_kbt.push(t.kbt);
+            d_p.push(t.pressure_tensor[0][1]);
+            s_kbt.push(kinetic_temperature(serial.particles(), serial.boundary()));
+            s_p.push(
+                pressure_tensor(serial.particles(), serial.boundary(), serial.pair_measure())[0][1],
+            );
+        }
+    }
+    if world.rank() != 0 {
+        return;
+    }
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len() as f64;
+    let stderr = |x: &[f64]| {
+        let blocks: Vec<f64> = x.chunks(x.len() / 10).map(mean).collect();
+        let m = mean(&blocks);
+        (blocks.iter().map(|b| (b - m).powi(2)).sum::<f64>() / (90.0)).sqrt()
+    };
+    for (what, s, d) in [("kBT", &s_kbt, &d_kbt), ("P_xy", &s_p, &d_p)] {
+        let (ms, md) = (mean(s), mean(d));
+        let err = (stderr(s).powi(2) + stderr(d).powi(2)).sqrt();
+        println!(
+            "statistics, Lees-Edwards 2D, {steps} steps: {what} serial {ms:.5}, distributed \
+             {md:.5}, difference {:.2} standard errors",
+            (ms - md) / err
+        );
+        assert!(
+            (ms - md).abs() < 4.0 * err,
+            "{what}: {ms} vs {md} (stderr {err})"
+        );
+    }
+}
+
+fn main() {
+    // a panic on one rank must end the job, not leave the others waiting in a collective
+    let report = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        report(info);
+        std::process::abort();
+    }));
+    let universe = mpi::initialize().expect("MPI initialises once");
+    let world = universe.world();
+    let size = world.size() as usize;
+    let root = world.rank() == 0;
+    if root {
+        println!("the domain decomposition on {size} ranks against the serial run");
+    }
+    let vv = DistributedConfig {
+        seed: 3,
+        ..DistributedConfig::default()
+    };
+    let gw = DistributedConfig {
+        integrator: GrootWarren::new(0.65).unwrap(),
+        dt: 0.02,
+        seed: 4,
+        ..DistributedConfig::default()
+    };
+    let slabs_x: &[usize] = &[size, 1];
+    let slabs_y: &[usize] = &[1, size];
+    let slabs_x3: &[usize] = &[size, 1, 1];
+    let slabs_z3: &[usize] = &[1, 1, size];
+
+    let (p2, f2) = paper_fluid_2d();
+    let periodic2 = Periodic::<D2>::cube(10.0).unwrap();
+    for (name, grid, threads) in [
+        ("2D periodic fluid, chosen grid", None, 1),
+        ("2D periodic fluid, slabs across y", Some(slabs_y), 2),
+    ] {
+        let case = Case {
+            name,
+            grid,
+            steps: 100,
+            threads,
+        };
+        check(name, compare(&world, &case, periodic2, &p2, f2, vv));
+    }
+    // rate 1 on L_y = 10: the offset sweeps the whole box in 100 steps, so the ranks each
+    // sliding face connects change many times
+    let sheared2 = LeesEdwards::<D2>::steady(10.0, 1.0).unwrap();
+    for (name, grid) in [
+        ("2D Lees-Edwards, slabs across x", Some(slabs_x)),
+        ("2D Lees-Edwards, slabs across y", Some(slabs_y)),
+    ] {
+        let case = Case {
+            name,
+            grid,
+            steps: 100,
+            threads: 1,
+        };
+        check(name, compare(&world, &case, sheared2, &p2, f2, vv));
+    }
+    let (p3, f3) = standard_fluid_3d();
+    let periodic3 = Periodic::<D3>::cube(6.0).unwrap();
+    let sheared3 = LeesEdwards::<D3>::steady(6.0, 0.5).unwrap();
+    let case = Case {
+        name: "3D periodic fluid, chosen grid",
+        grid: None,
+        steps: 100,
+        threads: 1,
+    };
+    check(case.name, compare(&world, &case, periodic3, &p3, f3, gw));
+    for (name, grid) in [
+        ("3D Lees-Edwards, slabs across x", Some(slabs_x3)),
+        ("3D Lees-Edwards, slabs across z", Some(slabs_z3)),
+    ] {
+        let case = Case {
+            name,
+            grid,
+            steps: 100,
+            threads: 1,
+        };
+        check(name, compare(&world, &case, sheared3, &p3, f3, gw));
+    }
+    if size == 4 {
+        let bricks2: &[usize] = &[2, 2];
+        let bricks3: &[usize] = &[2, 1, 2];
+        let case = Case {
+            name: "2D Lees-Edwards, bricks",
+            grid: Some(bricks2),
+            steps: 100,
+            threads: 1,
+        };
+        check(case.name, compare(&world, &case, sheared2, &p2, f2, vv));
+        let case = Case {
+            name: "3D Lees-Edwards, bricks",
+            grid: Some(bricks3),
+            steps: 100,
+            threads: 1,
+        };
+        check(case.name, compare(&world, &case, sheared3, &p3, f3, gw));
+    }
+    statistics(&world);
+    if root {
+        println!("mpi: all cases passed on {size} ranks");
+    }
+}
