@@ -14,8 +14,9 @@
 //! one rank after every rebuild, and the same momentum as the serial run. A longer run checks
 //! that the mean temperature and pressure agree with the serial run's.
 
+use dpd_core::bodies::{NoBodies, SiteLayout, SuspensionSpec};
 use dpd_core::distributed::mpi;
-use dpd_core::distributed::{DistributedConfig, DistributedSimulation, RankGrid};
+use dpd_core::distributed::{DistributedConfig, DistributedSimulation, MigratingBodies, RankGrid};
 use dpd_core::parallel::Threads;
 use dpd_core::prelude::*;
 use mpi::topology::SimpleCommunicator;
@@ -28,17 +29,49 @@ struct Case<'a> {
     threads: usize,
 }
 
+/// Bodies whose particles stand in more than one rank's domain.
+fn straddling<D: Dim, B: Boundary<D>, C: MigratingBodies<D>>(
+    bodies: &C,
+    particles: &Particles<D>,
+    boundary: &B,
+    grid: &RankGrid<D>,
+) -> usize {
+    (0..bodies.n_bodies())
+        .filter(|&b| {
+            let mut owners: Vec<usize> = bodies
+                .members_of(b)
+                .iter()
+                .map(|&id| {
+                    let k = particles.index_of(id).unwrap();
+                    grid.owner(particles.wrapped(boundary, k).unwrap().0)
+                })
+                .collect();
+            owners.dedup();
+            owners.len() > 1
+        })
+        .count()
+}
+
 /// Run `case` serially and distributed; returns (max position difference, max velocity
 /// difference, max momentum drift, rebuilds) on rank 0.
-fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>>(
+#[allow(clippy::too_many_arguments)]
+fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>(
     world: &SimpleCommunicator,
     case: &Case<'_>,
     boundary: B,
     particles: &Particles<D>,
+    bodies: C,
     force: F,
     config: DistributedConfig,
 ) -> Option<(f64, f64, f64, u64)> {
+    // `MPI_TEST_ONLY=word` runs the cases whose name holds it
+    if let Ok(only) = std::env::var("MPI_TEST_ONLY") {
+        if !case.name.contains(&only) {
+            return None;
+        }
+    }
     let mut serial = SimulationBuilder::new(boundary.clone(), particles.clone(), force.clone())
+        .bodies(bodies.clone())
         .integrator(config.integrator)
         .dt(config.dt)
         .seed(config.seed)
@@ -52,25 +85,60 @@ fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>>(
         threads: Threads::new(case.threads).unwrap(),
         ..config
     };
-    let mut dist =
-        DistributedSimulation::new(world.duplicate(), grid, boundary, particles, force, config)
-            .unwrap();
+    let straddle = straddling(
+        &bodies,
+        particles,
+        &boundary,
+        &grid.unwrap_or(
+            RankGrid::choose(world.size() as usize, boundary.lengths(), 1.0 + config.skin).unwrap(),
+        ),
+    );
+    let mut dist = DistributedSimulation::with_bodies(
+        world.duplicate(),
+        grid,
+        boundary,
+        particles,
+        bodies,
+        force,
+        config,
+    )
+    .unwrap();
     dist.check_ids().unwrap();
     let p0 = dist.thermo().unwrap().momentum;
     let serial_p0 = serial.particles().momentum();
-    let mut drift = 0.0f64;
+    let (mut drift, mut serial_drift) = (0.0f64, 0.0f64);
+    // the momentum scale of tests/conservation.rs: sum m |v|
+    let scale: f64 = particles
+        .velocities()
+        .iter()
+        .zip(particles.masses())
+        .map(|(v, m)| m * v.length_squared().sqrt())
+        .sum();
     let mut rebuilds = 0;
+    let mut straddle_later = 0;
     for _ in 0..case.steps {
         serial.step().unwrap();
         dist.step(false).unwrap();
         if dist.rebuilt_last_step() {
             dist.check_ids().unwrap();
             rebuilds += 1;
+            if C::ACTIVE {
+                let here = straddling(
+                    dist.local_bodies(),
+                    dist.local_particles(),
+                    dist.boundary(),
+                    dist.grid(),
+                );
+                let all = dist.sum_in_rank_order(&[here as f64]).unwrap()[0] as usize;
+                straddle_later = straddle_later.max(all);
+            }
         }
         let p = dist.thermo().unwrap().momentum;
         let first = if B::SHEARED { 1 } else { 0 };
         for a in first..D::D {
             drift = drift.max((p.get(a) - p0.get(a)).abs());
+            let sp = serial.particles().momentum();
+            serial_drift = serial_drift.max((sp.get(a) - serial_p0.get(a)).abs());
         }
     }
     // one measured step more: the whole-box measures reduced over the ranks (a pair across
@@ -110,6 +178,19 @@ fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>>(
         dv = dv.max((all.velocities()[id] - v + shift).length_squared().sqrt());
     }
     let stats = stats.unwrap();
+    if C::ACTIVE {
+        let n: usize = stats.iter().map(|s| s.bodies).sum();
+        println!(
+            "{:<34} {n} bodies, {straddle} straddling rank faces at the start, up to \
+             {straddle_later} at a rebuild, halo width {:.3}",
+            case.name, stats[0].halo_width
+        );
+        assert!(
+            straddle.max(straddle_later) > 0 || world.size() == 1,
+            "{}: no body straddles",
+            case.name
+        );
+    }
     let halo: Vec<usize> = stats.iter().map(|s| s.halo).collect();
     let bytes: Vec<usize> = stats.iter().map(|s| s.bytes_sent_last_step).collect();
     println!(
@@ -120,7 +201,19 @@ fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>>(
         dist.grid().dims(),
         (t.kbt - serial_kbt).abs(),
     );
-    Some((dr, dv, drift, rebuilds))
+    // the bodies' tethers (H = 3000) carry forces 100 times the fluid's: the serial run itself
+    // drifts by 1e-12 there; both are held to the repository's bound, 1e-12 of sum m |v|
+    let bound = if C::ACTIVE { 1e-12 * scale } else { 1e-12 };
+    println!(
+        "{:<34} momentum drift {drift:.3e} (serial {serial_drift:.3e}, bound {bound:.1e})",
+        case.name
+    );
+    assert!(
+        serial_drift < bound,
+        "{}: serial drift {serial_drift:e}",
+        case.name
+    );
+    Some((dr, dv, drift / bound * 1e-12, rebuilds))
 }
 
 fn check(name: &str, out: Option<(f64, f64, f64, u64)>) {
@@ -130,7 +223,8 @@ fn check(name: &str, out: Option<(f64, f64, f64, u64)>) {
         // grow from the last bits of the forces, which reach the velocities first (measured:
         // |dv| / |dr| is 5 to 10)
         assert!(dv < 1e-9, "{name}: velocities differ by {dv:e}");
-        assert!(drift < 1e-12, "{name}: momentum drifted by {drift:e}");
+        // (drift scaled to its bound: 1e-12 for a fluid, 1e-12 sum m |v| with bodies)
+        assert!(drift < 1e-12, "{name}: momentum drifted beyond its bound");
         assert!(rebuilds > 0, "{name}: no rebuild (migration untested)");
     }
 }
@@ -260,7 +354,10 @@ fn main() {
             steps: 100,
             threads,
         };
-        check(name, compare(&world, &case, periodic2, &p2, f2, vv));
+        check(
+            name,
+            compare(&world, &case, periodic2, &p2, NoBodies, f2, vv),
+        );
     }
     // rate 1 on L_y = 10: the offset sweeps the whole box in 100 steps, so the ranks each
     // sliding face connects change many times
@@ -275,7 +372,10 @@ fn main() {
             steps: 100,
             threads: 1,
         };
-        check(name, compare(&world, &case, sheared2, &p2, f2, vv));
+        check(
+            name,
+            compare(&world, &case, sheared2, &p2, NoBodies, f2, vv),
+        );
     }
     let (p3, f3) = standard_fluid_3d();
     let periodic3 = Periodic::<D3>::cube(6.0).unwrap();
@@ -286,7 +386,10 @@ fn main() {
         steps: 100,
         threads: 1,
     };
-    check(case.name, compare(&world, &case, periodic3, &p3, f3, gw));
+    check(
+        case.name,
+        compare(&world, &case, periodic3, &p3, NoBodies, f3, gw),
+    );
     for (name, grid) in [
         ("3D Lees-Edwards, slabs across x", Some(slabs_x3)),
         ("3D Lees-Edwards, slabs across z", Some(slabs_z3)),
@@ -297,7 +400,10 @@ fn main() {
             steps: 100,
             threads: 1,
         };
-        check(name, compare(&world, &case, sheared3, &p3, f3, gw));
+        check(
+            name,
+            compare(&world, &case, sheared3, &p3, NoBodies, f3, gw),
+        );
     }
     if size == 4 {
         let bricks2: &[usize] = &[2, 2];
@@ -308,15 +414,101 @@ fn main() {
             steps: 100,
             threads: 1,
         };
-        check(case.name, compare(&world, &case, sheared2, &p2, f2, vv));
+        check(
+            case.name,
+            compare(&world, &case, sheared2, &p2, NoBodies, f2, vv),
+        );
         let case = Case {
             name: "3D Lees-Edwards, bricks",
             grid: Some(bricks3),
             steps: 100,
             threads: 1,
         };
-        check(case.name, compare(&world, &case, sheared3, &p3, f3, gw));
+        check(
+            case.name,
+            compare(&world, &case, sheared3, &p3, NoBodies, f3, gw),
+        );
     }
+    // bodies: spring colloids (the paper's 40 in its box, H = 3000) and frozen colloids, 2D
+    // and 3D, periodic and sheared; a body is owned by the rank holding its centre
+    let square = SiteLayout::<D2>::square(0.25).unwrap();
+    let spec2 = SuspensionSpec {
+        n_bodies: 40,
+        seed: 21,
+        ..SuspensionSpec::new(square)
+    };
+    for (name, grid) in [
+        ("2D spring colloids, slabs across x", Some(slabs_x)),
+        ("2D spring colloids, slabs across y", Some(slabs_y)),
+    ] {
+        let (p, bodies) = spec2.springs(&periodic2).unwrap();
+        let case = Case {
+            name,
+            grid,
+            steps: 100,
+            threads: 1,
+        };
+        check(name, compare(&world, &case, periodic2, &p, bodies, f2, vv));
+    }
+    for (name, grid) in [
+        ("2D sheared spring colloids", Some(slabs_x)),
+        ("2D sheared frozen colloids", Some(slabs_y)),
+    ] {
+        let case = Case {
+            name,
+            grid,
+            steps: 100,
+            threads: 1,
+        };
+        let out = if name.contains("spring") {
+            let (p, bodies) = spec2.springs(&sheared2).unwrap();
+            compare(&world, &case, sheared2, &p, bodies, f2, vv)
+        } else {
+            let (p, bodies) = spec2.frozen(&sheared2).unwrap();
+            compare(&world, &case, sheared2, &p, bodies, f2, vv)
+        };
+        check(name, out);
+    }
+    let (p, bodies) = spec2.frozen(&periodic2).unwrap();
+    let case = Case {
+        name: "2D frozen colloids, slabs across x",
+        grid: Some(slabs_x),
+        steps: 100,
+        threads: 1,
+    };
+    check(
+        case.name,
+        compare(&world, &case, periodic2, &p, bodies, f2, vv),
+    );
+    let spec3 = SuspensionSpec {
+        n_bodies: 20,
+        density: 3.0,
+        seed: 22,
+        ..SuspensionSpec::new(SiteLayout::<D3>::octahedron(0.3).unwrap())
+    };
+    let small_dt = DistributedConfig { dt: 0.01, ..gw };
+    let (p, bodies) = spec3.springs(&sheared3).unwrap();
+    let case = Case {
+        name: "3D sheared spring colloids",
+        grid: Some(slabs_x3),
+        steps: 100,
+        threads: 1,
+    };
+    check(
+        case.name,
+        compare(&world, &case, sheared3, &p, bodies, f3, small_dt),
+    );
+    let (p, bodies) = spec3.frozen(&periodic3).unwrap();
+    let case = Case {
+        name: "3D frozen colloids",
+        grid: Some(slabs_z3),
+        steps: 100,
+        threads: 1,
+    };
+    check(
+        case.name,
+        compare(&world, &case, periodic3, &p, bodies, f3, small_dt),
+    );
     statistics(&world);
     if root {
         println!("mpi: all cases passed on {size} ranks");

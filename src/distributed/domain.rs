@@ -2,16 +2,17 @@
 //! [`crate::distributed`] for the design).
 
 use super::grid::RankGrid;
-use crate::bodies::NoBodies;
+use crate::bodies::{Bodies, Body, BodyHooks, NoBodies};
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::forces::{pass, Interactions, PairContext, PairForce, VirialEnergy};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
 use crate::integrators::{all_forces, half_kick, kick_and_drift, GrootWarren, StepParts};
+use crate::io::{BodyCodec, Decoder, Encoder};
 use crate::noise::PairNoise;
 use crate::parallel::Threads;
 use crate::system::{ParticleArrays, Particles, NO_GROUP};
-use mpi::datatype::{Partition, PartitionMut};
+use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use mpi::Count;
@@ -48,6 +49,75 @@ impl Default for DistributedConfig {
     }
 }
 
+/// Bodies that a [`DistributedSimulation`] can hand from rank to rank: a rank holds the bodies
+/// it owns, and a body moves, with its constituents, to the rank that holds its centre at a
+/// rebuild. Implemented for [`NoBodies`] and for [`Bodies`] of any body with a
+/// [`BodyCodec`] (spring and frozen colloids): a body travels as the bytes of its checkpoint
+/// record, so it arrives exactly as it left.
+pub trait MigratingBodies<D: Dim>: BodyHooks<D> {
+    /// Number of bodies held.
+    fn n_bodies(&self) -> usize;
+    /// Ids of the particles of body `k`.
+    fn members_of(&self, k: usize) -> &[u32];
+    /// Centre of body `k`.
+    fn centre_of(&self, k: usize) -> Vect<D>;
+    /// The bytes of body `k`.
+    fn encode_one(&self, k: usize) -> Vec<u8>;
+    /// Keep the bodies whose flag in `keep` is set, in order, then add the bodies decoded
+    /// from `arrivals`; the set then runs on `threads`.
+    fn rebuild(&mut self, keep: &[bool], arrivals: &[&[u8]], threads: Threads) -> Result<()>;
+}
+
+impl<D: Dim> MigratingBodies<D> for NoBodies {
+    fn n_bodies(&self) -> usize {
+        0
+    }
+    fn members_of(&self, _k: usize) -> &[u32] {
+        &[]
+    }
+    fn centre_of(&self, _k: usize) -> Vect<D> {
+        Vect::<D>::ZERO
+    }
+    fn encode_one(&self, _k: usize) -> Vec<u8> {
+        Vec::new()
+    }
+    fn rebuild(&mut self, _keep: &[bool], _arrivals: &[&[u8]], _threads: Threads) -> Result<()> {
+        Ok(())
+    }
+}
+
+impl<D: Dim, T: Body<D> + BodyCodec> MigratingBodies<D> for Bodies<T> {
+    fn n_bodies(&self) -> usize {
+        self.bodies.len()
+    }
+    fn members_of(&self, k: usize) -> &[u32] {
+        self.bodies[k].members()
+    }
+    fn centre_of(&self, k: usize) -> Vect<D> {
+        self.bodies[k].centre()
+    }
+    fn encode_one(&self, k: usize) -> Vec<u8> {
+        let mut e = Encoder::new();
+        self.bodies[k].encode_body(&mut e);
+        e.into_bytes()
+    }
+    fn rebuild(&mut self, keep: &[bool], arrivals: &[&[u8]], threads: Threads) -> Result<()> {
+        let mut bodies: Vec<T> = std::mem::take(&mut self.bodies)
+            .into_iter()
+            .zip(keep)
+            .filter_map(|(b, &k)| k.then_some(b))
+            .collect();
+        for bytes in arrivals {
+            let mut d = Decoder::new(bytes, "a migrating body", T::BODY_KIND);
+            bodies.push(T::decode_body(&mut d, T::BODY_VERSION)?);
+            d.finish()?;
+        }
+        *self = Bodies::new(bodies);
+        BodyHooks::<D>::set_threads(self, threads);
+        Ok(())
+    }
+}
+
 /// What one rank exchanged (counts of this rank; [`DistributedSimulation::gather_stats`]
 /// collects every rank's on rank 0).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -65,6 +135,11 @@ pub struct ExchangeStats {
     pub rebuilds: u64,
     /// Particles that left this rank at rebuilds so far.
     pub migrated: u64,
+    /// Bodies this rank owns.
+    pub bodies: usize,
+    /// Width of the halo at the last rebuild: `r_c + skin` plus the largest distance of a
+    /// body's particle from its centre.
+    pub halo_width: f64,
 }
 
 /// Whole-box measures reduced over the ranks (summed in rank order on every rank).
@@ -91,7 +166,7 @@ pub struct DistributedThermo<D: Dim> {
 /// (seed, step, ids), so the run is the serial one up to the order of floating-point sums.
 ///
 /// Every rank calls every method (they are collective) unless the method says otherwise.
-pub struct DistributedSimulation<D: Dim, B: Boundary<D>, F: PairForce<D>> {
+pub struct DistributedSimulation<D: Dim, B: Boundary<D>, F: PairForce<D>, C = NoBodies> {
     comm: SimpleCommunicator,
     rank: usize,
     size: usize,
@@ -100,6 +175,8 @@ pub struct DistributedSimulation<D: Dim, B: Boundary<D>, F: PairForce<D>> {
     /// Owned particles and halo copies (storage order is the local list's).
     particles: Particles<D>,
     interactions: Interactions<D, F>,
+    /// The bodies this rank owns (their constituents are all owned here too).
+    bodies: C,
     config: DistributedConfig,
     noise: PairNoise,
     max_displacement: f64,
@@ -109,6 +186,8 @@ pub struct DistributedSimulation<D: Dim, B: Boundary<D>, F: PairForce<D>> {
     owned: Vec<f64>,
     /// By id: position of an owned particle at the last rebuild.
     reference: Vec<Vect<D>>,
+    /// By id: true for a particle of a body.
+    body_member: Vec<bool>,
     strain_at_rebuild: f64,
     /// Per rank: the ids of owned particles sent to it at every step, in the order sent.
     send_ids: Vec<Vec<u32>>,
@@ -119,7 +198,9 @@ pub struct DistributedSimulation<D: Dim, B: Boundary<D>, F: PairForce<D>> {
     rebuilt: bool,
 }
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>> std::fmt::Debug for DistributedSimulation<D, B, F> {
+impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C> std::fmt::Debug
+    for DistributedSimulation<D, B, F, C>
+{
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("DistributedSimulation")
             .field("rank", &self.rank)
@@ -131,9 +212,9 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> std::fmt::Debug for DistributedSim
     }
 }
 
-/// Floats per migrating particle: id, species, mass, position, velocity, force.
+/// Floats per migrating particle: id, species, group, mass, position, velocity, force.
 fn migrant_len<D: Dim>() -> usize {
-    3 + 3 * D::D
+    4 + 3 * D::D
 }
 
 /// Floats per new halo copy: id, species, mass, position, velocity.
@@ -157,17 +238,37 @@ fn lost(what: &'static str, id: u32) -> DpdError {
     }
 }
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
-    /// Split `particles` (the whole set, the same on every rank) over the ranks of `comm` on
-    /// `grid` (`None`: [`RankGrid::choose`] for the communicator's size, the box and the halo
-    /// `r_c + skin`), and
-    /// compute the forces of step 0. Fails (on every rank) when the grid does not fit the
-    /// communicator or the box, or the box is too small for `r_c + skin`.
+impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F, NoBodies> {
+    /// A fluid without bodies: [`DistributedSimulation::with_bodies`] with [`NoBodies`].
     pub fn new(
         comm: SimpleCommunicator,
         grid: Option<RankGrid<D>>,
         boundary: B,
         particles: &Particles<D>,
+        force: F,
+        config: DistributedConfig,
+    ) -> Result<Self> {
+        Self::with_bodies(comm, grid, boundary, particles, NoBodies, force, config)
+    }
+}
+
+impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
+    DistributedSimulation<D, B, F, C>
+{
+    /// Split `particles` and `bodies` (the whole sets, the same on every rank) over the ranks
+    /// of `comm` on
+    /// `grid` (`None`: [`RankGrid::choose`] for the communicator's size, the box and the halo
+    /// `r_c + skin`), and
+    /// compute the forces of step 0. A body goes to the rank that holds its centre, with all
+    /// its particles; any other particle to the rank that holds it. Fails (on every rank) when
+    /// the grid does not fit the communicator or the box, or the box is too small for
+    /// `r_c + skin`.
+    pub fn with_bodies(
+        comm: SimpleCommunicator,
+        grid: Option<RankGrid<D>>,
+        boundary: B,
+        particles: &Particles<D>,
+        mut bodies: C,
         force: F,
         config: DistributedConfig,
     ) -> Result<Self> {
@@ -202,7 +303,22 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
         let n_global = particles.len();
         let mut interactions = Interactions::new(force, &boundary, config.skin)?;
         interactions.set_threads(config.threads);
-        // this rank's share: the particles whose wrapped position is in its domain
+        // this rank's share: the bodies whose centre is in its domain, their particles, and
+        // the other particles in its domain
+        let mut body_owner = vec![u32::MAX; n_global];
+        let mut keep = Vec::with_capacity(bodies.n_bodies());
+        for b in 0..bodies.n_bodies() {
+            let mut c = bodies.centre_of(b);
+            boundary.wrap(&mut c);
+            let to = grid.owner(c);
+            for &id in bodies.members_of(b) {
+                if let Some(slot) = body_owner.get_mut(id as usize) {
+                    *slot = to as u32;
+                }
+            }
+            keep.push(to == rank);
+        }
+        bodies.rebuild(&keep, &[], config.threads)?;
         let mut mine = ParticleArrays::<D>::default();
         let mut owned = vec![0.0; n_global];
         for k in 0..particles.len() {
@@ -215,15 +331,20 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
                     position: format!("{r}"),
                 });
             }
-            if grid.owner(r) == rank {
+            let id = particles.id[k];
+            let to = match body_owner[id as usize] {
+                u32::MAX => grid.owner(r),
+                b => b as usize,
+            };
+            if to == rank {
                 mine.pos.push(r);
                 mine.vel.push(v);
                 mine.force.push(Vect::<D>::ZERO);
                 mine.mass.push(particles.mass[k]);
                 mine.inv_mass.push(particles.inv_mass[k]);
                 mine.species.push(particles.species[k]);
-                mine.id.push(particles.id[k]);
-                mine.group.push(NO_GROUP);
+                mine.id.push(id);
+                mine.group.push(particles.group[k]);
                 owned[particles.id[k] as usize] = 1.0;
             }
         }
@@ -235,6 +356,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
             boundary,
             particles: Particles::new(),
             interactions,
+            bodies,
             noise: PairNoise::new(config.seed),
             config,
             max_displacement,
@@ -242,6 +364,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
             n_global,
             owned,
             reference: vec![Vect::<D>::ZERO; n_global],
+            body_member: body_owner.iter().map(|&o| o != u32::MAX).collect(),
             strain_at_rebuild: 0.0,
             send_ids: vec![Vec::new(); size],
             recv_ids: vec![Vec::new(); size],
@@ -257,13 +380,13 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
                 reason: "every rank must be given the same whole set",
             });
         }
-        let outcome = sim.build_local(mine, false).and_then(|()| {
+        let outcome = sim.build_local(mine, false, true).and_then(|()| {
             sim.interactions
                 .refresh(&mut sim.particles, &sim.boundary, 0)?;
             let ctx = PairContext::new(sim.noise, 0, sim.config.dt);
-            all_forces::<D, B, F, NoBodies, { pass::ALL }>(
+            all_forces::<D, B, F, C, { pass::ALL }>(
                 &mut sim.interactions,
-                &mut NoBodies,
+                &mut sim.bodies,
                 &mut sim.particles,
                 None,
                 &sim.boundary,
@@ -295,6 +418,11 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
     /// The box (every rank holds the same clock).
     pub fn boundary(&self) -> &B {
         &self.boundary
+    }
+
+    /// The bodies this rank owns (not collective).
+    pub fn local_bodies(&self) -> &C {
+        &self.bodies
     }
 
     /// Steps taken.
@@ -338,6 +466,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
             s.bytes_sent_last_step as f64,
             s.rebuilds as f64,
             s.migrated as f64,
+            s.bodies as f64,
+            s.halo_width,
         ];
         let all = self.all_gather(&mine);
         (self.rank == 0).then(|| {
@@ -349,6 +479,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
                     bytes_sent_last_step: c[3] as usize,
                     rebuilds: c[4] as u64,
                     migrated: c[5] as u64,
+                    bodies: c[6] as usize,
+                    halo_width: c[7],
                 })
                 .collect()
         })
@@ -395,7 +527,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
 
     /// Send `send[q]` to every rank `q` (nothing to oneself); returns what arrived, in rank
     /// order, and how many floats came from each rank.
-    fn exchange(&self, send: &[Vec<f64>]) -> (Vec<f64>, Vec<usize>) {
+    fn exchange<T: Equivalence + Copy + Default>(&self, send: &[Vec<T>]) -> (Vec<T>, Vec<usize>) {
         let counts: Vec<Count> = send.iter().map(|s| s.len() as Count).collect();
         let mut recv_counts = vec![0 as Count; self.size];
         self.comm.all_to_all_into(&counts[..], &mut recv_counts[..]);
@@ -415,9 +547,16 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
                 Some(d)
             })
             .collect();
-        let flat: Vec<f64> = send.concat();
+        // buffers with an allocation even when empty: an empty vector's dangling pointer to a
+        // byte is 0x1, which MPI reads as MPI_IN_PLACE
+        let sent: usize = send.iter().map(Vec::len).sum();
+        let mut flat: Vec<T> = Vec::with_capacity(sent.max(1));
+        for s in send {
+            flat.extend_from_slice(s);
+        }
         let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
-        let mut recv = vec![0.0; total];
+        let mut recv: Vec<T> = Vec::with_capacity(total.max(1));
+        recv.resize(total, T::default());
         {
             let sp = Partition::new(&flat[..], &counts[..], &displs[..]);
             let mut rp = PartitionMut::new(&mut recv[..], &recv_counts[..], &recv_displs[..]);
@@ -448,10 +587,34 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
             .collect()
     }
 
-    /// Move every owned particle whose wrapped position left this rank's domain to its new
-    /// owner; returns this rank's owned particles afterwards (those kept, in storage order,
-    /// then the arrivals in rank order).
+    /// Move every owned body whose wrapped centre left this rank's domain, with all its
+    /// particles, to its new owner, and every other owned particle whose wrapped position left
+    /// it; returns this rank's owned particles afterwards (those kept, in storage order, then
+    /// the arrivals in rank order) and the bytes sent.
     fn migrate(&mut self) -> Result<(ParticleArrays<D>, usize)> {
+        // the bodies first: their particles go where their centre goes
+        let mut body_to = vec![Vec::<u8>::new(); self.size];
+        let mut keep = vec![true; self.bodies.n_bodies()];
+        let mut member_to: Vec<(u32, usize)> = Vec::new();
+        for (b, kept) in keep.iter_mut().enumerate() {
+            let mut c = self.bodies.centre_of(b);
+            self.boundary.wrap(&mut c);
+            let to = self.grid.owner(c);
+            if to != self.rank {
+                *kept = false;
+                let bytes = self.bodies.encode_one(b);
+                body_to[to].extend((bytes.len() as u64).to_le_bytes());
+                body_to[to].extend(bytes);
+                member_to.extend(self.bodies.members_of(b).iter().map(|&id| (id, to)));
+            }
+        }
+        member_to.sort_unstable();
+        let body_member = |id: u32| -> Option<usize> {
+            member_to
+                .binary_search_by_key(&id, |&(m, _)| m)
+                .ok()
+                .map(|k| member_to[k].1)
+        };
         let mut kept = ParticleArrays::<D>::default();
         let mut send = vec![Vec::new(); self.size];
         let mut left = 0;
@@ -459,8 +622,13 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
             let p = &self.particles;
             let mut r = p.pos[k];
             let v = p.vel[k] + self.boundary.wrap(&mut r);
-            let to = self.grid.owner(r);
             let id = p.id[k];
+            let to = if self.body_member[id as usize] {
+                // a body's particle stays with its body (here unless the body leaves)
+                body_member(id).unwrap_or(self.rank)
+            } else {
+                self.grid.owner(r)
+            };
             if to == self.rank {
                 kept.pos.push(r);
                 kept.vel.push(v);
@@ -469,10 +637,10 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
                 kept.inv_mass.push(p.inv_mass[k]);
                 kept.species.push(p.species[k]);
                 kept.id.push(id);
-                kept.group.push(NO_GROUP);
+                kept.group.push(p.group[k]);
             } else {
                 let s = &mut send[to];
-                s.extend([id as f64, p.species[k] as f64, p.mass[k]]);
+                s.extend([id as f64, p.species[k] as f64, p.group[k] as f64, p.mass[k]]);
                 push_vec::<D>(s, r);
                 push_vec::<D>(s, v);
                 push_vec::<D>(s, p.force[k]);
@@ -480,30 +648,67 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
                 left += 1;
             }
         }
-        let bytes = 8 * send.iter().map(Vec::len).sum::<usize>();
+        let bytes = 8 * send.iter().map(Vec::len).sum::<usize>()
+            + body_to.iter().map(Vec::len).sum::<usize>();
         let (recv, _) = self.exchange(&send);
         for rec in recv.chunks(migrant_len::<D>()) {
             let id = rec[0] as u32;
             let d = D::D;
             kept.id.push(id);
             kept.species.push(rec[1] as u16);
-            kept.mass.push(rec[2]);
-            kept.inv_mass.push(1.0 / rec[2]);
-            kept.pos.push(read_vec::<D>(&rec[3..]));
-            kept.vel.push(read_vec::<D>(&rec[3 + d..]));
-            kept.force.push(read_vec::<D>(&rec[3 + 2 * d..]));
-            kept.group.push(NO_GROUP);
+            kept.group.push(rec[2] as u32);
+            kept.mass.push(rec[3]);
+            kept.inv_mass.push(1.0 / rec[3]);
+            kept.pos.push(read_vec::<D>(&rec[4..]));
+            kept.vel.push(read_vec::<D>(&rec[4 + d..]));
+            kept.force.push(read_vec::<D>(&rec[4 + 2 * d..]));
             self.owned[id as usize] = 1.0;
+        }
+        if C::ACTIVE {
+            let (recv, _) = self.exchange(&body_to);
+            let mut arrivals = Vec::new();
+            let mut at = 0;
+            while at + 8 <= recv.len() {
+                let mut len = [0u8; 8];
+                len.copy_from_slice(&recv[at..at + 8]);
+                let len = u64::from_le_bytes(len) as usize;
+                arrivals.push(&recv[at + 8..at + 8 + len]);
+                at += 8 + len;
+            }
+            self.bodies.rebuild(&keep, &arrivals, self.config.threads)?;
         }
         self.stats.migrated += left as u64;
         Ok((kept, bytes))
     }
 
+    /// The largest distance of a body's particle from the body's centre, over every rank's
+    /// bodies (the halo is widened by it: a body's particles may stand outside its owner's
+    /// domain by that much). Call with the owned particles in place.
+    fn body_extent(&self) -> Result<f64> {
+        let mut extent = 0.0f64;
+        for b in 0..self.bodies.n_bodies() {
+            let c = self.bodies.centre_of(b);
+            for &id in self.bodies.members_of(b) {
+                let k = self.particles.index_of(id).ok_or(lost("body member", id))?;
+                let (d, _) = self.boundary.minimum_image(self.particles.pos[k] - c);
+                extent = extent.max(d.length_squared().sqrt());
+            }
+        }
+        let all = self.all_gather(&[extent]);
+        Ok(all.into_iter().fold(0.0, f64::max))
+    }
+
     /// Make this rank's particle set from its owned particles `mine` (wrapped into the box)
     /// and new halo copies: every owned particle is sent to each rank whose domain widened by
     /// `r_c + skin` contains one of its periodic (or Lees-Edwards) images.
-    fn build_local(&mut self, mine: ParticleArrays<D>, predicted: bool) -> Result<()> {
-        let halo = self.interactions.force().cutoff() + self.config.skin;
+    /// At the start (`prepare`) the bodies' [`BodyHooks::prepare`] runs on the owned set first
+    /// (a frozen body places its particles on its sites): the copies must show its result.
+    fn build_local(
+        &mut self,
+        mine: ParticleArrays<D>,
+        predicted: bool,
+        prepare: bool,
+    ) -> Result<()> {
         let offset = self.boundary.image_offset();
         let mut send = vec![Vec::new(); self.size];
         for ids in &mut self.send_ids {
@@ -512,6 +717,11 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
         // the owned set becomes the particle set first, so that `force_velocity` reads it
         let n_own = mine.pos.len();
         self.particles = Particles::from_arrays_in(mine, self.n_global)?;
+        if prepare && C::ACTIVE {
+            self.bodies.prepare(&mut self.particles, &self.boundary)?;
+        }
+        let extent = if C::ACTIVE { self.body_extent()? } else { 0.0 };
+        let halo = self.interactions.force().cutoff() + self.config.skin + extent;
         let mut marks = vec![false; self.size];
         for k in 0..n_own {
             marks.fill(false);
@@ -576,6 +786,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
         self.interactions.set_measure_weights(self.owned.clone());
         self.stats.owned = n_own;
         self.stats.halo = n_halo;
+        self.stats.bodies = self.bodies.n_bodies();
+        self.stats.halo_width = halo;
         self.stats.halo_sent = self.send_ids.iter().map(Vec::len).sum();
         self.stats.bytes_sent_last_step += bytes;
         self.stats.rebuilds += 1;
@@ -667,7 +879,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
         let drifted = {
             let mut parts = StepParts {
                 particles: &mut self.particles,
-                bodies: &mut NoBodies,
+                bodies: &mut self.bodies,
                 boundary: &mut self.boundary,
                 interactions: &mut self.interactions,
                 noise: self.noise,
@@ -687,7 +899,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
         let exchanged = if stale {
             self.migrate().and_then(|(mine, bytes)| {
                 self.stats.bytes_sent_last_step = bytes;
-                self.build_local(mine, true)
+                self.build_local(mine, true, false)
             })
         } else {
             self.update_halo(true)
@@ -721,9 +933,9 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
             Some(self.scratch.as_slice())
         };
         let ctx = PairContext::new(self.noise, next, dt);
-        all_forces::<D, B, F, NoBodies, { pass::ALL }>(
+        all_forces::<D, B, F, C, { pass::ALL }>(
             &mut self.interactions,
-            &mut NoBodies,
+            &mut self.bodies,
             &mut self.particles,
             predicted,
             &self.boundary,
@@ -732,6 +944,10 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
         )?;
         self.zero_halo_forces();
         half_kick(&mut self.particles, dt, self.config.threads);
+        if C::ACTIVE {
+            self.bodies
+                .after_kick(&mut self.particles, &self.boundary, dt)?;
+        }
         Ok(())
     }
 
@@ -883,8 +1099,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
     }
 
     /// Check that every particle is owned by exactly one rank (collective; fails on every rank
-    /// if not), that each rank owns only particles in its own domain at a rebuild, and that no
-    /// rank holds an id twice.
+    /// if not), that no rank holds an id twice, and, after a rebuild, that each rank owns only
+    /// particles in its own domain and bodies whose centre is in it, with all their particles.
     pub fn check_ids(&self) -> Result<()> {
         let mut outcome = Ok(());
         let n_owned = self.owned.iter().filter(|&&o| o == 1.0).count();
@@ -897,8 +1113,12 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
             });
         }
         if self.rebuilt && outcome.is_ok() {
+            // a body's particles go with the body: its centre is what must be here
             for k in self.owned_indices() {
                 let p = &self.particles;
+                if self.body_member[p.id[k] as usize] {
+                    continue;
+                }
                 if let Some((r, _)) = p.wrapped(&self.boundary, k) {
                     if self.grid.owner(r) != self.rank {
                         outcome = Err(DpdError::InvalidParameter {
@@ -908,6 +1128,23 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F> {
                         });
                         break;
                     }
+                }
+            }
+            for b in 0..self.bodies.n_bodies() {
+                let mut c = self.bodies.centre_of(b);
+                self.boundary.wrap(&mut c);
+                let members_here = self
+                    .bodies
+                    .members_of(b)
+                    .iter()
+                    .all(|&id| self.is_owned(id) && self.particles.index_of(id).is_some());
+                if self.grid.owner(c) != self.rank || !members_here {
+                    outcome = Err(DpdError::InvalidParameter {
+                        name: "body",
+                        value: format!("centre {c}"),
+                        reason: "is held by a rank that does not hold its centre or particles",
+                    });
+                    break;
                 }
             }
         }

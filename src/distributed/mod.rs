@@ -54,7 +54,9 @@ pub use grid::RankGrid;
 #[cfg(feature = "mpi")]
 mod domain;
 #[cfg(feature = "mpi")]
-pub use domain::{DistributedConfig, DistributedSimulation, DistributedThermo, ExchangeStats};
+pub use domain::{
+    DistributedConfig, DistributedSimulation, DistributedThermo, ExchangeStats, MigratingBodies,
+};
 
 /// The MPI crate this module is built on (the standard Rust binding to the system's MPI),
 /// re-exported so that programs use the same version.
