@@ -27,9 +27,9 @@
 //!   of any particle since the rebuild in the laboratory frame, `s` how far the sliding offset
 //!   moved; the largest found by one all-gather), every rank wraps its particles into the box,
 //!   sends those that left its domain to their new owners (with their velocity and force) and
-//!   rebuilds the halos. [`DistributedSimulation::check_ids`] checks that every id is owned once.
+//!   rebuilds the halos. `DistributedSimulation::check_ids` checks that every id is owned once.
 //! - **Reductions.** Every whole-box measure is a sum of per-rank sums gathered on every rank
-//!   and added in rank order ([`DistributedSimulation::sum_in_rank_order`]); a pair across two
+//!   and added in rank order (`DistributedSimulation::sum_in_rank_order`); a pair across two
 //!   ranks adds half its virial on each
 //!   ([`crate::forces::PassScratch::set_measure_weights`]).
 //!
@@ -42,11 +42,21 @@
 //! their statistics agree after that. The same rank count and grid give the same bits run after
 //! run.
 //!
+//! # Bodies
+//!
+//! A body (spring or frozen colloid) is owned by the rank that holds its centre, with all its
+//! particles wherever they stand; the halo is widened by the largest distance of a body's
+//! particle from its centre, so the DPD forces on every constituent are complete on the owner,
+//! whose body hooks (springs, constraints, the base's motion, the body's virial) then run as in
+//! one process. A body migrates with its particles at a rebuild, as the bytes of its checkpoint
+//! record ([`crate::io::BodyCodec`]).
+//!
 //! # Not (yet) distributed
 //!
-//! Bodies (spring and frozen colloids), Shardlow's sweep and DPD-VV run in one process only;
-//! checkpoints of a distributed run are not written yet (gather the state on rank 0 with
-//! [`DistributedSimulation::gather`]). `docs/mpi.md` has the details.
+//! Shardlow's sweep, DPD-VV and `TetherSplit` run in one process only (Groot-Warren velocity
+//! Verlet, any `lambda`, is distributed); checkpoints and trajectories of a distributed run are
+//! not written yet (`DistributedSimulation::gather` brings the state to rank 0).
+//! `docs/mpi.md` has the details.
 
 mod grid;
 pub use grid::RankGrid;
