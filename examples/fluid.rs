@@ -132,6 +132,11 @@ fn main() {
     let cli: Cli = common::parse();
     cli.files.plan();
     cli.sampling.check_steps(cli.steps);
+    #[cfg(feature = "mpi")]
+    if let Some(job) = common::mpi::launched() {
+        distributed(&cli, &job);
+        return;
+    }
     let n = cli.fluid.n_particles();
     let integrator = or_fail(cli.fluid.integrator().build(3000.0, 1.0, cli.fluid.dt));
     let run = Run {
@@ -174,6 +179,99 @@ fn main() {
             .num("momentum_drift", o.momentum_drift)
             .num("rebuilds_per_step", o.rebuilds_per_step)
             .num("memory_bytes_per_particle", o.memory_per_particle);
+        j.write(path);
+    }
+}
+
+/// The same fluid split over the ranks of `mpirun -np P` (feature `mpi`); rank 0 reports.
+#[cfg(feature = "mpi")]
+fn distributed(cli: &Cli, job: &common::mpi::Job) {
+    use dpd_core::distributed::DistributedConfig;
+    struct Visit<'a> {
+        cli: &'a Cli,
+        job: &'a common::mpi::Job,
+        n: usize,
+        integrator: GrootWarren,
+    }
+    impl<D: Dim> ForceVisitor<D> for Visit<'_> {
+        type Output = Result<common::mpi::Outcome>;
+        fn visit<F: PairForce<D>>(self, force: F) -> Result<common::mpi::Outcome> {
+            let (c, s) = (self.cli, &self.cli.sampling);
+            let boundary = Periodic::<D>::cube(c.fluid.l)?;
+            let particles = Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
+            let config = DistributedConfig {
+                integrator: self.integrator,
+                dt: c.fluid.dt,
+                seed: s.seed,
+                skin: c.fluid.skin.unwrap_or(0.3),
+                ..DistributedConfig::default()
+            };
+            let lengths = [s.equilibrate, c.steps, s.sample_every, s.blocks];
+            common::mpi::run(
+                self.job,
+                boundary,
+                &particles,
+                force,
+                config,
+                c.threads.get(),
+                lengths,
+                None,
+            )
+        }
+    }
+    common::mpi::refuse_files(&cli.files);
+    let n = cli.fluid.n_particles();
+    let visit = Visit {
+        cli,
+        job,
+        n,
+        integrator: common::mpi::integrator(&cli.fluid.integrator()),
+    };
+    let params = cli.fluid.params();
+    let o = or_fail(
+        match cli.fluid.dim {
+            2 => params.dispatch::<D2, _>(visit),
+            _ => params.dispatch::<D3, _>(visit),
+        }
+        .and_then(|r| r),
+    );
+    if job.rank != 0 {
+        return;
+    }
+    let steps = cli.steps.max(1) as f64;
+    let ns = o.wall * 1e9 / (n as f64 * steps);
+    println!(
+        "DPD fluid on {} MPI ranks (grid {:?}), {}",
+        job.size,
+        o.grid,
+        cli.fluid.describe(n, cli.steps)
+    );
+    println!("  kBT        = {}  (target {})", o.kbt, cli.fluid.kbt);
+    println!("  pressure   = {}", o.pressure);
+    println!("  |dP| / sum m|v| over the run = {:.3e}", o.momentum_drift);
+    println!(
+        "  speed      = {ns:.1} ns per particle-step ({:.3} rebuilds per step)",
+        o.rebuilds_per_step
+    );
+    let halo: Vec<usize> = o.stats.iter().map(|s| s.halo).collect();
+    let bytes: Vec<String> = o.bytes_per_step.iter().map(|b| format!("{b:.0}")).collect();
+    println!("  halo       = {halo:?} copies per rank, {bytes:?} bytes sent per step per rank");
+    if let Some(path) = &cli.json {
+        let mut j = Json::new();
+        j.int("dim", cli.fluid.dim)
+            .int("n_particles", n as u64)
+            .int("steps", cli.steps)
+            .num("dt", cli.fluid.dt)
+            .num("kbt_target", cli.fluid.kbt)
+            .mean("kbt", &o.kbt)
+            .stderr("kbt_stderr", &o.kbt)
+            .mean("pressure", &o.pressure)
+            .stderr("pressure_stderr", &o.pressure)
+            .num("ns_per_particle_step", ns)
+            .num("momentum_drift", o.momentum_drift)
+            .num("rebuilds_per_step", o.rebuilds_per_step)
+            .opt("memory_bytes_per_particle", None, "not measured under MPI");
+        common::mpi::json(&mut j, &o);
         j.write(path);
     }
 }

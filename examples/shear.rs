@@ -154,6 +154,11 @@ fn main() {
     let [rate] = cli.shear_rate.0[..] else {
         fail("--shear-rate takes one rate")
     };
+    #[cfg(feature = "mpi")]
+    if let Some(job) = common::mpi::launched() {
+        distributed(&cli, &job, rate);
+        return;
+    }
     let n = cli.fluid.n_particles();
     let integrator = or_fail(cli.fluid.integrator().build(3000.0, 1.0, cli.fluid.dt));
     let run = Run {
@@ -230,6 +235,121 @@ fn main() {
             .mean("kbt", &o.kbt)
             .stderr("kbt_stderr", &o.kbt)
             .num("ns_per_particle_step", o.ns_per_particle_step);
+        j.write(path);
+    }
+}
+
+/// The same sheared fluid split over the ranks of `mpirun -np P` (feature `mpi`); rank 0
+/// reports, with the same JSON keys and the MPI counts.
+#[cfg(feature = "mpi")]
+fn distributed(cli: &Cli, job: &common::mpi::Job, rate: f64) {
+    use dpd_core::distributed::DistributedConfig;
+    struct Visit<'a> {
+        cli: &'a Cli,
+        job: &'a common::mpi::Job,
+        rate: f64,
+        n: usize,
+        integrator: GrootWarren,
+    }
+    impl<D: Dim> ForceVisitor<D> for Visit<'_> {
+        type Output = Result<common::mpi::Outcome>;
+        fn visit<F: PairForce<D>>(self, force: F) -> Result<common::mpi::Outcome> {
+            let (c, s) = (self.cli, &self.cli.sampling);
+            let boundary = LeesEdwards::<D>::steady(c.fluid.l, self.rate)?;
+            let mut particles =
+                Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
+            particles.add_streaming_velocity(&boundary);
+            let config = DistributedConfig {
+                integrator: self.integrator,
+                dt: c.fluid.dt,
+                seed: s.seed,
+                skin: c.fluid.skin.unwrap_or(0.3),
+                ..DistributedConfig::default()
+            };
+            let lengths = [s.equilibrate, c.steps, s.sample_every, s.blocks];
+            common::mpi::run(
+                self.job,
+                boundary,
+                &particles,
+                force,
+                config,
+                c.threads.get(),
+                lengths,
+                Some(c.bins as usize),
+            )
+        }
+    }
+    common::mpi::refuse_files(&cli.files);
+    let n = cli.fluid.n_particles();
+    let visit = Visit {
+        cli,
+        job,
+        rate,
+        n,
+        integrator: common::mpi::integrator(&cli.fluid.integrator()),
+    };
+    let params = cli.fluid.params();
+    let o = or_fail(
+        match cli.fluid.dim {
+            2 => params.dispatch::<D2, _>(visit),
+            _ => params.dispatch::<D3, _>(visit),
+        }
+        .and_then(|r| r),
+    );
+    if job.rank != 0 {
+        return;
+    }
+    let eta = or_fail(dpd_core::rheology::shear_viscosity(o.pxy, rate));
+    let Some((fit, profile)) = &o.profile else {
+        fail("--bins: no profile was sampled")
+    };
+    let ns = o.wall * 1e9 / (n as f64 * cli.steps.max(1) as f64);
+    println!(
+        "Sheared DPD fluid on {} MPI ranks (grid {:?}), {}, shear rate {}",
+        job.size,
+        o.grid,
+        cli.fluid.describe(n, cli.steps),
+        rate
+    );
+    println!("  viscosity   = {}", common::pm_est(&eta, 4));
+    println!(
+        "  shear rate  = {:.5} measured from the profile, {} imposed",
+        fit.slope, rate
+    );
+    println!(
+        "  kBT         = {} (peculiar, target {})",
+        o.kbt, params.kbt
+    );
+    let halo: Vec<usize> = o.stats.iter().map(|s| s.halo).collect();
+    let bytes: Vec<String> = o.bytes_per_step.iter().map(|b| format!("{b:.0}")).collect();
+    println!(
+        "  speed       = {ns:.1} ns per particle-step ({:.3} rebuilds per step)",
+        o.rebuilds_per_step
+    );
+    println!("  halo        = {halo:?} copies per rank, {bytes:?} bytes sent per step per rank");
+    if let Some(dir) = &cli.out {
+        let mut csv = String::from("y,vx,vx_stderr\n");
+        for (y, e) in profile {
+            let _ = writeln!(csv, "{y},{},{}", e.mean, common::cell(e.stderr));
+        }
+        common::write_file(dir, "profile.csv", &csv);
+    }
+    if let Some(path) = &cli.json {
+        let mut j = Json::new();
+        j.int("dim", cli.fluid.dim)
+            .int("n_particles", n as u64)
+            .int("steps", cli.steps)
+            .num("dt", cli.fluid.dt)
+            .num("kbt_target", params.kbt)
+            .mean("viscosity", &eta)
+            .stderr("viscosity_stderr", &eta)
+            .num("shear_rate_imposed", rate)
+            .num("shear_rate_measured", fit.slope)
+            .num("profile_max_deviation", fit.max_deviation)
+            .mean("kbt", &o.kbt)
+            .stderr("kbt_stderr", &o.kbt)
+            .num("ns_per_particle_step", ns);
+        common::mpi::json(&mut j, &o);
         j.write(path);
     }
 }

@@ -5,6 +5,8 @@
 
 pub mod colloid;
 pub mod figures;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod plot;
 pub mod progress;
 

@@ -88,6 +88,35 @@ impl VelocityProfile {
         }
     }
 
+    /// The slab of height `y` (of a position as stored: clamped into the slabs).
+    pub fn slab(&self, y: f64) -> usize {
+        let n = self.bins.len();
+        ((y / self.ly * n as f64) as usize).min(n - 1)
+    }
+
+    /// Add one sample from per-slab sums of `v_x` and particle counts gathered elsewhere (the
+    /// ranks of a domain decomposition, their sums added in rank order): slab `k` gets the
+    /// mean `sum[k] / count[k]` when it holds a particle. Fails when the lengths differ from
+    /// the number of slabs.
+    pub fn sample_sums(&mut self, sum: &[f64], count: &[f64]) -> Result<()> {
+        let n = self.bins.len();
+        for (name, len) in [("slab sums", sum.len()), ("slab counts", count.len())] {
+            if len != n {
+                return Err(DpdError::LengthMismatch {
+                    name,
+                    found: len,
+                    expected: n,
+                });
+            }
+        }
+        for k in 0..n {
+            if count[k] > 0.0 {
+                self.bins[k].push(sum[k] / count[k]);
+            }
+        }
+        Ok(())
+    }
+
     /// Slab centres.
     pub fn centres(&self) -> Vec<f64> {
         let n = self.bins.len();
