@@ -55,7 +55,8 @@
 //!
 //! Shardlow's sweep, DPD-VV and `TetherSplit` run in one process only (Groot-Warren velocity
 //! Verlet, any `lambda`, is distributed); checkpoints and trajectories of a distributed run are
-//! not written yet (`DistributedSimulation::gather` brings the state to rank 0).
+//! not written yet (`DistributedSimulation::gather` brings the state to rank 0). The examples
+//! `fluid` and `shear` run distributed under `mpirun`.
 //! `docs/mpi.md` has the details.
 
 mod grid;
