@@ -399,17 +399,15 @@ impl<D: Dim> Particles<D> {
             }
         };
         let mut index_of_id = vec![u32::MAX; n_ids];
+        let rule = if n_ids == n {
+            "ids must be a permutation of 0..n"
+        } else {
+            "ids must be distinct and below the number of particles"
+        };
         for (k, &id) in a.id.iter().enumerate() {
             match index_of_id.get_mut(id as usize) {
                 Some(slot) if *slot == u32::MAX => *slot = k as u32,
-                _ => {
-                    return Err(bad(
-                        "id",
-                        k,
-                        id.to_string(),
-                        "ids must be distinct and below the number of particles",
-                    ))
-                }
+                _ => return Err(bad("id", k, id.to_string(), rule)),
             }
         }
         for k in 0..n {
