@@ -261,6 +261,8 @@ fn colloids(c: &mut Criterion) {
         kbt: 1.0,
         seed: 3,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -291,6 +293,8 @@ fn colloids(c: &mut Criterion) {
         kbt: 1.0,
         seed: 3,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .frozen(&b)
     .expect("suspension");

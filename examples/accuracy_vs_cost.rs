@@ -410,6 +410,7 @@ fn run(
                 seed,
                 placement: dpd_core::bodies::Placement::Random,
                 solvent_clearance: 0.0,
+                excluded_volume: None,
             }
             .springs(&b)?;
             let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(

@@ -359,11 +359,12 @@ fn main() {
         let own = res.hydrodynamic();
         let _ = writeln!(
             md,
-            "### {model}, rate {rate}\n\nfluid eta {}; this series' own dilute r_h {}.\n\n| N | phi_ex | phi_h | eta_r | Pe | Re | Einstein | Batchelor | K-D 0.64 | Quemada 0.64 |\n|---|---|---|---|---|---|---|---|---|---|",
+            "### {model}, rate {rate}\n\nfluid eta {}; this series' own dilute r_h {}.\n\n| N | phi_ex | phi_h | eta_r | Pe | Re | Einstein | Batchelor | K-D 0.64 | Quemada 0.64 | K-D 0.64 (phi_ex) | Quemada 0.64 (phi_ex) |\n|---|---|---|---|---|---|---|---|---|---|---|---|",
             est_cell(eta0, 4),
             own.map_or("-".into(), |(r, se)| pm(r, se, 3))
         );
         let mut points = Vec::new();
+        let mut points_ex = Vec::new();
         let mut sh = Series::new(format!("{model}, rate {rate}"), Mark::Points, k);
         let mut sx = Series::new(format!("{model}, rate {rate}"), Mark::Points, k);
         let volume = res.scene.volume();
@@ -386,9 +387,12 @@ fn main() {
             let kd =
                 curve(&|p| krieger_dougherty(p, SPHERE_RANDOM_CLOSE_PACKING, INTRINSIC_3D).ok());
             let qu = curve(&|p| quemada(p, SPHERE_RANDOM_CLOSE_PACKING).ok());
+            let kd_ex = phi_ex
+                .and_then(|p| krieger_dougherty(p, SPHERE_RANDOM_CLOSE_PACKING, INTRINSIC_3D).ok());
+            let qu_ex = phi_ex.and_then(|p| quemada(p, SPHERE_RANDOM_CLOSE_PACKING).ok());
             let _ = writeln!(
                 md,
-                "| {n} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {n} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 opt(phi_ex, 3),
                 opt(phi_h, 3),
                 est_cell(eta_r, 3),
@@ -397,7 +401,9 @@ fn main() {
                 opt(ein, 3),
                 opt(bat, 3),
                 opt(kd, 3),
-                opt(qu, 3)
+                opt(qu, 3),
+                opt(kd_ex, 3),
+                opt(qu_ex, 3)
             );
             if let (Some(ph), Some(px), Some(e)) = (phi_h, phi_ex, eta_r) {
                 let se = e.stderr.unwrap_or(0.0);
@@ -405,6 +411,7 @@ fn main() {
                 sx.points.push((px, e.mean, se));
                 if n > 0 && se > 0.0 {
                     points.push((ph, e.mean, se));
+                    points_ex.push((px, e.mean, se));
                 }
             }
             // Fig. 5: the errors in percent
@@ -415,7 +422,9 @@ fn main() {
                     blocks: e.blocks,
                 })
             };
-            let (dom, sol, con) = (pct("kbt"), pct("kbt_solvent"), pct("kbt_constituents"));
+            let (dom, sol) = (pct("kbt"), pct("kbt_solvent"));
+            // the fluid has no constituents
+            let con = if n > 0 { pct("kbt_constituents") } else { None };
             let _ = writeln!(
                 temp_md,
                 "| {model} | {rate} | {} | {} | {} | {} |",
@@ -468,9 +477,11 @@ fn main() {
         }
         let _ = writeln!(
             md,
-            "\nBest-fit phi_m (phi_h, suspensions only): Krieger-Dougherty {}, Quemada {}.\n",
+            "\nBest-fit phi_m (suspensions only): with phi_h Krieger-Dougherty {}, Quemada {}; with phi_ex Krieger-Dougherty {}, Quemada {}.\n",
             packing_cell(fit_max_packing(3, &points, PackingCurve::KriegerDougherty)),
-            packing_cell(fit_max_packing(3, &points, PackingCurve::Quemada))
+            packing_cell(fit_max_packing(3, &points, PackingCurve::Quemada)),
+            packing_cell(fit_max_packing(3, &points_ex, PackingCurve::KriegerDougherty)),
+            packing_cell(fit_max_packing(3, &points_ex, PackingCurve::Quemada))
         );
         panels_h.series.push(sh);
         panels_x.series.push(sx);

@@ -71,6 +71,7 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
         seed,
         placement: dpd_core::bodies::Placement::Random,
         solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)?;
     let c = PairCoefficients::from_sigma_kbt(a, 3.0, 1.0)?;

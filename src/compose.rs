@@ -603,7 +603,9 @@ impl LayoutKind {
                     SiteLayout::<D3>::geodesic(frequency, radius)?
                 }
                 LayoutKind::FilledSphere(r) => SiteLayout::<D3>::filled_sphere(r)?,
-                LayoutKind::Hydrodynamic(r) => SiteLayout::<D3>::with_hydrodynamic_radius(r)?.0,
+                LayoutKind::Hydrodynamic(r) => {
+                    SiteLayout::<D3>::sphere_with_hydrodynamic_radius(r)?.0
+                }
                 _ => unreachable_layout()?,
             };
             l.offsets().iter().map(|o| [o.x, o.y, o.z]).collect()

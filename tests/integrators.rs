@@ -117,6 +117,8 @@ fn sub_stepped_tethers_hold_kbt_with_spring_colloids() {
         kbt: 1.0,
         seed: 58,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -196,6 +198,8 @@ fn every_integrator_conserves_momentum() {
             kbt: 1.0,
             seed: 47,
             placement: dpd_core::bodies::Placement::Random,
+            solvent_clearance: 0.0,
+            excluded_volume: None,
         }
         .springs(&b)
         .expect("suspension");
@@ -217,6 +221,8 @@ fn every_integrator_conserves_momentum() {
             kbt: 1.0,
             seed: 49,
             placement: dpd_core::bodies::Placement::Random,
+            solvent_clearance: 0.0,
+            excluded_volume: None,
         }
         .frozen(&b)
         .expect("suspension");
@@ -268,6 +274,8 @@ fn reduction_scene<B: Boundary<D2>>(b: &B) -> (Particles<D2>, Bodies<SpringCollo
         kbt: 1.0,
         seed: 51,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(b)
     .expect("suspension")
@@ -387,6 +395,8 @@ fn blow_up<I: Integrator<D2>>(
         kbt: 1.0,
         seed: 56,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");

@@ -30,6 +30,8 @@ fn sample() -> Checkpoint {
         kbt: 1.0,
         seed: 3,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -268,6 +270,8 @@ fn another_box_body_type_integrator_or_species_count_is_incompatible() {
         kbt: 1.0,
         seed: 4,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .frozen(&b)
     .expect("frozen");

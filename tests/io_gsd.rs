@@ -54,6 +54,8 @@ fn frames_read_back_exactly_with_the_schema_types() {
         kbt: 1.0,
         seed: 3,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");

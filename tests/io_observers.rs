@@ -40,6 +40,8 @@ fn suspension() -> SuspensionSpec<D2> {
         kbt: 1.0,
         seed: 21,
         placement: Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
 }
 

@@ -415,6 +415,8 @@ fn balanced_spring_colloids_under_shear_with_tether_substeps_continue_bit_for_bi
         kbt: 1.0,
         seed: 12,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -440,6 +442,8 @@ fn newton_euler_spring_colloids_continue_bit_for_bit() {
         kbt: 1.0,
         seed: 13,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -470,6 +474,8 @@ fn frozen_colloids_shardlow_continue_bit_for_bit() {
         kbt: 1.0,
         seed: 14,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .frozen(&b)
     .expect("suspension");
@@ -492,6 +498,8 @@ fn spring_colloids_3d_dpd_vv_continue_bit_for_bit() {
         kbt: 1.0,
         seed: 15,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -559,6 +567,8 @@ fn a_run_saved_between_list_builds_continues_from_the_reference_positions() {
         kbt: 1.0,
         seed: 21,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .frozen(&b)
     .expect("suspension");
@@ -581,6 +591,8 @@ fn kinds_and_counts_are_in_the_checkpoint() {
         kbt: 1.0,
         seed: 13,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");

@@ -48,6 +48,8 @@ fn the_default_columns_are_the_runs_quantities() {
         kbt: 1.0,
         seed: 8,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");

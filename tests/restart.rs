@@ -220,6 +220,8 @@ fn suspension_2d() -> SuspensionSpec<D2> {
         kbt: 1.0,
         seed: 12,
         placement: Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
 }
 
@@ -304,6 +306,8 @@ fn spring_and_frozen_colloids_3d() {
         kbt: 1.0,
         seed: 15,
         placement: Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     };
     let force = standard_force(25.0);
     let (mut p, bodies) = spec.clone().springs(&b).expect("suspension");

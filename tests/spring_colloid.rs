@@ -430,6 +430,8 @@ mod scenes {
             kbt: 1.0,
             seed: 7,
             placement: dpd_core::bodies::Placement::Random,
+            solvent_clearance: 0.0,
+            excluded_volume: None,
         }
         .springs(&b)
         .expect("suspension");
@@ -453,6 +455,8 @@ mod scenes {
             kbt: 1.0,
             seed: 8,
             placement: dpd_core::bodies::Placement::Random,
+            solvent_clearance: 0.0,
+            excluded_volume: None,
         }
         .frozen(&b)
         .expect("frozen");
@@ -469,7 +473,9 @@ mod scenes {
                 policy: SitePolicy::Balanced,
                 kbt: 1.0,
                 seed: 7,
-                placement: dpd_core::bodies::Placement::Random
+                placement: dpd_core::bodies::Placement::Random,
+                solvent_clearance: 0.0,
+                excluded_volume: None,
             }
             .springs(&b),
             Err(DpdError::InvalidParameter {
@@ -575,6 +581,8 @@ fn review_findings_stay_fixed() {
         kbt: 1.0,
         seed: 5,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .frozen(&b)
     .expect("suspension");

@@ -174,6 +174,8 @@ fn spring_and_frozen_colloids_2d_sheared() {
         kbt: 1.0,
         seed: 5,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -202,6 +204,8 @@ fn spring_and_frozen_colloids_2d_sheared() {
         kbt: 1.0,
         seed: 6,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -223,6 +227,8 @@ fn spring_and_frozen_colloids_2d_sheared() {
         kbt: 1.0,
         seed: 7,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .frozen(&b)
     .expect("frozen");
@@ -248,6 +254,8 @@ fn spring_and_frozen_colloids_3d() {
         kbt: 1.0,
         seed: 8,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");
@@ -271,6 +279,8 @@ fn spring_and_frozen_colloids_3d() {
         kbt: 1.0,
         seed: 9,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .frozen(&b)
     .expect("frozen");
@@ -302,6 +312,8 @@ fn the_rheology_sampler_reads_the_same_on_every_thread_count() {
         kbt: 1.0,
         seed: 8,
         placement: dpd_core::bodies::Placement::Random,
+        solvent_clearance: 0.0,
+        excluded_volume: None,
     }
     .springs(&b)
     .expect("suspension");

@@ -231,7 +231,7 @@ impl<D: RigidDim> SuspensionSpec<D> {
                 boundary.volume() - self.n_bodies as f64 * v
             }
         };
-        if !(volume >= 0.0) {
+        if volume.is_nan() || volume < 0.0 {
             return Err(DpdError::InvalidParameter {
                 name: "excluded_volume",
                 value: format!("{:?}", self.excluded_volume),

@@ -178,29 +178,53 @@ pub struct SphereCalibration {
     pub hydrodynamic_stderr: f64,
 }
 
-/// Measured hydrodynamic radii of [`SiteLayout::sphere`] spring colloids in the 3D standard
-/// fluid. CALIBRATION-PENDING
+/// Measured hydrodynamic radii of [`SiteLayout::sphere`] spring colloids (balanced base,
+/// `H = 3000`, constituent mass 1) in the 3D standard fluid (density 3, `a = 25`, `sigma = 3`,
+/// `kBT = 1`, `s = 2`, `dt = 0.01`, velocity Verlet), from the scene files of
+/// `examples/scenes/spheres/` (the `spheres` example):
+///
+/// - exclusion radius: one sphere at the centre of a periodic box 8, 100,000 steps, the
+///   solvent's g(q) around it (g >= 0.01);
+/// - hydrodynamic radius: Lees-Edwards at rate 0.05, the fluid and suspensions at phi_ex about
+///   0.05 and 0.1 (box 10; box 12 for the largest), the solvent filling the volume the spheres
+///   leave it at density 3 ([`crate::bodies::SuspensionSpec::excluded_volume`], the excess
+///   volume of one sphere: 3.13, 11.98 and 21.09), `r_h` from the dilute slope
+///   `eta_r - 1 = 2.5 N v(r_h) / V` ([`crate::rheology::hydrodynamic_radius`]); 100,000 steps
+///   per run (150,000 for the shell of 42).
+///
+/// | shell radius R | sites | r_ex | r_h |
+/// |---|---|---|---|
+/// | 0.6 | 12 | 0.74 | 0.685 +- 0.093 (rate 0.2: 0.711 +- 0.020) |
+/// | 1.0 | 42 | 1.28 | 1.055 +- 0.155 |
+/// | 1.4 | 92 | 1.72 | 1.641 +- 0.132 |
+///
+/// The weighted line is `r_h = -0.036 + 1.176 R`: the hydrodynamic radius of these shells is
+/// 0.82 to 0.95 of their exclusion radius (in 2D the rings' was 0.55 to 0.77). Caveat, from
+/// [`crate::observe::LeakCheck`]: in these sheared suspensions a solvent particle was found
+/// inside a shell in up to 2 % of the samples (12 sites), 45 to 100 % (42 sites, at most 3
+/// particles) and 63 % (92 sites, 4 spheres; none with 8), while one sphere at rest kept the
+/// solvent out; the spacing 0.55 is at the edge of tight, and a closer one is the next step.
 pub const SPHERE_CALIBRATION: [SphereCalibration; 3] = [
     SphereCalibration {
         shell_radius: 0.6,
         sites: 12,
-        exclusion_radius: 0.96,
-        hydrodynamic_radius: 0.939,
-        hydrodynamic_stderr: 0.05,
+        exclusion_radius: 0.74,
+        hydrodynamic_radius: 0.685,
+        hydrodynamic_stderr: 0.093,
     },
     SphereCalibration {
         shell_radius: 1.0,
         sites: 42,
-        exclusion_radius: 1.39,
-        hydrodynamic_radius: 1.326,
-        hydrodynamic_stderr: 0.05,
+        exclusion_radius: 1.28,
+        hydrodynamic_radius: 1.055,
+        hydrodynamic_stderr: 0.155,
     },
     SphereCalibration {
         shell_radius: 1.4,
         sites: 92,
-        exclusion_radius: 1.80,
-        hydrodynamic_radius: 1.703,
-        hydrodynamic_stderr: 0.05,
+        exclusion_radius: 1.72,
+        hydrodynamic_radius: 1.641,
+        hydrodynamic_stderr: 0.132,
     },
 ];
 
@@ -222,7 +246,7 @@ impl SiteLayout<D3> {
     ///
     /// Errors: `r_h` not finite, or outside the calibrated range (between the line's values at
     /// the smallest and the largest calibrated shell), named `"hydrodynamic_radius"`.
-    pub fn with_hydrodynamic_radius(r_h: f64) -> Result<(Self, f64)> {
+    pub fn sphere_with_hydrodynamic_radius(r_h: f64) -> Result<(Self, f64)> {
         positive("hydrodynamic_radius", r_h)?;
         let (c0, c1) = sphere_calibration_line();
         let radii = SPHERE_CALIBRATION.iter().map(|c| c.shell_radius);
@@ -310,13 +334,14 @@ mod tests {
         let lo = SPHERE_CALIBRATION[0].shell_radius;
         let hi = SPHERE_CALIBRATION[SPHERE_CALIBRATION.len() - 1].shell_radius;
         for r in [lo, 0.5 * (lo + hi), hi] {
-            let (layout, radius) = SiteLayout::<D3>::with_hydrodynamic_radius(c0 + c1 * r).unwrap();
+            let (layout, radius) =
+                SiteLayout::<D3>::sphere_with_hydrodynamic_radius(c0 + c1 * r).unwrap();
             assert!((radius - r).abs() < 1e-9);
             assert_eq!(layout.len(), SiteLayout::sphere(r).unwrap().len());
         }
         for bad in [c0 + c1 * lo - 0.05, c0 + c1 * hi + 0.05, f64::NAN, -1.0] {
             assert!(
-                SiteLayout::<D3>::with_hydrodynamic_radius(bad).is_err(),
+                SiteLayout::<D3>::sphere_with_hydrodynamic_radius(bad).is_err(),
                 "{bad}"
             );
         }

@@ -171,7 +171,7 @@ mod tests {
         let pair = VirialEnergy::default();
         let (d_true, dt): (f64, f64) = (0.04, 0.1);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
-        let mut x = vec![DVec3::splat(2.5); 8];
+        let mut x = [DVec3::splat(2.5); 8];
         let mut all = CentreDiffusion::<D3>::all_axes(1, 40).unwrap();
         let mut across = CentreDiffusion::<D3>::across_flow(1, 40).unwrap();
         for step in 0..40_001u64 {
