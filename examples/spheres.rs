@@ -501,8 +501,8 @@ fn main() {
             quemada(p, SPHERE_RANDOM_CLOSE_PACKING).unwrap_or(f64::NAN)
         }),
     ]);
-    panels_h.y_range = Some((0.9, 4.0));
-    panels_x.y_range = Some((0.9, 4.0));
+    panels_h.y_range = Some((0.9, 9.5));
+    panels_x.y_range = Some((0.9, 9.5));
     md.push_str(&temp_md);
     md.push('\n');
 
