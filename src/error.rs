@@ -180,6 +180,13 @@ pub enum DpdError {
         /// What the file holds.
         found: String,
     },
+    /// The run was interrupted ([`crate::simulation::Simulation::set_interrupt`]) and stopped
+    /// at a step boundary; the simulation is usable and can be checkpointed.
+    #[error("interrupted at step {step}")]
+    Interrupted {
+        /// The step reached.
+        step: u64,
+    },
     /// A scene file ([`crate::scene`]) does not describe a valid scene: a syntax error, an
     /// unknown key, a value of the wrong type or out of range.
     #[error("{path}:{line}: `{key}`: {message}")]

@@ -56,8 +56,7 @@
 
 pub mod bodies;
 pub mod boundary;
-pub mod compose;
-pub mod distributed;
+// pub mod distributed;
 pub mod error;
 pub mod forces;
 pub mod geometry;
@@ -75,32 +74,65 @@ pub mod system;
 
 pub use error::{DpdError, Result};
 
+/// Serde through the names of `FromStr` and `Display`, so that a scene file says
+/// `integrator = "shardlow-s1+tethers"`.
+macro_rules! serde_by_name {
+    ($($t:ty),*) => {$(
+        impl serde::Serialize for $t {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+                s.collect_str(self)
+            }
+        }
+        impl<'de> serde::Deserialize<'de> for $t {
+            fn deserialize<De: serde::Deserializer<'de>>(d: De) -> std::result::Result<Self, De::Error> {
+                let text = String::deserialize(d)?;
+                text.parse().map_err(|e: $crate::DpdError| serde::de::Error::custom(e))
+            }
+        }
+    )*};
+}
+pub(crate) use serde_by_name;
+
+/// The [`simulation::Operation::save`] and [`simulation::Operation::load`] of an operation
+/// whose whole value is its state (a `serde` type).
+macro_rules! whole_state {
+    () => {
+        fn save(&self) -> $crate::Result<Option<Vec<u8>>> {
+            $crate::io::encode(self).map(Some)
+        }
+        fn load(&mut self, bytes: &[u8], _step: u64) -> $crate::Result<()> {
+            *self = $crate::io::decode(bytes, "operation")?;
+            Ok(())
+        }
+    };
+}
+pub(crate) use whole_state;
+
 /// The names most programs need.
 pub mod prelude {
     pub use crate::bodies::{
-        Bodies, Body, BodyHooks, FrozenColloid, FrozenColloidSpec, FrozenColloids, NoBodies,
-        SiteLayout, SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids, SuspensionSpec,
+        Bodies, Body, BodyHooks, BodyModel, FrozenColloid, FrozenColloidSpec, FrozenColloids,
+        LayoutKind, NoBodies, SiteLayout, SitePolicy, SpringColloid, SpringColloidSpec,
+        SpringColloids, SuspensionSpec,
     };
-    pub use crate::boundary::{Boundary, LeesEdwards, Periodic, ShearProtocol};
+    pub use crate::boundary::{Boundary, LeesEdwards, Periodic, ShearProtocol, SimBox};
     pub use crate::error::{DpdError, Result};
     pub use crate::forces::{
-        Conservative, Dissipative, Dpd, DpdParams, ForceVisitor, Off, PairCoefficients, PairForce,
+        Conservative, Dissipative, Dpd, DpdParams, DpdSpec, Off, PairCoefficients, PairForce,
         PaperDpd, Random, SpeciesTable, StandardDpd, Uniform, VirialEnergy, WeightGeneral,
         WeightS1, WeightS2, WeightSHalf,
     };
     pub use crate::geometry::{Dim, Vector, D2, D3};
-    pub use crate::integrators::{DpdVv, GrootWarren, Integrator, Shardlow, TetherSplit};
-    pub use crate::observe::{
-        kinetic_temperature, pressure, pressure_tensor, total_momentum, BlockAverage, Estimate,
+    pub use crate::integrators::{
+        DpdVv, GrootWarren, Integrator, IntegratorKind, Shardlow, TetherSplit,
     };
     pub use crate::observe::{
-        kinetic_temperature_of, kinetic_temperature_where, RadialDistribution, EXCLUSION_THRESHOLD,
+        kinetic_temperature, kinetic_temperature_of, kinetic_temperature_where, pressure,
+        pressure_tensor, total_momentum, BlockAverage, Estimate, RadialDistribution,
+        EXCLUSION_THRESHOLD,
     };
     pub use crate::rheology::{relative_viscosity, shear_viscosity, RheologySampler};
-    pub use crate::simulation::{
-        FluidSimulation, FrozenSuspension, Observer, Simulation, SimulationBuilder, Snapshot,
-        SpringSuspension,
-    };
+    pub use crate::simulation::{Operation, Simulation, SimulationBuilder, Snapshot, Trigger};
     pub use crate::system::Particles;
 }
 

@@ -1,8 +1,8 @@
 //! A scene described as data: the box, the fluid, the boundary, the integrator, the bodies, the
 //! run lengths and what to write, in one struct ([`Scene`]) that a command line builds from
-//! flags and that (feature `serde`) reads from a TOML file ([`Scene::from_toml`]). Running it
-//! ([`Scene::run`]) composes the statically typed simulation through [`crate::compose`] and
-//! returns what a rheology run reports ([`SceneReport`]).
+//! flags and that reads from a TOML file ([`Scene::from_toml`]). Running it
+//! ([`Scene::run`]) builds its simulation ([`Scene::build_run`], which another program can
+//! run with operations of its own) and returns what a rheology run reports ([`SceneReport`]).
 //!
 //! A scene file (every key optional; the defaults are the paper's 2D fluid):
 //!
@@ -40,35 +40,35 @@
 //! `eta = -<P_xy> / rate`, and against the run at `phi = 0` the relative viscosity and the
 //! dilute fit of the hydrodynamic radius.
 
-use crate::bodies::{Placement, SuspensionSpec};
-use crate::boundary::{Boundary, LeesEdwards, Periodic};
-use crate::compose::{AnyBodies, BodyModel, BoundaryKind, IntegratorKind, LayoutKind};
-use crate::error::{DpdError, Result};
-use crate::forces::{DpdParams, ForceVisitor, PairForce};
-use crate::geometry::{Dim, D2, D3};
-use crate::io::{
-    check_description, remaining, run_with_state_reporting, Labels, Outputs, Persist, SaveState,
-    StateDim, Writers,
+use crate::bodies::{
+    BodyHooks, BodyModel, LayoutKind, NoBodies, Placement, RigidDim, SuspensionSpec,
 };
+use crate::boundary::{BoundaryKind, LeesEdwards, Periodic, SimBox};
+use crate::error::{DpdError, Result};
+use crate::forces::DpdParams;
+use crate::geometry::{D2, D3};
+use crate::integrators::IntegratorKind;
+use crate::io::{Outputs, Progress};
 use crate::observe::{CentreDiffusion, Estimate, LeakCheck, EXCLUSION_THRESHOLD};
 use crate::rheology::{
     bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, DilutePoint,
     HydrodynamicFit, RheologySampler,
 };
-use crate::simulation::{Simulation, SimulationBuilder};
+use crate::simulation::{Operation, Simulation, SimulationBuilder, Trigger};
 use crate::system::Particles;
 use std::fmt::Write as _;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 /// A whole run, as data. [`Scene::default`] is the paper's 2D fluid in a periodic 10 x 10 box,
 /// velocity Verlet at `dt = 0.01`, 10,000 steps after 2,000 of equilibration.
-#[derive(Clone, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Scene {
     /// Spatial dimension, 2 or 3.
     pub dim: usize,
     /// Side of the square or cube (key `box`).
-    #[cfg_attr(feature = "serde", serde(rename = "box"))]
+    #[serde(rename = "box")]
     pub box_length: f64,
     /// Number density of all particles, constituents included.
     pub density: f64,
@@ -96,9 +96,8 @@ pub struct Scene {
 
 /// The fluid: amplitudes of eqs. 4 and 6, the temperature (`gamma = sigma^2 / (2 kBT)`, eq. 10)
 /// and the weight exponent `s` (eq. 12). Default: the paper's fluid.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct FluidSpec {
     /// Conservative amplitude `a`.
     pub a: f64,
@@ -137,9 +136,8 @@ impl FluidSpec {
 
 /// The boundary: periodic, or Lees-Edwards steady shear at `shear_rate` (flow along x,
 /// gradient along y).
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BoundarySpec {
     /// `periodic` or `lees-edwards`.
     pub kind: BoundaryKind,
@@ -158,9 +156,8 @@ impl Default for BoundarySpec {
 
 /// The bodies: a model, a layout, and either a `count` or a list of `fractions` (one run per
 /// fraction, phi defined by `radius`).
-#[derive(Clone, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct BodiesSpec {
     /// The body model ([`BodyModel`]).
     pub model: BodyModel,
@@ -213,9 +210,8 @@ impl Default for BodiesSpec {
 }
 
 /// Run lengths and sampling.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RunSpec {
     /// Production steps (per run).
     pub steps: u64,
@@ -244,9 +240,8 @@ impl Default for RunSpec {
 /// What to write besides the printed report: the report's files, and the files of the run
 /// ([`OutputSpec::plan`], an [`Outputs`] plan: trajectory, thermo log, checkpoints; in a
 /// scene of several runs, one file per run, [`crate::io::run_path`]).
-#[derive(Clone, Debug, Default, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Deserialize, serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
+#[derive(Clone, Debug, Default, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct OutputSpec {
     /// The report as JSON ([`SceneReport::to_json`]).
     pub json: Option<String>,
@@ -440,7 +435,7 @@ impl Scene {
                 "must be finite and non-zero under Lees-Edwards",
             ));
         }
-        if let crate::compose::Scheme::GrootWarren { lambda } = self.integrator.scheme {
+        if let crate::integrators::Scheme::GrootWarren { lambda } = self.integrator.scheme {
             if !lambda.is_finite() {
                 return Err(invalid(
                     "integrator",
@@ -592,8 +587,8 @@ impl Scene {
 
     /// Run the scene: one run per body count, each sampled by a [`RheologySampler`]; then,
     /// under Lees-Edwards, the relative viscosities against the run without bodies and the
-    /// dilute fit of the hydrodynamic radius. `progress` is told about every chunk of steps
-    /// done (at most 1,000 at a time) and each run's start.
+    /// dilute fit of the hydrodynamic radius. `progress` is told about each run's start and
+    /// the steps done (every 1,000).
     ///
     /// ```
     /// use dpd_core::scene::Scene;
@@ -602,34 +597,28 @@ impl Scene {
     /// scene.boundary.kind = "lees-edwards".parse()?;
     /// scene.boundary.shear_rate = 0.1;
     /// (scene.run.steps, scene.run.equilibrate, scene.run.blocks) = (100, 200, 2);
-    /// let report = scene.run(&mut |_| {})?;
+    /// let report = scene.run(&|_| {})?;
     /// let run = &report.runs[0];
     /// assert_eq!(run.n_particles, 400);
     /// assert!((run.kbt.mean - 1.0).abs() < 0.3 && run.viscosity.is_some());
     /// # Ok::<(), dpd_core::DpdError>(())
     /// ```
-    pub fn run(&self, progress: &mut dyn FnMut(Progress<'_>)) -> Result<SceneReport> {
+    pub fn run(&self, progress: &ProgressFn) -> Result<SceneReport> {
         self.run_with(&Outputs::default(), progress)
     }
 
     /// [`Self::run`], writing the files of `outputs` (trajectory, thermo log, checkpoints;
     /// [`OutputSpec::plan`] is the scene's own) and, with a restart file, continuing the run
-    /// saved there: the simulation, the sampler's series (saved with every checkpoint) and
-    /// the files continue where the checkpoint was written, so the report is the one of the
-    /// uninterrupted run, bit for bit. A scene of several runs writes and restarts run `k`
-    /// from [`crate::io::run_path`]`(path, k)`; a run without a checkpoint of its own starts
+    /// saved there: the simulation, the samplers' series and the files continue where the
+    /// checkpoint was written, so the report is the one of the uninterrupted run, bit for bit.
+    /// A scene of several runs writes and restarts run `k` from
+    /// [`crate::io::run_path`]`(path, k)`; a run without a checkpoint of its own starts
     /// afresh, and a finished run comes back from its last checkpoint without stepping.
     ///
     /// Every checkpoint holds a description of its run (the scene without its threads and
     /// files, the run's body count and seed): continuing it with other settings is
-    /// [`DpdError::Incompatible`] naming the first setting that differs
-    /// ([`crate::io::check_description`]). The progress callback is told, at a restart, the
-    /// steps the checkpoint had done.
-    pub fn run_with(
-        &self,
-        outputs: &Outputs,
-        progress: &mut dyn FnMut(Progress<'_>),
-    ) -> Result<SceneReport> {
+    /// [`DpdError::Incompatible`] naming the first setting that differs.
+    pub fn run_with(&self, outputs: &Outputs, progress: &ProgressFn) -> Result<SceneReport> {
         self.validate()?;
         let counts = self.body_counts()?;
         if counts.len() > 1 {
@@ -639,11 +628,7 @@ impl Scene {
         }
         let mut runs = Vec::with_capacity(counts.len());
         for (k, &n) in counts.iter().enumerate() {
-            let seed = match &self.bodies {
-                Some(b) if b.count.is_none() => self.seed.wrapping_add(1000 * n as u64),
-                _ => self.seed,
-            };
-            progress(Progress::Run {
+            progress(RunEvent::Run {
                 n_bodies: n,
                 of: counts.len(),
             });
@@ -652,20 +637,228 @@ impl Scene {
             } else {
                 outputs.clone()
             };
-            let one = OneRun {
-                scene: self,
-                n_bodies: n,
-                seed,
-                plan,
-                progress: &mut *progress,
-            };
             let report = match self.dim {
-                2 => self.fluid.params().dispatch::<D2, _>(one)?,
-                _ => self.fluid.params().dispatch::<D3, _>(one)?,
-            }?;
+                2 => self.run_one::<D2>(k, &plan, progress)?,
+                _ => self.run_one::<D3>(k, &plan, progress)?,
+            };
             runs.push(report);
         }
         Ok(self.reduce(runs))
+    }
+
+    /// Run `k` of the scene: built, its files attached (continued from a restart file), run
+    /// to its end, reported.
+    fn run_one<D: RigidDim>(
+        &self,
+        k: usize,
+        plan: &Outputs,
+        progress: &ProgressFn,
+    ) -> Result<RunReport> {
+        let mut sim = self.build_run::<D>(k)?;
+        plan.prepare(&mut sim)?;
+        let done = Arc::new(AtomicU64::new(sim.step_count()));
+        if sim.step_count() > 0 {
+            progress(RunEvent::Steps(
+                sim.step_count().min(self.total_steps_per_run()),
+            ));
+        }
+        let tell = progress.clone();
+        let seen = done.clone();
+        sim.add(Progress::new(1000, move |step| {
+            let before = seen.swap(step, Ordering::Relaxed);
+            tell(RunEvent::Steps(step.saturating_sub(before)));
+        }));
+        sim.run_until(self.total_steps_per_run())?;
+        self.report(&sim, k)
+    }
+
+    /// Steps of one run: equilibration and production.
+    pub fn total_steps_per_run(&self) -> u64 {
+        self.run.equilibrate.saturating_add(self.run.steps)
+    }
+
+    /// The simulation of the scene's first run ([`Self::build_run`]`(0)`).
+    pub fn build<D: RigidDim>(&self) -> Result<Simulation<D>> {
+        self.build_run(0)
+    }
+
+    /// The simulation of run `k` (the `k`-th of [`Self::body_counts`]), ready to run: the box,
+    /// the fluid, the bodies placed, the integrator, and the scene's samplers attached to act
+    /// after the equilibration: `rheology` (a [`RheologySampler`]: kBT of the domain and, with
+    /// bodies, of the solvent and the constituents; the pressure tensor; under Lees-Edwards the
+    /// velocity profile; the RDF around the bodies when asked), and with bodies `diffusion`
+    /// ([`CentreDiffusion`]) and `leaks` ([`LeakCheck`]). Attach operations of your own and
+    /// [`Simulation::run_until`] the scene's [`Self::total_steps_per_run`];
+    /// [`Self::report`] reads the samplers. Errors: the scene's ([`Self::validate`]), and a
+    /// dimension `D` other than the scene's `dim`.
+    pub fn build_run<D: RigidDim>(&self, k: usize) -> Result<Simulation<D>> {
+        self.validate()?;
+        if self.dim != D::D {
+            return Err(invalid(
+                "dim",
+                self.dim,
+                "is not the dimension the simulation is built for",
+            ));
+        }
+        let counts = self.body_counts()?;
+        let n_bodies = *counts
+            .get(k)
+            .ok_or(invalid("run", k, "the scene has fewer runs"))?;
+        let seed = self.run_seed(n_bodies);
+        let sheared = self.boundary.kind == BoundaryKind::LeesEdwards;
+        let boundary: SimBox<D> = if sheared {
+            LeesEdwards::<D>::steady(self.box_length, self.boundary.shear_rate)?.into()
+        } else {
+            Periodic::<D>::cube(self.box_length)?.into()
+        };
+        let kbt = self.fluid.kbt;
+        let (mut particles, mut bodies): (Particles<D>, Box<dyn BodyHooks<D>>) = match &self.bodies
+        {
+            None => (
+                Particles::random_fluid(&boundary, self.n_particles(), kbt, 1.0, seed)?,
+                Box::new(NoBodies),
+            ),
+            Some(b) => {
+                let spec = SuspensionSpec {
+                    density: self.density,
+                    n_bodies,
+                    min_distance: b.min_distance.or(b.radius.map(|r| 2.0 * r)).unwrap_or(0.8),
+                    stiffness: b.stiffness,
+                    policy: Default::default(),
+                    kbt,
+                    seed,
+                    placement: b.placement,
+                    excluded_volume: b.excluded_volume,
+                    ..SuspensionSpec::new(b.layout.layout::<D>()?)
+                };
+                b.model.suspension(&spec, &boundary)?
+            }
+        };
+        if sheared {
+            particles.add_streaming_velocity(&boundary);
+            bodies.add_streaming_velocity(&boundary);
+        }
+        let stiffness = self.bodies.as_ref().map_or(3000.0, |b| b.stiffness);
+        let integrator = self.integrator.build::<D>(stiffness, 1.0, self.dt)?;
+        let mut builder =
+            SimulationBuilder::new(boundary, particles, self.fluid.params().kernel::<D>()?)
+                .bodies_boxed(bodies)
+                .integrator_boxed(integrator)
+                .dt(self.dt)
+                .seed(seed)
+                .skin(self.skin)
+                .describe(self.run_description(n_bodies, seed));
+        if let Some(n) = self.threads {
+            builder = builder.threads(n);
+        }
+        let mut sim = builder.build()?;
+        let run = self.run;
+        let after = |t: Trigger| t.after(run.equilibrate);
+        let mut sampler = RheologySampler::<D>::new(run.sample_every)?;
+        if sheared {
+            sampler = sampler.with_profile(run.profile_bins, self.box_length)?;
+        }
+        let with_bodies = n_bodies > 0;
+        // a scene with bodies reports the solvent and the constituents even where a run has
+        // none (the fluid reference), as the groups they are
+        if let Some(b) = &self.bodies {
+            sampler = sampler
+                .with_group("solvent", &[0])
+                .with_group("constituents", &[1]);
+            if with_bodies && b.rdf {
+                let q_max = (0.5 * self.box_length).min(3.0);
+                sampler = sampler.with_body_rdf(sim.boundary(), &[0], 0.01, q_max, 10)?;
+            }
+        }
+        let trigger = after(Operation::<D>::trigger(&sampler));
+        sim.attach("rheology", trigger, sampler)?;
+        // the bodies' diffusion and the leak check, where there are bodies
+        if let Some(b) = self.bodies.as_ref().filter(|_| with_bodies) {
+            let window = (b.diffusion_window / (self.dt * run.sample_every as f64) / 2.0)
+                .round()
+                .max(1.0) as u64
+                * 2;
+            let diffusion = if sheared {
+                CentreDiffusion::<D>::across_flow(run.sample_every, window)?
+            } else {
+                CentreDiffusion::<D>::all_axes(run.sample_every, window)?
+            };
+            let trigger = after(Operation::<D>::trigger(&diffusion));
+            sim.attach("diffusion", trigger, diffusion)?;
+            let leaks = LeakCheck::for_layout(
+                run.sample_every.saturating_mul(10),
+                &b.layout.layout::<D>()?,
+            )?;
+            let trigger = after(Operation::<D>::trigger(&leaks));
+            sim.attach("leaks", trigger, leaks)?;
+        }
+        Ok(sim)
+    }
+
+    /// The seed of the run of `n_bodies` bodies: with `fractions`, `seed + 1000 N`, as the
+    /// paper examples do; the scene's seed otherwise.
+    pub fn run_seed(&self, n_bodies: usize) -> u64 {
+        match &self.bodies {
+            Some(b) if b.count.is_none() => self.seed.wrapping_add(1000 * n_bodies as u64),
+            _ => self.seed,
+        }
+    }
+
+    /// What run `k` measured: the scene's samplers of `sim` ([`Self::build_run`]) reduced
+    /// with the scene's blocks.
+    pub fn report<D: RigidDim>(&self, sim: &Simulation<D>, k: usize) -> Result<RunReport> {
+        let n_bodies = self.body_counts()?.get(k).copied().unwrap_or(0);
+        let sampler = sim.find::<RheologySampler<D>>("rheology").ok_or(invalid(
+            "operation",
+            "rheology",
+            "the simulation has no scene sampler",
+        ))?;
+        let blocks = self.run.blocks;
+        let sheared = self.boundary.kind == BoundaryKind::LeesEdwards;
+        let with_bodies = n_bodies > 0;
+        let group = |name: &str| sampler.group(name).map(|g| g.kbt.estimate(blocks));
+        let viscosity = if sheared {
+            Some(sampler.shear_viscosity(self.boundary.shear_rate, blocks)?)
+        } else {
+            None
+        };
+        let fraction = self
+            .bodies
+            .as_ref()
+            .and_then(|b| b.radius)
+            .map(|r| fraction_of(D::D, n_bodies, r, self.volume()))
+            .transpose()?;
+        let diffusion = sim.find::<CentreDiffusion<D>>("diffusion");
+        let leaks = sim.find::<LeakCheck>("leaks");
+        Ok(RunReport {
+            n_bodies,
+            fraction,
+            n_particles: sim.particles().len(),
+            kbt: sampler.kbt.estimate(blocks),
+            kbt_solvent: group("solvent"),
+            kbt_constituents: group("constituents"),
+            kbt_bodies: (with_bodies && !sampler.body_kbt.0.is_empty()).then(|| {
+                (
+                    sampler.body_kbt.0.estimate(blocks),
+                    sampler.body_kbt.1.estimate(blocks),
+                )
+            }),
+            pressure: sampler.pressure.estimate(blocks),
+            pxy: sampler.pressure_component(0, 1, blocks)?,
+            viscosity,
+            relative_viscosity: None,
+            measured_rate: sampler
+                .profile_fit(blocks)
+                .map(|f| (f.slope, f.slope_stderr)),
+            exclusion_radius: sampler
+                .body_rdf(EXCLUSION_THRESHOLD)
+                .and_then(|(_, _, r)| r),
+            excess_volume: sampler
+                .body_rdf(EXCLUSION_THRESHOLD)
+                .map(|(g, _, _)| excess_volume(D::D, &g)),
+            diffusion: diffusion.map(|d| d.diffusion(blocks)),
+            leaks: leaks.cloned(),
+        })
     }
 
     /// The description of the run of `n_bodies` bodies seeded `seed` that its checkpoints
@@ -731,7 +924,7 @@ impl Scene {
 
 /// What [`Scene::run`] tells its progress callback.
 #[derive(Clone, Copy, Debug)]
-pub enum Progress<'a> {
+pub enum RunEvent<'a> {
     /// A run of `n_bodies` bodies starts (one of `of`).
     Run {
         /// Bodies in it.
@@ -745,8 +938,11 @@ pub enum Progress<'a> {
     Note(&'a str),
 }
 
+/// The progress callback of [`Scene::run`].
+pub type ProgressFn = Arc<dyn Fn(RunEvent<'_>) + Send + Sync>;
+
 /// What one run of a scene measured (block-averaged, `blocks` blocks).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RunReport {
     /// Bodies in the run.
     pub n_bodies: usize,
@@ -786,8 +982,9 @@ pub struct RunReport {
     pub leaks: Option<LeakCheck>,
 }
 
-/// What [`Scene::run`] returns.
-#[derive(Clone, Debug, PartialEq)]
+/// What [`Scene::run`] returns; [`SceneReport::to_json`] writes it and
+/// [`SceneReport::from_json`] reads it back.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SceneReport {
     /// One per run.
     pub runs: Vec<RunReport>,
@@ -797,103 +994,22 @@ pub struct SceneReport {
     pub hydrodynamic_failure: Option<String>,
 }
 
-fn est_json(out: &mut String, key: &str, e: &Estimate) {
-    let num = |x: f64| {
-        if x.is_finite() {
-            format!("{x}")
-        } else {
-            "null".into()
-        }
-    };
-    let _ = write!(
-        out,
-        ", \"{key}\": {}, \"{key}_stderr\": {}",
-        num(e.mean),
-        num(e.stderr.unwrap_or(f64::NAN))
-    );
-}
-
 impl SceneReport {
-    /// The report as JSON: `{"runs": [{"n_bodies", "fraction", "n_particles", "kbt",
-    /// "kbt_stderr", ...}], "hydrodynamic_radius", "hydrodynamic_radius_stderr"}`.
+    /// The report as JSON (every run's estimates as `{"mean", "stderr", "blocks"}`, the
+    /// dilute fit of the hydrodynamic radius), which [`Self::from_json`] reads back.
     pub fn to_json(&self) -> String {
-        let mut s = String::from("{\n  \"runs\": [\n");
-        for (k, r) in self.runs.iter().enumerate() {
-            let _ = write!(
-                s,
-                "    {{\"n_bodies\": {}, \"n_particles\": {}",
-                r.n_bodies, r.n_particles
-            );
-            if let Some(phi) = r.fraction {
-                let _ = write!(s, ", \"fraction\": {phi}");
-            }
-            est_json(&mut s, "kbt", &r.kbt);
-            if let Some(e) = &r.kbt_solvent {
-                est_json(&mut s, "kbt_solvent", e);
-            }
-            if let Some(e) = &r.kbt_constituents {
-                est_json(&mut s, "kbt_constituents", e);
-            }
-            if let Some((t, rot)) = &r.kbt_bodies {
-                est_json(&mut s, "kbt_bodies_translational", t);
-                est_json(&mut s, "kbt_bodies_rotational", rot);
-            }
-            est_json(&mut s, "pressure", &r.pressure);
-            est_json(&mut s, "pxy", &r.pxy);
-            if let Some(e) = &r.viscosity {
-                est_json(&mut s, "viscosity", e);
-            }
-            if let Some(e) = &r.relative_viscosity {
-                est_json(&mut s, "relative_viscosity", e);
-            }
-            if let Some((m, se)) = r.measured_rate {
-                let se = se.map_or("null".to_string(), |x| x.to_string());
-                let _ = write!(
-                    s,
-                    ", \"shear_rate_measured\": {m}, \"shear_rate_measured_stderr\": {se}"
-                );
-            }
-            if let Some(x) = r.exclusion_radius {
-                let _ = write!(s, ", \"exclusion_radius\": {x}");
-            }
-            if let Some(x) = r.excess_volume {
-                let _ = write!(s, ", \"excess_volume\": {x}");
-            }
-            if let Some(e) = &r.diffusion {
-                est_json(&mut s, "diffusion", e);
-            }
-            if let Some(l) = &r.leaks {
-                let _ = write!(
-                    s,
-                    ", \"leak_samples\": {}, \"leaking_samples\": {}, \"leak_max_inside\": {}",
-                    l.samples(),
-                    l.leaking_samples(),
-                    l.max_inside()
-                );
-            }
-            s.push('}');
-            if k + 1 < self.runs.len() {
-                s.push(',');
-            }
-            s.push('\n');
-        }
-        s.push_str("  ]");
-        if let Some(h) = &self.hydrodynamic {
-            let _ = write!(
-                s,
-                ",\n  \"hydrodynamic_radius\": {},\n  \"hydrodynamic_radius_stderr\": {}",
-                h.radius,
-                h.radius_stderr
-                    .map_or("null".to_string(), |x| x.to_string())
-            );
-        } else if let Some(why) = &self.hydrodynamic_failure {
-            let _ = write!(
-                s,
-                ",\n  \"hydrodynamic_radius\": null,\n  \"hydrodynamic_radius_reason\": {why:?}"
-            );
-        }
-        s.push_str("\n}\n");
-        s
+        // every field is a number, a string or a list of them: this cannot fail
+        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    }
+
+    /// A report read back from [`Self::to_json`]'s text; `source` names it in the error.
+    pub fn from_json(text: &str, source: &str) -> Result<Self> {
+        serde_json::from_str(text).map_err(|e| DpdError::SceneFile {
+            path: source.into(),
+            line: e.line(),
+            key: String::new(),
+            message: e.to_string(),
+        })
     }
 
     /// One CSV row per run: `n_bodies,fraction,kbt,kbt_stderr,pressure,pressure_stderr,
@@ -1013,262 +1129,6 @@ fn excess_volume(dim: usize, g: &[(f64, f64)]) -> f64 {
     g.iter().map(|&(q, g)| shell(q) * (1.0 - g / far)).sum()
 }
 
-/// One run, handed the statically composed force by [`DpdParams::dispatch`].
-struct OneRun<'a, 'p> {
-    scene: &'a Scene,
-    n_bodies: usize,
-    seed: u64,
-    plan: Outputs,
-    progress: &'p mut dyn FnMut(Progress<'_>),
-}
-
-/// The checkpoint section of a scene run's sampler.
-const SAMPLER: &str = "rheology";
-/// The checkpoint sections of the bodies' diffusion and leak check.
-const DIFFUSION: &str = "diffusion";
-const LEAKS: &str = "leaks";
-
-impl<D: StateDim> ForceVisitor<D> for OneRun<'_, '_> {
-    type Output = Result<RunReport>;
-    fn visit<F: PairForce<D>>(self, force: F) -> Result<RunReport> {
-        let sc = self.scene;
-        match sc.boundary.kind {
-            BoundaryKind::Periodic => {
-                let b = Periodic::<D>::cube(sc.box_length)?;
-                self.start(b, force)
-            }
-            BoundaryKind::LeesEdwards => {
-                let b = LeesEdwards::<D>::steady(sc.box_length, sc.boundary.shear_rate)?;
-                self.start(b, force)
-            }
-        }
-    }
-}
-
-impl OneRun<'_, '_> {
-    fn start<D: StateDim, B: Boundary<D> + Persist, F: PairForce<D>>(
-        self,
-        boundary: B,
-        force: F,
-    ) -> Result<RunReport> {
-        let sc = self.scene;
-        let description = sc.run_description(self.n_bodies, self.seed);
-        let resume = self.plan.load_restart()?;
-        if let Some(c) = &resume {
-            check_description(c, &description)?;
-        }
-        let kbt = sc.fluid.kbt;
-        let (mut particles, mut bodies) = match &sc.bodies {
-            None => (
-                Particles::random_fluid(&boundary, sc.n_particles(), kbt, 1.0, self.seed)?,
-                AnyBodies::None,
-            ),
-            Some(b) => {
-                let spec = SuspensionSpec {
-                    density: sc.density,
-                    n_bodies: self.n_bodies,
-                    min_distance: b.min_distance.or(b.radius.map(|r| 2.0 * r)).unwrap_or(0.8),
-                    stiffness: b.stiffness,
-                    policy: Default::default(),
-                    kbt,
-                    seed: self.seed,
-                    placement: b.placement,
-                    excluded_volume: b.excluded_volume,
-                    ..SuspensionSpec::new(b.layout.layout::<D>()?)
-                };
-                b.model.suspension(&spec, &boundary)?
-            }
-        };
-        if B::SHEARED {
-            bodies.start_on_flow(&mut particles, &boundary);
-        }
-        let n_particles = particles.len();
-        let stiffness = sc.bodies.as_ref().map_or(3000.0, |b| b.stiffness);
-        let integrator = sc.integrator.build(stiffness, 1.0, sc.dt)?;
-        let fresh = SimulationBuilder::new(boundary, particles, force.clone())
-            .bodies(bodies)
-            .integrator(integrator)
-            .dt(sc.dt)
-            .seed(self.seed)
-            .skin(sc.skin);
-        let mut builder = match &resume {
-            Some(c) => SimulationBuilder::restore(c, force)?,
-            None => fresh,
-        };
-        if let Some(n) = sc.threads {
-            builder = builder.threads(n);
-        }
-        let mut sim = builder.build()?;
-        let progress = self.progress;
-        let done = sim.step_count();
-        let run = sc.run;
-        let total = run.equilibrate.saturating_add(run.steps);
-        if done > 0 {
-            progress(Progress::Steps(done.min(total)));
-        }
-        let mut files = if self.plan.is_empty() {
-            Writers::none()
-        } else {
-            let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
-                .with_any_bodies(sim.bodies())?;
-            let mut w = self.plan.open_at(labels, done)?;
-            w.describe(description);
-            w
-        };
-        let [equilibrate, production] = remaining(done, [run.equilibrate, run.steps]);
-        let mut tick = |n: u64| progress(Progress::Steps(n));
-        run_with_state_reporting(
-            &mut sim,
-            equilibrate,
-            &mut [],
-            &mut [],
-            &mut files,
-            1000,
-            &mut tick,
-        )?;
-        let mut sampler = RheologySampler::<D>::new(run.sample_every)?;
-        if B::SHEARED {
-            sampler = sampler.with_profile(run.profile_bins, sc.box_length)?;
-        }
-        let with_bodies = self.n_bodies > 0;
-        // a scene with bodies reports the solvent and the constituents even where a run has
-        // none (the fluid reference), as the groups they are
-        if sc.bodies.is_some() {
-            sampler = sampler
-                .with_group("solvent", &[0])
-                .with_group("constituents", &[1]);
-            if with_bodies && sc.bodies.as_ref().is_some_and(|b| b.rdf) {
-                let q_max = (0.5 * sc.box_length).min(3.0);
-                sampler = sampler.with_body_rdf(sim.boundary(), &[0], 0.01, q_max, 10)?;
-            }
-        }
-        // the bodies' diffusion and the leak check, where there are bodies
-        let mut motion = match &sc.bodies {
-            Some(b) if with_bodies => {
-                let window = (b.diffusion_window / (sc.dt * run.sample_every as f64) / 2.0)
-                    .round()
-                    .max(1.0) as u64
-                    * 2;
-                let diffusion = if B::SHEARED {
-                    CentreDiffusion::<D>::across_flow(run.sample_every, window)?
-                } else {
-                    CentreDiffusion::<D>::all_axes(run.sample_every, window)?
-                };
-                let every = run.sample_every.saturating_mul(10);
-                Some((
-                    diffusion,
-                    LeakCheck::for_layout(every, &b.layout.layout::<D>()?)?,
-                ))
-            }
-            _ => None,
-        };
-        if let Some(c) = resume.as_ref().filter(|_| done > run.equilibrate) {
-            sampler.restore_state(SAMPLER, c)?;
-            if let Some((diffusion, leaks)) = motion.as_mut() {
-                diffusion.restore_state(DIFFUSION, c)?;
-                leaks.restore_state(LEAKS, c)?;
-            }
-        }
-        match motion.as_mut() {
-            Some((diffusion, leaks)) => run_with_state_reporting(
-                &mut sim,
-                production,
-                &mut [],
-                &mut [
-                    (SAMPLER, &mut sampler),
-                    (DIFFUSION, diffusion),
-                    (LEAKS, leaks),
-                ],
-                &mut files,
-                1000,
-                &mut tick,
-            )?,
-            None => run_with_state_reporting(
-                &mut sim,
-                production,
-                &mut [],
-                &mut [(SAMPLER, &mut sampler)],
-                &mut files,
-                1000,
-                &mut tick,
-            )?,
-        }
-        drop(files);
-        let blocks = run.blocks;
-        let group = |name: &str| sampler.group(name).map(|g| g.kbt.estimate(blocks));
-        let viscosity = if B::SHEARED {
-            Some(sampler.shear_viscosity(sc.boundary.shear_rate, blocks)?)
-        } else {
-            None
-        };
-        let fraction = sc
-            .bodies
-            .as_ref()
-            .and_then(|b| b.radius)
-            .map(|r| fraction_of(D::D, self.n_bodies, r, sc.volume()))
-            .transpose()?;
-        Ok(RunReport {
-            n_bodies: self.n_bodies,
-            fraction,
-            n_particles,
-            kbt: sampler.kbt.estimate(blocks),
-            kbt_solvent: group("solvent"),
-            kbt_constituents: group("constituents"),
-            kbt_bodies: (with_bodies && !sampler.body_kbt.0.is_empty()).then(|| {
-                (
-                    sampler.body_kbt.0.estimate(blocks),
-                    sampler.body_kbt.1.estimate(blocks),
-                )
-            }),
-            pressure: sampler.pressure.estimate(blocks),
-            pxy: sampler.pressure_component(0, 1, blocks)?,
-            viscosity,
-            relative_viscosity: None,
-            measured_rate: sampler
-                .profile_fit(blocks)
-                .map(|f| (f.slope, f.slope_stderr)),
-            exclusion_radius: sampler
-                .body_rdf(EXCLUSION_THRESHOLD)
-                .and_then(|(_, _, r)| r),
-            excess_volume: sampler
-                .body_rdf(EXCLUSION_THRESHOLD)
-                .map(|(g, _, _)| excess_volume(D::D, &g)),
-            diffusion: motion.as_ref().map(|(d, _)| d.diffusion(blocks)),
-            leaks: motion.map(|(_, l)| l),
-        })
-    }
-}
-
-/// Run `steps` steps in chunks of at most 1,000, with `sampler` observing when given, telling
-/// `progress` after each chunk.
-pub fn run_chunked<D, B, F, I, C>(
-    sim: &mut Simulation<D, B, F, I, C>,
-    steps: u64,
-    mut sampler: Option<&mut RheologySampler<D>>,
-    progress: &mut dyn FnMut(Progress<'_>),
-) -> Result<()>
-where
-    D: Dim,
-    B: Boundary<D>,
-    F: PairForce<D>,
-    I: crate::integrators::Integrator<D>,
-    C: crate::bodies::BodyHooks<D>,
-{
-    const CHUNK: u64 = 1000;
-    let mut done = 0;
-    while done < steps {
-        let n = CHUNK.min(steps - done);
-        match sampler.as_deref_mut() {
-            Some(s) => sim.run(n, &mut [s])?,
-            None => sim.run(n, &mut [])?,
-        }
-        progress(Progress::Steps(n));
-        done += n;
-    }
-    Ok(())
-}
-
-#[cfg(feature = "serde")]
 mod file {
     use super::Scene;
     use crate::error::{DpdError, Result};

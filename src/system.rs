@@ -345,8 +345,10 @@ fn next_version() -> u64 {
     NEXT.fetch_add(1, Ordering::Relaxed)
 }
 
-/// Every array of [`Particles`] in storage order, for the checkpoint codec in [`crate::io`].
-#[derive(Clone, Debug, Default)]
+/// Every array of [`Particles`] in storage order: what a checkpoint holds of them (read back
+/// through [`Particles::from_arrays`], which checks it).
+#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[serde(bound = "")]
 pub(crate) struct ParticleArrays<D: Dim> {
     pub(crate) pos: Vec<Vect<D>>,
     pub(crate) vel: Vec<Vect<D>>,
@@ -357,6 +359,45 @@ pub(crate) struct ParticleArrays<D: Dim> {
     pub(crate) id: Vec<u32>,
     pub(crate) group: Vec<u32>,
     pub(crate) grouped: bool,
+}
+
+/// [`ParticleArrays`] borrowed from a [`Particles`], so that saving does not copy the arrays.
+#[derive(serde::Serialize)]
+#[serde(bound = "")]
+struct ParticleArraysRef<'a, D: Dim> {
+    pos: &'a [Vect<D>],
+    vel: &'a [Vect<D>],
+    force: &'a [Vect<D>],
+    mass: &'a [f64],
+    inv_mass: &'a [f64],
+    species: &'a [u16],
+    id: &'a [u32],
+    group: &'a [u32],
+    grouped: bool,
+}
+
+impl<D: Dim> serde::Serialize for Particles<D> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        ParticleArraysRef::<D> {
+            pos: &self.pos,
+            vel: &self.vel,
+            force: &self.force,
+            mass: &self.mass,
+            inv_mass: &self.inv_mass,
+            species: &self.species,
+            id: &self.id,
+            group: &self.group,
+            grouped: self.grouped,
+        }
+        .serialize(s)
+    }
+}
+
+impl<'de, D: Dim> serde::Deserialize<'de> for Particles<D> {
+    fn deserialize<De: serde::Deserializer<'de>>(d: De) -> std::result::Result<Self, De::Error> {
+        let arrays = ParticleArrays::<D>::deserialize(d)?;
+        Particles::from_arrays(arrays).map_err(serde::de::Error::custom)
+    }
 }
 
 impl<D: Dim> Particles<D> {

@@ -63,7 +63,12 @@ impl<D: RigidDim> FrozenColloidSpec<D> {
 /// around a drift of `R` and an exact free rotation ([`Rotor`], symplectic, angular momentum
 /// kept to round-off in 3D). The constituents' velocities are set from the body's before every
 /// force evaluation, so the thermostat never sees stale velocities.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(
+    bound = "",
+    try_from = "FrozenColloidData<D>",
+    into = "FrozenColloidData<D>"
+)]
 pub struct FrozenColloid<D: RigidDim> {
     layout: SiteLayout<D>,
     members: Vec<u32>,
@@ -236,6 +241,10 @@ impl<D: RigidDim> FrozenColloid<D> {
 pub type FrozenColloids<D> = Bodies<FrozenColloid<D>>;
 
 impl<D: RigidDim> Body<D> for FrozenColloid<D> {
+    fn kind() -> String {
+        "frozen-colloid".into()
+    }
+
     fn members(&self) -> &[u32] {
         &self.members
     }
@@ -353,26 +362,40 @@ impl<D: RigidDim> FrozenColloid<D> {
     }
 }
 
-/// Every field of a [`FrozenColloid`] (for the checkpoint codec in [`crate::io`]).
-#[derive(Clone, Debug)]
-pub(crate) struct FrozenColloidParts<D: RigidDim> {
-    pub(crate) layout: SiteLayout<D>,
-    pub(crate) members: Vec<u32>,
-    pub(crate) masses: Vec<f64>,
-    pub(crate) mass: f64,
-    pub(crate) centre: Vect<D>,
-    pub(crate) velocity: Vect<D>,
-    pub(crate) rotor: Rotor<D>,
-    pub(crate) axes: D::Rotation,
-    pub(crate) force: Vect<D>,
-    pub(crate) torque: D::AngularVelocity,
-    pub(crate) arms: Vec<Vect<D>>,
+/// Every field of a [`FrozenColloid`] (what a checkpoint holds, checked when read back).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct FrozenColloidData<D: RigidDim> {
+    layout: SiteLayout<D>,
+    members: Vec<u32>,
+    masses: Vec<f64>,
+    mass: f64,
+    centre: Vect<D>,
+    velocity: Vect<D>,
+    rotor: Rotor<D>,
+    axes: D::Rotation,
+    force: Vect<D>,
+    torque: D::AngularVelocity,
+    arms: Vec<Vect<D>>,
+}
+
+impl<D: RigidDim> From<FrozenColloid<D>> for FrozenColloidData<D> {
+    fn from(b: FrozenColloid<D>) -> Self {
+        b.to_parts()
+    }
+}
+
+impl<D: RigidDim> TryFrom<FrozenColloidData<D>> for FrozenColloid<D> {
+    type Error = crate::error::DpdError;
+    fn try_from(d: FrozenColloidData<D>) -> Result<Self> {
+        Self::from_parts(d)
+    }
 }
 
 impl<D: RigidDim> FrozenColloid<D> {
     /// Copy out every field.
-    pub(crate) fn to_parts(&self) -> FrozenColloidParts<D> {
-        FrozenColloidParts {
+    fn to_parts(&self) -> FrozenColloidData<D> {
+        FrozenColloidData {
             layout: self.layout.clone(),
             members: self.members.clone(),
             masses: self.masses.clone(),
@@ -390,7 +413,7 @@ impl<D: RigidDim> FrozenColloid<D> {
     /// A frozen body with exactly these fields. Rejects arrays whose lengths differ from the
     /// layout's, a member twice, masses that are not finite and positive, and axes not of
     /// unit length.
-    pub(crate) fn from_parts(p: FrozenColloidParts<D>) -> Result<Self> {
+    fn from_parts(p: FrozenColloidData<D>) -> Result<Self> {
         let n = p.layout.len();
         for (name, len) in [
             ("members", p.members.len()),

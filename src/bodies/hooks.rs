@@ -2,12 +2,13 @@
 //! type: [`BodyHooks`], the step hooks; [`Body`], one body of a [`Bodies`] set; [`NoBodies`].
 
 use super::constituents::{Constituents, MemberTable};
-use crate::boundary::Boundary;
+use crate::boundary::{Boundary, SimBox};
 use crate::error::Result;
 use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Vect};
 use crate::parallel::Threads;
 use crate::system::Particles;
+use std::any::Any;
 use std::fmt::Debug;
 
 /// The step hooks of the bodies of a scene, called by the integrators. A
@@ -40,10 +41,10 @@ use std::fmt::Debug;
 /// struct Trap { anchor: DVec2, k: f64 }
 ///
 /// impl BodyHooks<D2> for Trap {
-///     fn add_forces<B: Boundary<D2>>(
+///     fn add_forces(
 ///         &mut self,
 ///         particles: &mut Particles<D2>,
-///         boundary: &B,
+///         boundary: &SimBox<D2>,
 ///         measure: Option<&mut VirialEnergy>,
 ///     ) -> Result<()> {
 ///         let i = particles.index_of(0).ok_or(DpdError::InvalidParameter {
@@ -66,24 +67,54 @@ use std::fmt::Debug;
 /// sim.run(100, &mut [])?;
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
-    /// `false` when there are no bodies: integrators skip every call.
-    const ACTIVE: bool = true;
+pub trait BodyHooks<D: Dim>: Debug + Send + Sync + CloneBodies<D> + Any {
+    /// `false` when there are no bodies ([`NoBodies`]): integrators skip every call.
+    fn active(&self) -> bool {
+        true
+    }
+
+    /// What the bodies are, for checkpoints: a restart rebuilds bodies of the crate's kinds
+    /// (`"none"`, `"spring-colloid"`, `"frozen-colloid"`) by this name. The default is the
+    /// type's name.
+    fn kind(&self) -> String {
+        std::any::type_name::<Self>().into()
+    }
+
+    /// The bodies' whole state, for a checkpoint ([`crate::io::encode`]). The default refuses:
+    /// a body type that keeps state must save it for a restart to continue bit for bit.
+    fn save(&self) -> Result<Vec<u8>> {
+        Err(crate::error::DpdError::InvalidParameter {
+            name: "bodies",
+            value: self.kind(),
+            reason: "this body type cannot be saved in a checkpoint (implement BodyHooks::save and load)",
+        })
+    }
+
+    /// The ids of each body's particles, body by body (for writers that label particles by
+    /// body); the default has none.
+    fn body_members(&self) -> Vec<&[u32]> {
+        Vec::new()
+    }
+
+    /// Replace the state by one [`Self::save`] wrote.
+    fn load(&mut self, _bytes: &[u8]) -> Result<()> {
+        Err(crate::error::DpdError::InvalidParameter {
+            name: "bodies",
+            value: self.kind(),
+            reason: "this body type cannot be restored from a checkpoint (implement BodyHooks::save and load)",
+        })
+    }
 
     /// Called once before the first force evaluation.
-    fn prepare<B: Boundary<D>>(
-        &mut self,
-        _particles: &mut Particles<D>,
-        _boundary: &B,
-    ) -> Result<()> {
+    fn prepare(&mut self, _particles: &mut Particles<D>, _boundary: &SimBox<D>) -> Result<()> {
         Ok(())
     }
 
     /// After the particles' first half kick, before they drift by `dt`.
-    fn before_drift<B: Boundary<D>>(
+    fn before_drift(
         &mut self,
         _particles: &mut Particles<D>,
-        _boundary: &B,
+        _boundary: &SimBox<D>,
         _dt: f64,
     ) -> Result<()> {
         Ok(())
@@ -93,10 +124,10 @@ pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
     /// particle's velocity before them, in storage order. Bodies take up the impulses on their
     /// constituents: a rigid body absorbs them and puts its constituents back on rigid
     /// velocities, a Newton-Euler base is kicked by them.
-    fn after_impulses<B: Boundary<D>>(
+    fn after_impulses(
         &mut self,
         _particles: &mut Particles<D>,
-        _boundary: &B,
+        _boundary: &SimBox<D>,
         _before: &[Vect<D>],
     ) -> Result<()> {
         Ok(())
@@ -115,10 +146,10 @@ pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
 
     /// After the particles drifted by `dt` (positions are wrapped only when the neighbour
     /// list rebuilds: see [`Particles::wrapped`]).
-    fn after_drift<B: Boundary<D>>(
+    fn after_drift(
         &mut self,
         _particles: &mut Particles<D>,
-        _boundary: &B,
+        _boundary: &SimBox<D>,
         _dt: f64,
     ) -> Result<()> {
         Ok(())
@@ -127,10 +158,10 @@ pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
     /// After the pair forces were computed: add the bodies' own forces to the particles
     /// ([`Particles::forces_mut`]), and their contribution to the virial and the potential
     /// energy when `measure` is given ([`add_virial`](super::add_virial)).
-    fn add_forces<B: Boundary<D>>(
+    fn add_forces(
         &mut self,
         _particles: &mut Particles<D>,
-        _boundary: &B,
+        _boundary: &SimBox<D>,
         _measure: Option<&mut VirialEnergy>,
     ) -> Result<()> {
         Ok(())
@@ -139,19 +170,19 @@ pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
     /// The pair forces on the particles changed after [`BodyHooks::add_forces`] (DPD-VV's
     /// dissipative update): bodies that gather the force and torque on themselves gather them
     /// again (without adding anything to the particles).
-    fn after_force_update<B: Boundary<D>>(
+    fn after_force_update(
         &mut self,
         _particles: &mut Particles<D>,
-        _boundary: &B,
+        _boundary: &SimBox<D>,
     ) -> Result<()> {
         Ok(())
     }
 
     /// After the particles' final half kick of a step of `dt`.
-    fn after_kick<B: Boundary<D>>(
+    fn after_kick(
         &mut self,
         _particles: &mut Particles<D>,
-        _boundary: &B,
+        _boundary: &SimBox<D>,
         _dt: f64,
     ) -> Result<()> {
         Ok(())
@@ -159,7 +190,7 @@ pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
 
     /// The state of every body for observers ([`crate::simulation::Snapshot::bodies`]),
     /// written into `out` (cleared first). The default reports none.
-    fn states<B: Boundary<D>>(&self, _boundary: &B, out: &mut Vec<BodyState<D>>) {
+    fn states(&self, _boundary: &SimBox<D>, out: &mut Vec<BodyState<D>>) {
         out.clear();
     }
 
@@ -167,7 +198,7 @@ pub trait BodyHooks<D: Dim>: Clone + Debug + Send + Sync {
     /// velocity, after [`Particles::add_streaming_velocity`] did so for the particles (a
     /// sheared run started on its flow). The default does nothing: bodies that keep no
     /// velocity of their own follow their constituents.
-    fn add_streaming_velocity<B: Boundary<D>>(&mut self, _boundary: &B) {}
+    fn add_streaming_velocity(&mut self, _boundary: &SimBox<D>) {}
 }
 
 /// What an observer sees of one body.
@@ -199,18 +230,55 @@ pub fn body_temperatures<D: Dim>(states: &[BodyState<D>]) -> (f64, f64) {
 }
 
 /// A scene without bodies.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct NoBodies;
 
 impl<D: Dim> BodyHooks<D> for NoBodies {
-    const ACTIVE: bool = false;
+    fn active(&self) -> bool {
+        false
+    }
+    fn kind(&self) -> String {
+        "none".into()
+    }
+    fn save(&self) -> Result<Vec<u8>> {
+        Ok(Vec::new())
+    }
+    fn load(&mut self, _bytes: &[u8]) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// Cloning behind a box, for every `Clone` body set.
+pub trait CloneBodies<D: Dim> {
+    /// A copy behind a new box.
+    fn clone_bodies(&self) -> Box<dyn BodyHooks<D>>;
+}
+
+impl<D: Dim, T: BodyHooks<D> + Clone> CloneBodies<D> for T {
+    fn clone_bodies(&self) -> Box<dyn BodyHooks<D>> {
+        Box::new(self.clone())
+    }
+}
+
+impl<D: Dim> Clone for Box<dyn BodyHooks<D>> {
+    fn clone(&self) -> Self {
+        self.clone_bodies()
+    }
 }
 
 /// One body of a [`Bodies`] set. Its hooks are the moments of a step of [`BodyHooks`], each
 /// seeing only the body's own particles ([`Constituents`], in the order of
 /// [`Body::members`]), so that [`Bodies`] can run the bodies of a set on several threads with
 /// the same bits as on one. A particle belongs to at most one body of a set (checked).
-pub trait Body<D: Dim>: Clone + Debug + Send + Sync {
+pub trait Body<D: Dim>:
+    Clone + Debug + Send + Sync + serde::Serialize + serde::de::DeserializeOwned + 'static
+{
+    /// What the body is, for checkpoints ([`BodyHooks::kind`] of its set); the default is the
+    /// type's name.
+    fn kind() -> String {
+        std::any::type_name::<Self>().into()
+    }
+
     /// Ids of the body's particles; its [`Constituents`] follow this order.
     fn members(&self) -> &[u32];
 
@@ -300,20 +368,34 @@ pub trait Body<D: Dim>: Clone + Debug + Send + Sync {
     /// Add `dv` to the body's own velocity (after the particles were boosted by the same, e.g.
     /// by [`Particles::remove_drift`]).
     fn boost(&mut self, dv: Vect<D>);
+
+    /// What an observer sees of the body ([`BodyState`]).
+    fn state<B: Boundary<D>>(&self, boundary: &B) -> BodyState<D> {
+        let (t, r) = self.twice_kinetic_energies(boundary);
+        BodyState {
+            centre: self.centre(),
+            velocity: self.velocity(),
+            twice_translational: t,
+            twice_rotational: r,
+        }
+    }
 }
 
 /// A set of bodies of one type, driven by any integrator through [`BodyHooks`]. Its hooks run
 /// the bodies on the simulation's threads ([`BodyHooks::set_threads`]) when there are enough
 /// of them; the results are the same bits for any thread count.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct Bodies<T> {
     /// The bodies.
     pub bodies: Vec<T>,
-    /// Where every body's members are stored.
+    /// Where every body's members are stored (found again after a restart).
+    #[serde(skip)]
     table: MemberTable,
+    #[serde(skip)]
     threads: Threads,
     /// Each body's virial and energy at the last measured force evaluation, summed in body
     /// order.
+    #[serde(skip)]
     measures: Vec<VirialEnergy>,
 }
 
@@ -375,7 +457,10 @@ impl<T> Bodies<T> {
         T: Body<D>,
     {
         particles.add_streaming_velocity(boundary);
-        <Self as BodyHooks<D>>::add_streaming_velocity(self, boundary);
+        for b in &mut self.bodies {
+            let u = boundary.streaming_velocity(b.centre());
+            b.boost(u);
+        }
     }
 
     /// Translational and rotational temperatures of the bodies ([`body_temperatures`]).
@@ -383,37 +468,47 @@ impl<T> Bodies<T> {
     where
         T: Body<D>,
     {
-        let mut states = Vec::with_capacity(self.bodies.len());
-        <Self as BodyHooks<D>>::states(self, boundary, &mut states);
+        let states: Vec<BodyState<D>> = self.bodies.iter().map(|b| b.state(boundary)).collect();
         body_temperatures(&states)
     }
 }
 
 // The loops over the bodies of a set: every hook runs them here, in one place.
 impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
-    const ACTIVE: bool = true;
+    fn kind(&self) -> String {
+        T::kind()
+    }
 
-    fn prepare<B: Boundary<D>>(
-        &mut self,
-        particles: &mut Particles<D>,
-        boundary: &B,
-    ) -> Result<()> {
+    fn save(&self) -> Result<Vec<u8>> {
+        crate::io::encode(self)
+    }
+
+    fn body_members(&self) -> Vec<&[u32]> {
+        self.bodies.iter().map(|b| b.members()).collect()
+    }
+
+    fn load(&mut self, bytes: &[u8]) -> Result<()> {
+        *self = crate::io::decode(bytes, "bodies")?;
+        Ok(())
+    }
+
+    fn prepare(&mut self, particles: &mut Particles<D>, boundary: &SimBox<D>) -> Result<()> {
         self.each(particles, |_, b, c| b.prepare(c, boundary))
     }
 
-    fn before_drift<B: Boundary<D>>(
+    fn before_drift(
         &mut self,
         particles: &mut Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         dt: f64,
     ) -> Result<()> {
         self.each(particles, |_, b, c| b.before_drift(c, boundary, dt))
     }
 
-    fn after_impulses<B: Boundary<D>>(
+    fn after_impulses(
         &mut self,
         particles: &mut Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         before: &[Vect<D>],
     ) -> Result<()> {
         if before.len() != particles.len() {
@@ -440,19 +535,19 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
         self.table.recheck();
     }
 
-    fn after_drift<B: Boundary<D>>(
+    fn after_drift(
         &mut self,
         particles: &mut Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         dt: f64,
     ) -> Result<()> {
         self.each(particles, |_, b, c| b.after_drift(c, boundary, dt))
     }
 
-    fn add_forces<B: Boundary<D>>(
+    fn add_forces(
         &mut self,
         particles: &mut Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         measure: Option<&mut VirialEnergy>,
     ) -> Result<()> {
         let Some(measure) = measure else {
@@ -475,37 +570,29 @@ impl<D: Dim, T: Body<D>> BodyHooks<D> for Bodies<T> {
         done
     }
 
-    fn after_force_update<B: Boundary<D>>(
+    fn after_force_update(
         &mut self,
         particles: &mut Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
     ) -> Result<()> {
         self.each(particles, |_, b, c| b.after_force_update(c, boundary))
     }
 
-    fn after_kick<B: Boundary<D>>(
+    fn after_kick(
         &mut self,
         particles: &mut Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         dt: f64,
     ) -> Result<()> {
         self.each(particles, |_, b, c| b.after_kick(c, boundary, dt))
     }
 
-    fn states<B: Boundary<D>>(&self, boundary: &B, out: &mut Vec<BodyState<D>>) {
+    fn states(&self, boundary: &SimBox<D>, out: &mut Vec<BodyState<D>>) {
         out.clear();
-        out.extend(self.bodies.iter().map(|b| {
-            let (t, r) = b.twice_kinetic_energies(boundary);
-            BodyState {
-                centre: b.centre(),
-                velocity: b.velocity(),
-                twice_translational: t,
-                twice_rotational: r,
-            }
-        }));
+        out.extend(self.bodies.iter().map(|b| b.state(boundary)));
     }
 
-    fn add_streaming_velocity<B: Boundary<D>>(&mut self, boundary: &B) {
+    fn add_streaming_velocity(&mut self, boundary: &SimBox<D>) {
         for b in &mut self.bodies {
             let u = boundary.streaming_velocity(b.centre());
             b.boost(u);

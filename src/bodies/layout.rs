@@ -33,9 +33,31 @@ fn too_many_sites(name: &'static str, value: String) -> DpdError {
 ///
 /// A layout always has at least one site, finite offsets and no two sites closer than its
 /// minimum separation.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "", try_from = "LayoutData<D>", into = "LayoutData<D>")]
 pub struct SiteLayout<D: Dim> {
     offsets: Vec<Vect<D>>,
+}
+
+/// A [`SiteLayout`]'s offsets as a checkpoint holds them, exactly (not re-centred), checked
+/// when read back.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct LayoutData<D: Dim> {
+    offsets: Vec<Vect<D>>,
+}
+
+impl<D: Dim> From<SiteLayout<D>> for LayoutData<D> {
+    fn from(l: SiteLayout<D>) -> Self {
+        Self { offsets: l.offsets }
+    }
+}
+
+impl<D: Dim> TryFrom<LayoutData<D>> for SiteLayout<D> {
+    type Error = DpdError;
+    fn try_from(d: LayoutData<D>) -> Result<Self> {
+        SiteLayout::from_raw_offsets(d.offsets)
+    }
 }
 
 /// Principal moments of inertia of a layout with given masses, and where its principal frame is.
@@ -460,8 +482,8 @@ impl SiteLayout<D3> {
 }
 
 impl<D: Dim> SiteLayout<D> {
-    /// A layout with exactly these offsets, not re-centred (for the checkpoint codec in
-    /// [`crate::io`]: a restored layout must be bit for bit the saved one). Rejects no offsets
+    /// A layout with exactly these offsets, not re-centred (what a checkpoint restores: a
+    /// restored layout must be bit for bit the saved one). Rejects no offsets
     /// and a non-finite offset.
     pub(crate) fn from_raw_offsets(offsets: Vec<Vect<D>>) -> Result<Self> {
         if offsets.is_empty() {

@@ -15,6 +15,8 @@
 //!   several threads, each body seeing only its own particles ([`Constituents`]).
 //! - [`members`]: what the body types share (members by id, their momenta and impulses, the
 //!   virial of a body), public for body types written in other crates.
+//! - [`SuspensionSpec`]: a suspension's particles and bodies, placed; [`BodyModel`] and
+//!   [`LayoutKind`]: the models and layouts by name.
 //! - [`SpringColloid`]: the paper's oscillating body, with the [`SitePolicy`] of its base.
 //! - [`FrozenColloid`]: the rigid baseline, constituents held on the sites.
 
@@ -25,30 +27,28 @@ mod frozen_colloid;
 mod hooks;
 mod layout;
 pub mod members;
+mod names;
 mod rotation;
 mod rotor;
-mod scene;
 mod shells;
 mod spring_colloid;
+mod suspension;
 
 pub use constituents::Constituents;
 pub use fit::{best_rigid_fit, RigidFit};
 pub use frozen_colloid::{FrozenColloid, FrozenColloidSpec, FrozenColloids};
-pub use hooks::{body_temperatures, Bodies, Body, BodyHooks, BodyState, NoBodies};
+pub use hooks::{body_temperatures, Bodies, Body, BodyHooks, BodyState, CloneBodies, NoBodies};
 pub use layout::{
     weighted_line, PrincipalInertia, RingCalibration, SiteLayout, MAX_SITES, MIN_SITE_SEPARATION,
     PAPER_SQUARE_SIDE, RING_CALIBRATION, RING_SPACING,
 };
 pub use members::add_virial;
+pub use names::{crate_bodies, BodyModel, LayoutKind};
 pub use rotation::{Angular, RigidDim};
 pub use rotor::Rotor;
-pub use scene::{random_placements, Placement, SuspensionSpec, SHELL_CLEARANCE};
 pub use shells::{
     sphere_calibration_line, SphereCalibration, MAX_GEODESIC_FREQUENCY, SPHERE_CALIBRATION,
     SPHERE_SPACING,
 };
 pub use spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
-
-// every field of a body, for the checkpoint codec
-pub(crate) use frozen_colloid::FrozenColloidParts;
-pub(crate) use spring_colloid::SpringColloidParts;
+pub use suspension::{random_placements, Placement, SuspensionSpec, SHELL_CLEARANCE};

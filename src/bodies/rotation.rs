@@ -30,6 +30,8 @@ pub trait Angular:
     + Send
     + Sync
     + 'static
+    + serde::Serialize
+    + serde::de::DeserializeOwned
     + Add<Output = Self>
     + Sub<Output = Self>
     + Neg<Output = Self>
@@ -76,11 +78,25 @@ impl Angular for DVec3 {
 /// and [`RigidDim::rotate_by`] are in the lab frame unless a method says otherwise.
 pub trait RigidDim: Dim {
     /// Orientation of a body (body frame to lab frame).
-    type Rotation: Copy + Debug + PartialEq + Send + Sync + 'static;
+    type Rotation: Copy
+        + Debug
+        + PartialEq
+        + Send
+        + Sync
+        + 'static
+        + serde::Serialize
+        + serde::de::DeserializeOwned;
     /// Angular velocity; also the type of a torque and of an angular momentum.
     type AngularVelocity: Angular;
     /// Principal moments of inertia (body frame).
-    type Inertia: Copy + Debug + PartialEq + Send + Sync + 'static;
+    type Inertia: Copy
+        + Debug
+        + PartialEq
+        + Send
+        + Sync
+        + 'static
+        + serde::Serialize
+        + serde::de::DeserializeOwned;
 
     /// The rotation that changes nothing.
     const IDENTITY: Self::Rotation;

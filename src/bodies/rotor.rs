@@ -34,7 +34,8 @@ use crate::error::{DpdError, Result};
 ///
 /// `dt` is not checked by [`Rotor::kick`], [`Rotor::drift`] and [`Rotor::step`] (the caller,
 /// which validates it once, owns the step); a negative `dt` runs the scheme backwards.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "", try_from = "RotorData<D>", into = "RotorData<D>")]
 pub struct Rotor<D: RigidDim> {
     inertia: D::Inertia,
     orientation: D::Rotation,
@@ -143,8 +144,34 @@ impl<D: RigidDim> Rotor<D> {
     }
 }
 
+/// A [`Rotor`]'s fields as a checkpoint holds them, checked when read back.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct RotorData<D: RigidDim> {
+    inertia: D::Inertia,
+    orientation: D::Rotation,
+    body_momentum: D::AngularVelocity,
+}
+
+impl<D: RigidDim> From<Rotor<D>> for RotorData<D> {
+    fn from(r: Rotor<D>) -> Self {
+        Self {
+            inertia: r.inertia,
+            orientation: r.orientation,
+            body_momentum: r.body_momentum,
+        }
+    }
+}
+
+impl<D: RigidDim> TryFrom<RotorData<D>> for Rotor<D> {
+    type Error = DpdError;
+    fn try_from(d: RotorData<D>) -> Result<Self> {
+        Rotor::from_raw(d.inertia, d.orientation, d.body_momentum)
+    }
+}
+
 impl<D: RigidDim> Rotor<D> {
-    /// A rotor with exactly these fields (for the checkpoint codec in [`crate::io`]): unlike
+    /// A rotor with exactly these fields (what a checkpoint restores): unlike
     /// [`Rotor::new`] nothing is converted or renormalised, so a restored rotor continues bit
     /// for bit. Rejects what [`Rotor::new`] rejects.
     pub(crate) fn from_raw(

@@ -39,7 +39,8 @@ use crate::system::Particles;
 /// motion does. A base of negligible mass (the paper's own assumption) must be in force and
 /// torque balance at every instant, which is what `Balanced` imposes: the sites sit at the
 /// constituents' best rigid fit, where the spring forces sum to zero force and zero torque.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum SitePolicy {
     /// Massless base in force and torque balance: each step the sites are placed at the
     /// constituents' best rigid fit (centroid and optimal rotation). The default.
@@ -97,7 +98,12 @@ impl<D: RigidDim> SpringColloidSpec<D> {
 
 /// One spring colloid: `p` constituent particles (by id), each tied by a spring of stiffness
 /// `H` to its site `rbar_i = R + Q b_i` (spring force `F_S,i = -H (r_i - rbar_i)`, eq. 15).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(
+    bound = "",
+    try_from = "SpringColloidData<D>",
+    into = "SpringColloidData<D>"
+)]
 pub struct SpringColloid<D: RigidDim> {
     layout: SiteLayout<D>,
     members: Vec<u32>,
@@ -479,6 +485,10 @@ impl<D: RigidDim> SpringColloid<D> {
 pub type SpringColloids<D> = Bodies<SpringColloid<D>>;
 
 impl<D: RigidDim> Body<D> for SpringColloid<D> {
+    fn kind() -> String {
+        "spring-colloid".into()
+    }
+
     fn members(&self) -> &[u32] {
         &self.members
     }
@@ -643,37 +653,51 @@ impl<D: RigidDim> Body<D> for SpringColloid<D> {
     }
 }
 
-/// Every field of a [`SpringColloid`] (for the checkpoint codec in [`crate::io`]): what the
+/// Every field of a [`SpringColloid`] (what a checkpoint holds, checked when read back): what the
 /// next step reads, including the last step's spring forces, gathered force and torque,
 /// unwrapped positions and the substeps' carried arrays.
-#[derive(Clone, Debug)]
-pub(crate) struct SpringColloidParts<D: RigidDim> {
-    pub(crate) layout: SiteLayout<D>,
-    pub(crate) members: Vec<u32>,
-    pub(crate) stiffness: f64,
-    pub(crate) policy: SitePolicy,
-    pub(crate) mass: f64,
-    pub(crate) centre: Vect<D>,
-    pub(crate) rotation: D::Rotation,
-    pub(crate) axes: D::Rotation,
-    pub(crate) moments: D::Inertia,
-    pub(crate) velocity: Vect<D>,
-    pub(crate) angular_velocity: D::AngularVelocity,
-    pub(crate) rotor: Option<Rotor<D>>,
-    pub(crate) force: Vect<D>,
-    pub(crate) torque: D::AngularVelocity,
-    pub(crate) spring: Vec<Vect<D>>,
-    pub(crate) unwrapped: Vec<Vect<D>>,
-    pub(crate) substeps: u32,
-    pub(crate) sub_velocity: Vec<Vect<D>>,
-    pub(crate) sub_shift: Vec<Vect<D>>,
-    pub(crate) drift_correction: Vec<Vect<D>>,
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct SpringColloidData<D: RigidDim> {
+    layout: SiteLayout<D>,
+    members: Vec<u32>,
+    stiffness: f64,
+    policy: SitePolicy,
+    mass: f64,
+    centre: Vect<D>,
+    rotation: D::Rotation,
+    axes: D::Rotation,
+    moments: D::Inertia,
+    velocity: Vect<D>,
+    angular_velocity: D::AngularVelocity,
+    rotor: Option<Rotor<D>>,
+    force: Vect<D>,
+    torque: D::AngularVelocity,
+    spring: Vec<Vect<D>>,
+    unwrapped: Vec<Vect<D>>,
+    substeps: u32,
+    sub_velocity: Vec<Vect<D>>,
+    sub_shift: Vec<Vect<D>>,
+    drift_correction: Vec<Vect<D>>,
+}
+
+impl<D: RigidDim> From<SpringColloid<D>> for SpringColloidData<D> {
+    fn from(b: SpringColloid<D>) -> Self {
+        b.to_parts()
+    }
+}
+
+impl<D: RigidDim> TryFrom<SpringColloidData<D>> for SpringColloid<D> {
+    type Error = crate::error::DpdError;
+    fn try_from(d: SpringColloidData<D>) -> Result<Self> {
+        Self::from_parts(d)
+    }
 }
 
 impl<D: RigidDim> SpringColloid<D> {
     /// Copy out every field.
-    pub(crate) fn to_parts(&self) -> SpringColloidParts<D> {
-        SpringColloidParts {
+    fn to_parts(&self) -> SpringColloidData<D> {
+        SpringColloidData {
             layout: self.layout.clone(),
             members: self.members.clone(),
             stiffness: self.stiffness,
@@ -702,7 +726,7 @@ impl<D: RigidDim> SpringColloid<D> {
     /// the layout's, a member twice, a stiffness or mass that is not finite and positive, a
     /// rotation not of unit length, zero substeps, and a rotor that the policy does not
     /// have (`NewtonEuler` has one, `Balanced` none).
-    pub(crate) fn from_parts(p: SpringColloidParts<D>) -> Result<Self> {
+    fn from_parts(p: SpringColloidData<D>) -> Result<Self> {
         let n = p.layout.len();
         for (name, len) in [
             ("members", p.members.len()),

@@ -6,7 +6,8 @@ use crate::error::{finite, Result};
 use crate::geometry::{Dim, Vect, Vector};
 
 /// How the images above the box move: a closed set of protocols.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum ShearProtocol {
     /// Constant shear rate: strain `gamma(t) = rate t`.
     Steady {
@@ -83,7 +84,12 @@ impl ShearProtocol {
 /// assert!((r - DVec2::new(3.0, 0.25)).length() < 1e-12 && dv.x == -1.0);
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(
+    bound = "",
+    try_from = "LeesEdwardsData<D>",
+    into = "LeesEdwardsData<D>"
+)]
 pub struct LeesEdwards<D: Dim> {
     extent: Extent<D>,
     protocol: ShearProtocol,
@@ -93,6 +99,36 @@ pub struct LeesEdwards<D: Dim> {
     offset: f64,
     /// `U`, the x velocity of the image above relative to the box.
     image_velocity: f64,
+}
+
+/// What a checkpoint holds of a Lees-Edwards box: lengths, protocol and clock; the offset
+/// and the image velocity are functions of the clock, so a box read back is the box saved,
+/// bit for bit.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct LeesEdwardsData<D: Dim> {
+    lengths: Vect<D>,
+    protocol: ShearProtocol,
+    time: f64,
+}
+
+impl<D: Dim> From<LeesEdwards<D>> for LeesEdwardsData<D> {
+    fn from(b: LeesEdwards<D>) -> Self {
+        Self {
+            lengths: b.extent.lengths,
+            protocol: b.protocol,
+            time: b.time,
+        }
+    }
+}
+
+impl<D: Dim> TryFrom<LeesEdwardsData<D>> for LeesEdwards<D> {
+    type Error = crate::DpdError;
+    fn try_from(d: LeesEdwardsData<D>) -> Result<Self> {
+        let mut b = LeesEdwards::new(d.lengths, d.protocol)?;
+        b.set_time(d.time)?;
+        Ok(b)
+    }
 }
 
 impl<D: Dim> LeesEdwards<D> {

@@ -14,7 +14,8 @@ pub use periodic::Periodic;
 
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
-use std::fmt::Debug;
+use std::fmt::{self, Debug, Display};
+use std::str::FromStr;
 
 /// The side lengths of a rectangular box and the checks every box needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -57,7 +58,7 @@ impl<D: Dim> Extent<D> {
 }
 
 /// A simulation box with its imaging rule.
-pub trait Boundary<D: Dim>: Clone + Debug + Send + Sync {
+pub trait Boundary<D: Dim>: Clone + Debug + Send + Sync + 'static {
     /// `true` when images move relative to the box (a velocity shift accompanies wrapping and
     /// minimum imaging). `false` lets generic code skip the shift at compile time.
     const SHEARED: bool;
@@ -109,4 +110,154 @@ pub trait Boundary<D: Dim>: Clone + Debug + Send + Sync {
     fn strain(&self) -> f64 {
         0.0
     }
+
+    /// Whether this box's images move ([`Self::SHEARED`] for a box type that knows it at
+    /// compile time; [`SimBox`] says it of its value).
+    fn sheared(&self) -> bool {
+        Self::SHEARED
+    }
 }
+
+/// The box of a [`crate::simulation::Simulation`], chosen at run time: periodic or
+/// Lees-Edwards. Everything but the pair loop and the neighbour list takes it as it is (a
+/// `match` per call); those two take the box inside, so that their per-pair code is compiled
+/// for each box type and a periodic run never pays for the sliding images.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "", rename_all = "kebab-case")]
+pub enum SimBox<D: Dim> {
+    /// A periodic box.
+    Periodic(Periodic<D>),
+    /// A Lees-Edwards box (steady or oscillatory shear along x, gradient along y).
+    LeesEdwards(LeesEdwards<D>),
+}
+
+impl<D: Dim> From<Periodic<D>> for SimBox<D> {
+    fn from(b: Periodic<D>) -> Self {
+        SimBox::Periodic(b)
+    }
+}
+
+impl<D: Dim> From<LeesEdwards<D>> for SimBox<D> {
+    fn from(b: LeesEdwards<D>) -> Self {
+        SimBox::LeesEdwards(b)
+    }
+}
+
+impl<D: Dim> SimBox<D> {
+    /// The Lees-Edwards box, if it is one.
+    pub fn lees_edwards(&self) -> Option<&LeesEdwards<D>> {
+        match self {
+            SimBox::LeesEdwards(b) => Some(b),
+            SimBox::Periodic(_) => None,
+        }
+    }
+
+    /// The shear rate now (0 for a periodic box).
+    pub fn shear_rate(&self) -> f64 {
+        self.lees_edwards().map_or(0.0, LeesEdwards::shear_rate)
+    }
+
+    /// `"periodic"` or `"lees-edwards"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            SimBox::Periodic(_) => "periodic",
+            SimBox::LeesEdwards(_) => "lees-edwards",
+        }
+    }
+}
+
+/// `$e` with `$b` bound to the box inside a [`SimBox`].
+macro_rules! on_box {
+    ($s:expr, $b:ident => $e:expr) => {
+        match $s {
+            SimBox::Periodic($b) => $e,
+            SimBox::LeesEdwards($b) => $e,
+        }
+    };
+}
+pub(crate) use on_box;
+
+impl<D: Dim> Boundary<D> for SimBox<D> {
+    // not known at compile time: generic code that asks the constant takes the general path,
+    // which gives the same bits for a periodic box (its shifts are zero); [`Self::sheared`]
+    // tells the value
+    const SHEARED: bool = true;
+
+    #[inline]
+    fn lengths(&self) -> Vect<D> {
+        on_box!(self, b => b.lengths())
+    }
+    fn volume(&self) -> f64 {
+        on_box!(self, b => b.volume())
+    }
+    #[inline]
+    fn wrap(&self, r: &mut Vect<D>) -> Vect<D> {
+        on_box!(self, b => b.wrap(r))
+    }
+    #[inline]
+    fn minimum_image(&self, d: Vect<D>) -> (Vect<D>, Vect<D>) {
+        on_box!(self, b => b.minimum_image(d))
+    }
+    fn advance(&mut self, dt: f64) {
+        on_box!(self, b => b.advance(dt))
+    }
+    #[inline]
+    fn streaming_velocity(&self, r: Vect<D>) -> Vect<D> {
+        on_box!(self, b => b.streaming_velocity(r))
+    }
+    fn contains(&self, r: Vect<D>) -> bool {
+        on_box!(self, b => b.contains(r))
+    }
+    fn check_range(&self, range: f64) -> Result<()> {
+        on_box!(self, b => b.check_range(range))
+    }
+    fn image_offset(&self) -> f64 {
+        on_box!(self, b => b.image_offset())
+    }
+    fn image_velocity(&self) -> f64 {
+        on_box!(self, b => b.image_velocity())
+    }
+    fn strain(&self) -> f64 {
+        on_box!(self, b => b.strain())
+    }
+    fn sheared(&self) -> bool {
+        matches!(self, SimBox::LeesEdwards(_))
+    }
+}
+
+/// The boundary by name: `periodic` or `lees-edwards` (steady shear, flow along x, gradient
+/// along y).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BoundaryKind {
+    /// [`Periodic`].
+    #[default]
+    Periodic,
+    /// [`LeesEdwards`].
+    LeesEdwards,
+}
+
+impl FromStr for BoundaryKind {
+    type Err = DpdError;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "periodic" => Ok(BoundaryKind::Periodic),
+            "lees-edwards" => Ok(BoundaryKind::LeesEdwards),
+            _ => Err(DpdError::InvalidParameter {
+                name: "boundary",
+                value: format!("`{s}`"),
+                reason: "unknown boundary (periodic | lees-edwards)",
+            }),
+        }
+    }
+}
+
+impl Display for BoundaryKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            BoundaryKind::Periodic => "periodic",
+            BoundaryKind::LeesEdwards => "lees-edwards",
+        })
+    }
+}
+
+crate::serde_by_name!(BoundaryKind);

@@ -19,9 +19,32 @@ use crate::geometry::{Dim, Vect, Vector};
 /// assert!(Periodic::<D3>::cube(-1.0).is_err());
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "", try_from = "PeriodicData<D>", into = "PeriodicData<D>")]
 pub struct Periodic<D: Dim> {
     extent: Extent<D>,
+}
+
+/// What a checkpoint holds of a periodic box: its lengths (checked when read back).
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct PeriodicData<D: Dim> {
+    lengths: Vect<D>,
+}
+
+impl<D: Dim> From<Periodic<D>> for PeriodicData<D> {
+    fn from(b: Periodic<D>) -> Self {
+        Self {
+            lengths: b.extent.lengths,
+        }
+    }
+}
+
+impl<D: Dim> TryFrom<PeriodicData<D>> for Periodic<D> {
+    type Error = crate::DpdError;
+    fn try_from(d: PeriodicData<D>) -> Result<Self> {
+        Periodic::new(d.lengths)
+    }
 }
 
 impl<D: Dim> Periodic<D> {

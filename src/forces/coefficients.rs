@@ -5,7 +5,7 @@ use std::fmt::Debug;
 
 /// The coefficients of one pair of species: conservative amplitude `a` (eq. 4), friction
 /// `gamma` (eq. 5) and noise amplitude `sigma` (eq. 6), with `sigma^2 = 2 gamma kBT` (eq. 10).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairCoefficients {
     /// Conservative amplitude `a_ij`.
     pub a: f64,
@@ -124,6 +124,8 @@ pub trait Coefficients: Clone + Debug + Send + Sync + 'static {
     fn validate(&self) -> Result<()>;
     /// The temperature the thermostatted pairs imply (eq. 10), `None` without a thermostat.
     fn kbt(&self) -> Option<f64>;
+    /// The coefficients as data (for [`super::ForceSpec`]).
+    fn spec(&self) -> super::CoefficientSpec;
 }
 
 /// Validate `entries` and check that those with a thermostat agree on `kBT` (eq. 10).
@@ -177,6 +179,9 @@ impl Coefficients for Uniform {
     fn kbt(&self) -> Option<f64> {
         (self.0.gamma > 0.0).then(|| self.0.kbt())
     }
+    fn spec(&self) -> super::CoefficientSpec {
+        super::CoefficientSpec::Uniform(self.0)
+    }
 }
 
 /// Most species a [`SpeciesTable`] may have: the table holds `n^2` entries of 24 bytes, so
@@ -185,7 +190,8 @@ impl Coefficients for Uniform {
 pub const MAX_SPECIES: usize = 256;
 
 /// A symmetric table of coefficients indexed by species.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(try_from = "TableData")]
 pub struct SpeciesTable {
     n: usize,
     table: Vec<PairCoefficients>,
@@ -246,6 +252,32 @@ impl SpeciesTable {
 /// What [`Coefficients::get`] of a [`SpeciesTable`] returns for a species outside the table:
 /// NaN everywhere, so that a force computed from it is not finite and the run stops with
 /// [`DpdError::Unstable`] rather than using another pair's entry.
+/// A [`SpeciesTable`] as read from a file, checked before use.
+#[derive(serde::Deserialize)]
+struct TableData {
+    n: usize,
+    table: Vec<PairCoefficients>,
+}
+
+impl TryFrom<TableData> for SpeciesTable {
+    type Error = DpdError;
+    fn try_from(d: TableData) -> Result<Self> {
+        if d.n == 0 || d.n > MAX_SPECIES || d.table.len() != d.n * d.n {
+            return Err(DpdError::InvalidParameter {
+                name: "species table",
+                value: format!("{} species, {} entries", d.n, d.table.len()),
+                reason: "must have n^2 entries for 1 <= n <= MAX_SPECIES (256)",
+            });
+        }
+        let t = SpeciesTable {
+            n: d.n,
+            table: d.table,
+        };
+        t.validate()?;
+        Ok(t)
+    }
+}
+
 const UNKNOWN_PAIR: PairCoefficients = PairCoefficients {
     a: f64::NAN,
     gamma: f64::NAN,
@@ -285,6 +317,9 @@ impl Coefficients for SpeciesTable {
             .iter()
             .find(|c| c.gamma > 0.0)
             .map(PairCoefficients::kbt)
+    }
+    fn spec(&self) -> super::CoefficientSpec {
+        super::CoefficientSpec::Table(self.clone())
     }
 }
 

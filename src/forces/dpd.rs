@@ -2,6 +2,7 @@
 //! three terms chosen by type.
 
 use super::coefficients::{Coefficients, PairCoefficients, Uniform};
+use super::kernel::PairKernel;
 use super::terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Random};
 use super::weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 use super::{FluctuationDissipation, PairContext, PairForce, PairIds, PairValue};
@@ -107,6 +108,14 @@ impl<D: Dim, W: WeightFunction, T: Coefficients, C: PairTerm, Di: PairTerm, R: P
         } else {
             None
         }
+    }
+
+    fn spec(&self) -> ForceSpec {
+        ForceSpec::Dpd(DpdSpec {
+            s: self.weight.s(),
+            rc: self.rc,
+            coefficients: self.coefficients.spec(),
+        })
     }
 
     #[inline(always)]
@@ -216,97 +225,150 @@ impl DpdParams {
         PairCoefficients::from_sigma_kbt(self.a, self.sigma, self.kbt)
     }
 
-    /// Build the force with only the terms present (`a = 0` drops the conservative term,
-    /// `kBT = 0` the thermostat) and the specialised weight for `s` in {2, 1, 1/2}, and hand it
-    /// to `visitor`. This is how runtime parameters reach statically composed code.
-    pub fn dispatch<D: Dim, V: ForceVisitor<D>>(&self, visitor: V) -> Result<V::Output> {
+    /// The force these values describe, as data ([`DpdSpec`]; the values are checked).
+    pub fn spec(&self) -> Result<DpdSpec> {
         let c = self.coefficients()?;
         positive("s", self.s)?;
+        positive("r_c", self.rc)?;
         non_negative("kbt", self.kbt)?;
-        dispatch_with(self.s, self.rc, Uniform(c), visitor)
+        Ok(DpdSpec {
+            s: self.s,
+            rc: self.rc,
+            coefficients: CoefficientSpec::Uniform(c),
+        })
     }
 
-    /// [`Self::dispatch`] with per-species coefficients: the weight exponent `s` and the
-    /// cutoff `r_c` from `self`, the coefficients from `table` (`a`, `sigma` and `kBT` of
-    /// `self` are not used). A term absent from every entry of the table (all `a = 0`, or all
-    /// `gamma = sigma = 0`) is left out of the force type, as with uniform coefficients.
+    /// The statically composed force these values describe ([`DpdSpec::kernel`]).
+    pub fn kernel<D: Dim>(&self) -> Result<Box<dyn PairKernel<D>>> {
+        self.spec()?.kernel()
+    }
+
+    /// [`Self::spec`] with per-species coefficients: the weight exponent `s` and the cutoff
+    /// `r_c` from `self`, the coefficients from `table` (`a`, `sigma` and `kBT` of `self` are
+    /// not used).
     ///
     /// ```
     /// use dpd_core::prelude::*;
-    /// struct Species;
-    /// impl ForceVisitor<D2> for Species {
-    ///     type Output = usize;
-    ///     fn visit<F: PairForce<D2>>(self, force: F) -> usize { force.n_species() }
-    /// }
+    /// use dpd_core::forces::PairKernel;
     /// let solvent = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0)?;
     /// let mut table = SpeciesTable::new(2, solvent)?;
     /// table.set(0, 1, PairCoefficients::from_sigma_kbt(30.0, 3.0, 1.0)?)?;
-    /// assert_eq!(DpdParams::paper().dispatch_table::<D2, _>(table, Species)?, 2);
+    /// let kernel = DpdParams::paper().with_table(table)?.kernel::<D2>()?;
+    /// assert_eq!(kernel.n_species(), 2);
     /// # Ok::<(), dpd_core::DpdError>(())
     /// ```
-    pub fn dispatch_table<D: Dim, V: ForceVisitor<D>>(
-        &self,
-        table: super::SpeciesTable,
-        visitor: V,
-    ) -> Result<V::Output> {
+    pub fn with_table(&self, table: super::SpeciesTable) -> Result<DpdSpec> {
         positive("s", self.s)?;
-        dispatch_with(self.s, self.rc, table, visitor)
+        positive("r_c", self.rc)?;
+        table.validate()?;
+        Ok(DpdSpec {
+            s: self.s,
+            rc: self.rc,
+            coefficients: CoefficientSpec::Table(table),
+        })
     }
 }
 
-/// The force type of weight exponent `s`, cutoff `rc` and coefficients `coefficients`, with
-/// the terms the coefficients have, handed to `visitor`.
-fn dispatch_with<D: Dim, T: Coefficients, V: ForceVisitor<D>>(
-    s: f64,
-    rc: f64,
-    u: T,
-    visitor: V,
-) -> Result<V::Output> {
-    {
-        let thermostat = u.any_dissipative() || u.any_random();
-        let conservative = u.any_conservative();
-        macro_rules! with_weight {
-            ($w:expr) => {{
-                let w = $w;
-                match (conservative, thermostat) {
-                    (true, true) => {
-                        Ok(
-                            visitor.visit(Dpd::<_, _, Conservative, Dissipative, Random>::new(
-                                w, u, rc,
-                            )?),
-                        )
-                    }
-                    (false, true) => {
-                        Ok(visitor.visit(Dpd::<_, _, Off, Dissipative, Random>::new(w, u, rc)?))
-                    }
-                    (true, false) => {
-                        Ok(visitor
-                            .visit(Dpd::<_, _, Conservative, Off, Off>::new(WeightS2, u, rc)?))
-                    }
-                    (false, false) => {
-                        Ok(visitor.visit(Dpd::<_, _, Off, Off, Off>::new(WeightS2, u, rc)?))
-                    }
+/// A simulation's pair force as data: what a checkpoint holds and a restart compares, and what
+/// [`ForceSpec::kernel`] turns back into the statically composed force.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ForceSpec {
+    /// The DPD force of eqs. 3-12.
+    Dpd(DpdSpec),
+    /// A [`PairForce`] written outside the crate, by its type name: a restart needs the force
+    /// itself ([`crate::simulation::Simulation::continue_from`]).
+    Custom {
+        /// The type's name.
+        name: String,
+    },
+}
+
+impl ForceSpec {
+    /// The force as the simulation drives it; [`DpdError::Incompatible`] for a force written
+    /// outside the crate, which only its own code can build.
+    pub fn kernel<D: Dim>(&self) -> Result<Box<dyn PairKernel<D>>> {
+        match self {
+            ForceSpec::Dpd(spec) => spec.kernel(),
+            ForceSpec::Custom { name } => Err(DpdError::Incompatible {
+                path: "pair force".into(),
+                what: "a pair force the crate can build".into(),
+                expected: "a DPD force".into(),
+                found: format!("`{name}`, written outside the crate (build the simulation with it and continue it with `continue_from`)"),
+            }),
+        }
+    }
+}
+
+/// The DPD force as data: weight exponent `s` (eq. 12), cutoff `r_c` and the coefficients of
+/// eqs. 4-6, uniform or per species.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct DpdSpec {
+    /// Exponent `s` of `w_D = (1 - r/r_c)^s`.
+    pub s: f64,
+    /// Cutoff `r_c`.
+    pub rc: f64,
+    /// `a`, `gamma`, `sigma`, for every pair or per species.
+    pub coefficients: CoefficientSpec,
+}
+
+/// The coefficients of a [`DpdSpec`].
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CoefficientSpec {
+    /// One set for every pair ([`Uniform`]).
+    Uniform(PairCoefficients),
+    /// Per pair of species ([`super::SpeciesTable`]).
+    Table(super::SpeciesTable),
+}
+
+impl DpdSpec {
+    /// The force with only the terms present (`a = 0` everywhere drops the conservative term,
+    /// `gamma = sigma = 0` the thermostat) and the specialised weight for `s` in {2, 1, 1/2}:
+    /// the statically composed [`Dpd`] behind a [`PairKernel`]. This is how runtime parameters
+    /// reach the compiled pair loop: once per simulation, not per pair.
+    pub fn kernel<D: Dim>(&self) -> Result<Box<dyn PairKernel<D>>> {
+        positive("s", self.s)?;
+        match &self.coefficients {
+            CoefficientSpec::Uniform(c) => kernel_with(self.s, self.rc, Uniform(*c)),
+            CoefficientSpec::Table(t) => kernel_with(self.s, self.rc, t.clone()),
+        }
+    }
+}
+
+/// The force of weight exponent `s`, cutoff `rc` and coefficients `u`, with the terms the
+/// coefficients have.
+fn kernel_with<D: Dim, T: Coefficients>(s: f64, rc: f64, u: T) -> Result<Box<dyn PairKernel<D>>> {
+    let thermostat = u.any_dissipative() || u.any_random();
+    let conservative = u.any_conservative();
+    macro_rules! with_weight {
+        ($w:expr) => {{
+            let w = $w;
+            Ok(match (conservative, thermostat) {
+                (true, true) => Box::new(Dpd::<_, _, Conservative, Dissipative, Random>::new(
+                    w, u, rc,
+                )?),
+                (false, true) => Box::new(Dpd::<_, _, Off, Dissipative, Random>::new(w, u, rc)?),
+                (true, false) => {
+                    Box::new(Dpd::<_, _, Conservative, Off, Off>::new(WeightS2, u, rc)?)
                 }
-            }};
-        }
-        if s == 2.0 {
-            with_weight!(WeightS2)
-        } else if s == 0.5 {
-            with_weight!(WeightSHalf)
-        } else if s == 1.0 {
-            with_weight!(WeightS1)
-        } else {
-            with_weight!(WeightGeneral::new(s)?)
-        }
+                (false, false) => Box::new(Dpd::<_, _, Off, Off, Off>::new(WeightS2, u, rc)?),
+            })
+        }};
     }
-}
-
-/// Receives a statically composed pair force from [`DpdParams::dispatch`].
-pub trait ForceVisitor<D: Dim> {
-    /// What the visitor returns.
-    type Output;
-    /// Called once with the composed force.
-    fn visit<F: PairForce<D>>(self, force: F) -> Self::Output;
+    if !thermostat {
+        // the weight only enters the thermostat
+        return with_weight!(WeightS2);
+    }
+    if s == 2.0 {
+        with_weight!(WeightS2)
+    } else if s == 0.5 {
+        with_weight!(WeightSHalf)
+    } else if s == 1.0 {
+        with_weight!(WeightS1)
+    } else {
+        with_weight!(WeightGeneral::new(s)?)
+    }
 }
 
 /// The paper's pair force (`s = 1/2`, every term), the type of

@@ -1,34 +1,33 @@
 //! A pair force together with the neighbour list that serves it.
 
-use super::pair_loop::{
-    fluctuation_dissipation_sweep, pair_forces, pass, PairMeasure as VirialEnergy, PassScratch,
-};
-use super::{PairContext, PairForce};
-use crate::boundary::Boundary;
+use super::kernel::{PairKernel, Pass, PassInput};
+use super::pair_loop::{PairMeasure as VirialEnergy, PassScratch};
+use super::PairContext;
+use crate::boundary::{on_box, SimBox};
 use crate::error::Result;
 use crate::geometry::{Dim, Vect};
 use crate::neighbours::VerletList;
 use crate::parallel::Threads;
 use crate::system::Particles;
 
-/// The interactions of a scene: a pair force, its neighbour list, the scratch of its passes,
-/// and what the last measured evaluation found.
+/// The interactions of a scene: a pair force ([`PairKernel`]), its neighbour list, the scratch
+/// of its passes, and what the last measured evaluation found.
 #[derive(Clone, Debug)]
-pub struct Interactions<D: Dim, F> {
-    force: F,
+pub struct Interactions<D: Dim> {
+    kernel: Box<dyn PairKernel<D>>,
     list: VerletList<D>,
     scratch: PassScratch<D>,
     measure: VirialEnergy,
     threads: Threads,
 }
 
-impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
-    /// Interactions of `force` with a Verlet list of `skin` for the box of `boundary` (the
+impl<D: Dim> Interactions<D> {
+    /// Interactions of `kernel` with a Verlet list of `skin` for the box of `boundary` (the
     /// list checks at every use that it serves a box of the same size).
-    pub fn new<B: Boundary<D>>(force: F, boundary: &B, skin: f64) -> Result<Self> {
-        let list = VerletList::new(boundary, force.cutoff(), skin)?;
+    pub fn new(kernel: Box<dyn PairKernel<D>>, boundary: &SimBox<D>, skin: f64) -> Result<Self> {
+        let list = on_box!(boundary, b => VerletList::new(b, kernel.cutoff(), skin))?;
         Ok(Self {
-            force,
+            kernel,
             list,
             scratch: PassScratch::default(),
             measure: VirialEnergy::default(),
@@ -53,8 +52,8 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
     }
 
     /// The pair force.
-    pub fn force(&self) -> &F {
-        &self.force
+    pub fn kernel(&self) -> &dyn PairKernel<D> {
+        &*self.kernel
     }
 
     /// The neighbour list.
@@ -87,15 +86,15 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
     /// Rebuild the neighbour list if stale; may reorder `particles` (and wraps them into the
     /// box when it does). Integrators call this before filling any per-particle scratch array
     /// for the force evaluation.
-    pub fn refresh<B: Boundary<D>>(
+    pub fn refresh(
         &mut self,
         particles: &mut Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         step: u64,
     ) -> Result<bool> {
         // particles added since the last build: their species must have coefficients
         if particles.len() != self.list.n_particles() {
-            let n_species = self.force.n_species();
+            let n_species = self.kernel.n_species();
             if let Some(k) = particles
                 .species
                 .iter()
@@ -108,87 +107,78 @@ impl<D: Dim, F: PairForce<D>> Interactions<D, F> {
                 });
             }
         }
-        self.list.update(particles, boundary, step, self.threads)
+        let threads = self.threads;
+        on_box!(boundary, b => self.list.update(particles, b, step, threads))
     }
 
     /// Rebuild the neighbour list as it was when `state` was taken, for `particles` in the
     /// storage order of that build (a restart; see [`VerletList::restore`]).
-    pub fn restore_list<B: Boundary<D>>(
+    pub fn restore_list(
         &mut self,
         particles: &Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         state: &crate::neighbours::ListState<D>,
     ) -> Result<()> {
-        self.list.restore(particles, boundary, state, self.threads)
+        let threads = self.threads;
+        on_box!(boundary, b => self.list.restore(particles, b, state, threads))
     }
 
-    /// Overwrite the particles' forces with the pair forces in context `ctx` (which carries
-    /// the step's noise). `velocities` replaces the particles' velocities in the dissipative
-    /// term. With `measure` the virial and energy are recorded in [`Self::measure`].
-    /// Fails if the list was not refreshed for these particles (or `velocities` has the wrong
-    /// length).
-    pub fn compute<B: Boundary<D>>(
+    /// The pass `pass` over the pairs in context `ctx` (which carries the step's noise):
+    /// overwrites the particles' forces, or adds to them for a pass that
+    /// [`Pass::accumulates`]. `velocities` replaces the particles' velocities in the
+    /// dissipative term. With `measure` the virial and energy are recorded in
+    /// [`Self::measure`] (added to it by an accumulating pass). Fails if the list was not
+    /// refreshed for these particles (or `velocities` has the wrong length).
+    pub fn compute(
         &mut self,
         particles: &mut Particles<D>,
         velocities: Option<&[Vect<D>]>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         ctx: &PairContext,
+        pass: Pass,
         measure: bool,
     ) -> Result<()> {
-        self.compute_pass::<B, { pass::ALL }>(particles, velocities, boundary, ctx, measure)
-    }
-
-    /// [`Self::compute`] with only the terms of `TERMS` (a set of [`pass`] bits). A pass with
-    /// [`pass::ACCUMULATE`] adds to the forces, and to [`Self::measure`] when measuring.
-    pub fn compute_pass<B: Boundary<D>, const TERMS: u8>(
-        &mut self,
-        particles: &mut Particles<D>,
-        velocities: Option<&[Vect<D>]>,
-        boundary: &B,
-        ctx: &PairContext,
-        measure: bool,
-    ) -> Result<()> {
-        let (list, force, scratch, threads) =
-            (&self.list, &self.force, &mut self.scratch, self.threads);
+        let input = PassInput {
+            particles,
+            velocities,
+            list: &self.list,
+            scratch: &mut self.scratch,
+            boundary,
+            ctx,
+            threads: self.threads,
+        };
+        let m = self.kernel.pass(input, pass, measure)?;
         if measure {
-            let m = pair_forces::<D, B, F, true, TERMS>(
-                particles, velocities, list, scratch, boundary, force, ctx, threads,
-            )?;
-            if TERMS & pass::ACCUMULATE != 0 {
+            if pass.accumulates() {
                 self.measure.accumulate(&m);
             } else {
                 self.measure = m;
             }
-        } else {
-            pair_forces::<D, B, F, false, TERMS>(
-                particles, velocities, list, scratch, boundary, force, ctx, threads,
-            )?;
         }
         Ok(())
     }
 
     /// Shardlow's fluctuation-dissipation sweep over a step of `dt`
-    /// ([`fluctuation_dissipation_sweep`]): updates the velocities in place. With `measure`
-    /// it returns the impulses' virial divided by `dt` (zero otherwise), for the integrator to
-    /// add to the step's measure once the forces are known.
-    pub fn sweep<B: Boundary<D>>(
+    /// ([`super::pair_loop::fluctuation_dissipation_sweep`]): updates the velocities in
+    /// place. With `measure` it returns the impulses' virial divided by `dt` (zero otherwise),
+    /// for the integrator to add to the step's measure once the forces are known.
+    pub fn sweep(
         &mut self,
         particles: &mut Particles<D>,
-        boundary: &B,
+        boundary: &SimBox<D>,
         ctx: &PairContext,
         dt: f64,
         measure: bool,
     ) -> Result<VirialEnergy> {
-        let (list, force, scratch, threads) =
-            (&self.list, &self.force, &mut self.scratch, self.threads);
-        if measure {
-            fluctuation_dissipation_sweep::<D, B, F, true>(
-                particles, list, scratch, boundary, force, ctx, dt, threads,
-            )
-        } else {
-            fluctuation_dissipation_sweep::<D, B, F, false>(
-                particles, list, scratch, boundary, force, ctx, dt, threads,
-            )
-        }
+        let input = PassInput {
+            particles,
+            velocities: None,
+            list: &self.list,
+            scratch: &mut self.scratch,
+            boundary,
+            ctx,
+            threads: self.threads,
+        };
+        self.kernel.sweep(input, dt, measure)
     }
 }

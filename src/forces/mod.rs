@@ -7,13 +7,17 @@
 pub mod coefficients;
 pub mod dpd;
 pub mod interactions;
+pub mod kernel;
 pub mod pair_loop;
 pub mod terms;
 pub mod weight;
 
 pub use coefficients::{Coefficients, PairCoefficients, SpeciesTable, Uniform, MAX_SPECIES};
-pub use dpd::{Dpd, DpdParams, DpdRadial, ForceVisitor, PaperDpd, StandardDpd};
+pub use dpd::{
+    CoefficientSpec, Dpd, DpdParams, DpdRadial, DpdSpec, ForceSpec, PaperDpd, StandardDpd,
+};
 pub use interactions::Interactions;
+pub use kernel::{IntoKernel, PairKernel, Pass, PassInput};
 pub use pair_loop::{pass, PairMeasure as VirialEnergy, PassScratch};
 pub use terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Random};
 pub use weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
@@ -122,4 +126,12 @@ pub trait PairForce<D: Dim>: Clone + Debug + Send + Sync + 'static {
     /// force without one).
     fn fluctuation_dissipation(&self, radial: Self::Radial, ids: PairIds)
         -> FluctuationDissipation;
+    /// The force as data, for checkpoints and the comparison a restart makes. The default
+    /// names the type: a checkpoint of a force written outside the crate continues only in a
+    /// simulation built with that force ([`crate::simulation::Simulation::continue_from`]).
+    fn spec(&self) -> ForceSpec {
+        ForceSpec::Custom {
+            name: std::any::type_name::<Self>().into(),
+        }
+    }
 }

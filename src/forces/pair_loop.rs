@@ -44,7 +44,7 @@ use std::mem::MaybeUninit;
 const CHUNK: usize = 256;
 
 /// What the pair loop measures when asked: `sum_{i<j} r_ij (x) F_ij` and `sum_{i<j} U_ij`.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairMeasure {
     /// Pair virial `sum_{i<j} r_ij (x) F_ij` (all pair terms).
     pub virial: Tensor,

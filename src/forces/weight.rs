@@ -9,8 +9,9 @@
 //! that the pair loop never calls `powf`: [`WeightS2`] (`s = 2`, the standard choice), [`WeightS1`]
 //! and [`WeightSHalf`] (`s = 1/2`, the paper's). [`WeightGeneral`] covers any other `s` with `powf`.
 
-use crate::error::{positive, Result};
-use std::fmt::Debug;
+use crate::error::{positive, DpdError, Result};
+use std::fmt::{self, Debug, Display};
+use std::str::FromStr;
 
 /// `w_R` as a function of `x = 1 - r/r_c`, with `w_D = w_R^2` (eq. 9).
 pub trait WeightFunction: Copy + Debug + Send + Sync + 'static {
@@ -100,6 +101,75 @@ impl WeightFunction for WeightGeneral {
         x.powf(self.half_s)
     }
 }
+
+/// The weight exponent `s` of `w_D = (1 - r/r_c)^s` (eq. 12) by name: `2`, `1`, `1/2` (or
+/// `0.5`), which [`super::DpdSpec::kernel`] compiles to specialised weights, or any
+/// other positive number (the general weight).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum WeightKind {
+    /// `s = 2` (the standard DPD weight).
+    S2,
+    /// `s = 1`.
+    S1,
+    /// `s = 1/2` (the paper's).
+    SHalf,
+    /// Any other exponent.
+    General(f64),
+}
+
+impl WeightKind {
+    /// The weight of exponent `s` (finite, `> 0`).
+    pub fn from_exponent(s: f64) -> Result<Self> {
+        crate::error::positive("s", s)?;
+        Ok(if s == 2.0 {
+            WeightKind::S2
+        } else if s == 1.0 {
+            WeightKind::S1
+        } else if s == 0.5 {
+            WeightKind::SHalf
+        } else {
+            WeightKind::General(s)
+        })
+    }
+
+    /// The exponent `s`.
+    pub fn exponent(&self) -> f64 {
+        match *self {
+            WeightKind::S2 => 2.0,
+            WeightKind::S1 => 1.0,
+            WeightKind::SHalf => 0.5,
+            WeightKind::General(s) => s,
+        }
+    }
+}
+
+impl FromStr for WeightKind {
+    type Err = DpdError;
+    fn from_str(s: &str) -> Result<Self> {
+        if s == "1/2" {
+            return Ok(WeightKind::SHalf);
+        }
+        match s.parse::<f64>() {
+            Ok(x) => Self::from_exponent(x),
+            Err(_) => Err(crate::DpdError::InvalidParameter {
+                name: "s",
+                value: format!("`{s}`"),
+                reason: "the weight exponent must be a positive number (2, 1, 1/2, ...)",
+            }),
+        }
+    }
+}
+
+impl Display for WeightKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            WeightKind::SHalf => write!(f, "1/2"),
+            w => write!(f, "{}", w.exponent()),
+        }
+    }
+}
+
+crate::serde_by_name!(WeightKind);
 
 #[cfg(test)]
 mod tests {

@@ -1,10 +1,11 @@
 //! DPD-VV: velocity Verlet with the dissipative force brought up to date after the final kick.
 
-use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
-use crate::bodies::BodyHooks;
-use crate::boundary::Boundary;
+use super::{
+    all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, IntegratorKind, Scheme,
+    StepParts, Tethers,
+};
 use crate::error::Result;
-use crate::forces::{pass, PairContext, PairForce};
+use crate::forces::{PairContext, Pass};
 use crate::geometry::Dim;
 
 /// Besold, Vattulainen, Karttunen and Polson's DPD-VV (Phys. Rev. E 62, R7611, 2000):
@@ -32,11 +33,11 @@ use crate::geometry::Dim;
 ///     .integrator(DpdVv::new())
 ///     .build()?;
 /// let p0 = total_momentum(sim.particles());
-/// sim.run(20, &mut [])?;
+/// sim.run(20)?;
 /// assert!((total_momentum(sim.particles()) - p0).length() < 1e-10);
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct DpdVv;
 
 impl DpdVv {
@@ -51,30 +52,32 @@ impl<D: Dim> Integrator<D> for DpdVv {
         "dpd-vv".into()
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
-        prepare_forces::<D, B, F, C, { pass::ALL }>(s)
+    fn kind(&self) -> Option<IntegratorKind> {
+        Some(IntegratorKind {
+            scheme: Scheme::DpdVv,
+            tethers: Tethers::Off,
+        })
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        mut s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
+    fn prepare(&mut self, s: StepParts<'_, D>) -> Result<()> {
+        prepare_forces(s, Pass::All)
+    }
+
+    fn step(&mut self, mut s: StepParts<'_, D>) -> Result<()> {
         let dt = s.dt;
         let next = s.step + 1;
         kick_and_drift(&mut s)?;
         let p = &mut *s.particles;
         s.interactions.refresh(p, s.boundary, next)?;
         let ctx = PairContext::new(s.noise, next, dt);
-        all_forces::<D, B, F, C, { pass::ALL }>(
+        all_forces(
             s.interactions,
             s.bodies,
             p,
             None,
             s.boundary,
             &ctx,
+            Pass::All,
             s.measure,
         )?;
         // the increments are the velocity changes as they happened, bodies' included (a rigid
@@ -82,22 +85,23 @@ impl<D: Dim> Integrator<D> for DpdVv {
         s.scratch.clear();
         s.scratch.extend_from_slice(&p.vel);
         half_kick(p, dt, s.threads);
-        if C::ACTIVE {
+        let bodies = s.bodies.active();
+        if bodies {
             s.bodies.after_kick(p, s.boundary, dt)?;
         }
-        if F::USES_VELOCITY {
+        if s.interactions.kernel().uses_velocity() {
             for (k, v) in s.scratch.iter_mut().zip(&p.vel) {
                 *k = *v - *k;
             }
-            s.interactions
-                .compute_pass::<B, { pass::DISSIPATIVE_INCREMENT }>(
-                    p,
-                    Some(s.scratch),
-                    s.boundary,
-                    &ctx,
-                    s.measure,
-                )?;
-            if C::ACTIVE {
+            s.interactions.compute(
+                p,
+                Some(s.scratch),
+                s.boundary,
+                &ctx,
+                Pass::DissipativeIncrement,
+                s.measure,
+            )?;
+            if bodies {
                 s.bodies.after_force_update(p, s.boundary)?;
             }
         }

@@ -1,10 +1,11 @@
 //! Groot-Warren modified velocity Verlet.
 
-use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
-use crate::bodies::BodyHooks;
-use crate::boundary::Boundary;
+use super::{
+    all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, IntegratorKind, Scheme,
+    StepParts, Tethers,
+};
 use crate::error::{finite, Result};
-use crate::forces::{pass, PairContext, PairForce};
+use crate::forces::{PairContext, Pass};
 use crate::geometry::Dim;
 
 /// Groot and Warren's modified velocity Verlet (J. Chem. Phys. 107, 4423, 1997):
@@ -31,12 +32,12 @@ use crate::geometry::Dim;
 ///     .integrator(GrootWarren::new(0.65)?)
 ///     .dt(0.04)
 ///     .build()?;
-/// sim.run(20, &mut [])?;
+/// sim.run(20)?;
 /// assert_eq!(Integrator::<D3>::name(sim.integrator()), "groot-warren-0.65");
 /// assert!(GrootWarren::new(f64::NAN).is_err());
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GrootWarren {
     lambda: f64,
 }
@@ -75,17 +76,25 @@ impl<D: Dim> Integrator<D> for GrootWarren {
         }
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
-        prepare_forces::<D, B, F, C, { pass::ALL }>(s)
+    fn kind(&self) -> Option<IntegratorKind> {
+        let scheme = if self.lambda == 0.5 {
+            Scheme::VelocityVerlet
+        } else {
+            Scheme::GrootWarren {
+                lambda: self.lambda,
+            }
+        };
+        Some(IntegratorKind {
+            scheme,
+            tethers: Tethers::Off,
+        })
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        mut s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
+    fn prepare(&mut self, s: StepParts<'_, D>) -> Result<()> {
+        prepare_forces(s, Pass::All)
+    }
+
+    fn step(&mut self, mut s: StepParts<'_, D>) -> Result<()> {
         let dt = s.dt;
         let next = s.step + 1;
         kick_and_drift(&mut s)?;
@@ -106,17 +115,18 @@ impl<D: Dim> Integrator<D> for GrootWarren {
             Some(s.scratch.as_slice())
         };
         let ctx = PairContext::new(s.noise, next, dt);
-        all_forces::<D, B, F, C, { pass::ALL }>(
+        all_forces(
             s.interactions,
             s.bodies,
             p,
             predicted,
             s.boundary,
             &ctx,
+            Pass::All,
             s.measure,
         )?;
         half_kick(p, dt, s.threads);
-        if C::ACTIVE {
+        if s.bodies.active() {
             s.bodies.after_kick(p, s.boundary, dt)?;
         }
         Ok(())

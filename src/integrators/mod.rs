@@ -1,8 +1,10 @@
 //! Time integrators.
 //!
 //! An [`Integrator`] advances the whole state by one step of `dt`: particles, the boundary's
-//! clock and, through [`StepParts`], whatever else the scene holds. Integrators are composed
-//! statically with any boundary, pair force and body set.
+//! clock and, through [`StepParts`], whatever else the scene holds. A simulation holds its
+//! integrator behind the trait (one virtual call per step); the pair loop it drives is
+//! compiled for the force and the box ([`crate::forces::PairKernel`]). [`IntegratorKind`]
+//! names the crate's schemes at run time.
 //!
 //! Which to pick (measured by the `accuracy_vs_cost` and `stability_map` examples; errors
 //! against a `dt = 0.001` reference, 300 time units each):
@@ -18,18 +20,20 @@
 
 mod dpd_vv;
 mod groot_warren;
+mod kind;
 mod shardlow;
 mod tether_split;
 
 pub use dpd_vv::DpdVv;
 pub use groot_warren::GrootWarren;
+pub use kind::{IntegratorKind, Scheme, Tethers, INTEGRATOR_NAMES, TETHER_TOLERANCE};
 pub use shardlow::Shardlow;
 pub use tether_split::TetherSplit;
 
 use crate::bodies::BodyHooks;
-use crate::boundary::Boundary;
+use crate::boundary::{Boundary, SimBox};
 use crate::error::{DpdError, Result};
-use crate::forces::{Interactions, PairContext, PairForce};
+use crate::forces::{Interactions, PairContext, Pass};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::noise::PairNoise;
 use crate::parallel::{self, Threads};
@@ -38,15 +42,16 @@ use std::fmt::Debug;
 
 /// Everything one step may change or read, borrowed from the simulation.
 #[derive(Debug)]
-pub struct StepParts<'a, D: Dim, B, F, C> {
+pub struct StepParts<'a, D: Dim> {
     /// The particles.
     pub particles: &'a mut Particles<D>,
-    /// The bodies ([`crate::bodies::NoBodies`] when there are none).
-    pub bodies: &'a mut C,
+    /// The bodies ([`crate::bodies::NoBodies`] when there are none: [`BodyHooks::active`] is
+    /// false and the helpers skip them).
+    pub bodies: &'a mut dyn BodyHooks<D>,
     /// The box.
-    pub boundary: &'a mut B,
+    pub boundary: &'a mut SimBox<D>,
     /// The pair force and its neighbour list.
-    pub interactions: &'a mut Interactions<D, F>,
+    pub interactions: &'a mut Interactions<D>,
     /// The noise source.
     pub noise: PairNoise,
     /// Index of the step being taken: the step goes from `step` to `step + 1`.
@@ -70,8 +75,7 @@ pub struct StepParts<'a, D: Dim, B, F, C> {
 /// takes a dozen lines:
 ///
 /// ```
-/// use dpd_core::bodies::BodyHooks;
-/// use dpd_core::forces::{pass, PairContext};
+/// use dpd_core::forces::{Pass, PairContext};
 /// use dpd_core::integrators::{all_forces, half_kick, kick_and_drift, prepare_forces, StepParts};
 /// use dpd_core::prelude::*;
 ///
@@ -80,23 +84,19 @@ pub struct StepParts<'a, D: Dim, B, F, C> {
 ///
 /// impl<D: Dim> Integrator<D> for MyVerlet {
 ///     fn name(&self) -> String { "my-verlet".into() }
-///     fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-///         &mut self, s: StepParts<'_, D, B, F, C>,
-///     ) -> Result<()> {
-///         prepare_forces::<D, B, F, C, { pass::ALL }>(s)
+///     fn prepare(&mut self, s: StepParts<'_, D>) -> Result<()> {
+///         prepare_forces(s, Pass::All)
 ///     }
-///     fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-///         &mut self, mut s: StepParts<'_, D, B, F, C>,
-///     ) -> Result<()> {
+///     fn step(&mut self, mut s: StepParts<'_, D>) -> Result<()> {
 ///         let (dt, next) = (s.dt, s.step + 1);
 ///         kick_and_drift(&mut s)?;
 ///         s.interactions.refresh(s.particles, s.boundary, next)?;
 ///         let ctx = PairContext::new(s.noise, next, dt);
-///         all_forces::<D, B, F, C, { pass::ALL }>(
-///             s.interactions, s.bodies, s.particles, None, s.boundary, &ctx, s.measure,
+///         all_forces(
+///             s.interactions, s.bodies, s.particles, None, s.boundary, &ctx, Pass::All, s.measure,
 ///         )?;
 ///         half_kick(s.particles, dt, s.threads);
-///         if C::ACTIVE {
+///         if s.bodies.active() {
 ///             s.bodies.after_kick(s.particles, s.boundary, dt)?;
 ///         }
 ///         Ok(())
@@ -108,45 +108,64 @@ pub struct StepParts<'a, D: Dim, B, F, C> {
 /// let force = PaperDpd::paper(1.0)?;
 /// let mut mine = SimulationBuilder::new(boundary, particles.clone(), force).integrator(MyVerlet).build()?;
 /// let mut theirs = SimulationBuilder::new(boundary, particles, force).build()?;
-/// mine.run(10, &mut [])?;
-/// theirs.run(10, &mut [])?;
+/// mine.run(10)?;
+/// theirs.run(10)?;
 /// assert_eq!(mine.particles().positions(), theirs.particles().positions());
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-pub trait Integrator<D: Dim>: Clone + Debug + Send + Sync {
+pub trait Integrator<D: Dim>: Debug + Send + Sync + CloneIntegrator<D> {
     /// Short name, for tables.
     fn name(&self) -> String;
 
     /// Compute whatever the first step needs (the forces at step 0).
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        parts: StepParts<'_, D, B, F, C>,
-    ) -> Result<()>;
+    fn prepare(&mut self, parts: StepParts<'_, D>) -> Result<()>;
 
     /// Advance by one step.
-    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        parts: StepParts<'_, D, B, F, C>,
-    ) -> Result<()>;
+    fn step(&mut self, parts: StepParts<'_, D>) -> Result<()>;
+
+    /// The integrator by name, for checkpoints and the comparison a restart makes; `None` (the
+    /// default) for a scheme written outside the crate, which a checkpoint then knows by its
+    /// [`Self::name`] only.
+    fn kind(&self) -> Option<IntegratorKind> {
+        None
+    }
 }
 
-/// Pair forces (the terms of `TERMS`, a set of [`crate::forces::pass`] bits, e.g.
-/// [`pass::ALL`](crate::forces::pass::ALL)), then the bodies' forces (tethers or constraints)
-/// with their virial: the force evaluation every integrator uses. `velocities` replaces the
-/// particles' velocities in the dissipative term (Groot-Warren's predicted velocity). Call
-/// [`Interactions::refresh`] first.
+/// Cloning behind a box, for every `Clone` integrator.
+pub trait CloneIntegrator<D: Dim> {
+    /// A copy behind a new box.
+    fn clone_integrator(&self) -> Box<dyn Integrator<D>>;
+}
+
+impl<D: Dim, T: Integrator<D> + Clone + 'static> CloneIntegrator<D> for T {
+    fn clone_integrator(&self) -> Box<dyn Integrator<D>> {
+        Box::new(self.clone())
+    }
+}
+
+impl<D: Dim> Clone for Box<dyn Integrator<D>> {
+    fn clone(&self) -> Self {
+        self.clone_integrator()
+    }
+}
+
+/// The pair forces of `pass` (velocities `velocities` in the dissipative term when given:
+/// Groot-Warren's predicted velocity), then the bodies' forces (tethers or constraints) with
+/// their virial: the force evaluation every integrator uses. Call [`Interactions::refresh`]
+/// first.
 #[allow(clippy::too_many_arguments)]
-pub fn all_forces<D: Dim, B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>, const TERMS: u8>(
-    interactions: &mut Interactions<D, F>,
-    bodies: &mut C,
+pub fn all_forces<D: Dim>(
+    interactions: &mut Interactions<D>,
+    bodies: &mut dyn BodyHooks<D>,
     particles: &mut Particles<D>,
     velocities: Option<&[Vect<D>]>,
-    boundary: &B,
+    boundary: &SimBox<D>,
     ctx: &PairContext,
+    pass: Pass,
     measure: bool,
 ) -> Result<()> {
-    interactions.compute_pass::<B, TERMS>(particles, velocities, boundary, ctx, measure)?;
-    if C::ACTIVE {
+    interactions.compute(particles, velocities, boundary, ctx, pass, measure)?;
+    if bodies.active() {
         let virial = if measure {
             Some(interactions.measure_mut())
         } else {
@@ -158,22 +177,21 @@ pub fn all_forces<D: Dim, B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>, cons
 }
 
 /// What every integrator's [`Integrator::prepare`] does: the bodies' preparation, the
-/// neighbour list, and the forces of step 0 (the terms of `TERMS`).
-pub fn prepare_forces<D: Dim, B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>, const TERMS: u8>(
-    s: StepParts<'_, D, B, F, C>,
-) -> Result<()> {
-    if C::ACTIVE {
+/// neighbour list, and the forces of step 0 (the terms of `pass`).
+pub fn prepare_forces<D: Dim>(s: StepParts<'_, D>, pass: Pass) -> Result<()> {
+    if s.bodies.active() {
         s.bodies.prepare(s.particles, s.boundary)?;
     }
     s.interactions.refresh(s.particles, s.boundary, s.step)?;
     let ctx = PairContext::new(s.noise, s.step, s.dt);
-    all_forces::<D, B, F, C, TERMS>(
+    all_forces(
         s.interactions,
         s.bodies,
         s.particles,
         None,
         s.boundary,
         &ctx,
+        pass,
         s.measure,
     )
 }
@@ -184,12 +202,10 @@ pub fn prepare_forces<D: Dim, B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>, 
 /// here: the neighbour list wraps them when it rebuilds (applying, under Lees-Edwards, the
 /// velocity shift of a particle that crossed a sliding face), and its ghost images follow the
 /// particles in between.
-pub fn kick_and_drift<D: Dim, B: Boundary<D>, F, C: BodyHooks<D>>(
-    s: &mut StepParts<'_, D, B, F, C>,
-) -> Result<()> {
+pub fn kick_and_drift<D: Dim>(s: &mut StepParts<'_, D>) -> Result<()> {
     let dt = s.dt;
     let p = &mut *s.particles;
-    if C::ACTIVE {
+    if s.bodies.active() {
         // bodies may sub-step between the kick and the drift
         half_kick(p, dt, s.threads);
         s.bodies.before_drift(p, s.boundary, dt)?;

@@ -1,11 +1,12 @@
 //! Shardlow's S1 splitting: the thermostat pair by pair, then the conservative forces by
 //! velocity Verlet.
 
-use super::{all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, StepParts};
-use crate::bodies::BodyHooks;
-use crate::boundary::Boundary;
+use super::{
+    all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, IntegratorKind, Scheme,
+    StepParts, Tethers,
+};
 use crate::error::Result;
-use crate::forces::{pass, PairContext, PairForce};
+use crate::forces::{PairContext, Pass};
 use crate::geometry::Dim;
 
 /// Shardlow's S1 splitting (SIAM J. Sci. Comput. 24, 1267, 2003), as in the "DPD-S1" of
@@ -35,11 +36,11 @@ use crate::geometry::Dim;
 ///     .integrator(Shardlow::new())
 ///     .dt(0.03)
 ///     .build()?;
-/// sim.run(20, &mut [])?;
+/// sim.run(20)?;
 /// assert_eq!(Integrator::<D2>::name(sim.integrator()), "shardlow-s1");
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Shardlow;
 
 impl Shardlow {
@@ -54,22 +55,24 @@ impl<D: Dim> Integrator<D> for Shardlow {
         "shardlow-s1".into()
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
-        prepare_forces::<D, B, F, C, { pass::CONSERVATIVE }>(s)
+    fn kind(&self) -> Option<IntegratorKind> {
+        Some(IntegratorKind {
+            scheme: Scheme::Shardlow,
+            tethers: Tethers::Off,
+        })
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        mut s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
+    fn prepare(&mut self, s: StepParts<'_, D>) -> Result<()> {
+        prepare_forces(s, Pass::Conservative)
+    }
+
+    fn step(&mut self, mut s: StepParts<'_, D>) -> Result<()> {
         let dt = s.dt;
         let next = s.step + 1;
+        let bodies = s.bodies.active();
         // the list is valid for the current positions: the last step refreshed it there
-        let sweep = if F::USES_VELOCITY {
-            if C::ACTIVE {
+        let sweep = if s.interactions.kernel().uses_velocity() {
+            if bodies {
                 s.scratch.clear();
                 s.scratch.extend_from_slice(&s.particles.vel);
             }
@@ -77,7 +80,7 @@ impl<D: Dim> Integrator<D> for Shardlow {
             let m = s
                 .interactions
                 .sweep(s.particles, s.boundary, &ctx, dt, s.measure)?;
-            if C::ACTIVE {
+            if bodies {
                 s.bodies
                     .after_impulses(s.particles, s.boundary, s.scratch)?;
             }
@@ -89,20 +92,21 @@ impl<D: Dim> Integrator<D> for Shardlow {
         let p = &mut *s.particles;
         s.interactions.refresh(p, s.boundary, next)?;
         let ctx = PairContext::new(s.noise, next, dt);
-        all_forces::<D, B, F, C, { pass::CONSERVATIVE }>(
+        all_forces(
             s.interactions,
             s.bodies,
             p,
             None,
             s.boundary,
             &ctx,
+            Pass::Conservative,
             s.measure,
         )?;
         if let (true, Some(m)) = (s.measure, sweep) {
             s.interactions.measure_mut().accumulate(&m);
         }
         half_kick(p, dt, s.threads);
-        if C::ACTIVE {
+        if bodies {
             s.bodies.after_kick(p, s.boundary, dt)?;
         }
         Ok(())

@@ -1,10 +1,7 @@
 //! Sub-stepped tethers around any integrator.
 
-use super::{Integrator, StepParts};
-use crate::bodies::BodyHooks;
-use crate::boundary::Boundary;
+use super::{Integrator, IntegratorKind, StepParts, Tethers};
 use crate::error::{DpdError, Result};
-use crate::forces::PairForce;
 use crate::geometry::Dim;
 
 /// A multiple-time-step splitting (r-RESPA, Tuckerman, Berne and Martyna, J. Chem. Phys. 97,
@@ -32,11 +29,11 @@ use crate::geometry::Dim;
 ///     .bodies(bodies)
 ///     .integrator(TetherSplit::new(Shardlow::new(), n)?)
 ///     .build()?;
-/// sim.run(10, &mut [])?;
+/// sim.run(10)?;
 /// assert!(TetherSplit::new(Shardlow::new(), 0).is_err());
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct TetherSplit<I> {
     inner: I,
     substeps: u32,
@@ -89,23 +86,24 @@ impl<I> TetherSplit<I> {
     }
 }
 
-impl<D: Dim, I: Integrator<D>> Integrator<D> for TetherSplit<I> {
+impl<D: Dim, I: Integrator<D> + Clone + 'static> Integrator<D> for TetherSplit<I> {
     fn name(&self) -> String {
         format!("{}+tethers/{}", self.inner.name(), self.substeps)
     }
 
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
+    fn kind(&self) -> Option<IntegratorKind> {
+        self.inner.kind().map(|k| IntegratorKind {
+            tethers: Tethers::Substeps(self.substeps),
+            ..k
+        })
+    }
+
+    fn prepare(&mut self, s: StepParts<'_, D>) -> Result<()> {
         s.bodies.set_tether_substeps(self.substeps)?;
         self.inner.prepare(s)
     }
 
-    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
+    fn step(&mut self, s: StepParts<'_, D>) -> Result<()> {
         self.inner.step(s)
     }
 }

@@ -32,9 +32,7 @@
 //! more than half a box side (relative to the lattice) between two frames.
 
 use super::gsd::GsdFrame;
-use crate::bodies::{Bodies, FrozenColloid, RigidDim, SpringColloid};
 use crate::boundary::Boundary;
-use crate::compose::AnyBodies;
 use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::system::Particles;
@@ -42,29 +40,11 @@ use std::marker::PhantomData;
 
 /// What a trajectory says of each particle beyond its state: a type name and a body, by
 /// particle id.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Labels {
     types: Vec<String>,
     typeid: Vec<u32>,
     body: Vec<i32>,
-}
-
-/// The ids of a body's constituents.
-pub trait BodyMembers {
-    /// Ids of the constituents.
-    fn member_ids(&self) -> &[u32];
-}
-
-impl<D: RigidDim> BodyMembers for SpringColloid<D> {
-    fn member_ids(&self) -> &[u32] {
-        self.members()
-    }
-}
-
-impl<D: RigidDim> BodyMembers for FrozenColloid<D> {
-    fn member_ids(&self) -> &[u32] {
-        self.members()
-    }
 }
 
 impl Labels {
@@ -109,16 +89,17 @@ impl Labels {
         Ok(l)
     }
 
-    /// Mark the constituents of body `k` of `bodies` with body index `k`. Rejects a member id
-    /// beyond the labelled particles.
-    pub fn with_bodies<T: BodyMembers>(mut self, bodies: &Bodies<T>) -> Result<Self> {
-        for (k, b) in bodies.bodies.iter().enumerate() {
+    /// Mark the constituents of body `k` with body index `k`, each body given by its member
+    /// ids ([`crate::bodies::BodyHooks::body_members`]). Rejects a member id beyond the
+    /// labelled particles.
+    pub fn with_members(mut self, bodies: &[&[u32]]) -> Result<Self> {
+        for (k, members) in bodies.iter().enumerate() {
             let index = i32::try_from(k).map_err(|_| DpdError::InvalidParameter {
                 name: "bodies",
                 value: k.to_string(),
                 reason: "body indices are int32 in GSD",
             })?;
-            for &id in b.member_ids() {
+            for &id in members.iter() {
                 let slot =
                     self.body
                         .get_mut(id as usize)
@@ -133,14 +114,26 @@ impl Labels {
         Ok(self)
     }
 
-    /// [`Self::with_bodies`] for the bodies a scene chose at run time (none, spring or
-    /// frozen colloids).
-    pub fn with_any_bodies<D: RigidDim>(self, bodies: &AnyBodies<D>) -> Result<Self> {
-        match bodies {
-            AnyBodies::None => Ok(self),
-            AnyBodies::Spring(b) => self.with_bodies(b),
-            AnyBodies::Frozen(b) => self.with_bodies(b),
+    /// The labels of a simulation's particles: each species named by `names` (species
+    /// beyond them `species2`, `species3`, ...; the crate's suspensions have `solvent` and
+    /// `constituent`), each body's members marked with the body's index.
+    pub fn of<D: Dim>(
+        particles: &Particles<D>,
+        bodies: &dyn crate::bodies::BodyHooks<D>,
+        names: &[String],
+    ) -> Result<Self> {
+        let n_species = particles
+            .species()
+            .iter()
+            .map(|&s| usize::from(s) + 1)
+            .max()
+            .unwrap_or(1);
+        let mut all: Vec<String> = names.to_vec();
+        for s in all.len()..n_species.max(1) {
+            all.push(format!("species{s}"));
         }
+        let refs: Vec<&str> = all.iter().map(String::as_str).collect();
+        Self::by_species(particles, &refs)?.with_members(&bodies.body_members())
     }
 
     /// Set the type and body of particle `id`.

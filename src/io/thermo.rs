@@ -16,8 +16,8 @@
 //! | `potential_energy`, `kinetic_energy` | conservative pair energy, `sum m v^2 / 2` |
 //! | `momentum_x`, `momentum_y`, `momentum_z` | total momentum |
 //!
-//! The pressure and the potential energy come from the step's measured virial: observers run
-//! by [`crate::simulation::Simulation::run`] get it on the steps they are due.
+//! The pressure and the potential energy come from the step's measured virial, which the
+//! simulation measures on the steps a log is due.
 
 use super::checkpoint::io_error;
 use crate::boundary::Boundary;
@@ -26,7 +26,7 @@ use crate::geometry::{Dim, Vector};
 use crate::observe::{
     kinetic_energy, kinetic_temperature, kinetic_temperature_where, pressure_tensor,
 };
-use crate::simulation::{Observer, Snapshot};
+use crate::simulation::{Flow, Operation, Snapshot, Trigger};
 use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
@@ -141,43 +141,82 @@ impl Quantity {
     }
 }
 
-/// A CSV thermo log (module docs).
+/// A CSV thermo log (module docs), as an operation: [`ThermoLog::new`] opens its file when the
+/// run starts (afresh, or, in a run restarted from a checkpoint, continued after the
+/// checkpoint's step), and a checkpoint holds its path, columns and interval, so a restart
+/// re-attaches it. Without a file ([`ThermoLog::in_memory`]) it keeps only its last row.
 #[derive(Debug)]
 pub struct ThermoLog {
-    file: File,
-    path: PathBuf,
-    names: Vec<String>,
+    plan: LogPlan,
+    file: Option<File>,
     columns: Vec<Quantity>,
-    interval: u64,
     last: Vec<f64>,
     rows: u64,
     line: String,
+    /// Continue the file after this step when it is opened.
+    resume_at: Option<u64>,
+}
+
+/// What a log is, without its open file: what a checkpoint holds of it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct LogPlan {
+    path: Option<PathBuf>,
+    names: Vec<String>,
+    interval: u64,
 }
 
 impl ThermoLog {
-    /// Create (or overwrite) the log `path` with columns `columns` (names of
-    /// [`THERMO_COLUMNS`]), a row every `interval` steps (at least 1), and write the header.
-    /// Rejects an unknown or repeated column name.
-    pub fn create(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
-        let parsed = Self::parse_columns(columns)?;
+    /// A log `path` (in a folder that exists) with columns `columns` (names of
+    /// [`THERMO_COLUMNS`]), a row every `interval` steps (at least 1); the file is opened
+    /// when the run starts. Rejects an unknown or repeated column name.
+    pub fn new(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        let mut file = File::create(&path).map_err(|e| io_error(&path, &e))?;
-        let header = format!("{}\n", columns.join(","));
-        file.write_all(header.as_bytes())
-            .map_err(|e| io_error(&path, &e))?;
-        Ok(Self::with(file, path, columns, parsed, interval))
+        super::outputs::check_output_path("log", &path)?;
+        Self::planned(Some(path), columns, interval)
     }
 
-    /// Open the existing log `path` to add rows (a run restarted from a checkpoint continues
-    /// its log). Rejects a log whose header is not `columns`.
-    pub fn append(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
+    /// A log of [`DEFAULT_THERMO_COLUMNS`] that writes no file: its last row
+    /// ([`Self::last`], [`Self::summary`]) and row count only.
+    pub fn in_memory(interval: u64) -> Result<Self> {
+        Self::planned(None, DEFAULT_THERMO_COLUMNS, interval)
+    }
+
+    fn planned(path: Option<PathBuf>, columns: &[&str], interval: u64) -> Result<Self> {
         let parsed = Self::parse_columns(columns)?;
-        let path = path.as_ref().to_path_buf();
+        Ok(Self {
+            plan: LogPlan {
+                path,
+                names: columns.iter().map(|s| s.to_string()).collect(),
+                interval: interval.max(1),
+            },
+            file: None,
+            columns: parsed,
+            last: Vec::new(),
+            rows: 0,
+            line: String::new(),
+            resume_at: None,
+        })
+    }
+
+    /// Create (or overwrite) the log `path` with columns `columns` (names of
+    /// [`THERMO_COLUMNS`]), a row every `interval` steps (at least 1), and write the header,
+    /// now. Rejects an unknown or repeated column name.
+    pub fn create(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
+        let mut log = Self::planned(Some(path.as_ref().to_path_buf()), columns, interval)?;
+        log.open_file()?;
+        Ok(log)
+    }
+
+    /// Open the existing log `path` to add rows, now. Rejects a log whose header is not
+    /// `columns` ([`DpdError::Incompatible`]).
+    pub fn append(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
+        let mut log = Self::planned(Some(path.as_ref().to_path_buf()), columns, interval)?;
+        let path = path.as_ref();
         let mut first = String::new();
-        let f = File::open(&path).map_err(|e| io_error(&path, &e))?;
+        let f = File::open(path).map_err(|e| io_error(path, &e))?;
         BufReader::new(f)
             .read_line(&mut first)
-            .map_err(|e| io_error(&path, &e))?;
+            .map_err(|e| io_error(path, &e))?;
         let want = columns.join(",");
         if first.trim_end() != want {
             return Err(DpdError::Incompatible {
@@ -189,16 +228,17 @@ impl ThermoLog {
         }
         let file = OpenOptions::new()
             .append(true)
-            .open(&path)
-            .map_err(|e| io_error(&path, &e))?;
-        Ok(Self::with(file, path, columns, parsed, interval))
+            .open(path)
+            .map_err(|e| io_error(path, &e))?;
+        log.file = Some(file);
+        Ok(log)
     }
 
     /// Continue the log `path` after step `step` (a run restarted from a checkpoint of that
-    /// step): the rows before the first whose `step` is after `step` are kept, the rest of the
-    /// file (later rows, and a row a killed run left unfinished) is cut off, and rows are
-    /// appended from there. A missing file is created with its header. Rejects a log whose
-    /// header is not `columns` ([`DpdError::Incompatible`]) and columns without `step`
+    /// step), now: the rows before the first whose `step` is after `step` are kept, the rest
+    /// of the file (later rows, and a row a killed run left unfinished) is cut off, and rows
+    /// are appended from there. A missing file is created with its header. Rejects a log
+    /// whose header is not `columns` ([`DpdError::Incompatible`]) and columns without `step`
     /// (rows could not be matched to the checkpoint).
     pub fn resume(
         path: impl AsRef<Path>,
@@ -206,60 +246,48 @@ impl ThermoLog {
         interval: u64,
         step: u64,
     ) -> Result<Self> {
-        let parsed = Self::parse_columns(columns)?;
-        let Some(at_step) = columns.iter().position(|&c| c == "step") else {
-            return Err(DpdError::InvalidParameter {
-                name: "thermo columns",
-                value: columns.join(","),
-                reason: "a log continued after a restart needs a `step` column",
-            });
+        let mut log = Self::planned(Some(path.as_ref().to_path_buf()), columns, interval)?;
+        log.resume_at = Some(step);
+        log.open_file()?;
+        Ok(log)
+    }
+
+    /// Open the file: created with its header, or continued after [`Self::resume_at`].
+    fn open_file(&mut self) -> Result<()> {
+        let Some(path) = self.plan.path.clone() else {
+            return Ok(());
         };
-        let path = path.as_ref().to_path_buf();
-        if !path.exists() {
-            return Self::create(&path, columns, interval);
-        }
-        let bytes = std::fs::read(&path).map_err(|e| io_error(&path, &e))?;
-        let mut lines = bytes.split_inclusive(|&b| b == b'\n');
-        let header = lines.next().unwrap_or_default();
-        let want = columns.join(",");
-        let found = String::from_utf8_lossy(header);
-        if found.trim_end() != want {
-            return Err(DpdError::Incompatible {
-                path: path.display().to_string(),
-                what: "thermo log columns".into(),
-                expected: want,
-                found: found.trim_end().to_string(),
-            });
-        }
-        let mut keep = header.len();
-        for line in lines {
-            if line.last() != Some(&b'\n') {
-                break;
+        let names: Vec<&str> = self.plan.names.iter().map(String::as_str).collect();
+        let file = match self.resume_at.take() {
+            Some(step) if path.exists() => continue_after(&path, &names, step)?,
+            // a fresh log (or a missing one continued) starts with its header
+            Some(_) | None => {
+                let mut file = File::create(&path).map_err(|e| io_error(&path, &e))?;
+                let header = format!("{}\n", names.join(","));
+                file.write_all(header.as_bytes())
+                    .map_err(|e| io_error(&path, &e))?;
+                file
             }
-            let text = String::from_utf8_lossy(line);
-            let row_step = text
-                .trim_end()
-                .split(',')
-                .nth(at_step)
-                .and_then(|v| v.parse::<u64>().ok());
-            match row_step {
-                Some(s) if s <= step => keep += line.len(),
-                _ => break,
-            }
-        }
-        let mut file = OpenOptions::new()
-            .write(true)
-            .open(&path)
-            .map_err(|e| io_error(&path, &e))?;
-        file.set_len(keep as u64)
-            .and_then(|_| file.seek(SeekFrom::End(0)).map(|_| ()))
-            .map_err(|e| io_error(&path, &e))?;
-        Ok(Self::with(file, path, columns, parsed, interval))
+        };
+        self.file = Some(file);
+        Ok(())
     }
 
     /// Flush the rows written so far to the disk.
     pub fn flush(&mut self) -> Result<()> {
-        self.file.sync_all().map_err(|e| io_error(&self.path, &e))
+        match (&self.file, &self.plan.path) {
+            (Some(f), Some(p)) => f.sync_all().map_err(|e| io_error(p, &e)),
+            _ => Ok(()),
+        }
+    }
+
+    /// Rebuild from a checkpoint's state, to continue its file after step `step`.
+    pub(crate) fn from_saved(bytes: &[u8], step: u64) -> Result<Self> {
+        let plan: LogPlan = super::decode(bytes, "thermo log")?;
+        let names: Vec<&str> = plan.names.iter().map(String::as_str).collect();
+        let mut log = Self::planned(plan.path.clone(), &names, plan.interval)?;
+        log.resume_at = Some(step);
+        Ok(log)
     }
 
     fn parse_columns(columns: &[&str]) -> Result<Vec<Quantity>> {
@@ -289,33 +317,14 @@ impl ThermoLog {
         Ok(out)
     }
 
-    fn with(
-        file: File,
-        path: PathBuf,
-        names: &[&str],
-        columns: Vec<Quantity>,
-        interval: u64,
-    ) -> Self {
-        Self {
-            file,
-            path,
-            names: names.iter().map(|s| s.to_string()).collect(),
-            columns,
-            interval: interval.max(1),
-            last: Vec::new(),
-            rows: 0,
-            line: String::new(),
-        }
-    }
-
     /// The column names.
     pub fn columns(&self) -> &[String] {
-        &self.names
+        &self.plan.names
     }
 
-    /// The file.
-    pub fn path(&self) -> &Path {
-        &self.path
+    /// The file (`None` for a log kept in memory).
+    pub fn path(&self) -> Option<&Path> {
+        self.plan.path.as_deref()
     }
 
     /// Rows written since the log was opened.
@@ -336,7 +345,7 @@ impl ThermoLog {
     /// 40.53"`), without step and time.
     pub fn summary(&self) -> String {
         let mut s = String::new();
-        for (name, v) in self.names.iter().zip(&self.last) {
+        for (name, v) in self.plan.names.iter().zip(&self.last) {
             if name == "step" || name == "time" {
                 continue;
             }
@@ -349,18 +358,18 @@ impl ThermoLog {
     }
 
     /// The row of `snapshot`. Rejects a `z` column in 2D.
-    pub fn row<D: Dim, B: Boundary<D>>(&self, s: &Snapshot<'_, D, B>) -> Result<Vec<f64>> {
+    pub fn row<D: Dim>(&self, s: &Snapshot<'_, D>) -> Result<Vec<f64>> {
         let needs_tensor = self
             .columns
             .iter()
             .any(|q| matches!(q, Quantity::Pressure | Quantity::Tensor(..)));
         let tensor = if needs_tensor {
-            pressure_tensor(s.particles, s.boundary, s.pair)
+            pressure_tensor(s.particles, s.boundary, s.measured)
         } else {
             [[0.0; 3]; 3]
         };
         let mut out = Vec::with_capacity(self.columns.len());
-        for (q, name) in self.columns.iter().zip(&self.names) {
+        for (q, name) in self.columns.iter().zip(&self.plan.names) {
             if q.axis() >= D::D {
                 return Err(DpdError::InvalidParameter {
                     name: "thermo column",
@@ -380,7 +389,7 @@ impl ThermoLog {
                 Quantity::Tensor(a, b) => tensor[a][b],
                 Quantity::ShearOffset => s.boundary.image_offset(),
                 Quantity::Strain => s.boundary.strain(),
-                Quantity::PotentialEnergy => s.pair.energy,
+                Quantity::PotentialEnergy => s.measured.energy,
                 Quantity::KineticEnergy => kinetic_energy(p),
                 Quantity::Momentum(a) => p.momentum().get(a),
             });
@@ -389,7 +398,7 @@ impl ThermoLog {
     }
 
     /// Compute and write the row of `snapshot` (one write to the operating system).
-    pub fn write<D: Dim, B: Boundary<D>>(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
+    pub fn write<D: Dim>(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
         let row = self.row(s)?;
         self.line.clear();
         for (k, (v, q)) in row.iter().zip(&self.columns).enumerate() {
@@ -402,20 +411,107 @@ impl ThermoLog {
             }
         }
         self.line.push('\n');
-        self.file
-            .write_all(self.line.as_bytes())
-            .map_err(|e| io_error(&self.path, &e))?;
+        if self.file.is_none() && self.plan.path.is_some() {
+            self.open_file()?;
+        }
+        if let (Some(f), Some(p)) = (self.file.as_mut(), &self.plan.path) {
+            f.write_all(self.line.as_bytes())
+                .map_err(|e| io_error(p, &e))?;
+        }
         self.last = row;
         self.rows += 1;
         Ok(())
     }
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for ThermoLog {
-    fn interval(&self) -> u64 {
-        self.interval
+impl<D: Dim> Operation<D> for ThermoLog {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.plan.interval)
     }
-    fn observe(&mut self, snapshot: &Snapshot<'_, D, B>) -> Result<()> {
-        self.write(snapshot)
+
+    fn kind(&self) -> &'static str {
+        "thermo-log"
     }
+
+    fn needs_virial(&self) -> bool {
+        self.columns.iter().any(|q| {
+            matches!(
+                q,
+                Quantity::Pressure | Quantity::Tensor(..) | Quantity::PotentialEnergy
+            )
+        })
+    }
+
+    fn start(&mut self, _s: &Snapshot<'_, D>) -> Result<()> {
+        if self.file.is_none() {
+            self.open_file()?;
+        }
+        Ok(())
+    }
+
+    fn act(&mut self, s: &Snapshot<'_, D>) -> Result<Flow> {
+        self.write(s)?;
+        Ok(Flow::Continue)
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        ThermoLog::flush(self)
+    }
+
+    fn save(&self) -> Result<Option<Vec<u8>>> {
+        super::encode(&self.plan).map(Some)
+    }
+
+    fn load(&mut self, bytes: &[u8], step: u64) -> Result<()> {
+        *self = Self::from_saved(bytes, step)?;
+        Ok(())
+    }
+}
+
+/// The log `path` opened to continue after step `step` (see [`ThermoLog::resume`]).
+fn continue_after(path: &Path, columns: &[&str], step: u64) -> Result<File> {
+    let Some(at_step) = columns.iter().position(|&c| c == "step") else {
+        return Err(DpdError::InvalidParameter {
+            name: "thermo columns",
+            value: columns.join(","),
+            reason: "a log continued after a restart needs a `step` column",
+        });
+    };
+    let bytes = std::fs::read(path).map_err(|e| io_error(path, &e))?;
+    let mut lines = bytes.split_inclusive(|&b| b == b'\n');
+    let header = lines.next().unwrap_or_default();
+    let want = columns.join(",");
+    let found = String::from_utf8_lossy(header);
+    if found.trim_end() != want {
+        return Err(DpdError::Incompatible {
+            path: path.display().to_string(),
+            what: "thermo log columns".into(),
+            expected: want,
+            found: found.trim_end().to_string(),
+        });
+    }
+    let mut keep = header.len();
+    for line in lines {
+        if line.last() != Some(&b'\n') {
+            break;
+        }
+        let text = String::from_utf8_lossy(line);
+        let row_step = text
+            .trim_end()
+            .split(',')
+            .nth(at_step)
+            .and_then(|v| v.parse::<u64>().ok());
+        match row_step {
+            Some(s) if s <= step => keep += line.len(),
+            _ => break,
+        }
+    }
+    let mut file = OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| io_error(path, &e))?;
+    file.set_len(keep as u64)
+        .and_then(|_| file.seek(SeekFrom::End(0)).map(|_| ()))
+        .map_err(|e| io_error(path, &e))?;
+    Ok(file)
 }

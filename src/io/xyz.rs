@@ -21,7 +21,7 @@ use super::frames::{placed_by_id, Cell, Labels};
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Vector};
-use crate::simulation::{Observer, Snapshot};
+use crate::simulation::{Flow, Operation, Snapshot, Trigger};
 use crate::system::Particles;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -33,37 +33,61 @@ use std::path::{Path, PathBuf};
 /// The `Properties` of the frames written.
 pub const XYZ_PROPERTIES: &str = "species:S:1:pos:R:3:velo:R:3:id:I:1:body:I:1";
 
-/// Writes an extended XYZ trajectory, a frame every `interval` steps (as an observer) or
-/// whenever [`XyzWriter::write`] is called.
+/// Writes an extended XYZ trajectory, a frame every `interval` steps (as an operation) or
+/// whenever [`XyzWriter::write`] is called. [`XyzWriter::new`] opens its file when the run
+/// starts (afresh, or continued after a restart's step), and a checkpoint holds its path,
+/// interval and labels.
 #[derive(Debug)]
 pub struct XyzWriter<D: Dim> {
-    file: File,
-    path: PathBuf,
-    labels: Labels,
-    interval: u64,
+    plan: XyzPlan,
+    file: Option<File>,
     frames: u64,
     text: String,
+    resume_at: Option<u64>,
     _dim: PhantomData<D>,
 }
 
+/// What an XYZ writer is, without its open file: what a checkpoint holds of it.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct XyzPlan {
+    path: PathBuf,
+    interval: u64,
+    names: Vec<String>,
+    labels: Option<Labels>,
+}
+
 impl<D: Dim> XyzWriter<D> {
-    /// Create (or overwrite) `path` for the particles `labels` describes.
-    pub fn create(path: impl AsRef<Path>, labels: Labels, interval: u64) -> Result<Self> {
+    /// A trajectory `path` (`.xyz`, in a folder that exists), a frame every `interval` steps,
+    /// labelled at the first frame by species ([`super::DEFAULT_TYPE_NAMES`]) and body; the
+    /// file is opened when the run starts.
+    pub fn new(path: impl AsRef<Path>, interval: u64) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        let file = File::create(&path).map_err(|e| io_error(&path, &e))?;
+        super::outputs::check_output_path("trajectory", &path)?;
         Ok(Self {
-            file,
-            path,
-            labels,
-            interval: interval.max(1),
+            plan: XyzPlan {
+                path,
+                interval: interval.max(1),
+                names: super::DEFAULT_TYPE_NAMES.map(String::from).to_vec(),
+                labels: None,
+            },
+            file: None,
             frames: 0,
             text: String::new(),
+            resume_at: None,
             _dim: PhantomData,
         })
     }
 
+    /// Create (or overwrite) `path` for the particles `labels` describes, now.
+    pub fn create(path: impl AsRef<Path>, labels: Labels, interval: u64) -> Result<Self> {
+        let mut w = Self::new(path, interval)?;
+        w.plan.labels = Some(labels);
+        w.open_file()?;
+        Ok(w)
+    }
+
     /// Continue the file `path` after step `step` (a run restarted from a checkpoint of that
-    /// step): the frames before the first whose `Step=` is after `step` are kept, the rest
+    /// step), now: the frames before the first whose `Step=` is after `step` are kept, the rest
     /// of the file (later frames, and a frame a killed run left unfinished) is cut off, and
     /// frames are appended from there. A missing file is created. Rejects a kept frame of
     /// another particle count than `labels` ([`DpdError::Incompatible`]).
@@ -73,75 +97,46 @@ impl<D: Dim> XyzWriter<D> {
         interval: u64,
         step: u64,
     ) -> Result<Self> {
-        let path = path.as_ref().to_path_buf();
-        if !path.exists() {
-            return Self::create(&path, labels, interval);
-        }
-        let bytes = std::fs::read(&path).map_err(|e| io_error(&path, &e))?;
-        let (mut at, mut keep, mut frames) = (0usize, 0usize, 0u64);
-        let line_end = |from: usize| {
-            bytes[from..]
-                .iter()
-                .position(|&b| b == b'\n')
-                .map(|k| from + k + 1)
+        let mut w = Self::new(path, interval)?;
+        w.plan.labels = Some(labels);
+        w.resume_at = Some(step);
+        w.open_file()?;
+        Ok(w)
+    }
+
+    fn open_file(&mut self) -> Result<()> {
+        let Some(labels) = &self.plan.labels else {
+            return Ok(());
         };
-        while at < bytes.len() {
-            let Some(after_count) = line_end(at) else {
-                break;
-            };
-            let count = String::from_utf8_lossy(&bytes[at..after_count]);
-            let Ok(n) = count.trim().parse::<usize>() else {
-                break;
-            };
-            let Some(after_comment) = line_end(after_count) else {
-                break;
-            };
-            let comment = String::from_utf8_lossy(&bytes[after_count..after_comment]);
-            let frame_step = comment
-                .split_whitespace()
-                .find_map(|t| t.strip_prefix("Step="))
-                .and_then(|v| v.parse::<u64>().ok());
-            let mut end = Some(after_comment);
-            for _ in 0..n {
-                end = end.and_then(line_end);
-            }
-            let (Some(end), Some(frame_step)) = (end, frame_step) else {
-                break;
-            };
-            if frame_step > step {
-                break;
-            }
-            if n != labels.len() {
-                return Err(DpdError::Incompatible {
-                    path: path.display().to_string(),
-                    what: "particles in a frame".into(),
-                    expected: labels.len().to_string(),
-                    found: n.to_string(),
-                });
-            }
-            (at, keep, frames) = (end, end, frames + 1);
-        }
-        let mut file = OpenOptions::new()
-            .write(true)
-            .open(&path)
-            .map_err(|e| io_error(&path, &e))?;
-        file.set_len(keep as u64).map_err(|e| io_error(&path, &e))?;
-        file.seek(SeekFrom::End(0))
-            .map_err(|e| io_error(&path, &e))?;
+        let path = &self.plan.path;
+        let (file, frames) = match self.resume_at.take() {
+            Some(step) if path.exists() => continue_after(path, labels, step)?,
+            _ => (File::create(path).map_err(|e| io_error(path, &e))?, 0),
+        };
+        self.file = Some(file);
+        self.frames = frames;
+        Ok(())
+    }
+
+    /// Rebuild from a checkpoint's state, to continue its file after step `step`.
+    pub(crate) fn from_saved(bytes: &[u8], step: u64) -> Result<Self> {
+        let plan: XyzPlan = super::decode(bytes, "xyz")?;
         Ok(Self {
-            file,
-            path,
-            labels,
-            interval: interval.max(1),
-            frames,
+            plan,
+            file: None,
+            frames: 0,
             text: String::new(),
+            resume_at: Some(step),
             _dim: PhantomData,
         })
     }
 
     /// Flush the frames written so far to the disk.
     pub fn flush(&mut self) -> Result<()> {
-        self.file.sync_all().map_err(|e| io_error(&self.path, &e))
+        match &self.file {
+            Some(f) => f.sync_all().map_err(|e| io_error(&self.plan.path, &e)),
+            None => Ok(()),
+        }
     }
 
     /// Frames in the file.
@@ -159,7 +154,16 @@ impl<D: Dim> XyzWriter<D> {
         boundary: &B,
     ) -> Result<()> {
         let n = particles.len();
-        self.labels.check_len(n)?;
+        if self.plan.labels.is_none() {
+            self.plan.labels = Some(Labels::uniform(&["X"], n)?);
+        }
+        if self.file.is_none() {
+            self.open_file()?;
+        }
+        let (Some(labels), Some(file)) = (&self.plan.labels, self.file.as_mut()) else {
+            return Ok(());
+        };
+        labels.check_len(n)?;
         let cell = Cell::of::<D, B>(boundary);
         let lattice = cell.vectors();
         let pos = placed_by_id(particles, boundary, 0.0);
@@ -187,29 +191,118 @@ impl<D: Dim> XyzWriter<D> {
         );
         for id in 0..n {
             let (p, v) = (pos[id], vel[id]);
-            let name = self.labels.type_name(id as u32).unwrap_or("X");
-            let body = self.labels.bodies()[id];
+            let name = labels.type_name(id as u32).unwrap_or("X");
+            let body = labels.bodies()[id];
             let _ = writeln!(
                 t,
                 "{name} {} {} {} {} {} {} {id} {body}",
                 p[0], p[1], p[2], v[0], v[1], v[2]
             );
         }
-        self.file
-            .write_all(self.text.as_bytes())
-            .map_err(|e| io_error(&self.path, &e))?;
+        file.write_all(self.text.as_bytes())
+            .map_err(|e| io_error(&self.plan.path, &e))?;
         self.frames += 1;
         Ok(())
     }
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for XyzWriter<D> {
-    fn interval(&self) -> u64 {
-        self.interval
+impl<D: Dim> Operation<D> for XyzWriter<D> {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.plan.interval)
     }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
-        self.write(s.step, s.time, s.particles, s.boundary)
+
+    fn kind(&self) -> &'static str {
+        "xyz"
     }
+
+    fn needs_virial(&self) -> bool {
+        false
+    }
+
+    fn start(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
+        if self.file.is_none() {
+            if self.plan.labels.is_none() {
+                self.plan.labels = Some(Labels::of(s.particles, s.body_set, &self.plan.names)?);
+            }
+            self.open_file()?;
+        }
+        Ok(())
+    }
+
+    fn act(&mut self, s: &Snapshot<'_, D>) -> Result<Flow> {
+        self.write(s.step, s.time, s.particles, s.boundary)?;
+        Ok(Flow::Continue)
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        XyzWriter::flush(self)
+    }
+
+    fn save(&self) -> Result<Option<Vec<u8>>> {
+        super::encode(&self.plan).map(Some)
+    }
+
+    fn load(&mut self, bytes: &[u8], step: u64) -> Result<()> {
+        *self = Self::from_saved(bytes, step)?;
+        Ok(())
+    }
+}
+
+/// The file `path` opened to continue after step `step` ([`XyzWriter::resume`]), and the
+/// frames it keeps.
+fn continue_after(path: &Path, labels: &Labels, step: u64) -> Result<(File, u64)> {
+    let bytes = std::fs::read(path).map_err(|e| io_error(path, &e))?;
+    let (mut at, mut keep, mut frames) = (0usize, 0usize, 0u64);
+    let line_end = |from: usize| {
+        bytes[from..]
+            .iter()
+            .position(|&b| b == b'\n')
+            .map(|k| from + k + 1)
+    };
+    while at < bytes.len() {
+        let Some(after_count) = line_end(at) else {
+            break;
+        };
+        let count = String::from_utf8_lossy(&bytes[at..after_count]);
+        let Ok(n) = count.trim().parse::<usize>() else {
+            break;
+        };
+        let Some(after_comment) = line_end(after_count) else {
+            break;
+        };
+        let comment = String::from_utf8_lossy(&bytes[after_count..after_comment]);
+        let frame_step = comment
+            .split_whitespace()
+            .find_map(|t| t.strip_prefix("Step="))
+            .and_then(|v| v.parse::<u64>().ok());
+        let mut end = Some(after_comment);
+        for _ in 0..n {
+            end = end.and_then(line_end);
+        }
+        let (Some(end), Some(frame_step)) = (end, frame_step) else {
+            break;
+        };
+        if frame_step > step {
+            break;
+        }
+        if n != labels.len() {
+            return Err(DpdError::Incompatible {
+                path: path.display().to_string(),
+                what: "particles in a frame".into(),
+                expected: labels.len().to_string(),
+                found: n.to_string(),
+            });
+        }
+        (at, keep, frames) = (end, end, frames + 1);
+    }
+    let mut file = OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(|e| io_error(path, &e))?;
+    file.set_len(keep as u64).map_err(|e| io_error(path, &e))?;
+    file.seek(SeekFrom::End(0))
+        .map_err(|e| io_error(path, &e))?;
+    Ok((file, frames))
 }
 
 /// One column of an extended XYZ frame: a `Properties` entry and its values, row by row

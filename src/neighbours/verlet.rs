@@ -52,7 +52,8 @@ struct BuildFrame {
 
 /// What rebuilds a [`VerletList`] exactly as it was ([`VerletList::state`],
 /// [`VerletList::restore`]): what a checkpoint keeps of it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub struct ListState<D: Dim> {
     /// Positions at the last build, in storage order (wrapped into the box).
     pub reference: Vec<Vect<D>>,

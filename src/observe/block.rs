@@ -5,7 +5,7 @@
 /// The standard error comes from the scatter of block means, so it needs at least two blocks:
 /// with fewer (a short run, `n_blocks < 2`) there is no error bar, and the type says so
 /// (`stderr` is `None`), as does [`std::fmt::Display`] ("no estimate"), instead of a `NaN`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Estimate {
     /// Sample mean (`NaN` only when there are no samples at all, `blocks == 0`).
     pub mean: f64,
@@ -45,7 +45,7 @@ impl std::fmt::Display for Estimate {
 /// A time series reduced to block means, so that correlated samples give an honest error bar:
 /// the standard error is that of the block means, which are nearly independent once a block is
 /// much longer than the correlation time.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BlockAverage {
     samples: Vec<f64>,
 }

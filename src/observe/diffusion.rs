@@ -5,7 +5,7 @@ use super::block::{BlockAverage, Estimate};
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
-use crate::simulation::{Observer, Snapshot};
+use crate::simulation::{Flow, Operation, Snapshot, Trigger};
 
 /// An observer of the bodies' diffusion: every `interval` steps it follows each body's centre
 /// (unwrapped through the boundary's minimum image, so the increments between samples must
@@ -22,7 +22,8 @@ use crate::simulation::{Observer, Snapshot};
 /// Under Lees-Edwards shear use the axes across the flow (`[1]` in 2D, `[1, 2]` in 3D): the
 /// gradient and vorticity directions are not advected. The coefficient is that of the
 /// periodic box it was measured in (Hasimoto's finite-size correction is not applied).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub struct CentreDiffusion<D: Dim> {
     pub(crate) interval: u64,
     pub(crate) window: u64,
@@ -110,12 +111,30 @@ impl<D: Dim> CentreDiffusion<D> {
     }
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for CentreDiffusion<D> {
-    fn interval(&self) -> u64 {
-        self.interval
+impl<D: Dim> Operation<D> for CentreDiffusion<D> {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.interval)
     }
 
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
+    fn kind(&self) -> &'static str {
+        "diffusion"
+    }
+
+    fn needs_virial(&self) -> bool {
+        false
+    }
+
+    crate::whole_state!();
+
+    fn act(&mut self, s: &Snapshot<'_, D>) -> Result<Flow> {
+        self.observe(s)?;
+        Ok(Flow::Continue)
+    }
+}
+
+impl<D: Dim> CentreDiffusion<D> {
+    /// Take a sample of the bodies' centres in `s`.
+    pub fn observe(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
         if s.bodies.is_empty() {
             return Ok(());
         }

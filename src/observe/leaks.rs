@@ -5,7 +5,7 @@ use crate::bodies::SiteLayout;
 use crate::boundary::Boundary;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vector};
-use crate::simulation::{Observer, Snapshot};
+use crate::simulation::{Flow, Operation, Snapshot, Trigger};
 
 /// [`LeakCheck::for_layout`] calls a solvent particle inside a body when it is closer to the
 /// centre than this fraction of the layout's outer radius: well inside the shell of sites,
@@ -18,7 +18,7 @@ pub const LEAK_DEPTH: f64 = 0.75;
 /// A shell whose sites are too far apart lets the solvent in and out (the body is then a
 /// permeable cage, with another hydrodynamic size); [`LeakCheck::leaks`] says whether any was
 /// found. The cost is `N_bodies x N` distances per sample, so sample it sparsely.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LeakCheck {
     interval: u64,
     radius: f64,
@@ -112,26 +112,6 @@ impl LeakCheck {
         self.leaking_samples > 0
     }
 
-    /// The counters, for the checkpoint codec: samples, leaking samples, max, total.
-    pub(crate) fn counters(&self) -> [u64; 4] {
-        [
-            self.samples,
-            self.leaking_samples,
-            self.max_inside,
-            self.total_inside,
-        ]
-    }
-
-    /// Put the counters back (the checkpoint codec).
-    pub(crate) fn set_counters(&mut self, c: [u64; 4]) {
-        [
-            self.samples,
-            self.leaking_samples,
-            self.max_inside,
-            self.total_inside,
-        ] = c;
-    }
-
     /// Count, in this state, the solvent particles inside the bodies centred at `centres`.
     pub fn count_inside<D: Dim, B: Boundary<D>>(
         &self,
@@ -156,12 +136,30 @@ impl LeakCheck {
     }
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for LeakCheck {
-    fn interval(&self) -> u64 {
-        self.every()
+impl<D: Dim> Operation<D> for LeakCheck {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.every())
     }
 
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
+    fn kind(&self) -> &'static str {
+        "leaks"
+    }
+
+    fn needs_virial(&self) -> bool {
+        false
+    }
+
+    crate::whole_state!();
+
+    fn act(&mut self, s: &Snapshot<'_, D>) -> Result<Flow> {
+        self.observe(s)?;
+        Ok(Flow::Continue)
+    }
+}
+
+impl LeakCheck {
+    /// Take a sample: count the solvent inside the bodies of `s`.
+    pub fn observe<D: Dim>(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
         let inside = self.count_inside(s.particles, s.boundary, s.bodies.iter().map(|b| b.centre));
         self.samples += 1;
         self.total_inside += inside;

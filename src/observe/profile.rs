@@ -8,12 +8,14 @@ use crate::system::Particles;
 
 /// `v_x` averaged in `n` slabs along y, one [`BlockAverage`] per slab (one sample per call of
 /// [`VelocityProfile::sample`]), so each slab's mean carries its own error bar.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct VelocityProfile {
     pub(crate) ly: f64,
     pub(crate) bins: Vec<BlockAverage>,
-    /// Scratch of one sample (emptied at every sample).
+    /// Scratch of one sample (emptied at every sample; not saved).
+    #[serde(skip)]
     sum: Vec<f64>,
+    #[serde(skip)]
     count: Vec<usize>,
 }
 
@@ -73,8 +75,10 @@ impl VelocityProfile {
             }
             (sum, count)
         });
-        self.sum.iter_mut().for_each(|s| *s = 0.0);
-        self.count.iter_mut().for_each(|c| *c = 0);
+        self.sum.clear();
+        self.sum.resize(n, 0.0);
+        self.count.clear();
+        self.count.resize(n, 0);
         for (sum, count) in parts {
             for k in 0..n {
                 self.sum[k] += sum[k];

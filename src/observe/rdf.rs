@@ -64,7 +64,8 @@ pub fn shell_volume<D: Dim>(q: f64, dq: f64) -> f64 {
 /// assert_eq!(rdf.exclusion_radius(0.01), Some(0.5)); // lower edge of bin [0.50, 0.51)
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "", try_from = "RdfData", into = "RdfData")]
 pub struct RadialDistribution<D: Dim> {
     pub(crate) dq: f64,
     pub(crate) n_bins: usize,
@@ -73,6 +74,53 @@ pub struct RadialDistribution<D: Dim> {
     /// Scratch of one sample (zero between samples).
     pub(crate) counts: Vec<u64>,
     pub(crate) _dim: PhantomData<D>,
+}
+
+/// What a checkpoint holds of a [`RadialDistribution`]: bin width, the volume that normalises
+/// it, each bin's samples (checked when read back).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct RdfData {
+    dq: f64,
+    volume: f64,
+    bins: Vec<BlockAverage>,
+}
+
+impl<D: Dim> From<RadialDistribution<D>> for RdfData {
+    fn from(r: RadialDistribution<D>) -> Self {
+        Self {
+            dq: r.dq,
+            volume: r.volume,
+            bins: r.bins,
+        }
+    }
+}
+
+impl<D: Dim> TryFrom<RdfData> for RadialDistribution<D> {
+    type Error = DpdError;
+    fn try_from(d: RdfData) -> Result<Self> {
+        if !(d.dq.is_finite() && d.dq > 0.0 && d.volume.is_finite() && d.volume > 0.0)
+            || d.bins.is_empty()
+        {
+            return Err(DpdError::InvalidParameter {
+                name: "radial distribution",
+                value: format!(
+                    "bin width {}, volume {}, {} bins",
+                    d.dq,
+                    d.volume,
+                    d.bins.len()
+                ),
+                reason: "bin width and volume must be finite and > 0, with at least one bin",
+            });
+        }
+        Ok(Self {
+            dq: d.dq,
+            n_bins: d.bins.len(),
+            volume: d.volume,
+            counts: vec![0; d.bins.len()],
+            bins: d.bins,
+            _dim: PhantomData,
+        })
+    }
 }
 
 impl<D: Dim> RadialDistribution<D> {
@@ -252,6 +300,8 @@ impl<D: Dim> RadialDistribution<D> {
 
     /// Add per-piece counts into the histogram.
     fn add_counts(&mut self, parts: Vec<Vec<u64>>) {
+        // the scratch is not saved in checkpoints: sized here
+        self.counts.resize(self.n_bins, 0);
         for part in parts {
             for (c, p) in self.counts.iter_mut().zip(part) {
                 *c += p;

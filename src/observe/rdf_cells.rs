@@ -69,7 +69,7 @@ impl TargetCells {
             width,
             start,
             order,
-            offset: if B::SHEARED {
+            offset: if boundary.sheared() {
                 boundary.image_offset()
             } else {
                 0.0

@@ -22,7 +22,7 @@ use crate::geometry::Dim;
 use std::marker::PhantomData;
 
 /// Which parts of the stress tensor [`StressAutocorrelation`] correlates.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum StressComponents {
     /// The off-diagonal components (`xy` in 2D; `xy`, `xz`, `yz` in 3D), averaged.
     OffDiagonal,
@@ -45,7 +45,8 @@ pub const MAX_LAGS: usize = 1_000_000;
 /// to the block of sample `i`. Each block gives its own autocorrelation and integral, and the
 /// error of the viscosity is the standard error of the block integrals (which are nearly
 /// independent once a block is much longer than the lag window).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "", try_from = "AutocorrelationData<D>")]
 pub struct StressAutocorrelation<D: Dim> {
     pub(crate) interval: f64,
     pub(crate) max_lag: usize,
@@ -62,6 +63,58 @@ pub struct StressAutocorrelation<D: Dim> {
     /// The autocorrelation (per lag, normalised per component) of each finished block.
     pub(crate) blocks: Vec<Vec<f64>>,
     _dim: PhantomData<D>,
+}
+
+/// A [`StressAutocorrelation`] as read from a checkpoint, checked before use: its settings
+/// must be valid and every array of the length they imply.
+#[derive(serde::Deserialize)]
+#[serde(bound = "")]
+struct AutocorrelationData<D: Dim> {
+    interval: f64,
+    max_lag: usize,
+    block_samples: usize,
+    components: StressComponents,
+    volume: f64,
+    width: usize,
+    history: Vec<f64>,
+    samples: usize,
+    current: Vec<f64>,
+    current_counts: Vec<u64>,
+    blocks: Vec<Vec<f64>>,
+    #[serde(default)]
+    _dim: PhantomData<D>,
+}
+
+impl<D: Dim> TryFrom<AutocorrelationData<D>> for StressAutocorrelation<D> {
+    type Error = DpdError;
+    fn try_from(d: AutocorrelationData<D>) -> Result<Self> {
+        let mut s = Self::with_volume(
+            d.volume,
+            d.interval,
+            d.max_lag,
+            d.block_samples,
+            d.components,
+        )?;
+        let lags = d.max_lag + 1;
+        if d.width != s.width
+            || d.history.len() != s.history.len()
+            || d.current.len() != lags
+            || d.current_counts.len() != lags
+            || d.blocks.iter().any(|b| b.len() != lags)
+        {
+            return Err(DpdError::InvalidParameter {
+                name: "stress autocorrelation",
+                value: format!("{} lags", lags),
+                reason: "its history, block in progress and finished blocks must have the lengths its settings imply",
+            });
+        }
+        s.history = d.history;
+        s.samples = d.samples;
+        s.current = d.current;
+        s.current_counts = d.current_counts;
+        s.blocks = d.blocks;
+        Ok(s)
+    }
 }
 
 impl<D: Dim> StressAutocorrelation<D> {
@@ -302,7 +355,7 @@ fn trapezoid(y: &[f64]) -> f64 {
 /// Storage and loss moduli from an oscillatory shear run (module docs): the shear stress
 /// `sigma = -P_xy` fitted by least squares to `c + gamma_0 (G' sin(omega t) + G'' cos(omega
 /// t))`, block by block, each block a whole number of periods from the first sample.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct OscillatoryShear {
     pub(crate) strain_amplitude: f64,
     pub(crate) angular_frequency: f64,

@@ -48,7 +48,6 @@ pub use curves::{
     PackingCurve, PackingFit, DISK_PACKINGS, INTRINSIC_2D, INTRINSIC_3D,
     SPHERE_RANDOM_CLOSE_PACKING,
 };
-pub(crate) use sampler::BodyRdf;
 pub use sampler::{GroupSeries, RheologySampler};
 pub use viscosity::{
     bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, shear_viscosity,

@@ -1,4 +1,4 @@
-//! An observer that samples what a rheology run reports, block-averaged.
+//! An operation that samples what a rheology run reports, block-averaged.
 
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
@@ -6,10 +6,10 @@ use crate::geometry::{Dim, Vect};
 use crate::observe::{
     thermo, BlockAverage, Estimate, LinearFit, RadialDistribution, VelocityProfile,
 };
-use crate::simulation::{body_temperatures, Observer, Snapshot};
+use crate::simulation::{body_temperatures, Flow, Operation, Snapshot, Trigger};
 
 /// The temperature of one group of particles, chosen by species.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct GroupSeries {
     /// A name for tables (`"solvent"`, `"constituents"`).
     pub name: String,
@@ -37,14 +37,16 @@ pub struct GroupSeries {
 /// particles.add_streaming_velocity(&boundary);
 /// let force = PaperDpd::paper(1.0)?;
 /// let mut sim = SimulationBuilder::new(boundary, particles, force).build()?;
-/// let mut sampler = RheologySampler::new(10)?.with_profile(8, 8.0)?;
-/// sim.run(200, &mut [&mut sampler])?;
+/// let sampler = sim.add(RheologySampler::new(10)?.with_profile(8, 8.0)?);
+/// sim.run(200)?;
+/// let sampler = sim.operation(&sampler)?;
 /// assert_eq!(sampler.kbt.len(), 20);
 /// let eta = sampler.shear_viscosity(0.1, 4)?;
 /// assert!(eta.mean.is_finite() && eta.stderr.is_some_and(|se| se >= 0.0));
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub struct RheologySampler<D: Dim> {
     pub(crate) interval: u64,
     /// `kBT` of the whole domain.
@@ -63,7 +65,8 @@ pub struct RheologySampler<D: Dim> {
 }
 
 /// `g(q)` of some species around the body centres, and among themselves.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
 pub(crate) struct BodyRdf<D: Dim> {
     pub(crate) species: Vec<u16>,
     pub(crate) around_bodies: RadialDistribution<D>,
@@ -71,8 +74,10 @@ pub(crate) struct BodyRdf<D: Dim> {
     /// Sample the (costlier) distribution among the targets every this many observations.
     pub(crate) among_every: u64,
     pub(crate) seen: u64,
-    /// Scratch of one observation.
+    /// Scratch of one observation (not saved).
+    #[serde(skip)]
     pub(crate) targets: Vec<Vect<D>>,
+    #[serde(skip)]
     pub(crate) centres: Vec<Vect<D>>,
 }
 
@@ -182,13 +187,27 @@ impl<D: Dim> RheologySampler<D> {
     }
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for RheologySampler<D> {
-    fn interval(&self) -> u64 {
-        self.interval
+impl<D: Dim> Operation<D> for RheologySampler<D> {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.interval)
     }
 
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
-        let (p, b, pair) = (s.particles, s.boundary, s.pair);
+    fn kind(&self) -> &'static str {
+        "rheology"
+    }
+
+    crate::whole_state!();
+
+    fn act(&mut self, s: &Snapshot<'_, D>) -> Result<Flow> {
+        self.observe(s)?;
+        Ok(Flow::Continue)
+    }
+}
+
+impl<D: Dim> RheologySampler<D> {
+    /// Take one sample of `s` (what [`Operation::act`] does).
+    pub fn observe(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
+        let (p, b, pair) = (s.particles, s.boundary, s.measured);
         let groups: Vec<&[u16]> = self.groups.iter().map(|g| g.species.as_slice()).collect();
         // the sums over particles on the simulation's threads (the same bits on any count)
         let (kbt, group_kbt, t) = s.in_pool(|threads| {

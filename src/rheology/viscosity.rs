@@ -149,7 +149,7 @@ pub struct DilutePoint {
 }
 
 /// The hydrodynamic radius from the dilute Einstein slope (see [`hydrodynamic_radius`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HydrodynamicFit {
     /// Slope of `eta_r - 1` against the number of bodies, through the origin.
     pub slope: f64,

@@ -1,62 +1,84 @@
-//! The simulation: a builder that composes the pieces a scene needs, and the step loop.
+//! The simulation: [`Simulation`], one type for every scene, its builder, the one step loop
+//! ([`Simulation::run`]) and the operations it carries out on the way
+//! ([`operations`]: writers, samplers, the checkpointer, the progress line).
+//!
+//! A simulation's box, pair force, integrator and bodies are chosen at run time and held
+//! behind small traits ([`SimBox`], [`PairKernel`], [`Integrator`], [`BodyHooks`]); each is
+//! called once per pass or per step. The pair loop and the neighbour list inside
+//! [`Interactions`] stay compiled for the force and the box, so the choice costs nothing per
+//! pair.
 
 pub use crate::bodies::body_temperatures;
 use crate::bodies::{BodyHooks, BodyState, NoBodies};
-use crate::boundary::Boundary;
+use crate::boundary::{Boundary, SimBox};
 use crate::error::{positive, DpdError, Result};
-use crate::forces::{Interactions, PairForce, VirialEnergy};
+use crate::forces::{Interactions, IntoKernel, PairKernel, VirialEnergy};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::integrators::{GrootWarren, Integrator, StepParts};
 use crate::noise::PairNoise;
 use crate::parallel::{self, Pool, Threads};
 use crate::system::Particles;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
+pub mod operations;
 mod restart;
-pub use restart::CHECKPOINT_SECTIONS;
+
+pub use operations::{Flow, Handle, Operation, SavedOperation, Trigger};
+pub use restart::{BodiesRegistry, OperationRegistry, Setup, CHECKPOINT_SECTIONS};
+
+use operations::Operations;
 
 /// What a builder made from a checkpoint carries beyond the components: what restores the
-/// run's counters and neighbour list instead of starting afresh ([`SimulationBuilder::restore`]).
+/// run's counters and neighbour list instead of starting afresh.
 #[derive(Clone, Debug)]
-struct Resume<D: Dim> {
+pub(crate) struct Resume<D: Dim> {
     /// The neighbour list's last build.
-    list: crate::neighbours::ListState<D>,
+    pub(crate) list: crate::neighbours::ListState<D>,
     /// Steps taken (keys the pair noise).
-    step: u64,
+    pub(crate) step: u64,
     /// The temperature-runaway reference of the saved run.
-    runaway_reference: f64,
+    pub(crate) runaway_reference: f64,
     /// The last measured virial and energy.
-    measure: VirialEnergy,
+    pub(crate) measure: VirialEnergy,
     /// Where the state came from (for errors).
-    source: String,
+    pub(crate) source: String,
 }
 
-/// What an observer sees after a step.
+/// What an operation sees after a step.
 #[derive(Debug)]
-pub struct Snapshot<'a, D: Dim, B> {
+pub struct Snapshot<'a, D: Dim> {
     /// Steps taken so far.
     pub step: u64,
     /// Simulated time.
     pub time: f64,
+    /// The time step.
+    pub dt: f64,
     /// The particles (storage order).
     pub particles: &'a Particles<D>,
     /// The box.
-    pub boundary: &'a B,
-    /// Virial and potential energy of this step's force evaluation: the pairs' and the
-    /// bodies' (tethers, constraint forces).
-    pub pair: &'a VirialEnergy,
+    pub boundary: &'a SimBox<D>,
+    /// Virial and potential energy of every internal force at this step's force evaluation:
+    /// the pairs' and the bodies' (tethers, constraint forces); measured on the steps an
+    /// operation that [`Operation::needs_virial`] acts.
+    pub measured: &'a VirialEnergy,
     /// Every body's centre, velocity and kinetic energies ([`BodyHooks::states`]; empty
     /// without bodies). [`Snapshot::body_temperatures`] reduces them.
     pub bodies: &'a [BodyState<D>],
-    /// The threads an observer may use ([`Snapshot::in_pool`]); the crate's observers give
+    /// The bodies themselves (their members, for writers that label particles by body).
+    pub body_set: &'a dyn BodyHooks<D>,
+    /// The thermostat's `kBT`, if the force has one.
+    pub thermostat: Option<f64>,
+    /// The threads an operation may use ([`Snapshot::in_pool`]); the crate's operations give
     /// the same bits for any count.
     pub threads: Threads,
     /// The simulation's thread pool (`None`: everything runs in place).
     pub pool: Option<&'a Pool>,
 }
 
-impl<D: Dim, B> Snapshot<'_, D, B> {
+impl<D: Dim> Snapshot<'_, D> {
     /// Run `f(threads)` on the simulation's pool (in place without one, or with one thread),
-    /// so that an observer's parallel sums ([`crate::parallel`]) use the simulation's threads.
+    /// so that an operation's parallel sums ([`crate::parallel`]) use the simulation's threads.
     pub fn in_pool<R: Send>(&self, f: impl FnOnce(Threads) -> R + Send) -> R {
         let threads = self.threads;
         match self.pool {
@@ -72,83 +94,52 @@ impl<D: Dim, B> Snapshot<'_, D, B> {
     }
 }
 
-/// Something that looks at the simulation every `interval()` steps.
-///
-/// On the steps an observer is due, the force evaluation also measures the pair virial and
-/// energy; on other steps that work is skipped.
-pub trait Observer<D: Dim, B: Boundary<D>> {
-    /// Observe every this many steps (at least 1).
-    fn interval(&self) -> u64 {
-        1
-    }
-    /// Look at the state after a step.
-    fn observe(&mut self, snapshot: &Snapshot<'_, D, B>) -> Result<()>;
-}
-
 /// Builds a [`Simulation`]; every value is checked in [`SimulationBuilder::build`]. Clone it
 /// to start several runs from one scene.
 #[derive(Clone, Debug)]
-pub struct SimulationBuilder<D: Dim, B, F, I = GrootWarren, C = NoBodies> {
-    boundary: B,
-    particles: Particles<D>,
-    bodies: C,
-    force: F,
-    integrator: I,
-    dt: f64,
-    seed: u64,
+pub struct SimulationBuilder<D: Dim> {
+    pub(crate) boundary: SimBox<D>,
+    pub(crate) particles: Particles<D>,
+    pub(crate) bodies: Box<dyn BodyHooks<D>>,
+    pub(crate) kernel: Box<dyn PairKernel<D>>,
+    pub(crate) integrator: Box<dyn Integrator<D>>,
+    pub(crate) dt: f64,
+    pub(crate) seed: u64,
     /// Fixed skin (`None`: chosen at every build from the measured motion).
-    skin: Option<f64>,
-    max_displacement: Option<f64>,
-    runaway: f64,
+    pub(crate) skin: Option<f64>,
+    pub(crate) max_displacement: Option<f64>,
+    pub(crate) runaway: f64,
     /// Threads asked for (`None`: all cores).
-    threads: Option<usize>,
+    pub(crate) threads: Option<usize>,
     /// Particles from which the steps use the threads.
-    parallel_from: usize,
+    pub(crate) parallel_from: usize,
+    /// What run this is, in any stable text (a scene's description): saved in checkpoints and
+    /// compared by [`Simulation::continue_from`].
+    pub(crate) description: Option<String>,
     /// Set when the builder was made from a checkpoint.
-    resume: Option<Box<Resume<D>>>,
+    pub(crate) resume: Option<Box<Resume<D>>>,
 }
-
-/// A fluid without bodies: `Simulation<D, B, F, I, NoBodies>` with the paper's force and
-/// velocity Verlet unless said.
-pub type FluidSimulation<
-    D,
-    B = crate::boundary::Periodic<D>,
-    F = crate::forces::PaperDpd,
-    I = GrootWarren,
-> = Simulation<D, B, F, I, NoBodies>;
-
-/// A suspension of spring colloids, under Lees-Edwards shear with the paper's force and velocity
-/// Verlet unless said.
-pub type SpringSuspension<
-    D,
-    B = crate::boundary::LeesEdwards<D>,
-    F = crate::forces::PaperDpd,
-    I = GrootWarren,
-> = Simulation<D, B, F, I, crate::bodies::SpringColloids<D>>;
-
-/// A suspension of frozen colloids, under Lees-Edwards shear with the paper's force and
-/// velocity Verlet unless said.
-pub type FrozenSuspension<
-    D,
-    B = crate::boundary::LeesEdwards<D>,
-    F = crate::forces::PaperDpd,
-    I = GrootWarren,
-> = Simulation<D, B, F, I, crate::bodies::FrozenColloids<D>>;
 
 /// Default [`SimulationBuilder::temperature_runaway`] factor.
 pub const DEFAULT_RUNAWAY_FACTOR: f64 = 10.0;
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWarren, NoBodies> {
-    /// Start from a box, its particles and the pair force. Defaults: velocity Verlet,
-    /// `dt = 0.01`, seed 0, the neighbour skin chosen at every build (starting at `0.3 r_c`),
-    /// largest step displacement `r_c / 2`.
-    pub fn new(boundary: B, particles: Particles<D>, force: F) -> Self {
+impl<D: Dim> SimulationBuilder<D> {
+    /// Start from a box ([`crate::boundary::Periodic`], [`crate::boundary::LeesEdwards`] or a
+    /// [`SimBox`]), its particles and the pair force (any [`crate::forces::PairForce`], or a
+    /// [`PairKernel`] made from runtime parameters: [`crate::forces::DpdSpec::kernel`]).
+    /// Defaults: no bodies, velocity Verlet, `dt = 0.01`, seed 0, the neighbour skin chosen at
+    /// every build (starting at `0.3 r_c`), largest step displacement `r_c / 2`.
+    pub fn new(
+        boundary: impl Into<SimBox<D>>,
+        particles: Particles<D>,
+        force: impl IntoKernel<D>,
+    ) -> Self {
         Self {
-            boundary,
+            boundary: boundary.into(),
             particles,
-            bodies: NoBodies,
-            force,
-            integrator: GrootWarren::velocity_verlet(),
+            bodies: Box::new(NoBodies),
+            kernel: force.into_kernel(),
+            integrator: Box::new(GrootWarren::velocity_verlet()),
             dt: 0.01,
             seed: 0,
             skin: None,
@@ -156,50 +147,32 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>> SimulationBuilder<D, B, F, GrootWa
             runaway: DEFAULT_RUNAWAY_FACTOR,
             threads: None,
             parallel_from: parallel::MIN_PARALLEL_PARTICLES,
+            description: None,
             resume: None,
         }
     }
-}
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
-    SimulationBuilder<D, B, F, I, C>
-{
     /// Use integrator `integrator`.
-    pub fn integrator<J: Integrator<D>>(self, integrator: J) -> SimulationBuilder<D, B, F, J, C> {
-        SimulationBuilder {
-            boundary: self.boundary,
-            particles: self.particles,
-            bodies: self.bodies,
-            force: self.force,
-            integrator,
-            dt: self.dt,
-            seed: self.seed,
-            skin: self.skin,
-            max_displacement: self.max_displacement,
-            runaway: self.runaway,
-            threads: self.threads,
-            parallel_from: self.parallel_from,
-            resume: self.resume,
-        }
+    pub fn integrator(self, integrator: impl Integrator<D> + 'static) -> Self {
+        self.integrator_boxed(Box::new(integrator))
+    }
+
+    /// Use the integrator `integrator` (chosen at run time:
+    /// [`crate::integrators::IntegratorKind::build`]).
+    pub fn integrator_boxed(mut self, integrator: Box<dyn Integrator<D>>) -> Self {
+        self.integrator = integrator;
+        self
     }
 
     /// The scene's bodies (their constituents must already be among the particles).
-    pub fn bodies<K: BodyHooks<D>>(self, bodies: K) -> SimulationBuilder<D, B, F, I, K> {
-        SimulationBuilder {
-            boundary: self.boundary,
-            particles: self.particles,
-            bodies,
-            force: self.force,
-            integrator: self.integrator,
-            dt: self.dt,
-            seed: self.seed,
-            skin: self.skin,
-            max_displacement: self.max_displacement,
-            runaway: self.runaway,
-            threads: self.threads,
-            parallel_from: self.parallel_from,
-            resume: self.resume,
-        }
+    pub fn bodies(self, bodies: impl BodyHooks<D>) -> Self {
+        self.bodies_boxed(Box::new(bodies))
+    }
+
+    /// The scene's bodies, chosen at run time.
+    pub fn bodies_boxed(mut self, bodies: Box<dyn BodyHooks<D>>) -> Self {
+        self.bodies = bodies;
+        self
     }
 
     /// Run on `n` threads (default: all cores; 1 runs every loop in place, without a thread
@@ -257,17 +230,23 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         self
     }
 
+    /// Describe the run (its settings, in any stable text): every checkpoint holds the
+    /// description, and [`Simulation::continue_from`] refuses a checkpoint of another one.
+    pub fn describe(mut self, description: impl Into<String>) -> Self {
+        self.description = Some(description.into());
+        self
+    }
+
     /// Check everything and compute the initial forces.
-    pub fn build(self) -> Result<Simulation<D, B, F, I, C>> {
+    pub fn build(self) -> Result<Simulation<D>> {
         positive("dt", self.dt)?;
-        let rc0 = self.force.cutoff();
+        let rc = self.kernel.cutoff();
+        positive("r_c", rc)?;
         let skin = match self.skin {
             Some(s) => crate::error::non_negative("skin", s)?,
             // the first lifetime's skin (the box must allow it)
-            None => 0.3 * rc0,
+            None => 0.3 * rc,
         };
-        let rc = self.force.cutoff();
-        positive("r_c", rc)?;
         if let Some(l) = self.max_displacement {
             if l != f64::INFINITY {
                 positive("max_step_displacement", l)?;
@@ -284,11 +263,11 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         match &self.resume {
             // between list builds a position may stand outside the box
             Some(r) => {
-                crate::io::check_restored(&self.particles, &r.list, &self.boundary, &r.source)?
+                restart::check_restored(&self.particles, &r.list, &self.boundary, &r.source)?
             }
             None => self.particles.check_inside(&self.boundary)?,
         }
-        let n_species = self.force.n_species();
+        let n_species = self.kernel.n_species();
         for (k, &s) in self.particles.species.iter().enumerate() {
             if s as usize >= n_species {
                 return Err(DpdError::UnknownSpecies {
@@ -300,7 +279,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         }
         // a run may start hotter than its thermostat (a quench): the larger one is the scale
         let initial = crate::observe::kinetic_temperature(&self.particles, &self.boundary);
-        let reference = match (&self.resume, self.force.temperature()) {
+        let reference = match (&self.resume, self.kernel.temperature()) {
             // the saved run's reference, not the temperature at the restart
             (Some(r), _) => r.runaway_reference,
             (None, Some(t)) if t > 0.0 => t.max(initial),
@@ -318,7 +297,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             None => Threads::all_cores(),
         };
         let pool = Pool::new(threads)?;
-        let mut interactions = Interactions::new(self.force, &self.boundary, skin)?;
+        let mut interactions = Interactions::new(self.kernel, &self.boundary, skin)?;
         interactions.set_threads(threads);
         interactions.set_auto_skin(self.skin.is_none());
         let resume = self.resume;
@@ -343,6 +322,9 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
             scratch: Vec::new(),
             body_states: Vec::new(),
             auto_skin: self.skin.is_none(),
+            ops: Operations::default(),
+            description: self.description,
+            interrupt: None,
         };
         let threads = sim.step_threads();
         sim.interactions.set_threads(threads);
@@ -367,14 +349,29 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
     }
 }
 
-/// A running simulation of particles in a box with a pair force and an integrator.
-#[derive(Clone, Debug)]
-pub struct Simulation<D: Dim, B, F, I, C = NoBodies> {
+/// A running simulation: particles in a box with a pair force, an integrator, bodies, and the
+/// operations it carries out while it runs.
+///
+/// ```
+/// use dpd_core::prelude::*;
+/// use dpd_core::io::ThermoLog;
+///
+/// // the paper's 2D fluid, a thermo log every 100 steps
+/// let boundary = Periodic::<D2>::cube(8.0)?;
+/// let particles = Particles::random_fluid(&boundary, 256, 1.0, 1.0, 3)?;
+/// let mut sim = SimulationBuilder::new(boundary, particles, PaperDpd::paper(1.0)?).build()?;
+/// let log = sim.add(ThermoLog::in_memory(100)?);
+/// sim.run(500)?;
+/// assert_eq!(sim.operation(&log)?.rows(), 5);
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
+#[derive(Debug)]
+pub struct Simulation<D: Dim> {
     particles: Particles<D>,
-    bodies: C,
-    boundary: B,
-    interactions: Interactions<D, F>,
-    integrator: I,
+    bodies: Box<dyn BodyHooks<D>>,
+    boundary: SimBox<D>,
+    interactions: Interactions<D>,
+    integrator: Box<dyn Integrator<D>>,
     noise: PairNoise,
     dt: f64,
     step: u64,
@@ -389,6 +386,9 @@ pub struct Simulation<D: Dim, B, F, I, C = NoBodies> {
     body_states: Vec<BodyState<D>>,
     /// Whether the neighbour skin is chosen at every build (for checkpoints).
     auto_skin: bool,
+    ops: Operations<D>,
+    description: Option<String>,
+    interrupt: Option<Arc<AtomicBool>>,
 }
 
 /// Two sums reduced together.
@@ -418,19 +418,21 @@ struct Runaway {
     dof: f64,
 }
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
-    Simulation<D, B, F, I, C>
-{
+impl<D: Dim> Simulation<D> {
     /// Split the simulation into the integrator and the parts a step borrows.
-    fn split(&mut self, measure: bool, threads: Threads) -> (&mut I, StepParts<'_, D, B, F, C>) {
-        if C::ACTIVE {
+    fn split(
+        &mut self,
+        measure: bool,
+        threads: Threads,
+    ) -> (&mut dyn Integrator<D>, StepParts<'_, D>) {
+        if self.bodies.active() {
             self.bodies.set_threads(threads);
         }
         (
-            &mut self.integrator,
+            &mut *self.integrator,
             StepParts {
                 particles: &mut self.particles,
-                bodies: &mut self.bodies,
+                bodies: &mut *self.bodies,
                 boundary: &mut self.boundary,
                 interactions: &mut self.interactions,
                 noise: self.noise,
@@ -444,22 +446,23 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         )
     }
 
-    /// Read the bodies' states for observers.
+    /// Read the bodies' states for operations.
     fn update_body_states(&mut self) {
-        if C::ACTIVE {
+        if self.bodies.active() {
             self.bodies.states(&self.boundary, &mut self.body_states);
         }
     }
 
-    /// One step without measuring the virial.
+    /// One step (and the operations due after it).
     pub fn step(&mut self) -> Result<()> {
-        self.advance(false)
+        self.run(1)
     }
 
-    /// One step that also measures the pair virial and energy ([`Self::pair_measure`]).
+    /// One step that also measures the pair virial and energy ([`Self::measured`]), and the
+    /// operations due after it.
     pub fn step_measured(&mut self) -> Result<&VirialEnergy> {
-        self.advance(true)?;
-        self.update_body_states();
+        let end = self.step + 1;
+        self.run_to(end, true)?;
         Ok(self.interactions.measure())
     }
 
@@ -504,11 +507,12 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
     fn guard(&self, threads: Threads) -> Result<()> {
         let p = &self.particles;
         let boundary = &self.boundary;
+        let sheared = boundary.sheared();
         let (twice_ke, positions) = parallel::sum_chunks(threads, p.len(), |range| {
             let mut sums = Sums2::default();
             for k in range {
                 let (r, v) = (p.pos[k], p.vel[k]);
-                let u = if B::SHEARED {
+                let u = if sheared {
                     v - boundary.streaming_velocity(r)
                 } else {
                     v
@@ -555,33 +559,183 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         Ok(())
     }
 
-    /// Run `steps` steps, calling each observer when it is due.
-    pub fn run(&mut self, steps: u64, observers: &mut [&mut dyn Observer<D, B>]) -> Result<()> {
-        for _ in 0..steps {
+    /// Run `steps` steps, carrying out every operation at the steps its trigger names (those at
+    /// the end of a run after the last one). This is the one loop of the crate.
+    ///
+    /// An operation may end the run early ([`Flow::Stop`]); an interrupt
+    /// ([`Self::set_interrupt`]) ends it with [`DpdError::Interrupted`] at a step boundary.
+    /// Either way every operation's files are flushed and the simulation stays usable.
+    pub fn run(&mut self, steps: u64) -> Result<()> {
+        let end = self.step.saturating_add(steps);
+        self.run_to(end, false)
+    }
+
+    /// Run until the step count reaches `step` (nothing when it has): how a restarted run
+    /// finishes what it was started for.
+    pub fn run_until(&mut self, step: u64) -> Result<()> {
+        self.run_to(step, false)
+    }
+
+    fn run_to(&mut self, end: u64, measure_all: bool) -> Result<()> {
+        if self.step >= end {
+            return Ok(());
+        }
+        self.start_operations()?;
+        let result = self.steps_to(end, measure_all);
+        let flushed = self.ops.flush();
+        result.and(flushed)
+    }
+
+    fn steps_to(&mut self, end: u64, measure_all: bool) -> Result<()> {
+        while self.step < end {
+            if let Some(flag) = &self.interrupt {
+                if flag.swap(false, Ordering::Relaxed) {
+                    return Err(DpdError::Interrupted { step: self.step });
+                }
+            }
             let next = self.step + 1;
-            let due = |o: &&mut dyn Observer<D, B>| next.is_multiple_of(o.interval().max(1));
-            let measure = observers.iter().any(due);
-            self.advance(measure)?;
-            if measure {
+            let last = next == end;
+            let (any, measure) = self.ops.due(next, last);
+            self.advance(measure || measure_all)?;
+            if any {
                 self.update_body_states();
-                let snapshot = Snapshot {
-                    step: self.step,
-                    time: self.time(),
-                    particles: &self.particles,
-                    boundary: &self.boundary,
-                    pair: self.interactions.measure(),
-                    bodies: &self.body_states,
-                    threads: self.step_threads(),
-                    pool: Some(&self.pool),
-                };
-                for o in observers.iter_mut() {
-                    if self.step.is_multiple_of(o.interval().max(1)) {
-                        o.observe(&snapshot)?;
-                    }
+                if self.act(last)? {
+                    break;
                 }
             }
         }
         Ok(())
+    }
+
+    /// Hand every operation the state at the start of a run.
+    fn start_operations(&mut self) -> Result<()> {
+        if self.ops.entries.is_empty() {
+            return Ok(());
+        }
+        self.update_body_states();
+        // the operations are taken out while they look at the rest of the simulation
+        let mut ops = std::mem::take(&mut self.ops);
+        let snapshot = snapshot_of(self);
+        let started = ops
+            .entries
+            .iter_mut()
+            .try_for_each(|e| e.op.start(&snapshot));
+        self.ops = ops;
+        started
+    }
+
+    /// The operations due at this step act; returns whether one stopped the run.
+    fn act(&mut self, last: bool) -> Result<bool> {
+        let step = self.step;
+        let mut checkpoints = Vec::new();
+        let mut stop = false;
+        let mut ops = std::mem::take(&mut self.ops);
+        let snapshot = snapshot_of(self);
+        let acted = ops.entries.iter_mut().try_for_each(|e| {
+            if e.trigger.due(step) || (last && e.trigger.at_end) {
+                match e.op.act(&snapshot)? {
+                    Flow::Continue => {}
+                    Flow::Checkpoint(path) => {
+                        if !checkpoints.contains(&path) {
+                            checkpoints.push(path);
+                        }
+                    }
+                    Flow::Stop => stop = true,
+                }
+            }
+            Ok(())
+        });
+        self.ops = ops;
+        acted?;
+        for path in checkpoints {
+            self.write_checkpoint(&path)?;
+        }
+        Ok(stop)
+    }
+
+    /// Stop the run at the next step boundary once `flag` is set (the flag is cleared when the
+    /// run stops): how a signal handler or another thread interrupts a long run.
+    pub fn set_interrupt(&mut self, flag: Arc<AtomicBool>) {
+        self.interrupt = Some(flag);
+    }
+
+    /// Add `op` with its own trigger ([`Operation::trigger`]) under a name made from its kind
+    /// (`rheology`, `rheology#2`, ...), after the operations already there.
+    pub fn add<T: Operation<D>>(&mut self, op: T) -> Handle<T> {
+        let name = self.ops.free_name(op.kind());
+        let trigger = op.trigger();
+        self.ops.push(name, trigger, op)
+    }
+
+    /// Add `op` under `name` with `trigger`. A saved state of that name waiting from a restart
+    /// ([`Self::restore`], [`Self::continue_from`]) is loaded into it; a name already taken,
+    /// or a saved state of another kind, is an error.
+    pub fn attach<T: Operation<D>>(
+        &mut self,
+        name: &str,
+        trigger: Trigger,
+        op: T,
+    ) -> Result<Handle<T>> {
+        self.ops.insert(name.to_string(), trigger, op)
+    }
+
+    /// The operation `handle` names.
+    pub fn operation<T: Operation<D>>(&self, handle: &Handle<T>) -> Result<&T> {
+        self.ops
+            .position(handle.id)
+            .and_then(|k| operations::downcast::<D, T>(&*self.ops.entries[k].op))
+            .ok_or_else(|| missing_operation(handle.name()))
+    }
+
+    /// The operation `handle` names, mutably.
+    pub fn operation_mut<T: Operation<D>>(&mut self, handle: &Handle<T>) -> Result<&mut T> {
+        match self.ops.position(handle.id) {
+            Some(k) => operations::downcast_mut::<D, T>(&mut *self.ops.entries[k].op)
+                .ok_or_else(|| missing_operation(handle.name())),
+            None => Err(missing_operation(handle.name())),
+        }
+    }
+
+    /// The operation of type `T` named `name` (one a restart re-attached).
+    pub fn find<T: Operation<D>>(&self, name: &str) -> Option<&T> {
+        self.ops
+            .entries
+            .iter()
+            .find(|e| e.name == name)
+            .and_then(|e| operations::downcast::<D, T>(&*e.op))
+    }
+
+    /// A handle to the operation of type `T` named `name`.
+    pub fn handle<T: Operation<D>>(&self, name: &str) -> Option<Handle<T>> {
+        let e = self.ops.entries.iter().find(|e| e.name == name)?;
+        operations::downcast::<D, T>(&*e.op)?;
+        Some(Handle {
+            id: e.id,
+            name: e.name.clone(),
+            kind: std::marker::PhantomData,
+        })
+    }
+
+    /// Remove the operation `handle` names and hand it back.
+    pub fn remove<T: Operation<D>>(&mut self, handle: Handle<T>) -> Result<T> {
+        let k = self
+            .ops
+            .position(handle.id)
+            .ok_or_else(|| missing_operation(handle.name()))?;
+        let e = self.ops.entries.remove(k);
+        let any: Box<dyn std::any::Any> = e.op;
+        any.downcast::<T>()
+            .map(|b| *b)
+            .map_err(|_| missing_operation(handle.name()))
+    }
+
+    /// The names and kinds of the operations, in the order they act.
+    pub fn operation_names(&self) -> Vec<(String, &'static str)> {
+        self.ops
+            .entries
+            .iter()
+            .map(|e| (e.name.clone(), e.op.kind()))
+            .collect()
     }
 
     /// The particles.
@@ -595,27 +749,32 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
     }
 
     /// The bodies.
-    pub fn bodies(&self) -> &C {
-        &self.bodies
+    pub fn bodies(&self) -> &dyn BodyHooks<D> {
+        &*self.bodies
+    }
+
+    /// The bodies as their type `T` (`None` for bodies of another type).
+    pub fn bodies_as<T: BodyHooks<D>>(&self) -> Option<&T> {
+        (&*self.bodies as &dyn std::any::Any).downcast_ref::<T>()
     }
 
     /// The box.
-    pub fn boundary(&self) -> &B {
+    pub fn boundary(&self) -> &SimBox<D> {
         &self.boundary
     }
 
     /// The pair force and neighbour list.
-    pub fn interactions(&self) -> &Interactions<D, F> {
+    pub fn interactions(&self) -> &Interactions<D> {
         &self.interactions
     }
 
     /// The integrator.
-    pub fn integrator(&self) -> &I {
-        &self.integrator
+    pub fn integrator(&self) -> &dyn Integrator<D> {
+        &*self.integrator
     }
 
-    /// Pair virial and energy of the last measured step.
-    pub fn pair_measure(&self) -> &VirialEnergy {
+    /// Virial and energy of every internal force at the last measured step.
+    pub fn measured(&self) -> &VirialEnergy {
         self.interactions.measure()
     }
 
@@ -634,19 +793,20 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         self.dt
     }
 
+    /// Seed of the pair noise.
+    pub fn seed(&self) -> u64 {
+        self.noise.seed()
+    }
+
+    /// The run's description ([`SimulationBuilder::describe`]).
+    pub fn description(&self) -> Option<&str> {
+        self.description.as_deref()
+    }
+
     /// A snapshot of the current state (with the last measured virial and the bodies' states
     /// of the last measured step).
-    pub fn snapshot(&self) -> Snapshot<'_, D, B> {
-        Snapshot {
-            step: self.step,
-            time: self.time(),
-            particles: &self.particles,
-            boundary: &self.boundary,
-            pair: self.interactions.measure(),
-            bodies: &self.body_states,
-            threads: self.step_threads(),
-            pool: Some(&self.pool),
-        }
+    pub fn snapshot(&self) -> Snapshot<'_, D> {
+        snapshot_of(self)
     }
 
     /// Approximate heap memory held, in bytes.
@@ -656,5 +816,31 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>
         // pos, vel, force, scratch; mass, inv_mass, scratch; species and its scratch;
         // id, group, their scratch, index map
         n * (4 * v + 3 * 8 + 2 * 2 + 4 * 4) + self.interactions.memory_bytes()
+    }
+}
+
+/// The snapshot of `sim` (a function of its fields, so that the operations can be borrowed
+/// mutably beside it).
+fn snapshot_of<D: Dim>(sim: &Simulation<D>) -> Snapshot<'_, D> {
+    Snapshot {
+        step: sim.step,
+        time: sim.step as f64 * sim.dt,
+        dt: sim.dt,
+        particles: &sim.particles,
+        boundary: &sim.boundary,
+        measured: sim.interactions.measure(),
+        bodies: &sim.body_states,
+        body_set: &*sim.bodies,
+        thermostat: sim.interactions.kernel().temperature(),
+        threads: sim.step_threads(),
+        pool: Some(&sim.pool),
+    }
+}
+
+fn missing_operation(name: &str) -> DpdError {
+    DpdError::InvalidParameter {
+        name: "operation",
+        value: format!("`{name}`"),
+        reason: "the simulation holds no operation of this name and type",
     }
 }
