@@ -12,8 +12,8 @@
 mod common;
 
 use clap::Parser;
-use common::colloid::{run, ColloidArgs, Setup};
-use common::{non_negative, write_file, write_json_rows, Json};
+use common::colloid::{from_args, rdf_csv, write_json, ColloidArgs};
+use common::{non_negative, or_fail, progress, write_file, write_json_rows, Json};
 
 /// Radial distribution of the solvent around one colloid (paper Fig. 4) and exclusion radii.
 #[derive(Parser, Debug)]
@@ -46,15 +46,15 @@ fn main() {
         None => vec![1.0, 0.5],
     };
     // every value is checked before the first run starts
-    let setups: Vec<Setup> = temperatures
+    let setups: Vec<_> = temperatures
         .iter()
-        .map(|&kbt| Setup::from_args(&cli.colloid, kbt, cli.steps, true))
+        .map(|&kbt| from_args(&cli.colloid, kbt, cli.steps, true))
         .collect();
     let blocks = cli.colloid.sampling.blocks();
     let mut rows = Vec::new();
     for (k, s) in setups.into_iter().enumerate() {
         let kbt = s.kbt;
-        let m = run(s, &plan.for_run_continuing(k));
+        let m = or_fail(s.run(&plan.for_run_continuing(k), &progress::events()));
         let sum = m.summary(blocks);
         let (ts, tc, td) = (sum.kbt_solvent, sum.kbt_constituents, sum.kbt_domain);
         let r = m.exclusion_radius;
@@ -65,7 +65,7 @@ fn main() {
             "kBT = {kbt}: exclusion radius {shown} (g >= 0.01), kBT solvent {ts}, constituents {tc}, domain {td}"
         );
         if let Some(dir) = &cli.out {
-            write_file(dir, &format!("rdf_kbt{kbt}.csv"), &m.rdf_csv());
+            write_file(dir, &format!("rdf_kbt{kbt}.csv"), &rdf_csv(&m));
         }
         let mut j = Json::new();
         j.num("kbt_target", kbt)
@@ -76,8 +76,8 @@ fn main() {
                 r,
                 "g(q) never reached 0.01 (run longer)",
             );
-        sum.write_json(&mut j);
-        rows.push(j.finish());
+        write_json(&sum, &mut j);
+        rows.push(j);
     }
     if let Some(path) = &cli.json {
         write_json_rows(path, &rows);

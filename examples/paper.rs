@@ -28,13 +28,13 @@
 mod common;
 
 use clap::Parser;
-use common::colloid::{self, Setup, Summary};
 use common::figures::{self as fig, Study};
 use common::plot::{write_svg, Mark, Panel, Series};
-use common::{
-    fail, farm, nonzero_list, pm, positive, progress, write_file, Json, List, ThreadsArg,
-};
-use dpd_core::compose::{BodyModel, LayoutKind};
+use common::{colloid, ThreadsArg};
+use common::{fail, nonzero_list, or_fail, pm, positive, progress, write_file, Json, List};
+use dpd_core::bodies::BodyModel;
+use dpd_core::study::colloid::{Measured, OneColloid, Summary};
+use dpd_core::study::{farm, Suspensions};
 use std::fmt::Write as _;
 
 /// The paper's Figs. 3-6 in one command: CSV + SVG per figure and summary.md.
@@ -142,7 +142,6 @@ const PAPER_R_EX: [f64; 2] = [0.4, 0.5];
 /// and 0.2; at kBT = 0.5 it shear-thins by 0.2). The error of eta falls as 1 / rate.
 const ZERO_SHEAR_RATES: [f64; 2] = [0.2, 0.1];
 
-#[allow(clippy::too_many_arguments)]
 fn one_colloid(
     kbt: f64,
     steps: u64,
@@ -150,12 +149,12 @@ fn one_colloid(
     seed: u64,
     rdf: bool,
     threads: Option<usize>,
-    plan: &dpd_core::io::Outputs,
-) -> colloid::Measured {
-    let mut s = Setup::paper(kbt, steps, seed, BodyModel::default(), rdf);
-    s.equilibrate = lengths.equilibrate;
-    s.threads = threads;
-    colloid::run(s, plan)
+) -> OneColloid {
+    OneColloid {
+        equilibrate: lengths.equilibrate,
+        threads,
+        ..OneColloid::paper(kbt, steps, seed, BodyModel::default(), rdf)
+    }
 }
 
 /// The runs' files: checkpoints in `OUT/checkpoints` unless `--checkpoint` says where, and
@@ -221,26 +220,23 @@ fn main() {
     // every run has its number (Fig. 3 is run 0, Fig. 4 runs 1 and 2)
     let runs = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(3));
     let study = |steps| Study {
-        steps,
-        equilibrate: len.equilibrate,
-        seed,
-        l: 10.0,
-        stiffness: 3000.0,
-        shape: LayoutKind::Paper,
-        every: 10,
-        blocks,
+        s: Suspensions {
+            equilibrate: len.equilibrate,
+            blocks,
+            threads,
+            plan: plan.clone(),
+            runs: runs.clone(),
+            progress: progress::events(),
+            ..Suspensions::paper(steps, seed)
+        },
         r_eff: Vec::new(),
         rdf_steps: 0,
-        threads,
-        reference_factor: 1,
-        plan: plan.clone(),
-        runs: runs.clone(),
     };
     let (s5, mut s6) = (study(len.fig5), study(len.fig6));
-    s6.reference_factor = len.fig6_reference;
+    s6.s.reference_factor = len.fig6_reference;
     let total = (len.fig3 + len.equilibrate)
         + 2 * (len.fig4 + len.equilibrate)
-        + fig::temperature_cost(&s5, &models5, &PHIS)
+        + fig::temperature_cost(&s5.s, &models5, &PHIS)
         + (KBTS.iter().zip(&rates))
             .map(|(&t, r)| fig::viscosity_cost(&s6, &[t], r, &PHIS))
             .sum::<u64>();
@@ -269,7 +265,8 @@ fn main() {
     let mut json = Json::new();
 
     // Fig. 3 and Fig. 4's two runs, side by side on the cores and the ranks
-    let mut one = farm::map(3, threads, |j| {
+    let events = progress::events();
+    let mut one = or_fail(farm::map(3, threads, |j| {
         let (kbt, steps, rdf) = match j {
             0 => (1.0, len.fig3, false),
             k => (KBTS[k - 1], len.fig4, true),
@@ -278,17 +275,9 @@ fn main() {
             0 => "Fig. 3: one colloid, spring forces".to_string(),
             _ => format!("Fig. 4: RDF at kBT {kbt}"),
         });
-        one_colloid(
-            kbt,
-            steps,
-            len,
-            seed,
-            rdf,
-            threads,
-            &plan.for_run_continuing(j),
-        )
-    });
-    let m4: Vec<colloid::Measured> = one.split_off(1);
+        one_colloid(kbt, steps, len, seed, rdf, threads).run(&plan.for_run_continuing(j), &events)
+    }));
+    let m4: Vec<Measured> = one.split_off(1);
     let m3 = one.remove(0);
     let sum3 = m3.summary(blocks);
     fig3(&out, &m3, &sum3);
@@ -299,8 +288,8 @@ fn main() {
         sum3.sum_rms[0], sum3.sum_rms[1], sum3.kbt_constituents, sum3.kbt_solvent, sum3.kbt_domain
     );
     let mut j3 = Json::new();
-    sum3.write_json(&mut j3);
-    json.raw("fig3", j3.finish().trim_end());
+    colloid::write_json(&sum3, &mut j3);
+    json.value("fig3", &j3.object());
     // Figs. 3 and 4 run together
     let mut took = vec![("Figs. 3 and 4", started.elapsed().as_secs_f64())];
 
@@ -311,7 +300,11 @@ fn main() {
             .exclusion_radius
             .unwrap_or_else(|| fail("Fig. 4: no exclusion radius (run too short?)"));
         progress::println(&format!("Fig. 4: exclusion radius {r:.2} at kBT = {kbt}"));
-        write_file(&out, &format!("fig4_rdf_kbt{kbt}.csv"), &m.rdf_csv());
+        write_file(
+            &out,
+            &format!("fig4_rdf_kbt{kbt}.csv"),
+            &colloid::rdf_csv(m),
+        );
         r_ex.push(r);
     }
     fig4(&out, &m4);
@@ -320,13 +313,10 @@ fn main() {
         "## Fig. 4: radial distributions and exclusion radius (no flow)\n\n![Fig. 4](fig4_rdf.svg)\n\nExclusion radius: the smallest q with g(q) >= 0.01 (bins of 0.01, lower edge).\n\n| kBT | measured r_ex | paper |\n|---|---|---|\n| 1 | {:.2} | {} |\n| 0.5 | {:.2} | {} |\n\nThese radii define phi = N_c pi r_ex^2 / A in Figs. 5 and 6.\n",
         r_ex[0], PAPER_R_EX[0], r_ex[1], PAPER_R_EX[1]
     );
-    json.raw(
-        "fig4_exclusion_radius",
-        &format!("[{}, {}]", r_ex[0], r_ex[1]),
-    );
+    json.value("fig4_exclusion_radius", &r_ex);
 
     // Fig. 5
-    let rows5 = fig::temperature_study(&s5, 1.0, r_ex[0], &models5, &PHIS);
+    let rows5 = fig::temperature_study(&s5.s, 1.0, r_ex[0], &models5, &PHIS);
     fig::temperature_write(&out, &rows5, &format!("{} steps per run", len.fig5))
         .unwrap_or_else(|e| fail(&e));
     let _ = writeln!(
@@ -334,7 +324,7 @@ fn main() {
         "## Fig. 5: kBT error under shear (kBT = 1, U = 0.5, rate 0.05)\n\n![Fig. 5](fig5_temperature.svg)\n\nThe paper shows the spring model's domain kBT much closer to the target than the frozen model's at every phi (values only in its plot).\n\n{}",
         fig::temperature_markdown(&rows5)
     );
-    json.raw("fig5", &rows_array(&fig::temperature_json(&rows5)));
+    json.value("fig5", &rows_array(&fig::temperature_json(&rows5)));
     took.push(("Fig. 5", started.elapsed().as_secs_f64()));
 
     // Fig. 6, each kBT at its rates
@@ -342,7 +332,7 @@ fn main() {
     for (k, &kbt) in KBTS.iter().enumerate() {
         let r = [r_ex[k]];
         points.extend(fig::viscosity_study(
-            &s6,
+            &s6.s,
             model6,
             &[kbt],
             &rates[k],
@@ -350,7 +340,7 @@ fn main() {
             &r,
         ));
     }
-    let (rel, radii) = fig::relative(&points, s6.area(), cli.dilute_max);
+    let (rel, radii) = fig::relative(&points, s6.s.area(), cli.dilute_max);
     fig::viscosity_write(
         &out,
         &rel,
@@ -366,8 +356,8 @@ fn main() {
         fig::viscosity_markdown(&rel, &radii),
         fig::rate_check(&rel)
     );
-    json.raw("fig6", &rows_array(&fig::viscosity_json(&rel)));
-    json.raw(
+    json.value("fig6", &rows_array(&fig::viscosity_json(&rel)));
+    json.value(
         "fig6_hydrodynamic",
         &rows_array(&fig::hydrodynamic_json(&radii)),
     );
@@ -565,11 +555,11 @@ fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, Stri
         .map(|h| match &h.fit {
             Ok((r, _)) => format!(
                 "r_h = {} = {:.2} r_ex at kBT {}",
-                h.text(),
+                fig::radius_text(h),
                 r / h.r_eff,
                 h.kbt
             ),
-            Err(_) => format!("no r_h at kBT {} ({})", h.kbt, h.text()),
+            Err(_) => format!("no r_h at kBT {} ({})", h.kbt, fig::radius_text(h)),
         })
         .collect();
     let bars = match largest {
@@ -593,17 +583,17 @@ fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, Stri
     (a, b)
 }
 
-fn rows_array(rows: &[String]) -> String {
-    format!("[\n{}]", rows.join(",\n"))
+fn rows_array(rows: &[Json]) -> Vec<serde_json::Value> {
+    rows.iter().map(Json::object).collect()
 }
 
 /// Fig. 3: CSV of the spring-force series and a two-panel SVG (one constituent, the body sum).
-fn fig3(out: &str, m: &colloid::Measured, sum: &Summary) {
+fn fig3(out: &str, m: &Measured, sum: &Summary) {
     // at most about 30,000 rows (the --full series has 300,000 steps)
     write_file(
         out,
         "fig3_spring_forces.csv",
-        &m.spring_csv((m.spring.len() / 30_000).max(1)),
+        &colloid::spring_csv(m, (m.spring.len() / 30_000).max(1)),
     );
     let stride = (m.spring.len() / 2000).max(1);
     let panel = |title: &str, col: usize| {
@@ -647,7 +637,7 @@ fn fig3(out: &str, m: &colloid::Measured, sum: &Summary) {
 }
 
 /// Fig. 4: two panels, g(q) of the solvent around itself and around the colloid.
-fn fig4(out: &str, m: &[colloid::Measured]) {
+fn fig4(out: &str, m: &[Measured]) {
     let mut solvent = Panel::new("Fig. 4: solvent around solvent", "q", "g(q)");
     let mut around = Panel::new("solvent around the colloid", "q", "g(q)");
     for (k, (m, kbt)) in m.iter().zip(KBTS).enumerate() {

@@ -17,7 +17,7 @@ mod common;
 
 use clap::Parser;
 use common::{fail, or_fail, progress, ThreadsArg};
-use dpd_core::scene::{Progress, Scene};
+use dpd_core::scene::{RunEvent, Scene};
 
 /// Run the scene described in a TOML file (see examples/scenes/).
 #[derive(Parser, Debug)]
@@ -105,13 +105,14 @@ fn main() {
         return;
     }
     progress::start(scene.total_steps(), cli.quiet);
-    let report = or_fail(scene.run_with(&plan, &mut |p| match p {
-        Progress::Steps(n) => progress::tick(n),
-        Progress::Run { n_bodies, of } => {
+    let events: dpd_core::scene::ProgressFn = std::sync::Arc::new(|p| match p {
+        RunEvent::Steps(n) => progress::tick(n),
+        RunEvent::Run { n_bodies, of } => {
             progress::message(&format!("run with {n_bodies} bodies (of {of} runs)"))
         }
-        Progress::Note(m) => progress::message(m),
-    }));
+        RunEvent::Note(m) => progress::message(m),
+    });
+    let report = or_fail(scene.run_with(&plan, &events));
     progress::finish();
     println!(
         "{}: {}D, box {}, {} particles, {}, {}, dt = {}, {} steps per run",

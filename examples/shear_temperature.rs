@@ -19,7 +19,7 @@ mod common;
 use clap::Parser;
 use common::figures::{self as fig, Study, SuspensionArgs};
 use common::{fail, fraction_list, progress, write_json_rows, List};
-use dpd_core::compose::BodyModel;
+use dpd_core::bodies::BodyModel;
 
 /// Paper Fig. 5: kBT error of a sheared suspension against its area fraction.
 #[derive(Parser, Debug)]
@@ -37,7 +37,7 @@ struct Cli {
 
 fn main() {
     let cli: Cli = common::parse();
-    // under mpirun (feature `mpi`) the runs are shared out over the ranks (`common::farm`)
+    // under mpirun (feature `mpi`) the runs are shared out over the ranks (`dpd_core::study::farm`)
     #[cfg(feature = "mpi")]
     let _job = common::mpi::launched();
     let s = Study::from_args(&cli.suspension);
@@ -49,12 +49,12 @@ fn main() {
     // the colloid counts are checked before anything runs (a given r_eff)
     if let Some(&r) = s.r_eff.first() {
         for &phi in phis {
-            s.colloids(phi, r);
+            common::or_fail(s.s.colloids(phi, r));
         }
     }
     let out = &cli.suspension.outputs;
     progress::start(
-        fig::temperature_cost(&s, &models, phis) + s.rdf_cost(),
+        fig::temperature_cost(&s.s, &models, phis) + s.rdf_cost(),
         out.quiet,
     );
     progress::expect_runs(fig::temperature_runs(&models, phis) + u64::from(s.r_eff.is_empty()));
@@ -62,16 +62,16 @@ fn main() {
     progress::println(&format!(
         "r_eff = {r_eff:.2} at kBT = 1 ({}); {} steps per run",
         s.r_eff_source(),
-        s.steps
+        s.s.steps
     ));
-    let rows = fig::temperature_study(&s, 1.0, r_eff, &models, phis);
+    let rows = fig::temperature_study(&s.s, 1.0, r_eff, &models, phis);
     progress::finish();
     if !common::is_root() {
         return;
     }
     println!("{}", fig::temperature_markdown(&rows));
     if let Some(dir) = &out.out {
-        let caption = format!("{} steps per run", s.steps);
+        let caption = format!("{} steps per run", s.s.steps);
         fig::temperature_write(dir, &rows, &caption).unwrap_or_else(|e| fail(&e));
     }
     if let Some(path) = &out.json {

@@ -9,8 +9,8 @@
 mod common;
 
 use clap::Parser;
-use common::colloid::{run, ColloidArgs, Setup};
-use common::{non_negative, write_file, Json};
+use common::colloid::{from_args, spring_csv, write_json, ColloidArgs};
+use common::{non_negative, or_fail, progress, write_file, Json};
 
 /// One colloid in the paper's DPD fluid (Fig. 3): spring forces and temperatures.
 #[derive(Parser, Debug)]
@@ -37,19 +37,19 @@ struct Cli {
 fn main() {
     let cli: Cli = common::parse();
     let plan = cli.files.plan();
-    let s = Setup::from_args(&cli.colloid, cli.kbt, cli.steps, false);
-    let m = run(s, &plan);
+    let s = from_args(&cli.colloid, cli.kbt, cli.steps, false);
+    let m = or_fail(s.run(&plan, &progress::events()));
     let sum = m.summary(cli.colloid.sampling.blocks());
     let (ts, tc, td) = (sum.kbt_solvent, sum.kbt_constituents, sum.kbt_domain);
     let ([fx_mean, fy_mean], [fx_rms, fy_rms]) = (sum.spring_mean, sum.spring_rms);
     let [sx_rms, sy_rms] = sum.sum_rms;
     let model = match s.model {
-        dpd_core::compose::BodyModel::Spring(p) => format!("Spring({p:?})"),
-        dpd_core::compose::BodyModel::Frozen => "Frozen".into(),
+        dpd_core::bodies::BodyModel::Spring(p) => format!("Spring({p:?})"),
+        dpd_core::bodies::BodyModel::Frozen => "Frozen".into(),
     };
     println!(
         "One colloid ({model}), {}D box {}, kBT = {}, dt = {}, H = {}, {} steps",
-        s.dim, s.l, s.kbt, s.dt, s.stiffness, s.steps
+        s.dim, s.box_length, s.kbt, s.dt, s.stiffness, s.steps
     );
     println!("  kBT solvent      = {ts}");
     println!("  kBT constituents = {tc}");
@@ -61,7 +61,7 @@ fn main() {
         println!("  sum over the body: rms ({sx_rms:.3e}, {sy_rms:.3e})");
     }
     if let Some(dir) = &cli.out {
-        write_file(dir, "spring_forces.csv", &m.spring_csv(1));
+        write_file(dir, "spring_forces.csv", &spring_csv(&m, 1));
     }
     if let Some(path) = &cli.json {
         let mut j = Json::new();
@@ -69,7 +69,7 @@ fn main() {
             .num("kbt_target", s.kbt)
             .num("dt", s.dt)
             .int("steps", s.steps);
-        sum.write_json(&mut j);
+        write_json(&sum, &mut j);
         j.write(path);
     }
 }

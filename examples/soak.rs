@@ -20,9 +20,10 @@ mod common;
 
 use clap::Parser;
 use dpd_core::bodies::{SiteLayout, SitePolicy, SpringColloids, SuspensionSpec, PAPER_SQUARE_SIDE};
-use dpd_core::io::{Labels, SaveState};
+use dpd_core::io::Progress;
 use dpd_core::observe::{kinetic_temperature, total_momentum, BlockAverage, Estimate};
 use dpd_core::prelude::*;
+use dpd_core::simulation::Flow;
 use glam::DVec2;
 use std::io::Write;
 use std::path::PathBuf;
@@ -85,8 +86,12 @@ struct Args {
 /// The paper's force: a = 18.75, sigma = 3, s = 1/2.
 type Force = Dpd<WeightSHalf, Uniform>;
 
-/// What the soak accumulates as it goes, saved with every checkpoint (section `state/soak`).
+/// What the soak accumulates as it goes: an operation, saved with every checkpoint.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct Watch {
+    every: u64,
+    equilibrate: u64,
+    stiffness: f64,
     /// The total momentum at the start.
     p0: DVec2,
     kbt: BlockAverage,
@@ -96,32 +101,39 @@ struct Watch {
     momentum_conserved: f64,
 }
 
-impl Watch {
-    /// The numbers beside the kBT series, for the checkpoint.
-    fn numbers(&self) -> Vec<f64> {
-        vec![
-            self.p0.x,
-            self.p0.y,
-            self.max_stretch,
-            self.stretch2,
-            self.n_stretch as f64,
-            self.momentum_conserved,
-        ]
+impl Operation<D2> for Watch {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.every)
     }
-
-    fn restore(&mut self, c: &dpd_core::io::Checkpoint) -> dpd_core::Result<()> {
-        self.kbt.restore_state("soak-kbt", c)?;
-        let mut v: Vec<f64> = Vec::new();
-        v.restore_state("soak", c)?;
-        let [px, py, max, s2, n, mc] = v[..] else {
-            return Err(DpdError::MalformedSection {
-                path: c.source().into(),
-                section: "state/soak".into(),
-                reason: format!("{} numbers, not 6", v.len()),
-            });
-        };
-        (self.p0, self.max_stretch, self.stretch2) = (DVec2::new(px, py), max, s2);
-        (self.n_stretch, self.momentum_conserved) = (n as u64, mc);
+    fn kind(&self) -> &'static str {
+        "soak"
+    }
+    fn needs_virial(&self) -> bool {
+        false
+    }
+    fn act(&mut self, s: &Snapshot<'_, D2>) -> dpd_core::Result<Flow> {
+        if s.step > self.equilibrate {
+            self.kbt.push(kinetic_temperature(s.particles, s.boundary));
+        }
+        let n = s.particles.len() as f64;
+        let dp = total_momentum(s.particles) - self.p0;
+        self.momentum_conserved = self.momentum_conserved.max(dp.y.abs() / n);
+        let bodies = (s.body_set as &dyn std::any::Any).downcast_ref::<SpringColloids<D2>>();
+        for body in bodies.map_or(&[][..], |b| &b.bodies[..]) {
+            for f in body.spring_forces() {
+                let st = f.length() / self.stiffness;
+                self.max_stretch = self.max_stretch.max(st);
+                self.stretch2 += st * st;
+                self.n_stretch += 1;
+            }
+        }
+        Ok(Flow::Continue)
+    }
+    fn save(&self) -> dpd_core::Result<Option<Vec<u8>>> {
+        dpd_core::io::encode(self).map(Some)
+    }
+    fn load(&mut self, bytes: &[u8], _step: u64) -> dpd_core::Result<()> {
+        *self = dpd_core::io::decode(bytes, "soak")?;
         Ok(())
     }
 }
@@ -195,31 +207,21 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
     particles.add_streaming_velocity(&boundary);
     let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, a.kbt)?;
     let force: Force = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
-    let resume = plan.load_restart()?;
-    if let Some(c) = &resume {
+    let mut builder = SimulationBuilder::new(boundary, particles, force)
+        .bodies(bodies)
+        .dt(a.dt)
+        .seed(a.seed)
         // a checkpoint is continued only by the soak that wrote it
-        dpd_core::io::check_description(c, &files_description(a))?;
-    }
-    let mut builder = match &resume {
-        Some(c) => {
-            SimulationBuilder::<D2, _, Force, GrootWarren, SpringColloids<D2>>::restore(c, force)?
-        }
-        None => SimulationBuilder::new(boundary, particles, force)
-            .bodies(bodies)
-            .dt(a.dt)
-            .seed(a.seed),
-    };
+        .describe(files_description(a));
     if let Some(t) = a.threads {
         builder = builder.threads(t as usize);
     }
     let mut sim = builder.build()?;
     let n = sim.particles().len();
-    let done = sim.step_count();
-    let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
-        .with_bodies(sim.bodies())?;
-    let mut files = plan.open_at::<D2>(labels, done)?;
-    files.describe(files_description(a));
-    let mut w = Watch {
+    let watch = Watch {
+        every: a.sample_every,
+        equilibrate: a.equilibrate,
+        stiffness: a.stiffness,
         p0: total_momentum(sim.particles()),
         kbt: BlockAverage::new(),
         max_stretch: 0.0,
@@ -227,39 +229,18 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
         n_stretch: 0,
         momentum_conserved: 0.0,
     };
-    if let Some(c) = &resume {
-        w.restore(c)?;
-    }
+    let watch = sim.add(watch);
+    plan.prepare(&mut sim)?;
+    let done = sim.step_count();
     let start = Instant::now();
-    let every = a.steps.div_ceil(200).max(1);
-    for step in done + 1..=a.steps {
-        files.step(&mut sim, false)?;
-        if step % a.sample_every == 0 {
-            if step > a.equilibrate {
-                w.kbt
-                    .push(kinetic_temperature(sim.particles(), sim.boundary()));
-            }
-            let dp = total_momentum(sim.particles()) - w.p0;
-            w.momentum_conserved = w.momentum_conserved.max(dp.y.abs() / n as f64);
-            for body in &sim.bodies().bodies {
-                for f in body.spring_forces() {
-                    let s = f.length() / a.stiffness;
-                    w.max_stretch = w.max_stretch.max(s);
-                    w.stretch2 += s * s;
-                    w.n_stretch += 1;
-                }
-            }
-        }
-        let numbers = w.numbers();
-        files.checkpoint_if_due(
-            &sim,
-            &[("soak", &numbers as &dyn SaveState), ("soak-kbt", &w.kbt)],
-        )?;
-        if a.stop_after_steps == Some(step) {
+    let (quiet, total, stop) = (a.quiet, a.steps, a.stop_after_steps);
+    sim.add(Progress::new(1, move |step| {
+        if stop == Some(step) {
             eprintln!("stopped after step {step}, as if killed (--stop-after-steps)");
             std::process::exit(3);
         }
-        if !a.quiet && (step % every == 0 || step == a.steps) {
+        let every = total.div_ceil(200).max(1);
+        if !quiet && (step % every == 0 || step == total) {
             let elapsed = start.elapsed().as_secs_f64();
             let rate = (step - done) as f64 / elapsed.max(1e-9);
             let clock = |s: f64| {
@@ -267,30 +248,24 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
                 format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
             };
             eprint!(
-                "\rstep {step}/{} ({:.0} %, elapsed {}, eta {}): kBT {:.4}, largest tether stretch {:.4}, {:.0} steps/s   ",
-                a.steps,
-                100.0 * step as f64 / a.steps as f64,
+                "\rstep {step}/{total} ({:.0} %, elapsed {}, eta {}), {:.0} steps/s   ",
+                100.0 * step as f64 / total as f64,
                 clock(elapsed),
-                clock((a.steps - step) as f64 / rate),
-                w.kbt.mean(),
-                w.max_stretch,
+                clock((total - step) as f64 / rate),
                 rate
             );
             let _ = std::io::stderr().flush();
         }
-    }
-    let numbers = w.numbers();
-    files.finish(
-        &sim,
-        &[("soak", &numbers as &dyn SaveState), ("soak-kbt", &w.kbt)],
-    )?;
+    }));
+    sim.run_until(a.steps)?;
+    let w = sim.operation(&watch)?.clone();
     let checkpoints = if plan.checkpoint.is_some() {
         a.steps.div_ceil(plan.checkpoint_every)
     } else {
         0
     };
     let (kbt, max_stretch, stretch2, n_stretch, momentum_conserved, p0) = (
-        w.kbt,
+        w.kbt.clone(),
         w.max_stretch,
         w.stretch2,
         w.n_stretch,
@@ -328,14 +303,6 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
         checkpoints,
         wall: start.elapsed().as_secs_f64(),
     })
-}
-
-/// A JSON number, or the string "no estimate".
-fn num(v: Option<f64>) -> String {
-    match v {
-        Some(x) if x.is_finite() => format!("{x}"),
-        _ => "\"no estimate\"".into(),
-    }
 }
 
 fn main() {
@@ -383,37 +350,26 @@ fn main() {
         r.max_stretch, r.rms_stretch, r.checkpoints
     );
     if let Some(path) = &args.json {
-        let fields = [
-            ("steps", format!("{}", r.steps)),
-            ("equilibrate", format!("{}", args.equilibrate)),
-            ("dt", format!("{}", args.dt)),
-            ("shear_rate", format!("{}", args.rate)),
-            ("n_particles", format!("{}", r.n)),
-            ("n_colloids", format!("{}", args.colloids)),
-            ("kbt_target", format!("{}", args.kbt)),
-            ("kbt", num(Some(r.kbt.mean))),
-            ("kbt_stderr", num(r.kbt.stderr)),
-            ("kbt_first_tenth", num(Some(r.first_tenth))),
-            ("kbt_last_tenth", num(Some(r.last_tenth))),
-            ("kbt_drift_per_million_steps", num(Some(r.drift.0))),
-            ("kbt_drift_stderr", num(r.drift.1)),
-            (
-                "momentum_conserved_max_per_particle",
-                num(Some(r.momentum_conserved)),
-            ),
-            ("momentum_x_change_per_particle", num(Some(r.momentum_x))),
-            ("max_tether_stretch", num(Some(r.max_stretch))),
-            ("rms_tether_stretch", num(Some(r.rms_stretch))),
-            ("checkpoints", format!("{}", r.checkpoints)),
-            ("wall_seconds", num(Some(r.wall))),
-        ];
-        let body: Vec<String> = fields
-            .iter()
-            .map(|(k, v)| format!("  \"{k}\": {v}"))
-            .collect();
-        if let Err(e) = std::fs::write(path, format!("{{\n{}\n}}\n", body.join(",\n"))) {
-            eprintln!("error: cannot write {}: {e}", path.display());
-            std::process::exit(2);
-        }
+        let mut j = common::Json::new();
+        j.int("steps", r.steps)
+            .int("equilibrate", args.equilibrate)
+            .num("dt", args.dt)
+            .num("shear_rate", args.rate)
+            .int("n_particles", r.n as u64)
+            .int("n_colloids", args.colloids as u64)
+            .num("kbt_target", args.kbt)
+            .mean("kbt", &r.kbt)
+            .stderr("kbt_stderr", &r.kbt)
+            .num("kbt_first_tenth", r.first_tenth)
+            .num("kbt_last_tenth", r.last_tenth)
+            .num("kbt_drift_per_million_steps", r.drift.0)
+            .opt("kbt_drift_stderr", r.drift.1, "fewer than 3 blocks")
+            .num("momentum_conserved_max_per_particle", r.momentum_conserved)
+            .num("momentum_x_change_per_particle", r.momentum_x)
+            .num("max_tether_stretch", r.max_stretch)
+            .num("rms_tether_stretch", r.rms_stretch)
+            .int("checkpoints", r.checkpoints)
+            .num("wall_seconds", r.wall);
+        j.write(&path.display().to_string());
     }
 }

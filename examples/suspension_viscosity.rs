@@ -22,7 +22,7 @@ use clap::Parser;
 use common::figures::{self as fig, Study, SuspensionArgs};
 use common::{fail, fraction_list, nonzero_list, positive, positive_list, progress};
 use common::{write_json_rows, List};
-use dpd_core::compose::BodyModel;
+use dpd_core::bodies::BodyModel;
 
 /// Paper Fig. 6: relative viscosity of a sheared suspension, phi from the exclusion and the
 /// hydrodynamic radius.
@@ -50,7 +50,7 @@ struct Cli {
 
 fn main() {
     let cli: Cli = common::parse();
-    // under mpirun (feature `mpi`) the runs are shared out over the ranks (`common::farm`)
+    // under mpirun (feature `mpi`) the runs are shared out over the ranks (`dpd_core::study::farm`)
     #[cfg(feature = "mpi")]
     let _job = common::mpi::launched();
     let s = Study::from_args(&cli.suspension);
@@ -59,7 +59,7 @@ fn main() {
     for (k, _) in kbts.iter().enumerate() {
         if let Some(&r) = s.r_eff.get(k).or(s.r_eff.last()) {
             for &phi in phis {
-                s.colloids(phi, r);
+                common::or_fail(s.s.colloids(phi, r));
             }
         }
     }
@@ -75,18 +75,18 @@ fn main() {
     progress::println(&format!(
         "r_eff = {r_eff:?} at kBT = {kbts:?} ({}); {} steps per run",
         s.r_eff_source(),
-        s.steps
+        s.s.steps
     ));
-    let points = fig::viscosity_study(&s, cli.model, kbts, rates, phis, &r_eff);
+    let points = fig::viscosity_study(&s.s, cli.model, kbts, rates, phis, &r_eff);
     progress::finish();
     if !common::is_root() {
         return;
     }
-    let (rel, radii) = fig::relative(&points, s.area(), cli.dilute_max);
+    let (rel, radii) = fig::relative(&points, s.s.area(), cli.dilute_max);
     println!("{}", fig::viscosity_markdown(&rel, &radii));
     println!("{}", fig::rate_check(&rel));
     if let Some(dir) = &out.out {
-        let caption = format!("{}, {} steps per run", cli.model.name(), s.steps);
+        let caption = format!("{}, {} steps per run", cli.model.name(), s.s.steps);
         fig::viscosity_write(dir, &rel, &caption).unwrap_or_else(|e| fail(&e));
     }
     if let Some(path) = &out.json {

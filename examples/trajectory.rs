@@ -21,7 +21,9 @@ mod common;
 use clap::Parser;
 use common::{fail, finite, non_negative, or_fail, positive, progress, Json, ThreadsArg};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
-use dpd_core::io::{frames::placed_by_id, GsdFrame, GsdTrajectory, Labels, StateDim, XyzWriter};
+use dpd_core::io::frames::placed_by_id;
+use dpd_core::io::DEFAULT_TYPE_NAMES;
+use dpd_core::io::{GsdFrame, GsdTrajectory, Labels, ThermoLog, XyzWriter};
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
 
@@ -29,7 +31,7 @@ use std::fmt::Write as _;
 type Force = Dpd<WeightSHalf, Uniform>;
 
 /// The colloid's layout per dimension: the paper's square of 4 in 2D, a tetrahedron in 3D.
-trait Scene: StateDim {
+trait Scene: dpd_core::bodies::RigidDim {
     fn layout() -> Result<SiteLayout<Self>>;
 }
 
@@ -62,24 +64,6 @@ struct Setup {
     threads: Option<usize>,
 }
 
-/// A number list for JSON.
-fn json_array(values: impl IntoIterator<Item = f64>) -> String {
-    let mut s = String::from("[");
-    for (k, v) in values.into_iter().enumerate() {
-        if k > 0 {
-            s.push_str(", ");
-        }
-        let _ = write!(s, "{v}");
-    }
-    s.push(']');
-    s
-}
-
-fn json_rows(rows: &[[f64; 3]]) -> String {
-    let inner: Vec<String> = rows.iter().map(|r| json_array(r.iter().copied())).collect();
-    format!("[{}]", inner.join(", "))
-}
-
 fn frame_rows(f: &GsdFrame) -> Vec<[f64; 3]> {
     f.position.iter().map(|p| p.map(f64::from)).collect()
 }
@@ -90,11 +74,8 @@ fn file_size(path: &Option<String>) -> u64 {
         .map_or(0, |m| m.len())
 }
 
-fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
-    s: &Setup,
-    boundary: B,
-    sheared: bool,
-) -> Result<()> {
+fn run<D: Scene>(s: &Setup, boundary: SimBox<D>) -> Result<()> {
+    let sheared = boundary.sheared();
     let layout = D::layout()?;
     let (mut particles, bodies) = dpd_core::bodies::SuspensionSpec {
         density: s.density,
@@ -113,58 +94,62 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
     }
     let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, s.kbt)?;
     let force: Force = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
-    let integrator = GrootWarren::velocity_verlet();
-    let fresh = SimulationBuilder::new(boundary, particles, force)
+    let mut builder = SimulationBuilder::new(boundary, particles, force)
         .bodies(bodies)
-        .integrator(integrator)
         .dt(s.dt)
         .seed(s.seed);
-    // a restart continues the run saved in the checkpoint, and its files after its step
-    let mut builder = s.plan.builder(fresh, force)?;
     if let Some(n) = s.threads {
         builder = builder.threads(n);
     }
     let mut sim = builder.build()?;
-    let done = sim.step_count();
-    let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
-        .with_bodies(sim.bodies())?;
+    let labels = Labels::of(
+        sim.particles(),
+        sim.bodies(),
+        &DEFAULT_TYPE_NAMES.map(String::from),
+    )?;
     let n = sim.particles().len();
-    let mut files = s.plan.open_at::<D>(labels.clone(), done)?;
-    let resumed = s.plan.restart.is_some();
-    let mut gsd = match &s.gsd {
-        Some(p) if resumed => Some(GsdTrajectory::<D>::resume(
-            p,
-            labels.clone(),
-            s.every,
-            done,
+    let gsd = match &s.gsd {
+        Some(p) => Some(sim.attach(
+            "gsd",
+            Trigger::every(s.every),
+            GsdTrajectory::<D>::new(p, s.every)?.with_labels(labels.clone()),
         )?),
-        Some(p) => Some(GsdTrajectory::<D>::create(p, labels.clone(), s.every)?),
         None => None,
     };
-    let mut xyz = match &s.xyz {
-        Some(p) if resumed => Some(XyzWriter::<D>::resume(p, labels.clone(), s.every, done)?),
-        Some(p) => Some(XyzWriter::<D>::create(p, labels.clone(), s.every)?),
+    let xyz = match &s.xyz {
+        Some(p) => Some(sim.attach(
+            "xyz",
+            Trigger::every(s.every),
+            XyzWriter::<D>::new(p, s.every)?,
+        )?),
         None => None,
     };
+    // the log, the checkpoints; a restart continues the run saved in the checkpoint, and its
+    // files after its step
+    s.plan.prepare(&mut sim)?;
+    let done = sim.step_count();
     // the first frame is the state before the first step, written by hand
     if done == 0 {
-        let snapshot = sim.snapshot();
-        if let Some(g) = gsd.as_mut() {
-            g.write(&snapshot)?;
+        if let Some(h) = gsd.clone() {
+            let mut g = sim.remove(h)?;
+            g.write(&sim.snapshot())?;
+            sim.attach("gsd", Trigger::every(s.every), g)?;
         }
-        if let Some(x) = xyz.as_mut() {
+        if let Some(h) = xyz.clone() {
+            let mut x = sim.remove(h)?;
+            let snapshot = sim.snapshot();
             x.write(
                 snapshot.step,
                 snapshot.time,
                 snapshot.particles,
                 snapshot.boundary,
             )?;
+            sim.attach("xyz", Trigger::every(s.every), x)?;
         }
     }
-    let first = match (&s.gsd, done) {
-        (Some(_), 0) => gsd.as_ref().and_then(|g| g.last_frame().cloned()),
-        (Some(p), _) => Some(dpd_core::io::GsdReader::open(p)?.read_frame(0)?),
-        (None, _) => None,
+    let first = match &s.gsd {
+        Some(p) => Some(dpd_core::io::GsdReader::open(p)?.read_frame(0)?),
+        None => None,
     };
     let first_offset = first.as_ref().map_or(sim.boundary().image_offset(), |f| {
         f64::from(f.cell[3]) * sim.boundary().lengths().get(1)
@@ -172,29 +157,12 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
 
     progress::start(s.steps, s.quiet);
     progress::tick(done.min(s.steps));
-    let chunk = s.every.max(1);
-    while sim.step_count() < s.steps {
-        let k = chunk.min(s.steps - sim.step_count());
-        {
-            let mut observers: Vec<&mut dyn Observer<D, B>> = Vec::new();
-            if let Some(g) = gsd.as_mut() {
-                observers.push(g);
-            }
-            if let Some(x) = xyz.as_mut() {
-                observers.push(x);
-            }
-            files.run(&mut sim, k, &mut observers)?;
-        }
-        files.checkpoint_if_due(&sim, &[])?;
-        progress::tick(k);
-        if let Some(t) = files.log_summary() {
-            progress::message(&t);
-        }
-    }
+    sim.add(progress::counting(s.every.max(1), done));
+    sim.run_until(s.steps)?;
     progress::finish();
-    // everything an exact restart needs (SimulationBuilder::restore_file), at the end
-    files.finish(&sim, &[])?;
-
+    let gsd = gsd.and_then(|h| sim.find::<GsdTrajectory<D>>(h.name()));
+    let xyz = xyz.and_then(|h| sim.find::<XyzWriter<D>>(h.name()));
+    let log = sim.find::<ThermoLog>("thermo-log");
     let frames = gsd.as_ref().map_or(0, |g| g.n_frames());
     let xyz_frames = xyz.as_ref().map_or(0, |x| x.n_frames());
     let per = |bytes: u64, count: u64| {
@@ -237,7 +205,7 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
             per(ckpt_bytes, 1)
         );
     }
-    if let Some(t) = files.log_summary() {
+    if let Some(t) = log.filter(|l| l.last().is_some()).map(|l| l.summary()) {
         let _ = write!(line, "last log row: {t}");
     }
     println!("{line}");
@@ -251,28 +219,19 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
             .str("sheared", if sheared { "true" } else { "false" })
             .int("frames", frames)
             .int("xyz_frames", xyz_frames)
-            .int("thermo_rows", files.log_rows())
+            .int("thermo_rows", log.map_or(0, |l| l.rows()))
             .num("gsd_bytes_per_particle_frame", per(gsd_data, frames))
             .num("xyz_bytes_per_particle_frame", per(xyz_bytes, xyz_frames))
             .num("checkpoint_bytes_per_particle", per(ckpt_bytes, 1))
-            .raw(
-                "types",
-                &format!(
-                    "[{}]",
-                    labels
-                        .types()
-                        .iter()
-                        .map(|t| format!("\"{t}\""))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-            )
+            .value("types", &labels.types())
             .int("n_bodies", s.colloids as u64)
             .num("offset_first", first_offset)
             .num("offset_last", sim.boundary().image_offset())
-            .raw(
+            .value(
                 "box_length",
-                &json_array((0..D::D).map(|a| sim.boundary().lengths().get(a))),
+                &(0..D::D)
+                    .map(|a| sim.boundary().lengths().get(a))
+                    .collect::<Vec<_>>(),
             );
         if let (Some(f0), Some(g)) = (first.as_ref(), gsd.as_ref()) {
             let last = g.last_frame().ok_or(DpdError::InvalidParameter {
@@ -280,30 +239,22 @@ fn run<D: Scene, B: Boundary<D> + dpd_core::io::Persist>(
                 value: "no frame".into(),
                 reason: "internal: a trajectory without frames",
             })?;
-            j.raw(
-                "gsd_steps_first_last",
-                &json_array([f0.step as f64, last.step as f64]),
-            )
-            .raw(
-                "box_first",
-                &json_array(f0.cell.iter().map(|&x| f64::from(x))),
-            )
-            .raw(
-                "box_last",
-                &json_array(last.cell.iter().map(|&x| f64::from(x))),
-            )
-            .raw("positions_first", &json_rows(&frame_rows(f0)))
-            .raw("positions_last", &json_rows(&frame_rows(last)));
+            let cell = |f: &GsdFrame| f.cell.iter().map(|&x| f64::from(x)).collect::<Vec<_>>();
+            j.value("gsd_steps_first_last", &[f0.step, last.step])
+                .value("box_first", &cell(f0))
+                .value("box_last", &cell(last))
+                .value("positions_first", &frame_rows(f0))
+                .value("positions_last", &frame_rows(last));
         }
         if xyz_frames > 0 {
-            let cell = dpd_core::io::Cell::of::<D, B>(sim.boundary());
-            j.raw(
+            let cell = dpd_core::io::Cell::of::<D, _>(sim.boundary());
+            j.value(
                 "xyz_lattice_last",
-                &json_array(cell.vectors().iter().flatten().copied()),
+                &cell.vectors().iter().flatten().copied().collect::<Vec<_>>(),
             )
-            .raw(
+            .value(
                 "xyz_positions_last",
-                &json_rows(&placed_by_id(sim.particles(), sim.boundary(), 0.0)),
+                &placed_by_id(sim.particles(), sim.boundary(), 0.0),
             );
         }
         j.write(path);
@@ -376,9 +327,9 @@ fn main() {
         },
         bodies: Some(dpd_core::scene::BodiesSpec {
             layout: if cli.dim == 2 {
-                dpd_core::compose::LayoutKind::Paper
+                dpd_core::bodies::LayoutKind::Paper
             } else {
-                dpd_core::compose::LayoutKind::Tetrahedron(0.2)
+                dpd_core::bodies::LayoutKind::Tetrahedron(0.2)
             },
             count: Some(cli.colloids),
             ..Default::default()
@@ -406,11 +357,16 @@ fn main() {
         threads: cli.threads.get(),
     };
     let rate = cli.shear;
-    let result = match (cli.dim, rate != 0.0) {
-        (2, false) => Periodic::<D2>::cube(s.l).and_then(|b| run::<D2, _>(&s, b, false)),
-        (2, true) => LeesEdwards::<D2>::steady(s.l, rate).and_then(|b| run::<D2, _>(&s, b, true)),
-        (3, false) => Periodic::<D3>::cube(s.l).and_then(|b| run::<D3, _>(&s, b, false)),
-        _ => LeesEdwards::<D3>::steady(s.l, rate).and_then(|b| run::<D3, _>(&s, b, true)),
+    fn boundary<D: Dim>(l: f64, rate: f64) -> Result<SimBox<D>> {
+        Ok(if rate != 0.0 {
+            LeesEdwards::<D>::steady(l, rate)?.into()
+        } else {
+            Periodic::<D>::cube(l)?.into()
+        })
+    }
+    let result = match cli.dim {
+        2 => boundary::<D2>(s.l, rate).and_then(|b| run::<D2>(&s, b)),
+        _ => boundary::<D3>(s.l, rate).and_then(|b| run::<D3>(&s, b)),
     };
     if let Err(e) = result {
         fail(&common::message(&e));

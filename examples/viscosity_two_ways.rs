@@ -22,11 +22,7 @@ mod common;
 
 use clap::Parser;
 use dpd_core::geometry::Vect;
-use dpd_core::io::{check_description, Checkpoint, Labels, Outputs, SaveState, Writers};
-use dpd_core::observe::{
-    kinetic_temperature, pressure_tensor, BlockAverage, Estimate, OscillatoryShear,
-    StressAutocorrelation, StressComponents,
-};
+use dpd_core::observe::{Estimate, OscillatoryShear, StressAutocorrelation, StressComponents};
 use dpd_core::prelude::*;
 use std::io::Write;
 use std::path::PathBuf;
@@ -119,40 +115,59 @@ impl Args {
     }
 }
 
-/// A run's simulation, its files and the checkpoint it continues from (if any).
-type Started<D, B, F> = (
-    Simulation<D, B, F, GrootWarren, NoBodies>,
-    Writers<D>,
-    Option<Checkpoint>,
-);
-
-/// A run of the three, built fresh or from its checkpoint, with its files open; the
-/// checkpoint is returned to restore the estimators from.
-fn start<D, B, F>(
-    plan: &Outputs,
-    description: String,
-    fresh: SimulationBuilder<D, B, F>,
-    force: F,
-    threads: Option<usize>,
-) -> dpd_core::Result<Started<D, B, F>>
-where
-    D: Dim,
-    B: Boundary<D> + dpd_core::io::Persist,
-    F: PairForce<D>,
-{
-    let resume = plan.load_restart()?;
-    if let Some(c) = &resume {
-        check_description(c, &description)?;
+/// A run of the three: built fresh, with a `RheologySampler` (`rheology`, kBT and `P_xy`)
+/// and what `attach` adds sampling after `equilibrate` steps, its files attached and, with a
+/// restart file in the plan, continued from it; run to its end.
+#[allow(clippy::too_many_arguments)]
+fn one_run<D: Dim>(
+    a: &Args,
+    k: usize,
+    boundary: SimBox<D>,
+    force: &dyn Fn() -> dpd_core::Result<Box<dyn dpd_core::forces::PairKernel<D>>>,
+    n: usize,
+    attach: impl FnOnce(&mut Simulation<D>, Trigger) -> dpd_core::Result<()>,
+    equilibrate: u64,
+    total: u64,
+    label: &'static str,
+) -> dpd_core::Result<Simulation<D>> {
+    let seed = a.seed + k as u64;
+    let mut particles = Particles::random_fluid(&boundary, n, a.kbt, 1.0, seed)?;
+    particles.add_streaming_velocity(&boundary);
+    let mut builder = SimulationBuilder::new(boundary, particles, force()?)
+        .dt(a.dt)
+        .seed(seed)
+        .describe(a.description(k));
+    if let Some(t) = a.threads {
+        builder = builder.threads(t as usize);
     }
-    let builder = match &resume {
-        Some(c) => SimulationBuilder::restore(c, force)?,
-        None => fresh,
-    };
-    let sim = with_threads(threads, builder).build()?;
-    let labels = Labels::by_species(sim.particles(), &["fluid"])?;
-    let mut files = plan.open_at(labels, sim.step_count())?;
-    files.describe(description);
-    Ok((sim, files, resume))
+    let mut sim = builder.build()?;
+    let after = Trigger::every(1).after(equilibrate);
+    sim.attach("rheology", after.clone(), RheologySampler::<D>::new(1)?)?;
+    attach(&mut sim, after)?;
+    a.files
+        .outputs(10_000)
+        .for_run_continuing(k)
+        .prepare(&mut sim)?;
+    let shown = std::sync::Mutex::new(ProgressLine::new(label, total, a.quiet));
+    sim.add(dpd_core::io::Progress::new(1, move |step| {
+        if let Ok(mut p) = shown.lock() {
+            p.at(step);
+        }
+    }));
+    sim.run_until(total)?;
+    Ok(sim)
+}
+
+/// The operation named `name` of `sim`, or an error.
+fn found<'a, D: Dim, T: Operation<D>>(
+    sim: &'a Simulation<D>,
+    name: &str,
+) -> dpd_core::Result<&'a T> {
+    sim.find::<T>(name).ok_or(DpdError::InvalidParameter {
+        name: "operation",
+        value: name.into(),
+        reason: "missing after the run",
+    })
 }
 
 /// What the three runs measured.
@@ -183,7 +198,8 @@ fn steps_of(time: f64, dt: f64) -> dpd_core::Result<u64> {
 
 /// A progress line on stderr, about every percent: the run, the share done, the elapsed time
 /// and the estimated time left.
-struct Progress {
+#[derive(Clone)]
+struct ProgressLine {
     label: &'static str,
     total: u64,
     shown: u64,
@@ -197,7 +213,7 @@ fn clock(seconds: f64) -> String {
     format!("{}:{:02}", s / 60, s % 60)
 }
 
-impl Progress {
+impl ProgressLine {
     fn new(label: &'static str, total: u64, quiet: bool) -> Self {
         Self {
             label,
@@ -230,170 +246,116 @@ impl Progress {
     }
 }
 
-/// `builder` on `threads` threads, or on the builder's default (all cores).
-fn with_threads<D: Dim, B: Boundary<D>, F: PairForce<D>>(
-    threads: Option<usize>,
-    builder: SimulationBuilder<D, B, F>,
-) -> SimulationBuilder<D, B, F> {
-    match threads {
-        Some(t) => builder.threads(t),
-        None => builder,
+/// The three runs, in dimension `D`.
+fn runs<D: Dim>(a: &Args) -> dpd_core::Result<Report> {
+    let params = DpdParams {
+        a: a.a,
+        sigma: a.sigma,
+        kbt: a.kbt,
+        s: a.s,
+        rc: 1.0,
+    };
+    let force = || params.kernel::<D>();
+    let equilibrate = steps_of(a.equilibrate, a.dt)?;
+    let steps = steps_of(a.time, a.dt)?;
+    let total = equilibrate + steps;
+    let blocks = a.blocks as usize;
+    let n = (a.density * a.side.powi(D::D as i32)).round();
+    if !(n.is_finite() && (2.0..=1e8).contains(&n)) {
+        return Err(DpdError::InvalidParameter {
+            name: "density",
+            value: a.density.to_string(),
+            reason: "density times volume must give between 2 and 10^8 particles",
+        });
     }
-}
+    let n = n as usize;
 
-/// The three runs for one composed force.
-struct Runs<'a> {
-    args: &'a Args,
-}
+    // 1. Green-Kubo in the periodic box
+    let periodic = Periodic::<D>::cube(a.side)?;
+    let max_lag = steps_of(a.max_lag, a.dt)?.max(1) as usize;
+    let block_samples = ((steps as usize) / blocks).max(max_lag + 1);
+    let acf = StressAutocorrelation::new(
+        &periodic,
+        a.dt,
+        max_lag,
+        block_samples,
+        StressComponents::Traceless,
+    )?;
+    let attach = |sim: &mut Simulation<D>, t: Trigger| sim.attach("green-kubo", t, acf).map(|_| ());
+    let label = "run 1 of 3, Green-Kubo";
+    let eq = one_run(
+        a,
+        0,
+        periodic.into(),
+        &force,
+        n,
+        attach,
+        equilibrate,
+        total,
+        label,
+    )?;
+    let acf = found::<D, StressAutocorrelation<D>>(&eq, "green-kubo")?;
+    let green_kubo = acf.viscosity(a.kbt, a.t_cut)?;
+    let running = acf.running_integral(a.kbt)?;
+    let kbt_equilibrium = found::<D, RheologySampler<D>>(&eq, "rheology")?
+        .kbt
+        .estimate(blocks);
 
-impl<D: Dim> ForceVisitor<D> for Runs<'_> {
-    type Output = dpd_core::Result<Report>;
+    // 2. steady Lees-Edwards shear: eta = -<P_xy> / rate
+    let sheared = LeesEdwards::<D>::steady(a.side, a.rate)?;
+    let label = "run 2 of 3, Lees-Edwards";
+    let nothing = |_: &mut Simulation<D>, _: Trigger| Ok(());
+    let sh = one_run(
+        a,
+        1,
+        sheared.into(),
+        &force,
+        n,
+        nothing,
+        equilibrate,
+        total,
+        label,
+    )?;
+    let sampler = found::<D, RheologySampler<D>>(&sh, "rheology")?;
+    let lees_edwards = sampler.shear_viscosity(a.rate, blocks)?;
+    let kbt_sheared = sampler.kbt.estimate(blocks);
 
-    fn visit<F: PairForce<D>>(self, force: F) -> dpd_core::Result<Report> {
-        let a = self.args;
-        let threads = a.threads.map(|t| t as usize);
-        let equilibrate = steps_of(a.equilibrate, a.dt)?;
-        let steps = steps_of(a.time, a.dt)?;
-        let blocks = a.blocks as usize;
-        let n = (a.density * a.side.powi(D::D as i32)).round();
-        if !(n.is_finite() && (2.0..=1e8).contains(&n)) {
-            return Err(DpdError::InvalidParameter {
-                name: "density",
-                value: a.density.to_string(),
-                reason: "density times volume must give between 2 and 10^8 particles",
-            });
-        }
-        let n = n as usize;
-
-        let plan = a.files.outputs(10_000);
-
-        // 1. Green-Kubo in the periodic box
-        let periodic = Periodic::<D>::cube(a.side)?;
-        let particles = Particles::random_fluid(&periodic, n, a.kbt, 1.0, a.seed)?;
-        let fresh = SimulationBuilder::new(periodic, particles, force.clone())
-            .dt(a.dt)
-            .seed(a.seed);
-        let (mut sim, mut files, resume) = start(
-            &plan.for_run_continuing(0),
-            a.description(0),
-            fresh,
-            force.clone(),
-            threads,
-        )?;
-        let max_lag = steps_of(a.max_lag, a.dt)?.max(1) as usize;
-        let block_samples = ((steps as usize) / blocks).max(max_lag + 1);
-        let mut acf = StressAutocorrelation::new(
-            sim.boundary(),
-            a.dt,
-            max_lag,
-            block_samples,
-            StressComponents::Traceless,
-        )?;
-        let mut kbt_eq = BlockAverage::new();
-        if let Some(c) = &resume {
-            acf.restore_state("acf", c)?;
-            kbt_eq.restore_state("kbt", c)?;
-        }
-        let mut progress = Progress::new("run 1 of 3, Green-Kubo", equilibrate + steps, a.quiet);
-        for k in sim.step_count()..equilibrate + steps {
-            files.step(&mut sim, k >= equilibrate)?;
-            if k >= equilibrate {
-                acf.push(&pressure_tensor(
-                    sim.particles(),
-                    sim.boundary(),
-                    sim.pair_measure(),
-                ))?;
-                kbt_eq.push(kinetic_temperature(sim.particles(), sim.boundary()));
-            }
-            files.checkpoint_if_due(&sim, &[("acf", &acf as &dyn SaveState), ("kbt", &kbt_eq)])?;
-            progress.at(k + 1);
-        }
-        files.finish(&sim, &[("acf", &acf as &dyn SaveState), ("kbt", &kbt_eq)])?;
-        let green_kubo = acf.viscosity(a.kbt, a.t_cut)?;
-        let running = acf.running_integral(a.kbt)?;
-
-        // 2. steady Lees-Edwards shear
-        let sheared = LeesEdwards::<D>::steady(a.side, a.rate)?;
-        let mut particles = Particles::random_fluid(&sheared, n, a.kbt, 1.0, a.seed + 1)?;
-        particles.add_streaming_velocity(&sheared);
-        let fresh = SimulationBuilder::new(sheared, particles, force.clone())
-            .dt(a.dt)
-            .seed(a.seed + 1);
-        let (mut sim, mut files, resume) = start(
-            &plan.for_run_continuing(1),
-            a.description(1),
-            fresh,
-            force.clone(),
-            threads,
-        )?;
-        let mut eta = BlockAverage::new();
-        let mut kbt_sh = BlockAverage::new();
-        if let Some(c) = &resume {
-            eta.restore_state("eta", c)?;
-            kbt_sh.restore_state("kbt", c)?;
-        }
-        let mut progress = Progress::new("run 2 of 3, Lees-Edwards", equilibrate + steps, a.quiet);
-        for k in sim.step_count()..equilibrate + steps {
-            files.step(&mut sim, k >= equilibrate)?;
-            if k >= equilibrate {
-                let p = pressure_tensor(sim.particles(), sim.boundary(), sim.pair_measure());
-                eta.push(-p[0][1] / a.rate);
-                kbt_sh.push(kinetic_temperature(sim.particles(), sim.boundary()));
-            }
-            files.checkpoint_if_due(&sim, &[("eta", &eta as &dyn SaveState), ("kbt", &kbt_sh)])?;
-            progress.at(k + 1);
-        }
-        files.finish(&sim, &[("eta", &eta as &dyn SaveState), ("kbt", &kbt_sh)])?;
-        let lees_edwards = eta.estimate(blocks);
-
-        // 3. oscillatory Lees-Edwards shear, blocks of whole periods
-        let strain_amplitude = a.strain_amplitude.unwrap_or(a.rate / a.omega);
-        let protocol = ShearProtocol::Oscillatory {
-            strain_amplitude,
-            angular_frequency: a.omega,
-        };
-        let oscillating = LeesEdwards::<D>::new(Vect::<D>::splat(a.side), protocol)?;
-        let mut particles = Particles::random_fluid(&oscillating, n, a.kbt, 1.0, a.seed + 2)?;
-        particles.add_streaming_velocity(&oscillating);
-        let fresh = SimulationBuilder::new(oscillating, particles, force.clone())
-            .dt(a.dt)
-            .seed(a.seed + 2);
-        let (mut sim, mut files, resume) = start(
-            &plan.for_run_continuing(2),
-            a.description(2),
-            fresh,
-            force,
-            threads,
-        )?;
-        let periods = a.time * a.omega / std::f64::consts::TAU;
-        let per_block = (periods / blocks as f64).floor().max(1.0) as u32;
-        let mut fit = OscillatoryShear::new(strain_amplitude, a.omega, per_block)?;
-        if let Some(c) = &resume {
-            fit.restore_state("oscillatory", c)?;
-        }
-        let mut progress = Progress::new("run 3 of 3, oscillatory", equilibrate + steps, a.quiet);
-        for k in sim.step_count()..equilibrate + steps {
-            files.step(&mut sim, k >= equilibrate)?;
-            if k >= equilibrate {
-                let p = pressure_tensor(sim.particles(), sim.boundary(), sim.pair_measure());
-                fit.push(sim.boundary().time(), p[0][1])?;
-            }
-            files.checkpoint_if_due(&sim, &[("oscillatory", &fit)])?;
-            progress.at(k + 1);
-        }
-        files.finish(&sim, &[("oscillatory", &fit)])?;
-        Ok(Report {
-            n,
-            lees_edwards,
-            green_kubo,
-            dynamic: fit.dynamic_viscosity(),
-            storage: fit.storage_modulus(),
-            strain_amplitude,
-            kbt_equilibrium: kbt_eq.estimate(blocks),
-            kbt_sheared: kbt_sh.estimate(blocks),
-            running,
-        })
-    }
+    // 3. oscillatory Lees-Edwards shear, blocks of whole periods
+    let strain_amplitude = a.strain_amplitude.unwrap_or(a.rate / a.omega);
+    let protocol = ShearProtocol::Oscillatory {
+        strain_amplitude,
+        angular_frequency: a.omega,
+    };
+    let oscillating = LeesEdwards::<D>::new(Vect::<D>::splat(a.side), protocol)?;
+    let periods = a.time * a.omega / std::f64::consts::TAU;
+    let per_block = (periods / blocks as f64).floor().max(1.0) as u32;
+    let fit = OscillatoryShear::new(strain_amplitude, a.omega, per_block)?;
+    let attach =
+        |sim: &mut Simulation<D>, t: Trigger| sim.attach("oscillatory", t, fit).map(|_| ());
+    let label = "run 3 of 3, oscillatory";
+    let os = one_run(
+        a,
+        2,
+        oscillating.into(),
+        &force,
+        n,
+        attach,
+        equilibrate,
+        total,
+        label,
+    )?;
+    let fit = found::<D, OscillatoryShear>(&os, "oscillatory")?;
+    Ok(Report {
+        n,
+        lees_edwards,
+        green_kubo,
+        dynamic: fit.dynamic_viscosity(),
+        storage: fit.storage_modulus(),
+        strain_amplitude,
+        kbt_equilibrium,
+        kbt_sheared,
+        running,
+    })
 }
 
 /// `(a - b) / sqrt(se_a^2 + se_b^2)`, or `None` without both errors.
@@ -402,31 +364,15 @@ fn z(a: &Estimate, b: &Estimate) -> Option<f64> {
     Some((a.mean - b.mean) / sa.hypot(sb))
 }
 
-/// A JSON number, or the string "no estimate" for a missing error bar.
-fn json_num(v: Option<f64>) -> String {
-    match v {
-        Some(x) if x.is_finite() => format!("{x}"),
-        _ => "\"no estimate\"".into(),
-    }
-}
-
 fn main() {
     let args: Args = common::parse();
     args.files.sweep(10_000);
-    let params = DpdParams {
-        a: args.a,
-        sigma: args.sigma,
-        kbt: args.kbt,
-        s: args.s,
-        rc: 1.0,
-    };
-    let runs = Runs { args: &args };
     let result = if args.dim == 2 {
-        params.dispatch::<D2, _>(runs)
+        runs::<D2>(&args)
     } else {
-        params.dispatch::<D3, _>(runs)
+        runs::<D3>(&args)
     };
-    let r = match result.and_then(|r| r) {
+    let r = match result {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {}", common::message(&e));
@@ -465,7 +411,10 @@ fn main() {
     if let Some(path) = &args.csv {
         let mut csv = String::from("t_cut,eta,eta_stderr\n");
         for (t, e) in &r.running {
-            csv.push_str(&format!("{t},{},{}\n", e.mean, json_num(e.stderr)));
+            let se = e
+                .stderr
+                .map_or("no estimate".to_string(), |x| x.to_string());
+            csv.push_str(&format!("{t},{},{se}\n", e.mean));
         }
         if let Err(e) = std::fs::write(path, csv) {
             eprintln!("error: cannot write {}: {e}", path.display());
@@ -473,42 +422,36 @@ fn main() {
         }
     }
     if let Some(path) = &args.json {
-        let fields = [
-            ("dim", format!("{}", args.dim)),
-            ("n_particles", format!("{}", r.n)),
-            ("kbt_target", format!("{}", args.kbt)),
-            ("dt", format!("{}", args.dt)),
-            ("time_per_run", format!("{}", args.time)),
-            ("shear_rate", format!("{}", args.rate)),
-            ("angular_frequency", format!("{}", args.omega)),
-            ("strain_amplitude", format!("{}", r.strain_amplitude)),
-            ("t_cut", format!("{}", args.t_cut)),
-            ("eta_lees_edwards", json_num(Some(r.lees_edwards.mean))),
-            ("eta_lees_edwards_stderr", json_num(r.lees_edwards.stderr)),
-            ("eta_green_kubo", json_num(Some(r.green_kubo.mean))),
-            ("eta_green_kubo_stderr", json_num(r.green_kubo.stderr)),
-            ("eta_dynamic", json_num(Some(r.dynamic.mean))),
-            ("eta_dynamic_stderr", json_num(r.dynamic.stderr)),
-            ("storage_modulus", json_num(Some(r.storage.mean))),
-            ("storage_modulus_stderr", json_num(r.storage.stderr)),
-            (
-                "green_kubo_minus_lees_edwards_in_stderr",
-                json_num(difference),
-            ),
-            (
-                "dynamic_minus_lees_edwards_in_stderr",
-                json_num(dynamic_vs_le),
-            ),
-            ("kbt_equilibrium", json_num(Some(r.kbt_equilibrium.mean))),
-            ("kbt_sheared", json_num(Some(r.kbt_sheared.mean))),
-        ];
-        let body: Vec<String> = fields
-            .iter()
-            .map(|(k, v)| format!("  \"{k}\": {v}"))
-            .collect();
-        if let Err(e) = std::fs::write(path, format!("{{\n{}\n}}\n", body.join(",\n"))) {
-            eprintln!("error: cannot write {}: {e}", path.display());
-            std::process::exit(2);
+        let mut j = common::Json::new();
+        j.int("dim", u64::from(args.dim))
+            .int("n_particles", r.n as u64)
+            .num("kbt_target", args.kbt)
+            .num("dt", args.dt)
+            .num("time_per_run", args.time)
+            .num("shear_rate", args.rate)
+            .num("angular_frequency", args.omega)
+            .num("strain_amplitude", r.strain_amplitude)
+            .num("t_cut", args.t_cut);
+        for (k, e) in [
+            ("eta_lees_edwards", &r.lees_edwards),
+            ("eta_green_kubo", &r.green_kubo),
+            ("eta_dynamic", &r.dynamic),
+            ("storage_modulus", &r.storage),
+        ] {
+            j.mean(k, e).stderr(&format!("{k}_stderr"), e);
         }
+        j.opt(
+            "green_kubo_minus_lees_edwards_in_stderr",
+            difference,
+            "no error bar",
+        )
+        .opt(
+            "dynamic_minus_lees_edwards_in_stderr",
+            dynamic_vs_le,
+            "no error bar",
+        )
+        .mean("kbt_equilibrium", &r.kbt_equilibrium)
+        .mean("kbt_sheared", &r.kbt_sheared);
+        j.write(&path.display().to_string());
     }
 }

@@ -180,6 +180,14 @@ pub enum DpdError {
         /// What the file holds.
         found: String,
     },
+    /// A run of a study on another MPI rank failed ([`crate::study::farm`]).
+    #[error("rank {rank}: {message}")]
+    Remote {
+        /// The rank that ran it.
+        rank: usize,
+        /// Its error.
+        message: String,
+    },
     /// The run was interrupted ([`crate::simulation::Simulation::set_interrupt`]) and stopped
     /// at a step boundary; the simulation is usable and can be checkpointed.
     #[error("interrupted at step {step}")]

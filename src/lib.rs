@@ -70,6 +70,7 @@ pub mod rheology;
 pub mod scene;
 pub mod simd;
 pub mod simulation;
+pub mod study;
 pub mod system;
 
 pub use error::{DpdError, Result};

@@ -692,6 +692,15 @@ impl Scene {
     /// [`Self::report`] reads the samplers. Errors: the scene's ([`Self::validate`]), and a
     /// dimension `D` other than the scene's `dim`.
     pub fn build_run<D: RigidDim>(&self, k: usize) -> Result<Simulation<D>> {
+        let mut sim = self.simulation::<D>(k)?;
+        self.attach_samplers(&mut sim, k)?;
+        Ok(sim)
+    }
+
+    /// The simulation of run `k` without operations: the box, the fluid, the bodies placed
+    /// (started on the flow under Lees-Edwards), the integrator, the run's seed and
+    /// description.
+    pub fn simulation<D: RigidDim>(&self, k: usize) -> Result<Simulation<D>> {
         self.validate()?;
         if self.dim != D::D {
             return Err(invalid(
@@ -751,7 +760,13 @@ impl Scene {
         if let Some(n) = self.threads {
             builder = builder.threads(n);
         }
-        let mut sim = builder.build()?;
+        builder.build()
+    }
+
+    /// Attach the scene's samplers to `sim`, the simulation of run `k` ([`Self::build_run`]).
+    pub fn attach_samplers<D: RigidDim>(&self, sim: &mut Simulation<D>, k: usize) -> Result<()> {
+        let n_bodies = self.body_counts()?.get(k).copied().unwrap_or(0);
+        let sheared = self.boundary.kind == BoundaryKind::LeesEdwards;
         let run = self.run;
         let after = |t: Trigger| t.after(run.equilibrate);
         let mut sampler = RheologySampler::<D>::new(run.sample_every)?;
@@ -792,7 +807,7 @@ impl Scene {
             let trigger = after(Operation::<D>::trigger(&leaks));
             sim.attach("leaks", trigger, leaks)?;
         }
-        Ok(sim)
+        Ok(())
     }
 
     /// The seed of the run of `n_bodies` bodies: with `fractions`, `seed + 1000 N`, as the

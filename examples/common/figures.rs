@@ -4,20 +4,17 @@
 //! `shear_temperature`, `suspension_viscosity` and `paper`.
 
 use super::plot::{write_svg, Mark, Panel, Series};
-use super::{cell, fail, farm, or_fail, positive, positive_list, progress, write_file, Json, List};
-use super::{pm, pm_est, Outputs, Sampling, ThreadsArg, NO_ERROR_BAR};
+use super::{cell, fail, or_fail, pm, pm_est, positive, positive_list, progress, write_file};
+use super::{Json, List, Outputs, Sampling, ThreadsArg, NO_ERROR_BAR};
 use clap::Args;
-use dpd_core::compose::{BodyModel, IntegratorKind, LayoutKind};
+use dpd_core::bodies::{BodyModel, LayoutKind};
 use dpd_core::observe::Estimate;
-use dpd_core::rheology::{
-    bodies_for_fraction, einstein, fraction_of, hydrodynamic_radius, krieger_dougherty, quemada,
-    relative_viscosity, DilutePoint, DISK_PACKINGS,
+use dpd_core::rheology::{einstein, krieger_dougherty, quemada, DISK_PACKINGS};
+pub use dpd_core::study::{
+    percent_error, temperature_runs, viscosity_runs, Hydrodynamic, Relative, Suspensions,
+    TemperatureRow,
 };
-use dpd_core::scene::{BodiesSpec, BoundarySpec, FluidSpec, Progress, RunReport, RunSpec, Scene};
 use std::fmt::Write as _;
-
-/// Image speed of the paper's Fig. 5 (`U = 0.5` over a box of 10: shear rate 0.05).
-pub const PAPER_RATE: f64 = 0.05;
 
 /// The flags shared by the suspension examples.
 #[derive(Args, Clone, Debug)]
@@ -51,28 +48,13 @@ pub struct SuspensionArgs {
     pub files: super::RunFiles,
 }
 
-/// The settings of a study of sheared suspensions.
+/// A study of sheared suspensions from the flags: the library's settings, and the exclusion
+/// radius of each kBT (given, or measured by a one-colloid run of `rdf_steps`).
 #[derive(Clone, Debug)]
 pub struct Study {
-    pub steps: u64,
-    pub equilibrate: u64,
-    pub seed: u64,
-    pub l: f64,
-    pub stiffness: f64,
-    pub shape: LayoutKind,
-    pub every: u64,
-    pub blocks: usize,
+    pub s: Suspensions,
     pub r_eff: Vec<f64>,
     pub rdf_steps: u64,
-    pub threads: Option<usize>,
-    /// The fluid run without colloids (the reference of every eta_r at its kBT and rate) runs
-    /// this many times `steps`: its error enters every relative viscosity (1: the same length).
-    pub reference_factor: u64,
-    /// The files of the runs: run `k` writes (and restarts from) `plan.for_run_continuing(k)`.
-    pub plan: dpd_core::io::Outputs,
-    /// Runs numbered so far (shared by the studies of one program, so every run has its own
-    /// number, the same in every invocation).
-    pub runs: std::sync::Arc<std::sync::atomic::AtomicUsize>,
 }
 
 impl Study {
@@ -83,36 +65,22 @@ impl Study {
             fail(&format!("--shape {}: the suspensions are 2D", a.shape));
         }
         Study {
-            steps: a.steps,
-            equilibrate: a.sampling.equilibrate,
-            seed: a.sampling.seed,
-            l: a.l,
-            stiffness: a.stiffness,
-            shape: a.shape,
-            every: a.sampling.sample_every,
-            blocks: a.sampling.blocks(),
+            s: Suspensions {
+                steps: a.steps,
+                equilibrate: a.sampling.equilibrate,
+                box_length: a.l,
+                stiffness: a.stiffness,
+                shape: a.shape,
+                every: a.sampling.sample_every,
+                blocks: a.sampling.blocks(),
+                threads: a.threads.get(),
+                plan: a.files.sweep(10_000),
+                progress: progress::events(),
+                ..Suspensions::paper(a.steps, a.sampling.seed)
+            },
             r_eff: a.r_eff.as_ref().map_or_else(Vec::new, |l| l.0.clone()),
             rdf_steps: a.rdf_steps,
-            threads: a.threads.get(),
-            reference_factor: 1,
-            plan: a.files.sweep(10_000),
-            runs: Default::default(),
         }
-    }
-
-    /// Number the next `n` runs; returns the first number.
-    pub fn take_runs(&self, n: usize) -> usize {
-        self.runs.fetch_add(n, std::sync::atomic::Ordering::SeqCst)
-    }
-
-    /// The files of run `k`.
-    pub fn files(&self, k: usize) -> dpd_core::io::Outputs {
-        self.plan.for_run_continuing(k)
-    }
-
-    /// Box area.
-    pub fn area(&self) -> f64 {
-        self.l * self.l
     }
 
     /// The exclusion radius at the `k`-th temperature `kbt`: from `--r-eff`, or measured with
@@ -121,19 +89,8 @@ impl Study {
         if let Some(&r) = self.r_eff.get(k).or(self.r_eff.last()) {
             return r;
         }
-        let k = self.take_runs(1);
-        // one run, on rank 0; every rank receives the radius
-        farm::map(1, self.threads, |_| {
-            progress::run(&format!("RDF for r_eff at kBT = {kbt}"));
-            super::colloid::exclusion_radius(
-                kbt,
-                BodyModel::default(),
-                self.shape,
-                self.rdf_steps,
-                self.seed,
-                &self.files(k),
-            )
-        })[0]
+        let run = self.s.take_runs(1);
+        or_fail(self.s.exclusion_radius(kbt, self.rdf_steps, run))
     }
 
     /// Where r_eff comes from, for the printout.
@@ -154,160 +111,24 @@ impl Study {
             0
         }
     }
-
-    /// The number of colloids at fraction `phi` of radius `r`, checked.
-    pub fn colloids(&self, phi: f64, r: f64) -> usize {
-        let n = or_fail(bodies_for_fraction(2, phi, r, self.area()));
-        // constituents replace solvent: they must fit among the particles
-        let sites = or_fail(self.shape.layout::<dpd_core::geometry::D2>()).len();
-        if n * sites > (4.0 * self.area()).round() as usize {
-            fail(&format!(
-                "--phis {phi} with --r-eff {r}: {n} colloids do not fit in the box (their constituents exceed the particles)"
-            ));
-        }
-        n
-    }
-
-    /// The scene of one run: `n` colloids of `model` at `kbt` and `rate`, centres at least
-    /// `2 r_eff` apart at the start, seeded `seed + 1000 n`.
-    pub fn scene(&self, kbt: f64, rate: f64, model: BodyModel, n: usize, r_eff: f64) -> Scene {
-        Scene {
-            dim: 2,
-            box_length: self.l,
-            density: 4.0,
-            dt: 0.01,
-            seed: self.seed.wrapping_add(1000 * n as u64),
-            skin: 0.3,
-            threads: self.threads,
-            integrator: IntegratorKind::default(),
-            fluid: FluidSpec {
-                kbt,
-                ..FluidSpec::default()
-            },
-            boundary: BoundarySpec {
-                kind: dpd_core::compose::BoundaryKind::LeesEdwards,
-                shear_rate: rate,
-            },
-            bodies: Some(BodiesSpec {
-                model,
-                layout: self.shape,
-                stiffness: self.stiffness,
-                count: Some(n),
-                min_distance: Some(2.0 * r_eff),
-                ..BodiesSpec::default()
-            }),
-            run: RunSpec {
-                steps: if n == 0 {
-                    self.steps * self.reference_factor.max(1)
-                } else {
-                    self.steps
-                },
-                equilibrate: self.equilibrate,
-                sample_every: self.every,
-                blocks: self.blocks,
-                profile_bins: 20,
-            },
-            output: Default::default(),
-        }
-    }
-
-    /// Run one scene as run number `k`, counting its steps on the progress bar.
-    pub fn run(&self, scene: &Scene, k: usize) -> RunReport {
-        let report = or_fail(scene.run_with(&self.files(k), &mut |p| {
-            if let Progress::Steps(n) = p {
-                progress::tick(n)
-            }
-        }));
-        report
-            .runs
-            .into_iter()
-            .next()
-            .unwrap_or_else(|| fail("a scene without runs"))
-    }
-}
-
-/// One run's temperatures (Fig. 5).
-#[derive(Clone, Copy, Debug)]
-pub struct TemperatureRow {
-    /// Area fraction `N_c pi r_eff^2 / A` of the whole number of colloids run.
-    pub phi: f64,
-    pub n_colloids: usize,
-    pub model: BodyModel,
-    pub kbt_target: f64,
-    pub domain: Estimate,
-    pub solvent: Estimate,
-    pub constituents: Estimate,
-}
-
-/// `100 (x - target) / target` with its standard error (`None`: no error bar).
-pub fn percent_error(e: Estimate, target: f64) -> (f64, Option<f64>) {
-    (
-        100.0 * (e.mean - target) / target,
-        e.stderr.map(|s| 100.0 * s / target),
-    )
-}
-
-/// Runs the Fig. 5 study makes: every model at every phi, but phi = 0 (no colloids, the same
-/// fluid for every model) once.
-pub fn temperature_runs(models: &[BodyModel], phis: &[f64]) -> u64 {
-    let fluid = phis.iter().filter(|&&p| p == 0.0).count().min(1);
-    let per_model = phis.len() - fluid;
-    (models.len() * per_model + if models.is_empty() { 0 } else { fluid }) as u64
 }
 
 /// Steps the Fig. 5 study takes (for the progress bar).
-pub fn temperature_cost(study: &Study, models: &[BodyModel], phis: &[f64]) -> u64 {
-    (study.steps + study.equilibrate) * temperature_runs(models, phis)
+pub fn temperature_cost(s: &Suspensions, models: &[BodyModel], phis: &[f64]) -> u64 {
+    (s.steps + s.equilibrate) * temperature_runs(models, phis)
 }
 
-/// Fig. 5: every model at every area fraction at `kbt` and the paper's rate, `phi` from `r_eff`.
+/// Fig. 5 ([`dpd_core::study::temperature_study`]), each row printed.
 pub fn temperature_study(
-    s: &Study,
+    s: &Suspensions,
     kbt: f64,
     r_eff: f64,
     models: &[BodyModel],
     phis: &[f64],
 ) -> Vec<TemperatureRow> {
-    let counts: Vec<usize> = phis.iter().map(|&phi| s.colloids(phi, r_eff)).collect();
-    // every (model, phi) in order; without colloids the model plays no part: the fluid is
-    // run once, by the first model
-    let mut cases = Vec::new();
-    let mut jobs: Vec<(BodyModel, f64, usize)> = Vec::new();
-    for &model in models {
-        for (&phi, &n) in phis.iter().zip(&counts) {
-            let job = match jobs.iter().position(|&(_, _, m)| n == 0 && m == 0) {
-                Some(j) => j,
-                None => {
-                    jobs.push((model, phi, n));
-                    jobs.len() - 1
-                }
-            };
-            cases.push((model, job));
-        }
-    }
-    // the runs side by side on the cores and the ranks, numbered in the order above
-    let first = s.take_runs(jobs.len());
-    let reports = farm::map(jobs.len(), s.threads, |j| {
-        let (model, phi, n) = jobs[j];
-        progress::run(&format!("Fig. 5: {}, phi {phi}", model.name()));
-        s.run(&s.scene(kbt, PAPER_RATE, model, n, r_eff), first + j)
-    });
-    let missing = |e: Option<Estimate>| e.unwrap_or_else(|| fail("no group temperature"));
-    let rows: Vec<TemperatureRow> = cases
-        .iter()
-        .map(|&(model, j)| {
-            let (n, m) = (jobs[j].2, &reports[j]);
-            TemperatureRow {
-                phi: or_fail(fraction_of(2, n, r_eff, s.area())),
-                n_colloids: n,
-                model,
-                kbt_target: kbt,
-                domain: m.kbt,
-                solvent: missing(m.kbt_solvent),
-                constituents: missing(m.kbt_constituents),
-            }
-        })
-        .collect();
+    let rows = or_fail(dpd_core::study::temperature_study(
+        s, kbt, r_eff, models, phis,
+    ));
     for row in &rows {
         progress::println(&temperature_line(row));
     }
@@ -367,7 +188,7 @@ pub fn temperature_markdown(rows: &[TemperatureRow]) -> String {
 }
 
 /// One JSON object per Fig. 5 row.
-pub fn temperature_json(rows: &[TemperatureRow]) -> Vec<String> {
+pub fn temperature_json(rows: &[TemperatureRow]) -> Vec<Json> {
     rows.iter()
         .map(|r| {
             let (p, se) = percent_error(r.domain, r.kbt_target);
@@ -390,7 +211,7 @@ pub fn temperature_json(rows: &[TemperatureRow]) -> Vec<String> {
                     NO_ERROR_BAR,
                 );
             }
-            j.finish()
+            j
         })
         .collect()
 }
@@ -480,143 +301,36 @@ pub fn temperature_write(dir: &str, rows: &[TemperatureRow], caption: &str) -> R
     )
 }
 
-/// One sheared run's viscosity (Fig. 6).
-#[derive(Clone, Copy, Debug)]
-pub struct EtaPoint {
-    pub kbt: f64,
-    pub rate: f64,
-    pub model: BodyModel,
-    pub n_colloids: usize,
-    /// Exclusion radius at this kBT (defines `phi_ex`).
-    pub r_eff: f64,
-    /// `-<P_xy> / rate` (full virial).
-    pub eta: Estimate,
-    pub kbt_domain: Estimate,
-    /// Shear rate measured from the velocity profile and its standard error (`None`: no fit of
-    /// the profile, or no error bar).
-    pub rate_measured: Option<(f64, Option<f64>)>,
-}
-
-/// A point relative to the fluid (`n_colloids = 0`) at the same kBT and rate.
-#[derive(Clone, Copy, Debug)]
-pub struct Relative {
-    pub p: EtaPoint,
-    pub phi_ex: f64,
-    /// `phi_h = N_c pi r_h^2 / A`, once `r_h` is known for this kBT and rate.
-    pub phi_h: Option<f64>,
-    pub eta_r: f64,
-    /// Errors of both viscosities propagated (`dpd_core::rheology::relative_viscosity`); the
-    /// fluid against itself is exactly 1 (error 0); `None`: no error bar.
-    pub eta_r_stderr: Option<f64>,
-}
-
-impl Relative {
-    /// The fluid run, the reference of its kBT and rate.
-    pub fn is_reference(&self) -> bool {
-        self.p.n_colloids == 0
-    }
-}
-
-/// The hydrodynamic radius from the dilute Einstein slope at one kBT and rate, or why there
-/// is none.
-#[derive(Clone, Debug)]
-pub struct Hydrodynamic {
-    pub kbt: f64,
-    pub rate: f64,
-    /// The exclusion radius at this kBT.
-    pub r_eff: f64,
-    /// `r_h` and its standard error, or why the fit failed, in words.
-    pub fit: Result<(f64, Option<f64>), String>,
-    /// Largest `phi_ex` used in the fit, and the number of suspension points.
-    pub phi_ex_max: f64,
-    pub points: usize,
-    /// `None` when `r_h` defines `phi_h`; otherwise why not.
-    pub unused: Option<String>,
-}
-
-impl Hydrodynamic {
-    /// `r_h` when it is known well enough to define `phi_h`.
-    pub fn used_radius(&self) -> Option<f64> {
-        match (&self.fit, &self.unused) {
-            (Ok((r, _)), None) => Some(*r),
-            _ => None,
-        }
-    }
-
-    /// `r_h ± se` as text, or why there is none.
-    pub fn text(&self) -> String {
-        match &self.fit {
-            Ok((r, se)) => pm(*r, *se, 3),
-            Err(why) => format!("none: {why}"),
-        }
+/// `r_h ± se` as text, or why there is none.
+pub fn radius_text(h: &Hydrodynamic) -> String {
+    match &h.fit {
+        Ok((r, se)) => pm(*r, *se, 3),
+        Err(why) => format!("none: {why}"),
     }
 }
 
 /// Steps the Fig. 6 study takes.
 pub fn viscosity_cost(study: &Study, kbts: &[f64], rates: &[f64], phis: &[f64]) -> u64 {
+    let s = &study.s;
     let references = (kbts.len() * rates.len()) as u64;
-    viscosity_runs(kbts, rates, phis) * (study.steps + study.equilibrate)
-        + references * study.steps * (study.reference_factor.max(1) - 1)
+    viscosity_runs(kbts, rates, phis) * (s.steps + s.equilibrate)
+        + references * s.steps * (s.reference_factor.max(1) - 1)
         + kbts.len() as u64 * study.rdf_cost()
 }
 
-/// Runs the Fig. 6 study makes (phi = 0 is always run, as the reference).
-pub fn viscosity_runs(kbts: &[f64], rates: &[f64], phis: &[f64]) -> u64 {
-    let n_phi = phis.len() + usize::from(!phis.contains(&0.0));
-    (kbts.len() * rates.len() * n_phi) as u64
-}
-
-/// Fig. 6: `model` at every kBT, rate and area fraction (`phi` from the exclusion radius; phi
-/// = 0 is always run, as the reference).
+/// Fig. 6 ([`dpd_core::study::viscosity_study`]), each point printed.
 pub fn viscosity_study(
-    s: &Study,
+    s: &Suspensions,
     model: BodyModel,
     kbts: &[f64],
     rates: &[f64],
     phis: &[f64],
     r_eff: &[f64],
-) -> Vec<EtaPoint> {
-    let mut phis = phis.to_vec();
-    if !phis.contains(&0.0) {
-        phis.insert(0, 0.0);
-    }
-    // every count is checked before the first run starts
-    let counts: Vec<Vec<usize>> = r_eff
-        .iter()
-        .map(|&r| phis.iter().map(|&phi| s.colloids(phi, r)).collect())
-        .collect();
-    let mut jobs = Vec::new();
-    for (k, &kbt) in kbts.iter().enumerate() {
-        for &rate in rates {
-            for (&phi, &n) in phis.iter().zip(&counts[k]) {
-                jobs.push((kbt, rate, phi, n, r_eff[k]));
-            }
-        }
-    }
-    // the runs are independent (each its own seed), so they run side by side on the cores
-    // and the ranks (`farm`): the paper's box (400 particles) is too small to spread one run
-    // over threads. The numbers do not depend on it; the lines are printed in the runs' order.
-    let first = s.take_runs(jobs.len());
-    let reports = farm::map(jobs.len(), s.threads, |j| {
-        let (kbt, rate, phi, n, r) = jobs[j];
-        progress::run(&format!("Fig. 6: kBT {kbt}, rate {rate}, phi {phi}"));
-        s.run(&s.scene(kbt, rate, model, n, r), first + j)
-    });
-    let done = jobs
-        .iter()
-        .zip(reports)
-        .map(|(&(kbt, rate, _, n, r), m)| EtaPoint {
-            kbt,
-            rate,
-            model,
-            n_colloids: n,
-            r_eff: r,
-            eta: m.viscosity.unwrap_or_else(|| fail("no viscosity")),
-            kbt_domain: m.kbt,
-            rate_measured: m.measured_rate,
-        });
-    let mut out = Vec::new();
-    for p in done {
+) -> Vec<dpd_core::study::EtaPoint> {
+    let points = or_fail(dpd_core::study::viscosity_study(
+        s, model, kbts, rates, phis, r_eff,
+    ));
+    for p in &points {
         let measured = match p.rate_measured {
             Some((m, se)) => pm(m, se, 4),
             None => "not fitted".into(),
@@ -626,109 +340,21 @@ pub fn viscosity_study(
             p.kbt,
             p.rate,
             p.n_colloids,
-            or_fail(fraction_of(2, p.n_colloids, p.r_eff, s.area())),
+            or_fail(dpd_core::rheology::fraction_of(2, p.n_colloids, p.r_eff, s.area())),
             pm_est(&p.eta, 3),
             pm_est(&p.kbt_domain, 4),
         ));
-        out.push(p);
     }
-    out
+    points
 }
 
-/// The library's reason for a failed fit, in words (without the parameter's name).
-fn reason(e: &dpd_core::DpdError) -> String {
-    match e {
-        dpd_core::DpdError::InvalidParameter { value, reason, .. } => {
-            format!("{reason} ({value})")
-        }
-        other => other.to_string(),
-    }
-}
-
-/// Relative viscosities against the fluid at the same kBT and rate; `phi_h` is filled from the
-/// hydrodynamic radius of each kBT and rate fitted on the points with `phi_ex <= dilute_max`,
-/// where that radius is known to better than 50 % (the radii, or why there is none, are
-/// returned either way).
+/// Relative viscosities and hydrodynamic radii ([`dpd_core::study::relative`]).
 pub fn relative(
-    points: &[EtaPoint],
+    points: &[dpd_core::study::EtaPoint],
     area: f64,
     dilute_max: f64,
 ) -> (Vec<Relative>, Vec<Hydrodynamic>) {
-    let phi_ex = |p: &EtaPoint| or_fail(fraction_of(2, p.n_colloids, p.r_eff, area));
-    let mut rel = Vec::new();
-    for p in points {
-        let Some(f) = points
-            .iter()
-            .find(|f| f.n_colloids == 0 && f.kbt == p.kbt && f.rate == p.rate)
-        else {
-            continue;
-        };
-        let r = or_fail(relative_viscosity(p.eta, f.eta));
-        rel.push(Relative {
-            p: *p,
-            phi_ex: phi_ex(p),
-            phi_h: None,
-            eta_r: r.mean,
-            // the fluid against itself is exactly 1
-            eta_r_stderr: if p.n_colloids == 0 {
-                Some(0.0)
-            } else {
-                r.stderr
-            },
-        });
-    }
-    let mut radii = Vec::new();
-    for f in points.iter().filter(|f| f.n_colloids == 0) {
-        let dilute: Vec<&EtaPoint> = points
-            .iter()
-            .filter(|p| p.kbt == f.kbt && p.rate == f.rate && p.n_colloids > 0)
-            .filter(|p| phi_ex(p) <= dilute_max + 1e-9)
-            .collect();
-        let fit_points: Vec<DilutePoint> = dilute
-            .iter()
-            .map(|p| DilutePoint {
-                n_bodies: p.n_colloids,
-                eta: p.eta,
-            })
-            .collect();
-        let fit = if fit_points.is_empty() {
-            Err(format!(
-                "not enough dilute points (no run with colloids at phi_ex <= {dilute_max})"
-            ))
-        } else {
-            hydrodynamic_radius(2, area, &fit_points, f.eta)
-                .map(|fit| (fit.radius, fit.radius_stderr))
-                .map_err(|e| reason(&e))
-        };
-        // phi_h only where the slope is measured (r_h to better than 50 %)
-        let unused = match &fit {
-            Err(_) => Some("no r_h".to_string()),
-            Ok((_, None)) => Some(format!("r_h has {NO_ERROR_BAR}")),
-            Ok((r, Some(se))) if se.is_nan() || *se >= 0.5 * r => {
-                Some("r_h known to worse than 50 %".to_string())
-            }
-            Ok(_) => None,
-        };
-        let h = Hydrodynamic {
-            kbt: f.kbt,
-            rate: f.rate,
-            r_eff: f.r_eff,
-            fit,
-            phi_ex_max: dilute.iter().map(|p| phi_ex(p)).fold(0.0, f64::max),
-            points: dilute.len(),
-            unused,
-        };
-        if let Some(r_h) = h.used_radius() {
-            for r in rel
-                .iter_mut()
-                .filter(|r| r.p.kbt == f.kbt && r.p.rate == f.rate)
-            {
-                r.phi_h = Some(or_fail(fraction_of(2, r.p.n_colloids, r_h, area)));
-            }
-        }
-        radii.push(h);
-    }
-    (rel, radii)
+    or_fail(dpd_core::study::relative(points, area, dilute_max))
 }
 
 /// A reference curve at `phi`, or NaN where it is not defined (the plot drops those points).
@@ -746,7 +372,7 @@ fn curve_text(r: dpd_core::Result<f64>) -> String {
 
 /// JSON rows, one per run and definition of phi (`exclusion`, and `hydrodynamic` where `r_h`
 /// is known).
-pub fn viscosity_json(rel: &[Relative]) -> Vec<String> {
+pub fn viscosity_json(rel: &[Relative]) -> Vec<Json> {
     let mut rows = Vec::new();
     for r in rel {
         let defs = [("exclusion", Some(r.phi_ex)), ("hydrodynamic", r.phi_h)];
@@ -763,7 +389,7 @@ pub fn viscosity_json(rel: &[Relative]) -> Vec<String> {
                 .stderr("eta_stderr", &r.p.eta)
                 .int("n_colloids", r.p.n_colloids as u64)
                 .str("model", r.p.model.name());
-            rows.push(j.finish());
+            rows.push(j);
         }
     }
     rows
@@ -771,7 +397,7 @@ pub fn viscosity_json(rel: &[Relative]) -> Vec<String> {
 
 /// JSON rows of the hydrodynamic radii: `r_h` and its error, `null` and a reason where the fit
 /// failed.
-pub fn hydrodynamic_json(radii: &[Hydrodynamic]) -> Vec<String> {
+pub fn hydrodynamic_json(radii: &[Hydrodynamic]) -> Vec<Json> {
     radii
         .iter()
         .map(|h| {
@@ -785,7 +411,7 @@ pub fn hydrodynamic_json(radii: &[Hydrodynamic]) -> Vec<String> {
             };
             j.int("fit_points", h.points as u64)
                 .str("defines_phi_h", h.unused.as_deref().unwrap_or("yes"));
-            j.finish()
+            j
         })
         .collect()
 }
@@ -836,7 +462,7 @@ pub fn viscosity_markdown(rel: &[Relative], radii: &[Hydrodynamic]) -> String {
             h.kbt,
             h.rate,
             h.r_eff,
-            h.text(),
+            radius_text(h),
             h.unused.as_deref().unwrap_or("yes"),
         );
     }

@@ -1,10 +1,10 @@
 //! What the examples share: their command-line flags (clap, derive), one-line errors with
-//! status 2, a small JSON writer, the figures' plots and tables, and the progress bar. Every
-//! computation is the library's (`dpd_core::rheology`, `dpd_core::scene`, `dpd_core::compose`).
+//! status 2, JSON objects of flat keys, the figures' plots and tables, and the progress bar.
+//! Every computation is the library's (`dpd_core::study`, `dpd_core::scene`,
+//! `dpd_core::rheology`).
 #![allow(dead_code)]
 
 pub mod colloid;
-pub mod farm;
 pub mod figures;
 #[cfg(feature = "mpi")]
 pub mod mpi;
@@ -14,19 +14,10 @@ pub mod progress;
 use clap::error::ErrorKind;
 use clap::{Args, Parser};
 use dpd_core::DpdError;
-use std::fmt::Write as _;
-
-/// This process's rank and the number of ranks of its MPI job; `(0, 1)` outside one.
-static RANKS: std::sync::OnceLock<(usize, usize)> = std::sync::OnceLock::new();
-
-/// Record this process's place in an MPI job (once, at the start of `main`).
-pub fn set_ranks(rank: usize, size: usize) {
-    let _ = RANKS.set((rank, size.max(1)));
-}
 
 /// `(rank, ranks)`: `(0, 1)` outside an MPI job.
 pub fn ranks() -> (usize, usize) {
-    RANKS.get().copied().unwrap_or((0, 1))
+    dpd_core::study::farm::ranks()
 }
 
 /// Whether this process prints and writes files: rank 0 (every process outside MPI).
@@ -342,17 +333,10 @@ impl ThreadsArg {
     }
 
     /// Apply to a builder.
-    pub fn apply<D, B, F, I, C>(
+    pub fn apply<D: dpd_core::geometry::Dim>(
         &self,
-        b: dpd_core::simulation::SimulationBuilder<D, B, F, I, C>,
-    ) -> dpd_core::simulation::SimulationBuilder<D, B, F, I, C>
-    where
-        D: dpd_core::geometry::Dim,
-        B: dpd_core::boundary::Boundary<D>,
-        F: dpd_core::forces::PairForce<D>,
-        I: dpd_core::integrators::Integrator<D>,
-        C: dpd_core::bodies::BodyHooks<D>,
-    {
+        b: dpd_core::simulation::SimulationBuilder<D>,
+    ) -> dpd_core::simulation::SimulationBuilder<D> {
         match self.threads {
             Some(n) => b.threads(n as usize),
             None => b,
@@ -360,43 +344,33 @@ impl ThreadsArg {
     }
 }
 
-/// A flat JSON object written in insertion order.
+/// A flat JSON object (keys in order of name), written with serde_json.
 #[derive(Default)]
 pub struct Json {
-    body: String,
+    body: serde_json::Map<String, serde_json::Value>,
 }
 
 impl Json {
     pub fn new() -> Self {
         Self::default()
     }
-    fn key(&mut self, k: &str) {
-        if !self.body.is_empty() {
-            self.body.push_str(",\n");
-        }
-        let _ = write!(self.body, "  \"{k}\": ");
+    fn put(&mut self, k: &str, v: serde_json::Value) -> &mut Self {
+        self.body.insert(k.to_string(), v);
+        self
     }
     /// A number. A non-finite value is written as `null` with a key `<k>_reason` that says
     /// so (callers that know why use [`Json::opt`]).
     pub fn num(&mut self, k: &str, v: f64) -> &mut Self {
-        if v.is_finite() {
-            self.key(k);
-            let _ = write!(self.body, "{v}");
-            self
-        } else {
-            self.opt(k, None, "not a finite number")
-        }
+        self.opt(k, Some(v), "not a finite number")
     }
     /// A number that may be missing: `null` and a key `<k>_reason` with `why` when it is `None`
     /// or not finite.
     pub fn opt(&mut self, k: &str, v: Option<f64>, why: &str) -> &mut Self {
         match v.filter(|x| x.is_finite()) {
-            Some(x) => self.num(k, x),
-            None => {
-                self.key(k);
-                self.body.push_str("null");
-                self.str(&format!("{k}_reason"), why)
-            }
+            Some(x) => self.put(k, x.into()),
+            None => self
+                .put(k, serde_json::Value::Null)
+                .str(&format!("{k}_reason"), why),
         }
     }
     /// The standard error of `e` under key `k` (`null` and the reason without one).
@@ -414,29 +388,24 @@ impl Json {
     }
     /// An integer.
     pub fn int(&mut self, k: &str, v: u64) -> &mut Self {
-        self.key(k);
-        let _ = write!(self.body, "{v}");
-        self
+        self.put(k, v.into())
     }
-    /// A string (no escaping beyond quotes and backslashes).
+    /// A string.
     pub fn str(&mut self, k: &str, v: &str) -> &mut Self {
-        self.key(k);
-        let _ = write!(
-            self.body,
-            "\"{}\"",
-            v.replace('\\', "\\\\").replace('"', "\\\"")
-        );
-        self
+        self.put(k, v.into())
     }
-    /// A raw JSON value (array or object built elsewhere).
-    pub fn raw(&mut self, k: &str, v: &str) -> &mut Self {
-        self.key(k);
-        self.body.push_str(v);
-        self
+    /// Any serde value (an object of the library's results, a list).
+    pub fn value(&mut self, k: &str, v: &impl serde::Serialize) -> &mut Self {
+        let v = serde_json::to_value(v).unwrap_or_else(|e| fail(&format!("{k}: {e}")));
+        self.put(k, v)
+    }
+    /// The object as a serde value.
+    pub fn object(&self) -> serde_json::Value {
+        serde_json::Value::Object(self.body.clone())
     }
     /// The object as text.
     pub fn finish(&self) -> String {
-        format!("{{\n{}\n}}\n", self.body)
+        serde_json::to_string_pretty(&self.object()).unwrap_or_default() + "\n"
     }
     /// Write to `path`, exiting with a message on failure.
     pub fn write(&self, path: &str) {
@@ -448,13 +417,14 @@ impl Json {
     }
 }
 
-/// Write JSON objects (each from [`Json::finish`]) as one array.
-pub fn write_json_rows(path: &str, rows: &[String]) {
+/// Write JSON objects as one array.
+pub fn write_json_rows(path: &str, rows: &[Json]) {
     if !is_root() {
         return;
     }
-    let body = format!("[\n{}]\n", rows.join(",\n"));
-    std::fs::write(path, body).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+    let all: Vec<serde_json::Value> = rows.iter().map(Json::object).collect();
+    let text = serde_json::to_string_pretty(&all).unwrap_or_default() + "\n";
+    std::fs::write(path, text).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
 }
 
 /// Write `text` to `dir/name`, creating `dir`; exits with a message on failure.
@@ -468,9 +438,9 @@ pub fn write_file(dir: &str, name: &str, text: &str) {
         .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
 }
 
-/// An integrator name ([`dpd_core::compose::IntegratorKind`]), checked when parsed.
+/// An integrator name ([`dpd_core::integrators::IntegratorKind`]), checked when parsed.
 pub fn integrator_name(s: &str) -> Result<String, String> {
-    s.parse::<dpd_core::compose::IntegratorKind>()
+    s.parse::<dpd_core::integrators::IntegratorKind>()
         .map(|_| s.to_string())
         .map_err(|e| message(&e))
 }
@@ -516,8 +486,8 @@ pub struct FluidArgs {
 
 impl FluidArgs {
     /// The integrator: plain `groot-warren` takes `--lambda`.
-    pub fn integrator(&self) -> dpd_core::compose::IntegratorKind {
-        use dpd_core::compose::{IntegratorKind, Scheme};
+    pub fn integrator(&self) -> dpd_core::integrators::IntegratorKind {
+        use dpd_core::integrators::{IntegratorKind, Scheme};
         let mut kind: IntegratorKind = or_fail(self.integrator.parse());
         if self.integrator == "groot-warren" {
             kind.scheme = Scheme::GrootWarren {
@@ -562,7 +532,7 @@ impl FluidArgs {
 
     /// One line describing the run.
     pub fn describe(&self, n: usize, steps: u64) -> String {
-        use dpd_core::compose::Scheme;
+        use dpd_core::integrators::Scheme;
         let kind = self.integrator();
         let (name, lambda) = match kind.scheme {
             Scheme::VelocityVerlet => ("GrootWarren", 0.5),

@@ -154,3 +154,22 @@ impl RunClock {
         )
     }
 }
+
+/// The library's progress events on this bar: steps counted ([`tick`]), each study run named
+/// ([`run`]).
+pub fn events() -> dpd_core::scene::ProgressFn {
+    std::sync::Arc::new(|e| match e {
+        dpd_core::scene::RunEvent::Steps(n) => tick(n),
+        dpd_core::scene::RunEvent::Note(what) => run(what),
+        dpd_core::scene::RunEvent::Run { .. } => {}
+    })
+}
+
+/// An operation that counts the steps a simulation takes on this bar, every `every` steps
+/// (the simulation stands at step `from`).
+pub fn counting(every: u64, from: u64) -> dpd_core::io::Progress {
+    let seen = std::sync::atomic::AtomicU64::new(from);
+    dpd_core::io::Progress::new(every, move |step| {
+        tick(step.saturating_sub(seen.swap(step, Ordering::Relaxed)))
+    })
+}

@@ -363,12 +363,12 @@ impl<D: Dim> Operation<D> for Progress {
 
 /// The operations of the crate, rebuilt by kind from a checkpoint's state (written at step
 /// `step`): what [`Simulation::restore`] re-attaches.
-pub fn crate_operations<D: Dim>(
+pub fn crate_operations<D: RigidDim>(
     kind: &str,
     state: &[u8],
     step: u64,
 ) -> Option<Result<Box<dyn Operation<D>>>> {
-    fn whole<D: Dim, T: Operation<D> + serde::de::DeserializeOwned>(
+    fn whole<D: RigidDim, T: Operation<D> + serde::de::DeserializeOwned>(
         state: &[u8],
     ) -> Result<Box<dyn Operation<D>>> {
         Ok(Box::new(super::decode::<T>(state, "operation")?))
@@ -381,6 +381,9 @@ pub fn crate_operations<D: Dim>(
         "rheology" => whole::<D, crate::rheology::RheologySampler<D>>(state),
         "diffusion" => whole::<D, crate::observe::CentreDiffusion<D>>(state),
         "leaks" => whole::<D, crate::observe::LeakCheck>(state),
+        "springs" => whole::<D, crate::observe::SpringForces>(state),
+        "green-kubo" => whole::<D, crate::observe::StressAutocorrelation<D>>(state),
+        "oscillatory" => whole::<D, crate::observe::OscillatoryShear>(state),
         _ => return None,
     })
 }

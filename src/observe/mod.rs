@@ -15,6 +15,7 @@ mod leaks;
 mod profile;
 mod rdf;
 mod rdf_cells;
+mod springs;
 pub(crate) mod thermo;
 mod viscosity;
 
@@ -25,6 +26,7 @@ pub use profile::{LinearFit, VelocityProfile};
 pub use rdf::{
     rdf_l2_difference, shell_volume, RadialDistribution, DEFAULT_DQ, EXCLUSION_THRESHOLD,
 };
+pub use springs::SpringForces;
 pub use thermo::{
     kinetic_energy, kinetic_temperature, kinetic_temperature_of, kinetic_temperature_where,
     pressure, pressure_tensor, total_energy, total_momentum,

@@ -503,6 +503,47 @@ fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
     Some(x)
 }
 
+/// The autocorrelation as an operation: the pressure tensor of every step it acts on is
+/// pushed ([`StressAutocorrelation::push`]); its trigger must act every `interval / dt` steps
+/// (its default acts every step: `interval = dt`). Saved in checkpoints.
+impl<D: Dim> crate::simulation::Operation<D> for StressAutocorrelation<D> {
+    fn trigger(&self) -> crate::simulation::Trigger {
+        crate::simulation::Trigger::every(1)
+    }
+
+    fn kind(&self) -> &'static str {
+        "green-kubo"
+    }
+
+    crate::whole_state!();
+
+    fn act(&mut self, s: &crate::simulation::Snapshot<'_, D>) -> Result<crate::simulation::Flow> {
+        self.push(&super::pressure_tensor(s.particles, s.boundary, s.measured))?;
+        Ok(crate::simulation::Flow::Continue)
+    }
+}
+
+/// The fit as an operation: `P_xy` of every step it acts on, at the box's clock
+/// ([`OscillatoryShear::push`]). Saved in checkpoints.
+impl<D: Dim> crate::simulation::Operation<D> for OscillatoryShear {
+    fn trigger(&self) -> crate::simulation::Trigger {
+        crate::simulation::Trigger::every(1)
+    }
+
+    fn kind(&self) -> &'static str {
+        "oscillatory"
+    }
+
+    crate::whole_state!();
+
+    fn act(&mut self, s: &crate::simulation::Snapshot<'_, D>) -> Result<crate::simulation::Flow> {
+        let p = super::pressure_tensor(s.particles, s.boundary, s.measured);
+        let t = s.boundary.lees_edwards().map_or(s.time, |b| b.time());
+        self.push(t, p[0][1])?;
+        Ok(crate::simulation::Flow::Continue)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -12,7 +12,7 @@ use std::any::Any;
 use std::marker::PhantomData;
 use std::path::PathBuf;
 
-/// When an operation acts: every `period` steps (at the steps that are multiples of it) after
+/// When an operation acts: every `period` steps (at the steps equal to `phase` modulo it) after
 /// step `after`, at the listed steps, and at the end of every [`super::Simulation::run`].
 ///
 /// ```
@@ -23,8 +23,11 @@ use std::path::PathBuf;
 /// ```
 #[derive(Clone, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Trigger {
-    /// Act at the steps that are multiples of this (0: never periodically).
+    /// Act at the steps that are `phase` modulo this (0: never periodically).
     pub period: u64,
+    /// The remainder of the periodic steps (0: the multiples of `period`).
+    #[serde(default)]
+    pub phase: u64,
     /// Act periodically only at steps after this one (the end of an equilibration).
     pub after: u64,
     /// Act at these steps too.
@@ -77,7 +80,7 @@ impl Trigger {
     /// Whether the trigger names step `step` (its periodic steps and its list; the end of a
     /// run is the loop's to know).
     pub fn due(&self, step: u64) -> bool {
-        (self.period > 0 && step > self.after && step.is_multiple_of(self.period))
+        (self.period > 0 && step > self.after && step % self.period == self.phase % self.period)
             || self.at.contains(&step)
     }
 }
