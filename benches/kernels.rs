@@ -8,7 +8,7 @@
 use criterion::measurement::WallTime;
 use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
-use dpd_core::forces::{ForceVisitor, Interactions, PairContext};
+use dpd_core::forces::{Interactions, PairContext, PairKernel, Pass};
 use dpd_core::neighbours::VerletList;
 use dpd_core::noise::PairNoise;
 use dpd_core::parallel::Threads;
@@ -52,22 +52,19 @@ struct Bench<'a, D: Dim> {
     dim: std::marker::PhantomData<D>,
 }
 
-impl<D: Dim> ForceVisitor<D> for Bench<'_, D> {
-    type Output = ();
-    fn visit<F: PairForce<D>>(self, force: F) {
-        let s = self.scene;
-        match s.shear_rate {
-            None => self.run(Periodic::<D>::cube(s.box_side).expect("box"), force),
-            Some(rate) => self.run(
-                LeesEdwards::<D>::steady(s.box_side, rate).expect("box"),
-                force,
-            ),
-        }
-    }
-}
-
 impl<D: Dim> Bench<'_, D> {
-    fn run<B: Boundary<D>, F: PairForce<D>>(self, boundary: B, force: F) {
+    fn go(self, force: Box<dyn PairKernel<D>>) {
+        let s = self.scene;
+        let boundary: SimBox<D> = match s.shear_rate {
+            None => Periodic::<D>::cube(s.box_side).expect("box").into(),
+            Some(rate) => LeesEdwards::<D>::steady(s.box_side, rate)
+                .expect("box")
+                .into(),
+        };
+        self.run(boundary, force)
+    }
+
+    fn run(self, boundary: SimBox<D>, force: Box<dyn PairKernel<D>>) {
         let s = self.scene;
         let n = (s.density * s.box_side.powi(D::D as i32)).round() as usize;
         let mut particles =
@@ -79,7 +76,7 @@ impl<D: Dim> Bench<'_, D> {
             .seed(2)
             .build()
             .expect("simulation");
-        sim.run(EQUILIBRATE, &mut []).expect("equilibrate");
+        sim.run(EQUILIBRATE).expect("equilibrate");
         let mut g = self.c.benchmark_group(self.label.as_str());
         g.throughput(Throughput::Elements(n as u64));
         g.sample_size(20);
@@ -89,7 +86,7 @@ impl<D: Dim> Bench<'_, D> {
             kernel(
                 &mut g,
                 "pair_kernel",
-                sim.interactions().force().clone(),
+                sim.interactions().kernel().clone_kernel(),
                 &mut p,
                 &b,
                 false,
@@ -97,7 +94,7 @@ impl<D: Dim> Bench<'_, D> {
             kernel(
                 &mut g,
                 "pair_kernel_with_virial",
-                sim.interactions().force().clone(),
+                sim.interactions().kernel().clone_kernel(),
                 &mut p,
                 &b,
                 true,
@@ -119,7 +116,7 @@ impl<D: Dim> Bench<'_, D> {
                 kernel(
                     &mut g,
                     "pair_kernel_no_conservative",
-                    f.expect("force"),
+                    Box::new(f.expect("force")),
                     &mut p,
                     &b,
                     false,
@@ -133,7 +130,7 @@ impl<D: Dim> Bench<'_, D> {
                 kernel(
                     &mut g,
                     "pair_kernel_no_conservative",
-                    f.expect("force"),
+                    Box::new(f.expect("force")),
                     &mut p,
                     &b,
                     false,
@@ -144,21 +141,27 @@ impl<D: Dim> Bench<'_, D> {
             kernel(
                 &mut g,
                 "pair_kernel_zero_temperature",
-                f.expect("force"),
+                Box::new(f.expect("force")),
                 &mut p,
                 &b,
                 false,
             );
             let mut list = VerletList::<D>::new(&b, 1.0, 0.3).expect("list");
             g.bench_function("neighbour_rebuild", |bench| {
-                bench.iter(|| list.build(&mut p, &b, 0, Threads::serial()).expect("build"))
+                bench.iter(|| {
+                    match &b {
+                        SimBox::Periodic(b) => list.build(&mut p, b, 0, Threads::serial()),
+                        SimBox::LeesEdwards(b) => list.build(&mut p, b, 0, Threads::serial()),
+                    }
+                    .expect("build")
+                })
             });
         }
         // the full step on 1 and 2 threads, and the other integrators, from the same state
         let start = SimulationBuilder::new(
-            sim.boundary().clone(),
+            *sim.boundary(),
             sim.particles().clone(),
-            sim.interactions().force().clone(),
+            sim.interactions().kernel().clone_kernel(),
         )
         .dt(0.01)
         .seed(2);
@@ -180,12 +183,12 @@ impl<D: Dim> Bench<'_, D> {
 }
 
 /// Bench one pair-force evaluation of `force` on the configuration `p`.
-fn kernel<D: Dim, B: Boundary<D>, F: PairForce<D>>(
+fn kernel<D: Dim>(
     g: &mut BenchmarkGroup<'_, WallTime>,
     name: &str,
-    force: F,
+    force: Box<dyn PairKernel<D>>,
     p: &mut Particles<D>,
-    b: &B,
+    b: &SimBox<D>,
     measure: bool,
 ) {
     let mut interactions = Interactions::new(force, b, 0.3).expect("interactions");
@@ -197,7 +200,7 @@ fn kernel<D: Dim, B: Boundary<D>, F: PairForce<D>>(
             step += 1;
             let ctx = PairContext::new(noise, step, 0.01);
             interactions
-                .compute(p, None, b, &ctx, measure)
+                .compute(p, None, b, &ctx, Pass::All, measure)
                 .expect("compute");
         })
     });
@@ -219,7 +222,7 @@ fn kernels(c: &mut Criterion) {
                     kernels,
                     dim: Default::default(),
                 };
-                params.dispatch::<D2, _>(b).expect("dispatch");
+                b.go(params.kernel::<D2>().expect("force"));
             } else {
                 let b = Bench::<D3> {
                     c,
@@ -228,7 +231,7 @@ fn kernels(c: &mut Criterion) {
                     kernels,
                     dim: Default::default(),
                 };
-                params.dispatch::<D3, _>(b).expect("dispatch");
+                b.go(params.kernel::<D3>().expect("force"));
             }
         }
     }
@@ -247,7 +250,7 @@ fn colloids(c: &mut Criterion) {
     g.sample_size(30);
     let p = Particles::random_fluid(&b, 400, 1.0, 1.0, 1).expect("fluid");
     let mut sim = SimulationBuilder::new(b, p, force()).build().expect("sim");
-    sim.run(EQUILIBRATE, &mut []).expect("equilibrate");
+    sim.run(EQUILIBRATE).expect("equilibrate");
     g.bench_function("full_step_fluid", |bench| {
         bench.iter(|| sim.step().expect("step"))
     });
@@ -270,13 +273,13 @@ fn colloids(c: &mut Criterion) {
         .bodies(bodies)
         .build()
         .expect("sim");
-    sim.run(EQUILIBRATE, &mut []).expect("equilibrate");
+    sim.run(EQUILIBRATE).expect("equilibrate");
     g.bench_function("full_step_40_spring_colloids", |bench| {
         bench.iter(|| sim.step().expect("step"))
     });
     let substeps = TetherSplit::<()>::substeps_for(3000.0, 1.0, 0.01, 1e-3).expect("substeps");
     let mut split = SimulationBuilder::new(b, sim.particles().clone(), force())
-        .bodies(sim.bodies().clone())
+        .bodies_boxed(sim.bodies().clone_bodies())
         .integrator(TetherSplit::new(GrootWarren::velocity_verlet(), substeps).expect("split"))
         .build()
         .expect("sim");
@@ -302,7 +305,7 @@ fn colloids(c: &mut Criterion) {
         .bodies(bodies)
         .build()
         .expect("sim");
-    sim.run(EQUILIBRATE, &mut []).expect("equilibrate");
+    sim.run(EQUILIBRATE).expect("equilibrate");
     g.bench_function("full_step_40_frozen_colloids", |bench| {
         bench.iter(|| sim.step().expect("step"))
     });

@@ -28,16 +28,13 @@ mod common;
 use clap::Parser;
 use common::plot::{write_svg, Mark, Panel, Series};
 use common::{fail, non_negative, positive, Json, ThreadsArg};
-use dpd_core::bodies::{BodyHooks, NoBodies, SiteLayout, SitePolicy};
+use dpd_core::bodies::{BodyHooks, SiteLayout, SitePolicy};
 use dpd_core::bodies::{RigidDim, SpringColloids};
-use dpd_core::compose::IntegratorKind;
 use dpd_core::forces::WeightFunction;
-use dpd_core::io::{
-    check_description, remaining, run_with_outputs, Decoder, Encoder, Labels, Outputs, Persist,
-    SaveState, Writers,
-};
+use dpd_core::io::Outputs;
 use dpd_core::observe::{kinetic_temperature_where, rdf_l2_difference};
 use dpd_core::prelude::*;
+use dpd_core::simulation::Flow;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -48,7 +45,7 @@ const BLOCKS: usize = 20;
 /// Simulated time between samples.
 const SAMPLE_TIME: f64 = 0.06;
 
-/// The integrators compared, by name (`dpd_core::compose::IntegratorKind`); the last two
+/// The integrators compared, by name (`dpd_core::integrators::IntegratorKind`); the last two
 /// differ from their inner scheme only when there are tethers.
 const ALL_SCHEMES: [&str; 6] = [
     "velocity-verlet",
@@ -107,71 +104,74 @@ struct Measured {
 }
 
 /// Mean tether energy per constituent in units of kBT, for scenes that have tethers.
-trait TetherEnergy {
-    fn tether_energy(&self) -> Option<f64>;
-}
-
-impl TetherEnergy for NoBodies {
-    fn tether_energy(&self) -> Option<f64> {
-        None
-    }
-}
-
-impl<D: RigidDim> TetherEnergy for SpringColloids<D> {
-    fn tether_energy(&self) -> Option<f64> {
-        let (mut e, mut n) = (0.0, 0usize);
-        for b in &self.bodies {
-            for f in b.spring_forces() {
-                e += 0.5 * f.length_squared() / b.stiffness();
-                n += 1;
-            }
+fn tether_energy<D: RigidDim>(bodies: &dyn BodyHooks<D>) -> Option<f64> {
+    let set = (bodies as &dyn std::any::Any).downcast_ref::<SpringColloids<D>>()?;
+    let (mut e, mut n) = (0.0, 0usize);
+    for b in &set.bodies {
+        for f in b.spring_forces() {
+            e += 0.5 * f.length_squared() / b.stiffness();
+            n += 1;
         }
-        Some(e / n.max(1) as f64)
     }
+    Some(e / n.max(1) as f64)
 }
 
-struct Sampler {
+/// Samples kBT, pressure and the constituents' kBT, the tether energy, g(r) from the
+/// neighbour list, and the wall time spent stepping between its samples; saved with the
+/// run's checkpoints, so a restart continues them (the time included).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct Sampler<D: Dim> {
     every: u64,
     kbt: BlockAverage,
     pressure: BlockAverage,
     constituents: BlockAverage,
+    tethers: BlockAverage,
+    g: RadialDistribution<D>,
+    seconds: f64,
+    #[serde(skip)]
+    last: Option<Instant>,
 }
 
-/// The sampler's series, saved with the run's checkpoints so a restart continues them.
-impl Persist for Sampler {
-    fn kind() -> std::borrow::Cow<'static, str> {
-        "accuracy-sampler".into()
+impl<D: RigidDim> Operation<D> for Sampler<D> {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.every)
     }
-    const VERSION: u32 = 1;
-    const DIMENSION: Option<usize> = None;
-    fn encode(&self, e: &mut Encoder) {
-        e.put_u64(self.every);
-        self.kbt.encode(e);
-        self.pressure.encode(e);
-        self.constituents.encode(e);
+    fn kind(&self) -> &'static str {
+        "accuracy"
     }
-    fn decode(d: &mut Decoder<'_>, _version: u32) -> Result<Self> {
-        Ok(Self {
-            every: d.get_u64()?,
-            kbt: BlockAverage::decode(d, 1)?,
-            pressure: BlockAverage::decode(d, 1)?,
-            constituents: BlockAverage::decode(d, 1)?,
-        })
+    fn start(&mut self, _s: &Snapshot<'_, D>) -> Result<()> {
+        self.last = Some(Instant::now());
+        Ok(())
     }
-}
-
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Sampler {
-    fn interval(&self) -> u64 {
-        self.every
-    }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> Result<()> {
+    fn act(&mut self, s: &Snapshot<'_, D>) -> Result<Flow> {
+        if let Some(t) = self.last {
+            self.seconds += t.elapsed().as_secs_f64();
+        }
         self.kbt.push(kinetic_temperature(s.particles, s.boundary));
         self.pressure
-            .push(pressure(s.particles, s.boundary, s.pair));
+            .push(pressure(s.particles, s.boundary, s.measured));
         self.constituents
             .push(kinetic_temperature_where(s.particles, s.boundary, |sp| {
                 sp == 1
             }));
+        // the list is current for the positions right after a step
+        self.g.sample_pair_list(
+            s.boundary,
+            s.particles.positions(),
+            s.interactions.list().pairs(),
+        )?;
+        if let Some(e) = tether_energy(s.body_set) {
+            self.tethers.push(e);
+        }
+        self.last = Some(Instant::now());
+        Ok(Flow::Continue)
+    }
+    fn save(&self) -> Result<Option<Vec<u8>>> {
+        dpd_core::io::encode(self).map(Some)
+    }
+    fn load(&mut self, bytes: &[u8], _step: u64) -> Result<()> {
+        *self = dpd_core::io::decode(bytes, "accuracy")?;
         Ok(())
     }
 }
@@ -195,7 +195,7 @@ impl AnyRdf {
 }
 
 /// The dimensions whose g(r) an [`AnyRdf`] holds.
-trait Rdf: Dim {
+trait Rdf: RigidDim {
     fn any(g: RadialDistribution<Self>) -> AnyRdf;
 }
 impl Rdf for D2 {
@@ -224,109 +224,57 @@ fn next_files() -> Outputs {
 /// Equilibrate for `equilibrate` and sample for `time` units of simulated time, writing the
 /// files of the next run (and continuing from its checkpoint, samples and the measured time
 /// included); `what` names the run in its checkpoints.
-#[allow(clippy::too_many_arguments)]
-fn measure<D, B, F, I, C>(
-    builder: SimulationBuilder<D, B, F, GrootWarren, C>,
-    force: F,
-    integrator: I,
+fn measure<D: Rdf>(
+    builder: SimulationBuilder<D>,
+    scheme: IntegratorKind,
     dt: f64,
     equilibrate: f64,
     time: f64,
     seed: u64,
     what: &str,
-) -> Result<Measured>
-where
-    D: Rdf,
-    B: Boundary<D> + Persist,
-    F: PairForce<D>,
-    I: Integrator<D> + Persist,
-    C: BodyHooks<D> + TetherEnergy + Persist,
-{
-    let plan = next_files();
+) -> Result<Measured> {
     let description =
         format!("{what}, dt {dt}, seed {seed}, equilibrate {equilibrate}, time {time}");
-    let resume = plan.load_restart()?;
-    if let Some(c) = &resume {
-        check_description(c, &description)?;
-    }
-    let builder = match &resume {
-        Some(c) => SimulationBuilder::restore(c, force)?,
-        None => builder.integrator(integrator).dt(dt).seed(seed),
-    };
+    let builder = builder
+        .integrator_boxed(scheme.build::<D>(STIFFNESS, 1.0, dt)?)
+        .dt(dt)
+        .seed(seed)
+        .describe(description);
     let mut sim = match THREADS.get().copied().flatten() {
         Some(n) => builder.threads(n),
         None => builder,
     }
     .build()?;
-    let mut files = if plan.is_empty() {
-        Writers::none()
-    } else {
-        let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?;
-        let mut w = plan.open_at(labels, sim.step_count())?;
-        w.describe(description);
-        w
-    };
     let steps = |t: f64| (t / dt).round() as u64;
     let every = steps(SAMPLE_TIME).max(1);
     let chunks = (steps(time) / every).max(2 * BLOCKS as u64);
-    let [equilibrate, _] = remaining(sim.step_count(), [steps(equilibrate), chunks * every]);
-    run_with_outputs(&mut sim, equilibrate, &mut [], &mut files)?;
-    let mut sampler = Sampler {
+    let start = steps(equilibrate);
+    let sampler = Sampler {
         every,
         kbt: BlockAverage::new(),
         pressure: BlockAverage::new(),
         constituents: BlockAverage::new(),
+        tethers: BlockAverage::new(),
+        g: RadialDistribution::<D>::with_default_dq(sim.boundary(), 1.0)?,
+        seconds: 0.0,
+        last: None,
     };
-    let mut tethers = BlockAverage::new();
-    let mut g = RadialDistribution::<D>::with_default_dq(sim.boundary(), 1.0)?;
-    // seconds spent stepping in the production chunks (of every invocation)
-    let mut seconds = vec![0.0];
-    if let Some(c) = &resume {
-        sampler.restore_state("sampler", c)?;
-        tethers.restore_state("tethers", c)?;
-        g.restore_state("rdf", c)?;
-        seconds.restore_state("seconds", c)?;
-    }
-    // checkpoints fall between chunks: g has one sample per chunk done
-    for _ in g.samples() as u64..chunks {
-        let t0 = Instant::now();
-        files.run(&mut sim, every, &mut [&mut sampler])?;
-        seconds[0] += t0.elapsed().as_secs_f64();
-        // the list is current for the positions right after a step
-        g.sample_pair_list(
-            sim.boundary(),
-            sim.particles().positions(),
-            sim.interactions().list().pairs(),
-        )?;
-        if let Some(e) = sim.bodies().tether_energy() {
-            tethers.push(e);
-        }
-        let saved: [(&str, &dyn SaveState); 4] = [
-            ("sampler", &sampler),
-            ("tethers", &tethers),
-            ("rdf", &g),
-            ("seconds", &seconds),
-        ];
-        files.checkpoint_if_due(&sim, &saved)?;
-    }
-    let saved: [(&str, &dyn SaveState); 4] = [
-        ("sampler", &sampler),
-        ("tethers", &tethers),
-        ("rdf", &g),
-        ("seconds", &seconds),
-    ];
-    files.finish(&sim, &saved)?;
-    let seconds = seconds[0];
-    let has_bodies = C::ACTIVE;
+    let sampler = sim.attach("accuracy", Trigger::every(every).after(start), sampler)?;
+    next_files().prepare(&mut sim)?;
+    sim.run_until(start)?;
+    sim.run_until(start + chunks * every)?;
+    let has_bodies = sim.bodies().active();
+    let particles = sim.particles().len();
+    let s = sim.remove(sampler)?;
     Ok(Measured {
-        kbt: sampler.kbt.estimate(BLOCKS),
-        pressure: sampler.pressure.estimate(BLOCKS),
-        constituents: has_bodies.then(|| sampler.constituents.estimate(BLOCKS)),
-        tethers: has_bodies.then(|| tethers.estimate(BLOCKS)),
-        seconds,
-        particles: sim.particles().len(),
+        kbt: s.kbt.estimate(BLOCKS),
+        pressure: s.pressure.estimate(BLOCKS),
+        constituents: has_bodies.then(|| s.constituents.estimate(BLOCKS)),
+        tethers: has_bodies.then(|| s.tethers.estimate(BLOCKS)),
+        seconds: s.seconds,
+        particles,
         sim_time: (chunks * every) as f64 * dt,
-        g: Some(D::any(g)),
+        g: Some(D::any(s.g)),
     })
 }
 
@@ -350,12 +298,10 @@ fn fluid<D: Rdf, W: WeightFunction>(
         Uniform(params.coefficients()?),
         params.rc,
     )?;
-    let i = scheme.build(STIFFNESS, 1.0, dt)?;
     let what = format!("{} fluid, N {n}, box {l}, {scheme}", D::D);
     measure(
         SimulationBuilder::new(b, p, f),
-        f,
-        i,
+        scheme,
         dt,
         equilibrate,
         time,
@@ -418,11 +364,9 @@ fn run(
                 Uniform(DpdParams::paper().coefficients()?),
                 1.0,
             )?;
-            let i = scheme.build(STIFFNESS, 1.0, dt)?;
             measure(
                 SimulationBuilder::new(b, p, f).bodies(bodies),
-                f,
-                i,
+                scheme,
                 dt,
                 equilibrate,
                 time,
@@ -612,7 +556,7 @@ fn read_csv(text: &str) -> Vec<Row> {
 }
 
 fn json(rows: &[Row]) -> String {
-    let items: Vec<String> = rows
+    let items: Vec<serde_json::Value> = rows
         .iter()
         .map(|r| {
             let mut j = Json::new();
@@ -621,7 +565,7 @@ fn json(rows: &[Row]) -> String {
                 .num("dt", r.dt);
             match &r.result {
                 Ok(e) => {
-                    j.raw("stable", "true")
+                    j.value("stable", &true)
                         .num("kbt_error", e.kbt.0)
                         .num("kbt_error_stderr", e.kbt.1)
                         .num("pressure_rel_error", e.pressure.0)
@@ -638,13 +582,13 @@ fn json(rows: &[Row]) -> String {
                     j.num("us_per_particle_time", e.cost);
                 }
                 Err(what) => {
-                    j.raw("stable", "false").str("unstable", what);
+                    j.value("stable", &false).str("unstable", what);
                 }
             }
-            j.finish()
+            j.object()
         })
         .collect();
-    format!("[\n{}]\n", items.join(",\n"))
+    serde_json::to_string_pretty(&items).unwrap_or_default() + "\n"
 }
 
 /// Error against cost, log-log, one curve per integrator: a row of three panels per scene

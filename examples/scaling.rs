@@ -21,8 +21,7 @@ mod common;
 
 use clap::Parser;
 use common::{fail, Json};
-use dpd_core::bodies::{BodyHooks, SiteLayout, SitePolicy, SuspensionSpec};
-use dpd_core::forces::ForceVisitor;
+use dpd_core::bodies::{SiteLayout, SitePolicy, SuspensionSpec};
 use dpd_core::geometry::Vect;
 use dpd_core::prelude::*;
 use std::time::Instant;
@@ -55,20 +54,17 @@ impl Scene {
 }
 
 /// Time `sim` over rounds of steps: the median of three rounds' ns per particle-step.
-fn time<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C: BodyHooks<D>>(
-    sim: &mut Simulation<D, B, F, I, C>,
-    budget_ns: f64,
-) -> Result<f64> {
+fn time<D: Dim>(sim: &mut Simulation<D>, budget_ns: f64) -> Result<f64> {
     let n = sim.particles().len() as f64;
     // a first round sizes the rounds to the budget
     let t0 = Instant::now();
-    sim.run(5, &mut [])?;
+    sim.run(5)?;
     let per_step = t0.elapsed().as_secs_f64() * 1e9 / 5.0;
     let steps = ((budget_ns / per_step) as u64).clamp(5, 2000);
     let mut rounds = Vec::new();
     for _ in 0..3 {
         let t = Instant::now();
-        sim.run(steps, &mut [])?;
+        sim.run(steps)?;
         rounds.push(t.elapsed().as_secs_f64() * 1e9 / (steps as f64 * n));
     }
     rounds.sort_by(f64::total_cmp);
@@ -97,19 +93,15 @@ impl<D: Dim> Measure<D> {
         (self.n as f64 / Self::density()).powf(1.0 / D::D as f64)
     }
 
-    fn finish<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &self,
-        mut sim: Simulation<D, B, F, GrootWarren, C>,
-    ) -> Result<(f64, f64)> {
-        sim.run(20, &mut [])?;
+    fn finish(&self, mut sim: Simulation<D>) -> Result<(f64, f64)> {
+        sim.run(20)?;
         let ns = time(&mut sim, self.budget_ns)?;
         Ok((ns, sim.memory_bytes() as f64 / sim.particles().len() as f64))
     }
 }
 
-impl<D: Dim + dpd_core::bodies::RigidDim> ForceVisitor<D> for &Measure<D> {
-    type Output = Result<(f64, f64)>;
-    fn visit<F: PairForce<D>>(self, force: F) -> Result<(f64, f64)> {
+impl<D: dpd_core::bodies::RigidDim> Measure<D> {
+    fn run(&self, force: Box<dyn dpd_core::forces::PairKernel<D>>) -> Result<(f64, f64)> {
         let l = self.side();
         let n = self.n;
         match self.scene {
@@ -181,7 +173,7 @@ fn measure<D: Dim + dpd_core::bodies::RigidDim>(
     } else {
         DpdParams::groot_warren()
     };
-    params.dispatch::<D, _>(&m)?
+    m.run(params.kernel::<D>()?)
 }
 
 /// ns per particle-step against the particle count and the thread count (fluid,
@@ -275,7 +267,7 @@ fn main() {
         }
     }
     if let Some(path) = cli.json {
-        let rows: Vec<String> = rows
+        let rows: Vec<Json> = rows
             .iter()
             .map(|r| {
                 let mut j = Json::new();
@@ -285,7 +277,7 @@ fn main() {
                     .int("threads", r.threads as u64)
                     .num("ns_per_particle_step", r.ns)
                     .num("memory_bytes_per_particle", r.bytes);
-                j.finish()
+                j
             })
             .collect();
         common::write_json_rows(&path, &rows);

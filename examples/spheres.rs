@@ -32,7 +32,7 @@ use dpd_core::rheology::{
     batchelor, einstein, fit_max_packing, fraction_of, hydrodynamic_radius, krieger_dougherty,
     quemada, DilutePoint, PackingCurve, PackingFit, INTRINSIC_3D, SPHERE_RANDOM_CLOSE_PACKING,
 };
-use dpd_core::scene::{Progress, Scene};
+use dpd_core::scene::{RunEvent, RunReport, Scene, SceneReport};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 
@@ -127,33 +127,59 @@ impl Results {
     }
 }
 
-fn read_csv(path: &str) -> Option<Vec<Row>> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next()?.split(',').collect();
-    Some(
-        lines
-            .map(|l| {
-                header
-                    .iter()
-                    .zip(l.split(','))
-                    .filter_map(|(k, v)| v.parse::<f64>().ok().map(|x| (k.to_string(), x)))
-                    .collect()
-            })
-            .collect(),
-    )
+/// A run's report as a row of named numbers (an estimate `x` as `x` and `x_stderr`).
+fn row(r: &RunReport) -> Row {
+    let mut row = Row::new();
+    let mut est = |k: &str, e: Option<&Estimate>| {
+        if let Some(e) = e {
+            row.insert(k.to_string(), e.mean);
+            if let Some(se) = e.stderr {
+                row.insert(format!("{k}_stderr"), se);
+            }
+        }
+    };
+    est("kbt", Some(&r.kbt));
+    est("pressure", Some(&r.pressure));
+    est("viscosity", r.viscosity.as_ref());
+    est("relative_viscosity", r.relative_viscosity.as_ref());
+    est("kbt_solvent", r.kbt_solvent.as_ref());
+    est("kbt_constituents", r.kbt_constituents.as_ref());
+    est("diffusion", r.diffusion.as_ref());
+    let mut put = |k: &str, x: Option<f64>| {
+        if let Some(x) = x {
+            row.insert(k.to_string(), x);
+        }
+    };
+    put("n_bodies", Some(r.n_bodies as f64));
+    put("n_particles", Some(r.n_particles as f64));
+    put("fraction", r.fraction);
+    put("exclusion_radius", r.exclusion_radius);
+    put("excess_volume", r.excess_volume);
+    put("leak_samples", r.leaks.as_ref().map(|l| l.samples() as f64));
+    put(
+        "leaking_samples",
+        r.leaks.as_ref().map(|l| l.leaking_samples() as f64),
+    );
+    row
 }
 
-/// Load a scene, run it when asked and its CSV is missing, and read its CSV.
+/// The rows of the report at `path` (`None`: no report there yet).
+fn read_report(path: &str) -> Option<Vec<Row>> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let report = or_fail(SceneReport::from_json(&text, path));
+    Some(report.runs.iter().map(row).collect())
+}
+
+/// Load a scene, run it when asked and its report is missing, and read its report.
 fn load(cli: &Cli, file: &str) -> Option<Results> {
     let path = format!("{}/{file}", cli.scenes);
     let mut scene = Scene::from_file(&path).unwrap_or_else(|e| fail(&e.to_string()));
-    let csv = scene
+    let json = scene
         .output
-        .csv
+        .json
         .clone()
-        .unwrap_or_else(|| fail(&format!("{path}: the scene writes no CSV")));
-    if read_csv(&csv).is_none() && cli.run {
+        .unwrap_or_else(|| fail(&format!("{path}: the scene writes no JSON report")));
+    if read_report(&json).is_none() && cli.run {
         scene.threads = cli.threads.get();
         for f in [&scene.output.csv, &scene.output.json] {
             if let Some(dir) = f.as_ref().and_then(|f| std::path::Path::new(f).parent()) {
@@ -161,9 +187,9 @@ fn load(cli: &Cli, file: &str) -> Option<Results> {
                     .unwrap_or_else(|e| fail(&format!("{}: {e}", dir.display())));
             }
         }
-        // checkpoints beside the CSV, and a run interrupted earlier continues from them
+        // checkpoints beside the report, and a run interrupted earlier continues from them
         let mut plan = scene.output.plan();
-        plan.checkpoint = Some(std::path::Path::new(&csv).with_extension("ckpt"));
+        plan.checkpoint = Some(std::path::Path::new(&json).with_extension("ckpt"));
         plan.checkpoint_every = 20_000;
         if let Some(c) = &plan.checkpoint {
             let runs = or_fail(scene.body_counts()).len();
@@ -177,24 +203,25 @@ fn load(cli: &Cli, file: &str) -> Option<Results> {
             }
         }
         eprintln!("running {path} ({} steps)", scene.total_steps());
-        let report = or_fail(scene.run_with(&plan, &mut |p| {
-            if let Progress::Run { n_bodies, of } = p {
+        let events: dpd_core::scene::ProgressFn = std::sync::Arc::new(|p| {
+            if let RunEvent::Run { n_bodies, of } = p {
                 eprintln!("  run with {n_bodies} bodies (of {of})");
             }
-        }));
-        for (target, text) in [(&scene.output.csv, report.to_csv())]
-            .into_iter()
-            .chain([(&scene.output.json, report.to_json())])
-        {
+        });
+        let report = or_fail(scene.run_with(&plan, &events));
+        for (target, text) in [
+            (&scene.output.csv, report.to_csv()),
+            (&scene.output.json, report.to_json()),
+        ] {
             if let Some(t) = target {
                 std::fs::write(t, text).unwrap_or_else(|e| fail(&format!("{t}: {e}")));
             }
         }
     }
-    match read_csv(&csv) {
+    match read_report(&json) {
         Some(rows) => Some(Results { scene, rows }),
         None => {
-            eprintln!("missing: {csv} (run {path}, or pass --run)");
+            eprintln!("missing: {json} (run {path}, or pass --run)");
             None
         }
     }

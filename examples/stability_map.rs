@@ -19,13 +19,12 @@ mod common;
 
 use clap::Parser;
 use common::{fail, Json, ThreadsArg};
-use dpd_core::bodies::{SiteLayout, SitePolicy, SpringColloids};
-use dpd_core::compose::IntegratorKind;
-use dpd_core::io::{check_description, remaining, run_with_outputs, Labels, Outputs, Writers};
+use dpd_core::bodies::{SiteLayout, SitePolicy};
+use dpd_core::io::Outputs;
 use dpd_core::prelude::*;
 use std::fmt::Write as _;
 
-/// The integrators compared, by name (`dpd_core::compose::IntegratorKind`).
+/// The integrators compared, by name (`dpd_core::integrators::IntegratorKind`).
 const ALL_SCHEMES: [&str; 6] = [
     "velocity-verlet",
     "groot-warren-0.65",
@@ -44,8 +43,7 @@ type Force = Dpd<WeightSHalf, Uniform, Conservative, Dissipative, Random>;
 
 /// A relaxed scene every trial at its `a` and `H` starts from.
 struct Start {
-    builder: SimulationBuilder<D2, Periodic<D2>, Force, GrootWarren, SpringColloids<D2>>,
-    force: Force,
+    builder: SimulationBuilder<D2>,
     /// Its settings, for the trials' checkpoints.
     what: String,
 }
@@ -83,15 +81,14 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
         .max_step_displacement(f64::INFINITY)
         .temperature_runaway(f64::INFINITY)
         .build()?;
-    sim.run(1000, &mut [])?;
+    sim.run(1000)?;
     // a running simulation wraps positions only at list builds: bring them into the box
     let mut relaxed = sim.particles().clone();
     relaxed.wrap_into(&b);
     Ok(Start {
         builder: SimulationBuilder::new(b, relaxed, f)
-            .bodies(sim.bodies().clone())
+            .bodies_boxed(sim.bodies().clone_bodies())
             .seed(seed + 1),
-        force: f,
         what: format!("a {a}, H {stiffness}, seed {seed}"),
     })
 }
@@ -111,29 +108,15 @@ fn stable(
         .get()
         .map_or_else(Outputs::default, |p| p.for_run_continuing(k));
     let description = format!("{}, {scheme}, dt {dt}, steps {steps}", start.what);
-    let resume = plan.load_restart()?;
-    if let Some(c) = &resume {
-        check_description(c, &description)?;
-    }
-    let builder = match &resume {
-        Some(c) => SimulationBuilder::restore(c, start.force)?,
-        None => {
-            let i = scheme.build(stiffness, 1.0, dt)?;
-            start.builder.clone().dt(dt).integrator(i)
-        }
-    };
+    let builder = start
+        .builder
+        .clone()
+        .dt(dt)
+        .integrator_boxed(scheme.build::<D2>(stiffness, 1.0, dt)?)
+        .describe(description);
     let outcome = with_threads(builder).build().and_then(|mut sim| {
-        let mut files = if plan.is_empty() {
-            Writers::none()
-        } else {
-            let labels = Labels::by_species(sim.particles(), &["solvent", "constituent"])?
-                .with_bodies(sim.bodies())?;
-            let mut w = plan.open_at(labels, sim.step_count())?;
-            w.describe(description);
-            w
-        };
-        let [left] = remaining(sim.step_count(), [steps]);
-        run_with_outputs(&mut sim, left, &mut [], &mut files)
+        plan.prepare(&mut sim)?;
+        sim.run_until(steps)
     });
     match outcome {
         Ok(()) => Ok(true),
@@ -199,13 +182,7 @@ struct Cli {
 static THREADS: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
 
 /// Apply `--threads` to a builder.
-fn with_threads<I, C>(
-    b: SimulationBuilder<D2, Periodic<D2>, Force, I, C>,
-) -> SimulationBuilder<D2, Periodic<D2>, Force, I, C>
-where
-    I: Integrator<D2>,
-    C: BodyHooks<D2>,
-{
+fn with_threads(b: SimulationBuilder<D2>) -> SimulationBuilder<D2> {
     match THREADS.get().copied().flatten() {
         Some(n) => b.threads(n),
         None => b,

@@ -67,6 +67,9 @@ pub struct Snapshot<'a, D: Dim> {
     pub bodies: &'a [BodyState<D>],
     /// The bodies themselves (their members, for writers that label particles by body).
     pub body_set: &'a dyn BodyHooks<D>,
+    /// The pair force and its neighbour list (whose pairs within `r_c + skin` an RDF of short
+    /// range can count: [`crate::observe::RadialDistribution::sample_pair_list`]).
+    pub interactions: &'a Interactions<D>,
     /// The thermostat's `kBT`, if the force has one.
     pub thermostat: Option<f64>,
     /// The threads an operation may use ([`Snapshot::in_pool`]); the crate's operations give
@@ -831,6 +834,7 @@ fn snapshot_of<D: Dim>(sim: &Simulation<D>) -> Snapshot<'_, D> {
         measured: sim.interactions.measure(),
         bodies: &sim.body_states,
         body_set: &*sim.bodies,
+        interactions: &sim.interactions,
         thermostat: sim.interactions.kernel().temperature(),
         threads: sim.step_threads(),
         pool: Some(&sim.pool),
