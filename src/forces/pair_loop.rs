@@ -216,8 +216,9 @@ fn check_lengths(n: usize, lens: &[(&'static str, usize)]) -> Result<()> {
     Ok(())
 }
 
-/// Everything a block's kernel reads, and where it writes.
-struct Kernel<'a, D: Dim, F> {
+/// Everything a block's kernel reads, and where it writes; the force is behind `eval`, the
+/// one part of a pass compiled for each force type.
+struct Kernel<'a, D: Dim> {
     /// Particles, then the ghosts' sources (extended index space).
     pos: &'a [Vect<D>],
     vel: &'a [Vect<D>],
@@ -232,13 +233,23 @@ struct Kernel<'a, D: Dim, F> {
     row_start: &'a [u32],
     row_ghosts: &'a [u32],
     nbrs: &'a [u32],
-    force: &'a F,
+    /// The force, for `eval` (a `*const F` of the `F` `eval` was compiled for).
+    force: *const (),
+    /// Phase 2 of a chunk: the force factors (and energies) of its pairs.
+    eval: EvalFn<D>,
     ctx: &'a PairContext,
     rc2: f64,
     /// Measure weights by id (empty: 1).
     weight_by_id: &'a [f64],
     out: Disjoint<Vect<D>>,
 }
+
+// SAFETY: `force` points to a `PairForce` (which is `Sync`) that outlives the kernel; the
+// rest are shared slices and the disjoint output
+unsafe impl<D: Dim> Sync for Kernel<'_, D> {}
+
+/// Phase 2 of a chunk for one force type, pass and instruction set ([`eval_fn`]).
+type EvalFn<D> = unsafe fn(&Kernel<'_, D>, &mut Chunk);
 
 /// Room a chunk keeps beyond `CHUNK`: a vector compaction stores whole vectors.
 const SLACK: usize = 8;
@@ -333,9 +344,9 @@ impl Chunk {
     /// # Safety
     /// `i` and every `j` are below `k.pos.len()`; `self.len + js.len() <= CHUNK`.
     #[inline(always)]
-    unsafe fn compact<D: Dim, F, const SHIFTED: bool>(
+    unsafe fn compact<D: Dim, const SHIFTED: bool>(
         &mut self,
-        k: &Kernel<'_, D, F>,
+        k: &Kernel<'_, D>,
         i: u32,
         ri: Vect<D>,
         js: &[u32],
@@ -356,9 +367,9 @@ impl Chunk {
     /// # Safety
     /// As [`Self::compact`]; every `j >= k.n`.
     #[inline(always)]
-    unsafe fn compact_ghosts<D: Dim, F, const SHEARED: bool, const SHIFTED: bool>(
+    unsafe fn compact_ghosts<D: Dim, const SHEARED: bool, const SHIFTED: bool>(
         &mut self,
-        k: &Kernel<'_, D, F>,
+        k: &Kernel<'_, D>,
         i: u32,
         ri: Vect<D>,
         js: &[u32],
@@ -393,13 +404,12 @@ impl Chunk {
     #[inline(always)]
     unsafe fn compact_avx512<
         D: Dim,
-        F,
         const GHOSTS: bool,
         const SHEARED: bool,
         const SHIFTED: bool,
     >(
         &mut self,
-        k: &Kernel<'_, D, F>,
+        k: &Kernel<'_, D>,
         i: u32,
         ri: Vect<D>,
         js: &[u32],
@@ -490,23 +500,19 @@ impl Chunk {
     }
 }
 
-/// Phases 2 and 3 of a chunk: the forces of its pairs, then their accumulation.
+/// Phase 2 of a chunk: the forces of its pairs, a loop without memory dependences in which
+/// the square roots of many pairs overlap (and vectorise); the force factors (and, with
+/// `MEASURE`, the energies) are written into the chunk.
 ///
 /// # Safety
-/// Every index in `c` is below the length of the kernel's arrays and of `k.out`, and no other
-/// thread writes the particles this chunk touches.
+/// `k.force` points to an `F`; every index in `c` is below the length of the kernel's arrays.
 #[inline(always)]
-unsafe fn flush<
-    D: Dim,
-    F: PairForce<D>,
-    const MEASURE: bool,
-    const TERMS: u8,
-    const SHIFTED: bool,
->(
-    k: &Kernel<'_, D, F>,
+unsafe fn phase2<D: Dim, F: PairForce<D>, const MEASURE: bool, const TERMS: u8, const SHIFTED: bool>(
+    k: &Kernel<'_, D>,
     c: &mut Chunk,
-    measure: &mut PairMeasure,
 ) {
+    // SAFETY: the caller's contract
+    let force = unsafe { &*k.force.cast::<F>() };
     let (with_c, with_d, with_r) = (
         TERMS & pass::CONSERVATIVE != 0,
         TERMS & pass::DISSIPATIVE != 0 && F::USES_VELOCITY,
@@ -564,7 +570,7 @@ unsafe fn flush<
                 id_j: *k.id.get_unchecked(j),
             };
             // unused terms are pure arithmetic the compiler removes
-            let v = k.force.evaluate(k.force.radial(r2), d, dv, ids, k.ctx);
+            let v = force.evaluate(force.radial(r2), d, dv, ids, k.ctx);
             let mut factor = 0.0;
             if with_c {
                 factor += v.conservative;
@@ -583,6 +589,63 @@ unsafe fn flush<
             }
         }
     }
+}
+
+/// Phase 2 of a chunk compiled for each instruction set: an [`EvalFn`].
+macro_rules! phase2_for {
+    ($name:ident, $($feature:literal)?) => {
+        $(#[target_feature(enable = $feature)])?
+        unsafe fn $name<
+            D: Dim,
+            F: PairForce<D>,
+            const MEASURE: bool,
+            const TERMS: u8,
+            const SHIFTED: bool,
+        >(
+            k: &Kernel<'_, D>,
+            c: &mut Chunk,
+        ) {
+            // SAFETY: the caller's contract of `phase2`
+            unsafe { phase2::<D, F, MEASURE, TERMS, SHIFTED>(k, c) }
+        }
+    };
+}
+#[cfg(target_arch = "x86_64")]
+phase2_for!(
+    phase2_avx512,
+    "avx512f,avx512dq,avx512vl,avx512bw,avx512cd,avx2,fma,bmi1,bmi2,lzcnt,popcnt"
+);
+#[cfg(target_arch = "x86_64")]
+phase2_for!(phase2_avx2, "avx2,fma,bmi1,bmi2,lzcnt,popcnt");
+phase2_for!(phase2_portable,);
+
+/// The phase 2 of `F` for this pass, on the instruction set the processor has.
+fn eval_fn<D: Dim, F: PairForce<D>, const MEASURE: bool, const TERMS: u8, const SHIFTED: bool>(
+) -> EvalFn<D> {
+    match Simd::detect() {
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx512 => phase2_avx512::<D, F, MEASURE, TERMS, SHIFTED>,
+        #[cfg(target_arch = "x86_64")]
+        Simd::Avx2 => phase2_avx2::<D, F, MEASURE, TERMS, SHIFTED>,
+        _ => phase2_portable::<D, F, MEASURE, TERMS, SHIFTED>,
+    }
+}
+
+/// Phases 2 and 3 of a chunk: the forces of its pairs ([`Kernel::eval`]), then their
+/// accumulation.
+///
+/// # Safety
+/// Every index in `c` is below the length of the kernel's arrays and of `k.out`, and no other
+/// thread writes the particles this chunk touches.
+#[inline(always)]
+unsafe fn flush<D: Dim, const MEASURE: bool>(
+    k: &Kernel<'_, D>,
+    c: &mut Chunk,
+    measure: &mut PairMeasure,
+) {
+    let m = c.len;
+    // SAFETY: the caller's contract (the force is the eval's own)
+    unsafe { (k.eval)(k, c) };
     // phase 3: in pair order; the pairs of a row share `i`, whose sum is kept in a register
     // (adding into memory pair after pair would chain every pair through a store and a load)
     if m > 0 {
@@ -630,14 +693,12 @@ unsafe fn flush<
 #[inline(always)]
 unsafe fn block_body<
     D: Dim,
-    F: PairForce<D>,
     const MEASURE: bool,
-    const TERMS: u8,
     const SHEARED: bool,
     const SHIFTED: bool,
     const AVX512: bool,
 >(
-    k: &Kernel<'_, D, F>,
+    k: &Kernel<'_, D>,
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     let mut measure = PairMeasure::default();
@@ -655,101 +716,74 @@ unsafe fn block_body<
                 );
                 for piece in k.nbrs.get_unchecked(s..g).chunks(CHUNK) {
                     if c.len + piece.len() > CHUNK {
-                        flush::<D, F, MEASURE, TERMS, SHIFTED>(k, &mut c, &mut measure);
+                        flush::<D, MEASURE>(k, &mut c, &mut measure);
                     }
                     #[cfg(target_arch = "x86_64")]
                     if AVX512 {
-                        c.compact_avx512::<D, F, false, SHEARED, SHIFTED>(k, i, ri, piece);
+                        c.compact_avx512::<D, false, SHEARED, SHIFTED>(k, i, ri, piece);
                         continue;
                     }
-                    c.compact::<D, F, SHIFTED>(k, i, ri, piece);
+                    c.compact::<D, SHIFTED>(k, i, ri, piece);
                 }
                 for piece in k.nbrs.get_unchecked(g..e).chunks(CHUNK) {
                     if c.len + piece.len() > CHUNK {
-                        flush::<D, F, MEASURE, TERMS, SHIFTED>(k, &mut c, &mut measure);
+                        flush::<D, MEASURE>(k, &mut c, &mut measure);
                     }
                     #[cfg(target_arch = "x86_64")]
                     if AVX512 {
-                        c.compact_avx512::<D, F, true, SHEARED, SHIFTED>(k, i, ri, piece);
+                        c.compact_avx512::<D, true, SHEARED, SHIFTED>(k, i, ri, piece);
                         continue;
                     }
-                    c.compact_ghosts::<D, F, SHEARED, SHIFTED>(k, i, ri, piece);
+                    c.compact_ghosts::<D, SHEARED, SHIFTED>(k, i, ri, piece);
                 }
             }
         }
     }
     // SAFETY: as above
-    unsafe { flush::<D, F, MEASURE, TERMS, SHIFTED>(k, &mut c, &mut measure) };
+    unsafe { flush::<D, MEASURE>(k, &mut c, &mut measure) };
     measure
 }
 
-type BlockFn<D, F> = unsafe fn(&Kernel<'_, D, F>, &[[u32; 2]]) -> PairMeasure;
+type BlockFn<D> = unsafe fn(&Kernel<'_, D>, &[[u32; 2]]) -> PairMeasure;
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(
     enable = "avx512f,avx512dq,avx512vl,avx512bw,avx512cd,avx2,fma,bmi1,bmi2,lzcnt,popcnt"
 )]
-unsafe fn block_avx512<
-    D: Dim,
-    F: PairForce<D>,
-    const MEASURE: bool,
-    const TERMS: u8,
-    const SHEARED: bool,
-    const SHIFTED: bool,
->(
-    k: &Kernel<'_, D, F>,
+unsafe fn block_avx512<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHIFTED: bool>(
+    k: &Kernel<'_, D>,
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED, true>(k, runs) }
+    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, true>(k, runs) }
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
-unsafe fn block_avx2<
-    D: Dim,
-    F: PairForce<D>,
-    const MEASURE: bool,
-    const TERMS: u8,
-    const SHEARED: bool,
-    const SHIFTED: bool,
->(
-    k: &Kernel<'_, D, F>,
+unsafe fn block_avx2<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHIFTED: bool>(
+    k: &Kernel<'_, D>,
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED, false>(k, runs) }
+    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, false>(k, runs) }
 }
 
-unsafe fn block_portable<
-    D: Dim,
-    F: PairForce<D>,
-    const MEASURE: bool,
-    const TERMS: u8,
-    const SHEARED: bool,
-    const SHIFTED: bool,
->(
-    k: &Kernel<'_, D, F>,
+unsafe fn block_portable<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHIFTED: bool>(
+    k: &Kernel<'_, D>,
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, F, MEASURE, TERMS, SHEARED, SHIFTED, false>(k, runs) }
+    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, false>(k, runs) }
 }
 
-fn block_fn<
-    D: Dim,
-    F: PairForce<D>,
-    const MEASURE: bool,
-    const TERMS: u8,
-    const SHEARED: bool,
-    const SHIFTED: bool,
->() -> BlockFn<D, F> {
+fn block_fn<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHIFTED: bool>() -> BlockFn<D>
+{
     match Simd::detect() {
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx512 => block_avx512::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>,
+        Simd::Avx512 => block_avx512::<D, MEASURE, SHEARED, SHIFTED>,
         #[cfg(target_arch = "x86_64")]
-        Simd::Avx2 => block_avx2::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>,
-        _ => block_portable::<D, F, MEASURE, TERMS, SHEARED, SHIFTED>,
+        Simd::Avx2 => block_avx2::<D, MEASURE, SHEARED, SHIFTED>,
+        _ => block_portable::<D, MEASURE, SHEARED, SHIFTED>,
     }
 }
 
@@ -761,6 +795,10 @@ fn block_fn<
 /// Groot-Warren, or DPD-VV's increments). With `MEASURE = false` nothing but forces is
 /// computed. Fails if `list` is not current for `particles` or `velocities` has the wrong
 /// length.
+///
+/// Only the forces of the pairs of a chunk (its phase 2) are compiled for `F` and `TERMS`;
+/// the walk over the list, the compaction and the accumulation are compiled once per box
+/// type and dimension, and call that phase once per chunk of pairs.
 #[allow(clippy::too_many_arguments)]
 #[inline(never)]
 pub fn pair_forces<
@@ -779,6 +817,53 @@ pub fn pair_forces<
     ctx: &PairContext,
     threads: Threads,
 ) -> Result<PairMeasure> {
+    let with_d = TERMS & pass::DISSIPATIVE != 0 && F::USES_VELOCITY;
+    // a ghost's velocity difference takes the image velocity only under shear, and only
+    // where the dissipative term reads it
+    let eval = if B::SHEARED && with_d {
+        eval_fn::<D, F, MEASURE, TERMS, true>()
+    } else {
+        eval_fn::<D, F, MEASURE, TERMS, false>()
+    };
+    let pass = PassKind {
+        with_d,
+        shifted_velocities: TERMS & pass::NO_SHIFT == 0,
+        accumulate: TERMS & pass::ACCUMULATE != 0,
+        rc2: force.cutoff() * force.cutoff(),
+        force: (force as *const F).cast(),
+        eval,
+    };
+    // SAFETY: `pass.force` is `force`, of the type `eval` was compiled for, alive for the call
+    unsafe {
+        pass_body::<D, B, MEASURE>(particles, velocities, list, scratch, boundary, ctx, threads, pass)
+    }
+}
+
+/// What a pass needs of its force and terms, with the force's phase 2 behind a pointer.
+struct PassKind<D: Dim> {
+    with_d: bool,
+    shifted_velocities: bool,
+    accumulate: bool,
+    rc2: f64,
+    force: *const (),
+    eval: EvalFn<D>,
+}
+
+/// The body of [`pair_forces`], compiled once per box type and dimension.
+///
+/// # Safety
+/// `pass.force` points to the force `pass.eval` was compiled for, alive for the call.
+#[allow(clippy::too_many_arguments)]
+unsafe fn pass_body<D: Dim, B: Boundary<D>, const MEASURE: bool>(
+    particles: &mut Particles<D>,
+    velocities: Option<&[Vect<D>]>,
+    list: &VerletList<D>,
+    scratch: &mut PassScratch<D>,
+    boundary: &B,
+    ctx: &PairContext,
+    threads: Threads,
+    pass: PassKind<D>,
+) -> Result<PairMeasure> {
     let n = particles.len();
     list.check_current(particles, boundary)?;
     let vel: &[Vect<D>] = velocities.unwrap_or(&particles.vel);
@@ -790,10 +875,10 @@ pub fn pair_forces<
             ("forces", particles.force.len()),
         ],
     )?;
-    let with_d = TERMS & pass::DISSIPATIVE != 0 && F::USES_VELOCITY;
+    let with_d = pass.with_d;
     scratch.fill_positions(list, &particles.pos, boundary);
     if with_d {
-        scratch.fill_velocities(list, vel, boundary, TERMS & pass::NO_SHIFT == 0);
+        scratch.fill_velocities(list, vel, boundary, pass.shifted_velocities);
     }
     let n_ext = n + list.n_ghosts();
     scratch.force.clear();
@@ -813,26 +898,28 @@ pub fn pair_forces<
         row_start: list.row_starts(),
         row_ghosts: list.row_ghost_starts(),
         nbrs: list.neighbours(),
-        force,
+        force: pass.force,
+        eval: pass.eval,
         ctx,
-        rc2: force.cutoff() * force.cutoff(),
+        rc2: pass.rc2,
         weight_by_id: &scratch.weight_by_id,
         out: Disjoint::new(&mut scratch.force),
     };
     debug_assert_eq!(kernel.out.len(), n_ext);
     let run = if B::SHEARED {
         if with_d {
-            block_fn::<D, F, MEASURE, TERMS, true, true>()
+            block_fn::<D, MEASURE, true, true>()
         } else {
-            block_fn::<D, F, MEASURE, TERMS, true, false>()
+            block_fn::<D, MEASURE, true, false>()
         }
     } else {
-        block_fn::<D, F, MEASURE, TERMS, false, false>()
+        block_fn::<D, MEASURE, false, false>()
     };
     for colour in list.colours() {
         let results = parallel::map_tasks(threads, colour, list.work(colour), |b| {
             // SAFETY: the list was built for these arrays (checked above, every index below
-            // n + ghosts), and blocks of one colour write disjoint particles and ghosts
+            // n + ghosts), blocks of one colour write disjoint particles and ghosts, and the
+            // kernel's force is its eval's (the caller's contract)
             unsafe { run(&kernel, list.block(b)) }
         });
         if MEASURE {
@@ -846,7 +933,7 @@ pub fn pair_forces<
     for (&s, f) in list.ghosts.src.iter().zip(ghost.iter()) {
         own[s as usize] += *f;
     }
-    if TERMS & pass::ACCUMULATE != 0 {
+    if pass.accumulate {
         parallel::for_chunks_mut(threads, &mut particles.force, |off, out| {
             for (o, f) in out.iter_mut().zip(&own[off..]) {
                 *o += *f;
