@@ -108,9 +108,9 @@ impl<D: Dim> Bench<'_, D> {
                 ..c
             };
             if s.params.s == 0.5 {
-                let f = Dpd::<WeightSHalf, Uniform, Off, Dissipative, Random>::new(
+                let f = Dpd::<WeightSHalf, OneSpecies, Off, Dissipative, RandomTerm>::new(
                     WeightSHalf,
-                    Uniform(no_a),
+                    OneSpecies(no_a),
                     1.0,
                 );
                 kernel(
@@ -122,9 +122,9 @@ impl<D: Dim> Bench<'_, D> {
                     false,
                 );
             } else {
-                let f = Dpd::<WeightS2, Uniform, Off, Dissipative, Random>::new(
+                let f = Dpd::<WeightS2, OneSpecies, Off, Dissipative, RandomTerm>::new(
                     WeightS2,
-                    Uniform(no_a),
+                    OneSpecies(no_a),
                     1.0,
                 );
                 kernel(
@@ -136,8 +136,11 @@ impl<D: Dim> Bench<'_, D> {
                     false,
                 );
             }
-            let f =
-                Dpd::<WeightS2, Uniform, Conservative, Off, Off>::new(WeightS2, Uniform(cons), 1.0);
+            let f = Dpd::<WeightS2, OneSpecies, Conservative, Off, Off>::new(
+                WeightS2,
+                OneSpecies(cons),
+                1.0,
+            );
             kernel(
                 &mut g,
                 "pair_kernel_zero_temperature",
@@ -242,7 +245,7 @@ fn colloids(c: &mut Criterion) {
     let b = Periodic::<D2>::cube(10.0).expect("box");
     let force = || {
         let k = DpdParams::paper().coefficients().expect("coefficients");
-        Dpd::<WeightSHalf, Uniform>::new(WeightSHalf, Uniform(k), 1.0).expect("force")
+        Dpd::<WeightSHalf, OneSpecies>::new(WeightSHalf, OneSpecies(k), 1.0).expect("force")
     };
     let layout = SiteLayout::<D2>::square(0.25).expect("layout");
     let mut g = c.benchmark_group("2d_paper_box10");
@@ -280,7 +283,7 @@ fn colloids(c: &mut Criterion) {
     let substeps = TetherSplit::<()>::substeps_for(3000.0, 1.0, 0.01, 1e-3).expect("substeps");
     let mut split = SimulationBuilder::new(b, sim.particles().clone(), force())
         .bodies_boxed(sim.bodies().clone_bodies())
-        .integrator(TetherSplit::new(GrootWarren::velocity_verlet(), substeps).expect("split"))
+        .integrator(TetherSplit::new(VelocityVerlet, substeps).expect("split"))
         .build()
         .expect("sim");
     g.bench_function("full_step_40_spring_colloids_tether_substeps", |bench| {

@@ -293,9 +293,9 @@ fn fluid<D: Rdf, W: WeightFunction>(
 ) -> Result<Measured> {
     let b = Periodic::<D>::cube(l)?;
     let p = Particles::random_fluid(&b, n, params.kbt, 1.0, seed)?;
-    let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
+    let f = Dpd::<_, _, Conservative, Dissipative, RandomTerm>::new(
         weight,
-        Uniform(params.coefficients()?),
+        OneSpecies(params.coefficients()?),
         params.rc,
     )?;
     let what = format!("{} fluid, N {n}, box {l}, {scheme}", D::D);
@@ -359,9 +359,9 @@ fn run(
                 excluded_volume: None,
             }
             .springs(&b)?;
-            let f = Dpd::<_, _, Conservative, Dissipative, Random>::new(
+            let f = Dpd::<_, _, Conservative, Dissipative, RandomTerm>::new(
                 WeightSHalf,
-                Uniform(DpdParams::paper().coefficients()?),
+                OneSpecies(DpdParams::paper().coefficients()?),
                 1.0,
             )?;
             measure(

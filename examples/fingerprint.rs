@@ -59,18 +59,18 @@ fn hash<D: Dim>(mut sim: Simulation<D>, steps: u64) -> Result<u64> {
     Ok(fnv(&bytes))
 }
 
-fn force_2d() -> Result<Dpd<WeightSHalf, Uniform>> {
+fn force_2d() -> Result<Dpd<WeightSHalf, OneSpecies>> {
     Dpd::new(
         WeightSHalf,
-        Uniform(DpdParams::paper().coefficients()?),
+        OneSpecies(DpdParams::paper().coefficients()?),
         1.0,
     )
 }
 
-fn force_3d() -> Result<Dpd<WeightS2, Uniform>> {
+fn force_3d() -> Result<Dpd<WeightS2, OneSpecies>> {
     Dpd::new(
         WeightS2,
-        Uniform(DpdParams::groot_warren().coefficients()?),
+        OneSpecies(DpdParams::groot_warren().coefficients()?),
         1.0,
     )
 }

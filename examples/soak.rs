@@ -84,7 +84,7 @@ struct Args {
 }
 
 /// The paper's force: a = 18.75, sigma = 3, s = 1/2.
-type Force = Dpd<WeightSHalf, Uniform>;
+type Force = Dpd<WeightSHalf, OneSpecies>;
 
 /// What the soak accumulates as it goes: an operation, saved with every checkpoint.
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -206,7 +206,7 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
     let (mut particles, bodies) = spec.springs(&boundary)?;
     particles.add_streaming_velocity(&boundary);
     let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, a.kbt)?;
-    let force: Force = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
+    let force: Force = Dpd::new(WeightSHalf, OneSpecies(coefficients), 1.0)?;
     let mut builder = SimulationBuilder::new(boundary, particles, force)
         .bodies(bodies)
         .dt(a.dt)

@@ -39,7 +39,7 @@ const AMPLITUDES: [f64; 3] = [18.75, 75.0, 300.0];
 const DT_MIN: f64 = 0.001;
 const DT_MAX: f64 = 0.2;
 
-type Force = Dpd<WeightSHalf, Uniform, Conservative, Dissipative, Random>;
+type Force = Dpd<WeightSHalf, OneSpecies, Conservative, Dissipative, RandomTerm>;
 
 /// A relaxed scene every trial at its `a` and `H` starts from.
 struct Start {
@@ -73,7 +73,7 @@ fn relaxed(a: f64, stiffness: f64, seed: u64) -> Result<Start> {
     }
     .springs(&b)?;
     let c = PairCoefficients::from_sigma_kbt(a, 3.0, 1.0)?;
-    let f: Force = Dpd::new(WeightSHalf, Uniform(c), 1.0)?;
+    let f: Force = Dpd::new(WeightSHalf, OneSpecies(c), 1.0)?;
     let mut sim = with_threads(SimulationBuilder::new(b, p, f))
         .bodies(bodies)
         .dt(DT_MIN)

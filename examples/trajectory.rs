@@ -28,7 +28,7 @@ use dpd_core::prelude::*;
 use std::fmt::Write as _;
 
 /// The paper's force: a = 18.75, sigma = 3, s = 1/2.
-type Force = Dpd<WeightSHalf, Uniform>;
+type Force = Dpd<WeightSHalf, OneSpecies>;
 
 /// The colloid's layout per dimension: the paper's square of 4 in 2D, a tetrahedron in 3D.
 trait Scene: dpd_core::bodies::RigidDim {
@@ -93,7 +93,7 @@ fn run<D: Scene>(s: &Setup, boundary: SimBox<D>) -> Result<()> {
         particles.add_streaming_velocity(&boundary);
     }
     let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, s.kbt)?;
-    let force: Force = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
+    let force: Force = Dpd::new(WeightSHalf, OneSpecies(coefficients), 1.0)?;
     let mut builder = SimulationBuilder::new(boundary, particles, force)
         .bodies(bodies)
         .dt(s.dt)

@@ -37,7 +37,7 @@
 //! let boundary = Periodic::<D2>::cube(10.0)?;
 //! let particles = Particles::random_fluid(&boundary, 400, 1.0, 1.0, 42)?;
 //! let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0)?;
-//! let force: Dpd<WeightSHalf, Uniform> = Dpd::new(WeightSHalf, Uniform(coefficients), 1.0)?;
+//! let force: Dpd<WeightSHalf, OneSpecies> = Dpd::new(WeightSHalf, OneSpecies(coefficients), 1.0)?;
 //! let mut sim = SimulationBuilder::new(boundary, particles, force)
 //!     .dt(0.01)
 //!     .seed(7)
@@ -119,13 +119,13 @@ pub mod prelude {
     pub use crate::boundary::{Boundary, LeesEdwards, Periodic, ShearProtocol, SimBox};
     pub use crate::error::{DpdError, Result};
     pub use crate::forces::{
-        Conservative, Dissipative, Dpd, DpdParams, DpdSpec, Off, PairCoefficients, PairForce,
-        PaperDpd, Random, SpeciesTable, StandardDpd, Uniform, VirialEnergy, WeightGeneral,
+        Conservative, Dissipative, Dpd, DpdParams, DpdSpec, Off, OneSpecies, PairCoefficients,
+        PairForce, PaperDpd, RandomTerm, SpeciesTable, StandardDpd, VirialEnergy, WeightGeneral,
         WeightS1, WeightS2, WeightSHalf,
     };
     pub use crate::geometry::{Dim, Vector, D2, D3};
     pub use crate::integrators::{
-        DpdVv, GrootWarren, Integrator, IntegratorKind, Shardlow, TetherSplit,
+        DpdVv, GrootWarren, Integrator, IntegratorKind, Shardlow, TetherSplit, VelocityVerlet,
     };
     pub use crate::observe::{
         kinetic_temperature, kinetic_temperature_of, kinetic_temperature_where, pressure,

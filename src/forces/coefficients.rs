@@ -154,9 +154,9 @@ fn validate_all<'a>(entries: impl Iterator<Item = &'a PairCoefficients>) -> Resu
 /// The same coefficients for every pair (one fluid, or the paper's suspension where colloid
 /// constituents interact like solvent). No table lookup in the pair loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Uniform(pub PairCoefficients);
+pub struct OneSpecies(pub PairCoefficients);
 
-impl Coefficients for Uniform {
+impl Coefficients for OneSpecies {
     #[inline(always)]
     fn get(&self, _si: u16, _sj: u16) -> PairCoefficients {
         self.0

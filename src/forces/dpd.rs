@@ -1,9 +1,9 @@
 //! The DPD pair force (paper eqs. 3-12), composed from a weight function, a coefficient table and
 //! three terms chosen by type.
 
-use super::coefficients::{Coefficients, PairCoefficients, Uniform};
+use super::coefficients::{Coefficients, OneSpecies, PairCoefficients};
 use super::kernel::PairKernel;
-use super::terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Random};
+use super::terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, RandomTerm};
 use super::weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 use super::{FluctuationDissipation, PairContext, PairForce, PairIds, PairValue};
 use crate::error::{non_negative, positive, DpdError, Result};
@@ -13,20 +13,20 @@ use std::marker::PhantomData;
 /// `F_ij = (F_C + F_D + F_R)` for `r < r_c` (eqs. 3-6).
 ///
 /// - `W`: the weight function ([`WeightS2`], [`WeightSHalf`], ...);
-/// - `T`: where coefficients come from ([`Uniform`] or [`super::SpeciesTable`]);
-/// - `C`, `Di`, `R`: [`Conservative`], [`Dissipative`], [`Random`] or [`Off`] each.
+/// - `T`: where coefficients come from ([`OneSpecies`] or [`super::SpeciesTable`]);
+/// - `C`, `Di`, `R`: [`Conservative`], [`Dissipative`], [`RandomTerm`] or [`Off`] each.
 ///
 /// ```
 /// use dpd_core::forces::*;
 /// use dpd_core::geometry::D2;
 /// let c = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0)?;
-/// let f: Dpd<WeightSHalf, Uniform, Conservative, Dissipative, Random> =
-///     Dpd::new(WeightSHalf, Uniform(c), 1.0)?;
+/// let f: Dpd<WeightSHalf, OneSpecies, Conservative, Dissipative, RandomTerm> =
+///     Dpd::new(WeightSHalf, OneSpecies(c), 1.0)?;
 /// assert_eq!(PairForce::<D2>::cutoff(&f), 1.0);
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
 #[derive(Clone, Copy, Debug)]
-pub struct Dpd<W, T, C = Conservative, Di = Dissipative, R = Random> {
+pub struct Dpd<W, T, C = Conservative, Di = Dissipative, R = RandomTerm> {
     weight: W,
     coefficients: T,
     rc: f64,
@@ -316,7 +316,7 @@ pub struct DpdSpec {
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CoefficientSpec {
-    /// One set for every pair ([`Uniform`]).
+    /// One set for every pair ([`OneSpecies`]).
     Uniform(PairCoefficients),
     /// Per pair of species ([`super::SpeciesTable`]).
     Table(super::SpeciesTable),
@@ -330,7 +330,7 @@ impl DpdSpec {
     pub fn kernel<D: Dim>(&self) -> Result<Box<dyn PairKernel<D>>> {
         positive("s", self.s)?;
         match &self.coefficients {
-            CoefficientSpec::Uniform(c) => kernel_with(self.s, self.rc, Uniform(*c)),
+            CoefficientSpec::Uniform(c) => kernel_with(self.s, self.rc, OneSpecies(*c)),
             CoefficientSpec::Table(t) => kernel_with(self.s, self.rc, t.clone()),
         }
     }
@@ -345,10 +345,12 @@ fn kernel_with<D: Dim, T: Coefficients>(s: f64, rc: f64, u: T) -> Result<Box<dyn
         ($w:expr) => {{
             let w = $w;
             Ok(match (conservative, thermostat) {
-                (true, true) => Box::new(Dpd::<_, _, Conservative, Dissipative, Random>::new(
+                (true, true) => Box::new(Dpd::<_, _, Conservative, Dissipative, RandomTerm>::new(
                     w, u, rc,
                 )?),
-                (false, true) => Box::new(Dpd::<_, _, Off, Dissipative, Random>::new(w, u, rc)?),
+                (false, true) => {
+                    Box::new(Dpd::<_, _, Off, Dissipative, RandomTerm>::new(w, u, rc)?)
+                }
                 (true, false) => {
                     Box::new(Dpd::<_, _, Conservative, Off, Off>::new(WeightS2, u, rc)?)
                 }
@@ -372,13 +374,13 @@ fn kernel_with<D: Dim, T: Coefficients>(s: f64, rc: f64, u: T) -> Result<Box<dyn
 }
 
 /// The paper's pair force (`s = 1/2`, every term), the type of
-/// [`DpdParams::paper`]'s fluid: `Dpd<WeightSHalf, Uniform>`.
-pub type PaperDpd = Dpd<WeightSHalf, Uniform>;
+/// [`DpdParams::paper`]'s fluid: `Dpd<WeightSHalf, OneSpecies>`.
+pub type PaperDpd = Dpd<WeightSHalf, OneSpecies>;
 
 /// The standard pair force of Groot and Warren (`s = 2`, every term).
-pub type StandardDpd = Dpd<WeightS2, Uniform>;
+pub type StandardDpd = Dpd<WeightS2, OneSpecies>;
 
-impl Dpd<WeightSHalf, Uniform> {
+impl Dpd<WeightSHalf, OneSpecies> {
     /// The paper's fluid at `kbt`: `a = 18.75`, `sigma = 3`, `gamma = sigma^2 / (2 kBT)`
     /// (eq. 10), `s = 1/2`, `r_c = 1`.
     ///
@@ -392,7 +394,7 @@ impl Dpd<WeightSHalf, Uniform> {
         let p = DpdParams::paper();
         Dpd::new(
             WeightSHalf,
-            Uniform(PairCoefficients::from_sigma_kbt(p.a, p.sigma, kbt)?),
+            OneSpecies(PairCoefficients::from_sigma_kbt(p.a, p.sigma, kbt)?),
             p.rc,
         )
     }
@@ -408,7 +410,7 @@ mod tests {
     #[test]
     fn terms_follow_the_paper_formulas() {
         let c = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).unwrap();
-        let f: Dpd<WeightSHalf, Uniform> = Dpd::new(WeightSHalf, Uniform(c), 1.0).unwrap();
+        let f: Dpd<WeightSHalf, OneSpecies> = Dpd::new(WeightSHalf, OneSpecies(c), 1.0).unwrap();
         let ctx = PairContext {
             noise: PairNoise::new(1).at_step(0),
             inv_sqrt_dt: 10.0,
@@ -435,13 +437,16 @@ mod tests {
     #[test]
     fn off_terms_reject_nonzero_coefficients() {
         let c = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).unwrap();
-        let r = Dpd::<_, _, Off, Dissipative, Random>::new(WeightS2, Uniform(c), 1.0);
+        let r = Dpd::<_, _, Off, Dissipative, RandomTerm>::new(WeightS2, OneSpecies(c), 1.0);
         assert!(matches!(
             r,
             Err(DpdError::InvalidParameter { name: "a", .. })
         ));
-        assert!(
-            Dpd::<_, _, Conservative, Dissipative, Random>::new(WeightS2, Uniform(c), 0.0).is_err()
-        );
+        assert!(Dpd::<_, _, Conservative, Dissipative, RandomTerm>::new(
+            WeightS2,
+            OneSpecies(c),
+            0.0
+        )
+        .is_err());
     }
 }

@@ -12,14 +12,14 @@ pub mod pair_loop;
 pub mod terms;
 pub mod weight;
 
-pub use coefficients::{Coefficients, PairCoefficients, SpeciesTable, Uniform, MAX_SPECIES};
+pub use coefficients::{Coefficients, OneSpecies, PairCoefficients, SpeciesTable, MAX_SPECIES};
 pub use dpd::{
     CoefficientSpec, Dpd, DpdParams, DpdRadial, DpdSpec, ForceSpec, PaperDpd, StandardDpd,
 };
 pub use interactions::Interactions;
 pub use kernel::{IntoKernel, PairKernel, Pass, PassInput};
 pub use pair_loop::{pass, PairMeasure as VirialEnergy, PassScratch};
-pub use terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Random};
+pub use terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, RandomTerm};
 pub use weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 
 use crate::geometry::{Dim, Vect};

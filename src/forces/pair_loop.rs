@@ -507,7 +507,13 @@ impl Chunk {
 /// # Safety
 /// `k.force` points to an `F`; every index in `c` is below the length of the kernel's arrays.
 #[inline(always)]
-unsafe fn phase2<D: Dim, F: PairForce<D>, const MEASURE: bool, const TERMS: u8, const SHIFTED: bool>(
+unsafe fn phase2<
+    D: Dim,
+    F: PairForce<D>,
+    const MEASURE: bool,
+    const TERMS: u8,
+    const SHIFTED: bool,
+>(
     k: &Kernel<'_, D>,
     c: &mut Chunk,
 ) {
@@ -776,8 +782,7 @@ unsafe fn block_portable<D: Dim, const MEASURE: bool, const SHEARED: bool, const
     unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, false>(k, runs) }
 }
 
-fn block_fn<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHIFTED: bool>() -> BlockFn<D>
-{
+fn block_fn<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHIFTED: bool>() -> BlockFn<D> {
     match Simd::detect() {
         #[cfg(target_arch = "x86_64")]
         Simd::Avx512 => block_avx512::<D, MEASURE, SHEARED, SHIFTED>,
@@ -835,7 +840,9 @@ pub fn pair_forces<
     };
     // SAFETY: `pass.force` is `force`, of the type `eval` was compiled for, alive for the call
     unsafe {
-        pass_body::<D, B, MEASURE>(particles, velocities, list, scratch, boundary, ctx, threads, pass)
+        pass_body::<D, B, MEASURE>(
+            particles, velocities, list, scratch, boundary, ctx, threads, pass,
+        )
     }
 }
 

@@ -3,7 +3,7 @@
 //!
 //! Each term turns the pair geometry into a scalar magnitude along `e_ij`. A term is switched off
 //! by its type, not by a runtime flag: [`PairTerm::ACTIVE`] is a constant, so with `Off` the
-//! compiler removes the term and everything only it needs (the noise hash for `Random`, the
+//! compiler removes the term and everything only it needs (the noise hash for `RandomTerm`, the
 //! velocity projection for `Dissipative`).
 
 use super::coefficients::PairCoefficients;
@@ -42,7 +42,7 @@ pub struct Dissipative;
 
 /// Noise `F_R = sigma w_R theta_ij e_ij / sqrt(dt)` (eq. 6 in discrete time).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Random;
+pub struct RandomTerm;
 
 /// A term the scene lacks; costs nothing.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -64,7 +64,7 @@ impl PairTerm for Dissipative {
     }
 }
 
-impl PairTerm for Random {
+impl PairTerm for RandomTerm {
     const ACTIVE: bool = true;
     #[inline(always)]
     fn magnitude(&self, c: &PairCoefficients, g: &PairGeometry) -> f64 {

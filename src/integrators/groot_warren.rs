@@ -27,7 +27,7 @@ use crate::geometry::Dim;
 /// // Groot and Warren's 3D fluid (a = 25, s = 2) with their lambda = 0.65
 /// let boundary = Periodic::<D3>::cube(4.0)?;
 /// let particles = Particles::random_fluid(&boundary, 192, 1.0, 1.0, 1)?;
-/// let force = StandardDpd::new(WeightS2, Uniform(DpdParams::groot_warren().coefficients()?), 1.0)?;
+/// let force = StandardDpd::new(WeightS2, OneSpecies(DpdParams::groot_warren().coefficients()?), 1.0)?;
 /// let mut sim = SimulationBuilder::new(boundary, particles, force)
 ///     .integrator(GrootWarren::new(0.65)?)
 ///     .dt(0.04)
@@ -50,20 +50,32 @@ impl GrootWarren {
         })
     }
 
-    /// Plain velocity Verlet (`lambda = 1/2`).
-    pub fn velocity_verlet() -> Self {
-        Self { lambda: 0.5 }
-    }
-
     /// The parameter `lambda`.
     pub fn lambda(&self) -> f64 {
         self.lambda
     }
 }
 
-impl Default for GrootWarren {
-    fn default() -> Self {
-        Self::velocity_verlet()
+/// Plain velocity Verlet: Groot-Warren's scheme at `lambda = 1/2` (the predicted velocity is
+/// the half-step velocity), the simulation's default integrator, under its own name.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct VelocityVerlet;
+
+impl<D: Dim> Integrator<D> for VelocityVerlet {
+    fn name(&self) -> String {
+        "velocity-verlet".into()
+    }
+
+    fn kind(&self) -> Option<IntegratorKind> {
+        Some(IntegratorKind::default())
+    }
+
+    fn prepare(&mut self, s: StepParts<'_, D>) -> Result<()> {
+        prepare_forces(s, Pass::All)
+    }
+
+    fn step(&mut self, s: StepParts<'_, D>) -> Result<()> {
+        Integrator::<D>::step(&mut GrootWarren { lambda: 0.5 }, s)
     }
 }
 

@@ -10,7 +10,7 @@
 //! # Ok::<(), dpd_core::DpdError>(())
 //! ```
 
-use super::{DpdVv, GrootWarren, Integrator, Shardlow, TetherSplit};
+use super::{DpdVv, GrootWarren, Integrator, Shardlow, TetherSplit, VelocityVerlet};
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use std::fmt::{self, Display};
@@ -163,7 +163,7 @@ impl IntegratorKind {
             })
         }
         match self.scheme {
-            Scheme::VelocityVerlet => boxed(GrootWarren::velocity_verlet(), substeps),
+            Scheme::VelocityVerlet => boxed(VelocityVerlet, substeps),
             Scheme::GrootWarren { lambda } => boxed(GrootWarren::new(lambda)?, substeps),
             Scheme::DpdVv => boxed(DpdVv::new(), substeps),
             Scheme::Shardlow => boxed(Shardlow::new(), substeps),

@@ -25,7 +25,7 @@ mod shardlow;
 mod tether_split;
 
 pub use dpd_vv::DpdVv;
-pub use groot_warren::GrootWarren;
+pub use groot_warren::{GrootWarren, VelocityVerlet};
 pub use kind::{IntegratorKind, Scheme, Tethers, INTEGRATOR_NAMES, TETHER_TOLERANCE};
 pub use shardlow::Shardlow;
 pub use tether_split::TetherSplit;

@@ -135,48 +135,52 @@ impl<D: Dim> Operation<D> for CentreDiffusion<D> {
 impl<D: Dim> CentreDiffusion<D> {
     /// Take a sample of the bodies' centres in `s`.
     pub fn observe(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
-        if s.bodies.is_empty() {
-            return Ok(());
+        let centres: Vec<Vect<D>> = s.bodies.iter().map(|b| b.centre).collect();
+        self.record(s.time, &centres, s.boundary);
+        Ok(())
+    }
+
+    /// Take a sample of `centres` (inside `boundary`) at `time`: the sampling step of
+    /// [`CentreDiffusion::observe`], for centres from anywhere.
+    pub fn record(&mut self, time: f64, centres: &[Vect<D>], boundary: &impl Boundary<D>) {
+        if centres.is_empty() {
+            return;
         }
-        if self.last.len() != s.bodies.len() {
+        if self.last.len() != centres.len() {
             // the first sample (or the bodies changed): a window starts here
-            self.last = s.bodies.iter().map(|b| b.centre).collect();
-            self.moved = vec![Vect::<D>::ZERO; s.bodies.len()];
+            self.last = centres.to_vec();
+            self.moved = vec![Vect::<D>::ZERO; centres.len()];
             self.in_window = 0;
-            self.t_start = s.time;
-            return Ok(());
+            self.t_start = time;
+            return;
         }
-        for ((last, moved), b) in self.last.iter_mut().zip(&mut self.moved).zip(s.bodies) {
-            *moved += s.boundary.minimum_image(b.centre - *last).0;
-            *last = b.centre;
+        for ((last, moved), &c) in self.last.iter_mut().zip(&mut self.moved).zip(centres) {
+            *moved += boundary.minimum_image(c - *last).0;
+            *last = c;
         }
         self.in_window += 1;
         if self.in_window == self.window / 2 {
             self.half.clone_from(&self.moved);
-            self.t_half = s.time;
+            self.t_half = time;
         }
         if self.in_window == self.window {
-            let dt = s.time - self.t_half;
+            let dt = time - self.t_half;
             let d = (self.mean_squared(&self.moved) - self.mean_squared(&self.half))
                 / (2.0 * self.axes.len() as f64 * dt);
             self.series.push(d);
             self.moved.iter_mut().for_each(|m| *m = Vect::<D>::ZERO);
             self.in_window = 0;
-            self.t_start = s.time;
+            self.t_start = time;
         }
-        Ok(())
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bodies::BodyState;
     use crate::boundary::Periodic;
-    use crate::forces::VirialEnergy;
     use crate::geometry::D3;
-    use crate::parallel::Threads;
-    use crate::system::{gaussian, Particles};
+    use crate::system::gaussian;
     use glam::DVec3;
     use rand::SeedableRng;
     use rand_xoshiro::Xoshiro256PlusPlus;
@@ -186,8 +190,6 @@ mod tests {
     #[test]
     fn brownian_walkers_give_their_diffusion_coefficient() {
         let boundary = Periodic::<D3>::cube(5.0).unwrap();
-        let particles = Particles::<D3>::new();
-        let pair = VirialEnergy::default();
         let (d_true, dt): (f64, f64) = (0.04, 0.1);
         let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
         let mut x = [DVec3::splat(2.5); 8];
@@ -198,27 +200,8 @@ mod tests {
                 let jump = DVec3::new(gaussian(&mut rng), gaussian(&mut rng), gaussian(&mut rng));
                 *c = (*c + jump * (2.0 * d_true * dt).sqrt()).rem_euclid(DVec3::splat(5.0));
             }
-            let bodies: Vec<BodyState<D3>> = x
-                .iter()
-                .map(|&centre| BodyState {
-                    centre,
-                    velocity: DVec3::ZERO,
-                    twice_translational: 0.0,
-                    twice_rotational: 0.0,
-                })
-                .collect();
-            let s = Snapshot {
-                step,
-                time: step as f64 * dt,
-                particles: &particles,
-                boundary: &boundary,
-                pair: &pair,
-                bodies: &bodies,
-                threads: Threads::serial(),
-                pool: None,
-            };
-            Observer::<D3, Periodic<D3>>::observe(&mut all, &s).unwrap();
-            Observer::<D3, Periodic<D3>>::observe(&mut across, &s).unwrap();
+            all.record(step as f64 * dt, &x, &boundary);
+            across.record(step as f64 * dt, &x, &boundary);
         }
         assert_eq!(all.samples().len(), 1000);
         for est in [all.diffusion(20), across.diffusion(20)] {
@@ -231,23 +214,7 @@ mod tests {
         let v = 0.3;
         for step in 0..5u64 {
             let t = step as f64 * dt;
-            let bodies = [BodyState {
-                centre: DVec3::new(1.0, 1.0 + v * t, 1.0),
-                velocity: DVec3::ZERO,
-                twice_translational: 0.0,
-                twice_rotational: 0.0,
-            }];
-            let s = Snapshot {
-                step,
-                time: t,
-                particles: &particles,
-                boundary: &boundary,
-                pair: &pair,
-                bodies: &bodies,
-                threads: Threads::serial(),
-                pool: None,
-            };
-            Observer::<D3, Periodic<D3>>::observe(&mut ballistic, &s).unwrap();
+            ballistic.record(t, &[DVec3::new(1.0, 1.0 + v * t, 1.0)], &boundary);
         }
         let tau = 4.0 * dt;
         let expected = 3.0 * v * v * tau / 4.0;

@@ -14,7 +14,7 @@ use crate::boundary::{Boundary, SimBox};
 use crate::error::{positive, DpdError, Result};
 use crate::forces::{Interactions, IntoKernel, PairKernel, VirialEnergy};
 use crate::geometry::{Dim, Vect, Vector};
-use crate::integrators::{GrootWarren, Integrator, StepParts};
+use crate::integrators::{Integrator, StepParts, VelocityVerlet};
 use crate::noise::PairNoise;
 use crate::parallel::{self, Pool, Threads};
 use crate::system::Particles;
@@ -142,7 +142,7 @@ impl<D: Dim> SimulationBuilder<D> {
             particles,
             bodies: Box::new(NoBodies),
             kernel: force.into_kernel(),
-            integrator: Box::new(GrootWarren::velocity_verlet()),
+            integrator: Box::new(VelocityVerlet),
             dt: 0.01,
             seed: 0,
             skin: None,
