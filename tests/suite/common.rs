@@ -1,26 +1,26 @@
-//! Scenes shared by the integration tests.
+//! Scenes shared by the tests.
 #![allow(dead_code)]
 
 use dpd_core::forces::pair_loop::brute_force;
-use dpd_core::forces::{Interactions, PairContext};
+use dpd_core::forces::{Interactions, PairContext, PairKernel, Pass};
 use dpd_core::noise::PairNoise;
 use dpd_core::prelude::*;
 
 /// The paper's full DPD force (s = 1/2) at kBT = `kbt`.
-pub type PaperForce = Dpd<WeightSHalf, Uniform, Conservative, Dissipative, Random>;
+pub type PaperForce = Dpd<WeightSHalf, OneSpecies, Conservative, Dissipative, RandomTerm>;
 /// The standard s = 2 force.
-pub type StandardForce = Dpd<WeightS2, Uniform, Conservative, Dissipative, Random>;
+pub type StandardForce = Dpd<WeightS2, OneSpecies, Conservative, Dissipative, RandomTerm>;
 /// Conservative only.
-pub type ConservativeForce = Dpd<WeightS2, Uniform, Conservative, Off, Off>;
+pub type ConservativeForce = Dpd<WeightS2, OneSpecies, Conservative, Off, Off>;
 
 pub fn paper_force(kbt: f64) -> PaperForce {
     let c = PairCoefficients::from_sigma_kbt(18.75, 3.0, kbt).expect("coefficients");
-    Dpd::new(WeightSHalf, Uniform(c), 1.0).expect("force")
+    Dpd::new(WeightSHalf, OneSpecies(c), 1.0).expect("force")
 }
 
 pub fn standard_force(a: f64) -> StandardForce {
     let c = PairCoefficients::from_sigma_kbt(a, 3.0, 1.0).expect("coefficients");
-    Dpd::new(WeightS2, Uniform(c), 1.0).expect("force")
+    Dpd::new(WeightS2, OneSpecies(c), 1.0).expect("force")
 }
 
 pub fn conservative_force(a: f64) -> ConservativeForce {
@@ -29,7 +29,7 @@ pub fn conservative_force(a: f64) -> ConservativeForce {
         gamma: 0.0,
         sigma: 0.0,
     };
-    Dpd::new(WeightS2, Uniform(c), 1.0).expect("force")
+    Dpd::new(WeightS2, OneSpecies(c), 1.0).expect("force")
 }
 
 /// A fluid of density `density` in a cube of side `l`.
@@ -74,17 +74,21 @@ pub fn add_boundary_particles<D: Dim>(p: &mut Particles<D>, l: f64) {
 
 /// Forces, virial and energy from the Verlet list of `skin` equal the brute-force O(N^2) ones to
 /// 1e-12 relative, and the pair forces cancel to round-off, for particles `p` in box `b`.
-pub fn check_list_against_brute_force<D: Dim, B: Boundary<D>, F: PairForce<D>>(
+pub fn check_list_against_brute_force<D: Dim, B: Boundary<D> + Into<SimBox<D>>, F: PairForce<D>>(
     force: F,
     b: &B,
     mut p: Particles<D>,
     skin: f64,
     label: &str,
 ) {
-    let mut inter = Interactions::new(force.clone(), b, skin).expect("interactions");
-    inter.refresh(&mut p, b, 0).expect("list");
+    let sim_box: SimBox<D> = b.clone().into();
+    let kernel: Box<dyn PairKernel<D>> = Box::new(force.clone());
+    let mut inter = Interactions::new(kernel, &sim_box, skin).expect("interactions");
+    inter.refresh(&mut p, &sim_box, 0).expect("list");
     let ctx = PairContext::new(PairNoise::new(5), 3, 0.01);
-    inter.compute(&mut p, None, b, &ctx, true).expect("compute");
+    inter
+        .compute(&mut p, None, &sim_box, &ctx, Pass::All, true)
+        .expect("compute");
     let (reference, measure) = brute_force(&p, None, b, &force, &ctx).expect("brute force");
     let scale = reference
         .iter()
@@ -115,14 +119,18 @@ pub fn check_list_against_brute_force<D: Dim, B: Boundary<D>, F: PairForce<D>>(
 }
 
 /// Samples the kinetic temperature every 10 steps.
+#[derive(Debug, Default)]
 pub struct Thermometer(pub BlockAverage);
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Thermometer {
-    fn interval(&self) -> u64 {
-        10
+impl<D: Dim> Operation<D> for Thermometer {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(10)
     }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> dpd_core::Result<()> {
+    fn needs_virial(&self) -> bool {
+        false
+    }
+    fn act(&mut self, s: &Snapshot<'_, D>) -> dpd_core::Result<dpd_core::simulation::Flow> {
         self.0.push(kinetic_temperature(s.particles, s.boundary));
-        Ok(())
+        Ok(dpd_core::simulation::Flow::Continue)
     }
 }

@@ -1,0 +1,15 @@
+//! The crate's tests, in one binary: cargo builds and links one executable instead of one per
+//! file, which was most of the time `cargo test` spent before running anything. Each module
+//! is one subject (its own doc comment says which); `tests/mpi.rs` stays apart, since it runs
+//! under `mpirun`.
+//!
+//! The global allocator counts each thread's heap ([`counting`]) for the tests that bound
+//! memory, and refuses any single request above 1 GiB so that a runaway allocation fails at
+//! once instead of swapping the machine.
+
+mod common;
+mod counting;
+mod examples_bin;
+
+#[global_allocator]
+static ALLOCATOR: counting::Counting = counting::Counting;
