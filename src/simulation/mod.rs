@@ -25,6 +25,7 @@ pub mod operations;
 mod restart;
 
 pub use operations::{Flow, Handle, Operation, SavedOperation, Trigger};
+pub(crate) use restart::{expect_setup, RunState, SavedRun};
 pub use restart::{BodiesRegistry, OperationRegistry, Setup, CHECKPOINT_SECTIONS};
 
 use operations::Operations;

@@ -365,6 +365,50 @@ impl<D: Dim> Operations<D> {
         Ok(out)
     }
 
+    /// Refuse the saved states of a checkpoint (`c`) whose operation of the same name here is
+    /// of another kind (before a restart changes anything).
+    pub(crate) fn check_saved(
+        &self,
+        saved: &[SavedOperation],
+        c: &crate::io::Checkpoint,
+    ) -> Result<()> {
+        for s in saved {
+            if let Some(e) = self.entries.iter().find(|e| e.name == s.name) {
+                if e.op.kind() != s.kind {
+                    return Err(c.incompatible(
+                        &format!("operation `{}`", s.name),
+                        e.op.kind().into(),
+                        s.kind.clone(),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Give each operation its saved state (of a checkpoint `c` written at step `step`) by
+    /// name, with its saved trigger; states no operation here has wait for one attached
+    /// later.
+    pub(crate) fn load_saved(
+        &mut self,
+        saved: Vec<SavedOperation>,
+        step: u64,
+        c: &crate::io::Checkpoint,
+    ) -> Result<()> {
+        self.pending.clear();
+        self.pending_step = step;
+        for s in saved {
+            match self.entries.iter_mut().find(|e| e.name == s.name) {
+                Some(e) => {
+                    e.trigger = s.trigger;
+                    e.op.load(&s.state, step).map_err(|e| c.located(e))?;
+                }
+                None => self.pending.push(s),
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn flush(&mut self) -> Result<()> {
         for e in &mut self.entries {
             e.op.flush()?;

@@ -92,9 +92,41 @@ pub struct Setup {
 
 /// The step count and the runaway check's reference.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-struct RunState {
-    step: u64,
-    runaway_reference: f64,
+pub(crate) struct RunState {
+    pub(crate) step: u64,
+    pub(crate) runaway_reference: f64,
+}
+
+/// Everything the sections [`CHECKPOINT_SECTIONS`] hold, borrowed from a run: what
+/// [`Simulation::to_checkpoint`] writes, and what a distributed run writes from its state
+/// gathered on one rank, so that both files are read alike.
+pub(crate) struct SavedRun<'a, D: Dim> {
+    pub(crate) setup: Setup,
+    /// In the storage order of the list's last build.
+    pub(crate) particles: &'a Particles<D>,
+    pub(crate) boundary: &'a SimBox<D>,
+    pub(crate) bodies: &'a dyn BodyHooks<D>,
+    pub(crate) run: RunState,
+    pub(crate) list: ListState<D>,
+    pub(crate) measure: &'a VirialEnergy,
+    pub(crate) operations: Vec<SavedOperation>,
+}
+
+impl<D: Dim> SavedRun<'_, D> {
+    /// The checkpoint of these sections.
+    pub(crate) fn checkpoint(&self) -> Result<Checkpoint> {
+        let mut c = Checkpoint::new::<D>();
+        c.put("setup", &self.setup)?;
+        c.put("particles", self.particles)?;
+        c.set_count("particles", self.particles.len() as u64);
+        c.put("boundary", self.boundary)?;
+        c.put_section("bodies", &self.bodies.kind(), 1, self.bodies.save()?)?;
+        c.put("run", &self.run)?;
+        c.put("neighbours", &self.list)?;
+        c.put("measure", self.measure)?;
+        c.put("operations", &self.operations)?;
+        Ok(c)
+    }
 }
 
 /// Reject a saved state whose particles and list do not fit each other or the box: the
@@ -209,21 +241,8 @@ impl<D: Dim> Simulation<D> {
     /// continuation needs, every operation's state included. The thread count is not part of
     /// it (results do not depend on it).
     pub fn to_checkpoint(&self) -> Result<Checkpoint> {
-        let mut c = Checkpoint::new::<D>();
-        c.put("setup", &self.setup())?;
-        c.put("particles", &self.particles)?;
-        c.set_count("particles", self.particles.len() as u64);
-        c.put("boundary", &self.boundary)?;
-        c.put_section("bodies", &self.bodies.kind(), 1, self.bodies.save()?)?;
-        c.put(
-            "run",
-            &RunState {
-                step: self.step,
-                runaway_reference: self.runaway.reference,
-            },
-        )?;
         // `build` always builds the list once, so there is a state to save
-        let state = self
+        let list = self
             .interactions
             .list()
             .state()
@@ -232,10 +251,20 @@ impl<D: Dim> Simulation<D> {
                 value: "never built".into(),
                 reason: "a checkpoint needs the list's last build",
             })?;
-        c.put("neighbours", &state)?;
-        c.put("measure", self.interactions.measure())?;
-        c.put("operations", &self.ops.saved()?)?;
-        Ok(c)
+        SavedRun {
+            setup: self.setup(),
+            particles: &self.particles,
+            boundary: &self.boundary,
+            bodies: &*self.bodies,
+            run: RunState {
+                step: self.step,
+                runaway_reference: self.runaway.reference,
+            },
+            list,
+            measure: self.interactions.measure(),
+            operations: self.ops.saved()?,
+        }
+        .checkpoint()
     }
 
     /// Write [`Self::to_checkpoint`] to `path` atomically ([`Checkpoint::save_atomic`]), after
@@ -264,59 +293,13 @@ impl<D: Dim> Simulation<D> {
         bodies: BodiesRegistry<D>,
         operations: OperationRegistry<D>,
     ) -> Result<Self> {
-        c.expect_dimension::<D>()?;
-        let setup: Setup = c.get("setup")?;
-        let run: RunState = c.get("run")?;
-        let kernel = setup.force.kernel::<D>().map_err(|e| located(c, e))?;
-        let integrator = match setup.integrator_kind {
-            // the saved kind has its substeps as a number, so no stiffness is needed
-            Some(k) => k.build::<D>(1.0, 1.0, setup.dt)?,
-            None => {
-                return Err(c.incompatible(
-                    "integrator",
-                    "an integrator of the crate (build the simulation with yours and use continue_from)".into(),
-                    setup.integrator.clone(),
-                ))
-            }
-        };
-        let section = c.section("bodies")?;
-        let body_set =
-            match bodies(section.kind(), section.data()) {
-                Some(b) => b.map_err(|e| located(c, e))?,
-                None => return Err(c.incompatible(
-                    "bodies",
-                    "bodies of the crate (build the simulation with yours and use continue_from)"
-                        .into(),
-                    section.kind().into(),
-                )),
-            };
-        let builder = SimulationBuilder {
-            boundary: c.get("boundary")?,
-            particles: c.get("particles")?,
-            bodies: body_set,
-            kernel,
-            integrator,
-            dt: setup.dt,
-            seed: setup.seed,
-            skin: setup.skin,
-            max_displacement: Some(setup.max_step_displacement),
-            runaway: setup.temperature_runaway,
-            threads: None,
-            parallel_from: crate::parallel::MIN_PARALLEL_PARTICLES,
-            description: setup.description.clone(),
-            resume: Some(Box::new(Resume {
-                list: c.get("neighbours")?,
-                step: run.step,
-                runaway_reference: run.runaway_reference,
-                measure: c.get("measure")?,
-                source: c.source().to_string(),
-            })),
-        };
+        let builder = SimulationBuilder::from_checkpoint(c, bodies)?;
+        let step = builder.resume.as_ref().map_or(0, |r| r.step);
         let mut sim = builder.build()?;
         let saved: Vec<SavedOperation> = c.get("operations")?;
-        sim.ops.pending_step = run.step;
+        sim.ops.pending_step = step;
         for s in saved {
-            match operations(&s.kind, &s.state, run.step) {
+            match operations(&s.kind, &s.state, step) {
                 Some(op) => {
                     let op = op.map_err(|e| located(c, e))?;
                     sim.ops.push_boxed(s.name, s.trigger, op);
@@ -345,12 +328,7 @@ impl<D: Dim> Simulation<D> {
     /// [`Self::continue_from`] with a checkpoint in memory.
     pub fn continue_from_checkpoint(&mut self, c: &Checkpoint) -> Result<()> {
         c.expect_dimension::<D>()?;
-        let saved_setup: Setup = c.get("setup")?;
-        let here = serde_json::to_value(self.setup()).map_err(json_error)?;
-        let there = serde_json::to_value(&saved_setup).map_err(json_error)?;
-        if let Some((what, expected, found)) = first_difference(&here, &there, "setup") {
-            return Err(c.incompatible(&what, expected, found));
-        }
+        expect_setup(&self.setup(), c)?;
         let run: RunState = c.get("run")?;
         let particles: Particles<D> = c.get("particles")?;
         let boundary: SimBox<D> = c.get("boundary")?;
@@ -358,17 +336,7 @@ impl<D: Dim> Simulation<D> {
         let measure: VirialEnergy = c.get("measure")?;
         let saved: Vec<SavedOperation> = c.get("operations")?;
         check_restored(&particles, &list, &boundary, c.source())?;
-        for s in &saved {
-            if let Some(e) = self.ops.entries.iter().find(|e| e.name == s.name) {
-                if e.op.kind() != s.kind {
-                    return Err(c.incompatible(
-                        &format!("operation `{}`", s.name),
-                        e.op.kind().into(),
-                        s.kind.clone(),
-                    ));
-                }
-            }
-        }
+        self.ops.check_saved(&saved, c)?;
         let mut bodies = self.bodies.clone();
         bodies
             .load(c.section("bodies")?.data())
@@ -391,24 +359,82 @@ impl<D: Dim> Simulation<D> {
         pool.install(|| interactions.restore_list(particles, boundary, &list))?;
         *self.interactions.measure_mut() = measure;
         self.update_body_states();
-        self.ops.pending.clear();
-        self.ops.pending_step = run.step;
-        for s in saved {
-            match self.ops.entries.iter_mut().find(|e| e.name == s.name) {
-                Some(e) => {
-                    e.trigger = s.trigger;
-                    e.op.load(&s.state, run.step).map_err(|e| located(c, e))?;
-                }
-                None => self.ops.pending.push(s),
-            }
-        }
-        Ok(())
+        self.ops.load_saved(saved, run.step, c)
     }
 
     /// Run the next steps on `n` threads (the results do not depend on it).
     pub fn set_threads(&mut self, n: usize) -> Result<()> {
         self.pool = crate::parallel::Pool::new(crate::parallel::Threads::new(n)?)?;
         Ok(())
+    }
+}
+
+impl<D: Dim> SimulationBuilder<D> {
+    /// The builder of the run saved in `c`, set to continue it (the force and the integrator
+    /// from their descriptions, the bodies by the registry `bodies`; the operations are the
+    /// caller's): what [`Simulation::from_checkpoint_with`] builds, and a distributed run
+    /// restored from a file.
+    pub(crate) fn from_checkpoint(c: &Checkpoint, bodies: BodiesRegistry<D>) -> Result<Self> {
+        c.expect_dimension::<D>()?;
+        let setup: Setup = c.get("setup")?;
+        let run: RunState = c.get("run")?;
+        let kernel = setup.force.kernel::<D>().map_err(|e| located(c, e))?;
+        let integrator = match setup.integrator_kind {
+            // the saved kind has its substeps as a number, so no stiffness is needed
+            Some(k) => k.build::<D>(1.0, 1.0, setup.dt)?,
+            None => {
+                return Err(c.incompatible(
+                    "integrator",
+                    "an integrator of the crate (build the simulation with yours and use continue_from)".into(),
+                    setup.integrator.clone(),
+                ))
+            }
+        };
+        let section = c.section("bodies")?;
+        let body_set =
+            match bodies(section.kind(), section.data()) {
+                Some(b) => b.map_err(|e| located(c, e))?,
+                None => return Err(c.incompatible(
+                    "bodies",
+                    "bodies of the crate (build the simulation with yours and use continue_from)"
+                        .into(),
+                    section.kind().into(),
+                )),
+            };
+        Ok(SimulationBuilder {
+            boundary: c.get("boundary")?,
+            particles: c.get("particles")?,
+            bodies: body_set,
+            kernel,
+            integrator,
+            dt: setup.dt,
+            seed: setup.seed,
+            skin: setup.skin,
+            max_displacement: Some(setup.max_step_displacement),
+            runaway: setup.temperature_runaway,
+            threads: None,
+            parallel_from: crate::parallel::MIN_PARALLEL_PARTICLES,
+            description: setup.description.clone(),
+            resume: Some(Box::new(Resume {
+                list: c.get("neighbours")?,
+                step: run.step,
+                runaway_reference: run.runaway_reference,
+                measure: c.get("measure")?,
+                source: c.source().to_string(),
+            })),
+        })
+    }
+}
+
+/// [`DpdError::Incompatible`] naming the first setting of `here` that differs from the
+/// setup saved in `c`.
+pub(crate) fn expect_setup(here: &Setup, c: &Checkpoint) -> Result<()> {
+    let saved: Setup = c.get("setup")?;
+    let here = serde_json::to_value(here).map_err(json_error)?;
+    let there = serde_json::to_value(&saved).map_err(json_error)?;
+    match first_difference(&here, &there, "setup") {
+        Some((what, expected, found)) => Err(c.incompatible(&what, expected, found)),
+        None => Ok(()),
     }
 }
 
