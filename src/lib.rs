@@ -56,7 +56,7 @@
 
 pub mod bodies;
 pub mod boundary;
-// pub mod distributed;
+pub mod distributed;
 pub mod error;
 pub mod forces;
 pub mod geometry;

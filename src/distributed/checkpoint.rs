@@ -1,34 +1,47 @@
 //! Checkpoints of a distributed run, in the serial checkpoint format.
 //!
-//! [`DistributedSimulation::to_checkpoint`] gathers the whole state on rank 0 and writes the
-//! sections a serial [`crate::simulation::Simulation`] restores from
-//! ([`crate::simulation::CHECKPOINT_SECTIONS`]): the particles (sorted into the cell order of
-//! a serial neighbour-list build made on rank 0, with that build as the `neighbours`
-//! section), the box with its clock, every body in the order of its first particle id, the
-//! integrator, the run (step count, `dt`, seed, skin) and the whole-box pair measure. So a
-//! checkpoint written on `P` ranks loads into the serial code
-//! ([`crate::simulation::SimulationBuilder::restore`]) and into
-//! [`DistributedSimulation::restore`] on any number of ranks.
+//! [`DistributedSimulation::to_checkpoint`] gathers the whole state on rank 0 and writes there
+//! the sections a serial [`crate::simulation::Simulation`] writes
+//! ([`crate::simulation::CHECKPOINT_SECTIONS`], through the same code): the run's setup, the
+//! particles (sorted into the cell order of a serial neighbour-list build made on rank 0,
+//! with that build as the `neighbours` section), the box with its clock, every body in the
+//! order of its first particle id, the step count, the whole-box measure and every operation's
+//! state. So a checkpoint written on `P` ranks continues in one process
+//! ([`crate::simulation::Simulation::restore`], or `continue_from` in a run built alike) and on
+//! any number of ranks ([`DistributedSimulation::restore`],
+//! [`DistributedSimulation::continue_from`]); and a serial run's checkpoint continues under
+//! MPI.
 //!
 //! One more section, [`DISTRIBUTED_SECTION`], holds each rank's own state as it was: its
 //! particles and halo copies in storage order, the reference positions and Lees-Edwards strain
 //! of the last halo rebuild, the halo send and receive lists, its neighbour list's last build,
-//! its share of the pair measure and its bodies. A restart on the same number of ranks and
-//! the same grid takes it and continues bit for bit; on another count (or serially) it is
-//! ignored and the state is split by position as [`DistributedSimulation::with_bodies`]
-//! splits a new one, which continues the run to round-off (the order of the force sums
-//! changes).
+//! its share of the measure, its bodies and its counts. A restart on the same number of ranks
+//! and the same grid takes it and continues bit for bit; on another count (or serially) it is
+//! ignored and the state is split by position as [`DistributedSimulation::new`] splits a new
+//! one, with the saved forces and no force evaluation, which continues the run to round-off
+//! (the order of the force sums changes).
 //!
 //! No random-number state is saved beyond the seed and the step: the pair noise is a function
 //! of (seed, step, ids) ([`crate::noise::PairNoise`]).
 //!
 //! Memory: rank 0 holds the whole state (and the per-rank sections) while it writes, `O(N)`.
 
-use super::*;
-use crate::bodies::{Bodies, Body, NoBodies};
+use super::comm::Comm;
+use super::domain::{DistributedSimulation, ExchangeStats, Resumed};
+use super::grid::RankGrid;
+use crate::bodies::{crate_bodies, RigidDim};
+use crate::boundary::{Boundary, SimBox};
+use crate::error::{DpdError, Result};
 use crate::forces::{Interactions, VirialEnergy};
-use crate::io::{BodyCodec, Checkpoint, Decoder, Encoder, Persist, RunState};
+use crate::geometry::{Dim, Vect, Vector};
+use crate::integrators::Integrator;
+use crate::io::{crate_operations, decode, encode, Checkpoint};
 use crate::neighbours::ListState;
+use crate::simulation::operations::SavedOperation;
+use crate::simulation::{expect_setup, RunState, SavedRun, Setup, SimulationBuilder};
+use crate::system::{ParticleArrays, Particles};
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
 use std::path::Path;
 
 /// The section of a distributed run's checkpoint with every rank's own state (for a bitwise
@@ -41,238 +54,199 @@ const DISTRIBUTED_KIND: &str = "distributed-ranks";
 /// Layout version of [`DISTRIBUTED_SECTION`].
 const DISTRIBUTED_VERSION: u32 = 1;
 
-/// Bodies whose whole set a checkpoint holds as one section (the serial `bodies` section),
-/// made from the bytes of each body ([`MigratingBodies::encode_one`]).
-pub trait CheckpointBodies<D: Dim>: MigratingBodies<D> + Persist {
-    /// The bytes of the section of the set made of `bodies` (each one body's bytes), in
-    /// order: what [`Persist::encode`] writes for that set.
-    fn set_bytes(bodies: &[&[u8]]) -> Vec<u8>;
+/// [`DISTRIBUTED_SECTION`]: the grid and every rank's [`RankState`] bytes, in rank order.
+#[derive(serde::Serialize, serde::Deserialize)]
+struct RanksSection {
+    size: u32,
+    dims: [u32; 3],
+    n_global: u64,
+    ranks: Vec<Vec<u8>>,
 }
 
-impl<D: Dim> CheckpointBodies<D> for NoBodies {
-    fn set_bytes(_bodies: &[&[u8]]) -> Vec<u8> {
-        Vec::new()
-    }
-}
-
-impl<D: Dim, T: Body<D> + BodyCodec> CheckpointBodies<D> for Bodies<T> {
-    fn set_bytes(bodies: &[&[u8]]) -> Vec<u8> {
-        // the layout of `Persist for Bodies`: the count, then each body's record
-        let mut e = Encoder::new();
-        e.put_len(bodies.len());
-        for b in bodies {
-            e.put_bytes(b);
-        }
-        e.into_bytes()
-    }
+/// One rank's own state, everything a bitwise continuation on the same grid needs.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct RankState<D: Dim> {
+    /// Its particles and halo copies in storage order (the bytes of [`Particles`], read back
+    /// as a part of the whole set).
+    particles: Vec<u8>,
+    /// Ids it owns, ascending, and their positions at the last rebuild.
+    owned: Vec<u32>,
+    reference: Vec<Vect<D>>,
+    strain_at_rebuild: f64,
+    send_ids: Vec<Vec<u32>>,
+    recv_ids: Vec<Vec<u32>>,
+    list: Option<ListState<D>>,
+    measure: VirialEnergy,
+    /// Each body's bytes, in the set's order.
+    bodies: Vec<Vec<u8>>,
+    stats: ExchangeStats,
+    rebuilt: bool,
 }
 
 /// Read the checkpoint at `path` on rank 0 and hand its bytes to every rank of `comm`
 /// (collective): the ranks need not share a file system. Fails on every rank when rank 0
 /// cannot read it (the other ranks' error names rank 0) or the file is damaged.
 pub fn read_checkpoint(comm: &SimpleCommunicator, path: impl AsRef<Path>) -> Result<Checkpoint> {
-    let path = path.as_ref();
-    let root = comm.process_at_rank(0);
+    read_on(&Comm::new(comm.duplicate()), path.as_ref())
+}
+
+fn read_on(comm: &Comm, path: &Path) -> Result<Checkpoint> {
     let source = path.display().to_string();
-    let mut read_error = None;
-    let mut bytes = Vec::new();
-    if comm.rank() == 0 {
-        match std::fs::read(path) {
-            Ok(b) => bytes = b,
-            Err(e) => {
-                read_error = Some(DpdError::Io {
-                    path: source.clone(),
-                    message: e.to_string(),
-                })
-            }
-        }
-    }
-    // u64::MAX: rank 0 could not read the file
-    let mut len = if read_error.is_some() {
-        u64::MAX
-    } else {
-        bytes.len() as u64
-    };
-    root.broadcast_into(&mut len);
-    if let Some(e) = read_error {
-        return Err(e);
-    }
-    if len == u64::MAX {
-        return Err(DpdError::InvalidParameter {
-            name: "rank",
-            value: "0".into(),
-            reason: "could not read the checkpoint (its error is reported there)",
-        });
-    }
-    // an allocation even when empty (an empty vector's pointer reads as MPI_IN_PLACE)
-    let n = usize::try_from(len).map_err(|_| DpdError::InvalidParameter {
-        name: "checkpoint length",
-        value: len.to_string(),
-        reason: "does not fit this machine",
+    let bytes = comm.broadcast_from_root(|| {
+        std::fs::read(path).map_err(|e| DpdError::Io {
+            path: source.clone(),
+            message: e.to_string(),
+        })
     })?;
-    if comm.rank() != 0 {
-        bytes = Vec::with_capacity(n.max(1));
-        bytes.resize(n, 0);
-    }
-    if n > 0 {
-        root.broadcast_into(&mut bytes[..]);
-    }
     Checkpoint::from_bytes(&bytes, &source)
 }
 
-/// What one rank contributes to a checkpoint.
-struct LocalParts {
-    /// Owned particles as migrant records (wrapped into the box).
-    particles: Vec<f64>,
-    /// Per body: first particle id (`u32`), byte count (`u64`), the body's bytes.
-    bodies: Vec<u8>,
-    /// This rank's own state, with its byte count in front.
-    rank_state: Vec<u8>,
-}
-
-/// The header of [`DISTRIBUTED_SECTION`] and where each rank's state starts.
-struct Layout<'a> {
-    size: usize,
-    dims: [usize; 3],
-    n_global: usize,
-    ranks: Vec<&'a [u8]>,
-}
-
-fn parse_layout<'a>(data: &'a [u8], source: &'a str) -> Result<Layout<'a>> {
-    let mut d = Decoder::new(data, source, DISTRIBUTED_SECTION);
-    let size = d.get_u32()? as usize;
-    let mut dims = [1usize; 3];
-    for x in dims.iter_mut() {
-        *x = d.get_u32()? as usize;
-    }
-    let n_global = d.get_u64()? as usize;
-    let mut ranks = Vec::new();
-    for _ in 0..size {
-        let n = d.get_u64()?;
-        ranks.push(d.take(n, "a rank's state")?);
-    }
-    d.finish()?;
-    Ok(Layout {
-        size,
-        dims,
-        n_global,
-        ranks,
-    })
-}
-
-/// The integrator of a checkpoint: Groot-Warren's section, or a serial run's composed
-/// integrator when it is Groot-Warren alone (the only scheme that is distributed).
-fn groot_warren_of(c: &Checkpoint) -> Result<GrootWarren> {
-    use crate::compose::{AnyIntegrator, PlainIntegrator};
-    let kind = c.section("integrator")?.kind().to_string();
-    let found = if kind == GrootWarren::kind() {
-        Some(c.get::<GrootWarren>("integrator")?)
-    } else if kind == PlainIntegrator::kind() {
-        match c.get::<PlainIntegrator>("integrator")? {
-            PlainIntegrator::GrootWarren(g) => Some(g),
-            _ => None,
+/// The per-rank section of `c`, if it has one this build reads.
+fn ranks_section(c: &Checkpoint) -> Result<Option<RanksSection>> {
+    match c.section(DISTRIBUTED_SECTION) {
+        Ok(s) if s.kind() == DISTRIBUTED_KIND && s.version() <= DISTRIBUTED_VERSION => {
+            decode(s.data(), DISTRIBUTED_SECTION)
+                .map(Some)
+                .map_err(|e| c.located(e))
         }
-    } else if kind == AnyIntegrator::kind() {
-        match c.get::<AnyIntegrator>("integrator")? {
-            AnyIntegrator::Plain(PlainIntegrator::GrootWarren(g)) => Some(g),
-            _ => None,
-        }
-    } else {
-        None
-    };
-    found.ok_or_else(|| {
-        c.incompatible(
-            "integrator (only Groot-Warren velocity Verlet is distributed)",
-            "groot-warren".into(),
-            kind,
-        )
-    })
-}
-
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
-    DistributedSimulation<D, B, F, C>
-{
-    /// Make every rank return an error when any rank has one (collective): the failing rank
-    /// returns its own, the others one naming it. For a program's own work between steps
-    /// (writing a file on rank 0, say) so that no rank is left waiting for one that stopped.
-    pub fn agree_outcome(&self, outcome: Result<()>) -> Result<()> {
-        self.agree(outcome)
-    }
-
-    /// How the run steps: the integrator, `dt`, seed, skin and threads (after a restart, the
-    /// checkpoint's; not collective).
-    pub fn config(&self) -> &DistributedConfig {
-        &self.config
-    }
-
-    /// The whole box's pair virial and energy of the last measured step (the ranks' shares
-    /// summed in rank order, the same bits on every rank; collective): what a
-    /// [`crate::simulation::Snapshot`] of the gathered state carries.
-    pub fn pair_measure(&self) -> Result<VirialEnergy> {
-        let local = *self.interactions.measure();
-        let mut m = Vec::with_capacity(10);
-        for row in &local.virial {
-            m.extend_from_slice(row);
-        }
-        m.push(local.energy);
-        let sum = self.sum_in_rank_order(&m)?;
-        let mut total = VirialEnergy::default();
-        for a in 0..3 {
-            for b in 0..3 {
-                total.virial[a][b] = sum[3 * a + b];
-            }
-        }
-        total.energy = sum[9];
-        Ok(total)
+        Ok(_) | Err(DpdError::MissingSection { .. }) => Ok(None),
+        Err(e) => Err(e),
     }
 }
 
-impl<D, B, F, C> DistributedSimulation<D, B, F, C>
-where
-    D: Dim,
-    B: Boundary<D> + Persist,
-    F: PairForce<D>,
-    C: CheckpointBodies<D>,
-{
-    /// The whole state as a checkpoint in the serial format (module docs), on rank 0
-    /// (`None` on the other ranks). Collective.
+/// A malformed part of [`DISTRIBUTED_SECTION`].
+fn malformed(source: &str, reason: String) -> DpdError {
+    DpdError::MalformedSection {
+        path: source.into(),
+        section: DISTRIBUTED_SECTION.into(),
+        reason,
+    }
+}
+
+impl<D: RigidDim> DistributedSimulation<D> {
+    /// What this run is, beyond its state: the [`Setup`] a serial run built with the same
+    /// builder has (so that either continues the other's checkpoints). Not collective.
+    pub fn setup(&self) -> Setup {
+        let lengths = self.boundary.lengths();
+        let gw = self.settings.integrator;
+        Setup {
+            force: self.interactions.kernel().spec(),
+            integrator: Integrator::<D>::name(&gw),
+            integrator_kind: Integrator::<D>::kind(&gw),
+            bodies: self.bodies.kind(),
+            particles: self.n_global,
+            boundary: self.boundary.kind().into(),
+            lengths: (0..D::D).map(|a| lengths.get(a)).collect(),
+            protocol: self.boundary.lees_edwards().map(|b| b.protocol()),
+            dt: self.settings.dt,
+            seed: self.settings.seed,
+            skin: self.settings.skin,
+            max_step_displacement: self.max_displacement,
+            temperature_runaway: self.settings.runaway,
+            description: self.settings.description.clone(),
+        }
+    }
+
+    /// The whole state as a checkpoint in the serial format, every operation's state included
+    /// (module docs), on rank 0 (`None` on the other ranks). Collective.
     pub fn to_checkpoint(&self) -> Result<Option<Checkpoint>> {
-        let (parts, outcome) = match self.local_parts() {
-            Ok(p) => (Some(p), Ok(())),
-            Err(e) => (None, Err(e)),
+        let (state, outcome) = match self.rank_state() {
+            Ok(s) => (s, Ok(())),
+            Err(e) => (Vec::new(), Err(e)),
         };
-        self.agree(outcome)?;
-        let parts = parts.ok_or(DpdError::InvalidParameter {
-            name: "checkpoint",
-            value: "this rank's state".into(),
-            reason: "could not be encoded",
-        })?;
-        let total = self.pair_measure()?;
-        let kbt = self.thermo()?.kbt;
-        let particles = self.gather_to_root(&parts.particles);
-        let bodies = self.gather_to_root(&parts.bodies);
-        let ranks = self.gather_to_root(&parts.rank_state);
-        let (Some(particles), Some(bodies), Some(ranks)) = (particles, bodies, ranks) else {
-            return Ok(None);
+        self.comm.agree(outcome)?;
+        let measure = self.measured();
+        let gathered = self.gather_state()?;
+        let ranks = self.comm.gather_to_root(&state)?;
+        let made = match (gathered, ranks) {
+            (Some(g), Some(ranks)) => self
+                .assemble_checkpoint(g.particles, &*g.bodies, ranks, &measure)
+                .map(Some),
+            _ => Ok(None),
         };
-        self.assemble_checkpoint(&particles, &bodies, &ranks, total, kbt)
-            .map(Some)
+        self.comm
+            .agree(made.as_ref().map(|_| ()).map_err(Clone::clone))?;
+        made
     }
 
     /// Write [`Self::to_checkpoint`] to `path` on rank 0, atomically
-    /// ([`Checkpoint::save_atomic`]). Collective: every rank returns the outcome.
-    pub fn checkpoint(&self, path: impl AsRef<Path>) -> Result<()> {
+    /// ([`Checkpoint::save_atomic`]), after flushing every operation's files. Collective:
+    /// every rank returns the outcome.
+    pub fn checkpoint(&mut self, path: impl AsRef<Path>) -> Result<()> {
+        self.write_checkpoint(path.as_ref())
+    }
+
+    pub(super) fn write_checkpoint(&mut self, path: &Path) -> Result<()> {
+        self.flush_operations()?;
         let written = self.to_checkpoint().and_then(|c| match c {
             Some(c) => c.save_atomic(path),
             None => Ok(()),
         });
-        self.agree(written)
+        self.comm.agree(written)
     }
 
-    /// Continue the run saved in `checkpoint` (by a distributed run on any rank count, or by
-    /// a serial [`crate::simulation::Simulation`] with Groot-Warren velocity Verlet) on the
-    /// ranks of `comm`, with the pair force `force` (code, not saved) and `threads` in each
-    /// rank. Collective; every rank passes the same checkpoint ([`read_checkpoint`]).
+    /// Rank 0: the checkpoint of the gathered state (`particles` in id order, the whole body
+    /// set) with every rank's own state.
+    fn assemble_checkpoint(
+        &self,
+        mut particles: Particles<D>,
+        bodies: &dyn crate::bodies::BodyHooks<D>,
+        ranks: Vec<Vec<u8>>,
+        measure: &VirialEnergy,
+    ) -> Result<Checkpoint> {
+        // a serial list's build on rank 0 sorts the particles into its cell order, which a
+        // serial restart rebuilds its list from
+        let mut serial = Interactions::new(
+            self.interactions.kernel().clone_kernel(),
+            &self.boundary,
+            self.skin,
+        )?;
+        serial.set_threads(self.settings.threads);
+        serial.refresh(&mut particles, &self.boundary, self.step)?;
+        let list = serial.list().state().ok_or(DpdError::InvalidParameter {
+            name: "neighbour list",
+            value: "never built".into(),
+            reason: "a checkpoint needs the list's last build",
+        })?;
+        let mut c = SavedRun {
+            setup: self.setup(),
+            particles: &particles,
+            boundary: &self.boundary,
+            bodies,
+            run: RunState {
+                step: self.step,
+                runaway_reference: self.runaway_reference,
+            },
+            list,
+            measure,
+            operations: self.ops.saved()?,
+        }
+        .checkpoint()?;
+        let dims = self.grid.dims().map(|n| n as u32);
+        let section = RanksSection {
+            size: self.comm.size() as u32,
+            dims,
+            n_global: self.n_global as u64,
+            ranks,
+        };
+        c.put_section(
+            DISTRIBUTED_SECTION,
+            DISTRIBUTED_KIND,
+            DISTRIBUTED_VERSION,
+            encode(&section)?,
+        )?;
+        c.set_count("ranks", self.comm.size() as u64);
+        Ok(c)
+    }
+
+    /// The run saved in `checkpoint` (by a distributed run on any rank count, or by a serial
+    /// [`crate::simulation::Simulation`] with Groot-Warren velocity Verlet), rebuilt from it
+    /// alone on the ranks of `comm`: the force and integrator from their descriptions, the
+    /// crate's bodies and operations (writers, samplers, the checkpointer; the saved state of
+    /// an operation of another kind waits for [`Self::attach`] under its name), with `threads`
+    /// in each rank (`None`: 1). Collective; every rank passes the same checkpoint
+    /// ([`read_checkpoint`]).
     ///
     /// On the rank count and grid that wrote it (`grid` `None` takes the saved grid when the
     /// count matches) each rank takes back its own state and the run continues bit for bit;
@@ -280,397 +254,199 @@ where
     /// count, and the run continues to round-off.
     ///
     /// Errors: those of [`Checkpoint::get`] for a missing or damaged section,
-    /// [`DpdError::Incompatible`] for another dimension, box, body type, species count or an
-    /// integrator that is not distributed, and those of [`Self::with_bodies`].
+    /// [`DpdError::Incompatible`] for another dimension, a force, body type or integrator
+    /// that cannot be rebuilt or distributed, and those of [`Self::new`].
     pub fn restore(
         comm: SimpleCommunicator,
         grid: Option<RankGrid<D>>,
         checkpoint: &Checkpoint,
-        force: F,
-        threads: Threads,
+        threads: Option<usize>,
     ) -> Result<Self> {
         let c = checkpoint;
-        c.expect_dimension::<D>()?;
-        let run: RunState = c.get("run")?;
-        c.expect_equal(
-            "species of the pair force",
-            force.n_species() as u64,
-            run.n_species,
-        )?;
-        let integrator = groot_warren_of(c)?;
-        let particles: Particles<D> = c.get("particles")?;
-        let boundary: B = c.get("boundary")?;
-        let bodies: C = c.get("bodies")?;
-        let measure: VirialEnergy = c.get("measure")?;
-        let layout = match c.section(DISTRIBUTED_SECTION) {
-            Ok(s) if s.kind() == DISTRIBUTED_KIND && s.version() <= DISTRIBUTED_VERSION => {
-                Some(parse_layout(s.data(), c.source())?)
-            }
-            Ok(_) | Err(DpdError::MissingSection { .. }) => None,
-            Err(e) => return Err(e),
-        };
-        let size = comm.size() as usize;
-        let grid = match (grid, &layout) {
+        let builder = SimulationBuilder::<D>::from_checkpoint(c, crate_bodies::<D>)?;
+        let builder = builder.threads(threads.unwrap_or(1));
+        let step = builder.resume.as_ref().map_or(0, |r| r.step);
+        let grid = match (grid, ranks_section(c)?) {
             (Some(g), _) => Some(g),
-            (None, Some(l)) if l.size == size => {
-                Some(RankGrid::new(&l.dims[..D::D], boundary.lengths())?)
+            (None, Some(s)) if s.size as usize == comm.size() as usize => {
+                let dims: Vec<usize> = s.dims[..D::D].iter().map(|&n| n as usize).collect();
+                Some(RankGrid::new(&dims, builder.boundary.lengths())?)
             }
             (None, _) => None,
         };
-        let config = DistributedConfig {
-            integrator,
-            dt: run.dt,
-            seed: run.seed,
-            skin: run.skin,
-            // a serial run may have switched the check off (infinite)
-            max_displacement: run
-                .max_step_displacement
-                .is_finite()
-                .then_some(run.max_step_displacement),
-            threads,
-        };
-        let mut sim = Self::assemble(
-            comm,
-            grid,
-            boundary,
-            &particles,
-            bodies,
-            force,
-            config,
-            Some(run.step),
-        )?;
-        // the whole box's measure, counted once: on rank 0
-        if sim.rank == 0 {
-            *sim.interactions.measure_mut() = measure;
-        }
-        if let Some(l) = layout.filter(|l| {
-            l.size == sim.size && l.dims == sim.grid.dims() && l.n_global == sim.n_global
-        }) {
-            let outcome = sim.restore_rank(l.ranks[sim.rank], c.source());
-            sim.agree(outcome)?;
+        let mut sim = Self::new(comm, grid, builder)?;
+        sim.take_own_state(c)?;
+        let saved: Vec<SavedOperation> = c.get("operations")?;
+        sim.ops.pending_step = step;
+        for s in saved {
+            match crate_operations::<D>(&s.kind, &s.state, step) {
+                Some(op) => {
+                    let op = op.map_err(|e| c.located(e))?;
+                    sim.push_restored(s.name, s.trigger, op);
+                }
+                None => sim.ops.pending.push(s),
+            }
         }
         Ok(sim)
     }
 
-    /// Every rank's `mine`, concatenated in rank order, on rank 0 (`None` elsewhere).
-    fn gather_to_root<T: Equivalence + Copy + Default>(&self, mine: &[T]) -> Option<Vec<T>> {
-        let root = self.comm.process_at_rank(0);
-        // an allocation even when empty (an empty vector's pointer reads as MPI_IN_PLACE)
-        let mut send: Vec<T> = Vec::with_capacity(mine.len().max(1));
-        send.extend_from_slice(mine);
-        let count = send.len() as Count;
-        if self.rank != 0 {
-            root.gather_into(&count);
-            root.gather_varcount_into(&send[..]);
-            return None;
-        }
-        let mut counts = vec![0 as Count; self.size];
-        root.gather_into_root(&count, &mut counts[..]);
-        let displs: Vec<Count> = counts
-            .iter()
-            .scan(0, |acc, &c| {
-                let d = *acc;
-                *acc += c;
-                Some(d)
-            })
-            .collect();
-        let total: usize = counts.iter().map(|&c| c as usize).sum();
-        let mut all: Vec<T> = Vec::with_capacity(total.max(1));
-        all.resize(total, T::default());
-        {
-            let mut part = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
-            root.gather_varcount_into_root(&send[..], &mut part);
-        }
-        Some(all)
+    /// Continue the run saved at `path` (read on rank 0 and sent to every rank) in this
+    /// simulation, which the program built again as it built the run that wrote the
+    /// checkpoint, in one process or under MPI: every setting is compared with the saved
+    /// [`Setup`] and the first that differs is refused, named ([`DpdError::Incompatible`]);
+    /// then the particles, box, bodies, step count and measure are the saved ones (this rank
+    /// takes back its own state when the checkpoint was written on this grid, else the whole
+    /// state is split by position), and each operation takes its saved state by name. What
+    /// [`crate::simulation::Simulation::continue_from`] does for a serial run. Collective.
+    pub fn continue_from(&mut self, path: impl AsRef<Path>) -> Result<()> {
+        let c = read_on(&self.comm, path.as_ref())?;
+        self.continue_from_checkpoint(&c)
     }
 
-    /// This rank's particles, bodies and own state for a checkpoint (not collective).
-    fn local_parts(&self) -> Result<LocalParts> {
-        let p = &self.particles;
-        let mut particles = Vec::new();
-        for k in self.owned_indices() {
-            let (r, v) = p
-                .wrapped(&self.boundary, k)
-                .ok_or(lost("owned particle", p.id[k]))?;
-            particles.extend([
-                p.id[k] as f64,
-                p.species[k] as f64,
-                p.group[k] as f64,
-                p.mass[k],
-            ]);
-            push_vec::<D>(&mut particles, r);
-            push_vec::<D>(&mut particles, v);
-            push_vec::<D>(&mut particles, p.force[k]);
+    /// [`Self::continue_from`] with a checkpoint in memory (the same on every rank).
+    pub fn continue_from_checkpoint(&mut self, c: &Checkpoint) -> Result<()> {
+        c.expect_dimension::<D>()?;
+        expect_setup(&self.setup(), c)?;
+        let run: RunState = c.get("run")?;
+        let particles: Particles<D> = c.get("particles")?;
+        let boundary: SimBox<D> = c.get("boundary")?;
+        let measure: VirialEnergy = c.get("measure")?;
+        let saved: Vec<SavedOperation> = c.get("operations")?;
+        self.ops.check_saved(&saved, c)?;
+        let mut bodies = self.bodies.clone();
+        bodies
+            .load(c.section("bodies")?.data())
+            .map_err(|e| c.located(e))?;
+        self.boundary = boundary;
+        let resume = Resumed {
+            step: run.step,
+            runaway_reference: run.runaway_reference,
+            measure,
+        };
+        self.distribute(&particles, bodies, Some(resume))?;
+        self.take_own_state(c)?;
+        self.ops.load_saved(saved, run.step, c)
+    }
+
+    /// Take back this rank's own state from [`DISTRIBUTED_SECTION`] when `c` was written on
+    /// this rank count and grid for this many particles (collective).
+    fn take_own_state(&mut self, c: &Checkpoint) -> Result<()> {
+        let Some(section) = ranks_section(c)? else {
+            return Ok(());
+        };
+        let dims = self.grid.dims().map(|n| n as u32);
+        let same = section.size as usize == self.comm.size()
+            && section.dims == dims
+            && section.n_global == self.n_global as u64
+            && section.ranks.len() == self.comm.size();
+        if !same {
+            return Ok(());
         }
-        let mut bodies = Encoder::new();
-        let mut state = Encoder::new();
-        state.put_vectors(&p.pos);
-        state.put_vectors(&p.vel);
-        state.put_vectors(&p.force);
-        state.put_f64s(&p.mass);
-        state.put_f64s(&p.inv_mass);
-        state.put_u16s(&p.species);
-        state.put_u32s(&p.id);
-        state.put_u32s(&p.group);
-        state.put_bool(p.grouped);
+        let outcome = self.restore_rank(&section.ranks[self.comm.rank()], c.source());
+        self.comm.agree(outcome)
+    }
+
+    /// This rank's own state for a checkpoint (not collective).
+    fn rank_state(&self) -> Result<Vec<u8>> {
+        let set = super::bodies::body_set(&*self.bodies)
+            .ok_or_else(|| super::bodies::not_distributed(&*self.bodies))?;
+        let bodies = (0..set.count())
+            .map(|b| set.encode_one(b))
+            .collect::<Result<Vec<_>>>()?;
         let owned: Vec<u32> = (0..self.n_global as u32)
             .filter(|&id| self.is_owned(id))
             .collect();
-        let reference: Vec<Vect<D>> = owned
+        let reference = owned
             .iter()
             .map(|&id| self.reference[id as usize])
             .collect();
-        state.put_u32s(&owned);
-        state.put_vectors(&reference);
-        state.put_f64(self.strain_at_rebuild);
-        for ids in self.send_ids.iter().chain(&self.recv_ids) {
-            state.put_u32s(ids);
-        }
-        match self.interactions.list().state() {
-            Some(list) => {
-                state.put_bool(true);
-                list.encode(&mut state);
-            }
-            None => state.put_bool(false),
-        }
-        self.interactions.measure().encode(&mut state);
-        state.put_len(self.bodies.n_bodies());
-        for b in 0..self.bodies.n_bodies() {
-            let bytes = self.bodies.encode_one(b);
-            let key = self
-                .bodies
-                .members_of(b)
-                .first()
-                .copied()
-                .unwrap_or(u32::MAX);
-            bodies.put_u32(key);
-            bodies.put_u64(bytes.len() as u64);
-            bodies.put_bytes(&bytes);
-            state.put_u64(bytes.len() as u64);
-            state.put_bytes(&bytes);
-        }
-        let s = self.stats;
-        for x in [
-            s.owned as u64,
-            s.halo as u64,
-            s.halo_sent as u64,
-            s.bytes_sent_last_step as u64,
-            s.rebuilds,
-            s.migrated,
-            s.bodies as u64,
-        ] {
-            state.put_u64(x);
-        }
-        state.put_f64(s.halo_width);
-        state.put_bool(self.rebuilt);
-        let state = state.into_bytes();
-        let mut rank_state = Vec::with_capacity(state.len() + 8);
-        rank_state.extend((state.len() as u64).to_le_bytes());
-        rank_state.extend(state);
-        Ok(LocalParts {
-            particles,
-            bodies: bodies.into_bytes(),
-            rank_state,
+        encode(&RankState::<D> {
+            particles: encode(&self.particles)?,
+            owned,
+            reference,
+            strain_at_rebuild: self.strain_at_rebuild,
+            send_ids: self.send_ids.clone(),
+            recv_ids: self.recv_ids.clone(),
+            list: self.interactions.list().state(),
+            measure: *self.interactions.measure(),
+            bodies,
+            stats: self.stats,
+            rebuilt: self.rebuilt,
         })
-    }
-
-    /// Rank 0: the checkpoint from every rank's gathered parts.
-    fn assemble_checkpoint(
-        &self,
-        records: &[f64],
-        bodies: &[u8],
-        ranks: &[u8],
-        measure: VirialEnergy,
-        kbt: f64,
-    ) -> Result<Checkpoint> {
-        let n = self.n_global;
-        let d = D::D;
-        let mut a = ParticleArrays::<D> {
-            pos: vec![Vect::<D>::ZERO; n],
-            vel: vec![Vect::<D>::ZERO; n],
-            force: vec![Vect::<D>::ZERO; n],
-            mass: vec![1.0; n],
-            inv_mass: vec![1.0; n],
-            species: vec![0; n],
-            id: (0..n as u32).collect(),
-            group: vec![NO_GROUP; n],
-            grouped: false,
-        };
-        let mut seen = vec![false; n];
-        for r in records.chunks(migrant_len::<D>()) {
-            let id = r[0] as usize;
-            if id >= n || seen[id] {
-                return Err(DpdError::InvalidParameter {
-                    name: "particle id",
-                    value: id.to_string(),
-                    reason: "is owned by two ranks (or is out of range)",
-                });
-            }
-            seen[id] = true;
-            a.species[id] = r[1] as u16;
-            a.group[id] = r[2] as u32;
-            a.mass[id] = r[3];
-            a.inv_mass[id] = 1.0 / r[3];
-            a.pos[id] = read_vec::<D>(&r[4..]);
-            a.vel[id] = read_vec::<D>(&r[4 + d..]);
-            a.force[id] = read_vec::<D>(&r[4 + 2 * d..]);
-        }
-        if let Some(id) = seen.iter().position(|&s| !s) {
-            return Err(DpdError::InvalidParameter {
-                name: "particle id",
-                value: id.to_string(),
-                reason: "is owned by no rank (lost in a migration)",
-            });
-        }
-        // inverse masses as the owners hold them (bit for bit)
-        let mut particles = Particles::from_arrays(a)?;
-        // a serial list's build on rank 0 sorts the particles into its cell order, which a
-        // serial restart rebuilds its list from
-        let force = self.interactions.force().clone();
-        let mut serial = Interactions::new(force, &self.boundary, self.config.skin)?;
-        serial.refresh(&mut particles, &self.boundary, self.step)?;
-        let list = serial.list().state().ok_or(DpdError::InvalidParameter {
-            name: "neighbour list",
-            value: "never built".into(),
-            reason: "a checkpoint needs the list's last build",
-        })?;
-        let mut keyed: Vec<(u32, &[u8])> = Vec::new();
-        let mut d = Decoder::new(bodies, "the gathered bodies", "bodies");
-        while d.remaining() > 0 {
-            let key = d.get_u32()?;
-            let len = d.get_u64()?;
-            keyed.push((key, d.take(len, "a body")?));
-        }
-        keyed.sort_by_key(|&(k, _)| k);
-        let set: Vec<&[u8]> = keyed.iter().map(|&(_, b)| b).collect();
-        let thermostat = self.interactions.force().temperature();
-        let run = RunState {
-            step: self.step,
-            dt: self.config.dt,
-            seed: self.config.seed,
-            skin: self.config.skin,
-            max_step_displacement: self.max_displacement,
-            runaway_factor: crate::simulation::DEFAULT_RUNAWAY_FACTOR,
-            // what a serial build takes: the thermostat's temperature, else the current one
-            runaway_reference: thermostat.filter(|&t| t > 0.0).unwrap_or(kbt),
-            n_species: self.interactions.force().n_species() as u64,
-            auto_skin: false,
-        };
-        let mut c = Checkpoint::new::<D>();
-        c.put("particles", &particles)?;
-        c.put("boundary", &self.boundary)?;
-        c.put_section("bodies", &C::kind(), C::VERSION, C::set_bytes(&set))?;
-        c.set_count("bodies", set.len() as u64);
-        c.put("integrator", &self.config.integrator)?;
-        c.put("run", &run)?;
-        c.put("neighbours", &list)?;
-        c.put("measure", &measure)?;
-        let mut e = Encoder::new();
-        e.put_u32(self.size as u32);
-        for x in self.grid.dims() {
-            e.put_u32(x as u32);
-        }
-        e.put_u64(n as u64);
-        e.put_bytes(ranks);
-        c.put_section(
-            DISTRIBUTED_SECTION,
-            DISTRIBUTED_KIND,
-            DISTRIBUTED_VERSION,
-            e.into_bytes(),
-        )?;
-        c.set_count("ranks", self.size as u64);
-        Ok(c)
     }
 
     /// Take back this rank's own state from its part of [`DISTRIBUTED_SECTION`] (not
     /// collective).
     fn restore_rank(&mut self, data: &[u8], source: &str) -> Result<()> {
-        let mut d = Decoder::new(data, source, DISTRIBUTED_SECTION);
-        let arrays = ParticleArrays::<D> {
-            pos: d.get_vectors("positions")?,
-            vel: d.get_vectors("velocities")?,
-            force: d.get_vectors("forces")?,
-            mass: d.get_f64s("masses")?,
-            inv_mass: d.get_f64s("inverse masses")?,
-            species: d.get_u16s("species")?,
-            id: d.get_u32s("ids")?,
-            group: d.get_u32s("groups")?,
-            grouped: d.get_bool()?,
+        let located = |e: DpdError| match e {
+            DpdError::MalformedSection { reason, .. } => malformed(source, reason),
+            other => other,
         };
-        let particles =
-            Particles::from_arrays_in(arrays, self.n_global).map_err(|e| d.invalid(e))?;
-        let owned = d.get_u32s("owned ids")?;
-        let reference: Vec<Vect<D>> = d.get_vectors("reference positions")?;
-        if reference.len() != owned.len() {
-            return Err(d.malformed(format!(
-                "{} reference positions for {} owned particles",
-                reference.len(),
-                owned.len()
-            )));
+        let state: RankState<D> = decode(data, DISTRIBUTED_SECTION).map_err(located)?;
+        let arrays: ParticleArrays<D> =
+            decode(&state.particles, DISTRIBUTED_SECTION).map_err(located)?;
+        let particles = Particles::from_arrays_in(arrays, self.n_global)
+            .map_err(|e| malformed(source, e.to_string()))?;
+        if state.reference.len() != state.owned.len() {
+            return Err(malformed(
+                source,
+                format!(
+                    "{} reference positions for {} owned particles",
+                    state.reference.len(),
+                    state.owned.len()
+                ),
+            ));
         }
-        if let Some(&id) = owned.iter().find(|&&id| particles.index_of(id).is_none()) {
-            return Err(d.malformed(format!("owned particle {id} is not held")));
+        let size = self.comm.size();
+        if state.send_ids.len() != size || state.recv_ids.len() != size {
+            return Err(malformed(
+                source,
+                format!("halo lists not for {size} ranks"),
+            ));
         }
-        let strain = d.get_finite("the strain at the last halo rebuild")?;
-        let mut lists = Vec::with_capacity(2 * self.size);
-        for _ in 0..2 * self.size {
-            lists.push(d.get_u32s("halo ids")?);
+        let held = |id: &&u32| particles.index_of(**id).is_none();
+        if let Some(&id) = state.owned.iter().find(held) {
+            return Err(malformed(
+                source,
+                format!("owned particle {id} is not held"),
+            ));
         }
-        if let Some(&id) = lists
+        if let Some(&id) = state
+            .send_ids
             .iter()
+            .chain(&state.recv_ids)
             .flatten()
-            .find(|&&id| particles.index_of(id).is_none())
+            .find(held)
         {
-            return Err(d.malformed(format!("halo particle {id} is not held")));
+            return Err(malformed(source, format!("halo particle {id} is not held")));
         }
-        let list = if d.get_bool()? {
-            Some(ListState::<D>::decode(&mut d, ListState::<D>::VERSION)?)
-        } else {
-            None
-        };
-        let measure = VirialEnergy::decode(&mut d, VirialEnergy::VERSION)?;
-        let n_bodies = d.get_len(8, "bodies")?;
-        let mut bodies = Vec::with_capacity(n_bodies);
-        for _ in 0..n_bodies {
-            let len = d.get_u64()?;
-            bodies.push(d.take(len, "a body")?);
+        if let Some(&id) = state.owned.iter().find(|&&id| id as usize >= self.n_global) {
+            return Err(malformed(source, format!("owned id {id} out of range")));
         }
-        let mut counts = [0u64; 7];
-        for x in counts.iter_mut() {
-            *x = d.get_u64()?;
-        }
-        let halo_width = d.get_f64()?;
-        let rebuilt = d.get_bool()?;
-        d.finish()?;
         self.owned = vec![0.0; self.n_global];
-        for (&id, &r) in owned.iter().zip(&reference) {
+        for (&id, &r) in state.owned.iter().zip(&state.reference) {
             self.owned[id as usize] = 1.0;
             self.reference[id as usize] = r;
         }
         self.particles = particles;
-        self.strain_at_rebuild = strain;
-        let recv = lists.split_off(self.size);
-        self.send_ids = lists;
-        self.recv_ids = recv;
+        self.strain_at_rebuild = state.strain_at_rebuild;
+        self.send_ids = state.send_ids;
+        self.recv_ids = state.recv_ids;
         self.interactions.set_measure_weights(self.owned.clone());
-        if let Some(list) = list {
+        if let Some(list) = &state.list {
             self.interactions
-                .restore_list(&self.particles, &self.boundary, &list)?;
+                .restore_list(&self.particles, &self.boundary, list)?;
         }
-        *self.interactions.measure_mut() = measure;
-        let keep = vec![false; self.bodies.n_bodies()];
-        self.bodies.rebuild(&keep, &bodies, self.config.threads)?;
-        self.stats = ExchangeStats {
-            owned: counts[0] as usize,
-            halo: counts[1] as usize,
-            halo_sent: counts[2] as usize,
-            bytes_sent_last_step: counts[3] as usize,
-            rebuilds: counts[4],
-            migrated: counts[5],
-            bodies: counts[6] as usize,
-            halo_width,
+        *self.interactions.measure_mut() = state.measure;
+        let threads = self.settings.threads;
+        let Some(set) = super::bodies::body_set_mut(&mut *self.bodies) else {
+            return Err(super::bodies::not_distributed(&*self.bodies));
         };
-        self.rebuilt = rebuilt;
+        let keep = vec![false; set.count()];
+        let bodies: Vec<&[u8]> = state.bodies.iter().map(Vec::as_slice).collect();
+        set.rebuild(&keep, &bodies, threads)?;
+        self.stats = state.stats;
+        self.rebuilt = state.rebuilt;
         Ok(())
     }
 }

@@ -1,140 +1,41 @@
 //! A simulation split over MPI ranks by space (see the module documentation of
-//! [`crate::distributed`] for the design).
+//! [`crate::distributed`] for the design): construction, the step, halos, migration, the
+//! reductions and the gather of the whole state on rank 0.
 
+use super::bodies::{body_set, body_set_mut, extent, not_distributed, BodySet};
+use super::comm::Comm;
 use super::grid::RankGrid;
-use crate::bodies::{Bodies, Body, BodyHooks, NoBodies};
-use crate::boundary::Boundary;
+use super::operations::Mode;
+use crate::bodies::{BodyHooks, RigidDim};
+use crate::boundary::{Boundary, SimBox};
 use crate::error::{DpdError, Result};
-use crate::forces::{pass, Interactions, PairContext, PairForce, VirialEnergy};
+use crate::forces::{Interactions, PairContext, PairKernel, Pass, VirialEnergy};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
 use crate::integrators::{all_forces, half_kick, kick_and_drift, GrootWarren, StepParts};
-use crate::io::{BodyCodec, Decoder, Encoder};
+use crate::integrators::{IntegratorKind, Scheme, Tethers};
 use crate::noise::PairNoise;
 use crate::parallel::Threads;
+use crate::simulation::operations::Operations;
+use crate::simulation::SimulationBuilder;
 use crate::system::{ParticleArrays, Particles, NO_GROUP};
-use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
-use mpi::traits::*;
-use mpi::Count;
-
-#[path = "checkpoint.rs"]
-mod checkpoint;
-pub use checkpoint::{read_checkpoint, CheckpointBodies, DISTRIBUTED_SECTION};
-
-/// How a [`DistributedSimulation`] runs: the integrator, time step, noise seed, skin, the
-/// step's displacement limit and the threads inside each rank.
-#[derive(Clone, Copy, Debug)]
-pub struct DistributedConfig {
-    /// Groot-Warren velocity Verlet (`lambda = 1/2`: plain velocity Verlet).
-    pub integrator: GrootWarren,
-    /// Time step.
-    pub dt: f64,
-    /// Seed of the pair noise (the same seed gives the serial run's noise).
-    pub seed: u64,
-    /// Verlet skin; the halo is `r_c + skin` wide.
-    pub skin: f64,
-    /// Largest displacement of a particle in one step (`None`: `r_c / 2`, as the serial
-    /// simulation).
-    pub max_displacement: Option<f64>,
-    /// Threads of each rank's pair loop (the result does not depend on it).
-    pub threads: Threads,
-}
-
-impl Default for DistributedConfig {
-    fn default() -> Self {
-        Self {
-            integrator: GrootWarren::velocity_verlet(),
-            dt: 0.01,
-            seed: 0,
-            skin: 0.3,
-            max_displacement: None,
-            threads: Threads::serial(),
-        }
-    }
-}
-
-/// Bodies that a [`DistributedSimulation`] can hand from rank to rank: a rank holds the bodies
-/// it owns, and a body moves, with its constituents, to the rank that holds its centre at a
-/// rebuild. Implemented for [`NoBodies`] and for [`Bodies`] of any body with a
-/// [`BodyCodec`] (spring and frozen colloids): a body travels as the bytes of its checkpoint
-/// record, so it arrives exactly as it left.
-pub trait MigratingBodies<D: Dim>: BodyHooks<D> {
-    /// Number of bodies held.
-    fn n_bodies(&self) -> usize;
-    /// Ids of the particles of body `k`.
-    fn members_of(&self, k: usize) -> &[u32];
-    /// Centre of body `k`.
-    fn centre_of(&self, k: usize) -> Vect<D>;
-    /// The bytes of body `k`.
-    fn encode_one(&self, k: usize) -> Vec<u8>;
-    /// Keep the bodies whose flag in `keep` is set, in order, then add the bodies decoded
-    /// from `arrivals`; the set then runs on `threads`.
-    fn rebuild(&mut self, keep: &[bool], arrivals: &[&[u8]], threads: Threads) -> Result<()>;
-}
-
-impl<D: Dim> MigratingBodies<D> for NoBodies {
-    fn n_bodies(&self) -> usize {
-        0
-    }
-    fn members_of(&self, _k: usize) -> &[u32] {
-        &[]
-    }
-    fn centre_of(&self, _k: usize) -> Vect<D> {
-        Vect::<D>::ZERO
-    }
-    fn encode_one(&self, _k: usize) -> Vec<u8> {
-        Vec::new()
-    }
-    fn rebuild(&mut self, _keep: &[bool], _arrivals: &[&[u8]], _threads: Threads) -> Result<()> {
-        Ok(())
-    }
-}
-
-impl<D: Dim, T: Body<D> + BodyCodec> MigratingBodies<D> for Bodies<T> {
-    fn n_bodies(&self) -> usize {
-        self.bodies.len()
-    }
-    fn members_of(&self, k: usize) -> &[u32] {
-        self.bodies[k].members()
-    }
-    fn centre_of(&self, k: usize) -> Vect<D> {
-        self.bodies[k].centre()
-    }
-    fn encode_one(&self, k: usize) -> Vec<u8> {
-        let mut e = Encoder::new();
-        self.bodies[k].encode_body(&mut e);
-        e.into_bytes()
-    }
-    fn rebuild(&mut self, keep: &[bool], arrivals: &[&[u8]], threads: Threads) -> Result<()> {
-        let mut bodies: Vec<T> = std::mem::take(&mut self.bodies)
-            .into_iter()
-            .zip(keep)
-            .filter_map(|(b, &k)| k.then_some(b))
-            .collect();
-        for bytes in arrivals {
-            let mut d = Decoder::new(bytes, "a migrating body", T::BODY_KIND);
-            bodies.push(T::decode_body(&mut d, T::BODY_VERSION)?);
-            d.finish()?;
-        }
-        *self = Bodies::new(bodies);
-        BodyHooks::<D>::set_threads(self, threads);
-        Ok(())
-    }
-}
 
 /// What one rank exchanged (counts of this rank; [`DistributedSimulation::gather_stats`]
 /// collects every rank's on rank 0).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ExchangeStats {
     /// Particles this rank owns.
     pub owned: usize,
-    /// Halo copies it holds (other ranks' particles within `r_c + skin` of its domain).
+    /// Halo copies it holds (other ranks' particles within the halo width of its domain).
     pub halo: usize,
     /// Halo copies it sends to other ranks at every step.
     pub halo_sent: usize,
-    /// Bytes it sent in the last step's halo exchange (positions and velocities; at a
-    /// rebuild also ids, species and masses, and the migrating particles).
+    /// Bytes it sent in the last step (halo positions and velocities; at a rebuild also the
+    /// migrating particles and bodies and the new halo copies).
     pub bytes_sent_last_step: usize,
+    /// Bytes it sent in all steps so far (a program's average over some steps is the
+    /// difference of two readings).
+    pub bytes_sent: u64,
     /// Halo rebuilds (with migration) so far.
     pub rebuilds: u64,
     /// Particles that left this rank at rebuilds so far.
@@ -152,63 +53,123 @@ pub struct DistributedThermo<D: Dim> {
     /// Kinetic temperature `sum m |u|^2 / (d (N - 1))`, `u` the velocity relative to the
     /// streaming profile and the centre-of-mass drift.
     pub kbt: f64,
-    /// Pressure tensor `(sum m u (x) u + W) / V` with the pair virial `W` of the last measured
-    /// step.
+    /// Pressure tensor `(sum m u (x) u + W) / V` with the virial `W` of the last measured
+    /// step (pairs and bodies).
     pub pressure_tensor: Tensor,
     /// Scalar pressure `tr(P) / d`.
     pub pressure: f64,
     /// Total momentum `sum m v`.
     pub momentum: Vect<D>,
-    /// Conservative potential energy of the last measured step.
+    /// Potential energy of the last measured step.
     pub energy: f64,
 }
 
-/// A DPD fluid split over the ranks of an MPI communicator by space: each rank owns the
-/// particles in its domain of a [`RankGrid`], holds copies of the others' particles within
-/// `r_c + skin` of it (its halo), computes the forces on its own particles with the crate's
-/// one pair loop, and integrates them with Groot-Warren velocity Verlet. The noise is keyed by
-/// (seed, step, ids), so the run is the serial one up to the order of floating-point sums.
-///
-/// Every rank calls every method (they are collective) unless the method says otherwise.
-pub struct DistributedSimulation<D: Dim, B: Boundary<D>, F: PairForce<D>, C = NoBodies> {
-    comm: SimpleCommunicator,
-    rank: usize,
-    size: usize,
-    grid: RankGrid<D>,
-    boundary: B,
-    /// Owned particles and halo copies (storage order is the local list's).
-    particles: Particles<D>,
-    interactions: Interactions<D, F>,
-    /// The bodies this rank owns (their constituents are all owned here too).
-    bodies: C,
-    config: DistributedConfig,
-    noise: PairNoise,
-    max_displacement: f64,
-    step: u64,
-    n_global: usize,
-    /// By id: 1 for a particle this rank owns, 0 otherwise (also the virial weights).
-    owned: Vec<f64>,
-    /// By id: position of an owned particle at the last rebuild.
-    reference: Vec<Vect<D>>,
-    /// By id: true for a particle of a body.
-    body_member: Vec<bool>,
-    strain_at_rebuild: f64,
-    /// Per rank: the ids of owned particles sent to it at every step, in the order sent.
-    send_ids: Vec<Vec<u32>>,
-    /// Per rank: the ids of the halo copies received from it, in the order received.
-    recv_ids: Vec<Vec<u32>>,
-    scratch: Vec<Vect<D>>,
-    stats: ExchangeStats,
-    rebuilt: bool,
+/// How a distributed run steps, taken from the [`SimulationBuilder`] it was made from.
+#[derive(Clone, Debug)]
+pub(super) struct Settings {
+    pub(super) integrator: GrootWarren,
+    pub(super) dt: f64,
+    pub(super) seed: u64,
+    /// The skin as given (`None`: [`DEFAULT_SKIN`] of `r_c`, recorded as `None` in the setup
+    /// so that a serial run built with its default continues the checkpoints).
+    pub(super) skin: Option<f64>,
+    pub(super) max_displacement: Option<f64>,
+    pub(super) runaway: f64,
+    pub(super) threads: Threads,
+    pub(super) description: Option<String>,
 }
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C> std::fmt::Debug
-    for DistributedSimulation<D, B, F, C>
-{
+/// The skin of a distributed run built without one, as a fraction of `r_c`: the serial
+/// run's first skin (a serial run then chooses it at every build; a distributed run keeps it,
+/// since its halo width and rebuild rule follow it).
+pub const DEFAULT_SKIN: f64 = 0.3;
+
+/// The Groot-Warren scheme `kind` names, or why it is not distributed.
+pub(super) fn groot_warren_of(kind: Option<IntegratorKind>, name: &str) -> Result<GrootWarren> {
+    let refuse = || DpdError::InvalidParameter {
+        name: "integrator",
+        value: name.into(),
+        reason: "is not distributed: under MPI only velocity-verlet and groot-warren[-LAMBDA] \
+                 without tether substeps run (DPD-VV, Shardlow and TetherSplit run in one process)",
+    };
+    match kind {
+        Some(IntegratorKind {
+            scheme,
+            tethers: Tethers::Off,
+        }) => match scheme {
+            Scheme::VelocityVerlet => Ok(GrootWarren::velocity_verlet()),
+            Scheme::GrootWarren { lambda } => GrootWarren::new(lambda),
+            _ => Err(refuse()),
+        },
+        _ => Err(refuse()),
+    }
+}
+
+/// The state a restarted run continues from, beyond the particles and bodies.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Resumed {
+    pub(super) step: u64,
+    pub(super) runaway_reference: f64,
+    /// The whole box's last measured virial and energy.
+    pub(super) measure: VirialEnergy,
+}
+
+/// A DPD simulation split over the ranks of an MPI communicator by space: each rank owns the
+/// particles in its domain of a [`RankGrid`] and the bodies whose centre is there, holds
+/// copies of the others' particles within the halo width of it, computes the forces on its own
+/// particles with the crate's one pair loop, and integrates them with Groot-Warren velocity
+/// Verlet. The noise is keyed by (seed, step, ids), so the run is the serial one up to the
+/// order of floating-point sums.
+///
+/// It is made from the [`SimulationBuilder`] of the serial run
+/// ([`DistributedSimulation::new`]), runs with operations ([`DistributedSimulation::run`];
+/// see [`super::DistributedOperation`] for how they act under MPI), and checkpoints in the
+/// serial format.
+///
+/// Every rank calls every method (they are collective) unless the method says otherwise, and
+/// every rank attaches the same operations.
+pub struct DistributedSimulation<D: RigidDim> {
+    pub(super) comm: Comm,
+    pub(super) grid: RankGrid<D>,
+    pub(super) boundary: SimBox<D>,
+    /// Owned particles and halo copies (storage order is the local list's).
+    pub(super) particles: Particles<D>,
+    pub(super) interactions: Interactions<D>,
+    /// The bodies this rank owns (their particles are all owned here too).
+    pub(super) bodies: Box<dyn BodyHooks<D>>,
+    pub(super) settings: Settings,
+    pub(super) noise: PairNoise,
+    /// The skin in use.
+    pub(super) skin: f64,
+    pub(super) max_displacement: f64,
+    /// The reference of the serial run's temperature-runaway check (kept for checkpoints).
+    pub(super) runaway_reference: f64,
+    pub(super) step: u64,
+    pub(super) n_global: usize,
+    /// By id: 1 for a particle this rank owns, 0 otherwise (also the virial weights).
+    pub(super) owned: Vec<f64>,
+    /// By id: position of an owned particle at the last rebuild.
+    pub(super) reference: Vec<Vect<D>>,
+    /// By id: true for a particle of a body.
+    pub(super) body_member: Vec<bool>,
+    pub(super) strain_at_rebuild: f64,
+    /// Per rank: the ids of owned particles sent to it at every step, in the order sent.
+    pub(super) send_ids: Vec<Vec<u32>>,
+    /// Per rank: the ids of the halo copies received from it, in the order received.
+    pub(super) recv_ids: Vec<Vec<u32>>,
+    pub(super) scratch: Vec<Vect<D>>,
+    pub(super) stats: ExchangeStats,
+    pub(super) rebuilt: bool,
+    pub(super) ops: Operations<D>,
+    /// How each operation acts, by its id.
+    pub(super) modes: Vec<(u64, Mode<D>)>,
+}
+
+impl<D: RigidDim> std::fmt::Debug for DistributedSimulation<D> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("DistributedSimulation")
-            .field("rank", &self.rank)
-            .field("size", &self.size)
+            .field("rank", &self.comm.rank())
+            .field("size", &self.comm.size())
             .field("grid", &self.grid)
             .field("step", &self.step)
             .field("stats", &self.stats)
@@ -234,7 +195,8 @@ fn read_vec<D: Dim>(s: &[f64]) -> Vect<D> {
     Vect::<D>::from_fn(|a| s[a])
 }
 
-fn lost(what: &'static str, id: u32) -> DpdError {
+/// The error of an id the decomposition lost track of.
+pub(super) fn lost(what: &'static str, id: u32) -> DpdError {
     DpdError::InvalidParameter {
         name: what,
         value: id.to_string(),
@@ -242,61 +204,111 @@ fn lost(what: &'static str, id: u32) -> DpdError {
     }
 }
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>> DistributedSimulation<D, B, F, NoBodies> {
-    /// A fluid without bodies: [`DistributedSimulation::with_bodies`] with [`NoBodies`].
-    pub fn new(
-        comm: SimpleCommunicator,
-        grid: Option<RankGrid<D>>,
-        boundary: B,
-        particles: &Particles<D>,
-        force: F,
-        config: DistributedConfig,
-    ) -> Result<Self> {
-        Self::with_bodies(comm, grid, boundary, particles, NoBodies, force, config)
+/// One owned particle as it travels to rank 0 (for frames, checkpoints and comparisons):
+/// position wrapped into the box, with the velocity shift of the wrap.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(bound = "")]
+struct Record<D: Dim> {
+    id: u32,
+    species: u16,
+    group: u32,
+    mass: f64,
+    inv_mass: f64,
+    pos: Vect<D>,
+    vel: Vect<D>,
+    force: Vect<D>,
+}
+
+/// The whole state gathered on rank 0: every particle in id order and the whole body set.
+pub(super) struct Gathered<D: Dim> {
+    pub(super) particles: Particles<D>,
+    pub(super) bodies: Box<dyn BodyHooks<D>>,
+}
+
+impl Settings {
+    /// The settings of `builder`, checked (only Groot-Warren is distributed).
+    pub(super) fn of<D: RigidDim>(builder: &SimulationBuilder<D>) -> Result<Self> {
+        let integrator = groot_warren_of(builder.integrator.kind(), &builder.integrator.name())?;
+        crate::error::positive("dt", builder.dt)?;
+        if let Some(s) = builder.skin {
+            crate::error::non_negative("skin", s)?;
+        }
+        if let Some(l) = builder.max_displacement {
+            if l != f64::INFINITY {
+                crate::error::positive("max_step_displacement", l)?;
+            }
+        }
+        let threads = match builder.threads {
+            Some(n) => Threads::new(n)?,
+            // one thread per rank unless asked: ranks usually fill the cores
+            None => Threads::serial(),
+        };
+        Ok(Self {
+            integrator,
+            dt: builder.dt,
+            seed: builder.seed,
+            skin: builder.skin,
+            max_displacement: builder.max_displacement,
+            runaway: builder.runaway,
+            threads,
+            description: builder.description.clone(),
+        })
     }
 }
 
-impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
-    DistributedSimulation<D, B, F, C>
-{
-    /// Split `particles` and `bodies` (the whole sets, the same on every rank) over the ranks
-    /// of `comm` on
-    /// `grid` (`None`: [`RankGrid::choose`] for the communicator's size, the box and the halo
-    /// `r_c + skin`), and
-    /// compute the forces of step 0. A body goes to the rank that holds its centre, with all
-    /// its particles; any other particle to the rank that holds it. Fails (on every rank) when
-    /// the grid does not fit the communicator or the box, or the box is too small for
-    /// `r_c + skin`.
-    pub fn with_bodies(
+impl<D: RigidDim> DistributedSimulation<D> {
+    /// Split the run `builder` describes (the whole particle set and bodies, built the same
+    /// way on every rank) over the ranks of `comm` on `grid` (`None`: [`RankGrid::choose`] for
+    /// the communicator's size, the box and the halo `r_c + skin`), and compute the forces of
+    /// step 0. A body goes to the rank that holds its centre, with all its particles; any
+    /// other particle to the rank that holds it. The builder's settings are the run's: the
+    /// integrator (velocity Verlet or Groot-Warren, any `lambda`), `dt`, seed, skin (default
+    /// [`DEFAULT_SKIN`]` r_c`, fixed), step displacement limit, description, and its threads
+    /// in each rank (default 1). A builder made from a checkpoint continues it.
+    ///
+    /// Errors (on every rank): an integrator or body type that is not distributed
+    /// ([`DpdError::Incompatible`]), a grid that does not fit the communicator or the box, a
+    /// box too small for `r_c + skin`, and the builder's own checks.
+    pub fn new(
         comm: SimpleCommunicator,
         grid: Option<RankGrid<D>>,
-        boundary: B,
-        particles: &Particles<D>,
-        bodies: C,
-        force: F,
-        config: DistributedConfig,
+        builder: SimulationBuilder<D>,
     ) -> Result<Self> {
-        Self::assemble(comm, grid, boundary, particles, bodies, force, config, None)
+        let settings = Settings::of(&builder)?;
+        if body_set(&*builder.bodies).is_none() {
+            return Err(not_distributed(&*builder.bodies));
+        }
+        let resume = builder.resume.as_ref().map(|r| Resumed {
+            step: r.step,
+            runaway_reference: r.runaway_reference,
+            measure: r.measure,
+        });
+        let mut sim = Self::empty(
+            Comm::new(comm),
+            grid,
+            builder.boundary,
+            builder.kernel,
+            settings,
+        )?;
+        sim.distribute(&builder.particles, builder.bodies, resume)?;
+        Ok(sim)
     }
 
-    /// [`Self::with_bodies`]; with `resume` (a restart at that step), the particles keep
-    /// their forces and the bodies their state (no preparation, no force evaluation).
-    #[allow(clippy::too_many_arguments)]
-    fn assemble(
-        comm: SimpleCommunicator,
+    /// A simulation holding nothing yet ([`Self::distribute`] fills it).
+    pub(super) fn empty(
+        comm: Comm,
         grid: Option<RankGrid<D>>,
-        boundary: B,
-        particles: &Particles<D>,
-        mut bodies: C,
-        force: F,
-        config: DistributedConfig,
-        resume: Option<u64>,
+        boundary: SimBox<D>,
+        kernel: Box<dyn PairKernel<D>>,
+        settings: Settings,
     ) -> Result<Self> {
-        let rank = comm.rank() as usize;
-        let size = comm.size() as usize;
+        let rc = kernel.cutoff();
+        crate::error::positive("r_c", rc)?;
+        let skin = settings.skin.unwrap_or(DEFAULT_SKIN * rc);
+        let size = comm.size();
         let grid = match grid {
             Some(g) => g,
-            None => RankGrid::choose(size, boundary.lengths(), force.cutoff() + config.skin)?,
+            None => RankGrid::choose(size, boundary.lengths(), rc + skin)?,
         };
         if grid.n_ranks() != size {
             return Err(DpdError::InvalidParameter {
@@ -312,37 +324,86 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                 reason: "must be made for the box of the boundary",
             });
         }
-        crate::error::positive("dt", config.dt)?;
-        crate::error::non_negative("skin", config.skin)?;
-        let rc = force.cutoff();
-        boundary.check_range(rc + config.skin)?;
-        let max_displacement = match config.max_displacement {
-            Some(l) => crate::error::positive("max_displacement", l)?,
-            None => 0.5 * rc,
-        };
+        boundary.check_range(rc + skin)?;
+        let max_displacement = settings.max_displacement.unwrap_or(0.5 * rc);
+        let mut interactions = Interactions::new(kernel, &boundary, skin)?;
+        interactions.set_threads(settings.threads);
+        Ok(Self {
+            grid,
+            boundary,
+            particles: Particles::new(),
+            interactions,
+            bodies: Box::new(crate::bodies::NoBodies),
+            noise: PairNoise::new(settings.seed),
+            settings,
+            skin,
+            max_displacement,
+            runaway_reference: 0.0,
+            step: 0,
+            n_global: 0,
+            owned: Vec::new(),
+            reference: Vec::new(),
+            body_member: Vec::new(),
+            strain_at_rebuild: 0.0,
+            send_ids: vec![Vec::new(); size],
+            recv_ids: vec![Vec::new(); size],
+            scratch: Vec::new(),
+            stats: ExchangeStats::default(),
+            rebuilt: true,
+            ops: Operations::default(),
+            modes: Vec::new(),
+            comm,
+        })
+    }
+
+    /// Take this rank's share of the whole set `particles` and `bodies` (the same on every
+    /// rank): the bodies whose centre is in its domain, their particles, and the other
+    /// particles in its domain. A fresh run (`resume` `None`) prepares the bodies and computes
+    /// the forces of step 0; a restarted one keeps the particles' forces (computed with the
+    /// last step's predicted velocities), the bodies' state, the step count and, on rank 0
+    /// (so that the ranks' sum is the whole box's), the last measure.
+    pub(super) fn distribute(
+        &mut self,
+        particles: &Particles<D>,
+        mut bodies: Box<dyn BodyHooks<D>>,
+        resume: Option<Resumed>,
+    ) -> Result<()> {
+        let (rank, size) = (self.comm.rank(), self.comm.size());
         let n_global = particles.len();
-        let mut interactions = Interactions::new(force, &boundary, config.skin)?;
-        interactions.set_threads(config.threads);
-        // this rank's share: the bodies whose centre is in its domain, their particles, and
-        // the other particles in its domain
+        let n_species = self.interactions.kernel().n_species();
+        if let Some(k) = particles
+            .species
+            .iter()
+            .position(|&s| s as usize >= n_species)
+        {
+            return Err(DpdError::UnknownSpecies {
+                index: particles.id[k] as usize,
+                species: particles.species[k] as usize,
+                n_species,
+            });
+        }
+        let threads = self.settings.threads;
+        let Some(set) = body_set_mut(&mut *bodies) else {
+            return Err(not_distributed(&*bodies));
+        };
         let mut body_owner = vec![u32::MAX; n_global];
-        let mut keep = Vec::with_capacity(bodies.n_bodies());
-        for b in 0..bodies.n_bodies() {
-            let mut c = bodies.centre_of(b);
-            boundary.wrap(&mut c);
-            let to = grid.owner(c);
-            for &id in bodies.members_of(b) {
+        let mut keep = Vec::with_capacity(set.count());
+        for b in 0..set.count() {
+            let mut c = set.centre_of(b);
+            self.boundary.wrap(&mut c);
+            let to = self.grid.owner(c);
+            for &id in set.members_of(b) {
                 if let Some(slot) = body_owner.get_mut(id as usize) {
                     *slot = to as u32;
                 }
             }
             keep.push(to == rank);
         }
-        bodies.rebuild(&keep, &[], config.threads)?;
+        set.rebuild(&keep, &[], threads)?;
         let mut mine = ParticleArrays::<D>::default();
         let mut owned = vec![0.0; n_global];
         for k in 0..particles.len() {
-            let Some((r, v)) = particles.wrapped(&boundary, k) else {
+            let Some((r, v)) = particles.wrapped(&self.boundary, k) else {
                 continue;
             };
             if !r.is_finite() {
@@ -353,7 +414,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             }
             let id = particles.id[k];
             let to = match body_owner[id as usize] {
-                u32::MAX => grid.owner(r),
+                u32::MAX => self.grid.owner(r),
                 b => b as usize,
             };
             if to == rank {
@@ -368,34 +429,40 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                 mine.species.push(particles.species[k]);
                 mine.id.push(id);
                 mine.group.push(particles.group[k]);
-                owned[particles.id[k] as usize] = 1.0;
+                owned[id as usize] = 1.0;
             }
         }
-        let mut sim = Self {
-            comm,
-            rank,
-            size,
-            grid,
-            boundary,
-            particles: Particles::new(),
-            interactions,
-            bodies,
-            noise: PairNoise::new(config.seed),
-            config,
-            max_displacement,
-            step: resume.unwrap_or(0),
-            n_global,
-            owned,
-            reference: vec![Vect::<D>::ZERO; n_global],
-            body_member: body_owner.iter().map(|&o| o != u32::MAX).collect(),
-            strain_at_rebuild: 0.0,
-            send_ids: vec![Vec::new(); size],
-            recv_ids: vec![Vec::new(); size],
-            scratch: Vec::new(),
-            stats: ExchangeStats::default(),
-            rebuilt: true,
+        self.bodies = bodies;
+        self.n_global = n_global;
+        self.owned = owned;
+        self.reference = vec![Vect::<D>::ZERO; n_global];
+        self.body_member = body_owner.iter().map(|&o| o != u32::MAX).collect();
+        self.strain_at_rebuild = 0.0;
+        self.send_ids = vec![Vec::new(); size];
+        self.recv_ids = vec![Vec::new(); size];
+        self.stats = ExchangeStats::default();
+        self.rebuilt = true;
+        // a new list: nothing of a previous distribution is kept
+        let mut interactions = Interactions::new(
+            self.interactions.kernel().clone_kernel(),
+            &self.boundary,
+            self.skin,
+        )?;
+        interactions.set_threads(threads);
+        self.interactions = interactions;
+        self.step = resume.map_or(0, |r| r.step);
+        self.runaway_reference = match resume {
+            Some(r) => r.runaway_reference,
+            None => {
+                // what a serial build takes (the same whole set on every rank, the same bits)
+                let initial = crate::observe::kinetic_temperature(particles, &self.boundary);
+                match self.interactions.kernel().temperature() {
+                    Some(t) if t > 0.0 => t.max(initial),
+                    _ => initial,
+                }
+            }
         };
-        let total = sim.sum_in_rank_order(&[mine.pos.len() as f64])?[0];
+        let total = self.comm.sum_in_rank_order(&[mine.pos.len() as f64])[0];
         if total != n_global as f64 {
             return Err(DpdError::InvalidParameter {
                 name: "particles",
@@ -403,39 +470,41 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                 reason: "every rank must be given the same whole set",
             });
         }
-        if resume.is_some() {
-            let outcome = sim.build_local(mine, false, false);
-            sim.agree(outcome)?;
-            return Ok(sim);
+        if let Some(r) = resume {
+            let outcome = self.build_local(mine, false, false);
+            if rank == 0 {
+                *self.interactions.measure_mut() = r.measure;
+            }
+            return self.comm.agree(outcome);
         }
-        let outcome = sim.build_local(mine, false, true).and_then(|()| {
-            sim.interactions
-                .refresh(&mut sim.particles, &sim.boundary, 0)?;
-            let ctx = PairContext::new(sim.noise, 0, sim.config.dt);
-            all_forces::<D, B, F, C, { pass::ALL }>(
-                &mut sim.interactions,
-                &mut sim.bodies,
-                &mut sim.particles,
+        let outcome = self.build_local(mine, false, true).and_then(|()| {
+            self.interactions
+                .refresh(&mut self.particles, &self.boundary, 0)?;
+            let ctx = PairContext::new(self.noise, 0, self.settings.dt);
+            all_forces(
+                &mut self.interactions,
+                &mut *self.bodies,
+                &mut self.particles,
                 None,
-                &sim.boundary,
+                &self.boundary,
                 &ctx,
+                Pass::All,
                 true,
             )?;
-            sim.zero_halo_forces();
+            self.zero_halo_forces();
             Ok(())
         });
-        sim.agree(outcome)?;
-        Ok(sim)
+        self.comm.agree(outcome)
     }
 
-    /// This rank's index in the communicator.
+    /// This rank's index in the communicator (not collective).
     pub fn rank(&self) -> usize {
-        self.rank
+        self.comm.rank()
     }
 
     /// Number of ranks.
     pub fn size(&self) -> usize {
-        self.size
+        self.comm.size()
     }
 
     /// The rank grid.
@@ -444,18 +513,58 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
     }
 
     /// The box (every rank holds the same clock).
-    pub fn boundary(&self) -> &B {
+    pub fn boundary(&self) -> &SimBox<D> {
         &self.boundary
     }
 
     /// The bodies this rank owns (not collective).
-    pub fn local_bodies(&self) -> &C {
-        &self.bodies
+    pub fn local_bodies(&self) -> &dyn BodyHooks<D> {
+        &*self.bodies
+    }
+
+    /// The pair force and this rank's neighbour list (not collective).
+    pub fn interactions(&self) -> &Interactions<D> {
+        &self.interactions
+    }
+
+    /// The integrator: Groot-Warren velocity Verlet.
+    pub fn integrator(&self) -> GrootWarren {
+        self.settings.integrator
     }
 
     /// Steps taken.
     pub fn step_count(&self) -> u64 {
         self.step
+    }
+
+    /// Simulated time `steps * dt`.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.settings.dt
+    }
+
+    /// Time step.
+    pub fn dt(&self) -> f64 {
+        self.settings.dt
+    }
+
+    /// Seed of the pair noise.
+    pub fn seed(&self) -> u64 {
+        self.settings.seed
+    }
+
+    /// The Verlet skin (fixed; the halo is `r_c + skin` wide, plus the bodies' extent).
+    pub fn skin(&self) -> f64 {
+        self.skin
+    }
+
+    /// The threads of each rank (the results do not depend on them).
+    pub fn threads(&self) -> Threads {
+        self.settings.threads
+    }
+
+    /// The run's description ([`SimulationBuilder::describe`]).
+    pub fn description(&self) -> Option<&str> {
+        self.settings.description.as_deref()
     }
 
     /// Total number of particles.
@@ -492,116 +601,51 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             s.halo as f64,
             s.halo_sent as f64,
             s.bytes_sent_last_step as f64,
+            s.bytes_sent as f64,
             s.rebuilds as f64,
             s.migrated as f64,
             s.bodies as f64,
             s.halo_width,
         ];
-        let all = self.all_gather(&mine);
-        (self.rank == 0).then(|| {
+        let all = self.comm.all_gather(&mine);
+        (self.comm.rank() == 0).then(|| {
             all.chunks(mine.len())
                 .map(|c| ExchangeStats {
                     owned: c[0] as usize,
                     halo: c[1] as usize,
                     halo_sent: c[2] as usize,
                     bytes_sent_last_step: c[3] as usize,
-                    rebuilds: c[4] as u64,
-                    migrated: c[5] as u64,
-                    bodies: c[6] as usize,
-                    halo_width: c[7],
+                    bytes_sent: c[4] as u64,
+                    rebuilds: c[5] as u64,
+                    migrated: c[6] as u64,
+                    bodies: c[7] as usize,
+                    halo_width: c[8],
                 })
                 .collect()
         })
     }
 
-    /// Every rank's `values` (the same length on every rank), concatenated in rank order.
-    fn all_gather(&self, values: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; values.len() * self.size];
-        self.comm.all_gather_into(values, &mut out[..]);
-        out
-    }
-
-    /// The sum over the ranks of `values`, added in rank order, the same bits on every rank
-    /// (whatever order messages arrive in).
-    pub fn sum_in_rank_order(&self, values: &[f64]) -> Result<Vec<f64>> {
-        let all = self.all_gather(values);
-        let mut sum = vec![0.0; values.len()];
-        for part in all.chunks(values.len().max(1)) {
-            for (s, x) in sum.iter_mut().zip(part) {
-                *s += x;
-            }
-        }
-        Ok(sum)
+    /// The sum over the ranks of `values` (the same length on every rank), added in rank
+    /// order: the same bits on every rank, whatever order messages arrive in.
+    pub fn sum_in_rank_order(&self, values: &[f64]) -> Vec<f64> {
+        self.comm.sum_in_rank_order(values)
     }
 
     /// Make every rank return an error when any rank has one: the failing rank returns its
-    /// own, the others a [`DpdError::InvalidParameter`] naming the rank that failed (so that
-    /// no rank is left waiting in a collective for one that stopped).
-    fn agree(&self, outcome: Result<()>) -> Result<()> {
-        let flag = [if outcome.is_err() { 1.0 } else { 0.0 }];
-        let all = self.all_gather(&flag);
-        match outcome {
-            Err(e) => Err(e),
-            Ok(()) => match all.iter().position(|&f| f != 0.0) {
-                None => Ok(()),
-                Some(r) => Err(DpdError::InvalidParameter {
-                    name: "rank",
-                    value: r.to_string(),
-                    reason: "failed in this step (its error is reported there)",
-                }),
-            },
-        }
-    }
-
-    /// Send `send[q]` to every rank `q` (nothing to oneself); returns what arrived, in rank
-    /// order, and how many floats came from each rank.
-    fn exchange<T: Equivalence + Copy + Default>(&self, send: &[Vec<T>]) -> (Vec<T>, Vec<usize>) {
-        let counts: Vec<Count> = send.iter().map(|s| s.len() as Count).collect();
-        let mut recv_counts = vec![0 as Count; self.size];
-        self.comm.all_to_all_into(&counts[..], &mut recv_counts[..]);
-        let displs: Vec<Count> = counts
-            .iter()
-            .scan(0, |acc, &c| {
-                let d = *acc;
-                *acc += c;
-                Some(d)
-            })
-            .collect();
-        let recv_displs: Vec<Count> = recv_counts
-            .iter()
-            .scan(0, |acc, &c| {
-                let d = *acc;
-                *acc += c;
-                Some(d)
-            })
-            .collect();
-        // buffers with an allocation even when empty: an empty vector's dangling pointer to a
-        // byte is 0x1, which MPI reads as MPI_IN_PLACE
-        let sent: usize = send.iter().map(Vec::len).sum();
-        let mut flat: Vec<T> = Vec::with_capacity(sent.max(1));
-        for s in send {
-            flat.extend_from_slice(s);
-        }
-        let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
-        let mut recv: Vec<T> = Vec::with_capacity(total.max(1));
-        recv.resize(total, T::default());
-        {
-            let sp = Partition::new(&flat[..], &counts[..], &displs[..]);
-            let mut rp = PartitionMut::new(&mut recv[..], &recv_counts[..], &recv_displs[..]);
-            self.comm.all_to_all_varcount_into(&sp, &mut rp);
-        }
-        (recv, recv_counts.iter().map(|&c| c as usize).collect())
+    /// own, the others one naming it. For a program's own work between runs (writing a file on
+    /// rank 0, say), so that no rank is left waiting for one that stopped.
+    pub fn agree(&self, outcome: Result<()>) -> Result<()> {
+        self.comm.agree(outcome)
     }
 
     /// The velocity the force evaluation uses for the particle at storage index `k`:
     /// Groot-Warren's prediction `v + (lambda - 1/2) dt f / m`, or `v` itself when
-    /// `predicted` is false or `lambda = 1/2` (the same operations as
-    /// [`GrootWarren`]'s step).
+    /// `predicted` is false or `lambda = 1/2` (the same operations as [`GrootWarren`]'s step).
     fn force_velocity(&self, k: usize, predicted: bool) -> Vect<D> {
         let p = &self.particles;
-        let lambda = self.config.integrator.lambda();
+        let lambda = self.settings.integrator.lambda();
         if predicted && lambda != 0.5 {
-            let extra = (lambda - 0.5) * self.config.dt;
+            let extra = (lambda - 0.5) * self.settings.dt;
             p.vel[k] + p.force[k] * (extra * p.inv_mass[k])
         } else {
             p.vel[k]
@@ -609,10 +653,15 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
     }
 
     /// Storage indices of the owned particles, in storage order.
-    fn owned_indices(&self) -> Vec<usize> {
+    pub(super) fn owned_indices(&self) -> Vec<usize> {
         (0..self.particles.len())
             .filter(|&k| self.owned[self.particles.id[k] as usize] == 1.0)
             .collect()
+    }
+
+    /// The decomposition's view of this rank's bodies.
+    fn body_set(&self) -> Result<&dyn BodySet<D>> {
+        body_set(&*self.bodies).ok_or_else(|| not_distributed(&*self.bodies))
     }
 
     /// Move every owned body whose wrapped centre left this rank's domain, with all its
@@ -620,20 +669,23 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
     /// it; returns this rank's owned particles afterwards (those kept, in storage order, then
     /// the arrivals in rank order) and the bytes sent.
     fn migrate(&mut self) -> Result<(ParticleArrays<D>, usize)> {
+        let (rank, size) = (self.comm.rank(), self.comm.size());
+        let active = self.bodies.active();
         // the bodies first: their particles go where their centre goes
-        let mut body_to = vec![Vec::<u8>::new(); self.size];
-        let mut keep = vec![true; self.bodies.n_bodies()];
+        let mut body_to = vec![Vec::<u8>::new(); size];
         let mut member_to: Vec<(u32, usize)> = Vec::new();
+        let set = self.body_set()?;
+        let mut keep = vec![true; set.count()];
         for (b, kept) in keep.iter_mut().enumerate() {
-            let mut c = self.bodies.centre_of(b);
+            let mut c = set.centre_of(b);
             self.boundary.wrap(&mut c);
             let to = self.grid.owner(c);
-            if to != self.rank {
+            if to != rank {
                 *kept = false;
-                let bytes = self.bodies.encode_one(b);
+                let bytes = set.encode_one(b)?;
                 body_to[to].extend((bytes.len() as u64).to_le_bytes());
                 body_to[to].extend(bytes);
-                member_to.extend(self.bodies.members_of(b).iter().map(|&id| (id, to)));
+                member_to.extend(set.members_of(b).iter().map(|&id| (id, to)));
             }
         }
         member_to.sort_unstable();
@@ -644,7 +696,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                 .map(|k| member_to[k].1)
         };
         let mut kept = ParticleArrays::<D>::default();
-        let mut send = vec![Vec::new(); self.size];
+        let mut send = vec![Vec::new(); size];
         let mut left = 0;
         for k in self.owned_indices() {
             let p = &self.particles;
@@ -653,11 +705,11 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             let id = p.id[k];
             let to = if self.body_member[id as usize] {
                 // a body's particle stays with its body (here unless the body leaves)
-                body_member(id).unwrap_or(self.rank)
+                body_member(id).unwrap_or(rank)
             } else {
                 self.grid.owner(r)
             };
-            if to == self.rank {
+            if to == rank {
                 kept.pos.push(r);
                 kept.vel.push(v);
                 kept.force.push(p.force[k]);
@@ -678,7 +730,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
         }
         let bytes = 8 * send.iter().map(Vec::len).sum::<usize>()
             + body_to.iter().map(Vec::len).sum::<usize>();
-        let (recv, _) = self.exchange(&send);
+        let (recv, _) = self.comm.exchange(&send);
         for rec in recv.chunks(migrant_len::<D>()) {
             let id = rec[0] as u32;
             let d = D::D;
@@ -692,8 +744,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             kept.force.push(read_vec::<D>(&rec[4 + 2 * d..]));
             self.owned[id as usize] = 1.0;
         }
-        if C::ACTIVE {
-            let (recv, _) = self.exchange(&body_to);
+        if active {
+            let (recv, _) = self.comm.exchange(&body_to);
             let mut arrivals = Vec::new();
             let mut at = 0;
             while at + 8 <= recv.len() {
@@ -703,65 +755,64 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                 arrivals.push(&recv[at + 8..at + 8 + len]);
                 at += 8 + len;
             }
-            self.bodies.rebuild(&keep, &arrivals, self.config.threads)?;
+            let threads = self.settings.threads;
+            let Some(set) = body_set_mut(&mut *self.bodies) else {
+                return Err(not_distributed(&*self.bodies));
+            };
+            set.rebuild(&keep, &arrivals, threads)?;
         }
         self.stats.migrated += left as u64;
         Ok((kept, bytes))
     }
 
-    /// The largest distance of a body's particle from the body's centre, over every rank's
-    /// bodies (the halo is widened by it: a body's particles may stand outside its owner's
-    /// domain by that much). Call with the owned particles in place.
-    fn body_extent(&self) -> Result<f64> {
-        let mut extent = 0.0f64;
-        for b in 0..self.bodies.n_bodies() {
-            let c = self.bodies.centre_of(b);
-            for &id in self.bodies.members_of(b) {
-                let k = self.particles.index_of(id).ok_or(lost("body member", id))?;
-                let (d, _) = self.boundary.minimum_image(self.particles.pos[k] - c);
-                extent = extent.max(d.length_squared().sqrt());
-            }
-        }
-        let all = self.all_gather(&[extent]);
-        Ok(all.into_iter().fold(0.0, f64::max))
-    }
-
     /// Make this rank's particle set from its owned particles `mine` (wrapped into the box)
     /// and new halo copies: every owned particle is sent to each rank whose domain widened by
-    /// `r_c + skin` contains one of its periodic (or Lees-Edwards) images.
-    /// At the start (`prepare`) the bodies' [`BodyHooks::prepare`] runs on the owned set first
-    /// (a frozen body places its particles on its sites): the copies must show its result.
+    /// the halo width contains one of its periodic (or Lees-Edwards) images. At the start
+    /// (`prepare`) the bodies' [`BodyHooks::prepare`] runs on the owned set first (a frozen
+    /// body places its particles on its sites): the copies must show its result.
     fn build_local(
         &mut self,
         mine: ParticleArrays<D>,
         predicted: bool,
         prepare: bool,
     ) -> Result<()> {
+        let (rank, size) = (self.comm.rank(), self.comm.size());
+        let active = self.bodies.active();
         let offset = self.boundary.image_offset();
-        let mut send = vec![Vec::new(); self.size];
+        let mut send = vec![Vec::new(); size];
         for ids in &mut self.send_ids {
             ids.clear();
         }
         // the owned set becomes the particle set first, so that `force_velocity` reads it
         let n_own = mine.pos.len();
         self.particles = Particles::from_arrays_in(mine, self.n_global)?;
-        if prepare && C::ACTIVE {
-            self.bodies.prepare(&mut self.particles, &self.boundary)?;
+        if active {
+            self.bodies.set_threads(self.settings.threads);
+            if prepare {
+                self.bodies.prepare(&mut self.particles, &self.boundary)?;
+            }
         }
-        let extent = if C::ACTIVE { self.body_extent()? } else { 0.0 };
-        let halo = self.interactions.force().cutoff() + self.config.skin + extent;
-        let mut marks = vec![false; self.size];
+        let extent = if active {
+            let p = &self.particles;
+            let local = extent(self.body_set()?, &self.boundary, |id| {
+                p.index_of(id).map(|k| p.pos[k])
+            })?;
+            self.comm
+                .all_gather(&[local])
+                .into_iter()
+                .fold(0.0, f64::max)
+        } else {
+            0.0
+        };
+        let halo = self.interactions.kernel().cutoff() + self.skin + extent;
+        let mut marks = vec![false; size];
         for k in 0..n_own {
             marks.fill(false);
             let r = self.particles.pos[k];
             self.grid.mark_halo_ranks(r, offset, halo, &mut marks);
             let v = self.force_velocity(k, predicted);
             let id = self.particles.id[k];
-            for (q, _) in marks
-                .iter()
-                .enumerate()
-                .filter(|&(q, &m)| m && q != self.rank)
-            {
+            for (q, _) in marks.iter().enumerate().filter(|&(q, &m)| m && q != rank) {
                 let s = &mut send[q];
                 s.extend([
                     id as f64,
@@ -774,7 +825,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             }
         }
         let bytes = 8 * send.iter().map(Vec::len).sum::<usize>();
-        let (recv, counts) = self.exchange(&send);
+        let (recv, counts) = self.comm.exchange(&send);
         let mut all = ParticleArrays::<D> {
             pos: std::mem::take(&mut self.particles.pos),
             vel: std::mem::take(&mut self.particles.vel),
@@ -814,7 +865,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
         self.interactions.set_measure_weights(self.owned.clone());
         self.stats.owned = n_own;
         self.stats.halo = n_halo;
-        self.stats.bodies = self.bodies.n_bodies();
+        self.stats.bodies = self.body_set()?.count();
         self.stats.halo_width = halo;
         self.stats.halo_sent = self.send_ids.iter().map(Vec::len).sum();
         self.stats.bytes_sent_last_step += bytes;
@@ -825,7 +876,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
     /// Send the halo copies' new positions and force velocities (the set chosen at the last
     /// rebuild) and write the ones received.
     fn update_halo(&mut self, predicted: bool) -> Result<()> {
-        let mut send = vec![Vec::new(); self.size];
+        let mut send = vec![Vec::new(); self.comm.size()];
         for (q, ids) in self.send_ids.iter().enumerate() {
             let s = &mut send[q];
             s.reserve(ids.len() * 2 * D::D);
@@ -836,7 +887,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             }
         }
         self.stats.bytes_sent_last_step = 8 * send.iter().map(Vec::len).sum::<usize>();
-        let (recv, _) = self.exchange(&send);
+        let (recv, _) = self.comm.exchange(&send);
         let mut recs = recv.chunks(2 * D::D);
         let p = &mut self.particles;
         for ids in &self.recv_ids {
@@ -866,28 +917,24 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             }
         }
         let failed = if local.is_err() { 1.0 } else { 0.0 };
-        let all = self.all_gather(&[max2, failed]);
+        let all = self.comm.all_gather(&[max2, failed]);
         if let Some(r) = all.chunks(2).position(|c| c[1] != 0.0) {
-            if r != self.rank {
-                return Err(DpdError::InvalidParameter {
-                    name: "rank",
-                    value: r.to_string(),
-                    reason: "failed in this step (its error is reported there)",
-                });
+            if r != self.comm.rank() {
+                return Err(super::comm::failed_elsewhere(r));
             }
         }
         let max2 = all.chunks(2).fold(
             0.0f64,
             |a, c| if c[0] > a || c[0].is_nan() { c[0] } else { a },
         );
-        let slide = if B::SHEARED {
+        let slide = if self.boundary.sheared() {
             (self.boundary.strain() - self.strain_at_rebuild).abs() * self.boundary.lengths().get(1)
         } else {
             0.0
         };
         // NaN (a particle gone astray) rebuilds, and the drift check reports it
         let reach = 2.0 * max2.sqrt() + slide;
-        Ok(reach.is_nan() || reach >= self.config.skin)
+        Ok(reach.is_nan() || reach >= self.skin)
     }
 
     fn zero_halo_forces(&mut self) {
@@ -899,15 +946,19 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
         }
     }
 
-    /// Advance by one step of Groot-Warren velocity Verlet. With `measure` the step's pair
-    /// virial and energy are recorded for [`Self::thermo`].
-    pub fn step(&mut self, measure: bool) -> Result<()> {
-        let dt = self.config.dt;
+    /// Advance by one step of Groot-Warren velocity Verlet (no operations act). With
+    /// `measure` the step's virial and energy are recorded.
+    pub(super) fn advance(&mut self, measure: bool) -> Result<()> {
+        let dt = self.settings.dt;
         let next = self.step + 1;
+        let threads = self.settings.threads;
+        if self.bodies.active() {
+            self.bodies.set_threads(threads);
+        }
         let drifted = {
             let mut parts = StepParts {
                 particles: &mut self.particles,
-                bodies: &mut self.bodies,
+                bodies: &mut *self.bodies,
                 boundary: &mut self.boundary,
                 interactions: &mut self.interactions,
                 noise: self.noise,
@@ -915,7 +966,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                 dt,
                 measure,
                 max_displacement: self.max_displacement,
-                threads: self.config.threads,
+                threads,
                 scratch: &mut self.scratch,
             };
             kick_and_drift(&mut parts)
@@ -933,7 +984,8 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             self.update_halo(true)
         };
         let outcome = exchanged.and_then(|()| self.forces_and_kick(next, measure));
-        self.agree(outcome)?;
+        self.comm.agree(outcome)?;
+        self.stats.bytes_sent += self.stats.bytes_sent_last_step as u64;
         self.step = next;
         Ok(())
     }
@@ -941,10 +993,10 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
     /// The end of a step: the list, the forces (at the predicted velocities), the last half
     /// kick.
     fn forces_and_kick(&mut self, next: u64, measure: bool) -> Result<()> {
-        let dt = self.config.dt;
+        let dt = self.settings.dt;
         self.interactions
             .refresh(&mut self.particles, &self.boundary, next)?;
-        let lambda = self.config.integrator.lambda();
+        let lambda = self.settings.integrator.lambda();
         let predicted = if lambda == 0.5 {
             None
         } else {
@@ -961,42 +1013,55 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             Some(self.scratch.as_slice())
         };
         let ctx = PairContext::new(self.noise, next, dt);
-        all_forces::<D, B, F, C, { pass::ALL }>(
+        all_forces(
             &mut self.interactions,
-            &mut self.bodies,
+            &mut *self.bodies,
             &mut self.particles,
             predicted,
             &self.boundary,
             &ctx,
+            Pass::All,
             measure,
         )?;
         self.zero_halo_forces();
-        half_kick(&mut self.particles, dt, self.config.threads);
-        if C::ACTIVE {
+        half_kick(&mut self.particles, dt, self.settings.threads);
+        if self.bodies.active() {
             self.bodies
                 .after_kick(&mut self.particles, &self.boundary, dt)?;
         }
         Ok(())
     }
 
-    /// Run `n` steps, measuring none.
-    pub fn run(&mut self, n: u64) -> Result<()> {
-        for _ in 0..n {
-            self.step(false)?;
-        }
-        Ok(())
-    }
-
-    /// The last measured step's pair virial and energy of this rank's share (pairs across two
-    /// ranks count half on each; not collective).
-    pub fn local_measure(&self) -> &VirialEnergy {
+    /// The last measured step's virial and energy of this rank's share (pairs across two
+    /// ranks count half on each; the bodies it owns whole; not collective).
+    pub fn local_measured(&self) -> &VirialEnergy {
         self.interactions.measure()
     }
 
+    /// The whole box's virial and energy of the last measured step: the ranks' shares summed
+    /// in rank order (the same bits on every rank).
+    pub fn measured(&self) -> VirialEnergy {
+        let local = *self.interactions.measure();
+        let mut m = Vec::with_capacity(10);
+        for row in &local.virial {
+            m.extend_from_slice(row);
+        }
+        m.push(local.energy);
+        let sum = self.comm.sum_in_rank_order(&m);
+        let mut total = VirialEnergy::default();
+        for a in 0..3 {
+            for b in 0..3 {
+                total.virial[a][b] = sum[3 * a + b];
+            }
+        }
+        total.energy = sum[9];
+        total
+    }
+
     /// Whole-box temperature, pressure tensor, momentum and energy (the virial and energy are
-    /// those of the last step run with `measure`). Each rank sums its own particles; the
-    /// ranks' sums are added in rank order.
-    pub fn thermo(&self) -> Result<DistributedThermo<D>> {
+    /// those of the last measured step). Each rank sums its own particles; the ranks' sums are
+    /// added in rank order.
+    pub fn thermo(&self) -> DistributedThermo<D> {
         let p = &self.particles;
         let d = D::D;
         // mass, sum m u, sum m u u^T (9), sum m v (d), virial (9), energy
@@ -1023,7 +1088,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             }
         }
         local[1 + 2 * d + 18] = w.energy;
-        let s = self.sum_in_rank_order(&local)?;
+        let s = self.comm.sum_in_rank_order(&local);
         let mass = s[0];
         let mean = Vect::<D>::from_fn(|a| s[1 + a] / mass);
         let volume = self.boundary.volume();
@@ -1038,55 +1103,62 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             .map(|a| s[1 + d + 3 * a + a] - mass * mean.get(a) * mean.get(a))
             .sum();
         let n = self.n_global as f64;
-        Ok(DistributedThermo {
+        DistributedThermo {
             kbt: twice_ke / (d as f64 * (n - 1.0)),
             pressure: (0..d).map(|a| tensor[a][a]).sum::<f64>() / d as f64,
             pressure_tensor: tensor,
             momentum: Vect::<D>::from_fn(|a| s[1 + d + 9 + a]),
             energy: s[1 + 2 * d + 18],
-        })
+        }
     }
 
-    /// Every rank's owned particles on rank 0, in id order (ids `0..N`), positions wrapped
-    /// into the box with the velocity shift of the wrap (`None` on the other ranks): for
-    /// output, checkpoints and comparisons.
+    /// Every rank's owned particles on rank 0 in id order (ids `0..N`), positions wrapped
+    /// into the box with the velocity shift of the wrap, with their forces and rigid groups
+    /// (`None` on the other ranks): for frames, checkpoints and comparisons. `O(N)` memory on
+    /// rank 0.
     pub fn gather(&self) -> Result<Option<Particles<D>>> {
-        let rec = 3 + 2 * D::D;
-        let mut mine = Vec::new();
-        for k in 0..self.particles.len() {
-            let p = &self.particles;
-            if self.owned[p.id[k] as usize] != 1.0 {
-                continue;
-            }
-            let Some((r, v)) = p.wrapped(&self.boundary, k) else {
-                continue;
+        self.gather_particles()
+    }
+
+    /// The one gather of the particles (see [`Self::gather`]): each rank's owned particles as
+    /// [`Record`]s, placed by id on rank 0.
+    fn gather_particles(&self) -> Result<Option<Particles<D>>> {
+        let p = &self.particles;
+        let mut mine = Vec::with_capacity(self.stats.owned);
+        let mut outcome = Ok(());
+        for k in self.owned_indices() {
+            let Some((pos, vel)) = p.wrapped(&self.boundary, k) else {
+                outcome = Err(lost("owned particle", p.id[k]));
+                break;
             };
-            mine.extend([p.id[k] as f64, p.species[k] as f64, p.mass[k]]);
-            push_vec::<D>(&mut mine, r);
-            push_vec::<D>(&mut mine, v);
+            mine.push(Record::<D> {
+                id: p.id[k],
+                species: p.species[k],
+                group: p.group[k],
+                mass: p.mass[k],
+                inv_mass: p.inv_mass[k],
+                pos,
+                vel,
+                force: p.force[k],
+            });
         }
-        let root = self.comm.process_at_rank(0);
-        let count = mine.len() as Count;
-        if self.rank != 0 {
-            root.gather_into(&count);
-            root.gather_varcount_into(&mine[..]);
-            return Ok(None);
-        }
-        let mut counts = vec![0 as Count; self.size];
-        root.gather_into_root(&count, &mut counts[..]);
-        let displs: Vec<Count> = counts
-            .iter()
-            .scan(0, |acc, &c| {
-                let d = *acc;
-                *acc += c;
-                Some(d)
-            })
-            .collect();
-        let mut all = vec![0.0; counts.iter().map(|&c| c as usize).sum()];
-        {
-            let mut part = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
-            root.gather_varcount_into_root(&mine[..], &mut part);
-        }
+        let bytes = outcome.and_then(|()| crate::io::encode(&mine));
+        let (bytes, outcome) = match bytes {
+            Ok(b) => (b, Ok(())),
+            Err(e) => (Vec::new(), Err(e)),
+        };
+        self.comm.agree(outcome)?;
+        let parts = self.comm.gather_to_root(&bytes)?;
+        let placed = parts.map(|parts| self.place_by_id(&parts)).transpose();
+        // rank 0's failure is every rank's: callers go on to other collectives
+        self.comm
+            .agree(placed.as_ref().map(|_| ()).map_err(Clone::clone))?;
+        placed
+    }
+
+    /// Rank 0: the whole set in id order from every rank's [`Record`]s (`parts`, the bytes
+    /// of each rank's list).
+    fn place_by_id(&self, parts: &[Vec<u8>]) -> Result<Particles<D>> {
         let n = self.n_global;
         let mut a = ParticleArrays::<D> {
             pos: vec![Vect::<D>::ZERO; n],
@@ -1100,21 +1172,26 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
             grouped: false,
         };
         let mut seen = vec![false; n];
-        for r in all.chunks(rec) {
-            let id = r[0] as usize;
-            if id >= n || seen[id] {
-                return Err(DpdError::InvalidParameter {
-                    name: "particle id",
-                    value: id.to_string(),
-                    reason: "is owned by two ranks (or is out of range)",
-                });
+        for part in parts {
+            let records: Vec<Record<D>> = crate::io::decode(part, "a rank's particles")?;
+            for r in records {
+                let id = r.id as usize;
+                if id >= n || seen[id] {
+                    return Err(DpdError::InvalidParameter {
+                        name: "particle id",
+                        value: id.to_string(),
+                        reason: "is owned by two ranks (or is out of range)",
+                    });
+                }
+                seen[id] = true;
+                a.species[id] = r.species;
+                a.group[id] = r.group;
+                a.mass[id] = r.mass;
+                a.inv_mass[id] = r.inv_mass;
+                a.pos[id] = r.pos;
+                a.vel[id] = r.vel;
+                a.force[id] = r.force;
             }
-            seen[id] = true;
-            a.species[id] = r[1] as u16;
-            a.mass[id] = r[2];
-            a.inv_mass[id] = 1.0 / r[2];
-            a.pos[id] = read_vec::<D>(&r[3..]);
-            a.vel[id] = read_vec::<D>(&r[3 + D::D..]);
         }
         if let Some(id) = seen.iter().position(|&s| !s) {
             return Err(DpdError::InvalidParameter {
@@ -1123,13 +1200,60 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                 reason: "is owned by no rank (lost in a migration)",
             });
         }
-        Particles::from_arrays(a).map(Some)
+        Particles::from_arrays(a)
     }
 
-    /// Check that every particle is owned by exactly one rank (collective; fails on every rank
-    /// if not), that no rank holds an id twice, and, after a rebuild, that each rank owns only
+    /// The whole state on rank 0 (`None` elsewhere): every particle in id order
+    /// ([`Self::gather`]) and every body, in the order of its first particle id, as one set
+    /// of the bodies' type. Fails on every rank when any fails.
+    pub(super) fn gather_state(&self) -> Result<Option<Gathered<D>>> {
+        let particles = self.gather_particles()?;
+        // each body keyed by its first particle id
+        let mine = self.body_set().and_then(|set| {
+            let mut keyed: Vec<(u32, Vec<u8>)> = Vec::with_capacity(set.count());
+            for b in 0..set.count() {
+                let key = set.members_of(b).first().copied().unwrap_or(u32::MAX);
+                keyed.push((key, set.encode_one(b)?));
+            }
+            crate::io::encode(&keyed)
+        });
+        let (mine, outcome) = match mine {
+            Ok(b) => (b, Ok(())),
+            Err(e) => (Vec::new(), Err(e)),
+        };
+        self.comm.agree(outcome)?;
+        let parts = self.comm.gather_to_root(&mine)?;
+        let whole = match (particles, parts) {
+            (Some(particles), Some(parts)) => self
+                .assemble_bodies(&parts)
+                .map(|bodies| Some(Gathered { particles, bodies })),
+            _ => Ok(None),
+        };
+        self.comm
+            .agree(whole.as_ref().map(|_| ()).map_err(Clone::clone))?;
+        whole
+    }
+
+    /// Rank 0: the whole body set from every rank's keyed bodies, in the order of their
+    /// first particle id.
+    fn assemble_bodies(&self, parts: &[Vec<u8>]) -> Result<Box<dyn BodyHooks<D>>> {
+        let mut keyed: Vec<(u32, Vec<u8>)> = Vec::new();
+        for part in parts {
+            keyed.extend(crate::io::decode::<Vec<(u32, Vec<u8>)>>(
+                part,
+                "a rank's bodies",
+            )?);
+        }
+        keyed.sort_by_key(|&(k, _)| k);
+        let bytes: Vec<&[u8]> = keyed.iter().map(|(_, b)| b.as_slice()).collect();
+        self.body_set()?.assemble(&bytes)
+    }
+
+    /// Check that every particle is owned by exactly one rank (fails on every rank if not),
+    /// that no rank holds an id twice, and, after a rebuild, that each rank owns only
     /// particles in its own domain and bodies whose centre is in it, with all their particles.
     pub fn check_ids(&self) -> Result<()> {
+        let rank = self.comm.rank();
         let mut outcome = Ok(());
         let n_owned = self.owned.iter().filter(|&&o| o == 1.0).count();
         let held = self.owned_indices().len();
@@ -1148,7 +1272,7 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                     continue;
                 }
                 if let Some((r, _)) = p.wrapped(&self.boundary, k) {
-                    if self.grid.owner(r) != self.rank {
+                    if self.grid.owner(r) != rank {
                         outcome = Err(DpdError::InvalidParameter {
                             name: "particle id",
                             value: p.id[k].to_string(),
@@ -1158,25 +1282,27 @@ impl<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>
                     }
                 }
             }
-            for b in 0..self.bodies.n_bodies() {
-                let mut c = self.bodies.centre_of(b);
-                self.boundary.wrap(&mut c);
-                let members_here = self
-                    .bodies
-                    .members_of(b)
-                    .iter()
-                    .all(|&id| self.is_owned(id) && self.particles.index_of(id).is_some());
-                if self.grid.owner(c) != self.rank || !members_here {
-                    outcome = Err(DpdError::InvalidParameter {
-                        name: "body",
-                        value: format!("centre {c}"),
-                        reason: "is held by a rank that does not hold its centre or particles",
-                    });
-                    break;
+            if let Ok(set) = self.body_set() {
+                for b in 0..set.count() {
+                    let mut c = set.centre_of(b);
+                    self.boundary.wrap(&mut c);
+                    let members_here = set
+                        .members_of(b)
+                        .iter()
+                        .all(|&id| self.is_owned(id) && self.particles.index_of(id).is_some());
+                    if self.grid.owner(c) != rank || !members_here {
+                        outcome = Err(DpdError::InvalidParameter {
+                            name: "body",
+                            value: format!("centre {c}"),
+                            reason: "is held by a rank that does not hold its centre or particles",
+                        });
+                        break;
+                    }
                 }
             }
         }
-        let gathered = self.gather().map(|_| ());
-        self.agree(outcome.and(gathered))
+        // every rank takes part in the gather, which finds ids owned twice or by no rank
+        let gathered = self.gather_particles().map(|_| ());
+        self.comm.agree(outcome.and(gathered))
     }
 }

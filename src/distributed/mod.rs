@@ -69,12 +69,21 @@ mod grid;
 pub use grid::RankGrid;
 
 #[cfg(feature = "mpi")]
+mod bodies;
+#[cfg(feature = "mpi")]
+mod checkpoint;
+#[cfg(feature = "mpi")]
+mod comm;
+#[cfg(feature = "mpi")]
 mod domain;
 #[cfg(feature = "mpi")]
-pub use domain::{
-    read_checkpoint, CheckpointBodies, DistributedConfig, DistributedSimulation, DistributedThermo,
-    ExchangeStats, MigratingBodies, DISTRIBUTED_SECTION,
-};
+mod operations;
+#[cfg(feature = "mpi")]
+pub use checkpoint::{read_checkpoint, DISTRIBUTED_SECTION};
+#[cfg(feature = "mpi")]
+pub use domain::{DistributedSimulation, DistributedThermo, ExchangeStats, DEFAULT_SKIN};
+#[cfg(feature = "mpi")]
+pub use operations::{DistributedOperation, RankView};
 
 /// The MPI crate this module is built on (the standard Rust binding to the system's MPI),
 /// re-exported so that programs use the same version.

@@ -1,0 +1,215 @@
+//! The MPI collectives of the decomposition, in one place: every whole-box number is a sum of
+//! the ranks' parts added in rank order, every rank learns of another's failure at the next
+//! collective, and variable-length data moves as counts then contents.
+//!
+//! Every buffer handed to MPI has an allocation even when it is empty: an empty vector's
+//! dangling pointer is `0x1`, which MPI reads as `MPI_IN_PLACE`.
+
+use crate::error::{DpdError, Result};
+use mpi::datatype::{Equivalence, Partition, PartitionMut};
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use mpi::Count;
+
+/// A communicator with its rank and size.
+pub(super) struct Comm {
+    comm: SimpleCommunicator,
+    rank: usize,
+    size: usize,
+}
+
+impl std::fmt::Debug for Comm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Comm")
+            .field("rank", &self.rank)
+            .field("size", &self.size)
+            .finish()
+    }
+}
+
+/// The error the other ranks return when rank `r` failed.
+pub(super) fn failed_elsewhere(r: usize) -> DpdError {
+    DpdError::InvalidParameter {
+        name: "rank",
+        value: r.to_string(),
+        reason: "failed in this step (its error is reported there)",
+    }
+}
+
+/// A vector of `n` copies of `T::default()` with room for at least one (see the module docs).
+fn buffer<T: Copy + Default>(n: usize) -> Vec<T> {
+    let mut v = Vec::with_capacity(n.max(1));
+    v.resize(n, T::default());
+    v
+}
+
+/// Offsets of consecutive parts of lengths `counts`.
+fn displacements(counts: &[Count]) -> Vec<Count> {
+    counts
+        .iter()
+        .scan(0, |at, &c| {
+            let d = *at;
+            *at += c;
+            Some(d)
+        })
+        .collect()
+}
+
+impl Comm {
+    pub(super) fn new(comm: SimpleCommunicator) -> Self {
+        let rank = comm.rank() as usize;
+        let size = comm.size() as usize;
+        Self { comm, rank, size }
+    }
+
+    pub(super) fn rank(&self) -> usize {
+        self.rank
+    }
+
+    pub(super) fn size(&self) -> usize {
+        self.size
+    }
+
+    /// Every rank's `values` (the same length on every rank), concatenated in rank order.
+    pub(super) fn all_gather(&self, values: &[f64]) -> Vec<f64> {
+        if values.is_empty() {
+            return Vec::new();
+        }
+        let mut out = vec![0.0; values.len() * self.size];
+        self.comm.all_gather_into(values, &mut out[..]);
+        out
+    }
+
+    /// The sum over the ranks of `values`, added in rank order: the same bits on every rank,
+    /// whatever order the messages arrive in.
+    pub(super) fn sum_in_rank_order(&self, values: &[f64]) -> Vec<f64> {
+        let all = self.all_gather(values);
+        let mut sum = vec![0.0; values.len()];
+        for part in all.chunks(values.len().max(1)) {
+            for (s, x) in sum.iter_mut().zip(part) {
+                *s += x;
+            }
+        }
+        sum
+    }
+
+    /// Every rank returns an error when any rank has one: the failing rank its own, the
+    /// others one naming the first rank that failed (so that no rank is left waiting in a
+    /// collective for one that stopped).
+    pub(super) fn agree(&self, outcome: Result<()>) -> Result<()> {
+        let flag = [if outcome.is_err() { 1.0 } else { 0.0 }];
+        let all = self.all_gather(&flag);
+        match outcome {
+            Err(e) => Err(e),
+            Ok(()) => match all.iter().position(|&f| f != 0.0) {
+                None => Ok(()),
+                Some(r) => Err(failed_elsewhere(r)),
+            },
+        }
+    }
+
+    /// Send `send[q]` to every rank `q` (nothing to oneself); returns what arrived, in rank
+    /// order, and how many items came from each rank.
+    pub(super) fn exchange<T: Equivalence + Copy + Default>(
+        &self,
+        send: &[Vec<T>],
+    ) -> (Vec<T>, Vec<usize>) {
+        let counts: Vec<Count> = send.iter().map(|s| s.len() as Count).collect();
+        let mut recv_counts = vec![0 as Count; self.size];
+        self.comm.all_to_all_into(&counts[..], &mut recv_counts[..]);
+        let displs = displacements(&counts);
+        let recv_displs = displacements(&recv_counts);
+        let mut flat = buffer(0);
+        for s in send {
+            flat.extend_from_slice(s);
+        }
+        let total: usize = recv_counts.iter().map(|&c| c as usize).sum();
+        let mut recv = buffer(total);
+        {
+            let sp = Partition::new(&flat[..], &counts[..], &displs[..]);
+            let mut rp = PartitionMut::new(&mut recv[..], &recv_counts[..], &recv_displs[..]);
+            self.comm.all_to_all_varcount_into(&sp, &mut rp);
+        }
+        (recv, recv_counts.iter().map(|&c| c as usize).collect())
+    }
+
+    /// Every rank's `mine`, one part per rank in rank order, on rank 0 (`None` elsewhere).
+    /// Fails on every rank when the parts do not fit MPI's counts (2^31 - 1 items in all).
+    pub(super) fn gather_to_root<T: Equivalence + Copy + Default>(
+        &self,
+        mine: &[T],
+    ) -> Result<Option<Vec<Vec<T>>>> {
+        // the lengths first, on every rank: a part too large fails everywhere, not in MPI
+        let lengths = self.all_gather(&[mine.len() as f64]);
+        let total: f64 = lengths.iter().sum();
+        if total > Count::MAX as f64 {
+            return Err(DpdError::InvalidParameter {
+                name: "gathered items",
+                value: total.to_string(),
+                reason: "exceed the 2^31 - 1 one MPI gather carries",
+            });
+        }
+        let counts: Vec<Count> = lengths.iter().map(|&n| n as Count).collect();
+        let root = self.comm.process_at_rank(0);
+        let mut send = buffer(0);
+        send.extend_from_slice(mine);
+        if self.rank != 0 {
+            root.gather_varcount_into(&send[..]);
+            return Ok(None);
+        }
+        let displs = displacements(&counts);
+        let mut all = buffer(total as usize);
+        {
+            let mut part = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+            root.gather_varcount_into_root(&send[..], &mut part);
+        }
+        Ok(Some(
+            counts
+                .iter()
+                .zip(&displs)
+                .map(|(&c, &d)| all[d as usize..(d + c) as usize].to_vec())
+                .collect(),
+        ))
+    }
+
+    /// Rank 0's `bytes` (what `make` returns there; it runs on rank 0 only) on every rank.
+    /// When `make` fails, rank 0 returns its error and the others one naming rank 0.
+    pub(super) fn broadcast_from_root(
+        &self,
+        make: impl FnOnce() -> Result<Vec<u8>>,
+    ) -> Result<Vec<u8>> {
+        let root = self.comm.process_at_rank(0);
+        let (mut bytes, mut error) = (buffer(0), None);
+        if self.rank == 0 {
+            match make() {
+                Ok(b) => bytes = b,
+                Err(e) => error = Some(e),
+            }
+        }
+        // u64::MAX: rank 0 failed
+        let mut len = if error.is_some() {
+            u64::MAX
+        } else {
+            bytes.len() as u64
+        };
+        root.broadcast_into(&mut len);
+        if let Some(e) = error {
+            return Err(e);
+        }
+        if len == u64::MAX {
+            return Err(failed_elsewhere(0));
+        }
+        let n = usize::try_from(len).map_err(|_| DpdError::InvalidParameter {
+            name: "broadcast length",
+            value: len.to_string(),
+            reason: "does not fit this machine",
+        })?;
+        if self.rank != 0 {
+            bytes = buffer(n);
+        }
+        if n > 0 {
+            root.broadcast_into(&mut bytes[..]);
+        }
+        Ok(bytes)
+    }
+}
