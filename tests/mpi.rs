@@ -21,14 +21,10 @@
 //! momentum conserved; a serial checkpoint continues on every rank. The files go to the
 //! build's `CARGO_TARGET_TMPDIR`.
 
-use dpd_core::bodies::{NoBodies, SiteLayout, SuspensionSpec};
+use dpd_core::bodies::{NoBodies, RigidDim, SiteLayout, SuspensionSpec};
 use dpd_core::distributed::mpi;
-use dpd_core::distributed::{
-    read_checkpoint, CheckpointBodies, DistributedConfig, DistributedSimulation, MigratingBodies,
-    RankGrid,
-};
-use dpd_core::io::Persist;
-use dpd_core::parallel::Threads;
+use dpd_core::distributed::{read_checkpoint, DistributedSimulation, RankGrid};
+use dpd_core::forces::IntoKernel;
 use dpd_core::prelude::*;
 use mpi::topology::{Color, SimpleCommunicator};
 use mpi::traits::*;
@@ -41,17 +37,78 @@ struct Case<'a> {
     threads: usize,
 }
 
+/// How a case steps (the old `DistributedConfig`'s fields): Groot-Warren velocity Verlet,
+/// `dt`, seed, and the skin both runs use.
+#[derive(Clone, Copy, Debug)]
+struct Config {
+    integrator: GrootWarren,
+    dt: f64,
+    seed: u64,
+    skin: f64,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Self {
+            integrator: GrootWarren::velocity_verlet(),
+            dt: 0.01,
+            seed: 0,
+            skin: 0.3,
+        }
+    }
+}
+
+/// A case's scene: its builder (for the serial run and the distributed one alike) and the
+/// particles as given (before the bodies' preparation places a frozen body's constituents).
+#[derive(Clone)]
+struct Scene<D: RigidDim> {
+    builder: SimulationBuilder<D>,
+    particles: Particles<D>,
+}
+
+impl<D: RigidDim> Scene<D> {
+    /// The momentum scale of tests/conservation.rs: `sum m |v|` of the particles given.
+    fn scale(&self) -> f64 {
+        self.particles
+            .velocities()
+            .iter()
+            .zip(self.particles.masses())
+            .map(|(v, m)| m * v.length_squared().sqrt())
+            .sum()
+    }
+}
+
+fn scene<D: RigidDim>(
+    boundary: impl Into<SimBox<D>>,
+    particles: &Particles<D>,
+    bodies: impl BodyHooks<D>,
+    force: impl IntoKernel<D>,
+    config: Config,
+) -> Scene<D> {
+    let builder = SimulationBuilder::new(boundary, particles.clone(), force)
+        .bodies(bodies)
+        .integrator(config.integrator)
+        .dt(config.dt)
+        .seed(config.seed)
+        .skin(config.skin);
+    Scene {
+        builder,
+        particles: particles.clone(),
+    }
+}
+
 /// Bodies whose particles stand in more than one rank's domain.
-fn straddling<D: Dim, B: Boundary<D>, C: MigratingBodies<D>>(
-    bodies: &C,
+fn straddling<D: Dim, B: Boundary<D>>(
+    bodies: &dyn BodyHooks<D>,
     particles: &Particles<D>,
     boundary: &B,
     grid: &RankGrid<D>,
 ) -> usize {
-    (0..bodies.n_bodies())
-        .filter(|&b| {
-            let mut owners: Vec<usize> = bodies
-                .members_of(b)
+    bodies
+        .body_members()
+        .iter()
+        .filter(|members| {
+            let mut owners: Vec<usize> = members
                 .iter()
                 .map(|&id| {
                     let k = particles.index_of(id).unwrap();
@@ -66,15 +123,10 @@ fn straddling<D: Dim, B: Boundary<D>, C: MigratingBodies<D>>(
 
 /// Run `case` serially and distributed; returns (max position difference, max velocity
 /// difference, max momentum drift, rebuilds) on rank 0.
-#[allow(clippy::too_many_arguments)]
-fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>(
+fn compare<D: RigidDim>(
     world: &SimpleCommunicator,
     case: &Case<'_>,
-    boundary: B,
-    particles: &Particles<D>,
-    bodies: C,
-    force: F,
-    config: DistributedConfig,
+    scene: Scene<D>,
 ) -> Option<(f64, f64, f64, u64)> {
     // `MPI_TEST_ONLY=word` runs the cases whose name holds it
     if let Ok(only) = std::env::var("MPI_TEST_ONLY") {
@@ -82,71 +134,46 @@ fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>(
             return None;
         }
     }
-    let mut serial = SimulationBuilder::new(boundary.clone(), particles.clone(), force.clone())
-        .bodies(bodies.clone())
-        .integrator(config.integrator)
-        .dt(config.dt)
-        .seed(config.seed)
-        .skin(config.skin)
-        .build()
-        .unwrap();
+    let mut serial = scene.builder.clone().build().unwrap();
+    let particles = &scene.particles;
+    let boundary = *serial.boundary();
+    let active = serial.bodies().active();
     let grid = case
         .grid
         .map(|dims| RankGrid::<D>::new(dims, boundary.lengths()).unwrap());
-    let config = DistributedConfig {
-        threads: Threads::new(case.threads).unwrap(),
-        ..config
-    };
-    let straddle = straddling(
-        &bodies,
-        particles,
-        &boundary,
-        &grid.unwrap_or(
-            RankGrid::choose(world.size() as usize, boundary.lengths(), 1.0 + config.skin).unwrap(),
-        ),
-    );
-    let mut dist = DistributedSimulation::with_bodies(
+    let mut dist = DistributedSimulation::new(
         world.duplicate(),
         grid,
-        boundary,
-        particles,
-        bodies,
-        force,
-        config,
+        scene.builder.clone().threads(case.threads),
     )
     .unwrap();
+    let straddle = straddling(serial.bodies(), particles, &boundary, dist.grid());
     dist.check_ids().unwrap();
-    let p0 = dist.thermo().unwrap().momentum;
+    let p0 = dist.thermo().momentum;
     let serial_p0 = serial.particles().momentum();
     let (mut drift, mut serial_drift) = (0.0f64, 0.0f64);
-    // the momentum scale of tests/conservation.rs: sum m |v|
-    let scale: f64 = particles
-        .velocities()
-        .iter()
-        .zip(particles.masses())
-        .map(|(v, m)| m * v.length_squared().sqrt())
-        .sum();
+    let scale = scene.scale();
     let mut rebuilds = 0;
     let mut straddle_later = 0;
     for _ in 0..case.steps {
         serial.step().unwrap();
-        dist.step(false).unwrap();
+        dist.step().unwrap();
         if dist.rebuilt_last_step() {
             dist.check_ids().unwrap();
             rebuilds += 1;
-            if C::ACTIVE {
+            if active {
                 let here = straddling(
                     dist.local_bodies(),
                     dist.local_particles(),
                     dist.boundary(),
                     dist.grid(),
                 );
-                let all = dist.sum_in_rank_order(&[here as f64]).unwrap()[0] as usize;
+                let all = dist.sum_in_rank_order(&[here as f64])[0] as usize;
                 straddle_later = straddle_later.max(all);
             }
         }
-        let p = dist.thermo().unwrap().momentum;
-        let first = if B::SHEARED { 1 } else { 0 };
+        let p = dist.thermo().momentum;
+        let first = if boundary.sheared() { 1 } else { 0 };
         for a in first..D::D {
             drift = drift.max((p.get(a) - p0.get(a)).abs());
             let sp = serial.particles().momentum();
@@ -157,11 +184,11 @@ fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>(
     // two ranks counted half on each) against the serial ones
     let t = {
         serial.step_measured().unwrap();
-        dist.step(true).unwrap();
-        dist.thermo().unwrap()
+        dist.step_measured().unwrap();
+        dist.thermo()
     };
     let serial_kbt = kinetic_temperature(serial.particles(), serial.boundary());
-    let serial_p = pressure_tensor(serial.particles(), serial.boundary(), serial.pair_measure());
+    let serial_p = pressure_tensor(serial.particles(), serial.boundary(), serial.measured());
     let dp = (0..D::D * D::D)
         .map(|k| (t.pressure_tensor[k / D::D][k % D::D] - serial_p[k / D::D][k % D::D]).abs())
         .fold(0.0f64, f64::max);
@@ -190,7 +217,7 @@ fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>(
         dv = dv.max((all.velocities()[id] - v + shift).length_squared().sqrt());
     }
     let stats = stats.unwrap();
-    if C::ACTIVE {
+    if active {
         let n: usize = stats.iter().map(|s| s.bodies).sum();
         println!(
             "{:<34} {n} bodies, {straddle} straddling rank faces at the start, up to \
@@ -215,7 +242,7 @@ fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>(
     );
     // the bodies' tethers (H = 3000) carry forces 100 times the fluid's: the serial run itself
     // drifts by 1e-12 there; both are held to the repository's bound, 1e-12 of sum m |v|
-    let bound = if C::ACTIVE { 1e-12 * scale } else { 1e-12 };
+    let bound = if active { 1e-12 * scale } else { 1e-12 };
     println!(
         "{:<34} momentum drift {drift:.3e} (serial {serial_drift:.3e}, bound {bound:.1e})",
         case.name
@@ -268,36 +295,31 @@ fn standard_fluid_3d() -> (Particles<D3>, StandardDpd) {
 fn statistics(world: &SimpleCommunicator) {
     let (particles, force) = paper_fluid_2d();
     let boundary = LeesEdwards::<D2>::steady(10.0, 0.5).unwrap();
-    let config = DistributedConfig {
+    let config = Config {
         seed: 5,
-        ..DistributedConfig::default()
+        ..Config::default()
     };
-    let mut serial = SimulationBuilder::new(boundary, particles.clone(), force)
-        .dt(config.dt)
-        .seed(config.seed)
-        .skin(config.skin)
-        .build()
-        .unwrap();
-    let mut dist =
-        DistributedSimulation::new(world.duplicate(), None, boundary, &particles, force, config)
-            .unwrap();
+    let builder = scene(boundary, &particles, NoBodies, force, config).builder;
+    let mut serial = builder.clone().build().unwrap();
+    let mut dist = DistributedSimulation::new(world.duplicate(), None, builder).unwrap();
     let (skip, steps, every) = (500u64, 4000u64, 10u64);
     let (mut s_kbt, mut d_kbt, mut s_p, mut d_p) = (vec![], vec![], vec![], vec![]);
     for step in 1..=skip + steps {
         let measure = step > skip && step % every == 0;
-        dist.step(measure).unwrap();
         if measure {
+            dist.step_measured().unwrap();
             serial.step_measured().unwrap();
         } else {
+            dist.step().unwrap();
             serial.step().unwrap();
         }
         if measure {
-            let t = dist.thermo().unwrap();
+            let t = dist.thermo();
             d_kbt.push(t.kbt);
             d_p.push(t.pressure_tensor[0][1]);
             s_kbt.push(kinetic_temperature(serial.particles(), serial.boundary()));
             s_p.push(
-                pressure_tensor(serial.particles(), serial.boundary(), serial.pair_measure())[0][1],
+                pressure_tensor(serial.particles(), serial.boundary(), serial.measured())[0][1],
             );
         }
     }
@@ -357,16 +379,17 @@ fn differences<D: Dim, B: Boundary<D>>(
 
 /// Run `sim` for `steps` steps (every 10th measured); returns the largest change of the
 /// momentum's components that the box conserves (all but x under Lees-Edwards).
-fn run_conserving<D: Dim, B: Boundary<D> + Persist, F: PairForce<D>, C: CheckpointBodies<D>>(
-    sim: &mut DistributedSimulation<D, B, F, C>,
-    steps: u64,
-) -> f64 {
-    let p0 = sim.thermo().unwrap().momentum;
-    let first = if B::SHEARED { 1 } else { 0 };
+fn run_conserving<D: RigidDim>(sim: &mut DistributedSimulation<D>, steps: u64) -> f64 {
+    let p0 = sim.thermo().momentum;
+    let first = if sim.boundary().sheared() { 1 } else { 0 };
     let mut drift = 0.0f64;
     for k in 1..=steps {
-        sim.step(k % 10 == 0).unwrap();
-        let p = sim.thermo().unwrap().momentum;
+        if k % 10 == 0 {
+            sim.step_measured().unwrap();
+        } else {
+            sim.step().unwrap();
+        }
+        let p = sim.thermo().momentum;
         for a in first..D::D {
             drift = drift.max((p.get(a) - p0.get(a)).abs());
         }
@@ -377,42 +400,23 @@ fn run_conserving<D: Dim, B: Boundary<D> + Persist, F: PairForce<D>, C: Checkpoi
 /// A checkpoint after 100 steps, restarted on the same ranks and run 100 more, against an
 /// uninterrupted run of 200 steps: the two runs' checkpoints (every particle's position,
 /// velocity and force, every body, every rank's halo and list) must be the same bytes.
-#[allow(clippy::too_many_arguments)]
-fn restart_bitwise<D, B, F, C>(
+fn restart_bitwise<D: RigidDim>(
     world: &SimpleCommunicator,
     name: &str,
     grid: Option<&[usize]>,
-    boundary: B,
-    particles: &Particles<D>,
-    bodies: C,
-    force: F,
-    config: DistributedConfig,
-) where
-    D: Dim,
-    B: Boundary<D> + Persist,
-    F: PairForce<D>,
-    C: CheckpointBodies<D> + Clone,
-{
+    scene: Scene<D>,
+) {
+    let scene = scene.builder;
     if !selected(name) {
         return;
     }
     let size = world.size();
-    let grid = grid.map(|dims| RankGrid::<D>::new(dims, boundary.lengths()).unwrap());
-    let start = |bodies: C| {
-        DistributedSimulation::with_bodies(
-            world.duplicate(),
-            grid,
-            boundary.clone(),
-            particles,
-            bodies,
-            force.clone(),
-            config,
-        )
-        .unwrap()
-    };
-    let mut whole = start(bodies.clone());
+    let lengths = scene.clone().build().unwrap().boundary().lengths();
+    let grid = grid.map(|dims| RankGrid::<D>::new(dims, lengths).unwrap());
+    let start = || DistributedSimulation::new(world.duplicate(), grid, scene.clone()).unwrap();
+    let mut whole = start();
     run_conserving(&mut whole, 200);
-    let mut first = start(bodies);
+    let mut first = start();
     run_conserving(&mut first, 100);
     let slug: String = name
         .chars()
@@ -423,14 +427,8 @@ fn restart_bitwise<D, B, F, C>(
     let rebuilds_before = first.stats().rebuilds;
     drop(first);
     let ckpt = read_checkpoint(world, &path).unwrap();
-    let mut second = DistributedSimulation::<D, B, F, C>::restore(
-        world.duplicate(),
-        None,
-        &ckpt,
-        force,
-        config.threads,
-    )
-    .unwrap();
+    let mut second =
+        DistributedSimulation::<D>::restore(world.duplicate(), None, &ckpt, None).unwrap();
     second.check_ids().unwrap();
     assert_eq!(second.step_count(), 100, "{name}: step count");
     assert_eq!(second.grid().dims(), whole.grid().dims(), "{name}: grid");
@@ -446,15 +444,18 @@ fn restart_bitwise<D, B, F, C>(
              {dv:e} after 100 + 100 steps ({rebuilds_after} halo rebuilds after the restart), \
              momentum drift {drift:.2e}, checkpoints of {} bytes {}",
             whole.grid().dims(),
-            a.to_bytes().len(),
-            if a.to_bytes() == b.to_bytes() {
+            a.to_bytes().unwrap().len(),
+            if a.to_bytes().unwrap() == b.to_bytes().unwrap() {
                 "identical"
             } else {
                 "DIFFERENT"
             }
         );
         assert!(dr == 0.0 && dv == 0.0, "{name}: the restart is not bitwise");
-        assert!(a.to_bytes() == b.to_bytes(), "{name}: checkpoints differ");
+        assert!(
+            a.to_bytes().unwrap() == b.to_bytes().unwrap(),
+            "{name}: checkpoints differ"
+        );
         assert!(rebuilds_after > 0, "{name}: no rebuild after the restart");
     }
 }
@@ -463,24 +464,11 @@ fn restart_bitwise<D, B, F, C>(
 /// 1 rank and on every rank of the job, against the serial run restarted from the same file
 /// (positions within 1e-10 and velocities within 1e-9 after 100 steps, the momentum conserved);
 /// and a checkpoint of the serial run restarted on every rank.
-#[allow(clippy::too_many_arguments)]
-fn restart_elsewhere<D, B, F, C>(
-    world: &SimpleCommunicator,
-    name: &str,
-    boundary: B,
-    particles: &Particles<D>,
-    bodies: C,
-    force: F,
-    config: DistributedConfig,
-) where
-    D: Dim,
-    B: Boundary<D> + Persist,
-    F: PairForce<D>,
-    C: CheckpointBodies<D> + Clone + dpd_core::bodies::BodyHooks<D>,
-{
+fn restart_elsewhere<D: RigidDim>(world: &SimpleCommunicator, name: &str, scene: Scene<D>) {
     if !selected(name) {
         return;
     }
+    let active = scene.builder.clone().build().unwrap().bodies().active();
     let (rank, size) = (world.rank(), world.size());
     let writers = size.min(2);
     let slug: String = name
@@ -488,13 +476,7 @@ fn restart_elsewhere<D, B, F, C>(
         .map(|c| if c.is_alphanumeric() { c } else { '-' })
         .collect();
     let path = checkpoint_dir().join(format!("{slug}.np{size}.on{writers}.ckpt"));
-    let scale: f64 = particles
-        .velocities()
-        .iter()
-        .zip(particles.masses())
-        .map(|(v, m)| m * v.length_squared().sqrt())
-        .sum();
-    let bound = if C::ACTIVE { 1e-12 * scale } else { 1e-12 };
+    let bound = if active { 1e-12 * scene.scale() } else { 1e-12 };
     let color = |on: bool| {
         if on {
             Color::with_value(0)
@@ -503,26 +485,14 @@ fn restart_elsewhere<D, B, F, C>(
         }
     };
     if let Some(sub) = world.split_by_color(color(rank < writers)) {
-        let mut sim = DistributedSimulation::with_bodies(
-            sub,
-            None,
-            boundary.clone(),
-            particles,
-            bodies.clone(),
-            force.clone(),
-            config,
-        )
-        .unwrap();
+        let mut sim = DistributedSimulation::new(sub, None, scene.builder.clone()).unwrap();
         run_conserving(&mut sim, 100);
         sim.checkpoint(&path).unwrap();
     }
     // rank 0 wrote the file and reads it for every rank
     let ckpt = read_checkpoint(world, &path).unwrap();
-    let mut serial = SimulationBuilder::<D, B, F, GrootWarren, C>::restore(&ckpt, force.clone())
-        .unwrap()
-        .threads(1)
-        .build()
-        .unwrap();
+    let mut serial = Simulation::<D>::from_checkpoint(&ckpt).unwrap();
+    serial.set_threads(1).unwrap();
     assert_eq!(serial.step_count(), 100);
     for _ in 0..100 {
         serial.step().unwrap();
@@ -531,14 +501,7 @@ fn restart_elsewhere<D, B, F, C>(
     let alone = world.split_by_color(color(rank == 0));
     for (ranks, comm) in [(1, alone), (size, Some(world.duplicate()))] {
         let Some(comm) = comm else { continue };
-        let mut sim = DistributedSimulation::<D, B, F, C>::restore(
-            comm,
-            None,
-            &ckpt,
-            force.clone(),
-            config.threads,
-        )
-        .unwrap();
+        let mut sim = DistributedSimulation::<D>::restore(comm, None, &ckpt, None).unwrap();
         sim.check_ids().unwrap();
         let drift = run_conserving(&mut sim, 100);
         sim.check_ids().unwrap();
@@ -549,15 +512,7 @@ fn restart_elsewhere<D, B, F, C>(
         }
     }
     // and the other way: the serial run's checkpoint continued on every rank
-    let mut serial_first = SimulationBuilder::new(boundary, particles.clone(), force.clone())
-        .bodies(bodies)
-        .integrator(config.integrator)
-        .dt(config.dt)
-        .seed(config.seed)
-        .skin(config.skin)
-        .threads(1)
-        .build()
-        .unwrap();
+    let mut serial_first = scene.builder.threads(1).build().unwrap();
     for _ in 0..100 {
         serial_first.step().unwrap();
     }
@@ -565,14 +520,8 @@ fn restart_elsewhere<D, B, F, C>(
     for _ in 0..100 {
         serial_first.step().unwrap();
     }
-    let mut sim = DistributedSimulation::<D, B, F, C>::restore(
-        world.duplicate(),
-        None,
-        &from_serial,
-        force,
-        config.threads,
-    )
-    .unwrap();
+    let mut sim =
+        DistributedSimulation::<D>::restore(world.duplicate(), None, &from_serial, None).unwrap();
     let drift = run_conserving(&mut sim, 100);
     let back = sim.gather().unwrap();
     if rank != 0 {
@@ -598,7 +547,7 @@ fn restart_elsewhere<D, B, F, C>(
         );
     }
     assert_eq!(results.len(), 2, "{name}: both restarts ran");
-    if C::ACTIVE {
+    if active {
         // rank 0 of the one-rank restart holds every body
         assert!(results[0].4 > 0, "{name}: the bodies did not survive");
     }
@@ -624,8 +573,8 @@ fn checkpoints(
     f2: PaperDpd,
     p3: &Particles<D3>,
     f3: StandardDpd,
-    vv: DistributedConfig,
-    gw: DistributedConfig,
+    vv: Config,
+    gw: Config,
 ) {
     let size = world.size() as usize;
     let sheared2 = LeesEdwards::<D2>::steady(10.0, 1.0).unwrap();
@@ -645,52 +594,30 @@ fn checkpoints(
         ..SuspensionSpec::new(SiteLayout::<D3>::octahedron(0.3).unwrap())
     };
     let (pb3, bodies3) = spec3.springs(&sheared3).unwrap();
-    let small_dt = DistributedConfig { dt: 0.01, ..gw };
+    let small_dt = Config { dt: 0.01, ..gw };
     let ckpt = "checkpoint, ";
     let name = format!("{ckpt}2D Lees-Edwards fluid");
-    restart_bitwise(world, &name, None, sheared2, p2, NoBodies, f2, vv);
-    restart_elsewhere(world, &name, sheared2, p2, NoBodies, f2, vv);
+    let fluid2 = scene(sheared2, p2, NoBodies, f2, vv);
+    restart_bitwise(world, &name, None, fluid2.clone());
+    restart_elsewhere(world, &name, fluid2);
     let name = format!("{ckpt}2D sheared spring colloids");
-    restart_bitwise(
-        world,
-        &name,
-        Some(slabs_x),
-        sheared2,
-        &pb,
-        bodies.clone(),
-        f2,
-        vv,
-    );
-    restart_elsewhere(world, &name, sheared2, &pb, bodies, f2, vv);
+    let springs2 = scene(sheared2, &pb, bodies, f2, vv);
+    restart_bitwise(world, &name, Some(slabs_x), springs2.clone());
+    restart_elsewhere(world, &name, springs2);
     // frozen colloids: rigid groups (pairs inside a body excluded) survive the round trip
     let (pf, frozen) = spec2.frozen(&sheared2).unwrap();
     let name = format!("{ckpt}2D sheared frozen colloids");
-    restart_bitwise(
-        world,
-        &name,
-        Some(slabs_x),
-        sheared2,
-        &pf,
-        frozen.clone(),
-        f2,
-        vv,
-    );
-    restart_elsewhere(world, &name, sheared2, &pf, frozen, f2, vv);
+    let frozen2 = scene(sheared2, &pf, frozen, f2, vv);
+    restart_bitwise(world, &name, Some(slabs_x), frozen2.clone());
+    restart_elsewhere(world, &name, frozen2);
     let name = format!("{ckpt}3D Lees-Edwards fluid");
-    restart_bitwise(world, &name, Some(slabs_z3), sheared3, p3, NoBodies, f3, gw);
-    restart_elsewhere(world, &name, sheared3, p3, NoBodies, f3, gw);
+    let fluid3 = scene(sheared3, p3, NoBodies, f3, gw);
+    restart_bitwise(world, &name, Some(slabs_z3), fluid3.clone());
+    restart_elsewhere(world, &name, fluid3);
     let name = format!("{ckpt}3D sheared spring colloids");
-    restart_bitwise(
-        world,
-        &name,
-        None,
-        sheared3,
-        &pb3,
-        bodies3.clone(),
-        f3,
-        small_dt,
-    );
-    restart_elsewhere(world, &name, sheared3, &pb3, bodies3, f3, small_dt);
+    let springs3 = scene(sheared3, &pb3, bodies3, f3, small_dt);
+    restart_bitwise(world, &name, None, springs3.clone());
+    restart_elsewhere(world, &name, springs3);
 }
 
 fn main() {
@@ -707,15 +634,15 @@ fn main() {
     if root {
         println!("the domain decomposition on {size} ranks against the serial run");
     }
-    let vv = DistributedConfig {
+    let vv = Config {
         seed: 3,
-        ..DistributedConfig::default()
+        ..Config::default()
     };
-    let gw = DistributedConfig {
+    let gw = Config {
         integrator: GrootWarren::new(0.65).unwrap(),
         dt: 0.02,
         seed: 4,
-        ..DistributedConfig::default()
+        ..Config::default()
     };
     let slabs_x: &[usize] = &[size, 1];
     let slabs_y: &[usize] = &[1, size];
@@ -736,7 +663,7 @@ fn main() {
         };
         check(
             name,
-            compare(&world, &case, periodic2, &p2, NoBodies, f2, vv),
+            compare(&world, &case, scene(periodic2, &p2, NoBodies, f2, vv)),
         );
     }
     // rate 1 on L_y = 10: the offset sweeps the whole box in 100 steps, so the ranks each
@@ -754,7 +681,7 @@ fn main() {
         };
         check(
             name,
-            compare(&world, &case, sheared2, &p2, NoBodies, f2, vv),
+            compare(&world, &case, scene(sheared2, &p2, NoBodies, f2, vv)),
         );
     }
     let (p3, f3) = standard_fluid_3d();
@@ -768,7 +695,7 @@ fn main() {
     };
     check(
         case.name,
-        compare(&world, &case, periodic3, &p3, NoBodies, f3, gw),
+        compare(&world, &case, scene(periodic3, &p3, NoBodies, f3, gw)),
     );
     for (name, grid) in [
         ("3D Lees-Edwards, slabs across x", Some(slabs_x3)),
@@ -782,7 +709,7 @@ fn main() {
         };
         check(
             name,
-            compare(&world, &case, sheared3, &p3, NoBodies, f3, gw),
+            compare(&world, &case, scene(sheared3, &p3, NoBodies, f3, gw)),
         );
     }
     if size == 4 {
@@ -796,7 +723,7 @@ fn main() {
         };
         check(
             case.name,
-            compare(&world, &case, sheared2, &p2, NoBodies, f2, vv),
+            compare(&world, &case, scene(sheared2, &p2, NoBodies, f2, vv)),
         );
         let case = Case {
             name: "3D Lees-Edwards, bricks",
@@ -806,7 +733,7 @@ fn main() {
         };
         check(
             case.name,
-            compare(&world, &case, sheared3, &p3, NoBodies, f3, gw),
+            compare(&world, &case, scene(sheared3, &p3, NoBodies, f3, gw)),
         );
     }
     // bodies: spring colloids (the paper's 40 in its box, H = 3000) and frozen colloids, 2D
@@ -828,7 +755,10 @@ fn main() {
             steps: 100,
             threads: 1,
         };
-        check(name, compare(&world, &case, periodic2, &p, bodies, f2, vv));
+        check(
+            name,
+            compare(&world, &case, scene(periodic2, &p, bodies, f2, vv)),
+        );
     }
     for (name, grid) in [
         ("2D sheared spring colloids", Some(slabs_x)),
@@ -842,10 +772,10 @@ fn main() {
         };
         let out = if name.contains("spring") {
             let (p, bodies) = spec2.springs(&sheared2).unwrap();
-            compare(&world, &case, sheared2, &p, bodies, f2, vv)
+            compare(&world, &case, scene(sheared2, &p, bodies, f2, vv))
         } else {
             let (p, bodies) = spec2.frozen(&sheared2).unwrap();
-            compare(&world, &case, sheared2, &p, bodies, f2, vv)
+            compare(&world, &case, scene(sheared2, &p, bodies, f2, vv))
         };
         check(name, out);
     }
@@ -858,7 +788,7 @@ fn main() {
     };
     check(
         case.name,
-        compare(&world, &case, periodic2, &p, bodies, f2, vv),
+        compare(&world, &case, scene(periodic2, &p, bodies, f2, vv)),
     );
     let spec3 = SuspensionSpec {
         n_bodies: 20,
@@ -866,7 +796,7 @@ fn main() {
         seed: 22,
         ..SuspensionSpec::new(SiteLayout::<D3>::octahedron(0.3).unwrap())
     };
-    let small_dt = DistributedConfig { dt: 0.01, ..gw };
+    let small_dt = Config { dt: 0.01, ..gw };
     let (p, bodies) = spec3.springs(&sheared3).unwrap();
     let case = Case {
         name: "3D sheared spring colloids",
@@ -876,7 +806,7 @@ fn main() {
     };
     check(
         case.name,
-        compare(&world, &case, sheared3, &p, bodies, f3, small_dt),
+        compare(&world, &case, scene(sheared3, &p, bodies, f3, small_dt)),
     );
     let (p, bodies) = spec3.frozen(&periodic3).unwrap();
     let case = Case {
@@ -887,7 +817,7 @@ fn main() {
     };
     check(
         case.name,
-        compare(&world, &case, periodic3, &p, bodies, f3, small_dt),
+        compare(&world, &case, scene(periodic3, &p, bodies, f3, small_dt)),
     );
     checkpoints(&world, &p2, f2, &p3, f3, vv, gw);
     statistics(&world);
