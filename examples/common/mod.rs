@@ -3,9 +3,11 @@
 //! computation is the library's (`dpd_core::rheology`, `dpd_core::scene`, `dpd_core::compose`).
 #![allow(dead_code)]
 
-pub mod colloid;
-pub mod farm;
-pub mod figures;
+// not ported to the redesign yet (issue 23); every example compiles all of `common`, so
+// they are left out until they are, for `fluid` and `shear` to build
+// pub mod colloid;
+// pub mod farm;
+// pub mod figures;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 pub mod plot;
@@ -342,17 +344,10 @@ impl ThreadsArg {
     }
 
     /// Apply to a builder.
-    pub fn apply<D, B, F, I, C>(
+    pub fn apply<D: dpd_core::geometry::Dim>(
         &self,
-        b: dpd_core::simulation::SimulationBuilder<D, B, F, I, C>,
-    ) -> dpd_core::simulation::SimulationBuilder<D, B, F, I, C>
-    where
-        D: dpd_core::geometry::Dim,
-        B: dpd_core::boundary::Boundary<D>,
-        F: dpd_core::forces::PairForce<D>,
-        I: dpd_core::integrators::Integrator<D>,
-        C: dpd_core::bodies::BodyHooks<D>,
-    {
+        b: dpd_core::simulation::SimulationBuilder<D>,
+    ) -> dpd_core::simulation::SimulationBuilder<D> {
         match self.threads {
             Some(n) => b.threads(n as usize),
             None => b,
@@ -468,9 +463,9 @@ pub fn write_file(dir: &str, name: &str, text: &str) {
         .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
 }
 
-/// An integrator name ([`dpd_core::compose::IntegratorKind`]), checked when parsed.
+/// An integrator name ([`dpd_core::integrators::IntegratorKind`]), checked when parsed.
 pub fn integrator_name(s: &str) -> Result<String, String> {
-    s.parse::<dpd_core::compose::IntegratorKind>()
+    s.parse::<dpd_core::integrators::IntegratorKind>()
         .map(|_| s.to_string())
         .map_err(|e| message(&e))
 }
@@ -516,8 +511,8 @@ pub struct FluidArgs {
 
 impl FluidArgs {
     /// The integrator: plain `groot-warren` takes `--lambda`.
-    pub fn integrator(&self) -> dpd_core::compose::IntegratorKind {
-        use dpd_core::compose::{IntegratorKind, Scheme};
+    pub fn integrator(&self) -> dpd_core::integrators::IntegratorKind {
+        use dpd_core::integrators::{IntegratorKind, Scheme};
         let mut kind: IntegratorKind = or_fail(self.integrator.parse());
         if self.integrator == "groot-warren" {
             kind.scheme = Scheme::GrootWarren {
@@ -562,7 +557,7 @@ impl FluidArgs {
 
     /// One line describing the run.
     pub fn describe(&self, n: usize, steps: u64) -> String {
-        use dpd_core::compose::Scheme;
+        use dpd_core::integrators::Scheme;
         let kind = self.integrator();
         let (name, lambda) = match kind.scheme {
             Scheme::VelocityVerlet => ("GrootWarren", 0.5),
