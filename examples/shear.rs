@@ -5,6 +5,10 @@
 //! stress taken relative to the streaming profile (`dpd_core::rheology::shear_viscosity`); it
 //! is printed next to the 2D mean-field kinetic-theory estimate.
 //!
+//! Built with the feature `mpi` and launched on two or more ranks (`mpirun -np P`), the same
+//! run is split over the ranks by space (`dpd_core::distributed`), with the same flags and
+//! files; rank 0 prints and writes.
+//!
 //! ```text
 //! cargo run --release --example shear -- --help
 //! cargo run --release --example shear -- --shear-rate 0.1 --steps 50000 --out target/shear
@@ -14,11 +18,10 @@ mod common;
 
 use clap::Parser;
 use common::{fail, nonzero_list, or_fail, FluidArgs, Json, Sampling, ThreadsArg};
-use dpd_core::compose::AnyIntegrator;
-use dpd_core::forces::ForceVisitor;
-use dpd_core::io::{remaining, run_with_outputs, run_with_state, Labels, SaveState};
+use dpd_core::bodies::RigidDim;
 use dpd_core::observe::LinearFit;
 use dpd_core::prelude::*;
+use dpd_core::simulation::Handle;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -51,91 +54,157 @@ struct Cli {
     files: common::RunFiles,
 }
 
-struct Run<'a> {
-    cli: &'a Cli,
-    rate: f64,
-    n: usize,
-    integrator: AnyIntegrator,
-}
-
 struct Outcome {
     kbt: Estimate,
     eta: Estimate,
     fit: LinearFit,
     profile: Vec<(f64, Estimate)>,
-    ns_per_particle_step: f64,
+    /// Production steps this process ran (fewer than asked after a restart) and their wall
+    /// seconds.
+    steps_run: u64,
+    wall: f64,
     rebuilds_per_step: f64,
+    /// Serial only.
     pairs_per_particle: f64,
 }
 
-impl<D: Dim> ForceVisitor<D> for Run<'_> {
-    type Output = Result<Outcome>;
-    fn visit<F: PairForce<D>>(self, force: F) -> Result<Outcome> {
-        let (c, s) = (&self.cli, &self.cli.sampling);
-        let boundary = LeesEdwards::<D>::steady(c.fluid.l, self.rate)?;
-        let mut particles = Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
-        // start on the streaming profile so that equilibration is short
-        particles.add_streaming_velocity(&boundary);
-        let plan = c.files.plan();
-        let fresh = SimulationBuilder::new(boundary, particles, force.clone())
-            .integrator(self.integrator)
-            .dt(c.fluid.dt)
-            .seed(s.seed);
-        let fresh = match c.fluid.skin {
-            Some(skin) => fresh.skin(skin),
-            None => fresh,
-        };
-        // a restart continues the saved run: only what is left of the two phases runs, and
-        // the sampler comes back from the file
-        let resume = plan.load_restart()?;
-        let builder = match &resume {
-            Some(ckpt) => SimulationBuilder::restore(ckpt, force)?,
-            None => fresh,
-        };
-        let mut sim = c.threads.apply(builder).build()?;
-        let done = sim.step_count();
-        let labels = Labels::by_species(sim.particles(), &["fluid"])?;
-        let mut files = plan.open_at::<D>(labels, done)?;
-        let [equilibrate, production] = remaining(done, [s.equilibrate, c.steps]);
-        run_with_outputs(&mut sim, equilibrate, &mut [], &mut files)?;
-        let mut sampler =
-            RheologySampler::<D>::new(s.sample_every)?.with_profile(c.bins as usize, c.fluid.l)?;
-        if let Some(ckpt) = resume.as_ref().filter(|_| done > s.equilibrate) {
-            sampler.restore_state("rheology", ckpt)?;
-        }
-        let builds0 = sim.interactions().list().builds();
-        let t0 = Instant::now();
-        run_with_state(
-            &mut sim,
-            production,
-            &mut [],
-            &mut [("rheology", &mut sampler)],
-            &mut files,
-        )?;
-        let wall = t0.elapsed().as_secs_f64();
-        let blocks = s.blocks();
-        let profile = match &sampler.profile {
-            Some(p) => p.centres().into_iter().zip(p.estimates(blocks)).collect(),
-            None => Vec::new(),
-        };
-        let fit = sampler
-            .profile_fit(blocks)
-            .ok_or(DpdError::InvalidParameter {
-                name: "bins",
-                value: c.bins.to_string(),
-                reason: "no profile was sampled",
-            })?;
-        let steps = production.max(1) as f64;
-        Ok(Outcome {
-            kbt: sampler.kbt.estimate(blocks),
-            eta: sampler.shear_viscosity(self.rate, blocks)?,
-            fit,
-            profile,
-            ns_per_particle_step: wall * 1e9 / (self.n as f64 * steps),
-            rebuilds_per_step: (sim.interactions().list().builds() - builds0) as f64 / steps,
-            pairs_per_particle: sim.interactions().list().n_pairs() as f64 / self.n as f64,
-        })
-    }
+/// What a distributed run adds to the report (on rank 0): where it ran, its halos, and the
+/// MPI keys of the JSON.
+struct Ranks {
+    on: String,
+    halo: String,
+    json: Box<dyn Fn(&mut Json)>,
+}
+
+/// The run every process describes alike: the sheared box, the fluid started on the
+/// streaming profile (so that equilibration is short), force, integrator, settings.
+fn scene<D: RigidDim>(cli: &Cli, rate: f64, n: usize) -> Result<SimulationBuilder<D>> {
+    let (c, s) = (&cli.fluid, &cli.sampling);
+    let boundary = LeesEdwards::<D>::steady(c.l, rate)?;
+    let mut particles = Particles::random_fluid(&boundary, n, c.kbt, 1.0, s.seed)?;
+    particles.add_streaming_velocity(&boundary);
+    let builder = SimulationBuilder::new(boundary, particles, c.params().kernel::<D>()?)
+        .integrator_boxed(c.integrator().build::<D>(3000.0, 1.0, c.dt)?)
+        .dt(c.dt)
+        .seed(s.seed)
+        // the run lengths are not part of it: a restart may run on further
+        .describe("example shear");
+    let builder = match c.skin {
+        Some(skin) => builder.skin(skin),
+        None => builder,
+    };
+    Ok(cli.threads.apply(builder))
+}
+
+/// The sampler both runs carry (with the velocity profile), acting after the equilibration.
+fn sampler<D: Dim>(cli: &Cli) -> Result<(Trigger, RheologySampler<D>)> {
+    let s = &cli.sampling;
+    let sampler =
+        RheologySampler::<D>::new(s.sample_every)?.with_profile(cli.bins as usize, cli.fluid.l)?;
+    Ok((Trigger::every(s.sample_every).after(s.equilibrate), sampler))
+}
+
+/// The outcome from the sampler.
+fn outcome<D: Dim>(
+    cli: &Cli,
+    rate: f64,
+    sampler: &RheologySampler<D>,
+    [steps_run, rebuilds]: [u64; 2],
+    wall: f64,
+) -> Result<Outcome> {
+    let blocks = cli.sampling.blocks();
+    let profile = match &sampler.profile {
+        Some(p) => p.centres().into_iter().zip(p.estimates(blocks)).collect(),
+        None => Vec::new(),
+    };
+    let fit = sampler
+        .profile_fit(blocks)
+        .ok_or(DpdError::InvalidParameter {
+            name: "bins",
+            value: cli.bins.to_string(),
+            reason: "no profile was sampled",
+        })?;
+    Ok(Outcome {
+        kbt: sampler.kbt.estimate(blocks),
+        eta: sampler.shear_viscosity(rate, blocks)?,
+        fit,
+        profile,
+        steps_run,
+        wall,
+        rebuilds_per_step: rebuilds as f64 / steps_run.max(1) as f64,
+        pairs_per_particle: f64::NAN,
+    })
+}
+
+fn run<D: RigidDim>(cli: &Cli, rate: f64, n: usize) -> Result<Outcome> {
+    let s = &cli.sampling;
+    let mut sim = scene::<D>(cli, rate, n)?.build()?;
+    let (trigger, sampler) = sampler::<D>(cli)?;
+    let sampler: Handle<RheologySampler<D>> = sim.attach("rheology", trigger, sampler)?;
+    // the files, and a restart's state (the sampler comes back)
+    cli.files.plan().prepare(&mut sim)?;
+    sim.run_until(s.equilibrate)?;
+    let from = sim.step_count();
+    let builds0 = sim.interactions().list().builds();
+    let t0 = Instant::now();
+    sim.run_until(s.equilibrate + cli.steps)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let steps_run = sim.step_count() - from;
+    let rebuilds = sim.interactions().list().builds() - builds0;
+    let mut o = outcome(
+        cli,
+        rate,
+        sim.operation(&sampler)?,
+        [steps_run, rebuilds],
+        wall,
+    )?;
+    o.pairs_per_particle = sim.interactions().list().n_pairs() as f64 / n as f64;
+    Ok(o)
+}
+
+/// The same run split over the ranks of `mpirun -np P`.
+#[cfg(feature = "mpi")]
+fn run_distributed<D: RigidDim>(
+    cli: &Cli,
+    job: &common::mpi::Job,
+    rate: f64,
+    n: usize,
+) -> Result<(Outcome, Option<Ranks>)> {
+    use dpd_core::distributed::DistributedSimulation;
+    let s = &cli.sampling;
+    let mut sim = DistributedSimulation::new(job.world(), None, scene::<D>(cli, rate, n)?)?;
+    let (trigger, sampler) = sampler::<D>(cli)?;
+    let sampler = sim.attach("rheology", trigger, sampler)?;
+    sim.prepare(&cli.files.plan())?;
+    sim.run_until(s.equilibrate)?;
+    let (from, stats0) = (sim.step_count(), sim.gather_stats());
+    let rebuilds0 = sim.stats().rebuilds;
+    let t0 = Instant::now();
+    sim.run_until(s.equilibrate + cli.steps)?;
+    let wall = t0.elapsed().as_secs_f64();
+    let steps_run = sim.step_count() - from;
+    let rebuilds = sim.stats().rebuilds - rebuilds0;
+    let ranks = stats0
+        .zip(sim.gather_stats())
+        .map(|(start, end)| common::mpi::RankCounts {
+            start,
+            end,
+            steps: steps_run,
+            grid: sim.grid().dims(),
+        });
+    let o = outcome(
+        cli,
+        rate,
+        sim.operation(&sampler)?,
+        [steps_run, rebuilds],
+        wall,
+    )?;
+    let ranks = ranks.map(|r| Ranks {
+        on: format!(" on {} MPI ranks (grid {:?})", job.size, r.grid),
+        halo: r.line(),
+        json: Box::new(move |j: &mut Json| common::mpi::json(j, &r)),
+    });
+    Ok((o, ranks))
 }
 
 /// 2D mean-field kinetic theory: `m kBT (s+1)(s+2) / (2 pi gamma rc^2)` (kinetic) plus
@@ -154,64 +223,78 @@ fn main() {
     let [rate] = cli.shear_rate.0[..] else {
         fail("--shear-rate takes one rate")
     };
+    let n = cli.fluid.n_particles();
     #[cfg(feature = "mpi")]
     if let Some(job) = common::mpi::launched() {
-        distributed(&cli, &job, rate);
+        let (o, ranks) = or_fail(match cli.fluid.dim {
+            2 => run_distributed::<D2>(&cli, &job, rate, n),
+            _ => run_distributed::<D3>(&cli, &job, rate, n),
+        });
+        // rank 0 holds every rank's counts, and reports
+        if let Some(ranks) = &ranks {
+            report(&cli, rate, n, &o, Some(ranks));
+        }
         return;
     }
-    let n = cli.fluid.n_particles();
-    let integrator = or_fail(cli.fluid.integrator().build(3000.0, 1.0, cli.fluid.dt));
-    let run = Run {
-        cli: &cli,
-        rate,
-        n,
-        integrator,
-    };
+    let o = or_fail(match cli.fluid.dim {
+        2 => run::<D2>(&cli, rate, n),
+        _ => run::<D3>(&cli, rate, n),
+    });
+    report(&cli, rate, n, &o, None);
+}
+
+/// Print the outcome and write profile.csv and the JSON (rank 0, or the one process).
+fn report(cli: &Cli, rate: f64, n: usize, o: &Outcome, ranks: Option<&Ranks>) {
     let params = cli.fluid.params();
-    let o = or_fail(
-        match cli.fluid.dim {
-            2 => params.dispatch::<D2, _>(run),
-            _ => params.dispatch::<D3, _>(run),
-        }
-        .and_then(|r| r),
-    );
-    let eta = o.eta.mean;
-    let gamma = params.coefficients().map(|c| c.gamma).unwrap_or(f64::NAN);
+    let ns = o.wall * 1e9 / (n as f64 * o.steps_run.max(1) as f64);
+    let on = ranks.map_or("", |r| r.on.as_str());
     println!(
-        "Sheared DPD fluid, {}, shear rate {}",
+        "Sheared DPD fluid{on}, {}, shear rate {}",
         cli.fluid.describe(n, cli.steps),
         rate
     );
     println!("  viscosity   = {}", common::pm_est(&o.eta, 4));
-    if cli.fluid.dim == 2 {
+    if cli.fluid.dim == 2 && ranks.is_none() {
+        let gamma = params.coefficients().map(|c| c.gamma).unwrap_or(f64::NAN);
         let kt = kinetic_theory_2d(params.kbt, gamma, cli.fluid.density, params.s, params.rc);
         println!(
             "  2D kinetic theory: {kt:.4} (measured / theory = {:.3})",
-            eta / kt
+            o.eta.mean / kt
         );
     }
     println!(
         "  shear rate  = {:.5} measured from the profile, {} imposed",
         o.fit.slope, rate
     );
-    let in_se = o
-        .fit
-        .max_deviation_in_stderr
-        .map_or(common::NO_ERROR_BAR.to_string(), |z| {
-            format!("{z:.1} standard errors")
-        });
-    println!(
-        "  profile     : largest deviation from the fit {:.4} ({in_se})",
-        o.fit.max_deviation
-    );
+    if ranks.is_none() {
+        let in_se = o
+            .fit
+            .max_deviation_in_stderr
+            .map_or(common::NO_ERROR_BAR.to_string(), |z| {
+                format!("{z:.1} standard errors")
+            });
+        println!(
+            "  profile     : largest deviation from the fit {:.4} ({in_se})",
+            o.fit.max_deviation
+        );
+    }
     println!(
         "  kBT         = {} (peculiar, target {})",
         o.kbt, params.kbt
     );
-    println!(
-        "  speed       = {:.1} ns per particle-step ({:.3} rebuilds per step, {:.2} listed pairs per particle)",
-        o.ns_per_particle_step, o.rebuilds_per_step, o.pairs_per_particle
-    );
+    match ranks {
+        Some(r) => {
+            println!(
+                "  speed       = {ns:.1} ns per particle-step ({:.3} rebuilds per step)",
+                o.rebuilds_per_step
+            );
+            println!("  halo        = {}", r.halo);
+        }
+        None => println!(
+            "  speed       = {ns:.1} ns per particle-step ({:.3} rebuilds per step, {:.2} listed pairs per particle)",
+            o.rebuilds_per_step, o.pairs_per_particle
+        ),
+    }
     if let Some(dir) = &cli.out {
         // an empty cell: no error bar (fewer than 2 blocks)
         let mut csv = String::from("y,vx,vx_stderr\n");
@@ -234,122 +317,10 @@ fn main() {
             .num("profile_max_deviation", o.fit.max_deviation)
             .mean("kbt", &o.kbt)
             .stderr("kbt_stderr", &o.kbt)
-            .num("ns_per_particle_step", o.ns_per_particle_step);
-        j.write(path);
-    }
-}
-
-/// The same sheared fluid split over the ranks of `mpirun -np P` (feature `mpi`); rank 0
-/// reports, with the same JSON keys and the MPI counts.
-#[cfg(feature = "mpi")]
-fn distributed(cli: &Cli, job: &common::mpi::Job, rate: f64) {
-    use dpd_core::distributed::DistributedConfig;
-    struct Visit<'a> {
-        cli: &'a Cli,
-        job: &'a common::mpi::Job,
-        rate: f64,
-        n: usize,
-        integrator: GrootWarren,
-    }
-    impl<D: Dim> ForceVisitor<D> for Visit<'_> {
-        type Output = Result<common::mpi::Outcome>;
-        fn visit<F: PairForce<D>>(self, force: F) -> Result<common::mpi::Outcome> {
-            let (c, s) = (self.cli, &self.cli.sampling);
-            let boundary = LeesEdwards::<D>::steady(c.fluid.l, self.rate)?;
-            let mut particles =
-                Particles::random_fluid(&boundary, self.n, c.fluid.kbt, 1.0, s.seed)?;
-            particles.add_streaming_velocity(&boundary);
-            let config = DistributedConfig {
-                integrator: self.integrator,
-                dt: c.fluid.dt,
-                seed: s.seed,
-                skin: c.fluid.skin.unwrap_or(0.3),
-                ..DistributedConfig::default()
-            };
-            let lengths = [s.equilibrate, c.steps, s.sample_every, s.blocks];
-            common::mpi::run(
-                self.job,
-                boundary,
-                &particles,
-                force,
-                config,
-                c.threads.get(),
-                lengths,
-                Some(c.bins as usize),
-                &c.files.plan(),
-            )
-        }
-    }
-    let n = cli.fluid.n_particles();
-    let visit = Visit {
-        cli,
-        job,
-        rate,
-        n,
-        integrator: common::mpi::integrator(&cli.fluid.integrator()),
-    };
-    let params = cli.fluid.params();
-    let o = or_fail(
-        match cli.fluid.dim {
-            2 => params.dispatch::<D2, _>(visit),
-            _ => params.dispatch::<D3, _>(visit),
-        }
-        .and_then(|r| r),
-    );
-    if job.rank != 0 {
-        return;
-    }
-    let eta = or_fail(dpd_core::rheology::shear_viscosity(o.pxy, rate));
-    let Some((fit, profile)) = &o.profile else {
-        fail("--bins: no profile was sampled")
-    };
-    let ns = o.wall * 1e9 / (n as f64 * o.steps_run.max(1) as f64);
-    println!(
-        "Sheared DPD fluid on {} MPI ranks (grid {:?}), {}, shear rate {}",
-        job.size,
-        o.grid,
-        cli.fluid.describe(n, cli.steps),
-        rate
-    );
-    println!("  viscosity   = {}", common::pm_est(&eta, 4));
-    println!(
-        "  shear rate  = {:.5} measured from the profile, {} imposed",
-        fit.slope, rate
-    );
-    println!(
-        "  kBT         = {} (peculiar, target {})",
-        o.kbt, params.kbt
-    );
-    let halo: Vec<usize> = o.stats.iter().map(|s| s.halo).collect();
-    let bytes: Vec<String> = o.bytes_per_step.iter().map(|b| format!("{b:.0}")).collect();
-    println!(
-        "  speed       = {ns:.1} ns per particle-step ({:.3} rebuilds per step)",
-        o.rebuilds_per_step
-    );
-    println!("  halo        = {halo:?} copies per rank, {bytes:?} bytes sent per step per rank");
-    if let Some(dir) = &cli.out {
-        let mut csv = String::from("y,vx,vx_stderr\n");
-        for (y, e) in profile {
-            let _ = writeln!(csv, "{y},{},{}", e.mean, common::cell(e.stderr));
-        }
-        common::write_file(dir, "profile.csv", &csv);
-    }
-    if let Some(path) = &cli.json {
-        let mut j = Json::new();
-        j.int("dim", cli.fluid.dim)
-            .int("n_particles", n as u64)
-            .int("steps", cli.steps)
-            .num("dt", cli.fluid.dt)
-            .num("kbt_target", params.kbt)
-            .mean("viscosity", &eta)
-            .stderr("viscosity_stderr", &eta)
-            .num("shear_rate_imposed", rate)
-            .num("shear_rate_measured", fit.slope)
-            .num("profile_max_deviation", fit.max_deviation)
-            .mean("kbt", &o.kbt)
-            .stderr("kbt_stderr", &o.kbt)
             .num("ns_per_particle_step", ns);
-        common::mpi::json(&mut j, &o);
+        if let Some(r) = ranks {
+            (r.json)(&mut j);
+        }
         j.write(path);
     }
 }
