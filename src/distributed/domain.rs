@@ -204,27 +204,6 @@ pub(super) fn lost(what: &'static str, id: u32) -> DpdError {
     }
 }
 
-/// One owned particle as it travels to rank 0 (for frames, checkpoints and comparisons):
-/// position wrapped into the box, with the velocity shift of the wrap.
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(bound = "")]
-struct Record<D: Dim> {
-    id: u32,
-    species: u16,
-    group: u32,
-    mass: f64,
-    inv_mass: f64,
-    pos: Vect<D>,
-    vel: Vect<D>,
-    force: Vect<D>,
-}
-
-/// The whole state gathered on rank 0: every particle in id order and the whole body set.
-pub(super) struct Gathered<D: Dim> {
-    pub(super) particles: Particles<D>,
-    pub(super) bodies: Box<dyn BodyHooks<D>>,
-}
-
 impl Settings {
     /// The settings of `builder`, checked (only Groot-Warren is distributed).
     pub(super) fn of<D: RigidDim>(builder: &SimulationBuilder<D>) -> Result<Self> {
@@ -264,7 +243,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// other particle to the rank that holds it. The builder's settings are the run's: the
     /// integrator (velocity Verlet or Groot-Warren, any `lambda`), `dt`, seed, skin (default
     /// [`DEFAULT_SKIN`]` r_c`, fixed), step displacement limit, description, and its threads
-    /// in each rank (default 1). A builder made from a checkpoint continues it.
+    /// in each rank (default 1).
     ///
     /// Errors (on every rank): an integrator or body type that is not distributed
     /// ([`DpdError::Incompatible`]), a grid that does not fit the communicator or the box, a
@@ -660,7 +639,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     }
 
     /// The decomposition's view of this rank's bodies.
-    fn body_set(&self) -> Result<&dyn BodySet<D>> {
+    pub(super) fn body_set(&self) -> Result<&dyn BodySet<D>> {
         body_set(&*self.bodies).ok_or_else(|| not_distributed(&*self.bodies))
     }
 
@@ -1110,143 +1089,6 @@ impl<D: RigidDim> DistributedSimulation<D> {
             momentum: Vect::<D>::from_fn(|a| s[1 + d + 9 + a]),
             energy: s[1 + 2 * d + 18],
         }
-    }
-
-    /// Every rank's owned particles on rank 0 in id order (ids `0..N`), positions wrapped
-    /// into the box with the velocity shift of the wrap, with their forces and rigid groups
-    /// (`None` on the other ranks): for frames, checkpoints and comparisons. `O(N)` memory on
-    /// rank 0.
-    pub fn gather(&self) -> Result<Option<Particles<D>>> {
-        self.gather_particles()
-    }
-
-    /// The one gather of the particles (see [`Self::gather`]): each rank's owned particles as
-    /// [`Record`]s, placed by id on rank 0.
-    fn gather_particles(&self) -> Result<Option<Particles<D>>> {
-        let p = &self.particles;
-        let mut mine = Vec::with_capacity(self.stats.owned);
-        let mut outcome = Ok(());
-        for k in self.owned_indices() {
-            let Some((pos, vel)) = p.wrapped(&self.boundary, k) else {
-                outcome = Err(lost("owned particle", p.id[k]));
-                break;
-            };
-            mine.push(Record::<D> {
-                id: p.id[k],
-                species: p.species[k],
-                group: p.group[k],
-                mass: p.mass[k],
-                inv_mass: p.inv_mass[k],
-                pos,
-                vel,
-                force: p.force[k],
-            });
-        }
-        let bytes = outcome.and_then(|()| crate::io::encode(&mine));
-        let (bytes, outcome) = match bytes {
-            Ok(b) => (b, Ok(())),
-            Err(e) => (Vec::new(), Err(e)),
-        };
-        self.comm.agree(outcome)?;
-        let parts = self.comm.gather_to_root(&bytes)?;
-        let placed = parts.map(|parts| self.place_by_id(&parts)).transpose();
-        // rank 0's failure is every rank's: callers go on to other collectives
-        self.comm
-            .agree(placed.as_ref().map(|_| ()).map_err(Clone::clone))?;
-        placed
-    }
-
-    /// Rank 0: the whole set in id order from every rank's [`Record`]s (`parts`, the bytes
-    /// of each rank's list).
-    fn place_by_id(&self, parts: &[Vec<u8>]) -> Result<Particles<D>> {
-        let n = self.n_global;
-        let mut a = ParticleArrays::<D> {
-            pos: vec![Vect::<D>::ZERO; n],
-            vel: vec![Vect::<D>::ZERO; n],
-            force: vec![Vect::<D>::ZERO; n],
-            mass: vec![1.0; n],
-            inv_mass: vec![1.0; n],
-            species: vec![0; n],
-            id: (0..n as u32).collect(),
-            group: vec![NO_GROUP; n],
-            grouped: false,
-        };
-        let mut seen = vec![false; n];
-        for part in parts {
-            let records: Vec<Record<D>> = crate::io::decode(part, "a rank's particles")?;
-            for r in records {
-                let id = r.id as usize;
-                if id >= n || seen[id] {
-                    return Err(DpdError::InvalidParameter {
-                        name: "particle id",
-                        value: id.to_string(),
-                        reason: "is owned by two ranks (or is out of range)",
-                    });
-                }
-                seen[id] = true;
-                a.species[id] = r.species;
-                a.group[id] = r.group;
-                a.mass[id] = r.mass;
-                a.inv_mass[id] = r.inv_mass;
-                a.pos[id] = r.pos;
-                a.vel[id] = r.vel;
-                a.force[id] = r.force;
-            }
-        }
-        if let Some(id) = seen.iter().position(|&s| !s) {
-            return Err(DpdError::InvalidParameter {
-                name: "particle id",
-                value: id.to_string(),
-                reason: "is owned by no rank (lost in a migration)",
-            });
-        }
-        Particles::from_arrays(a)
-    }
-
-    /// The whole state on rank 0 (`None` elsewhere): every particle in id order
-    /// ([`Self::gather`]) and every body, in the order of its first particle id, as one set
-    /// of the bodies' type. Fails on every rank when any fails.
-    pub(super) fn gather_state(&self) -> Result<Option<Gathered<D>>> {
-        let particles = self.gather_particles()?;
-        // each body keyed by its first particle id
-        let mine = self.body_set().and_then(|set| {
-            let mut keyed: Vec<(u32, Vec<u8>)> = Vec::with_capacity(set.count());
-            for b in 0..set.count() {
-                let key = set.members_of(b).first().copied().unwrap_or(u32::MAX);
-                keyed.push((key, set.encode_one(b)?));
-            }
-            crate::io::encode(&keyed)
-        });
-        let (mine, outcome) = match mine {
-            Ok(b) => (b, Ok(())),
-            Err(e) => (Vec::new(), Err(e)),
-        };
-        self.comm.agree(outcome)?;
-        let parts = self.comm.gather_to_root(&mine)?;
-        let whole = match (particles, parts) {
-            (Some(particles), Some(parts)) => self
-                .assemble_bodies(&parts)
-                .map(|bodies| Some(Gathered { particles, bodies })),
-            _ => Ok(None),
-        };
-        self.comm
-            .agree(whole.as_ref().map(|_| ()).map_err(Clone::clone))?;
-        whole
-    }
-
-    /// Rank 0: the whole body set from every rank's keyed bodies, in the order of their
-    /// first particle id.
-    fn assemble_bodies(&self, parts: &[Vec<u8>]) -> Result<Box<dyn BodyHooks<D>>> {
-        let mut keyed: Vec<(u32, Vec<u8>)> = Vec::new();
-        for part in parts {
-            keyed.extend(crate::io::decode::<Vec<(u32, Vec<u8>)>>(
-                part,
-                "a rank's bodies",
-            )?);
-        }
-        keyed.sort_by_key(|&(k, _)| k);
-        let bytes: Vec<&[u8]> = keyed.iter().map(|(_, b)| b.as_slice()).collect();
-        self.body_set()?.assemble(&bytes)
     }
 
     /// Check that every particle is owned by exactly one rank (fails on every rank if not),

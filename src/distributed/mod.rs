@@ -48,22 +48,58 @@
 //! particles wherever they stand; the halo is widened by the largest distance of a body's
 //! particle from its centre, so the DPD forces on every constituent are complete on the owner,
 //! whose body hooks (springs, constraints, the base's motion, the body's virial) then run as in
-//! one process. A body migrates with its particles at a rebuild, as the bytes of its checkpoint
-//! record ([`crate::io::BodyCodec`]).
+//! one process. A body migrates with its particles at a rebuild as its serde bytes
+//! ([`crate::io::encode`]), so it arrives bit for bit as it left. The crate's body sets
+//! ([`crate::bodies::SpringColloids`], [`crate::bodies::FrozenColloids`],
+//! [`crate::bodies::NoBodies`]) are distributed; another body type is refused.
 //!
+//! # The run and its operations
+//!
+//! A [`DistributedSimulation`] is made from the [`crate::simulation::SimulationBuilder`] of
+//! the serial run ([`DistributedSimulation::new`]) and runs with operations, as a serial
+//! [`crate::simulation::Simulation`] does: [`DistributedSimulation::run`] (or `run_until`) is
+//! its one loop, and a program attaches the same operations in one process and under MPI
+//! (`attach`, `add`; the files of an [`crate::io::Outputs`] plan with
+//! [`DistributedSimulation::prepare`]). Every rank holds the same operations (the loop checks
+//! that the ranks agree on their names, kinds and triggers), so every rank knows the steps
+//! they act on. An operation acts in one of two ways:
+//!
+//! - **On rank 0, on the gathered state** (any [`crate::simulation::Operation`]: the
+//!   trajectory writers, the thermo log, a program's own): at the steps it is due, every rank
+//!   sends its particles and bodies to rank 0 (one gather, `O(N)` memory there) and rank 0
+//!   hands the operation a [`crate::simulation::Snapshot`] of the whole box as a serial run
+//!   would: the particles in id order, wrapped into the box, the whole box's measured virial
+//!   (the ranks' shares summed in rank order), every body's state and the whole body set. The
+//!   other ranks never call it (they open no file), and its results are on rank 0 only.
+//! - **On every rank, from reductions** ([`DistributedOperation`]), with no gather: the crate's
+//!   [`crate::rheology::RheologySampler`] (without a radial distribution) samples the whole-box
+//!   temperature, pressure tensor, the groups' temperatures, the velocity profile and the
+//!   bodies' temperatures from sums over each rank's own particles and bodies added in rank
+//!   order, so every rank holds the same series (the temperature and the tensor are
+//!   [`DistributedSimulation::thermo`]'s, the numbers the examples reported before); the
+//!   [`crate::io::Checkpointer`] asks for a checkpoint; [`crate::io::Progress`] tells every
+//!   rank's callback the step. `attach` takes these three this way by their type; a program's
+//!   own reduction is attached with [`DistributedSimulation::attach_on_ranks`].
+//!
+//! What an operation asks of the loop ([`crate::simulation::Flow`]: a checkpoint, a stop) is
+//! rank 0's word, sent to every rank, so that all checkpoint and stop together. A failure of
+//! an operation on any rank is every rank's error once the step's operations acted.
+
 //! # Not (yet) distributed
 //!
 //! Shardlow's sweep, DPD-VV and `TetherSplit` run in one process only (Groot-Warren velocity
-//! Verlet, any `lambda`, is distributed). The examples `fluid` and `shear` run distributed
-//! under `mpirun`.
+//! Verlet, any `lambda`, is distributed); so do the sampler's radial distribution (it then
+//! runs on rank 0 on the gathered state) and the serial run's temperature-runaway check. The
+//! examples `fluid` and `shear` run distributed under `mpirun`.
 //!
 //! # Checkpoints
 //!
-//! `DistributedSimulation::checkpoint` writes, from rank 0, the serial checkpoint format (the
-//! state gathered there) with each rank's own state in one more section;
-//! `DistributedSimulation::restore` continues it on any rank count, bit for bit on the rank
-//! count and grid that wrote it, and continues a serial run's checkpoint too.
-//! `docs/mpi.md` has the details.
+//! [`DistributedSimulation::checkpoint`] writes, from rank 0, the serial checkpoint sections
+//! (the state gathered there, through the code a serial run writes them with) with each
+//! rank's own state in one more section; [`DistributedSimulation::restore`] (from the file
+//! alone) and [`DistributedSimulation::continue_from`] (into a run built alike) continue it on
+//! any rank count, bit for bit on the rank count and grid that wrote it, and continue a serial
+//! run's checkpoint too. `docs/mpi.md` has the details.
 
 mod grid;
 pub use grid::RankGrid;
@@ -76,6 +112,8 @@ mod checkpoint;
 mod comm;
 #[cfg(feature = "mpi")]
 mod domain;
+#[cfg(feature = "mpi")]
+mod gather;
 #[cfg(feature = "mpi")]
 mod operations;
 #[cfg(feature = "mpi")]

@@ -1,30 +1,12 @@
-//! Operations of a distributed run and its one loop, [`DistributedSimulation::run`].
-//!
-//! Every rank holds the same operations (the program attaches them alike on every rank; the
-//! loop checks that the ranks agree on their names, kinds and triggers), so every rank knows
-//! which steps an operation acts on. An operation acts in one of two ways:
-//!
-//! - **On rank 0, on the gathered state** (any [`Operation`]: the trajectory writers, the
-//!   thermo log, a program's own): at the steps it is due, every rank sends its particles and
-//!   bodies to rank 0 (one gather, `O(N)` memory there), and rank 0 hands the operation a
-//!   [`Snapshot`] of the whole box, exactly as a serial run would: the particles in id order,
-//!   wrapped into the box, the whole box's measured virial (the ranks' shares summed in rank
-//!   order), every body's state and the whole body set. The other ranks never call it: they
-//!   open no file.
-//! - **On every rank, from reductions** ([`DistributedOperation`]): no gather. The crate's
-//!   [`RheologySampler`] (without an RDF) samples the whole-box temperature, pressure tensor,
-//!   the groups' temperatures, the velocity profile and the bodies' temperatures from sums over
-//!   each rank's own particles and bodies added in rank order, so every rank holds the same
-//!   series; the [`Checkpointer`] asks for a checkpoint; [`Progress`] tells every rank's
-//!   callback the step. [`DistributedSimulation::attach`] takes these three this way by
-//!   their type; a program's own reduction is attached with
-//!   [`DistributedSimulation::attach_on_ranks`].
-//!
-//! What an operation asks of the loop ([`Flow`]) is rank 0's word: it is sent to every rank,
-//! so that all stop together or write the same checkpoint. A failure of an operation on any
-//! rank is every rank's error after the step's operations acted.
+//! Operations of a distributed run and its one loop, [`DistributedSimulation::run`]: how each
+//! operation acts (on rank 0 on the gathered state, or on every rank from reductions; the
+//! module docs of [`crate::distributed`] say which and why), the crate's reductions
+//! ([`DistributedOperation`] for the sampler, the checkpointer and the progress callback),
+//! and the loop that steps, gathers when a rank-0 operation is due, and shares rank 0's
+//! requests (checkpoints, stop) with every rank.
 
-use super::domain::{DistributedSimulation, Gathered};
+use super::domain::DistributedSimulation;
+use super::gather::Gathered;
 use crate::bodies::{BodyState, RigidDim};
 use crate::boundary::{Boundary, SimBox};
 use crate::error::{DpdError, Result};
@@ -458,6 +440,17 @@ impl<D: RigidDim> DistributedSimulation<D> {
             .iter()
             .find(|e| e.name == name)
             .and_then(|e| downcast::<D, T>(&*e.op))
+    }
+
+    /// A handle to the operation of type `T` named `name`.
+    pub fn handle<T: Operation<D>>(&self, name: &str) -> Option<Handle<T>> {
+        let e = self.ops.entries.iter().find(|e| e.name == name)?;
+        downcast::<D, T>(&*e.op)?;
+        Some(Handle {
+            id: e.id,
+            name: e.name.clone(),
+            kind: std::marker::PhantomData,
+        })
     }
 
     /// Remove the operation `handle` names and hand it back.

@@ -25,6 +25,8 @@ pub mod operations;
 mod restart;
 
 pub use operations::{Flow, Handle, Operation, SavedOperation, Trigger};
+// for the distributed run, which writes and reads the same sections
+#[cfg(feature = "mpi")]
 pub(crate) use restart::{expect_setup, RunState, SavedRun};
 pub use restart::{BodiesRegistry, OperationRegistry, Setup, CHECKPOINT_SECTIONS};
 
