@@ -20,11 +20,17 @@
 //! every rank of the job within 1e-10 of the serial code continuing the same file, with the
 //! momentum conserved; a serial checkpoint continues on every rank. The files go to the
 //! build's `CARGO_TARGET_TMPDIR`.
+//!
+//! Operations: a sampler attached to the distributed run (acting on every rank from
+//! reductions) gives the serial sampler's series within 1e-9 (the velocity profile's inner
+//! slabs), the same on every rank, and a thermo log (acting on rank 0 on the gathered state)
+//! the serial log's rows.
 
 use dpd_core::bodies::{NoBodies, RigidDim, SiteLayout, SuspensionSpec};
 use dpd_core::distributed::mpi;
 use dpd_core::distributed::{read_checkpoint, DistributedSimulation, RankGrid};
 use dpd_core::forces::IntoKernel;
+use dpd_core::io::{ThermoLog, DEFAULT_THERMO_COLUMNS};
 use dpd_core::prelude::*;
 use mpi::topology::{Color, SimpleCommunicator};
 use mpi::traits::*;
@@ -564,6 +570,136 @@ fn restart_elsewhere<D: RigidDim>(world: &SimpleCommunicator, name: &str, scene:
     assert!(drift < bound, "{name}: momentum drift {drift:e}");
 }
 
+/// The operations of a distributed run against the serial run's, on 40 sheared spring
+/// colloids: the sampler acts on every rank from reductions, and its series (kBT, pressure
+/// tensor, the solvent's and the constituents' temperatures, the velocity profile, the bodies'
+/// temperatures; of the profile the inner slabs) are the serial sampler's within 1e-9 and the
+/// same bits on every rank; a thermo
+/// log acts on rank 0 on the gathered state and writes the serial log's rows (values within
+/// 1e-9 relative).
+fn operations(world: &SimpleCommunicator, f2: PaperDpd, vv: Config) {
+    let name = "operations, 2D sheared spring colloids";
+    if !selected(name) {
+        return;
+    }
+    let sheared = LeesEdwards::<D2>::steady(10.0, 1.0).unwrap();
+    let spec = SuspensionSpec {
+        n_bodies: 40,
+        seed: 23,
+        ..SuspensionSpec::new(SiteLayout::<D2>::square(0.25).unwrap())
+    };
+    let (p, bodies) = spec.springs(&sheared).unwrap();
+    let builder = scene(sheared, &p, bodies, f2, vv).builder;
+    let sampler = || {
+        RheologySampler::<D2>::new(10)
+            .unwrap()
+            .with_profile(10, 10.0)
+            .unwrap()
+            .with_group("solvent", &[0])
+            .with_group("constituents", &[1])
+    };
+    let size = world.size();
+    let dir = checkpoint_dir();
+    let (serial_log, dist_log) = (
+        dir.join(format!("operations.np{size}.serial.csv")),
+        dir.join(format!("operations.np{size}.distributed.csv")),
+    );
+    let mut serial = builder.clone().threads(1).build().unwrap();
+    let s_sampler = serial.add(sampler());
+    if world.rank() == 0 {
+        serial.add(ThermoLog::new(&serial_log, DEFAULT_THERMO_COLUMNS, 20).unwrap());
+    }
+    let mut dist = DistributedSimulation::new(world.duplicate(), None, builder).unwrap();
+    let d_sampler = dist.add(sampler());
+    dist.add(ThermoLog::new(&dist_log, DEFAULT_THERMO_COLUMNS, 20).unwrap());
+    serial.run(100).unwrap();
+    dist.run(100).unwrap();
+    let (a, b) = (
+        serial.operation(&s_sampler).unwrap(),
+        dist.operation(&d_sampler).unwrap(),
+    );
+    // every rank's sampler holds the same bits
+    let bytes = dpd_core::io::encode(b).unwrap();
+    let hash = bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| {
+        (h ^ u64::from(x)).wrapping_mul(0x0100_0000_01b3)
+    });
+    let mut hashes = vec![0u64; size as usize];
+    world.all_gather_into(&hash, &mut hashes[..]);
+    assert!(
+        hashes.iter().all(|&h| h == hash),
+        "{name}: the ranks' samplers differ"
+    );
+    if world.rank() != 0 {
+        return;
+    }
+    let mut worst = 0.0f64;
+    let mut series = |what: &str, x: &[f64], y: &[f64]| {
+        assert_eq!(x.len(), y.len(), "{name}: {what}: sample counts");
+        assert!(!x.is_empty(), "{name}: {what}: no samples");
+        let d = x
+            .iter()
+            .zip(y)
+            .map(|(u, v)| (u - v).abs())
+            .fold(0.0, f64::max);
+        assert!(d < 1e-9, "{name}: {what} differs by {d:e}");
+        worst = worst.max(d);
+    };
+    series("kBT", a.kbt.samples(), b.kbt.samples());
+    series("pressure", a.pressure.samples(), b.pressure.samples());
+    for i in 0..2 {
+        for j in 0..2 {
+            series("P_ab", a.tensor[i][j].samples(), b.tensor[i][j].samples());
+        }
+    }
+    for (g, h) in a.groups.iter().zip(&b.groups) {
+        series(&g.name, g.kbt.samples(), h.kbt.samples());
+    }
+    series(
+        "bodies' kBT",
+        a.body_kbt.0.samples(),
+        b.body_kbt.0.samples(),
+    );
+    series(
+        "bodies' rotation",
+        a.body_kbt.1.samples(),
+        b.body_kbt.1.samples(),
+    );
+    // the slabs bin positions as stored, and the two runs wrap a particle that crossed a
+    // sliding face at different steps (at their own list and halo rebuilds): only the edge
+    // slabs may see it on the other side, so the inner slabs are compared
+    let inner = |s: &RheologySampler<D2>| -> Vec<f64> {
+        let e = s.profile.as_ref().unwrap().estimates(1);
+        e[1..e.len() - 1].iter().map(|e| e.mean).collect()
+    };
+    series("velocity profile", &inner(a), &inner(b));
+    let rows = |path: &PathBuf| -> Vec<Vec<f64>> {
+        std::fs::read_to_string(path)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| l.split(',').map(|x| x.parse::<f64>().unwrap()).collect())
+            .collect()
+    };
+    let (ra, rb) = (rows(&serial_log), rows(&dist_log));
+    assert_eq!(ra.len(), 5, "{name}: serial log rows");
+    assert_eq!(ra.len(), rb.len(), "{name}: log rows");
+    let mut log_worst = 0.0f64;
+    for (x, y) in ra.iter().zip(&rb) {
+        assert_eq!(x[0], y[0], "{name}: log steps");
+        for (u, v) in x.iter().zip(y) {
+            let d = (u - v).abs() / u.abs().max(1.0);
+            assert!(d < 1e-9, "{name}: log values {u} and {v}");
+            log_worst = log_worst.max(d);
+        }
+    }
+    println!(
+        "{name:<34} sampler on every rank vs serial: largest difference {worst:.2e} over {} \
+         samples; thermo log on rank 0: {} rows, largest relative difference {log_worst:.2e}",
+        a.kbt.len(),
+        rb.len()
+    );
+}
+
 /// Checkpoints: the bitwise restart on the same ranks, and restarts on other rank counts and
 /// in one process, for fluids under Lees-Edwards and spring colloids, 2D and 3D.
 #[allow(clippy::too_many_arguments)]
@@ -820,6 +956,7 @@ fn main() {
         compare(&world, &case, scene(periodic3, &p, bodies, f3, small_dt)),
     );
     checkpoints(&world, &p2, f2, &p3, f3, vv, gw);
+    operations(&world, f2, vv);
     statistics(&world);
     if root {
         println!("mpi: all cases passed on {size} ranks");
