@@ -126,8 +126,9 @@ pub(super) struct Resumed {
 /// see [`super::DistributedOperation`] for how they act under MPI), and checkpoints in the
 /// serial format.
 ///
-/// Every rank calls every method (they are collective) unless the method says otherwise, and
-/// every rank attaches the same operations.
+/// The methods that communicate (construction, the run, the reductions, the gathers, the
+/// checkpoints) are collective, and say so: every rank calls them alike. The others read this
+/// rank's state. Every rank attaches the same operations.
 pub struct DistributedSimulation<D: RigidDim> {
     pub(super) comm: Comm,
     pub(super) grid: RankGrid<D>,
@@ -239,7 +240,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// Split the run `builder` describes (the whole particle set and bodies, built the same
     /// way on every rank) over the ranks of `comm` on `grid` (`None`: [`RankGrid::choose`] for
     /// the communicator's size, the box and the halo `r_c + skin`), and compute the forces of
-    /// step 0. A body goes to the rank that holds its centre, with all its particles; any
+    /// step 0 (collective). A body goes to the rank that holds its centre, with all its particles; any
     /// other particle to the rank that holds it. The builder's settings are the run's: the
     /// integrator (velocity Verlet or Groot-Warren, any `lambda`), `dt`, seed, skin (default
     /// [`DEFAULT_SKIN`]` r_c`, fixed), step displacement limit, description, and its threads
@@ -572,7 +573,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.rebuilt
     }
 
-    /// Every rank's [`ExchangeStats`], in rank order, on rank 0 (`None` elsewhere).
+    /// Every rank's [`ExchangeStats`], in rank order, on rank 0 (`None` elsewhere;
+    /// collective).
     pub fn gather_stats(&self) -> Option<Vec<ExchangeStats>> {
         let s = self.stats;
         let mine = [
@@ -605,14 +607,14 @@ impl<D: RigidDim> DistributedSimulation<D> {
     }
 
     /// The sum over the ranks of `values` (the same length on every rank), added in rank
-    /// order: the same bits on every rank, whatever order messages arrive in.
+    /// order: the same bits on every rank, whatever order messages arrive in (collective).
     pub fn sum_in_rank_order(&self, values: &[f64]) -> Vec<f64> {
         self.comm.sum_in_rank_order(values)
     }
 
     /// Make every rank return an error when any rank has one: the failing rank returns its
-    /// own, the others one naming it. For a program's own work between runs (writing a file on
-    /// rank 0, say), so that no rank is left waiting for one that stopped.
+    /// own, the others one naming it (collective). For a program's own work between runs
+    /// (writing a file on rank 0, say), so that no rank is left waiting for one that stopped.
     pub fn agree(&self, outcome: Result<()>) -> Result<()> {
         self.comm.agree(outcome)
     }
@@ -1018,7 +1020,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     }
 
     /// The whole box's virial and energy of the last measured step: the ranks' shares summed
-    /// in rank order (the same bits on every rank).
+    /// in rank order (the same bits on every rank; collective).
     pub fn measured(&self) -> VirialEnergy {
         let local = *self.interactions.measure();
         let mut m = Vec::with_capacity(10);
@@ -1039,7 +1041,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// Whole-box temperature, pressure tensor, momentum and energy (the virial and energy are
     /// those of the last measured step). Each rank sums its own particles; the ranks' sums are
-    /// added in rank order.
+    /// added in rank order (collective).
     pub fn thermo(&self) -> DistributedThermo<D> {
         let p = &self.particles;
         let d = D::D;
@@ -1093,7 +1095,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// Check that every particle is owned by exactly one rank (fails on every rank if not),
     /// that no rank holds an id twice, and, after a rebuild, that each rank owns only
-    /// particles in its own domain and bodies whose centre is in it, with all their particles.
+    /// particles in its own domain and bodies whose centre is in it, with all their particles
+    /// (collective).
     pub fn check_ids(&self) -> Result<()> {
         let rank = self.comm.rank();
         let mut outcome = Ok(());

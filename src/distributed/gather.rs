@@ -32,7 +32,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// Every rank's owned particles on rank 0 in id order (ids `0..N`), positions wrapped
     /// into the box with the velocity shift of the wrap, with their forces and rigid groups
     /// (`None` on the other ranks): for frames, checkpoints and comparisons. `O(N)` memory on
-    /// rank 0.
+    /// rank 0; collective.
     pub fn gather(&self) -> Result<Option<Particles<D>>> {
         self.gather_particles()
     }

@@ -520,6 +520,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// [`Self::attach_outputs`] and, with a restart file, [`Self::continue_from`] it: what
     /// [`Outputs::prepare`] does for a serial run, so that a program builds its run and its
     /// operations alike in one process and under MPI and continues either's checkpoints.
+    /// Collective.
     pub fn prepare(&mut self, outputs: &Outputs) -> Result<()> {
         self.attach_outputs(outputs)?;
         if let Some(r) = &outputs.restart {
@@ -528,13 +529,13 @@ impl<D: RigidDim> DistributedSimulation<D> {
         Ok(())
     }
 
-    /// One step, and the operations due after it.
+    /// One step, and the operations due after it (collective).
     pub fn step(&mut self) -> Result<()> {
         self.run(1)
     }
 
     /// One step that also measures the virial and energy, and the operations due after it;
-    /// returns the whole box's measure ([`Self::measured`]).
+    /// returns the whole box's measure ([`Self::measured`]; collective).
     pub fn step_measured(&mut self) -> Result<VirialEnergy> {
         let end = self.step + 1;
         self.run_to(end, true)?;
@@ -544,13 +545,13 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// Run `steps` steps, carrying out every operation at the steps its trigger names (those
     /// at the end of a run after the last one): the one loop of a distributed run, as
     /// [`crate::simulation::Simulation::run`] is of a serial one. An operation may end the run
-    /// early ([`Flow::Stop`]); every operation's files are flushed either way.
+    /// early ([`Flow::Stop`]); every operation's files are flushed either way. Collective.
     pub fn run(&mut self, steps: u64) -> Result<()> {
         let end = self.step.saturating_add(steps);
         self.run_to(end, false)
     }
 
-    /// Run until the step count reaches `step` (nothing when it has).
+    /// Run until the step count reaches `step` (nothing when it has; collective).
     pub fn run_until(&mut self, step: u64) -> Result<()> {
         self.run_to(step, false)
     }
