@@ -3,7 +3,6 @@
 //! checkpoints, restart and samplers, is the library's (`DistributedSimulation::run` with the
 //! same operations as in one process).
 
-use super::fail;
 use dpd_core::distributed::mpi;
 use dpd_core::distributed::ExchangeStats;
 use mpi::topology::SimpleCommunicator;
@@ -35,7 +34,6 @@ pub fn launched() -> Option<Job> {
     if size < 2 {
         return None;
     }
-    super::set_ranks(rank, size);
     let report = std::panic::take_hook();
     std::panic::set_hook(Box::new(move |info| {
         report(info);
@@ -46,36 +44,6 @@ pub fn launched() -> Option<Job> {
         rank,
         size,
     })
-}
-
-/// Every rank's `bytes`, in rank order, on every rank (collective: the lengths, then the
-/// bytes).
-pub fn share_bytes(bytes: &[u8]) -> Vec<Vec<u8>> {
-    use mpi::datatype::PartitionMut;
-    let world = SimpleCommunicator::world();
-    let size = world.size() as usize;
-    let mut counts = vec![0i32; size];
-    let n = i32::try_from(bytes.len()).unwrap_or_else(|_| fail("a rank's results exceed 2 GB"));
-    world.all_gather_into(&n, &mut counts[..]);
-    let displs: Vec<i32> = counts
-        .iter()
-        .scan(0i32, |at, &c| {
-            let d = *at;
-            *at += c;
-            Some(d)
-        })
-        .collect();
-    let total: usize = counts.iter().map(|&c| c as usize).sum();
-    let mut all = vec![0u8; total];
-    {
-        let mut part = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
-        world.all_gather_varcount_into(bytes, &mut part);
-    }
-    counts
-        .iter()
-        .zip(&displs)
-        .map(|(&c, &d)| all[d as usize..(d + c) as usize].to_vec())
-        .collect()
 }
 
 /// Every rank's counts over a run's production (`DistributedSimulation::gather_stats` at its
@@ -132,34 +100,21 @@ impl RankCounts {
 /// The MPI part of an example's JSON: ranks, grid, halo copies, halo fraction and bytes sent
 /// per step, per rank.
 pub fn json(j: &mut super::Json, c: &RankCounts) {
-    let list = |f: &dyn Fn(&ExchangeStats) -> String| {
-        format!("[{}]", c.end.iter().map(f).collect::<Vec<_>>().join(", "))
-    };
+    // rounded as the text before: 4 decimals of a fraction, 1 of a byte count
+    let rounded = |x: f64, digits: usize| format!("{x:.digits$}").parse::<f64>().unwrap_or(x);
+    let owned: Vec<usize> = c.end.iter().map(|s| s.owned).collect();
+    let fraction: Vec<f64> = c
+        .end
+        .iter()
+        .map(|s| rounded(s.halo as f64 / s.owned.max(1) as f64, 4))
+        .collect();
+    let bytes: Vec<f64> = c.bytes_per_step().iter().map(|&b| rounded(b, 1)).collect();
     j.int("mpi_ranks", c.end.len() as u64)
-        .raw(
-            "mpi_rank_grid",
-            &format!("[{}, {}, {}]", c.grid[0], c.grid[1], c.grid[2]),
-        )
-        .raw("mpi_owned_per_rank", &list(&|s| s.owned.to_string()))
-        .raw(
-            "mpi_halo_particles_per_rank",
-            &list(&|s| s.halo.to_string()),
-        )
-        .raw(
-            "mpi_halo_fraction_per_rank",
-            &list(&|s| format!("{:.4}", s.halo as f64 / s.owned.max(1) as f64)),
-        )
-        .raw(
-            "mpi_bytes_sent_per_step_per_rank",
-            &format!(
-                "[{}]",
-                c.bytes_per_step()
-                    .iter()
-                    .map(|b| format!("{b:.1}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        )
+        .value("mpi_rank_grid", &c.grid)
+        .value("mpi_owned_per_rank", &owned)
+        .value("mpi_halo_particles_per_rank", &c.halo())
+        .value("mpi_halo_fraction_per_rank", &fraction)
+        .value("mpi_bytes_sent_per_step_per_rank", &bytes)
         .num(
             "mpi_halo_width",
             c.end.first().map_or(0.0, |s| s.halo_width),

@@ -28,11 +28,12 @@
 
 use super::comm::Comm;
 use super::domain::{DistributedSimulation, ExchangeStats, Resumed};
+use super::gather::Gathered;
 use super::grid::RankGrid;
 use crate::bodies::{crate_bodies, RigidDim};
 use crate::boundary::{Boundary, SimBox};
 use crate::error::{DpdError, Result};
-use crate::forces::{Interactions, VirialEnergy};
+use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Vect, Vector};
 use crate::integrators::Integrator;
 use crate::io::{crate_operations, decode, encode, Checkpoint};
@@ -160,9 +161,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let gathered = self.gather_state()?;
         let ranks = self.comm.gather_to_root(&state)?;
         let made = match (gathered, ranks) {
-            (Some(g), Some(ranks)) => self
-                .assemble_checkpoint(g.particles, &*g.bodies, ranks, &measure)
-                .map(Some),
+            (Some(g), Some(ranks)) => self.assemble_checkpoint(&g, ranks, &measure).map(Some),
             _ => Ok(None),
         };
         self.comm
@@ -186,34 +185,29 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.comm.agree(written)
     }
 
-    /// Rank 0: the checkpoint of the gathered state (`particles` in id order, the whole body
-    /// set) with every rank's own state.
+    /// Rank 0: the checkpoint of the gathered state `g` with every rank's own state.
     fn assemble_checkpoint(
         &self,
-        mut particles: Particles<D>,
-        bodies: &dyn crate::bodies::BodyHooks<D>,
+        g: &Gathered<D>,
         ranks: Vec<Vec<u8>>,
         measure: &VirialEnergy,
     ) -> Result<Checkpoint> {
-        // a serial list's build on rank 0 sorts the particles into its cell order, which a
-        // serial restart rebuilds its list from
-        let mut serial = Interactions::new(
-            self.interactions.kernel().clone_kernel(),
-            &self.boundary,
-            self.skin,
-        )?;
-        serial.set_threads(self.settings.threads);
-        serial.refresh(&mut particles, &self.boundary, self.step)?;
-        let list = serial.list().state().ok_or(DpdError::InvalidParameter {
-            name: "neighbour list",
-            value: "never built".into(),
-            reason: "a checkpoint needs the list's last build",
-        })?;
+        // the particles are in the cell order of the serial list built for them on rank 0,
+        // which a serial restart rebuilds its list from
+        let list = g
+            .interactions
+            .list()
+            .state()
+            .ok_or(DpdError::InvalidParameter {
+                name: "neighbour list",
+                value: "never built".into(),
+                reason: "a checkpoint needs the list's last build",
+            })?;
         let mut c = SavedRun {
             setup: self.setup(),
-            particles: &particles,
+            particles: &g.particles,
             boundary: &self.boundary,
-            bodies,
+            bodies: &*g.bodies,
             run: RunState {
                 step: self.step,
                 runaway_reference: self.runaway_reference,

@@ -4,6 +4,7 @@
 use super::domain::{lost, DistributedSimulation};
 use crate::bodies::{BodyHooks, RigidDim};
 use crate::error::{DpdError, Result};
+use crate::forces::Interactions;
 use crate::geometry::{Dim, Vect, Vector};
 use crate::system::{ParticleArrays, Particles, NO_GROUP};
 
@@ -22,9 +23,13 @@ struct Record<D: Dim> {
     force: Vect<D>,
 }
 
-/// The whole state gathered on rank 0: every particle in id order and the whole body set.
+/// The whole state gathered on rank 0: every particle, sorted into the cell order of a
+/// serial neighbour list built for them there, that list, and the whole body set.
 pub(super) struct Gathered<D: Dim> {
     pub(super) particles: Particles<D>,
+    /// The pair force and a list current for `particles` (what a serial snapshot holds, and
+    /// what a serial restart rebuilds its list from).
+    pub(super) interactions: Interactions<D>,
     pub(super) bodies: Box<dyn BodyHooks<D>>,
 }
 
@@ -120,9 +125,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
         Particles::from_arrays(a)
     }
 
-    /// The whole state on rank 0 (`None` elsewhere): every particle in id order
-    /// ([`Self::gather`]) and every body, in the order of its first particle id, as one set
-    /// of the bodies' type. Fails on every rank when any fails.
+    /// The whole state on rank 0 (`None` elsewhere): every particle ([`Self::gather`]),
+    /// sorted into the cell order of a serial neighbour list built for them there (an
+    /// operation's snapshot holds the list, and a checkpoint's particles are in its order), and
+    /// every body, in the order of its first particle id, as one set of the bodies' type.
+    /// Fails on every rank when any fails.
     pub(super) fn gather_state(&self) -> Result<Option<Gathered<D>>> {
         let particles = self.gather_particles()?;
         // each body keyed by its first particle id
@@ -141,14 +148,28 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.comm.agree(outcome)?;
         let parts = self.comm.gather_to_root(&mine)?;
         let whole = match (particles, parts) {
-            (Some(particles), Some(parts)) => self
-                .assemble_bodies(&parts)
-                .map(|bodies| Some(Gathered { particles, bodies })),
+            (Some(particles), Some(parts)) => self.assemble(particles, &parts).map(Some),
             _ => Ok(None),
         };
         self.comm
             .agree(whole.as_ref().map(|_| ()).map_err(Clone::clone))?;
         whole
+    }
+
+    /// Rank 0: the serial list of the whole set, and the whole body set.
+    fn assemble(&self, mut particles: Particles<D>, parts: &[Vec<u8>]) -> Result<Gathered<D>> {
+        let mut interactions = Interactions::new(
+            self.interactions.kernel().clone_kernel(),
+            &self.boundary,
+            self.skin,
+        )?;
+        interactions.set_threads(self.settings.threads);
+        interactions.refresh(&mut particles, &self.boundary, self.step)?;
+        Ok(Gathered {
+            particles,
+            interactions,
+            bodies: self.assemble_bodies(parts)?,
+        })
     }
 
     /// Rank 0: the whole body set from every rank's keyed bodies, in the order of their

@@ -68,8 +68,10 @@
 //!   trajectory writers, the thermo log, a program's own): at the steps it is due, every rank
 //!   sends its particles and bodies to rank 0 (one gather, `O(N)` memory there) and rank 0
 //!   hands the operation a [`crate::simulation::Snapshot`] of the whole box as a serial run
-//!   would: the particles in id order, wrapped into the box, the whole box's measured virial
-//!   (the ranks' shares summed in rank order), every body's state and the whole body set. The
+//!   would: the particles wrapped into the box, sorted into the cell order of a serial
+//!   neighbour list built for them there (the snapshot's `interactions`), the whole box's
+//!   measured virial (the ranks' shares summed in rank order), every body's state and the
+//!   whole body set. The
 //!   other ranks never call it (they open no file), and its results are on rank 0 only.
 //! - **On every rank, from reductions** ([`DistributedOperation`]), with no gather: the crate's
 //!   [`crate::rheology::RheologySampler`] (without a radial distribution) samples the whole-box
