@@ -56,7 +56,7 @@ struct Config {
 impl Default for Config {
     fn default() -> Self {
         Self {
-            integrator: GrootWarren::velocity_verlet(),
+            integrator: GrootWarren::new(0.5).unwrap(),
             dt: 0.01,
             seed: 0,
             skin: 0.3,
@@ -286,7 +286,7 @@ fn standard_fluid_3d() -> (Particles<D3>, StandardDpd) {
     let b = Periodic::<D3>::cube(6.0).unwrap();
     let force = StandardDpd::new(
         WeightS2,
-        Uniform(DpdParams::groot_warren().coefficients().unwrap()),
+        OneSpecies(DpdParams::groot_warren().coefficients().unwrap()),
         1.0,
     )
     .unwrap();

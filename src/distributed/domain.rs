@@ -97,7 +97,7 @@ pub(super) fn groot_warren_of(kind: Option<IntegratorKind>, name: &str) -> Resul
             scheme,
             tethers: Tethers::Off,
         }) => match scheme {
-            Scheme::VelocityVerlet => Ok(GrootWarren::velocity_verlet()),
+            Scheme::VelocityVerlet => GrootWarren::new(0.5),
             Scheme::GrootWarren { lambda } => GrootWarren::new(lambda),
             _ => Err(refuse()),
         },
