@@ -10,25 +10,27 @@
 //! |---|---|
 //! | [`simd`] | vector instructions chosen at run time (AVX-512, AVX2, portable), same bits on every path |
 //! | [`geometry`] | `Dim`, `D2`, `D3`: one source for both dimensions over glam's f64 vectors |
-//! | [`boundary`] | `Boundary` trait, `Periodic` box, `LeesEdwards` sliding images |
+//! | [`boundary`] | the `Boundary` trait, the `Periodic` box, `LeesEdwards` sliding images, `SimBox` (either, chosen at run time) |
 //! | [`neighbours`] | cell grid and half Verlet list with skin, particle reordering by cell |
 //! | [`noise`] | stateless symmetric pair noise keyed by (seed, step, ids) |
-//! | [`forces`] | weight functions, DPD terms, coefficient tables, the one pair loop |
-//! | [`bodies`] | rotations per dimension, site layouts, best rigid fit, `Rotor`; the `BodyHooks` trait, `SpringColloid`, `FrozenColloid` |
-//! | [`integrators`] | `Integrator` trait and the public step helpers; Groot-Warren velocity Verlet, DPD-VV, Shardlow S1, sub-stepped tethers |
+//! | [`forces`] | weight functions, DPD terms, coefficient tables, the one pair loop; `PairKernel`, a force behind one dispatch per pass |
+//! | [`bodies`] | rotations per dimension, site layouts, best rigid fit, `Rotor`; the `BodyHooks` trait, `SpringColloid`, `FrozenColloid`, suspensions |
+//! | [`integrators`] | the `Integrator` trait and its step helpers; velocity Verlet, Groot-Warren, DPD-VV, Shardlow S1, sub-stepped tethers |
 //! | [`system`] | particle storage (structure of arrays) |
-//! | [`simulation`] | builder, step loop, observers |
-//! | [`observe`] | temperatures (whole and by species), pressure tensor, momentum, velocity profile, RDF, block averages |
+//! | [`simulation`] | the one `Simulation` type, its builder, the run loop, operations and their triggers, checkpoints and restarts |
+//! | [`observe`] | temperatures (whole and by species), pressure tensor, momentum, velocity profile, RDF, diffusion, Green-Kubo, block averages |
 //! | [`rheology`] | the sampler of a sheared run, `eta = -<P_xy> / rate`, relative viscosities with propagated errors, the dilute fit of the hydrodynamic radius, reference curves |
-//! | [`compose`] | runtime choices by name (integrator, body model, layout, boundary, weight) and the types that carry them into static code |
-//! | [`scene`] | a whole run as data, validated, read from TOML (feature `serde`) |
+//! | [`io`] | the checkpoint container and `serde` state (postcard, CRC-32, atomic writes); GSD and extended XYZ trajectories; a CSV thermo log; the output plan of a run |
+//! | [`scene`] | a whole run as data, validated, read from TOML; its report as JSON |
+//! | [`study`] | the paper's studies (Figs. 3-6) and independent runs spread over threads and MPI ranks |
 //! | [`parallel`] | threads (rayon, feature `parallel`) whose results do not depend on the thread count |
 //! | [`distributed`] | domain decomposition over MPI ranks (feature `mpi`): rank grids, halos, migration, Lees-Edwards across ranks |
-//! | [`io`] | checkpoints (named, versioned sections, CRC-32, atomic writes) and the state codecs for exact restarts; GSD and extended XYZ trajectories; a CSV thermo log |
 //!
-//! Composition is static: a scene without a conservative force or at zero temperature uses a
-//! force type without those terms, and the compiler removes their work. `docs/ARCHITECTURE.md`
-//! tells who may use whom and how to add a weight, an integrator or a body.
+//! The simulation's box, force, integrator and bodies are chosen at run time and dispatched
+//! once per pass over the particles, never per pair; inside, the pair loop is compiled for
+//! each weight and set of terms, so a scene without a conservative force or at zero
+//! temperature runs a loop without those terms. `docs/ARCHITECTURE.md` tells who may use whom
+//! and how to add a force, an integrator, a body or an operation.
 //!
 //! ```
 //! use dpd_core::prelude::*;
@@ -36,17 +38,17 @@
 //! // the paper's 2D fluid: 10 x 10, n = 4, a = 18.75, sigma = 3, kBT = 1, s = 1/2
 //! let boundary = Periodic::<D2>::cube(10.0)?;
 //! let particles = Particles::random_fluid(&boundary, 400, 1.0, 1.0, 42)?;
-//! let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0)?;
-//! let force: Dpd<WeightSHalf, OneSpecies> = Dpd::new(WeightSHalf, OneSpecies(coefficients), 1.0)?;
-//! let mut sim = SimulationBuilder::new(boundary, particles, force)
+//! let mut sim = SimulationBuilder::new(boundary, particles, PaperDpd::paper(1.0)?)
 //!     .dt(0.01)
 //!     .seed(7)
 //!     .build()?;
-//! for _ in 0..200 {
-//!     sim.step()?;
+//! let mut kbt = BlockAverage::new();
+//! sim.run(200)?;
+//! for _ in 0..10 {
+//!     sim.run(10)?;
+//!     kbt.push(kinetic_temperature(sim.particles(), sim.boundary()));
 //! }
-//! let kbt = kinetic_temperature(sim.particles(), sim.boundary());
-//! assert!((kbt - 1.0).abs() < 0.2);
+//! assert!((kbt.estimate(5).mean - 1.0).abs() < 0.2);
 //! # Ok::<(), dpd_core::DpdError>(())
 //! ```
 

@@ -587,8 +587,8 @@ impl Scene {
 
     /// Run the scene: one run per body count, each sampled by a [`RheologySampler`]; then,
     /// under Lees-Edwards, the relative viscosities against the run without bodies and the
-    /// dilute fit of the hydrodynamic radius. `progress` is told about each run's start and
-    /// the steps done (every 1,000).
+    /// dilute fit of the hydrodynamic radius; silently ([`Self::run_with`] writes files and
+    /// tells a progress callback).
     ///
     /// ```
     /// use dpd_core::scene::Scene;
@@ -597,17 +597,21 @@ impl Scene {
     /// scene.boundary.kind = "lees-edwards".parse()?;
     /// scene.boundary.shear_rate = 0.1;
     /// (scene.run.steps, scene.run.equilibrate, scene.run.blocks) = (100, 200, 2);
-    /// let report = scene.run(&|_| {})?;
+    /// let report = scene.run()?;
     /// let run = &report.runs[0];
     /// assert_eq!(run.n_particles, 400);
     /// assert!((run.kbt.mean - 1.0).abs() < 0.3 && run.viscosity.is_some());
     /// # Ok::<(), dpd_core::DpdError>(())
     /// ```
-    pub fn run(&self, progress: &ProgressFn) -> Result<SceneReport> {
-        self.run_with(&Outputs::default(), progress)
+    pub fn run(&self) -> Result<SceneReport> {
+        self.run_with(
+            &Outputs::default(),
+            &(Arc::new(|_: RunEvent<'_>| {}) as ProgressFn),
+        )
     }
 
-    /// [`Self::run`], writing the files of `outputs` (trajectory, thermo log, checkpoints;
+    /// [`Self::run`], telling `progress` about each run's start and the steps done (every
+    /// 1,000), writing the files of `outputs` (trajectory, thermo log, checkpoints;
     /// [`OutputSpec::plan`] is the scene's own) and, with a restart file, continuing the run
     /// saved there: the simulation, the samplers' series and the files continue where the
     /// checkpoint was written, so the report is the one of the uninterrupted run, bit for bit.
@@ -877,7 +881,7 @@ impl Scene {
     }
 
     /// The description of the run of `n_bodies` bodies seeded `seed` that its checkpoints
-    /// hold ([`crate::io::Writers::describe`]): the scene without what does not change the
+    /// hold ([`crate::simulation::SimulationBuilder::describe`]): the scene without what does not change the
     /// numbers (threads) or is not the run's (the files).
     pub fn run_description(&self, n_bodies: usize, seed: u64) -> String {
         let scene = Scene {

@@ -181,8 +181,8 @@ impl<D: Dim, W: WeightFunction, T: Coefficients, C: PairTerm, Di: PairTerm, R: P
     }
 }
 
-/// The runtime description of a one-species DPD fluid; [`DpdParams::dispatch`] turns it into the
-/// statically composed [`Dpd`] that has exactly the terms the values need.
+/// The runtime description of a one-species DPD fluid; [`DpdParams::kernel`] turns it into the
+/// statically composed [`Dpd`] kernel that has exactly the terms the values need.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DpdParams {
     /// Conservative amplitude `a` (eq. 4).

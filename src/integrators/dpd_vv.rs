@@ -22,7 +22,7 @@ use crate::geometry::Dim;
 /// kick as velocities (in which a Lees-Edwards velocity shift cancels) and no noise, added to the
 /// forces. The forces the next step starts from, and the measured virial, then hold the
 /// dissipative force at the final velocity, and bodies gather the updated force on their
-/// constituents ([`BodyHooks::after_force_update`]). With `gamma = sigma = 0` the scheme is
+/// constituents ([`crate::bodies::BodyHooks::after_force_update`]). With `gamma = sigma = 0` the scheme is
 /// velocity Verlet, trajectory for trajectory.
 ///
 /// ```

@@ -15,7 +15,7 @@ use crate::geometry::Dim;
 /// 1. the fluctuation-dissipation part (eqs. 5-6) over `dt`, pair by pair in the neighbour
 ///    list's fixed order, each pair's Ornstein-Uhlenbeck velocity update solved exactly
 ///    ([`crate::forces::pair_loop::fluctuation_dissipation_sweep`]); bodies then take up the
-///    impulses on their constituents ([`BodyHooks::after_impulses`]);
+///    impulses on their constituents ([`crate::bodies::BodyHooks::after_impulses`]);
 /// 2. velocity Verlet with the conservative force (eq. 4) and the bodies' forces.
 ///
 /// Each pair update conserves momentum exactly and leaves the pair's Maxwell-Boltzmann

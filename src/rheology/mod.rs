@@ -29,9 +29,9 @@
 //!     let mut sim = SimulationBuilder::new(boundary, particles, PaperDpd::paper(1.0)?)
 //!         .bodies(bodies)
 //!         .build()?;
-//!     let mut sampler = RheologySampler::new(10)?;
-//!     sim.run(300, &mut [&mut sampler])?;
-//!     sampler.shear_viscosity(rate, 5)
+//!     let sampler = sim.add(RheologySampler::new(10)?);
+//!     sim.run(300)?;
+//!     sim.operation(&sampler)?.shear_viscosity(rate, 5)
 //! };
 //! let n = bodies_for_fraction(2, 0.1, 0.38, 100.0)?;
 //! let eta_r = relative_viscosity(eta(n)?, eta(0)?)?;
