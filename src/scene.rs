@@ -725,7 +725,7 @@ impl Scene {
             Periodic::<D>::cube(self.box_length)?.into()
         };
         let kbt = self.fluid.kbt;
-        let (mut particles, mut bodies): (Particles<D>, Box<dyn BodyHooks<D>>) = match &self.bodies
+        let (particles, bodies): (Particles<D>, Box<dyn BodyHooks<D>>) = match &self.bodies
         {
             None => (
                 Particles::random_fluid(&boundary, self.n_particles(), kbt, 1.0, seed)?,
@@ -747,10 +747,6 @@ impl Scene {
                 b.model.suspension(&spec, &boundary)?
             }
         };
-        if sheared {
-            particles.add_streaming_velocity(&boundary);
-            bodies.add_streaming_velocity(&boundary);
-        }
         let stiffness = self.bodies.as_ref().map_or(3000.0, |b| b.stiffness);
         let integrator = self.integrator.build::<D>(stiffness, 1.0, self.dt)?;
         let mut builder =
@@ -760,7 +756,8 @@ impl Scene {
                 .dt(self.dt)
                 .seed(seed)
                 .skin(self.skin)
-                .describe(self.run_description(n_bodies, seed));
+                .describe(self.run_description(n_bodies, seed))
+                .start_on_flow();
         if let Some(n) = self.threads {
             builder = builder.threads(n);
         }

@@ -124,6 +124,8 @@ pub struct SimulationBuilder<D: Dim> {
     pub(crate) description: Option<String>,
     /// Set when the builder was made from a checkpoint.
     pub(crate) resume: Option<Box<Resume<D>>>,
+    /// Add the box's streaming velocity to the particles and bodies at the build.
+    pub(crate) on_flow: bool,
 }
 
 /// Default [`SimulationBuilder::temperature_runaway`] factor.
@@ -155,7 +157,18 @@ impl<D: Dim> SimulationBuilder<D> {
             parallel_from: parallel::MIN_PARALLEL_PARTICLES,
             description: None,
             resume: None,
+            on_flow: false,
         }
+    }
+
+    /// Start the particles and the bodies on the box's streaming profile at the build: every
+    /// particle gets `u(r)` ([`Particles::add_streaming_velocity`]) and every body `u(R)` at
+    /// its centre ([`BodyHooks::add_streaming_velocity`]), so that a sheared run skips the
+    /// start-up of its flow (a diffusion time `L^2 n / eta`, about 130 time units in the
+    /// paper's box). Nothing changes in a periodic box or in a builder from a checkpoint.
+    pub fn start_on_flow(mut self) -> Self {
+        self.on_flow = true;
+        self
     }
 
     /// Use integrator `integrator`.
@@ -244,8 +257,12 @@ impl<D: Dim> SimulationBuilder<D> {
     }
 
     /// Check everything and compute the initial forces.
-    pub fn build(self) -> Result<Simulation<D>> {
+    pub fn build(mut self) -> Result<Simulation<D>> {
         positive("dt", self.dt)?;
+        if self.on_flow && self.resume.is_none() {
+            self.particles.add_streaming_velocity(&self.boundary);
+            self.bodies.add_streaming_velocity(&self.boundary);
+        }
         let rc = self.kernel.cutoff();
         positive("r_c", rc)?;
         let skin = match self.skin {

@@ -422,6 +422,7 @@ impl<D: Dim> SimulationBuilder<D> {
                 measure: c.get("measure")?,
                 source: c.source().to_string(),
             })),
+            on_flow: false,
         })
     }
 }
