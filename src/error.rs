@@ -214,6 +214,19 @@ pub enum DpdError {
 pub type Result<T> = std::result::Result<T, DpdError>;
 
 /// Reject a value that is not finite and strictly positive.
+/// [`DpdError::InvalidParameter`]: `name` and its `value` are refused because of `reason`.
+pub(crate) fn invalid(
+    name: &'static str,
+    value: impl std::fmt::Display,
+    reason: &'static str,
+) -> DpdError {
+    DpdError::InvalidParameter {
+        name,
+        value: value.to_string(),
+        reason,
+    }
+}
+
 pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
     if value.is_finite() && value > 0.0 {
         Ok(value)

@@ -15,6 +15,7 @@
 //! The pair loop's own scheme (slabs of cells in two colours, so that the blocks of one colour
 //! never write the same particle) is described in [`crate::forces::pair_loop`].
 
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 
 /// Items per piece of an element-wise loop or a reduction. A constant, so that the pieces, and
@@ -42,11 +43,11 @@ impl Threads {
     /// `n` threads (`n >= 1`). Without the `parallel` feature any `n` runs serially.
     pub fn new(n: usize) -> Result<Self> {
         if n == 0 || n > 4096 {
-            return Err(DpdError::InvalidParameter {
-                name: "threads",
-                value: n.to_string(),
-                reason: "must be between 1 and 4096",
-            });
+            return Err(invalid(
+                "threads",
+                n.to_string(),
+                "must be between 1 and 4096",
+            ));
         }
         Ok(Self { n })
     }

@@ -44,6 +44,7 @@ use crate::bodies::{
     BodyHooks, BodyModel, LayoutKind, NoBodies, Placement, RigidDim, SuspensionSpec,
 };
 use crate::boundary::{BoundaryKind, LeesEdwards, Periodic, SimBox};
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::forces::DpdParams;
 use crate::geometry::{D2, D3};
@@ -298,14 +299,6 @@ impl Default for Scene {
     }
 }
 
-fn invalid(name: &'static str, value: impl std::fmt::Display, reason: &'static str) -> DpdError {
-    DpdError::InvalidParameter {
-        name,
-        value: value.to_string(),
-        reason,
-    }
-}
-
 fn check_positive(name: &'static str, x: f64) -> Result<()> {
     if x.is_finite() && x > 0.0 {
         Ok(())
@@ -357,17 +350,9 @@ impl Scene {
                         name: "phi",
                         value,
                         reason,
-                    } => DpdError::InvalidParameter {
-                        name: "bodies.fractions",
-                        value,
-                        reason,
-                    },
+                    } => invalid("bodies.fractions", value, reason),
                     DpdError::InvalidParameter { value, reason, .. } => {
-                        DpdError::InvalidParameter {
-                            name: "bodies.radius",
-                            value,
-                            reason,
-                        }
+                        invalid("bodies.radius", value, reason)
                     }
                     other => other,
                 })
@@ -553,8 +538,8 @@ impl Scene {
                 name,
                 value,
                 reason,
-            } => DpdError::InvalidParameter {
-                name: match name {
+            } => invalid(
+                match name {
                     "trajectory" => "output.trajectory",
                     "trajectory_every" => "output.trajectory_every",
                     "log" => "output.log",
@@ -565,15 +550,11 @@ impl Scene {
                 },
                 value,
                 reason,
-            },
+            ),
             other => other,
         })?;
         self.fluid.params().coefficients().map_err(|e| match e {
-            DpdError::InvalidParameter { value, reason, .. } => DpdError::InvalidParameter {
-                name: "fluid",
-                value,
-                reason,
-            },
+            DpdError::InvalidParameter { value, reason, .. } => invalid("fluid", value, reason),
             other => other,
         })?;
         Ok(())
@@ -725,8 +706,7 @@ impl Scene {
             Periodic::<D>::cube(self.box_length)?.into()
         };
         let kbt = self.fluid.kbt;
-        let (particles, bodies): (Particles<D>, Box<dyn BodyHooks<D>>) = match &self.bodies
-        {
+        let (particles, bodies): (Particles<D>, Box<dyn BodyHooks<D>>) = match &self.bodies {
             None => (
                 Particles::random_fluid(&boundary, self.n_particles(), kbt, 1.0, seed)?,
                 Box::new(NoBodies),
@@ -1147,7 +1127,7 @@ fn excess_volume(dim: usize, g: &[(f64, f64)]) -> f64 {
 
 mod file {
     use super::Scene;
-    use crate::error::{DpdError, Result};
+    use crate::error::{invalid, DpdError, Result};
 
     /// The 1-based line of byte `offset` in `text`.
     fn line_of(text: &str, offset: usize) -> usize {
@@ -1266,11 +1246,8 @@ mod file {
 
         /// The scene as TOML text (which [`Scene::from_toml`] reads back).
         pub fn to_toml(&self) -> Result<String> {
-            toml::to_string(self).map_err(|e| DpdError::InvalidParameter {
-                name: "scene",
-                value: e.to_string(),
-                reason: "cannot be written as TOML",
-            })
+            toml::to_string(self)
+                .map_err(|e| invalid("scene", e.to_string(), "cannot be written as TOML"))
         }
     }
 }

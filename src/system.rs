@@ -5,6 +5,7 @@
 //! [`Particles::index_of`] finds it. Noise is keyed by ids, so reordering changes nothing physical.
 
 use crate::boundary::Boundary;
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::{self, Threads};
@@ -73,16 +74,14 @@ impl<D: Dim> Particles<D> {
     pub fn push(&mut self, pos: Vect<D>, vel: Vect<D>, mass: f64, species: u16) -> Result<u32> {
         positive("mass", mass)?;
         if !vel.is_finite() {
-            return Err(DpdError::InvalidParameter {
-                name: "velocity",
-                value: format!("{vel}"),
-                reason: "must be finite",
-            });
+            return Err(invalid("velocity", format!("{vel}"), "must be finite"));
         }
-        let id = u32::try_from(self.pos.len()).map_err(|_| DpdError::InvalidParameter {
-            name: "n_particles",
-            value: self.pos.len().to_string(),
-            reason: "at most 2^32 - 1 particles",
+        let id = u32::try_from(self.pos.len()).map_err(|_| {
+            invalid(
+                "n_particles",
+                self.pos.len().to_string(),
+                "at most 2^32 - 1 particles",
+            )
         })?;
         self.index_of_id.push(id);
         self.pos.push(pos);
@@ -258,11 +257,7 @@ impl<D: Dim> Particles<D> {
     pub fn set_group(&mut self, id: u32, group: u32) -> Result<()> {
         let k = self
             .index_of(id)
-            .ok_or_else(|| DpdError::InvalidParameter {
-                name: "id",
-                value: id.to_string(),
-                reason: "no particle has this id",
-            })?;
+            .ok_or_else(|| invalid("id", id.to_string(), "no particle has this id"))?;
         self.group[k] = group;
         self.grouped |= group != NO_GROUP;
         self.version = next_version();
@@ -433,11 +428,7 @@ impl<D: Dim> Particles<D> {
             }
         }
         let bad = |name: &'static str, k: usize, value: String, reason: &'static str| {
-            DpdError::InvalidParameter {
-                name,
-                value: format!("{value} (storage index {k})"),
-                reason,
-            }
+            invalid(name, format!("{value} (storage index {k})"), reason)
         };
         let mut index_of_id = vec![u32::MAX; n_ids];
         let rule = if n_ids == n {

@@ -9,6 +9,7 @@
 //! shared sum (their virial) is kept per body and summed in body order.
 
 use super::hooks::Body;
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::geometry::{Dim, Vect};
 use crate::parallel::{self, Threads};
@@ -240,11 +241,11 @@ impl MemberTable {
             for &id in body.members() {
                 let i = particles.index_of(id).ok_or_else(|| missing(id))?;
                 if owner[i] != u32::MAX {
-                    return Err(DpdError::InvalidParameter {
-                        name: "members",
-                        value: id.to_string(),
-                        reason: "a particle belongs to two bodies of the set (or twice to one)",
-                    });
+                    return Err(invalid(
+                        "members",
+                        id.to_string(),
+                        "a particle belongs to two bodies of the set (or twice to one)",
+                    ));
                 }
                 owner[i] = b as u32;
                 self.ids.push(id);
@@ -280,9 +281,5 @@ impl MemberTable {
 }
 
 fn missing(id: u32) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "member id",
-        value: id.to_string(),
-        reason: "no particle has this id",
-    }
+    invalid("member id", id.to_string(), "no particle has this id")
 }

@@ -27,6 +27,7 @@
 use super::eigen::symmetric_eigen;
 use super::layout::SiteLayout;
 use super::rotation::RigidDim;
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Vect, Vector};
 use glam::{DQuat, DVec2, DVec3};
@@ -70,19 +71,11 @@ pub fn best_rigid_fit<D: RigidDim>(
         }
     }
     if n == 0 {
-        return Err(DpdError::InvalidParameter {
-            name: "sites",
-            value: "0".into(),
-            reason: "a fit needs at least one site",
-        });
+        return Err(invalid("sites", "0", "a fit needs at least one site"));
     }
     for (name, set) in [("site offset", offsets), ("position", positions)] {
         if let Some((i, v)) = set.iter().enumerate().find(|(_, v)| !v.is_finite()) {
-            return Err(DpdError::InvalidParameter {
-                name,
-                value: format!("{v} (site {i})"),
-                reason: "must be finite",
-            });
+            return Err(invalid(name, format!("{v} (site {i})"), "must be finite"));
         }
     }
     let mut total = 0.0;
@@ -107,11 +100,11 @@ pub fn best_rigid_fit<D: RigidDim>(
         .map(|((b, r), w)| w * (b.length_squared() + r.length_squared()))
         .sum();
     if !(total.is_finite() && spread.is_finite()) {
-        return Err(DpdError::InvalidParameter {
-            name: "position",
-            value: format!("weighted spread {spread}, total weight {total}"),
-            reason: "positions, offsets or weights so large that the fit overflows",
-        });
+        return Err(invalid(
+            "position",
+            format!("weighted spread {spread}, total weight {total}"),
+            "positions, offsets or weights so large that the fit overflows",
+        ));
     }
     let rotation = D::best_rotation(&b, &r, weights);
     Ok(RigidFit {

@@ -8,6 +8,7 @@ use super::members::{add_virial, impulses, member_states, momenta, push_constitu
 use super::rotation::RigidDim;
 use super::rotor::Rotor;
 use crate::boundary::Boundary;
+use crate::error::invalid;
 use crate::error::Result;
 use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
@@ -129,12 +130,11 @@ impl<D: RigidDim> FrozenColloid<D> {
             seed,
         } = spec;
         if group == crate::system::NO_GROUP || particles.groups().contains(&group) {
-            return Err(crate::error::DpdError::InvalidParameter {
-                name: "group",
-                value: group.to_string(),
-                reason:
-                    "each frozen body needs its own group (NO_GROUP and groups in use are rejected)",
-            });
+            return Err(invalid(
+                "group",
+                group.to_string(),
+                "each frozen body needs its own group (NO_GROUP and groups in use are rejected)",
+            ));
         }
         let members = push_constituents(
             particles, boundary, &layout, centre, rotation, kbt, mass, species, seed,
@@ -430,22 +430,22 @@ impl<D: RigidDim> FrozenColloid<D> {
         }
         for (k, &id) in p.members.iter().enumerate() {
             if p.members[..k].contains(&id) {
-                return Err(crate::error::DpdError::InvalidParameter {
-                    name: "members",
-                    value: id.to_string(),
-                    reason: "a particle can belong to a body only once",
-                });
+                return Err(invalid(
+                    "members",
+                    id.to_string(),
+                    "a particle can belong to a body only once",
+                ));
             }
         }
         for &m in p.masses.iter().chain([&p.mass]) {
             crate::error::positive("mass", m)?;
         }
         if !D::is_unit(p.axes) {
-            return Err(crate::error::DpdError::InvalidParameter {
-                name: "axes",
-                value: format!("{:?}", p.axes),
-                reason: "must be a finite rotation of unit length",
-            });
+            return Err(invalid(
+                "axes",
+                format!("{:?}", p.axes),
+                "must be a finite rotation of unit length",
+            ));
         }
         Ok(Self {
             layout: p.layout,

@@ -3,6 +3,7 @@
 
 use super::constituents::{Constituents, MemberTable};
 use crate::boundary::{Boundary, SimBox};
+use crate::error::invalid;
 use crate::error::Result;
 use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Vect};
@@ -83,11 +84,11 @@ pub trait BodyHooks<D: Dim>: Debug + Send + Sync + CloneBodies<D> + Any {
     /// The bodies' whole state, for a checkpoint ([`crate::io::encode`]). The default refuses:
     /// a body type that keeps state must save it for a restart to continue bit for bit.
     fn save(&self) -> Result<Vec<u8>> {
-        Err(crate::error::DpdError::InvalidParameter {
-            name: "bodies",
-            value: self.kind(),
-            reason: "this body type cannot be saved in a checkpoint (implement BodyHooks::save and load)",
-        })
+        Err(invalid(
+            "bodies",
+            self.kind(),
+            "this body type cannot be saved in a checkpoint (implement BodyHooks::save and load)",
+        ))
     }
 
     /// The ids of each body's particles, body by body (for writers that label particles by
@@ -98,11 +99,7 @@ pub trait BodyHooks<D: Dim>: Debug + Send + Sync + CloneBodies<D> + Any {
 
     /// Replace the state by one [`Self::save`] wrote.
     fn load(&mut self, _bytes: &[u8]) -> Result<()> {
-        Err(crate::error::DpdError::InvalidParameter {
-            name: "bodies",
-            value: self.kind(),
-            reason: "this body type cannot be restored from a checkpoint (implement BodyHooks::save and load)",
-        })
+        Err(invalid("bodies", self.kind(), "this body type cannot be restored from a checkpoint (implement BodyHooks::save and load)"))
     }
 
     /// Called once before the first force evaluation.

@@ -1,6 +1,7 @@
 //! Site layouts: where a rigid body's reference sites sit in its own frame.
 
 use super::rotation::RigidDim;
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector, D2, D3};
 use glam::{DVec2, DVec3};
@@ -21,11 +22,7 @@ pub const MAX_SITES: usize = 4096;
 
 /// The error for a site count above [`MAX_SITES`].
 fn too_many_sites(name: &'static str, value: String) -> DpdError {
-    DpdError::InvalidParameter {
-        name,
-        value,
-        reason: "asks for more sites than MAX_SITES (4096)",
-    }
+    invalid(name, value, "asks for more sites than MAX_SITES (4096)")
 }
 
 /// The reference sites of a rigid body as offsets in the body frame, centred on their centroid
@@ -91,11 +88,7 @@ impl<D: Dim> SiteLayout<D> {
     pub fn with_min_separation(offsets: Vec<Vect<D>>, min_separation: f64) -> Result<Self> {
         positive("min_separation", min_separation)?;
         if offsets.is_empty() {
-            return Err(DpdError::InvalidParameter {
-                name: "sites",
-                value: "0".into(),
-                reason: "a body needs at least one site",
-            });
+            return Err(invalid("sites", "0", "a body needs at least one site"));
         }
         if offsets.len() > MAX_SITES {
             return Err(too_many_sites("sites", offsets.len().to_string()));
@@ -195,11 +188,11 @@ impl<D: RigidDim> SiteLayout<D> {
             .map(|(b, m)| m * b.length_squared())
             .sum();
         if !(total.is_finite() && centre.is_finite() && second.is_finite()) {
-            return Err(DpdError::InvalidParameter {
-                name: "mass",
-                value: format!("total {total}"),
-                reason: "the total mass, the centre of mass or the moments of inertia overflow",
-            });
+            return Err(invalid(
+                "mass",
+                format!("total {total}"),
+                "the total mass, the centre of mass or the moments of inertia overflow",
+            ));
         }
         let (moments, axes) = D::principal_inertia(&relative, masses);
         Ok(PrincipalInertia {
@@ -229,11 +222,7 @@ impl SiteLayout<D2> {
     pub fn polygon(n: usize, radius: f64) -> Result<Self> {
         positive("radius", radius)?;
         if n == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "sites",
-                value: "0".into(),
-                reason: "a polygon needs at least one site",
-            });
+            return Err(invalid("sites", "0", "a polygon needs at least one site"));
         }
         if n > MAX_SITES {
             return Err(too_many_sites("sites", n.to_string()));
@@ -374,11 +363,11 @@ impl SiteLayout<D2> {
             .fold(0.0, f64::max);
         let radius = (r_h - c0) / c1;
         if !(c1 > 0.0 && radius >= lo - 1e-12 && radius <= hi + 1e-12) {
-            return Err(DpdError::InvalidParameter {
-                name: "hydrodynamic_radius",
-                value: r_h.to_string(),
-                reason: "outside the measured calibration of rings (RING_CALIBRATION)",
-            });
+            return Err(invalid(
+                "hydrodynamic_radius",
+                r_h.to_string(),
+                "outside the measured calibration of rings (RING_CALIBRATION)",
+            ));
         }
         Ok((Self::ring(radius.clamp(lo, hi))?, radius.clamp(lo, hi)))
     }
@@ -391,11 +380,11 @@ fn check_finite_offsets<V: Vector>(offsets: &[V]) -> Result<()> {
         .enumerate()
         .find(|(_, b)| !b.length_squared().is_finite())
     {
-        Some((i, b)) => Err(DpdError::InvalidParameter {
-            name: "site offset",
-            value: format!("{b} (site {i})"),
-            reason: "must be finite, with a finite squared length",
-        }),
+        Some((i, b)) => Err(invalid(
+            "site offset",
+            format!("{b} (site {i})"),
+            "must be finite, with a finite squared length",
+        )),
         None => Ok(()),
     }
 }
@@ -487,18 +476,14 @@ impl<D: Dim> SiteLayout<D> {
     /// and a non-finite offset.
     pub(crate) fn from_raw_offsets(offsets: Vec<Vect<D>>) -> Result<Self> {
         if offsets.is_empty() {
-            return Err(DpdError::InvalidParameter {
-                name: "sites",
-                value: "0".into(),
-                reason: "a body needs at least one site",
-            });
+            return Err(invalid("sites", "0", "a body needs at least one site"));
         }
         if let Some((i, b)) = offsets.iter().enumerate().find(|(_, b)| !b.is_finite()) {
-            return Err(DpdError::InvalidParameter {
-                name: "site offset",
-                value: format!("{b} (site {i})"),
-                reason: "must be finite",
-            });
+            return Err(invalid(
+                "site offset",
+                format!("{b} (site {i})"),
+                "must be finite",
+            ));
         }
         Ok(Self { offsets })
     }

@@ -6,7 +6,8 @@ use super::constituents::Constituents;
 use super::layout::SiteLayout;
 use super::rotation::RigidDim;
 use crate::boundary::Boundary;
-use crate::error::{positive, DpdError, Result};
+use crate::error::invalid;
+use crate::error::{positive, Result};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Tensor, Vect, Vector};
 use crate::system::{gaussian, Particles};
@@ -47,11 +48,7 @@ pub fn impulses<D: RigidDim>(
 pub fn index<D: crate::geometry::Dim>(particles: &Particles<D>, id: u32) -> Result<usize> {
     particles
         .index_of(id)
-        .ok_or_else(|| DpdError::InvalidParameter {
-            name: "member id",
-            value: id.to_string(),
-            reason: "no particle has this id",
-        })
+        .ok_or_else(|| invalid("member id", id.to_string(), "no particle has this id"))
 }
 
 /// Add one particle per site of `layout` placed at `centre` with orientation `rotation`, with
@@ -72,20 +69,20 @@ pub(crate) fn push_constituents<D: RigidDim, B: Boundary<D>>(
     positive("mass", mass)?;
     crate::error::non_negative("kbt", kbt)?;
     if !D::is_unit(rotation) {
-        return Err(DpdError::InvalidParameter {
-            name: "rotation",
-            value: format!("{rotation:?}"),
-            reason: "must be a finite rotation of unit length (e.g. RigidDim::IDENTITY)",
-        });
+        return Err(invalid(
+            "rotation",
+            format!("{rotation:?}"),
+            "must be a finite rotation of unit length (e.g. RigidDim::IDENTITY)",
+        ));
     }
     let width = 2.0 * layout.max_radius();
     let half_box = 0.5 * boundary.lengths().min_element();
     if width > half_box {
-        return Err(DpdError::InvalidParameter {
-            name: "body width",
-            value: format!("{width}"),
-            reason: "a body must be narrower than half the smallest box side",
-        });
+        return Err(invalid(
+            "body width",
+            format!("{width}"),
+            "a body must be narrower than half the smallest box side",
+        ));
     }
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
     let scale = (kbt / mass).sqrt();

@@ -14,6 +14,7 @@ use super::{
     SpringColloid, SuspensionSpec, PAPER_SQUARE_SIDE,
 };
 use crate::boundary::Boundary;
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::geometry::{Vect, Vector, D2, D3};
 use crate::system::Particles;
@@ -21,11 +22,7 @@ use std::fmt::{self, Display};
 use std::str::FromStr;
 
 fn unknown(name: &'static str, value: &str, reason: &'static str) -> DpdError {
-    DpdError::InvalidParameter {
-        name,
-        value: format!("`{value}`"),
-        reason,
-    }
+    invalid(name, format!("`{value}`"), reason)
 }
 
 /// A body model by name: `spring` (balanced base), `spring-newton-euler` (the paper's eqs.
@@ -228,11 +225,11 @@ impl LayoutKind {
     /// The layout in dimension `D` (an error naming `layout` when it has no such dimension).
     pub fn layout<D: RigidDim>(&self) -> Result<SiteLayout<D>> {
         if !self.fits(D::D) {
-            return Err(DpdError::InvalidParameter {
-                name: "layout",
-                value: self.to_string(),
-                reason: "this layout does not exist in this dimension",
-            });
+            return Err(invalid(
+                "layout",
+                self.to_string(),
+                "this layout does not exist in this dimension",
+            ));
         }
         let offsets: Vec<[f64; 3]> = if D::D == 2 {
             let l = match *self {
@@ -277,11 +274,11 @@ impl LayoutKind {
 
 /// `fits` rules these out; an error rather than a panic all the same.
 fn unreachable_layout<T>() -> Result<T> {
-    Err(DpdError::InvalidParameter {
-        name: "layout",
-        value: "?".into(),
-        reason: "no layout of this kind in this dimension",
-    })
+    Err(invalid(
+        "layout",
+        "?",
+        "no layout of this kind in this dimension",
+    ))
 }
 
 impl FromStr for Placement {

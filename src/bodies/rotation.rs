@@ -15,7 +15,8 @@
 
 use super::eigen::symmetric_eigen;
 use super::fit::{best_rotation_2d, best_rotation_3d};
-use crate::error::{positive, DpdError, Result};
+use crate::error::invalid;
+use crate::error::{positive, Result};
 use crate::geometry::{Dim, Vect, D2, D3};
 use glam::{DMat3, DQuat, DVec2, DVec3};
 use std::fmt::Debug;
@@ -338,12 +339,7 @@ impl RigidDim for D3 {
         if inertia.is_finite() && inertia.min_element() > 0.0 {
             Ok(inertia)
         } else {
-            Err(DpdError::InvalidParameter {
-                name: "inertia",
-                value: format!("{inertia}"),
-                reason: "every principal moment must be finite and > 0 (a linear or single-site \
-                         body cannot be integrated as a 3D rotor)",
-            })
+            Err(invalid("inertia", format!("{inertia}"), "every principal moment must be finite and > 0 (a linear or single-site body cannot be integrated as a 3D rotor)"))
         }
     }
     #[inline(always)]

@@ -22,6 +22,7 @@
 //! interface serves both.
 
 use super::rotation::{Angular, RigidDim};
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 
 /// The rotational state of a rigid body: orientation, body-frame angular momentum and principal
@@ -55,18 +56,18 @@ impl<D: RigidDim> Rotor<D> {
     ) -> Result<Self> {
         let inertia = D::check_inertia(inertia)?;
         if !D::is_unit(orientation) {
-            return Err(DpdError::InvalidParameter {
-                name: "orientation",
-                value: format!("{orientation:?}"),
-                reason: "must be a finite rotation of unit length",
-            });
+            return Err(invalid(
+                "orientation",
+                format!("{orientation:?}"),
+                "must be a finite rotation of unit length",
+            ));
         }
         if !angular_velocity.all_finite() {
-            return Err(DpdError::InvalidParameter {
-                name: "angular velocity",
-                value: format!("{angular_velocity:?}"),
-                reason: "must be finite",
-            });
+            return Err(invalid(
+                "angular velocity",
+                format!("{angular_velocity:?}"),
+                "must be finite",
+            ));
         }
         let orientation = D::renormalise(orientation);
         let body_w = D::unrotate_angular(orientation, angular_velocity);
@@ -74,11 +75,11 @@ impl<D: RigidDim> Rotor<D> {
         // finite moments and angular velocity can still overflow in their product, or in the
         // rotations of it (which square its components)
         if !body_momentum.norm_squared().is_finite() {
-            return Err(DpdError::InvalidParameter {
-                name: "angular velocity",
-                value: format!("{angular_velocity:?}"),
-                reason: "its angular momentum I w is too large to square",
-            });
+            return Err(invalid(
+                "angular velocity",
+                format!("{angular_velocity:?}"),
+                "its angular momentum I w is too large to square",
+            ));
         }
         Ok(Self {
             inertia,
@@ -181,18 +182,18 @@ impl<D: RigidDim> Rotor<D> {
     ) -> Result<Self> {
         let inertia = D::check_inertia(inertia)?;
         if !D::is_unit(orientation) {
-            return Err(DpdError::InvalidParameter {
-                name: "orientation",
-                value: format!("{orientation:?}"),
-                reason: "must be a finite rotation of unit length",
-            });
+            return Err(invalid(
+                "orientation",
+                format!("{orientation:?}"),
+                "must be a finite rotation of unit length",
+            ));
         }
         if !body_momentum.all_finite() {
-            return Err(DpdError::InvalidParameter {
-                name: "angular momentum",
-                value: format!("{body_momentum:?}"),
-                reason: "must be finite",
-            });
+            return Err(invalid(
+                "angular momentum",
+                format!("{body_momentum:?}"),
+                "must be finite",
+            ));
         }
         Ok(Self {
             inertia,

@@ -2,6 +2,7 @@
 //! it takes to keep the solvent out, optionally a filled core of inner shells.
 
 use super::layout::{weighted_line, SiteLayout, MAX_SITES};
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::D3;
 use glam::DVec3;
@@ -84,11 +85,11 @@ fn geodesic_directions(frequency: usize) -> Vec<DVec3> {
 }
 
 fn frequency_error(frequency: usize) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "frequency",
-        value: frequency.to_string(),
-        reason: "a geodesic shell needs 1 <= frequency <= 20 (10 f^2 + 2 sites, MAX_SITES)",
-    }
+    invalid(
+        "frequency",
+        frequency.to_string(),
+        "a geodesic shell needs 1 <= frequency <= 20 (10 f^2 + 2 sites, MAX_SITES)",
+    )
 }
 
 impl SiteLayout<D3> {
@@ -132,11 +133,11 @@ impl SiteLayout<D3> {
         positive("radius", radius)?;
         let f = Self::sphere_frequency(radius);
         if f > MAX_GEODESIC_FREQUENCY {
-            return Err(DpdError::InvalidParameter {
-                name: "radius",
-                value: format!("{radius} (geodesic frequency {f})"),
-                reason: "asks for more sites than MAX_SITES (4096)",
-            });
+            return Err(invalid(
+                "radius",
+                format!("{radius} (geodesic frequency {f})"),
+                "asks for more sites than MAX_SITES (4096)",
+            ));
         }
         Self::geodesic(f, radius)
     }
@@ -154,11 +155,11 @@ impl SiteLayout<D3> {
         while r > 0.5 * SPHERE_SPACING {
             offsets.extend_from_slice(Self::sphere(r)?.offsets());
             if offsets.len() > MAX_SITES {
-                return Err(DpdError::InvalidParameter {
-                    name: "radius",
-                    value: format!("{radius} ({} sites or more)", offsets.len()),
-                    reason: "asks for more sites than MAX_SITES (4096)",
-                });
+                return Err(invalid(
+                    "radius",
+                    format!("{radius} ({} sites or more)", offsets.len()),
+                    "asks for more sites than MAX_SITES (4096)",
+                ));
             }
             r -= SPHERE_SPACING;
         }
@@ -259,11 +260,11 @@ impl SiteLayout<D3> {
         let hi = radii.fold(0.0, f64::max);
         let radius = (r_h - c0) / c1;
         if !(c1 > 0.0 && radius >= lo - 1e-12 && radius <= hi + 1e-12) {
-            return Err(DpdError::InvalidParameter {
-                name: "hydrodynamic_radius",
-                value: r_h.to_string(),
-                reason: "outside the measured calibration of spheres (SPHERE_CALIBRATION)",
-            });
+            return Err(invalid(
+                "hydrodynamic_radius",
+                r_h.to_string(),
+                "outside the measured calibration of spheres (SPHERE_CALIBRATION)",
+            ));
         }
         let radius = radius.clamp(lo, hi);
         Ok((Self::filled_sphere(radius)?, radius))

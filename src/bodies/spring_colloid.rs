@@ -9,6 +9,7 @@ use super::members::{add_virial, impulses, member_states, momenta, push_constitu
 use super::rotation::{Angular, RigidDim};
 use super::rotor::Rotor;
 use crate::boundary::Boundary;
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
@@ -220,21 +221,17 @@ impl<D: RigidDim> SpringColloid<D> {
         }
         for (k, &id) in members.iter().enumerate() {
             if members[..k].contains(&id) {
-                return Err(DpdError::InvalidParameter {
-                    name: "members",
-                    value: id.to_string(),
-                    reason: "a particle can belong to a colloid only once",
-                });
+                return Err(invalid(
+                    "members",
+                    id.to_string(),
+                    "a particle can belong to a colloid only once",
+                ));
             }
         }
         let states = member_states(particles, &members)?;
         let masses: Vec<f64> = states.iter().map(|s| s.2).collect();
         if masses.iter().any(|&m| m != masses[0]) {
-            return Err(DpdError::InvalidParameter {
-                name: "members",
-                value: format!("masses {masses:?}"),
-                reason: "the constituents of a colloid must have equal masses (site layouts are centred on their unweighted centroid)",
-            });
+            return Err(invalid("members", format!("masses {masses:?}"), "the constituents of a colloid must have equal masses (site layouts are centred on their unweighted centroid)"));
         }
         let mass = masses.iter().sum();
         let inertia = layout.inertia(&masses)?;
@@ -531,11 +528,7 @@ impl<D: RigidDim> Body<D> for SpringColloid<D> {
 
     fn set_tether_substeps(&mut self, substeps: u32) -> Result<()> {
         if substeps == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "tether substeps",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(invalid("tether substeps", "0", "must be at least 1"));
         }
         self.substeps = substeps;
         let n = self.members.len();
@@ -761,37 +754,33 @@ impl<D: RigidDim> SpringColloid<D> {
         }
         for (k, &id) in p.members.iter().enumerate() {
             if p.members[..k].contains(&id) {
-                return Err(DpdError::InvalidParameter {
-                    name: "members",
-                    value: id.to_string(),
-                    reason: "a particle can belong to a colloid only once",
-                });
+                return Err(invalid(
+                    "members",
+                    id.to_string(),
+                    "a particle can belong to a colloid only once",
+                ));
             }
         }
         positive("stiffness", p.stiffness)?;
         positive("mass", p.mass)?;
         if p.substeps == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "tether substeps",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(invalid("tether substeps", "0", "must be at least 1"));
         }
         for (name, q) in [("rotation", p.rotation), ("axes", p.axes)] {
             if !D::is_unit(q) {
-                return Err(DpdError::InvalidParameter {
+                return Err(invalid(
                     name,
-                    value: format!("{q:?}"),
-                    reason: "must be a finite rotation of unit length",
-                });
+                    format!("{q:?}"),
+                    "must be a finite rotation of unit length",
+                ));
             }
         }
         if p.rotor.is_some() != (p.policy == SitePolicy::NewtonEuler) {
-            return Err(DpdError::InvalidParameter {
-                name: "rotor",
-                value: format!("{:?} with policy {:?}", p.rotor.is_some(), p.policy),
-                reason: "a Newton-Euler base has a rotor, a balanced one none",
-            });
+            return Err(invalid(
+                "rotor",
+                format!("{:?} with policy {:?}", p.rotor.is_some(), p.policy),
+                "a Newton-Euler base has a rotor, a balanced one none",
+            ));
         }
         let (centred, centroid) = centred_offsets(&p.layout);
         Ok(Self {

@@ -5,7 +5,8 @@ use super::layout::SiteLayout;
 use super::rotation::{Angular, RigidDim};
 use super::spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
 use crate::boundary::Boundary;
-use crate::error::{non_negative, positive, DpdError, Result};
+use crate::error::invalid;
+use crate::error::{non_negative, positive, Result};
 use crate::geometry::{Vect, Vector};
 use crate::system::{gaussian, Particles};
 use rand::{Rng, SeedableRng};
@@ -47,11 +48,11 @@ pub fn random_placements<D: RigidDim, B: Boundary<D>>(
             }
         }
         if !placed {
-            return Err(DpdError::InvalidParameter {
-                name: "n_bodies",
-                value: n.to_string(),
-                reason: "no room for this many bodies at the requested minimum centre distance",
-            });
+            return Err(invalid(
+                "n_bodies",
+                n.to_string(),
+                "no room for this many bodies at the requested minimum centre distance",
+            ));
         }
     }
     Ok(out)
@@ -205,11 +206,11 @@ impl<D: RigidDim> SuspensionSpec<D> {
             }
             Placement::Centre => {
                 if self.n_bodies != 1 {
-                    return Err(DpdError::InvalidParameter {
-                        name: "n_bodies",
-                        value: self.n_bodies.to_string(),
-                        reason: "the centred placement holds exactly one body",
-                    });
+                    return Err(invalid(
+                        "n_bodies",
+                        self.n_bodies.to_string(),
+                        "the centred placement holds exactly one body",
+                    ));
                 }
                 let centre = boundary.lengths() * 0.5;
                 Ok((vec![(centre, D::IDENTITY, self.seed ^ 0xC0)], self.seed))
@@ -232,30 +233,30 @@ impl<D: RigidDim> SuspensionSpec<D> {
             }
         };
         if volume.is_nan() || volume < 0.0 {
-            return Err(DpdError::InvalidParameter {
-                name: "excluded_volume",
-                value: format!("{:?}", self.excluded_volume),
-                reason: "the bodies' excluded volumes exceed the box",
-            });
+            return Err(invalid(
+                "excluded_volume",
+                format!("{:?}", self.excluded_volume),
+                "the bodies' excluded volumes exceed the box",
+            ));
         }
         let solvent = (self.density * volume).round();
         if solvent.is_nan() || solvent >= 1e9 {
-            return Err(DpdError::InvalidParameter {
-                name: "density",
-                value: format!("{}", self.density),
-                reason: "asks for more than 10^9 particles in this box",
-            });
+            return Err(invalid(
+                "density",
+                format!("{}", self.density),
+                "asks for more than 10^9 particles in this box",
+            ));
         }
         let solvent = solvent as usize;
         if self.excluded_volume.is_some() {
             return Ok(solvent + needed);
         }
         if needed > solvent {
-            return Err(DpdError::InvalidParameter {
-                name: "n_bodies",
-                value: self.n_bodies.to_string(),
-                reason: "the bodies' constituents alone exceed the particles of this density",
-            });
+            return Err(invalid(
+                "n_bodies",
+                self.n_bodies.to_string(),
+                "the bodies' constituents alone exceed the particles of this density",
+            ));
         }
         Ok(solvent)
     }
@@ -353,11 +354,11 @@ fn fill_solvent<D: RigidDim, B: Boundary<D>>(
     (clearance, centres): (f64, Vec<Vect<D>>),
 ) -> Result<()> {
     if particles.len() > total {
-        return Err(DpdError::InvalidParameter {
-            name: "n_bodies",
-            value: particles.len().to_string(),
-            reason: "the bodies' constituents alone exceed the requested density",
-        });
+        return Err(invalid(
+            "n_bodies",
+            particles.len().to_string(),
+            "the bodies' constituents alone exceed the requested density",
+        ));
     }
     let n = total - particles.len();
     if clearance <= 0.0 || centres.is_empty() {
@@ -375,11 +376,11 @@ fn fill_solvent<D: RigidDim, B: Boundary<D>>(
     while added < n {
         tries += 1;
         if tries > max_tries {
-            return Err(DpdError::InvalidParameter {
-                name: "solvent_clearance",
-                value: clearance.to_string(),
-                reason: "the bodies' clearances leave the solvent no room (1,000 tries a particle)",
-            });
+            return Err(invalid(
+                "solvent_clearance",
+                clearance.to_string(),
+                "the bodies' clearances leave the solvent no room (1,000 tries a particle)",
+            ));
         }
         let r = Vect::<D>::from_fn(|a| rng.gen::<f64>() * l.get(a));
         if centres

@@ -2,6 +2,7 @@
 
 use super::periodic::{image_coordinate, wrap_coordinate};
 use super::{Boundary, Extent};
+use crate::error::invalid;
 use crate::error::{finite, Result};
 use crate::geometry::{Dim, Vect, Vector};
 
@@ -174,11 +175,11 @@ impl<D: Dim> LeesEdwards<D> {
         finite("time", t)?;
         let (offset, image_velocity) = self.offset_at(t);
         if !(offset.is_finite() && image_velocity.is_finite()) {
-            return Err(crate::error::DpdError::InvalidParameter {
-                name: "time",
-                value: format!("{t}"),
-                reason: "the shear displacement or image velocity at this time is not finite",
-            });
+            return Err(invalid(
+                "time",
+                format!("{t}"),
+                "the shear displacement or image velocity at this time is not finite",
+            ));
         }
         self.time = t;
         self.offset = offset;

@@ -12,6 +12,7 @@ mod periodic;
 pub use lees_edwards::{LeesEdwards, ShearProtocol};
 pub use periodic::Periodic;
 
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use std::fmt::{self, Debug, Display};
@@ -242,11 +243,11 @@ impl FromStr for BoundaryKind {
         match s {
             "periodic" => Ok(BoundaryKind::Periodic),
             "lees-edwards" => Ok(BoundaryKind::LeesEdwards),
-            _ => Err(DpdError::InvalidParameter {
-                name: "boundary",
-                value: format!("`{s}`"),
-                reason: "unknown boundary (periodic | lees-edwards)",
-            }),
+            _ => Err(invalid(
+                "boundary",
+                format!("`{s}`"),
+                "unknown boundary (periodic | lees-edwards)",
+            )),
         }
     }
 }

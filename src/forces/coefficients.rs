@@ -1,5 +1,6 @@
 //! Per-pair DPD coefficients `a_ij`, `gamma_ij`, `sigma_ij`, uniform or by species.
 
+use crate::error::invalid;
 use crate::error::{finite, non_negative, DpdError, Result};
 use std::fmt::Debug;
 
@@ -88,11 +89,11 @@ impl PairCoefficients {
         }
         // finite sigma and gamma can still imply an infinite temperature
         if !self.kbt().is_finite() {
-            return Err(DpdError::InvalidParameter {
-                name: "sigma",
-                value: format!("{}", self.sigma),
-                reason: "the temperature it implies, sigma^2 / (2 gamma), overflows",
-            });
+            return Err(invalid(
+                "sigma",
+                format!("{}", self.sigma),
+                "the temperature it implies, sigma^2 / (2 gamma), overflows",
+            ));
         }
         Ok(())
     }
@@ -202,11 +203,11 @@ impl SpeciesTable {
     pub fn new(n: usize, default: PairCoefficients) -> Result<Self> {
         default.validate()?;
         if n == 0 || n > MAX_SPECIES {
-            return Err(DpdError::InvalidParameter {
-                name: "n_species",
-                value: n.to_string(),
-                reason: "must be between 1 and MAX_SPECIES (256)",
-            });
+            return Err(invalid(
+                "n_species",
+                n.to_string(),
+                "must be between 1 and MAX_SPECIES (256)",
+            ));
         }
         Ok(Self {
             n,
@@ -220,11 +221,11 @@ impl SpeciesTable {
         c.validate()?;
         for (name, s) in [("si", si), ("sj", sj)] {
             if s >= self.n {
-                return Err(DpdError::InvalidParameter {
+                return Err(invalid(
                     name,
-                    value: s.to_string(),
-                    reason: "species index out of the table",
-                });
+                    s.to_string(),
+                    "species index out of the table",
+                ));
             }
         }
         self.table[si * self.n + sj] = c;
@@ -263,11 +264,11 @@ impl TryFrom<TableData> for SpeciesTable {
     type Error = DpdError;
     fn try_from(d: TableData) -> Result<Self> {
         if d.n == 0 || d.n > MAX_SPECIES || d.table.len() != d.n * d.n {
-            return Err(DpdError::InvalidParameter {
-                name: "species table",
-                value: format!("{} species, {} entries", d.n, d.table.len()),
-                reason: "must have n^2 entries for 1 <= n <= MAX_SPECIES (256)",
-            });
+            return Err(invalid(
+                "species table",
+                format!("{} species, {} entries", d.n, d.table.len()),
+                "must have n^2 entries for 1 <= n <= MAX_SPECIES (256)",
+            ));
         }
         let t = SpeciesTable {
             n: d.n,

@@ -6,6 +6,7 @@ use super::kernel::PairKernel;
 use super::terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, RandomTerm};
 use super::weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 use super::{FluctuationDissipation, PairContext, PairForce, PairIds, PairValue};
+use crate::error::invalid;
 use crate::error::{non_negative, positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use std::marker::PhantomData;
@@ -45,11 +46,11 @@ impl<W: WeightFunction, T: Coefficients, C: PairTerm, Di: PairTerm, R: PairTerm>
         coefficients.validate()?;
         let off = |name: &'static str, active: bool, present: bool| {
             if !active && present {
-                Err(DpdError::InvalidParameter {
+                Err(invalid(
                     name,
-                    value: "non-zero".into(),
-                    reason: "the force was built with this term Off",
-                })
+                    "non-zero",
+                    "the force was built with this term Off",
+                ))
             } else {
                 Ok(())
             }

@@ -11,17 +11,14 @@
 //! ```
 
 use super::{DpdVv, GrootWarren, Integrator, Shardlow, TetherSplit, VelocityVerlet};
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use std::fmt::{self, Display};
 use std::str::FromStr;
 
 fn unknown(name: &'static str, value: &str, reason: &'static str) -> DpdError {
-    DpdError::InvalidParameter {
-        name,
-        value: format!("`{value}`"),
-        reason,
-    }
+    invalid(name, format!("`{value}`"), reason)
 }
 
 /// Harmonic error allowed per tether substep, `(w h)^2 / 4`, when [`Tethers::Auto`] picks the

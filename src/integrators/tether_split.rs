@@ -1,7 +1,8 @@
 //! Sub-stepped tethers around any integrator.
 
 use super::{Integrator, IntegratorKind, StepParts, Tethers};
-use crate::error::{DpdError, Result};
+use crate::error::invalid;
+use crate::error::Result;
 use crate::geometry::Dim;
 
 /// A multiple-time-step splitting (r-RESPA, Tuckerman, Berne and Martyna, J. Chem. Phys. 97,
@@ -43,11 +44,7 @@ impl<I> TetherSplit<I> {
     /// `inner` with `substeps` (at least 1) tether substeps per step.
     pub fn new(inner: I, substeps: u32) -> Result<Self> {
         if substeps == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "substeps",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(invalid("substeps", "0", "must be at least 1"));
         }
         Ok(Self { inner, substeps })
     }
@@ -66,11 +63,11 @@ impl<I> TetherSplit<I> {
         let w_dt = (stiffness / mass).sqrt() * dt;
         let n = (0.5 * w_dt / tolerance.sqrt()).ceil().max(1.0);
         if n > f64::from(u32::MAX) {
-            return Err(DpdError::InvalidParameter {
-                name: "tolerance",
-                value: format!("{tolerance}"),
-                reason: "needs more substeps than fit in a u32",
-            });
+            return Err(invalid(
+                "tolerance",
+                format!("{tolerance}"),
+                "needs more substeps than fit in a u32",
+            ));
         }
         Ok(n as u32)
     }

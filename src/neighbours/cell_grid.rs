@@ -1,5 +1,6 @@
 //! A regular grid of cells over the box, with a margin of cells around it for ghost images.
 
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 
@@ -177,11 +178,11 @@ impl<D: Dim> CellGrid<D> {
     /// cells. Fails for a cell outside the grid.
     pub fn stencil_rows(&self, c: usize) -> Result<Vec<usize>> {
         if c >= self.n_cells() {
-            return Err(DpdError::InvalidParameter {
-                name: "cell",
-                value: c.to_string(),
-                reason: "beyond the primary cells of the grid",
-            });
+            return Err(invalid(
+                "cell",
+                c.to_string(),
+                "beyond the primary cells of the grid",
+            ));
         }
         let mut rows = Vec::new();
         self.for_each_stencil_row(c, |e| rows.push(e));

@@ -2,6 +2,7 @@
 
 use super::cell_grid::CellGrid;
 use crate::boundary::Boundary;
+use crate::error::invalid;
 use crate::error::{non_negative, positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::{self, Disjoint, Threads};
@@ -384,22 +385,22 @@ impl<D: Dim> VerletList<D> {
         boundary: &B,
     ) -> Result<()> {
         if self.builds == 0 || self.version != particles.version() {
-            return Err(DpdError::InvalidParameter {
-                name: "neighbour list",
-                value: format!("built for particle set version {}", self.version),
-                reason: "is not current for these particles (refresh it first)",
-            });
+            return Err(invalid(
+                "neighbour list",
+                format!("built for particle set version {}", self.version),
+                "is not current for these particles (refresh it first)",
+            ));
         }
         self.check_box(boundary)
     }
 
     fn check_box<B: Boundary<D>>(&self, boundary: &B) -> Result<()> {
         if boundary.lengths() != self.lengths {
-            return Err(DpdError::InvalidParameter {
-                name: "boundary",
-                value: format!("{}", boundary.lengths()),
-                reason: "has other side lengths than the box the neighbour list was made for",
-            });
+            return Err(invalid(
+                "boundary",
+                format!("{}", boundary.lengths()),
+                "has other side lengths than the box the neighbour list was made for",
+            ));
         }
         Ok(())
     }
@@ -566,11 +567,11 @@ impl<D: Dim> VerletList<D> {
         };
         self.build_at(&mut at_build, boundary, 0, threads, frame)?;
         if at_build.id != particles.id {
-            return Err(DpdError::InvalidParameter {
-                name: "reference positions",
-                value: format!("{} particles", particles.len()),
-                reason: "are not in the cell order of their build (not the state of this list)",
-            });
+            return Err(invalid(
+                "reference positions",
+                format!("{} particles", particles.len()),
+                "are not in the cell order of their build (not the state of this list)",
+            ));
         }
         self.builds = state.builds;
         self.steps_since_build = state.steps_since_build;
@@ -590,11 +591,11 @@ impl<D: Dim> VerletList<D> {
         self.check_box(boundary)?;
         let n = particles.len();
         if n > (u32::MAX / 4) as usize {
-            return Err(DpdError::InvalidParameter {
-                name: "n_particles",
-                value: n.to_string(),
-                reason: "a neighbour list serves at most 2^30 particles",
-            });
+            return Err(invalid(
+                "n_particles",
+                n.to_string(),
+                "a neighbour list serves at most 2^30 particles",
+            ));
         }
         let range = self.cutoff + self.skin;
         let remake = match &self.grid {
@@ -610,11 +611,7 @@ impl<D: Dim> VerletList<D> {
             self.grid = Some(CellGrid::new(self.lengths, range, n)?);
         }
         let Some(grid) = self.grid.as_ref() else {
-            return Err(DpdError::InvalidParameter {
-                name: "neighbour grid",
-                value: "none".into(),
-                reason: "could not be made",
-            });
+            return Err(invalid("neighbour grid", "none", "could not be made"));
         };
         let grid = grid.clone();
         // 1. wrap into the box (a particle crossing a sliding face picks up its velocity
@@ -690,11 +687,11 @@ impl<D: Dim> VerletList<D> {
         self.make_ghosts(particles, frame.offset, &grid, range);
         let g = self.ghosts.src.len();
         if n + g > u32::MAX as usize {
-            return Err(DpdError::InvalidParameter {
-                name: "n_particles",
-                value: n.to_string(),
-                reason: "too many particles and ghost images for 32-bit indices",
-            });
+            return Err(invalid(
+                "n_particles",
+                n.to_string(),
+                "too many particles and ghost images for 32-bit indices",
+            ));
         }
 
         // 4. extended arrays at the build, and the extended cells' ranges

@@ -1,5 +1,7 @@
 //! Block averages with standard errors.
 
+use crate::error::invalid;
+
 /// A mean with its standard error, when there is one.
 ///
 /// The standard error comes from the scatter of block means, so it needs at least two blocks:
@@ -19,12 +21,13 @@ impl Estimate {
     /// The standard error, or an error saying that there is none (fewer than 2 blocks), named
     /// `what` (the quantity), for callers that cannot go on without it.
     pub fn error_bar(&self, what: &'static str) -> crate::Result<f64> {
-        self.stderr
-            .ok_or_else(|| crate::DpdError::InvalidParameter {
-                name: what,
-                value: format!("{} blocks", self.blocks),
-                reason: "no error estimate: a standard error needs at least 2 blocks of samples",
-            })
+        self.stderr.ok_or_else(|| {
+            invalid(
+                what,
+                format!("{} blocks", self.blocks),
+                "no error estimate: a standard error needs at least 2 blocks of samples",
+            )
+        })
     }
 }
 

@@ -3,7 +3,8 @@
 
 use super::block::{BlockAverage, Estimate};
 use crate::boundary::Boundary;
-use crate::error::{DpdError, Result};
+use crate::error::invalid;
+use crate::error::Result;
 use crate::geometry::{Dim, Vect, Vector};
 use crate::simulation::{Flow, Operation, Snapshot, Trigger};
 
@@ -48,11 +49,7 @@ impl<D: Dim> CentreDiffusion<D> {
     /// `>= 2`), along `axes` (distinct, each `< D::D`). Errors name the parameter.
     pub fn new(interval: u64, window: u64, axes: &[usize]) -> Result<Self> {
         let bad = |name: &'static str, value: String, reason: &'static str| {
-            Err(DpdError::InvalidParameter {
-                name,
-                value,
-                reason,
-            })
+            Err(invalid(name, value, reason))
         };
         if interval == 0 {
             return bad("interval", "0".into(), "must be at least 1");

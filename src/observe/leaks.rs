@@ -3,7 +3,8 @@
 
 use crate::bodies::SiteLayout;
 use crate::boundary::Boundary;
-use crate::error::{positive, DpdError, Result};
+use crate::error::invalid;
+use crate::error::{positive, Result};
 use crate::geometry::{Dim, Vector};
 use crate::simulation::{Flow, Operation, Snapshot, Trigger};
 
@@ -39,11 +40,7 @@ impl LeakCheck {
     /// not finite and `> 0` (named).
     pub fn new(interval: u64, radius: f64) -> Result<Self> {
         if interval == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "interval",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(invalid("interval", "0", "must be at least 1"));
         }
         positive("radius", radius)?;
         Ok(Self {

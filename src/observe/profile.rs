@@ -1,6 +1,7 @@
 //! The velocity profile `v_x(y)` of a sheared fluid and its linear fit.
 
 use super::block::{BlockAverage, Estimate};
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vector};
 use crate::parallel::{self, Threads};
@@ -41,11 +42,11 @@ impl VelocityProfile {
     pub fn new(n_bins: usize, ly: f64) -> Result<Self> {
         positive("ly", ly)?;
         if !(2..=1_000_000).contains(&n_bins) {
-            return Err(DpdError::InvalidParameter {
-                name: "n_bins",
-                value: n_bins.to_string(),
-                reason: "need between 2 and 10^6 slabs",
-            });
+            return Err(invalid(
+                "n_bins",
+                n_bins.to_string(),
+                "need between 2 and 10^6 slabs",
+            ));
         }
         Ok(Self {
             ly,

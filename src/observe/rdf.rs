@@ -4,6 +4,7 @@
 use super::block::{BlockAverage, Estimate};
 use super::rdf_cells::TargetCells;
 use crate::boundary::Boundary;
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::{self, Threads};
@@ -101,16 +102,16 @@ impl<D: Dim> TryFrom<RdfData> for RadialDistribution<D> {
         if !(d.dq.is_finite() && d.dq > 0.0 && d.volume.is_finite() && d.volume > 0.0)
             || d.bins.is_empty()
         {
-            return Err(DpdError::InvalidParameter {
-                name: "radial distribution",
-                value: format!(
+            return Err(invalid(
+                "radial distribution",
+                format!(
                     "bin width {}, volume {}, {} bins",
                     d.dq,
                     d.volume,
                     d.bins.len()
                 ),
-                reason: "bin width and volume must be finite and > 0, with at least one bin",
-            });
+                "bin width and volume must be finite and > 0, with at least one bin",
+            ));
         }
         Ok(Self {
             dq: d.dq,
@@ -134,27 +135,27 @@ impl<D: Dim> RadialDistribution<D> {
         positive("q_max", q_max)?;
         let half_side = 0.5 * boundary.lengths().min_element();
         if q_max > half_side {
-            return Err(DpdError::InvalidParameter {
-                name: "q_max",
-                value: format!("{q_max}"),
-                reason: "must be <= half the smallest box side",
-            });
+            return Err(invalid(
+                "q_max",
+                format!("{q_max}"),
+                "must be <= half the smallest box side",
+            ));
         }
         // tolerate q_max / dq a hair below an integer (0.3 / 0.1 = 2.9999999999999996)
         let n_bins = (q_max / dq * (1.0 + 1e-12)).floor() as usize;
         if n_bins == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "q_max",
-                value: format!("{q_max}"),
-                reason: "must be >= dq (at least one bin)",
-            });
+            return Err(invalid(
+                "q_max",
+                format!("{q_max}"),
+                "must be >= dq (at least one bin)",
+            ));
         }
         if n_bins > MAX_BINS {
-            return Err(DpdError::InvalidParameter {
-                name: "dq",
-                value: format!("{dq}"),
-                reason: "gives more than 10^6 bins below q_max",
-            });
+            return Err(invalid(
+                "dq",
+                format!("{dq}"),
+                "gives more than 10^6 bins below q_max",
+            ));
         }
         Ok(Self {
             dq,
@@ -242,18 +243,10 @@ impl<D: Dim> RadialDistribution<D> {
         threads: Threads,
     ) -> Result<()> {
         if centres.is_empty() {
-            return Err(DpdError::InvalidParameter {
-                name: "centres",
-                value: "[]".into(),
-                reason: "need at least one centre",
-            });
+            return Err(invalid("centres", "[]", "need at least one centre"));
         }
         if targets.is_empty() {
-            return Err(DpdError::InvalidParameter {
-                name: "targets",
-                value: "[]".into(),
-                reason: "need at least one target",
-            });
+            return Err(invalid("targets", "[]", "need at least one target"));
         }
         check_finite::<D>("targets", targets)?;
         check_finite::<D>("centres", centres)?;
@@ -402,11 +395,11 @@ impl<D: Dim> RadialDistribution<D> {
                 (Some(&ri), Some(&rj)) => self.count_pair(boundary, ri, rj)?,
                 _ => {
                     self.counts.iter_mut().for_each(|c| *c = 0);
-                    return Err(DpdError::InvalidParameter {
-                        name: "pairs",
-                        value: format!("[{i}, {j}]"),
-                        reason: "index beyond the positions",
-                    });
+                    return Err(invalid(
+                        "pairs",
+                        format!("[{i}, {j}]"),
+                        "index beyond the positions",
+                    ));
                 }
             }
         }
@@ -416,11 +409,11 @@ impl<D: Dim> RadialDistribution<D> {
 
     fn check_pair_count(&self, n: usize) -> Result<()> {
         if n < 2 {
-            return Err(DpdError::InvalidParameter {
-                name: "positions",
-                value: n.to_string(),
-                reason: "need at least 2 particles for pair distances",
-            });
+            return Err(invalid(
+                "positions",
+                n.to_string(),
+                "need at least 2 particles for pair distances",
+            ));
         }
         Ok(())
     }
@@ -431,11 +424,11 @@ impl<D: Dim> RadialDistribution<D> {
         let r2 = d.length_squared();
         if !r2.is_finite() {
             self.counts.iter_mut().for_each(|c| *c = 0);
-            return Err(DpdError::InvalidParameter {
-                name: "positions",
-                value: format!("{ri} - {rj}"),
-                reason: "distance must be finite",
-            });
+            return Err(invalid(
+                "positions",
+                format!("{ri} - {rj}"),
+                "distance must be finite",
+            ));
         }
         if let Some(k) = self.bin(r2) {
             self.counts[k] += 2; // once from each end
@@ -503,34 +496,34 @@ pub fn rdf_l2_difference<D: Dim>(
     r_max: f64,
 ) -> Result<f64> {
     if a.dq != b.dq {
-        return Err(DpdError::InvalidParameter {
-            name: "dq",
-            value: format!("{} vs {}", a.dq, b.dq),
-            reason: "both RDFs must use the same bins",
-        });
+        return Err(invalid(
+            "dq",
+            format!("{} vs {}", a.dq, b.dq),
+            "both RDFs must use the same bins",
+        ));
     }
     if a.n_bins != b.n_bins {
-        return Err(DpdError::InvalidParameter {
-            name: "n_bins",
-            value: format!("{} vs {}", a.n_bins, b.n_bins),
-            reason: "both RDFs must use the same bins",
-        });
+        return Err(invalid(
+            "n_bins",
+            format!("{} vs {}", a.n_bins, b.n_bins),
+            "both RDFs must use the same bins",
+        ));
     }
     positive("r_max", r_max)?;
     if r_max > a.range() * (1.0 + 1e-12) {
-        return Err(DpdError::InvalidParameter {
-            name: "r_max",
-            value: format!("{r_max}"),
-            reason: "must not exceed the RDFs' range n_bins dq",
-        });
+        return Err(invalid(
+            "r_max",
+            format!("{r_max}"),
+            "must not exceed the RDFs' range n_bins dq",
+        ));
     }
     for n in [a.samples(), b.samples()] {
         if n == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "samples",
-                value: "0".into(),
-                reason: "both RDFs need at least one sample",
-            });
+            return Err(invalid(
+                "samples",
+                "0",
+                "both RDFs need at least one sample",
+            ));
         }
     }
     let sum: f64 = a
@@ -546,11 +539,7 @@ pub fn rdf_l2_difference<D: Dim>(
 /// Reject a non-finite position (naming `what`): its distances would be NaN.
 fn check_finite<D: Dim>(what: &'static str, positions: &[Vect<D>]) -> Result<()> {
     match positions.iter().find(|r| !r.is_finite()) {
-        Some(r) => Err(DpdError::InvalidParameter {
-            name: what,
-            value: format!("{r}"),
-            reason: "positions must be finite",
-        }),
+        Some(r) => Err(invalid(what, format!("{r}"), "positions must be finite")),
         None => Ok(()),
     }
 }

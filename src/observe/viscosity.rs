@@ -17,6 +17,7 @@
 
 use super::block::{BlockAverage, Estimate};
 use crate::boundary::Boundary;
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::geometry::Dim;
 use std::marker::PhantomData;
@@ -102,11 +103,7 @@ impl<D: Dim> TryFrom<AutocorrelationData<D>> for StressAutocorrelation<D> {
             || d.current_counts.len() != lags
             || d.blocks.iter().any(|b| b.len() != lags)
         {
-            return Err(DpdError::InvalidParameter {
-                name: "stress autocorrelation",
-                value: format!("{} lags", lags),
-                reason: "its history, block in progress and finished blocks must have the lengths its settings imply",
-            });
+            return Err(invalid("stress autocorrelation", format!("{} lags", lags), "its history, block in progress and finished blocks must have the lengths its settings imply"));
         }
         s.history = d.history;
         s.samples = d.samples;
@@ -149,18 +146,18 @@ impl<D: Dim> StressAutocorrelation<D> {
         positive("volume", volume)?;
         positive("interval", interval)?;
         if !(1..=MAX_LAGS).contains(&max_lag) {
-            return Err(DpdError::InvalidParameter {
-                name: "max_lag",
-                value: max_lag.to_string(),
-                reason: "must be between 1 and MAX_LAGS (10^6) samples",
-            });
+            return Err(invalid(
+                "max_lag",
+                max_lag.to_string(),
+                "must be between 1 and MAX_LAGS (10^6) samples",
+            ));
         }
         if block_samples <= max_lag {
-            return Err(DpdError::InvalidParameter {
-                name: "block_samples",
-                value: block_samples.to_string(),
-                reason: "a block must be longer than the lag window (max_lag + 1 samples)",
-            });
+            return Err(invalid(
+                "block_samples",
+                block_samples.to_string(),
+                "a block must be longer than the lag window (max_lag + 1 samples)",
+            ));
         }
         let width = match components {
             StressComponents::OffDiagonal => D::D * (D::D - 1) / 2,
@@ -225,11 +222,11 @@ impl<D: Dim> StressAutocorrelation<D> {
     /// going unstable), leaving the series as it was.
     pub fn push(&mut self, pressure_tensor: &[[f64; 3]; 3]) -> Result<()> {
         if let Some(x) = pressure_tensor.iter().flatten().find(|x| !x.is_finite()) {
-            return Err(DpdError::InvalidParameter {
-                name: "pressure tensor",
-                value: x.to_string(),
-                reason: "every entry must be finite",
-            });
+            return Err(invalid(
+                "pressure tensor",
+                x.to_string(),
+                "every entry must be finite",
+            ));
         }
         let (w, lags) = (self.width, self.max_lag + 1);
         let slot = self.samples % lags;
@@ -308,11 +305,11 @@ impl<D: Dim> StressAutocorrelation<D> {
         positive("kbt", kbt)?;
         crate::error::non_negative("t_cut", t_cut)?;
         if t_cut > self.max_lag_time() * (1.0 + 1e-12) {
-            return Err(DpdError::InvalidParameter {
-                name: "t_cut",
-                value: t_cut.to_string(),
-                reason: "beyond the longest lag kept (max_lag * interval)",
-            });
+            return Err(invalid(
+                "t_cut",
+                t_cut.to_string(),
+                "beyond the longest lag kept (max_lag * interval)",
+            ));
         }
         let k_cut = ((t_cut / self.interval).round() as usize).min(self.max_lag);
         let scale = self.volume / kbt * self.interval;
@@ -381,19 +378,19 @@ impl OscillatoryShear {
         periods_per_block: u32,
     ) -> Result<Self> {
         if !(strain_amplitude.is_finite() && strain_amplitude != 0.0) {
-            return Err(DpdError::InvalidParameter {
-                name: "strain_amplitude",
-                value: strain_amplitude.to_string(),
-                reason: "must be finite and non-zero",
-            });
+            return Err(invalid(
+                "strain_amplitude",
+                strain_amplitude.to_string(),
+                "must be finite and non-zero",
+            ));
         }
         positive("angular_frequency", angular_frequency)?;
         if periods_per_block == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "periods_per_block",
-                value: "0".into(),
-                reason: "a block needs at least one whole period",
-            });
+            return Err(invalid(
+                "periods_per_block",
+                "0",
+                "a block needs at least one whole period",
+            ));
         }
         Ok(Self {
             strain_amplitude,
@@ -419,11 +416,11 @@ impl OscillatoryShear {
         let block_len = period * f64::from(self.periods_per_block);
         let elapsed = t - start;
         if elapsed < 0.0 {
-            return Err(DpdError::InvalidParameter {
-                name: "time",
-                value: t.to_string(),
-                reason: "earlier than the first sample",
-            });
+            return Err(invalid(
+                "time",
+                t.to_string(),
+                "earlier than the first sample",
+            ));
         }
         let block = (elapsed / block_len).floor() as u64;
         if block != self.block {

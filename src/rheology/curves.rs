@@ -1,7 +1,8 @@
 //! Reference curves of the relative viscosity `eta_r(phi)` of a suspension of rigid particles
 //! at area (2D) or volume (3D) fraction `phi`.
 
-use crate::error::{DpdError, Result};
+use crate::error::invalid;
+use crate::error::Result;
 
 /// Intrinsic viscosity `[eta]` of rigid disks in 2D: 2 (Brady 1983, the 2D Einstein
 /// coefficient).
@@ -19,11 +20,7 @@ pub fn intrinsic_viscosity(dim: usize) -> Result<f64> {
     match dim {
         2 => Ok(INTRINSIC_2D),
         3 => Ok(INTRINSIC_3D),
-        _ => Err(DpdError::InvalidParameter {
-            name: "dim",
-            value: dim.to_string(),
-            reason: "must be 2 or 3",
-        }),
+        _ => Err(invalid("dim", dim.to_string(), "must be 2 or 3")),
     }
 }
 
@@ -31,29 +28,29 @@ fn fraction(phi: f64) -> Result<f64> {
     if phi.is_finite() && (0.0..1.0).contains(&phi) {
         Ok(phi)
     } else {
-        Err(DpdError::InvalidParameter {
-            name: "phi",
-            value: format!("{phi}"),
-            reason: "a fraction must be finite and in [0, 1)",
-        })
+        Err(invalid(
+            "phi",
+            format!("{phi}"),
+            "a fraction must be finite and in [0, 1)",
+        ))
     }
 }
 
 fn packing(phi: f64, phi_m: f64) -> Result<f64> {
     fraction(phi)?;
     if !(phi_m.is_finite() && phi_m > 0.0 && phi_m <= 1.0) {
-        return Err(DpdError::InvalidParameter {
-            name: "phi_m",
-            value: format!("{phi_m}"),
-            reason: "the maximum packing must be in (0, 1]",
-        });
+        return Err(invalid(
+            "phi_m",
+            format!("{phi_m}"),
+            "the maximum packing must be in (0, 1]",
+        ));
     }
     if phi >= phi_m {
-        return Err(DpdError::InvalidParameter {
-            name: "phi",
-            value: format!("{phi}"),
-            reason: "must be below the maximum packing phi_m (the curve diverges there)",
-        });
+        return Err(invalid(
+            "phi",
+            format!("{phi}"),
+            "must be below the maximum packing phi_m (the curve diverges there)",
+        ));
     }
     Ok(phi_m)
 }
@@ -166,11 +163,7 @@ pub fn fit_max_packing(
     curve: PackingCurve,
 ) -> Result<PackingFit> {
     let intrinsic = intrinsic_viscosity(dim)?;
-    let bad = |reason: &'static str| DpdError::InvalidParameter {
-        name: "points",
-        value: format!("{points:?}"),
-        reason,
-    };
+    let bad = |reason: &'static str| invalid("points", format!("{points:?}"), reason);
     if points.is_empty() {
         return Err(bad("a fit needs at least one point"));
     }

@@ -54,7 +54,8 @@ pub use viscosity::{
     DilutePoint, HydrodynamicFit, SharedReference,
 };
 
-use crate::error::{DpdError, Result};
+use crate::error::invalid;
+use crate::error::Result;
 use crate::geometry::Dim;
 use crate::observe::{RadialDistribution, EXCLUSION_THRESHOLD};
 
@@ -63,10 +64,11 @@ use crate::observe::{RadialDistribution, EXCLUSION_THRESHOLD};
 /// lower edge of its bin. An error when `g` never reaches the threshold (a run too short to
 /// see any solvent near the body).
 pub fn exclusion_radius<D: Dim>(rdf: &RadialDistribution<D>) -> Result<f64> {
-    rdf.exclusion_radius(EXCLUSION_THRESHOLD)
-        .ok_or_else(|| DpdError::InvalidParameter {
-            name: "rdf",
-            value: format!("{} samples", rdf.samples()),
-            reason: "g(q) never reaches the exclusion threshold 0.01: sample longer",
-        })
+    rdf.exclusion_radius(EXCLUSION_THRESHOLD).ok_or_else(|| {
+        invalid(
+            "rdf",
+            format!("{} samples", rdf.samples()),
+            "g(q) never reaches the exclusion threshold 0.01: sample longer",
+        )
+    })
 }

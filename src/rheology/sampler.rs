@@ -1,7 +1,8 @@
 //! An operation that samples what a rheology run reports, block-averaged.
 
 use crate::boundary::Boundary;
-use crate::error::{DpdError, Result};
+use crate::error::invalid;
+use crate::error::Result;
 use crate::geometry::{Dim, Vect};
 use crate::observe::{
     thermo, BlockAverage, Estimate, LinearFit, RadialDistribution, VelocityProfile,
@@ -85,11 +86,7 @@ impl<D: Dim> RheologySampler<D> {
     /// A sampler that observes every `interval` steps (at least 1).
     pub fn new(interval: u64) -> Result<Self> {
         if interval == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "sample_every",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(invalid("sample_every", "0", "must be at least 1"));
         }
         Ok(Self {
             interval,
@@ -149,11 +146,11 @@ impl<D: Dim> RheologySampler<D> {
     /// `P_ab` with its standard error from `blocks` blocks.
     pub fn pressure_component(&self, a: usize, b: usize, blocks: usize) -> Result<Estimate> {
         if a >= D::D || b >= D::D {
-            return Err(DpdError::InvalidParameter {
-                name: "component",
-                value: format!("({a}, {b})"),
-                reason: "outside the dimension's tensor",
-            });
+            return Err(invalid(
+                "component",
+                format!("({a}, {b})"),
+                "outside the dimension's tensor",
+            ));
         }
         Ok(self.tensor[a][b].estimate(blocks))
     }

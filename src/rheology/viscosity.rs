@@ -1,7 +1,8 @@
 //! Viscosities from a sheared run: the Lees-Edwards estimator, relative viscosities with
 //! propagated (and correlated) errors, and the hydrodynamic radius from the dilute slope.
 
-use crate::error::{DpdError, Result};
+use crate::error::invalid;
+use crate::error::Result;
 use crate::observe::Estimate;
 use std::f64::consts::PI;
 
@@ -20,11 +21,11 @@ use std::f64::consts::PI;
 /// ```
 pub fn shear_viscosity(pxy: Estimate, rate: f64) -> Result<Estimate> {
     if !(rate.is_finite() && rate != 0.0) {
-        return Err(DpdError::InvalidParameter {
-            name: "shear_rate",
-            value: format!("{rate}"),
-            reason: "a viscosity needs a finite, non-zero shear rate",
-        });
+        return Err(invalid(
+            "shear_rate",
+            format!("{rate}"),
+            "a viscosity needs a finite, non-zero shear rate",
+        ));
     }
     Ok(Estimate {
         mean: -pxy.mean / rate,
@@ -49,11 +50,11 @@ pub fn shear_viscosity(pxy: Estimate, rate: f64) -> Result<Estimate> {
 /// ```
 pub fn relative_viscosity(eta: Estimate, eta0: Estimate) -> Result<Estimate> {
     if !(eta0.mean.is_finite() && eta0.mean != 0.0) {
-        return Err(DpdError::InvalidParameter {
-            name: "eta0",
-            value: format!("{}", eta0.mean),
-            reason: "the reference viscosity must be finite and non-zero",
-        });
+        return Err(invalid(
+            "eta0",
+            format!("{}", eta0.mean),
+            "the reference viscosity must be finite and non-zero",
+        ));
     }
     let eta_r = eta.mean / eta0.mean;
     let stderr = eta.stderr.zip(eta0.stderr).map(|(se, se0)| {
@@ -127,11 +128,7 @@ impl SharedReference {
         let n = self.relative.len();
         for (name, i) in [("j", j), ("k", k)] {
             if i >= n {
-                return Err(DpdError::InvalidParameter {
-                    name,
-                    value: i.to_string(),
-                    reason: "no such relative viscosity",
-                });
+                return Err(invalid(name, i.to_string(), "no such relative viscosity"));
             }
         }
         let c = &self.covariance;
@@ -197,19 +194,19 @@ pub fn hydrodynamic_radius(
     let intrinsic = super::intrinsic_viscosity(dim)?;
     crate::error::positive("volume", volume)?;
     if !(eta0.mean.is_finite() && eta0.mean != 0.0) {
-        return Err(DpdError::InvalidParameter {
-            name: "eta0",
-            value: format!("{}", eta0.mean),
-            reason: "the reference viscosity must be finite and non-zero",
-        });
+        return Err(invalid(
+            "eta0",
+            format!("{}", eta0.mean),
+            "the reference viscosity must be finite and non-zero",
+        ));
     }
     let pts: Vec<&DilutePoint> = points.iter().filter(|p| p.n_bodies > 0).collect();
     if pts.is_empty() {
-        return Err(DpdError::InvalidParameter {
-            name: "points",
-            value: "no suspension".into(),
-            reason: "the fit needs at least one run with bodies",
-        });
+        return Err(invalid(
+            "points",
+            "no suspension",
+            "the fit needs at least one run with bodies",
+        ));
     }
     let eta0_mean = eta0.mean;
     let sxx: f64 = pts.iter().map(|p| (p.n_bodies as f64).powi(2)).sum();
@@ -219,11 +216,11 @@ pub fn hydrodynamic_radius(
         .sum();
     let slope = sxy / sxx;
     if slope.is_nan() || slope <= 0.0 {
-        return Err(DpdError::InvalidParameter {
-            name: "points",
-            value: format!("dilute slope {slope:.4}"),
-            reason: "the viscosity does not rise above the fluid's: no hydrodynamic radius",
-        });
+        return Err(invalid(
+            "points",
+            format!("dilute slope {slope:.4}"),
+            "the viscosity does not rise above the fluid's: no hydrodynamic radius",
+        ));
     }
     let var_k: Option<f64> = pts
         .iter()
@@ -261,11 +258,7 @@ fn body_volume(dim: usize, r: f64) -> Result<f64> {
     match dim {
         2 => Ok(PI * r * r),
         3 => Ok(4.0 / 3.0 * PI * r * r * r),
-        _ => Err(DpdError::InvalidParameter {
-            name: "dim",
-            value: dim.to_string(),
-            reason: "must be 2 or 3",
-        }),
+        _ => Err(invalid("dim", dim.to_string(), "must be 2 or 3")),
     }
 }
 
@@ -303,11 +296,11 @@ pub fn bodies_for_fraction(dim: usize, phi: f64, radius: f64, volume: f64) -> Re
     crate::error::positive("radius", radius)?;
     crate::error::positive("volume", volume)?;
     if !(phi.is_finite() && (0.0..1.0).contains(&phi)) {
-        return Err(DpdError::InvalidParameter {
-            name: "phi",
-            value: format!("{phi}"),
-            reason: "a fraction must be finite and in [0, 1)",
-        });
+        return Err(invalid(
+            "phi",
+            format!("{phi}"),
+            "a fraction must be finite and in [0, 1)",
+        ));
     }
     let n = if dim == 2 {
         phi * volume / (PI * radius * radius)
@@ -316,11 +309,11 @@ pub fn bodies_for_fraction(dim: usize, phi: f64, radius: f64, volume: f64) -> Re
     };
     let n = n.round();
     if n.is_nan() || n > 1e9 {
-        return Err(DpdError::InvalidParameter {
-            name: "radius",
-            value: format!("{radius}"),
-            reason: "gives more than 10^9 bodies at this fraction",
-        });
+        return Err(invalid(
+            "radius",
+            format!("{radius}"),
+            "gives more than 10^9 bodies at this fraction",
+        ));
     }
     Ok(n as usize)
 }

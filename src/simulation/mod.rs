@@ -11,6 +11,7 @@
 pub use crate::bodies::body_temperatures;
 use crate::bodies::{BodyHooks, BodyState, NoBodies};
 use crate::boundary::{Boundary, SimBox};
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::forces::{Interactions, IntoKernel, PairKernel, VirialEnergy};
 use crate::geometry::{Dim, Vect, Vector};
@@ -276,11 +277,11 @@ impl<D: Dim> SimulationBuilder<D> {
             }
         }
         if self.runaway.is_nan() || self.runaway <= 1.0 {
-            return Err(DpdError::InvalidParameter {
-                name: "temperature_runaway",
-                value: format!("{}", self.runaway),
-                reason: "must be > 1 (f64::INFINITY switches the check off)",
-            });
+            return Err(invalid(
+                "temperature_runaway",
+                format!("{}", self.runaway),
+                "must be > 1 (f64::INFINITY switches the check off)",
+            ));
         }
         self.boundary.check_range(rc + skin)?;
         match &self.resume {
@@ -862,9 +863,9 @@ fn snapshot_of<D: Dim>(sim: &Simulation<D>) -> Snapshot<'_, D> {
 }
 
 fn missing_operation(name: &str) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "operation",
-        value: format!("`{name}`"),
-        reason: "the simulation holds no operation of this name and type",
-    }
+    invalid(
+        "operation",
+        format!("`{name}`"),
+        "the simulation holds no operation of this name and type",
+    )
 }

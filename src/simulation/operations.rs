@@ -6,6 +6,7 @@
 //! continues each where it stood.
 
 use super::Snapshot;
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use std::any::Any;
@@ -310,11 +311,11 @@ impl<D: Dim> Operations<D> {
         mut op: T,
     ) -> Result<Handle<T>> {
         if self.entries.iter().any(|e| e.name == name) {
-            return Err(DpdError::InvalidParameter {
-                name: "operation",
-                value: format!("`{name}`"),
-                reason: "the simulation has an operation of this name already",
-            });
+            return Err(invalid(
+                "operation",
+                format!("`{name}`"),
+                "the simulation has an operation of this name already",
+            ));
         }
         if let Some(k) = self.pending.iter().position(|s| s.name == name) {
             let saved = self.pending.remove(k);

@@ -22,6 +22,7 @@ use super::operations::{Operation, SavedOperation};
 use super::{Resume, Simulation, SimulationBuilder};
 use crate::bodies::BodyHooks;
 use crate::boundary::{Boundary, SimBox};
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::forces::{ForceSpec, VirialEnergy};
 use crate::geometry::{Dim, Vector};
@@ -242,15 +243,13 @@ impl<D: Dim> Simulation<D> {
     /// it (results do not depend on it).
     pub fn to_checkpoint(&self) -> Result<Checkpoint> {
         // `build` always builds the list once, so there is a state to save
-        let list = self
-            .interactions
-            .list()
-            .state()
-            .ok_or_else(|| DpdError::InvalidParameter {
-                name: "neighbour list",
-                value: "never built".into(),
-                reason: "a checkpoint needs the list's last build",
-            })?;
+        let list = self.interactions.list().state().ok_or_else(|| {
+            invalid(
+                "neighbour list",
+                "never built",
+                "a checkpoint needs the list's last build",
+            )
+        })?;
         SavedRun {
             setup: self.setup(),
             particles: &self.particles,
@@ -444,9 +443,5 @@ fn located(c: &Checkpoint, e: DpdError) -> DpdError {
 }
 
 fn json_error(e: serde_json::Error) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "setup",
-        value: e.to_string(),
-        reason: "cannot be written as JSON",
-    }
+    invalid("setup", e.to_string(), "cannot be written as JSON")
 }

@@ -4,7 +4,8 @@
 //! exclusion radius.
 
 use crate::bodies::{BodyModel, LayoutKind, Placement};
-use crate::error::{DpdError, Result};
+use crate::error::invalid;
+use crate::error::Result;
 use crate::geometry::{D2, D3};
 use crate::io::Outputs;
 use crate::observe::{BlockAverage, Estimate, SpringForces, EXCLUSION_THRESHOLD};
@@ -107,11 +108,7 @@ impl OneColloid {
         match self.dim {
             2 => self.run_in::<D2>(plan, progress),
             3 => self.run_in::<D3>(plan, progress),
-            d => Err(DpdError::InvalidParameter {
-                name: "dim",
-                value: d.to_string(),
-                reason: "must be 2 or 3",
-            }),
+            d => Err(invalid("dim", d.to_string(), "must be 2 or 3")),
         }
     }
 
@@ -155,13 +152,11 @@ impl OneColloid {
             tell(RunEvent::Steps(step.saturating_sub(before)));
         }));
         sim.run_until(total)?;
-        let sampler =
-            sim.find::<RheologySampler<D>>("colloid")
-                .ok_or(DpdError::InvalidParameter {
-                    name: "operation",
-                    value: "colloid".into(),
-                    reason: "the run lost its sampler",
-                })?;
+        let sampler = sim.find::<RheologySampler<D>>("colloid").ok_or(invalid(
+            "operation",
+            "colloid",
+            "the run lost its sampler",
+        ))?;
         let group = |name: &str| {
             sampler
                 .group(name)

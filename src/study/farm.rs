@@ -10,6 +10,7 @@
 //! threads. This is LAMMPS's multi-partition mode (`-partition`) for ensembles of small
 //! systems; one large box is split by space instead ([`crate::distributed`]).
 
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -72,14 +73,11 @@ fn threaded<T: Send>(
     });
     done.into_iter()
         .map(|slot| {
-            slot.into_inner()
-                .ok()
-                .flatten()
-                .unwrap_or(Err(DpdError::InvalidParameter {
-                    name: "study",
-                    value: "a run".into(),
-                    reason: "did not finish (its thread panicked)",
-                }))
+            slot.into_inner().ok().flatten().unwrap_or(Err(invalid(
+                "study",
+                "a run",
+                "did not finish (its thread panicked)",
+            )))
         })
         .collect()
 }
@@ -109,11 +107,11 @@ fn gathered<T: Serialize + DeserializeOwned>(
                 rank: j % size,
                 message,
             }),
-            None => Err(DpdError::InvalidParameter {
-                name: "study",
-                value: format!("run {j}"),
-                reason: "a rank sent fewer results than it ran",
-            }),
+            None => Err(invalid(
+                "study",
+                format!("run {j}"),
+                "a rank sent fewer results than it ran",
+            )),
         })
         .collect()
 }
@@ -128,10 +126,12 @@ pub fn share_bytes(bytes: &[u8]) -> Result<Vec<Vec<u8>>> {
         let world = mpi::topology::SimpleCommunicator::world();
         let size = world.size() as usize;
         let mut counts = vec![0i32; size];
-        let n = i32::try_from(bytes.len()).map_err(|_| DpdError::InvalidParameter {
-            name: "results",
-            value: bytes.len().to_string(),
-            reason: "a rank's results exceed 2 GB",
+        let n = i32::try_from(bytes.len()).map_err(|_| {
+            invalid(
+                "results",
+                bytes.len().to_string(),
+                "a rank's results exceed 2 GB",
+            )
         })?;
         world.all_gather_into(&n, &mut counts[..]);
         let displs: Vec<i32> = counts

@@ -10,6 +10,7 @@ pub mod farm;
 
 use crate::bodies::{BodyModel, LayoutKind};
 use crate::boundary::BoundaryKind;
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::geometry::D2;
 use crate::integrators::IntegratorKind;
@@ -110,11 +111,11 @@ impl Suspensions {
         let n = bodies_for_fraction(2, phi, r, self.area())?;
         let sites = self.shape.layout::<D2>()?.len();
         if n * sites > (4.0 * self.area()).round() as usize {
-            return Err(DpdError::InvalidParameter {
-                name: "phi",
-                value: format!("{phi} (radius {r}: {n} colloids)"),
-                reason: "the colloids' constituents exceed the particles of the box",
-            });
+            return Err(invalid(
+                "phi",
+                format!("{phi} (radius {r}: {n} colloids)"),
+                "the colloids' constituents exceed the particles of the box",
+            ));
         }
         Ok(n)
     }
@@ -181,25 +182,21 @@ impl Suspensions {
             .into_iter()
             .next()
             .and_then(|m| m.exclusion_radius)
-            .ok_or(DpdError::InvalidParameter {
-                name: "rdf_steps",
-                value: rdf_steps.to_string(),
-                reason: "g(q) around the colloid never reached the threshold (run longer)",
-            })
+            .ok_or(invalid(
+                "rdf_steps",
+                rdf_steps.to_string(),
+                "g(q) around the colloid never reached the threshold (run longer)",
+            ))
     }
 
     /// Run `scene` as run number `k` (its files `plan.for_run_continuing(k)`).
     pub fn run(&self, scene: &Scene, k: usize) -> Result<RunReport> {
         let report = scene.run_with(&self.plan.for_run_continuing(k), &self.progress)?;
-        report
-            .runs
-            .into_iter()
-            .next()
-            .ok_or(DpdError::InvalidParameter {
-                name: "scene",
-                value: "no runs".into(),
-                reason: "a study's scene has one run",
-            })
+        report.runs.into_iter().next().ok_or(invalid(
+            "scene",
+            "no runs",
+            "a study's scene has one run",
+        ))
     }
 }
 
@@ -277,11 +274,11 @@ pub fn temperature_study(
         s.run(&s.scene(kbt, PAPER_RATE, model, n, r_eff), first + j)
     })?;
     let group = |e: Option<Estimate>| {
-        e.ok_or(DpdError::InvalidParameter {
-            name: "run",
-            value: "no group temperature".into(),
-            reason: "a suspension's run reports its solvent and constituents",
-        })
+        e.ok_or(invalid(
+            "run",
+            "no group temperature",
+            "a suspension's run reports its solvent and constituents",
+        ))
     };
     cases
         .iter()
@@ -397,14 +394,11 @@ pub fn viscosity_study(
     }
     let mut jobs = Vec::new();
     for (k, &kbt) in kbts.iter().enumerate() {
-        let r = *r_eff
-            .get(k)
-            .or(r_eff.last())
-            .ok_or(DpdError::InvalidParameter {
-                name: "r_eff",
-                value: "[]".into(),
-                reason: "one exclusion radius per kBT is needed",
-            })?;
+        let r = *r_eff.get(k).or(r_eff.last()).ok_or(invalid(
+            "r_eff",
+            "[]",
+            "one exclusion radius per kBT is needed",
+        ))?;
         for &rate in rates {
             for &phi in &phis {
                 // every count is checked before the first run starts
@@ -432,11 +426,11 @@ pub fn viscosity_study(
                 model,
                 n_colloids: n,
                 r_eff: r,
-                eta: m.viscosity.ok_or(DpdError::InvalidParameter {
-                    name: "run",
-                    value: "no viscosity".into(),
-                    reason: "a sheared run reports its viscosity",
-                })?,
+                eta: m.viscosity.ok_or(invalid(
+                    "run",
+                    "no viscosity",
+                    "a sheared run reports its viscosity",
+                ))?,
                 kbt_domain: m.kbt,
                 rate_measured: m.measured_rate,
             })
