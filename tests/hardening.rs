@@ -391,12 +391,11 @@ fn a_simulation_whose_particles_are_swapped_rebuilds_and_steps_on_them() {
 }
 
 #[test]
-#[ignore = "hangs until CellGrid::new (src/neighbours/cell_grid.rs, engine internals) coarsens \
-            only axes above their floor of 4 cells"]
 fn a_box_with_one_huge_side_builds_or_refuses() {
-    // The grid's coarsening halves the axis with the most cells per length; in a box of
-    // 8 x 7 x 1e300 that is x or y once they are at their floor of 4 cells, so the loop never
-    // ends while z keeps the total above the budget. Found by tests/properties.rs.
+    // The grid's coarsening halved the axis with the most cells per length; in a box of
+    // 8 x 7 x 1e300 that was x or y once they were at their floor, so the loop never ended
+    // while z kept the total above the budget (found by tests/properties.rs). It now coarsens
+    // only the axes above their floor.
     let (done, finished) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         let b = Periodic::<D3>::new(DVec3::new(8.0, 7.0, 1e300)).expect("box");
@@ -404,12 +403,13 @@ fn a_box_with_one_huge_side_builds_or_refuses() {
         let built = SimulationBuilder::new(b, p, conservative_force(25.0))
             .threads(1)
             .build()
-            .map(|_| ());
+            .and_then(|mut sim| sim.run(10, &mut []));
         let _ = done.send(built);
     });
     // a hang detector, not a speed check: the build takes milliseconds when it ends
     match finished.recv_timeout(std::time::Duration::from_secs(60)) {
-        Ok(r) => assert!(r.is_ok() || matches!(r, Err(DpdError::InvalidParameter { .. }))),
+        // the grid coarsens z until the cells fit the budget: the box builds and steps
+        Ok(r) => assert!(r.is_ok(), "{r:?}"),
         Err(_) => panic!("building a simulation in a box of 8 x 7 x 1e300 did not end"),
     }
 }

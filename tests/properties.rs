@@ -104,41 +104,6 @@ fn within_bound(particles: usize, label: &str) -> std::result::Result<(), TestCa
     Ok(())
 }
 
-/// Whether `CellGrid::new(lengths, range, n)` would loop for ever: its coarsening halves the
-/// axis with the most cells per length, which can be one already at its floor of 4 cells
-/// while another axis of a much longer side keeps the total above the budget (a box of sides
-/// 8 x 7 x 1e300). The grid lives among the engine internals, which are being optimised on
-/// another branch; until it is fixed there, the cases that would hang are set aside by this
-/// mirror of its loop (and `tests/hardening.rs` has the ignored test of the fix).
-fn grid_coarsening_hangs(lengths: &[f64], range: f64, n: usize) -> bool {
-    if !(range.is_finite() && range > 0.0) {
-        return false;
-    }
-    let mut counts = Vec::new();
-    for &l in lengths {
-        if !(l.is_finite() && l > 0.0 && l >= 2.0 * range) {
-            return false;
-        }
-        counts.push((2.0 * l / range).floor().min(f64::from(1u32 << 20)) as usize);
-    }
-    let budget = (4 * n).max(4096) as f64;
-    for _ in 0..10_000 {
-        if counts.iter().map(|&k| k as f64).product::<f64>() <= budget {
-            return false;
-        }
-        let a = (0..counts.len())
-            .max_by(|&x, &y| {
-                (counts[x] as f64 / lengths[x]).total_cmp(&(counts[y] as f64 / lengths[y]))
-            })
-            .unwrap_or(0);
-        counts[a] = (counts[a] / 2).max(4);
-        if counts.iter().all(|&k| k == 4) {
-            return false;
-        }
-    }
-    true
-}
-
 /// An error is "named": it says which parameter or object and what was wrong.
 fn named(e: &DpdError) -> std::result::Result<(), TestCaseError> {
     let text = e.to_string();
@@ -393,7 +358,6 @@ fn fluid_case<D: Dim>(
         Err(e) => return named(&e),
     };
     let l = lengths::<D>(&spec.side);
-    prop_assume!(!grid_coarsening_hangs(&spec.side[..D::D], 1.0 + k.skin, n));
     match protocol {
         None => match Periodic::<D>::new(l) {
             Ok(b) => match Particles::random_fluid(&b, n, spec.kbt, spec.mass, spec.seed) {
@@ -626,7 +590,6 @@ proptest! {
         samples in prop::collection::vec(-1e3..1e3f64, 0..50), blocks in any::<usize>(),
     ) {
         let _case = watchdog::case(format!("grids {l} {range} {skin} {n} {dq} {q_max}"));
-        prop_assume!(!grid_coarsening_hangs(&l.to_array(), range, n));
         match CellGrid::<D3>::new(l, range, n) {
             Ok(g) => {
                 prop_assert!(g.n_cells() <= (4 * n.min(usize::MAX / 8)).max(4096), "{g:?}");

@@ -54,20 +54,21 @@ impl<D: Dim> CellGrid<D> {
             }
             *c = ((CELLS_PER_RANGE as f64 * l / range).floor()).min(f64::from(1u32 << 20)) as usize;
         }
-        let budget = (CELLS_PER_PARTICLE * n_particles).max(MIN_CELL_BUDGET) as f64;
+        let budget = CELLS_PER_PARTICLE
+            .saturating_mul(n_particles)
+            .max(MIN_CELL_BUDGET) as f64;
         let total = |c: &[usize; 3]| c.iter().take(D::D).map(|&k| k as f64).product::<f64>();
+        let floor = 2 * CELLS_PER_RANGE;
         while total(&counts) > budget {
-            // coarsen the finest axis; cells only grow, so the stencil still covers `range`
-            let a = (0..D::D)
-                .max_by(|&x, &y| {
-                    (counts[x] as f64 / lengths.get(x))
-                        .total_cmp(&(counts[y] as f64 / lengths.get(y)))
-                })
-                .unwrap_or(0);
-            counts[a] = (counts[a] / 2).max(2 * CELLS_PER_RANGE);
-            if counts.iter().take(D::D).all(|&k| k == 2 * CELLS_PER_RANGE) {
+            // coarsen the finest axis among those still above the floor (an axis at its floor
+            // cannot shrink, and choosing it again would never end while a long axis keeps the
+            // total above the budget); cells only grow, so the stencil still covers `range`
+            let Some(a) = (0..D::D).filter(|&x| counts[x] > floor).max_by(|&x, &y| {
+                (counts[x] as f64 / lengths.get(x)).total_cmp(&(counts[y] as f64 / lengths.get(y)))
+            }) else {
                 break;
-            }
+            };
+            counts[a] = (counts[a] / 2).max(floor);
         }
         Ok(Self {
             lengths,
@@ -231,6 +232,19 @@ mod tests {
         let g = CellGrid::<D3>::new(DVec3::splat(1e6), 1.3, 10).unwrap();
         assert!(g.n_cells() <= MIN_CELL_BUDGET);
         assert!(g.side().min_element() >= 1.3 / k as f64);
+        // one huge side: the short axes reach their floor of 2 cells first, then the long one
+        // is coarsened until the total fits (this looped for ever while the finest axis was
+        // chosen whether or not it could still shrink)
+        let g = CellGrid::<D3>::new(DVec3::new(8.0, 7.0, 1e300), 1.3, 100).unwrap();
+        assert_eq!(g.counts()[..2], [2, 2]);
+        assert!(g.n_cells() <= MIN_CELL_BUDGET, "{g:?}");
+        assert!(g.side().min_element() >= 1.3 / k as f64);
+        let g = CellGrid::<D2>::new(DVec2::new(1e300, 2.6), 1.3, 1).unwrap();
+        assert_eq!(g.counts()[1], 2);
+        assert!(g.n_cells() <= MIN_CELL_BUDGET, "{g:?}");
+        // a particle count whose budget would overflow `usize` saturates instead
+        let g = CellGrid::<D2>::new(DVec2::new(10.0, 10.0), 1.3, usize::MAX).unwrap();
+        assert_eq!(g.counts()[..2], [per_axis, per_axis]);
         assert!(CellGrid::<D2>::new(DVec2::new(2.5, 10.0), 1.3, 10).is_err());
         assert!(CellGrid::<D2>::new(DVec2::new(f64::NAN, 10.0), 1.3, 10).is_err());
     }
