@@ -809,12 +809,17 @@ mod layout_tests {
             };
             assert_eq!(n, sites, "{name}");
         }
-        for (name, dim) in [("sphere:1", 2), ("ring:6:0.25", 3), ("geodesic:0:1", 3)] {
-            let ok = name
-                .parse::<LayoutKind>()
-                .map(|k| k.fits(dim) && k.layout::<D3>().is_ok() && dim == 3);
-            assert!(!ok.unwrap_or(false), "{name} in {dim}D must be refused");
-        }
+        // a layout of the other dimension: parsed, but `fits` says no and `layout` refuses it
+        // in that dimension (while building in its own)
+        let sphere: LayoutKind = "sphere:1".parse().unwrap();
+        assert!(!sphere.fits(2) && sphere.layout::<D2>().is_err());
+        assert!(sphere.layout::<D3>().is_ok());
+        let ring: LayoutKind = "ring:6:0.25".parse().unwrap();
+        assert!(!ring.fits(3) && ring.layout::<D3>().is_err());
+        assert!(ring.layout::<D2>().is_ok());
+        // a geodesic sphere of frequency 0 does not exist: refused by the parser or the builder
+        let geodesic = "geodesic:0:1".parse::<LayoutKind>();
+        assert!(!geodesic.is_ok_and(|k| k.layout::<D3>().is_ok()));
         assert!("sphere".parse::<LayoutKind>().is_err());
         assert!("geodesic:2".parse::<LayoutKind>().is_err());
         // the calibrated sizes exist in both dimensions
