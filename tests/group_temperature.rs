@@ -41,6 +41,13 @@ fn random_half(n: usize, seed: u64) -> Vec<bool> {
     half
 }
 
+/// The domain temperature computed here from the velocities, independently of the library:
+/// `sum_i m_i |u_i|^2 / (d (N - 1))` with the same peculiar velocities as [`old_estimator`].
+fn domain_by_hand<D: Dim, B: Boundary<D>>(p: &Particles<D>, b: &B) -> f64 {
+    let n = p.len() as f64;
+    old_estimator(p, b, |_| true) * n / (n - 1.0)
+}
+
 /// The old estimator, `sum_{i in S} m_i |u_i|^2 / (d N_S)`, with the same peculiar velocities
 /// (streaming profile and whole-system centre-of-mass velocity removed), computed here from the
 /// velocities.
@@ -114,7 +121,11 @@ fn exact_ensemble_any_group_reads_kbt() {
             *v = glam::DVec2::new(gaussian(&mut rng), gaussian(&mut rng)) * kbt.sqrt();
         }
         let domain = kinetic_temperature(&p, &b);
-        assert_eq!(kinetic_temperature_of(&p, &b, |_| true), domain);
+        let by_hand = domain_by_hand(&p, &b);
+        assert!(
+            (domain / by_hand - 1.0).abs() < 1e-12,
+            "{domain} vs {by_hand}"
+        );
         r[0].push(domain);
         r[1].push(kinetic_temperature_of(&p, &b, |k| in_half(&p, k)));
         r[2].push(kinetic_temperature_where(&p, &b, |sp| sp == 0));
@@ -186,7 +197,11 @@ impl<B: Boundary<D2>> Observer<D2, B> for Readings {
         let (p, b) = (s.particles, s.boundary);
         let in_half = |k: usize| self.half[p.ids()[k] as usize];
         let domain = kinetic_temperature(p, b);
-        assert_eq!(kinetic_temperature_of(p, b, |_| true), domain);
+        let by_hand = domain_by_hand(p, b);
+        assert!(
+            (domain / by_hand - 1.0).abs() < 1e-12,
+            "{domain} vs {by_hand}"
+        );
         let x = [
             domain,
             kinetic_temperature_of(p, b, in_half),

@@ -402,9 +402,17 @@ fn check_groups<D: Dim>() {
         (combined / total - 1.0).abs() < 1e-13,
         "{combined} vs {total}"
     );
-    // the whole system as a group is the domain temperature, through the same code
+    // the domain temperature against its value from the construction: twice the kinetic
+    // energy `sum_g N_g m_g s_g^2` (the groups carry no drift, the common one is removed)
+    // over the `d (N - 1)` degrees of freedom
+    let twice_ke = n[0] as f64 * m[0] * s[0] * s[0] + n[1] as f64 * m[1] * s[1] * s[1];
+    let expected = twice_ke / (d * (n_all - 1.0));
+    assert!(
+        (total / expected - 1.0).abs() < 1e-12,
+        "{total} vs {expected}"
+    );
+    // every species selected is the whole system: the domain temperature bit for bit
     assert_eq!(kinetic_temperature_where(&p, &b, |_| true), total);
-    assert_eq!(kinetic_temperature_of(&p, &b, |_| true), total);
     assert_eq!(kinetic_temperature_where(&p, &b, |sp| sp == 7), 0.0);
     // selecting by storage index is the same group as selecting by species
     let by_index = kinetic_temperature_of(&p, &b, |k| p.species()[k] == 1);
