@@ -420,7 +420,7 @@ mod scenes {
     fn constituents_replace_solvent_and_bodies_keep_their_distance() {
         let b = Periodic::<D2>::cube(10.0).expect("box");
         let layout = SiteLayout::<D2>::square(0.25).expect("layout");
-        let (p, bodies) = dpd_core::bodies::SuspensionSpec {
+        let (springs_p, bodies) = dpd_core::bodies::SuspensionSpec {
             density: 4.0,
             n_bodies: 40,
             layout: layout.clone(),
@@ -435,9 +435,10 @@ mod scenes {
         }
         .springs(&b)
         .expect("suspension");
+        let p = &springs_p;
         assert_eq!(p.len(), 400, "total density must stay n = 4");
         assert_eq!(p.species().iter().filter(|&&s| s == 1).count(), 160);
-        assert!(total_momentum(&p).length() < 1e-12);
+        assert!(total_momentum(p).length() < 1e-12);
         let centres: Vec<DVec2> = bodies.bodies.iter().map(|c| c.centre()).collect();
         for i in 0..centres.len() {
             for j in i + 1..centres.len() {
@@ -483,14 +484,66 @@ mod scenes {
                 ..
             })
         ));
-        // a suspension of spring colloids runs, and its bodies' temperatures are finite
-        let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
+        // both suspensions run at kBT = 1 (velocity Verlet, dt = 0.01)
+        let measure = |label: &str, sim: &mut dyn FnMut(&mut RheologySampler<D2>)| {
+            let mut sampler = RheologySampler::<D2>::new(10)
+                .expect("sampler")
+                .with_group("solvent", &[0])
+                .with_group("constituents", &[1]);
+            sim(&mut sampler);
+            let est = |x: &BlockAverage| x.estimate(20);
+            let out = [
+                est(&sampler.group("solvent").expect("solvent").kbt),
+                est(&sampler.group("constituents").expect("c").kbt),
+                est(&sampler.body_kbt.0),
+                est(&sampler.body_kbt.1),
+            ];
+            eprintln!(
+                "{label}: solvent {}, constituents {}, bodies translation {}, rotation {}",
+                out[0], out[1], out[2], out[3]
+            );
+            out
+        };
+        let mut spring = SimulationBuilder::new(b, springs_p.clone(), paper_force(1.0))
+            .bodies(bodies)
+            .build()
+            .expect("sim");
+        let sp = measure("spring", &mut |s| {
+            spring.run(1000, &mut []).expect("equilibrate");
+            spring.run(20_000, &mut [s]).expect("run");
+        });
+        let mut frozen = SimulationBuilder::new(b, p.clone(), paper_force(1.0))
             .bodies(frozen)
             .build()
             .expect("sim");
-        sim.run(50, &mut []).expect("run");
-        let (t, r) = sim.bodies().temperatures(sim.boundary());
-        assert!(t.is_finite() && r.is_finite() && t > 0.0 && r > 0.0);
+        let fr = measure("frozen", &mut |s| {
+            frozen.run(1000, &mut []).expect("equilibrate");
+            frozen.run(20_000, &mut [s]).expect("run");
+        });
+        // within 5 standard errors, each error bar small enough to mean something
+        let reads = |label: &str, e: Estimate, target: f64, max_se: f64| {
+            let se = e.stderr.expect("20 blocks");
+            assert!(se < max_se, "{label}: error bar of {e} too wide");
+            assert!(
+                (e.mean - target).abs() < 5.0 * se,
+                "{label}: {e}, expected {target}"
+            );
+        };
+        // a body's centre-of-mass velocity is Maxwellian with the total momentum fixed: its
+        // translational temperature (no degree of freedom removed) reads kBT (1 - M_b / M)
+        let translation = 1.0 - 4.0 / 400.0;
+        reads("spring: solvent", sp[0], 1.0, 0.005);
+        reads("spring: constituents", sp[1], 1.0, 0.005);
+        reads("spring: bodies' translation", sp[2], translation, 0.01);
+        // the frozen body's constituents carry only its rigid motion: per body d translational
+        // degrees of freedom (each with the share 1 - M_b / M) and one rotational, shared out
+        // over the constituents' d (N_S - M_S / M): 0.3734 instead of 1 (paper Fig. 5's deficit)
+        let frozen_constituents =
+            40.0 * (2.0 * translation + 1.0) / (2.0 * (160.0 - 160.0 / 400.0));
+        reads("frozen: solvent", fr[0], 1.0, 0.005);
+        reads("frozen: constituents", fr[1], frozen_constituents, 0.005);
+        reads("frozen: bodies' translation", fr[2], translation, 0.01);
+        reads("frozen: bodies' rotation", fr[3], 1.0, 0.01);
     }
 }
 
@@ -702,5 +755,62 @@ fn a_linear_balanced_colloid_in_3d_carries_its_angular_momentum_by_the_pseudo_in
     assert!(
         largest_along > 1e-6,
         "L never had a part along the line: {largest_along}"
+    );
+}
+
+/// The paper's base taken literally (`SitePolicy::NewtonEuler`: eqs. 20-24, the base driven by
+/// the DPD forces on its constituents only) heats its constituents: the springs pull them out of
+/// balance and pump energy into their thermal motion, a property of the model, not of the time
+/// step (`SitePolicy`'s table: 1.85 +- 0.05 at kBT = 1, dt = 0.01, 1,000 time units, 1.95 +-
+/// 0.07 at dt = 0.0025; five runs of 1,000 time units of this scene with seeds 1-4 of the
+/// `single_colloid` example and this test's seed read 1.94, 2.02, 1.98, 1.94 and 2.07, each
+/// +- 0.05). Asserted as a range, 1.7 to 2.3 kBT, with the solvent at kBT; the balanced base in
+/// the same scene holds kBT in its constituents.
+#[test]
+fn the_newton_euler_base_heats_its_constituents() {
+    let mut out = Vec::new();
+    for (policy, steps) in [
+        (SitePolicy::NewtonEuler, 60_000),
+        (SitePolicy::Balanced, 30_000),
+    ] {
+        let (b, p, bodies) = scene(10.0, DVec2::new(5.0, 5.0), policy, 61);
+        let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
+            .bodies(bodies)
+            .dt(0.01)
+            .seed(62)
+            .build()
+            .expect("sim");
+        sim.run(2000, &mut []).expect("equilibrate");
+        let mut sampler = RheologySampler::<D2>::new(10)
+            .expect("sampler")
+            .with_group("solvent", &[0])
+            .with_group("constituents", &[1]);
+        sim.run(steps, &mut [&mut sampler]).expect("run");
+        let e = |name: &str| sampler.group(name).expect("group").kbt.estimate(20);
+        let (solvent, constituents) = (e("solvent"), e("constituents"));
+        eprintln!("{policy:?}: solvent {solvent}, constituents {constituents}");
+        out.push((solvent, constituents));
+    }
+    let se = |e: Estimate| e.stderr.expect("20 blocks");
+    for (solvent, _) in &out {
+        assert!(se(*solvent) < 0.003, "solvent {solvent}");
+        assert!(
+            (solvent.mean - 1.0).abs() < 5.0 * se(*solvent),
+            "solvent {solvent}"
+        );
+    }
+    let (ne, balanced) = (out[0].1, out[1].1);
+    assert!(
+        se(ne) < 0.1,
+        "Newton-Euler constituents: error bar of {ne} too wide"
+    );
+    assert!(
+        ne.mean > 1.7 && ne.mean < 2.3,
+        "Newton-Euler constituents read {ne}, expected 1.7 to 2.3"
+    );
+    assert!(se(balanced) < 0.02, "balanced constituents {balanced}");
+    assert!(
+        (balanced.mean - 1.0).abs() < 5.0 * se(balanced),
+        "balanced constituents {balanced}"
     );
 }
