@@ -243,7 +243,12 @@ fn balanced_springs_cancel_on_every_sphere_layout() {
 }
 
 /// The constituents of a spherical spring colloid (42 sites) and the solvent around it hold
-/// kBT = 1 within five standard errors (20 blocks).
+/// kBT = 1 within five standard errors (20 blocks), each error bar at most 0.4 % (solvent) and
+/// 1 % (constituents) of kBT, so that the check fails on a 2 % and a 5 % error. The
+/// constituents' error bar is set by the sphere's rigid motion (6 of their 126 degrees of
+/// freedom, relaxing over about ten time units), not by the sampling interval: sampling every
+/// 2 steps instead of 10 gives the same error bar (measured: 1.0007 +- 0.0081 and 0.9993 +-
+/// 0.0077; solvent 1.0033 +- 0.0021).
 #[test]
 fn the_constituents_of_a_spherical_spring_colloid_hold_kbt() {
     let l = 6.0;
@@ -261,16 +266,17 @@ fn the_constituents_of_a_spherical_spring_colloid_hold_kbt() {
         .with_group("solvent", &[0])
         .with_group("constituents", &[1]);
     sim.run(30_000, &mut [&mut sampler]).expect("run");
-    for name in ["solvent", "constituents"] {
+    for (name, max_se) in [("solvent", 0.004), ("constituents", 0.01)] {
         let e = sampler.group(name).expect("group").kbt.estimate(20);
         let se = e.stderr.expect("error bar");
+        eprintln!("{name}: kBT {e}");
         assert!(
             (e.mean - 1.0).abs() < 5.0 * se,
             "{name}: kBT {} ± {se}",
             e.mean
         );
         assert!(
-            se < 0.02,
+            se < max_se,
             "{name}: error bar {se} too wide to test anything"
         );
     }
