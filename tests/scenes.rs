@@ -44,10 +44,13 @@ fn every_scene_file_parses_and_runs_a_few_steps() {
     assert!(files.len() >= 4, "one scene per paper figure: {files:?}");
     for path in files {
         let mut scene = Scene::from_file(&path).unwrap_or_else(|e| panic!("{e}"));
-        scene.run.steps = 40;
-        scene.run.equilibrate = 10;
+        // 1,000 steps after 200 (the random start's overlaps relax): 100 samples of the
+        // fluid, whose velocities relax in a few steps (the paper fluid's friction), in 10
+        // blocks
+        scene.run.steps = 1000;
+        scene.run.equilibrate = 200;
         scene.run.sample_every = 10;
-        scene.run.blocks = 2;
+        scene.run.blocks = 10;
         scene.output = Default::default();
         let mut steps = 0;
         let report = scene
@@ -62,12 +65,45 @@ fn every_scene_file_parses_and_runs_a_few_steps() {
             report.runs.len(),
             scene.body_counts().expect("counts").len()
         );
+        let kbt = scene.fluid.kbt;
+        let sites = scene.bodies.as_ref().map_or(0, |b| {
+            b.layout
+                .layout::<dpd_core::geometry::D2>()
+                .expect("2D layout")
+                .len()
+        });
         for r in &report.runs {
-            assert!(
-                r.kbt.mean.is_finite() && r.kbt.mean > 0.0,
-                "{}",
-                path.display()
-            );
+            // every run holds the scene's temperature: within 5 standard errors, each at most
+            // 2 % of kBT (a thermostat off by 10 % fails); the solvent too where it is at least
+            // three quarters of the particles (at phi = 0.4 it is 48 of 400)
+            let solvent = (4 * sites * r.n_bodies <= r.n_particles)
+                .then_some(r.kbt_solvent)
+                .flatten();
+            for (what, e) in [("domain", Some(r.kbt)), ("solvent", solvent)] {
+                let Some(e) = e else { continue };
+                let se = e.stderr.expect("10 blocks");
+                assert!(se < 0.02 * kbt, "{}: {what} kBT {e}", path.display());
+                assert!(
+                    (e.mean - kbt).abs() < 5.0 * se,
+                    "{}, {} bodies: {what} kBT {e}, expected {kbt}",
+                    path.display(),
+                    r.n_bodies
+                );
+            }
+            // the paper's fluid, alone or around one colloid, at its measured pressure
+            // (docs/measurements.md: 40.53 +- 0.01, velocity Verlet, dt = 0.01, N = 3,994)
+            let paper_fluid = scene.dim == 2
+                && (scene.fluid.a, scene.fluid.sigma, scene.fluid.s, kbt) == (18.75, 3.0, 0.5, 1.0);
+            if paper_fluid && r.n_bodies <= 1 {
+                let se = r.pressure.stderr.expect("10 blocks");
+                assert!(se < 1.0, "{}: pressure {}", path.display(), r.pressure);
+                assert!(
+                    (r.pressure.mean - 40.53).abs() < 5.0 * se,
+                    "{}: pressure {}, expected 40.53",
+                    path.display(),
+                    r.pressure
+                );
+            }
             assert_eq!(
                 r.viscosity.is_some(),
                 scene.boundary.kind.to_string() == "lees-edwards"
