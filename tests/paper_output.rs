@@ -3,7 +3,9 @@
 //! no number is NaN or infinite, a missing value is said in words (an empty CSV cell with a
 //! note, `null` with a `_reason` key in JSON), and the summary opens with its five-line
 //! verdict. 300 steps per run give error bars of one sample per block and dilute fits that
-//! may fail: the output must say so rather than print `NaN`.
+//! may fail: the output must say so rather than print `NaN`. The figures' numbers are checked
+//! against their physics too (`figures_hold_their_physics`), within their error bars at these
+//! lengths.
 //!
 //! The binary is the one cargo builds next to this test (`cargo test` builds every example
 //! in the same profile); when it is missing, the test builds the examples first.
@@ -132,7 +134,164 @@ fn paper_on_tiny_lengths_writes_only_finite_numbers() {
         verdict_at < first_table,
         "the verdict comes before the tables"
     );
+    figures_hold_their_physics(&dir);
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The rows of a CSV file written by `paper`, by column name (no quoted commas there).
+fn csv_rows(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).expect("csv");
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(str::to_string)
+        .collect();
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(str::to_string))
+                .collect()
+        })
+        .collect()
+}
+
+fn num(row: &std::collections::HashMap<String, String>, key: &str) -> f64 {
+    row[key]
+        .parse()
+        .unwrap_or_else(|e| panic!("{key} = {:?}: {e}", row[key]))
+}
+
+/// The figures' numbers at `paper --steps 300` (300 steps per run after 300 of equilibration:
+/// error bars of about 1 % on a domain kBT, far wider on the viscosities), each against what the
+/// physics says and within 5 of its own standard errors, so that a broken model fails:
+///
+/// - Fig. 3: the balanced base's springs sum to round-off over the body at every step, and a
+///   constituent's mean squared spring force is the tethers' equipartition `H kBT (d p - d -
+///   n_rot) / p` (the best rigid fit takes `d + n_rot` of the `d p` coordinates; p = 4, H =
+///   3000) times velocity Verlet's harmonic distortion 1.077 at dt = 0.01 (docs/integrators.md),
+///   within 30 % (about 2.5 standard errors of a mean square over the 300 correlated steps).
+/// - Fig. 4: no solvent within 0.2 of the colloid's centre (the constituents sit at 0.177), and
+///   far from it (2 <= q < 3, the end of its range) g(q) is 1 within 6 % (about 4 standard errors of the pooled
+///   counts), around the colloid and between solvent particles.
+/// - Fig. 5: the spring suspensions' domain kBT is 1; the frozen suspensions' is the
+///   equipartition value of rigid bodies of 4 constituents (each body's d translational degrees
+///   of freedom with the share 1 - M_b / M and one rotational, the solvent's N_s - M_s / M,
+///   over d (N - 1)); the Newton-Euler base heats its constituents.
+/// - Fig. 6: eta_r is eta / eta(0) of the rows' own numbers, and the fluids' viscosity agrees
+///   with its long-run values (kBT = 1: 3.08, docs/viscosity.md; kBT = 0.5: 6.02,
+///   docs/measurements.md), which at these lengths only catches gross errors.
+fn figures_hold_their_physics(dir: &Path) {
+    let within = |label: &str, x: f64, target: f64, se: f64| {
+        assert!(se.is_finite() && se > 0.0, "{label}: standard error {se}");
+        assert!(
+            (x - target).abs() < 5.0 * se,
+            "{label}: {x} +- {se}, expected {target}"
+        );
+    };
+    // Fig. 3
+    let rows = csv_rows(&dir.join("fig3_spring_forces.csv"));
+    assert!(rows.len() >= 300, "{} rows", rows.len());
+    let mut f2 = 0.0;
+    for r in &rows {
+        let f = num(r, "fx").hypot(num(r, "fy"));
+        let sum = num(r, "sum_x").hypot(num(r, "sum_y"));
+        assert!(
+            sum <= 1e-10 * f.max(1.0),
+            "step {}: sum {sum}, one {f}",
+            r["step"]
+        );
+        f2 += f * f;
+    }
+    f2 /= rows.len() as f64;
+    let expected = 3000.0 * 1.0 * (8.0 - 3.0) / 4.0 * 1.077;
+    assert!(
+        (f2 / expected - 1.0).abs() < 0.3,
+        "Fig. 3: mean squared spring force {f2}, equipartition {expected}"
+    );
+    // Fig. 4
+    for kbt in ["1", "0.5"] {
+        let rows = csv_rows(&dir.join(format!("fig4_rdf_kbt{kbt}.csv")));
+        let (mut far, mut n) = ([0.0; 2], 0);
+        for r in &rows {
+            let q = num(r, "q");
+            let g = [num(r, "g_colloid"), num(r, "g_solvent")];
+            if q < 0.2 {
+                assert_eq!(
+                    g[0], 0.0,
+                    "Fig. 4, kBT {kbt}: solvent at q = {q} from the centre"
+                );
+            } else if (2.0..3.0).contains(&q) {
+                far[0] += g[0];
+                far[1] += g[1];
+                n += 1;
+            }
+        }
+        for (what, g) in ["around the colloid", "solvent-solvent"].iter().zip(far) {
+            let g = g / n as f64;
+            assert!(
+                n >= 90 && (g - 1.0).abs() < 0.06,
+                "Fig. 4, kBT {kbt}: far g {what} {g}"
+            );
+        }
+    }
+    // Fig. 5 (box 10 x 10, N = 400, 4 constituents of mass 1 per colloid)
+    let (n_all, d) = (400.0, 2.0);
+    for r in csv_rows(&dir.join("fig5_temperature.csv")) {
+        let (model, bodies) = (r["model"].as_str(), num(&r, "n_colloids"));
+        let label = format!("Fig. 5, {model}, {bodies} colloids");
+        let (kbt, se) = (num(&r, "kbt_domain"), num(&r, "kbt_domain_stderr"));
+        assert!(se < 0.02, "{label}: kBT error bar {se}");
+        match model {
+            "frozen" => {
+                let solvent = n_all - 4.0 * bodies;
+                let twice_ke =
+                    d * (solvent - solvent / n_all) + bodies * (d * (1.0 - 4.0 / n_all) + 1.0);
+                within(&label, kbt, twice_ke / (d * (n_all - 1.0)), se);
+            }
+            "spring" => within(&label, kbt, 1.0, se),
+            _ if bodies > 0.0 => {
+                let (c, se) = (
+                    num(&r, "kbt_constituents"),
+                    num(&r, "kbt_constituents_stderr"),
+                );
+                assert!(
+                    c > 1.0 + 5.0 * se,
+                    "{label}: constituents {c} +- {se} not heated"
+                );
+            }
+            _ => within(&label, kbt, 1.0, se),
+        }
+    }
+    // Fig. 6
+    let rows = csv_rows(&dir.join("fig6_viscosity.csv"));
+    for kbt in ["1", "0.5"] {
+        let runs: Vec<_> = rows.iter().filter(|r| r["kbt"] == kbt).collect();
+        let fluid = runs
+            .iter()
+            .find(|r| r["n_colloids"] == "0")
+            .expect("the fluid's run");
+        let eta0 = num(fluid, "eta");
+        let reference = if kbt == "1" { 3.08 } else { 6.02 };
+        within(
+            &format!("Fig. 6, kBT {kbt}: fluid"),
+            eta0,
+            reference,
+            num(fluid, "eta_stderr"),
+        );
+        for r in &runs {
+            let eta_r = num(r, "eta_r");
+            assert!(
+                (eta_r - num(r, "eta") / eta0).abs() <= 1e-12 * eta_r.abs().max(1.0),
+                "Fig. 6, kBT {kbt}, {} colloids: eta_r {eta_r}",
+                r["n_colloids"]
+            );
+        }
+    }
 }
 
 /// Every file under `dir` (relative paths, sorted), but those under the folders `skip`.
