@@ -86,9 +86,9 @@ fn check_kbt(name: &str, e: Estimate) {
 fn every_integrator_holds_kbt_on_the_paper_fluid() {
     // Two schemes run measurably cold on the paper's fluid at dt = 0.01, whose friction is
     // strong (s = 1/2, gamma = 4.5: about 0.3 of a velocity relaxed per step): Groot-Warren
-    // with lambda = 0.65 (0.981 +- 0.002 here) and DPD-VV (0.971 +- 0.002). Both are checked
-    // on the 3D standard fluid they were designed on instead (below, and tests/temperature.rs),
-    // and their bias is measured against dt by the `accuracy_vs_cost` example.
+    // with lambda = 0.65 (0.981 +- 0.002 here) and DPD-VV (0.971 +- 0.002). Their bias is
+    // asserted in the next test; they hold kBT on the 3D standard fluid they were designed on
+    // (below, and tests/temperature.rs).
     for scheme in SCHEMES.into_iter().filter(|s| {
         !matches!(
             s,
@@ -101,6 +101,41 @@ fn every_integrator_holds_kbt_on_the_paper_fluid() {
             .seed(42);
         let e = with_scheme!(scheme, builder, |b| measured_kbt(b, 500, 4000));
         check_kbt(&format!("{scheme:?}"), e);
+    }
+}
+
+/// The two schemes left out above run cold on the paper's fluid at dt = 0.01, a property of
+/// the schemes with this strong friction (DESIGN.md section 3: a one-pair analysis gives
+/// DPD-VV's bias as about `-kappa dt / 4`), not a bug: measured by the `accuracy_vs_cost`
+/// example (docs/integrators.md, 2D fluid of N = 1,600, 300 time units against a dt = 0.001
+/// reference): Groot-Warren with lambda = 0.65 -1.91 +- 0.08 %, DPD-VV -3.08 +- 0.09 %. Each
+/// must read that bias within 5 combined standard errors, and lie more than 10 of its own
+/// below kBT (the bias is measured, not just tolerated). Velocity Verlet holds kBT in the same
+/// scene (the test above).
+#[test]
+fn groot_warren_and_dpd_vv_run_cold_on_the_paper_fluid_by_their_known_bias() {
+    for (scheme, bias, bias_se) in [
+        (Scheme::GrootWarren, -0.0191, 0.0008),
+        (Scheme::DpdVv, -0.0308, 0.0009),
+    ] {
+        let (b, p) = fluid::<D2>(15.0, 4.0, 1.0, 41);
+        let builder = SimulationBuilder::new(b, p, paper_force(1.0))
+            .dt(0.01)
+            .seed(43);
+        let e = with_scheme!(scheme, builder, |b| measured_kbt(b, 500, 20_000));
+        let se = e.stderr.expect("20 blocks");
+        eprintln!("{scheme:?}: kBT = {e} (documented bias {bias:+} +- {bias_se})");
+        assert!(se < 0.0015, "{scheme:?}: standard error {e} too large");
+        let combined = (se * se + bias_se * bias_se).sqrt();
+        assert!(
+            (e.mean - 1.0 - bias).abs() < 5.0 * combined,
+            "{scheme:?}: kBT = {e}, expected {} +- {bias_se}",
+            1.0 + bias
+        );
+        assert!(
+            e.mean < 1.0 - 10.0 * se,
+            "{scheme:?}: kBT = {e} is not cold"
+        );
     }
 }
 
