@@ -10,6 +10,8 @@ that level (``rows.*.eta_r``: every row). RANGE is one of
     LO:HI        LO <= value <= HI (either side may be left empty: ``0:`` is >= 0)
     (LO,HI)      LO <  value <  HI (open; ``[`` and ``]`` make a side closed: ``(0,1]``)
     X~P%         within P percent of X: |value - X| <= P/100 |X|
+    X~N*ERR      within N standard errors of X: |value - X| <= N * ERR, ERR the number under
+                 the key ERR next to the value (same object); ERR must be finite and > 0
     finite       any finite number
 
 Every matched value must be a finite number (not null, not a string such as "no estimate",
@@ -26,22 +28,34 @@ import sys
 
 
 def parse_range(text):
-    """Return (predicate, description) for a RANGE."""
+    """Return (predicate, description) for a RANGE; the predicate takes the value and the object
+    that holds it (for the standard error of X~N*ERR)."""
     text = text.strip()
     if text == "finite":
-        return (lambda v: True), "finite"
+        return (lambda v, parent: True), "finite"
+    m = re.fullmatch(r"([^~]+)~([0-9.eE+]+)\*([A-Za-z0-9_]+)", text)
+    if m:
+        centre, n, key = float(m.group(1)), float(m.group(2)), m.group(3)
+
+        def within_errors(v, parent):
+            se = parent.get(key) if isinstance(parent, dict) else None
+            if not (is_number(se) and math.isfinite(se) and se > 0):
+                raise ValueError(f"its standard error {key} = {json.dumps(se)} is not a finite number > 0")
+            return abs(v - centre) <= n * se
+
+        return within_errors, f"{n} x {key} of {centre}"
     m = re.fullmatch(r"([^~]+)~([0-9.eE+-]+)%", text)
     if m:
         centre, pct = float(m.group(1)), float(m.group(2))
         tol = abs(centre) * pct / 100.0
-        return (lambda v: abs(v - centre) <= tol), f"within {pct}% of {centre}"
+        return (lambda v, parent: abs(v - centre) <= tol), f"within {pct}% of {centre}"
     m = re.fullmatch(r"([\[(])\s*([^,]*)\s*,\s*([^,\])]*)\s*([\])])", text)
     if m:
         lo_closed, lo, hi, hi_closed = m.group(1) == "[", m.group(2), m.group(3), m.group(4) == "]"
         lo = float(lo) if lo else -math.inf
         hi = float(hi) if hi else math.inf
 
-        def pred(v):
+        def pred(v, parent):
             above = v >= lo if lo_closed else v > lo
             below = v <= hi if hi_closed else v < hi
             return above and below
@@ -51,20 +65,21 @@ def parse_range(text):
     if m:
         lo = float(m.group(1)) if m.group(1).strip() else -math.inf
         hi = float(m.group(2)) if m.group(2).strip() else math.inf
-        return (lambda v: lo <= v <= hi), f"[{lo}, {hi}]"
+        return (lambda v, parent: lo <= v <= hi), f"[{lo}, {hi}]"
     raise ValueError(f"cannot read the range {text!r}")
 
 
-def lookup(node, parts, path=""):
-    """Yield (path, value) for every value the dotted, possibly starred, path reaches."""
+def lookup(node, parts, path="", parent=None):
+    """Yield (path, value, parent) for every value the dotted, possibly starred, path reaches;
+    parent is the object or list that holds the value."""
     if not parts:
-        yield path, node
+        yield path, node, parent
         return
     head, rest = parts[0], parts[1:]
     if isinstance(node, dict):
         keys = list(node) if head == "*" else ([head] if head in node else [])
         for k in keys:
-            yield from lookup(node[k], rest, f"{path}.{k}" if path else k)
+            yield from lookup(node[k], rest, f"{path}.{k}" if path else k, node)
     elif isinstance(node, list):
         if head == "*":
             indices = range(len(node))
@@ -73,7 +88,7 @@ def lookup(node, parts, path=""):
         else:
             indices = []
         for i in indices:
-            yield from lookup(node[i], rest, f"{path}.{i}" if path else str(i))
+            yield from lookup(node[i], rest, f"{path}.{i}" if path else str(i), node)
 
 
 def is_number(v):
@@ -128,15 +143,19 @@ def main(argv):
         matched = list(lookup(doc, key.split(".")))
         if not matched:
             failures.append(f"{key}: no such value")
-        for where, v in matched:
+        for where, v, parent in matched:
             if isinstance(v, dict) and "__nonfinite__" in v:
                 failures.append(f"{where} = {v['__nonfinite__']}: not finite")
             elif not is_number(v):
                 failures.append(f"{where} = {json.dumps(v)}: not a number")
             elif not math.isfinite(v):
                 failures.append(f"{where} = {v}: not finite")
-            elif not pred(v):
-                failures.append(f"{where} = {v}: outside {desc}")
+            else:
+                try:
+                    if not pred(v, parent):
+                        failures.append(f"{where} = {v}: outside {desc}")
+                except ValueError as e:
+                    failures.append(f"{where} = {v}: {e}")
     for line in failures:
         print(f"{path}: {line}", file=sys.stderr)
     if not failures:
