@@ -12,7 +12,8 @@ The second form checks two trajectories of one run written by an example's `--tr
 flag (the run made twice, once per format: the examples are deterministic): both have K
 frames of N particles, the GSD box and tilt are the XYZ lattice, and the first and last
 frames' positions agree (float32 against the text's full precision; the GSD box is centred,
-the XYZ cell starts at the origin, and x may differ by whole periods of the tilted cell).
+the XYZ cell starts at the origin, and x may differ by whole periods of the tilted cell; without
+`--sheared` only for a particle the XYZ file has outside the box).
 
 Prints one line per check and `N passed, N failed`; exits 1 when a check fails.
 """
@@ -212,6 +213,15 @@ def check_pair(gsd_path, xyz_path, frames, n, dim, sheared):
         check(f"positions of the {label} frame agree (x, up to whole periods)",
               np.abs(periods - np.round(periods)).max() * lengths[0] < tol,
               f"largest difference {np.abs(periods - np.round(periods)).max() * lengths[0]}")
+        if not sheared:
+            # without shear the two boxes differ by half a box only: a whole period is allowed
+            # only for a particle the XYZ file has outside [0, L) (positions are wrapped at
+            # neighbour-list builds, the GSD file wraps every frame)
+            shifted = np.round(periods) != 0
+            outside = (pos_x[:, 0] < 0) | (pos_x[:, 0] >= lengths[0])
+            check(f"unsheared {label} frame: x differs by a period only outside the box",
+                  np.all(outside[shifted]),
+                  f"{np.count_nonzero(shifted & ~outside)} particles inside the box a period apart")
 
 
 def main():

@@ -49,10 +49,16 @@ soak_ci() {
     --trajectory "target/ci/soak_$1.gsd" --json "target/ci/soak_$1.json" "${@:2}"
 }
 soak_ci whole
-if soak_ci killed --stop-after-steps 2500; then exit 1; fi
+status=0
+soak_ci killed --stop-after-steps 2500 || status=$?
+test "$status" -eq 3
 soak_ci killed --restart target/ci/soak_killed.ckpt --threads 2
 cmp target/ci/soak_whole.ckpt target/ci/soak_killed.ckpt
 cmp target/ci/soak_whole.csv target/ci/soak_killed.csv
-diff <(grep -v wall_seconds target/ci/soak_whole.json) <(grep -v wall_seconds target/ci/soak_killed.json)
+# the JSON numbers but the wall time; grep fails (and with it CI) on a missing file
+grep -v wall_seconds target/ci/soak_whole.json > target/ci/soak_whole.numbers
+grep -v wall_seconds target/ci/soak_killed.json > target/ci/soak_killed.numbers
+test -s target/ci/soak_whole.numbers
+cmp target/ci/soak_whole.numbers target/ci/soak_killed.numbers
 $PY -c 'import gsd.hoomd, sys; a, b = (gsd.hoomd.open(p, "r") for p in sys.argv[1:]); assert len(a) == len(b) == 12, (len(a), len(b)); import numpy as np; assert all(np.array_equal(x.particles.position, y.particles.position) and np.array_equal(x.particles.image, y.particles.image) for x, y in zip(a, b))' \
   target/ci/soak_whole.gsd target/ci/soak_killed.gsd
