@@ -76,11 +76,8 @@ fn compare<D: Dim, B: Boundary<D>, F: PairForce<D>, C: MigratingBodies<D>>(
     force: F,
     config: DistributedConfig,
 ) -> Option<(f64, f64, f64, u64)> {
-    // `MPI_TEST_ONLY=word` runs the cases whose name holds it
-    if let Ok(only) = std::env::var("MPI_TEST_ONLY") {
-        if !case.name.contains(&only) {
-            return None;
-        }
+    if !selected(case.name) {
+        return None;
     }
     let mut serial = SimulationBuilder::new(boundary.clone(), particles.clone(), force.clone())
         .bodies(bodies.clone())
@@ -332,9 +329,17 @@ fn checkpoint_dir() -> PathBuf {
     dir
 }
 
-/// `MPI_TEST_ONLY=word` runs the cases whose name holds it.
+/// Cases run so far (a case filtered out by `MPI_TEST_ONLY` is not counted).
+static CASES_RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// `MPI_TEST_ONLY=word` runs the cases whose name holds it; a selected case is counted, so
+/// that a filter matching nothing cannot report that every case passed.
 fn selected(name: &str) -> bool {
-    std::env::var("MPI_TEST_ONLY").map_or(true, |only| name.contains(&only))
+    let run = std::env::var("MPI_TEST_ONLY").map_or(true, |only| name.contains(&only));
+    if run {
+        CASES_RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    run
 }
 
 /// The largest position and velocity differences between `by_id` (particles in id order,
@@ -890,8 +895,20 @@ fn main() {
         compare(&world, &case, periodic3, &p, bodies, f3, small_dt),
     );
     checkpoints(&world, &p2, f2, &p3, f3, vv, gw);
-    statistics(&world);
+    if selected("statistics of a long sheared run") {
+        statistics(&world);
+    }
+    let ran = CASES_RUN.load(std::sync::atomic::Ordering::Relaxed);
+    let only = std::env::var("MPI_TEST_ONLY").ok();
+    // a filter that matches no case fails (the panic hook aborts every rank)
+    assert!(
+        ran > 0,
+        "MPI_TEST_ONLY={only:?} matches no case: nothing was tested"
+    );
     if root {
-        println!("mpi: all cases passed on {size} ranks");
+        match only {
+            Some(word) => println!("mpi: the {ran} cases matching {word:?} passed on {size} ranks"),
+            None => println!("mpi: all {ran} cases passed on {size} ranks"),
+        }
     }
 }
