@@ -12,6 +12,8 @@ that level (``rows.*.eta_r``: every row). RANGE is one of
     X~P%         within P percent of X: |value - X| <= P/100 |X|
     X~N*ERR      within N standard errors of X: |value - X| <= N * ERR, ERR the number under
                  the key ERR next to the value (same object); ERR must be finite and > 0
+    X+-E~N*ERR   the same with X's own standard error E combined:
+                 |value - X| <= N * sqrt(ERR^2 + E^2)
     finite       any finite number
 
 Every matched value must be a finite number (not null, not a string such as "no estimate",
@@ -33,17 +35,18 @@ def parse_range(text):
     text = text.strip()
     if text == "finite":
         return (lambda v, parent: True), "finite"
-    m = re.fullmatch(r"([^~]+)~([0-9.eE+]+)\*([A-Za-z0-9_]+)", text)
+    m = re.fullmatch(r"([^~]+?)(?:\+-([0-9.eE+]+))?~([0-9.eE+]+)\*([A-Za-z0-9_]+)", text)
     if m:
-        centre, n, key = float(m.group(1)), float(m.group(2)), m.group(3)
+        centre, own = float(m.group(1)), float(m.group(2) or 0)
+        n, key = float(m.group(3)), m.group(4)
 
         def within_errors(v, parent):
             se = parent.get(key) if isinstance(parent, dict) else None
             if not (is_number(se) and math.isfinite(se) and se > 0):
                 raise ValueError(f"its standard error {key} = {json.dumps(se)} is not a finite number > 0")
-            return abs(v - centre) <= n * se
+            return abs(v - centre) <= n * math.hypot(se, own)
 
-        return within_errors, f"{n} x {key} of {centre}"
+        return within_errors, f"{n} x {key} of {centre}" + (f" +- {own}" if own else "")
     m = re.fullmatch(r"([^~]+)~([0-9.eE+-]+)%", text)
     if m:
         centre, pct = float(m.group(1)), float(m.group(2))

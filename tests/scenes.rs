@@ -10,12 +10,13 @@ fn scenes_dir() -> std::path::PathBuf {
 }
 
 /// The long studies (`examples/scenes/spheres/`, `examples/scenes/kbt0.5/`, run by the
-/// `spheres` example) are too long to run here: each parses and validates, with its bodies'
+/// `spheres` example, and the calibrations of `examples/scenes/calibration/`, run by
+/// tests/calibration.rs) are too long to run here: each parses and validates, with its bodies'
 /// counts within the box.
 #[test]
 fn every_study_scene_file_is_valid() {
     let mut n = 0;
-    for dir in ["spheres", "kbt0.5"] {
+    for dir in ["spheres", "kbt0.5", "calibration"] {
         for e in std::fs::read_dir(scenes_dir().join(dir)).expect("study folder") {
             let path = e.expect("entry").path();
             if path.extension().is_some_and(|x| x == "toml") {
