@@ -134,11 +134,8 @@ fn compare<D: RigidDim>(
     case: &Case<'_>,
     scene: Scene<D>,
 ) -> Option<(f64, f64, f64, u64)> {
-    // `MPI_TEST_ONLY=word` runs the cases whose name holds it
-    if let Ok(only) = std::env::var("MPI_TEST_ONLY") {
-        if !case.name.contains(&only) {
-            return None;
-        }
+    if !selected(case.name) {
+        return None;
     }
     let mut serial = scene.builder.clone().build().unwrap();
     let particles = &scene.particles;
@@ -360,9 +357,17 @@ fn checkpoint_dir() -> PathBuf {
     dir
 }
 
-/// `MPI_TEST_ONLY=word` runs the cases whose name holds it.
+/// Cases run so far (a case filtered out by `MPI_TEST_ONLY` is not counted).
+static CASES_RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// `MPI_TEST_ONLY=word` runs the cases whose name holds it; a selected case is counted, so
+/// that a filter matching nothing cannot report that every case passed.
 fn selected(name: &str) -> bool {
-    std::env::var("MPI_TEST_ONLY").map_or(true, |only| name.contains(&only))
+    let run = std::env::var("MPI_TEST_ONLY").map_or(true, |only| name.contains(&only));
+    if run {
+        CASES_RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+    run
 }
 
 /// The largest position and velocity differences between `by_id` (particles in id order,
@@ -957,8 +962,20 @@ fn main() {
     );
     checkpoints(&world, &p2, f2, &p3, f3, vv, gw);
     operations(&world, f2, vv);
-    statistics(&world);
+    if selected("statistics of a long sheared run") {
+        statistics(&world);
+    }
+    let ran = CASES_RUN.load(std::sync::atomic::Ordering::Relaxed);
+    let only = std::env::var("MPI_TEST_ONLY").ok();
+    // a filter that matches no case fails (the panic hook aborts every rank)
+    assert!(
+        ran > 0,
+        "MPI_TEST_ONLY={only:?} matches no case: nothing was tested"
+    );
     if root {
-        println!("mpi: all cases passed on {size} ranks");
+        match only {
+            Some(word) => println!("mpi: the {ran} cases matching {word:?} passed on {size} ranks"),
+            None => println!("mpi: all {ran} cases passed on {size} ranks"),
+        }
     }
 }
