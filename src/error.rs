@@ -213,9 +213,9 @@ pub enum DpdError {
 /// Shorthand for `Result<T, DpdError>`.
 pub type Result<T> = std::result::Result<T, DpdError>;
 
-/// Reject a value that is not finite and strictly positive.
-/// [`DpdError::InvalidParameter`]: `name` and its `value` are refused because of `reason`.
-pub(crate) fn invalid(
+/// [`DpdError::InvalidParameter`]: `name` and its `value` are refused because of `reason`
+/// (also for types written in other crates, whose errors then read like the library's).
+pub fn invalid(
     name: &'static str,
     value: impl std::fmt::Display,
     reason: &'static str,
@@ -227,6 +227,7 @@ pub(crate) fn invalid(
     }
 }
 
+/// Reject a value that is not finite and strictly positive.
 pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {
     if value.is_finite() && value > 0.0 {
         Ok(value)

@@ -106,7 +106,7 @@ impl<D: RigidDim> FrozenColloid<D> {
     /// bodies.remove_drift(&mut particles);
     /// let force = PaperDpd::paper(1.0)?;
     /// let mut sim = SimulationBuilder::new(boundary, particles, force).bodies(bodies).build()?;
-    /// sim.run(50, &mut [])?;
+    /// sim.run(50)?;
     /// // the constituents (ids 0-3, the square's corners) move as one rigid body
     /// let p = sim.particles();
     /// let at = |id| p.positions()[p.index_of(id).unwrap()];

@@ -34,6 +34,7 @@ use std::fmt::Debug;
 ///
 /// ```
 /// use dpd_core::bodies::{add_virial, BodyHooks};
+/// use dpd_core::error::invalid;
 /// use dpd_core::forces::VirialEnergy;
 /// use dpd_core::prelude::*;
 /// use glam::DVec2;
@@ -48,8 +49,7 @@ use std::fmt::Debug;
 ///         boundary: &SimBox<D2>,
 ///         measure: Option<&mut VirialEnergy>,
 ///     ) -> Result<()> {
-///         let i = particles.index_of(0).ok_or(DpdError::InvalidParameter {
-///             name: "trap", value: "0".into(), reason: "no particle 0" })?;
+///         let i = particles.index_of(0).ok_or(invalid("trap", 0, "no particle 0"))?;
 ///         let d = boundary.minimum_image(particles.positions()[i] - self.anchor).0;
 ///         let f = -self.k * d;
 ///         particles.forces_mut()[i] += f;
@@ -65,7 +65,7 @@ use std::fmt::Debug;
 /// let force = PaperDpd::paper(1.0)?;
 /// let trap = Trap { anchor: DVec2::splat(3.0), k: 10.0 };
 /// let mut sim = SimulationBuilder::new(boundary, particles, force).bodies(trap).build()?;
-/// sim.run(100, &mut [])?;
+/// sim.run(100)?;
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
 pub trait BodyHooks<D: Dim>: Debug + Send + Sync + CloneBodies<D> + Any {

@@ -169,9 +169,10 @@ impl<D: RigidDim> SpringColloid<D> {
     /// bodies.remove_drift(&mut particles);
     /// let force = PaperDpd::paper(1.0)?;
     /// let mut sim = SimulationBuilder::new(boundary, particles, force).bodies(bodies).build()?;
-    /// sim.run(50, &mut [])?;
+    /// sim.run(50)?;
     /// // the balanced base keeps the springs in force balance
-    /// assert!(sim.bodies().bodies[0].spring_force_sum().length() < 1e-9);
+    /// let bodies = sim.bodies_as::<SpringColloids<D2>>().expect("spring colloids");
+    /// assert!(bodies.bodies[0].spring_force_sum().length() < 1e-9);
     /// # Ok::<(), dpd_core::DpdError>(())
     /// ```
     pub fn attach<B: Boundary<D>>(
