@@ -59,7 +59,7 @@ impl BlockAverage {
         Self::default()
     }
 
-    /// A series of these samples (a series read back from a checkpoint, `crate::io::Persist`).
+    /// A series of these samples (for example samples measured elsewhere).
     pub fn from_samples(samples: Vec<f64>) -> Self {
         Self { samples }
     }
