@@ -8,6 +8,7 @@
 //! once instead of swapping the machine.
 
 mod bodies_math;
+mod body_stress;
 mod common;
 mod counting;
 mod examples_bin;

@@ -5,9 +5,7 @@
 //! rigid rotating body; on average for a vibrating one). Leaving the tether or constraint virial
 //! out of the pressure tensor breaks this by the whole kinetic part.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::bodies::{
     Body, FrozenColloid, FrozenColloids, SiteLayout, SitePolicy, SpringColloid, SpringColloids,
 };
@@ -45,7 +43,10 @@ fn a_rotating_frozen_body_exerts_no_pressure() {
     for step in 0..500 {
         let pair = *sim.step_measured().expect("step");
         let t = pressure_tensor(sim.particles(), sim.boundary(), &pair);
-        let kinetic = sim.bodies().bodies[0]
+        let kinetic = sim
+            .bodies_as::<FrozenColloids<D2>>()
+            .expect("frozen colloids")
+            .bodies[0]
             .twice_kinetic_energies(sim.boundary())
             .1
             / 100.0;
