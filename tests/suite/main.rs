@@ -10,6 +10,7 @@
 mod bodies_math;
 mod body_stress;
 mod common;
+mod composition;
 mod counting;
 mod examples_bin;
 
