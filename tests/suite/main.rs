@@ -13,6 +13,7 @@ mod common;
 mod composition;
 mod counting;
 mod examples_bin;
+mod group_temperature;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

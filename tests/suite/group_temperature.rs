@@ -13,14 +13,13 @@
 //!   temperature (the paired difference of the same states), and the old divisor reads below
 //!   it. The comparison is with the domain, not with kBT, because the integrator itself runs
 //!   warm at this dt (the domain reads 1.0012 +- 0.0004 here, 3 standard errors high; 1.0006 +-
-//!   0.0002 at dt = 0.005; `tests/temperature.rs` bounds it), and in a fluid of identical
+//!   0.0002 at dt = 0.005; `tests/suite/temperature.rs` bounds it), and in a fluid of identical
 //!   particles every group shares that bias.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::observe::kinetic_temperature_of;
 use dpd_core::prelude::*;
+use dpd_core::simulation::Flow;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -189,11 +188,14 @@ struct Readings {
     minus_domain: [BlockAverage; 3],
 }
 
-impl<B: Boundary<D2>> Observer<D2, B> for Readings {
-    fn interval(&self) -> u64 {
-        10
+impl Operation<D2> for Readings {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(10)
     }
-    fn observe(&mut self, s: &Snapshot<'_, D2, B>) -> dpd_core::Result<()> {
+    fn needs_virial(&self) -> bool {
+        false
+    }
+    fn act(&mut self, s: &Snapshot<'_, D2>) -> dpd_core::Result<Flow> {
         let (p, b) = (s.particles, s.boundary);
         let in_half = |k: usize| self.half[p.ids()[k] as usize];
         let domain = kinetic_temperature(p, b);
@@ -214,7 +216,7 @@ impl<B: Boundary<D2>> Observer<D2, B> for Readings {
                 self.minus_domain[k - 1].push(t - domain);
             }
         }
-        Ok(())
+        Ok(Flow::Continue)
     }
 }
 
@@ -236,15 +238,16 @@ fn paper_fluid_groups_read_the_domain_temperature() {
         .seed(34)
         .build()
         .expect("sim");
-    sim.run(1000, &mut []).expect("equilibrate");
-    let mut r = Readings {
+    sim.run(1000).expect("equilibrate");
+    let readings = sim.add(Readings {
         half: random_half(N, 33),
         series: Default::default(),
         minus_domain: Default::default(),
-    };
-    sim.run(300_000, &mut [&mut r]).expect("run");
-    let e = r.series.map(|x| x.estimate(BLOCKS));
-    let d = r.minus_domain.map(|x| x.estimate(BLOCKS));
+    });
+    sim.run(300_000).expect("run");
+    let r = sim.operation(&readings).expect("readings");
+    let e = r.series.each_ref().map(|x| x.estimate(BLOCKS));
+    let d = r.minus_domain.each_ref().map(|x| x.estimate(BLOCKS));
     // the readings themselves, for the record (the integrator's bias is in all of them)
     for (label, x) in [
         "domain",
