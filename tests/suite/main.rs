@@ -14,6 +14,7 @@ mod composition;
 mod counting;
 mod examples_bin;
 mod group_temperature;
+mod integrators;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

@@ -6,11 +6,10 @@
 //! at dt = 0.01 (measured with the `accuracy_vs_cost` example over long runs) are well below
 //! that bound.
 
-mod common;
-
-use common::*;
-use dpd_core::bodies::{Bodies, SiteLayout, SitePolicy, SpringColloid};
+use crate::common::*;
+use dpd_core::bodies::{Bodies, SiteLayout, SitePolicy, SpringColloid, SpringColloids};
 use dpd_core::prelude::*;
+use dpd_core::simulation::Flow;
 use glam::DVec2;
 
 /// The integrators under test, by name, each built fresh.
@@ -31,48 +30,33 @@ const SCHEMES: [Scheme; 5] = [
     Scheme::ShardlowTethers,
 ];
 
-/// Run `f` with a simulation builder carrying the integrator of `scheme`.
-macro_rules! with_scheme {
-    ($scheme:expr, $builder:expr, |$b:ident| $body:expr) => {
-        match $scheme {
-            Scheme::VelocityVerlet => {
-                let $b = $builder.integrator(GrootWarren::velocity_verlet());
-                $body
-            }
-            Scheme::GrootWarren => {
-                let $b = $builder.integrator(GrootWarren::new(0.65).expect("lambda"));
-                $body
-            }
-            Scheme::DpdVv => {
-                let $b = $builder.integrator(DpdVv::new());
-                $body
-            }
-            Scheme::Shardlow => {
-                let $b = $builder.integrator(Shardlow::new());
-                $body
-            }
+impl Scheme {
+    /// The integrator of this scheme, built fresh.
+    fn build<D: Dim>(self) -> Box<dyn Integrator<D>> {
+        match self {
+            Scheme::VelocityVerlet => Box::new(VelocityVerlet),
+            Scheme::GrootWarren => Box::new(GrootWarren::new(0.65).expect("lambda")),
+            Scheme::DpdVv => Box::new(DpdVv::new()),
+            Scheme::Shardlow => Box::new(Shardlow::new()),
             Scheme::ShardlowTethers => {
-                let $b = $builder.integrator(TetherSplit::new(Shardlow::new(), 8).expect("split"));
-                $body
+                Box::new(TetherSplit::new(Shardlow::new(), 8).expect("split"))
             }
         }
-    };
+    }
+}
+
+/// `builder` with the integrator of `scheme`.
+fn with_scheme<D: Dim>(scheme: Scheme, builder: SimulationBuilder<D>) -> SimulationBuilder<D> {
+    builder.integrator_boxed(scheme.build())
 }
 
 /// Build, equilibrate for `equilibrate` steps, and measure kBT over `steps` steps.
-fn measured_kbt<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>, C>(
-    builder: SimulationBuilder<D, B, F, I, C>,
-    equilibrate: u64,
-    steps: u64,
-) -> Estimate
-where
-    C: dpd_core::bodies::BodyHooks<D>,
-{
+fn measured_kbt<D: Dim>(builder: SimulationBuilder<D>, equilibrate: u64, steps: u64) -> Estimate {
     let mut sim = builder.build().expect("sim");
-    sim.run(equilibrate, &mut []).expect("equilibrate");
-    let mut t = Thermometer(BlockAverage::new());
-    sim.run(steps, &mut [&mut t]).expect("run");
-    t.0.estimate(20)
+    sim.run(equilibrate).expect("equilibrate");
+    let t = sim.add(Thermometer(BlockAverage::new()));
+    sim.run(steps).expect("run");
+    sim.operation(&t).expect("thermometer").0.estimate(20)
 }
 
 fn check_kbt(name: &str, e: Estimate) {
@@ -99,7 +83,7 @@ fn every_integrator_holds_kbt_on_the_paper_fluid() {
         let builder = SimulationBuilder::new(b, p, paper_force(1.0))
             .dt(0.01)
             .seed(42);
-        let e = with_scheme!(scheme, builder, |b| measured_kbt(b, 500, 4000));
+        let e = measured_kbt(with_scheme(scheme, builder), 500, 4000);
         check_kbt(&format!("{scheme:?}"), e);
     }
 }
@@ -122,7 +106,7 @@ fn groot_warren_and_dpd_vv_run_cold_on_the_paper_fluid_by_their_known_bias() {
         let builder = SimulationBuilder::new(b, p, paper_force(1.0))
             .dt(0.01)
             .seed(43);
-        let e = with_scheme!(scheme, builder, |b| measured_kbt(b, 500, 20_000));
+        let e = measured_kbt(with_scheme(scheme, builder), 500, 20_000);
         let se = e.stderr.expect("20 blocks");
         eprintln!("{scheme:?}: kBT = {e} (documented bias {bias:+} +- {bias_se})");
         assert!(se < 0.0015, "{scheme:?}: standard error {e} too large");
@@ -197,10 +181,7 @@ fn shardlow_holds_kbt_under_lees_edwards() {
 
 /// The largest component of the total momentum over `steps` steps, relative to the momentum
 /// scale `sqrt(N m kBT)`.
-fn momentum_drift<I: Integrator<D2>, C: dpd_core::bodies::BodyHooks<D2>>(
-    sim: &mut Simulation<D2, Periodic<D2>, PaperForce, I, C>,
-    steps: u64,
-) -> f64 {
+fn momentum_drift(sim: &mut Simulation<D2>, steps: u64) -> f64 {
     let p0 = total_momentum(sim.particles());
     let scale = (sim.particles().len() as f64).sqrt();
     let mut worst = 0.0f64;
@@ -218,9 +199,8 @@ fn every_integrator_conserves_momentum() {
         // fluid only
         let (b, p) = fluid::<D2>(10.0, 4.0, 1.0, 45);
         let builder = SimulationBuilder::new(b, p, paper_force(1.0)).seed(46);
-        let fluid_drift = with_scheme!(scheme, builder, |b| {
-            momentum_drift(&mut b.build().expect("sim"), 300)
-        });
+        let fluid_drift =
+            momentum_drift(&mut with_scheme(scheme, builder).build().expect("sim"), 300);
         // balanced spring colloids: the springs cancel on each body
         let b = Periodic::<D2>::cube(10.0).expect("box");
         let (p, bodies) = dpd_core::bodies::SuspensionSpec {
@@ -241,9 +221,8 @@ fn every_integrator_conserves_momentum() {
         let builder = SimulationBuilder::new(b, p, paper_force(1.0))
             .bodies(bodies)
             .seed(48);
-        let spring_drift = with_scheme!(scheme, builder, |b| {
-            momentum_drift(&mut b.build().expect("sim"), 300)
-        });
+        let spring_drift =
+            momentum_drift(&mut with_scheme(scheme, builder).build().expect("sim"), 300);
         // frozen colloids: the bodies take up every impulse on their constituents
         let b = Periodic::<D2>::cube(10.0).expect("box");
         let (p, bodies) = dpd_core::bodies::SuspensionSpec {
@@ -264,9 +243,8 @@ fn every_integrator_conserves_momentum() {
         let builder = SimulationBuilder::new(b, p, paper_force(1.0))
             .bodies(bodies)
             .seed(50);
-        let frozen_drift = with_scheme!(scheme, builder, |b| {
-            momentum_drift(&mut b.build().expect("sim"), 300)
-        });
+        let frozen_drift =
+            momentum_drift(&mut with_scheme(scheme, builder).build().expect("sim"), 300);
         eprintln!("{scheme:?}: {fluid_drift:.1e} {spring_drift:.1e} {frozen_drift:.1e}");
         for (what, d) in [
             ("fluid", fluid_drift),
@@ -285,20 +263,17 @@ fn thermostat_off() -> PaperForce {
         gamma: 0.0,
         sigma: 0.0,
     };
-    Dpd::new(WeightSHalf, Uniform(c), 1.0).expect("force")
+    Dpd::new(WeightSHalf, OneSpecies(c), 1.0).expect("force")
 }
 
-fn trajectory<I: Integrator<D2>, B: Boundary<D2>>(
-    sim: &mut Simulation<D2, B, PaperForce, I, Bodies<SpringColloid<D2>>>,
-    steps: u64,
-) -> Vec<(DVec2, DVec2)> {
-    sim.run(steps, &mut []).expect("run");
+fn trajectory(sim: &mut Simulation<D2>, steps: u64) -> Vec<(DVec2, DVec2)> {
+    sim.run(steps).expect("run");
     let p = sim.particles();
     let (r, v) = (by_id(p, p.positions()), by_id(p, p.velocities()));
     r.into_iter().zip(v).collect()
 }
 
-fn reduction_scene<B: Boundary<D2>>(b: &B) -> (Particles<D2>, Bodies<SpringColloid<D2>>) {
+fn reduction_scene<B: Boundary<D2>>(b: &B) -> (Particles<D2>, SpringColloids<D2>) {
     dpd_core::bodies::SuspensionSpec {
         density: 4.0,
         n_bodies: 6,
@@ -325,17 +300,14 @@ fn without_a_thermostat_every_scheme_is_velocity_verlet() {
             .bodies(bodies)
             .dt(0.005);
         let vv = trajectory(
-            &mut base
-                .clone()
-                .integrator(GrootWarren::velocity_verlet())
-                .build()
-                .expect("vv"),
+            &mut base.clone().integrator(VelocityVerlet).build().expect("vv"),
             400,
         );
         for scheme in [Scheme::DpdVv, Scheme::Shardlow] {
-            let other = with_scheme!(scheme, base.clone(), |b| {
-                trajectory(&mut b.build().expect("sim"), 400)
-            });
+            let other = trajectory(
+                &mut with_scheme(scheme, base.clone()).build().expect("sim"),
+                400,
+            );
             assert!(
                 vv == other,
                 "{scheme:?} differs from velocity Verlet (shear {shear})"
@@ -343,7 +315,7 @@ fn without_a_thermostat_every_scheme_is_velocity_verlet() {
         }
         let one_substep = trajectory(
             &mut base
-                .integrator(TetherSplit::new(GrootWarren::velocity_verlet(), 1).expect("split"))
+                .integrator(TetherSplit::new(VelocityVerlet, 1).expect("split"))
                 .build()
                 .expect("split"),
             400,
@@ -368,7 +340,7 @@ fn dpd_vv_forces_are_the_full_force_at_the_final_velocity() {
         .seed(53)
         .build()
         .expect("sim");
-    sim.run(37, &mut []).expect("run");
+    sim.run(37).expect("run");
     let ctx = dpd_core::forces::PairContext::new(
         dpd_core::noise::PairNoise::new(53),
         sim.step_count(),
@@ -378,7 +350,8 @@ fn dpd_vv_forces_are_the_full_force_at_the_final_velocity() {
         sim.particles(),
         None,
         sim.boundary(),
-        sim.interactions().force(),
+        // the force the simulation was built with
+        &paper_force(1.0),
         &ctx,
     )
     .expect("brute force");
@@ -395,26 +368,29 @@ struct Watch {
     first_hot: Option<u64>,
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Watch {
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> dpd_core::Result<()> {
+impl<D: Dim> Operation<D> for Watch {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(1)
+    }
+    fn act(&mut self, s: &Snapshot<'_, D>) -> dpd_core::Result<Flow> {
         let p = s.particles;
         let finite = p.positions().iter().all(|r| r.is_finite())
             && p.velocities().iter().all(|v| v.is_finite())
             && p.forces().iter().all(|f| f.is_finite())
-            && s.pair.energy.is_finite()
-            && s.pair.virial.iter().flatten().all(|x| x.is_finite());
+            && s.measured.energy.is_finite()
+            && s.measured.virial.iter().flatten().all(|x| x.is_finite());
         self.all_finite &= finite;
         if self.first_hot.is_none() && kinetic_temperature(p, s.boundary) > 10.0 {
             self.first_hot = Some(s.step);
         }
-        Ok(())
+        Ok(Flow::Continue)
     }
 }
 
 /// The paper's scene with stiff springs at a far too large time step, with the given checks,
-/// for at most `steps` steps: the error if it stopped, and what the observer saw.
-fn blow_up<I: Integrator<D2>>(
-    integrator: I,
+/// for at most `steps` steps: the error if it stopped, and what the watching operation saw.
+fn blow_up(
+    integrator: impl Integrator<D2> + 'static,
     displacement: f64,
     runaway: f64,
     steps: u64,
@@ -443,12 +419,12 @@ fn blow_up<I: Integrator<D2>>(
         .temperature_runaway(runaway)
         .build()
         .expect("sim");
-    let mut watch = Watch {
+    let watch = sim.add(Watch {
         all_finite: true,
         first_hot: None,
-    };
-    let err = sim.run(steps, &mut [&mut watch]).err();
-    (err, watch)
+    });
+    let err = sim.run(steps).err();
+    (err, sim.remove(watch).expect("watch"))
 }
 
 #[test]
@@ -457,7 +433,7 @@ fn a_blow_up_stops_before_anything_non_finite_is_seen() {
         let with = |d: f64, t: f64, steps: u64| match scheme {
             Scheme::DpdVv => blow_up(DpdVv::new(), d, t, steps),
             Scheme::Shardlow => blow_up(Shardlow::new(), d, t, steps),
-            _ => blow_up(GrootWarren::velocity_verlet(), d, t, steps),
+            _ => blow_up(VelocityVerlet, d, t, steps),
         };
         // every check but the non-finite one off. Such a run need not ever turn non-finite
         // (DPD forces are bounded, and the springs see their sites through the minimum image:
@@ -521,7 +497,7 @@ fn a_blow_up_stops_before_anything_non_finite_is_seen() {
 
 /// Worst deviation of the energy of one isolated spring colloid (no pair forces, tethers only)
 /// from its start over `steps` steps, relative to the start.
-fn tether_energy_error<I: Integrator<D2>>(integrator: I, dt: f64, steps: u64) -> f64 {
+fn tether_energy_error(integrator: impl Integrator<D2> + 'static, dt: f64, steps: u64) -> f64 {
     let b = Periodic::<D2>::cube(8.0).expect("box");
     let mut p = Particles::<D2>::new();
     let body = SpringColloid::attach(
@@ -545,7 +521,7 @@ fn tether_energy_error<I: Integrator<D2>>(integrator: I, dt: f64, steps: u64) ->
         gamma: 0.0,
         sigma: 0.0,
     };
-    let force: PaperForce = Dpd::new(WeightSHalf, Uniform(no_pairs), 1.0).expect("force");
+    let force: PaperForce = Dpd::new(WeightSHalf, OneSpecies(no_pairs), 1.0).expect("force");
     let mut sim = SimulationBuilder::new(b, p, force)
         .bodies(Bodies::new(vec![body]))
         .integrator(integrator)
@@ -566,13 +542,13 @@ fn tether_energy_error<I: Integrator<D2>>(integrator: I, dt: f64, steps: u64) ->
 fn sub_stepped_tethers_integrate_the_springs_accurately() {
     // H = 3000 at dt = 0.01: w dt = 0.548, the paper's setting. Ten substeps make the tether
     // integration as accurate as velocity Verlet at dt / 10 (the error goes as (w h)^2).
-    let vv = tether_energy_error(GrootWarren::velocity_verlet(), 0.01, 2000);
+    let vv = tether_energy_error(VelocityVerlet, 0.01, 2000);
     let split = tether_energy_error(
-        TetherSplit::new(GrootWarren::velocity_verlet(), 10).expect("split"),
+        TetherSplit::new(VelocityVerlet, 10).expect("split"),
         0.01,
         2000,
     );
-    let fine = tether_energy_error(GrootWarren::velocity_verlet(), 0.001, 20_000);
+    let fine = tether_energy_error(VelocityVerlet, 0.001, 20_000);
     eprintln!("tether energy error: VV {vv:.2e}, 10 substeps {split:.2e}, VV at dt/10 {fine:.2e}");
     assert!(split < 0.05 * vv, "VV {vv:e}, split {split:e}");
     assert!(
