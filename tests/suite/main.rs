@@ -15,6 +15,7 @@ mod counting;
 mod examples_bin;
 mod group_temperature;
 mod integrators;
+mod spring_colloid;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

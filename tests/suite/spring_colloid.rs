@@ -1,11 +1,16 @@
 //! Spring colloids in the step loop: conservation, the balanced base, faces, bad input.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::bodies::{SiteLayout, SitePolicy, SpringColloid, SpringColloids};
 use dpd_core::prelude::*;
 use glam::DVec2;
+
+/// The spring colloids of `sim`.
+fn colloids<D: dpd_core::bodies::RigidDim>(sim: &Simulation<D>) -> &[SpringColloid<D>] {
+    &sim.bodies_as::<SpringColloids<D>>()
+        .expect("spring colloids")
+        .bodies
+}
 
 /// The paper's scene: one square colloid of 4 (side 0.25, H = 3000) at `centre` in a fluid of
 /// density 4, box `l`.
@@ -43,10 +48,7 @@ fn scene(
 
 /// Run `steps` steps and check that momentum is conserved to 1e-12 relative and that the
 /// balanced base's springs cancel to round-off (paper Fig. 3, bottom) while working.
-fn check_balanced<D: dpd_core::bodies::RigidDim, B: Boundary<D>, F: PairForce<D>>(
-    mut sim: Simulation<D, B, F, GrootWarren, SpringColloids<D>>,
-    steps: u64,
-) {
+fn check_balanced<D: dpd_core::bodies::RigidDim>(mut sim: Simulation<D>, steps: u64) {
     let p0 = total_momentum(sim.particles());
     let scale: f64 = sim
         .particles()
@@ -57,7 +59,7 @@ fn check_balanced<D: dpd_core::bodies::RigidDim, B: Boundary<D>, F: PairForce<D>
     let (mut single, mut sum) = (0.0f64, 0.0f64);
     for _ in 0..steps {
         sim.step().expect("step");
-        let body = &sim.bodies().bodies[0];
+        let body = &colloids::<D>(&sim)[0];
         single = single.max(body.spring_forces()[0].length_squared().sqrt());
         sum = sum.max(body.spring_force_sum().length_squared().sqrt());
     }
@@ -179,8 +181,8 @@ fn a_body_on_the_periodic_faces_behaves_like_one_in_the_middle() {
         a.step().expect("a");
         c.step().expect("c");
         let (fa, fc) = (
-            a.bodies().bodies[0].spring_forces(),
-            c.bodies().bodies[0].spring_forces(),
+            colloids(&a)[0].spring_forces(),
+            colloids(&c)[0].spring_forces(),
         );
         for (x, y) in fa.iter().zip(fc) {
             assert!(
@@ -225,7 +227,7 @@ fn a_body_on_a_lees_edwards_face_stays_whole() {
             .expect("sim");
         for _ in 0..2000 {
             sim.step().expect("step");
-            let body = &sim.bodies().bodies[0];
+            let body = &colloids(&sim)[0];
             let largest = body
                 .spring_forces()
                 .iter()
@@ -299,6 +301,13 @@ mod frozen {
     use dpd_core::bodies::{FrozenColloid, FrozenColloids};
     use glam::{DQuat, DVec3};
 
+    /// The frozen colloids of `sim`.
+    fn frozen<D: dpd_core::bodies::RigidDim>(sim: &Simulation<D>) -> &[FrozenColloid<D>] {
+        &sim.bodies_as::<FrozenColloids<D>>()
+            .expect("frozen colloids")
+            .bodies
+    }
+
     #[test]
     fn a_frozen_body_stays_rigid_and_momentum_is_conserved_2d() {
         let l = 10.0;
@@ -349,7 +358,7 @@ mod frozen {
             .map(|v| v.length())
             .sum();
         let mut turned = 0.0f64;
-        let q0 = sim.bodies().bodies[0].rotation();
+        let q0 = frozen(&sim)[0].rotation();
         for _ in 0..2000 {
             sim.step().expect("step");
             let d = distances(sim.particles());
@@ -358,7 +367,7 @@ mod frozen {
             }
             turned = turned.max(<D2 as dpd_core::bodies::RigidDim>::angle_between(
                 q0,
-                sim.bodies().bodies[0].rotation(),
+                frozen(&sim)[0].rotation(),
             ));
         }
         assert!(
@@ -397,7 +406,7 @@ mod frozen {
             .bodies(FrozenColloids::new(vec![body]))
             .build()
             .expect("sim");
-        let far = |p: &Particles<D3>, b: &LeesEdwards<D3>| -> f64 {
+        let far = |p: &Particles<D3>, b: &SimBox<D3>| -> f64 {
             let r: Vec<DVec3> = ids
                 .iter()
                 .map(|&id| p.positions()[p.index_of(id).expect("id")])
@@ -485,12 +494,17 @@ mod scenes {
             })
         ));
         // both suspensions run at kBT = 1 (velocity Verlet, dt = 0.01)
-        let measure = |label: &str, sim: &mut dyn FnMut(&mut RheologySampler<D2>)| {
-            let mut sampler = RheologySampler::<D2>::new(10)
-                .expect("sampler")
-                .with_group("solvent", &[0])
-                .with_group("constituents", &[1]);
-            sim(&mut sampler);
+        // each run equilibrates for 1,000 steps, then samples for 20,000
+        let measure = |label: &str, sim: &mut Simulation<D2>| {
+            sim.run(1000).expect("equilibrate");
+            let sampler = sim.add(
+                RheologySampler::<D2>::new(10)
+                    .expect("sampler")
+                    .with_group("solvent", &[0])
+                    .with_group("constituents", &[1]),
+            );
+            sim.run(20_000).expect("run");
+            let sampler = sim.operation(&sampler).expect("sampler");
             let est = |x: &BlockAverage| x.estimate(20);
             let out = [
                 est(&sampler.group("solvent").expect("solvent").kbt),
@@ -508,18 +522,12 @@ mod scenes {
             .bodies(bodies)
             .build()
             .expect("sim");
-        let sp = measure("spring", &mut |s| {
-            spring.run(1000, &mut []).expect("equilibrate");
-            spring.run(20_000, &mut [s]).expect("run");
-        });
+        let sp = measure("spring", &mut spring);
         let mut frozen = SimulationBuilder::new(b, p.clone(), paper_force(1.0))
             .bodies(frozen)
             .build()
             .expect("sim");
-        let fr = measure("frozen", &mut |s| {
-            frozen.run(1000, &mut []).expect("equilibrate");
-            frozen.run(20_000, &mut [s]).expect("run");
-        });
+        let fr = measure("frozen", &mut frozen);
         // within 5 standard errors, each error bar small enough to mean something
         let reads = |label: &str, e: Estimate, target: f64, max_se: f64| {
             let se = e.stderr.expect("20 blocks");
@@ -720,7 +728,7 @@ fn a_linear_balanced_colloid_in_3d_carries_its_angular_momentum_by_the_pseudo_in
     let mut largest_along = 0.0f64;
     for _ in 0..50 {
         sim.step().expect("step");
-        let colloid = &sim.bodies().bodies[0];
+        let colloid = &colloids(&sim)[0];
         let w = colloid.angular_velocity();
         assert!(w.is_finite(), "angular velocity {w}");
         // the constituents' angular momentum about the centre, from scratch
@@ -780,12 +788,15 @@ fn the_newton_euler_base_heats_its_constituents() {
             .seed(62)
             .build()
             .expect("sim");
-        sim.run(2000, &mut []).expect("equilibrate");
-        let mut sampler = RheologySampler::<D2>::new(10)
-            .expect("sampler")
-            .with_group("solvent", &[0])
-            .with_group("constituents", &[1]);
-        sim.run(steps, &mut [&mut sampler]).expect("run");
+        sim.run(2000).expect("equilibrate");
+        let sampler = sim.add(
+            RheologySampler::<D2>::new(10)
+                .expect("sampler")
+                .with_group("solvent", &[0])
+                .with_group("constituents", &[1]),
+        );
+        sim.run(steps).expect("run");
+        let sampler = sim.operation(&sampler).expect("sampler");
         let e = |name: &str| sampler.group(name).expect("group").kbt.estimate(20);
         let (solvent, constituents) = (e("solvent"), e("constituents"));
         eprintln!("{policy:?}: solvent {solvent}, constituents {constituents}");
