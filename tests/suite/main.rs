@@ -7,9 +7,15 @@
 //! memory, and refuses any single request above 1 GiB so that a runaway allocation fails at
 //! once instead of swapping the machine.
 
+mod bodies_math;
+mod body_stress;
 mod common;
+mod composition;
 mod counting;
 mod examples_bin;
+mod group_temperature;
+mod integrators;
+mod spring_colloid;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;
