@@ -9,6 +9,7 @@
 
 mod common;
 mod counting;
+mod determinism;
 mod examples_bin;
 
 #[global_allocator]

@@ -1,8 +1,6 @@
 //! The same seed gives a bit-identical trajectory; another seed gives another.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::prelude::*;
 
 fn trajectory(seed: u64, steps: u64) -> (Vec<glam::DVec2>, Vec<glam::DVec2>) {
@@ -12,7 +10,7 @@ fn trajectory(seed: u64, steps: u64) -> (Vec<glam::DVec2>, Vec<glam::DVec2>) {
         .seed(seed)
         .build()
         .expect("sim");
-    sim.run(steps, &mut []).expect("run");
+    sim.run(steps).expect("run");
     let p = sim.particles();
     (by_id(p, p.positions()), by_id(p, p.velocities()))
 }
