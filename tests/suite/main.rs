@@ -11,6 +11,7 @@ mod common;
 mod counting;
 mod determinism;
 mod examples_bin;
+mod noise;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;
