@@ -12,6 +12,7 @@ mod counting;
 mod determinism;
 mod examples_bin;
 mod noise;
+mod pair_forces;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

@@ -2,9 +2,7 @@
 //! every face and corner of the box; pair forces sum to zero; the result does not depend on
 //! storage order.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::forces::pair_loop::brute_force;
 use dpd_core::forces::{Interactions, PairContext, PairForce};
 use dpd_core::noise::PairNoise;
@@ -46,8 +44,9 @@ fn forces_do_not_depend_on_storage_order() {
     };
     let (f1, _) = brute_force(&p, None, &b, &force, &ctx).expect("brute force");
     let mut q = p.clone();
-    let mut inter = Interactions::new(force, &b, 0.3).expect("interactions");
-    inter.refresh(&mut q, &b, 0).expect("list"); // reorders q by cell
+    let sim_box = SimBox::from(b);
+    let mut inter = Interactions::new(Box::new(force), &sim_box, 0.3).expect("interactions");
+    inter.refresh(&mut q, &sim_box, 0).expect("list"); // reorders q by cell
     assert_ne!(
         q.ids(),
         p.ids(),
@@ -66,17 +65,20 @@ fn shardlow_pair_update_is_the_exact_friction_flow() {
     // two particles, friction only (kBT = 0, so sigma = 0): the velocity difference along the
     // pair decays by exp(-gamma w_D (1/m_i + 1/m_j) dt), the transverse part is untouched and
     // the momentum is conserved exactly
-    let b = Periodic::<D2>::cube(5.0).expect("box");
+    let b = SimBox::from(Periodic::<D2>::cube(5.0).expect("box"));
     let mut p = Particles::<D2>::new();
     p.push(DVec2::new(1.0, 1.0), DVec2::new(0.7, -0.2), 1.0, 0)
         .expect("i");
     p.push(DVec2::new(1.6, 1.0), DVec2::new(-0.3, 0.5), 2.0, 0)
         .expect("j");
     let c = PairCoefficients::from_gamma_kbt(0.0, 4.5, 0.0).expect("coefficients");
-    let force =
-        Dpd::<WeightSHalf, Uniform, Off, Dissipative, Random>::new(WeightSHalf, Uniform(c), 1.0)
-            .expect("force");
-    let mut inter = Interactions::new(force, &b, 0.3).expect("list");
+    let force = Dpd::<WeightSHalf, OneSpecies, Off, Dissipative, RandomTerm>::new(
+        WeightSHalf,
+        OneSpecies(c),
+        1.0,
+    )
+    .expect("force");
+    let mut inter = Interactions::new(Box::new(force), &b, 0.3).expect("list");
     inter.refresh(&mut p, &b, 0).expect("refresh");
     let ctx = PairContext::new(PairNoise::new(1), 0, 0.01);
     let momentum = |p: &Particles<D2>| {
