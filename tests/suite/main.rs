@@ -8,6 +8,7 @@
 //! once instead of swapping the machine.
 
 mod common;
+mod conservation;
 mod counting;
 mod determinism;
 mod examples_bin;

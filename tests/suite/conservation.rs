@@ -1,8 +1,7 @@
 //! Conservation laws of the integrated dynamics.
 
-mod common;
-
-use common::*;
+use crate::common::*;
+use dpd_core::forces::IntoKernel;
 use dpd_core::observe::{kinetic_energy, total_energy};
 use dpd_core::prelude::*;
 
@@ -14,7 +13,7 @@ fn momentum_scale<D: Dim>(p: &Particles<D>) -> f64 {
         .sum()
 }
 
-fn check_momentum<D: Dim, F: PairForce<D>>(force: F, l: f64, density: f64) {
+fn check_momentum<D: Dim, F: IntoKernel<D>>(force: F, l: f64, density: f64) {
     let (b, p) = fluid::<D>(l, density, 1.0, 4);
     let mut sim = SimulationBuilder::new(b, p, force)
         .dt(0.01)
