@@ -1,8 +1,6 @@
 //! Lees-Edwards: forces, the push, momentum bookkeeping, the zero-shear limit, the profile.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::forces::pair_loop::brute_force;
 use dpd_core::forces::PairContext;
 use dpd_core::noise::PairNoise;
@@ -129,8 +127,8 @@ fn run_both(steps: u64) -> (Vec<DVec2>, Vec<DVec2>, Vec<DVec2>, Vec<DVec2>) {
         .seed(3)
         .build()
         .expect("sim");
-    a.run(steps, &mut []).expect("run");
-    b.run(steps, &mut []).expect("run");
+    a.run(steps).expect("run");
+    b.run(steps).expect("run");
     let (ra, va) = mk(a.particles());
     let (rb, vb) = mk(b.particles());
     (ra, va, rb, vb)
@@ -320,7 +318,7 @@ fn oscillatory_shear_moves_the_images_with_the_strain_and_conserves_momentum() {
         let y0 = by_id(sim.particles(), sim.particles().positions());
         sim.step().expect("step");
         // the boundary's clock (steps of dt summed, so within round-off of k dt)
-        let t = sim.boundary().time();
+        let t = sim.boundary().lees_edwards().expect("sheared").time();
         assert!((t - f64::from(k) * dt).abs() < 1e-9);
         // the image above is displaced by strain(t) L_y, folded into [-L_x/2, L_x/2)
         let want = (amplitude * (omega * t).sin() * l + 0.5 * l).rem_euclid(l) - 0.5 * l;
