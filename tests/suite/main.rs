@@ -12,6 +12,7 @@ mod conservation;
 mod counting;
 mod determinism;
 mod examples_bin;
+mod hardening;
 mod lees_edwards;
 mod noise;
 mod pair_forces;

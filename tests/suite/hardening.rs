@@ -2,16 +2,11 @@
 //! result (issue 12), each now refused with a named error, or served correctly, and checked
 //! here through the public API. The heap is counted by the allocator of `counting`.
 
-mod common;
-mod counting;
-
-#[global_allocator]
-static ALLOCATOR: counting::Counting = counting::Counting;
-
-use common::*;
+use crate::common::*;
+use crate::counting;
 use dpd_core::bodies::{SiteLayout, MAX_SITES};
 use dpd_core::forces::pair_loop::brute_force;
-use dpd_core::forces::{Coefficients, Interactions, PairContext, MAX_SPECIES};
+use dpd_core::forces::{Coefficients, Interactions, PairContext, Pass, MAX_SPECIES};
 use dpd_core::neighbours::CellGrid;
 use dpd_core::noise::PairNoise;
 use dpd_core::observe::total_momentum;
@@ -274,19 +269,21 @@ fn a_list_made_for_another_box_is_refused() {
     // the list of a 10 x 10 box asked to serve a 12 x 12 one would miss every pair across
     // the faces that differ; it refuses by name instead, in refresh and in compute
     let (b10, mut p) = fluid::<D2>(10.0, 4.0, 1.0, 5);
-    let b12 = Periodic::<D2>::cube(12.0).expect("box");
-    let mut inter = Interactions::new(paper_force(1.0), &b10, 0.3).expect("interactions");
+    let b10 = SimBox::from(b10);
+    let b12 = SimBox::from(Periodic::<D2>::cube(12.0).expect("box"));
+    let mut inter = Interactions::new(Box::new(paper_force(1.0)), &b10, 0.3).expect("interactions");
     assert_eq!(name_of(inter.refresh(&mut p, &b12, 0)), "boundary");
     inter.refresh(&mut p, &b10, 0).expect("the right box");
     let ctx = PairContext::new(PairNoise::new(2), 0, 0.01);
     assert_eq!(
-        name_of(inter.compute(&mut p, None, &b12, &ctx, false)),
+        name_of(inter.compute(&mut p, None, &b12, &ctx, Pass::All, false)),
         "boundary"
     );
     // a Lees-Edwards box of the same size is served (same sides), and a sheared one of
     // another size is refused
-    let le = LeesEdwards::<D2>::steady(12.0, 0.1).expect("box");
-    let mut inter_le = Interactions::new(paper_force(1.0), &b10, 0.3).expect("interactions");
+    let le = SimBox::from(LeesEdwards::<D2>::steady(12.0, 0.1).expect("box"));
+    let mut inter_le =
+        Interactions::new(Box::new(paper_force(1.0)), &b10, 0.3).expect("interactions");
     assert_eq!(name_of(inter_le.refresh(&mut p, &le, 0)), "boundary");
 }
 
@@ -295,13 +292,14 @@ fn a_list_serves_only_the_particle_set_it_was_built_for() {
     let ctx = PairContext::new(PairNoise::new(3), 4, 0.01);
     let force = paper_force(1.0);
     let (b, mut a) = fluid::<D2>(8.0, 4.0, 1.0, 6);
+    let b = SimBox::from(b);
     let (_, mut other) = fluid::<D2>(8.0, 4.0, 1.0, 7);
     assert_eq!(a.len(), other.len());
-    let mut inter = Interactions::new(force, &b, 0.3).expect("interactions");
+    let mut inter = Interactions::new(Box::new(force), &b, 0.3).expect("interactions");
     inter.refresh(&mut a, &b, 0).expect("built for a");
     // another set of the same size: computing with a's list is an error, not a's pairs
     assert_eq!(
-        name_of(inter.compute(&mut other, None, &b, &ctx, false)),
+        name_of(inter.compute(&mut other, None, &b, &ctx, Pass::All, false)),
         "neighbour list"
     );
     // refreshing for it rebuilds, and the forces are the brute-force ones of the new set
@@ -310,7 +308,7 @@ fn a_list_serves_only_the_particle_set_it_was_built_for() {
         "no rebuild"
     );
     inter
-        .compute(&mut other, None, &b, &ctx, false)
+        .compute(&mut other, None, &b, &ctx, Pass::All, false)
         .expect("compute");
     let (want, _) = brute_force(&other, None, &b, &force, &ctx).expect("brute force");
     assert!(relative_difference(other.forces(), &want) < 1e-12);
@@ -319,12 +317,12 @@ fn a_list_serves_only_the_particle_set_it_was_built_for() {
     a.push(DVec2::new(4.0, 4.0), DVec2::ZERO, 1.0, 0)
         .expect("push");
     assert_eq!(
-        name_of(inter.compute(&mut a, None, &b, &ctx, false)),
+        name_of(inter.compute(&mut a, None, &b, &ctx, Pass::All, false)),
         "neighbour list"
     );
     assert!(inter.refresh(&mut a, &b, 3).expect("refresh"));
     inter
-        .compute(&mut a, None, &b, &ctx, false)
+        .compute(&mut a, None, &b, &ctx, Pass::All, false)
         .expect("compute");
     let (want, _) = brute_force(&a, None, &b, &force, &ctx).expect("brute force");
     assert!(relative_difference(a.forces(), &want) < 1e-12);
@@ -346,8 +344,7 @@ fn a_simulation_whose_particles_are_swapped_rebuilds_and_steps_on_them() {
             .expect("sim")
     };
     let ctx = PairContext::new(PairNoise::new(0), 0, 0.005);
-    let forces_are_exact = |sim: &Simulation<D2, Periodic<D2>, ConservativeForce, GrootWarren>,
-                            label: &str| {
+    let forces_are_exact = |sim: &Simulation<D2>, label: &str| {
         let (want, _) =
             brute_force(sim.particles(), None, sim.boundary(), &force, &ctx).expect("brute force");
         let d = relative_difference(sim.particles().forces(), &want);
@@ -403,7 +400,7 @@ fn a_box_with_one_huge_side_builds_or_refuses() {
         let built = SimulationBuilder::new(b, p, conservative_force(25.0))
             .threads(1)
             .build()
-            .and_then(|mut sim| sim.run(10, &mut []));
+            .and_then(|mut sim| sim.run(10));
         let _ = done.send(built);
     });
     // a hang detector, not a speed check: the build takes milliseconds when it ends
