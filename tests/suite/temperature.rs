@@ -9,12 +9,11 @@
 //! Verlet there is 0.5 % hot, which is why the 3D check uses the scheme Groot and Warren
 //! designed for that fluid).
 
-mod common;
-
-use common::*;
+use crate::common::*;
+use dpd_core::forces::IntoKernel;
 use dpd_core::prelude::*;
 
-fn measure<D: Dim, F: PairForce<D>>(
+fn measure<D: Dim, F: IntoKernel<D>>(
     force: F,
     l: f64,
     density: f64,
@@ -29,10 +28,10 @@ fn measure<D: Dim, F: PairForce<D>>(
         .seed(32)
         .build()
         .expect("sim");
-    sim.run(1000, &mut []).expect("equilibrate");
-    let mut t = Thermometer(BlockAverage::new());
-    sim.run(steps, &mut [&mut t]).expect("run");
-    t.0.estimate(20)
+    sim.run(1000).expect("equilibrate");
+    let t = sim.add(Thermometer(BlockAverage::new()));
+    sim.run(steps).expect("run");
+    sim.operation(&t).expect("thermometer").0.estimate(20)
 }
 
 fn check(e: Estimate, kbt: f64) {
