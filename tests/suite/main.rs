@@ -17,6 +17,7 @@ mod lees_edwards;
 mod noise;
 mod pair_forces;
 mod temperature;
+mod threads;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

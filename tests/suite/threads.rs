@@ -6,29 +6,18 @@
 //! The systems are large enough that the loops do spread over threads (a colour of blocks
 //! holds more than a few hundred particles, an element-wise loop more than two chunks).
 
-mod common;
-
-use common::*;
-use dpd_core::bodies::{BodyHooks, SiteLayout, SitePolicy};
-use dpd_core::io::{Checkpoint, Persist};
+use crate::common::*;
+use dpd_core::bodies::{SiteLayout, SitePolicy};
+use dpd_core::io::encode;
 use dpd_core::prelude::*;
 
 /// Everything a step leaves behind, as bytes: every particle array in storage order, the
 /// bodies' full state, the box, and the stress measured on the last step.
-fn fingerprint<D, B, F, I, C>(sim: &Simulation<D, B, F, I, C>) -> Vec<u8>
-where
-    D: Dim,
-    B: Boundary<D> + Persist,
-    F: PairForce<D>,
-    I: Integrator<D>,
-    C: BodyHooks<D> + Persist,
-{
-    let mut c = Checkpoint::new::<D>();
-    c.put("particles", sim.particles()).expect("particles");
-    c.put("bodies", sim.bodies()).expect("bodies");
-    c.put("boundary", sim.boundary()).expect("boundary");
-    let mut bytes = c.to_bytes();
-    let p = pressure_tensor(sim.particles(), sim.boundary(), sim.pair_measure());
+fn fingerprint<D: Dim>(sim: &Simulation<D>) -> Vec<u8> {
+    let mut bytes = encode(sim.particles()).expect("particles");
+    bytes.extend(sim.bodies().save().expect("bodies"));
+    bytes.extend(encode(sim.boundary()).expect("boundary"));
+    let p = pressure_tensor(sim.particles(), sim.boundary(), sim.measured());
     for row in p {
         for x in row {
             bytes.extend_from_slice(&x.to_bits().to_le_bytes());
@@ -39,17 +28,11 @@ where
 
 /// Run `steps` steps (measuring every 10th) of the scene `make` builds on each thread count,
 /// and require every fingerprint to equal the one-thread run's.
-fn same_for_every_thread_count<D, B, F, I, C>(
+fn same_for_every_thread_count<D: Dim>(
     label: &str,
     steps: u64,
-    make: impl Fn(usize) -> Simulation<D, B, F, I, C>,
-) where
-    D: Dim,
-    B: Boundary<D> + Persist,
-    F: PairForce<D>,
-    I: Integrator<D>,
-    C: BodyHooks<D> + Persist,
-{
+    make: impl Fn(usize) -> Simulation<D>,
+) {
     let run = |threads: usize| {
         let mut sim = make(threads);
         assert_eq!(sim.threads().count(), threads);
@@ -324,7 +307,7 @@ fn the_rheology_sampler_reads_the_same_on_every_thread_count() {
             .parallel_from(0)
             .build()
             .expect("sim");
-        let mut sampler = dpd_core::rheology::RheologySampler::<D2>::new(5)
+        let sampler = dpd_core::rheology::RheologySampler::<D2>::new(5)
             .expect("sampler")
             .with_profile(20, 40.0)
             .expect("profile")
@@ -332,7 +315,9 @@ fn the_rheology_sampler_reads_the_same_on_every_thread_count() {
             .with_group("constituents", &[1])
             .with_body_rdf(&b, &[0], 0.05, 2.0, 2)
             .expect("rdf");
-        sim.run(40, &mut [&mut sampler]).expect("run");
+        let sampler = sim.add(sampler);
+        sim.run(40).expect("run");
+        let sampler = sim.operation(&sampler).expect("sampler");
         assert_eq!(sampler.kbt.len(), 8);
         format!("{sampler:?}")
     };
