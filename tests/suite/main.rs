@@ -16,6 +16,7 @@ mod hardening;
 mod lees_edwards;
 mod noise;
 mod pair_forces;
+mod properties;
 mod temperature;
 mod threads;
 

@@ -11,18 +11,13 @@
 //! `DPD_PROPTEST_CASES` sets the cases per property (default 1000; the seed is fixed, so a CI
 //! run is reproducible).
 
-mod counting;
-
-#[global_allocator]
-static ALLOCATOR: counting::Counting = counting::Counting;
-
+use crate::counting;
 use dpd_core::bodies::{
     best_rigid_fit, FrozenColloid, FrozenColloidSpec, FrozenColloids, RigidDim, Rotor, SiteLayout,
     SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids,
 };
-use dpd_core::forces::{Coefficients, Interactions};
+use dpd_core::forces::{Coefficients, Interactions, PairKernel};
 use dpd_core::geometry::Vect;
-use dpd_core::integrators::Integrator;
 use dpd_core::neighbours::{CellGrid, VerletList};
 use dpd_core::observe::{BlockAverage, VelocityProfile};
 use dpd_core::parallel::Threads;
@@ -225,16 +220,10 @@ fn knobs() -> impl Strategy<Value = Knobs> {
 
 /// Build with `knobs` and step; every failure must be a named error, and a run that steps
 /// must hold finite positions.
-fn exercise<D, B, F, C>(
-    builder: SimulationBuilder<D, B, F, GrootWarren, C>,
+fn exercise<D: Dim>(
+    builder: SimulationBuilder<D>,
     k: Knobs,
-) -> std::result::Result<(), TestCaseError>
-where
-    D: Dim,
-    B: Boundary<D>,
-    F: PairForce<D>,
-    C: dpd_core::bodies::BodyHooks<D>,
-{
+) -> std::result::Result<(), TestCaseError> {
     let mut b = builder
         .dt(k.dt)
         .skin(k.skin)
@@ -260,17 +249,10 @@ where
     }
 }
 
-fn run<D, B, F, I, C>(
-    builder: SimulationBuilder<D, B, F, I, C>,
+fn run<D: Dim>(
+    builder: SimulationBuilder<D>,
     steps: usize,
-) -> std::result::Result<(), TestCaseError>
-where
-    D: Dim,
-    B: Boundary<D>,
-    F: PairForce<D>,
-    I: Integrator<D>,
-    C: dpd_core::bodies::BodyHooks<D>,
-{
+) -> std::result::Result<(), TestCaseError> {
     let mut sim = match builder.build() {
         Ok(sim) => sim,
         Err(e) => return named(&e),
@@ -353,7 +335,7 @@ fn fluid_case<D: Dim>(
         Ok(c) => c,
         Err(e) => return named(&e),
     };
-    let force: Dpd<WeightSHalf, Uniform> = match Dpd::new(WeightSHalf, Uniform(c), 1.0) {
+    let force: Dpd<WeightSHalf, OneSpecies> = match Dpd::new(WeightSHalf, OneSpecies(c), 1.0) {
         Ok(f) => f,
         Err(e) => return named(&e),
     };
@@ -486,7 +468,7 @@ proptest! {
         let _case = watchdog::case(format!("forces {s} {rc} {lambda} {params:?}"));
         if let Err(e) = WeightGeneral::new(s) { named(&e)?; }
         let c = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).expect("c");
-        if let Err(e) = Dpd::<WeightSHalf, Uniform>::new(WeightSHalf, Uniform(c), rc) {
+        if let Err(e) = Dpd::<WeightSHalf, OneSpecies>::new(WeightSHalf, OneSpecies(c), rc) {
             named(&e)?;
         }
         if let Err(e) = GrootWarren::new(lambda) { named(&e)?; }
@@ -497,20 +479,19 @@ proptest! {
         }
         let (a, sigma, kbt, s, rc) = params;
         let p = DpdParams { a, sigma, kbt, s, rc };
-        struct Steps(u64);
-        impl ForceVisitor<D2> for Steps {
-            type Output = dpd_core::Result<()>;
-            fn visit<F: PairForce<D2>>(self, force: F) -> dpd_core::Result<()> {
-                let b = Periodic::<D2>::cube(6.0)?;
-                let particles = Particles::random_fluid(&b, 100, 1.0, 1.0, self.0)?;
-                let mut sim = SimulationBuilder::new(b, particles, force).threads(1).build()?;
-                sim.step()?;
-                sim.step()
-            }
-        }
-        match p.dispatch::<D2, _>(Steps(3)) {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) | Err(e) => named(&e)?,
+        let steps = |seed: u64, force: Box<dyn PairKernel<D2>>| -> dpd_core::Result<()> {
+            let b = Periodic::<D2>::cube(6.0)?;
+            let particles = Particles::random_fluid(&b, 100, 1.0, 1.0, seed)?;
+            let mut sim = SimulationBuilder::new(b, particles, force).threads(1).build()?;
+            sim.step()?;
+            sim.step()
+        };
+        match p.kernel::<D2>() {
+            Ok(force) => match steps(3, force) {
+                Ok(()) => {}
+                Err(e) => named(&e)?,
+            },
+            Err(e) => named(&e)?,
         }
         within_bound(100, "forces")?;
     }
@@ -601,9 +582,11 @@ proptest! {
             Ok(b) => {
                 if let Err(e) = VerletList::new(&b, range, skin) { named(&e)?; }
                 let c = PairCoefficients::from_sigma_kbt(25.0, 3.0, 1.0).expect("c");
-                let force: Dpd<WeightS2, Uniform> =
-                    Dpd::new(WeightS2, Uniform(c), 1.0).expect("force");
-                if let Err(e) = Interactions::new(force, &b, skin) { named(&e)?; }
+                let force: Dpd<WeightS2, OneSpecies> =
+                    Dpd::new(WeightS2, OneSpecies(c), 1.0).expect("force");
+                if let Err(e) = Interactions::new(Box::new(force), &SimBox::from(b), skin) {
+                    named(&e)?;
+                }
                 if let Err(e) = RadialDistribution::new(&b, dq, q_max) { named(&e)?; }
             }
             Err(e) => named(&e)?,
@@ -709,9 +692,9 @@ proptest! {
         let mut p = Particles::random_fluid(&b, 150, 1.0, 1.0, 5).expect("fluid");
         let rotation = DVec2::from_angle(if angle.is_finite() { angle } else { 0.0 });
         let rotation = if angle.is_nan() { DVec2::new(angle, 0.0) } else { rotation };
-        let force: Dpd<WeightSHalf, Uniform> = Dpd::new(
+        let force: Dpd<WeightSHalf, OneSpecies> = Dpd::new(
             WeightSHalf,
-            Uniform(PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).expect("c")),
+            OneSpecies(PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).expect("c")),
             1.0,
         )
         .expect("force");
