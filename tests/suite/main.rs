@@ -11,11 +11,20 @@ mod bodies_math;
 mod body_stress;
 mod common;
 mod composition;
+mod conservation;
 mod counting;
+mod determinism;
 mod examples_bin;
 mod group_temperature;
+mod hardening;
 mod integrators;
+mod lees_edwards;
+mod noise;
+mod pair_forces;
+mod properties;
 mod spring_colloid;
+mod temperature;
+mod threads;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;
