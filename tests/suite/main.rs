@@ -9,6 +9,7 @@
 
 mod common;
 mod counting;
+mod errors;
 mod examples_bin;
 
 #[global_allocator]

@@ -1,9 +1,7 @@
 //! Every bad input a fluid can meet is rejected with an error that names
 //! the parameter and the value; a run that blows up stops with `Unstable`.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::prelude::*;
 use glam::DVec2;
 
@@ -17,10 +15,7 @@ fn invalid(r: dpd_core::Result<impl std::fmt::Debug>, name: &str, value: &str) {
     }
 }
 
-fn sim_with(
-    dt: f64,
-    skin: f64,
-) -> dpd_core::Result<Simulation<D2, Periodic<D2>, PaperForce, GrootWarren>> {
+fn sim_with(dt: f64, skin: f64) -> dpd_core::Result<Simulation<D2>> {
     let (b, p) = fluid::<D2>(5.0, 4.0, 1.0, 1);
     SimulationBuilder::new(b, p, paper_force(1.0))
         .dt(dt)
@@ -41,12 +36,12 @@ fn time_step_and_skin() {
 fn cutoff_box_and_mass() {
     let c = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).expect("c");
     invalid(
-        Dpd::<WeightS2, Uniform>::new(WeightS2, Uniform(c), 0.0),
+        Dpd::<WeightS2, OneSpecies>::new(WeightS2, OneSpecies(c), 0.0),
         "r_c",
         "0",
     );
     invalid(
-        Dpd::<WeightS2, Uniform>::new(WeightS2, Uniform(c), f64::NAN),
+        Dpd::<WeightS2, OneSpecies>::new(WeightS2, OneSpecies(c), f64::NAN),
         "r_c",
         "NaN",
     );
@@ -119,12 +114,7 @@ fn thermostat_parameters_that_contradict_each_other() {
         kbt: f64::NAN,
         ..DpdParams::paper()
     };
-    struct Nothing;
-    impl ForceVisitor<D2> for Nothing {
-        type Output = ();
-        fn visit<F: PairForce<D2>>(self, _force: F) {}
-    }
-    invalid(p.dispatch::<D2, _>(Nothing), "kbt", "NaN");
+    invalid(p.kernel::<D2>(), "kbt", "NaN");
 }
 
 #[test]
