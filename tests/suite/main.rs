@@ -11,6 +11,7 @@ mod common;
 mod counting;
 mod errors;
 mod examples_bin;
+mod rheology;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

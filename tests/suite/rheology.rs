@@ -3,7 +3,8 @@
 //! the spread of sampled ratios, the dilute fit on synthetic data, the reference curves'
 //! limits, and the suspension scene's checks.
 
-use dpd_core::bodies::{Placement, SitePolicy, SuspensionSpec};
+use dpd_core::bodies::{FrozenColloids, NoBodies, Placement, SitePolicy, SuspensionSpec};
+use dpd_core::forces::{Interactions, PairKernel};
 use dpd_core::observe::Estimate;
 use dpd_core::prelude::*;
 use dpd_core::rheology::*;
@@ -43,6 +44,10 @@ fn a_linear_profile_gives_its_slope_and_the_viscosity_of_its_stress() {
     let mut pair = VirialEnergy::default();
     pair.virial[0][1] = -eta * rate * l * l;
     pair.virial[1][0] = pair.virial[0][1];
+    // what the snapshot shows of the force and its list (the sampler reads neither)
+    let sim_box: SimBox<D2> = boundary.into();
+    let kernel: Box<dyn PairKernel<D2>> = Box::new(PaperDpd::paper(1.0).expect("force"));
+    let interactions = Interactions::new(kernel, &sim_box, 0.3).expect("interactions");
     let mut sampler = RheologySampler::<D2>::new(1)
         .expect("sampler")
         .with_profile(16, l)
@@ -51,10 +56,14 @@ fn a_linear_profile_gives_its_slope_and_the_viscosity_of_its_stress() {
         let snapshot = Snapshot {
             step,
             time: step as f64,
+            dt: 1.0,
             particles: &p,
-            boundary: &boundary,
-            pair: &pair,
+            boundary: &sim_box,
+            measured: &pair,
             bodies: &[],
+            body_set: &NoBodies,
+            interactions: &interactions,
+            thermostat: None,
             threads: dpd_core::parallel::Threads::serial(),
             pool: None,
         };
@@ -318,14 +327,17 @@ fn bodies_start_on_the_streaming_profile_frozen_ones_included() {
         .expect("sim");
     let states = sim.snapshot().bodies.to_vec();
     assert_eq!(states.len(), 12);
-    for (s, body) in states.iter().zip(&sim.bodies().bodies) {
+    let frozen = sim
+        .bodies_as::<FrozenColloids<D2>>()
+        .expect("frozen colloids");
+    for (s, body) in states.iter().zip(&frozen.bodies) {
         assert_eq!(s.centre, body.centre());
         assert_eq!(s.velocity, body.velocity());
     }
     // each body's constituents move rigidly with it: their mean velocity is the body's
     // (the square's arms cancel), the flow's boost included
     let p = sim.particles();
-    for body in &sim.bodies().bodies {
+    for body in &frozen.bodies {
         let mut mean = DVec2::ZERO;
         for &id in body.members() {
             let k = p.index_of(id).expect("member");
@@ -342,6 +354,6 @@ fn bodies_start_on_the_streaming_profile_frozen_ones_included() {
 }
 
 /// Minimum image and the velocity shift of that image.
-fn b_min_image(b: &LeesEdwards<D2>, d: DVec2) -> (DVec2, DVec2) {
+fn b_min_image(b: &SimBox<D2>, d: DVec2) -> (DVec2, DVec2) {
     b.minimum_image(d)
 }
