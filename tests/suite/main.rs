@@ -11,6 +11,7 @@ mod common;
 mod counting;
 mod errors;
 mod examples_bin;
+mod observe_rdf;
 mod rheology;
 
 #[global_allocator]
