@@ -8,7 +8,7 @@
 //!
 //! At the tables' lengths (1,000,000 steps per run in 2D, 100,000 in 3D: about 3 and 5
 //! CPU-minutes) the runs are too long for the default suite: the two tests that run them are
-//! ignored (`cargo test --release --test calibration -- --ignored`) and check the table's
+//! ignored (`cargo test --release --test suite calibration:: -- --ignored`) and check the table's
 //! value within 3 combined standard errors. CI runs the same files at a tenth of the length
 //! with the `run` example and checks its JSON the same way (.ci/run, "calibrations"); at a
 //! twentieth, 5,000 steps in 3D cannot tell the suspensions' viscosity from the fluid's
@@ -87,7 +87,7 @@ fn the_calibration_scenes_state_the_tables_protocol() {
 /// Run `scene` and compare its r_h with the table's `(r_h, stderr)`: within 3 combined
 /// standard errors, the measurement's error bar at most twice the table's.
 fn remeasure(label: &str, scene: &Scene, table: (f64, f64)) {
-    let report = scene.run(&mut |_| {}).expect("run");
+    let report = scene.run().expect("run");
     for r in &report.runs {
         eprintln!(
             "{label}: {} bodies (phi {:.3}): eta {}",
