@@ -14,6 +14,7 @@ mod errors;
 mod examples_bin;
 mod observe_rdf;
 mod rheology;
+mod scenes;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

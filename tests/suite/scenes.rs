@@ -1,9 +1,13 @@
 //! Scene files: every file in `examples/scenes/` parses and runs a few steps; a scene writes
 //! and reads back as TOML; a bad file gives an error that names the key and its line.
 
-use dpd_core::compose::{BodyModel, IntegratorKind};
-use dpd_core::scene::Scene;
+use dpd_core::bodies::BodyModel;
+use dpd_core::integrators::IntegratorKind;
+use dpd_core::io::Outputs;
+use dpd_core::scene::{ProgressFn, RunEvent, Scene};
 use dpd_core::DpdError;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 fn scenes_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes")
@@ -11,7 +15,7 @@ fn scenes_dir() -> std::path::PathBuf {
 
 /// The long studies (`examples/scenes/spheres/`, `examples/scenes/kbt0.5/`, run by the
 /// `spheres` example, and the calibrations of `examples/scenes/calibration/`, run by
-/// tests/calibration.rs) are too long to run here: each parses and validates, with its bodies'
+/// tests/suite/calibration.rs) are too long to run here: each parses and validates, with its bodies'
 /// counts within the box.
 #[test]
 fn every_study_scene_file_is_valid() {
@@ -53,15 +57,22 @@ fn every_scene_file_parses_and_runs_a_few_steps() {
         scene.run.sample_every = 10;
         scene.run.blocks = 10;
         scene.output = Default::default();
-        let mut steps = 0;
+        let steps = Arc::new(AtomicU64::new(0));
+        let counted = steps.clone();
+        let progress: ProgressFn = Arc::new(move |p: RunEvent<'_>| {
+            if let RunEvent::Steps(n) = p {
+                counted.fetch_add(n, Ordering::Relaxed);
+            }
+        });
         let report = scene
-            .run(&mut |p| {
-                if let dpd_core::scene::Progress::Steps(n) = p {
-                    steps += n
-                }
-            })
+            .run_with(&Outputs::default(), &progress)
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-        assert_eq!(steps, scene.total_steps(), "{}", path.display());
+        assert_eq!(
+            steps.load(Ordering::Relaxed),
+            scene.total_steps(),
+            "{}",
+            path.display()
+        );
         assert_eq!(
             report.runs.len(),
             scene.body_counts().expect("counts").len()
