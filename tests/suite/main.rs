@@ -15,6 +15,7 @@ mod examples_bin;
 mod observe_rdf;
 mod rheology;
 mod scenes;
+mod spheres;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

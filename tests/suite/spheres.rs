@@ -2,9 +2,7 @@
 //! on a sliding face stays whole and conserves momentum; balanced springs cancel on every
 //! sphere layout; the constituents hold kBT; a shell that lets the solvent in is flagged.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::bodies::{
     FrozenColloid, FrozenColloidSpec, FrozenColloids, SiteLayout, SitePolicy, SpringColloid,
     SpringColloidSpec, SpringColloids,
@@ -62,6 +60,12 @@ fn spring_sphere<B: Boundary<D3>>(
     (p, bodies)
 }
 
+/// The simulation's spring colloids.
+fn springs(sim: &Simulation<D3>) -> &SpringColloids<D3> {
+    sim.bodies_as::<SpringColloids<D3>>()
+        .expect("spring colloids")
+}
+
 fn scale(p: &Particles<D3>) -> f64 {
     p.velocities().iter().map(|v| v.length()).sum()
 }
@@ -95,8 +99,8 @@ fn a_sphere_on_the_periodic_corner_and_on_a_sliding_face_stays_whole_and_conserv
             .expect("sim");
         let (p0, s) = (total_momentum(sim.particles()), scale(sim.particles()));
         for _ in 0..20 {
-            sim.run(50, &mut []).expect("run");
-            let c = sim.bodies().bodies[0].centre();
+            sim.run(50).expect("run");
+            let c = springs(&sim).bodies[0].centre();
             let e = extent(sim.boundary(), sim.particles(), c);
             assert!(
                 e < 1.0 + 0.3,
@@ -122,8 +126,8 @@ fn a_sphere_on_the_periodic_corner_and_on_a_sliding_face_stays_whole_and_conserv
             .expect("sim");
         let (p0, s) = (total_momentum(sim.particles()), scale(sim.particles()));
         for _ in 0..20 {
-            sim.run(50, &mut []).expect("run");
-            let c = sim.bodies().bodies[0].centre();
+            sim.run(50).expect("run");
+            let c = springs(&sim).bodies[0].centre();
             let e = extent(sim.boundary(), sim.particles(), c);
             assert!(
                 e < 1.0 + 0.3,
@@ -179,8 +183,12 @@ fn a_frozen_sphere_on_the_periodic_corner_stays_rigid_and_conserves_momentum() {
         .build()
         .expect("sim");
     let (p0, s) = (total_momentum(sim.particles()), scale(sim.particles()));
-    sim.run(1000, &mut []).expect("run");
-    let c = sim.bodies().bodies[0].centre();
+    sim.run(1000).expect("run");
+    let c = sim
+        .bodies_as::<FrozenColloids<D3>>()
+        .expect("frozen colloids")
+        .bodies[0]
+        .centre();
     // every constituent still at its site's distance from the centre (rigid), to round-off
     let mut found: Vec<f64> = sim
         .particles()
@@ -226,7 +234,7 @@ fn balanced_springs_cancel_on_every_sphere_layout() {
         let (mut single, mut sum) = (0.0f64, 0.0f64);
         for _ in 0..200 {
             sim.step().expect("step");
-            let body = &sim.bodies().bodies[0];
+            let body = &springs(&sim).bodies[0];
             single = body
                 .spring_forces()
                 .iter()
@@ -260,12 +268,15 @@ fn the_constituents_of_a_spherical_spring_colloid_hold_kbt() {
         .dt(0.01)
         .build()
         .expect("sim");
-    sim.run(2000, &mut []).expect("equilibrate");
-    let mut sampler = RheologySampler::<D3>::new(10)
-        .expect("sampler")
-        .with_group("solvent", &[0])
-        .with_group("constituents", &[1]);
-    sim.run(30_000, &mut [&mut sampler]).expect("run");
+    sim.run(2000).expect("equilibrate");
+    let sampler = sim.add(
+        RheologySampler::<D3>::new(10)
+            .expect("sampler")
+            .with_group("solvent", &[0])
+            .with_group("constituents", &[1]),
+    );
+    sim.run(30_000).expect("run");
+    let sampler = sim.operation(&sampler).expect("sampler");
     for (name, max_se) in [("solvent", 0.004), ("constituents", 0.01)] {
         let e = sampler.group(name).expect("group").kbt.estimate(20);
         let se = e.stderr.expect("error bar");
@@ -293,7 +304,7 @@ fn a_leaky_shell_is_flagged_and_a_tight_one_is_not() {
     ];
     for (layout, leaky) in cases {
         let n = layout.len();
-        let mut check = LeakCheck::for_layout(20, &layout).expect("check");
+        let check = LeakCheck::for_layout(20, &layout).expect("check");
         let b = Periodic::<D3>::cube(l).expect("box");
         let (p, bodies) = spring_sphere(&b, l, layout, DVec3::splat(3.0), SitePolicy::Balanced);
         let mut sim = SimulationBuilder::new(b, p, standard_force(25.0))
@@ -301,7 +312,9 @@ fn a_leaky_shell_is_flagged_and_a_tight_one_is_not() {
             .dt(0.01)
             .build()
             .expect("sim");
-        sim.run(3000, &mut [&mut check]).expect("run");
+        let check = sim.add(check);
+        sim.run(3000).expect("run");
+        let check = sim.operation(&check).expect("check");
         assert_eq!(check.samples(), 150);
         assert_eq!(check.leaks(), leaky, "{n} sites: {check:?}");
         if leaky {
