@@ -7,6 +7,7 @@
 //! memory, and refuses any single request above 1 GiB so that a runaway allocation fails at
 //! once instead of swapping the machine.
 
+mod anchors;
 mod calibration;
 mod common;
 mod counting;

@@ -2,22 +2,20 @@
 //! with its source, value and error bar beside the check (the other tests compare the crate
 //! with itself: exact identities, conservation laws, its own longer runs).
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::prelude::*;
 
 /// Run `builder` for `equilibrate` steps, then sample every 10 steps for `steps` steps.
-fn sample<D: Dim, B: Boundary<D>, F: PairForce<D>, I: Integrator<D>>(
-    builder: SimulationBuilder<D, B, F, I>,
+fn sample<D: Dim>(
+    builder: SimulationBuilder<D>,
     equilibrate: u64,
     steps: u64,
 ) -> RheologySampler<D> {
     let mut sim = builder.build().expect("sim");
-    sim.run(equilibrate, &mut []).expect("equilibrate");
-    let mut sampler = RheologySampler::<D>::new(10).expect("sampler");
-    sim.run(steps, &mut [&mut sampler]).expect("run");
-    sampler
+    sim.run(equilibrate).expect("equilibrate");
+    let sampler = sim.add(RheologySampler::<D>::new(10).expect("sampler"));
+    sim.run(steps).expect("run");
+    sim.remove(sampler).expect("sampler")
 }
 
 /// `|x - reference| < k` combined standard errors of the measurement and the reference.
@@ -111,13 +109,13 @@ fn the_standard_3d_fluid_has_the_published_pressure_to_0_03_percent() {
 /// independent uniform configurations; within 4 standard errors of at most 0.2 %. (The
 /// viscosity of the fluid in steady shear also carries the kinetic part and the correlations
 /// that mean-field theory leaves out; docs/tests.md lists how far it is from the theory.)
-fn instantaneous_dissipative_viscosity<D: Dim, W: dpd_core::forces::weight::WeightFunction>(
+fn instantaneous_dissipative_viscosity<D: Dim, W: dpd_core::forces::WeightFunction>(
     weight: W,
     l: f64,
     density: f64,
     gamma: f64,
 ) -> Estimate {
-    use dpd_core::forces::{Interactions, PairContext};
+    use dpd_core::forces::{Interactions, PairContext, PairKernel, Pass};
     use dpd_core::noise::PairNoise;
     let rate = 0.5;
     let b = LeesEdwards::<D>::steady(l, rate).expect("box");
@@ -126,17 +124,21 @@ fn instantaneous_dissipative_viscosity<D: Dim, W: dpd_core::forces::weight::Weig
         gamma,
         sigma: 0.0,
     };
-    let force: Dpd<W, Uniform, Off, Dissipative, Off> =
-        Dpd::new(weight, Uniform(c), 1.0).expect("force");
+    let force: Dpd<W, OneSpecies, Off, Dissipative, Off> =
+        Dpd::new(weight, OneSpecies(c), 1.0).expect("force");
+    let sim_box: SimBox<D> = b.into();
     let n = (density * b.volume()).round() as usize;
     let mut eta = BlockAverage::new();
     for k in 0..400 {
         let mut p = Particles::random_fluid(&b, n, 0.0, 1.0, 100 + k).expect("gas");
         p.add_streaming_velocity(&b);
-        let mut inter = Interactions::new(force, &b, 0.3).expect("interactions");
-        inter.refresh(&mut p, &b, 0).expect("list");
+        let kernel: Box<dyn PairKernel<D>> = Box::new(force);
+        let mut inter = Interactions::new(kernel, &sim_box, 0.3).expect("interactions");
+        inter.refresh(&mut p, &sim_box, 0).expect("list");
         let ctx = PairContext::new(PairNoise::new(1), 0, 0.01);
-        inter.compute(&mut p, None, &b, &ctx, true).expect("forces");
+        inter
+            .compute(&mut p, None, &sim_box, &ctx, Pass::All, true)
+            .expect("forces");
         eta.push(-inter.measure().virial[0][1] / (b.volume() * rate));
     }
     eta.estimate(20)
