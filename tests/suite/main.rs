@@ -17,6 +17,7 @@ mod observe_rdf;
 mod rheology;
 mod scenes;
 mod spheres;
+mod viscosity_two_ways;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

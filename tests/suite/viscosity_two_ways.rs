@@ -5,9 +5,7 @@
 //! within three combined standard errors, each error small enough for that to mean something.
 //! The long runs are the `viscosity_two_ways` example's.
 
-mod common;
-
-use common::*;
+use crate::common::*;
 use dpd_core::observe::{
     pressure_tensor, BlockAverage, Estimate, OscillatoryShear, StressAutocorrelation,
     StressComponents,
@@ -108,7 +106,8 @@ fn oscillatory(omega: f64) -> (Estimate, Estimate) {
     for _ in 0..STEPS {
         let m = *sim.step_measured().expect("step");
         let p = pressure_tensor(sim.particles(), sim.boundary(), &m);
-        fit.push(sim.boundary().time(), p[0][1]).expect("finite");
+        let clock = sim.boundary().lees_edwards().expect("sheared").time();
+        fit.push(clock, p[0][1]).expect("finite");
     }
     assert!(fit.n_blocks() >= BLOCKS - 1, "{} blocks", fit.n_blocks());
     (fit.dynamic_viscosity(), fit.storage_modulus())
