@@ -482,11 +482,12 @@ impl<D: Dim> Simulation<D> {
         self.run(1)
     }
 
-    /// One step that also measures the pair virial and energy ([`Self::measured`]), and the
-    /// operations due after it.
+    /// One step that also measures the pair virial and energy ([`Self::measured`]) and reads
+    /// the bodies' states ([`Self::snapshot`]), and the operations due after it.
     pub fn step_measured(&mut self) -> Result<&VirialEnergy> {
         let end = self.step + 1;
         self.run_to(end, true)?;
+        self.update_body_states();
         Ok(self.interactions.measure())
     }
 
