@@ -13,6 +13,7 @@ mod common;
 mod counting;
 mod errors;
 mod examples_bin;
+mod extension;
 mod observe_rdf;
 mod rheology;
 mod scenes;

@@ -2,18 +2,17 @@
 //! a harmonic trap (a `Body` in a `Bodies` set, with its energy and virial in the measured
 //! stress) and velocity Verlet assembled from the public step helpers.
 
-mod common;
-
-use common::*;
-use dpd_core::bodies::{add_virial, Bodies, Body, BodyHooks, Constituents};
-use dpd_core::forces::{pass, PairContext, PairForce, VirialEnergy};
+use crate::common::*;
+use dpd_core::bodies::{add_virial, Bodies, Body, Constituents};
+use dpd_core::forces::{PairContext, Pass, VirialEnergy};
 use dpd_core::integrators::{all_forces, half_kick, kick_and_drift, prepare_forces, StepParts};
 use dpd_core::observe::total_energy;
 use dpd_core::prelude::*;
 use glam::DVec2;
 
-/// A particle held near `anchor` by a spring of stiffness `k`: `F = -k (r - anchor)`.
-#[derive(Clone, Debug)]
+/// A particle held near `anchor` by a spring of stiffness `k`: `F = -k (r - anchor)`. A body
+/// of a `Bodies` set is `serde` data (the set's state in checkpoints).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 struct Trap {
     id: u32,
     anchor: DVec2,
@@ -64,31 +63,26 @@ impl<D: Dim> Integrator<D> for MyVerlet {
     fn name(&self) -> String {
         "my-verlet".into()
     }
-    fn prepare<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
-        prepare_forces::<D, B, F, C, { pass::ALL }>(s)
+    fn prepare(&mut self, s: StepParts<'_, D>) -> Result<()> {
+        prepare_forces(s, Pass::All)
     }
-    fn step<B: Boundary<D>, F: PairForce<D>, C: BodyHooks<D>>(
-        &mut self,
-        mut s: StepParts<'_, D, B, F, C>,
-    ) -> Result<()> {
+    fn step(&mut self, mut s: StepParts<'_, D>) -> Result<()> {
         let (dt, next) = (s.dt, s.step + 1);
         kick_and_drift(&mut s)?;
         s.interactions.refresh(s.particles, s.boundary, next)?;
         let ctx = PairContext::new(s.noise, next, dt);
-        all_forces::<D, B, F, C, { pass::ALL }>(
+        all_forces(
             s.interactions,
             s.bodies,
             s.particles,
             None,
             s.boundary,
             &ctx,
+            Pass::All,
             s.measure,
         )?;
         half_kick(s.particles, dt, s.threads);
-        if C::ACTIVE {
+        if s.bodies.active() {
             s.bodies.after_kick(s.particles, s.boundary, dt)?;
         }
         Ok(())
@@ -136,7 +130,7 @@ fn an_outside_integrator_steps_bit_for_bit_like_velocity_verlet() {
         mine.particles().velocities(),
         theirs.particles().velocities()
     );
-    assert_eq!(Integrator::<D2>::name(mine.integrator()), "my-verlet");
+    assert_eq!(mine.integrator().name(), "my-verlet");
 }
 
 #[test]
@@ -173,7 +167,7 @@ fn an_outside_body_conserves_energy_with_its_potential_in_the_measure() {
         .build()
         .expect("sim");
     // relax the random start (its overlaps carry a lot of potential energy) before measuring,
-    // as tests/conservation.rs does
+    // as tests/suite/conservation.rs does
     for _ in 0..500 {
         sim.step().expect("step");
     }
@@ -192,7 +186,8 @@ fn an_outside_body_conserves_energy_with_its_potential_in_the_measure() {
     let states = sim.snapshot().bodies.to_vec();
     assert_eq!(states.len(), 4);
     let p = sim.particles();
-    for (s, t) in states.iter().zip(&sim.bodies().bodies) {
+    let traps = sim.bodies_as::<Bodies<Trap>>().expect("the traps");
+    for (s, t) in states.iter().zip(&traps.bodies) {
         let k = p.index_of(t.id).expect("trapped");
         let (r, _) = p.wrapped(sim.boundary(), k).expect("k");
         let d = sim.boundary().minimum_image(r - t.anchor).0;
