@@ -49,7 +49,7 @@ fn main() {
     // the colloid counts are checked before anything runs (a given r_eff)
     if let Some(&r) = s.r_eff.first() {
         for &phi in phis {
-            common::or_fail(s.s.colloids(phi, r));
+            s.check_colloids(phi, r);
         }
     }
     let out = &cli.suspension.outputs;

@@ -59,7 +59,7 @@ fn main() {
     for (k, _) in kbts.iter().enumerate() {
         if let Some(&r) = s.r_eff.get(k).or(s.r_eff.last()) {
             for &phi in phis {
-                common::or_fail(s.s.colloids(phi, r));
+                s.check_colloids(phi, r);
             }
         }
     }

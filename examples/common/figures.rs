@@ -14,6 +14,7 @@ pub use dpd_core::study::{
     percent_error, temperature_runs, viscosity_runs, Hydrodynamic, Relative, Suspensions,
     TemperatureRow,
 };
+use dpd_core::DpdError;
 use std::fmt::Write as _;
 
 /// The flags shared by the suspension examples.
@@ -91,6 +92,20 @@ impl Study {
         }
         let run = self.s.take_runs(1);
         or_fail(self.s.exclusion_radius(kbt, self.rdf_steps, run))
+    }
+
+    /// Check before any work that `phi` with the given radius `r` (`--r-eff`) makes a
+    /// suspension that fits the box, or fail in one line naming both flags.
+    pub fn check_colloids(&self, phi: f64, r: f64) {
+        match self.s.colloids(phi, r) {
+            Ok(_) => {}
+            Err(DpdError::InvalidParameter {
+                name: "phi",
+                reason,
+                ..
+            }) => fail(&format!("--phis {phi} with --r-eff {r}: {reason}")),
+            Err(e) => fail(&super::message(&e)),
+        }
     }
 
     /// Where r_eff comes from, for the printout.
