@@ -4,11 +4,11 @@
 //! how the temperature drifts, how well the conserved momentum components hold, the largest
 //! tether stretch, and writing checkpoints as it goes.
 //!
-//! Checkpoints (`--checkpoint`, every `--checkpoint-every` steps, default 10^6) are
-//! `Simulation::to_checkpoint` files (`SimulationBuilder::restore` loads them) that also hold
-//! the soak's own statistics; `--restart` continues a killed soak where its checkpoint was
-//! written and reports what the uninterrupted soak reports. `--trajectory` and `--log` write
-//! a trajectory and a thermo log as in every example.
+//! Checkpoints (`--checkpoint`, every `--checkpoint-every` steps, default 10^6) are the
+//! simulation's (`Simulation::restore` loads them) and also hold the soak's own statistics;
+//! `--restart` continues a killed soak where its checkpoint was written and reports what the
+//! uninterrupted soak reports. `--trajectory` and `--log` write a trajectory and a thermo log
+//! as in every example.
 //!
 //! ```sh
 //! cargo run --release --example soak -- --help
