@@ -9,6 +9,7 @@
 
 mod anchors;
 mod calibration;
+mod cli;
 mod common;
 mod counting;
 mod errors;

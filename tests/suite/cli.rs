@@ -4,13 +4,12 @@
 //!
 //! The example binaries are the ones cargo builds next to this test (`cargo test` builds every
 //! example in the same profile, into `target/<profile>/examples/`). When one is missing (a
-//! `cargo test --test cli` that built no examples), the test builds them first with
+//! `cargo test --test suite cli::` that built no examples), the test builds them first with
 //! `cargo build --examples` in its own profile.
 
 use std::process::Command;
 
-mod examples_bin;
-use examples_bin::binary;
+use crate::examples_bin::binary;
 
 /// Run `name` with `args`; returns (status code, stdout, stderr).
 fn run(name: &str, args: &[&str]) -> (Option<i32>, String, String) {
@@ -338,7 +337,17 @@ fn an_example_restarted_from_its_checkpoint_ends_where_the_whole_run_ends() {
         assert_eq!(code, Some(0), "shear {}: {err}", args.join(" "));
     };
     let (whole, half, continued) = (path("whole.ckpt"), path("half.ckpt"), path("cont.ckpt"));
-    go(&["--steps", "200", "--threads", "1", "--checkpoint", &whole]);
+    // a checkpoint holds the name of its own file (the checkpointer's state): the whole run
+    // writes where the continued run will, and its file is moved aside
+    go(&[
+        "--steps",
+        "200",
+        "--threads",
+        "1",
+        "--checkpoint",
+        &continued,
+    ]);
+    std::fs::rename(&continued, &whole).expect("move the whole run's checkpoint");
     go(&["--steps", "50", "--threads", "1", "--checkpoint", &half]);
     go(&[
         "--steps",
@@ -364,10 +373,12 @@ fn an_example_restarted_from_its_checkpoint_ends_where_the_whole_run_ends() {
 /// checkpoint is that of step 2,000, its trajectory and log go on to 2,500) and restarted
 /// from its checkpoint reports what the whole soak reports (every JSON number but the wall
 /// time), ends on the same checkpoint bytes, and writes the same log and trajectory; its
-/// checkpoint loads with `SimulationBuilder::restore_file`.
+/// checkpoint restores as a simulation (`Simulation::restore`) of the soak's box, force,
+/// integrator and bodies.
 #[test]
 fn soak_killed_and_restarted_reports_what_the_whole_soak_reports() {
     use dpd_core::bodies::SpringColloids;
+    use dpd_core::forces::PairKernel;
     use dpd_core::prelude::*;
     let dir = std::env::temp_dir().join(format!("dpd-core-soak-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
@@ -409,7 +420,17 @@ fn soak_killed_and_restarted_reports_what_the_whole_soak_reports() {
         assert!(!err.contains("panicked"), "{err}");
         code
     };
-    assert_eq!(go("whole", &[]), Some(0));
+    // a checkpoint holds the names of the files its run writes (the writers' and the
+    // checkpointer's states): the whole soak writes where the killed one will, and its files
+    // are moved aside
+    assert_eq!(go("killed", &[]), Some(0));
+    for ext in ["ckpt", "json", "csv", "gsd"] {
+        std::fs::rename(
+            path(&format!("killed.{ext}")),
+            path(&format!("whole.{ext}")),
+        )
+        .expect("move the whole soak's files");
+    }
     assert_eq!(go("killed", &["--stop-after-steps", "2500"]), Some(3));
     let restart = path("killed.ckpt");
     assert_eq!(
@@ -446,17 +467,22 @@ fn soak_killed_and_restarted_reports_what_the_whole_soak_reports() {
         frames("whole") == frames("killed"),
         "the trajectories differ"
     );
-    // the soak's checkpoint is a simulation's
+    // the soak's checkpoint is a simulation's: a sheared 2D box, the paper's force, velocity
+    // Verlet and spring colloids
     let c = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).expect("coefficients");
-    let force: Dpd<WeightSHalf, Uniform> = Dpd::new(WeightSHalf, Uniform(c), 1.0).expect("force");
-    let sim =
-        SimulationBuilder::<D2, LeesEdwards<D2>, _, GrootWarren, SpringColloids<D2>>::restore_file(
-            path("whole.ckpt"),
-            force,
-        )
-        .expect("restore")
-        .build()
-        .expect("build");
+    let force: Dpd<WeightSHalf, OneSpecies> =
+        Dpd::new(WeightSHalf, OneSpecies(c), 1.0).expect("force");
+    let sim = Simulation::<D2>::restore(path("whole.ckpt")).expect("restore");
+    assert!(matches!(sim.boundary(), SimBox::LeesEdwards(_)));
+    assert_eq!(
+        sim.interactions().kernel().spec(),
+        PairKernel::<D2>::spec(&force)
+    );
+    assert_eq!(
+        sim.integrator().kind(),
+        Integrator::<D2>::kind(&VelocityVerlet)
+    );
+    assert!(sim.bodies_as::<SpringColloids<D2>>().is_some());
     assert_eq!(sim.step_count(), 3000);
     let _ = std::fs::remove_dir_all(&dir);
 }
