@@ -16,6 +16,7 @@ mod errors;
 mod examples_bin;
 mod extension;
 mod observe_rdf;
+mod paper_output;
 mod rheology;
 mod scenes;
 mod spheres;

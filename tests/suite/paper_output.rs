@@ -1,5 +1,5 @@
 //! The main job's output holds only finite numbers: `paper --steps 300` (the built example
-//! binary, as `tests/cli.rs` runs it) writes CSV files, a JSON file and `summary.md` in which
+//! binary, as `tests/suite/cli.rs` runs it) writes CSV files, a JSON file and `summary.md` in which
 //! no number is NaN or infinite, a missing value is said in words (an empty CSV cell with a
 //! note, `null` with a `_reason` key in JSON), and the summary opens with its five-line
 //! verdict. 300 steps per run give error bars of one sample per block and dilute fits that
@@ -13,8 +13,7 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-mod examples_bin;
-use examples_bin::binary;
+use crate::examples_bin::binary;
 
 /// Every token of `text` that reads as a number but is not finite (`NaN`, `inf`, `-inf`,
 /// `1e999`), with its line.
