@@ -310,7 +310,19 @@ impl<D: Dim> Operation<D> for Checkpointer {
         false
     }
 
-    crate::whole_state!();
+    fn save(&self) -> Result<Option<Vec<u8>>> {
+        super::encode(self).map(Some)
+    }
+
+    /// Takes the saved interval but keeps its own file: a run continued with
+    /// [`Simulation::continue_from`] checkpoints where its program says, not over the file it
+    /// was restarted from ([`Simulation::restore`], which re-creates the checkpointer from
+    /// the file alone, keeps the saved one).
+    fn load(&mut self, bytes: &[u8], _step: u64) -> Result<()> {
+        let saved: Self = super::decode(bytes, "checkpoint")?;
+        self.every = saved.every;
+        Ok(())
+    }
 
     fn act(&mut self, _s: &Snapshot<'_, D>) -> Result<Flow> {
         Ok(Flow::Checkpoint(self.path.clone()))
