@@ -210,6 +210,13 @@ impl<D: Dim> Particles<D> {
         Some((r, self.vel[k] + shift))
     }
 
+    /// Replace every position (storage order; the caller checked the length), as a new
+    /// particle set version: a neighbour list built before is stale.
+    pub(crate) fn replace_positions(&mut self, positions: &[Vect<D>]) {
+        self.pos.copy_from_slice(positions);
+        self.version = next_version();
+    }
+
     /// Velocities, in storage order.
     pub fn velocities(&self) -> &[Vect<D>] {
         &self.vel

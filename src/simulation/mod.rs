@@ -772,6 +772,66 @@ impl<D: Dim> Simulation<D> {
         &mut self.particles
     }
 
+    /// Put the particles at `positions` (storage order, as [`Particles::positions`] lists
+    /// them, each inside the box) and compute the forces there afresh, as
+    /// [`SimulationBuilder::build`] does: the bodies' preparation (a frozen body places its
+    /// constituents rigidly again), the neighbour list rebuilt, the forces and the virial of
+    /// the current step. Velocities, the step count and the operations are kept. What a
+    /// program that moves particles between runs calls (the Python package's
+    /// `state.positions`).
+    ///
+    /// Errors, with the state left as it was: [`DpdError::LengthMismatch`] for a length other
+    /// than the particle count, [`DpdError::ParticleOutsideBox`] for a position outside the
+    /// box or not finite.
+    ///
+    /// ```
+    /// use dpd_core::prelude::*;
+    ///
+    /// let boundary = Periodic::<D2>::cube(6.0)?;
+    /// let particles = Particles::random_fluid(&boundary, 144, 1.0, 1.0, 4)?;
+    /// let mut sim = SimulationBuilder::new(boundary, particles, PaperDpd::paper(1.0)?).build()?;
+    /// let mut moved = sim.particles().positions().to_vec();
+    /// let id = sim.particles().ids()[0];
+    /// moved[0] = glam::DVec2::new(3.0, 3.0);
+    /// sim.set_positions(&moved)?;
+    /// // the rebuilt list may reorder the storage: find the particle by its id
+    /// let k = sim.particles().index_of(id).expect("a particle of this id");
+    /// assert_eq!(sim.particles().positions()[k], glam::DVec2::new(3.0, 3.0));
+    /// moved[0] = glam::DVec2::new(7.0, 3.0);
+    /// assert!(sim.set_positions(&moved).is_err());
+    /// sim.run(10)?;
+    /// # Ok::<(), dpd_core::DpdError>(())
+    /// ```
+    pub fn set_positions(&mut self, positions: &[Vect<D>]) -> Result<()> {
+        if positions.len() != self.particles.len() {
+            return Err(DpdError::LengthMismatch {
+                name: "positions",
+                found: positions.len(),
+                expected: self.particles.len(),
+            });
+        }
+        if let Some((k, r)) = positions
+            .iter()
+            .enumerate()
+            .find(|(_, &r)| !self.boundary.contains(r))
+        {
+            return Err(DpdError::ParticleOutsideBox {
+                index: self.particles.id[k] as usize,
+                position: format!("{r}"),
+            });
+        }
+        self.particles.replace_positions(positions);
+        let threads = self.step_threads();
+        self.interactions.set_threads(threads);
+        let pool = self.pool.clone();
+        pool.install(|| {
+            let (integrator, parts) = self.split(true, threads);
+            integrator.prepare(parts)
+        })?;
+        self.update_body_states();
+        Ok(())
+    }
+
     /// The bodies.
     pub fn bodies(&self) -> &dyn BodyHooks<D> {
         &*self.bodies
