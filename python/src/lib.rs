@@ -38,5 +38,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(study::hydrodynamic_radius, m)?)?;
     m.add_function(wrap_pyfunction!(study::run_scene, m)?)?;
     m.add_function(wrap_pyfunction!(study::ring_for_hydrodynamic_radius, m)?)?;
+    m.add_function(wrap_pyfunction!(panic_for_tests, m)?)?;
     Ok(())
+}
+
+/// For the tests: a Rust panic inside an entry point (it must reach Python as RuntimeError,
+/// not PanicException).
+#[pyfunction]
+#[pyo3(name = "_panic_for_tests")]
+fn panic_for_tests(message: &str) -> PyResult<()> {
+    errors::guard(|| panic!("{message}"))
 }

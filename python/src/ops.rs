@@ -647,7 +647,6 @@ impl Rheology {
     /// run, or its `(eta_0, stderr)`), both errors propagated: `(value, stderr)`.
     #[pyo3(signature = (fluid, blocks = 20))]
     fn relative_viscosity(&self, fluid: &Bound<'_, PyAny>, blocks: i64) -> PyResult<(f64, f64)> {
-        let eta = self.eta(None, blocks)?;
         let eta0 = if let Ok(r) = fluid.cast::<Rheology>() {
             r.get().eta(None, blocks)?
         } else if let Ok((mean, stderr)) = fluid.extract::<(f64, f64)>() {
@@ -662,6 +661,7 @@ impl Rheology {
                 "a Rheology of the fluid's run, or its viscosity as (value, stderr)",
             ));
         };
+        let eta = self.eta(None, blocks)?;
         Ok(pair(
             dpd_core::rheology::relative_viscosity(eta, eta0).py()?,
         ))
@@ -934,7 +934,24 @@ impl RDF {
 
 impl Spec for RDF {
     fn build<D: RigidDim>(&self, sim: &Simulation<D>) -> PyResult<Box<dyn RustOperation<D>>> {
-        let rdf = RadialDistribution::<D>::new(sim.boundary(), self.dr, self.r_max).py()?;
+        // the library names the range q_max and the bin dq; here they are r_max and dr
+        let rdf = RadialDistribution::<D>::new(sim.boundary(), self.dr, self.r_max).map_err(
+            |e| match e {
+                dpd_core::DpdError::InvalidParameter {
+                    name,
+                    value,
+                    reason,
+                } => value_error(
+                    match name {
+                        "q_max" => "r_max",
+                        "dq" => "dr",
+                        other => other,
+                    },
+                    format!("{value}: {reason}"),
+                ),
+                other => crate::errors::to_py(other),
+            },
+        )?;
         Ok(Box::new(RdfOp {
             every: self.every,
             species: self.species.clone(),

@@ -811,6 +811,20 @@ impl PySim {
         }
     }
 
+    /// For the tests: append an operation that panics when it acts (the run must raise
+    /// RuntimeError, not PanicException, and leave the simulation usable).
+    #[pyo3(name = "_append_panicking_operation")]
+    fn append_panicking_operation(&self, at_step: u64) -> PyResult<()> {
+        guard(|| {
+            let mut eng = self.engine()?;
+            on_engine!(&mut *eng, s => {
+                let name = free_name(s, "python-panic");
+                s.attach(&name, Trigger::at(&[at_step]), PanicAt).py()
+            })?;
+            Ok(())
+        })
+    }
+
     fn __repr__(&self) -> String {
         match self.engine() {
             Ok(e) => on_engine!(&*e, s => {
@@ -865,6 +879,25 @@ fn run_watched(
             .unwrap_or_else(|p| Err(crate::engine::payload_text(&*p)));
         (result, signal)
     })
+}
+
+/// An operation that panics (for the tests of the panic guard).
+#[derive(Debug)]
+struct PanicAt;
+
+impl<D: Dim> RustOperation<D> for PanicAt {
+    fn trigger(&self) -> Trigger {
+        Trigger::default()
+    }
+    fn kind(&self) -> &'static str {
+        "python-panic"
+    }
+    fn act(
+        &mut self,
+        s: &dpd_core::simulation::Snapshot<'_, D>,
+    ) -> dpd_core::Result<dpd_core::simulation::Flow> {
+        panic!("a test operation panicked at step {}", s.step)
+    }
 }
 
 /// The box of a simulation.
