@@ -214,7 +214,7 @@ pub struct Thermo {
 pub fn thermo_of<D: Dim>(p: &Particles<D>, b: &SimBox<D>, measured: &VirialEnergy) -> Thermo {
     let d = D::D;
     let t = pressure_tensor(p, b, measured);
-    let has_constituents = p.species().iter().any(|&s| s == 1);
+    let has_constituents = p.species().contains(&1);
     Thermo {
         kbt: kinetic_temperature(p, b),
         kbt_solvent: kinetic_temperature_where(p, b, |s| s == 0),
@@ -460,10 +460,13 @@ impl<D: Dim> Operation<D> for RdfOp<D> {
     }
 }
 
+/// An operation shared with its Python object.
+pub type SharedBox<D> = Arc<Mutex<Box<dyn Operation<D>>>>;
+
 thread_local! {
     /// The operations [`restore_registry`] rebuilt on this thread, in order.
-    static RESTORED_D2: std::cell::RefCell<Vec<Arc<Mutex<Box<dyn Operation<D2>>>>>> = const { std::cell::RefCell::new(Vec::new()) };
-    static RESTORED_D3: std::cell::RefCell<Vec<Arc<Mutex<Box<dyn Operation<D3>>>>>> = const { std::cell::RefCell::new(Vec::new()) };
+    static RESTORED_D2: std::cell::RefCell<Vec<SharedBox<D2>>> = const { std::cell::RefCell::new(Vec::new()) };
+    static RESTORED_D3: std::cell::RefCell<Vec<SharedBox<D3>>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Where the operations restored in `D` are kept until their Python objects are made.

@@ -6,6 +6,9 @@
 //! Each object holds its settings until it is appended; then it shares the operation with
 //! the simulation (the engine runs it, the object reads it: a sampler's series, a writer's
 //! frame count), during a run too and after it is removed.
+//!
+//! The classes carry Python's names (`GSD`, `XYZ`, `RDF`), acronyms and all.
+#![allow(clippy::upper_case_acronyms)]
 
 use crate::engine::{lock, Held, RdfOp, CALLBACK_KIND, RDF_KIND};
 use crate::errors::{value_error, OrPy};
@@ -117,6 +120,9 @@ fn check_blocks(blocks: i64) -> PyResult<usize> {
     }
     Ok(blocks as usize)
 }
+
+/// Two numpy arrays.
+type Arrays<'py, A> = PyResult<(Bound<'py, A>, Bound<'py, A>)>;
 
 /// `(mean, stderr)`, the error NaN when there is none.
 pub fn pair(e: Estimate) -> (f64, f64) {
@@ -690,11 +696,7 @@ impl Rheology {
     }
     /// The pressure tensor, `(values, stderrs)`: two `dim x dim` arrays.
     #[pyo3(signature = (blocks = 20))]
-    fn pressure_tensor<'py>(
-        &self,
-        py: Python<'py>,
-        blocks: i64,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+    fn pressure_tensor<'py>(&self, py: Python<'py>, blocks: i64) -> Arrays<'py, PyArray2<f64>> {
         let b = check_blocks(blocks)?;
         let (dim, values): (usize, Vec<(f64, f64)>) = read_op!(self.core, Rh2, Rh3, r => {
             let d = if self.dim() == 2 { 2 } else { 3 };
@@ -882,10 +884,7 @@ impl RDF {
         read_op!(self.core, Rdf2, Rdf3, r => r.rdf.samples())
     }
     /// `(r, g)`: the bin centres and `g` there (numpy arrays).
-    fn g<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    fn g<'py>(&self, py: Python<'py>) -> Arrays<'py, PyArray1<f64>> {
         let g: Vec<(f64, f64)> = read_op!(self.core, Rdf2, Rdf3, r => r.rdf.g())?;
         Ok((
             PyArray1::from_vec(py, g.iter().map(|x| x.0).collect()),

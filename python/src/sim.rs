@@ -489,7 +489,7 @@ fn positions_array<'py>(
     s: &StateArrays,
     v: Vec<f64>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    Ok(PyArray1::from_vec(py, v).reshape([s.n, s.dim])?)
+    PyArray1::from_vec(py, v).reshape([s.n, s.dim])
 }
 
 fn thermo_dict<'py>(
