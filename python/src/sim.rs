@@ -484,12 +484,14 @@ fn restore_in<D: Restored>(
     Ok((sim?, restored))
 }
 
+/// An `n x dim` array of `v` (handed over, not copied).
 fn positions_array<'py>(
     py: Python<'py>,
-    s: &StateArrays,
+    n: usize,
+    dim: usize,
     v: Vec<f64>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    PyArray1::from_vec(py, v).reshape([s.n, s.dim])
+    PyArray1::from_vec(py, v).reshape([n, dim])
 }
 
 fn thermo_dict<'py>(
@@ -531,8 +533,9 @@ impl PySim {
     /// every key optional, the defaults the paper's 2D fluid). `run` picks the run of a scene
     /// of several `fractions`; `threads` overrides the scene's (results do not depend on it).
     /// The scene's samplers (`rheology`, and with bodies `diffusion` and `leaks`) act after
-    /// its equilibration, and its `[output]` files (trajectory, log, checkpoint) are written.
-    /// A bad scene raises `SceneError` (a ValueError) naming the key and its line.
+    /// its equilibration, and its `[output]` files (trajectory, log, checkpoint) are written
+    /// (its report files, `json` and `csv`, are the `run` example's: `report()` returns the
+    /// report). A bad scene raises `SceneError` (a ValueError) naming the key and its line.
     #[staticmethod]
     #[pyo3(signature = (text, run = 0, threads = None))]
     fn from_toml(py: Python<'_>, text: &str, run: i64, threads: Option<i64>) -> PyResult<Self> {
@@ -991,8 +994,7 @@ impl State {
                 velocities: false,
                 labels: false,
             })?;
-            let v = s.positions.clone();
-            positions_array(py, &s, v)
+            positions_array(py, s.n, s.dim, s.positions)
         })
     }
 
@@ -1032,8 +1034,7 @@ impl State {
                 velocities: true,
                 labels: false,
             })?;
-            let v = s.velocities.clone();
-            positions_array(py, &s, v)
+            positions_array(py, s.n, s.dim, s.velocities)
         })
     }
 
@@ -1094,11 +1095,12 @@ impl State {
         guard(|| {
             let s = self.sim.get().state_arrays(Fields::ALL)?;
             let d = PyDict::new(py);
-            d.set_item("positions", positions_array(py, &s, s.positions.clone())?)?;
-            d.set_item("velocities", positions_array(py, &s, s.velocities.clone())?)?;
-            d.set_item("ids", PyArray1::from_vec(py, (0..s.n as u32).collect()))?;
-            d.set_item("typeid", PyArray1::from_vec(py, s.typeid.clone()))?;
-            d.set_item("body", PyArray1::from_vec(py, s.body.clone()))?;
+            let (n, dim) = (s.n, s.dim);
+            d.set_item("positions", positions_array(py, n, dim, s.positions)?)?;
+            d.set_item("velocities", positions_array(py, n, dim, s.velocities)?)?;
+            d.set_item("ids", PyArray1::from_vec(py, (0..n as u32).collect()))?;
+            d.set_item("typeid", PyArray1::from_vec(py, s.typeid))?;
+            d.set_item("body", PyArray1::from_vec(py, s.body))?;
             Ok(d)
         })
     }
