@@ -81,16 +81,23 @@ fn slots<D: Dim>(p: &Particles<D>) -> Result<Vec<usize>> {
     let n = p.len();
     let mut slot = vec![usize::MAX; n];
     for (k, &id) in p.ids().iter().enumerate() {
-        let s = slot
-            .get_mut(id as usize)
-            .ok_or(DpdError::InvalidParameter {
-                name: "ids",
-                value: id.to_string(),
-                reason: "particle ids are not 0..N",
-            })?;
-        *s = k;
+        match slot.get_mut(id as usize) {
+            Some(s) => *s = k,
+            None => return Err(not_contiguous(id as usize)),
+        }
     }
-    Ok(slot)
+    match slot.iter().position(|&k| k == usize::MAX) {
+        Some(id) => Err(not_contiguous(id)),
+        None => Ok(slot),
+    }
+}
+
+fn not_contiguous(id: usize) -> DpdError {
+    DpdError::InvalidParameter {
+        name: "ids",
+        value: id.to_string(),
+        reason: "particle ids are not 0..N",
+    }
 }
 
 /// The state arrays of `p` in `b` with the bodies `bodies` (those `fields` asks for).
@@ -109,6 +116,8 @@ pub fn state_of<D: Dim>(
     };
     let ids = p.ids();
     if fields.positions || fields.velocities {
+        // in storage order (sorted by cell), each particle written to its id's row: faster
+        // here than reading in id order
         if fields.positions {
             s.positions = vec![0.0; n * d];
         }
@@ -119,11 +128,7 @@ pub fn state_of<D: Dim>(
         for k in 0..n {
             let id = ids[k] as usize;
             if id >= n {
-                return Err(DpdError::InvalidParameter {
-                    name: "ids",
-                    value: id.to_string(),
-                    reason: "particle ids are not 0..N",
-                });
+                return Err(not_contiguous(id));
             }
             let mut r = pos[k];
             let shift = b.wrap(&mut r);
