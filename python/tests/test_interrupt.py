@@ -48,6 +48,7 @@ def test_sigint_during_run_raises_keyboard_interrupt_within_half_a_second(tmp_pa
         assert line and line[0] == "interrupted", (line, proc.stderr.read())
         latency = float(line[1]) - sent
         assert 0 <= latency < 0.5, latency
+        print(f"SIGINT to KeyboardInterrupt: {1000 * latency:.0f} ms")
         out, err = proc.communicate(timeout=120)
         assert proc.returncode == 0 and out.strip() == "ok", (out, err)
     finally:
