@@ -556,7 +556,7 @@ fn read_csv(text: &str) -> Vec<Row> {
 }
 
 fn json(rows: &[Row]) -> String {
-    let items: Vec<serde_json::Value> = rows
+    let items: Vec<Json> = rows
         .iter()
         .map(|r| {
             let mut j = Json::new();
@@ -585,7 +585,7 @@ fn json(rows: &[Row]) -> String {
                     j.value("stable", &false).str("unstable", what);
                 }
             }
-            j.object()
+            j
         })
         .collect();
     serde_json::to_string_pretty(&items).unwrap_or_default() + "\n"

@@ -12,8 +12,8 @@
 mod common;
 
 use clap::Parser;
-use common::colloid::{from_args, rdf_csv, write_json, ColloidArgs};
-use common::{non_negative, or_fail, progress, write_file, write_json_rows, Json};
+use common::colloid::{from_args, rdf_csv, summary_json, ColloidArgs};
+use common::{non_negative, or_fail, progress, write_file, write_json, Json};
 
 /// Radial distribution of the solvent around one colloid (paper Fig. 4) and exclusion radii.
 #[derive(Parser, Debug)]
@@ -76,10 +76,10 @@ fn main() {
                 r,
                 "g(q) never reached 0.01 (run longer)",
             );
-        write_json(&sum, &mut j);
+        summary_json(&sum, &mut j);
         rows.push(j);
     }
     if let Some(path) = &cli.json {
-        write_json_rows(path, &rows);
+        write_json(path, &rows);
     }
 }

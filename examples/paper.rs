@@ -288,8 +288,8 @@ fn main() {
         sum3.sum_rms[0], sum3.sum_rms[1], sum3.kbt_constituents, sum3.kbt_solvent, sum3.kbt_domain
     );
     let mut j3 = Json::new();
-    colloid::write_json(&sum3, &mut j3);
-    json.value("fig3", &j3.object());
+    colloid::summary_json(&sum3, &mut j3);
+    json.value("fig3", &j3);
     // Figs. 3 and 4 run together
     let mut took = vec![("Figs. 3 and 4", started.elapsed().as_secs_f64())];
 
@@ -324,7 +324,7 @@ fn main() {
         "## Fig. 5: kBT error under shear (kBT = 1, U = 0.5, rate 0.05)\n\n![Fig. 5](fig5_temperature.svg)\n\nThe paper shows the spring model's domain kBT much closer to the target than the frozen model's at every phi (values only in its plot).\n\n{}",
         fig::temperature_markdown(&rows5)
     );
-    json.value("fig5", &rows_array(&fig::temperature_json(&rows5)));
+    json.value("fig5", &fig::temperature_json(&rows5));
     took.push(("Fig. 5", started.elapsed().as_secs_f64()));
 
     // Fig. 6, each kBT at its rates
@@ -340,7 +340,11 @@ fn main() {
             &r,
         ));
     }
-    let (rel, radii) = fig::relative(&points, s6.s.area(), cli.dilute_max);
+    let (rel, radii) = or_fail(dpd_core::study::relative(
+        &points,
+        s6.s.area(),
+        cli.dilute_max,
+    ));
     fig::viscosity_write(
         &out,
         &rel,
@@ -356,11 +360,8 @@ fn main() {
         fig::viscosity_markdown(&rel, &radii),
         fig::rate_check(&rel)
     );
-    json.value("fig6", &rows_array(&fig::viscosity_json(&rel)));
-    json.value(
-        "fig6_hydrodynamic",
-        &rows_array(&fig::hydrodynamic_json(&radii)),
-    );
+    json.value("fig6", &fig::viscosity_json(&rel));
+    json.value("fig6_hydrodynamic", &fig::hydrodynamic_json(&radii));
     progress::finish();
     took.push(("Fig. 6", started.elapsed().as_secs_f64()));
 
@@ -581,10 +582,6 @@ fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, Stri
         each.join(", ")
     );
     (a, b)
-}
-
-fn rows_array(rows: &[Json]) -> Vec<serde_json::Value> {
-    rows.iter().map(Json::object).collect()
 }
 
 /// Fig. 3: CSV of the spring-force series and a two-panel SVG (one constituent, the body sum).

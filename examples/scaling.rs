@@ -280,6 +280,6 @@ fn main() {
                 j
             })
             .collect();
-        common::write_json_rows(&path, &rows);
+        common::write_json(&path, &rows);
     }
 }

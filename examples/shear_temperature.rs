@@ -18,7 +18,7 @@ mod common;
 
 use clap::Parser;
 use common::figures::{self as fig, Study, SuspensionArgs};
-use common::{fail, fraction_list, progress, write_json_rows, List};
+use common::{fail, fraction_list, progress, write_json, List};
 use dpd_core::bodies::BodyModel;
 
 /// Paper Fig. 5: kBT error of a sheared suspension against its area fraction.
@@ -75,6 +75,6 @@ fn main() {
         fig::temperature_write(dir, &rows, &caption).unwrap_or_else(|e| fail(&e));
     }
     if let Some(path) = &out.json {
-        write_json_rows(path, &fig::temperature_json(&rows));
+        write_json(path, &fig::temperature_json(&rows));
     }
 }

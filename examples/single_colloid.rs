@@ -9,7 +9,7 @@
 mod common;
 
 use clap::Parser;
-use common::colloid::{from_args, spring_csv, write_json, ColloidArgs};
+use common::colloid::{from_args, spring_csv, summary_json, ColloidArgs};
 use common::{non_negative, or_fail, progress, write_file, Json};
 
 /// One colloid in the paper's DPD fluid (Fig. 3): spring forces and temperatures.
@@ -69,7 +69,7 @@ fn main() {
             .num("kbt_target", s.kbt)
             .num("dt", s.dt)
             .int("steps", s.steps);
-        write_json(&sum, &mut j);
+        summary_json(&sum, &mut j);
         j.write(path);
     }
 }

@@ -20,8 +20,8 @@ mod common;
 
 use clap::Parser;
 use common::figures::{self as fig, Study, SuspensionArgs};
-use common::{fail, fraction_list, nonzero_list, positive, positive_list, progress};
-use common::{write_json_rows, List};
+use common::{fail, fraction_list, nonzero_list, or_fail, positive, positive_list, progress};
+use common::{write_json, List};
 use dpd_core::bodies::BodyModel;
 
 /// Paper Fig. 6: relative viscosity of a sheared suspension, phi from the exclusion and the
@@ -82,7 +82,11 @@ fn main() {
     if !common::is_root() {
         return;
     }
-    let (rel, radii) = fig::relative(&points, s.s.area(), cli.dilute_max);
+    let (rel, radii) = or_fail(dpd_core::study::relative(
+        &points,
+        s.s.area(),
+        cli.dilute_max,
+    ));
     println!("{}", fig::viscosity_markdown(&rel, &radii));
     println!("{}", fig::rate_check(&rel));
     if let Some(dir) = &out.out {
@@ -90,6 +94,6 @@ fn main() {
         fig::viscosity_write(dir, &rel, &caption).unwrap_or_else(|e| fail(&e));
     }
     if let Some(path) = &out.json {
-        write_json_rows(path, &fig::viscosity_json(&rel));
+        write_json(path, &fig::viscosity_json(&rel));
     }
 }

@@ -5,6 +5,7 @@ use super::{fail, or_fail, positive, Json, Sampling, ThreadsArg};
 use clap::Args;
 use dpd_core::bodies::{BodyModel, LayoutKind};
 use dpd_core::study::colloid::{Measured, OneColloid, Summary};
+use dpd_core::DpdError;
 use std::fmt::Write as _;
 
 /// The flags of the one-colloid examples (the production length, `--steps`, is each
@@ -53,7 +54,7 @@ pub fn from_args(a: &ColloidArgs, kbt: f64, steps: u64, rdf: bool) -> OneColloid
     };
     match s.scene().validate() {
         // one colloid: too few particles for it is the density's fault
-        Err(dpd_core::DpdError::InvalidParameter {
+        Err(DpdError::InvalidParameter {
             name: "bodies.count",
             reason,
             ..
@@ -82,7 +83,7 @@ pub fn rdf_csv(m: &Measured) -> String {
 }
 
 /// Add the summary's keys to `j`.
-pub fn write_json(sum: &Summary, j: &mut Json) {
+pub fn summary_json(sum: &Summary, j: &mut Json) {
     j.mean("kbt_solvent", &sum.kbt_solvent)
         .stderr("kbt_solvent_stderr", &sum.kbt_solvent)
         .mean("kbt_constituents", &sum.kbt_constituents)

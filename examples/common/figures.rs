@@ -5,13 +5,13 @@
 
 use super::plot::{write_svg, Mark, Panel, Series};
 use super::{cell, fail, or_fail, pm, pm_est, positive, positive_list, progress, write_file};
-use super::{Json, List, Outputs, Sampling, ThreadsArg, NO_ERROR_BAR};
+use super::{Json, List, Outputs, Sampling, ThreadsArg, NO_ERROR_BAR, NO_SAMPLES};
 use clap::Args;
 use dpd_core::bodies::{BodyModel, LayoutKind};
 use dpd_core::observe::Estimate;
-use dpd_core::rheology::{einstein, krieger_dougherty, quemada, DISK_PACKINGS};
+use dpd_core::rheology::{einstein, fraction_of, krieger_dougherty, quemada, DISK_PACKINGS};
 pub use dpd_core::study::{
-    percent_error, temperature_runs, viscosity_runs, Hydrodynamic, Relative, Suspensions,
+    percent_error, temperature_runs, viscosity_runs, EtaPoint, Hydrodynamic, Relative, Suspensions,
     TemperatureRow,
 };
 use std::fmt::Write as _;
@@ -64,21 +64,23 @@ impl Study {
         if !a.shape.fits(2) {
             fail(&format!("--shape {}: the suspensions are 2D", a.shape));
         }
+        let s = Suspensions {
+            steps: a.steps,
+            equilibrate: a.sampling.equilibrate,
+            box_length: a.l,
+            stiffness: a.stiffness,
+            shape: a.shape,
+            every: a.sampling.sample_every,
+            blocks: a.sampling.blocks(),
+            threads: a.threads.get(),
+            plan: a.files.sweep(10_000),
+            progress: progress::events(),
+            ..Suspensions::paper(a.steps, a.sampling.seed)
+        };
+        let r_eff = a.r_eff.clone().map_or_else(Vec::new, |l| l.0);
         Study {
-            s: Suspensions {
-                steps: a.steps,
-                equilibrate: a.sampling.equilibrate,
-                box_length: a.l,
-                stiffness: a.stiffness,
-                shape: a.shape,
-                every: a.sampling.sample_every,
-                blocks: a.sampling.blocks(),
-                threads: a.threads.get(),
-                plan: a.files.sweep(10_000),
-                progress: progress::events(),
-                ..Suspensions::paper(a.steps, a.sampling.seed)
-            },
-            r_eff: a.r_eff.as_ref().map_or_else(Vec::new, |l| l.0.clone()),
+            s,
+            r_eff,
             rdf_steps: a.rdf_steps,
         }
     }
@@ -95,22 +97,61 @@ impl Study {
 
     /// Where r_eff comes from, for the printout.
     pub fn r_eff_source(&self) -> &'static str {
-        if self.r_eff.is_empty() {
-            "measured"
-        } else {
-            "given"
+        match self.r_eff.is_empty() {
+            true => "measured",
+            false => "given",
         }
     }
 
     /// Steps one r_eff measurement takes (0 when given by a flag, or when the caller measures
     /// it, `rdf_steps = 0`, as `paper` does in its Fig. 4).
     pub fn rdf_cost(&self) -> u64 {
-        if self.r_eff.is_empty() && self.rdf_steps > 0 {
-            self.rdf_steps + 1000
-        } else {
-            0
+        match self.r_eff.is_empty() && self.rdf_steps > 0 {
+            true => self.rdf_steps + 1000,
+            false => 0,
         }
     }
+}
+
+/// One column of a figure's table: its header and its cell of a row.
+type Col<R> = (&'static str, fn(&R) -> String);
+
+/// `rows` as a markdown table (`md`) or as CSV, a column per entry of `cols`.
+fn table<R>(rows: &[R], cols: &[Col<R>], md: bool) -> String {
+    let line = |cells: Vec<String>| match md {
+        true => format!("| {} |\n", cells.join(" | ")),
+        false => cells.join(",") + "\n",
+    };
+    let mut t = line(cols.iter().map(|c| c.0.to_string()).collect());
+    if md {
+        t += &format!("|{}\n", "---|".repeat(cols.len()));
+    }
+    for r in rows {
+        t += &line(cols.iter().map(|c| (c.1)(r)).collect());
+    }
+    t
+}
+
+/// A CSV row's note: the texts whose condition holds, joined with "; ".
+fn note(parts: &[(bool, &str)]) -> String {
+    let held: Vec<&str> = parts.iter().filter(|p| p.0).map(|p| p.1).collect();
+    held.join("; ")
+}
+
+/// The mean of `e` for a CSV cell (empty without samples).
+fn mean_cell(e: &Estimate) -> String {
+    cell(Some(e.mean).filter(|_| e.blocks > 0))
+}
+
+/// The values of `key` in order of first appearance.
+fn distinct<R, K: PartialEq>(rows: &[R], key: impl Fn(&R) -> K) -> Vec<K> {
+    let mut keys = Vec::new();
+    for k in rows.iter().map(key) {
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    keys
 }
 
 /// Steps the Fig. 5 study takes (for the progress bar).
@@ -129,8 +170,14 @@ pub fn temperature_study(
     let rows = or_fail(dpd_core::study::temperature_study(
         s, kbt, r_eff, models, phis,
     ));
-    for row in &rows {
-        progress::println(&temperature_line(row));
+    for r in &rows {
+        let [d, s, c] = errors_text(r);
+        progress::println(&format!(
+            "{:<20} phi {:.3} ({:>2} colloids): kBT error (%) domain {d}, solvent {s}, constituents {c}",
+            r.model.name(),
+            r.phi,
+            r.n_colloids,
+        ));
     }
     rows
 }
@@ -138,7 +185,7 @@ pub fn temperature_study(
 /// `"+x.xx ± y.yy"` percent error of `e` (or the error and why it has no error bar).
 fn percent_text(e: Estimate, target: f64) -> String {
     match percent_error(e, target) {
-        _ if e.blocks == 0 => super::NO_SAMPLES.into(),
+        _ if e.blocks == 0 => NO_SAMPLES.into(),
         (p, Some(se)) => format!("{p:+.2} ± {se:.2}"),
         (p, None) => format!("{p:+.2} ({NO_ERROR_BAR})"),
     }
@@ -146,159 +193,120 @@ fn percent_text(e: Estimate, target: f64) -> String {
 
 /// The (domain, solvent, constituents) percent errors of a row as text, "-" without bodies.
 fn errors_text(r: &TemperatureRow) -> [String; 3] {
-    let c = if r.n_colloids > 0 {
-        percent_text(r.constituents, r.kbt_target)
-    } else {
-        "-".into()
+    let c = match r.n_colloids {
+        0 => "-".into(),
+        _ => percent_text(r.constituents, r.kbt_target),
     };
-    [
-        percent_text(r.domain, r.kbt_target),
-        percent_text(r.solvent, r.kbt_target),
-        c,
-    ]
-}
-
-fn temperature_line(r: &TemperatureRow) -> String {
-    let [d, s, c] = errors_text(r);
-    format!(
-        "{:<20} phi {:.3} ({:>2} colloids): kBT error (%) domain {d}, solvent {s}, constituents {c}",
-        r.model.name(),
-        r.phi,
-        r.n_colloids,
-    )
+    let t = r.kbt_target;
+    [percent_text(r.domain, t), percent_text(r.solvent, t), c]
 }
 
 /// The Fig. 5 rows as a markdown table.
 pub fn temperature_markdown(rows: &[TemperatureRow]) -> String {
-    let mut t = String::from(
-        "| model | phi | colloids | kBT domain | error domain % | error solvent % | error constituents % |\n|---|---|---|---|---|---|---|\n",
-    );
-    for r in rows {
-        let [d, s, c] = errors_text(r);
-        let _ = writeln!(
-            t,
-            "| {} | {:.3} | {} | {} | {d} | {s} | {c} |",
-            r.model.name(),
-            r.phi,
-            r.n_colloids,
-            pm_est(&r.domain, 4),
-        );
-    }
-    t
+    let cols: [Col<TemperatureRow>; 7] = [
+        ("model", |r| r.model.name().into()),
+        ("phi", |r| format!("{:.3}", r.phi)),
+        ("colloids", |r| r.n_colloids.to_string()),
+        ("kBT domain", |r| pm_est(&r.domain, 4)),
+        ("error domain %", |r| errors_text(r)[0].clone()),
+        ("error solvent %", |r| errors_text(r)[1].clone()),
+        ("error constituents %", |r| errors_text(r)[2].clone()),
+    ];
+    table(rows, &cols, true)
 }
 
 /// One JSON object per Fig. 5 row.
 pub fn temperature_json(rows: &[TemperatureRow]) -> Vec<Json> {
-    rows.iter()
-        .map(|r| {
-            let (p, se) = percent_error(r.domain, r.kbt_target);
-            let (ps, ses) = percent_error(r.solvent, r.kbt_target);
-            let (pc, sec) = percent_error(r.constituents, r.kbt_target);
-            let mut j = Json::new();
-            j.num("phi", r.phi)
-                .num("kbt_target", r.kbt_target)
-                .str("model", r.model.name())
-                .mean("kbt_domain", &r.domain)
-                .num("kbt_error_percent", p)
-                .opt("kbt_error_stderr", se, NO_ERROR_BAR)
-                .int("n_colloids", r.n_colloids as u64)
-                .num("kbt_solvent_error_percent", ps)
-                .opt("kbt_solvent_error_stderr", ses, NO_ERROR_BAR);
-            if r.n_colloids > 0 {
-                j.num("kbt_constituents_error_percent", pc).opt(
-                    "kbt_constituents_error_stderr",
-                    sec,
-                    NO_ERROR_BAR,
-                );
-            }
-            j
-        })
-        .collect()
+    let json = |r: &TemperatureRow| {
+        let mut j = Json::new();
+        j.num("phi", r.phi)
+            .num("kbt_target", r.kbt_target)
+            .str("model", r.model.name())
+            .mean("kbt_domain", &r.domain)
+            .int("n_colloids", r.n_colloids as u64);
+        let groups = [
+            ("kbt", r.domain),
+            ("kbt_solvent", r.solvent),
+            ("kbt_constituents", r.constituents),
+        ];
+        // the constituents' only with bodies
+        for (k, e) in &groups[..2 + usize::from(r.n_colloids > 0)] {
+            let (p, se) = percent_error(*e, r.kbt_target);
+            j.num(&format!("{k}_error_percent"), p).opt(
+                &format!("{k}_error_stderr"),
+                se,
+                NO_ERROR_BAR,
+            );
+        }
+        j
+    };
+    rows.iter().map(json).collect()
 }
 
 /// `fig5_temperature.csv` and `fig5_temperature.svg` in `dir`.
 pub fn temperature_write(dir: &str, rows: &[TemperatureRow], caption: &str) -> Result<(), String> {
-    let mut csv = String::from(
-        "model,phi,n_colloids,kbt_target,kbt_domain,kbt_domain_stderr,kbt_solvent,kbt_solvent_stderr,kbt_constituents,kbt_constituents_stderr,note\n",
-    );
-    for r in rows {
-        let has = r.n_colloids > 0;
-        let mean = |e: &Estimate, on: bool| cell(Some(e.mean).filter(|_| on && e.blocks > 0));
-        let err = |e: &Estimate, on: bool| cell(e.stderr.filter(|_| on));
-        let mut notes = Vec::new();
-        if !has {
-            notes.push("no constituents at phi 0".to_string());
-        }
-        for (what, e, on) in [
-            ("domain", &r.domain, true),
-            ("solvent", &r.solvent, true),
-            ("constituents", &r.constituents, has),
-        ] {
-            if on && e.stderr.is_none() {
-                notes.push(format!("{what}: {NO_ERROR_BAR}"));
-            }
-        }
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            r.model.name(),
-            r.phi,
-            r.n_colloids,
-            r.kbt_target,
-            mean(&r.domain, true),
-            err(&r.domain, true),
-            mean(&r.solvent, true),
-            err(&r.solvent, true),
-            mean(&r.constituents, has),
-            err(&r.constituents, has),
-            notes.join("; ")
-        );
-    }
-    write_file(dir, "fig5_temperature.csv", &csv);
-    let mut models: Vec<BodyModel> = Vec::new();
-    for r in rows {
-        if !models.contains(&r.model) {
-            models.push(r.model);
-        }
-    }
+    let cols: [Col<TemperatureRow>; 11] = [
+        ("model", |r| r.model.name().into()),
+        ("phi", |r| r.phi.to_string()),
+        ("n_colloids", |r| r.n_colloids.to_string()),
+        ("kbt_target", |r| r.kbt_target.to_string()),
+        ("kbt_domain", |r| mean_cell(&r.domain)),
+        ("kbt_domain_stderr", |r| cell(r.domain.stderr)),
+        ("kbt_solvent", |r| mean_cell(&r.solvent)),
+        ("kbt_solvent_stderr", |r| cell(r.solvent.stderr)),
+        ("kbt_constituents", |r| match r.n_colloids {
+            0 => String::new(),
+            _ => mean_cell(&r.constituents),
+        }),
+        ("kbt_constituents_stderr", |r| {
+            cell(r.constituents.stderr.filter(|_| r.n_colloids > 0))
+        }),
+        ("note", |r| {
+            let (has, none) = (r.n_colloids > 0, |e: &Estimate| e.stderr.is_none());
+            note(&[
+                (!has, "no constituents at phi 0"),
+                (none(&r.domain), &format!("domain: {NO_ERROR_BAR}")),
+                (none(&r.solvent), &format!("solvent: {NO_ERROR_BAR}")),
+                (
+                    has && none(&r.constituents),
+                    &format!("constituents: {NO_ERROR_BAR}"),
+                ),
+            ])
+        }),
+    ];
+    write_file(dir, "fig5_temperature.csv", &table(rows, &cols, false));
+    let models = distinct(rows, |r| r.model);
     type Pick = fn(&TemperatureRow) -> Estimate;
     let parts: [(&str, Pick); 3] = [
         ("whole domain", |r| r.domain),
         ("solvent", |r| r.solvent),
         ("constituents", |r| r.constituents),
     ];
-    let panels: Vec<Panel> = parts
-        .iter()
-        .map(|(what, pick)| {
-            let mut p = Panel::new(
-                format!("Fig. 5: kBT error, {what} ({caption})"),
-                "area fraction phi (exclusion radius)",
-                "error of kBT (%)",
-            );
-            for (c, m) in models.iter().enumerate() {
-                let mut s = Series::new(m.name(), Mark::Points, c);
-                s.points = rows
-                    .iter()
-                    .filter(|r| r.model == *m && (r.n_colloids > 0 || *what != "constituents"))
-                    .map(|r| {
-                        // no error bar is drawn as none
-                        let (e, se) = percent_error(pick(r), r.kbt_target);
-                        (r.phi, e, se.unwrap_or(0.0))
-                    })
-                    .collect();
-                p.series.push(s);
-            }
-            p.series
-                .push(Series::curve("exact", Mark::Dashed, 7, (0.0, 0.4), |_| 0.0));
-            p
-        })
-        .collect();
-    write_svg(
-        &format!("{dir}/fig5_temperature.svg"),
-        &panels,
-        3,
-        (560, 420),
-    )
+    let panel = |(what, pick): &(&str, Pick)| {
+        let mut p = Panel::new(
+            format!("Fig. 5: kBT error, {what} ({caption})"),
+            "area fraction phi (exclusion radius)",
+            "error of kBT (%)",
+        );
+        for (c, m) in models.iter().enumerate() {
+            let mut s = Series::new(m.name(), Mark::Points, c);
+            s.points = (rows.iter())
+                .filter(|r| r.model == *m && (r.n_colloids > 0 || *what != "constituents"))
+                .map(|r| {
+                    // no error bar is drawn as none
+                    let (e, se) = percent_error(pick(r), r.kbt_target);
+                    (r.phi, e, se.unwrap_or(0.0))
+                })
+                .collect();
+            p.series.push(s);
+        }
+        p.series
+            .push(Series::curve("exact", Mark::Dashed, 7, (0.0, 0.4), |_| 0.0));
+        p
+    };
+    let panels: Vec<Panel> = parts.iter().map(panel).collect();
+    let path = format!("{dir}/fig5_temperature.svg");
+    write_svg(&path, &panels, 3, (560, 420))
 }
 
 /// `r_h ± se` as text, or why there is none.
@@ -326,7 +334,7 @@ pub fn viscosity_study(
     rates: &[f64],
     phis: &[f64],
     r_eff: &[f64],
-) -> Vec<dpd_core::study::EtaPoint> {
+) -> Vec<EtaPoint> {
     let points = or_fail(dpd_core::study::viscosity_study(
         s, model, kbts, rates, phis, r_eff,
     ));
@@ -340,26 +348,12 @@ pub fn viscosity_study(
             p.kbt,
             p.rate,
             p.n_colloids,
-            or_fail(dpd_core::rheology::fraction_of(2, p.n_colloids, p.r_eff, s.area())),
+            or_fail(fraction_of(2, p.n_colloids, p.r_eff, s.area())),
             pm_est(&p.eta, 3),
             pm_est(&p.kbt_domain, 4),
         ));
     }
     points
-}
-
-/// Relative viscosities and hydrodynamic radii ([`dpd_core::study::relative`]).
-pub fn relative(
-    points: &[dpd_core::study::EtaPoint],
-    area: f64,
-    dilute_max: f64,
-) -> (Vec<Relative>, Vec<Hydrodynamic>) {
-    or_fail(dpd_core::study::relative(points, area, dilute_max))
-}
-
-/// A reference curve at `phi`, or NaN where it is not defined (the plot drops those points).
-fn curve(r: dpd_core::Result<f64>) -> f64 {
-    r.unwrap_or(f64::NAN)
 }
 
 /// A reference curve's value for a table cell, or "undefined" (beyond its maximum packing).
@@ -398,181 +392,145 @@ pub fn viscosity_json(rel: &[Relative]) -> Vec<Json> {
 /// JSON rows of the hydrodynamic radii: `r_h` and its error, `null` and a reason where the fit
 /// failed.
 pub fn hydrodynamic_json(radii: &[Hydrodynamic]) -> Vec<Json> {
-    radii
-        .iter()
-        .map(|h| {
-            let mut j = Json::new();
-            j.num("kbt", h.kbt)
-                .num("shear_rate", h.rate)
-                .num("r_eff", h.r_eff);
-            match &h.fit {
-                Ok((r, se)) => j.num("r_h", *r).opt("r_h_stderr", *se, NO_ERROR_BAR),
-                Err(why) => j.opt("r_h", None, why).opt("r_h_stderr", None, why),
-            };
-            j.int("fit_points", h.points as u64)
-                .str("defines_phi_h", h.unused.as_deref().unwrap_or("yes"));
-            j
-        })
-        .collect()
+    let json = |h: &Hydrodynamic| {
+        let mut j = Json::new();
+        j.num("kbt", h.kbt)
+            .num("shear_rate", h.rate)
+            .num("r_eff", h.r_eff)
+            .int("fit_points", h.points as u64)
+            .str("defines_phi_h", h.unused.as_deref().unwrap_or("yes"));
+        match &h.fit {
+            Ok((r, se)) => j.num("r_h", *r).opt("r_h_stderr", *se, NO_ERROR_BAR),
+            Err(why) => j.opt("r_h", None, why).opt("r_h_stderr", None, why),
+        };
+        j
+    };
+    radii.iter().map(json).collect()
 }
 
 /// `eta_r ± se` as a table cell ("1 (reference)" for the fluid).
 fn eta_r_text(r: &Relative) -> String {
-    if r.is_reference() {
-        "1 (reference)".into()
-    } else {
-        pm(r.eta_r, r.eta_r_stderr, 3)
+    match r.is_reference() {
+        true => "1 (reference)".into(),
+        false => pm(r.eta_r, r.eta_r_stderr, 3),
     }
 }
 
 /// Markdown tables: relative viscosity by run, and the hydrodynamic radii.
 pub fn viscosity_markdown(rel: &[Relative], radii: &[Hydrodynamic]) -> String {
-    let mut t = String::from(
-        "| kBT | rate | colloids | phi_ex | phi_h | eta | eta_r | Einstein(phi_ex) | KD 0.82 (phi_ex) |\n|---|---|---|---|---|---|---|---|---|\n",
-    );
-    for r in rel {
-        let _ = writeln!(
-            t,
-            "| {} | {} | {} | {:.3} | {} | {} | {} | {} | {} |",
-            r.p.kbt,
-            r.p.rate,
-            r.p.n_colloids,
-            r.phi_ex,
-            r.phi_h.map_or("-".into(), |x| format!("{x:.3}")),
-            pm_est(&r.p.eta, 3),
-            eta_r_text(r),
-            curve_text(einstein(r.phi_ex, 2)),
+    let runs: [Col<Relative>; 9] = [
+        ("kBT", |r| r.p.kbt.to_string()),
+        ("rate", |r| r.p.rate.to_string()),
+        ("colloids", |r| r.p.n_colloids.to_string()),
+        ("phi_ex", |r| format!("{:.3}", r.phi_ex)),
+        ("phi_h", |r| {
+            r.phi_h.map_or("-".into(), |x| format!("{x:.3}"))
+        }),
+        ("eta", |r| pm_est(&r.p.eta, 3)),
+        ("eta_r", eta_r_text),
+        ("Einstein(phi_ex)", |r| curve_text(einstein(r.phi_ex, 2))),
+        ("KD 0.82 (phi_ex)", |r| {
             curve_text(krieger_dougherty(r.phi_ex, DISK_PACKINGS[0], 2.0))
-        );
-    }
-    t.push_str("\n| kBT | rate | r_eff (exclusion) | r_h (dilute Einstein slope) | r_h / r_eff | fit points (phi_ex <=) | defines phi_h |\n|---|---|---|---|---|---|---|\n");
-    for h in radii {
-        let ratio = match &h.fit {
+        }),
+    ];
+    let fits: [Col<Hydrodynamic>; 7] = [
+        ("kBT", |h| h.kbt.to_string()),
+        ("rate", |h| h.rate.to_string()),
+        ("r_eff (exclusion)", |h| format!("{:.2}", h.r_eff)),
+        ("r_h (dilute Einstein slope)", radius_text),
+        ("r_h / r_eff", |h| match &h.fit {
             Ok((r, _)) => format!("{:.2}", r / h.r_eff),
             Err(_) => "-".into(),
-        };
-        let fit_range = if h.points > 0 {
-            format!("{} ({:.3})", h.points, h.phi_ex_max)
-        } else {
-            "none".into()
-        };
-        let _ = writeln!(
-            t,
-            "| {} | {} | {:.2} | {} | {ratio} | {fit_range} | {} |",
-            h.kbt,
-            h.rate,
-            h.r_eff,
-            radius_text(h),
-            h.unused.as_deref().unwrap_or("yes"),
-        );
-    }
-    t
+        }),
+        ("fit points (phi_ex <=)", |h| match h.points {
+            0 => "none".into(),
+            n => format!("{n} ({:.3})", h.phi_ex_max),
+        }),
+        ("defines phi_h", |h| {
+            h.unused.as_deref().unwrap_or("yes").into()
+        }),
+    ];
+    table(rel, &runs, true) + "\n" + &table(radii, &fits, true)
 }
 
 /// `fig6_viscosity.csv` and `fig6_viscosity.svg` (two panels: phi from the exclusion radius and
 /// from the hydrodynamic radius) in `dir`.
 pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(), String> {
-    let mut csv = String::from(
-        "kbt,shear_rate,model,n_colloids,r_eff,phi_exclusion,phi_hydrodynamic,eta,eta_stderr,eta_r,eta_r_stderr,note\n",
-    );
-    for r in rel {
-        let mut notes = Vec::new();
-        if r.is_reference() {
-            notes.push("the reference: eta_r = 1 exactly".to_string());
-        }
-        if r.phi_h.is_none() {
-            notes.push(
-                "no phi_hydrodynamic: no r_h measured to 50 % at this kBT and rate".to_string(),
-            );
-        }
-        if r.p.eta.stderr.is_none() || r.eta_r_stderr.is_none() {
-            notes.push(NO_ERROR_BAR.to_string());
-        }
-        let _ = writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{}",
-            r.p.kbt,
-            r.p.rate,
-            r.p.model.name(),
-            r.p.n_colloids,
-            r.p.r_eff,
-            r.phi_ex,
-            cell(r.phi_h),
-            cell(Some(r.p.eta.mean).filter(|_| r.p.eta.blocks > 0)),
-            cell(r.p.eta.stderr),
-            cell(Some(r.eta_r)),
-            cell(r.eta_r_stderr),
-            notes.join("; ")
-        );
-    }
-    write_file(dir, "fig6_viscosity.csv", &csv);
-    let mut keys: Vec<(f64, f64)> = Vec::new();
-    for r in rel {
-        if !keys.contains(&(r.p.kbt, r.p.rate)) {
-            keys.push((r.p.kbt, r.p.rate));
-        }
-    }
+    let cols: [Col<Relative>; 12] = [
+        ("kbt", |r| r.p.kbt.to_string()),
+        ("shear_rate", |r| r.p.rate.to_string()),
+        ("model", |r| r.p.model.name().into()),
+        ("n_colloids", |r| r.p.n_colloids.to_string()),
+        ("r_eff", |r| r.p.r_eff.to_string()),
+        ("phi_exclusion", |r| r.phi_ex.to_string()),
+        ("phi_hydrodynamic", |r| cell(r.phi_h)),
+        ("eta", |r| mean_cell(&r.p.eta)),
+        ("eta_stderr", |r| cell(r.p.eta.stderr)),
+        ("eta_r", |r| cell(Some(r.eta_r))),
+        ("eta_r_stderr", |r| cell(r.eta_r_stderr)),
+        ("note", |r| {
+            note(&[
+                (r.is_reference(), "the reference: eta_r = 1 exactly"),
+                (
+                    r.phi_h.is_none(),
+                    "no phi_hydrodynamic: no r_h measured to 50 % at this kBT and rate",
+                ),
+                (
+                    r.p.eta.stderr.is_none() || r.eta_r_stderr.is_none(),
+                    NO_ERROR_BAR,
+                ),
+            ])
+        }),
+    ];
+    write_file(dir, "fig6_viscosity.csv", &table(rel, &cols, false));
+    let keys = distinct(rel, |r| (r.p.kbt, r.p.rate));
     type Pick = fn(&Relative) -> Option<f64>;
     let defs: [(&str, Pick); 2] = [
         ("exclusion radius", |r| Some(r.phi_ex)),
         ("hydrodynamic radius", |r| r.phi_h),
     ];
-    let panels: Vec<Panel> = defs
-        .iter()
-        .map(|(what, pick)| {
-            let mut p = Panel::new(
-                format!("Fig. 6: eta(phi)/eta(0), phi from the {what} ({caption})"),
-                &format!("area fraction phi ({what})"),
-                "relative viscosity",
-            );
-            for (c, &(kbt, rate)) in keys.iter().enumerate() {
-                let mut s = Series::new(format!("kBT = {kbt}, rate {rate}"), Mark::Points, c);
-                s.points = rel
-                    .iter()
-                    .filter(|r| r.p.kbt == kbt && r.p.rate == rate)
-                    .filter_map(|r| {
-                        pick(r).map(|phi| (phi, r.eta_r, r.eta_r_stderr.unwrap_or(0.0)))
-                    })
-                    .collect();
-                p.series.push(s);
-            }
-            // the data's range, not its error bars, sets the axes (0.8 to at most 4)
-            let top = rel
-                .iter()
-                .map(|r| r.eta_r)
-                .filter(|x| x.is_finite())
-                .fold(2.0, f64::max)
-                .min(4.0);
-            p.y_range = Some((0.8, top + 0.1));
-            let x1 = rel.iter().filter_map(pick).fold(0.1, f64::max);
-            let range = (0.0, x1);
-            p.series.push(Series::curve(
-                "Einstein 1 + 2 phi",
-                Mark::Line,
-                7,
-                range,
-                |x| curve(einstein(x, 2)),
-            ));
-            for (k, &pm) in DISK_PACKINGS.iter().enumerate() {
-                let mark = if k == 0 { Mark::Line } else { Mark::Dashed };
-                p.series.push(Series::curve(
-                    format!("Krieger-Dougherty, phi_m = {pm}"),
-                    mark,
-                    4,
-                    range,
-                    move |x| curve(krieger_dougherty(x, pm, 2.0)),
-                ));
-                p.series.push(Series::curve(
-                    format!("Quemada, phi_m = {pm}"),
-                    mark,
-                    5,
-                    range,
-                    move |x| curve(quemada(x, pm)),
-                ));
-            }
-            p
-        })
-        .collect();
+    // the data's range, not its error bars, sets the axes (0.8 to at most 4)
+    let finite = rel.iter().map(|r| r.eta_r).filter(|x| x.is_finite());
+    let top = finite.fold(2.0, f64::max).min(4.0);
+    let panel = |(what, pick): &(&str, Pick)| {
+        let mut p = Panel::new(
+            format!("Fig. 6: eta(phi)/eta(0), phi from the {what} ({caption})"),
+            &format!("area fraction phi ({what})"),
+            "relative viscosity",
+        );
+        for (c, &(kbt, rate)) in keys.iter().enumerate() {
+            let mut s = Series::new(format!("kBT = {kbt}, rate {rate}"), Mark::Points, c);
+            s.points = (rel.iter())
+                .filter(|r| r.p.kbt == kbt && r.p.rate == rate)
+                .filter_map(|r| pick(r).map(|phi| (phi, r.eta_r, r.eta_r_stderr.unwrap_or(0.0))))
+                .collect();
+            p.series.push(s);
+        }
+        p.y_range = Some((0.8, top + 0.1));
+        // a reference curve is NaN where it is not defined (the plot drops those points)
+        let range = (0.0, rel.iter().filter_map(pick).fold(0.1, f64::max));
+        let curve = |r: dpd_core::Result<f64>| r.unwrap_or(f64::NAN);
+        let einstein = move |x| curve(einstein(x, 2));
+        p.series.push(Series::curve(
+            "Einstein 1 + 2 phi",
+            Mark::Line,
+            7,
+            range,
+            einstein,
+        ));
+        for (k, &pm) in DISK_PACKINGS.iter().enumerate() {
+            let mark = if k == 0 { Mark::Line } else { Mark::Dashed };
+            let kd = move |x| curve(krieger_dougherty(x, pm, 2.0));
+            let q = move |x| curve(quemada(x, pm));
+            let name = |who: &str| format!("{who}, phi_m = {pm}");
+            p.series
+                .push(Series::curve(name("Krieger-Dougherty"), mark, 4, range, kd));
+            p.series
+                .push(Series::curve(name("Quemada"), mark, 5, range, q));
+        }
+        p
+    };
+    let panels: Vec<Panel> = defs.iter().map(panel).collect();
     write_svg(&format!("{dir}/fig6_viscosity.svg"), &panels, 2, (640, 480))
 }
 
@@ -582,24 +540,19 @@ pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(),
 pub fn rate_check(rel: &[Relative]) -> String {
     let mut t = String::new();
     for r in rel.iter().filter(|r| !r.is_reference()) {
-        let lowest = rel
-            .iter()
+        let lowest = (rel.iter())
             .filter(|o| o.p.kbt == r.p.kbt && o.p.n_colloids == r.p.n_colloids)
             .min_by(|a, b| a.p.rate.total_cmp(&b.p.rate));
-        let Some(low) = lowest else { continue };
-        if low.p.rate == r.p.rate {
+        let Some(low) = lowest.filter(|low| low.p.rate != r.p.rate) else {
             continue;
-        }
+        };
         let diff = r.eta_r - low.eta_r;
-        let se = r
-            .eta_r_stderr
-            .zip(low.eta_r_stderr)
+        let se = (r.eta_r_stderr.zip(low.eta_r_stderr))
             .map(|(a, b)| a.hypot(b))
             .filter(|&s| s > 0.0);
-        let spread = match se {
-            Some(se) => format!("{:.1} standard errors", diff.abs() / se),
-            None => NO_ERROR_BAR.to_string(),
-        };
+        let spread = se.map_or(NO_ERROR_BAR.to_string(), |se| {
+            format!("{:.1} standard errors", diff.abs() / se)
+        });
         let _ = writeln!(
             t,
             "zero-shear check, kBT {} phi_ex {:.3}: eta_r {} at rate {} against {} at rate {}: difference {diff:+.3} ({spread})",

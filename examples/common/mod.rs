@@ -13,39 +13,33 @@ pub mod progress;
 
 use clap::error::ErrorKind;
 use clap::{Args, Parser};
+use dpd_core::integrators::Scheme;
+use dpd_core::observe::Estimate;
 use dpd_core::DpdError;
-
-/// `(rank, ranks)`: `(0, 1)` outside an MPI job.
-pub fn ranks() -> (usize, usize) {
-    dpd_core::study::farm::ranks()
-}
 
 /// Whether this process prints and writes files: rank 0 (every process outside MPI).
 pub fn is_root() -> bool {
-    ranks().0 == 0
+    dpd_core::study::farm::ranks().0 == 0
 }
 
 /// Parse the command line into `T`. `--help` prints the generated help and exits with 0; any
 /// bad flag or value prints one line, `error: ...` naming the flag, and exits with 2, before
 /// any work starts.
 pub fn parse<T: Parser>() -> T {
-    match T::try_parse() {
-        Ok(t) => t,
-        Err(e) => match e.kind() {
-            ErrorKind::DisplayHelp
-            | ErrorKind::DisplayVersion
-            | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-                let _ = e.print();
-                std::process::exit(0)
-            }
-            _ => {
-                let text = e.to_string();
-                let first = text.lines().next().unwrap_or("error: bad command line");
-                eprintln!("{first} (try --help)");
-                std::process::exit(2)
-            }
-        },
-    }
+    T::try_parse().unwrap_or_else(|e| match e.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            std::process::exit(0)
+        }
+        _ => {
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or("error: bad command line");
+            eprintln!("{first} (try --help)");
+            std::process::exit(2)
+        }
+    })
 }
 
 /// Print `error: msg` and exit with status 2.
@@ -54,44 +48,30 @@ pub fn fail(msg: &str) -> ! {
     std::process::exit(2)
 }
 
-/// The flag of a scene key: `run.sample_every` is `--sample-every`.
-pub fn flag_of(key: &str) -> String {
-    let name = key.rsplit('.').next().unwrap_or(key);
-    match name {
+/// The library's error in the words of the command line: a rejected parameter is named by
+/// its flag (`run.sample_every` is `--sample-every`).
+pub fn message(e: &DpdError) -> String {
+    let DpdError::InvalidParameter {
+        name,
+        value,
+        reason,
+    } = e
+    else {
+        return e.to_string();
+    };
+    let flag = match name.rsplit('.').next().unwrap_or(name) {
         "box_length" => "--box".into(),
         "count" | "n_bodies" => "--colloids".into(),
         "fractions" => "--phis".into(),
         "radius" => "--r-eff".into(),
-        "shear_rate" => "--shear-rate".into(),
         other => format!("--{}", other.replace('_', "-")),
-    }
-}
-
-/// The library's error in the words of the command line: a rejected parameter is named by
-/// its flag.
-pub fn message(e: &DpdError) -> String {
-    match e {
-        DpdError::InvalidParameter {
-            name,
-            value,
-            reason,
-        } => format!("{} {value}: {reason}", flag_of(name)),
-        other => other.to_string(),
-    }
+    };
+    format!("{flag} {value}: {reason}")
 }
 
 /// The value, or a one-line error naming the flag and exit status 2.
 pub fn or_fail<T>(r: dpd_core::Result<T>) -> T {
     r.unwrap_or_else(|e| fail(&message(&e)))
-}
-
-/// A number that is finite and `> 0`.
-pub fn positive(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
-        Ok(_) => Err("must be finite and > 0".into()),
-        Err(e) => Err(e.to_string()),
-    }
 }
 
 /// Why a value has no error bar, in the words every table, CSV note and JSON reason uses.
@@ -103,66 +83,65 @@ pub const NO_SAMPLES: &str = "no estimate: no samples";
 /// `mean ± stderr` with `prec` decimals for a table cell, or the mean and, in words, why there
 /// is no error bar; never `NaN` or `inf`.
 pub fn pm(mean: f64, stderr: Option<f64>, prec: usize) -> String {
-    if !mean.is_finite() {
-        return NO_SAMPLES.into();
-    }
     match stderr.filter(|s| s.is_finite()) {
+        _ if !mean.is_finite() => NO_SAMPLES.into(),
         Some(s) => format!("{mean:.prec$} ± {s:.prec$}"),
         None => format!("{mean:.prec$} ({NO_ERROR_BAR})"),
     }
 }
 
 /// An estimate as a table cell (see [`pm`]).
-pub fn pm_est(e: &dpd_core::observe::Estimate, prec: usize) -> String {
-    if e.blocks == 0 {
-        return NO_SAMPLES.into();
+pub fn pm_est(e: &Estimate, prec: usize) -> String {
+    match e.blocks {
+        0 => NO_SAMPLES.into(),
+        _ => pm(e.mean, e.stderr, prec),
     }
-    pm(e.mean, e.stderr, prec)
 }
 
 /// A CSV cell: the number, or empty where there is none or it is not finite (the row's `note`
 /// column says why).
 pub fn cell(x: Option<f64>) -> String {
-    match x.filter(|v| v.is_finite()) {
-        Some(v) => v.to_string(),
-        None => String::new(),
+    x.filter(|v| v.is_finite())
+        .map_or(String::new(), |v| v.to_string())
+}
+
+/// A number that is finite and passes `ok`, else `why`.
+fn number(s: &str, ok: fn(f64) -> bool, why: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(x) if x.is_finite() && ok(x) => Ok(x),
+        Ok(_) => Err(why.into()),
+        Err(e) => Err(e.to_string()),
     }
 }
 
-/// A finite number, else `None` (for [`cell`] and [`Json::opt`]).
-pub fn finite_value(x: f64) -> Option<f64> {
-    Some(x).filter(|v| v.is_finite())
+/// A number that is finite and `> 0`.
+pub fn positive(s: &str) -> Result<f64, String> {
+    number(s, |x| x > 0.0, "must be finite and > 0")
 }
 
 /// A number that is finite and `>= 0`.
 pub fn non_negative(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
-        Ok(_) => Err("must be finite and >= 0".into()),
-        Err(e) => Err(e.to_string()),
-    }
+    number(s, |x| x >= 0.0, "must be finite and >= 0")
 }
 
 /// A finite number.
 pub fn finite(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(x) if x.is_finite() => Ok(x),
-        Ok(_) => Err("must be finite".into()),
-        Err(e) => Err(e.to_string()),
-    }
+    number(s, |_| true, "must be finite")
 }
+
+/// A list of numbers from the command line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct List(pub Vec<f64>);
 
 /// A comma-separated list of numbers, each checked by `each`.
 fn list_of(s: &str, each: fn(&str) -> Result<f64, String>) -> Result<List, String> {
-    let v = s
-        .split(',')
-        .filter(|t| !t.trim().is_empty())
-        .map(|t| each(t.trim()).map_err(|e| format!("`{}`: {e}", t.trim())))
+    let v = (s.split(',').map(str::trim).filter(|t| !t.is_empty()))
+        .map(|t| each(t).map_err(|e| format!("`{t}`: {e}")))
         .collect::<Result<Vec<f64>, String>>()?;
-    if v.is_empty() {
-        return Err("needs at least one number".into());
+    match v.is_empty() {
+        true => Err("needs at least one number".into()),
+        false => Ok(List(v)),
     }
-    Ok(List(v))
 }
 
 /// Positive numbers, comma-separated.
@@ -172,25 +151,21 @@ pub fn positive_list(s: &str) -> Result<List, String> {
 
 /// Fractions in `[0, 1)`, comma-separated.
 pub fn fraction_list(s: &str) -> Result<List, String> {
-    list_of(s, |t| match t.parse::<f64>() {
-        Ok(x) if x.is_finite() && (0.0..1.0).contains(&x) => Ok(x),
-        Ok(_) => Err("a fraction must be in [0, 1)".into()),
-        Err(e) => Err(e.to_string()),
+    list_of(s, |t| {
+        number(
+            t,
+            |x| (0.0..1.0).contains(&x),
+            "a fraction must be in [0, 1)",
+        )
     })
 }
 
 /// Non-zero finite numbers, comma-separated.
 pub fn nonzero_list(s: &str) -> Result<List, String> {
-    list_of(s, |t| match t.parse::<f64>() {
-        Ok(x) if x.is_finite() && x != 0.0 => Ok(x),
-        Ok(_) => Err("must be finite and non-zero".into()),
-        Err(e) => Err(e.to_string()),
+    list_of(s, |t| {
+        number(t, |x| x != 0.0, "must be finite and non-zero")
     })
 }
-
-/// A list of numbers from the command line.
-#[derive(Clone, Debug, PartialEq)]
-pub struct List(pub Vec<f64>);
 
 /// Sampling and run lengths shared by every example that averages (the production length,
 /// `--steps`, is each example's own: its default differs).
@@ -218,12 +193,11 @@ impl Sampling {
 
     /// Refuse production lengths that cannot give `blocks` block means.
     pub fn check_steps(&self, steps: u64) {
-        if steps / self.sample_every < self.blocks {
+        let samples = steps / self.sample_every;
+        if samples < self.blocks {
             fail(&format!(
-                "--steps {steps}: gives {} samples (every {} steps), fewer than the {} blocks of --blocks",
-                steps / self.sample_every,
-                self.sample_every,
-                self.blocks
+                "--steps {steps}: gives {samples} samples (every {} steps), fewer than the {} blocks of --blocks",
+                self.sample_every, self.blocks
             ));
         }
     }
@@ -337,25 +311,27 @@ impl ThreadsArg {
         &self,
         b: dpd_core::simulation::SimulationBuilder<D>,
     ) -> dpd_core::simulation::SimulationBuilder<D> {
-        match self.threads {
-            Some(n) => b.threads(n as usize),
+        match self.get() {
+            Some(n) => b.threads(n),
             None => b,
         }
     }
 }
 
-/// A flat JSON object (keys in order of name), written with serde_json.
-#[derive(Default)]
-pub struct Json {
-    body: serde_json::Map<String, serde_json::Value>,
-}
+/// A flat JSON object (keys in order of name), written with serde_json; a list of them
+/// serializes as a list of objects.
+#[derive(Default, serde::Serialize)]
+#[serde(transparent)]
+pub struct Json(serde_json::Map<String, serde_json::Value>);
 
 impl Json {
     pub fn new() -> Self {
         Self::default()
     }
-    fn put(&mut self, k: &str, v: serde_json::Value) -> &mut Self {
-        self.body.insert(k.to_string(), v);
+    /// Any serde value (a number, a string, an object of the library's results, a list).
+    pub fn value(&mut self, k: &str, v: &impl serde::Serialize) -> &mut Self {
+        let v = serde_json::to_value(v).unwrap_or_else(|e| fail(&format!("{k}: {e}")));
+        self.0.insert(k.to_string(), v);
         self
     }
     /// A number. A non-finite value is written as `null` with a key `<k>_reason` that says
@@ -367,14 +343,12 @@ impl Json {
     /// or not finite.
     pub fn opt(&mut self, k: &str, v: Option<f64>, why: &str) -> &mut Self {
         match v.filter(|x| x.is_finite()) {
-            Some(x) => self.put(k, x.into()),
-            None => self
-                .put(k, serde_json::Value::Null)
-                .str(&format!("{k}_reason"), why),
+            Some(x) => self.value(k, &x),
+            None => self.value(k, &()).str(&format!("{k}_reason"), why),
         }
     }
     /// The standard error of `e` under key `k` (`null` and the reason without one).
-    pub fn stderr(&mut self, k: &str, e: &dpd_core::observe::Estimate) -> &mut Self {
+    pub fn stderr(&mut self, k: &str, e: &Estimate) -> &mut Self {
         let why = if e.blocks == 0 {
             NO_SAMPLES
         } else {
@@ -383,59 +357,44 @@ impl Json {
         self.opt(k, e.stderr, why)
     }
     /// The mean of `e` under key `k` (`null` and the reason without samples).
-    pub fn mean(&mut self, k: &str, e: &dpd_core::observe::Estimate) -> &mut Self {
-        self.opt(k, finite_value(e.mean), NO_SAMPLES)
+    pub fn mean(&mut self, k: &str, e: &Estimate) -> &mut Self {
+        self.opt(k, Some(e.mean), NO_SAMPLES)
     }
     /// An integer.
     pub fn int(&mut self, k: &str, v: u64) -> &mut Self {
-        self.put(k, v.into())
+        self.value(k, &v)
     }
     /// A string.
     pub fn str(&mut self, k: &str, v: &str) -> &mut Self {
-        self.put(k, v.into())
-    }
-    /// Any serde value (an object of the library's results, a list).
-    pub fn value(&mut self, k: &str, v: &impl serde::Serialize) -> &mut Self {
-        let v = serde_json::to_value(v).unwrap_or_else(|e| fail(&format!("{k}: {e}")));
-        self.put(k, v)
-    }
-    /// The object as a serde value.
-    pub fn object(&self) -> serde_json::Value {
-        serde_json::Value::Object(self.body.clone())
+        self.value(k, &v)
     }
     /// The object as text.
     pub fn finish(&self) -> String {
-        serde_json::to_string_pretty(&self.object()).unwrap_or_default() + "\n"
+        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
     }
-    /// Write to `path`, exiting with a message on failure.
+    /// Write to `path` (rank 0), exiting with a message on failure.
     pub fn write(&self, path: &str) {
-        if !is_root() {
-            return;
-        }
-        std::fs::write(path, self.finish())
+        write_json(path, self);
+    }
+}
+
+/// Write `v` (a [`Json`], a list of them) as pretty JSON to `path` (rank 0), exiting with a
+/// message on failure.
+pub fn write_json(path: &str, v: &impl serde::Serialize) {
+    if is_root() {
+        let text = serde_json::to_string_pretty(v).unwrap_or_default() + "\n";
+        std::fs::write(path, text).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
+    }
+}
+
+/// Write `text` to `dir/name` (rank 0), creating `dir`; exits with a message on failure.
+pub fn write_file(dir: &str, name: &str, text: &str) {
+    let path = format!("{dir}/{name}");
+    if is_root() {
+        std::fs::create_dir_all(dir)
+            .and_then(|_| std::fs::write(&path, text))
             .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
     }
-}
-
-/// Write JSON objects as one array.
-pub fn write_json_rows(path: &str, rows: &[Json]) {
-    if !is_root() {
-        return;
-    }
-    let all: Vec<serde_json::Value> = rows.iter().map(Json::object).collect();
-    let text = serde_json::to_string_pretty(&all).unwrap_or_default() + "\n";
-    std::fs::write(path, text).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
-}
-
-/// Write `text` to `dir/name`, creating `dir`; exits with a message on failure.
-pub fn write_file(dir: &str, name: &str, text: &str) {
-    if !is_root() {
-        return;
-    }
-    let path = format!("{dir}/{name}");
-    std::fs::create_dir_all(dir)
-        .and_then(|_| std::fs::write(&path, text))
-        .unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
 }
 
 /// An integrator name ([`dpd_core::integrators::IntegratorKind`]), checked when parsed.
@@ -487,8 +446,7 @@ pub struct FluidArgs {
 impl FluidArgs {
     /// The integrator: plain `groot-warren` takes `--lambda`.
     pub fn integrator(&self) -> dpd_core::integrators::IntegratorKind {
-        use dpd_core::integrators::{IntegratorKind, Scheme};
-        let mut kind: IntegratorKind = or_fail(self.integrator.parse());
+        let mut kind: dpd_core::integrators::IntegratorKind = or_fail(self.integrator.parse());
         if self.integrator == "groot-warren" {
             kind.scheme = Scheme::GrootWarren {
                 lambda: self.lambda,
@@ -499,24 +457,17 @@ impl FluidArgs {
 
     /// The fluid's parameters.
     pub fn params(&self) -> dpd_core::forces::DpdParams {
-        dpd_core::forces::DpdParams {
-            a: self.a,
-            sigma: self.sigma,
-            kbt: self.kbt,
-            s: self.s,
-            rc: 1.0,
-        }
+        self.scene().fluid.params()
     }
 
-    /// The particle count `round(n L^d)`, checked (the box must hold the interaction range,
-    /// the count must be sane) before any work.
-    pub fn n_particles(&self) -> usize {
-        let scene = dpd_core::scene::Scene {
+    /// The run as a scene, for its checks (the box must hold the interaction range with the
+    /// smallest skin the list starts from).
+    fn scene(&self) -> dpd_core::scene::Scene {
+        dpd_core::scene::Scene {
             dim: self.dim as usize,
             box_length: self.l,
             density: self.density,
             dt: self.dt,
-            // the box must hold the range with the smallest skin the list starts from
             skin: self.skin.unwrap_or(0.3),
             fluid: dpd_core::scene::FluidSpec {
                 a: self.a,
@@ -525,16 +476,20 @@ impl FluidArgs {
                 s: self.s,
             },
             ..Default::default()
-        };
+        }
+    }
+
+    /// The particle count `round(n L^d)`, checked (the box must hold the interaction range,
+    /// the count must be sane) before any work.
+    pub fn n_particles(&self) -> usize {
+        let scene = self.scene();
         or_fail(scene.validate());
         scene.n_particles()
     }
 
     /// One line describing the run.
     pub fn describe(&self, n: usize, steps: u64) -> String {
-        use dpd_core::integrators::Scheme;
-        let kind = self.integrator();
-        let (name, lambda) = match kind.scheme {
+        let (name, lambda) = match self.integrator().scheme {
             Scheme::VelocityVerlet => ("GrootWarren", 0.5),
             Scheme::GrootWarren { lambda } => ("GrootWarren", lambda),
             Scheme::DpdVv => ("DpdVv", self.lambda),
