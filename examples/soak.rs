@@ -243,10 +243,7 @@ fn run(a: &Args) -> dpd_core::Result<Soak> {
         if !quiet && (step % every == 0 || step == total) {
             let elapsed = start.elapsed().as_secs_f64();
             let rate = (step - done) as f64 / elapsed.max(1e-9);
-            let clock = |s: f64| {
-                let s = s.max(0.0).round() as u64;
-                format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
-            };
+            let clock = common::progress::clock;
             eprint!(
                 "\rstep {step}/{total} ({:.0} %, elapsed {}, eta {}), {:.0} steps/s   ",
                 100.0 * step as f64 / total as f64,

@@ -23,10 +23,17 @@ pub fn stop_after(steps: Option<u64>) {
     STOP_AT.store(steps.unwrap_or(u64::MAX), Ordering::SeqCst);
 }
 
+/// The bar (none before [`start`] and after [`finish`]).
 static BAR: Mutex<Option<ProgressBar>> = Mutex::new(None);
 
 /// Runs started and runs expected (0: not counted).
 static RUNS: Mutex<(u64, u64)> = Mutex::new((0, 0));
+
+/// The bar, or a hidden one (which draws nothing).
+fn bar() -> ProgressBar {
+    let bar = BAR.lock().ok().and_then(|g| g.clone());
+    bar.unwrap_or_else(ProgressBar::hidden)
+}
 
 /// Count the runs: [`run`] then shows "(run k of `total`)".
 pub fn expect_runs(total: u64) {
@@ -40,10 +47,9 @@ pub fn run(what: &str) {
     let text = match RUNS.lock() {
         Ok(mut r) => {
             r.0 += 1;
-            if r.1 > 0 {
-                format!("{what} (run {} of {})", r.0, r.1.max(r.0))
-            } else {
-                what.to_string()
+            match r.1 {
+                0 => what.to_string(),
+                n => format!("{what} (run {} of {})", r.0, n.max(r.0)),
             }
         }
         Err(_) => what.to_string(),
@@ -52,22 +58,20 @@ pub fn run(what: &str) {
 }
 
 /// Start a bar of `total_steps` steps (replacing any earlier one); nothing is drawn when
-/// `quiet` or when stderr is not a terminal.
+/// `quiet` or when stderr is not a terminal. Under MPI rank 0 draws the bar for its share of
+/// the runs.
 pub fn start(total_steps: u64, quiet: bool) {
-    // under MPI rank 0 draws the bar for its share of the runs
-    let (rank, size) = super::ranks();
+    let (rank, size) = dpd_core::study::farm::ranks();
     let total_steps = total_steps.div_ceil(size as u64);
-    let bar = if quiet || rank != 0 {
-        ProgressBar::hidden()
-    } else {
-        let b = ProgressBar::with_draw_target(Some(total_steps), ProgressDrawTarget::stderr());
-        if let Ok(style) = ProgressStyle::with_template(
-            "{elapsed_precise} [{bar:40}] {percent:>3}% {pos}/{len} steps, eta {eta} {msg}",
-        ) {
-            b.set_style(style.progress_chars("=> "));
-        }
-        b
+    let bar = match quiet || rank != 0 {
+        true => ProgressBar::hidden(),
+        false => ProgressBar::with_draw_target(Some(total_steps), ProgressDrawTarget::stderr()),
     };
+    if let Ok(style) = ProgressStyle::with_template(
+        "{elapsed_precise} [{bar:40}] {percent:>3}% {pos}/{len} steps, eta {eta} {msg}",
+    ) {
+        bar.set_style(style.progress_chars("=> "));
+    }
     if let Ok(mut g) = BAR.lock() {
         *g = Some(bar);
     }
@@ -75,20 +79,12 @@ pub fn start(total_steps: u64, quiet: bool) {
 
 /// What is running now (shown after the bar).
 pub fn message(msg: &str) {
-    if let Ok(g) = BAR.lock() {
-        if let Some(b) = g.as_ref() {
-            b.set_message(msg.to_string());
-        }
-    }
+    bar().set_message(msg.to_string());
 }
 
 /// Count `steps` more steps.
 pub fn tick(steps: u64) {
-    if let Ok(g) = BAR.lock() {
-        if let Some(b) = g.as_ref() {
-            b.inc(steps);
-        }
-    }
+    bar().inc(steps);
     let done = TICKED.fetch_add(steps, Ordering::SeqCst) + steps;
     if done >= STOP_AT.load(Ordering::SeqCst) {
         eprintln!("stopped after {done} steps, as if killed (--stop-after-steps)");
@@ -96,23 +92,17 @@ pub fn tick(steps: u64) {
     }
 }
 
-/// Print a line on stdout without tearing the bar.
+/// Print a line on stdout (rank 0) without tearing the bar.
 pub fn println(line: &str) {
-    if !super::is_root() {
-        return;
-    }
-    match BAR.lock().ok().as_ref().and_then(|g| g.as_ref()) {
-        Some(b) => b.suspend(|| println!("{line}")),
-        None => println!("{line}"),
+    if super::is_root() {
+        bar().suspend(|| println!("{line}"));
     }
 }
 
 /// Remove the bar.
 pub fn finish() {
-    if let Ok(mut g) = BAR.lock() {
-        if let Some(b) = g.take() {
-            b.finish_and_clear();
-        }
+    if let Some(b) = BAR.lock().ok().and_then(|mut g| g.take()) {
+        b.finish_and_clear();
     }
 }
 
@@ -124,35 +114,32 @@ pub struct RunClock {
     started: std::time::Instant,
 }
 
-/// `h:mm:ss`.
-fn clock(seconds: f64) -> String {
-    let s = seconds.max(0.0).round() as u64;
-    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
-}
-
 impl RunClock {
     /// Start counting `total` runs.
     pub fn new(total: u64) -> Self {
+        let started = std::time::Instant::now();
         Self {
             total,
             done: 0,
-            started: std::time::Instant::now(),
+            started,
         }
     }
 
     /// One more run done: "[run 3 of 57, elapsed 0:01:02, eta 0:18:40]".
     pub fn tick(&mut self) -> String {
         self.done += 1;
+        let (done, total) = (self.done, self.total.max(self.done));
         let elapsed = self.started.elapsed().as_secs_f64();
-        let total = self.total.max(self.done);
-        let left = elapsed * (total - self.done) as f64 / self.done as f64;
-        format!(
-            "[run {} of {total}, elapsed {}, eta {}]",
-            self.done,
-            clock(elapsed),
-            clock(left)
-        )
+        let left = elapsed * (total - done) as f64 / done as f64;
+        let (e, l) = (clock(elapsed), clock(left));
+        format!("[run {done} of {total}, elapsed {e}, eta {l}]")
     }
+}
+
+/// `h:mm:ss`.
+pub fn clock(seconds: f64) -> String {
+    let s = seconds.max(0.0).round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
 /// The library's progress events on this bar: steps counted ([`tick`]), each study run named
@@ -168,7 +155,7 @@ pub fn events() -> dpd_core::scene::ProgressFn {
 /// An operation that counts the steps a simulation takes on this bar, every `every` steps
 /// (the simulation stands at step `from`).
 pub fn counting(every: u64, from: u64) -> dpd_core::io::Progress {
-    let seen = std::sync::atomic::AtomicU64::new(from);
+    let seen = AtomicU64::new(from);
     dpd_core::io::Progress::new(every, move |step| {
         tick(step.saturating_sub(seen.swap(step, Ordering::Relaxed)))
     })
