@@ -14,27 +14,27 @@ pub enum Mark {
     Dashed,
 }
 
-/// One labelled series of `(x, y, y_err)` points.
+/// One labelled series of `(x, y, y_err)` points, its colour an index into the palette.
 pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64, f64)>,
     pub mark: Mark,
-    /// Index into the palette.
     pub color: usize,
 }
 
 impl Series {
-    /// A series from points with error bars.
+    /// A series without points yet.
     pub fn new(label: impl Into<String>, mark: Mark, color: usize) -> Self {
+        let (label, points) = (label.into(), Vec::new());
         Self {
-            label: label.into(),
-            points: Vec::new(),
+            label,
+            points,
             mark,
             color,
         }
     }
 
-    /// A curve `y = f(x)` sampled at `n` points over `[x0, x1]`.
+    /// A curve `y = f(x)` sampled at 101 points over `[x0, x1]` (where it is finite).
     pub fn curve(
         label: impl Into<String>,
         mark: Mark,
@@ -42,10 +42,9 @@ impl Series {
         (x0, x1): (f64, f64),
         f: impl Fn(f64) -> f64,
     ) -> Self {
-        let n = 100;
         let mut s = Self::new(label, mark, color);
-        s.points = (0..=n)
-            .map(|k| x0 + (x1 - x0) * k as f64 / n as f64)
+        s.points = (0..=100)
+            .map(|k| x0 + (x1 - x0) * k as f64 / 100.0)
             .map(|x| (x, f(x), 0.0))
             .filter(|p| p.1.is_finite())
             .collect();
@@ -53,13 +52,13 @@ impl Series {
     }
 }
 
-/// One panel: axes, labels and series.
+/// One panel: axes, labels and series; a fixed y range, or by default the data's range with
+/// a margin.
 pub struct Panel {
     pub title: String,
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
-    /// Fixed y range; by default the data's range with a margin.
     pub y_range: Option<(f64, f64)>,
 }
 
@@ -74,21 +73,14 @@ impl Panel {
         }
     }
 
+    /// The x and y ranges: a point without a finite position is not drawn and sets none.
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-        for s in &self.series {
-            // a point without a finite position is not drawn (and sets no range)
-            for &(x, y, e) in s
-                .points
-                .iter()
-                .filter(|p| p.0.is_finite() && p.1.is_finite())
-            {
-                let e = if e.is_finite() { e } else { 0.0 };
-                x0 = x0.min(x);
-                x1 = x1.max(x);
-                y0 = y0.min(y - e);
-                y1 = y1.max(y + e);
-            }
+        let points = self.series.iter().flat_map(|s| &s.points);
+        for &(x, y, e) in points.filter(|p| p.0.is_finite() && p.1.is_finite()) {
+            let e = if e.is_finite() { e } else { 0.0 };
+            (x0, x1) = (x0.min(x), x1.max(x));
+            (y0, y1) = (y0.min(y - e), y1.max(y + e));
         }
         if x0 > x1 {
             (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
@@ -112,7 +104,7 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(127, 127, 127),
 ];
 
-/// Write `panels` as one SVG, `columns` panels per row, each `w x h` pixels.
+/// Write `panels` as one SVG (rank 0), `columns` panels per row, each `w x h` pixels.
 pub fn write_svg(
     path: &str,
     panels: &[Panel],
@@ -157,16 +149,16 @@ fn draw_panel<DB: DrawingBackend>(
         let c = PALETTE[s.color % PALETTE.len()];
         // keep inside the axes: curves are cut at the y range, error bars clamped to it
         let inside = |y: f64| (y0..=y1).contains(&y);
-        let xy = s
-            .points
-            .iter()
+        let xy = (s.points.iter())
             .filter(|p| p.0.is_finite() && inside(p.1))
             .map(|&(x, y, _)| (x, y));
         let anno = match s.mark {
             Mark::Points => {
-                let drawn =
-                    |p: &&(f64, f64, f64)| p.0.is_finite() && p.1.is_finite() && p.2.is_finite();
-                chart.draw_series(s.points.iter().filter(drawn).map(|&(x, y, e)| {
+                let drawn = s
+                    .points
+                    .iter()
+                    .filter(|p| [p.0, p.1, p.2].iter().all(|v| v.is_finite()));
+                chart.draw_series(drawn.map(|&(x, y, e)| {
                     let (lo, hi) = ((y - e).max(y0), (y + e).min(y1));
                     ErrorBar::new_vertical(x, lo, y.clamp(y0, y1), hi, c.stroke_width(1), 6)
                 }))?;
