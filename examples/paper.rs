@@ -28,7 +28,7 @@
 mod common;
 
 use clap::Parser;
-use common::figures::{self as fig, Study};
+use common::figures as fig;
 use common::plot::{write_svg, Mark, Panel, Series};
 use common::{colloid, ThreadsArg};
 use common::{fail, nonzero_list, or_fail, pm, positive, progress, write_file, Json, List};
@@ -219,32 +219,28 @@ fn main() {
     let models5 = BodyModel::ALL;
     // every run has its number (Fig. 3 is run 0, Fig. 4 runs 1 and 2)
     let runs = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(3));
-    let study = |steps| Study {
-        s: Suspensions {
-            equilibrate: len.equilibrate,
-            blocks,
-            threads,
-            plan: plan.clone(),
-            runs: runs.clone(),
-            progress: progress::events(),
-            ..Suspensions::paper(steps, seed)
-        },
-        r_eff: Vec::new(),
-        rdf_steps: 0,
+    let study = |steps| Suspensions {
+        equilibrate: len.equilibrate,
+        blocks,
+        threads,
+        plan: plan.clone(),
+        runs: runs.clone(),
+        progress: progress::events(),
+        ..Suspensions::paper(steps, seed)
     };
     let (s5, mut s6) = (study(len.fig5), study(len.fig6));
-    s6.s.reference_factor = len.fig6_reference;
+    s6.reference_factor = len.fig6_reference;
     let total = (len.fig3 + len.equilibrate)
         + 2 * (len.fig4 + len.equilibrate)
-        + fig::temperature_cost(&s5.s, &models5, &PHIS)
+        + s5.temperature_steps(&models5, &PHIS)
         + (KBTS.iter().zip(&rates))
-            .map(|(&t, r)| fig::viscosity_cost(&s6, &[t], r, &PHIS))
+            .map(|(&t, r)| s6.viscosity_steps(&[t], r, &PHIS))
             .sum::<u64>();
     progress::start(total, cli.quiet);
     progress::expect_runs(
-        3 + fig::temperature_runs(&models5, &PHIS)
+        3 + dpd_core::study::temperature_runs(&models5, &PHIS)
             + (KBTS.iter().zip(&rates))
-                .map(|(&t, r)| fig::viscosity_runs(&[t], r, &PHIS))
+                .map(|(&t, r)| dpd_core::study::viscosity_runs(&[t], r, &PHIS))
                 .sum::<u64>(),
     );
     let mut md = String::new();
@@ -316,7 +312,7 @@ fn main() {
     json.value("fig4_exclusion_radius", &r_ex);
 
     // Fig. 5
-    let rows5 = fig::temperature_study(&s5.s, 1.0, r_ex[0], &models5, &PHIS);
+    let rows5 = fig::temperature_study(&s5, 1.0, r_ex[0], &models5, &PHIS);
     fig::temperature_write(&out, &rows5, &format!("{} steps per run", len.fig5))
         .unwrap_or_else(|e| fail(&e));
     let _ = writeln!(
@@ -332,7 +328,7 @@ fn main() {
     for (k, &kbt) in KBTS.iter().enumerate() {
         let r = [r_ex[k]];
         points.extend(fig::viscosity_study(
-            &s6.s,
+            &s6,
             model6,
             &[kbt],
             &rates[k],
@@ -342,7 +338,7 @@ fn main() {
     }
     let (rel, radii) = or_fail(dpd_core::study::relative(
         &points,
-        s6.s.area(),
+        s6.area(),
         cli.dilute_max,
     ));
     fig::viscosity_write(

@@ -54,10 +54,12 @@ fn main() {
     }
     let out = &cli.suspension.outputs;
     progress::start(
-        fig::temperature_cost(&s.s, &models, phis) + s.rdf_cost(),
+        s.s.temperature_steps(&models, phis) + s.rdf_cost(1),
         out.quiet,
     );
-    progress::expect_runs(fig::temperature_runs(&models, phis) + u64::from(s.r_eff.is_empty()));
+    progress::expect_runs(
+        dpd_core::study::temperature_runs(&models, phis) + u64::from(s.r_eff.is_empty()),
+    );
     let r_eff = s.exclusion_radius(0, 1.0);
     progress::println(&format!(
         "r_eff = {r_eff:.2} at kBT = 1 ({}); {} steps per run",

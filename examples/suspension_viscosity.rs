@@ -64,9 +64,10 @@ fn main() {
         }
     }
     let out = &cli.suspension.outputs;
-    progress::start(fig::viscosity_cost(&s, kbts, rates, phis), out.quiet);
+    let steps = s.s.viscosity_steps(kbts, rates, phis) + s.rdf_cost(kbts.len());
+    progress::start(steps, out.quiet);
     let rdf_runs = if s.r_eff.is_empty() { kbts.len() } else { 0 };
-    progress::expect_runs(fig::viscosity_runs(kbts, rates, phis) + rdf_runs as u64);
+    progress::expect_runs(dpd_core::study::viscosity_runs(kbts, rates, phis) + rdf_runs as u64);
     let r_eff: Vec<f64> = kbts
         .iter()
         .enumerate()

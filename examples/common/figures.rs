@@ -11,8 +11,7 @@ use dpd_core::bodies::{BodyModel, LayoutKind};
 use dpd_core::observe::Estimate;
 use dpd_core::rheology::{einstein, fraction_of, krieger_dougherty, quemada, DISK_PACKINGS};
 pub use dpd_core::study::{
-    percent_error, temperature_runs, viscosity_runs, EtaPoint, Hydrodynamic, Relative, Suspensions,
-    TemperatureRow,
+    percent_error, EtaPoint, Hydrodynamic, Relative, Suspensions, TemperatureRow, RDF_EQUILIBRATE,
 };
 use std::fmt::Write as _;
 
@@ -103,11 +102,10 @@ impl Study {
         }
     }
 
-    /// Steps one r_eff measurement takes (0 when given by a flag, or when the caller measures
-    /// it, `rdf_steps = 0`, as `paper` does in its Fig. 4).
-    pub fn rdf_cost(&self) -> u64 {
-        match self.r_eff.is_empty() && self.rdf_steps > 0 {
-            true => self.rdf_steps + 1000,
+    /// Steps the r_eff measurements of `kbts` temperatures take (none when given).
+    pub fn rdf_cost(&self, kbts: usize) -> u64 {
+        match self.r_eff.is_empty() {
+            true => kbts as u64 * (self.rdf_steps + RDF_EQUILIBRATE),
             false => 0,
         }
     }
@@ -152,11 +150,6 @@ fn distinct<R, K: PartialEq>(rows: &[R], key: impl Fn(&R) -> K) -> Vec<K> {
         }
     }
     keys
-}
-
-/// Steps the Fig. 5 study takes (for the progress bar).
-pub fn temperature_cost(s: &Suspensions, models: &[BodyModel], phis: &[f64]) -> u64 {
-    (s.steps + s.equilibrate) * temperature_runs(models, phis)
 }
 
 /// Fig. 5 ([`dpd_core::study::temperature_study`]), each row printed.
@@ -315,15 +308,6 @@ pub fn radius_text(h: &Hydrodynamic) -> String {
         Ok((r, se)) => pm(*r, *se, 3),
         Err(why) => format!("none: {why}"),
     }
-}
-
-/// Steps the Fig. 6 study takes.
-pub fn viscosity_cost(study: &Study, kbts: &[f64], rates: &[f64], phis: &[f64]) -> u64 {
-    let s = &study.s;
-    let references = (kbts.len() * rates.len()) as u64;
-    viscosity_runs(kbts, rates, phis) * (s.steps + s.equilibrate)
-        + references * s.steps * (s.reference_factor.max(1) - 1)
-        + kbts.len() as u64 * study.rdf_cost()
 }
 
 /// Fig. 6 ([`dpd_core::study::viscosity_study`]), each point printed.

@@ -28,6 +28,10 @@ use std::sync::Arc;
 /// Shear rate of the paper's Fig. 5 (`U = 0.5` over a box of 10).
 pub const PAPER_RATE: f64 = 0.05;
 
+/// Steps of equilibration before the radial-distribution run of
+/// [`Suspensions::exclusion_radius`].
+pub const RDF_EQUILIBRATE: u64 = 1000;
+
 /// The settings shared by the runs of a study of sheared 2D suspensions.
 #[derive(Clone)]
 pub struct Suspensions {
@@ -163,13 +167,26 @@ impl Suspensions {
         }
     }
 
+    /// Steps [`temperature_study`] takes with these settings (for a progress bar).
+    pub fn temperature_steps(&self, models: &[BodyModel], phis: &[f64]) -> u64 {
+        (self.steps + self.equilibrate) * temperature_runs(models, phis)
+    }
+
+    /// Steps [`viscosity_study`] takes with these settings: its runs, the fluid runs (one per
+    /// kBT and rate) [`Self::reference_factor`] times as long.
+    pub fn viscosity_steps(&self, kbts: &[f64], rates: &[f64], phis: &[f64]) -> u64 {
+        let references = (kbts.len() * rates.len()) as u64;
+        viscosity_runs(kbts, rates, phis) * (self.steps + self.equilibrate)
+            + references * self.steps * (self.reference_factor.max(1) - 1)
+    }
+
     /// The exclusion radius of one balanced spring colloid of [`Self::shape`] at `kbt` in the
     /// paper's box (Fig. 4, eq. 25), from a radial-distribution run of `rdf_steps` steps
-    /// after 1,000 of equilibration, as run number `k`: what defines `phi_ex` when no radius
-    /// is given. One run, on every rank alike (its result is every rank's).
+    /// after [`RDF_EQUILIBRATE`] of equilibration, as run number `k`: what defines `phi_ex`
+    /// when no radius is given. One run, on every rank alike (its result is every rank's).
     pub fn exclusion_radius(&self, kbt: f64, rdf_steps: u64, k: usize) -> Result<f64> {
         let one = colloid::OneColloid {
-            equilibrate: 1000,
+            equilibrate: RDF_EQUILIBRATE,
             shape: self.shape,
             threads: self.threads,
             ..colloid::OneColloid::paper(kbt, rdf_steps, self.seed, BodyModel::default(), true)
