@@ -8,13 +8,10 @@ use dpd_core::distributed::ExchangeStats;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 
-/// The MPI job this process belongs to, when it has more than one rank.
+/// The MPI job this process belongs to, of `size` ranks; the universe is kept alive until the
+/// end of `main` (dropping it finalises MPI).
 pub struct Job {
-    /// Kept alive until the end of `main` (dropping it finalises MPI).
     pub universe: mpi::environment::Universe,
-    /// This rank.
-    pub rank: usize,
-    /// Number of ranks.
     pub size: usize,
 }
 
@@ -29,8 +26,7 @@ impl Job {
 /// A panic on any rank aborts the job (the others would wait forever in a collective).
 pub fn launched() -> Option<Job> {
     let universe = mpi::initialize()?;
-    let world = universe.world();
-    let (rank, size) = (world.rank() as usize, world.size() as usize);
+    let size = universe.world().size() as usize;
     if size < 2 {
         return None;
     }
@@ -39,39 +35,24 @@ pub fn launched() -> Option<Job> {
         report(info);
         std::process::abort();
     }));
-    Some(Job {
-        universe,
-        rank,
-        size,
-    })
+    Some(Job { universe, size })
 }
 
 /// Every rank's counts over a run's production (`DistributedSimulation::gather_stats` at its
-/// start and its end, on rank 0).
+/// start and its end, on rank 0), the production steps between them and the rank grid.
 pub struct RankCounts {
-    /// At the start of production.
     pub start: Vec<ExchangeStats>,
-    /// At the end.
     pub end: Vec<ExchangeStats>,
-    /// Production steps between them.
     pub steps: u64,
-    /// The rank grid.
     pub grid: [usize; 3],
 }
 
 impl RankCounts {
-    /// Halo copies each rank holds at the end.
-    pub fn halo(&self) -> Vec<usize> {
-        self.end.iter().map(|s| s.halo).collect()
-    }
-
     /// Bytes each rank sent per production step, on average.
     pub fn bytes_per_step(&self) -> Vec<f64> {
         let steps = self.steps.max(1) as f64;
-        self.start
-            .iter()
-            .zip(&self.end)
-            .map(|(a, b)| (b.bytes_sent - a.bytes_sent) as f64 / steps)
+        let sent = self.start.iter().zip(&self.end);
+        sent.map(|(a, b)| (b.bytes_sent - a.bytes_sent) as f64 / steps)
             .collect()
     }
 
@@ -83,17 +64,17 @@ impl RankCounts {
         }
     }
 
+    /// Halo copies each rank holds at the end.
+    pub fn halo(&self) -> Vec<usize> {
+        self.end.iter().map(|s| s.halo).collect()
+    }
+
     /// The line the examples print.
     pub fn line(&self) -> String {
-        let bytes: Vec<String> = self
-            .bytes_per_step()
-            .iter()
-            .map(|b| format!("{b:.0}"))
-            .collect();
-        format!(
-            "{:?} copies per rank, {bytes:?} bytes sent per step per rank",
-            self.halo()
-        )
+        let bytes = self.bytes_per_step();
+        let bytes: Vec<String> = bytes.iter().map(|b| format!("{b:.0}")).collect();
+        let halo = self.halo();
+        format!("{halo:?} copies per rank, {bytes:?} bytes sent per step per rank")
     }
 }
 
@@ -103,21 +84,16 @@ pub fn json(j: &mut super::Json, c: &RankCounts) {
     // rounded as the text before: 4 decimals of a fraction, 1 of a byte count
     let rounded = |x: f64, digits: usize| format!("{x:.digits$}").parse::<f64>().unwrap_or(x);
     let owned: Vec<usize> = c.end.iter().map(|s| s.owned).collect();
-    let fraction: Vec<f64> = c
-        .end
-        .iter()
-        .map(|s| rounded(s.halo as f64 / s.owned.max(1) as f64, 4))
-        .collect();
+    let fraction = |s: &ExchangeStats| rounded(s.halo as f64 / s.owned.max(1) as f64, 4);
+    let fraction: Vec<f64> = c.end.iter().map(fraction).collect();
     let bytes: Vec<f64> = c.bytes_per_step().iter().map(|&b| rounded(b, 1)).collect();
+    let width = c.end.first().map_or(0.0, |s| s.halo_width);
     j.int("mpi_ranks", c.end.len() as u64)
         .value("mpi_rank_grid", &c.grid)
         .value("mpi_owned_per_rank", &owned)
         .value("mpi_halo_particles_per_rank", &c.halo())
         .value("mpi_halo_fraction_per_rank", &fraction)
         .value("mpi_bytes_sent_per_step_per_rank", &bytes)
-        .num(
-            "mpi_halo_width",
-            c.end.first().map_or(0.0, |s| s.halo_width),
-        )
+        .num("mpi_halo_width", width)
         .num("mpi_rebuilds_per_step", c.rebuilds_per_step());
 }
