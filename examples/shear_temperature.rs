@@ -17,7 +17,7 @@
 mod common;
 
 use clap::Parser;
-use common::figures::{self as fig, Study, SuspensionArgs};
+use common::figures::{self as fig, SuspensionArgs};
 use common::{fail, fraction_list, progress, write_json, List};
 use dpd_core::bodies::BodyModel;
 
@@ -40,40 +40,41 @@ fn main() {
     // under mpirun (feature `mpi`) the runs are shared out over the ranks (`dpd_core::study::farm`)
     #[cfg(feature = "mpi")]
     let _job = common::mpi::launched();
-    let s = Study::from_args(&cli.suspension);
+    let a = &cli.suspension;
+    let s = a.suspensions();
     let models: Vec<BodyModel> = match cli.model {
         Some(m) => vec![m],
         None => BodyModel::ALL.to_vec(),
     };
     let phis = &cli.phis.0;
     // the colloid counts are checked before anything runs (a given r_eff)
-    if let Some(&r) = s.r_eff.first() {
+    if let Some(r) = a.given_radius(0) {
         for &phi in phis {
-            common::or_fail(s.s.colloids(phi, r));
+            common::or_fail(s.colloids(phi, r));
         }
     }
-    let out = &cli.suspension.outputs;
+    let out = &a.outputs;
     progress::start(
-        s.s.temperature_steps(&models, phis) + s.rdf_cost(1),
+        s.temperature_steps(&models, phis) + a.rdf_cost(1),
         out.quiet,
     );
     progress::expect_runs(
-        dpd_core::study::temperature_runs(&models, phis) + u64::from(s.r_eff.is_empty()),
+        dpd_core::study::temperature_runs(&models, phis) + u64::from(a.r_eff.is_none()),
     );
-    let r_eff = s.exclusion_radius(0, 1.0);
+    let r_eff = a.exclusion_radius(&s, 0, 1.0);
     progress::println(&format!(
         "r_eff = {r_eff:.2} at kBT = 1 ({}); {} steps per run",
-        s.r_eff_source(),
-        s.s.steps
+        a.r_eff_source(),
+        s.steps
     ));
-    let rows = fig::temperature_study(&s.s, 1.0, r_eff, &models, phis);
+    let rows = fig::temperature_study(&s, 1.0, r_eff, &models, phis);
     progress::finish();
     if !common::is_root() {
         return;
     }
     println!("{}", fig::temperature_markdown(&rows));
     if let Some(dir) = &out.out {
-        let caption = format!("{} steps per run", s.s.steps);
+        let caption = format!("{} steps per run", s.steps);
         fig::temperature_write(dir, &rows, &caption).unwrap_or_else(|e| fail(&e));
     }
     if let Some(path) = &out.json {

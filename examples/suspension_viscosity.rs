@@ -19,7 +19,7 @@
 mod common;
 
 use clap::Parser;
-use common::figures::{self as fig, Study, SuspensionArgs};
+use common::figures::{self as fig, SuspensionArgs};
 use common::{fail, fraction_list, nonzero_list, or_fail, positive, positive_list, progress};
 use common::{write_json, List};
 use dpd_core::bodies::BodyModel;
@@ -53,45 +53,40 @@ fn main() {
     // under mpirun (feature `mpi`) the runs are shared out over the ranks (`dpd_core::study::farm`)
     #[cfg(feature = "mpi")]
     let _job = common::mpi::launched();
-    let s = Study::from_args(&cli.suspension);
+    let a = &cli.suspension;
+    let s = a.suspensions();
     let (kbts, rates, phis) = (&cli.kbts.0, &cli.rates.0, &cli.phis.0);
     // the colloid counts are checked before anything runs (given radii)
-    for (k, _) in kbts.iter().enumerate() {
-        if let Some(&r) = s.r_eff.get(k).or(s.r_eff.last()) {
-            for &phi in phis {
-                common::or_fail(s.s.colloids(phi, r));
-            }
+    for r in (0..kbts.len()).filter_map(|k| a.given_radius(k)) {
+        for &phi in phis {
+            common::or_fail(s.colloids(phi, r));
         }
     }
-    let out = &cli.suspension.outputs;
-    let steps = s.s.viscosity_steps(kbts, rates, phis) + s.rdf_cost(kbts.len());
+    let out = &a.outputs;
+    let steps = s.viscosity_steps(kbts, rates, phis) + a.rdf_cost(kbts.len());
     progress::start(steps, out.quiet);
-    let rdf_runs = if s.r_eff.is_empty() { kbts.len() } else { 0 };
+    let rdf_runs = if a.r_eff.is_none() { kbts.len() } else { 0 };
     progress::expect_runs(dpd_core::study::viscosity_runs(kbts, rates, phis) + rdf_runs as u64);
     let r_eff: Vec<f64> = kbts
         .iter()
         .enumerate()
-        .map(|(k, &t)| s.exclusion_radius(k, t))
+        .map(|(k, &t)| a.exclusion_radius(&s, k, t))
         .collect();
     progress::println(&format!(
         "r_eff = {r_eff:?} at kBT = {kbts:?} ({}); {} steps per run",
-        s.r_eff_source(),
-        s.s.steps
+        a.r_eff_source(),
+        s.steps
     ));
-    let points = fig::viscosity_study(&s.s, cli.model, kbts, rates, phis, &r_eff);
+    let points = fig::viscosity_study(&s, cli.model, kbts, rates, phis, &r_eff);
     progress::finish();
     if !common::is_root() {
         return;
     }
-    let (rel, radii) = or_fail(dpd_core::study::relative(
-        &points,
-        s.s.area(),
-        cli.dilute_max,
-    ));
+    let (rel, radii) = or_fail(dpd_core::study::relative(&points, s.area(), cli.dilute_max));
     println!("{}", fig::viscosity_markdown(&rel, &radii));
     println!("{}", fig::rate_check(&rel));
     if let Some(dir) = &out.out {
-        let caption = format!("{}, {} steps per run", cli.model.name(), s.s.steps);
+        let caption = format!("{}, {} steps per run", cli.model.name(), s.steps);
         fig::viscosity_write(dir, &rel, &caption).unwrap_or_else(|e| fail(&e));
     }
     if let Some(path) = &out.json {

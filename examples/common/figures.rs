@@ -47,66 +47,56 @@ pub struct SuspensionArgs {
     pub files: super::RunFiles,
 }
 
-/// A study of sheared suspensions from the flags: the library's settings, and the exclusion
-/// radius of each kBT (given, or measured by a one-colloid run of `rdf_steps`).
-#[derive(Clone, Debug)]
-pub struct Study {
-    pub s: Suspensions,
-    pub r_eff: Vec<f64>,
-    pub rdf_steps: u64,
-}
-
-impl Study {
-    /// From the flags.
-    pub fn from_args(a: &SuspensionArgs) -> Study {
-        a.sampling.check_steps(a.steps);
-        if !a.shape.fits(2) {
-            fail(&format!("--shape {}: the suspensions are 2D", a.shape));
+impl SuspensionArgs {
+    /// The library's settings of the flags (checked before any work).
+    pub fn suspensions(&self) -> Suspensions {
+        self.sampling.check_steps(self.steps);
+        if !self.shape.fits(2) {
+            fail(&format!("--shape {}: the suspensions are 2D", self.shape));
         }
-        let s = Suspensions {
-            steps: a.steps,
-            equilibrate: a.sampling.equilibrate,
-            box_length: a.l,
-            stiffness: a.stiffness,
-            shape: a.shape,
-            every: a.sampling.sample_every,
-            blocks: a.sampling.blocks(),
-            threads: a.threads.get(),
-            plan: a.files.sweep(10_000),
+        Suspensions {
+            steps: self.steps,
+            equilibrate: self.sampling.equilibrate,
+            box_length: self.l,
+            stiffness: self.stiffness,
+            shape: self.shape,
+            every: self.sampling.sample_every,
+            blocks: self.sampling.blocks(),
+            threads: self.threads.get(),
+            plan: self.files.sweep(10_000),
             progress: progress::events(),
-            ..Suspensions::paper(a.steps, a.sampling.seed)
-        };
-        let r_eff = a.r_eff.clone().map_or_else(Vec::new, |l| l.0);
-        Study {
-            s,
-            r_eff,
-            rdf_steps: a.rdf_steps,
+            ..Suspensions::paper(self.steps, self.sampling.seed)
         }
+    }
+
+    /// The `--r-eff` of the `k`-th temperature (the last one for the rest), if given.
+    pub fn given_radius(&self, k: usize) -> Option<f64> {
+        let r = &self.r_eff.as_ref()?.0;
+        r.get(k).or(r.last()).copied()
     }
 
     /// The exclusion radius at the `k`-th temperature `kbt`: from `--r-eff`, or measured with
     /// the balanced spring colloid (the one radius that defines phi for every model).
-    pub fn exclusion_radius(&self, k: usize, kbt: f64) -> f64 {
-        if let Some(&r) = self.r_eff.get(k).or(self.r_eff.last()) {
-            return r;
-        }
-        let run = self.s.take_runs(1);
-        or_fail(self.s.exclusion_radius(kbt, self.rdf_steps, run))
+    pub fn exclusion_radius(&self, s: &Suspensions, k: usize, kbt: f64) -> f64 {
+        self.given_radius(k).unwrap_or_else(|| {
+            let run = s.take_runs(1);
+            or_fail(s.exclusion_radius(kbt, self.rdf_steps, run))
+        })
     }
 
     /// Where r_eff comes from, for the printout.
     pub fn r_eff_source(&self) -> &'static str {
-        match self.r_eff.is_empty() {
-            true => "measured",
-            false => "given",
+        match self.r_eff {
+            Some(_) => "given",
+            None => "measured",
         }
     }
 
     /// Steps the r_eff measurements of `kbts` temperatures take (none when given).
     pub fn rdf_cost(&self, kbts: usize) -> u64 {
-        match self.r_eff.is_empty() {
-            true => kbts as u64 * (self.rdf_steps + RDF_EQUILIBRATE),
-            false => 0,
+        match self.r_eff {
+            Some(_) => 0,
+            None => kbts as u64 * (self.rdf_steps + RDF_EQUILIBRATE),
         }
     }
 }
