@@ -357,7 +357,7 @@ fn main() {
         fig::rate_check(&rel)
     );
     json.value("fig6", &fig::viscosity_json(&rel));
-    json.value("fig6_hydrodynamic", &fig::hydrodynamic_json(&radii));
+    json.value("fig6_hydrodynamic", &hydrodynamic_json(&radii));
     progress::finish();
     took.push(("Fig. 6", started.elapsed().as_secs_f64()));
 
@@ -578,6 +578,27 @@ fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, Stri
         each.join(", ")
     );
     (a, b)
+}
+
+/// JSON rows of the hydrodynamic radii: `r_h` and its error, `null` and a reason where the fit
+/// failed.
+fn hydrodynamic_json(radii: &[fig::Hydrodynamic]) -> Vec<Json> {
+    let json = |h: &fig::Hydrodynamic| {
+        let mut j = Json::new();
+        j.num("kbt", h.kbt)
+            .num("shear_rate", h.rate)
+            .num("r_eff", h.r_eff)
+            .int("fit_points", h.points as u64)
+            .str("defines_phi_h", h.unused.as_deref().unwrap_or("yes"));
+        match &h.fit {
+            Ok((r, se)) => j
+                .num("r_h", *r)
+                .opt("r_h_stderr", *se, common::NO_ERROR_BAR),
+            Err(why) => j.opt("r_h", None, why).opt("r_h_stderr", None, why),
+        };
+        j
+    };
+    radii.iter().map(json).collect()
 }
 
 /// Fig. 3: CSV of the spring-force series and a two-panel SVG (one constituent, the body sum).

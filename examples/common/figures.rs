@@ -131,17 +131,6 @@ fn mean_cell(e: &Estimate) -> String {
     cell(Some(e.mean).filter(|_| e.blocks > 0))
 }
 
-/// The values of `key` in order of first appearance.
-fn distinct<R, K: PartialEq>(rows: &[R], key: impl Fn(&R) -> K) -> Vec<K> {
-    let mut keys = Vec::new();
-    for k in rows.iter().map(key) {
-        if !keys.contains(&k) {
-            keys.push(k);
-        }
-    }
-    keys
-}
-
 /// Fig. 5 ([`dpd_core::study::temperature_study`]), each row printed.
 pub fn temperature_study(
     s: &Suspensions,
@@ -258,7 +247,6 @@ pub fn temperature_write(dir: &str, rows: &[TemperatureRow], caption: &str) -> R
         }),
     ];
     write_file(dir, "fig5_temperature.csv", &table(rows, &cols, false));
-    let models = distinct(rows, |r| r.model);
     type Pick = fn(&TemperatureRow) -> Estimate;
     let parts: [(&str, Pick); 3] = [
         ("whole domain", |r| r.domain),
@@ -271,18 +259,17 @@ pub fn temperature_write(dir: &str, rows: &[TemperatureRow], caption: &str) -> R
             "area fraction phi (exclusion radius)",
             "error of kBT (%)",
         );
-        for (c, m) in models.iter().enumerate() {
-            let mut s = Series::new(m.name(), Mark::Points, c);
-            s.points = (rows.iter())
-                .filter(|r| r.model == *m && (r.n_colloids > 0 || *what != "constituents"))
-                .map(|r| {
-                    // no error bar is drawn as none
-                    let (e, se) = percent_error(pick(r), r.kbt_target);
-                    (r.phi, e, se.unwrap_or(0.0))
-                })
-                .collect();
-            p.series.push(s);
-        }
+        p.groups(
+            rows,
+            |r| r.model,
+            |m| m.name().into(),
+            |r| {
+                // no error bar is drawn as none
+                let (e, se) = percent_error(pick(r), r.kbt_target);
+                let drawn = r.n_colloids > 0 || *what != "constituents";
+                drawn.then_some((r.phi, e, se.unwrap_or(0.0)))
+            },
+        );
         p.series
             .push(Series::curve("exact", Mark::Dashed, 7, (0.0, 0.4), |_| 0.0));
         p
@@ -363,25 +350,6 @@ pub fn viscosity_json(rel: &[Relative]) -> Vec<Json> {
     rows
 }
 
-/// JSON rows of the hydrodynamic radii: `r_h` and its error, `null` and a reason where the fit
-/// failed.
-pub fn hydrodynamic_json(radii: &[Hydrodynamic]) -> Vec<Json> {
-    let json = |h: &Hydrodynamic| {
-        let mut j = Json::new();
-        j.num("kbt", h.kbt)
-            .num("shear_rate", h.rate)
-            .num("r_eff", h.r_eff)
-            .int("fit_points", h.points as u64)
-            .str("defines_phi_h", h.unused.as_deref().unwrap_or("yes"));
-        match &h.fit {
-            Ok((r, se)) => j.num("r_h", *r).opt("r_h_stderr", *se, NO_ERROR_BAR),
-            Err(why) => j.opt("r_h", None, why).opt("r_h_stderr", None, why),
-        };
-        j
-    };
-    radii.iter().map(json).collect()
-}
-
 /// `eta_r ± se` as a table cell ("1 (reference)" for the fluid).
 fn eta_r_text(r: &Relative) -> String {
     match r.is_reference() {
@@ -457,7 +425,6 @@ pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(),
         }),
     ];
     write_file(dir, "fig6_viscosity.csv", &table(rel, &cols, false));
-    let keys = distinct(rel, |r| (r.p.kbt, r.p.rate));
     type Pick = fn(&Relative) -> Option<f64>;
     let defs: [(&str, Pick); 2] = [
         ("exclusion radius", |r| Some(r.phi_ex)),
@@ -472,14 +439,11 @@ pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(),
             &format!("area fraction phi ({what})"),
             "relative viscosity",
         );
-        for (c, &(kbt, rate)) in keys.iter().enumerate() {
-            let mut s = Series::new(format!("kBT = {kbt}, rate {rate}"), Mark::Points, c);
-            s.points = (rel.iter())
-                .filter(|r| r.p.kbt == kbt && r.p.rate == rate)
-                .filter_map(|r| pick(r).map(|phi| (phi, r.eta_r, r.eta_r_stderr.unwrap_or(0.0))))
-                .collect();
-            p.series.push(s);
-        }
+        let key = |r: &Relative| (r.p.kbt, r.p.rate);
+        let label = |&(kbt, rate): &(f64, f64)| format!("kBT = {kbt}, rate {rate}");
+        p.groups(rel, key, label, |r| {
+            pick(r).map(|phi| (phi, r.eta_r, r.eta_r_stderr.unwrap_or(0.0)))
+        });
         p.y_range = Some((0.8, top + 0.1));
         // a reference curve is NaN where it is not defined (the plot drops those points)
         let range = (0.0, rel.iter().filter_map(pick).fold(0.1, f64::max));

@@ -73,6 +73,30 @@ impl Panel {
         }
     }
 
+    /// A series of points per distinct `key` of `rows` (coloured in order of first appearance),
+    /// labelled by `label`, a point per row where `point` gives one.
+    pub fn groups<R, K: PartialEq>(
+        &mut self,
+        rows: &[R],
+        key: impl Fn(&R) -> K,
+        label: impl Fn(&K) -> String,
+        point: impl Fn(&R) -> Option<(f64, f64, f64)>,
+    ) {
+        let mut keys = Vec::new();
+        for k in rows.iter().map(&key) {
+            if !keys.contains(&k) {
+                keys.push(k);
+            }
+        }
+        for (c, k) in keys.iter().enumerate() {
+            let mut s = Series::new(label(k), Mark::Points, c);
+            s.points = (rows.iter().filter(|r| key(r) == *k))
+                .filter_map(&point)
+                .collect();
+            self.series.push(s);
+        }
+    }
+
     /// The x and y ranges: a point without a finite position is not drawn and sets none.
     fn ranges(&self) -> ((f64, f64), (f64, f64)) {
         let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
