@@ -183,14 +183,15 @@ fn main() {
     // under mpirun (feature `mpi`) the runs are shared out over the ranks (`common::farm`)
     #[cfg(feature = "mpi")]
     let _job = common::mpi::launched();
-    if let Some(st) = cli.steps {
-        if st / 10 < cli.blocks {
-            fail(&format!(
-                "--steps {st}: gives {} samples (every 10 steps), fewer than the {} blocks of --blocks",
-                st / 10,
-                cli.blocks
-            ));
-        }
+    // every run samples every 10 steps
+    let sampling = common::Sampling {
+        equilibrate: 0,
+        seed: cli.seed,
+        sample_every: 10,
+        blocks: cli.blocks,
+    };
+    if let Some(steps) = cli.steps {
+        sampling.check_steps(steps);
     }
     let mut len = if cli.full { FULL } else { DEFAULT };
     if let Some(s) = cli.steps {

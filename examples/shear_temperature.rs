@@ -53,7 +53,7 @@ fn main() {
             common::or_fail(s.colloids(phi, r));
         }
     }
-    let out = &a.outputs;
+    let out = a;
     progress::start(
         s.temperature_steps(&models, phis) + a.rdf_cost(1),
         out.quiet,

@@ -62,7 +62,7 @@ fn main() {
             common::or_fail(s.colloids(phi, r));
         }
     }
-    let out = &a.outputs;
+    let out = a;
     let steps = s.viscosity_steps(kbts, rates, phis) + a.rdf_cost(kbts.len());
     progress::start(steps, out.quiet);
     let rdf_runs = if a.r_eff.is_none() { kbts.len() } else { 0 };

@@ -1,11 +1,9 @@
-//! The paper's Figs. 5 and 6 as tables and plots: the sheared-suspension studies are runs of the
-//! library's `Scene`, reduced with `dpd_core::rheology`; what is here is the flags, the loops
-//! over kBT, rate, model and phi, and the CSV, SVG, markdown and JSON of the figures. Shared by
-//! `shear_temperature`, `suspension_viscosity` and `paper`.
+//! The paper's Figs. 5 and 6 (`dpd_core::study`'s sheared suspensions) as the flags, the CSV,
+//! SVG, markdown and JSON of `shear_temperature`, `suspension_viscosity` and `paper`.
 
 use super::plot::{write_svg, Mark, Panel, Series};
 use super::{cell, fail, or_fail, pm, pm_est, positive, positive_list, progress, write_file};
-use super::{Json, List, Outputs, Sampling, ThreadsArg, NO_ERROR_BAR, NO_SAMPLES};
+use super::{Json, List, Sampling, ThreadsArg, NO_ERROR_BAR, NO_SAMPLES};
 use clap::Args;
 use dpd_core::bodies::{BodyModel, LayoutKind};
 use dpd_core::observe::Estimate;
@@ -39,8 +37,16 @@ pub struct SuspensionArgs {
     /// Steps of the RDF run that measures r_eff.
     #[arg(long = "rdf-steps", default_value_t = 30_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub rdf_steps: u64,
-    #[command(flatten)]
-    pub outputs: Outputs,
+    /// Directory for the CSV (and SVG) files.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<String>,
+    /// Write the results as JSON to this path.
+    #[arg(long, value_name = "PATH")]
+    pub json: Option<String>,
+    /// No progress bar (`--quiet`, or `--quiet true|false`).
+    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
+          value_parser = clap::builder::BoolishValueParser::new())]
+    pub quiet: bool,
     #[command(flatten)]
     pub threads: ThreadsArg,
     #[command(flatten)]
@@ -325,8 +331,7 @@ fn curve_text(r: dpd_core::Result<f64>) -> String {
     }
 }
 
-/// JSON rows, one per run and definition of phi (`exclusion`, and `hydrodynamic` where `r_h`
-/// is known).
+/// JSON rows, one per run and definition of phi (`exclusion`, `hydrodynamic` with an `r_h`).
 pub fn viscosity_json(rel: &[Relative]) -> Vec<Json> {
     let mut rows = Vec::new();
     for r in rel {
@@ -395,8 +400,8 @@ pub fn viscosity_markdown(rel: &[Relative], radii: &[Hydrodynamic]) -> String {
     table(rel, &runs, true) + "\n" + &table(radii, &fits, true)
 }
 
-/// `fig6_viscosity.csv` and `fig6_viscosity.svg` (two panels: phi from the exclusion radius and
-/// from the hydrodynamic radius) in `dir`.
+/// `fig6_viscosity.csv` and `fig6_viscosity.svg` (phi from the exclusion and the hydrodynamic
+/// radius) in `dir`.
 pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(), String> {
     let cols: [Col<Relative>; 12] = [
         ("kbt", |r| r.p.kbt.to_string()),
@@ -472,9 +477,8 @@ pub fn viscosity_write(dir: &str, rel: &[Relative], caption: &str) -> Result<(),
     write_svg(&format!("{dir}/fig6_viscosity.svg"), &panels, 2, (640, 480))
 }
 
-/// The zero-shear check: for each kBT and phi run at more than one rate, the spread of `eta_r`
-/// between the lowest and every other rate in standard errors (a sentence saying so where
-/// every kBT was run at one rate).
+/// The zero-shear check: the spread of `eta_r` between the lowest and every other rate of each
+/// kBT and phi, in standard errors (or a sentence saying that each kBT ran at one rate).
 pub fn rate_check(rel: &[Relative]) -> String {
     let mut t = String::new();
     for r in rel.iter().filter(|r| !r.is_reference()) {

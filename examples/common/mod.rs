@@ -1,7 +1,6 @@
-//! What the examples share: their command-line flags (clap, derive), one-line errors with
-//! status 2, JSON objects of flat keys, the figures' plots and tables, and the progress bar.
-//! Every computation is the library's (`dpd_core::study`, `dpd_core::scene`,
-//! `dpd_core::rheology`).
+//! What the examples share: their flags (clap, derive), one-line errors with status 2, flat
+//! JSON objects, the figures' plots and tables, and the progress bar. Every computation is the
+//! library's (`dpd_core::study`, `dpd_core::scene`, `dpd_core::rheology`).
 #![allow(dead_code)]
 
 pub mod colloid;
@@ -22,9 +21,8 @@ pub fn is_root() -> bool {
     dpd_core::study::farm::ranks().0 == 0
 }
 
-/// Parse the command line into `T`. `--help` prints the generated help and exits with 0; any
-/// bad flag or value prints one line, `error: ...` naming the flag, and exits with 2, before
-/// any work starts.
+/// Parse the command line into `T`: `--help` exits with 0, a bad flag or value with one line
+/// naming it and status 2, before any work starts.
 pub fn parse<T: Parser>() -> T {
     T::try_parse().unwrap_or_else(|e| match e.kind() {
         ErrorKind::DisplayHelp
@@ -80,8 +78,7 @@ pub const NO_ERROR_BAR: &str = "no error bar: fewer than 2 blocks";
 /// Why an estimate has no value at all.
 pub const NO_SAMPLES: &str = "no estimate: no samples";
 
-/// `mean ± stderr` with `prec` decimals for a table cell, or the mean and, in words, why there
-/// is no error bar; never `NaN` or `inf`.
+/// `mean ± stderr` with `prec` decimals for a table cell, or why there is none (no `NaN`).
 pub fn pm(mean: f64, stderr: Option<f64>, prec: usize) -> String {
     match stderr.filter(|s| s.is_finite()) {
         _ if !mean.is_finite() => NO_SAMPLES.into(),
@@ -98,8 +95,7 @@ pub fn pm_est(e: &Estimate, prec: usize) -> String {
     }
 }
 
-/// A CSV cell: the number, or empty where there is none or it is not finite (the row's `note`
-/// column says why).
+/// A CSV cell: the number, or empty where there is none (the row's `note` column says why).
 pub fn cell(x: Option<f64>) -> String {
     x.filter(|v| v.is_finite())
         .map_or(String::new(), |v| v.to_string())
@@ -203,21 +199,6 @@ impl Sampling {
     }
 }
 
-/// Where results go.
-#[derive(Args, Clone, Debug, Default)]
-pub struct Outputs {
-    /// Directory for the CSV (and SVG) files.
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<String>,
-    /// Write the results as JSON to this path.
-    #[arg(long, value_name = "PATH")]
-    pub json: Option<String>,
-    /// No progress bar (`--quiet`, or `--quiet true|false`).
-    #[arg(long, num_args = 0..=1, default_missing_value = "true", default_value = "false",
-          value_parser = clap::builder::BoolishValueParser::new())]
-    pub quiet: bool,
-}
-
 /// Trajectory, thermo log and checkpoint files, the same flags in every example that runs a
 /// simulation. Values are checked before any work (`dpd_core::io::Outputs::validate`).
 #[derive(Args, Clone, Debug, Default)]
@@ -260,8 +241,7 @@ continues run K from PATH.runK; a run without a checkpoint of its own starts afr
 one comes back from its last checkpoint without stepping.";
 
 impl RunFiles {
-    /// The library's output plan, unchecked, `checkpoint_every` steps between checkpoints
-    /// unless the flag gives it.
+    /// The library's output plan, unchecked (`checkpoint_every` unless the flag gives it).
     pub fn outputs(&self, checkpoint_every: u64) -> dpd_core::io::Outputs {
         let d = dpd_core::io::Outputs::default();
         dpd_core::io::Outputs {
@@ -275,16 +255,14 @@ impl RunFiles {
         }
     }
 
-    /// The plan of an example of one run (a checkpoint every 10,000 steps by default),
-    /// checked (a bad value exits with a line naming its flag).
+    /// The plan of an example of one run (checkpoints every 10,000 steps by default), checked.
     pub fn plan(&self) -> dpd_core::io::Outputs {
         let plan = self.outputs(10_000);
         or_fail(plan.validate());
         plan
     }
 
-    /// The plan of an example of several runs, checked as a sweep (`Outputs::validate_sweep`:
-    /// the restart file of run 0 must exist); each run takes `plan.for_run_continuing(k)`.
+    /// The plan of several runs, checked as a sweep; run `k` takes `plan.for_run_continuing(k)`.
     pub fn sweep(&self, checkpoint_every: u64) -> dpd_core::io::Outputs {
         let plan = self.outputs(checkpoint_every);
         or_fail(plan.validate_sweep());
@@ -318,8 +296,7 @@ impl ThreadsArg {
     }
 }
 
-/// A flat JSON object (keys in order of name), written with serde_json; a list of them
-/// serializes as a list of objects.
+/// A flat JSON object (keys in order of name); a list of them serializes as a list.
 #[derive(Default, serde::Serialize)]
 #[serde(transparent)]
 pub struct Json(serde_json::Map<String, serde_json::Value>);
@@ -334,8 +311,7 @@ impl Json {
         self.0.insert(k.to_string(), v);
         self
     }
-    /// A number. A non-finite value is written as `null` with a key `<k>_reason` that says
-    /// so (callers that know why use [`Json::opt`]).
+    /// A number (a non-finite one as [`Json::opt`] writes a missing one).
     pub fn num(&mut self, k: &str, v: f64) -> &mut Self {
         self.opt(k, Some(v), "not a finite number")
     }
@@ -349,10 +325,9 @@ impl Json {
     }
     /// The standard error of `e` under key `k` (`null` and the reason without one).
     pub fn stderr(&mut self, k: &str, e: &Estimate) -> &mut Self {
-        let why = if e.blocks == 0 {
-            NO_SAMPLES
-        } else {
-            NO_ERROR_BAR
+        let why = match e.blocks {
+            0 => NO_SAMPLES,
+            _ => NO_ERROR_BAR,
         };
         self.opt(k, e.stderr, why)
     }
@@ -378,8 +353,7 @@ impl Json {
     }
 }
 
-/// Write `v` (a [`Json`], a list of them) as pretty JSON to `path` (rank 0), exiting with a
-/// message on failure.
+/// Write `v` (a [`Json`], a list of them) to `path` (rank 0); exits with a message on failure.
 pub fn write_json(path: &str, v: &impl serde::Serialize) {
     if is_root() {
         let text = serde_json::to_string_pretty(v).unwrap_or_default() + "\n";
@@ -460,8 +434,7 @@ impl FluidArgs {
         self.scene().fluid.params()
     }
 
-    /// The run as a scene, for its checks (the box must hold the interaction range with the
-    /// smallest skin the list starts from).
+    /// The run as a scene, for its checks (with the smallest skin the list starts from).
     fn scene(&self) -> dpd_core::scene::Scene {
         dpd_core::scene::Scene {
             dim: self.dim as usize,
@@ -479,8 +452,7 @@ impl FluidArgs {
         }
     }
 
-    /// The particle count `round(n L^d)`, checked (the box must hold the interaction range,
-    /// the count must be sane) before any work.
+    /// The particle count `round(n L^d)`, the scene checked before any work.
     pub fn n_particles(&self) -> usize {
         let scene = self.scene();
         or_fail(scene.validate());

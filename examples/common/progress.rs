@@ -9,8 +9,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
-/// Steps counted by [`tick`] so far, and the count at which the process stops as if killed
-/// ([`stop_after`]).
+/// Steps counted by [`tick`], and the count at which [`stop_after`] stops the process.
 static TICKED: AtomicU64 = AtomicU64::new(0);
 static STOP_AT: AtomicU64 = AtomicU64::new(u64::MAX);
 
@@ -57,9 +56,8 @@ pub fn run(what: &str) {
     message(&text);
 }
 
-/// Start a bar of `total_steps` steps (replacing any earlier one); nothing is drawn when
-/// `quiet` or when stderr is not a terminal. Under MPI rank 0 draws the bar for its share of
-/// the runs.
+/// Start a bar of `total_steps` steps (nothing drawn when `quiet` or stderr is no terminal);
+/// under MPI rank 0 draws its share of the runs.
 pub fn start(total_steps: u64, quiet: bool) {
     let (rank, size) = dpd_core::study::farm::ranks();
     let total_steps = total_steps.div_ceil(size as u64);
@@ -106,8 +104,7 @@ pub fn finish() {
     }
 }
 
-/// A count of runs with elapsed time and an estimate of the time left (from the runs done so
-/// far), for examples that print one line per run instead of a bar.
+/// Runs counted with the elapsed time and the time left, for a line per run instead of a bar.
 pub struct RunClock {
     total: u64,
     done: u64,
@@ -142,8 +139,7 @@ pub fn clock(seconds: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
-/// The library's progress events on this bar: steps counted ([`tick`]), each study run named
-/// ([`run`]).
+/// The library's progress events on this bar: steps ([`tick`]), study runs named ([`run`]).
 pub fn events() -> dpd_core::scene::ProgressFn {
     std::sync::Arc::new(|e| match e {
         dpd_core::scene::RunEvent::Steps(n) => tick(n),
@@ -152,8 +148,7 @@ pub fn events() -> dpd_core::scene::ProgressFn {
     })
 }
 
-/// An operation that counts the steps a simulation takes on this bar, every `every` steps
-/// (the simulation stands at step `from`).
+/// An operation counting a simulation's steps (from step `from`) on this bar every `every`.
 pub fn counting(every: u64, from: u64) -> dpd_core::io::Progress {
     let seen = AtomicU64::new(from);
     dpd_core::io::Progress::new(every, move |step| {
