@@ -28,7 +28,7 @@
 mod common;
 
 use clap::Parser;
-use common::figures::{self as fig, Study};
+use common::figures as fig;
 use common::plot::{write_svg, Mark, Panel, Series};
 use common::{colloid, ThreadsArg};
 use common::{fail, nonzero_list, or_fail, pm, positive, progress, write_file, Json, List};
@@ -183,14 +183,15 @@ fn main() {
     // under mpirun (feature `mpi`) the runs are shared out over the ranks (`common::farm`)
     #[cfg(feature = "mpi")]
     let _job = common::mpi::launched();
-    if let Some(st) = cli.steps {
-        if st / 10 < cli.blocks {
-            fail(&format!(
-                "--steps {st}: gives {} samples (every 10 steps), fewer than the {} blocks of --blocks",
-                st / 10,
-                cli.blocks
-            ));
-        }
+    // every run samples every 10 steps
+    let sampling = common::Sampling {
+        equilibrate: 0,
+        seed: cli.seed,
+        sample_every: 10,
+        blocks: cli.blocks,
+    };
+    if let Some(steps) = cli.steps {
+        sampling.check_steps(steps);
     }
     let mut len = if cli.full { FULL } else { DEFAULT };
     if let Some(s) = cli.steps {
@@ -219,32 +220,28 @@ fn main() {
     let models5 = BodyModel::ALL;
     // every run has its number (Fig. 3 is run 0, Fig. 4 runs 1 and 2)
     let runs = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(3));
-    let study = |steps| Study {
-        s: Suspensions {
-            equilibrate: len.equilibrate,
-            blocks,
-            threads,
-            plan: plan.clone(),
-            runs: runs.clone(),
-            progress: progress::events(),
-            ..Suspensions::paper(steps, seed)
-        },
-        r_eff: Vec::new(),
-        rdf_steps: 0,
+    let study = |steps| Suspensions {
+        equilibrate: len.equilibrate,
+        blocks,
+        threads,
+        plan: plan.clone(),
+        runs: runs.clone(),
+        progress: progress::events(),
+        ..Suspensions::paper(steps, seed)
     };
     let (s5, mut s6) = (study(len.fig5), study(len.fig6));
-    s6.s.reference_factor = len.fig6_reference;
+    s6.reference_factor = len.fig6_reference;
     let total = (len.fig3 + len.equilibrate)
         + 2 * (len.fig4 + len.equilibrate)
-        + fig::temperature_cost(&s5.s, &models5, &PHIS)
+        + s5.temperature_steps(&models5, &PHIS)
         + (KBTS.iter().zip(&rates))
-            .map(|(&t, r)| fig::viscosity_cost(&s6, &[t], r, &PHIS))
+            .map(|(&t, r)| s6.viscosity_steps(&[t], r, &PHIS))
             .sum::<u64>();
     progress::start(total, cli.quiet);
     progress::expect_runs(
-        3 + fig::temperature_runs(&models5, &PHIS)
+        3 + dpd_core::study::temperature_runs(&models5, &PHIS)
             + (KBTS.iter().zip(&rates))
-                .map(|(&t, r)| fig::viscosity_runs(&[t], r, &PHIS))
+                .map(|(&t, r)| dpd_core::study::viscosity_runs(&[t], r, &PHIS))
                 .sum::<u64>(),
     );
     let mut md = String::new();
@@ -288,8 +285,8 @@ fn main() {
         sum3.sum_rms[0], sum3.sum_rms[1], sum3.kbt_constituents, sum3.kbt_solvent, sum3.kbt_domain
     );
     let mut j3 = Json::new();
-    colloid::write_json(&sum3, &mut j3);
-    json.value("fig3", &j3.object());
+    colloid::summary_json(&sum3, &mut j3);
+    json.value("fig3", &j3);
     // Figs. 3 and 4 run together
     let mut took = vec![("Figs. 3 and 4", started.elapsed().as_secs_f64())];
 
@@ -316,7 +313,7 @@ fn main() {
     json.value("fig4_exclusion_radius", &r_ex);
 
     // Fig. 5
-    let rows5 = fig::temperature_study(&s5.s, 1.0, r_ex[0], &models5, &PHIS);
+    let rows5 = fig::temperature_study(&s5, 1.0, r_ex[0], &models5, &PHIS);
     fig::temperature_write(&out, &rows5, &format!("{} steps per run", len.fig5))
         .unwrap_or_else(|e| fail(&e));
     let _ = writeln!(
@@ -324,7 +321,7 @@ fn main() {
         "## Fig. 5: kBT error under shear (kBT = 1, U = 0.5, rate 0.05)\n\n![Fig. 5](fig5_temperature.svg)\n\nThe paper shows the spring model's domain kBT much closer to the target than the frozen model's at every phi (values only in its plot).\n\n{}",
         fig::temperature_markdown(&rows5)
     );
-    json.value("fig5", &rows_array(&fig::temperature_json(&rows5)));
+    json.value("fig5", &fig::temperature_json(&rows5));
     took.push(("Fig. 5", started.elapsed().as_secs_f64()));
 
     // Fig. 6, each kBT at its rates
@@ -332,7 +329,7 @@ fn main() {
     for (k, &kbt) in KBTS.iter().enumerate() {
         let r = [r_ex[k]];
         points.extend(fig::viscosity_study(
-            &s6.s,
+            &s6,
             model6,
             &[kbt],
             &rates[k],
@@ -340,7 +337,11 @@ fn main() {
             &r,
         ));
     }
-    let (rel, radii) = fig::relative(&points, s6.s.area(), cli.dilute_max);
+    let (rel, radii) = or_fail(dpd_core::study::relative(
+        &points,
+        s6.area(),
+        cli.dilute_max,
+    ));
     fig::viscosity_write(
         &out,
         &rel,
@@ -356,11 +357,8 @@ fn main() {
         fig::viscosity_markdown(&rel, &radii),
         fig::rate_check(&rel)
     );
-    json.value("fig6", &rows_array(&fig::viscosity_json(&rel)));
-    json.value(
-        "fig6_hydrodynamic",
-        &rows_array(&fig::hydrodynamic_json(&radii)),
-    );
+    json.value("fig6", &fig::viscosity_json(&rel));
+    json.value("fig6_hydrodynamic", &hydrodynamic_json(&radii));
     progress::finish();
     took.push(("Fig. 6", started.elapsed().as_secs_f64()));
 
@@ -583,8 +581,25 @@ fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, Stri
     (a, b)
 }
 
-fn rows_array(rows: &[Json]) -> Vec<serde_json::Value> {
-    rows.iter().map(Json::object).collect()
+/// JSON rows of the hydrodynamic radii: `r_h` and its error, `null` and a reason where the fit
+/// failed.
+fn hydrodynamic_json(radii: &[fig::Hydrodynamic]) -> Vec<Json> {
+    let json = |h: &fig::Hydrodynamic| {
+        let mut j = Json::new();
+        j.num("kbt", h.kbt)
+            .num("shear_rate", h.rate)
+            .num("r_eff", h.r_eff)
+            .int("fit_points", h.points as u64)
+            .str("defines_phi_h", h.unused.as_deref().unwrap_or("yes"));
+        match &h.fit {
+            Ok((r, se)) => j
+                .num("r_h", *r)
+                .opt("r_h_stderr", *se, common::NO_ERROR_BAR),
+            Err(why) => j.opt("r_h", None, why).opt("r_h_stderr", None, why),
+        };
+        j
+    };
+    radii.iter().map(json).collect()
 }
 
 /// Fig. 3: CSV of the spring-force series and a two-panel SVG (one constituent, the body sum).
