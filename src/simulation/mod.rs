@@ -466,6 +466,9 @@ impl<D: Dim> Simulation<D> {
     pub fn step_measured(&mut self) -> Result<&VirialEnergy> {
         let end = self.step + 1;
         self.run_to(end, true)?;
+        // the bodies' states of this measured step, for `snapshot` (an operation due at this
+        // step has read them already)
+        self.update_body_states();
         Ok(self.interactions.measure())
     }
 
