@@ -79,7 +79,13 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8], what: &str) -> Result<T> {
         Err(e) => Err(DpdError::MalformedSection {
             path: "<state>".into(),
             section: what.into(),
-            reason: e.to_string(),
+            // postcard keeps no message of a type's own check
+            reason: match e {
+                postcard::Error::SerdeDeCustom => {
+                    "a value no valid state has (the type's own check refused it)".into()
+                }
+                e => e.to_string(),
+            },
         }),
     }
 }
@@ -258,10 +264,19 @@ impl Checkpoint {
     }
 
     /// Read section `name` as a `T` ([`decode`]): [`DpdError::MissingSection`] if it is not
-    /// there, [`DpdError::MalformedSection`] naming the file and the section if its bytes are
-    /// not a valid `T`.
+    /// there, [`DpdError::NewerVersion`] if its layout is newer than [`Self::put`]'s,
+    /// [`DpdError::MalformedSection`] naming the file and the section if its bytes are not a
+    /// valid `T`.
     pub fn get<T: DeserializeOwned>(&self, name: &str) -> Result<T> {
         let s = self.section(name)?;
+        if s.version > 1 {
+            return Err(DpdError::NewerVersion {
+                path: self.source.clone(),
+                what: format!("layout of section `{name}`"),
+                found: s.version.to_string(),
+                supported: "1".into(),
+            });
+        }
         decode(&s.data, name).map_err(|e| self.located(e))
     }
 
