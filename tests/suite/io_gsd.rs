@@ -2,9 +2,7 @@
 //! the box, tilt and wrapping of a Lees-Edwards box, image counts against the particles'
 //! own paths, and files cut short or damaged.
 
-mod common;
-
-use common::paper_force;
+use crate::common::paper_force;
 use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::{
     Chunk, GsdFrame, GsdReader, GsdTrajectory, GsdType, GsdWriter, HoomdFrames, Labels, LogEntry,
@@ -26,15 +24,15 @@ struct Keep<D: Dim> {
     every: u64,
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Keep<D> {
-    fn interval(&self) -> u64 {
-        self.every
+impl<D: Dim> Operation<D> for Keep<D> {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.every)
     }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> dpd_core::Result<()> {
+    fn act(&mut self, s: &Snapshot<'_, D>) -> dpd_core::Result<dpd_core::simulation::Flow> {
         self.traj.write(s)?;
         self.frames
             .push(self.traj.last_frame().expect("frame").clone());
-        Ok(())
+        Ok(dpd_core::simulation::Flow::Continue)
     }
 }
 
@@ -60,7 +58,7 @@ fn frames_read_back_exactly_with_the_schema_types() {
     .springs(&b)
     .expect("suspension");
     let labels = Labels::by_species(&p, &["solvent", "constituent"])
-        .and_then(|l| l.with_bodies(&bodies))
+        .and_then(|l| l.with_members(&BodyHooks::<D2>::body_members(&bodies)))
         .expect("labels");
     let n = p.len();
     let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
@@ -69,13 +67,14 @@ fn frames_read_back_exactly_with_the_schema_types() {
         .seed(2)
         .build()
         .expect("sim");
-    let mut keep = Keep {
+    let keep = sim.add(Keep {
         traj: GsdTrajectory::create(&path, labels, 10).expect("create"),
         frames: Vec::new(),
         every: 10,
-    };
+    });
     // 20 frames of 17 chunks: the index outgrows its first 128 entries and moves
-    sim.run(200, &mut [&mut keep]).expect("run");
+    sim.run(200).expect("run");
+    let keep = sim.remove(keep).expect("keep");
     drop(keep.traj);
     let mut r = GsdReader::open(&path).expect("open");
     assert_eq!(r.n_frames(), 20);
@@ -168,7 +167,7 @@ fn a_sheared_box_is_the_tilted_cell_and_images_follow_the_particles() {
     // minimum-image displacement in the box, plus the image's drift for every net crossing of
     // the y faces (the image above moves at U = rate L_y)
     let u = rate * ly;
-    let by_id = |s: &Simulation<_, _, _, _>| {
+    let by_id = |s: &Simulation<D2>| {
         let mut out = vec![glam::DVec2::ZERO; n];
         for (k, &id) in s.particles().ids().iter().enumerate() {
             out[id as usize] = s.particles().positions()[k];
@@ -424,7 +423,9 @@ fn bad_files_get_named_errors() {
         "wrong magic"
     );
     // a checkpoint is not a trajectory
-    let ckpt = dpd_core::io::Checkpoint::new::<D2>().to_bytes();
+    let ckpt = dpd_core::io::Checkpoint::new::<D2>()
+        .to_bytes()
+        .expect("bytes");
     assert_eq!(kind(open(&ckpt, "ckpt.gsd")), "wrong magic");
     let mut newer = good.clone();
     newer[44..48].copy_from_slice(&(3u32 << 16).to_le_bytes());

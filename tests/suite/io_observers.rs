@@ -1,32 +1,28 @@
-//! The observers' state goes into checkpoints and comes back bit for bit, so a run killed
+//! The operations' state goes into checkpoints and comes back bit for bit, so a run killed
 //! mid-way and continued from its checkpoint reports what the uninterrupted run reports:
 //!
 //! - a `RheologySampler` with groups, the pressure tensor, a velocity profile, the bodies'
 //!   temperatures and the radial distribution around the bodies, run N steps on a sheared
-//!   suspension, saved with the simulation, restored and run N more (on another thread
-//!   count), ends with the samples of 2N uninterrupted steps, and the viscosity, profile fit
-//!   and exclusion radius it reports are the same bits;
+//!   suspension, saved with the simulation (by name, with every operation), restored and run N
+//!   more (on another thread count), ends with the samples of 2N uninterrupted steps, and the
+//!   viscosity, profile fit and exclusion radius it reports are the same bits;
 //! - the Green-Kubo autocorrelation and the oscillatory-shear fit, saved and restored mid-way
 //!   through a block, give the same estimates as the uninterrupted series;
-//! - the bodies chosen at run time (`AnyBodies`: none, spring, frozen) round-trip, and a run
-//!   of them restarts exactly;
+//! - the bodies chosen at run time (none, spring, frozen) round-trip, and a run of them
+//!   restarts exactly;
 //! - every truncation of a saved sampler is an error, never a panic.
 
-mod common;
-
-use common::{paper_force, PaperForce};
-use dpd_core::bodies::{Placement, SiteLayout, SitePolicy, SuspensionSpec};
-use dpd_core::compose::{AnyBodies, BodyModel};
-use dpd_core::io::{Checkpoint, Decoder, Encoder, Persist, SaveState};
+use crate::common::paper_force;
+use dpd_core::bodies::{crate_bodies, Placement, SiteLayout, SitePolicy, SuspensionSpec};
+use dpd_core::io::{decode, encode, Checkpoint};
 use dpd_core::observe::{
     BlockAverage, OscillatoryShear, RadialDistribution, StressAutocorrelation, StressComponents,
 };
 use dpd_core::prelude::*;
 
-fn bytes<T: Persist>(x: &T) -> Vec<u8> {
-    let mut e = Encoder::new();
-    x.encode(&mut e);
-    e.into_bytes()
+/// The bytes of an operation's saved state (what a checkpoint holds of it).
+fn bytes<T: serde::Serialize>(x: &T) -> Vec<u8> {
+    encode(x).expect("encode")
 }
 
 fn suspension() -> SuspensionSpec<D2> {
@@ -66,52 +62,80 @@ fn a_rheology_sampler_saved_and_restored_mid_run_ends_with_the_uninterrupted_sam
     let force = paper_force(1.0);
     let make = || {
         SimulationBuilder::new(b, p.clone(), force)
-            .bodies(bodies.clone())
+            .bodies_boxed(bodies.clone())
             .seed(5)
     };
     // 2N uninterrupted steps
     let mut whole = make().threads(1).build().expect("build");
-    let mut s_whole = sampler(&b);
-    whole.run(300, &mut [&mut s_whole]).expect("run");
-    // N steps, the simulation and the sampler saved in one checkpoint, both restored
+    let h_whole = whole.add(sampler(&b));
+    whole.run(300).expect("run");
+    let s_whole = whole.operation(&h_whole).expect("sampler");
+    // N steps, the simulation and the sampler saved in one checkpoint
     let mut first = make().threads(1).build().expect("build");
-    let mut s_first = sampler(&b);
-    first.run(150, &mut [&mut s_first]).expect("run");
-    let mut c = first.to_checkpoint().expect("checkpoint");
-    s_first.save_state("rheology", &mut c).expect("save");
-    let c = Checkpoint::from_bytes(&c.to_bytes(), "mid-run").expect("read back");
+    let h_first = first.add(sampler(&b));
+    first.run(150).expect("run");
+    let s_first = bytes(first.operation(&h_first).expect("sampler"));
+    let c = first.to_checkpoint().expect("checkpoint");
+    let c = Checkpoint::from_bytes(&c.to_bytes().expect("bytes"), "mid-run").expect("read back");
     drop(first);
-    type Restored = SimulationBuilder<D2, LeesEdwards<D2>, PaperForce, GrootWarren, AnyBodies<D2>>;
-    let mut restored = Restored::restore(&c, force)
-        .expect("restore")
-        .threads(2)
-        .build()
-        .expect("build");
-    // a fresh sampler, as a restarted program makes it, then its state from the file
-    let mut s_restored = sampler(&b);
+    // (1) the program builds its run again with a fresh sampler (as a restarted program makes
+    // it), and the checkpoint gives the sampler its state by name
+    let mut continued = make().threads(2).build().expect("build");
+    let h_continued = continued.attach("rheology", Trigger::every(5), sampler(&b));
+    let h_continued = h_continued.expect("attach");
     assert!(
-        bytes(&s_restored) != bytes(&s_whole),
+        bytes(continued.operation(&h_continued).expect("sampler")) != bytes(s_whole),
         "the fresh sampler is empty"
     );
-    s_restored
-        .restore_state("rheology", &c)
-        .expect("restore sampler");
-    assert!(bytes(&s_restored) == bytes(&s_first), "restored as saved");
-    restored.run(150, &mut [&mut s_restored]).expect("run");
-    assert_eq!(s_whole.kbt.len(), 60);
+    continued
+        .continue_from_checkpoint(&c)
+        .expect("continue the run");
     assert!(
-        bytes(&s_restored) == bytes(&s_whole),
-        "the continued sampler holds other samples than the uninterrupted one"
+        bytes(continued.operation(&h_continued).expect("sampler")) == s_first,
+        "restored as saved"
     );
-    // what a report takes from it, bit for bit
-    let eta = |s: &RheologySampler<D2>| s.shear_viscosity(0.3, 4).expect("eta");
-    assert_eq!(eta(&s_restored), eta(&s_whole));
-    assert_eq!(s_restored.profile_fit(4), s_whole.profile_fit(4));
-    let rdf = |s: &RheologySampler<D2>| s.body_rdf(0.01).expect("rdf");
-    let (g, among, r) = rdf(&s_whole);
-    assert!(g.iter().any(|&(_, v)| v > 0.0), "the RDF was sampled");
-    assert_eq!(rdf(&s_restored), (g, among, r));
+    continued.run(150).expect("run");
+    // (2) the simulation rebuilt from the file alone re-attaches the sampler itself
+    let mut restored = Simulation::<D2>::from_checkpoint(&c).expect("restore");
+    restored.set_threads(2).expect("threads");
+    assert!(
+        bytes(
+            restored
+                .find::<RheologySampler<D2>>("rheology")
+                .expect("re-attached")
+        ) == s_first
+    );
+    restored.run(150).expect("run");
+    assert_eq!(s_whole.kbt.len(), 60);
+    for (label, sim) in [("continued", &continued), ("restored", &restored)] {
+        let s = sim
+            .find::<RheologySampler<D2>>("rheology")
+            .expect("sampler");
+        assert!(
+            bytes(s) == bytes(s_whole),
+            "{label}: the continued sampler holds other samples than the uninterrupted one"
+        );
+        // what a report takes from it, bit for bit
+        let eta = |s: &RheologySampler<D2>| s.shear_viscosity(0.3, 4).expect("eta");
+        assert_eq!(eta(s), eta(s_whole), "{label}");
+        assert_eq!(s.profile_fit(4), s_whole.profile_fit(4), "{label}");
+        let rdf = |s: &RheologySampler<D2>| s.body_rdf(0.01).expect("rdf");
+        let (g, among, r) = rdf(s_whole);
+        assert!(g.iter().any(|&(_, v)| v > 0.0), "the RDF was sampled");
+        assert_eq!(rdf(s), (g, among, r), "{label}");
+    }
     assert!(!s_whole.body_kbt.0.is_empty(), "body temperatures sampled");
+}
+
+/// `op`'s state through the operation's own save and load, inside a checkpoint file's bytes
+/// (what a checkpoint does with every operation).
+fn through_a_checkpoint<T: Operation<D2>>(op: &T, into: &mut T) {
+    let state = op.save().expect("save").expect("a state to save");
+    let mut c = Checkpoint::new::<D2>();
+    c.put_section("op", op.kind(), 1, state).expect("put");
+    let c = Checkpoint::from_bytes(&c.to_bytes().expect("bytes"), "op.ckpt").expect("read");
+    into.load(c.section("op").expect("op").data(), 0)
+        .expect("load");
 }
 
 #[test]
@@ -124,8 +148,10 @@ fn the_green_kubo_and_oscillatory_estimators_continue_exactly_mid_block() {
         let y = (2.9 * t + 0.4).sin();
         [[y, x, 0.0], [0.8 * x, -y, 0.0], [0.0, 0.0, 0.0]]
     };
-    let new =
-        || StressAutocorrelation::new(&b, 0.05, 20, 70, StressComponents::Traceless).expect("acf");
+    let new = || {
+        StressAutocorrelation::<D2>::new(&b, 0.05, 20, 70, StressComponents::Traceless)
+            .expect("acf")
+    };
     let (mut whole, mut first) = (new(), new());
     for k in 0..500 {
         whole.push(&tensor(k)).expect("push");
@@ -134,10 +160,8 @@ fn the_green_kubo_and_oscillatory_estimators_continue_exactly_mid_block() {
     for k in 0..233 {
         first.push(&tensor(k)).expect("push");
     }
-    let mut c = Checkpoint::new::<D2>();
-    first.save_state("acf", &mut c).expect("save");
     let mut second = new();
-    second.restore_state("acf", &c).expect("restore");
+    through_a_checkpoint(&first, &mut second);
     for k in 233..500 {
         second.push(&tensor(k)).expect("push");
     }
@@ -165,10 +189,8 @@ fn the_green_kubo_and_oscillatory_estimators_continue_exactly_mid_block() {
         let (t, p) = stress(k);
         first.push(t, p).expect("push");
     }
-    let mut c = Checkpoint::new::<D2>();
-    first.save_state("osc", &mut c).expect("save");
     let mut second = osc();
-    second.restore_state("osc", &c).expect("restore");
+    through_a_checkpoint::<OscillatoryShear>(&first, &mut second);
     for k in 377..800 {
         let (t, p) = stress(k);
         second.push(t, p).expect("push");
@@ -186,45 +208,66 @@ fn bodies_chosen_at_run_time_round_trip_and_restart_exactly() {
     for model in BodyModel::ALL {
         let (mut p, bodies) = model.suspension(&suspension(), &b).expect("suspension");
         p.add_streaming_velocity(&b);
-        let mut c = Checkpoint::new::<D2>();
-        c.put("bodies", &bodies).expect("put");
-        let back: AnyBodies<D2> = c.get("bodies").expect("get");
-        assert!(bytes(&back) == bytes(&bodies), "{model}");
-        assert_eq!(c.count("bodies"), Some(5));
+        // the bodies' state, rebuilt by their kind, is the state saved
+        let saved = bodies.save().expect("save");
+        let back = crate_bodies::<D2>(&bodies.kind(), &saved)
+            .expect("a kind of the crate")
+            .expect("bodies back");
+        assert_eq!(back.kind(), bodies.kind(), "{model}");
+        assert!(back.save().expect("save") == saved, "{model}");
+        assert_eq!(back.body_members().len(), 5, "{model}");
         let make = || {
             SimulationBuilder::new(b, p.clone(), force)
-                .bodies(bodies.clone())
+                .bodies_boxed(bodies.clone())
                 .threads(1)
         };
         let mut whole = make().build().expect("build");
-        whole.run(120, &mut []).expect("run");
+        whole.run(120).expect("run");
         let mut first = make().build().expect("build");
-        first.run(60, &mut []).expect("run");
+        first.run(60).expect("run");
         let saved = first.to_checkpoint().expect("checkpoint");
-        type Restored =
-            SimulationBuilder<D2, LeesEdwards<D2>, PaperForce, GrootWarren, AnyBodies<D2>>;
-        let mut again = Restored::restore(&saved, force)
-            .expect("restore")
-            .build()
-            .expect("build");
-        again.run(60, &mut []).expect("run");
+        let mut again = Simulation::<D2>::from_checkpoint(&saved).expect("restore");
+        again.run(60).expect("run");
         assert!(
-            again.to_checkpoint().expect("c").to_bytes()
-                == whole.to_checkpoint().expect("c").to_bytes(),
+            again.to_checkpoint().expect("c").to_bytes().expect("bytes")
+                == whole.to_checkpoint().expect("c").to_bytes().expect("bytes"),
             "{model}: the restarted run ends elsewhere"
         );
     }
-    let none: AnyBodies<D2> = AnyBodies::None;
-    let mut d = Decoder::new(&[0], "test", "bodies");
-    assert!(matches!(
-        AnyBodies::<D2>::decode(&mut d, 1),
-        Ok(AnyBodies::None)
-    ));
-    assert_eq!(bytes(&none), vec![0]);
-    // an unknown body type is named
-    let mut d = Decoder::new(&[7, 1, 0, 0, 0], "test", "bodies");
-    let err = AnyBodies::<D2>::decode(&mut d, 1).expect_err("unknown type");
-    assert!(err.to_string().contains("body type 7"), "{err}");
+    // no bodies: no state, rebuilt by its kind
+    let none = crate_bodies::<D2>("none", &[])
+        .expect("a kind of the crate")
+        .expect("none");
+    assert!(!none.active());
+    assert_eq!(
+        BodyHooks::<D2>::save(&NoBodies).expect("save"),
+        Vec::<u8>::new()
+    );
+    // an unknown body type is named (the registry does not know it, and a restore says so)
+    assert!(crate_bodies::<D2>("body type 7", &[1, 0, 0, 0]).is_none());
+    let (bx, p) = crate::common::fluid::<D2>(6.0, 2.0, 1.0, 2);
+    let sim = SimulationBuilder::new(bx, p, force)
+        .threads(1)
+        .build()
+        .expect("sim");
+    let c = sim.to_checkpoint().expect("checkpoint");
+    let mut odd = Checkpoint::new::<D2>();
+    for s in c.sections() {
+        let kind = if s.name() == "bodies" {
+            "body type 7"
+        } else {
+            s.kind()
+        };
+        odd.put_section(s.name(), kind, s.version(), s.data().to_vec())
+            .expect("section");
+    }
+    match Simulation::<D2>::from_checkpoint(&odd) {
+        Err(DpdError::Incompatible { what, found, .. }) => {
+            assert_eq!(what, "bodies");
+            assert!(found.contains("body type 7"), "{found}");
+        }
+        other => panic!("{other:?}"),
+    }
 }
 
 #[test]
@@ -235,19 +278,20 @@ fn every_truncation_of_a_saved_sampler_is_an_error_not_a_panic() {
         .threads(1)
         .build()
         .expect("build");
-    let mut s = RheologySampler::<D2>::new(2)
+    let s = RheologySampler::<D2>::new(2)
         .expect("sampler")
         .with_group("all", &[0])
         .with_profile(4, 8.0)
         .expect("profile");
+    let s = sim.add(s);
     let mut g = RadialDistribution::<D2>::new(&b, 0.1, 2.0).expect("rdf");
-    sim.run(20, &mut [&mut s]).expect("run");
+    sim.run(20).expect("run");
     g.sample_pairs(&b, sim.particles().positions())
         .expect("sample");
-    let full = bytes(&s);
+    let full = bytes(sim.operation(&s).expect("sampler"));
+    assert!(decode::<RheologySampler<D2>>(&full, "sampler").is_ok());
     for cut in 0..full.len() {
-        let mut d = Decoder::new(&full[..cut], "test", "sampler");
-        let r = RheologySampler::<D2>::decode(&mut d, 1).and_then(|_| d.finish());
+        let r = decode::<RheologySampler<D2>>(&full[..cut], "sampler");
         assert!(
             r.is_err(),
             "{cut} of {} bytes read as a sampler",
@@ -255,16 +299,15 @@ fn every_truncation_of_a_saved_sampler_is_an_error_not_a_panic() {
         );
     }
     let full = bytes(&g);
+    assert!(decode::<RadialDistribution<D2>>(&full, "rdf").is_ok());
     for cut in 0..full.len() {
-        let mut d = Decoder::new(&full[..cut], "test", "rdf");
         assert!(
-            RadialDistribution::<D2>::decode(&mut d, 1).is_err(),
+            decode::<RadialDistribution<D2>>(&full[..cut], "rdf").is_err(),
             "{cut}"
         );
     }
     // a block average reads back as its samples
     let a = BlockAverage::from_samples(vec![1.0, 2.5, -3.0]);
     let saved = bytes(&a);
-    let mut d = Decoder::new(&saved, "test", "a");
-    assert_eq!(BlockAverage::decode(&mut d, 1).expect("decode"), a);
+    assert_eq!(decode::<BlockAverage>(&saved, "a").expect("decode"), a);
 }

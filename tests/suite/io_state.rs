@@ -1,11 +1,12 @@
-//! State codecs: a state saved in a checkpoint and restored continues bit for bit.
+//! State through serde: a state saved in a checkpoint and restored continues bit for bit.
 //!
-//! These tests check the section codecs on their own: they drive the integrators through
+//! These tests check the state's sections on their own: they drive the integrators through
 //! their public `Integrator::step` with the same `StepParts` a `Simulation` lends them (the
-//! first test shows that this is the `Simulation`'s trajectory, bit for bit).
-//! `tests/restart.rs` checks the same through `Simulation::checkpoint` and
-//! `SimulationBuilder::restore`. A run A is
-//! saved right after a neighbour-list build, where the saved positions are the list's
+//! first test shows that this is the `Simulation`'s trajectory, bit for bit), and save and
+//! read back each part of the state (particles, box, bodies, the integrator by kind, the list's
+//! last build) through `Checkpoint::put` and `get`, the serde encoding every checkpoint uses.
+//! `restart.rs` checks the same through `Simulation::checkpoint` and `Simulation::restore`. A
+//! run A is saved right after a neighbour-list build, where the saved positions are the list's
 //! reference positions; run B is rebuilt from the file (particles, box, bodies, integrator,
 //! step count), builds its list from the saved reference positions, and takes the forces
 //! from the file. Both then step on, and every byte of their states must agree. A periodic run
@@ -13,66 +14,71 @@
 //! positions instead of the reference ones, departs, which shows that the comparison can fail
 //! and why the reference positions are saved.
 
-mod common;
-
-use common::{paper_force, standard_force};
-use dpd_core::bodies::{Bodies, BodyHooks, NoBodies, SiteLayout, SitePolicy};
-use dpd_core::forces::Interactions;
-use dpd_core::integrators::StepParts;
-use dpd_core::io::{Checkpoint, Persist, RunState, VerletState};
+use crate::common::{paper_force, standard_force};
+use dpd_core::bodies::{crate_bodies, RigidDim, SiteLayout, SitePolicy};
+use dpd_core::forces::{Interactions, IntoKernel};
+use dpd_core::geometry::Vect;
+use dpd_core::integrators::{Scheme, StepParts, Tethers};
+use dpd_core::io::Checkpoint;
+use dpd_core::neighbours::ListState;
 use dpd_core::noise::PairNoise;
 use dpd_core::prelude::*;
+use dpd_core::simulation::{Setup, CHECKPOINT_SECTIONS};
 use glam::DVec3;
 
 const SKIN: f64 = 0.3;
 const LIMIT: f64 = 0.5;
 
+/// The counters of a harness run (the simulation's own are private to it).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+struct Counters {
+    step: u64,
+    dt: f64,
+    seed: u64,
+    skin: f64,
+}
+
 /// A run driven through `Integrator::step`, as `Simulation::step` drives it.
-struct Run<D: Dim, B, F, I, C> {
+struct Run<D: RigidDim> {
     particles: Particles<D>,
-    bodies: C,
-    boundary: B,
-    interactions: Interactions<D, F>,
-    integrator: I,
+    bodies: Box<dyn BodyHooks<D>>,
+    boundary: SimBox<D>,
+    interactions: Interactions<D>,
+    integrator: Box<dyn Integrator<D>>,
     seed: u64,
     step: u64,
     dt: f64,
     /// The list's last build as this harness saw it: the positions at the end of a step that
     /// rebuilt the list are its reference positions (nothing moves them after the build).
-    list: VerletState<D>,
+    list: ListState<D>,
     /// The integrator's scratch array (`StepParts::scratch`).
-    scratch: Vec<D::Vector>,
+    scratch: Vec<Vect<D>>,
 }
 
-impl<D, B, F, I, C> Run<D, B, F, I, C>
-where
-    D: Dim,
-    B: Boundary<D> + Persist,
-    F: PairForce<D>,
-    I: Integrator<D> + Persist,
-    C: BodyHooks<D> + Persist,
-{
+impl<D: RigidDim> Run<D> {
     #[allow(clippy::too_many_arguments)]
     fn start(
-        boundary: B,
+        boundary: impl Into<SimBox<D>>,
         particles: Particles<D>,
-        bodies: C,
-        force: F,
-        integrator: I,
+        bodies: impl BodyHooks<D>,
+        force: impl IntoKernel<D>,
+        integrator: impl Integrator<D> + 'static,
         dt: f64,
         seed: u64,
     ) -> Self {
-        let interactions = Interactions::new(force, &boundary, SKIN).expect("interactions");
+        let boundary = boundary.into();
+        let interactions =
+            Interactions::new(force.into_kernel(), &boundary, SKIN).expect("interactions");
         let mut run = Self {
             particles,
-            bodies,
+            bodies: Box::new(bodies),
             boundary,
             interactions,
-            integrator,
+            integrator: Box::new(integrator),
             seed,
             step: 0,
             dt,
-            list: VerletState {
+            list: ListState {
                 reference: Vec::new(),
                 strain_at_build: 0.0,
                 offset_at_build: 0.0,
@@ -86,7 +92,7 @@ where
         };
         let parts = StepParts {
             particles: &mut run.particles,
-            bodies: &mut run.bodies,
+            bodies: &mut *run.bodies,
             boundary: &mut run.boundary,
             interactions: &mut run.interactions,
             noise: PairNoise::new(seed),
@@ -113,7 +119,7 @@ where
         let builds = self.interactions.list().builds();
         let parts = StepParts {
             particles: &mut self.particles,
-            bodies: &mut self.bodies,
+            bodies: &mut *self.bodies,
             boundary: &mut self.boundary,
             interactions: &mut self.interactions,
             noise: PairNoise::new(self.seed),
@@ -159,22 +165,20 @@ where
     }
 
     /// Everything a restart needs, with `list` as the neighbour list's section.
-    fn save_with(&self, list: &VerletState<D>) -> Checkpoint {
+    fn save_with(&self, list: &ListState<D>) -> Checkpoint {
         let mut c = Checkpoint::new::<D>();
         c.put("particles", &self.particles).expect("particles");
         c.put("boundary", &self.boundary).expect("boundary");
-        c.put("bodies", &self.bodies).expect("bodies");
-        c.put("integrator", &self.integrator).expect("integrator");
-        let run = RunState {
+        let bodies = self.bodies.save().expect("bodies");
+        c.put_section("bodies", &self.bodies.kind(), 1, bodies)
+            .expect("bodies");
+        let kind = self.integrator.kind().expect("an integrator of the crate");
+        c.put("integrator", &kind).expect("integrator");
+        let run = Counters {
             step: self.step,
             dt: self.dt,
             seed: self.seed,
             skin: SKIN,
-            max_step_displacement: LIMIT,
-            runaway_factor: f64::INFINITY,
-            runaway_reference: 0.0,
-            n_species: 1,
-            auto_skin: false,
         };
         c.put("run", &run).expect("run");
         c.put("neighbours", list).expect("neighbours");
@@ -186,19 +190,46 @@ where
         self.save_with(&self.list)
     }
 
+    /// The parts every restart reads alike: particles, box, bodies (by their kind),
+    /// integrator (by its kind), counters.
+    #[allow(clippy::type_complexity)]
+    fn parts(
+        c: &Checkpoint,
+    ) -> (
+        Particles<D>,
+        SimBox<D>,
+        Box<dyn BodyHooks<D>>,
+        Box<dyn Integrator<D>>,
+        Counters,
+    ) {
+        let particles: Particles<D> = c.get("particles").expect("particles");
+        let boundary: SimBox<D> = c.get("boundary").expect("boundary");
+        let s = c.section("bodies").expect("bodies");
+        let bodies = crate_bodies::<D>(s.kind(), s.data())
+            .expect("bodies of the crate")
+            .expect("bodies");
+        let run: Counters = c.get("run").expect("run");
+        let kind: IntegratorKind = c.get("integrator").expect("integrator");
+        // the substeps are in the kind, so no stiffness is needed
+        let integrator = kind.build::<D>(1.0, 1.0, run.dt).expect("integrator");
+        (particles, boundary, bodies, integrator, run)
+    }
+
     /// A run from a checkpoint: the list built from the saved reference positions, the
     /// forces the saved ones. Through the public API the list can be built only with the
     /// boundary as it is now, so under shear the checkpoint must be of a step that rebuilt
     /// the list (the boundary's clock then is that of the build).
-    fn restore(c: &Checkpoint, force: F) -> Self {
-        let particles: Particles<D> = c.get("particles").expect("particles");
-        let boundary: B = c.get("boundary").expect("boundary");
-        let bodies: C = c.get("bodies").expect("bodies");
-        let integrator: I = c.get("integrator").expect("integrator");
-        let run: RunState = c.get("run").expect("run");
-        let list: VerletState<D> = c.get("neighbours").expect("neighbours");
-        dpd_core::io::check_restored(&particles, &list, &boundary, c.source()).expect("inside");
-        let mut interactions = Interactions::new(force, &boundary, run.skin).expect("interactions");
+    fn restore(c: &Checkpoint, force: impl IntoKernel<D>) -> Self {
+        let (particles, boundary, bodies, integrator, run) = Self::parts(c);
+        let list: ListState<D> = c.get("neighbours").expect("neighbours");
+        // the saved list fits the saved particles and box (what a simulation checks too)
+        assert_eq!(list.reference.len(), particles.len());
+        assert!(list
+            .reference
+            .iter()
+            .all(|&r| dpd_core::boundary::Boundary::contains(&boundary, r)));
+        let mut interactions =
+            Interactions::new(force.into_kernel(), &boundary, run.skin).expect("interactions");
         // the list as it was: built from the saved reference positions and sliding state
         interactions
             .restore_list(&particles, &boundary, &list)
@@ -216,17 +247,14 @@ where
 
     /// The control: a restart that builds the list from the current positions (and so sorts
     /// the particles anew), as one that did not save the reference positions would.
-    fn restore_naively(c: &Checkpoint, force: F) -> Self {
-        let mut particles: Particles<D> = c.get("particles").expect("particles");
-        let boundary: B = c.get("boundary").expect("boundary");
-        let run: RunState = c.get("run").expect("run");
-        let mut interactions = Interactions::new(force, &boundary, run.skin).expect("interactions");
+    fn restore_naively(c: &Checkpoint, force: impl IntoKernel<D>) -> Self {
+        let (mut particles, boundary, bodies, integrator, run) = Self::parts(c);
+        let mut interactions =
+            Interactions::new(force.into_kernel(), &boundary, run.skin).expect("interactions");
         interactions
             .refresh(&mut particles, &boundary, run.step)
             .expect("list");
         let list = c.get("neighbours").expect("neighbours");
-        let bodies = c.get("bodies").expect("bodies");
-        let integrator = c.get("integrator").expect("integrator");
         Self::assemble(
             particles,
             bodies,
@@ -240,12 +268,12 @@ where
 
     fn assemble(
         particles: Particles<D>,
-        bodies: C,
-        boundary: B,
-        interactions: Interactions<D, F>,
-        integrator: I,
-        run: RunState,
-        list: VerletState<D>,
+        bodies: Box<dyn BodyHooks<D>>,
+        boundary: SimBox<D>,
+        interactions: Interactions<D>,
+        integrator: Box<dyn Integrator<D>>,
+        run: Counters,
+        list: ListState<D>,
     ) -> Self {
         Self {
             particles,
@@ -278,31 +306,34 @@ where
 
     /// Every byte of the state: particles (all arrays, storage order), box, bodies.
     fn state(&self) -> Vec<u8> {
-        let mut c = Checkpoint::new::<D>();
-        c.put("particles", &self.particles).expect("particles");
-        c.put("boundary", &self.boundary).expect("boundary");
-        c.put("bodies", &self.bodies).expect("bodies");
-        c.to_bytes()
+        state_bytes(&self.particles, &self.boundary, &*self.bodies)
     }
+}
+
+/// Every byte of a state: particles (all arrays, storage order), box, bodies.
+fn state_bytes<D: Dim>(
+    particles: &Particles<D>,
+    boundary: &SimBox<D>,
+    bodies: &dyn BodyHooks<D>,
+) -> Vec<u8> {
+    let mut c = Checkpoint::new::<D>();
+    c.put("particles", particles).expect("particles");
+    c.put("boundary", boundary).expect("boundary");
+    c.put_section("bodies", &bodies.kind(), 1, bodies.save().expect("bodies"))
+        .expect("bodies");
+    c.to_bytes().expect("bytes")
 }
 
 /// Save A after a list build (at least `before` steps in), write the file atomically, load
 /// it into B, step both `after` steps, and require every byte of their states to agree, at
 /// the restart and at the end. Returns the number of list builds A made meanwhile.
-fn continues_bit_for_bit<D, B, F, I, C>(
-    mut a: Run<D, B, F, I, C>,
-    force: F,
+fn continues_bit_for_bit<D: RigidDim>(
+    mut a: Run<D>,
+    force: impl IntoKernel<D>,
     before: u64,
     after: u64,
     label: &str,
-) -> u64
-where
-    D: Dim,
-    B: Boundary<D> + Persist,
-    F: PairForce<D>,
-    I: Integrator<D> + Persist,
-    C: BodyHooks<D> + Persist,
-{
+) -> u64 {
     a.run_to_rebuild(before);
     let dir = std::env::temp_dir().join(format!("dpd-io-state-{}-{label}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("dir");
@@ -310,7 +341,7 @@ where
     a.save().save_atomic(&path).expect("save");
     let c = Checkpoint::load(&path).expect("load");
     std::fs::remove_dir_all(&dir).expect("clean");
-    let mut b = Run::<D, B, F, I, C>::restore(&c, force);
+    let mut b = Run::<D>::restore(&c, force);
     assert_eq!(b.step, a.step, "{label}");
     assert!(
         a.state() == b.state(),
@@ -336,7 +367,7 @@ where
 
 #[test]
 fn the_test_harness_is_the_simulation_bit_for_bit() {
-    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 11);
+    let (b, p) = crate::common::fluid::<D2>(8.0, 4.0, 1.0, 11);
     let force = paper_force(1.0);
     let gw = GrootWarren::new(0.65).expect("lambda");
     let mut sim = SimulationBuilder::new(b, p.clone(), force)
@@ -351,17 +382,13 @@ fn the_test_harness_is_the_simulation_bit_for_bit() {
         sim.step().expect("step");
         run.step();
     }
-    let mut c = Checkpoint::new::<D2>();
-    c.put("particles", sim.particles()).expect("particles");
-    c.put("boundary", sim.boundary()).expect("boundary");
-    c.put("bodies", sim.bodies()).expect("bodies");
-    assert!(c.to_bytes() == run.state());
+    assert!(state_bytes(sim.particles(), sim.boundary(), sim.bodies()) == run.state());
     assert!(sim.interactions().list().builds() > 1);
 }
 
 #[test]
 fn periodic_fluid_groot_warren_continues_bit_for_bit() {
-    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 3);
+    let (b, p) = crate::common::fluid::<D2>(8.0, 4.0, 1.0, 3);
     let force = paper_force(1.0);
     let a = Run::start(
         b,
@@ -448,15 +475,7 @@ fn newton_euler_spring_colloids_continue_bit_for_bit() {
     .springs(&b)
     .expect("suspension");
     let force = paper_force(1.0);
-    let a = Run::start(
-        b,
-        p,
-        bodies,
-        force,
-        GrootWarren::velocity_verlet(),
-        0.005,
-        11,
-    );
+    let a = Run::start(b, p, bodies, force, VelocityVerlet, 0.005, 11);
     continues_bit_for_bit(a, force, 100, 300, "spring-newton-euler");
 }
 
@@ -511,11 +530,7 @@ fn spring_colloids_3d_dpd_vv_continue_bit_for_bit() {
 /// A periodic run saved between two list builds (5 steps after one): restored with the list
 /// built from the saved reference positions it continues bit for bit; the control, a restart
 /// that builds the list from the current positions, ends elsewhere (its particles by id).
-fn between_builds<F: PairForce<D2>, I: Integrator<D2> + Persist, C: BodyHooks<D2> + Persist>(
-    mut a: Run<D2, Periodic<D2>, F, I, C>,
-    force: F,
-    label: &str,
-) {
+fn between_builds(mut a: Run<D2>, force: impl IntoKernel<D2> + Clone, label: &str) {
     a.run_between_rebuilds(100, 5);
     assert_ne!(
         a.list.reference.as_slice(),
@@ -523,8 +538,8 @@ fn between_builds<F: PairForce<D2>, I: Integrator<D2> + Persist, C: BodyHooks<D2
         "{label}"
     );
     let c = a.save();
-    let mut exact = Run::<D2, Periodic<D2>, F, I, C>::restore(&c, force.clone());
-    let mut control = Run::<D2, Periodic<D2>, F, I, C>::restore_naively(&c, force);
+    let mut exact = Run::<D2>::restore(&c, force.clone());
+    let mut control = Run::<D2>::restore_naively(&c, force);
     assert!(a.state() == exact.state(), "{label}");
     assert!(a.physical() == control.physical(), "{label}");
     let builds = a.interactions.list().builds();
@@ -543,17 +558,9 @@ fn between_builds<F: PairForce<D2>, I: Integrator<D2> + Persist, C: BodyHooks<D2
 
 #[test]
 fn a_run_saved_between_list_builds_continues_from_the_reference_positions() {
-    let (b, p) = common::fluid::<D2>(8.0, 4.0, 1.0, 3);
+    let (b, p) = crate::common::fluid::<D2>(8.0, 4.0, 1.0, 3);
     let force = paper_force(1.0);
-    let a = Run::start(
-        b,
-        p,
-        NoBodies,
-        force,
-        GrootWarren::velocity_verlet(),
-        0.01,
-        7,
-    );
+    let a = Run::start(b, p, NoBodies, force, VelocityVerlet, 0.01, 7);
     between_builds(a, force, "fluid");
     let b = Periodic::<D2>::cube(10.0).expect("box");
     let layout = SiteLayout::square(0.25).expect("layout");
@@ -577,6 +584,9 @@ fn a_run_saved_between_list_builds_continues_from_the_reference_positions() {
     between_builds(a, force, "frozen");
 }
 
+/// What a simulation's checkpoint holds, by section and kind. (The hand-written codecs gave
+/// every section a kind of its own; now every section is a postcard value but the bodies',
+/// which is of the bodies' kind, and the integrator and its substeps are in the saved setup.)
 #[test]
 fn kinds_and_counts_are_in_the_checkpoint() {
     let b = Periodic::<D2>::cube(10.0).expect("box");
@@ -597,33 +607,43 @@ fn kinds_and_counts_are_in_the_checkpoint() {
     .springs(&b)
     .expect("suspension");
     let n = p.len();
-    let a = Run::start(
-        b,
-        p,
-        bodies,
-        paper_force(1.0),
-        TetherSplit::new(GrootWarren::velocity_verlet(), 3).expect("split"),
-        0.01,
-        1,
-    );
-    let c = a.save();
+    let sim = SimulationBuilder::new(b, p, paper_force(1.0))
+        .bodies(bodies)
+        .integrator(TetherSplit::new(VelocityVerlet, 3).expect("split"))
+        .dt(0.01)
+        .seed(1)
+        .threads(1)
+        .build()
+        .expect("sim");
+    let c = sim.to_checkpoint().expect("checkpoint");
     assert_eq!(c.count("particles"), Some(n as u64));
-    assert_eq!(c.count("bodies"), Some(3));
     assert_eq!(c.dimension(), 2);
     let kinds: Vec<(&str, &str)> = c.sections().iter().map(|s| (s.name(), s.kind())).collect();
-    assert_eq!(
-        kinds,
-        [
-            ("particles", "particles"),
-            ("boundary", "periodic"),
-            ("bodies", "bodies/spring-colloid"),
-            ("integrator", "tether-split/groot-warren"),
-            ("run", "run"),
-            ("neighbours", "neighbours/verlet"),
-        ]
-    );
+    let expected: Vec<(&str, &str)> = CHECKPOINT_SECTIONS
+        .iter()
+        .map(|&s| {
+            (
+                s,
+                if s == "bodies" {
+                    "spring-colloid"
+                } else {
+                    "postcard"
+                },
+            )
+        })
+        .collect();
+    assert_eq!(kinds, expected);
+    // the three bodies (the old header counted them; their section holds them)
+    let s = c.section("bodies").expect("bodies");
+    let back: Bodies<dpd_core::bodies::SpringColloid<D2>> =
+        dpd_core::io::decode(s.data(), "bodies").expect("bodies");
+    assert_eq!(back.bodies.len(), 3);
     // the substep count survives (it is the integrator's parameter)
-    let back: TetherSplit<GrootWarren> = c.get("integrator").expect("integrator");
-    assert_eq!(back.substeps(), 3);
-    let _: Bodies<dpd_core::bodies::SpringColloid<D2>> = c.get("bodies").expect("bodies");
+    let setup: Setup = c.get("setup").expect("setup");
+    let kind = setup.integrator_kind.expect("an integrator of the crate");
+    assert_eq!(kind.scheme, Scheme::VelocityVerlet);
+    assert_eq!(kind.tethers, Tethers::Substeps(3));
+    let again = Simulation::<D2>::from_checkpoint(&c).expect("restore");
+    assert_eq!(again.integrator().kind(), Some(kind));
+    assert_eq!(again.bodies().body_members().len(), 3);
 }

@@ -1,9 +1,7 @@
 //! The thermo log: its columns are the run's quantities at the logged steps, each row is in
 //! the file as soon as it is written, and bad column names are named errors.
 
-mod common;
-
-use common::{paper_force, standard_force};
+use crate::common::{paper_force, standard_force};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
 use dpd_core::observe::{kinetic_temperature_where, pressure_tensor};
@@ -60,8 +58,9 @@ fn the_default_columns_are_the_runs_quantities() {
         .seed(1)
         .build()
         .expect("sim");
-    let mut log = ThermoLog::create(&path, DEFAULT_THERMO_COLUMNS, 20).expect("create");
-    sim.run(200, &mut [&mut log]).expect("run");
+    let log = sim.add(ThermoLog::create(&path, DEFAULT_THERMO_COLUMNS, 20).expect("create"));
+    sim.run(200).expect("run");
+    let log = sim.operation(&log).expect("log");
     let (header, rows) = read_csv(&path);
     assert_eq!(header, DEFAULT_THERMO_COLUMNS);
     assert_eq!(rows.len(), 10);
@@ -74,7 +73,7 @@ fn the_default_columns_are_the_runs_quantities() {
     let last = rows.last().expect("row");
     assert_eq!(log.last().expect("last"), last.as_slice());
     let (parts, bx) = (sim.particles(), sim.boundary());
-    let t = pressure_tensor(parts, bx, sim.pair_measure());
+    let t = pressure_tensor(parts, bx, sim.measured());
     assert_eq!(last[2], kinetic_temperature(parts, bx));
     assert_eq!(last[3], kinetic_temperature_where(parts, bx, |s| s == 0));
     assert_eq!(last[4], kinetic_temperature_where(parts, bx, |s| s != 0));
@@ -121,9 +120,9 @@ fn every_column_in_3d_and_each_row_is_on_disk_at_once() {
         .seed(2)
         .build()
         .expect("sim");
-    let mut log = ThermoLog::create(&path, &columns, 5).expect("create");
+    sim.add(ThermoLog::create(&path, &columns, 5).expect("create"));
     for k in 1..=4 {
-        sim.run(5, &mut [&mut log]).expect("run");
+        sim.run(5).expect("run");
         // the log is still open: the row is in the file already, as after a kill
         let (_, rows) = read_csv(&path);
         assert_eq!(rows.len(), k);
@@ -133,12 +132,12 @@ fn every_column_in_3d_and_each_row_is_on_disk_at_once() {
     let last = rows.last().expect("row");
     let col = |name: &str| last[columns.iter().position(|&c| c == name).expect(name)];
     let (parts, bx) = (sim.particles(), sim.boundary());
-    let t = pressure_tensor(parts, bx, sim.pair_measure());
+    let t = pressure_tensor(parts, bx, sim.measured());
     assert_eq!(col("p_zz"), t[2][2]);
     assert_eq!(col("p_yz"), t[1][2]);
     assert_eq!(col("kbt_species_0"), col("kbt_solvent"));
     assert_eq!(col("strain"), bx.strain());
-    assert_eq!(col("potential_energy"), sim.pair_measure().energy);
+    assert_eq!(col("potential_energy"), sim.measured().energy);
     assert_eq!(col("momentum_z"), parts.momentum().z);
     assert!(col("potential_energy") > 0.0);
     std::fs::remove_dir_all(&dir).expect("clean");
@@ -162,22 +161,26 @@ fn bad_columns_and_mismatched_logs_are_named_errors() {
     assert!(ThermoLog::create(&path, &["p_yx"], 1).is_err());
     assert!(ThermoLog::create(&path, &[], 1).is_err());
     // a z column in 2D fails at the first row
-    let (b, p) = common::fluid::<D2>(5.0, 3.0, 1.0, 1);
+    let (b, p) = crate::common::fluid::<D2>(5.0, 3.0, 1.0, 1);
     let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
         .build()
         .expect("sim");
-    let mut log = ThermoLog::create(&path, &["step", "p_zz"], 1).expect("create");
-    assert!(sim.run(1, &mut [&mut log]).is_err());
+    let log = sim.add(ThermoLog::create(&path, &["step", "p_zz"], 1).expect("create"));
+    match sim.run(1) {
+        Err(DpdError::InvalidParameter { value, .. }) => assert_eq!(value, "p_zz"),
+        other => panic!("{other:?}"),
+    }
+    sim.remove(log).expect("remove");
     // appending needs the same columns; then rows continue
-    let mut log = ThermoLog::create(&path, &["step", "kbt"], 1).expect("create");
-    sim.run(2, &mut [&mut log]).expect("run");
-    drop(log);
+    let log = sim.add(ThermoLog::create(&path, &["step", "kbt"], 1).expect("create"));
+    sim.run(2).expect("run");
+    drop(sim.remove(log).expect("remove"));
     assert!(matches!(
         ThermoLog::append(&path, &["step", "pressure"], 1),
         Err(DpdError::Incompatible { .. })
     ));
-    let mut log = ThermoLog::append(&path, &["step", "kbt"], 1).expect("append");
-    sim.run(2, &mut [&mut log]).expect("run");
+    sim.add(ThermoLog::append(&path, &["step", "kbt"], 1).expect("append"));
+    sim.run(2).expect("run");
     let (_, rows) = read_csv(&path);
     let steps: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     assert_eq!(steps, [2.0, 3.0, 4.0, 5.0]);

@@ -1,9 +1,7 @@
 //! Extended XYZ: frames parsed back exactly, the sheared box as its triclinic cell, 2D cells,
 //! and named errors for malformed text.
 
-mod common;
-
-use common::paper_force;
+use crate::common::paper_force;
 use dpd_core::io::frames::placed_by_id;
 use dpd_core::io::{parse_xyz, read_xyz, Cell, Labels, XyzWriter};
 use dpd_core::prelude::*;
@@ -31,8 +29,9 @@ fn a_sheared_2d_run_reads_back_bit_for_bit_in_its_tilted_cell() {
         .seed(4)
         .build()
         .expect("sim");
-    let mut w = XyzWriter::<D2>::create(&path, labels, 25).expect("create");
-    sim.run(150, &mut [&mut w]).expect("run");
+    let w = sim.add(XyzWriter::<D2>::create(&path, labels, 25).expect("create"));
+    sim.run(150).expect("run");
+    let w = sim.remove(w).expect("writer");
     assert_eq!(w.n_frames(), 6);
     drop(w);
     let frames = read_xyz(&path).expect("parse");

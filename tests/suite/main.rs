@@ -10,6 +10,13 @@
 mod common;
 mod counting;
 mod examples_bin;
+mod io_checkpoint;
+mod io_gsd;
+mod io_observers;
+mod io_state;
+mod io_thermo;
+mod io_xyz;
+mod restart;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

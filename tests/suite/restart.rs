@@ -1,26 +1,26 @@
-//! Restarts through `Simulation::checkpoint` and `SimulationBuilder::restore` are exact: a run
-//! of N steps, saved to a file, restored (on another thread count) and run N more steps ends
-//! bit for bit where 2N uninterrupted steps end, with the same stress measured on every
-//! measured step on the way. Every integrator, periodic and Lees-Edwards boxes, spring and
-//! frozen colloids, 2D and 3D. The checkpoint is taken between two neighbour-list builds
-//! (where restarting from the current positions would depart, `tests/io_state.rs`), and the
-//! restored run rebuilds its list at least once before the end.
+//! Restarts through `Simulation::checkpoint` and `Simulation::restore` (or
+//! `Simulation::continue_from`) are exact: a run of N steps, saved to a file, restored (on
+//! another thread count) and run N more steps ends bit for bit where 2N uninterrupted steps
+//! end, with the same stress measured on every measured step on the way. Every integrator,
+//! periodic and Lees-Edwards boxes, spring and frozen colloids, 2D and 3D. The checkpoint is
+//! taken between two neighbour-list builds (where restarting from the current positions would
+//! depart, `io_state.rs`), and the restored run rebuilds its list at least once before the end.
 //!
-//! A checkpoint of another dimension, box, integrator, body type or species count is refused
-//! by name; a damaged or incomplete file returns its error; a failed or killed save leaves the
-//! previous file loadable.
+//! A checkpoint of another dimension, box, integrator, body type, species count or force
+//! parameter is refused by name; a damaged or incomplete file returns its error; a failed or
+//! killed save leaves the previous file loadable; a run through its output plan, killed and
+//! continued, writes the files of the uninterrupted run.
 
-mod common;
-
-use common::{paper_force, standard_force};
-use dpd_core::bodies::{BodyHooks, Placement, SiteLayout, SitePolicy, SpringColloids};
-use dpd_core::compose::AnyIntegrator;
-use dpd_core::io::{Checkpoint, Persist};
+use crate::common::{paper_force, standard_force};
+use dpd_core::bodies::{Placement, SiteLayout, SitePolicy};
+use dpd_core::io::{Checkpoint, GsdFrame, GsdReader, Outputs};
 use dpd_core::prelude::*;
-use std::path::PathBuf;
+use dpd_core::simulation::SavedOperation;
+use std::path::{Path, PathBuf};
 
 fn scratch(label: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("dpd-restart-{}-{label}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("dir");
     dir
 }
@@ -28,19 +28,12 @@ fn scratch(label: &str) -> PathBuf {
 /// Step `steps` times, measuring every 10th step (by the step count, so a restarted run
 /// measures on the same steps), and return what was measured as bit patterns: the pressure
 /// tensor, the pair energy and the bodies' temperatures.
-fn run<D, B, F, I, C>(sim: &mut Simulation<D, B, F, I, C>, steps: u64) -> Vec<u64>
-where
-    D: Dim,
-    B: Boundary<D>,
-    F: PairForce<D>,
-    I: Integrator<D>,
-    C: BodyHooks<D>,
-{
+fn run<D: Dim>(sim: &mut Simulation<D>, steps: u64) -> Vec<u64> {
     let mut trace = Vec::new();
     for _ in 0..steps {
         if (sim.step_count() + 1).is_multiple_of(10) {
             let energy = sim.step_measured().expect("step").energy;
-            let p = pressure_tensor(sim.particles(), sim.boundary(), sim.pair_measure());
+            let p = pressure_tensor(sim.particles(), sim.boundary(), sim.measured());
             trace.extend(p.iter().flatten().map(|x| x.to_bits()));
             trace.push(energy.to_bits());
             if let Some((t, r)) = sim.snapshot().body_temperatures() {
@@ -55,33 +48,30 @@ where
 
 /// Whether the last step left the particles where the list's last build put them (a step
 /// that rebuilt the list).
-fn at_a_build<D, B, F, I, C>(sim: &Simulation<D, B, F, I, C>) -> bool
-where
-    D: Dim,
-    B: Boundary<D>,
-    F: PairForce<D>,
-    I: Integrator<D>,
-    C: BodyHooks<D>,
-{
+fn at_a_build<D: Dim>(sim: &Simulation<D>) -> bool {
     let state = sim.interactions().list().state().expect("built");
     state.reference.as_slice() == sim.particles().positions()
 }
 
-/// N steps, a checkpoint, a restore on `after` threads and N more steps against 2N
-/// uninterrupted steps on `before` threads.
-fn restart_is_exact<D, B, F, I, C>(
+fn bytes<D: Dim>(sim: &Simulation<D>) -> Vec<u8> {
+    sim.to_checkpoint()
+        .expect("checkpoint")
+        .to_bytes()
+        .expect("bytes")
+}
+
+/// N steps, a checkpoint, and N more steps against 2N uninterrupted steps on `before`
+/// threads, continued two ways on `after` threads: rebuilt from the file alone
+/// ([`Simulation::restore`]), and built again by the program and continued
+/// ([`Simulation::continue_from`]). Every run spreads its steps over its threads whatever the
+/// size (`parallel_from(0)`) but the one rebuilt from the file, which knows no such setting.
+fn restart_is_exact<D: dpd_core::bodies::RigidDim>(
     label: &str,
-    builder: SimulationBuilder<D, B, F, I, C>,
-    force: F,
+    builder: SimulationBuilder<D>,
     steps: u64,
     (before, after): (usize, usize),
-) where
-    D: Dim,
-    B: Boundary<D> + Persist + Clone,
-    F: PairForce<D> + Clone,
-    I: Integrator<D> + Persist + Clone,
-    C: BodyHooks<D> + Persist + Clone,
-{
+) {
+    let builder = builder.parallel_from(0);
     // the uninterrupted run; the checkpoint step is moved on until it lies between builds
     let mut whole = builder.clone().threads(before).build().expect("build");
     run(&mut whole, steps);
@@ -90,10 +80,10 @@ fn restart_is_exact<D, B, F, I, C>(
         run(&mut whole, 1);
         n += 1;
     }
-    let at_n = whole.to_checkpoint().expect("checkpoint").to_bytes();
+    let at_n = bytes(&whole);
     let builds_at_n = whole.interactions().list().builds();
     let second_half = run(&mut whole, steps);
-    let end = whole.to_checkpoint().expect("checkpoint").to_bytes();
+    let end = bytes(&whole);
     assert!(end != at_n, "{label}: the run did not move");
     assert!(
         whole.interactions().list().builds() > builds_at_n,
@@ -101,66 +91,63 @@ fn restart_is_exact<D, B, F, I, C>(
     );
 
     // the interrupted run: N steps, a file, a new process's worth of state
-    let mut first = builder.threads(before).build().expect("build");
+    let mut first = builder.clone().threads(before).build().expect("build");
     run(&mut first, n);
     let dir = scratch(label);
     let path = dir.join("run.ckpt");
     first.checkpoint(&path).expect("save");
     drop(first);
-    let mut restored = SimulationBuilder::<D, B, F, I, C>::restore_file(&path, force)
-        .expect("restore")
-        .threads(after)
-        .build()
-        .expect("build restored");
+    let mut restored = Simulation::<D>::restore(&path).expect("restore");
+    restored.set_threads(after).expect("threads");
+    let mut continued = builder.threads(after).build().expect("build again");
+    continued.continue_from(&path).expect("continue");
     std::fs::remove_dir_all(&dir).expect("clean");
-    assert_eq!(restored.threads().count(), after, "{label}");
-    assert_eq!(restored.step_count(), n, "{label}");
-    assert!(
-        restored.to_checkpoint().expect("checkpoint").to_bytes() == at_n,
-        "{label}: the restored state is not the saved one"
-    );
-    let continued = run(&mut restored, steps);
-    assert!(!second_half.is_empty(), "{label}");
-    assert!(
-        continued == second_half,
-        "{label}: the measured stress departs after the restart"
-    );
-    assert!(
-        restored.to_checkpoint().expect("checkpoint").to_bytes() == end,
-        "{label}: the restored run ends elsewhere"
-    );
+    for (how, sim) in [("restored", &mut restored), ("continued", &mut continued)] {
+        assert_eq!(sim.threads().count(), after, "{label}, {how}");
+        assert_eq!(sim.step_count(), n, "{label}, {how}");
+        assert!(
+            bytes(sim) == at_n,
+            "{label}, {how}: the restored state is not the saved one"
+        );
+        let again = run(sim, steps);
+        assert!(!second_half.is_empty(), "{label}");
+        assert!(
+            again == second_half,
+            "{label}, {how}: the measured stress departs after the restart"
+        );
+        assert!(
+            bytes(sim) == end,
+            "{label}, {how}: the restored run ends elsewhere"
+        );
+    }
 }
 
 /// `restart_is_exact` for velocity Verlet, Groot-Warren 0.65, DPD-VV and Shardlow on the
 /// scene `$make` builds.
 macro_rules! every_integrator {
-    ($label:expr, $steps:expr, $force:expr, $threads:expr, $make:expr) => {{
+    ($label:expr, $steps:expr, $threads:expr, $make:expr) => {{
         let label = $label;
         restart_is_exact(
             &format!("{label}, velocity Verlet"),
-            $make().integrator(GrootWarren::velocity_verlet()),
-            $force,
+            $make().integrator(VelocityVerlet),
             $steps,
             $threads,
         );
         restart_is_exact(
             &format!("{label}, Groot-Warren 0.65"),
             $make().integrator(GrootWarren::new(0.65).expect("lambda")),
-            $force,
             $steps,
             $threads,
         );
         restart_is_exact(
             &format!("{label}, DPD-VV"),
             $make().integrator(DpdVv::new()),
-            $force,
             $steps,
             $threads,
         );
         restart_is_exact(
             &format!("{label}, Shardlow"),
             $make().integrator(Shardlow::new()),
-            $force,
             $steps,
             $threads,
         );
@@ -178,13 +165,13 @@ fn fluid<D: Dim, B: Boundary<D>>(boundary: &B, density: f64, seed: u64) -> Parti
 fn fluid_2d_periodic_and_sheared() {
     let periodic = Periodic::<D2>::cube(8.0).expect("box");
     let p = fluid(&periodic, 4.0, 1);
-    every_integrator!("2D periodic", 80, paper_force(1.0), (1, 3), || {
+    every_integrator!("2D periodic", 80, (1, 3), || {
         SimulationBuilder::new(periodic, p.clone(), paper_force(1.0)).seed(3)
     });
     let sheared = LeesEdwards::<D2>::steady(8.0, 0.5).expect("box");
     let p = fluid(&sheared, 4.0, 2);
     // a fixed skin here, the automatic one above
-    every_integrator!("2D Lees-Edwards", 80, paper_force(1.0), (2, 1), || {
+    every_integrator!("2D Lees-Edwards", 80, (2, 1), || {
         SimulationBuilder::new(sheared, p.clone(), paper_force(1.0))
             .seed(4)
             .skin(0.3)
@@ -195,7 +182,7 @@ fn fluid_2d_periodic_and_sheared() {
 fn fluid_3d_periodic_and_oscillatory_shear() {
     let periodic = Periodic::<D3>::cube(5.0).expect("box");
     let p = fluid(&periodic, 3.0, 3);
-    every_integrator!("3D periodic", 60, standard_force(25.0), (1, 3), || {
+    every_integrator!("3D periodic", 60, (1, 3), || {
         SimulationBuilder::new(periodic, p.clone(), standard_force(25.0)).dt(0.02)
     });
     let protocol = ShearProtocol::Oscillatory {
@@ -204,7 +191,7 @@ fn fluid_3d_periodic_and_oscillatory_shear() {
     };
     let sheared = LeesEdwards::<D3>::new(glam::DVec3::splat(5.0), protocol).expect("box");
     let p = fluid(&sheared, 3.0, 4);
-    every_integrator!("3D Lees-Edwards", 60, standard_force(25.0), (3, 1), || {
+    every_integrator!("3D Lees-Edwards", 60, (3, 1), || {
         SimulationBuilder::new(sheared, p.clone(), standard_force(25.0)).dt(0.02)
     });
 }
@@ -231,7 +218,7 @@ fn spring_colloids_2d_sheared_every_integrator_and_tether_substeps() {
     let (mut p, bodies) = suspension_2d().springs(&b).expect("suspension");
     p.add_streaming_velocity(&b);
     let force = paper_force(1.0);
-    every_integrator!("2D spring colloids", 80, force, (1, 3), || {
+    every_integrator!("2D spring colloids", 80, (1, 3), || {
         SimulationBuilder::new(b, p.clone(), force).bodies(bodies.clone())
     });
     restart_is_exact(
@@ -239,7 +226,6 @@ fn spring_colloids_2d_sheared_every_integrator_and_tether_substeps() {
         SimulationBuilder::new(b, p.clone(), force)
             .bodies(bodies.clone())
             .integrator(TetherSplit::new(Shardlow::new(), 4).expect("split")),
-        force,
         80,
         (1, 3),
     );
@@ -250,7 +236,6 @@ fn spring_colloids_2d_sheared_every_integrator_and_tether_substeps() {
             .integrator(
                 TetherSplit::new(GrootWarren::new(0.65).expect("lambda"), 3).expect("split"),
             ),
-        force,
         80,
         (3, 1),
     );
@@ -265,7 +250,6 @@ fn spring_colloids_2d_sheared_every_integrator_and_tether_substeps() {
         SimulationBuilder::new(periodic, p, force)
             .bodies(bodies)
             .dt(0.005),
-        force,
         80,
         (1, 3),
     );
@@ -276,7 +260,7 @@ fn frozen_colloids_2d_periodic_and_sheared() {
     let force = paper_force(1.0);
     let periodic = Periodic::<D2>::cube(10.0).expect("box");
     let (p, bodies) = suspension_2d().frozen(&periodic).expect("suspension");
-    every_integrator!("2D frozen colloids", 80, force, (1, 3), || {
+    every_integrator!("2D frozen colloids", 80, (1, 3), || {
         SimulationBuilder::new(periodic, p.clone(), force).bodies(bodies.clone())
     });
     let sheared = LeesEdwards::<D2>::steady(10.0, 0.3).expect("box");
@@ -287,7 +271,6 @@ fn frozen_colloids_2d_periodic_and_sheared() {
         SimulationBuilder::new(sheared, p, force)
             .bodies(bodies)
             .integrator(Shardlow::new()),
-        force,
         80,
         (2, 3),
     );
@@ -318,7 +301,6 @@ fn spring_and_frozen_colloids_3d() {
             .bodies(bodies)
             .integrator(DpdVv::new())
             .dt(0.005),
-        force,
         60,
         (1, 3),
     );
@@ -330,7 +312,6 @@ fn spring_and_frozen_colloids_3d() {
             .bodies(bodies)
             .integrator(GrootWarren::new(0.65).expect("lambda"))
             .dt(0.005),
-        force,
         60,
         (1, 3),
     );
@@ -343,14 +324,13 @@ fn an_integrator_chosen_at_run_time_restarts_exactly() {
     p.add_streaming_velocity(&b);
     let force = paper_force(1.0);
     for name in ["groot-warren-0.65", "shardlow-s1+tethers/4", "dpd-vv"] {
-        let kind: dpd_core::compose::IntegratorKind = name.parse().expect("kind");
-        let integrator: AnyIntegrator = kind.build(3000.0, 1.0, 0.01).expect("integrator");
+        let kind: IntegratorKind = name.parse().expect("kind");
+        let integrator = kind.build::<D2>(3000.0, 1.0, 0.01).expect("integrator");
         restart_is_exact(
             name,
             SimulationBuilder::new(b, p.clone(), force)
                 .bodies(bodies.clone())
-                .integrator(integrator),
-            force,
+                .integrator_boxed(integrator),
             60,
             (1, 3),
         );
@@ -358,18 +338,18 @@ fn an_integrator_chosen_at_run_time_restarts_exactly() {
 }
 
 /// A 2D periodic fluid with velocity Verlet, 30 steps in.
-fn saved_fluid() -> (
-    FluidSimulation<D2, Periodic<D2>, common::PaperForce>,
-    Checkpoint,
-) {
+fn saved_fluid() -> (Simulation<D2>, Checkpoint) {
     let b = Periodic::<D2>::cube(6.0).expect("box");
-    let mut sim = SimulationBuilder::new(b, fluid(&b, 4.0, 9), paper_force(1.0))
-        .threads(1)
-        .build()
-        .expect("build");
-    sim.run(30, &mut []).expect("run");
+    let mut sim = fluid_builder(b).build().expect("build");
+    sim.run(30).expect("run");
     let c = sim.to_checkpoint().expect("checkpoint");
     (sim, c)
+}
+
+/// The builder of [`saved_fluid`]'s run in box `b`.
+fn fluid_builder(b: impl Into<SimBox<D2>>) -> SimulationBuilder<D2> {
+    let b = b.into();
+    SimulationBuilder::new(b, fluid(&b, 4.0, 9), paper_force(1.0)).threads(1)
 }
 
 fn incompatible<T: std::fmt::Debug>(r: dpd_core::Result<T>, what: &str) {
@@ -381,27 +361,50 @@ fn incompatible<T: std::fmt::Debug>(r: dpd_core::Result<T>, what: &str) {
     }
 }
 
+/// The old restore took the types as parameters and refused a section of another type; now a
+/// restart compares the saved setup with the simulation it continues in (or builds the saved
+/// one from the file), and the first setting that differs is refused, named by its path in
+/// the setup.
 #[test]
 fn another_dimension_box_integrator_body_type_or_species_count_is_refused_by_name() {
     let (_, c) = saved_fluid();
-    let dims = SimulationBuilder::<D3, Periodic<D3>, _, GrootWarren, NoBodies>::restore(
-        &c,
-        standard_force(25.0),
+    incompatible(Simulation::<D3>::from_checkpoint(&c), "dimension");
+    let b3 = Periodic::<D3>::cube(5.0).expect("box");
+    let mut three = SimulationBuilder::new(b3, fluid(&b3, 3.0, 1), standard_force(25.0))
+        .threads(1)
+        .build()
+        .expect("3D");
+    incompatible(three.continue_from_checkpoint(&c), "dimension");
+    let continued = |builder: SimulationBuilder<D2>| {
+        let mut sim = builder.build().expect("build");
+        sim.continue_from_checkpoint(&c)
+    };
+    let sheared = LeesEdwards::<D2>::steady(6.0, 0.1).expect("box");
+    incompatible(continued(fluid_builder(sheared)), "setup.boundary");
+    let periodic = Periodic::<D2>::cube(6.0).expect("box");
+    incompatible(
+        continued(fluid_builder(periodic).integrator(DpdVv::new())),
+        "setup.integrator",
     );
-    incompatible(dims, "dimension");
-    let sheared = SimulationBuilder::<D2, LeesEdwards<D2>, _, GrootWarren, NoBodies>::restore(
-        &c,
-        paper_force(1.0),
+    let (p, bodies) = SuspensionSpec {
+        n_bodies: 2,
+        min_distance: 2.0,
+        placement: Placement::Random,
+        seed: 9,
+        ..SuspensionSpec::new(SiteLayout::square(0.25).expect("layout"))
+    }
+    .springs(&periodic)
+    .expect("suspension");
+    incompatible(
+        continued(
+            SimulationBuilder::new(periodic, p, paper_force(1.0))
+                .bodies(bodies)
+                .threads(1),
+        ),
+        "setup.bodies",
     );
-    incompatible(sheared, "boundary");
-    let integrator =
-        SimulationBuilder::<D2, Periodic<D2>, _, DpdVv, NoBodies>::restore(&c, paper_force(1.0));
-    incompatible(integrator, "integrator");
-    let bodies = SimulationBuilder::<D2, Periodic<D2>, _, GrootWarren, SpringColloids<D2>>::restore(
-        &c,
-        paper_force(1.0),
-    );
-    incompatible(bodies, "bodies");
+    // two species where the saved run had one: the coefficients are another table (the old
+    // restore named the species count; the setup names the coefficients that differ)
     let coefficients = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).expect("c");
     let two: Dpd<WeightSHalf, SpeciesTable> = Dpd::new(
         WeightSHalf,
@@ -409,13 +412,125 @@ fn another_dimension_box_integrator_body_type_or_species_count_is_refused_by_nam
         1.0,
     )
     .expect("force");
-    let species = SimulationBuilder::<D2, Periodic<D2>, _, GrootWarren, NoBodies>::restore(&c, two);
-    incompatible(species, "species");
-    // the right types load
-    SimulationBuilder::<D2, Periodic<D2>, _, GrootWarren, NoBodies>::restore(&c, paper_force(1.0))
-        .expect("restore")
-        .build()
-        .expect("build");
+    incompatible(
+        continued(SimulationBuilder::new(periodic, fluid(&periodic, 4.0, 9), two).threads(1)),
+        "setup.force.dpd.coefficients",
+    );
+    // another particle count
+    incompatible(
+        continued(
+            SimulationBuilder::new(periodic, fluid(&periodic, 3.0, 9), paper_force(1.0)).threads(1),
+        ),
+        "setup.particles",
+    );
+    // and the right ones load, both ways
+    continued(fluid_builder(periodic)).expect("continue");
+    Simulation::<D2>::from_checkpoint(&c).expect("restore");
+}
+
+/// A restart of a checkpoint with another force parameter (`a`, the temperature, `sigma`, the
+/// weight exponent `s`, the cutoff) is refused, naming the parameter by its path in the saved
+/// setup.
+#[test]
+fn another_force_parameter_is_refused_by_name() {
+    let periodic = Periodic::<D2>::cube(6.0).expect("box");
+    let (_, c) = saved_fluid();
+    let saved = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.0).expect("c");
+    let with = |s: f64, rc: f64, coefficients: PairCoefficients| {
+        let spec = DpdSpec {
+            s,
+            rc,
+            coefficients: dpd_core::forces::CoefficientSpec::Uniform(coefficients),
+        };
+        let kernel = spec.kernel::<D2>().expect("kernel");
+        let mut sim = SimulationBuilder::new(periodic, fluid(&periodic, 4.0, 9), kernel)
+            .threads(1)
+            .build()
+            .expect("build");
+        sim.continue_from_checkpoint(&c)
+    };
+    // the saved force, given by its parameters, continues
+    with(0.5, 1.0, saved).expect("the same force");
+    let named = |r: dpd_core::Result<()>, path: &str, expected: f64, found: f64| match r {
+        Err(DpdError::Incompatible {
+            what,
+            expected: e,
+            found: f,
+            ..
+        }) => {
+            assert_eq!(what, path);
+            assert_eq!(e.parse::<f64>().expect("a number"), expected, "{path}");
+            assert_eq!(f.parse::<f64>().expect("a number"), found, "{path}");
+            let message = DpdError::Incompatible {
+                path: String::new(),
+                what,
+                expected: e,
+                found: f,
+            }
+            .to_string();
+            assert!(message.contains(path), "{message}");
+        }
+        other => panic!("{path}: expected Incompatible, got {other:?}"),
+    };
+    let a = PairCoefficients { a: 25.0, ..saved };
+    named(
+        with(0.5, 1.0, a),
+        "setup.force.dpd.coefficients.uniform.a",
+        25.0,
+        18.75,
+    );
+    // another temperature at the same sigma: gamma = sigma^2 / (2 kBT)
+    let hot = PairCoefficients::from_sigma_kbt(18.75, 3.0, 1.5).expect("c");
+    named(
+        with(0.5, 1.0, hot),
+        "setup.force.dpd.coefficients.uniform.gamma",
+        hot.gamma,
+        saved.gamma,
+    );
+    let sigma = PairCoefficients {
+        sigma: 3.5,
+        ..saved
+    };
+    named(
+        with(0.5, 1.0, sigma),
+        "setup.force.dpd.coefficients.uniform.sigma",
+        3.5,
+        3.0,
+    );
+    named(with(2.0, 1.0, saved), "setup.force.dpd.s", 2.0, 0.5);
+    named(with(0.5, 1.2, saved), "setup.force.dpd.rc", 1.2, 1.0);
+    // through a file and an output plan, as a program restarts
+    let dir = scratch("force-parameter");
+    let path = dir.join("run.ckpt");
+    std::fs::write(&path, c.to_bytes().expect("bytes")).expect("write");
+    let plan = Outputs {
+        restart: Some(path.clone()),
+        ..Outputs::default()
+    };
+    let mut sim = SimulationBuilder::new(
+        periodic,
+        fluid(&periodic, 4.0, 9),
+        DpdSpec {
+            s: 0.5,
+            rc: 1.0,
+            coefficients: dpd_core::forces::CoefficientSpec::Uniform(a),
+        }
+        .kernel::<D2>()
+        .expect("kernel"),
+    )
+    .threads(1)
+    .build()
+    .expect("build");
+    match plan.prepare(&mut sim) {
+        Err(DpdError::Incompatible { path: p, what, .. }) => {
+            assert_eq!(p, path.display().to_string());
+            assert_eq!(what, "setup.force.dpd.coefficients.uniform.a");
+        }
+        other => panic!("{other:?}"),
+    }
+    // nothing of the refused checkpoint was taken
+    assert_eq!(sim.step_count(), 0);
+    std::fs::remove_dir_all(&dir).expect("clean");
 }
 
 #[test]
@@ -423,21 +538,25 @@ fn a_damaged_or_incomplete_checkpoint_returns_its_error() {
     let (_, c) = saved_fluid();
     let dir = scratch("damaged");
     let path = dir.join("cut.ckpt");
-    let bytes = c.to_bytes();
+    let bytes = c.to_bytes().expect("bytes");
     std::fs::write(&path, &bytes[..bytes.len() / 2]).expect("write");
-    type Fluid = SimulationBuilder<D2, Periodic<D2>, common::PaperForce, GrootWarren, NoBodies>;
-    let r = Fluid::restore_file(&path, paper_force(1.0));
+    let r = Simulation::<D2>::restore(&path);
     assert!(matches!(r, Err(DpdError::Truncated { .. })), "{r:?}");
     let mut flipped = bytes.clone();
     let k = flipped.len() - 40;
     flipped[k] ^= 0x10;
     std::fs::write(&path, &flipped).expect("write");
-    let r = Fluid::restore_file(&path, paper_force(1.0));
+    let r = Simulation::<D2>::restore(&path);
     assert!(matches!(r, Err(DpdError::ChecksumMismatch { .. })), "{r:?}");
-    let r = Fluid::restore_file(dir.join("absent.ckpt"), paper_force(1.0));
+    let r = Simulation::<D2>::restore(dir.join("absent.ckpt"));
     assert!(matches!(r, Err(DpdError::Io { .. })), "{r:?}");
+    let mut sim = fluid_builder(Periodic::<D2>::cube(6.0).expect("box"))
+        .build()
+        .expect("build");
+    let r = sim.continue_from(&path);
+    assert!(matches!(r, Err(DpdError::ChecksumMismatch { .. })), "{r:?}");
     std::fs::remove_dir_all(&dir).expect("clean");
-    // every section a restart needs is required by name
+    // every section a restart needs is required by name, both ways
     for missing in dpd_core::simulation::CHECKPOINT_SECTIONS {
         let mut partial = Checkpoint::new::<D2>();
         for s in c.sections().iter().filter(|s| s.name() != missing) {
@@ -445,7 +564,11 @@ fn a_damaged_or_incomplete_checkpoint_returns_its_error() {
                 .put_section(s.name(), s.kind(), s.version(), s.data().to_vec())
                 .expect("section");
         }
-        match Fluid::restore(&partial, paper_force(1.0)) {
+        match Simulation::<D2>::from_checkpoint(&partial) {
+            Err(DpdError::MissingSection { section, .. }) => assert_eq!(section, missing),
+            other => panic!("{missing}: expected MissingSection, got {other:?}"),
+        }
+        match sim.continue_from_checkpoint(&partial) {
             Err(DpdError::MissingSection { section, .. }) => assert_eq!(section, missing),
             other => panic!("{missing}: expected MissingSection, got {other:?}"),
         }
@@ -458,33 +581,35 @@ fn a_failed_or_killed_save_leaves_the_previous_checkpoint_loadable() {
     let dir = scratch("interrupted");
     let path = dir.join("run.ckpt");
     sim.checkpoint(&path).expect("save");
-    let saved = sim.to_checkpoint().expect("checkpoint").to_bytes();
-    sim.run(20, &mut []).expect("run");
+    let saved = bytes(&sim);
+    sim.run(20).expect("run");
     // a save that cannot create its temporary file fails before touching the previous one
     let tmp = dir.join("run.ckpt.tmp");
     std::fs::create_dir(&tmp).expect("block the temporary file");
     assert!(matches!(sim.checkpoint(&path), Err(DpdError::Io { .. })));
     std::fs::remove_dir(&tmp).expect("unblock");
     // a save killed half-way leaves a partial temporary file, never a partial checkpoint
-    let newer = sim.to_checkpoint().expect("checkpoint").to_bytes();
+    let newer = bytes(&sim);
     std::fs::write(&tmp, &newer[..newer.len() / 3]).expect("partial write");
-    type Fluid = SimulationBuilder<D2, Periodic<D2>, common::PaperForce, GrootWarren, NoBodies>;
-    let back = Fluid::restore_file(&path, paper_force(1.0))
-        .expect("the previous file loads")
-        .build()
-        .expect("build");
+    let back = Simulation::<D2>::restore(&path).expect("the previous file loads");
     assert_eq!(back.step_count(), 30);
-    assert!(back.to_checkpoint().expect("checkpoint").to_bytes() == saved);
+    assert!(bytes(&back) == saved);
     // and the next save replaces both
     sim.checkpoint(&path).expect("save");
-    assert!(Checkpoint::load(&path).expect("load").to_bytes() == newer);
+    assert!(
+        Checkpoint::load(&path)
+            .expect("load")
+            .to_bytes()
+            .expect("bytes")
+            == newer
+    );
     assert!(!tmp.exists());
     std::fs::remove_dir_all(&dir).expect("clean");
 }
 
 #[test]
 fn the_output_plan_is_checked_and_names_what_is_wrong() {
-    use dpd_core::io::{remaining, run_path, Outputs};
+    use dpd_core::io::run_path;
     let name_of = |o: &Outputs| match o.validate() {
         Err(DpdError::InvalidParameter { name, .. }) => name,
         other => panic!("expected InvalidParameter, got {other:?}"),
@@ -550,6 +675,18 @@ fn the_output_plan_is_checked_and_names_what_is_wrong() {
     ];
     for (plan, name) in bad {
         assert_eq!(name_of(&plan), name);
+        // attached to a simulation, the same plan is refused by the same name before any
+        // work (the restart file is `prepare`'s)
+        if name != "restart" {
+            let mut sim = fluid_builder(Periodic::<D2>::cube(6.0).expect("box"))
+                .build()
+                .expect("build");
+            match plan.prepare(&mut sim) {
+                Err(DpdError::InvalidParameter { name: n, .. }) => assert_eq!(n, name),
+                other => panic!("{name}: {other:?}"),
+            }
+            assert!(sim.operation_names().is_empty(), "{name}");
+        }
     }
     assert_eq!(
         run_path(&dir.join("x.gsd"), 3),
@@ -557,20 +694,40 @@ fn the_output_plan_is_checked_and_names_what_is_wrong() {
         "a sweep's per-run name"
     );
     assert_eq!(good.for_run(2).checkpoint, Some(dir.join("run.run2.ckpt")));
-    // after a restart at step 150 of 100 + 300: nothing of the first phase, 250 of the second
-    assert_eq!(remaining(150, [100, 300]), [0, 250]);
-    assert_eq!(remaining(40, [100, 300]), [60, 300]);
-    assert_eq!(remaining(500, [100, 300]), [0, 0]);
+    // the steps left after a restart (the old `remaining(step, phases)`): a run restarted at
+    // step 150 of 100 + 300 has nothing of the first phase and 250 of the second left
+    let (mut sim, _) = saved_fluid();
+    sim.run(120).expect("run");
+    assert_eq!(sim.step_count(), 150);
+    sim.run_until(100).expect("nothing of the first phase");
+    assert_eq!(sim.step_count(), 150);
+    sim.run_until(400).expect("the rest of the second");
+    assert_eq!(sim.step_count(), 400);
+    sim.run_until(400).expect("nothing");
+    assert_eq!(sim.step_count(), 400);
     std::fs::remove_dir_all(&dir).expect("clean");
+}
+
+/// Every section but the operations' (whose writers hold their own file names, which differ
+/// between the runs compared), as they are in the file.
+fn state_sections(c: &Checkpoint) -> Vec<(String, Vec<u8>)> {
+    c.sections()
+        .iter()
+        .filter(|s| s.name() != "operations")
+        .map(|s| (s.name().to_string(), s.data().to_vec()))
+        .collect()
+}
+
+fn saved_operations(c: &Checkpoint) -> Vec<SavedOperation> {
+    c.get("operations").expect("operations")
 }
 
 #[test]
 fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
-    use dpd_core::io::{read_xyz, remaining, run_with_outputs, GsdReader, Labels, Outputs};
+    use dpd_core::io::{read_xyz, GsdTrajectory, ThermoLog};
     let dir = scratch("through-plan");
     let b = LeesEdwards::<D2>::steady(8.0, 0.4).expect("box");
     let p = fluid(&b, 4.0, 5);
-    let labels = || Labels::by_species(&p, &["fluid"]).expect("labels");
     let fresh = || SimulationBuilder::new(b, p.clone(), paper_force(1.0)).threads(1);
     let whole_plan = Outputs {
         trajectory: Some(dir.join("whole.gsd")),
@@ -582,25 +739,28 @@ fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
         restart: None,
     };
     whole_plan.validate().expect("plan");
-    let mut whole = whole_plan
-        .builder(fresh(), paper_force(1.0))
-        .expect("builder")
-        .build()
-        .expect("build");
-    let mut files = whole_plan.open::<D2>(labels()).expect("open");
-    let [a, b2] = remaining(whole.step_count(), [50, 150]);
-    run_with_outputs(&mut whole, a, &mut [], &mut files).expect("run");
-    run_with_outputs(&mut whole, b2, &mut [], &mut files).expect("run");
-    assert_eq!(files.frames(), 8);
-    assert_eq!(files.log_rows(), 20);
-    drop(files);
+    let mut whole = fresh().build().expect("build");
+    whole_plan.prepare(&mut whole).expect("plan");
+    // two phases of a run: 50 steps, then to step 200
+    whole.run_until(50).expect("run");
+    whole.run_until(200).expect("run");
+    let gsd = whole.find::<GsdTrajectory<D2>>("gsd").expect("trajectory");
+    assert_eq!(gsd.n_frames(), 8);
+    let log = whole.find::<ThermoLog>("thermo-log").expect("log");
+    assert_eq!(log.rows(), 20);
     let gsd = GsdReader::open(dir.join("whole.gsd")).expect("gsd");
     assert_eq!(gsd.n_frames(), 8);
     let log = std::fs::read_to_string(dir.join("whole.csv")).expect("log");
     assert_eq!(log.lines().count(), 21, "a header and 20 rows");
     // the last checkpoint is the end of the run
     let saved = Checkpoint::load(dir.join("whole.ckpt")).expect("load");
-    assert!(saved.to_bytes() == whole.to_checkpoint().expect("checkpoint").to_bytes());
+    assert!(saved.to_bytes().expect("bytes") == bytes(&whole));
+    // it holds the writers and the checkpointer, by name
+    let names: Vec<String> = saved_operations(&saved)
+        .into_iter()
+        .map(|s| s.name)
+        .collect();
+    assert_eq!(names, ["gsd", "thermo-log", "checkpoint"]);
 
     // the same run stopped at step 120 (a checkpoint there), then continued through the plan
     let first_plan = Outputs {
@@ -609,17 +769,13 @@ fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
         log: None,
         ..whole_plan.clone()
     };
-    let mut first = first_plan
-        .builder(fresh(), paper_force(1.0))
-        .expect("builder")
-        .build()
-        .expect("build");
-    let mut files = first_plan.open::<D2>(labels()).expect("open");
-    run_with_outputs(&mut first, 50, &mut [], &mut files).expect("run");
-    run_with_outputs(&mut first, 70, &mut [], &mut files).expect("run");
-    drop(files);
+    let mut first = fresh().build().expect("build");
+    first_plan.prepare(&mut first).expect("plan");
+    first.run(50).expect("run");
+    first.run(70).expect("run");
     drop(first);
     assert_eq!(read_xyz(dir.join("first.xyz")).expect("xyz").len(), 4);
+    let at_120 = Checkpoint::load(dir.join("first.ckpt")).expect("first");
     // the log measures the virial on the same steps as in the whole run, so the last
     // measured virial (a section of the checkpoint) is that of the same step
     let second_plan = Outputs {
@@ -630,30 +786,39 @@ fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
         ..whole_plan.clone()
     };
     second_plan.validate().expect("plan");
-    let mut second = second_plan
-        .builder(fresh(), paper_force(1.0))
-        .expect("builder")
-        .threads(3)
-        .build()
-        .expect("build");
+    let mut second = fresh().threads(3).build().expect("build");
+    second_plan.prepare(&mut second).expect("plan");
     assert_eq!(second.step_count(), 120);
-    let mut files = second_plan.open::<D2>(labels()).expect("open");
-    let [a, b2] = remaining(second.step_count(), [50, 150]);
-    assert_eq!((a, b2), (0, 80));
-    run_with_outputs(&mut second, b2, &mut [], &mut files).expect("run");
-    drop(files);
-    let continued = std::fs::read(dir.join("second.ckpt")).expect("second");
-    let uninterrupted = std::fs::read(dir.join("whole.ckpt")).expect("whole");
+    // the saved trajectory waits for a writer of its name; the checkpointer continues as saved
+    second
+        .run_until(50)
+        .expect("nothing left of the first phase");
+    assert_eq!(second.step_count(), 120);
+    second.run_until(200).expect("run");
+    let log = std::fs::read_to_string(dir.join("second.csv")).expect("log");
+    assert_eq!(log.lines().count(), 1 + 8, "rows from step 130 to 200");
     assert!(
-        continued == uninterrupted,
+        log.lines()
+            .skip(1)
+            .eq(std::fs::read_to_string(dir.join("whole.csv"))
+                .expect("whole")
+                .lines()
+                .skip(13)),
+        "the rows after the restart are the uninterrupted run's"
+    );
+    let uninterrupted = Checkpoint::load(dir.join("whole.ckpt")).expect("whole");
+    let continued = second.to_checkpoint().expect("checkpoint");
+    assert!(
+        state_sections(&continued) == state_sections(&uninterrupted),
         "the continued run ends elsewhere"
     );
+    assert!(state_sections(&continued) != state_sections(&at_120));
     std::fs::remove_dir_all(&dir).expect("clean");
 }
 
 /// GSD frames of a file, as read back.
-fn gsd_frames(path: &std::path::Path) -> Vec<dpd_core::io::GsdFrame> {
-    let mut r = dpd_core::io::GsdReader::open(path).expect("gsd");
+fn gsd_frames(path: &Path) -> Vec<GsdFrame> {
+    let mut r = GsdReader::open(path).expect("gsd");
     (0..r.n_frames())
         .map(|f| r.read_frame(f).expect("frame"))
         .collect()
@@ -665,11 +830,10 @@ fn gsd_frames(path: &std::path::Path) -> Vec<dpd_core::io::GsdFrame> {
 /// dropped, the GSD image counts continue from the last frame kept.
 #[test]
 fn a_killed_run_restarted_from_its_checkpoint_continues_its_trajectory_and_log_exactly() {
-    use dpd_core::io::{remaining, run_with_outputs, Labels, Outputs};
+    use dpd_core::io::read_xyz;
     let dir = scratch("killed-files");
     let b = LeesEdwards::<D2>::steady(8.0, 0.6).expect("box");
     let p = fluid(&b, 4.0, 9);
-    let labels = || Labels::by_species(&p, &["fluid"]).expect("labels");
     let fresh = || SimulationBuilder::new(b, p.clone(), paper_force(1.0)).threads(1);
     for ext in ["gsd", "xyz"] {
         let plan = |name: &str| Outputs {
@@ -684,21 +848,18 @@ fn a_killed_run_restarted_from_its_checkpoint_continues_its_trajectory_and_log_e
         // 250 steps through
         let whole = plan("whole");
         let mut sim = fresh().build().expect("build");
-        let mut files = whole.open_at::<D2>(labels(), 0).expect("open");
-        run_with_outputs(&mut sim, 250, &mut [], &mut files).expect("run");
-        drop(files);
+        whole.prepare(&mut sim).expect("plan");
+        sim.run(250).expect("run");
+        drop(sim);
         // 100 steps with their checkpoints, then 35 more steps written but not checkpointed
         // (the checkpoint at step 100 is the last one when the run is killed)
         let killed = plan("killed");
         let mut sim = fresh().build().expect("build");
-        let mut files = killed.open_at::<D2>(labels(), 0).expect("open");
-        run_with_outputs(&mut sim, 100, &mut [], &mut files).expect("run");
+        killed.prepare(&mut sim).expect("plan");
+        sim.run(100).expect("run");
         let kill_ckpt = dir.join(format!("kill.{ext}.ckpt"));
         std::fs::copy(killed.checkpoint.as_ref().expect("ckpt"), &kill_ckpt).expect("copy");
-        files
-            .run(&mut sim, 35, &mut [])
-            .expect("run past the checkpoint");
-        drop(files);
+        sim.run(35).expect("run past the checkpoint");
         drop(sim);
         let log = |name: &str| {
             std::fs::read_to_string(dir.join(format!("{name}.{ext}.csv"))).expect("log")
@@ -710,22 +871,27 @@ fn a_killed_run_restarted_from_its_checkpoint_continues_its_trajectory_and_log_e
             ..killed.clone()
         };
         again.validate().expect("plan");
-        let mut sim = again
-            .builder(fresh(), paper_force(1.0))
-            .expect("builder")
-            .threads(2)
-            .build()
-            .expect("build");
+        let mut sim = fresh().threads(2).build().expect("build");
+        again.prepare(&mut sim).expect("plan");
         assert_eq!(sim.step_count(), 100);
-        let mut files = again.open_at::<D2>(labels(), 100).expect("open");
+        // the files are continued when the run starts: after its first step the frames after
+        // step 100 are gone
+        sim.run(1).expect("step");
+        let traj = dir.join(format!("killed.{ext}"));
+        let kept = if ext == "gsd" {
+            gsd_frames(&traj).len()
+        } else {
+            read_xyz(&traj).expect("xyz").len()
+        };
+        assert_eq!(kept, 5, "{ext}: the frames after step 100 are dropped");
         assert_eq!(
-            files.frames(),
-            5,
-            "{ext}: the frames after step 100 are dropped"
+            log("killed").lines().count(),
+            1 + 10,
+            "{ext}: the rows after step 100 are dropped"
         );
-        let [left] = remaining(sim.step_count(), [250]);
-        run_with_outputs(&mut sim, left, &mut [], &mut files).expect("run");
-        drop(files);
+        sim.run_until(250).expect("run");
+        let end = sim.to_checkpoint().expect("checkpoint");
+        drop(sim);
         assert_eq!(log("killed"), log("whole"), "{ext}: the log");
         let (w, k) = (
             dir.join(format!("whole.{ext}")),
@@ -742,29 +908,44 @@ fn a_killed_run_restarted_from_its_checkpoint_continues_its_trajectory_and_log_e
                 assert!(a == b, "gsd frame of step {} differs", a.step);
             }
             assert_eq!(fw.len(), fk.len());
-        } else {
+        }
+        if ext == "xyz" {
             let (a, b) = (std::fs::read(&w).expect("w"), std::fs::read(&k).expect("k"));
             assert!(a == b, "the XYZ files differ");
         }
         let (a, b) = (
-            std::fs::read(dir.join(format!("whole.{ext}.ckpt"))).expect("whole"),
-            std::fs::read(dir.join(format!("killed.{ext}.ckpt"))).expect("continued"),
+            Checkpoint::load(dir.join(format!("whole.{ext}.ckpt"))).expect("whole"),
+            Checkpoint::load(dir.join(format!("killed.{ext}.ckpt"))).expect("continued"),
         );
-        assert!(a == b, "{ext}: the continued run ends elsewhere");
+        assert!(
+            state_sections(&a) == state_sections(&b),
+            "{ext}: the continued run ends elsewhere"
+        );
+        assert!(b.to_bytes().expect("bytes") == end.to_bytes().expect("bytes"));
+        // and its operations are the killed run's, continued
+        let kinds = |c: &Checkpoint| -> Vec<(String, String)> {
+            saved_operations(c)
+                .into_iter()
+                .map(|s| (s.name, s.kind))
+                .collect()
+        };
+        assert_eq!(kinds(&a), kinds(&b));
     }
     std::fs::remove_dir_all(&dir).expect("clean");
 }
 
 /// A scene of two runs (phi 0 and 0.1, sheared spring colloids), killed mid-way through the
 /// production of its second run (a checkpoint with the sampler's series at step 1,500, frames
-/// and rows written up to 2,500), restarted from its checkpoints: the first run comes back
+/// and rows written up to 2,000), restarted from its checkpoints: the first run comes back
 /// from its last checkpoint without stepping, the second continues, and the report, every
-/// trajectory frame, every log row and the final checkpoints are those of the uninterrupted
-/// scene. A restart with another seed is refused by name.
+/// trajectory frame, every log row and the final checkpoints' states are those of the
+/// uninterrupted scene. A restart with another seed is refused by name.
 #[test]
 fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
-    use dpd_core::io::{run_path, Outputs};
-    use dpd_core::scene::{BodiesSpec, BoundarySpec, Progress, RunSpec, Scene};
+    use dpd_core::io::run_path;
+    use dpd_core::scene::{BodiesSpec, BoundarySpec, ProgressFn, RunEvent, RunSpec, Scene};
+    use std::sync::atomic::{AtomicU64, Ordering};
+    use std::sync::Arc;
     let dir = scratch("scene-killed");
     let scene = Scene {
         box_length: 8.0,
@@ -796,41 +977,50 @@ fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
         checkpoint_every: 1500,
         restart: None,
     };
-    let whole = scene.run_with(&plan("whole"), &mut |_| {}).expect("whole");
-    // the kill: a panic out of the progress callback once 5,500 steps are done (the first
-    // run's 3,000 and 2,500 of the second; its last checkpoint is that of step 1,500)
+    let quiet: ProgressFn = Arc::new(|_| {});
+    let whole = scene.run_with(&plan("whole"), &quiet).expect("whole");
+    // the kill: a panic out of the progress callback once 5,000 steps are done (the first
+    // run's 3,000 and 2,000 of the second; its last checkpoint is that of step 1,500)
     let killed = plan("killed");
-    let mut done = 0;
-    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        scene.run_with(&killed, &mut |p| {
-            if let Progress::Steps(n) = p {
-                done += n;
-                if done == 5500 {
-                    panic!("killed");
-                }
+    let done = Arc::new(AtomicU64::new(0));
+    let seen = done.clone();
+    let kill: ProgressFn = Arc::new(move |e| {
+        if let RunEvent::Steps(n) = e {
+            if seen.fetch_add(n, Ordering::Relaxed) + n == 5000 {
+                panic!("killed");
             }
-        })
+        }
+    });
+    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        scene.run_with(&killed, &kill)
     }));
     assert!(outcome.is_err(), "the run was not killed");
+    assert_eq!(done.load(Ordering::Relaxed), 5000);
     let saved = Checkpoint::load(run_path(killed.checkpoint.as_ref().expect("c"), 1))
         .expect("checkpoint of the second run");
+    let run: Vec<SavedOperation> = saved_operations(&saved);
     assert!(
-        saved.section("state/rheology").is_ok(),
+        run.iter()
+            .any(|s| s.name == "rheology" && s.kind == "rheology"),
         "the sampler is saved"
     );
     let again = Outputs {
         restart: killed.checkpoint.clone(),
         ..killed.clone()
     };
-    let mut told = 0;
-    let continued = scene
-        .run_with(&again, &mut |p| {
-            if let Progress::Steps(n) = p {
-                told += n;
-            }
-        })
-        .expect("continued");
-    assert_eq!(told, 6000, "the restored steps are told too");
+    let told = Arc::new(AtomicU64::new(0));
+    let count = told.clone();
+    let counting: ProgressFn = Arc::new(move |e| {
+        if let RunEvent::Steps(n) = e {
+            count.fetch_add(n, Ordering::Relaxed);
+        }
+    });
+    let continued = scene.run_with(&again, &counting).expect("continued");
+    assert_eq!(
+        told.load(Ordering::Relaxed),
+        6000,
+        "the restored steps are told too"
+    );
     assert!(whole.runs[1].viscosity.is_some());
     assert_eq!(continued.to_json(), whole.to_json(), "the reports differ");
     assert_eq!(continued, whole);
@@ -842,17 +1032,23 @@ fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
             "run {k}: trajectories differ"
         );
         assert_eq!(gsd_frames(&w).len(), 12);
-        for ext in ["csv", "ckpt"] {
-            let w = std::fs::read(run_path(&dir.join(format!("whole.{ext}")), k)).expect("w");
-            let c = std::fs::read(run_path(&dir.join(format!("killed.{ext}")), k)).expect("c");
-            assert!(w == c, "run {k}: the {ext} files differ");
-        }
+        let read = |p: PathBuf| std::fs::read(p).expect("file");
+        let csv = |name: &str| read(run_path(&dir.join(format!("{name}.csv")), k));
+        assert!(
+            csv("whole") == csv("killed"),
+            "run {k}: the csv files differ"
+        );
+        let ckpt = |name: &str| {
+            Checkpoint::load(run_path(&dir.join(format!("{name}.ckpt")), k)).expect("ckpt")
+        };
+        assert!(
+            state_sections(&ckpt("whole")) == state_sections(&ckpt("killed")),
+            "run {k}: the checkpoints' states differ"
+        );
     }
     // the same checkpoints continued by a scene of another seed: refused, naming it
     let other = Scene { seed: 2, ..scene };
-    let err = other
-        .run_with(&again, &mut |_| {})
-        .expect_err("another seed");
+    let err = other.run_with(&again, &quiet).expect_err("another seed");
     match &err {
         DpdError::Incompatible {
             expected, found, ..
@@ -864,18 +1060,18 @@ fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
     std::fs::remove_dir_all(&dir).expect("clean");
 }
 
-/// A loop that is not a `Simulation`'s (a distributed run's rank 0 hands the writers a
-/// snapshot of the gathered state): `Writers::output_due`, `Writers::write_due` and
-/// `Writers::save_checkpoint` write the frames, rows and checkpoint that the observers of
-/// `run_with_outputs` write, byte for byte.
+/// A loop that is not a `Simulation`'s (a distributed run's rank 0 drives the operations with
+/// a snapshot of the gathered state; the old `Writers::output_due`, `write_due` and
+/// `save_checkpoint`): the operations driven by hand, on the steps their triggers name, write
+/// the frames and rows that the same operations write on a simulation's loop, byte for byte,
+/// and a checkpoint written by hand holds the same state.
 #[test]
-fn snapshots_written_by_hand_give_the_files_of_the_observers() {
-    use dpd_core::io::{run_with_outputs, Labels, Outputs};
-    use dpd_core::simulation::Snapshot;
+fn operations_driven_by_hand_write_the_files_of_the_simulations_loop() {
+    use dpd_core::io::{Checkpointer, GsdTrajectory, ThermoLog, DEFAULT_THERMO_COLUMNS};
+    use dpd_core::simulation::Flow;
     let dir = scratch("by-hand");
     let b = LeesEdwards::<D2>::steady(8.0, 0.6).expect("box");
     let p = fluid(&b, 4.0, 13);
-    let labels = || Labels::by_species(&p, &["fluid"]).expect("labels");
     let fresh = || {
         SimulationBuilder::new(b, p.clone(), paper_force(1.0))
             .threads(1)
@@ -891,45 +1087,66 @@ fn snapshots_written_by_hand_give_the_files_of_the_observers() {
         checkpoint_every: 1000,
         restart: None,
     };
-    let observed = plan("observed");
     let mut sim = fresh();
-    let mut files = observed.open_at::<D2>(labels(), 0).expect("open");
-    run_with_outputs(&mut sim, 120, &mut [], &mut files).expect("run");
-    drop(files);
-    let by_hand = plan("by-hand");
+    plan("observed").prepare(&mut sim).expect("plan");
+    sim.run(120).expect("run");
+    let observed = sim.to_checkpoint().expect("checkpoint");
+    drop(sim);
+    // the same operations, held and driven by this loop
     let mut sim = fresh();
-    let mut files = by_hand.open_at::<D2>(labels(), 0).expect("open");
+    let path = |ext: &str| dir.join(format!("by-hand.{ext}"));
+    let mut gsd = GsdTrajectory::<D2>::new(path("gsd"), 20).expect("gsd");
+    let mut log = ThermoLog::new(path("csv"), DEFAULT_THERMO_COLUMNS, 10).expect("log");
+    let mut ckpt = Checkpointer::new(path("ckpt"), 1000).expect("checkpointer");
+    {
+        let s = sim.snapshot();
+        Operation::<D2>::start(&mut gsd, &s).expect("start");
+        Operation::<D2>::start(&mut log, &s).expect("start");
+        Operation::<D2>::start(&mut ckpt, &s).expect("start");
+    }
+    let (tg, tl, tc) = (
+        Operation::<D2>::trigger(&gsd),
+        Operation::<D2>::trigger(&log),
+        Operation::<D2>::trigger(&ckpt),
+    );
     let mut due_steps = 0;
     for next in 1..=120u64 {
-        if files.output_due(next) {
+        let last = next == 120;
+        let (g, l) = (tg.due(next), tl.due(next));
+        let c = tc.due(next) || (last && tc.at_end);
+        if g || l {
             due_steps += 1;
             sim.step_measured().expect("step");
-            files
-                .write_due(&Snapshot {
-                    step: sim.step_count(),
-                    time: sim.time(),
-                    particles: sim.particles(),
-                    boundary: sim.boundary(),
-                    pair: sim.pair_measure(),
-                    bodies: &[],
-                    threads: dpd_core::parallel::Threads::serial(),
-                    pool: None,
-                })
-                .expect("write");
         } else {
             sim.step().expect("step");
         }
+        let s = sim.snapshot();
+        if g {
+            assert_eq!(gsd.act(&s).expect("frame"), Flow::Continue);
+        }
+        if l {
+            assert_eq!(log.act(&s).expect("row"), Flow::Continue);
+        }
+        if c {
+            let Flow::Checkpoint(to) = Operation::<D2>::act(&mut ckpt, &s).expect("ckpt") else {
+                panic!("the checkpointer asks for a checkpoint");
+            };
+            Operation::<D2>::flush(&mut gsd).expect("flush");
+            Operation::<D2>::flush(&mut log).expect("flush");
+            assert_eq!(to, path("ckpt"));
+            sim.checkpoint(&to).expect("save");
+        }
     }
     assert_eq!(due_steps, 12, "a row every 10 steps, a frame every 20");
-    let c = sim.to_checkpoint().expect("checkpoint");
-    files.save_checkpoint(c, 120, &[]).expect("save");
-    drop(files);
-    for ext in ["gsd", "csv", "ckpt"] {
+    drop((gsd, log));
+    for ext in ["gsd", "csv"] {
         let read = |name: &str| std::fs::read(dir.join(format!("{name}.{ext}"))).expect("file");
         assert!(
             read("observed") == read("by-hand"),
             "the {ext} files differ"
         );
     }
+    let by_hand = Checkpoint::load(path("ckpt")).expect("by hand");
+    assert!(state_sections(&by_hand) == state_sections(&observed));
     std::fs::remove_dir_all(&dir).expect("clean");
 }
