@@ -39,6 +39,7 @@
 //! leaves either the previous checkpoint or the new one at `PATH`, never a mixture; a stale
 //! `PATH.tmp` from a killed write is overwritten by the next save and never read.
 
+use super::{hex, malformed, At};
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use serde::de::DeserializeOwned;
@@ -58,36 +59,23 @@ const PREAMBLE: usize = 24;
 
 /// `value` in the crate's binary encoding (postcard): what every checkpoint section holds.
 pub fn encode<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>> {
-    postcard::to_stdvec(value).map_err(|e| DpdError::InvalidParameter {
-        name: "state",
-        value: e.to_string(),
-        reason: "cannot be encoded",
-    })
+    postcard::to_stdvec(value).map_err(|e| super::invalid("state", e, "cannot be encoded"))
 }
 
 /// A value read back from [`encode`]'s bytes; `what` names it in the error
 /// ([`DpdError::MalformedSection`]) when the bytes are not a valid value (too few, too many,
 /// or failing the type's own checks).
 pub fn decode<T: DeserializeOwned>(bytes: &[u8], what: &str) -> Result<T> {
-    match postcard::take_from_bytes::<T>(bytes) {
-        Ok((value, [])) => Ok(value),
-        Ok((_, rest)) => Err(DpdError::MalformedSection {
-            path: "<state>".into(),
-            section: what.into(),
-            reason: format!("{} bytes left after its content", rest.len()),
-        }),
-        Err(e) => Err(DpdError::MalformedSection {
-            path: "<state>".into(),
-            section: what.into(),
-            // postcard keeps no message of a type's own check
-            reason: match e {
-                postcard::Error::SerdeDeCustom => {
-                    "a value no valid state has (the type's own check refused it)".into()
-                }
-                e => e.to_string(),
-            },
-        }),
-    }
+    let reason = match postcard::take_from_bytes::<T>(bytes) {
+        Ok((value, [])) => return Ok(value),
+        Ok((_, rest)) => format!("{} bytes left after its content", rest.len()),
+        // postcard keeps no message of a type's own check
+        Err(postcard::Error::SerdeDeCustom) => {
+            "a value no valid state has (the type's own check refused it)".into()
+        }
+        Err(e) => e.to_string(),
+    };
+    Err(malformed("<state>", what, reason))
 }
 
 /// CRC-32 (IEEE 802.3; the checksum of zlib, gzip and PNG) of `data`.
@@ -125,7 +113,7 @@ impl Section {
 }
 
 /// What follows the preamble.
-#[derive(Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 struct Body {
     writer: String,
     dimension: u32,
@@ -137,10 +125,7 @@ struct Body {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Checkpoint {
     source: String,
-    writer: String,
-    dimension: u32,
-    counts: Vec<(String, u64)>,
-    sections: Vec<Section>,
+    body: Body,
 }
 
 impl Checkpoint {
@@ -148,10 +133,12 @@ impl Checkpoint {
     pub fn new<D: Dim>() -> Self {
         Self {
             source: "<checkpoint in memory>".into(),
-            writer: concat!("dpd-core ", env!("CARGO_PKG_VERSION")).into(),
-            dimension: D::D as u32,
-            counts: Vec::new(),
-            sections: Vec::new(),
+            body: Body {
+                writer: concat!("dpd-core ", env!("CARGO_PKG_VERSION")).into(),
+                dimension: D::D as u32,
+                counts: Vec::new(),
+                sections: Vec::new(),
+            },
         }
     }
 
@@ -163,26 +150,25 @@ impl Checkpoint {
 
     /// What wrote the file (`"dpd-core 0.2.0"`).
     pub fn writer(&self) -> &str {
-        &self.writer
+        &self.body.writer
     }
 
     /// The spatial dimension of the saved state.
     pub fn dimension(&self) -> u32 {
-        self.dimension
+        self.body.dimension
     }
 
     /// [`DpdError::Incompatible`] unless the checkpoint is of dimension `D`.
     pub fn expect_dimension<D: Dim>(&self) -> Result<()> {
-        self.expect_equal("dimension", D::D as u64, u64::from(self.dimension))
+        self.expect_equal("dimension", D::D as u64, u64::from(self.body.dimension))
     }
 
     /// [`DpdError::Incompatible`] naming `what` unless `expected == found`.
     pub fn expect_equal(&self, what: &str, expected: u64, found: u64) -> Result<()> {
         if expected == found {
-            Ok(())
-        } else {
-            Err(self.incompatible(what, expected.to_string(), found.to_string()))
+            return Ok(());
         }
+        Err(self.incompatible(what, expected.to_string(), found.to_string()))
     }
 
     /// The error of a checkpoint that holds `found` for `what` where `expected` is needed.
@@ -197,20 +183,24 @@ impl Checkpoint {
 
     /// Record a count in the header (replacing one of the same name).
     pub fn set_count(&mut self, name: &str, value: u64) {
-        match self.counts.iter_mut().find(|(n, _)| n == name) {
+        match self.body.counts.iter_mut().find(|(n, _)| n == name) {
             Some(c) => c.1 = value,
-            None => self.counts.push((name.into(), value)),
+            None => self.body.counts.push((name.into(), value)),
         }
     }
 
     /// A count of the header.
     pub fn count(&self, name: &str) -> Option<u64> {
-        self.counts.iter().find(|(n, _)| n == name).map(|c| c.1)
+        self.body
+            .counts
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|c| c.1)
     }
 
     /// Every count of the header, in the order they were set.
     pub fn counts(&self) -> &[(String, u64)] {
-        &self.counts
+        &self.body.counts
     }
 
     /// Store `data` as section `name` of kind `kind` and layout version `version`, replacing a
@@ -223,39 +213,39 @@ impl Checkpoint {
         data: Vec<u8>,
     ) -> Result<()> {
         if name.is_empty() {
-            return Err(DpdError::InvalidParameter {
-                name: "section name",
-                value: "\"\"".into(),
-                reason: "must not be empty",
-            });
+            return Err(super::invalid("section name", "\"\"", "must not be empty"));
         }
+        let (name, kind) = (name.to_string(), kind.to_string());
         let section = Section {
-            name: name.into(),
-            kind: kind.into(),
+            name,
+            kind,
             version,
             data,
         };
-        match self.sections.iter_mut().find(|s| s.name == name) {
+        match self
+            .body
+            .sections
+            .iter_mut()
+            .find(|s| s.name == section.name)
+        {
             Some(s) => *s = section,
-            None => self.sections.push(section),
+            None => self.body.sections.push(section),
         }
         Ok(())
     }
 
     /// Section `name`, or [`DpdError::MissingSection`].
     pub fn section(&self, name: &str) -> Result<&Section> {
-        self.sections
-            .iter()
-            .find(|s| s.name == name)
-            .ok_or_else(|| DpdError::MissingSection {
-                path: self.source.clone(),
-                section: name.into(),
-            })
+        let found = self.body.sections.iter().find(|s| s.name == name);
+        found.ok_or_else(|| DpdError::MissingSection {
+            path: self.source.clone(),
+            section: name.into(),
+        })
     }
 
     /// Every section, in the order they were put.
     pub fn sections(&self) -> &[Section] {
-        &self.sections
+        &self.body.sections
     }
 
     /// Store `value` as section `name` ([`encode`], kind `"postcard"`).
@@ -282,32 +272,17 @@ impl Checkpoint {
 
     /// `e` with this checkpoint's file named in it.
     pub fn located(&self, e: DpdError) -> DpdError {
-        match e {
-            DpdError::MalformedSection {
-                section, reason, ..
-            } => DpdError::MalformedSection {
-                path: self.source.clone(),
-                section,
-                reason,
-            },
-            other => other,
-        }
+        located(&self.source, e)
     }
 
     /// The file's bytes.
     pub fn to_bytes(&self) -> Result<Vec<u8>> {
-        let body = Body {
-            writer: self.writer.clone(),
-            dimension: self.dimension,
-            counts: self.counts.clone(),
-            sections: self.sections.clone(),
-        };
         let mut out = Vec::with_capacity(PREAMBLE + 64);
         out.extend_from_slice(&CHECKPOINT_MAGIC);
         out.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
-        out.extend_from_slice(&0u32.to_le_bytes());
-        out.extend_from_slice(&0u64.to_le_bytes()); // the length, filled in below
-        out.extend_from_slice(&encode(&body)?);
+        // the flags, 0, and the length, filled in below
+        out.extend_from_slice(&[0; 12]);
+        out.extend_from_slice(&encode(&self.body)?);
         let total = out.len() as u64 + 4;
         out[16..24].copy_from_slice(&total.to_le_bytes());
         let crc = crc32(&out);
@@ -319,21 +294,22 @@ impl Checkpoint {
     /// the checks and their order).
     pub fn from_bytes(bytes: &[u8], source: &str) -> Result<Self> {
         let path = || source.to_string();
-        let magic_len = bytes.len().min(CHECKPOINT_MAGIC.len());
-        if bytes[..magic_len] != CHECKPOINT_MAGIC[..magic_len] {
+        let magic = &bytes[..bytes.len().min(CHECKPOINT_MAGIC.len())];
+        if magic != &CHECKPOINT_MAGIC[..magic.len()] {
             return Err(DpdError::WrongMagic {
                 path: path(),
                 format: "dpd-core checkpoint",
-                found: hex(&bytes[..magic_len]),
+                found: hex(magic),
             });
         }
+        let truncated = |what: &str, needed: u64| DpdError::Truncated {
+            path: path(),
+            what: what.into(),
+            needed,
+            found: bytes.len() as u64,
+        };
         if bytes.len() < PREAMBLE {
-            return Err(DpdError::Truncated {
-                path: path(),
-                what: "the checkpoint's preamble".into(),
-                needed: PREAMBLE as u64,
-                found: bytes.len() as u64,
-            });
+            return Err(truncated("the checkpoint's preamble", PREAMBLE as u64));
         }
         let word = |at: usize| {
             u32::from_le_bytes([bytes[at], bytes[at + 1], bytes[at + 2], bytes[at + 3]])
@@ -347,11 +323,6 @@ impl Checkpoint {
                 supported: CHECKPOINT_VERSION.to_string(),
             });
         }
-        let malformed = |section: &str, reason: String| DpdError::MalformedSection {
-            path: path(),
-            section: section.into(),
-            reason,
-        };
         if version < CHECKPOINT_VERSION {
             return Err(DpdError::Incompatible {
                 path: path(),
@@ -360,36 +331,25 @@ impl Checkpoint {
                 found: format!("{version} (written before the state went through serde; continue it with the dpd-core that wrote it)"),
             });
         }
-        let mut length = [0u8; 8];
-        length.copy_from_slice(&bytes[16..24]);
-        let total = u64::from_le_bytes(length);
+        let total = u64::from(word(16)) | u64::from(word(20)) << 32;
         let found = bytes.len() as u64;
         if found < total {
-            return Err(DpdError::Truncated {
-                path: path(),
-                what: "the checkpoint".into(),
-                needed: total,
-                found,
-            });
+            return Err(truncated("the checkpoint", total));
         }
+        let bad = |reason: String| malformed(source, "preamble", reason);
         if found > total {
-            return Err(malformed(
-                "preamble",
-                format!(
-                    "the file has {found} bytes, {} more than its header announces",
-                    found - total
-                ),
-            ));
+            let more = found - total;
+            return Err(bad(format!(
+                "the file has {found} bytes, {more} more than its header announces"
+            )));
         }
         if total < (PREAMBLE + 4) as u64 {
-            return Err(malformed(
-                "preamble",
-                format!("announced length {total} is shorter than a checkpoint"),
-            ));
+            return Err(bad(format!(
+                "announced length {total} is shorter than a checkpoint"
+            )));
         }
         let body = &bytes[..bytes.len() - 4];
-        let stored = word(bytes.len() - 4);
-        let computed = crc32(body);
+        let (stored, computed) = (word(bytes.len() - 4), crc32(body));
         if stored != computed {
             return Err(DpdError::ChecksumMismatch {
                 path: path(),
@@ -397,41 +357,26 @@ impl Checkpoint {
                 computed,
             });
         }
-        let flags = word(12);
-        if flags != 0 {
-            return Err(malformed("preamble", format!("unknown flags {flags:#x}")));
+        if word(12) != 0 {
+            return Err(bad(format!("unknown flags {:#x}", word(12))));
         }
-        let b: Body = decode(&body[PREAMBLE..], "header").map_err(|e| match e {
-            DpdError::MalformedSection {
-                section, reason, ..
-            } => DpdError::MalformedSection {
-                path: path(),
-                section,
-                reason,
-            },
-            other => other,
-        })?;
-        for (k, s) in b.sections.iter().enumerate() {
-            if b.sections[..k].iter().any(|t| t.name == s.name) {
-                return Err(malformed(
-                    "header",
-                    format!("two sections are named `{}`", s.name),
-                ));
+        let body: Body = decode(&body[PREAMBLE..], "header").map_err(|e| located(source, e))?;
+        for (k, s) in body.sections.iter().enumerate() {
+            if body.sections[..k].iter().any(|t| t.name == s.name) {
+                let reason = format!("two sections are named `{}`", s.name);
+                return Err(malformed(source, "header", reason));
             }
         }
         Ok(Self {
             source: source.into(),
-            writer: b.writer,
-            dimension: b.dimension,
-            counts: b.counts,
-            sections: b.sections,
+            body,
         })
     }
 
     /// Read the checkpoint at `path` (module docs: the checks and the errors).
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| io_error(path, &e))?;
+        let bytes = std::fs::read(path).at(path)?;
         Self::from_bytes(&bytes, &path.display().to_string())
     }
 
@@ -444,72 +389,44 @@ impl Checkpoint {
     }
 }
 
-/// `path` with `.tmp` appended to its file name.
-pub(crate) fn temporary_path(path: &Path) -> PathBuf {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    PathBuf::from(tmp)
+/// `e` with the file `source` named in it.
+fn located(source: &str, e: DpdError) -> DpdError {
+    match e {
+        DpdError::MalformedSection {
+            section, reason, ..
+        } => malformed(source, &section, reason),
+        other => other,
+    }
 }
 
 /// [`Checkpoint::save_atomic`] with the bytes written by `write` (tests inject a failure).
-pub(crate) fn write_atomic(
+fn write_atomic(
     path: &Path,
     bytes: &[u8],
     write: impl FnOnce(&mut File, &[u8]) -> std::io::Result<()>,
 ) -> Result<()> {
-    let tmp = temporary_path(path);
-    let result = (|| {
-        let mut f = File::create(&tmp)?;
-        write(&mut f, bytes)?;
-        f.sync_all()
-    })();
-    if let Err(e) = result {
-        // nothing half-written is left behind; the previous file was never touched
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    let written =
+        File::create(&tmp).and_then(|mut f| write(&mut f, bytes).and_then(|_| f.sync_all()));
+    // nothing half-written is left behind; the previous file was never touched
+    let done = written
+        .at(&tmp)
+        .and_then(|_| std::fs::rename(&tmp, path).at(path));
+    if done.is_err() {
         let _ = std::fs::remove_file(&tmp);
-        return Err(io_error(&tmp, &e));
+        return done;
     }
-    if let Err(e) = std::fs::rename(&tmp, path) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_error(path, &e));
-    }
-    sync_directory(path);
-    Ok(())
-}
-
-/// Flush the directory holding `path`, so that a rename survives a power cut (POSIX only).
-fn sync_directory(path: &Path) {
+    // flush the directory, so that the rename survives a power cut (POSIX only)
     #[cfg(unix)]
     {
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
-        if let Ok(d) = File::open(dir) {
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Ok(d) = File::open(dir.unwrap_or(Path::new("."))) {
             let _ = d.sync_all();
         }
     }
-    #[cfg(not(unix))]
-    let _ = path;
-}
-
-/// [`DpdError::Io`] for `path`.
-pub(crate) fn io_error(path: &Path, e: &std::io::Error) -> DpdError {
-    DpdError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
-
-/// Bytes in hexadecimal, for messages.
-pub(crate) fn hex(bytes: &[u8]) -> String {
-    if bytes.is_empty() {
-        return "nothing (the file is empty)".into();
-    }
-    let mut s = String::from("0x");
-    for b in bytes {
-        s.push_str(&format!("{b:02x}"));
-    }
-    s
+    Ok(())
 }
 
 #[cfg(test)]
@@ -518,45 +435,14 @@ mod tests {
     use crate::geometry::D2;
 
     #[test]
-    fn crc32_matches_the_standard_check_value() {
-        // the CRC-32 check value of "123456789" (every CRC catalogue lists it)
-        assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
-        assert_eq!(crc32(b""), 0);
-        // the bitwise definition (reflected polynomial 0xEDB88320) for every length around
-        // the widths the library processes at once
-        let data: Vec<u8> = (0..100u32).map(|i| (i * 37 + 11) as u8).collect();
-        for n in 0..data.len() {
-            let mut crc = !0u32;
-            for &b in &data[..n] {
-                crc ^= u32::from(b);
-                for _ in 0..8 {
-                    crc = if crc & 1 != 0 {
-                        0xEDB8_8320 ^ (crc >> 1)
-                    } else {
-                        crc >> 1
-                    };
-                }
-            }
-            assert_eq!(crc32(&data[..n]), !crc, "length {n}");
-        }
-    }
-
-    fn sample() -> Checkpoint {
-        let mut c = Checkpoint::new::<D2>();
-        c.put_section("a", "raw", 1, vec![1, 2, 3]).unwrap();
-        c.put_section("b", "raw", 2, Vec::new()).unwrap();
-        c.set_count("particles", 7);
-        c
-    }
-
-    #[test]
     fn a_write_that_fails_midway_leaves_the_previous_file_loadable() {
         let dir = std::env::temp_dir().join(format!("dpd-ckpt-unit-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("run.ckpt");
-        let good = sample();
+        let mut good = Checkpoint::new::<D2>();
+        good.put_section("a", "raw", 1, vec![1, 2, 3]).unwrap();
         good.save_atomic(&path).unwrap();
-        let mut newer = sample();
+        let mut newer = good.clone();
         newer.put_section("c", "raw", 1, vec![9; 1000]).unwrap();
         let bytes = newer.to_bytes().unwrap();
         // the disk fills up (or the run is killed) after half of the new file is written
@@ -569,7 +455,7 @@ mod tests {
             matches!(&e, DpdError::Io { path: p, message } if p.ends_with("run.ckpt.tmp") && message.contains("disk full")),
             "{e}"
         );
-        assert!(!temporary_path(&path).exists());
+        assert!(!dir.join("run.ckpt.tmp").exists());
         let back = Checkpoint::load(&path).unwrap();
         assert_eq!(back.sections(), good.sections());
         std::fs::remove_dir_all(&dir).unwrap();

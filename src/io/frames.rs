@@ -27,16 +27,37 @@
 //! first frame has every image 0. Under Lees-Edwards the current tilt makes the unwrapped
 //! position a position in the infinite sheared lattice, where the images of a particle one
 //! box height apart drift apart at the image speed `U`: the counts follow the image that was
-//! in the primary cell at the first frame (`tests/io_gsd.rs` checks them against each
+//! in the primary cell at the first frame (`tests/suite/io_gsd.rs` checks them against each
 //! particle's path integrated step by step). The counts are right while no particle moves
 //! more than half a box side (relative to the lattice) between two frames.
 
 use super::gsd::GsdFrame;
+use super::invalid;
 use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
-use crate::geometry::{Dim, Vect, Vector};
+use crate::geometry::{Dim, Vector};
 use crate::system::Particles;
 use std::marker::PhantomData;
+
+/// [`DpdError::InvalidParameter`] naming `types` for no names, an empty name or one with a NUL
+/// byte.
+pub(crate) fn check_type_names<S: AsRef<str>>(names: &[S]) -> Result<()> {
+    if names.is_empty() {
+        return Err(invalid("types", "[]", "at least one type name is needed"));
+    }
+    match names
+        .iter()
+        .map(AsRef::as_ref)
+        .find(|t| t.is_empty() || t.contains('\0'))
+    {
+        Some(t) => Err(invalid(
+            "types",
+            format!("{t:?}"),
+            "a type name is non-empty and has no NUL byte",
+        )),
+        None => Ok(()),
+    }
+}
 
 /// What a trajectory says of each particle beyond its state: a type name and a body, by
 /// particle id.
@@ -51,20 +72,7 @@ impl Labels {
     /// `n` particles of type `types[0]` in no body. Rejects no types, an empty name and a
     /// name with a NUL byte.
     pub fn uniform(types: &[&str], n: usize) -> Result<Self> {
-        if types.is_empty() {
-            return Err(DpdError::InvalidParameter {
-                name: "types",
-                value: "[]".into(),
-                reason: "at least one type name is needed",
-            });
-        }
-        if let Some(t) = types.iter().find(|t| t.is_empty() || t.contains('\0')) {
-            return Err(DpdError::InvalidParameter {
-                name: "types",
-                value: format!("{t:?}"),
-                reason: "a type name is non-empty and has no NUL byte",
-            });
-        }
+        check_type_names(types)?;
         Ok(Self {
             types: types.iter().map(|t| t.to_string()).collect(),
             typeid: vec![0; n],
@@ -94,21 +102,12 @@ impl Labels {
     /// labelled particles.
     pub fn with_members(mut self, bodies: &[&[u32]]) -> Result<Self> {
         for (k, members) in bodies.iter().enumerate() {
-            let index = i32::try_from(k).map_err(|_| DpdError::InvalidParameter {
-                name: "bodies",
-                value: k.to_string(),
-                reason: "body indices are int32 in GSD",
-            })?;
+            let index = i32::try_from(k)
+                .map_err(|_| invalid("bodies", k, "body indices are int32 in GSD"))?;
             for &id in members.iter() {
-                let slot =
-                    self.body
-                        .get_mut(id as usize)
-                        .ok_or_else(|| DpdError::InvalidParameter {
-                            name: "member id",
-                            value: id.to_string(),
-                            reason: "beyond the labelled particles",
-                        })?;
-                *slot = index;
+                let slot = self.body.get_mut(id as usize);
+                *slot.ok_or_else(|| invalid("member id", id, "beyond the labelled particles"))? =
+                    index;
             }
         }
         Ok(self)
@@ -122,16 +121,10 @@ impl Labels {
         bodies: &dyn crate::bodies::BodyHooks<D>,
         names: &[String],
     ) -> Result<Self> {
-        let n_species = particles
-            .species()
-            .iter()
-            .map(|&s| usize::from(s) + 1)
-            .max()
-            .unwrap_or(1);
+        let species = particles.species().iter().map(|&s| usize::from(s) + 1);
+        let n_species = species.max().unwrap_or(1);
         let mut all: Vec<String> = names.to_vec();
-        for s in all.len()..n_species.max(1) {
-            all.push(format!("species{s}"));
-        }
+        all.extend((all.len()..n_species).map(|s| format!("species{s}")));
         let refs: Vec<&str> = all.iter().map(String::as_str).collect();
         Self::by_species(particles, &refs)?.with_members(&bodies.body_members())
     }
@@ -139,19 +132,11 @@ impl Labels {
     /// Set the type and body of particle `id`.
     pub fn set(&mut self, id: u32, typeid: u32, body: i32) -> Result<()> {
         if typeid as usize >= self.types.len() {
-            return Err(DpdError::InvalidParameter {
-                name: "typeid",
-                value: typeid.to_string(),
-                reason: "must name one of the types",
-            });
+            return Err(invalid("typeid", typeid, "must name one of the types"));
         }
         let k = id as usize;
         if k >= self.typeid.len() {
-            return Err(DpdError::InvalidParameter {
-                name: "id",
-                value: id.to_string(),
-                reason: "beyond the labelled particles",
-            });
+            return Err(invalid("id", id, "beyond the labelled particles"));
         }
         self.typeid[k] = typeid;
         self.body[k] = body;
@@ -192,14 +177,13 @@ impl Labels {
     /// [`DpdError::LengthMismatch`] unless `n` particles are labelled.
     pub(crate) fn check_len(&self, n: usize) -> Result<()> {
         if self.len() == n {
-            Ok(())
-        } else {
-            Err(DpdError::LengthMismatch {
-                name: "labels",
-                found: self.len(),
-                expected: n,
-            })
+            return Ok(());
         }
+        Err(DpdError::LengthMismatch {
+            name: "labels",
+            found: self.len(),
+            expected: n,
+        })
     }
 }
 
@@ -218,10 +202,9 @@ pub struct Cell {
 impl Cell {
     /// The cell of `boundary` now.
     pub fn of<D: Dim, B: Boundary<D>>(boundary: &B) -> Self {
-        let l = boundary.lengths();
         Self {
             dimensions: D::D as u8,
-            lengths: [l.get(0), l.get(1), if D::D == 3 { l.get(2) } else { 0.0 }],
+            lengths: three(boundary.lengths()),
             offset: boundary.image_offset(),
         }
     }
@@ -233,14 +216,8 @@ impl Cell {
 
     /// `configuration/box`: `L_x, L_y, L_z, xy, 0, 0` in float32.
     pub fn hoomd_box(&self) -> [f32; 6] {
-        [
-            self.lengths[0] as f32,
-            self.lengths[1] as f32,
-            self.lengths[2] as f32,
-            self.tilt_xy() as f32,
-            0.0,
-            0.0,
-        ]
+        let [lx, ly, lz] = self.lengths.map(|l| l as f32);
+        [lx, ly, lz, self.tilt_xy() as f32, 0.0, 0.0]
     }
 
     /// The three cell vectors as rows (extended XYZ's `Lattice`): `(L_x, 0, 0)`,
@@ -255,20 +232,54 @@ impl Cell {
     /// parallelogram with lower corner `origin` (`-1/2` for HOOMD's centred box, `0` for a cell
     /// at the origin): `origin L_x <= x - xy y' < (origin + 1) L_x` with `y'` the returned y.
     pub fn place<V: Vector>(&self, r: V, origin: f64) -> [f64; 3] {
-        let [lx, ly, lz] = self.lengths;
-        let mut p = [r.get(0), r.get(1), if V::DIM == 3 { r.get(2) } else { 0.0 }];
-        p[0] += origin * lx;
-        p[1] += origin * ly;
-        if V::DIM == 3 {
-            p[2] += origin * lz;
+        let lx = self.lengths[0];
+        let mut p = three(r);
+        for (x, l) in p.iter_mut().zip(self.lengths).take(V::DIM) {
+            *x += origin * l;
         }
         if self.offset != 0.0 {
             let s = p[0] - self.tilt_xy() * p[1];
-            let k = ((s - origin * lx) / lx).floor();
-            p[0] -= k * lx;
+            p[0] -= ((s - origin * lx) / lx).floor() * lx;
         }
         p
     }
+}
+
+/// `v` as three components (`z = 0` in 2D).
+fn three<V: Vector>(v: V) -> [f64; 3] {
+    [0, 1, 2].map(|a| if a < V::DIM { v.get(a) } else { 0.0 })
+}
+
+/// The positions (placed in the cell of `boundary` with lower corner `origin`, see
+/// [`Cell::place`]) and velocities of the particles, by id: between neighbour-list builds a
+/// position may stand outside the box, and is wrapped into it.
+pub(crate) fn by_id<D: Dim, B: Boundary<D>>(
+    particles: &Particles<D>,
+    boundary: &B,
+    origin: f64,
+) -> Vec<([f64; 3], [f64; 3])> {
+    let cell = Cell::of::<D, B>(boundary);
+    let mut out = vec![([0.0; 3], [0.0; 3]); particles.len()];
+    for (k, &id) in particles.ids().iter().enumerate() {
+        let (r, v) = particles
+            .wrapped(boundary, k)
+            .unwrap_or((particles.positions()[k], particles.velocities()[k]));
+        out[id as usize] = (cell.place(r, origin), three(v));
+    }
+    out
+}
+
+/// Positions by particle id, placed in the cell of `boundary` with lower corner `origin`
+/// (see [`Cell::place`]), as `f64`.
+pub fn placed_by_id<D: Dim, B: Boundary<D>>(
+    particles: &Particles<D>,
+    boundary: &B,
+    origin: f64,
+) -> Vec<[f64; 3]> {
+    by_id(particles, boundary, origin)
+        .into_iter()
+        .map(|(r, _)| r)
+        .collect()
 }
 
 /// The largest `f32` below `hi` when `v` rounded onto it (a coordinate a hair under the upper
@@ -286,9 +297,8 @@ fn below(v: f32, hi: f32) -> f32 {
 #[derive(Clone, Debug)]
 pub struct HoomdFrames<D: Dim> {
     labels: Labels,
-    /// Unwrapped position of each particle (by id) at the last frame.
+    /// Unwrapped position of each particle (by id) at the last frame (empty before the first).
     unwrapped: Vec<[f64; 3]>,
-    started: bool,
     _dim: PhantomData<D>,
 }
 
@@ -298,7 +308,6 @@ impl<D: Dim> HoomdFrames<D> {
         Self {
             labels,
             unwrapped: Vec::new(),
-            started: false,
             _dim: PhantomData,
         }
     }
@@ -312,21 +321,14 @@ impl<D: Dim> HoomdFrames<D> {
         labels.check_len(last.len())?;
         let [lx, ly, lz] = [0, 1, 2].map(|a| f64::from(last.cell[a]));
         let offset = f64::from(last.cell[3]) * ly;
-        let unwrapped = last
-            .position
-            .iter()
-            .zip(&last.image)
-            .map(|(p, i)| {
-                let [x, y, z] = p.map(f64::from);
-                let [ix, iy, iz] = i.map(f64::from);
-                [x + ix * lx + iy * offset, y + iy * ly, z + iz * lz]
-            })
-            .collect();
+        let unwrap = |(p, i): (&[f32; 3], &[i32; 3])| {
+            let [x, y, z] = p.map(f64::from);
+            let [ix, iy, iz] = i.map(f64::from);
+            [x + ix * lx + iy * offset, y + iy * ly, z + iz * lz]
+        };
         Ok(Self {
-            labels,
-            unwrapped,
-            started: true,
-            _dim: PhantomData,
+            unwrapped: last.position.iter().zip(&last.image).map(unwrap).collect(),
+            ..Self::new(labels)
         })
     }
 
@@ -347,22 +349,12 @@ impl<D: Dim> HoomdFrames<D> {
         self.labels.check_len(n)?;
         let cell = Cell::of::<D, B>(boundary);
         let [lx, ly, lz] = cell.lengths;
-        let hi = [(0.5 * lx) as f32, (0.5 * ly) as f32, (0.5 * lz) as f32];
-        let mut position = vec![[0f32; 3]; n];
-        let mut velocity = vec![[0f32; 3]; n];
-        let mut image = vec![[0i32; 3]; n];
-        if !self.started {
-            self.unwrapped = vec![[0.0; 3]; n];
-        }
-        for (k, &id) in particles.ids().iter().enumerate() {
-            let i = id as usize;
-            // between neighbour-list builds a position may stand outside the box
-            let (r, v) = particles
-                .wrapped(boundary, k)
-                .unwrap_or((particles.positions()[k], particles.velocities()[k]));
-            let p = cell.place(r, -0.5);
+        let hi = [lx, ly, lz].map(|l| (0.5 * l) as f32);
+        let started = !self.unwrapped.is_empty() || n == 0;
+        let (mut position, mut velocity, mut image) = (Vec::new(), Vec::new(), Vec::new());
+        for (i, (p, v)) in by_id(particles, boundary, -0.5).into_iter().enumerate() {
             let mut img = [0i32; 3];
-            if self.started {
+            if started {
                 let u = self.unwrapped[i];
                 let iy = ((u[1] - p[1]) / ly).round();
                 let ix = ((u[0] - p[0] - iy * cell.offset) / lx).round();
@@ -378,23 +370,18 @@ impl<D: Dim> HoomdFrames<D> {
                     p[2] + iz * lz,
                 ];
             } else {
-                self.unwrapped[i] = p;
+                self.unwrapped.push(p);
             }
-            let mut q = [p[0] as f32, p[1] as f32, p[2] as f32];
+            let mut q = p.map(|x| x as f32);
             q[1] = below(q[1], hi[1]);
             q[2] = below(q[2], hi[2]);
             if cell.offset == 0.0 {
                 q[0] = below(q[0], hi[0]);
             }
-            position[i] = q;
-            velocity[i] = [
-                v.get(0) as f32,
-                v.get(1) as f32,
-                if D::D == 3 { v.get(2) as f32 } else { 0.0 },
-            ];
-            image[i] = img;
+            position.push(q);
+            velocity.push(v.map(|x| x as f32));
+            image.push(img);
         }
-        self.started = true;
         Ok(GsdFrame {
             step,
             dimensions: cell.dimensions,
@@ -408,22 +395,4 @@ impl<D: Dim> HoomdFrames<D> {
             log: Vec::new(),
         })
     }
-}
-
-/// Positions by particle id, placed in the cell of `boundary` with lower corner `origin`
-/// (see [`Cell::place`]), as `f64`.
-pub fn placed_by_id<D: Dim, B: Boundary<D>>(
-    particles: &Particles<D>,
-    boundary: &B,
-    origin: f64,
-) -> Vec<[f64; 3]> {
-    let cell = Cell::of::<D, B>(boundary);
-    let mut out = vec![[0.0; 3]; particles.len()];
-    for (k, &id) in particles.ids().iter().enumerate() {
-        let r = particles
-            .wrapped(boundary, k)
-            .map_or(particles.positions()[k], |w| w.0);
-        out[id as usize] = cell.place::<Vect<D>>(r, origin);
-    }
-    out
 }

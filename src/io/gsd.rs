@@ -58,7 +58,7 @@
 //! Particles are listed by id (the schema's tag order), not in storage order. How positions,
 //! the box and the images follow from a state is in [`super::frames`].
 
-use super::checkpoint::{hex, io_error};
+use super::{hex, invalid, io_error, malformed};
 use crate::error::{DpdError, Result};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -112,33 +112,69 @@ pub enum GsdType {
 }
 
 impl GsdType {
+    /// Every type, in id order.
+    const ALL: [GsdType; 11] = [
+        Self::U8,
+        Self::U16,
+        Self::U32,
+        Self::U64,
+        Self::I8,
+        Self::I16,
+        Self::I32,
+        Self::I64,
+        Self::F32,
+        Self::F64,
+        Self::Character,
+    ];
+
     /// Bytes per value.
     pub fn size(self) -> u64 {
-        match self {
-            Self::U8 | Self::I8 | Self::Character => 1,
-            Self::U16 | Self::I16 => 2,
-            Self::U32 | Self::I32 | Self::F32 => 4,
-            Self::U64 | Self::I64 | Self::F64 => 8,
-        }
+        [1, 2, 4, 8, 1, 2, 4, 8, 4, 8, 1][self as usize - 1]
     }
 
     /// The type of id `id`, if there is one.
     pub fn from_id(id: u8) -> Option<Self> {
-        Some(match id {
-            1 => Self::U8,
-            2 => Self::U16,
-            3 => Self::U32,
-            4 => Self::U64,
-            5 => Self::I8,
-            6 => Self::I16,
-            7 => Self::I32,
-            8 => Self::I64,
-            9 => Self::F32,
-            10 => Self::F64,
-            11 => Self::Character,
-            _ => return None,
-        })
+        Self::ALL.get(usize::from(id).checked_sub(1)?).copied()
     }
+}
+
+/// A number type a [`Chunk`] holds: `u8` to `u64`, `i8` to `i64`, `f32`, `f64`.
+pub trait ChunkValue: Copy {
+    /// Its GSD type.
+    const KIND: GsdType;
+    /// The value of its little-endian bytes (`KIND.size()` of them).
+    fn from_le(bytes: &[u8]) -> Self;
+    /// Its little-endian bytes, appended to `out`.
+    fn put_le(self, out: &mut Vec<u8>);
+    /// As an `f64` (rounded beyond 2^53).
+    fn to_f64(self) -> f64;
+}
+
+macro_rules! chunk_value {
+    ($($t:ty => $kind:ident),*) => {$(
+        impl ChunkValue for $t {
+            const KIND: GsdType = GsdType::$kind;
+            fn from_le(bytes: &[u8]) -> Self {
+                Self::from_le_bytes(le(bytes, 0))
+            }
+            fn put_le(self, out: &mut Vec<u8>) {
+                out.extend_from_slice(&self.to_le_bytes());
+            }
+            fn to_f64(self) -> f64 {
+                self as f64
+            }
+        }
+    )*};
+}
+
+chunk_value!(u8 => U8, u16 => U16, u32 => U32, u64 => U64, i8 => I8, i16 => I16, i32 => I32,
+    i64 => I64, f32 => F32, f64 => F64);
+
+/// The `N` bytes of `b` at `at`.
+fn le<const N: usize>(b: &[u8], at: usize) -> [u8; N] {
+    let mut a = [0u8; N];
+    a.copy_from_slice(&b[at..at + N]);
+    a
 }
 
 /// One chunk: a named `n x m` array of one type, as little-endian bytes.
@@ -156,90 +192,53 @@ pub struct Chunk {
     pub data: Vec<u8>,
 }
 
-macro_rules! chunk_of {
-    ($fn:ident, $t:ty, $kind:expr) => {
-        /// A chunk of these values in rows of `m`.
-        pub fn $fn(name: &str, values: &[$t], m: u32) -> Self {
-            let mut data = Vec::with_capacity(values.len() * std::mem::size_of::<$t>());
-            for v in values {
-                data.extend_from_slice(&v.to_le_bytes());
-            }
-            Self {
-                name: name.into(),
-                kind: $kind,
-                n: values.len() as u64 / u64::from(m.max(1)),
-                m,
-                data,
-            }
-        }
-    };
-}
-
-macro_rules! values_of {
-    ($fn:ident, $t:ty, $kind:expr) => {
-        /// The values, or [`DpdError::MalformedSection`] when the chunk is of another type.
-        pub fn $fn(&self, path: &str) -> Result<Vec<$t>> {
-            self.expect_kind(path, $kind)?;
-            const S: usize = std::mem::size_of::<$t>();
-            Ok(self
-                .data
-                .chunks_exact(S)
-                .map(|b| {
-                    let mut a = [0u8; S];
-                    a.copy_from_slice(b);
-                    <$t>::from_le_bytes(a)
-                })
-                .collect())
-        }
-    };
-}
-
 impl Chunk {
-    chunk_of!(u8s, u8, GsdType::U8);
-    chunk_of!(i8s, i8, GsdType::I8);
-    chunk_of!(u32s, u32, GsdType::U32);
-    chunk_of!(i32s, i32, GsdType::I32);
-    chunk_of!(u64s, u64, GsdType::U64);
-    chunk_of!(f32s, f32, GsdType::F32);
-    chunk_of!(f64s, f64, GsdType::F64);
-    values_of!(as_u8s, u8, GsdType::U8);
-    values_of!(as_i8s, i8, GsdType::I8);
-    values_of!(as_u32s, u32, GsdType::U32);
-    values_of!(as_i32s, i32, GsdType::I32);
-    values_of!(as_u64s, u64, GsdType::U64);
-    values_of!(as_f32s, f32, GsdType::F32);
-    values_of!(as_f64s, f64, GsdType::F64);
-
-    fn expect_kind(&self, path: &str, kind: GsdType) -> Result<()> {
-        if self.kind == kind {
-            Ok(())
-        } else {
-            Err(DpdError::MalformedSection {
-                path: path.into(),
-                section: self.name.clone(),
-                reason: format!("type {:?}, the HOOMD schema has {kind:?}", self.kind),
-            })
+    /// A chunk of `values` in rows of `m` (`Chunk::new("particles/N", &[n], 1)`).
+    pub fn new<T: ChunkValue>(name: &str, values: &[T], m: u32) -> Self {
+        let mut data = Vec::with_capacity(values.len() * T::KIND.size() as usize);
+        values.iter().for_each(|v| v.put_le(&mut data));
+        Self {
+            name: name.into(),
+            kind: T::KIND,
+            n: values.len() as u64 / u64::from(m.max(1)),
+            m,
+            data,
         }
+    }
+
+    /// The values as `T`, or [`DpdError::MalformedSection`] (naming `path`) when the chunk is
+    /// of another type.
+    pub fn values<T: ChunkValue>(&self, path: &str) -> Result<Vec<T>> {
+        if self.kind != T::KIND {
+            let reason = format!("type {:?}, the HOOMD schema has {:?}", self.kind, T::KIND);
+            return Err(malformed(path, &self.name, reason));
+        }
+        let size = T::KIND.size() as usize;
+        Ok(self.data.chunks_exact(size).map(T::from_le).collect())
     }
 
     /// Any numeric chunk as `f64` (log values of any type).
     pub fn to_f64s(&self, path: &str) -> Result<Vec<f64>> {
-        Ok(match self.kind {
-            GsdType::F64 => self.as_f64s(path)?,
-            GsdType::F32 => self.as_f32s(path)?.into_iter().map(f64::from).collect(),
-            GsdType::U8 => self.as_u8s(path)?.into_iter().map(f64::from).collect(),
-            GsdType::I8 => self.as_i8s(path)?.into_iter().map(f64::from).collect(),
-            GsdType::U32 => self.as_u32s(path)?.into_iter().map(f64::from).collect(),
-            GsdType::I32 => self.as_i32s(path)?.into_iter().map(f64::from).collect(),
-            GsdType::U64 => self.as_u64s(path)?.into_iter().map(|v| v as f64).collect(),
-            other => {
-                return Err(DpdError::MalformedSection {
-                    path: path.into(),
-                    section: self.name.clone(),
-                    reason: format!("type {other:?} is not read as numbers"),
-                })
-            }
-        })
+        fn all<T: ChunkValue>(c: &Chunk, path: &str) -> Result<Vec<f64>> {
+            Ok(c.values::<T>(path)?.into_iter().map(T::to_f64).collect())
+        }
+        match self.kind {
+            GsdType::U8 => all::<u8>(self, path),
+            GsdType::U16 => all::<u16>(self, path),
+            GsdType::U32 => all::<u32>(self, path),
+            GsdType::U64 => all::<u64>(self, path),
+            GsdType::I8 => all::<i8>(self, path),
+            GsdType::I16 => all::<i16>(self, path),
+            GsdType::I32 => all::<i32>(self, path),
+            GsdType::I64 => all::<i64>(self, path),
+            GsdType::F32 => all::<f32>(self, path),
+            GsdType::F64 => all::<f64>(self, path),
+            GsdType::Character => Err(malformed(
+                path,
+                &self.name,
+                "type Character is not read as numbers",
+            )),
+        }
     }
 }
 
@@ -312,12 +311,10 @@ impl GsdFrame {
 
     /// The log entry `name` (with or without the `log/` prefix).
     pub fn log_value(&self, name: &str) -> Option<&LogEntry> {
-        let full = if name.starts_with("log/") {
-            name.to_string()
-        } else {
-            format!("log/{name}")
-        };
-        self.log.iter().find(|e| e.name == full)
+        let name = name.strip_prefix("log/").unwrap_or(name);
+        self.log
+            .iter()
+            .find(|e| e.name.strip_prefix("log/") == Some(name))
     }
 
     /// The chunks of the frame. Rejects arrays of unequal lengths, no types, a type id
@@ -339,35 +336,16 @@ impl GsdFrame {
                 });
             }
         }
-        let n32 = u32::try_from(n).map_err(|_| DpdError::InvalidParameter {
-            name: "particles/N",
-            value: n.to_string(),
-            reason: "the HOOMD schema stores N as uint32",
-        })?;
-        if self.types.is_empty() {
-            return Err(DpdError::InvalidParameter {
-                name: "types",
-                value: "[]".into(),
-                reason: "a frame needs at least one particle type",
-            });
-        }
-        if let Some(t) = self.types.iter().find(|t| t.contains('\0') || t.is_empty()) {
-            return Err(DpdError::InvalidParameter {
-                name: "types",
-                value: format!("{t:?}"),
-                reason: "a type name is non-empty and has no NUL byte",
-            });
-        }
+        let n32 = u32::try_from(n)
+            .map_err(|_| invalid("particles/N", n, "the HOOMD schema stores N as uint32"))?;
+        super::frames::check_type_names(&self.types)?;
         if let Some(&t) = self
             .typeid
             .iter()
             .find(|&&t| t as usize >= self.types.len())
         {
-            return Err(DpdError::InvalidParameter {
-                name: "typeid",
-                value: t.to_string(),
-                reason: "every type id must name one of the frame's types",
-            });
+            let reason = "every type id must name one of the frame's types";
+            return Err(invalid("typeid", t, reason));
         }
         let width = self.types.iter().map(|t| t.len()).max().unwrap_or(0) + 1;
         let mut names = vec![0i8; width * self.types.len()];
@@ -376,22 +354,17 @@ impl GsdFrame {
                 names[row * width + k] = b as i8;
             }
         }
-        let flat3 = |v: &[[f32; 3]]| v.iter().flatten().copied().collect::<Vec<f32>>();
         let mut chunks = vec![
-            Chunk::u64s("configuration/step", &[self.step], 1),
-            Chunk::u8s("configuration/dimensions", &[self.dimensions], 1),
-            Chunk::f32s("configuration/box", &self.cell, 1),
-            Chunk::u32s("particles/N", &[n32], 1),
-            Chunk::i8s("particles/types", &names, width as u32),
-            Chunk::u32s("particles/typeid", &self.typeid, 1),
-            Chunk::i32s("particles/body", &self.body, 1),
-            Chunk::f32s("particles/position", &flat3(&self.position), 3),
-            Chunk::f32s("particles/velocity", &flat3(&self.velocity), 3),
-            Chunk::i32s(
-                "particles/image",
-                &self.image.iter().flatten().copied().collect::<Vec<i32>>(),
-                3,
-            ),
+            Chunk::new("configuration/step", &[self.step], 1),
+            Chunk::new("configuration/dimensions", &[self.dimensions], 1),
+            Chunk::new("configuration/box", &self.cell, 1),
+            Chunk::new("particles/N", &[n32], 1),
+            Chunk::new("particles/types", &names, width as u32),
+            Chunk::new("particles/typeid", &self.typeid, 1),
+            Chunk::new("particles/body", &self.body, 1),
+            Chunk::new("particles/position", self.position.as_flattened(), 3),
+            Chunk::new("particles/velocity", self.velocity.as_flattened(), 3),
+            Chunk::new("particles/image", self.image.as_flattened(), 3),
         ];
         for e in &self.log {
             let ok = e.name.starts_with("log/")
@@ -399,25 +372,17 @@ impl GsdFrame {
                 && e.columns > 0
                 && e.rows.checked_mul(u64::from(e.columns)) == Some(e.values.len() as u64);
             if !ok {
-                return Err(DpdError::InvalidParameter {
-                    name: "log entry",
-                    value: format!(
-                        "{} ({} x {}, {} values)",
-                        e.name,
-                        e.rows,
-                        e.columns,
-                        e.values.len()
-                    ),
-                    reason: "a log entry is named log/... and holds rows x columns values",
-                });
+                let value = format!(
+                    "{} ({} x {}, {} values)",
+                    e.name,
+                    e.rows,
+                    e.columns,
+                    e.values.len()
+                );
+                let reason = "a log entry is named log/... and holds rows x columns values";
+                return Err(invalid("log entry", value, reason));
             }
-            chunks.push(Chunk {
-                name: e.name.clone(),
-                kind: GsdType::F64,
-                n: e.rows,
-                m: e.columns,
-                data: e.values.iter().flat_map(|v| v.to_le_bytes()).collect(),
-            });
+            chunks.push(Chunk::new(&e.name, &e.values, e.columns));
         }
         Ok(chunks)
     }
@@ -441,15 +406,19 @@ pub struct IndexEntry {
 }
 
 impl IndexEntry {
-    fn to_bytes(self) -> [u8; ENTRY_SIZE as usize] {
-        let mut b = [0u8; ENTRY_SIZE as usize];
-        b[0..8].copy_from_slice(&self.frame.to_le_bytes());
-        b[8..16].copy_from_slice(&self.n.to_le_bytes());
-        b[16..24].copy_from_slice(&self.location.to_le_bytes());
-        b[24..28].copy_from_slice(&self.m.to_le_bytes());
-        b[28..30].copy_from_slice(&self.id.to_le_bytes());
-        b[30] = self.kind as u8;
-        b[31] = 0;
+    /// Bytes of the entry's data.
+    fn bytes(&self) -> u64 {
+        self.n * u64::from(self.m) * self.kind.size()
+    }
+
+    fn to_bytes(self) -> Vec<u8> {
+        let mut b = Vec::with_capacity(ENTRY_SIZE as usize);
+        for v in [self.frame, self.n, self.location] {
+            b.extend_from_slice(&v.to_le_bytes());
+        }
+        b.extend_from_slice(&self.m.to_le_bytes());
+        b.extend_from_slice(&self.id.to_le_bytes());
+        b.extend_from_slice(&[self.kind as u8, 0]);
         b
     }
 }
@@ -470,41 +439,40 @@ struct Header {
 impl Header {
     fn to_bytes(&self) -> [u8; HEADER_SIZE as usize] {
         let mut b = [0u8; HEADER_SIZE as usize];
-        b[0..8].copy_from_slice(&GSD_MAGIC.to_le_bytes());
-        b[8..16].copy_from_slice(&self.index_location.to_le_bytes());
-        b[16..24].copy_from_slice(&self.index_allocated.to_le_bytes());
-        b[24..32].copy_from_slice(&self.namelist_location.to_le_bytes());
-        b[32..40].copy_from_slice(&self.namelist_allocated.to_le_bytes());
+        let words = [
+            GSD_MAGIC,
+            self.index_location,
+            self.index_allocated,
+            self.namelist_location,
+            self.namelist_allocated,
+        ];
+        for (k, v) in words.into_iter().enumerate() {
+            b[8 * k..8 * k + 8].copy_from_slice(&v.to_le_bytes());
+        }
         b[40..44].copy_from_slice(&self.schema_version.to_le_bytes());
         b[44..48].copy_from_slice(&self.gsd_version.to_le_bytes());
         // names of at most 63 bytes, NUL-terminated
         for (at, s) in [(48, &self.application), (112, &self.schema)] {
-            let bytes = s.as_bytes();
-            let n = bytes.len().min(63);
-            b[at..at + n].copy_from_slice(&bytes[..n]);
+            let n = s.len().min(63);
+            b[at..at + n].copy_from_slice(&s.as_bytes()[..n]);
         }
         b
     }
 
     fn from_bytes(b: &[u8; HEADER_SIZE as usize]) -> Self {
-        let u64_at = |at: usize| {
-            let mut a = [0u8; 8];
-            a.copy_from_slice(&b[at..at + 8]);
-            u64::from_le_bytes(a)
-        };
-        let u32_at = |at: usize| u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]]);
+        let word = |at: usize| u64::from_le_bytes(le(b, at));
         let name = |at: usize| {
             let field = &b[at..at + 64];
             let end = field.iter().position(|&c| c == 0).unwrap_or(64);
             String::from_utf8_lossy(&field[..end]).into_owned()
         };
         Self {
-            index_location: u64_at(8),
-            index_allocated: u64_at(16),
-            namelist_location: u64_at(24),
-            namelist_allocated: u64_at(32),
-            schema_version: u32_at(40),
-            gsd_version: u32_at(44),
+            index_location: word(8),
+            index_allocated: word(16),
+            namelist_location: word(24),
+            namelist_allocated: word(32),
+            schema_version: u32::from_le_bytes(le(b, 40)),
+            gsd_version: u32::from_le_bytes(le(b, 44)),
             application: name(48),
             schema: name(112),
         }
@@ -546,21 +514,20 @@ impl GsdWriter {
             schema: "hoomd".into(),
         };
         let file_len = header.namelist_location + INITIAL_NAME_BYTES;
+        let e = |err: std::io::Error| io_error(&path, &err);
         let mut file = OpenOptions::new()
             .read(true)
             .write(true)
             .create(true)
             .truncate(true)
             .open(&path)
-            .map_err(|e| io_error(&path, &e))?;
-        let e = |err: std::io::Error| io_error(&path, &err);
+            .map_err(e)?;
         file.write_all(&header.to_bytes()).map_err(e)?;
         // the empty index and name list: zeros
         file.set_len(file_len).map_err(e)?;
         file.sync_all().map_err(e)?;
         Ok(Self {
             file,
-            path,
             header,
             n_index: 0,
             names: Vec::new(),
@@ -569,6 +536,7 @@ impl GsdWriter {
             frames: 0,
             durable: false,
             flushed: Instant::now(),
+            path,
         })
     }
 
@@ -576,36 +544,64 @@ impl GsdWriter {
     /// checkpoint continues its trajectory). The file is checked as [`GsdReader::open`] checks
     /// it; a file of file layer 1.x is refused, since appending would mix name layouts.
     pub fn append(path: impl AsRef<Path>) -> Result<Self> {
-        let reader = GsdReader::open(path.as_ref())?;
+        Self::append_keeping(GsdReader::open(path.as_ref())?, None)
+    }
+
+    /// [`Self::append`] to the file `reader` read, its frames from `keep` on dropped (their
+    /// index entries cleared, the file cut after the data it keeps).
+    fn append_keeping(reader: GsdReader, keep: Option<u64>) -> Result<Self> {
         if reader.header.gsd_version >> 16 != 2 {
-            return Err(DpdError::MalformedSection {
-                path: reader.path.clone(),
-                section: "header".into(),
-                reason: "frames are appended to GSD 2.x files only".into(),
-            });
+            let reason = "frames are appended to GSD 2.x files only";
+            return Err(malformed(&reader.path, "header", reason));
         }
-        let path = path.as_ref().to_path_buf();
+        let path = PathBuf::from(&reader.path);
         let file = OpenOptions::new()
             .read(true)
             .write(true)
             .open(&path)
             .map_err(|e| io_error(&path, &e))?;
-        let names_bytes = reader.names.iter().map(|n| n.len() as u64 + 1).sum();
         let mut header = reader.header.clone();
         header.gsd_version = GSD_VERSION;
         let mut w = Self {
             file,
             path,
             n_index: reader.index.len() as u64,
-            names: reader.names.clone(),
-            names_bytes,
+            names_bytes: reader.names.iter().map(|n| n.len() as u64 + 1).sum(),
+            names: reader.names,
             file_len: reader.file_len,
-            frames: reader.n_frames(),
+            frames: reader.index.last().map_or(0, |e| e.frame + 1),
             durable: false,
             flushed: Instant::now(),
             header,
         };
         w.write_header()?;
+        let Some(keep) = keep else { return Ok(w) };
+        let kept = reader.index.partition_point(|e| e.frame < keep);
+        let dropped = (reader.index.len() - kept) as u64;
+        if dropped > 0 {
+            let h = &w.header;
+            let end_of_data = reader.index[..kept]
+                .iter()
+                .map(|e| e.location + e.bytes())
+                .max()
+                .unwrap_or(0);
+            let new_len = [
+                HEADER_SIZE,
+                h.index_location + h.index_allocated * ENTRY_SIZE,
+                h.namelist_location + h.namelist_allocated * NAME_BLOCK,
+                end_of_data,
+            ]
+            .into_iter()
+            .max()
+            .unwrap_or(HEADER_SIZE)
+            .min(reader.file_len);
+            // the index ends at its first zero entry
+            let at = h.index_location + kept as u64 * ENTRY_SIZE;
+            w.write_at(at, &vec![0u8; (dropped * ENTRY_SIZE) as usize])?;
+            w.file.set_len(new_len).map_err(|e| w.io(e))?;
+            w.file.sync_all().map_err(|e| w.io(e))?;
+            (w.n_index, w.file_len, w.frames) = (kept as u64, new_len, keep);
+        }
         Ok(w)
     }
 
@@ -620,51 +616,20 @@ impl GsdWriter {
         let mut keep = 0;
         for f in 0..reader.n_frames() {
             let at = match reader.read_chunk(f, "configuration/step")? {
-                Some(c) => c.as_u64s(&reader.path)?.first().copied(),
+                Some(c) => c.values::<u64>(&reader.path)?.first().copied(),
                 None => None,
             };
             let at = at.ok_or_else(|| {
-                reader.bad(
-                    "configuration/step",
-                    format!("frame {f} has no step: the file cannot be continued at a step"),
-                )
+                let reason =
+                    format!("frame {f} has no step: the file cannot be continued at a step");
+                malformed(&reader.path, "configuration/step", reason)
             })?;
             if at > step {
                 break;
             }
             keep = f + 1;
         }
-        let kept = reader.index.partition_point(|e| e.frame < keep) as u64;
-        let dropped = reader.index.len() as u64 - kept;
-        let h = &reader.header;
-        let end_of_data = reader.index[..kept as usize]
-            .iter()
-            .map(|e| e.location + e.n * u64::from(e.m) * e.kind.size())
-            .max()
-            .unwrap_or(0);
-        let new_len = [
-            HEADER_SIZE,
-            h.index_location + h.index_allocated * ENTRY_SIZE,
-            h.namelist_location + h.namelist_allocated * NAME_BLOCK,
-            end_of_data,
-        ]
-        .into_iter()
-        .max()
-        .unwrap_or(HEADER_SIZE)
-        .min(reader.file_len);
-        drop(reader);
-        let mut w = Self::append(path.as_ref())?;
-        if dropped > 0 {
-            // the index ends at its first zero entry
-            let at = w.header.index_location + kept * ENTRY_SIZE;
-            w.write_at(at, &vec![0u8; (dropped * ENTRY_SIZE) as usize])?;
-            w.file.set_len(new_len).map_err(|e| w.io(e))?;
-            w.file.sync_all().map_err(|e| w.io(e))?;
-            w.n_index = kept;
-            w.file_len = new_len;
-            w.frames = keep;
-        }
-        Ok(w)
+        Self::append_keeping(reader, Some(keep))
     }
 
     /// Flush every frame to the disk before the next call returns (a frame is then kept even
@@ -697,12 +662,12 @@ impl GsdWriter {
     }
 
     fn write_at(&mut self, at: u64, bytes: &[u8]) -> Result<()> {
-        self.file
-            .seek(SeekFrom::Start(at))
-            .map_err(|e| self.io(e))?;
-        self.file.write_all(bytes).map_err(|e| self.io(e))
+        let r = self.file.seek(SeekFrom::Start(at));
+        r.and_then(|_| self.file.write_all(bytes))
+            .map_err(|e| self.io(e))
     }
 
+    /// Flush to the disk if durable (a step of the frame's order).
     fn sync(&mut self) -> Result<()> {
         if self.durable {
             self.file.sync_all().map_err(|e| self.io(e))?;
@@ -715,6 +680,14 @@ impl GsdWriter {
         self.write_at(0, &h)
     }
 
+    /// `bytes` at the end of the file; returns where they start.
+    fn push(&mut self, bytes: &[u8]) -> Result<u64> {
+        let at = self.file_len;
+        self.write_at(at, bytes)?;
+        self.file_len += bytes.len() as u64;
+        Ok(at)
+    }
+
     /// Write one frame of the HOOMD schema.
     pub fn write_frame(&mut self, frame: &GsdFrame) -> Result<()> {
         self.write_chunks(&frame.to_chunks()?)
@@ -724,95 +697,82 @@ impl GsdWriter {
     /// than 65,535 names in a file.
     pub fn write_chunks(&mut self, chunks: &[Chunk]) -> Result<()> {
         // 1. name ids, new names
-        let mut ids = Vec::with_capacity(chunks.len());
-        let mut new_names: Vec<u8> = Vec::new();
-        let mut added = 0usize;
+        let known = self.names.len();
+        let result = self.commit(chunks);
+        if result.is_err() {
+            // the names were not recorded in the file: forget them too
+            self.names.truncate(known);
+        }
+        result
+    }
+
+    fn commit(&mut self, chunks: &[Chunk]) -> Result<()> {
+        let known = self.names.len();
+        let mut entries = Vec::with_capacity(chunks.len());
+        let mut data = Vec::with_capacity(chunks.iter().map(|c| c.data.len()).sum());
         for (k, c) in chunks.iter().enumerate() {
             if chunks[..k].iter().any(|o| o.name == c.name) {
-                return Err(DpdError::InvalidParameter {
-                    name: "chunk name",
-                    value: c.name.clone(),
-                    reason: "a frame holds one chunk of each name",
-                });
+                let reason = "a frame holds one chunk of each name";
+                return Err(invalid("chunk name", &c.name, reason));
             }
             if c.name.is_empty() || c.name.contains('\0') {
-                return Err(DpdError::InvalidParameter {
-                    name: "chunk name",
-                    value: format!("{:?}", c.name),
-                    reason: "a chunk name is non-empty and has no NUL byte",
-                });
+                let reason = "a chunk name is non-empty and has no NUL byte";
+                return Err(invalid("chunk name", format!("{:?}", c.name), reason));
             }
-            if c.data.len() as u64 != c.n * u64::from(c.m) * c.kind.size() {
+            let entry = IndexEntry {
+                frame: self.frames,
+                n: c.n,
+                // 2. the data, at the end of the file
+                location: self.file_len + data.len() as u64,
+                m: c.m,
+                id: 0,
+                kind: c.kind,
+            };
+            if c.data.len() as u64 != entry.bytes() {
                 return Err(DpdError::LengthMismatch {
                     name: "chunk data",
                     found: c.data.len(),
-                    expected: (c.n * u64::from(c.m) * c.kind.size()) as usize,
+                    expected: entry.bytes() as usize,
                 });
             }
             let id = match self.names.iter().position(|n| *n == c.name) {
                 Some(id) => id,
                 None => {
                     self.names.push(c.name.clone());
-                    added += 1;
-                    new_names.extend_from_slice(c.name.as_bytes());
-                    new_names.push(0);
                     self.names.len() - 1
                 }
             };
             if id >= usize::from(u16::MAX) {
-                self.names.truncate(self.names.len() - added);
-                return Err(DpdError::InvalidParameter {
-                    name: "chunk name",
-                    value: c.name.clone(),
-                    reason: "a GSD file holds at most 65,535 chunk names",
-                });
+                let reason = "a GSD file holds at most 65,535 chunk names";
+                return Err(invalid("chunk name", &c.name, reason));
             }
-            ids.push(id as u16);
-        }
-        let result = self.commit(chunks, &ids, &new_names);
-        if result.is_err() {
-            // the names were not recorded in the file: forget them too
-            self.names.truncate(self.names.len() - added);
-        }
-        result
-    }
-
-    fn commit(&mut self, chunks: &[Chunk], ids: &[u16], new_names: &[u8]) -> Result<()> {
-        // 2. the data, at the end of the file
-        let mut entries = Vec::with_capacity(chunks.len());
-        let mut data = Vec::with_capacity(chunks.iter().map(|c| c.data.len()).sum());
-        for (c, &id) in chunks.iter().zip(ids) {
             entries.push(IndexEntry {
-                frame: self.frames,
-                n: c.n,
-                location: self.file_len + data.len() as u64,
-                m: c.m,
-                id,
-                kind: c.kind,
+                id: id as u16,
+                ..entry
             });
             data.extend_from_slice(&c.data);
         }
-        let at = self.file_len;
-        self.write_at(at, &data)?;
-        self.file_len += data.len() as u64;
+        self.push(&data)?;
         // 3. the new names: in place while a NUL still ends the block, else a larger block
+        let new_names: Vec<u8> = self.names[known..]
+            .iter()
+            .flat_map(|n| n.bytes().chain([0]))
+            .collect();
         if !new_names.is_empty() {
             let capacity = self.header.namelist_allocated * NAME_BLOCK;
             let used = self.names_bytes + new_names.len() as u64;
             if used < capacity {
                 let at = self.header.namelist_location + self.names_bytes;
-                self.write_at(at, new_names)?;
+                self.write_at(at, &new_names)?;
             } else {
                 let blocks = (2 * used).div_ceil(NAME_BLOCK).max(1);
-                let mut block = vec![0u8; (blocks * NAME_BLOCK) as usize];
-                let mut k = 0;
-                for n in &self.names {
-                    block[k..k + n.len()].copy_from_slice(n.as_bytes());
-                    k += n.len() + 1;
-                }
-                let at = self.file_len;
-                self.write_at(at, &block)?;
-                self.file_len += block.len() as u64;
+                let mut block: Vec<u8> = self
+                    .names
+                    .iter()
+                    .flat_map(|n| n.bytes().chain([0]))
+                    .collect();
+                block.resize((blocks * NAME_BLOCK) as usize, 0);
+                let at = self.push(&block)?;
                 self.sync()?;
                 self.header.namelist_location = at;
                 self.header.namelist_allocated = blocks;
@@ -830,13 +790,11 @@ impl GsdWriter {
                 allocated *= 2;
             }
             let mut old = vec![0u8; (self.n_index * ENTRY_SIZE) as usize];
-            self.file
-                .seek(SeekFrom::Start(self.header.index_location))
+            let r = self.file.seek(SeekFrom::Start(self.header.index_location));
+            r.and_then(|_| self.file.read_exact(&mut old))
                 .map_err(|e| self.io(e))?;
-            self.file.read_exact(&mut old).map_err(|e| self.io(e))?;
-            let at = self.file_len;
-            self.write_at(at, &old)?;
-            self.file_len += allocated * ENTRY_SIZE;
+            let at = self.push(&old)?;
+            self.file_len = at + allocated * ENTRY_SIZE;
             self.file.set_len(self.file_len).map_err(|e| self.io(e))?;
             self.sync()?;
             self.header.index_location = at;
@@ -882,26 +840,28 @@ impl GsdReader {
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
         let p = path.as_ref();
         let name = p.display().to_string();
-        let mut file = File::open(p).map_err(|e| io_error(p, &e))?;
-        let file_len = file.metadata().map_err(|e| io_error(p, &e))?.len();
+        let e = |err: std::io::Error| io_error(p, &err);
+        let mut file = File::open(p).map_err(e)?;
+        let file_len = file.metadata().map_err(e)?.len();
         let mut head = [0u8; HEADER_SIZE as usize];
-        let got = read_up_to(&mut file, &mut head).map_err(|e| io_error(p, &e))?;
-        let magic = GSD_MAGIC.to_le_bytes();
+        let got = read_up_to(&mut file, &mut head).map_err(e)?;
         let k = got.min(8);
-        if head[..k] != magic[..k] {
+        if head[..k] != GSD_MAGIC.to_le_bytes()[..k] {
+            let found = hex(&head[..k]);
             return Err(DpdError::WrongMagic {
                 path: name,
                 format: "GSD",
-                found: hex(&head[..k]),
+                found,
             });
         }
+        let truncated = |what: String, needed: u64, found: u64| DpdError::Truncated {
+            path: name.clone(),
+            what,
+            needed,
+            found,
+        };
         if (got as u64) < HEADER_SIZE {
-            return Err(DpdError::Truncated {
-                path: name,
-                what: "the GSD header".into(),
-                needed: HEADER_SIZE,
-                found: got as u64,
-            });
+            return Err(truncated("the GSD header".into(), HEADER_SIZE, got as u64));
         }
         let header = Header::from_bytes(&head);
         let v = header.gsd_version;
@@ -914,60 +874,42 @@ impl GsdReader {
                 supported: "2.1".into(),
             });
         }
-        let malformed = |section: &str, reason: String| DpdError::MalformedSection {
-            path: name.clone(),
-            section: section.into(),
-            reason,
-        };
+        let bad = |section: &str, reason: String| malformed(&name, section, reason);
         if v < 1 << 16 && v != 3 {
-            return Err(malformed(
-                "header",
-                format!("file-layer version {version} does not exist"),
-            ));
+            let reason = format!("file-layer version {version} does not exist");
+            return Err(bad("header", reason));
         }
-        let inside = |what: &str, at: u64, count: u64, size: u64| -> Result<()> {
+        // the bytes of `count` items of `size` at `at`, which must lie inside the file
+        let mut block = |what: &str, at: u64, count: u64, size: u64| -> Result<Vec<u8>> {
             let end = count.checked_mul(size).and_then(|b| b.checked_add(at));
             match end {
-                Some(end) if end <= file_len => Ok(()),
-                _ => Err(DpdError::Truncated {
-                    path: name.clone(),
-                    what: what.into(),
-                    needed: end.unwrap_or(u64::MAX),
-                    found: file_len,
-                }),
+                Some(end) if end <= file_len => {
+                    let mut b = vec![0u8; (count * size) as usize];
+                    let r = file.seek(SeekFrom::Start(at));
+                    r.and_then(|_| file.read_exact(&mut b)).map_err(e)?;
+                    Ok(b)
+                }
+                _ => Err(truncated(what.into(), end.unwrap_or(u64::MAX), file_len)),
             }
         };
-        // the name list
         if header.namelist_allocated == 0 {
-            return Err(malformed("name list", "no bytes allocated".into()));
+            return Err(bad("name list", "no bytes allocated".into()));
         }
-        inside(
-            "the name list",
-            header.namelist_location,
-            header.namelist_allocated,
-            NAME_BLOCK,
-        )?;
-        let mut block = vec![0u8; (header.namelist_allocated * NAME_BLOCK) as usize];
-        file.seek(SeekFrom::Start(header.namelist_location))
-            .and_then(|_| file.read_exact(&mut block))
-            .map_err(|e| io_error(p, &e))?;
-        if block.last() != Some(&0) {
-            return Err(malformed(
-                "name list",
-                "does not end with a NUL byte".into(),
-            ));
+        let (at, count) = (header.namelist_location, header.namelist_allocated);
+        let list = block("the name list", at, count, NAME_BLOCK)?;
+        if list.last() != Some(&0) {
+            return Err(bad("name list", "does not end with a NUL byte".into()));
         }
         let mut names = Vec::new();
         let mut at = 0usize;
-        while at < block.len() && block[at] != 0 {
+        while at < list.len() && list[at] != 0 {
             let end = at
-                + block[at..]
+                + list[at..]
                     .iter()
                     .position(|&c| c == 0)
-                    .unwrap_or(block.len() - at);
-            let s = std::str::from_utf8(&block[at..end]).map_err(|_| {
-                malformed("name list", format!("name {} is not UTF-8", names.len()))
-            })?;
+                    .unwrap_or(list.len() - at);
+            let s = std::str::from_utf8(&list[at..end])
+                .map_err(|_| bad("name list", format!("name {} is not UTF-8", names.len())))?;
             names.push(s.to_string());
             // file layer 1.x: names in fixed 64-byte fields
             at = if v < 2 << 16 {
@@ -976,65 +918,46 @@ impl GsdReader {
                 end + 1
             };
         }
-        // the index
         if header.index_allocated == 0 {
-            return Err(malformed("index", "no entries allocated".into()));
+            return Err(bad("index", "no entries allocated".into()));
         }
-        inside(
-            "the index",
-            header.index_location,
-            header.index_allocated,
-            ENTRY_SIZE,
-        )?;
-        let mut raw = vec![0u8; (header.index_allocated * ENTRY_SIZE) as usize];
-        file.seek(SeekFrom::Start(header.index_location))
-            .and_then(|_| file.read_exact(&mut raw))
-            .map_err(|e| io_error(p, &e))?;
+        let (at, count) = (header.index_location, header.index_allocated);
+        let raw = block("the index", at, count, ENTRY_SIZE)?;
         let mut index: Vec<IndexEntry> = Vec::new();
         for (k, b) in raw.chunks_exact(ENTRY_SIZE as usize).enumerate() {
-            let u64_at = |at: usize| {
-                let mut a = [0u8; 8];
-                a.copy_from_slice(&b[at..at + 8]);
-                u64::from_le_bytes(a)
-            };
-            let location = u64_at(16);
-            if location == 0 {
+            let word = |at: usize| u64::from_le_bytes(le(b, at));
+            if word(16) == 0 {
                 break;
             }
-            let entry_error = |reason: String| malformed("index", format!("entry {k}: {reason}"));
+            let entry_error = |reason: String| bad("index", format!("entry {k}: {reason}"));
             let kind = GsdType::from_id(b[30])
                 .ok_or_else(|| entry_error(format!("unknown type {}", b[30])))?;
             if b[31] != 0 {
                 return Err(entry_error(format!("flags {} (must be 0)", b[31])));
             }
             let e = IndexEntry {
-                frame: u64_at(0),
-                n: u64_at(8),
-                location,
-                m: u32::from_le_bytes([b[24], b[25], b[26], b[27]]),
-                id: u16::from_le_bytes([b[28], b[29]]),
+                frame: word(0),
+                n: word(8),
+                location: word(16),
+                m: u32::from_le_bytes(le(b, 24)),
+                id: u16::from_le_bytes(le(b, 28)),
                 kind,
             };
             let chunk_name = names
                 .get(usize::from(e.id))
                 .ok_or_else(|| entry_error(format!("name id {} of {} names", e.id, names.len())))?;
-            if let Some(last) = index.last() {
-                if e.frame < last.frame {
-                    return Err(entry_error(format!(
-                        "frame {} after frame {}",
-                        e.frame, last.frame
-                    )));
-                }
+            if let Some(last) = index.last().filter(|l| e.frame < l.frame) {
+                let reason = format!("frame {} after frame {}", e.frame, last.frame);
+                return Err(entry_error(reason));
             }
-            let values =
-                e.n.checked_mul(u64::from(e.m))
-                    .ok_or_else(|| entry_error("size overflows".into()))?;
-            inside(
-                &format!("chunk `{chunk_name}` of frame {}", e.frame),
-                e.location,
-                values,
-                kind.size(),
-            )?;
+            let values = (e.n.checked_mul(u64::from(e.m)))
+                .ok_or_else(|| entry_error("size overflows".into()))?;
+            let end = values.checked_mul(kind.size());
+            let end = end.and_then(|b| b.checked_add(e.location));
+            if end.is_none_or(|end| end > file_len) {
+                let what = format!("chunk `{chunk_name}` of frame {}", e.frame);
+                return Err(truncated(what, end.unwrap_or(u64::MAX), file_len));
+            }
             index.push(e);
         }
         Ok(Self {
@@ -1065,10 +988,8 @@ impl GsdReader {
 
     /// The file-layer version as `(major, minor)`.
     pub fn file_version(&self) -> (u32, u32) {
-        (
-            self.header.gsd_version >> 16,
-            self.header.gsd_version & 0xFFFF,
-        )
+        let v = self.header.gsd_version;
+        (v >> 16, v & 0xFFFF)
     }
 
     /// Every chunk name in the file.
@@ -1097,12 +1018,10 @@ impl GsdReader {
             return Ok(None);
         };
         // inside the file: checked at open
-        let mut data = vec![0u8; (e.n * u64::from(e.m) * e.kind.size()) as usize];
-        let p = PathBuf::from(&self.path);
-        self.file
-            .seek(SeekFrom::Start(e.location))
-            .and_then(|_| self.file.read_exact(&mut data))
-            .map_err(|err| io_error(&p, &err))?;
+        let mut data = vec![0u8; e.bytes() as usize];
+        let r = self.file.seek(SeekFrom::Start(e.location));
+        r.and_then(|_| self.file.read_exact(&mut data))
+            .map_err(|err| io_error(Path::new(&self.path), &err))?;
         Ok(Some(Chunk {
             name: name.into(),
             kind: e.kind,
@@ -1113,20 +1032,47 @@ impl GsdReader {
     }
 
     /// Chunk `name` of `frame`, or of frame 0 when `frame` does not have it and frame 0 has as
-    /// many particles (the schema's rule for chunks left out), or `None`.
+    /// many particles (`same_n`, the schema's rule for chunks left out), or `None`.
     fn chunk_or_first(&mut self, frame: u64, name: &str, same_n: bool) -> Result<Option<Chunk>> {
         match self.read_chunk(frame, name)? {
-            Some(c) => Ok(Some(c)),
             None if frame > 0 && same_n => self.read_chunk(0, name),
-            None => Ok(None),
+            c => Ok(c),
         }
     }
 
-    fn bad(&self, section: &str, reason: String) -> DpdError {
-        DpdError::MalformedSection {
-            path: self.path.clone(),
-            section: section.into(),
-            reason,
+    /// The values of [`Self::chunk_or_first`], `None` without the chunk.
+    fn values_or_first<T: ChunkValue>(
+        &mut self,
+        frame: u64,
+        name: &str,
+        same_n: bool,
+    ) -> Result<Option<Vec<T>>> {
+        let c = self.chunk_or_first(frame, name, same_n)?;
+        c.map(|c| c.values::<T>(&self.path)).transpose()
+    }
+
+    /// The first value of chunk `name` of `frame` (or of frame 0, `same_n`).
+    fn scalar<T: ChunkValue>(&mut self, frame: u64, name: &str, same_n: bool) -> Result<Option<T>> {
+        let v = self.values_or_first::<T>(frame, name, same_n)?;
+        Ok(v.and_then(|v| v.first().copied()))
+    }
+
+    /// Per-particle chunk `name` of `frame` (or of frame 0, `same_n`): `n` rows of `m` values
+    /// (else [`DpdError::MalformedSection`]), or `n` rows of `default`.
+    fn per_particle<T: ChunkValue>(
+        &mut self,
+        frame: u64,
+        name: &str,
+        (n, m, same_n): (usize, usize, bool),
+        default: T,
+    ) -> Result<Vec<T>> {
+        match self.chunk_or_first(frame, name, same_n)? {
+            Some(c) if c.n as usize == n && c.m as usize == m => c.values(&self.path),
+            Some(c) => {
+                let reason = format!("{} x {}, expected {n} x {m}", c.n, c.m);
+                Err(malformed(&self.path, name, reason))
+            }
+            None => Ok(vec![default; n * m]),
         }
     }
 
@@ -1135,102 +1081,50 @@ impl GsdReader {
     /// than the schema's ([`DpdError::MalformedSection`]).
     pub fn read_frame(&mut self, frame: u64) -> Result<GsdFrame> {
         if frame >= self.n_frames() {
-            return Err(DpdError::InvalidParameter {
-                name: "frame",
-                value: frame.to_string(),
-                reason: "beyond the last frame of the file",
-            });
+            let reason = "beyond the last frame of the file";
+            return Err(invalid("frame", frame, reason));
         }
-        let path = self.path.clone();
-        let n_of = |r: &mut Self, f: u64| -> Result<Option<u32>> {
-            Ok(match r.read_chunk(f, "particles/N")? {
-                Some(c) => c.as_u32s(&path)?.first().copied(),
-                None => None,
-            })
-        };
-        let n = match n_of(self, frame)? {
-            Some(n) => n,
-            None if frame > 0 => n_of(self, 0)?.unwrap_or(0),
-            None => 0,
-        };
-        let same_n = frame == 0 || n_of(self, 0)?.unwrap_or(0) == n;
-        let n = n as usize;
-        let step = match self.read_chunk(frame, "configuration/step")? {
-            Some(c) => c.as_u64s(&path)?.first().copied().unwrap_or(0),
-            None => 0,
-        };
-        let dimensions = match self.chunk_or_first(frame, "configuration/dimensions", true)? {
-            Some(c) => c.as_u8s(&path)?.first().copied().unwrap_or(3),
-            None => 3,
-        };
-        let cell = match self.chunk_or_first(frame, "configuration/box", true)? {
-            Some(c) => {
-                let v = c.as_f32s(&path)?;
-                let mut b = [0f32; 6];
-                if v.len() != 6 {
-                    return Err(self.bad("configuration/box", format!("{} values, not 6", v.len())));
-                }
-                b.copy_from_slice(&v);
-                b
-            }
+        let n_here = self.scalar::<u32>(frame, "particles/N", false)?;
+        let n_first = self.scalar::<u32>(0, "particles/N", false)?;
+        let n = n_here.or(n_first).unwrap_or(0);
+        let same_n = frame == 0 || n_first.unwrap_or(0) == n;
+        let step = self.scalar::<u64>(frame, "configuration/step", false)?;
+        let dimensions = self.scalar::<u8>(frame, "configuration/dimensions", true)?;
+        let cell = match self.values_or_first::<f32>(frame, "configuration/box", true)? {
+            Some(v) => <[f32; 6]>::try_from(v.as_slice()).map_err(|_| {
+                let reason = format!("{} values, not 6", v.len());
+                malformed(&self.path, "configuration/box", reason)
+            })?,
             None => [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
         };
         let types = match self.chunk_or_first(frame, "particles/types", true)? {
-            Some(c) => {
-                let m = c.m.max(1) as usize;
-                let raw: Vec<u8> = c.as_i8s(&path)?.into_iter().map(|b| b as u8).collect();
-                raw.chunks(m)
-                    .map(|row| {
-                        let end = row.iter().position(|&b| b == 0).unwrap_or(row.len());
-                        String::from_utf8_lossy(&row[..end]).into_owned()
-                    })
-                    .collect()
-            }
+            Some(c) => (c.values::<i8>(&self.path)?)
+                .chunks(c.m.max(1) as usize)
+                .map(|row| {
+                    let row: Vec<u8> = row.iter().map(|&b| b as u8).collect();
+                    let end = row.iter().position(|&b| b == 0).unwrap_or(row.len());
+                    String::from_utf8_lossy(&row[..end]).into_owned()
+                })
+                .collect(),
             None => vec!["A".to_string()],
         };
-        let per_particle = |r: &mut Self, name: &str, m: usize| -> Result<Option<Chunk>> {
-            match r.chunk_or_first(frame, name, same_n)? {
-                Some(c) if c.n as usize == n && c.m as usize == m => Ok(Some(c)),
-                Some(c) => Err(r.bad(name, format!("{} x {}, expected {n} x {m}", c.n, c.m))),
-                None => Ok(None),
-            }
-        };
-        let rows3f = |v: Vec<f32>| v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-        let typeid = match per_particle(self, "particles/typeid", 1)? {
-            Some(c) => c.as_u32s(&path)?,
-            None => vec![0; n],
-        };
-        let body = match per_particle(self, "particles/body", 1)? {
-            Some(c) => c.as_i32s(&path)?,
-            None => vec![-1; n],
-        };
-        let position = match per_particle(self, "particles/position", 3)? {
-            Some(c) => rows3f(c.as_f32s(&path)?),
-            None => vec![[0.0; 3]; n],
-        };
-        let velocity = match per_particle(self, "particles/velocity", 3)? {
-            Some(c) => rows3f(c.as_f32s(&path)?),
-            None => vec![[0.0; 3]; n],
-        };
-        let image = match per_particle(self, "particles/image", 3)? {
-            Some(c) => c
-                .as_i32s(&path)?
-                .chunks_exact(3)
-                .map(|c| [c[0], c[1], c[2]])
-                .collect(),
-            None => vec![[0; 3]; n],
-        };
-        let log_names: Vec<String> = self
+        let (n1, n3) = ((n as usize, 1, same_n), (n as usize, 3, same_n));
+        let typeid = self.per_particle(frame, "particles/typeid", n1, 0u32)?;
+        let body = self.per_particle(frame, "particles/body", n1, -1i32)?;
+        let position = rows(self.per_particle(frame, "particles/position", n3, 0f32)?);
+        let velocity = rows(self.per_particle(frame, "particles/velocity", n3, 0f32)?);
+        let image = rows(self.per_particle(frame, "particles/image", n3, 0i32)?);
+        let mut log = Vec::new();
+        let names: Vec<String> = self
             .names
             .iter()
             .filter(|s| s.starts_with("log/"))
             .cloned()
             .collect();
-        let mut log = Vec::new();
-        for name in log_names {
+        for name in names {
             if let Some(c) = self.read_chunk(frame, &name)? {
                 log.push(LogEntry {
-                    values: c.to_f64s(&path)?,
+                    values: c.to_f64s(&self.path)?,
                     name,
                     rows: c.n,
                     columns: c.m,
@@ -1238,8 +1132,8 @@ impl GsdReader {
             }
         }
         Ok(GsdFrame {
-            step,
-            dimensions,
+            step: step.unwrap_or(0),
+            dimensions: dimensions.unwrap_or(3),
             cell,
             types,
             typeid,
@@ -1250,6 +1144,11 @@ impl GsdReader {
             log,
         })
     }
+}
+
+/// Rows of three.
+fn rows<T: Copy>(v: Vec<T>) -> Vec<[T; 3]> {
+    v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
 }
 
 /// Read as many bytes as there are, up to `buf.len()`.

@@ -11,9 +11,10 @@
 //! - [`gsd`]: the GSD 2.x file layer (writer, reader) and HOOMD-schema frames.
 //! - [`frames`]: from a state to a frame: types and bodies, the (tilted) cell, wrapped
 //!   positions, image counts.
-//! - [`trajectory`]: a GSD trajectory as an operation, with `log/` thermodynamics.
-//! - [`xyz`]: extended XYZ as OVITO reads it, and its parser.
-//! - [`thermo`]: a CSV thermo log in the manner of LAMMPS's.
+//! - [`writer`]: what every file writer shares ([`Writer`]: a plan saved in checkpoints, the
+//!   file opened when the run starts or continued after a restart's step, the operation);
+//!   [`trajectory`] (GSD), [`xyz`] (extended XYZ as OVITO reads it, and its parser) and
+//!   [`thermo`] (a CSV thermo log in the manner of LAMMPS's) are its formats.
 //! - [`outputs`]: an output plan (trajectory, log, checkpoints, restart) checked before any
 //!   work and attached as operations, the checkpointer, a progress callback, and
 //!   [`crate::simulation::Simulation::restore`].
@@ -27,12 +28,66 @@ pub mod gsd;
 pub mod outputs;
 pub mod thermo;
 pub mod trajectory;
+pub mod writer;
 pub mod xyz;
 
 pub use checkpoint::{crc32, decode, encode, Checkpoint, Section};
 pub use frames::{Cell, HoomdFrames, Labels};
-pub use gsd::{Chunk, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry, FLUSH_SECONDS};
+pub use gsd::{
+    Chunk, ChunkValue, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry, FLUSH_SECONDS,
+};
 pub use outputs::{crate_operations, run_path, Checkpointer, Outputs, Progress, TrajectoryFormat};
 pub use thermo::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
 pub use trajectory::{frame_log, GsdTrajectory, DEFAULT_TYPE_NAMES};
+pub use writer::{Format, Writer, Writes};
 pub use xyz::{parse_xyz, read_xyz, XyzColumn, XyzFrame, XyzWriter};
+
+use crate::error::DpdError;
+use std::path::Path;
+
+/// [`DpdError::InvalidParameter`].
+pub(crate) fn invalid(name: &'static str, value: impl ToString, reason: &'static str) -> DpdError {
+    DpdError::InvalidParameter {
+        name,
+        value: value.to_string(),
+        reason,
+    }
+}
+
+/// [`DpdError::MalformedSection`] of file `path`.
+pub(crate) fn malformed(path: &str, section: &str, reason: impl Into<String>) -> DpdError {
+    DpdError::MalformedSection {
+        path: path.into(),
+        section: section.into(),
+        reason: reason.into(),
+    }
+}
+
+/// [`DpdError::Io`] for `path`.
+pub(crate) fn io_error(path: &Path, e: &std::io::Error) -> DpdError {
+    DpdError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
+}
+
+/// An i/o result, its error named by the file it concerns ([`io_error`]).
+pub(crate) trait At<T> {
+    /// The value, or [`DpdError::Io`] naming `path`.
+    fn at(self, path: &Path) -> crate::Result<T>;
+}
+
+impl<T> At<T> for std::io::Result<T> {
+    fn at(self, path: &Path) -> crate::Result<T> {
+        self.map_err(|e| io_error(path, &e))
+    }
+}
+
+/// Bytes in hexadecimal, for messages.
+pub(crate) fn hex(bytes: &[u8]) -> String {
+    if bytes.is_empty() {
+        return "nothing (the file is empty)".into();
+    }
+    let digits: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+    format!("0x{digits}")
+}

@@ -27,11 +27,13 @@
 //! ([`Outputs::for_run_continuing`]). A run that had finished continues from its last
 //! checkpoint with no step left: its results come back from its saved operations.
 
-use super::thermo::{ThermoLog, DEFAULT_THERMO_COLUMNS};
-use super::trajectory::GsdTrajectory;
-use super::xyz::XyzWriter;
+use super::thermo::{LogFile, ThermoLog, DEFAULT_THERMO_COLUMNS};
+use super::trajectory::{GsdFile, GsdTrajectory};
+use super::writer::{check_output_path, Writer, Writes};
+use super::xyz::{XyzFile, XyzWriter};
+use super::{decode, invalid};
 use crate::bodies::RigidDim;
-use crate::error::{DpdError, Result};
+use crate::error::Result;
 use crate::geometry::Dim;
 use crate::simulation::{Flow, Operation, Simulation, Snapshot, Trigger};
 use std::path::{Path, PathBuf};
@@ -47,41 +49,19 @@ pub enum TrajectoryFormat {
 }
 
 impl TrajectoryFormat {
-    /// The format of `path` by its extension, or [`DpdError::InvalidParameter`] naming
+    /// The format of `path` by its extension, or [`crate::DpdError::InvalidParameter`] naming
     /// `trajectory`.
     pub fn of(path: &Path) -> Result<Self> {
         match path.extension().and_then(|e| e.to_str()) {
             Some(e) if e.eq_ignore_ascii_case("gsd") => Ok(Self::Gsd),
             Some(e) if e.eq_ignore_ascii_case("xyz") => Ok(Self::Xyz),
-            _ => Err(DpdError::InvalidParameter {
-                name: "trajectory",
-                value: path.display().to_string(),
-                reason: "the extension must be .gsd or .xyz",
-            }),
+            _ => Err(invalid(
+                "trajectory",
+                path.display(),
+                "the extension must be .gsd or .xyz",
+            )),
         }
     }
-}
-
-/// [`DpdError::InvalidParameter`] naming `name` unless `path` names a file (not a folder) in
-/// a folder that exists.
-pub(crate) fn check_output_path(name: &'static str, path: &Path) -> Result<()> {
-    if path.file_name().is_none() || path.is_dir() {
-        return Err(DpdError::InvalidParameter {
-            name,
-            value: path.display().to_string(),
-            reason: "must name a file, not a folder",
-        });
-    }
-    if let Some(d) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        if !d.is_dir() {
-            return Err(DpdError::InvalidParameter {
-                name,
-                value: path.display().to_string(),
-                reason: "its folder does not exist",
-            });
-        }
-    }
-    Ok(())
 }
 
 /// Which files a run writes. Every interval must be at least 1 and every output file's folder
@@ -122,7 +102,7 @@ impl Default for Outputs {
 pub fn run_path(path: &Path, k: usize) -> PathBuf {
     let stem = path
         .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
+        .map(|s| s.to_string_lossy())
         .unwrap_or_default();
     let name = match path.extension() {
         Some(e) => format!("{stem}.run{k}.{}", e.to_string_lossy()),
@@ -134,27 +114,37 @@ pub fn run_path(path: &Path, k: usize) -> PathBuf {
 impl Outputs {
     /// Whether the plan writes nothing and restores nothing.
     pub fn is_empty(&self) -> bool {
-        self.trajectory.is_none()
-            && self.log.is_none()
-            && self.checkpoint.is_none()
-            && self.restart.is_none()
+        [&self.trajectory, &self.log, &self.checkpoint, &self.restart]
+            .iter()
+            .all(|p| p.is_none())
     }
 
     /// Check the plan before any work: every interval `>= 1`, a known trajectory extension,
     /// every output file's folder existing, and the restart file existing. Errors are
-    /// [`DpdError::InvalidParameter`] naming the setting (`trajectory_every`, `log`, ...).
+    /// [`crate::DpdError::InvalidParameter`] naming the setting (`trajectory_every`, `log`,
+    /// ...).
     pub fn validate(&self) -> Result<()> {
+        self.validate_restart(self.restart.clone(), "no such checkpoint file")
+    }
+
+    /// [`Self::validate`] for a sweep of runs written by [`Self::for_run`]: the restart file
+    /// must be that of run 0 (`run_path(restart, 0)`), the first to start, instead of
+    /// `restart` itself. Errors name the setting as [`Self::validate`]'s do.
+    pub fn validate_sweep(&self) -> Result<()> {
+        let first = self.restart.as_deref().map(|r| run_path(r, 0));
+        let reason = "no checkpoint of run 0 (a sweep's run K restarts from PATH with .runK before its extension)";
+        self.validate_restart(first, reason)
+    }
+
+    /// The files' own settings ([`Self::validate_files`]), and `restart`, which must exist.
+    fn validate_restart(&self, restart: Option<PathBuf>, reason: &'static str) -> Result<()> {
         self.validate_files()?;
-        if let Some(r) = &self.restart {
-            if !r.is_file() {
-                return Err(DpdError::InvalidParameter {
-                    name: "restart",
-                    value: r.display().to_string(),
-                    reason: "no such checkpoint file",
-                });
+        match (&self.restart, restart) {
+            (Some(r), Some(file)) if !file.is_file() => {
+                Err(invalid("restart", r.display(), reason))
             }
+            _ => Ok(()),
         }
-        Ok(())
     }
 
     /// [`Self::validate`] without the restart file (the files' own settings).
@@ -165,11 +155,7 @@ impl Outputs {
             ("checkpoint_every", self.checkpoint_every),
         ] {
             if n == 0 {
-                return Err(DpdError::InvalidParameter {
-                    name,
-                    value: "0".into(),
-                    reason: "must be at least 1",
-                });
+                return Err(invalid(name, "0", "must be at least 1"));
             }
         }
         if let Some(t) = &self.trajectory {
@@ -182,24 +168,6 @@ impl Outputs {
         ] {
             if let Some(p) = path {
                 check_output_path(name, p)?;
-            }
-        }
-        Ok(())
-    }
-
-    /// [`Self::validate`] for a sweep of runs written by [`Self::for_run`]: the restart file
-    /// must be that of run 0 (`run_path(restart, 0)`), the first to start, instead of
-    /// `restart` itself. Errors name the setting as [`Self::validate`]'s do.
-    pub fn validate_sweep(&self) -> Result<()> {
-        self.validate_files()?;
-        if let Some(r) = &self.restart {
-            let first = run_path(r, 0);
-            if !first.is_file() {
-                return Err(DpdError::InvalidParameter {
-                    name: "restart",
-                    value: r.display().to_string(),
-                    reason: "no checkpoint of run 0 (a sweep's run K restarts from PATH with .runK before its extension)",
-                });
             }
         }
         Ok(())
@@ -222,25 +190,24 @@ impl Outputs {
     /// was killed, the runs that had not started yet start afresh.
     pub fn for_run_continuing(&self, k: usize) -> Self {
         let mut plan = self.for_run(k);
-        if plan.restart.as_ref().is_some_and(|p| !p.is_file()) {
-            plan.restart = None;
-        }
+        plan.restart = plan.restart.filter(|p| p.is_file());
         plan
     }
 
-    /// Attach the plan's writers to `sim` as operations: the trajectory (`trajectory`), the
+    /// Attach the plan's writers to `sim` as operations: the trajectory (`gsd` or `xyz`), the
     /// thermo log (`thermo-log`, [`DEFAULT_THERMO_COLUMNS`]) and the checkpointer
     /// (`checkpoint`, every `checkpoint_every` steps and at the end of every run). The
     /// restart file is [`Self::prepare`]'s.
     pub fn attach<D: Dim>(&self, sim: &mut Simulation<D>) -> Result<()> {
         self.validate_files()?;
         if let Some(t) = &self.trajectory {
+            let every = self.trajectory_every;
             match TrajectoryFormat::of(t)? {
                 TrajectoryFormat::Gsd => {
-                    sim.add(GsdTrajectory::<D>::new(t, self.trajectory_every)?);
+                    sim.add(GsdTrajectory::<D>::new(t, every)?);
                 }
                 TrajectoryFormat::Xyz => {
-                    sim.add(XyzWriter::<D>::new(t, self.trajectory_every)?);
+                    sim.add(XyzWriter::<D>::new(t, every)?);
                 }
             }
         }
@@ -261,10 +228,10 @@ impl Outputs {
     /// named).
     pub fn prepare<D: Dim>(&self, sim: &mut Simulation<D>) -> Result<()> {
         self.attach(sim)?;
-        if let Some(r) = &self.restart {
-            sim.continue_from(r)?;
+        match &self.restart {
+            Some(r) => sim.continue_from(r),
+            None => Ok(()),
         }
-        Ok(())
     }
 }
 
@@ -282,11 +249,7 @@ impl Checkpointer {
         let path = path.as_ref().to_path_buf();
         check_output_path("checkpoint", &path)?;
         if every == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "checkpoint_every",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(invalid("checkpoint_every", "0", "must be at least 1"));
         }
         Ok(Self { path, every })
     }
@@ -371,12 +334,15 @@ pub fn crate_operations<D: RigidDim>(
     fn whole<D: RigidDim, T: Operation<D> + serde::de::DeserializeOwned>(
         state: &[u8],
     ) -> Result<Box<dyn Operation<D>>> {
-        Ok(Box::new(super::decode::<T>(state, "operation")?))
+        Ok(Box::new(decode::<T>(state, "operation")?))
+    }
+    fn writer<D: RigidDim, F: Writes<D>>(state: &[u8], step: u64) -> Result<Box<dyn Operation<D>>> {
+        Ok(Box::new(Writer::<F>::from_saved(state, step)?))
     }
     Some(match kind {
-        "gsd" => GsdTrajectory::<D>::from_saved(state, step).map(|t| Box::new(t) as _),
-        "xyz" => XyzWriter::<D>::from_saved(state, step).map(|t| Box::new(t) as _),
-        "thermo-log" => ThermoLog::from_saved(state, step).map(|t| Box::new(t) as _),
+        "gsd" => writer::<D, GsdFile<D>>(state, step),
+        "xyz" => writer::<D, XyzFile<D>>(state, step),
+        "thermo-log" => writer::<D, LogFile>(state, step),
         "checkpoint" => whole::<D, Checkpointer>(state),
         "rheology" => whole::<D, crate::rheology::RheologySampler<D>>(state),
         "diffusion" => whole::<D, crate::observe::CentreDiffusion<D>>(state),
@@ -387,7 +353,6 @@ pub fn crate_operations<D: RigidDim>(
         _ => return None,
     })
 }
-
 impl<D: RigidDim> Simulation<D> {
     /// The simulation saved at `path` ([`Simulation::checkpoint`] or a [`Checkpointer`]),
     /// rebuilt from the file alone and ready to continue bit for bit: the force, integrator,

@@ -19,16 +19,19 @@
 //! The pressure and the potential energy come from the step's measured virial, which the
 //! simulation measures on the steps a log is due.
 
-use super::checkpoint::io_error;
+use super::writer::{
+    check_output_path, continue_text, incompatible, line_end, Format, Writer, Writes,
+};
+use super::{invalid, At};
 use crate::boundary::Boundary;
-use crate::error::{DpdError, Result};
+use crate::error::Result;
 use crate::geometry::{Dim, Vector};
 use crate::observe::{
     kinetic_energy, kinetic_temperature, kinetic_temperature_where, pressure_tensor,
 };
-use crate::simulation::{Flow, Operation, Snapshot, Trigger};
+use crate::simulation::Snapshot;
 use std::fs::{File, OpenOptions};
-use std::io::{BufRead, BufReader, Seek, SeekFrom, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// Every column name a thermo log knows (`kbt_species_S` stands for any species `S`).
@@ -87,48 +90,39 @@ enum Quantity {
 
 impl Quantity {
     fn parse(name: &str) -> Option<Self> {
-        let axis = |c: u8| match c {
-            b'x' => Some(0),
-            b'y' => Some(1),
-            b'z' => Some(2),
+        use Quantity::*;
+        let fixed = [
+            ("step", Step),
+            ("time", Time),
+            ("kbt", Kbt),
+            ("kbt_solvent", KbtSolvent),
+            ("kbt_constituents", KbtConstituents),
+            ("pressure", Pressure),
+            ("shear_offset", ShearOffset),
+            ("strain", Strain),
+            ("potential_energy", PotentialEnergy),
+            ("kinetic_energy", KineticEnergy),
+        ];
+        if let Some(&(_, q)) = fixed.iter().find(|(n, _)| *n == name) {
+            return Some(q);
+        }
+        let axis = |c: &u8| b"xyz".iter().position(|a| a == c);
+        if let Some(s) = name.strip_prefix("kbt_species_") {
+            return s.parse().ok().map(KbtSpecies);
+        }
+        if let Some(c) = name.strip_prefix("momentum_") {
+            return match c.as_bytes() {
+                [a] => axis(a).map(Momentum),
+                _ => None,
+            };
+        }
+        match name.strip_prefix("p_")?.as_bytes() {
+            // the tensor is symmetric: one name per pair, as listed
+            [a, b] => Some((axis(a)?, axis(b)?))
+                .filter(|(a, b)| a <= b)
+                .map(|(a, b)| Tensor(a, b)),
             _ => None,
-        };
-        Some(match name {
-            "step" => Self::Step,
-            "time" => Self::Time,
-            "kbt" => Self::Kbt,
-            "kbt_solvent" => Self::KbtSolvent,
-            "kbt_constituents" => Self::KbtConstituents,
-            "pressure" => Self::Pressure,
-            "shear_offset" => Self::ShearOffset,
-            "strain" => Self::Strain,
-            "potential_energy" => Self::PotentialEnergy,
-            "kinetic_energy" => Self::KineticEnergy,
-            _ => {
-                if let Some(s) = name.strip_prefix("kbt_species_") {
-                    Self::KbtSpecies(s.parse().ok()?)
-                } else if let Some(c) = name.strip_prefix("momentum_") {
-                    match c.as_bytes() {
-                        [a] => Self::Momentum(axis(*a)?),
-                        _ => return None,
-                    }
-                } else if let Some(ab) = name.strip_prefix("p_") {
-                    match ab.as_bytes() {
-                        [a, b] => {
-                            let (a, b) = (axis(*a)?, axis(*b)?);
-                            // the tensor is symmetric: one name per pair, as listed
-                            if a > b {
-                                return None;
-                            }
-                            Self::Tensor(a, b)
-                        }
-                        _ => return None,
-                    }
-                } else {
-                    return None;
-                }
-            }
-        })
+        }
     }
 
     /// The largest axis the quantity reads (a `z` component needs 3D).
@@ -141,29 +135,224 @@ impl Quantity {
     }
 }
 
-/// A CSV thermo log (module docs), as an operation: [`ThermoLog::new`] opens its file when the
-/// run starts (afresh, or, in a run restarted from a checkpoint, continued after the
-/// checkpoint's step), and a checkpoint holds its path, columns and interval, so a restart
-/// re-attaches it. Without a file ([`ThermoLog::in_memory`]) it keeps only its last row.
-#[derive(Debug)]
-pub struct ThermoLog {
-    plan: LogPlan,
-    file: Option<File>,
-    columns: Vec<Quantity>,
-    last: Vec<f64>,
-    rows: u64,
-    line: String,
-    /// Continue the file after this step when it is opened.
-    resume_at: Option<u64>,
-}
-
-/// What a log is, without its open file: what a checkpoint holds of it.
+/// What a thermo log is without its open file: its path (none for a log kept in memory), its
+/// columns and interval.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-struct LogPlan {
+pub struct LogPlan {
     path: Option<PathBuf>,
     names: Vec<String>,
     interval: u64,
 }
+
+impl LogPlan {
+    /// The plan of a log of `columns`, checked: rejects no columns and an unknown or repeated
+    /// column name.
+    fn new(path: Option<PathBuf>, columns: &[&str], interval: u64) -> Result<Self> {
+        let names: Vec<String> = columns.iter().map(|s| s.to_string()).collect();
+        let plan = Self {
+            path,
+            names,
+            interval: interval.max(1),
+        };
+        LogFile::check(&plan)?;
+        Ok(plan)
+    }
+
+    /// The quantities of the columns (checked when the plan was made).
+    fn quantities(&self) -> impl Iterator<Item = Quantity> + '_ {
+        self.names.iter().filter_map(|n| Quantity::parse(n))
+    }
+
+    /// The row of `s`. Rejects a `z` column in 2D.
+    fn row<D: Dim>(&self, s: &Snapshot<'_, D>) -> Result<Vec<f64>> {
+        let needs_tensor = self
+            .quantities()
+            .any(|q| matches!(q, Quantity::Pressure | Quantity::Tensor(..)));
+        let tensor = if needs_tensor {
+            pressure_tensor(s.particles, s.boundary, s.measured)
+        } else {
+            [[0.0; 3]; 3]
+        };
+        let (p, b) = (s.particles, s.boundary);
+        let mut out = Vec::with_capacity(self.names.len());
+        for (q, name) in self.quantities().zip(&self.names) {
+            if q.axis() >= D::D {
+                return Err(invalid(
+                    "thermo column",
+                    name,
+                    "a z component exists in 3D only",
+                ));
+            }
+            out.push(match q {
+                Quantity::Step => s.step as f64,
+                Quantity::Time => s.time,
+                Quantity::Kbt => kinetic_temperature(p, b),
+                Quantity::KbtSolvent => kinetic_temperature_where(p, b, |sp| sp == 0),
+                Quantity::KbtConstituents => kinetic_temperature_where(p, b, |sp| sp != 0),
+                Quantity::KbtSpecies(x) => kinetic_temperature_where(p, b, |sp| sp == x),
+                Quantity::Pressure => (0..D::D).map(|a| tensor[a][a]).sum::<f64>() / D::D as f64,
+                Quantity::Tensor(a, c) => tensor[a][c],
+                Quantity::ShearOffset => b.image_offset(),
+                Quantity::Strain => b.strain(),
+                Quantity::PotentialEnergy => s.measured.energy,
+                Quantity::KineticEnergy => kinetic_energy(p),
+                Quantity::Momentum(a) => p.momentum().get(a),
+            });
+        }
+        Ok(out)
+    }
+
+    /// [`crate::DpdError::Incompatible`] unless `first` (a log's first line) is the header of
+    /// these columns.
+    fn check_header(&self, path: &Path, first: &[u8]) -> Result<()> {
+        let (want, found) = (self.names.join(","), String::from_utf8_lossy(first));
+        if found.trim_end() == want {
+            return Ok(());
+        }
+        Err(incompatible(
+            path,
+            "thermo log columns",
+            want,
+            found.trim_end().into(),
+        ))
+    }
+}
+
+/// The open file of a [`ThermoLog`] (none for a log kept in memory), and its last row.
+#[derive(Debug)]
+pub struct LogFile {
+    file: Option<(File, PathBuf)>,
+    last: Vec<f64>,
+    rows: u64,
+    line: String,
+}
+
+impl LogFile {
+    fn new(file: Option<(File, PathBuf)>) -> Self {
+        Self {
+            file,
+            last: Vec::new(),
+            rows: 0,
+            line: String::new(),
+        }
+    }
+
+    /// The file of `plan`: created with its header, or continued after step `after` (the rows
+    /// before the first whose `step` is after it are kept, the rest of the file cut off).
+    fn open_plan(plan: &LogPlan, after: Option<u64>) -> Result<Self> {
+        let Some(path) = plan.path.clone() else {
+            return Ok(Self::new(None));
+        };
+        let file = match after {
+            Some(step) if path.exists() => {
+                let Some(at_step) = plan.names.iter().position(|c| c == "step") else {
+                    let reason = "a log continued after a restart needs a `step` column";
+                    return Err(invalid("thermo columns", plan.names.join(","), reason));
+                };
+                let header = |bytes: &[u8]| {
+                    let end = line_end(bytes).unwrap_or(bytes.len());
+                    plan.check_header(&path, &bytes[..end]).map(|_| end)
+                };
+                let row = |rest: &[u8]| {
+                    let Some(end) = line_end(rest) else {
+                        return Ok(None);
+                    };
+                    let text = String::from_utf8_lossy(&rest[..end]);
+                    let step = text
+                        .trim_end()
+                        .split(',')
+                        .nth(at_step)
+                        .and_then(|v| v.parse().ok());
+                    Ok(step.map(|s| (end, s)))
+                };
+                continue_text(&path, header, step, row)?.0
+            }
+            // a fresh log (or a missing one continued) starts with its header
+            _ => {
+                let mut file = File::create(&path).at(&path)?;
+                file.write_all(format!("{}\n", plan.names.join(",")).as_bytes())
+                    .at(&path)?;
+                file
+            }
+        };
+        Ok(Self::new(Some((file, path))))
+    }
+}
+
+impl Format for LogFile {
+    const KIND: &'static str = "thermo-log";
+    type Plan = LogPlan;
+
+    fn interval(plan: &LogPlan) -> u64 {
+        plan.interval
+    }
+
+    fn check(plan: &LogPlan) -> Result<()> {
+        if plan.names.is_empty() {
+            return Err(invalid(
+                "thermo columns",
+                "[]",
+                "a log needs at least one column",
+            ));
+        }
+        for (k, c) in plan.names.iter().enumerate() {
+            if Quantity::parse(c).is_none() {
+                return Err(invalid("thermo column", c, "unknown; the columns are step, time, kbt, kbt_solvent, kbt_constituents, kbt_species_S, pressure, p_xx, p_yy, p_zz, p_xy, p_xz, p_yz, shear_offset, strain, potential_energy, kinetic_energy, momentum_x, momentum_y, momentum_z"));
+            }
+            if plan.names[..k].contains(c) {
+                return Err(invalid("thermo column", c, "named twice"));
+            }
+        }
+        Ok(())
+    }
+
+    fn flush(&mut self) -> Result<()> {
+        match &self.file {
+            Some((f, path)) => f.sync_all().at(path),
+            None => Ok(()),
+        }
+    }
+}
+
+impl<D: Dim> Writes<D> for LogFile {
+    fn needs_virial(plan: &LogPlan) -> bool {
+        use Quantity::*;
+        plan.quantities()
+            .any(|q| matches!(q, Pressure | Tensor(..) | PotentialEnergy))
+    }
+
+    fn open(plan: &mut LogPlan, after: Option<u64>, _s: Option<&Snapshot<'_, D>>) -> Result<Self> {
+        Self::open_plan(plan, after)
+    }
+
+    /// Compute and write the row of `s` (one write to the operating system).
+    fn write(&mut self, plan: &LogPlan, s: &Snapshot<'_, D>) -> Result<()> {
+        let row = plan.row(s)?;
+        self.line.clear();
+        for (k, (v, q)) in row.iter().zip(plan.quantities()).enumerate() {
+            if k > 0 {
+                self.line.push(',');
+            }
+            match q {
+                Quantity::Step => self.line.push_str(&s.step.to_string()),
+                _ => self.line.push_str(&format!("{v}")),
+            }
+        }
+        self.line.push('\n');
+        if let Some((f, path)) = self.file.as_mut() {
+            f.write_all(self.line.as_bytes()).at(path)?;
+        }
+        self.last = row;
+        self.rows += 1;
+        Ok(())
+    }
+}
+
+/// A CSV thermo log (module docs), as an operation: [`ThermoLog::new`] opens its file when the
+/// run starts (afresh, or, in a run restarted from a checkpoint, continued after the
+/// checkpoint's step), and a checkpoint holds its path, columns and interval, so a restart
+/// re-attaches it. Without a file ([`ThermoLog::in_memory`]) it keeps only its last row.
+pub type ThermoLog = Writer<LogFile>;
 
 impl ThermoLog {
     /// A log `path` (in a folder that exists) with columns `columns` (names of
@@ -171,150 +360,64 @@ impl ThermoLog {
     /// when the run starts. Rejects an unknown or repeated column name.
     pub fn new(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
-        super::outputs::check_output_path("log", &path)?;
-        Self::planned(Some(path), columns, interval)
+        check_output_path("log", &path)?;
+        Ok(Self::planned(LogPlan::new(Some(path), columns, interval)?))
     }
 
     /// A log of [`DEFAULT_THERMO_COLUMNS`] that writes no file: its last row
     /// ([`Self::last`], [`Self::summary`]) and row count only.
     pub fn in_memory(interval: u64) -> Result<Self> {
-        Self::planned(None, DEFAULT_THERMO_COLUMNS, interval)
-    }
-
-    fn planned(path: Option<PathBuf>, columns: &[&str], interval: u64) -> Result<Self> {
-        let parsed = Self::parse_columns(columns)?;
-        Ok(Self {
-            plan: LogPlan {
-                path,
-                names: columns.iter().map(|s| s.to_string()).collect(),
-                interval: interval.max(1),
-            },
-            file: None,
-            columns: parsed,
-            last: Vec::new(),
-            rows: 0,
-            line: String::new(),
-            resume_at: None,
-        })
+        Ok(Self::planned(LogPlan::new(
+            None,
+            DEFAULT_THERMO_COLUMNS,
+            interval,
+        )?))
     }
 
     /// Create (or overwrite) the log `path` with columns `columns` (names of
     /// [`THERMO_COLUMNS`]), a row every `interval` steps (at least 1), and write the header,
     /// now. Rejects an unknown or repeated column name.
     pub fn create(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
-        let mut log = Self::planned(Some(path.as_ref().to_path_buf()), columns, interval)?;
-        log.open_file()?;
-        Ok(log)
-    }
-
-    /// Open the existing log `path` to add rows, now. Rejects a log whose header is not
-    /// `columns` ([`DpdError::Incompatible`]).
-    pub fn append(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
-        let mut log = Self::planned(Some(path.as_ref().to_path_buf()), columns, interval)?;
-        let path = path.as_ref();
-        let mut first = String::new();
-        let f = File::open(path).map_err(|e| io_error(path, &e))?;
-        BufReader::new(f)
-            .read_line(&mut first)
-            .map_err(|e| io_error(path, &e))?;
-        let want = columns.join(",");
-        if first.trim_end() != want {
-            return Err(DpdError::Incompatible {
-                path: path.display().to_string(),
-                what: "thermo log columns".into(),
-                expected: want,
-                found: first.trim_end().to_string(),
-            });
-        }
-        let file = OpenOptions::new()
-            .append(true)
-            .open(path)
-            .map_err(|e| io_error(path, &e))?;
-        log.file = Some(file);
-        Ok(log)
+        Self::opened_now(path, columns, interval, None)
     }
 
     /// Continue the log `path` after step `step` (a run restarted from a checkpoint of that
     /// step), now: the rows before the first whose `step` is after `step` are kept, the rest
     /// of the file (later rows, and a row a killed run left unfinished) is cut off, and rows
     /// are appended from there. A missing file is created with its header. Rejects a log
-    /// whose header is not `columns` ([`DpdError::Incompatible`]) and columns without `step`
-    /// (rows could not be matched to the checkpoint).
+    /// whose header is not `columns` ([`crate::DpdError::Incompatible`]) and columns without
+    /// `step` (rows could not be matched to the checkpoint).
     pub fn resume(
         path: impl AsRef<Path>,
         columns: &[&str],
         interval: u64,
         step: u64,
     ) -> Result<Self> {
-        let mut log = Self::planned(Some(path.as_ref().to_path_buf()), columns, interval)?;
-        log.resume_at = Some(step);
-        log.open_file()?;
+        Self::opened_now(path, columns, interval, Some(step))
+    }
+
+    fn opened_now(
+        path: impl AsRef<Path>,
+        columns: &[&str],
+        interval: u64,
+        after: Option<u64>,
+    ) -> Result<Self> {
+        let mut log = Self::planned(LogPlan::new(Some(path.as_ref().into()), columns, interval)?);
+        log.file = Some(LogFile::open_plan(&log.plan, after)?);
         Ok(log)
     }
 
-    /// Open the file: created with its header, or continued after [`Self::resume_at`].
-    fn open_file(&mut self) -> Result<()> {
-        let Some(path) = self.plan.path.clone() else {
-            return Ok(());
-        };
-        let names: Vec<&str> = self.plan.names.iter().map(String::as_str).collect();
-        let file = match self.resume_at.take() {
-            Some(step) if path.exists() => continue_after(&path, &names, step)?,
-            // a fresh log (or a missing one continued) starts with its header
-            Some(_) | None => {
-                let mut file = File::create(&path).map_err(|e| io_error(&path, &e))?;
-                let header = format!("{}\n", names.join(","));
-                file.write_all(header.as_bytes())
-                    .map_err(|e| io_error(&path, &e))?;
-                file
-            }
-        };
-        self.file = Some(file);
-        Ok(())
-    }
-
-    /// Flush the rows written so far to the disk.
-    pub fn flush(&mut self) -> Result<()> {
-        match (&self.file, &self.plan.path) {
-            (Some(f), Some(p)) => f.sync_all().map_err(|e| io_error(p, &e)),
-            _ => Ok(()),
-        }
-    }
-
-    /// Rebuild from a checkpoint's state, to continue its file after step `step`.
-    pub(crate) fn from_saved(bytes: &[u8], step: u64) -> Result<Self> {
-        let plan: LogPlan = super::decode(bytes, "thermo log")?;
-        let names: Vec<&str> = plan.names.iter().map(String::as_str).collect();
-        let mut log = Self::planned(plan.path.clone(), &names, plan.interval)?;
-        log.resume_at = Some(step);
+    /// Open the existing log `path` to add rows, now. Rejects a log whose header is not
+    /// `columns` ([`crate::DpdError::Incompatible`]).
+    pub fn append(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
+        let path = path.as_ref().to_path_buf();
+        let mut log = Self::planned(LogPlan::new(Some(path.clone()), columns, interval)?);
+        let bytes = std::fs::read(&path).at(&path)?;
+        log.plan
+            .check_header(&path, &bytes[..line_end(&bytes).unwrap_or(bytes.len())])?;
+        let file = OpenOptions::new().append(true).open(&path).at(&path)?;
+        log.file = Some(LogFile::new(Some((file, path))));
         Ok(log)
-    }
-
-    fn parse_columns(columns: &[&str]) -> Result<Vec<Quantity>> {
-        if columns.is_empty() {
-            return Err(DpdError::InvalidParameter {
-                name: "thermo columns",
-                value: "[]".into(),
-                reason: "a log needs at least one column",
-            });
-        }
-        let mut out = Vec::with_capacity(columns.len());
-        for (k, &c) in columns.iter().enumerate() {
-            let q = Quantity::parse(c).ok_or_else(|| DpdError::InvalidParameter {
-                name: "thermo column",
-                value: c.into(),
-                reason: "unknown; the columns are step, time, kbt, kbt_solvent, kbt_constituents, kbt_species_S, pressure, p_xx, p_yy, p_zz, p_xy, p_xz, p_yz, shear_offset, strain, potential_energy, kinetic_energy, momentum_x, momentum_y, momentum_z",
-            })?;
-            if columns[..k].contains(&c) {
-                return Err(DpdError::InvalidParameter {
-                    name: "thermo column",
-                    value: c.into(),
-                    reason: "named twice",
-                });
-            }
-            out.push(q);
-        }
-        Ok(out)
     }
 
     /// The column names.
@@ -329,189 +432,33 @@ impl ThermoLog {
 
     /// Rows written since the log was opened.
     pub fn rows(&self) -> u64 {
-        self.rows
+        self.file.as_ref().map_or(0, |f| f.rows)
     }
 
     /// The values of the last row written.
     pub fn last(&self) -> Option<&[f64]> {
-        if self.last.is_empty() {
-            None
-        } else {
-            Some(&self.last)
-        }
+        self.file
+            .as_ref()
+            .map(|f| f.last.as_slice())
+            .filter(|l| !l.is_empty())
     }
 
     /// The last row as `name value` pairs, for a progress line (`"kbt 1.0021 pressure
     /// 40.53"`), without step and time.
     pub fn summary(&self) -> String {
-        let mut s = String::new();
-        for (name, v) in self.plan.names.iter().zip(&self.last) {
-            if name == "step" || name == "time" {
-                continue;
-            }
-            if !s.is_empty() {
-                s.push(' ');
-            }
-            s.push_str(&format!("{name} {v:.4}"));
-        }
-        s
+        let last = self.last().unwrap_or_default();
+        let pairs = self
+            .plan
+            .names
+            .iter()
+            .zip(last)
+            .filter(|(n, _)| *n != "step" && *n != "time");
+        let pairs: Vec<String> = pairs.map(|(name, v)| format!("{name} {v:.4}")).collect();
+        pairs.join(" ")
     }
 
     /// The row of `snapshot`. Rejects a `z` column in 2D.
     pub fn row<D: Dim>(&self, s: &Snapshot<'_, D>) -> Result<Vec<f64>> {
-        let needs_tensor = self
-            .columns
-            .iter()
-            .any(|q| matches!(q, Quantity::Pressure | Quantity::Tensor(..)));
-        let tensor = if needs_tensor {
-            pressure_tensor(s.particles, s.boundary, s.measured)
-        } else {
-            [[0.0; 3]; 3]
-        };
-        let mut out = Vec::with_capacity(self.columns.len());
-        for (q, name) in self.columns.iter().zip(&self.plan.names) {
-            if q.axis() >= D::D {
-                return Err(DpdError::InvalidParameter {
-                    name: "thermo column",
-                    value: name.clone(),
-                    reason: "a z component exists in 3D only",
-                });
-            }
-            let p = s.particles;
-            out.push(match *q {
-                Quantity::Step => s.step as f64,
-                Quantity::Time => s.time,
-                Quantity::Kbt => kinetic_temperature(p, s.boundary),
-                Quantity::KbtSolvent => kinetic_temperature_where(p, s.boundary, |sp| sp == 0),
-                Quantity::KbtConstituents => kinetic_temperature_where(p, s.boundary, |sp| sp != 0),
-                Quantity::KbtSpecies(x) => kinetic_temperature_where(p, s.boundary, |sp| sp == x),
-                Quantity::Pressure => (0..D::D).map(|a| tensor[a][a]).sum::<f64>() / D::D as f64,
-                Quantity::Tensor(a, b) => tensor[a][b],
-                Quantity::ShearOffset => s.boundary.image_offset(),
-                Quantity::Strain => s.boundary.strain(),
-                Quantity::PotentialEnergy => s.measured.energy,
-                Quantity::KineticEnergy => kinetic_energy(p),
-                Quantity::Momentum(a) => p.momentum().get(a),
-            });
-        }
-        Ok(out)
+        self.plan.row(s)
     }
-
-    /// Compute and write the row of `snapshot` (one write to the operating system).
-    pub fn write<D: Dim>(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
-        let row = self.row(s)?;
-        self.line.clear();
-        for (k, (v, q)) in row.iter().zip(&self.columns).enumerate() {
-            if k > 0 {
-                self.line.push(',');
-            }
-            match q {
-                Quantity::Step => self.line.push_str(&s.step.to_string()),
-                _ => self.line.push_str(&format!("{v}")),
-            }
-        }
-        self.line.push('\n');
-        if self.file.is_none() && self.plan.path.is_some() {
-            self.open_file()?;
-        }
-        if let (Some(f), Some(p)) = (self.file.as_mut(), &self.plan.path) {
-            f.write_all(self.line.as_bytes())
-                .map_err(|e| io_error(p, &e))?;
-        }
-        self.last = row;
-        self.rows += 1;
-        Ok(())
-    }
-}
-
-impl<D: Dim> Operation<D> for ThermoLog {
-    fn trigger(&self) -> Trigger {
-        Trigger::every(self.plan.interval)
-    }
-
-    fn kind(&self) -> &'static str {
-        "thermo-log"
-    }
-
-    fn needs_virial(&self) -> bool {
-        self.columns.iter().any(|q| {
-            matches!(
-                q,
-                Quantity::Pressure | Quantity::Tensor(..) | Quantity::PotentialEnergy
-            )
-        })
-    }
-
-    fn start(&mut self, _s: &Snapshot<'_, D>) -> Result<()> {
-        if self.file.is_none() {
-            self.open_file()?;
-        }
-        Ok(())
-    }
-
-    fn act(&mut self, s: &Snapshot<'_, D>) -> Result<Flow> {
-        self.write(s)?;
-        Ok(Flow::Continue)
-    }
-
-    fn flush(&mut self) -> Result<()> {
-        ThermoLog::flush(self)
-    }
-
-    fn save(&self) -> Result<Option<Vec<u8>>> {
-        super::encode(&self.plan).map(Some)
-    }
-
-    fn load(&mut self, bytes: &[u8], step: u64) -> Result<()> {
-        *self = Self::from_saved(bytes, step)?;
-        Ok(())
-    }
-}
-
-/// The log `path` opened to continue after step `step` (see [`ThermoLog::resume`]).
-fn continue_after(path: &Path, columns: &[&str], step: u64) -> Result<File> {
-    let Some(at_step) = columns.iter().position(|&c| c == "step") else {
-        return Err(DpdError::InvalidParameter {
-            name: "thermo columns",
-            value: columns.join(","),
-            reason: "a log continued after a restart needs a `step` column",
-        });
-    };
-    let bytes = std::fs::read(path).map_err(|e| io_error(path, &e))?;
-    let mut lines = bytes.split_inclusive(|&b| b == b'\n');
-    let header = lines.next().unwrap_or_default();
-    let want = columns.join(",");
-    let found = String::from_utf8_lossy(header);
-    if found.trim_end() != want {
-        return Err(DpdError::Incompatible {
-            path: path.display().to_string(),
-            what: "thermo log columns".into(),
-            expected: want,
-            found: found.trim_end().to_string(),
-        });
-    }
-    let mut keep = header.len();
-    for line in lines {
-        if line.last() != Some(&b'\n') {
-            break;
-        }
-        let text = String::from_utf8_lossy(line);
-        let row_step = text
-            .trim_end()
-            .split(',')
-            .nth(at_step)
-            .and_then(|v| v.parse::<u64>().ok());
-        match row_step {
-            Some(s) if s <= step => keep += line.len(),
-            _ => break,
-        }
-    }
-    let mut file = OpenOptions::new()
-        .write(true)
-        .open(path)
-        .map_err(|e| io_error(path, &e))?;
-    file.set_len(keep as u64)
-        .and_then(|_| file.seek(SeekFrom::End(0)).map(|_| ()))
-        .map_err(|e| io_error(path, &e))?;
-    Ok(file)
 }

@@ -1,14 +1,15 @@
-//! A GSD trajectory as an [`Operation`]: a frame every `interval` steps with the HOOMD
-//! schema's particle data and `log/` chunks of the run's thermodynamics.
+//! A GSD trajectory as an operation ([`GsdTrajectory`]): a frame every `interval` steps with
+//! the HOOMD schema's particle data and `log/` chunks of the run's thermodynamics; and the
+//! plan every trajectory (GSD or extended XYZ) shares.
 
 use super::frames::{HoomdFrames, Labels};
 use super::gsd::{GsdFrame, GsdReader, GsdWriter, LogEntry};
-use super::outputs::check_output_path;
+use super::writer::{check_output_path, Format, Writer, Writes};
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::geometry::Dim;
 use crate::observe::{kinetic_temperature, pressure_tensor};
-use crate::simulation::{Flow, Operation, Snapshot, Trigger};
+use crate::simulation::Snapshot;
 use std::path::{Path, PathBuf};
 
 /// The type names a trajectory gives the species of the crate's suspensions.
@@ -35,59 +36,45 @@ pub fn frame_log<D: Dim>(s: &Snapshot<'_, D>) -> Vec<LogEntry> {
     ]
 }
 
-/// What a trajectory is, without its open file: what a checkpoint holds of it.
+/// What a trajectory (GSD or extended XYZ) is without its open file: its path, interval and
+/// the names of its species, and its labels once fixed (at the first frame, or given).
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-struct Plan {
-    path: PathBuf,
-    interval: u64,
+pub struct TrajectoryPlan {
+    pub(crate) path: PathBuf,
+    pub(crate) interval: u64,
     names: Vec<String>,
-    /// Fixed at the first frame (or given).
-    labels: Option<Labels>,
-}
-
-/// The open file.
-#[derive(Debug)]
-struct Open<D: Dim> {
-    writer: GsdWriter,
-    frames: HoomdFrames<D>,
-}
-
-/// Writes a GSD trajectory, a frame every `interval` steps (as an operation) or whenever
-/// [`GsdTrajectory::write`] is called.
-///
-/// [`GsdTrajectory::new`] opens its file when the run starts: afresh, or, in a run restarted
-/// from a checkpoint, continued after the checkpoint's step (frames after it are dropped and
-/// the image counts continue from the last frame kept). A checkpoint holds the path, the
-/// interval and the labels, so a restart re-attaches it.
-#[derive(Debug)]
-pub struct GsdTrajectory<D: Dim> {
-    plan: Plan,
-    open: Option<Open<D>>,
-    /// Continue the file after this step when it is opened.
-    resume_at: Option<u64>,
+    pub(crate) labels: Option<Labels>,
+    /// GSD: flush every frame to the disk (not saved).
+    #[serde(skip)]
     durable: bool,
-    last: Option<GsdFrame>,
 }
 
-impl<D: Dim> GsdTrajectory<D> {
-    /// A trajectory `path` (`.gsd`, in a folder that exists), a frame every `interval` steps
-    /// (at least 1), its particles labelled at the first frame by species
-    /// ([`DEFAULT_TYPE_NAMES`]) and body; the file is opened when the run starts.
+impl TrajectoryPlan {
+    /// The labels, fixed now from the run's state `s` (species and bodies) if not given.
+    pub(crate) fn labels<D: Dim>(&mut self, s: Option<&Snapshot<'_, D>>) -> Result<Labels> {
+        if let (None, Some(s)) = (&self.labels, s) {
+            self.labels = Some(Labels::of(s.particles, s.body_set, &self.names)?);
+        }
+        let reason = "a trajectory opened before its run needs labels";
+        (self.labels.clone()).ok_or_else(|| super::invalid("labels", "none", reason))
+    }
+}
+
+/// The trajectory writers: GSD ([`GsdTrajectory`]) and extended XYZ ([`super::XyzWriter`]).
+impl<F: Format<Plan = TrajectoryPlan>> Writer<F> {
+    /// A trajectory `path` (in a folder that exists), a frame every `interval` steps (at least
+    /// 1), its particles labelled at the first frame by species ([`DEFAULT_TYPE_NAMES`]) and
+    /// body; the file is opened when the run starts.
     pub fn new(path: impl AsRef<Path>, interval: u64) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
         check_output_path("trajectory", &path)?;
-        Ok(Self {
-            plan: Plan {
-                path,
-                interval: interval.max(1),
-                names: DEFAULT_TYPE_NAMES.map(String::from).to_vec(),
-                labels: None,
-            },
-            open: None,
-            resume_at: None,
+        Ok(Self::planned(TrajectoryPlan {
+            path,
+            interval: interval.max(1),
+            names: DEFAULT_TYPE_NAMES.map(String::from).to_vec(),
+            labels: None,
             durable: false,
-            last: None,
-        })
+        }))
     }
 
     /// Name the species `names[s]` instead of [`DEFAULT_TYPE_NAMES`].
@@ -104,151 +91,130 @@ impl<D: Dim> GsdTrajectory<D> {
 
     /// Create (or overwrite) the trajectory `path` of the particles `labels` describes, a
     /// frame every `interval` steps (at least 1), now.
-    pub fn create(path: impl AsRef<Path>, labels: Labels, interval: u64) -> Result<Self> {
-        let mut t = Self::new(path, interval)?.with_labels(labels);
-        t.open_file()?;
-        Ok(t)
+    pub fn create<D: Dim>(path: impl AsRef<Path>, labels: Labels, interval: u64) -> Result<Self>
+    where
+        F: Writes<D>,
+    {
+        Self::new(path, interval)?
+            .with_labels(labels)
+            .opened::<D>(None)
     }
 
     /// Continue the trajectory `path` after step `step` (a run restarted from a checkpoint of
-    /// that step), now: frames after `step` are dropped ([`GsdWriter::resume`]) and the image
-    /// counts continue from the last frame kept ([`HoomdFrames::resume`]). Rejects a file
-    /// whose frames hold another particle count than `labels`.
-    pub fn resume(
+    /// that step), now: what was written after `step` is dropped (GSD: [`GsdWriter::resume`],
+    /// the image counts continued from the last frame kept, [`HoomdFrames::resume`]; XYZ: the
+    /// frames after the last whose `Step=` is `<= step`, and a frame a killed run left
+    /// unfinished, are cut off) and frames are appended from there. A missing file is
+    /// created. Rejects a file whose frames hold another particle count than `labels`.
+    pub fn resume<D: Dim>(
         path: impl AsRef<Path>,
         labels: Labels,
         interval: u64,
         step: u64,
-    ) -> Result<Self> {
-        let mut t = Self::new(path, interval)?.with_labels(labels);
-        t.resume_at = Some(step);
-        t.open_file()?;
-        Ok(t)
-    }
-
-    /// Open the file (created, or continued after [`Self::resume_at`]); the labels must be
-    /// known.
-    fn open_file(&mut self) -> Result<()> {
-        let Some(labels) = self.plan.labels.clone() else {
-            return Ok(());
-        };
-        let path = &self.plan.path;
-        let open = match self.resume_at.take() {
-            Some(step) if path.is_file() => {
-                let writer = GsdWriter::resume(path, step)?;
-                let frames = match writer.n_frames() {
-                    0 => HoomdFrames::new(labels),
-                    n => {
-                        let last = GsdReader::open(path)?.read_frame(n - 1)?;
-                        let frames = HoomdFrames::resume(labels, &last)?;
-                        self.last = Some(last);
-                        frames
-                    }
-                };
-                Open { writer, frames }
-            }
-            _ => Open {
-                writer: GsdWriter::create(path, concat!("dpd-core ", env!("CARGO_PKG_VERSION")))?,
-                frames: HoomdFrames::new(labels),
-            },
-        };
-        self.open = Some(open);
-        self.set_durable(self.durable);
-        Ok(())
-    }
-
-    /// Flush every frame to the disk as it is written ([`GsdWriter::set_durable`]).
-    pub fn set_durable(&mut self, durable: bool) {
-        self.durable = durable;
-        if let Some(o) = self.open.as_mut() {
-            o.writer.set_durable(durable);
-        }
-    }
-
-    /// Write the frame of `snapshot` with [`frame_log`]'s entries (opening the file first if
-    /// it is not open).
-    pub fn write(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
-        if self.open.is_none() {
-            if self.plan.labels.is_none() {
-                self.plan.labels = Some(Labels::of(s.particles, s.body_set, &self.plan.names)?);
-            }
-            self.open_file()?;
-        }
-        let Some(open) = self.open.as_mut() else {
-            return Ok(());
-        };
-        let mut frame = open.frames.frame(s.step, s.particles, s.boundary)?;
-        frame.log = frame_log(s);
-        open.writer.write_frame(&frame)?;
-        self.last = Some(frame);
-        Ok(())
-    }
-
-    /// The last frame written, as written.
-    pub fn last_frame(&self) -> Option<&GsdFrame> {
-        self.last.as_ref()
-    }
-
-    /// Frames in the file (0 before it is opened).
-    pub fn n_frames(&self) -> u64 {
-        self.open.as_ref().map_or(0, |o| o.writer.n_frames())
+    ) -> Result<Self>
+    where
+        F: Writes<D>,
+    {
+        Self::new(path, interval)?
+            .with_labels(labels)
+            .opened::<D>(Some(step))
     }
 
     /// The file.
     pub fn path(&self) -> &Path {
         &self.plan.path
     }
-
-    /// Rebuild from a checkpoint's state, to continue its file after step `step`.
-    pub(crate) fn from_saved(bytes: &[u8], step: u64) -> Result<Self> {
-        let plan: Plan = super::decode(bytes, "gsd")?;
-        Ok(Self {
-            plan,
-            open: None,
-            resume_at: Some(step),
-            durable: false,
-            last: None,
-        })
-    }
 }
 
-impl<D: Dim> Operation<D> for GsdTrajectory<D> {
-    fn trigger(&self) -> Trigger {
-        Trigger::every(self.plan.interval)
-    }
+/// The open file of a [`GsdTrajectory`].
+#[derive(Debug)]
+pub struct GsdFile<D: Dim> {
+    writer: GsdWriter,
+    frames: HoomdFrames<D>,
+    last: Option<GsdFrame>,
+}
 
-    fn kind(&self) -> &'static str {
-        "gsd"
-    }
+impl<D: Dim> Format for GsdFile<D> {
+    const KIND: &'static str = "gsd";
+    type Plan = TrajectoryPlan;
 
-    fn start(&mut self, s: &Snapshot<'_, D>) -> Result<()> {
-        if self.open.is_none() {
-            if self.plan.labels.is_none() {
-                self.plan.labels = Some(Labels::of(s.particles, s.body_set, &self.plan.names)?);
-            }
-            self.open_file()?;
-        }
-        Ok(())
-    }
-
-    fn act(&mut self, s: &Snapshot<'_, D>) -> Result<Flow> {
-        self.write(s)?;
-        Ok(Flow::Continue)
+    fn interval(plan: &TrajectoryPlan) -> u64 {
+        plan.interval
     }
 
     fn flush(&mut self) -> Result<()> {
-        match self.open.as_mut() {
-            Some(o) => o.writer.flush(),
-            None => Ok(()),
+        self.writer.flush()
+    }
+}
+
+impl<D: Dim> Writes<D> for GsdFile<D> {
+    fn open(
+        plan: &mut TrajectoryPlan,
+        after: Option<u64>,
+        s: Option<&Snapshot<'_, D>>,
+    ) -> Result<Self> {
+        let labels = plan.labels(s)?;
+        let path = &plan.path;
+        let mut file = match after {
+            Some(step) if path.is_file() => {
+                let writer = GsdWriter::resume(path, step)?;
+                let last = match writer.n_frames() {
+                    0 => None,
+                    n => Some(GsdReader::open(path)?.read_frame(n - 1)?),
+                };
+                let frames = match &last {
+                    Some(f) => HoomdFrames::resume(labels, f)?,
+                    None => HoomdFrames::new(labels),
+                };
+                Self {
+                    writer,
+                    frames,
+                    last,
+                }
+            }
+            _ => Self {
+                writer: GsdWriter::create(path, concat!("dpd-core ", env!("CARGO_PKG_VERSION")))?,
+                frames: HoomdFrames::new(labels),
+                last: None,
+            },
+        };
+        file.writer.set_durable(plan.durable);
+        Ok(file)
+    }
+
+    fn write(&mut self, _plan: &TrajectoryPlan, s: &Snapshot<'_, D>) -> Result<()> {
+        let mut frame = self.frames.frame(s.step, s.particles, s.boundary)?;
+        frame.log = frame_log(s);
+        self.writer.write_frame(&frame)?;
+        self.last = Some(frame);
+        Ok(())
+    }
+}
+
+/// Writes a GSD trajectory, a frame every `interval` steps (as an operation) or whenever
+/// [`Writer::write`] is called, with [`frame_log`]'s entries. [`Writer::new`] opens its file
+/// when the run starts: afresh, or, in a run restarted from a checkpoint, continued after the
+/// checkpoint's step (frames after it are dropped and the image counts continue from the last
+/// frame kept). A checkpoint holds the path, the interval and the labels, so a restart
+/// re-attaches it.
+pub type GsdTrajectory<D> = Writer<GsdFile<D>>;
+
+impl<D: Dim> GsdTrajectory<D> {
+    /// Flush every frame to the disk as it is written ([`GsdWriter::set_durable`]).
+    pub fn set_durable(&mut self, durable: bool) {
+        self.plan.durable = durable;
+        if let Some(f) = self.file.as_mut() {
+            f.writer.set_durable(durable);
         }
     }
 
-    fn save(&self) -> Result<Option<Vec<u8>>> {
-        super::encode(&self.plan).map(Some)
+    /// The last frame written, as written (after a restart: the last frame kept).
+    pub fn last_frame(&self) -> Option<&GsdFrame> {
+        self.file.as_ref()?.last.as_ref()
     }
 
-    fn load(&mut self, bytes: &[u8], step: u64) -> Result<()> {
-        *self = Self::from_saved(bytes, step)?;
-        Ok(())
+    /// Frames in the file (0 before it is opened).
+    pub fn n_frames(&self) -> u64 {
+        self.file.as_ref().map_or(0, |f| f.writer.n_frames())
     }
 }

@@ -324,13 +324,13 @@ fn appending_continues_a_trajectory_and_many_names_move_the_name_list() {
     // chunks left out of a frame come from frame 0 when N agrees, else the defaults
     let mut w = GsdWriter::append(&path).expect("append");
     w.write_chunks(&[
-        Chunk::u64s("configuration/step", &[99], 1),
-        Chunk::u32s("particles/N", &[5], 1),
+        Chunk::new("configuration/step", &[99u64], 1),
+        Chunk::new("particles/N", &[5u32], 1),
     ])
     .expect("sparse");
     w.write_chunks(&[
-        Chunk::u64s("configuration/step", &[100], 1),
-        Chunk::u32s("particles/N", &[2], 1),
+        Chunk::new("configuration/step", &[100u64], 1),
+        Chunk::new("particles/N", &[2u32], 1),
     ])
     .expect("sparse");
     drop(w);
@@ -355,6 +355,30 @@ fn appending_continues_a_trajectory_and_many_names_move_the_name_list() {
     bad.velocity.pop();
     assert!(w.write_frame(&bad).is_err());
     assert_eq!(w.n_frames(), 7);
+    // a frame refused after a new name was seen (a later chunk repeats a name) leaves no trace
+    // of that name: the next frame's new names are in the file, and it reads back
+    let refused = [
+        Chunk::new("log/seen_in_a_refused_frame", &[1.0f64], 1),
+        Chunk::new("log/twice", &[1.0f64], 1),
+        Chunk::new("log/twice", &[2.0f64], 1),
+    ];
+    assert!(w.write_chunks(&refused).is_err());
+    w.write_chunks(&[
+        Chunk::new("configuration/step", &[101u64], 1),
+        Chunk::new("particles/N", &[2u32], 1),
+        Chunk::new("log/after", &[3.5f64], 1),
+    ])
+    .expect("the next frame");
+    drop(w);
+    let mut r = GsdReader::open(&path).expect("open");
+    assert_eq!(r.n_frames(), 8);
+    assert!(!r
+        .chunk_names()
+        .iter()
+        .any(|n| n == "log/seen_in_a_refused_frame"));
+    let after = r.read_frame(7).expect("frame");
+    assert_eq!(after.step, 101);
+    assert_eq!(after.log_value("after").expect("log").values, [3.5]);
     std::fs::remove_dir_all(&dir).expect("clean");
 }
 

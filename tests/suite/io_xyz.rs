@@ -80,8 +80,8 @@ fn a_3d_box_has_its_three_vectors_and_full_periodicity() {
     let path = dir.join("t.xyz");
     let mut w = XyzWriter::<D3>::create(&path, Labels::uniform(&["A"], 30).expect("labels"), 1)
         .expect("create");
-    w.write(0, 0.0, &p, &b).expect("write");
-    w.write(1, 0.5, &p, &b).expect("write");
+    w.write_frame(0, 0.0, &p, &b).expect("write");
+    w.write_frame(1, 0.5, &p, &b).expect("write");
     drop(w);
     let frames = read_xyz(&path).expect("parse");
     assert_eq!(frames.len(), 2);
@@ -100,7 +100,7 @@ fn a_3d_box_has_its_three_vectors_and_full_periodicity() {
         XyzWriter::<D3>::create(dir.join("u.xyz"), Labels::uniform(&["A"], 3).expect("l"), 1)
             .expect("create");
     assert!(matches!(
-        w.write(0, 0.0, &p, &b),
+        w.write_frame(0, 0.0, &p, &b),
         Err(DpdError::LengthMismatch { .. })
     ));
     std::fs::remove_dir_all(&dir).expect("clean");
