@@ -6,6 +6,7 @@ use super::kernel::PairKernel;
 use super::terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, RandomTerm};
 use super::weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 use super::{FluctuationDissipation, PairContext, PairForce, PairIds, PairValue};
+use crate::error::invalid;
 use crate::error::{non_negative, positive, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use std::marker::PhantomData;
@@ -45,11 +46,11 @@ impl<W: WeightFunction, T: Coefficients, C: PairTerm, Di: PairTerm, R: PairTerm>
         coefficients.validate()?;
         let off = |name: &'static str, active: bool, present: bool| {
             if !active && present {
-                Err(DpdError::InvalidParameter {
+                Err(invalid(
                     name,
-                    value: "non-zero".into(),
-                    reason: "the force was built with this term Off",
-                })
+                    "non-zero",
+                    "the force was built with this term Off",
+                ))
             } else {
                 Ok(())
             }
@@ -181,8 +182,8 @@ impl<D: Dim, W: WeightFunction, T: Coefficients, C: PairTerm, Di: PairTerm, R: P
     }
 }
 
-/// The runtime description of a one-species DPD fluid; [`DpdParams::dispatch`] turns it into the
-/// statically composed [`Dpd`] that has exactly the terms the values need.
+/// The runtime description of a one-species DPD fluid; [`DpdParams::kernel`] turns it into the
+/// statically composed [`Dpd`] kernel that has exactly the terms the values need.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DpdParams {
     /// Conservative amplitude `a` (eq. 4).

@@ -11,6 +11,7 @@
 pub use crate::bodies::body_temperatures;
 use crate::bodies::{BodyHooks, BodyState, NoBodies};
 use crate::boundary::{Boundary, SimBox};
+use crate::error::invalid;
 use crate::error::{positive, DpdError, Result};
 use crate::forces::{Interactions, IntoKernel, PairKernel, VirialEnergy};
 use crate::geometry::{Dim, Vect, Vector};
@@ -25,6 +26,9 @@ pub mod operations;
 mod restart;
 
 pub use operations::{Flow, Handle, Operation, SavedOperation, Trigger};
+// for the distributed run, which writes and reads the same sections
+#[cfg(feature = "mpi")]
+pub(crate) use restart::{expect_setup, RunState, SavedRun};
 pub use restart::{BodiesRegistry, OperationRegistry, Setup, CHECKPOINT_SECTIONS};
 
 use operations::Operations;
@@ -121,6 +125,8 @@ pub struct SimulationBuilder<D: Dim> {
     pub(crate) description: Option<String>,
     /// Set when the builder was made from a checkpoint.
     pub(crate) resume: Option<Box<Resume<D>>>,
+    /// Add the box's streaming velocity to the particles and bodies at the build.
+    pub(crate) on_flow: bool,
 }
 
 /// Default [`SimulationBuilder::temperature_runaway`] factor.
@@ -152,7 +158,18 @@ impl<D: Dim> SimulationBuilder<D> {
             parallel_from: parallel::MIN_PARALLEL_PARTICLES,
             description: None,
             resume: None,
+            on_flow: false,
         }
+    }
+
+    /// Start the particles and the bodies on the box's streaming profile at the build: every
+    /// particle gets `u(r)` ([`Particles::add_streaming_velocity`]) and every body `u(R)` at
+    /// its centre ([`BodyHooks::add_streaming_velocity`]), so that a sheared run skips the
+    /// start-up of its flow (a diffusion time `L^2 n / eta`, about 130 time units in the
+    /// paper's box). Nothing changes in a periodic box or in a builder from a checkpoint.
+    pub fn start_on_flow(mut self) -> Self {
+        self.on_flow = true;
+        self
     }
 
     /// Use integrator `integrator`.
@@ -241,8 +258,12 @@ impl<D: Dim> SimulationBuilder<D> {
     }
 
     /// Check everything and compute the initial forces.
-    pub fn build(self) -> Result<Simulation<D>> {
+    pub fn build(mut self) -> Result<Simulation<D>> {
         positive("dt", self.dt)?;
+        if self.on_flow && self.resume.is_none() {
+            self.particles.add_streaming_velocity(&self.boundary);
+            self.bodies.add_streaming_velocity(&self.boundary);
+        }
         let rc = self.kernel.cutoff();
         positive("r_c", rc)?;
         let skin = match self.skin {
@@ -256,11 +277,11 @@ impl<D: Dim> SimulationBuilder<D> {
             }
         }
         if self.runaway.is_nan() || self.runaway <= 1.0 {
-            return Err(DpdError::InvalidParameter {
-                name: "temperature_runaway",
-                value: format!("{}", self.runaway),
-                reason: "must be > 1 (f64::INFINITY switches the check off)",
-            });
+            return Err(invalid(
+                "temperature_runaway",
+                format!("{}", self.runaway),
+                "must be > 1 (f64::INFINITY switches the check off)",
+            ));
         }
         self.boundary.check_range(rc + skin)?;
         match &self.resume {
@@ -845,9 +866,9 @@ fn snapshot_of<D: Dim>(sim: &Simulation<D>) -> Snapshot<'_, D> {
 }
 
 fn missing_operation(name: &str) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "operation",
-        value: format!("`{name}`"),
-        reason: "the simulation holds no operation of this name and type",
-    }
+    invalid(
+        "operation",
+        format!("`{name}`"),
+        "the simulation holds no operation of this name and type",
+    )
 }

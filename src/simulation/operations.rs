@@ -6,6 +6,7 @@
 //! continues each where it stood.
 
 use super::Snapshot;
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use std::any::Any;
@@ -310,11 +311,11 @@ impl<D: Dim> Operations<D> {
         mut op: T,
     ) -> Result<Handle<T>> {
         if self.entries.iter().any(|e| e.name == name) {
-            return Err(DpdError::InvalidParameter {
-                name: "operation",
-                value: format!("`{name}`"),
-                reason: "the simulation has an operation of this name already",
-            });
+            return Err(invalid(
+                "operation",
+                format!("`{name}`"),
+                "the simulation has an operation of this name already",
+            ));
         }
         if let Some(k) = self.pending.iter().position(|s| s.name == name) {
             let saved = self.pending.remove(k);
@@ -366,6 +367,50 @@ impl<D: Dim> Operations<D> {
         // them later still finds them
         out.extend(self.pending.iter().cloned());
         Ok(out)
+    }
+
+    /// Refuse the saved states of a checkpoint (`c`) whose operation of the same name here is
+    /// of another kind (before a restart changes anything).
+    pub(crate) fn check_saved(
+        &self,
+        saved: &[SavedOperation],
+        c: &crate::io::Checkpoint,
+    ) -> Result<()> {
+        for s in saved {
+            if let Some(e) = self.entries.iter().find(|e| e.name == s.name) {
+                if e.op.kind() != s.kind {
+                    return Err(c.incompatible(
+                        &format!("operation `{}`", s.name),
+                        e.op.kind().into(),
+                        s.kind.clone(),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Give each operation its saved state (of a checkpoint `c` written at step `step`) by
+    /// name, with its saved trigger; states no operation here has wait for one attached
+    /// later.
+    pub(crate) fn load_saved(
+        &mut self,
+        saved: Vec<SavedOperation>,
+        step: u64,
+        c: &crate::io::Checkpoint,
+    ) -> Result<()> {
+        self.pending.clear();
+        self.pending_step = step;
+        for s in saved {
+            match self.entries.iter_mut().find(|e| e.name == s.name) {
+                Some(e) => {
+                    e.trigger = s.trigger;
+                    e.op.load(&s.state, step).map_err(|e| c.located(e))?;
+                }
+                None => self.pending.push(s),
+            }
+        }
+        Ok(())
     }
 
     pub(crate) fn flush(&mut self) -> Result<()> {
