@@ -138,7 +138,7 @@ fn run<D: Scene>(s: &Setup, boundary: SimBox<D>) -> Result<()> {
         if let Some(h) = xyz.clone() {
             let mut x = sim.remove(h)?;
             let snapshot = sim.snapshot();
-            x.write(
+            x.write_frame(
                 snapshot.step,
                 snapshot.time,
                 snapshot.particles,
