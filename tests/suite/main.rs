@@ -7,16 +7,31 @@
 //! memory, and refuses any single request above 1 GiB so that a runaway allocation fails at
 //! once instead of swapping the machine.
 
+mod bodies_math;
+mod body_stress;
 mod common;
+mod composition;
+mod conservation;
 mod counting;
+mod determinism;
 mod examples_bin;
+mod group_temperature;
+mod hardening;
+mod integrators;
 mod io_checkpoint;
 mod io_gsd;
 mod io_observers;
 mod io_state;
 mod io_thermo;
 mod io_xyz;
+mod lees_edwards;
+mod noise;
+mod pair_forces;
+mod properties;
 mod restart;
+mod spring_colloid;
+mod temperature;
+mod threads;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;
