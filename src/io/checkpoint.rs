@@ -59,7 +59,7 @@ const PREAMBLE: usize = 24;
 
 /// `value` in the crate's binary encoding (postcard): what every checkpoint section holds.
 pub fn encode<T: Serialize + ?Sized>(value: &T) -> Result<Vec<u8>> {
-    postcard::to_stdvec(value).map_err(|e| super::invalid("state", e, "cannot be encoded"))
+    postcard::to_stdvec(value).map_err(|e| crate::error::invalid("state", e, "cannot be encoded"))
 }
 
 /// A value read back from [`encode`]'s bytes; `what` names it in the error
@@ -213,7 +213,11 @@ impl Checkpoint {
         data: Vec<u8>,
     ) -> Result<()> {
         if name.is_empty() {
-            return Err(super::invalid("section name", "\"\"", "must not be empty"));
+            return Err(crate::error::invalid(
+                "section name",
+                "\"\"",
+                "must not be empty",
+            ));
         }
         let (name, kind) = (name.to_string(), kind.to_string());
         let section = Section {

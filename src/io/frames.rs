@@ -32,9 +32,8 @@
 //! more than half a box side (relative to the lattice) between two frames.
 
 use super::gsd::GsdFrame;
-use super::invalid;
 use crate::boundary::Boundary;
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, DpdError, Result};
 use crate::geometry::{Dim, Vector};
 use crate::system::Particles;
 use std::marker::PhantomData;

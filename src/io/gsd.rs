@@ -58,8 +58,8 @@
 //! Particles are listed by id (the schema's tag order), not in storage order. How positions,
 //! the box and the images follow from a state is in [`super::frames`].
 
-use super::{hex, invalid, io_error, malformed};
-use crate::error::{DpdError, Result};
+use super::{hex, io_error, malformed};
+use crate::error::{invalid, DpdError, Result};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};

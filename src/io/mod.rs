@@ -45,15 +45,6 @@ pub use xyz::{parse_xyz, read_xyz, XyzColumn, XyzFrame, XyzWriter};
 use crate::error::DpdError;
 use std::path::Path;
 
-/// [`DpdError::InvalidParameter`].
-pub(crate) fn invalid(name: &'static str, value: impl ToString, reason: &'static str) -> DpdError {
-    DpdError::InvalidParameter {
-        name,
-        value: value.to_string(),
-        reason,
-    }
-}
-
 /// [`DpdError::MalformedSection`] of file `path`.
 pub(crate) fn malformed(path: &str, section: &str, reason: impl Into<String>) -> DpdError {
     DpdError::MalformedSection {

@@ -27,13 +27,13 @@
 //! ([`Outputs::for_run_continuing`]). A run that had finished continues from its last
 //! checkpoint with no step left: its results come back from its saved operations.
 
+use super::decode;
 use super::thermo::{LogFile, ThermoLog, DEFAULT_THERMO_COLUMNS};
 use super::trajectory::{GsdFile, GsdTrajectory};
 use super::writer::{check_output_path, Writer, Writes};
 use super::xyz::{XyzFile, XyzWriter};
-use super::{decode, invalid};
 use crate::bodies::RigidDim;
-use crate::error::Result;
+use crate::error::{invalid, Result};
 use crate::geometry::Dim;
 use crate::simulation::{Flow, Operation, Simulation, Snapshot, Trigger};
 use std::path::{Path, PathBuf};

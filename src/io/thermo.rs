@@ -22,9 +22,9 @@
 use super::writer::{
     check_output_path, continue_text, incompatible, line_end, Format, Writer, Writes,
 };
-use super::{invalid, At};
+use super::At;
 use crate::boundary::Boundary;
-use crate::error::Result;
+use crate::error::{invalid, Result};
 use crate::geometry::{Dim, Vector};
 use crate::observe::{
     kinetic_energy, kinetic_temperature, kinetic_temperature_where, pressure_tensor,

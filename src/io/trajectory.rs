@@ -56,7 +56,7 @@ impl TrajectoryPlan {
             self.labels = Some(Labels::of(s.particles, s.body_set, &self.names)?);
         }
         let reason = "a trajectory opened before its run needs labels";
-        (self.labels.clone()).ok_or_else(|| super::invalid("labels", "none", reason))
+        (self.labels.clone()).ok_or_else(|| crate::error::invalid("labels", "none", reason))
     }
 }
 

@@ -164,7 +164,7 @@ pub(crate) fn check_output_path(name: &'static str, path: &Path) -> Result<()> {
     } else {
         return Ok(());
     };
-    Err(super::invalid(name, path.display(), reason))
+    Err(crate::error::invalid(name, path.display(), reason))
 }
 
 /// The text file `path` of records opened to continue after step `step`: `header(bytes)`
