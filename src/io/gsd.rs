@@ -58,7 +58,7 @@
 //! Particles are listed by id (the schema's tag order), not in storage order. How positions,
 //! the box and the images follow from a state is in [`super::frames`].
 
-use super::{hex, io_error, malformed};
+use super::{hex, malformed, truncated, At};
 use crate::error::{invalid, DpdError, Result};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -84,60 +84,6 @@ const NAME_BLOCK: u64 = 64;
 const INITIAL_INDEX_ENTRIES: u64 = 128;
 const INITIAL_NAME_BYTES: u64 = 1024;
 
-/// The type of a chunk's values (the GSD type ids).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum GsdType {
-    /// `uint8`
-    U8 = 1,
-    /// `uint16`
-    U16 = 2,
-    /// `uint32`
-    U32 = 3,
-    /// `uint64`
-    U64 = 4,
-    /// `int8`
-    I8 = 5,
-    /// `int16`
-    I16 = 6,
-    /// `int32`
-    I32 = 7,
-    /// `int64`
-    I64 = 8,
-    /// `float32`
-    F32 = 9,
-    /// `float64`
-    F64 = 10,
-    /// UTF-8 characters (file layer 2.1)
-    Character = 11,
-}
-
-impl GsdType {
-    /// Every type, in id order.
-    const ALL: [GsdType; 11] = [
-        Self::U8,
-        Self::U16,
-        Self::U32,
-        Self::U64,
-        Self::I8,
-        Self::I16,
-        Self::I32,
-        Self::I64,
-        Self::F32,
-        Self::F64,
-        Self::Character,
-    ];
-
-    /// Bytes per value.
-    pub fn size(self) -> u64 {
-        [1, 2, 4, 8, 1, 2, 4, 8, 4, 8, 1][self as usize - 1]
-    }
-
-    /// The type of id `id`, if there is one.
-    pub fn from_id(id: u8) -> Option<Self> {
-        Self::ALL.get(usize::from(id).checked_sub(1)?).copied()
-    }
-}
-
 /// A number type a [`Chunk`] holds: `u8` to `u64`, `i8` to `i64`, `f32`, `f64`.
 pub trait ChunkValue: Copy {
     /// Its GSD type.
@@ -146,13 +92,40 @@ pub trait ChunkValue: Copy {
     fn from_le(bytes: &[u8]) -> Self;
     /// Its little-endian bytes, appended to `out`.
     fn put_le(self, out: &mut Vec<u8>);
-    /// As an `f64` (rounded beyond 2^53).
-    fn to_f64(self) -> f64;
 }
 
-macro_rules! chunk_value {
-    ($($t:ty => $kind:ident),*) => {$(
-        impl ChunkValue for $t {
+/// [`GsdType`] (the file layer's type ids), its numbers' [`ChunkValue`]s and
+/// [`Chunk::to_f64s`], from one list.
+macro_rules! gsd_types {
+    ($($kind:ident = $id:literal $t:ty, $doc:literal;)*) => {
+        /// The type of a chunk's values (the GSD type ids).
+        #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+        pub enum GsdType {
+            $(#[doc = $doc] $kind = $id,)*
+            /// UTF-8 characters (file layer 2.1)
+            Character = 11,
+        }
+
+        impl GsdType {
+            /// Bytes per value.
+            pub fn size(self) -> u64 {
+                match self {
+                    $(Self::$kind => std::mem::size_of::<$t>() as u64,)*
+                    Self::Character => 1,
+                }
+            }
+
+            /// The type of id `id`, if there is one.
+            pub fn from_id(id: u8) -> Option<Self> {
+                match id {
+                    $($id => Some(Self::$kind),)*
+                    11 => Some(Self::Character),
+                    _ => None,
+                }
+            }
+        }
+
+        $(impl ChunkValue for $t {
             const KIND: GsdType = GsdType::$kind;
             fn from_le(bytes: &[u8]) -> Self {
                 Self::from_le_bytes(le(bytes, 0))
@@ -160,15 +133,37 @@ macro_rules! chunk_value {
             fn put_le(self, out: &mut Vec<u8>) {
                 out.extend_from_slice(&self.to_le_bytes());
             }
-            fn to_f64(self) -> f64 {
-                self as f64
+        })*
+
+        impl Chunk {
+            /// Any numeric chunk as `f64` (log values of any type; integers beyond 2^53
+            /// rounded).
+            pub fn to_f64s(&self, path: &str) -> Result<Vec<f64>> {
+                match self.kind {
+                    $(GsdType::$kind => {
+                        Ok(self.values::<$t>(path)?.into_iter().map(|v| v as f64).collect())
+                    })*
+                    GsdType::Character => {
+                        Err(malformed(path, &self.name, "type Character is not read as numbers"))
+                    }
+                }
             }
         }
-    )*};
+    };
 }
 
-chunk_value!(u8 => U8, u16 => U16, u32 => U32, u64 => U64, i8 => I8, i16 => I16, i32 => I32,
-    i64 => I64, f32 => F32, f64 => F64);
+gsd_types! {
+    U8 = 1 u8, "`uint8`";
+    U16 = 2 u16, "`uint16`";
+    U32 = 3 u32, "`uint32`";
+    U64 = 4 u64, "`uint64`";
+    I8 = 5 i8, "`int8`";
+    I16 = 6 i16, "`int16`";
+    I32 = 7 i32, "`int32`";
+    I64 = 8 i64, "`int64`";
+    F32 = 9 f32, "`float32`";
+    F64 = 10 f64, "`float64`";
+}
 
 /// The `N` bytes of `b` at `at`.
 fn le<const N: usize>(b: &[u8], at: usize) -> [u8; N] {
@@ -197,10 +192,12 @@ impl Chunk {
     pub fn new<T: ChunkValue>(name: &str, values: &[T], m: u32) -> Self {
         let mut data = Vec::with_capacity(values.len() * T::KIND.size() as usize);
         values.iter().for_each(|v| v.put_le(&mut data));
+        let n = values.len() as u64 / u64::from(m.max(1));
+        let (name, kind) = (name.into(), T::KIND);
         Self {
-            name: name.into(),
-            kind: T::KIND,
-            n: values.len() as u64 / u64::from(m.max(1)),
+            name,
+            kind,
+            n,
             m,
             data,
         }
@@ -215,30 +212,6 @@ impl Chunk {
         }
         let size = T::KIND.size() as usize;
         Ok(self.data.chunks_exact(size).map(T::from_le).collect())
-    }
-
-    /// Any numeric chunk as `f64` (log values of any type).
-    pub fn to_f64s(&self, path: &str) -> Result<Vec<f64>> {
-        fn all<T: ChunkValue>(c: &Chunk, path: &str) -> Result<Vec<f64>> {
-            Ok(c.values::<T>(path)?.into_iter().map(T::to_f64).collect())
-        }
-        match self.kind {
-            GsdType::U8 => all::<u8>(self, path),
-            GsdType::U16 => all::<u16>(self, path),
-            GsdType::U32 => all::<u32>(self, path),
-            GsdType::U64 => all::<u64>(self, path),
-            GsdType::I8 => all::<i8>(self, path),
-            GsdType::I16 => all::<i16>(self, path),
-            GsdType::I32 => all::<i32>(self, path),
-            GsdType::I64 => all::<i64>(self, path),
-            GsdType::F32 => all::<f32>(self, path),
-            GsdType::F64 => all::<f64>(self, path),
-            GsdType::Character => Err(malformed(
-                path,
-                &self.name,
-                "type Character is not read as numbers",
-            )),
-        }
     }
 }
 
@@ -263,11 +236,13 @@ impl LogEntry {
 
     /// `log/NAME` as a column of values.
     pub fn column(name: &str, values: &[f64]) -> Self {
+        let (name, rows) = (format!("log/{name}"), values.len() as u64);
+        let values = values.to_vec();
         Self {
-            name: format!("log/{name}"),
-            rows: values.len() as u64,
+            name,
+            rows,
             columns: 1,
-            values: values.to_vec(),
+            values,
         }
     }
 }
@@ -312,9 +287,7 @@ impl GsdFrame {
     /// The log entry `name` (with or without the `log/` prefix).
     pub fn log_value(&self, name: &str) -> Option<&LogEntry> {
         let name = name.strip_prefix("log/").unwrap_or(name);
-        self.log
-            .iter()
-            .find(|e| e.name.strip_prefix("log/") == Some(name))
+        (self.log.iter()).find(|e| e.name.strip_prefix("log/") == Some(name))
     }
 
     /// The chunks of the frame. Rejects arrays of unequal lengths, no types, a type id
@@ -322,16 +295,16 @@ impl GsdFrame {
     /// values are not `rows x columns`.
     pub fn to_chunks(&self) -> Result<Vec<Chunk>> {
         let n = self.position.len();
-        for (name, len) in [
+        for (name, found) in [
             ("velocity", self.velocity.len()),
             ("typeid", self.typeid.len()),
             ("body", self.body.len()),
             ("image", self.image.len()),
         ] {
-            if len != n {
+            if found != n {
                 return Err(DpdError::LengthMismatch {
                     name,
-                    found: len,
+                    found,
                     expected: n,
                 });
             }
@@ -339,16 +312,13 @@ impl GsdFrame {
         let n32 = u32::try_from(n)
             .map_err(|_| invalid("particles/N", n, "the HOOMD schema stores N as uint32"))?;
         super::frames::check_type_names(&self.types)?;
-        if let Some(&t) = self
-            .typeid
-            .iter()
-            .find(|&&t| t as usize >= self.types.len())
-        {
+        let nt = self.types.len();
+        if let Some(&t) = self.typeid.iter().find(|&&t| t as usize >= nt) {
             let reason = "every type id must name one of the frame's types";
             return Err(invalid("typeid", t, reason));
         }
         let width = self.types.iter().map(|t| t.len()).max().unwrap_or(0) + 1;
-        let mut names = vec![0i8; width * self.types.len()];
+        let mut names = vec![0i8; width * nt];
         for (row, t) in self.types.iter().enumerate() {
             for (k, &b) in t.as_bytes().iter().enumerate() {
                 names[row * width + k] = b as i8;
@@ -367,18 +337,14 @@ impl GsdFrame {
             Chunk::new("particles/image", self.image.as_flattened(), 3),
         ];
         for e in &self.log {
-            let ok = e.name.starts_with("log/")
-                && e.name.len() > 4
-                && e.columns > 0
-                && e.rows.checked_mul(u64::from(e.columns)) == Some(e.values.len() as u64);
-            if !ok {
-                let value = format!(
-                    "{} ({} x {}, {} values)",
-                    e.name,
-                    e.rows,
-                    e.columns,
-                    e.values.len()
-                );
+            let values = e.rows.checked_mul(u64::from(e.columns));
+            if !e.name.starts_with("log/")
+                || e.name.len() == 4
+                || e.columns == 0
+                || values != Some(e.values.len() as u64)
+            {
+                let (r, c, k) = (e.rows, e.columns, e.values.len());
+                let value = format!("{} ({r} x {c}, {k} values)", e.name);
                 let reason = "a log entry is named log/... and holds rows x columns values";
                 return Err(invalid("log entry", value, reason));
             }
@@ -412,10 +378,8 @@ impl IndexEntry {
     }
 
     fn to_bytes(self) -> Vec<u8> {
-        let mut b = Vec::with_capacity(ENTRY_SIZE as usize);
-        for v in [self.frame, self.n, self.location] {
-            b.extend_from_slice(&v.to_le_bytes());
-        }
+        let words = [self.frame, self.n, self.location];
+        let mut b: Vec<u8> = words.iter().flat_map(|v| v.to_le_bytes()).collect();
         b.extend_from_slice(&self.m.to_le_bytes());
         b.extend_from_slice(&self.id.to_le_bytes());
         b.extend_from_slice(&[self.kind as u8, 0]);
@@ -461,11 +425,7 @@ impl Header {
 
     fn from_bytes(b: &[u8; HEADER_SIZE as usize]) -> Self {
         let word = |at: usize| u64::from_le_bytes(le(b, at));
-        let name = |at: usize| {
-            let field = &b[at..at + 64];
-            let end = field.iter().position(|&c| c == 0).unwrap_or(64);
-            String::from_utf8_lossy(&field[..end]).into_owned()
-        };
+        let name = |at: usize| String::from_utf8_lossy(until_nul(&b[at..at + 64])).into_owned();
         Self {
             index_location: word(8),
             index_allocated: word(16),
@@ -479,19 +439,73 @@ impl Header {
     }
 }
 
+/// The bytes of `b` before its first NUL.
+fn until_nul(b: &[u8]) -> &[u8] {
+    &b[..b.iter().position(|&c| c == 0).unwrap_or(b.len())]
+}
+
+/// An open GSD file, what [`GsdReader`] and [`GsdWriter`] share: its header, its names (in
+/// id order) and its length.
+#[derive(Debug)]
+struct GsdFile {
+    file: File,
+    path: PathBuf,
+    /// The path, for messages.
+    name: String,
+    header: Header,
+    names: Vec<String>,
+    len: u64,
+}
+
+impl GsdFile {
+    /// The `count * size` bytes at `at`, which must lie inside the file (else
+    /// [`DpdError::Truncated`] naming `what`).
+    fn block(&mut self, what: &str, at: u64, count: u64, size: u64) -> Result<Vec<u8>> {
+        let end = count.checked_mul(size).and_then(|b| b.checked_add(at));
+        let Some(end) = end.filter(|&end| end <= self.len) else {
+            return Err(truncated(
+                &self.name,
+                what,
+                end.unwrap_or(u64::MAX),
+                self.len,
+            ));
+        };
+        let mut b = vec![0u8; (end - at) as usize];
+        let r = self.file.seek(SeekFrom::Start(at));
+        r.and_then(|_| self.file.read_exact(&mut b))
+            .at(&self.path)?;
+        Ok(b)
+    }
+
+    fn write_at(&mut self, at: u64, bytes: &[u8]) -> Result<()> {
+        let r = self.file.seek(SeekFrom::Start(at));
+        r.and_then(|_| self.file.write_all(bytes)).at(&self.path)
+    }
+
+    /// `bytes` at the end of the file; returns where they start.
+    fn push(&mut self, bytes: &[u8]) -> Result<u64> {
+        let at = self.len;
+        self.write_at(at, bytes)?;
+        self.len += bytes.len() as u64;
+        Ok(at)
+    }
+
+    fn sync(&self) -> Result<()> {
+        self.file.sync_all().at(&self.path)
+    }
+
+    fn write_header(&mut self) -> Result<()> {
+        let h = self.header.to_bytes();
+        self.write_at(0, &h)
+    }
+}
+
 /// Writes a GSD file frame by frame (module docs: the order that keeps it valid).
 #[derive(Debug)]
 pub struct GsdWriter {
-    file: File,
-    path: PathBuf,
-    header: Header,
+    g: GsdFile,
     /// Index entries in use.
     n_index: u64,
-    /// Names in the name list, in id order.
-    names: Vec<String>,
-    /// Bytes of the name list in use.
-    names_bytes: u64,
-    file_len: u64,
     frames: u64,
     durable: bool,
     /// When the file was last flushed to the disk.
@@ -499,10 +513,21 @@ pub struct GsdWriter {
 }
 
 impl GsdWriter {
+    fn of(g: GsdFile, n_index: u64, frames: u64) -> Self {
+        let flushed = Instant::now();
+        Self {
+            g,
+            n_index,
+            frames,
+            durable: false,
+            flushed,
+        }
+    }
+
     /// Create (or overwrite) the GSD file `path` with the HOOMD schema, naming `application` as
     /// its writer (at most 63 bytes are kept).
     pub fn create(path: impl AsRef<Path>, application: &str) -> Result<Self> {
-        let path = path.as_ref().to_path_buf();
+        let path = path.as_ref();
         let header = Header {
             index_location: HEADER_SIZE,
             index_allocated: INITIAL_INDEX_ENTRIES,
@@ -513,94 +538,66 @@ impl GsdWriter {
             application: application.into(),
             schema: "hoomd".into(),
         };
-        let file_len = header.namelist_location + INITIAL_NAME_BYTES;
-        let e = |err: std::io::Error| io_error(&path, &err);
-        let mut file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(true)
-            .open(&path)
-            .map_err(e)?;
-        file.write_all(&header.to_bytes()).map_err(e)?;
+        let len = header.namelist_location + INITIAL_NAME_BYTES;
+        let mut options = OpenOptions::new();
+        let file = options.read(true).write(true).create(true).truncate(true);
+        let mut file = file.open(path).at(path)?;
+        file.write_all(&header.to_bytes()).at(path)?;
         // the empty index and name list: zeros
-        file.set_len(file_len).map_err(e)?;
-        file.sync_all().map_err(e)?;
-        Ok(Self {
+        file.set_len(len).at(path)?;
+        let (name, names) = (path.display().to_string(), Vec::new());
+        let g = GsdFile {
             file,
+            path: path.into(),
+            name,
             header,
-            n_index: 0,
-            names: Vec::new(),
-            names_bytes: 0,
-            file_len,
-            frames: 0,
-            durable: false,
-            flushed: Instant::now(),
-            path,
-        })
+            names,
+            len,
+        };
+        g.sync()?;
+        Ok(Self::of(g, 0, 0))
     }
 
     /// Open the GSD file `path` to append frames after those it has (a run restarted from a
     /// checkpoint continues its trajectory). The file is checked as [`GsdReader::open`] checks
     /// it; a file of file layer 1.x is refused, since appending would mix name layouts.
     pub fn append(path: impl AsRef<Path>) -> Result<Self> {
-        Self::append_keeping(GsdReader::open(path.as_ref())?, None)
+        Self::append_keeping(GsdReader::open_with(path.as_ref(), true)?, None)
     }
 
-    /// [`Self::append`] to the file `reader` read, its frames from `keep` on dropped (their
-    /// index entries cleared, the file cut after the data it keeps).
-    fn append_keeping(reader: GsdReader, keep: Option<u64>) -> Result<Self> {
-        if reader.header.gsd_version >> 16 != 2 {
+    /// [`Self::append`] to the file `r` read, its frames from `keep` on dropped (their index
+    /// entries cleared, the file cut after the data it keeps).
+    fn append_keeping(r: GsdReader, keep: Option<u64>) -> Result<Self> {
+        if r.g.header.gsd_version >> 16 != 2 {
             let reason = "frames are appended to GSD 2.x files only";
-            return Err(malformed(&reader.path, "header", reason));
+            return Err(malformed(&r.g.name, "header", reason));
         }
-        let path = PathBuf::from(&reader.path);
-        let file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .open(&path)
-            .map_err(|e| io_error(&path, &e))?;
-        let mut header = reader.header.clone();
-        header.gsd_version = GSD_VERSION;
-        let mut w = Self {
-            file,
-            path,
-            n_index: reader.index.len() as u64,
-            names_bytes: reader.names.iter().map(|n| n.len() as u64 + 1).sum(),
-            names: reader.names,
-            file_len: reader.file_len,
-            frames: reader.index.last().map_or(0, |e| e.frame + 1),
-            durable: false,
-            flushed: Instant::now(),
-            header,
-        };
-        w.write_header()?;
-        let Some(keep) = keep else { return Ok(w) };
-        let kept = reader.index.partition_point(|e| e.frame < keep);
-        let dropped = (reader.index.len() - kept) as u64;
+        let n = r.n_frames();
+        let kept = keep.map_or(r.index.len(), |k| r.index.partition_point(|e| e.frame < k));
+        let end_of_data = r.index[..kept].iter().map(|e| e.location + e.bytes()).max();
+        let dropped = (r.index.len() - kept) as u64;
+        let mut w = Self::of(r.g, kept as u64, keep.map_or(n, |k| k.min(n)));
+        w.g.header.gsd_version = GSD_VERSION;
+        w.g.write_header()?;
         if dropped > 0 {
-            let h = &w.header;
-            let end_of_data = reader.index[..kept]
-                .iter()
-                .map(|e| e.location + e.bytes())
-                .max()
-                .unwrap_or(0);
+            let h = &w.g.header;
             let new_len = [
                 HEADER_SIZE,
                 h.index_location + h.index_allocated * ENTRY_SIZE,
                 h.namelist_location + h.namelist_allocated * NAME_BLOCK,
-                end_of_data,
-            ]
-            .into_iter()
-            .max()
-            .unwrap_or(HEADER_SIZE)
-            .min(reader.file_len);
+                end_of_data.unwrap_or(0),
+            ];
+            let new_len = new_len
+                .into_iter()
+                .max()
+                .unwrap_or(HEADER_SIZE)
+                .min(w.g.len);
             // the index ends at its first zero entry
             let at = h.index_location + kept as u64 * ENTRY_SIZE;
-            w.write_at(at, &vec![0u8; (dropped * ENTRY_SIZE) as usize])?;
-            w.file.set_len(new_len).map_err(|e| w.io(e))?;
-            w.file.sync_all().map_err(|e| w.io(e))?;
-            (w.n_index, w.file_len, w.frames) = (kept as u64, new_len, keep);
+            w.g.write_at(at, &vec![0u8; (dropped * ENTRY_SIZE) as usize])?;
+            w.g.file.set_len(new_len).at(&w.g.path)?;
+            w.g.sync()?;
+            w.g.len = new_len;
         }
         Ok(w)
     }
@@ -612,24 +609,20 @@ impl GsdWriter {
     /// trajectory it wrote before it was killed as if it had never stopped. A frame without
     /// `configuration/step` is [`DpdError::MalformedSection`].
     pub fn resume(path: impl AsRef<Path>, step: u64) -> Result<Self> {
-        let mut reader = GsdReader::open(path.as_ref())?;
+        let mut r = GsdReader::open_with(path.as_ref(), true)?;
         let mut keep = 0;
-        for f in 0..reader.n_frames() {
-            let at = match reader.read_chunk(f, "configuration/step")? {
-                Some(c) => c.values::<u64>(&reader.path)?.first().copied(),
-                None => None,
-            };
-            let at = at.ok_or_else(|| {
+        for f in 0..r.n_frames() {
+            let Some(at) = r.scalar::<u64>(f, "configuration/step", false)? else {
                 let reason =
                     format!("frame {f} has no step: the file cannot be continued at a step");
-                malformed(&reader.path, "configuration/step", reason)
-            })?;
+                return Err(malformed(&r.g.name, "configuration/step", reason));
+            };
             if at > step {
                 break;
             }
             keep = f + 1;
         }
-        Self::append_keeping(reader, Some(keep))
+        Self::append_keeping(r, Some(keep))
     }
 
     /// Flush every frame to the disk before the next call returns (a frame is then kept even
@@ -642,7 +635,7 @@ impl GsdWriter {
 
     /// Flush every frame written so far to the disk.
     pub fn flush(&mut self) -> Result<()> {
-        self.file.sync_all().map_err(|e| self.io(e))?;
+        self.g.sync()?;
         self.flushed = Instant::now();
         Ok(())
     }
@@ -654,38 +647,15 @@ impl GsdWriter {
 
     /// The file.
     pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    fn io(&self, e: std::io::Error) -> DpdError {
-        io_error(&self.path, &e)
-    }
-
-    fn write_at(&mut self, at: u64, bytes: &[u8]) -> Result<()> {
-        let r = self.file.seek(SeekFrom::Start(at));
-        r.and_then(|_| self.file.write_all(bytes))
-            .map_err(|e| self.io(e))
+        &self.g.path
     }
 
     /// Flush to the disk if durable (a step of the frame's order).
     fn sync(&mut self) -> Result<()> {
         if self.durable {
-            self.file.sync_all().map_err(|e| self.io(e))?;
+            self.g.sync()?;
         }
         Ok(())
-    }
-
-    fn write_header(&mut self) -> Result<()> {
-        let h = self.header.to_bytes();
-        self.write_at(0, &h)
-    }
-
-    /// `bytes` at the end of the file; returns where they start.
-    fn push(&mut self, bytes: &[u8]) -> Result<u64> {
-        let at = self.file_len;
-        self.write_at(at, bytes)?;
-        self.file_len += bytes.len() as u64;
-        Ok(at)
     }
 
     /// Write one frame of the HOOMD schema.
@@ -696,18 +666,18 @@ impl GsdWriter {
     /// Write one frame made of `chunks` (any schema). Rejects two chunks of one name and more
     /// than 65,535 names in a file.
     pub fn write_chunks(&mut self, chunks: &[Chunk]) -> Result<()> {
-        // 1. name ids, new names
-        let known = self.names.len();
-        let result = self.commit(chunks);
+        let known = self.g.names.len();
+        let result = self.commit(chunks, known);
         if result.is_err() {
             // the names were not recorded in the file: forget them too
-            self.names.truncate(known);
+            self.g.names.truncate(known);
         }
         result
     }
 
-    fn commit(&mut self, chunks: &[Chunk]) -> Result<()> {
-        let known = self.names.len();
+    /// [`Self::write_chunks`] in the order of the module docs; the file has `known` names.
+    fn commit(&mut self, chunks: &[Chunk], known: usize) -> Result<()> {
+        // 1. name ids, new names
         let mut entries = Vec::with_capacity(chunks.len());
         let mut data = Vec::with_capacity(chunks.iter().map(|c| c.data.len()).sum());
         for (k, c) in chunks.iter().enumerate() {
@@ -719,92 +689,86 @@ impl GsdWriter {
                 let reason = "a chunk name is non-empty and has no NUL byte";
                 return Err(invalid("chunk name", format!("{:?}", c.name), reason));
             }
-            let entry = IndexEntry {
-                frame: self.frames,
-                n: c.n,
-                // 2. the data, at the end of the file
-                location: self.file_len + data.len() as u64,
-                m: c.m,
-                id: 0,
-                kind: c.kind,
-            };
-            if c.data.len() as u64 != entry.bytes() {
-                return Err(DpdError::LengthMismatch {
-                    name: "chunk data",
-                    found: c.data.len(),
-                    expected: entry.bytes() as usize,
-                });
-            }
-            let id = match self.names.iter().position(|n| *n == c.name) {
-                Some(id) => id,
-                None => {
-                    self.names.push(c.name.clone());
-                    self.names.len() - 1
-                }
-            };
+            let names = &mut self.g.names;
+            let id = names.iter().position(|n| *n == c.name).unwrap_or_else(|| {
+                names.push(c.name.clone());
+                names.len() - 1
+            });
             if id >= usize::from(u16::MAX) {
                 let reason = "a GSD file holds at most 65,535 chunk names";
                 return Err(invalid("chunk name", &c.name, reason));
             }
-            entries.push(IndexEntry {
+            let entry = IndexEntry {
+                frame: self.frames,
+                n: c.n,
+                // 2. the data, at the end of the file
+                location: self.g.len + data.len() as u64,
+                m: c.m,
                 id: id as u16,
-                ..entry
-            });
+                kind: c.kind,
+            };
+            if c.data.len() as u64 != entry.bytes() {
+                let (found, expected) = (c.data.len(), entry.bytes() as usize);
+                return Err(DpdError::LengthMismatch {
+                    name: "chunk data",
+                    found,
+                    expected,
+                });
+            }
+            entries.push(entry);
             data.extend_from_slice(&c.data);
         }
-        self.push(&data)?;
+        self.g.push(&data)?;
         // 3. the new names: in place while a NUL still ends the block, else a larger block
-        let new_names: Vec<u8> = self.names[known..]
-            .iter()
-            .flat_map(|n| n.bytes().chain([0]))
-            .collect();
+        let list = |names: &[String]| -> Vec<u8> {
+            names.iter().flat_map(|n| n.bytes().chain([0])).collect()
+        };
+        let new_names = list(&self.g.names[known..]);
         if !new_names.is_empty() {
-            let capacity = self.header.namelist_allocated * NAME_BLOCK;
-            let used = self.names_bytes + new_names.len() as u64;
-            if used < capacity {
-                let at = self.header.namelist_location + self.names_bytes;
-                self.write_at(at, &new_names)?;
+            let in_use: u64 = self.g.names[..known]
+                .iter()
+                .map(|n| n.len() as u64 + 1)
+                .sum();
+            let used = in_use + new_names.len() as u64;
+            if used < self.g.header.namelist_allocated * NAME_BLOCK {
+                let at = self.g.header.namelist_location + in_use;
+                self.g.write_at(at, &new_names)?;
             } else {
                 let blocks = (2 * used).div_ceil(NAME_BLOCK).max(1);
-                let mut block: Vec<u8> = self
-                    .names
-                    .iter()
-                    .flat_map(|n| n.bytes().chain([0]))
-                    .collect();
+                let mut block = list(&self.g.names);
                 block.resize((blocks * NAME_BLOCK) as usize, 0);
-                let at = self.push(&block)?;
+                let at = self.g.push(&block)?;
                 self.sync()?;
-                self.header.namelist_location = at;
-                self.header.namelist_allocated = blocks;
-                self.write_header()?;
+                self.g.header.namelist_location = at;
+                self.g.header.namelist_allocated = blocks;
+                self.g.write_header()?;
             }
-            self.names_bytes = used;
         }
         self.sync()?;
         // 4. the index entries, sorted by name id, after moving a full index
         entries.sort_by_key(|e| e.id);
         let needed = self.n_index + entries.len() as u64;
-        if needed > self.header.index_allocated {
-            let mut allocated = self.header.index_allocated.max(1) * 2;
+        let h = &self.g.header;
+        if needed > h.index_allocated {
+            let mut allocated = h.index_allocated.max(1) * 2;
             while allocated <= needed {
                 allocated *= 2;
             }
-            let mut old = vec![0u8; (self.n_index * ENTRY_SIZE) as usize];
-            let r = self.file.seek(SeekFrom::Start(self.header.index_location));
-            r.and_then(|_| self.file.read_exact(&mut old))
-                .map_err(|e| self.io(e))?;
-            let at = self.push(&old)?;
-            self.file_len = at + allocated * ENTRY_SIZE;
-            self.file.set_len(self.file_len).map_err(|e| self.io(e))?;
+            let old = self
+                .g
+                .block("the index", h.index_location, self.n_index, ENTRY_SIZE)?;
+            let at = self.g.push(&old)?;
+            self.g.len = at + allocated * ENTRY_SIZE;
+            self.g.file.set_len(self.g.len).at(&self.g.path)?;
             self.sync()?;
-            self.header.index_location = at;
-            self.header.index_allocated = allocated;
-            self.write_header()?;
+            self.g.header.index_location = at;
+            self.g.header.index_allocated = allocated;
+            self.g.write_header()?;
             self.sync()?;
         }
         let bytes: Vec<u8> = entries.iter().flat_map(|e| e.to_bytes()).collect();
-        let at = self.header.index_location + self.n_index * ENTRY_SIZE;
-        self.write_at(at, &bytes)?;
+        let at = self.g.header.index_location + self.n_index * ENTRY_SIZE;
+        self.g.write_at(at, &bytes)?;
         self.sync()?;
         self.n_index = needed;
         self.frames += 1;
@@ -817,19 +781,15 @@ impl GsdWriter {
 
 impl Drop for GsdWriter {
     fn drop(&mut self) {
-        let _ = self.file.sync_all();
+        let _ = self.g.file.sync_all();
     }
 }
 
 /// Reads a GSD file: the index and names at [`GsdReader::open`], chunks on demand.
 #[derive(Debug)]
 pub struct GsdReader {
-    file: File,
-    path: String,
-    header: Header,
-    names: Vec<String>,
+    g: GsdFile,
     index: Vec<IndexEntry>,
-    file_len: u64,
 }
 
 impl GsdReader {
@@ -838,136 +798,123 @@ impl GsdReader {
     /// every chunk lie inside the file ([`DpdError::Truncated`]), and the structure (a valid
     /// type, a known name, frames in order, zero flags: else [`DpdError::MalformedSection`]).
     pub fn open(path: impl AsRef<Path>) -> Result<Self> {
-        let p = path.as_ref();
+        Self::open_with(path.as_ref(), false)
+    }
+
+    /// [`Self::open`], the file opened for writing too if `write`.
+    fn open_with(p: &Path, write: bool) -> Result<Self> {
         let name = p.display().to_string();
-        let e = |err: std::io::Error| io_error(p, &err);
-        let mut file = File::open(p).map_err(e)?;
-        let file_len = file.metadata().map_err(e)?.len();
+        let mut file = OpenOptions::new().read(true).write(write).open(p).at(p)?;
+        let len = file.metadata().at(p)?.len();
         let mut head = [0u8; HEADER_SIZE as usize];
-        let got = read_up_to(&mut file, &mut head).map_err(e)?;
-        let k = got.min(8);
-        if head[..k] != GSD_MAGIC.to_le_bytes()[..k] {
-            let found = hex(&head[..k]);
+        let got = len.min(HEADER_SIZE);
+        file.read_exact(&mut head[..got as usize]).at(p)?;
+        let magic = &head[..got.min(8) as usize];
+        if magic != &GSD_MAGIC.to_le_bytes()[..magic.len()] {
+            let found = hex(magic);
             return Err(DpdError::WrongMagic {
                 path: name,
                 format: "GSD",
                 found,
             });
         }
-        let truncated = |what: String, needed: u64, found: u64| DpdError::Truncated {
-            path: name.clone(),
-            what,
-            needed,
-            found,
-        };
-        if (got as u64) < HEADER_SIZE {
-            return Err(truncated("the GSD header".into(), HEADER_SIZE, got as u64));
+        if got < HEADER_SIZE {
+            return Err(truncated(&name, "the GSD header", HEADER_SIZE, got));
         }
         let header = Header::from_bytes(&head);
         let v = header.gsd_version;
         let version = format!("{}.{}", v >> 16, v & 0xFFFF);
         if v >= 3 << 16 {
+            let (what, found, supported) = ("GSD file layer".into(), version, "2.1".into());
             return Err(DpdError::NewerVersion {
                 path: name,
-                what: "GSD file layer".into(),
-                found: version,
-                supported: "2.1".into(),
+                what,
+                found,
+                supported,
             });
         }
         let bad = |section: &str, reason: String| malformed(&name, section, reason);
         if v < 1 << 16 && v != 3 {
-            let reason = format!("file-layer version {version} does not exist");
-            return Err(bad("header", reason));
+            return Err(bad(
+                "header",
+                format!("file-layer version {version} does not exist"),
+            ));
         }
-        // the bytes of `count` items of `size` at `at`, which must lie inside the file
-        let mut block = |what: &str, at: u64, count: u64, size: u64| -> Result<Vec<u8>> {
-            let end = count.checked_mul(size).and_then(|b| b.checked_add(at));
-            match end {
-                Some(end) if end <= file_len => {
-                    let mut b = vec![0u8; (count * size) as usize];
-                    let r = file.seek(SeekFrom::Start(at));
-                    r.and_then(|_| file.read_exact(&mut b)).map_err(e)?;
-                    Ok(b)
-                }
-                _ => Err(truncated(what.into(), end.unwrap_or(u64::MAX), file_len)),
-            }
-        };
         if header.namelist_allocated == 0 {
             return Err(bad("name list", "no bytes allocated".into()));
         }
         let (at, count) = (header.namelist_location, header.namelist_allocated);
-        let list = block("the name list", at, count, NAME_BLOCK)?;
+        let names = Vec::new();
+        let mut g = GsdFile {
+            file,
+            path: p.into(),
+            name: name.clone(),
+            header,
+            names,
+            len,
+        };
+        let list = g.block("the name list", at, count, NAME_BLOCK)?;
         if list.last() != Some(&0) {
             return Err(bad("name list", "does not end with a NUL byte".into()));
         }
-        let mut names = Vec::new();
-        let mut at = 0usize;
-        while at < list.len() && list[at] != 0 {
-            let end = at
-                + list[at..]
-                    .iter()
-                    .position(|&c| c == 0)
-                    .unwrap_or(list.len() - at);
-            let s = std::str::from_utf8(&list[at..end])
-                .map_err(|_| bad("name list", format!("name {} is not UTF-8", names.len())))?;
-            names.push(s.to_string());
+        let fields: Vec<&[u8]> = if v < 2 << 16 {
             // file layer 1.x: names in fixed 64-byte fields
-            at = if v < 2 << 16 {
-                at + NAME_BLOCK as usize
-            } else {
-                end + 1
-            };
+            list.chunks(NAME_BLOCK as usize).map(until_nul).collect()
+        } else {
+            list.split(|&c| c == 0).collect()
+        };
+        for f in fields.into_iter().take_while(|f| !f.is_empty()) {
+            let k = g.names.len();
+            let s = std::str::from_utf8(f)
+                .map_err(|_| bad("name list", format!("name {k} is not UTF-8")))?;
+            g.names.push(s.into());
         }
-        if header.index_allocated == 0 {
+        if g.header.index_allocated == 0 {
             return Err(bad("index", "no entries allocated".into()));
         }
-        let (at, count) = (header.index_location, header.index_allocated);
-        let raw = block("the index", at, count, ENTRY_SIZE)?;
+        let (at, count) = (g.header.index_location, g.header.index_allocated);
+        let raw = g.block("the index", at, count, ENTRY_SIZE)?;
         let mut index: Vec<IndexEntry> = Vec::new();
         for (k, b) in raw.chunks_exact(ENTRY_SIZE as usize).enumerate() {
             let word = |at: usize| u64::from_le_bytes(le(b, at));
             if word(16) == 0 {
                 break;
             }
-            let entry_error = |reason: String| bad("index", format!("entry {k}: {reason}"));
-            let kind = GsdType::from_id(b[30])
-                .ok_or_else(|| entry_error(format!("unknown type {}", b[30])))?;
+            let error = |reason: String| bad("index", format!("entry {k}: {reason}"));
+            let kind =
+                GsdType::from_id(b[30]).ok_or_else(|| error(format!("unknown type {}", b[30])))?;
             if b[31] != 0 {
-                return Err(entry_error(format!("flags {} (must be 0)", b[31])));
+                return Err(error(format!("flags {} (must be 0)", b[31])));
             }
+            let (m, id) = (u32::from_le_bytes(le(b, 24)), u16::from_le_bytes(le(b, 28)));
             let e = IndexEntry {
                 frame: word(0),
                 n: word(8),
                 location: word(16),
-                m: u32::from_le_bytes(le(b, 24)),
-                id: u16::from_le_bytes(le(b, 28)),
+                m,
+                id,
                 kind,
             };
-            let chunk_name = names
-                .get(usize::from(e.id))
-                .ok_or_else(|| entry_error(format!("name id {} of {} names", e.id, names.len())))?;
+            let Some(chunk) = g.names.get(usize::from(id)) else {
+                return Err(error(format!("name id {id} of {} names", g.names.len())));
+            };
             if let Some(last) = index.last().filter(|l| e.frame < l.frame) {
-                let reason = format!("frame {} after frame {}", e.frame, last.frame);
-                return Err(entry_error(reason));
+                return Err(error(format!(
+                    "frame {} after frame {}",
+                    e.frame, last.frame
+                )));
             }
-            let values = (e.n.checked_mul(u64::from(e.m)))
-                .ok_or_else(|| entry_error("size overflows".into()))?;
+            let values =
+                (e.n.checked_mul(u64::from(m))).ok_or_else(|| error("size overflows".into()))?;
             let end = values.checked_mul(kind.size());
             let end = end.and_then(|b| b.checked_add(e.location));
-            if end.is_none_or(|end| end > file_len) {
-                let what = format!("chunk `{chunk_name}` of frame {}", e.frame);
-                return Err(truncated(what, end.unwrap_or(u64::MAX), file_len));
+            if end.is_none_or(|end| end > len) {
+                let what = format!("chunk `{chunk}` of frame {}", e.frame);
+                return Err(truncated(&name, what, end.unwrap_or(u64::MAX), len));
             }
             index.push(e);
         }
-        Ok(Self {
-            file,
-            path: name,
-            header,
-            names,
-            index,
-            file_len,
-        })
+        Ok(Self { g, index })
     }
 
     /// Frames in the file.
@@ -977,24 +924,24 @@ impl GsdReader {
 
     /// The application that wrote the file.
     pub fn application(&self) -> &str {
-        &self.header.application
+        &self.g.header.application
     }
 
     /// The schema (`"hoomd"`) and its version as `(major, minor)`.
     pub fn schema(&self) -> (&str, (u32, u32)) {
-        let v = self.header.schema_version;
-        (&self.header.schema, (v >> 16, v & 0xFFFF))
+        let v = self.g.header.schema_version;
+        (&self.g.header.schema, (v >> 16, v & 0xFFFF))
     }
 
     /// The file-layer version as `(major, minor)`.
     pub fn file_version(&self) -> (u32, u32) {
-        let v = self.header.gsd_version;
+        let v = self.g.header.gsd_version;
         (v >> 16, v & 0xFFFF)
     }
 
     /// Every chunk name in the file.
     pub fn chunk_names(&self) -> &[String] {
-        &self.names
+        &self.g.names
     }
 
     /// The index entries, in file order.
@@ -1004,12 +951,10 @@ impl GsdReader {
 
     /// The entry of chunk `name` in frame `frame`, if the frame has it.
     pub fn find(&self, frame: u64, name: &str) -> Option<&IndexEntry> {
-        let id = self.names.iter().position(|n| n == name)?;
+        let id = self.g.names.iter().position(|n| n == name)?;
         let start = self.index.partition_point(|e| e.frame < frame);
-        self.index[start..]
-            .iter()
-            .take_while(|e| e.frame == frame)
-            .find(|e| usize::from(e.id) == id)
+        let mut entries = self.index[start..].iter().take_while(|e| e.frame == frame);
+        entries.find(|e| usize::from(e.id) == id)
     }
 
     /// Chunk `name` of frame `frame`, `None` if the frame does not have it.
@@ -1018,61 +963,61 @@ impl GsdReader {
             return Ok(None);
         };
         // inside the file: checked at open
-        let mut data = vec![0u8; e.bytes() as usize];
-        let r = self.file.seek(SeekFrom::Start(e.location));
-        r.and_then(|_| self.file.read_exact(&mut data))
-            .map_err(|err| io_error(Path::new(&self.path), &err))?;
+        let data = self.g.block(name, e.location, e.bytes(), 1)?;
+        let (name, kind, n, m) = (name.into(), e.kind, e.n, e.m);
         Ok(Some(Chunk {
-            name: name.into(),
-            kind: e.kind,
-            n: e.n,
-            m: e.m,
+            name,
+            kind,
+            n,
+            m,
             data,
         }))
     }
 
-    /// Chunk `name` of `frame`, or of frame 0 when `frame` does not have it and frame 0 has as
-    /// many particles (`same_n`, the schema's rule for chunks left out), or `None`.
-    fn chunk_or_first(&mut self, frame: u64, name: &str, same_n: bool) -> Result<Option<Chunk>> {
-        match self.read_chunk(frame, name)? {
-            None if frame > 0 && same_n => self.read_chunk(0, name),
-            c => Ok(c),
-        }
-    }
-
-    /// The values of [`Self::chunk_or_first`], `None` without the chunk.
-    fn values_or_first<T: ChunkValue>(
+    /// The values and shape of chunk `name` of `frame`, or of frame 0 when `frame` leaves it
+    /// out and `inherit` (the schema's rule for chunks left out, which holds when frame 0 has
+    /// as many particles), `None` without the chunk.
+    fn values<T: ChunkValue>(
         &mut self,
         frame: u64,
         name: &str,
-        same_n: bool,
-    ) -> Result<Option<Vec<T>>> {
-        let c = self.chunk_or_first(frame, name, same_n)?;
-        c.map(|c| c.values::<T>(&self.path)).transpose()
+        inherit: bool,
+    ) -> Result<Option<(Vec<T>, u64, u32)>> {
+        let c = match self.read_chunk(frame, name)? {
+            None if frame > 0 && inherit => self.read_chunk(0, name)?,
+            c => c,
+        };
+        c.map(|c| Ok((c.values::<T>(&self.g.name)?, c.n, c.m)))
+            .transpose()
     }
 
-    /// The first value of chunk `name` of `frame` (or of frame 0, `same_n`).
-    fn scalar<T: ChunkValue>(&mut self, frame: u64, name: &str, same_n: bool) -> Result<Option<T>> {
-        let v = self.values_or_first::<T>(frame, name, same_n)?;
-        Ok(v.and_then(|v| v.first().copied()))
+    /// The first value of [`Self::values`].
+    fn scalar<T: ChunkValue>(
+        &mut self,
+        frame: u64,
+        name: &str,
+        inherit: bool,
+    ) -> Result<Option<T>> {
+        let v = self.values::<T>(frame, name, inherit)?;
+        Ok(v.and_then(|(v, ..)| v.first().copied()))
     }
 
-    /// Per-particle chunk `name` of `frame` (or of frame 0, `same_n`): `n` rows of `m` values
-    /// (else [`DpdError::MalformedSection`]), or `n` rows of `default`.
+    /// Per-particle chunk `name` of [`Self::values`]: `n` rows of `m` values (else
+    /// [`DpdError::MalformedSection`]), or `n` rows of `default`.
     fn per_particle<T: ChunkValue>(
         &mut self,
         frame: u64,
         name: &str,
-        (n, m, same_n): (usize, usize, bool),
+        (n, m, inherit): (u64, u32, bool),
         default: T,
     ) -> Result<Vec<T>> {
-        match self.chunk_or_first(frame, name, same_n)? {
-            Some(c) if c.n as usize == n && c.m as usize == m => c.values(&self.path),
-            Some(c) => {
-                let reason = format!("{} x {}, expected {n} x {m}", c.n, c.m);
-                Err(malformed(&self.path, name, reason))
+        match self.values::<T>(frame, name, inherit)? {
+            Some((v, rows, cols)) if (rows, cols) == (n, m) => Ok(v),
+            Some((_, rows, cols)) => {
+                let reason = format!("{rows} x {cols}, expected {n} x {m}");
+                Err(malformed(&self.g.name, name, reason))
             }
-            None => Ok(vec![default; n * m]),
+            None => Ok(vec![default; (n * u64::from(m)) as usize]),
         }
     }
 
@@ -1081,8 +1026,7 @@ impl GsdReader {
     /// than the schema's ([`DpdError::MalformedSection`]).
     pub fn read_frame(&mut self, frame: u64) -> Result<GsdFrame> {
         if frame >= self.n_frames() {
-            let reason = "beyond the last frame of the file";
-            return Err(invalid("frame", frame, reason));
+            return Err(invalid("frame", frame, "beyond the last frame of the file"));
         }
         let n_here = self.scalar::<u32>(frame, "particles/N", false)?;
         let n_first = self.scalar::<u32>(0, "particles/N", false)?;
@@ -1090,25 +1034,23 @@ impl GsdReader {
         let same_n = frame == 0 || n_first.unwrap_or(0) == n;
         let step = self.scalar::<u64>(frame, "configuration/step", false)?;
         let dimensions = self.scalar::<u8>(frame, "configuration/dimensions", true)?;
-        let cell = match self.values_or_first::<f32>(frame, "configuration/box", true)? {
-            Some(v) => <[f32; 6]>::try_from(v.as_slice()).map_err(|_| {
+        let cell = match self.values::<f32>(frame, "configuration/box", true)? {
+            Some((v, ..)) => <[f32; 6]>::try_from(v.as_slice()).map_err(|_| {
                 let reason = format!("{} values, not 6", v.len());
-                malformed(&self.path, "configuration/box", reason)
+                malformed(&self.g.name, "configuration/box", reason)
             })?,
             None => [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
         };
-        let types = match self.chunk_or_first(frame, "particles/types", true)? {
-            Some(c) => (c.values::<i8>(&self.path)?)
-                .chunks(c.m.max(1) as usize)
+        let types = match self.values::<i8>(frame, "particles/types", true)? {
+            Some((v, _, m)) => (v.chunks(m.max(1) as usize))
                 .map(|row| {
                     let row: Vec<u8> = row.iter().map(|&b| b as u8).collect();
-                    let end = row.iter().position(|&b| b == 0).unwrap_or(row.len());
-                    String::from_utf8_lossy(&row[..end]).into_owned()
+                    String::from_utf8_lossy(until_nul(&row)).into_owned()
                 })
                 .collect(),
             None => vec!["A".to_string()],
         };
-        let (n1, n3) = ((n as usize, 1, same_n), (n as usize, 3, same_n));
+        let (n1, n3) = ((u64::from(n), 1, same_n), (u64::from(n), 3, same_n));
         let typeid = self.per_particle(frame, "particles/typeid", n1, 0u32)?;
         let body = self.per_particle(frame, "particles/body", n1, -1i32)?;
         let position = rows(self.per_particle(frame, "particles/position", n3, 0f32)?);
@@ -1116,6 +1058,7 @@ impl GsdReader {
         let image = rows(self.per_particle(frame, "particles/image", n3, 0i32)?);
         let mut log = Vec::new();
         let names: Vec<String> = self
+            .g
             .names
             .iter()
             .filter(|s| s.starts_with("log/"))
@@ -1123,11 +1066,12 @@ impl GsdReader {
             .collect();
         for name in names {
             if let Some(c) = self.read_chunk(frame, &name)? {
+                let (rows, columns, values) = (c.n, c.m, c.to_f64s(&self.g.name)?);
                 log.push(LogEntry {
-                    values: c.to_f64s(&self.path)?,
                     name,
-                    rows: c.n,
-                    columns: c.m,
+                    rows,
+                    columns,
+                    values,
                 });
             }
         }
@@ -1149,16 +1093,4 @@ impl GsdReader {
 /// Rows of three.
 fn rows<T: Copy>(v: Vec<T>) -> Vec<[T; 3]> {
     v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
-}
-
-/// Read as many bytes as there are, up to `buf.len()`.
-fn read_up_to(file: &mut File, buf: &mut [u8]) -> std::io::Result<usize> {
-    let mut got = 0;
-    while got < buf.len() {
-        match file.read(&mut buf[got..])? {
-            0 => break,
-            n => got += n,
-        }
-    }
-    Ok(got)
 }

@@ -54,6 +54,16 @@ pub(crate) fn malformed(path: &str, section: &str, reason: impl Into<String>) ->
     }
 }
 
+/// [`DpdError::Truncated`]: file `path` ends before `what`, which needs `needed` bytes.
+pub(crate) fn truncated(path: &str, what: impl Into<String>, needed: u64, found: u64) -> DpdError {
+    DpdError::Truncated {
+        path: path.into(),
+        what: what.into(),
+        needed,
+        found,
+    }
+}
+
 /// [`DpdError::Io`] for `path`.
 pub(crate) fn io_error(path: &Path, e: &std::io::Error) -> DpdError {
     DpdError::Io {
