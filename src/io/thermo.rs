@@ -19,10 +19,7 @@
 //! The pressure and the potential energy come from the step's measured virial, which the
 //! simulation measures on the steps a log is due.
 
-use super::writer::{
-    check_output_path, continue_text, incompatible, line_end, Format, Writer, Writes,
-};
-use super::At;
+use super::writer::{check_output_path, incompatible, line_end, Format, TextFile, Writer, Writes};
 use crate::boundary::Boundary;
 use crate::error::{invalid, Result};
 use crate::geometry::{Dim, Vector};
@@ -30,8 +27,7 @@ use crate::observe::{
     kinetic_energy, kinetic_temperature, kinetic_temperature_where, pressure_tensor,
 };
 use crate::simulation::Snapshot;
-use std::fs::{File, OpenOptions};
-use std::io::Write;
+use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// Every column name a thermo log knows (`kbt_species_S` stands for any species `S`).
@@ -202,80 +198,61 @@ impl LogPlan {
         Ok(out)
     }
 
-    /// [`crate::DpdError::Incompatible`] unless `first` (a log's first line) is the header of
-    /// these columns.
-    fn check_header(&self, path: &Path, first: &[u8]) -> Result<()> {
-        let (want, found) = (self.names.join(","), String::from_utf8_lossy(first));
+    /// The length of the header `bytes` (a log's contents) start with, or
+    /// [`crate::DpdError::Incompatible`] unless it is the header of these columns.
+    fn check_header(&self, path: &Path, bytes: &[u8]) -> Result<usize> {
+        let end = line_end(bytes).unwrap_or(bytes.len());
+        let (want, found) = (self.names.join(","), String::from_utf8_lossy(&bytes[..end]));
         if found.trim_end() == want {
-            return Ok(());
+            return Ok(end);
         }
-        Err(incompatible(
-            path,
-            "thermo log columns",
-            want,
-            found.trim_end().into(),
-        ))
+        let found = found.trim_end().into();
+        Err(incompatible(path, "thermo log columns", want, found))
     }
 }
 
 /// The open file of a [`ThermoLog`] (none for a log kept in memory), and its last row.
 #[derive(Debug)]
 pub struct LogFile {
-    file: Option<(File, PathBuf)>,
+    file: Option<TextFile>,
     last: Vec<f64>,
     rows: u64,
-    line: String,
 }
 
 impl LogFile {
-    fn new(file: Option<(File, PathBuf)>) -> Self {
-        Self {
-            file,
-            last: Vec::new(),
-            rows: 0,
-            line: String::new(),
-        }
+    fn new(file: Option<TextFile>) -> Self {
+        let (last, rows) = (Vec::new(), 0);
+        Self { file, last, rows }
     }
 
     /// The file of `plan`: created with its header, or continued after step `after` (the rows
     /// before the first whose `step` is after it are kept, the rest of the file cut off).
     fn open_plan(plan: &LogPlan, after: Option<u64>) -> Result<Self> {
-        let Some(path) = plan.path.clone() else {
+        let Some(path) = plan.path.as_deref() else {
             return Ok(Self::new(None));
         };
-        let file = match after {
-            Some(step) if path.exists() => {
-                let Some(at_step) = plan.names.iter().position(|c| c == "step") else {
-                    let reason = "a log continued after a restart needs a `step` column";
-                    return Err(invalid("thermo columns", plan.names.join(","), reason));
-                };
-                let header = |bytes: &[u8]| {
-                    let end = line_end(bytes).unwrap_or(bytes.len());
-                    plan.check_header(&path, &bytes[..end]).map(|_| end)
-                };
-                let row = |rest: &[u8]| {
-                    let Some(end) = line_end(rest) else {
-                        return Ok(None);
-                    };
-                    let text = String::from_utf8_lossy(&rest[..end]);
-                    let step = text
-                        .trim_end()
-                        .split(',')
-                        .nth(at_step)
-                        .and_then(|v| v.parse().ok());
-                    Ok(step.map(|s| (end, s)))
-                };
-                continue_text(&path, header, step, row)?.0
-            }
-            // a fresh log (or a missing one continued) starts with its header
-            _ => {
-                let mut file = File::create(&path).at(&path)?;
-                file.write_all(format!("{}\n", plan.names.join(",")).as_bytes())
-                    .at(&path)?;
-                file
-            }
+        let at_step = plan.names.iter().position(|c| c == "step");
+        if after.is_some() && at_step.is_none() && path.exists() {
+            let reason = "a log continued after a restart needs a `step` column";
+            return Err(invalid("thermo columns", plan.names.join(","), reason));
+        }
+        let row = |rest: &[u8]| {
+            let Some(end) = line_end(rest) else {
+                return Ok(None);
+            };
+            let text = String::from_utf8_lossy(&rest[..end]);
+            let mut values = text.trim_end().split(',');
+            let step = values
+                .nth(at_step.unwrap_or(0))
+                .and_then(|v| v.parse().ok());
+            Ok(step.map(|s| (end, s)))
         };
-        Ok(Self::new(Some((file, path))))
+        // a fresh log (or a missing one continued) starts with its header
+        let header = format!("{}\n", plan.names.join(","));
+        let check = |bytes: &[u8]| plan.check_header(path, bytes);
+        Ok(Self::new(Some(TextFile::open(
+            path, after, &header, check, row,
+        )?)))
     }
 }
 
@@ -307,10 +284,7 @@ impl Format for LogFile {
     }
 
     fn flush(&mut self) -> Result<()> {
-        match &self.file {
-            Some((f, path)) => f.sync_all().at(path),
-            None => Ok(()),
-        }
+        self.file.as_ref().map_or(Ok(()), TextFile::sync)
     }
 }
 
@@ -328,19 +302,18 @@ impl<D: Dim> Writes<D> for LogFile {
     /// Compute and write the row of `s` (one write to the operating system).
     fn write(&mut self, plan: &LogPlan, s: &Snapshot<'_, D>) -> Result<()> {
         let row = plan.row(s)?;
-        self.line.clear();
-        for (k, (v, q)) in row.iter().zip(plan.quantities()).enumerate() {
-            if k > 0 {
-                self.line.push(',');
-            }
-            match q {
-                Quantity::Step => self.line.push_str(&s.step.to_string()),
-                _ => self.line.push_str(&format!("{v}")),
-            }
-        }
-        self.line.push('\n');
-        if let Some((f, path)) = self.file.as_mut() {
-            f.write_all(self.line.as_bytes()).at(path)?;
+        if let Some(f) = self.file.as_mut() {
+            f.write(|t| {
+                for (k, (v, q)) in row.iter().zip(plan.quantities()).enumerate() {
+                    let sep = if k > 0 { "," } else { "" };
+                    let _ = match q {
+                        Quantity::Step => write!(t, "{sep}{}", s.step),
+                        _ => write!(t, "{sep}{v}"),
+                    };
+                }
+                t.push('\n');
+                Ok(())
+            })?;
         }
         self.last = row;
         self.rows += 1;
@@ -412,11 +385,8 @@ impl ThermoLog {
     pub fn append(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
         let mut log = Self::planned(LogPlan::new(Some(path.clone()), columns, interval)?);
-        let bytes = std::fs::read(&path).at(&path)?;
-        log.plan
-            .check_header(&path, &bytes[..line_end(&bytes).unwrap_or(bytes.len())])?;
-        let file = OpenOptions::new().append(true).open(&path).at(&path)?;
-        log.file = Some(LogFile::new(Some((file, path))));
+        let file = TextFile::append(&path, |bytes| log.plan.check_header(&path, bytes))?;
+        log.file = Some(LogFile::new(Some(file)));
         Ok(log)
     }
 

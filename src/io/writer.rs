@@ -11,8 +11,8 @@ use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use crate::simulation::{Flow, Operation, Snapshot, Trigger};
 use std::fs::{File, OpenOptions};
-use std::io::{Seek, SeekFrom};
-use std::path::Path;
+use std::io::{Seek, SeekFrom, Write};
+use std::path::{Path, PathBuf};
 
 /// A file format of a [`Writer`]: its open file, and what its plan is.
 pub trait Format: Sized + Send + 'static {
@@ -167,30 +167,80 @@ pub(crate) fn check_output_path(name: &'static str, path: &Path) -> Result<()> {
     Err(crate::error::invalid(name, path.display(), reason))
 }
 
-/// The text file `path` of records opened to continue after step `step`: `header(bytes)`
-/// checks the file's header and returns its length; `record(rest)` reads the record at the
-/// start of `rest` as its length and step (`None` at the end of the records, or at a record a
-/// killed run left unfinished). The records up to the last of a step `<= step` are kept, the
-/// rest of the file is cut off, and the file is positioned at its end. Returns the file and the
-/// records kept.
-pub(crate) fn continue_text(
-    path: &Path,
-    header: impl FnOnce(&[u8]) -> Result<usize>,
-    step: u64,
-    mut record: impl FnMut(&[u8]) -> Result<Option<(usize, u64)>>,
-) -> Result<(File, u64)> {
-    let bytes = std::fs::read(path).at(path)?;
-    let (mut keep, mut kept) = (header(&bytes)?, 0);
-    while let Some((len, s)) = record(&bytes[keep..])? {
-        if s > step {
-            break;
+/// A text file of records (extended XYZ frames, thermo log rows), each handed to the
+/// operating system in one write, so a killed run leaves every record but the last whole.
+#[derive(Debug)]
+pub(crate) struct TextFile {
+    file: File,
+    path: PathBuf,
+    /// Records in the file.
+    pub(crate) records: u64,
+    text: String,
+}
+
+impl TextFile {
+    fn new(file: File, path: &Path, records: u64) -> Self {
+        let (path, text) = (path.to_path_buf(), String::new());
+        Self {
+            file,
+            path,
+            records,
+            text,
         }
-        (keep, kept) = (keep + len, kept + 1);
     }
-    let mut file = OpenOptions::new().write(true).open(path).at(path)?;
-    file.set_len(keep as u64).at(path)?;
-    file.seek(SeekFrom::End(0)).at(path)?;
-    Ok((file, kept))
+
+    /// The file `path`, created with `header`; or, with `after` and a file there, continued
+    /// after step `after`: `check(bytes)` checks the file's header and returns its length,
+    /// `record(rest)` reads the record at the start of `rest` as its length and step (`None`
+    /// at the end of the records, or at a record a killed run left unfinished). The records
+    /// up to the last of a step `<= after` are kept, the rest of the file is cut off.
+    pub(crate) fn open(
+        path: &Path,
+        after: Option<u64>,
+        header: &str,
+        check: impl FnOnce(&[u8]) -> Result<usize>,
+        mut record: impl FnMut(&[u8]) -> Result<Option<(usize, u64)>>,
+    ) -> Result<Self> {
+        let Some(step) = after.filter(|_| path.exists()) else {
+            let mut file = File::create(path).at(path)?;
+            file.write_all(header.as_bytes()).at(path)?;
+            return Ok(Self::new(file, path, 0));
+        };
+        let bytes = std::fs::read(path).at(path)?;
+        let (mut keep, mut kept) = (check(&bytes)?, 0);
+        while let Some((len, s)) = record(&bytes[keep..])? {
+            if s > step {
+                break;
+            }
+            (keep, kept) = (keep + len, kept + 1);
+        }
+        let mut file = OpenOptions::new().write(true).open(path).at(path)?;
+        file.set_len(keep as u64).at(path)?;
+        file.seek(SeekFrom::End(0)).at(path)?;
+        Ok(Self::new(file, path, kept))
+    }
+
+    /// The existing file `path` opened to add records after those it has; `check(bytes)`
+    /// checks its header.
+    pub(crate) fn append(path: &Path, check: impl FnOnce(&[u8]) -> Result<usize>) -> Result<Self> {
+        check(&std::fs::read(path).at(path)?)?;
+        let file = OpenOptions::new().append(true).open(path).at(path)?;
+        Ok(Self::new(file, path, 0))
+    }
+
+    /// Append the record `fill` writes (one write to the operating system).
+    pub(crate) fn write(&mut self, fill: impl FnOnce(&mut String) -> Result<()>) -> Result<()> {
+        self.text.clear();
+        fill(&mut self.text)?;
+        self.file.write_all(self.text.as_bytes()).at(&self.path)?;
+        self.records += 1;
+        Ok(())
+    }
+
+    /// Flush what was written to the disk.
+    pub(crate) fn sync(&self) -> Result<()> {
+        self.file.sync_all().at(&self.path)
+    }
 }
 
 /// The end of the line that starts `bytes` (after its `\n`), if it is complete.

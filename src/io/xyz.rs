@@ -18,7 +18,7 @@
 
 use super::frames::{by_id, Cell, Labels};
 use super::trajectory::TrajectoryPlan;
-use super::writer::{continue_text, incompatible, line_end, Format, Writer, Writes};
+use super::writer::{incompatible, line_end, Format, TextFile, Writer, Writes};
 use super::{malformed, At};
 use crate::boundary::Boundary;
 use crate::error::Result;
@@ -27,10 +27,8 @@ use crate::simulation::Snapshot;
 use crate::system::Particles;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::fs::File;
-use std::io::Write;
 use std::marker::PhantomData;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// The `Properties` of the frames written.
 pub const XYZ_PROPERTIES: &str = "species:S:1:pos:R:3:velo:R:3:id:I:1:body:I:1";
@@ -38,11 +36,8 @@ pub const XYZ_PROPERTIES: &str = "species:S:1:pos:R:3:velo:R:3:id:I:1:body:I:1";
 /// The open file of an [`XyzWriter`].
 #[derive(Debug)]
 pub struct XyzFile<D: Dim> {
-    file: File,
-    path: PathBuf,
+    file: TextFile,
     labels: Labels,
-    frames: u64,
-    text: String,
     _dim: PhantomData<D>,
 }
 
@@ -55,7 +50,7 @@ impl<D: Dim> Format for XyzFile<D> {
     }
 
     fn flush(&mut self) -> Result<()> {
-        self.file.sync_all().at(&self.path)
+        self.file.sync()
     }
 }
 
@@ -70,22 +65,12 @@ impl<D: Dim> Writes<D> for XyzFile<D> {
         s: Option<&Snapshot<'_, D>>,
     ) -> Result<Self> {
         let labels = plan.labels(s)?;
-        let path = plan.path.clone();
-        let (file, frames) = match after {
-            Some(step) if path.exists() => continue_text(
-                &path,
-                |_| Ok(0),
-                step,
-                |rest| frame_end(rest, step, &labels, &path),
-            )?,
-            _ => (File::create(&path).at(&path)?, 0),
-        };
+        let (path, step) = (&plan.path, after.unwrap_or(0));
+        let frame = |rest: &[u8]| frame_end(rest, step, &labels, path);
+        let file = TextFile::open(path, after, "", |_| Ok(0), frame)?;
         Ok(Self {
             file,
-            path,
             labels,
-            frames,
-            text: String::new(),
             _dim: PhantomData,
         })
     }
@@ -99,31 +84,26 @@ impl<D: Dim> Writes<D> for XyzFile<D> {
 /// one without `Step=`); an incompatible frame is one to keep (of a step `<= step`) of another
 /// particle count than `labels`.
 fn frame_end(rest: &[u8], step: u64, labels: &Labels, path: &Path) -> Result<Option<(usize, u64)>> {
-    let Some(count) = line_end(rest) else {
+    let line = |at: usize| {
+        line_end(&rest[at..]).map(|k| (at + k, String::from_utf8_lossy(&rest[at..at + k])))
+    };
+    let Some((count, n)) = line(0) else {
         return Ok(None);
     };
-    let Ok(n) = String::from_utf8_lossy(&rest[..count])
-        .trim()
-        .parse::<usize>()
-    else {
+    let (Ok(n), Some((mut end, comment))) = (n.trim().parse::<usize>(), line(count)) else {
         return Ok(None);
     };
-    let Some(comment) = line_end(&rest[count..]).map(|k| count + k) else {
-        return Ok(None);
-    };
-    let text = String::from_utf8_lossy(&rest[count..comment]);
-    let steps = text
+    let steps = comment
         .split_whitespace()
         .find_map(|t| t.strip_prefix("Step="));
     let Some(frame_step) = steps.and_then(|v| v.parse::<u64>().ok()) else {
         return Ok(None);
     };
-    let mut end = comment;
     for _ in 0..n {
-        let Some(k) = line_end(&rest[end..]) else {
+        let Some((next, _)) = line(end) else {
             return Ok(None);
         };
-        end += k;
+        end = next;
     }
     if frame_step <= step && n != labels.len() {
         let (expected, found) = (labels.len().to_string(), n.to_string());
@@ -143,28 +123,27 @@ impl<D: Dim> XyzFile<D> {
         b: &B,
     ) -> Result<()> {
         let n = p.len();
-        self.labels.check_len(n)?;
-        let t = &mut self.text;
-        t.clear();
+        let labels = &self.labels;
+        labels.check_len(n)?;
         let lattice = Cell::of::<D, B>(b)
             .vectors()
             .map(|r| r.map(|x| x.to_string()).join(" "));
         let pbc = if D::D == 3 { "T T T" } else { "T T F" };
-        let _ = writeln!(t, "{n}");
-        let _ = writeln!(
-            t,
-            "Lattice=\"{}\" Properties={XYZ_PROPERTIES} pbc=\"{pbc}\" Time={time} Step={step}",
-            lattice.join(" ")
-        );
-        for (id, (r, v)) in by_id(p, b, 0.0).into_iter().enumerate() {
-            let name = self.labels.type_name(id as u32).unwrap_or("X");
-            let body = self.labels.bodies()[id];
-            let [x, y, z, vx, vy, vz] = [r[0], r[1], r[2], v[0], v[1], v[2]];
-            let _ = writeln!(t, "{name} {x} {y} {z} {vx} {vy} {vz} {id} {body}");
-        }
-        self.file.write_all(t.as_bytes()).at(&self.path)?;
-        self.frames += 1;
-        Ok(())
+        self.file.write(|t| {
+            let _ = writeln!(t, "{n}");
+            let _ = writeln!(
+                t,
+                "Lattice=\"{}\" Properties={XYZ_PROPERTIES} pbc=\"{pbc}\" Time={time} Step={step}",
+                lattice.join(" ")
+            );
+            for (id, (r, v)) in by_id(p, b, 0.0).into_iter().enumerate() {
+                let name = labels.type_name(id as u32).unwrap_or("X");
+                let body = labels.bodies()[id];
+                let [x, y, z, vx, vy, vz] = [r[0], r[1], r[2], v[0], v[1], v[2]];
+                let _ = writeln!(t, "{name} {x} {y} {z} {vx} {vy} {vz} {id} {body}");
+            }
+            Ok(())
+        })
     }
 }
 
@@ -177,7 +156,7 @@ pub type XyzWriter<D> = Writer<XyzFile<D>>;
 impl<D: Dim> XyzWriter<D> {
     /// Frames in the file.
     pub fn n_frames(&self) -> u64 {
-        self.file.as_ref().map_or(0, |f| f.frames)
+        self.file.as_ref().map_or(0, |f| f.file.records)
     }
 
     /// Append the frame of `particles` in `boundary` at `step` and `time` (one write to the
