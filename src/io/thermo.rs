@@ -144,11 +144,14 @@ impl LogPlan {
     /// The plan of a log of `columns`, checked: rejects no columns and an unknown or repeated
     /// column name.
     fn new(path: Option<PathBuf>, columns: &[&str], interval: u64) -> Result<Self> {
-        let names: Vec<String> = columns.iter().map(|s| s.to_string()).collect();
+        let (names, interval) = (
+            columns.iter().map(|s| s.to_string()).collect(),
+            interval.max(1),
+        );
         let plan = Self {
             path,
             names,
-            interval: interval.max(1),
+            interval,
         };
         LogFile::check(&plan)?;
         Ok(plan)
@@ -161,15 +164,11 @@ impl LogPlan {
 
     /// The row of `s`. Rejects a `z` column in 2D.
     fn row<D: Dim>(&self, s: &Snapshot<'_, D>) -> Result<Vec<f64>> {
-        let needs_tensor = self
-            .quantities()
-            .any(|q| matches!(q, Quantity::Pressure | Quantity::Tensor(..)));
-        let tensor = if needs_tensor {
-            pressure_tensor(s.particles, s.boundary, s.measured)
-        } else {
-            [[0.0; 3]; 3]
-        };
         let (p, b) = (s.particles, s.boundary);
+        let mut tensor = [[0.0; 3]; 3];
+        if (self.quantities()).any(|q| matches!(q, Quantity::Pressure | Quantity::Tensor(..))) {
+            tensor = pressure_tensor(p, b, s.measured);
+        }
         let mut out = Vec::with_capacity(self.names.len());
         for (q, name) in self.quantities().zip(&self.names) {
             if q.axis() >= D::D {
@@ -250,9 +249,8 @@ impl LogFile {
         // a fresh log (or a missing one continued) starts with its header
         let header = format!("{}\n", plan.names.join(","));
         let check = |bytes: &[u8]| plan.check_header(path, bytes);
-        Ok(Self::new(Some(TextFile::open(
-            path, after, &header, check, row,
-        )?)))
+        let file = TextFile::open(path, after, &header, check, row)?;
+        Ok(Self::new(Some(file)))
     }
 }
 
@@ -334,24 +332,20 @@ impl ThermoLog {
     pub fn new(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
         let path = path.as_ref().to_path_buf();
         check_output_path("log", &path)?;
-        Ok(Self::planned(LogPlan::new(Some(path), columns, interval)?))
+        LogPlan::new(Some(path), columns, interval).map(Self::planned)
     }
 
     /// A log of [`DEFAULT_THERMO_COLUMNS`] that writes no file: its last row
     /// ([`Self::last`], [`Self::summary`]) and row count only.
     pub fn in_memory(interval: u64) -> Result<Self> {
-        Ok(Self::planned(LogPlan::new(
-            None,
-            DEFAULT_THERMO_COLUMNS,
-            interval,
-        )?))
+        LogPlan::new(None, DEFAULT_THERMO_COLUMNS, interval).map(Self::planned)
     }
 
     /// Create (or overwrite) the log `path` with columns `columns` (names of
     /// [`THERMO_COLUMNS`]), a row every `interval` steps (at least 1), and write the header,
     /// now. Rejects an unknown or repeated column name.
     pub fn create(path: impl AsRef<Path>, columns: &[&str], interval: u64) -> Result<Self> {
-        Self::opened_now(path, columns, interval, None)
+        Self::opened_now(path.as_ref(), columns, interval, None)
     }
 
     /// Continue the log `path` after step `step` (a run restarted from a checkpoint of that
@@ -366,16 +360,16 @@ impl ThermoLog {
         interval: u64,
         step: u64,
     ) -> Result<Self> {
-        Self::opened_now(path, columns, interval, Some(step))
+        Self::opened_now(path.as_ref(), columns, interval, Some(step))
     }
 
     fn opened_now(
-        path: impl AsRef<Path>,
+        path: &Path,
         columns: &[&str],
         interval: u64,
         after: Option<u64>,
     ) -> Result<Self> {
-        let mut log = Self::planned(LogPlan::new(Some(path.as_ref().into()), columns, interval)?);
+        let mut log = Self::planned(LogPlan::new(Some(path.into()), columns, interval)?);
         log.file = Some(LogFile::open_plan(&log.plan, after)?);
         Ok(log)
     }
@@ -407,10 +401,8 @@ impl ThermoLog {
 
     /// The values of the last row written.
     pub fn last(&self) -> Option<&[f64]> {
-        self.file
-            .as_ref()
-            .map(|f| f.last.as_slice())
-            .filter(|l| !l.is_empty())
+        let last = self.file.as_ref().map(|f| f.last.as_slice());
+        last.filter(|l| !l.is_empty())
     }
 
     /// The last row as `name value` pairs, for a progress line (`"kbt 1.0021 pressure
