@@ -39,7 +39,7 @@ pub use gsd::{
 pub use outputs::{crate_operations, run_path, Checkpointer, Outputs, Progress, TrajectoryFormat};
 pub use thermo::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
 pub use trajectory::{frame_log, GsdTrajectory, DEFAULT_TYPE_NAMES};
-pub use writer::{Format, Writer, Writes};
+pub use writer::{Format, Writer, WriterPlan, Writes};
 pub use xyz::{parse_xyz, read_xyz, XyzColumn, XyzFrame, XyzWriter};
 
 use crate::error::DpdError;

@@ -13,11 +13,15 @@
 //! # Restarts and the files already written
 //!
 //! A checkpoint holds every operation's state: the samplers' series, and the writers' paths,
-//! intervals and labels. Continued from it ([`Simulation::continue_from`], or
-//! [`Outputs::prepare`] with a restart file), the trajectory and the log the killed run wrote
-//! are continued after the checkpoint's step: frames and rows written after it (before the
-//! kill) are dropped, and the continued run appends exactly what the uninterrupted run wrote
-//! from there on. A file that is missing is created.
+//! intervals and labels. Continued from it, the trajectory and the log are continued after
+//! the checkpoint's step: frames and rows written after it (before the kill) are dropped, and
+//! the continued run appends exactly what the uninterrupted run wrote from there on. A file
+//! that is missing is created. Which files: a program that continues a run
+//! ([`Simulation::continue_from`], or [`Outputs::prepare`] with a restart file) gives each
+//! writer it attached the saved state but keeps the path it gave that writer (the same
+//! files, when it is started again with the same plan); [`Simulation::restore`], which
+//! re-creates the operations from the checkpoint alone, writes the files the checkpoint
+//! names.
 //!
 //! # Sweeps
 //!
@@ -273,7 +277,16 @@ impl<D: Dim> Operation<D> for Checkpointer {
         false
     }
 
-    crate::whole_state!();
+    fn save(&self) -> Result<Option<Vec<u8>>> {
+        super::encode(self).map(Some)
+    }
+
+    /// The saved interval, but the file this checkpointer names (a program that continues a
+    /// run writes its checkpoints where it says).
+    fn load(&mut self, bytes: &[u8], _step: u64) -> Result<()> {
+        self.every = decode::<Self>(bytes, "operation")?.every;
+        Ok(())
+    }
 
     fn act(&mut self, _s: &Snapshot<'_, D>) -> Result<Flow> {
         Ok(Flow::Checkpoint(self.path.clone()))

@@ -19,7 +19,9 @@
 //! The pressure and the potential energy come from the step's measured virial, which the
 //! simulation measures on the steps a log is due.
 
-use super::writer::{check_output_path, incompatible, line_end, Format, TextFile, Writer, Writes};
+use super::writer::{
+    check_output_path, incompatible, line_end, Format, TextFile, Writer, WriterPlan, Writes,
+};
 use crate::boundary::Boundary;
 use crate::error::{invalid, Result};
 use crate::geometry::{Dim, Vector};
@@ -140,6 +142,17 @@ pub struct LogPlan {
     interval: u64,
 }
 
+impl WriterPlan for LogPlan {
+    fn interval(&self) -> u64 {
+        self.interval
+    }
+
+    /// The path (none for a log kept in memory).
+    fn keep_own(&mut self, own: &Self) {
+        self.path = own.path.clone();
+    }
+}
+
 impl LogPlan {
     /// The plan of a log of `columns`, checked: rejects no columns and an unknown or repeated
     /// column name.
@@ -257,10 +270,6 @@ impl LogFile {
 impl Format for LogFile {
     const KIND: &'static str = "thermo-log";
     type Plan = LogPlan;
-
-    fn interval(plan: &LogPlan) -> u64 {
-        plan.interval
-    }
 
     fn check(plan: &LogPlan) -> Result<()> {
         if plan.names.is_empty() {

@@ -4,7 +4,7 @@
 
 use super::frames::{HoomdFrames, Labels};
 use super::gsd::{GsdFrame, GsdReader, GsdWriter, LogEntry};
-use super::writer::{check_output_path, Format, Writer, Writes};
+use super::writer::{check_output_path, Format, Writer, WriterPlan, Writes};
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::geometry::Dim;
@@ -47,6 +47,17 @@ pub struct TrajectoryPlan {
     /// GSD: flush every frame to the disk (not saved).
     #[serde(skip)]
     durable: bool,
+}
+
+impl WriterPlan for TrajectoryPlan {
+    fn interval(&self) -> u64 {
+        self.interval
+    }
+
+    /// The path, and whether every frame is flushed to the disk.
+    fn keep_own(&mut self, own: &Self) {
+        (self.path, self.durable) = (own.path.clone(), own.durable);
+    }
 }
 
 impl TrajectoryPlan {
@@ -137,10 +148,6 @@ pub struct GsdFile<D: Dim> {
 impl<D: Dim> Format for GsdFile<D> {
     const KIND: &'static str = "gsd";
     type Plan = TrajectoryPlan;
-
-    fn interval(plan: &TrajectoryPlan) -> u64 {
-        plan.interval
-    }
 
     fn flush(&mut self) -> Result<()> {
         self.writer.flush()

@@ -14,14 +14,24 @@ use std::fs::{File, OpenOptions};
 use std::io::{Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
+/// What a [`Writer`] is without its open file: what a checkpoint holds of it.
+pub trait WriterPlan:
+    Clone + std::fmt::Debug + Send + serde::Serialize + serde::de::DeserializeOwned
+{
+    /// Steps between two records.
+    fn interval(&self) -> u64;
+    /// Keep what of `own` is the program's rather than the run's: its file (and how it is
+    /// written). A program that continues a run ([`crate::simulation::Simulation::continue_from`])
+    /// takes the saved plan into the writer it attached, which keeps the path the program gave.
+    fn keep_own(&mut self, own: &Self);
+}
+
 /// A file format of a [`Writer`]: its open file, and what its plan is.
 pub trait Format: Sized + Send + 'static {
     /// The operation's kind ([`Operation::kind`]), by which a restore rebuilds it.
     const KIND: &'static str;
-    /// What the writer is without its open file: what a checkpoint holds of it.
-    type Plan: Clone + std::fmt::Debug + Send + serde::Serialize + serde::de::DeserializeOwned;
-    /// Steps between two records.
-    fn interval(plan: &Self::Plan) -> u64;
+    /// What the writer is without its open file.
+    type Plan: WriterPlan;
     /// Check a plan read back from a checkpoint (the checks its constructor makes).
     fn check(_plan: &Self::Plan) -> Result<()> {
         Ok(())
@@ -117,7 +127,7 @@ impl<F: Format> Writer<F> {
 
 impl<D: Dim, F: Writes<D>> Operation<D> for Writer<F> {
     fn trigger(&self) -> Trigger {
-        Trigger::every(F::interval(&self.plan))
+        Trigger::every(self.plan.interval())
     }
 
     fn kind(&self) -> &'static str {
@@ -145,8 +155,12 @@ impl<D: Dim, F: Writes<D>> Operation<D> for Writer<F> {
         encode(&self.plan).map(Some)
     }
 
+    /// The saved plan, but the file this writer names ([`WriterPlan::keep_own`]), continued after
+    /// step `step` when the run starts.
     fn load(&mut self, bytes: &[u8], step: u64) -> Result<()> {
-        *self = Self::from_saved(bytes, step)?;
+        let mut saved = Self::from_saved(bytes, step)?;
+        saved.plan.keep_own(&self.plan);
+        *self = saved;
         Ok(())
     }
 }

@@ -45,10 +45,6 @@ impl<D: Dim> Format for XyzFile<D> {
     const KIND: &'static str = "xyz";
     type Plan = TrajectoryPlan;
 
-    fn interval(plan: &TrajectoryPlan) -> u64 {
-        plan.interval
-    }
-
     fn flush(&mut self) -> Result<()> {
         self.file.sync()
     }

@@ -171,7 +171,8 @@ pub trait Operation<D: Dim>: Any + Send {
     }
 
     /// Take the state [`Self::save`] wrote, of a checkpoint written at step `step` (a writer
-    /// continues its file after that step).
+    /// continues its file after that step; the crate's writers keep their own path, the one
+    /// the program gave them).
     fn load(&mut self, _bytes: &[u8], _step: u64) -> Result<()> {
         Ok(())
     }

@@ -316,8 +316,10 @@ impl<D: Dim> Simulation<D> {
     /// named ([`DpdError::Incompatible`], `what` a dotted path such as
     /// `setup.force.dpd.coefficients.uniform.a`); then the particles, box, bodies, step count,
     /// neighbour list and measure are the saved ones, and each operation takes its saved state
-    /// (one of another kind under the same name is refused). Saved states no operation here
-    /// has wait for [`Self::attach`]. The continuation is the uninterrupted run, bit for bit,
+    /// (one of another kind under the same name is refused); the crate's writers and
+    /// checkpointer keep the files the program gave them ([`crate::io::WriterPlan::keep_own`]),
+    /// continued after the checkpoint's step. Saved states no operation here has wait for
+    /// [`Self::attach`]. The continuation is the uninterrupted run, bit for bit,
     /// on any thread count.
     pub fn continue_from(&mut self, path: impl AsRef<Path>) -> Result<()> {
         let c = Checkpoint::load(path)?;

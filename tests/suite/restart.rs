@@ -789,7 +789,8 @@ fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
     let mut second = fresh().threads(3).build().expect("build");
     second_plan.prepare(&mut second).expect("plan");
     assert_eq!(second.step_count(), 120);
-    // the saved trajectory waits for a writer of its name; the checkpointer continues as saved
+    // the saved trajectory waits for a writer of its name; the checkpointer continues with its
+    // saved interval, writing second.ckpt
     second
         .run_until(50)
         .expect("nothing left of the first phase");
@@ -1148,5 +1149,137 @@ fn operations_driven_by_hand_write_the_files_of_the_simulations_loop() {
     }
     let by_hand = Checkpoint::load(path("ckpt")).expect("by hand");
     assert!(state_sections(&by_hand) == state_sections(&observed));
+    std::fs::remove_dir_all(&dir).expect("clean");
+}
+
+/// Whose file a restarted writer writes: [`Simulation::continue_from`] gives each operation
+/// the program attached its saved state (interval, labels, columns, the step to continue
+/// after), but the writer keeps the path the program gave it, and so does one attached later
+/// under a saved name; [`Simulation::restore`], which re-creates the operations from the
+/// file alone, writes the files the checkpoint names. The files of the other run are not
+/// touched.
+#[test]
+fn continue_from_keeps_the_programs_paths_and_restore_the_saved_ones() {
+    use dpd_core::io::{Checkpointer, GsdTrajectory, ThermoLog, XyzWriter, DEFAULT_THERMO_COLUMNS};
+    let dir = scratch("whose-paths");
+    let b = LeesEdwards::<D2>::steady(8.0, 0.6).expect("box");
+    let p = fluid(&b, 4.0, 17);
+    let fresh = || {
+        SimulationBuilder::new(b, p.clone(), paper_force(1.0))
+            .threads(1)
+            .build()
+            .expect("build")
+    };
+    let file = |run: &str, ext: &str| dir.join(format!("{run}.{ext}"));
+    let read = |run: &str, ext: &str| std::fs::read(file(run, ext)).expect("file");
+    // the writers of run `run`, a frame every 20 steps, a row every 10, checkpoints every 50
+    let attach = |sim: &mut Simulation<D2>, run: &str, every: u64| {
+        sim.add(GsdTrajectory::<D2>::new(file(run, "gsd"), every).expect("gsd"));
+        sim.add(XyzWriter::<D2>::new(file(run, "xyz"), every).expect("xyz"));
+        sim.add(ThermoLog::new(file(run, "csv"), DEFAULT_THERMO_COLUMNS, every / 2).expect("log"));
+        sim.add(Checkpointer::new(file(run, "ckpt"), 5 * every / 2).expect("checkpointer"));
+    };
+    let paths = |sim: &Simulation<D2>| {
+        let gsd = sim
+            .find::<GsdTrajectory<D2>>("gsd")
+            .expect("gsd")
+            .path()
+            .to_path_buf();
+        let xyz = sim
+            .find::<XyzWriter<D2>>("xyz")
+            .map(|x| x.path().to_path_buf());
+        let log = sim
+            .find::<ThermoLog>("thermo-log")
+            .expect("log")
+            .path()
+            .map(Path::to_path_buf);
+        let ckpt = sim
+            .find::<Checkpointer>("checkpoint")
+            .expect("checkpointer");
+        (gsd, xyz, log, ckpt.path().to_path_buf())
+    };
+    let mut a = fresh();
+    attach(&mut a, "a", 20);
+    a.run(100).expect("run");
+    drop(a);
+    let exts = ["gsd", "xyz", "csv", "ckpt"];
+    let a_files: Vec<Vec<u8>> = exts.iter().map(|e| read("a", e)).collect();
+    let saved = Checkpoint::load(file("a", "ckpt")).expect("the checkpoint of step 100");
+
+    // continued by a program whose writers name other files (and another interval, which the
+    // saved state replaces)
+    let mut b = fresh();
+    attach(&mut b, "b", 40);
+    b.continue_from(file("a", "ckpt")).expect("continue");
+    assert_eq!(b.step_count(), 100);
+    let own = (
+        file("b", "gsd"),
+        Some(file("b", "xyz")),
+        Some(file("b", "csv")),
+        file("b", "ckpt"),
+    );
+    assert_eq!(
+        paths(&b),
+        own,
+        "the program's writers keep the program's files"
+    );
+    b.run(50).expect("run");
+    assert_eq!(paths(&b), own);
+    let after_b: Vec<Vec<u8>> = exts.iter().map(|e| read("a", e)).collect();
+    assert!(after_b == a_files, "the files of run a are not touched");
+    // the saved intervals: a frame at steps 120 and 140, rows every 10 steps from 110
+    assert_eq!(
+        GsdReader::open(file("b", "gsd")).expect("gsd").n_frames(),
+        2
+    );
+    let steps: Vec<String> = dpd_core::io::read_xyz(file("b", "xyz"))
+        .expect("xyz")
+        .iter()
+        .map(|f| f.info["Step"].clone())
+        .collect();
+    assert_eq!(steps, ["120", "140"]);
+    let log = String::from_utf8(read("b", "csv")).expect("log");
+    assert_eq!(
+        log.lines().count(),
+        1 + 5,
+        "a header and the rows of steps 110 to 150"
+    );
+    // the checkpoint at the end of the run is written where the program said, and names the
+    // program's files
+    let at_150 = Checkpoint::load(file("b", "ckpt")).expect("b's checkpoint");
+    let again = Simulation::<D2>::from_checkpoint(&at_150).expect("restore");
+    assert_eq!(again.step_count(), 150);
+    assert_eq!(paths(&again), own);
+
+    // a saved state that waits for a writer of its name: one attached later keeps its file
+    let mut c = fresh();
+    c.add(GsdTrajectory::<D2>::new(file("c", "gsd"), 20).expect("gsd"));
+    c.add(ThermoLog::new(file("c", "csv"), DEFAULT_THERMO_COLUMNS, 10).expect("log"));
+    c.add(Checkpointer::new(file("c", "ckpt"), 50).expect("checkpointer"));
+    c.continue_from_checkpoint(&saved).expect("continue");
+    assert_eq!(paths(&c).1, None, "the saved XYZ writer waits");
+    let xyz = XyzWriter::<D2>::new(file("c", "xyz"), 20).expect("xyz");
+    c.attach("xyz", dpd_core::simulation::Trigger::every(20), xyz)
+        .expect("attach");
+    assert_eq!(paths(&c).1, Some(file("c", "xyz")));
+
+    // restored from the file alone: the writers of the saved run, on its files
+    let mut restored = Simulation::<D2>::restore(file("a", "ckpt")).expect("restore");
+    let theirs = (
+        file("a", "gsd"),
+        Some(file("a", "xyz")),
+        Some(file("a", "csv")),
+        file("a", "ckpt"),
+    );
+    assert_eq!(paths(&restored), theirs, "a restore writes the saved files");
+    let b_files: Vec<Vec<u8>> = exts.iter().map(|e| read("b", e)).collect();
+    restored.run(50).expect("run");
+    assert_eq!(paths(&restored), theirs);
+    assert_eq!(
+        GsdReader::open(file("a", "gsd")).expect("gsd").n_frames(),
+        7
+    );
+    let after: Vec<Vec<u8>> = exts.iter().map(|e| read("b", e)).collect();
+    assert!(after == b_files, "the files of run b are not touched");
     std::fs::remove_dir_all(&dir).expect("clean");
 }
