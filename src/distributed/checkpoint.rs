@@ -152,11 +152,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// The whole state as a checkpoint in the serial format, every operation's state included
     /// (module docs), on rank 0 (`None` on the other ranks). Collective.
     pub fn to_checkpoint(&self) -> Result<Option<Checkpoint>> {
-        let (state, outcome) = match self.rank_state() {
-            Ok(s) => (s, Ok(())),
-            Err(e) => (Vec::new(), Err(e)),
-        };
-        self.comm.agree(outcome)?;
+        let state = self.comm.agree(self.rank_state())?;
         let measure = self.measured();
         let gathered = self.gather_state()?;
         let ranks = self.comm.gather_to_root(&state)?;

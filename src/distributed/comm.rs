@@ -93,18 +93,15 @@ impl Comm {
         sum
     }
 
-    /// Every rank returns an error when any rank has one: the failing rank its own, the
-    /// others one naming the first rank that failed (so that no rank is left waiting in a
-    /// collective for one that stopped).
-    pub(super) fn agree(&self, outcome: Result<()>) -> Result<()> {
+    /// `outcome` on every rank when no rank failed; else an error on every rank: the failing
+    /// rank its own, the others one naming the first rank that failed (so that no rank is
+    /// left waiting in a collective for one that stopped).
+    pub(super) fn agree<T>(&self, outcome: Result<T>) -> Result<T> {
         let flag = [if outcome.is_err() { 1.0 } else { 0.0 }];
         let all = self.all_gather(&flag);
-        match outcome {
-            Err(e) => Err(e),
-            Ok(()) => match all.iter().position(|&f| f != 0.0) {
-                None => Ok(()),
-                Some(r) => Err(failed_elsewhere(r)),
-            },
+        match (outcome, all.iter().position(|&f| f != 0.0)) {
+            (Ok(_), Some(r)) => Err(failed_elsewhere(r)),
+            (outcome, _) => outcome,
         }
     }
 

@@ -64,18 +64,13 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 force: p.force[k],
             });
         }
-        let bytes = outcome.and_then(|()| crate::io::encode(&mine));
-        let (bytes, outcome) = match bytes {
-            Ok(b) => (b, Ok(())),
-            Err(e) => (Vec::new(), Err(e)),
-        };
-        self.comm.agree(outcome)?;
+        let bytes = self
+            .comm
+            .agree(outcome.and_then(|()| crate::io::encode(&mine)))?;
         let parts = self.comm.gather_to_root(&bytes)?;
-        let placed = parts.map(|parts| self.place_by_id(&parts)).transpose();
         // rank 0's failure is every rank's: callers go on to other collectives
-        self.comm
-            .agree(placed.as_ref().map(|_| ()).map_err(Clone::clone))?;
-        placed
+        let placed = parts.map(|parts| self.place_by_id(&parts)).transpose();
+        self.comm.agree(placed)
     }
 
     /// Rank 0: the whole set in id order from every rank's [`Record`]s (`parts`, the bytes
@@ -141,19 +136,12 @@ impl<D: RigidDim> DistributedSimulation<D> {
             }
             crate::io::encode(&keyed)
         });
-        let (mine, outcome) = match mine {
-            Ok(b) => (b, Ok(())),
-            Err(e) => (Vec::new(), Err(e)),
-        };
-        self.comm.agree(outcome)?;
-        let parts = self.comm.gather_to_root(&mine)?;
+        let parts = self.comm.gather_to_root(&self.comm.agree(mine)?)?;
         let whole = match (particles, parts) {
             (Some(particles), Some(parts)) => self.assemble(particles, &parts).map(Some),
             _ => Ok(None),
         };
-        self.comm
-            .agree(whole.as_ref().map(|_| ()).map_err(Clone::clone))?;
-        whole
+        self.comm.agree(whole)
     }
 
     /// Rank 0: the serial list of the whole set, and the whole body set.
