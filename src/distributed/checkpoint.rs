@@ -160,9 +160,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
             (Some(g), Some(ranks)) => self.assemble_checkpoint(&g, ranks, &measure).map(Some),
             _ => Ok(None),
         };
-        self.comm
-            .agree(made.as_ref().map(|_| ()).map_err(Clone::clone))?;
-        made
+        self.comm.agree(made)
     }
 
     /// Write [`Self::to_checkpoint`] to `path` on rank 0, atomically
@@ -266,17 +264,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         };
         let mut sim = Self::new(comm, grid, builder)?;
         sim.take_own_state(c)?;
-        let saved: Vec<SavedOperation> = c.get("operations")?;
-        sim.ops.pending_step = step;
-        for s in saved {
-            match crate_operations::<D>(&s.kind, &s.state, step) {
-                Some(op) => {
-                    let op = op.map_err(|e| c.located(e))?;
-                    sim.push_restored(s.name, s.trigger, op);
-                }
-                None => sim.ops.pending.push(s),
-            }
-        }
+        sim.ops.restore(c, crate_operations::<D>, step)?;
         Ok(sim)
     }
 

@@ -8,29 +8,25 @@
 use super::domain::DistributedSimulation;
 use super::gather::Gathered;
 use crate::bodies::{BodyState, RigidDim};
-use crate::boundary::{Boundary, SimBox};
+use crate::boundary::Boundary;
 use crate::error::{DpdError, Result};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
-use crate::io::{
-    Checkpointer, GsdTrajectory, Outputs, Progress, ThermoLog, TrajectoryFormat, XyzWriter,
-    DEFAULT_THERMO_COLUMNS,
-};
+use crate::io::{Checkpointer, Outputs, Progress};
 use crate::parallel::Threads;
 use crate::rheology::RheologySampler;
-use crate::simulation::operations::{downcast, downcast_mut, Operations};
+use crate::simulation::operations::{downcast_mut, Entry, Operations};
 use crate::simulation::{Flow, Handle, Operation, Snapshot, Trigger};
-use crate::system::Particles;
 use std::any::Any;
 use std::path::PathBuf;
 
 /// An operation that acts on every rank of a [`DistributedSimulation`] from whole-box sums
 /// reduced over the ranks, without gathering the state: a sampler of temperatures and
 /// stresses, a conservation check. Every rank calls it at the same steps with its own share
-/// ([`RankView`]); its collectives ([`RankView::thermo`], [`RankView::sum_in_rank_order`])
-/// give every rank the same bits, so every rank's copy holds the same state. Call them on
-/// every rank alike (not after an early return on one rank only): a rank that skips a
-/// collective leaves the others waiting.
+/// ([`RankView`]); the collectives ([`DistributedSimulation::thermo`],
+/// [`DistributedSimulation::sum_in_rank_order`]) give every rank the same bits, so every
+/// rank's copy holds the same state. Call them on every rank alike (not after an early
+/// return on one rank only): a rank that skips a collective leaves the others waiting.
 ///
 /// A type that is both an [`Operation`] (its serial behaviour, from a [`Snapshot`]) and a
 /// `DistributedOperation` runs in one process and under MPI alike.
@@ -55,8 +51,9 @@ pub trait DistributedOperation<D: RigidDim>: Operation<D> {
     fn act_on_ranks(&mut self, view: &RankView<'_, D>) -> Result<Flow>;
 }
 
-/// What a [`DistributedOperation`] sees of a distributed run: the clock, this rank's share,
-/// and the whole-box reductions.
+/// What a [`DistributedOperation`] sees of a distributed run: the simulation itself (it
+/// dereferences to [`DistributedSimulation`]: the clock, this rank's share, the whole-box
+/// reductions), with the steps taken and the owned particles under names of their own.
 pub struct RankView<'a, D: RigidDim> {
     sim: &'a DistributedSimulation<D>,
 }
@@ -70,71 +67,23 @@ impl<D: RigidDim> std::fmt::Debug for RankView<'_, D> {
     }
 }
 
+impl<D: RigidDim> std::ops::Deref for RankView<'_, D> {
+    type Target = DistributedSimulation<D>;
+
+    fn deref(&self) -> &DistributedSimulation<D> {
+        self.sim
+    }
+}
+
 impl<'a, D: RigidDim> RankView<'a, D> {
     /// Steps taken.
     pub fn step(&self) -> u64 {
         self.sim.step_count()
     }
 
-    /// Simulated time.
-    pub fn time(&self) -> f64 {
-        self.sim.time()
-    }
-
-    /// The time step.
-    pub fn dt(&self) -> f64 {
-        self.sim.dt()
-    }
-
-    /// The box.
-    pub fn boundary(&self) -> &'a SimBox<D> {
-        self.sim.boundary()
-    }
-
-    /// This rank's index.
-    pub fn rank(&self) -> usize {
-        self.sim.rank()
-    }
-
-    /// Total number of particles.
-    pub fn n_particles(&self) -> usize {
-        self.sim.n_particles()
-    }
-
-    /// This rank's particles and halo copies ([`Self::is_owned`] tells them apart).
-    pub fn local_particles(&self) -> &'a Particles<D> {
-        self.sim.local_particles()
-    }
-
     /// Storage indices of the particles this rank owns, in storage order.
     pub fn owned(&self) -> Vec<usize> {
         self.sim.owned_indices()
-    }
-
-    /// True when this rank owns the particle with id `id`.
-    pub fn is_owned(&self, id: u32) -> bool {
-        self.sim.is_owned(id)
-    }
-
-    /// The bodies this rank owns.
-    pub fn local_bodies(&self) -> &'a dyn crate::bodies::BodyHooks<D> {
-        self.sim.local_bodies()
-    }
-
-    /// Whole-box temperature, pressure tensor, momentum and energy (collective;
-    /// [`DistributedSimulation::thermo`]).
-    pub fn thermo(&self) -> super::DistributedThermo<D> {
-        self.sim.thermo()
-    }
-
-    /// The whole box's measured virial and energy (collective).
-    pub fn measured(&self) -> VirialEnergy {
-        self.sim.measured()
-    }
-
-    /// The sum over the ranks of `values`, added in rank order (collective).
-    pub fn sum_in_rank_order(&self, values: &[f64]) -> Vec<f64> {
-        self.sim.sum_in_rank_order(values)
     }
 
     /// A snapshot of this rank's share: its particles and halo copies, its bodies (with no
@@ -362,16 +311,11 @@ fn fingerprint(bytes: &[u8]) -> f64 {
 }
 
 impl<D: RigidDim> DistributedSimulation<D> {
-    fn mode(&self, id: u64) -> Mode<D> {
-        self.modes
-            .iter()
-            .find(|(i, _)| *i == id)
-            .map_or(Mode::Root, |(_, m)| *m)
-    }
-
-    fn record_mode(&mut self, id: u64, mode: Mode<D>) {
-        self.modes.retain(|(i, _)| *i != id);
-        self.modes.push((id, mode));
+    /// How `e` acts: on every rank when attached by [`Self::attach_on_ranks`], else as its
+    /// type says ([`mode_of`]).
+    fn mode(&self, e: &Entry<D>) -> Mode<D> {
+        let attached = self.modes.iter().find(|(id, _)| *id == e.id);
+        attached.map_or_else(|| mode_of(&*e.op), |(_, m)| *m)
     }
 
     /// Add `op` with its own trigger ([`Operation::trigger`]) under a name made from its kind,
@@ -379,12 +323,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// every rank for the crate's sampler, checkpointer and progress callback (module docs of
     /// [`crate::distributed`]).
     pub fn add<T: Operation<D>>(&mut self, op: T) -> Handle<T> {
-        let name = self.ops.free_name(op.kind());
-        let trigger = op.trigger();
-        let mode = mode_of::<D>(&op);
-        let h = self.ops.push(name, trigger, op);
-        self.record_mode(h.id, mode);
-        h
+        self.ops.add(op)
     }
 
     /// Add `op` under `name` with `trigger`, acting as [`Self::add`] says. A saved state of
@@ -396,10 +335,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         trigger: Trigger,
         op: T,
     ) -> Result<Handle<T>> {
-        let mode = mode_of::<D>(&op);
-        let h = self.ops.insert(name.to_string(), trigger, op)?;
-        self.record_mode(h.id, mode);
-        Ok(h)
+        self.ops.insert(name.to_string(), trigger, op)
     }
 
     /// Add `op` under `name` with `trigger`, acting on every rank through its
@@ -412,110 +348,46 @@ impl<D: RigidDim> DistributedSimulation<D> {
         op: T,
     ) -> Result<Handle<T>> {
         let h = self.ops.insert(name.to_string(), trigger, op)?;
-        self.record_mode(h.id, every_rank::<D, T>());
+        self.modes.push((h.id, every_rank::<D, T>()));
         Ok(h)
     }
 
     /// The operation `handle` names. An operation that acts on rank 0 holds its results
     /// there only.
     pub fn operation<T: Operation<D>>(&self, handle: &Handle<T>) -> Result<&T> {
-        self.ops
-            .position(handle.id)
-            .and_then(|k| downcast::<D, T>(&*self.ops.entries[k].op))
-            .ok_or_else(|| missing_operation(handle.name()))
+        self.ops.get(handle)
     }
 
     /// The operation `handle` names, mutably.
     pub fn operation_mut<T: Operation<D>>(&mut self, handle: &Handle<T>) -> Result<&mut T> {
-        match self.ops.position(handle.id) {
-            Some(k) => downcast_mut::<D, T>(&mut *self.ops.entries[k].op)
-                .ok_or_else(|| missing_operation(handle.name())),
-            None => Err(missing_operation(handle.name())),
-        }
+        self.ops.get_mut(handle)
     }
 
     /// The operation of type `T` named `name` (one a restart re-attached).
     pub fn find<T: Operation<D>>(&self, name: &str) -> Option<&T> {
-        self.ops
-            .entries
-            .iter()
-            .find(|e| e.name == name)
-            .and_then(|e| downcast::<D, T>(&*e.op))
+        self.ops.find(name)
     }
 
     /// A handle to the operation of type `T` named `name`.
     pub fn handle<T: Operation<D>>(&self, name: &str) -> Option<Handle<T>> {
-        let e = self.ops.entries.iter().find(|e| e.name == name)?;
-        downcast::<D, T>(&*e.op)?;
-        Some(Handle {
-            id: e.id,
-            name: e.name.clone(),
-            kind: std::marker::PhantomData,
-        })
+        self.ops.handle(name)
     }
 
     /// Remove the operation `handle` names and hand it back.
     pub fn remove<T: Operation<D>>(&mut self, handle: Handle<T>) -> Result<T> {
-        let k = self
-            .ops
-            .position(handle.id)
-            .ok_or_else(|| missing_operation(handle.name()))?;
-        let e = self.ops.entries.remove(k);
-        self.modes.retain(|(i, _)| *i != handle.id);
-        let any: Box<dyn Any> = e.op;
-        any.downcast::<T>()
-            .map(|b| *b)
-            .map_err(|_| missing_operation(handle.name()))
+        self.ops.remove(handle)
     }
 
     /// The names and kinds of the operations, in the order they act.
     pub fn operation_names(&self) -> Vec<(String, &'static str)> {
-        self.ops
-            .entries
-            .iter()
-            .map(|e| (e.name.clone(), e.op.kind()))
-            .collect()
-    }
-
-    /// Put `op`, rebuilt by a registry from a checkpoint, among the operations.
-    pub(super) fn push_restored(
-        &mut self,
-        name: String,
-        trigger: Trigger,
-        op: Box<dyn Operation<D>>,
-    ) {
-        let mode = mode_of::<D>(&*op);
-        self.ops.push_boxed(name, trigger, op);
-        if let Some(id) = self.ops.entries.last().map(|e| e.id) {
-            self.record_mode(id, mode);
-        }
+        self.ops.names()
     }
 
     /// Attach the writers of `outputs` as [`Outputs::attach`] attaches them to a serial run
     /// (the trajectory, `thermo-log`, `checkpoint`): the trajectory and the log act on rank 0
     /// on the gathered state, the checkpointer on every rank.
     pub fn attach_outputs(&mut self, outputs: &Outputs) -> Result<()> {
-        if let Some(t) = &outputs.trajectory {
-            match TrajectoryFormat::of(t)? {
-                TrajectoryFormat::Gsd => {
-                    self.add(GsdTrajectory::<D>::new(t, outputs.trajectory_every)?);
-                }
-                TrajectoryFormat::Xyz => {
-                    self.add(XyzWriter::<D>::new(t, outputs.trajectory_every)?);
-                }
-            }
-        }
-        if let Some(l) = &outputs.log {
-            self.add(ThermoLog::new(
-                l,
-                DEFAULT_THERMO_COLUMNS,
-                outputs.log_every,
-            )?);
-        }
-        if let Some(c) = &outputs.checkpoint {
-            self.add(Checkpointer::new(c, outputs.checkpoint_every)?);
-        }
-        Ok(())
+        outputs.attach_to(&mut self.ops)
     }
 
     /// [`Self::attach_outputs`] and, with a restart file, [`Self::continue_from`] it: what
@@ -562,7 +434,10 @@ impl<D: RigidDim> DistributedSimulation<D> {
             return Ok(());
         }
         self.check_same_operations()?;
-        self.start_operations()?;
+        let all: Vec<usize> = (0..self.ops.entries.len()).collect();
+        if !all.is_empty() {
+            self.operate(&all, true)?;
+        }
         let result = self.steps_to(end, measure_all);
         let flushed = self.flush_operations();
         result.and(flushed)
@@ -574,7 +449,20 @@ impl<D: RigidDim> DistributedSimulation<D> {
             let last = next == end;
             let (any, measure) = self.ops.due(next, last);
             self.advance(measure || measure_all)?;
-            if any && self.act(last)? {
+            if !any {
+                continue;
+            }
+            let due: Vec<usize> = (0..self.ops.entries.len())
+                .filter(|&k| {
+                    let t = &self.ops.entries[k].trigger;
+                    t.due(next) || (last && t.at_end)
+                })
+                .collect();
+            let asked = self.operate(&due, false)?;
+            for path in &asked.checkpoints {
+                self.write_checkpoint(path)?;
+            }
+            if asked.stop {
                 break;
             }
         }
@@ -605,21 +493,63 @@ impl<D: RigidDim> DistributedSimulation<D> {
         Ok(())
     }
 
-    /// The whole state on rank 0 and the whole box's measure, when some operation of `due`
-    /// acts there (collective; every rank knows the modes).
-    fn gathered_for(
-        &self,
-        ops: &Operations<D>,
-        due: &[usize],
-    ) -> Result<Option<(Gathered<D>, VirialEnergy)>> {
+    /// The operations `due` (indices) start (`starting`: a run begins) or act after a step:
+    /// on rank 0 with a snapshot of the state gathered there when one of them acts there,
+    /// and on every rank through their hooks. A failure on any rank is every rank's once all
+    /// acted; what rank 0's asked of the loop is sent to every rank (collective).
+    fn operate(&mut self, due: &[usize], starting: bool) -> Result<Asked> {
+        let mut ops = std::mem::take(&mut self.ops);
+        let outcome = self.operate_on(&mut ops, due, starting);
+        self.ops = ops;
+        let asked = self.comm.agree(outcome)?;
+        // rank 0's word, so that every rank checkpoints and stops alike
+        let word = self
+            .comm
+            .broadcast_from_root(|| crate::io::encode(&asked))?;
+        crate::io::decode(&word, "the operations' requests")
+    }
+
+    fn operate_on(&self, ops: &mut Operations<D>, due: &[usize], starting: bool) -> Result<Asked> {
         let root_due = due
             .iter()
-            .any(|&k| matches!(self.mode(ops.entries[k].id), Mode::Root));
-        if !root_due {
-            return Ok(None);
+            .any(|&k| matches!(self.mode(&ops.entries[k]), Mode::Root));
+        let gathered = if root_due {
+            let measured = self.measured(); // collective, as the gather is
+            self.gather_state()?.map(|g| (g, measured))
+        } else {
+            None
+        };
+        let mut states = Vec::new();
+        if let Some((g, _)) = &gathered {
+            g.bodies.states(&self.boundary, &mut states);
         }
-        let measured = self.measured();
-        Ok(self.gather_state()?.map(|g| (g, measured)))
+        let view = RankView { sim: self };
+        let mut asked = Asked::default();
+        let mut outcome = Ok(());
+        for &k in due {
+            let e = &mut ops.entries[k];
+            let flow = match (self.mode(e), &gathered) {
+                (Mode::EveryRank { start, .. }, _) if starting => {
+                    start(&mut *e.op, &view).map(|()| Flow::Continue)
+                }
+                (Mode::EveryRank { act, .. }, _) => act(&mut *e.op, &view),
+                (Mode::Root, Some((g, m))) => {
+                    let snapshot = self.snapshot_of(g, m, &states);
+                    match starting {
+                        true => e.op.start(&snapshot).map(|()| Flow::Continue),
+                        false => e.op.act(&snapshot),
+                    }
+                }
+                (Mode::Root, None) => Ok(Flow::Continue),
+            };
+            // every operation still runs after a failure: the others' collectives must match
+            match flow {
+                Ok(f) => asked.add(f),
+                Err(e) if outcome.is_ok() => outcome = Err(e),
+                Err(_) => {}
+            }
+        }
+        outcome.map(|()| asked)
     }
 
     /// The snapshot rank 0's operations see of the gathered state.
@@ -645,96 +575,12 @@ impl<D: RigidDim> DistributedSimulation<D> {
         }
     }
 
-    /// Hand every operation the state at the start of a run.
-    fn start_operations(&mut self) -> Result<()> {
-        if self.ops.entries.is_empty() {
-            return Ok(());
-        }
-        let mut ops = std::mem::take(&mut self.ops);
-        let all: Vec<usize> = (0..ops.entries.len()).collect();
-        let outcome = self.start_with(&mut ops, &all);
-        self.ops = ops;
-        self.comm.agree(outcome)
-    }
-
-    fn start_with(&self, ops: &mut Operations<D>, all: &[usize]) -> Result<()> {
-        let gathered = self.gathered_for(ops, all)?;
-        let mut states = Vec::new();
-        if let Some((g, _)) = &gathered {
-            g.bodies.states(&self.boundary, &mut states);
-        }
-        let view = RankView { sim: self };
-        let mut outcome = Ok(());
-        for e in &mut ops.entries {
-            let done = match self.mode(e.id) {
-                Mode::EveryRank { start, .. } => start(&mut *e.op, &view),
-                Mode::Root => match &gathered {
-                    Some((g, m)) => e.op.start(&self.snapshot_of(g, m, &states)),
-                    None => Ok(()),
-                },
-            };
-            // every operation still runs after a failure: the others' collectives must match
-            if outcome.is_ok() {
-                outcome = done;
-            }
-        }
-        outcome
-    }
-
-    /// The operations due at this step act; returns whether one stopped the run.
-    fn act(&mut self, last: bool) -> Result<bool> {
-        let step = self.step;
-        let due: Vec<usize> = (0..self.ops.entries.len())
-            .filter(|&k| {
-                let t = &self.ops.entries[k].trigger;
-                t.due(step) || (last && t.at_end)
-            })
-            .collect();
-        let gathered = self.gathered_for(&self.ops, &due)?;
-        let mut states = Vec::new();
-        if let Some((g, _)) = &gathered {
-            g.bodies.states(&self.boundary, &mut states);
-        }
-        let mut ops = std::mem::take(&mut self.ops);
-        let mut asked = Asked::default();
-        let mut outcome = Ok(());
-        {
-            let view = RankView { sim: &*self };
-            for &k in &due {
-                let e = &mut ops.entries[k];
-                let flow = match self.mode(e.id) {
-                    Mode::EveryRank { act, .. } => act(&mut *e.op, &view),
-                    Mode::Root => match &gathered {
-                        Some((g, m)) => e.op.act(&self.snapshot_of(g, m, &states)),
-                        None => Ok(Flow::Continue),
-                    },
-                };
-                match flow {
-                    Ok(f) => asked.add(f),
-                    Err(e) if outcome.is_ok() => outcome = Err(e),
-                    Err(_) => {}
-                }
-            }
-        }
-        self.ops = ops;
-        self.comm.agree(outcome)?;
-        // rank 0's word, so that every rank checkpoints and stops alike
-        let word = self
-            .comm
-            .broadcast_from_root(|| crate::io::encode(&asked))?;
-        let asked: Asked = crate::io::decode(&word, "the operations' requests")?;
-        for path in &asked.checkpoints {
-            self.write_checkpoint(path)?;
-        }
-        Ok(asked.stop)
-    }
-
     /// Hand every operation's buffered output to the operating system: rank 0's operations
     /// and every rank's own.
     pub(super) fn flush_operations(&mut self) -> Result<()> {
         let root = self.rank() == 0;
         let mut outcome = Ok(());
-        let modes: Vec<Mode<D>> = self.ops.entries.iter().map(|e| self.mode(e.id)).collect();
+        let modes: Vec<Mode<D>> = self.ops.entries.iter().map(|e| self.mode(e)).collect();
         for (e, mode) in self.ops.entries.iter_mut().zip(modes) {
             if root || matches!(mode, Mode::EveryRank { .. }) {
                 let flushed = e.op.flush();
@@ -744,13 +590,5 @@ impl<D: RigidDim> DistributedSimulation<D> {
             }
         }
         self.comm.agree(outcome)
-    }
-}
-
-fn missing_operation(name: &str) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "operation",
-        value: format!("`{name}`"),
-        reason: "the simulation holds no operation of this name and type",
     }
 }

@@ -33,6 +33,7 @@ use super::xyz::XyzWriter;
 use crate::bodies::RigidDim;
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
+use crate::simulation::operations::Operations;
 use crate::simulation::{Flow, Operation, Simulation, Snapshot, Trigger};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -233,22 +234,27 @@ impl Outputs {
     /// (`checkpoint`, every `checkpoint_every` steps and at the end of every run). The
     /// restart file is [`Self::prepare`]'s.
     pub fn attach<D: Dim>(&self, sim: &mut Simulation<D>) -> Result<()> {
+        self.attach_to(&mut sim.ops)
+    }
+
+    /// [`Self::attach`] to a list of operations (a serial or a distributed run's).
+    pub(crate) fn attach_to<D: Dim>(&self, ops: &mut Operations<D>) -> Result<()> {
         self.validate_files()?;
         if let Some(t) = &self.trajectory {
             match TrajectoryFormat::of(t)? {
                 TrajectoryFormat::Gsd => {
-                    sim.add(GsdTrajectory::<D>::new(t, self.trajectory_every)?);
+                    ops.add(GsdTrajectory::<D>::new(t, self.trajectory_every)?);
                 }
                 TrajectoryFormat::Xyz => {
-                    sim.add(XyzWriter::<D>::new(t, self.trajectory_every)?);
+                    ops.add(XyzWriter::<D>::new(t, self.trajectory_every)?);
                 }
             }
         }
         if let Some(l) = &self.log {
-            sim.add(ThermoLog::new(l, DEFAULT_THERMO_COLUMNS, self.log_every)?);
+            ops.add(ThermoLog::new(l, DEFAULT_THERMO_COLUMNS, self.log_every)?);
         }
         if let Some(c) = &self.checkpoint {
-            sim.add(Checkpointer::new(c, self.checkpoint_every)?);
+            ops.add(Checkpointer::new(c, self.checkpoint_every)?);
         }
         Ok(())
     }

@@ -392,7 +392,7 @@ pub struct Simulation<D: Dim> {
     body_states: Vec<BodyState<D>>,
     /// Whether the neighbour skin is chosen at every build (for checkpoints).
     auto_skin: bool,
-    ops: Operations<D>,
+    pub(crate) ops: Operations<D>,
     description: Option<String>,
     interrupt: Option<Arc<AtomicBool>>,
 }
@@ -668,9 +668,7 @@ impl<D: Dim> Simulation<D> {
     /// Add `op` with its own trigger ([`Operation::trigger`]) under a name made from its kind
     /// (`rheology`, `rheology#2`, ...), after the operations already there.
     pub fn add<T: Operation<D>>(&mut self, op: T) -> Handle<T> {
-        let name = self.ops.free_name(op.kind());
-        let trigger = op.trigger();
-        self.ops.push(name, trigger, op)
+        self.ops.add(op)
     }
 
     /// Add `op` under `name` with `trigger`. A saved state of that name waiting from a restart
@@ -687,61 +685,32 @@ impl<D: Dim> Simulation<D> {
 
     /// The operation `handle` names.
     pub fn operation<T: Operation<D>>(&self, handle: &Handle<T>) -> Result<&T> {
-        self.ops
-            .position(handle.id)
-            .and_then(|k| operations::downcast::<D, T>(&*self.ops.entries[k].op))
-            .ok_or_else(|| missing_operation(handle.name()))
+        self.ops.get(handle)
     }
 
     /// The operation `handle` names, mutably.
     pub fn operation_mut<T: Operation<D>>(&mut self, handle: &Handle<T>) -> Result<&mut T> {
-        match self.ops.position(handle.id) {
-            Some(k) => operations::downcast_mut::<D, T>(&mut *self.ops.entries[k].op)
-                .ok_or_else(|| missing_operation(handle.name())),
-            None => Err(missing_operation(handle.name())),
-        }
+        self.ops.get_mut(handle)
     }
 
     /// The operation of type `T` named `name` (one a restart re-attached).
     pub fn find<T: Operation<D>>(&self, name: &str) -> Option<&T> {
-        self.ops
-            .entries
-            .iter()
-            .find(|e| e.name == name)
-            .and_then(|e| operations::downcast::<D, T>(&*e.op))
+        self.ops.find(name)
     }
 
     /// A handle to the operation of type `T` named `name`.
     pub fn handle<T: Operation<D>>(&self, name: &str) -> Option<Handle<T>> {
-        let e = self.ops.entries.iter().find(|e| e.name == name)?;
-        operations::downcast::<D, T>(&*e.op)?;
-        Some(Handle {
-            id: e.id,
-            name: e.name.clone(),
-            kind: std::marker::PhantomData,
-        })
+        self.ops.handle(name)
     }
 
     /// Remove the operation `handle` names and hand it back.
     pub fn remove<T: Operation<D>>(&mut self, handle: Handle<T>) -> Result<T> {
-        let k = self
-            .ops
-            .position(handle.id)
-            .ok_or_else(|| missing_operation(handle.name()))?;
-        let e = self.ops.entries.remove(k);
-        let any: Box<dyn std::any::Any> = e.op;
-        any.downcast::<T>()
-            .map(|b| *b)
-            .map_err(|_| missing_operation(handle.name()))
+        self.ops.remove(handle)
     }
 
     /// The names and kinds of the operations, in the order they act.
     pub fn operation_names(&self) -> Vec<(String, &'static str)> {
-        self.ops
-            .entries
-            .iter()
-            .map(|e| (e.name.clone(), e.op.kind()))
-            .collect()
+        self.ops.names()
     }
 
     /// The particles.
@@ -841,13 +810,5 @@ fn snapshot_of<D: Dim>(sim: &Simulation<D>) -> Snapshot<'_, D> {
         thermostat: sim.interactions.kernel().temperature(),
         threads: sim.step_threads(),
         pool: Some(&sim.pool),
-    }
-}
-
-fn missing_operation(name: &str) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "operation",
-        value: format!("`{name}`"),
-        reason: "the simulation holds no operation of this name and type",
     }
 }

@@ -335,6 +335,61 @@ impl<D: Dim> Operations<D> {
         self.entries.iter().position(|e| e.id == id)
     }
 
+    /// Add `op` with its own trigger under a name made from its kind ([`Self::free_name`]).
+    pub(crate) fn add<T: Operation<D>>(&mut self, op: T) -> Handle<T> {
+        let name = self.free_name(op.kind());
+        let trigger = op.trigger();
+        self.push(name, trigger, op)
+    }
+
+    /// The operation `handle` names.
+    pub(crate) fn get<T: Operation<D>>(&self, handle: &Handle<T>) -> Result<&T> {
+        self.position(handle.id)
+            .and_then(|k| downcast::<D, T>(&*self.entries[k].op))
+            .ok_or_else(|| missing(handle.name()))
+    }
+
+    /// The operation `handle` names, mutably.
+    pub(crate) fn get_mut<T: Operation<D>>(&mut self, handle: &Handle<T>) -> Result<&mut T> {
+        let k = self.position(handle.id);
+        k.and_then(|k| downcast_mut::<D, T>(&mut *self.entries[k].op))
+            .ok_or_else(|| missing(handle.name()))
+    }
+
+    /// The operation of type `T` named `name`.
+    pub(crate) fn find<T: Operation<D>>(&self, name: &str) -> Option<&T> {
+        let e = self.entries.iter().find(|e| e.name == name)?;
+        downcast::<D, T>(&*e.op)
+    }
+
+    /// A handle to the operation of type `T` named `name`.
+    pub(crate) fn handle<T: Operation<D>>(&self, name: &str) -> Option<Handle<T>> {
+        let e = self.entries.iter().find(|e| e.name == name)?;
+        downcast::<D, T>(&*e.op)?;
+        Some(Handle {
+            id: e.id,
+            name: e.name.clone(),
+            kind: PhantomData,
+        })
+    }
+
+    /// Remove the operation `handle` names and hand it back.
+    pub(crate) fn remove<T: Operation<D>>(&mut self, handle: Handle<T>) -> Result<T> {
+        let k = self
+            .position(handle.id)
+            .ok_or_else(|| missing(handle.name()))?;
+        let any: Box<dyn Any> = self.entries.remove(k).op;
+        any.downcast::<T>()
+            .map(|b| *b)
+            .map_err(|_| missing(handle.name()))
+    }
+
+    /// The names and kinds of the operations, in the order they act.
+    pub(crate) fn names(&self) -> Vec<(String, &'static str)> {
+        let named = self.entries.iter().map(|e| (e.name.clone(), e.op.kind()));
+        named.collect()
+    }
+
     /// Whether some operation acts at `step` (`last`: the run's last step), and whether one
     /// of those needs the virial measured.
     pub(crate) fn due(&self, step: u64, last: bool) -> (bool, bool) {
@@ -412,11 +467,38 @@ impl<D: Dim> Operations<D> {
         Ok(())
     }
 
+    /// Rebuild by `registry` the operations saved in `c` (a checkpoint of step `step`), after
+    /// those here; the states of kinds it does not know wait for [`Self::insert`].
+    pub(crate) fn restore(
+        &mut self,
+        c: &crate::io::Checkpoint,
+        registry: super::OperationRegistry<D>,
+        step: u64,
+    ) -> Result<()> {
+        let saved: Vec<SavedOperation> = c.get("operations")?;
+        self.pending_step = step;
+        for s in saved {
+            match registry(&s.kind, &s.state, step) {
+                Some(op) => self.push_boxed(s.name, s.trigger, op.map_err(|e| c.located(e))?),
+                None => self.pending.push(s),
+            }
+        }
+        Ok(())
+    }
+
     pub(crate) fn flush(&mut self) -> Result<()> {
         for e in &mut self.entries {
             e.op.flush()?;
         }
         Ok(())
+    }
+}
+
+fn missing(name: &str) -> DpdError {
+    DpdError::InvalidParameter {
+        name: "operation",
+        value: format!("`{name}`"),
+        reason: "the simulation holds no operation of this name and type",
     }
 }
 

@@ -296,17 +296,7 @@ impl<D: Dim> Simulation<D> {
         let builder = SimulationBuilder::from_checkpoint(c, bodies)?;
         let step = builder.resume.as_ref().map_or(0, |r| r.step);
         let mut sim = builder.build()?;
-        let saved: Vec<SavedOperation> = c.get("operations")?;
-        sim.ops.pending_step = step;
-        for s in saved {
-            match operations(&s.kind, &s.state, step) {
-                Some(op) => {
-                    let op = op.map_err(|e| located(c, e))?;
-                    sim.ops.push_boxed(s.name, s.trigger, op);
-                }
-                None => sim.ops.pending.push(s),
-            }
-        }
+        sim.ops.restore(c, operations, step)?;
         Ok(sim)
     }
 
