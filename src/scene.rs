@@ -44,6 +44,7 @@ use crate::bodies::{
     BodyHooks, BodyModel, LayoutKind, NoBodies, Placement, RigidDim, SuspensionSpec,
 };
 use crate::boundary::{BoundaryKind, LeesEdwards, Periodic, SimBox};
+use crate::error::invalid;
 use crate::error::{DpdError, Result};
 use crate::forces::DpdParams;
 use crate::geometry::{D2, D3};
@@ -298,14 +299,6 @@ impl Default for Scene {
     }
 }
 
-fn invalid(name: &'static str, value: impl std::fmt::Display, reason: &'static str) -> DpdError {
-    DpdError::InvalidParameter {
-        name,
-        value: value.to_string(),
-        reason,
-    }
-}
-
 fn check_positive(name: &'static str, x: f64) -> Result<()> {
     if x.is_finite() && x > 0.0 {
         Ok(())
@@ -357,17 +350,9 @@ impl Scene {
                         name: "phi",
                         value,
                         reason,
-                    } => DpdError::InvalidParameter {
-                        name: "bodies.fractions",
-                        value,
-                        reason,
-                    },
+                    } => invalid("bodies.fractions", value, reason),
                     DpdError::InvalidParameter { value, reason, .. } => {
-                        DpdError::InvalidParameter {
-                            name: "bodies.radius",
-                            value,
-                            reason,
-                        }
+                        invalid("bodies.radius", value, reason)
                     }
                     other => other,
                 })
@@ -553,8 +538,8 @@ impl Scene {
                 name,
                 value,
                 reason,
-            } => DpdError::InvalidParameter {
-                name: match name {
+            } => invalid(
+                match name {
                     "trajectory" => "output.trajectory",
                     "trajectory_every" => "output.trajectory_every",
                     "log" => "output.log",
@@ -565,15 +550,11 @@ impl Scene {
                 },
                 value,
                 reason,
-            },
+            ),
             other => other,
         })?;
         self.fluid.params().coefficients().map_err(|e| match e {
-            DpdError::InvalidParameter { value, reason, .. } => DpdError::InvalidParameter {
-                name: "fluid",
-                value,
-                reason,
-            },
+            DpdError::InvalidParameter { value, reason, .. } => invalid("fluid", value, reason),
             other => other,
         })?;
         Ok(())
@@ -587,8 +568,8 @@ impl Scene {
 
     /// Run the scene: one run per body count, each sampled by a [`RheologySampler`]; then,
     /// under Lees-Edwards, the relative viscosities against the run without bodies and the
-    /// dilute fit of the hydrodynamic radius. `progress` is told about each run's start and
-    /// the steps done (every 1,000).
+    /// dilute fit of the hydrodynamic radius; silently ([`Self::run_with`] writes files and
+    /// tells a progress callback).
     ///
     /// ```
     /// use dpd_core::scene::Scene;
@@ -597,17 +578,21 @@ impl Scene {
     /// scene.boundary.kind = "lees-edwards".parse()?;
     /// scene.boundary.shear_rate = 0.1;
     /// (scene.run.steps, scene.run.equilibrate, scene.run.blocks) = (100, 200, 2);
-    /// let report = scene.run(&|_| {})?;
+    /// let report = scene.run()?;
     /// let run = &report.runs[0];
     /// assert_eq!(run.n_particles, 400);
     /// assert!((run.kbt.mean - 1.0).abs() < 0.3 && run.viscosity.is_some());
     /// # Ok::<(), dpd_core::DpdError>(())
     /// ```
-    pub fn run(&self, progress: &ProgressFn) -> Result<SceneReport> {
-        self.run_with(&Outputs::default(), progress)
+    pub fn run(&self) -> Result<SceneReport> {
+        self.run_with(
+            &Outputs::default(),
+            &(Arc::new(|_: RunEvent<'_>| {}) as ProgressFn),
+        )
     }
 
-    /// [`Self::run`], writing the files of `outputs` (trajectory, thermo log, checkpoints;
+    /// [`Self::run`], telling `progress` about each run's start and the steps done (every
+    /// 1,000), writing the files of `outputs` (trajectory, thermo log, checkpoints;
     /// [`OutputSpec::plan`] is the scene's own) and, with a restart file, continuing the run
     /// saved there: the simulation, the samplers' series and the files continue where the
     /// checkpoint was written, so the report is the one of the uninterrupted run, bit for bit.
@@ -721,8 +706,7 @@ impl Scene {
             Periodic::<D>::cube(self.box_length)?.into()
         };
         let kbt = self.fluid.kbt;
-        let (mut particles, mut bodies): (Particles<D>, Box<dyn BodyHooks<D>>) = match &self.bodies
-        {
+        let (particles, bodies): (Particles<D>, Box<dyn BodyHooks<D>>) = match &self.bodies {
             None => (
                 Particles::random_fluid(&boundary, self.n_particles(), kbt, 1.0, seed)?,
                 Box::new(NoBodies),
@@ -743,10 +727,6 @@ impl Scene {
                 b.model.suspension(&spec, &boundary)?
             }
         };
-        if sheared {
-            particles.add_streaming_velocity(&boundary);
-            bodies.add_streaming_velocity(&boundary);
-        }
         let stiffness = self.bodies.as_ref().map_or(3000.0, |b| b.stiffness);
         let integrator = self.integrator.build::<D>(stiffness, 1.0, self.dt)?;
         let mut builder =
@@ -756,7 +736,8 @@ impl Scene {
                 .dt(self.dt)
                 .seed(seed)
                 .skin(self.skin)
-                .describe(self.run_description(n_bodies, seed));
+                .describe(self.run_description(n_bodies, seed))
+                .start_on_flow();
         if let Some(n) = self.threads {
             builder = builder.threads(n);
         }
@@ -877,7 +858,7 @@ impl Scene {
     }
 
     /// The description of the run of `n_bodies` bodies seeded `seed` that its checkpoints
-    /// hold ([`crate::io::Writers::describe`]): the scene without what does not change the
+    /// hold ([`crate::simulation::SimulationBuilder::describe`]): the scene without what does not change the
     /// numbers (threads) or is not the run's (the files).
     pub fn run_description(&self, n_bodies: usize, seed: u64) -> String {
         let scene = Scene {
@@ -1146,7 +1127,7 @@ fn excess_volume(dim: usize, g: &[(f64, f64)]) -> f64 {
 
 mod file {
     use super::Scene;
-    use crate::error::{DpdError, Result};
+    use crate::error::{invalid, DpdError, Result};
 
     /// The 1-based line of byte `offset` in `text`.
     fn line_of(text: &str, offset: usize) -> usize {
@@ -1265,11 +1246,8 @@ mod file {
 
         /// The scene as TOML text (which [`Scene::from_toml`] reads back).
         pub fn to_toml(&self) -> Result<String> {
-            toml::to_string(self).map_err(|e| DpdError::InvalidParameter {
-                name: "scene",
-                value: e.to_string(),
-                reason: "cannot be written as TOML",
-            })
+            toml::to_string(self)
+                .map_err(|e| invalid("scene", e.to_string(), "cannot be written as TOML"))
         }
     }
 }

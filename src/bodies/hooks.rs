@@ -3,6 +3,7 @@
 
 use super::constituents::{Constituents, MemberTable};
 use crate::boundary::{Boundary, SimBox};
+use crate::error::invalid;
 use crate::error::Result;
 use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Vect};
@@ -33,6 +34,7 @@ use std::fmt::Debug;
 ///
 /// ```
 /// use dpd_core::bodies::{add_virial, BodyHooks};
+/// use dpd_core::error::invalid;
 /// use dpd_core::forces::VirialEnergy;
 /// use dpd_core::prelude::*;
 /// use glam::DVec2;
@@ -47,8 +49,7 @@ use std::fmt::Debug;
 ///         boundary: &SimBox<D2>,
 ///         measure: Option<&mut VirialEnergy>,
 ///     ) -> Result<()> {
-///         let i = particles.index_of(0).ok_or(DpdError::InvalidParameter {
-///             name: "trap", value: "0".into(), reason: "no particle 0" })?;
+///         let i = particles.index_of(0).ok_or(invalid("trap", 0, "no particle 0"))?;
 ///         let d = boundary.minimum_image(particles.positions()[i] - self.anchor).0;
 ///         let f = -self.k * d;
 ///         particles.forces_mut()[i] += f;
@@ -64,7 +65,7 @@ use std::fmt::Debug;
 /// let force = PaperDpd::paper(1.0)?;
 /// let trap = Trap { anchor: DVec2::splat(3.0), k: 10.0 };
 /// let mut sim = SimulationBuilder::new(boundary, particles, force).bodies(trap).build()?;
-/// sim.run(100, &mut [])?;
+/// sim.run(100)?;
 /// # Ok::<(), dpd_core::DpdError>(())
 /// ```
 pub trait BodyHooks<D: Dim>: Debug + Send + Sync + CloneBodies<D> + Any {
@@ -83,11 +84,11 @@ pub trait BodyHooks<D: Dim>: Debug + Send + Sync + CloneBodies<D> + Any {
     /// The bodies' whole state, for a checkpoint ([`crate::io::encode`]). The default refuses:
     /// a body type that keeps state must save it for a restart to continue bit for bit.
     fn save(&self) -> Result<Vec<u8>> {
-        Err(crate::error::DpdError::InvalidParameter {
-            name: "bodies",
-            value: self.kind(),
-            reason: "this body type cannot be saved in a checkpoint (implement BodyHooks::save and load)",
-        })
+        Err(invalid(
+            "bodies",
+            self.kind(),
+            "this body type cannot be saved in a checkpoint (implement BodyHooks::save and load)",
+        ))
     }
 
     /// The ids of each body's particles, body by body (for writers that label particles by
@@ -98,11 +99,7 @@ pub trait BodyHooks<D: Dim>: Debug + Send + Sync + CloneBodies<D> + Any {
 
     /// Replace the state by one [`Self::save`] wrote.
     fn load(&mut self, _bytes: &[u8]) -> Result<()> {
-        Err(crate::error::DpdError::InvalidParameter {
-            name: "bodies",
-            value: self.kind(),
-            reason: "this body type cannot be restored from a checkpoint (implement BodyHooks::save and load)",
-        })
+        Err(invalid("bodies", self.kind(), "this body type cannot be restored from a checkpoint (implement BodyHooks::save and load)"))
     }
 
     /// Called once before the first force evaluation.

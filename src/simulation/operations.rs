@@ -6,7 +6,7 @@
 //! continues each where it stood.
 
 use super::Snapshot;
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, DpdError, Result};
 use crate::geometry::Dim;
 use std::any::Any;
 use std::marker::PhantomData;
@@ -310,11 +310,11 @@ impl<D: Dim> Operations<D> {
         mut op: T,
     ) -> Result<Handle<T>> {
         if self.entries.iter().any(|e| e.name == name) {
-            return Err(DpdError::InvalidParameter {
-                name: "operation",
-                value: format!("`{name}`"),
-                reason: "the simulation has an operation of this name already",
-            });
+            return Err(invalid(
+                "operation",
+                format!("`{name}`"),
+                "the simulation has an operation of this name already",
+            ));
         }
         if let Some(k) = self.pending.iter().position(|s| s.name == name) {
             let saved = self.pending.remove(k);
@@ -495,11 +495,11 @@ impl<D: Dim> Operations<D> {
 }
 
 fn missing(name: &str) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "operation",
-        value: format!("`{name}`"),
-        reason: "the simulation holds no operation of this name and type",
-    }
+    invalid(
+        "operation",
+        format!("`{name}`"),
+        "the simulation holds no operation of this name and type",
+    )
 }
 
 /// Downcast an operation to its type.
