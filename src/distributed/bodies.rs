@@ -7,7 +7,7 @@
 //! it left.
 
 use crate::bodies::{Bodies, Body, BodyHooks, FrozenColloid, NoBodies, RigidDim, SpringColloid};
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, DpdError, Result};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::Threads;
 use std::any::Any;
@@ -121,12 +121,12 @@ pub(super) fn body_set_mut<D: RigidDim>(
 
 /// The error of bodies the decomposition cannot hand from rank to rank.
 pub(super) fn not_distributed<D: Dim>(bodies: &dyn BodyHooks<D>) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "bodies",
-        value: bodies.kind(),
-        reason: "cannot be distributed (the ranks hand on spring-colloid and frozen-colloid \
+    invalid(
+        "bodies",
+        bodies.kind(),
+        "cannot be distributed (the ranks hand on spring-colloid and frozen-colloid \
                  bodies only)",
-    }
+    )
 }
 
 /// The largest distance of a body's particle from the body's centre among `set`'s bodies,

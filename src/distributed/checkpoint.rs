@@ -32,7 +32,7 @@ use super::gather::Gathered;
 use super::grid::RankGrid;
 use crate::bodies::{crate_bodies, RigidDim};
 use crate::boundary::{Boundary, SimBox};
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, DpdError, Result};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Vect, Vector};
 use crate::integrators::Integrator;
@@ -188,15 +188,13 @@ impl<D: RigidDim> DistributedSimulation<D> {
     ) -> Result<Checkpoint> {
         // the particles are in the cell order of the serial list built for them on rank 0,
         // which a serial restart rebuilds its list from
-        let list = g
-            .interactions
-            .list()
-            .state()
-            .ok_or(DpdError::InvalidParameter {
-                name: "neighbour list",
-                value: "never built".into(),
-                reason: "a checkpoint needs the list's last build",
-            })?;
+        let list = g.interactions.list().state().ok_or_else(|| {
+            invalid(
+                "neighbour list",
+                "never built",
+                "a checkpoint needs the list's last build",
+            )
+        })?;
         let mut c = SavedRun {
             setup: self.setup(),
             particles: &g.particles,

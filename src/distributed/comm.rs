@@ -5,7 +5,7 @@
 //! Every buffer handed to MPI has an allocation even when it is empty: an empty vector's
 //! dangling pointer is `0x1`, which MPI reads as `MPI_IN_PLACE`.
 
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, DpdError, Result};
 use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -29,11 +29,11 @@ impl std::fmt::Debug for Comm {
 
 /// The error the other ranks return when rank `r` failed.
 pub(super) fn failed_elsewhere(r: usize) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "rank",
-        value: r.to_string(),
-        reason: "failed in this step (its error is reported there)",
-    }
+    invalid(
+        "rank",
+        r,
+        "failed in this step (its error is reported there)",
+    )
 }
 
 /// A vector of `n` copies of `T::default()` with room for at least one (see the module docs).
@@ -140,11 +140,11 @@ impl Comm {
         let lengths = self.all_gather(&[mine.len() as f64]);
         let total: f64 = lengths.iter().sum();
         if total > Count::MAX as f64 {
-            return Err(DpdError::InvalidParameter {
-                name: "gathered items",
-                value: total.to_string(),
-                reason: "exceed the 2^31 - 1 one MPI gather carries",
-            });
+            return Err(invalid(
+                "gathered items",
+                total,
+                "exceed the 2^31 - 1 one MPI gather carries",
+            ));
         }
         let counts: Vec<Count> = lengths.iter().map(|&n| n as Count).collect();
         let root = self.comm.process_at_rank(0);
@@ -196,11 +196,8 @@ impl Comm {
         if len == u64::MAX {
             return Err(failed_elsewhere(0));
         }
-        let n = usize::try_from(len).map_err(|_| DpdError::InvalidParameter {
-            name: "broadcast length",
-            value: len.to_string(),
-            reason: "does not fit this machine",
-        })?;
+        let n = usize::try_from(len)
+            .map_err(|_| invalid("broadcast length", len, "does not fit this machine"))?;
         if self.rank != 0 {
             bytes = buffer(n);
         }

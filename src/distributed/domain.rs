@@ -8,7 +8,7 @@ use super::grid::RankGrid;
 use super::operations::Mode;
 use crate::bodies::{BodyHooks, RigidDim};
 use crate::boundary::{Boundary, SimBox};
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, DpdError, Result};
 use crate::forces::{Interactions, PairContext, PairKernel, Pass, VirialEnergy};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
 use crate::integrators::{all_forces, half_kick, kick_and_drift, GrootWarren, StepParts};
@@ -86,11 +86,13 @@ pub const DEFAULT_SKIN: f64 = 0.3;
 
 /// The Groot-Warren scheme `kind` names, or why it is not distributed.
 pub(super) fn groot_warren_of(kind: Option<IntegratorKind>, name: &str) -> Result<GrootWarren> {
-    let refuse = || DpdError::InvalidParameter {
-        name: "integrator",
-        value: name.into(),
-        reason: "is not distributed: under MPI only velocity-verlet and groot-warren[-LAMBDA] \
+    let refuse = || {
+        invalid(
+            "integrator",
+            name,
+            "is not distributed: under MPI only velocity-verlet and groot-warren[-LAMBDA] \
                  without tether substeps run (DPD-VV, Shardlow and TetherSplit run in one process)",
+        )
     };
     match kind {
         Some(IntegratorKind {
@@ -198,11 +200,11 @@ fn read_vec<D: Dim>(s: &[f64]) -> Vect<D> {
 
 /// The error of an id the decomposition lost track of.
 pub(super) fn lost(what: &'static str, id: u32) -> DpdError {
-    DpdError::InvalidParameter {
-        name: what,
-        value: id.to_string(),
-        reason: "is not held by this rank (the decomposition lost track of it)",
-    }
+    invalid(
+        what,
+        id,
+        "is not held by this rank (the decomposition lost track of it)",
+    )
 }
 
 impl Settings {
@@ -291,18 +293,18 @@ impl<D: RigidDim> DistributedSimulation<D> {
             None => RankGrid::choose(size, boundary.lengths(), rc + skin)?,
         };
         if grid.n_ranks() != size {
-            return Err(DpdError::InvalidParameter {
-                name: "rank grid",
-                value: format!("{:?}", grid.dims()),
-                reason: "must have as many domains as the communicator has ranks",
-            });
+            return Err(invalid(
+                "rank grid",
+                format!("{:?}", grid.dims()),
+                "must have as many domains as the communicator has ranks",
+            ));
         }
         if grid.lengths() != boundary.lengths() {
-            return Err(DpdError::InvalidParameter {
-                name: "rank grid",
-                value: format!("{}", grid.lengths()),
-                reason: "must be made for the box of the boundary",
-            });
+            return Err(invalid(
+                "rank grid",
+                grid.lengths(),
+                "must be made for the box of the boundary",
+            ));
         }
         boundary.check_range(rc + skin)?;
         let max_displacement = settings.max_displacement.unwrap_or(0.5 * rc);
@@ -444,11 +446,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
         };
         let total = self.comm.sum_in_rank_order(&[mine.pos.len() as f64])[0];
         if total != n_global as f64 {
-            return Err(DpdError::InvalidParameter {
-                name: "particles",
-                value: format!("{total} owned of {n_global}"),
-                reason: "every rank must be given the same whole set",
-            });
+            return Err(invalid(
+                "particles",
+                format!("{total} owned of {n_global}"),
+                "every rank must be given the same whole set",
+            ));
         }
         if let Some(r) = resume {
             let outcome = self.build_local(mine, false, false);
@@ -1103,11 +1105,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let n_owned = self.owned.iter().filter(|&&o| o == 1.0).count();
         let held = self.owned_indices().len();
         if held != n_owned {
-            outcome = Err(DpdError::InvalidParameter {
-                name: "owned particles",
-                value: format!("{held} held, {n_owned} marked"),
-                reason: "must agree (a particle is missing from this rank's storage)",
-            });
+            outcome = Err(invalid(
+                "owned particles",
+                format!("{held} held, {n_owned} marked"),
+                "must agree (a particle is missing from this rank's storage)",
+            ));
         }
         if self.rebuilt && outcome.is_ok() {
             // a body's particles go with the body: its centre is what must be here
@@ -1118,11 +1120,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 }
                 if let Some((r, _)) = p.wrapped(&self.boundary, k) {
                     if self.grid.owner(r) != rank {
-                        outcome = Err(DpdError::InvalidParameter {
-                            name: "particle id",
-                            value: p.id[k].to_string(),
-                            reason: "is owned by a rank whose domain does not hold it",
-                        });
+                        outcome = Err(invalid(
+                            "particle id",
+                            p.id[k],
+                            "is owned by a rank whose domain does not hold it",
+                        ));
                         break;
                     }
                 }
@@ -1136,11 +1138,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
                         .iter()
                         .all(|&id| self.is_owned(id) && self.particles.index_of(id).is_some());
                     if self.grid.owner(c) != rank || !members_here {
-                        outcome = Err(DpdError::InvalidParameter {
-                            name: "body",
-                            value: format!("centre {c}"),
-                            reason: "is held by a rank that does not hold its centre or particles",
-                        });
+                        outcome = Err(invalid(
+                            "body",
+                            format!("centre {c}"),
+                            "is held by a rank that does not hold its centre or particles",
+                        ));
                         break;
                     }
                 }

@@ -3,7 +3,7 @@
 
 use super::domain::{lost, DistributedSimulation};
 use crate::bodies::{BodyHooks, RigidDim};
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, Result};
 use crate::forces::Interactions;
 use crate::geometry::{Dim, Vect, Vector};
 use crate::system::{ParticleArrays, Particles, NO_GROUP};
@@ -94,11 +94,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
             for r in records {
                 let id = r.id as usize;
                 if id >= n || seen[id] {
-                    return Err(DpdError::InvalidParameter {
-                        name: "particle id",
-                        value: id.to_string(),
-                        reason: "is owned by two ranks (or is out of range)",
-                    });
+                    return Err(invalid(
+                        "particle id",
+                        id,
+                        "is owned by two ranks (or is out of range)",
+                    ));
                 }
                 seen[id] = true;
                 a.species[id] = r.species;
@@ -111,11 +111,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
             }
         }
         if let Some(id) = seen.iter().position(|&s| !s) {
-            return Err(DpdError::InvalidParameter {
-                name: "particle id",
-                value: id.to_string(),
-                reason: "is owned by no rank (lost in a migration)",
-            });
+            return Err(invalid(
+                "particle id",
+                id,
+                "is owned by no rank (lost in a migration)",
+            ));
         }
         Particles::from_arrays(a)
     }

@@ -3,7 +3,7 @@
 //!
 //! Pure geometry, without MPI, so that it is tested in every build.
 
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, Result};
 use crate::geometry::{Dim, Vect, Vector};
 
 /// A grid of `n_x x n_y (x n_z)` ranks over the box: rank `r` owns the brick of grid
@@ -21,11 +21,11 @@ impl<D: Dim> RankGrid<D> {
     /// box of side lengths `lengths`.
     pub fn new(dims: &[usize], lengths: Vect<D>) -> Result<Self> {
         if dims.len() != D::D || dims.contains(&0) {
-            return Err(DpdError::InvalidParameter {
-                name: "rank grid",
-                value: format!("{dims:?}"),
-                reason: "needs one positive count per axis of the box",
-            });
+            return Err(invalid(
+                "rank grid",
+                format!("{dims:?}"),
+                "needs one positive count per axis of the box",
+            ));
         }
         check_lengths::<D>(lengths)?;
         let mut d = [1; 3];
@@ -43,18 +43,10 @@ impl<D: Dim> RankGrid<D> {
     /// bricks.
     pub fn choose(n_ranks: usize, lengths: Vect<D>, halo: f64) -> Result<Self> {
         if n_ranks == 0 {
-            return Err(DpdError::InvalidParameter {
-                name: "ranks",
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
+            return Err(invalid("ranks", "0", "must be at least 1"));
         }
         if !(halo.is_finite() && halo >= 0.0) {
-            return Err(DpdError::InvalidParameter {
-                name: "halo",
-                value: halo.to_string(),
-                reason: "must be finite and >= 0",
-            });
+            return Err(invalid("halo", halo, "must be finite and >= 0"));
         }
         check_lengths::<D>(lengths)?;
         let mut best: Option<([usize; 3], f64)> = None;
@@ -80,11 +72,7 @@ impl<D: Dim> RankGrid<D> {
                 }
             }
         }
-        let (dims, _) = best.ok_or(DpdError::InvalidParameter {
-            name: "ranks",
-            value: n_ranks.to_string(),
-            reason: "has no rank grid",
-        })?;
+        let (dims, _) = best.ok_or_else(|| invalid("ranks", n_ranks, "has no rank grid"))?;
         Self::new(&dims[..D::D], lengths)
     }
 
@@ -214,11 +202,7 @@ impl<D: Dim> RankGrid<D> {
 
 fn check_lengths<D: Dim>(lengths: Vect<D>) -> Result<()> {
     if !(lengths.is_finite() && lengths.min_element() > 0.0) {
-        return Err(DpdError::InvalidParameter {
-            name: "box lengths",
-            value: format!("{lengths}"),
-            reason: "must be finite and > 0",
-        });
+        return Err(invalid("box lengths", lengths, "must be finite and > 0"));
     }
     Ok(())
 }

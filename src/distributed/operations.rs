@@ -9,7 +9,7 @@ use super::domain::DistributedSimulation;
 use super::gather::Gathered;
 use crate::bodies::{BodyState, RigidDim};
 use crate::boundary::Boundary;
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, DpdError, Result};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
 use crate::io::{Checkpointer, Outputs, Progress};
@@ -127,11 +127,7 @@ impl<D: RigidDim> Clone for Mode<D> {
 impl<D: RigidDim> Copy for Mode<D> {}
 
 fn wrong_type(name: &str) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "operation",
-        value: name.into(),
-        reason: "is not of the type it was attached as",
-    }
+    invalid("operation", name, "is not of the type it was attached as")
 }
 
 fn start_as<D: RigidDim, T: DistributedOperation<D>>(
@@ -484,11 +480,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
         ];
         let all = self.comm.all_gather(&mine);
         if all.chunks(2).any(|c| c != mine) {
-            return Err(DpdError::InvalidParameter {
-                name: "operations",
-                value: format!("{} on rank {}", listed.len(), self.rank()),
-                reason: "every rank must attach the same operations (names, kinds, triggers)",
-            });
+            return Err(invalid(
+                "operations",
+                format!("{} on rank {}", listed.len(), self.rank()),
+                "every rank must attach the same operations (names, kinds, triggers)",
+            ));
         }
         Ok(())
     }
