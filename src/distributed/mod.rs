@@ -55,12 +55,12 @@
 //!
 //! # The run and its operations
 //!
-//! A [`DistributedSimulation`] is made from the [`crate::simulation::SimulationBuilder`] of
-//! the serial run ([`DistributedSimulation::new`]) and runs with operations, as a serial
-//! [`crate::simulation::Simulation`] does: [`DistributedSimulation::run`] (or `run_until`) is
+//! A `DistributedSimulation` is made from the [`crate::simulation::SimulationBuilder`] of
+//! the serial run (`DistributedSimulation::new`) and runs with operations, as a serial
+//! [`crate::simulation::Simulation`] does: `DistributedSimulation::run` (or `run_until`) is
 //! its one loop, and a program attaches the same operations in one process and under MPI
 //! (`attach`, `add`; the files of an [`crate::io::Outputs`] plan with
-//! [`DistributedSimulation::prepare`]). Every rank holds the same operations (the loop checks
+//! `DistributedSimulation::prepare`). Every rank holds the same operations (the loop checks
 //! that the ranks agree on their names, kinds and triggers), so every rank knows the steps
 //! they act on. An operation acts in one of two ways:
 //!
@@ -73,15 +73,15 @@
 //!   measured virial (the ranks' shares summed in rank order), every body's state and the
 //!   whole body set. The
 //!   other ranks never call it (they open no file), and its results are on rank 0 only.
-//! - **On every rank, from reductions** ([`DistributedOperation`]), with no gather: the crate's
+//! - **On every rank, from reductions** (`DistributedOperation`), with no gather: the crate's
 //!   [`crate::rheology::RheologySampler`] (without a radial distribution) samples the whole-box
 //!   temperature, pressure tensor, the groups' temperatures, the velocity profile and the
 //!   bodies' temperatures from sums over each rank's own particles and bodies added in rank
 //!   order, so every rank holds the same series (the temperature and the tensor are
-//!   [`DistributedSimulation::thermo`]'s, the numbers the examples reported before); the
+//!   `DistributedSimulation::thermo`'s, the numbers the examples reported before); the
 //!   [`crate::io::Checkpointer`] asks for a checkpoint; [`crate::io::Progress`] tells every
 //!   rank's callback the step. `attach` takes these three this way by their type; a program's
-//!   own reduction is attached with [`DistributedSimulation::attach_on_ranks`].
+//!   own reduction is attached with `DistributedSimulation::attach_on_ranks`.
 //!
 //! What an operation asks of the loop ([`crate::simulation::Flow`]: a checkpoint, a stop) is
 //! rank 0's word, sent to every rank, so that all checkpoint and stop together. A failure of
@@ -96,10 +96,10 @@
 //!
 //! # Checkpoints
 //!
-//! [`DistributedSimulation::checkpoint`] writes, from rank 0, the serial checkpoint sections
+//! `DistributedSimulation::checkpoint` writes, from rank 0, the serial checkpoint sections
 //! (the state gathered there, through the code a serial run writes them with) with each
-//! rank's own state in one more section; [`DistributedSimulation::restore`] (from the file
-//! alone) and [`DistributedSimulation::continue_from`] (into a run built alike) continue it on
+//! rank's own state in one more section; `DistributedSimulation::restore` (from the file
+//! alone) and `DistributedSimulation::continue_from` (into a run built alike) continue it on
 //! any rank count, bit for bit on the rank count and grid that wrote it, and continue a serial
 //! run's checkpoint too. `docs/mpi.md` has the details.
 
