@@ -9,16 +9,15 @@ use super::domain::DistributedSimulation;
 use super::gather::Gathered;
 use crate::bodies::{BodyState, RigidDim};
 use crate::boundary::Boundary;
-use crate::error::{invalid, DpdError, Result};
+use crate::error::{invalid, Result};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
 use crate::io::{Checkpointer, Outputs, Progress};
 use crate::parallel::Threads;
 use crate::rheology::RheologySampler;
-use crate::simulation::operations::{downcast_mut, Entry, Operations};
+use crate::simulation::operations::{downcast_mut, Entry, Operations, Requests};
 use crate::simulation::{Flow, Handle, Operation, Snapshot, Trigger};
 use std::any::Any;
-use std::path::PathBuf;
 
 /// An operation that acts on every rank of a [`DistributedSimulation`] from whole-box sums
 /// reduced over the ranks, without gathering the state: a sampler of temperatures and
@@ -54,17 +53,9 @@ pub trait DistributedOperation<D: RigidDim>: Operation<D> {
 /// What a [`DistributedOperation`] sees of a distributed run: the simulation itself (it
 /// dereferences to [`DistributedSimulation`]: the clock, this rank's share, the whole-box
 /// reductions), with the steps taken and the owned particles under names of their own.
+#[derive(Debug)]
 pub struct RankView<'a, D: RigidDim> {
     sim: &'a DistributedSimulation<D>,
-}
-
-impl<D: RigidDim> std::fmt::Debug for RankView<'_, D> {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("RankView")
-            .field("step", &self.sim.step_count())
-            .field("rank", &self.sim.rank())
-            .finish_non_exhaustive()
-    }
 }
 
 impl<D: RigidDim> std::ops::Deref for RankView<'_, D> {
@@ -107,52 +98,40 @@ impl<'a, D: RigidDim> RankView<'a, D> {
     }
 }
 
-/// A [`DistributedOperation`]'s hooks behind a boxed [`Operation`].
-type StartFn<D> = fn(&mut dyn Operation<D>, &RankView<'_, D>) -> Result<()>;
-type ActFn<D> = fn(&mut dyn Operation<D>, &RankView<'_, D>) -> Result<Flow>;
+/// A [`DistributedOperation`]'s hooks behind a boxed [`Operation`]: its start (`true`) or
+/// its act.
+type Hooks<D> = fn(&mut dyn Operation<D>, &RankView<'_, D>, bool) -> Result<Flow>;
 
 /// How an operation of a distributed run acts.
+#[derive(Clone, Copy)]
 pub(super) enum Mode<D: RigidDim> {
     /// On rank 0, with a snapshot of the whole state gathered there.
     Root,
     /// On every rank, through its [`DistributedOperation`] hooks.
-    EveryRank { start: StartFn<D>, act: ActFn<D> },
+    EveryRank(Hooks<D>),
 }
 
-impl<D: RigidDim> Clone for Mode<D> {
-    fn clone(&self) -> Self {
-        *self
-    }
-}
-impl<D: RigidDim> Copy for Mode<D> {}
-
-fn wrong_type(name: &str) -> DpdError {
-    invalid("operation", name, "is not of the type it was attached as")
-}
-
-fn start_as<D: RigidDim, T: DistributedOperation<D>>(
+fn on_ranks<D: RigidDim, T: DistributedOperation<D>>(
     op: &mut dyn Operation<D>,
     view: &RankView<'_, D>,
-) -> Result<()> {
-    downcast_mut::<D, T>(op)
-        .ok_or_else(|| wrong_type(std::any::type_name::<T>()))?
-        .start_on_ranks(view)
-}
-
-fn act_as<D: RigidDim, T: DistributedOperation<D>>(
-    op: &mut dyn Operation<D>,
-    view: &RankView<'_, D>,
+    starting: bool,
 ) -> Result<Flow> {
-    downcast_mut::<D, T>(op)
-        .ok_or_else(|| wrong_type(std::any::type_name::<T>()))?
-        .act_on_ranks(view)
+    let Some(op) = downcast_mut::<D, T>(op) else {
+        let name = std::any::type_name::<T>();
+        return Err(invalid(
+            "operation",
+            name,
+            "is not of the type it was attached as",
+        ));
+    };
+    match starting {
+        true => op.start_on_ranks(view).map(|()| Flow::Continue),
+        false => op.act_on_ranks(view),
+    }
 }
 
 fn every_rank<D: RigidDim, T: DistributedOperation<D>>() -> Mode<D> {
-    Mode::EveryRank {
-        start: start_as::<D, T>,
-        act: act_as::<D, T>,
-    }
+    Mode::EveryRank(on_ranks::<D, T>)
 }
 
 /// How the crate's operations act under MPI: the sampler (without an RDF, whose pairs of
@@ -271,27 +250,6 @@ impl<D: RigidDim> DistributedOperation<D> for RheologySampler<D> {
             self.body_kbt.1.push(all[at + 1] / (n_rot * n_bodies));
         }
         Ok(Flow::Continue)
-    }
-}
-
-/// What rank 0's operations asked of the loop at one step, sent to every rank.
-#[derive(Default, serde::Serialize, serde::Deserialize)]
-struct Asked {
-    checkpoints: Vec<PathBuf>,
-    stop: bool,
-}
-
-impl Asked {
-    fn add(&mut self, flow: Flow) {
-        match flow {
-            Flow::Continue => {}
-            Flow::Checkpoint(path) => {
-                if !self.checkpoints.contains(&path) {
-                    self.checkpoints.push(path);
-                }
-            }
-            Flow::Stop => self.stop = true,
-        }
     }
 }
 
@@ -448,11 +406,9 @@ impl<D: RigidDim> DistributedSimulation<D> {
             if !any {
                 continue;
             }
-            let due: Vec<usize> = (0..self.ops.entries.len())
-                .filter(|&k| {
-                    let t = &self.ops.entries[k].trigger;
-                    t.due(next) || (last && t.at_end)
-                })
+            let entries = &self.ops.entries;
+            let due: Vec<usize> = (0..entries.len())
+                .filter(|&k| entries[k].trigger.acts(next, last))
                 .collect();
             let asked = self.operate(&due, false)?;
             for path in &asked.checkpoints {
@@ -493,7 +449,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// on rank 0 with a snapshot of the state gathered there when one of them acts there,
     /// and on every rank through their hooks. A failure on any rank is every rank's once all
     /// acted; what rank 0's asked of the loop is sent to every rank (collective).
-    fn operate(&mut self, due: &[usize], starting: bool) -> Result<Asked> {
+    fn operate(&mut self, due: &[usize], starting: bool) -> Result<Requests> {
         let mut ops = std::mem::take(&mut self.ops);
         let outcome = self.operate_on(&mut ops, due, starting);
         self.ops = ops;
@@ -505,7 +461,12 @@ impl<D: RigidDim> DistributedSimulation<D> {
         crate::io::decode(&word, "the operations' requests")
     }
 
-    fn operate_on(&self, ops: &mut Operations<D>, due: &[usize], starting: bool) -> Result<Asked> {
+    fn operate_on(
+        &self,
+        ops: &mut Operations<D>,
+        due: &[usize],
+        starting: bool,
+    ) -> Result<Requests> {
         let root_due = due
             .iter()
             .any(|&k| matches!(self.mode(&ops.entries[k]), Mode::Root));
@@ -520,15 +481,12 @@ impl<D: RigidDim> DistributedSimulation<D> {
             g.bodies.states(&self.boundary, &mut states);
         }
         let view = RankView { sim: self };
-        let mut asked = Asked::default();
+        let mut asked = Requests::default();
         let mut outcome = Ok(());
         for &k in due {
             let e = &mut ops.entries[k];
             let flow = match (self.mode(e), &gathered) {
-                (Mode::EveryRank { start, .. }, _) if starting => {
-                    start(&mut *e.op, &view).map(|()| Flow::Continue)
-                }
-                (Mode::EveryRank { act, .. }, _) => act(&mut *e.op, &view),
+                (Mode::EveryRank(hooks), _) => hooks(&mut *e.op, &view, starting),
                 (Mode::Root, Some((g, m))) => {
                     let snapshot = self.snapshot_of(g, m, &states);
                     match starting {
@@ -578,7 +536,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let mut outcome = Ok(());
         let modes: Vec<Mode<D>> = self.ops.entries.iter().map(|e| self.mode(e)).collect();
         for (e, mode) in self.ops.entries.iter_mut().zip(modes) {
-            if root || matches!(mode, Mode::EveryRank { .. }) {
+            if root || matches!(mode, Mode::EveryRank(_)) {
                 let flushed = e.op.flush();
                 if outcome.is_ok() {
                     outcome = flushed;

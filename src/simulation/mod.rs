@@ -650,30 +650,21 @@ impl<D: Dim> Simulation<D> {
     /// The operations due at this step act; returns whether one stopped the run.
     fn act(&mut self, last: bool) -> Result<bool> {
         let step = self.step;
-        let mut checkpoints = Vec::new();
-        let mut stop = false;
+        let mut asked = operations::Requests::default();
         let mut ops = std::mem::take(&mut self.ops);
         let snapshot = snapshot_of(self);
         let acted = ops.entries.iter_mut().try_for_each(|e| {
-            if e.trigger.due(step) || (last && e.trigger.at_end) {
-                match e.op.act(&snapshot)? {
-                    Flow::Continue => {}
-                    Flow::Checkpoint(path) => {
-                        if !checkpoints.contains(&path) {
-                            checkpoints.push(path);
-                        }
-                    }
-                    Flow::Stop => stop = true,
-                }
+            if e.trigger.acts(step, last) {
+                asked.add(e.op.act(&snapshot)?);
             }
             Ok(())
         });
         self.ops = ops;
         acted?;
-        for path in checkpoints {
-            self.write_checkpoint(&path)?;
+        for path in &asked.checkpoints {
+            self.write_checkpoint(path)?;
         }
-        Ok(stop)
+        Ok(asked.stop)
     }
 
     /// Stop the run at the next step boundary once `flag` is set (the flag is cleared when the

@@ -83,6 +83,11 @@ impl Trigger {
         (self.period > 0 && step > self.after && step % self.period == self.phase % self.period)
             || self.at.contains(&step)
     }
+
+    /// Whether it acts after step `step` of a run (`last`: the run's last step).
+    pub(crate) fn acts(&self, step: u64, last: bool) -> bool {
+        self.due(step) || (last && self.at_end)
+    }
 }
 
 /// What an operation asks of the loop after it acted.
@@ -95,6 +100,25 @@ pub enum Flow {
     Checkpoint(PathBuf),
     /// End the run after this step (the simulation stays usable at a step boundary).
     Stop,
+}
+
+/// What the operations of one step asked of the loop: the checkpoints to write (each file
+/// once, in the order first asked) and whether to stop.
+#[derive(Debug, Default, serde::Serialize, serde::Deserialize)]
+pub(crate) struct Requests {
+    pub(crate) checkpoints: Vec<PathBuf>,
+    pub(crate) stop: bool,
+}
+
+impl Requests {
+    pub(crate) fn add(&mut self, flow: Flow) {
+        match flow {
+            Flow::Continue => {}
+            Flow::Checkpoint(path) if self.checkpoints.contains(&path) => {}
+            Flow::Checkpoint(path) => self.checkpoints.push(path),
+            Flow::Stop => self.stop = true,
+        }
+    }
 }
 
 /// Something a simulation does at the steps its trigger names.
@@ -396,7 +420,7 @@ impl<D: Dim> Operations<D> {
         let mut any = false;
         let mut measure = false;
         for e in &self.entries {
-            if e.trigger.due(step) || (last && e.trigger.at_end) {
+            if e.trigger.acts(step, last) {
                 any = true;
                 measure |= e.op.needs_virial();
             }
