@@ -363,41 +363,31 @@ impl<D: RigidDim> DistributedSimulation<D> {
             decode(&state.particles, DISTRIBUTED_SECTION).map_err(located)?;
         let particles = Particles::from_arrays_in(arrays, self.n_global)
             .map_err(|e| malformed(source, e.to_string()))?;
-        if state.reference.len() != state.owned.len() {
-            return Err(malformed(
-                source,
-                format!(
-                    "{} reference positions for {} owned particles",
-                    state.reference.len(),
-                    state.owned.len()
-                ),
-            ));
-        }
         let size = self.comm.size();
-        if state.send_ids.len() != size || state.recv_ids.len() != size {
-            return Err(malformed(
-                source,
-                format!("halo lists not for {size} ranks"),
-            ));
+        fn unheld<'a, D: Dim>(
+            p: &Particles<D>,
+            ids: impl IntoIterator<Item = &'a u32>,
+        ) -> Option<u32> {
+            ids.into_iter()
+                .copied()
+                .find(|&id| p.index_of(id).is_none())
         }
-        let held = |id: &&u32| particles.index_of(**id).is_none();
-        if let Some(&id) = state.owned.iter().find(held) {
-            return Err(malformed(
-                source,
-                format!("owned particle {id} is not held"),
-            ));
-        }
-        if let Some(&id) = state
-            .send_ids
-            .iter()
-            .chain(&state.recv_ids)
-            .flatten()
-            .find(held)
-        {
-            return Err(malformed(source, format!("halo particle {id} is not held")));
-        }
-        if let Some(&id) = state.owned.iter().find(|&&id| id as usize >= self.n_global) {
-            return Err(malformed(source, format!("owned id {id} out of range")));
+        let halo = state.send_ids.iter().chain(&state.recv_ids).flatten();
+        let problem = if state.reference.len() != state.owned.len() {
+            let (r, o) = (state.reference.len(), state.owned.len());
+            Some(format!("{r} reference positions for {o} owned particles"))
+        } else if state.send_ids.len() != size || state.recv_ids.len() != size {
+            Some(format!("halo lists not for {size} ranks"))
+        } else if let Some(id) = unheld(&particles, &state.owned) {
+            Some(format!("owned particle {id} is not held"))
+        } else if let Some(id) = unheld(&particles, halo) {
+            Some(format!("halo particle {id} is not held"))
+        } else {
+            let out = state.owned.iter().find(|&&id| id as usize >= self.n_global);
+            out.map(|id| format!("owned id {id} out of range"))
+        };
+        if let Some(reason) = problem {
+            return Err(malformed(source, reason));
         }
         self.owned = vec![0.0; self.n_global];
         for (&id, &r) in state.owned.iter().zip(&state.reference) {
