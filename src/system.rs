@@ -395,7 +395,57 @@ impl<'de, D: Dim> serde::Deserialize<'de> for Particles<D> {
     }
 }
 
+impl<D: Dim> ParticleArrays<D> {
+    /// Append particle `k` of `p` at position `pos` with velocity `vel` and force `force`.
+    #[cfg(feature = "mpi")]
+    pub(crate) fn push_from(
+        &mut self,
+        p: &Particles<D>,
+        k: usize,
+        pos: Vect<D>,
+        vel: Vect<D>,
+        force: Vect<D>,
+    ) {
+        self.pos.push(pos);
+        self.vel.push(vel);
+        self.force.push(force);
+        self.mass.push(p.mass[k]);
+        self.inv_mass.push(p.inv_mass[k]);
+        self.species.push(p.species[k]);
+        self.id.push(p.id[k]);
+        self.group.push(p.group[k]);
+    }
+}
+
 impl<D: Dim> Particles<D> {
+    /// The arrays, taken out (`grouped` as it was).
+    #[cfg(feature = "mpi")]
+    pub(crate) fn into_arrays(self) -> ParticleArrays<D> {
+        ParticleArrays {
+            pos: self.pos,
+            vel: self.vel,
+            force: self.force,
+            mass: self.mass,
+            inv_mass: self.inv_mass,
+            species: self.species,
+            id: self.id,
+            group: self.group,
+            grouped: self.grouped,
+        }
+    }
+
+    /// Refuse a species index beyond the force's `n_species`.
+    pub(crate) fn check_species(&self, n_species: usize) -> Result<()> {
+        match self.species.iter().position(|&s| s as usize >= n_species) {
+            Some(k) => Err(DpdError::UnknownSpecies {
+                index: self.id[k] as usize,
+                species: self.species[k] as usize,
+                n_species,
+            }),
+            None => Ok(()),
+        }
+    }
+
     /// Particles from arrays in storage order, bit for bit as given. Rejects arrays of unequal
     /// lengths, ids that are not a permutation of `0..n`, a mass that is not finite and
     /// positive, an inverse mass or a position, velocity or force that is not finite (no valid

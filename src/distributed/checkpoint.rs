@@ -296,9 +296,9 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.boundary = boundary;
         let resume = Resumed {
             step: run.step,
-            runaway_reference: run.runaway_reference,
             measure,
         };
+        self.runaway_reference = run.runaway_reference;
         self.distribute(&particles, bodies, Some(resume))?;
         self.take_own_state(c)?;
         self.ops.load_saved(saved, run.step, c)

@@ -9,9 +9,9 @@ use super::operations::Mode;
 use crate::bodies::{BodyHooks, RigidDim};
 use crate::boundary::{Boundary, SimBox};
 use crate::error::{invalid, DpdError, Result};
-use crate::forces::{Interactions, PairContext, PairKernel, Pass, VirialEnergy};
+use crate::forces::{Interactions, PairContext, Pass, VirialEnergy};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
-use crate::integrators::{all_forces, half_kick, kick_and_drift, GrootWarren, StepParts};
+use crate::integrators::{all_forces, kick_and_drift, GrootWarren, StepParts};
 use crate::integrators::{IntegratorKind, Scheme, Tethers};
 use crate::noise::PairNoise;
 use crate::parallel::Threads;
@@ -111,7 +111,6 @@ pub(super) fn groot_warren_of(kind: Option<IntegratorKind>, name: &str) -> Resul
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Resumed {
     pub(super) step: u64,
-    pub(super) runaway_reference: f64,
     /// The whole box's last measured virial and energy.
     pub(super) measure: VirialEnergy,
 }
@@ -198,6 +197,15 @@ fn read_vec<D: Dim>(s: &[f64]) -> Vect<D> {
     Vect::<D>::from_fn(|a| s[a])
 }
 
+/// Drop the forces of the halo copies in `p` (`owned`: the ownership flags by id).
+fn zero_halo_forces<D: Dim>(p: &mut Particles<D>, owned: &[f64]) {
+    for k in 0..p.pos.len() {
+        if owned[p.id[k] as usize] != 1.0 {
+            p.force[k] = Vect::<D>::ZERO;
+        }
+    }
+}
+
 /// The error of an id the decomposition lost track of.
 pub(super) fn lost(what: &'static str, id: u32) -> DpdError {
     invalid(
@@ -209,17 +217,9 @@ pub(super) fn lost(what: &'static str, id: u32) -> DpdError {
 
 impl Settings {
     /// The settings of `builder`, checked (only Groot-Warren is distributed).
-    pub(super) fn of<D: RigidDim>(builder: &SimulationBuilder<D>) -> Result<Self> {
+    pub(super) fn of<D: RigidDim>(builder: &mut SimulationBuilder<D>) -> Result<Self> {
         let integrator = groot_warren_of(builder.integrator.kind(), &builder.integrator.name())?;
-        crate::error::positive("dt", builder.dt)?;
-        if let Some(s) = builder.skin {
-            crate::error::non_negative("skin", s)?;
-        }
-        if let Some(l) = builder.max_displacement {
-            if l != f64::INFINITY {
-                crate::error::positive("max_step_displacement", l)?;
-            }
-        }
+        builder.check_settings()?;
         let threads = match builder.threads {
             Some(n) => Threads::new(n)?,
             // one thread per rank unless asked: ranks usually fill the cores
@@ -254,38 +254,19 @@ impl<D: RigidDim> DistributedSimulation<D> {
     pub fn new(
         comm: SimpleCommunicator,
         grid: Option<RankGrid<D>>,
-        builder: SimulationBuilder<D>,
+        mut builder: SimulationBuilder<D>,
     ) -> Result<Self> {
-        let settings = Settings::of(&builder)?;
+        let settings = Settings::of(&mut builder)?;
         if body_set(&*builder.bodies).is_none() {
             return Err(not_distributed(&*builder.bodies));
         }
         let resume = builder.resume.as_ref().map(|r| Resumed {
             step: r.step,
-            runaway_reference: r.runaway_reference,
             measure: r.measure,
         });
-        let mut sim = Self::empty(
-            Comm::new(comm),
-            grid,
-            builder.boundary,
-            builder.kernel,
-            settings,
-        )?;
-        sim.distribute(&builder.particles, builder.bodies, resume)?;
-        Ok(sim)
-    }
-
-    /// A simulation holding nothing yet ([`Self::distribute`] fills it).
-    pub(super) fn empty(
-        comm: Comm,
-        grid: Option<RankGrid<D>>,
-        boundary: SimBox<D>,
-        kernel: Box<dyn PairKernel<D>>,
-        settings: Settings,
-    ) -> Result<Self> {
+        let runaway_reference = builder.runaway_reference();
+        let (comm, boundary, kernel) = (Comm::new(comm), builder.boundary, builder.kernel);
         let rc = kernel.cutoff();
-        crate::error::positive("r_c", rc)?;
         let skin = settings.skin.unwrap_or(DEFAULT_SKIN * rc);
         let size = comm.size();
         let grid = match grid {
@@ -310,7 +291,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let max_displacement = settings.max_displacement.unwrap_or(0.5 * rc);
         let mut interactions = Interactions::new(kernel, &boundary, skin)?;
         interactions.set_threads(settings.threads);
-        Ok(Self {
+        let mut sim = Self {
             grid,
             boundary,
             particles: Particles::new(),
@@ -320,7 +301,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
             settings,
             skin,
             max_displacement,
-            runaway_reference: 0.0,
+            runaway_reference,
             step: 0,
             n_global: 0,
             owned: Vec::new(),
@@ -335,7 +316,9 @@ impl<D: RigidDim> DistributedSimulation<D> {
             ops: Operations::default(),
             modes: Vec::new(),
             comm,
-        })
+        };
+        sim.distribute(&builder.particles, builder.bodies, resume)?;
+        Ok(sim)
     }
 
     /// Take this rank's share of the whole set `particles` and `bodies` (the same on every
@@ -352,18 +335,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     ) -> Result<()> {
         let (rank, size) = (self.comm.rank(), self.comm.size());
         let n_global = particles.len();
-        let n_species = self.interactions.kernel().n_species();
-        if let Some(k) = particles
-            .species
-            .iter()
-            .position(|&s| s as usize >= n_species)
-        {
-            return Err(DpdError::UnknownSpecies {
-                index: particles.id[k] as usize,
-                species: particles.species[k] as usize,
-                n_species,
-            });
-        }
+        particles.check_species(self.interactions.kernel().n_species())?;
         let threads = self.settings.threads;
         let Some(set) = body_set_mut(&mut *bodies) else {
             return Err(not_distributed(&*bodies));
@@ -400,17 +372,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 b => b as usize,
             };
             if to == rank {
-                mine.pos.push(r);
-                mine.vel.push(v);
-                mine.force.push(match resume {
-                    Some(_) => particles.force[k],
-                    None => Vect::<D>::ZERO,
-                });
-                mine.mass.push(particles.mass[k]);
-                mine.inv_mass.push(particles.inv_mass[k]);
-                mine.species.push(particles.species[k]);
-                mine.id.push(id);
-                mine.group.push(particles.group[k]);
+                let force = resume.map_or(Vect::<D>::ZERO, |_| particles.force[k]);
+                mine.push_from(particles, k, r, v, force);
                 owned[id as usize] = 1.0;
             }
         }
@@ -425,25 +388,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.stats = ExchangeStats::default();
         self.rebuilt = true;
         // a new list: nothing of a previous distribution is kept
-        let mut interactions = Interactions::new(
-            self.interactions.kernel().clone_kernel(),
-            &self.boundary,
-            self.skin,
-        )?;
-        interactions.set_threads(threads);
-        self.interactions = interactions;
+        self.interactions = self.fresh_interactions()?;
         self.step = resume.map_or(0, |r| r.step);
-        self.runaway_reference = match resume {
-            Some(r) => r.runaway_reference,
-            None => {
-                // what a serial build takes (the same whole set on every rank, the same bits)
-                let initial = crate::observe::kinetic_temperature(particles, &self.boundary);
-                match self.interactions.kernel().temperature() {
-                    Some(t) if t > 0.0 => t.max(initial),
-                    _ => initial,
-                }
-            }
-        };
         let total = self.comm.sum_in_rank_order(&[mine.pos.len() as f64])[0];
         if total != n_global as f64 {
             return Err(invalid(
@@ -473,7 +419,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 Pass::All,
                 true,
             )?;
-            self.zero_halo_forces();
+            zero_halo_forces(&mut self.particles, &self.owned);
             Ok(())
         });
         self.comm.agree(outcome)
@@ -622,17 +568,40 @@ impl<D: RigidDim> DistributedSimulation<D> {
     }
 
     /// The velocity the force evaluation uses for the particle at storage index `k`:
-    /// Groot-Warren's prediction `v + (lambda - 1/2) dt f / m`, or `v` itself when
-    /// `predicted` is false or `lambda = 1/2` (the same operations as [`GrootWarren`]'s step).
+    /// Groot-Warren's prediction ([`GrootWarren`]'s own), or `v` itself when `predicted` is
+    /// false or `lambda = 1/2`.
     fn force_velocity(&self, k: usize, predicted: bool) -> Vect<D> {
         let p = &self.particles;
-        let lambda = self.settings.integrator.lambda();
-        if predicted && lambda != 0.5 {
-            let extra = (lambda - 0.5) * self.settings.dt;
-            p.vel[k] + p.force[k] * (extra * p.inv_mass[k])
-        } else {
-            p.vel[k]
+        match self.settings.integrator.predictor::<D>(self.settings.dt) {
+            Some(predict) if predicted => predict(p.vel[k], p.force[k], p.inv_mass[k]),
+            _ => p.vel[k],
         }
+    }
+
+    /// The parts of this rank's state a step works on, and the ownership flags by id.
+    fn parts(&mut self, measure: bool) -> (StepParts<'_, D>, &[f64]) {
+        let parts = StepParts {
+            particles: &mut self.particles,
+            bodies: &mut *self.bodies,
+            boundary: &mut self.boundary,
+            interactions: &mut self.interactions,
+            noise: self.noise,
+            step: self.step,
+            dt: self.settings.dt,
+            measure,
+            max_displacement: self.max_displacement,
+            threads: self.settings.threads,
+            scratch: &mut self.scratch,
+        };
+        (parts, &self.owned)
+    }
+
+    /// A new list (never built) for the run's force, skin and threads.
+    pub(super) fn fresh_interactions(&self) -> Result<Interactions<D>> {
+        let kernel = self.interactions.kernel().clone_kernel();
+        let mut interactions = Interactions::new(kernel, &self.boundary, self.skin)?;
+        interactions.set_threads(self.settings.threads);
+        Ok(interactions)
     }
 
     /// Storage indices of the owned particles, in storage order.
@@ -693,14 +662,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 self.grid.owner(r)
             };
             if to == rank {
-                kept.pos.push(r);
-                kept.vel.push(v);
-                kept.force.push(p.force[k]);
-                kept.mass.push(p.mass[k]);
-                kept.inv_mass.push(p.inv_mass[k]);
-                kept.species.push(p.species[k]);
-                kept.id.push(id);
-                kept.group.push(p.group[k]);
+                kept.push_from(p, k, r, v, p.force[k]);
             } else {
                 let s = &mut send[to];
                 s.extend([id as f64, p.species[k] as f64, p.group[k] as f64, p.mass[k]]);
@@ -810,15 +772,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let bytes = 8 * send.iter().map(Vec::len).sum::<usize>();
         let (recv, counts) = self.comm.exchange(&send);
         let mut all = ParticleArrays::<D> {
-            pos: std::mem::take(&mut self.particles.pos),
-            vel: std::mem::take(&mut self.particles.vel),
-            force: std::mem::take(&mut self.particles.force),
-            mass: std::mem::take(&mut self.particles.mass),
-            inv_mass: std::mem::take(&mut self.particles.inv_mass),
-            species: std::mem::take(&mut self.particles.species),
-            id: std::mem::take(&mut self.particles.id),
-            group: std::mem::take(&mut self.particles.group),
             grouped: false,
+            ..std::mem::take(&mut self.particles).into_arrays()
         };
         for (k, &id) in all.id.iter().enumerate() {
             self.reference[id as usize] = all.pos[k];
@@ -920,40 +875,14 @@ impl<D: RigidDim> DistributedSimulation<D> {
         Ok(reach.is_nan() || reach >= self.skin)
     }
 
-    fn zero_halo_forces(&mut self) {
-        let p = &mut self.particles;
-        for k in 0..p.pos.len() {
-            if self.owned[p.id[k] as usize] != 1.0 {
-                p.force[k] = Vect::<D>::ZERO;
-            }
-        }
-    }
-
     /// Advance by one step of Groot-Warren velocity Verlet (no operations act). With
     /// `measure` the step's virial and energy are recorded.
     pub(super) fn advance(&mut self, measure: bool) -> Result<()> {
-        let dt = self.settings.dt;
         let next = self.step + 1;
-        let threads = self.settings.threads;
         if self.bodies.active() {
-            self.bodies.set_threads(threads);
+            self.bodies.set_threads(self.settings.threads);
         }
-        let drifted = {
-            let mut parts = StepParts {
-                particles: &mut self.particles,
-                bodies: &mut *self.bodies,
-                boundary: &mut self.boundary,
-                interactions: &mut self.interactions,
-                noise: self.noise,
-                step: self.step,
-                dt,
-                measure,
-                max_displacement: self.max_displacement,
-                threads,
-                scratch: &mut self.scratch,
-            };
-            kick_and_drift(&mut parts)
-        };
+        let drifted = kick_and_drift(&mut self.parts(measure).0);
         let stale = self.halos_stale(&drifted)?;
         drifted?;
         self.stats.bytes_sent_last_step = 0;
@@ -966,52 +895,14 @@ impl<D: RigidDim> DistributedSimulation<D> {
         } else {
             self.update_halo(true)
         };
-        let outcome = exchanged.and_then(|()| self.forces_and_kick(next, measure));
+        let gw = self.settings.integrator;
+        let outcome = exchanged.and_then(|()| {
+            let (mut parts, owned) = self.parts(measure);
+            gw.forces_and_kick(&mut parts, |p| zero_halo_forces(p, owned))
+        });
         self.comm.agree(outcome)?;
         self.stats.bytes_sent += self.stats.bytes_sent_last_step as u64;
         self.step = next;
-        Ok(())
-    }
-
-    /// The end of a step: the list, the forces (at the predicted velocities), the last half
-    /// kick.
-    fn forces_and_kick(&mut self, next: u64, measure: bool) -> Result<()> {
-        let dt = self.settings.dt;
-        self.interactions
-            .refresh(&mut self.particles, &self.boundary, next)?;
-        let lambda = self.settings.integrator.lambda();
-        let predicted = if lambda == 0.5 {
-            None
-        } else {
-            let extra = (lambda - 0.5) * dt;
-            let p = &self.particles;
-            self.scratch.clear();
-            self.scratch.extend(
-                p.vel
-                    .iter()
-                    .zip(&p.force)
-                    .zip(&p.inv_mass)
-                    .map(|((&v, &f), &im)| v + f * (extra * im)),
-            );
-            Some(self.scratch.as_slice())
-        };
-        let ctx = PairContext::new(self.noise, next, dt);
-        all_forces(
-            &mut self.interactions,
-            &mut *self.bodies,
-            &mut self.particles,
-            predicted,
-            &self.boundary,
-            &ctx,
-            Pass::All,
-            measure,
-        )?;
-        self.zero_halo_forces();
-        half_kick(&mut self.particles, dt, self.settings.threads);
-        if self.bodies.active() {
-            self.bodies
-                .after_kick(&mut self.particles, &self.boundary, dt)?;
-        }
         Ok(())
     }
 
@@ -1024,21 +915,19 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// The whole box's virial and energy of the last measured step: the ranks' shares summed
     /// in rank order (the same bits on every rank; collective).
     pub fn measured(&self) -> VirialEnergy {
-        let local = *self.interactions.measure();
-        let mut m = Vec::with_capacity(10);
-        for row in &local.virial {
-            m.extend_from_slice(row);
+        let local = self.interactions.measure();
+        let mine: Vec<f64> = local
+            .virial
+            .iter()
+            .flatten()
+            .chain([&local.energy])
+            .copied()
+            .collect();
+        let s = self.comm.sum_in_rank_order(&mine);
+        VirialEnergy {
+            virial: std::array::from_fn(|a| std::array::from_fn(|b| s[3 * a + b])),
+            energy: s[9],
         }
-        m.push(local.energy);
-        let sum = self.comm.sum_in_rank_order(&m);
-        let mut total = VirialEnergy::default();
-        for a in 0..3 {
-            for b in 0..3 {
-                total.virial[a][b] = sum[3 * a + b];
-            }
-        }
-        total.energy = sum[9];
-        total
     }
 
     /// Whole-box temperature, pressure tensor, momentum and energy (the virial and energy are

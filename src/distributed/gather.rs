@@ -146,12 +146,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// Rank 0: the serial list of the whole set, and the whole body set.
     fn assemble(&self, mut particles: Particles<D>, parts: &[Vec<u8>]) -> Result<Gathered<D>> {
-        let mut interactions = Interactions::new(
-            self.interactions.kernel().clone_kernel(),
-            &self.boundary,
-            self.skin,
-        )?;
-        interactions.set_threads(self.settings.threads);
+        let mut interactions = self.fresh_interactions()?;
         interactions.refresh(&mut particles, &self.boundary, self.step)?;
         Ok(Gathered {
             particles,

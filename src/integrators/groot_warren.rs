@@ -6,7 +6,8 @@ use super::{
 };
 use crate::error::{finite, Result};
 use crate::forces::{PairContext, Pass};
-use crate::geometry::Dim;
+use crate::geometry::{Dim, Vect};
+use crate::system::Particles;
 
 /// Groot and Warren's modified velocity Verlet (J. Chem. Phys. 107, 4423, 1997):
 ///
@@ -53,6 +54,61 @@ impl GrootWarren {
     /// The parameter `lambda`.
     pub fn lambda(&self) -> f64 {
         self.lambda
+    }
+
+    /// The velocity a step's forces use, `v~ = v + (lambda - 1/2) dt f / m` of the kicked
+    /// velocity `v`, as a function of `(v, f, 1/m)`; `None` at `lambda = 1/2`, where it is `v`.
+    pub(crate) fn predictor<D: Dim>(
+        &self,
+        dt: f64,
+    ) -> Option<impl Fn(Vect<D>, Vect<D>, f64) -> Vect<D>> {
+        let extra = (self.lambda - 0.5) * dt;
+        (self.lambda != 0.5).then_some(move |v: Vect<D>, f: Vect<D>, im: f64| v + f * (extra * im))
+    }
+
+    /// The step after [`kick_and_drift`]: the list, the forces at the predicted velocities,
+    /// `between` (where a distributed run drops its halo copies' forces), the last half kick.
+    pub(crate) fn forces_and_kick<D: Dim>(
+        &self,
+        s: &mut StepParts<'_, D>,
+        between: impl FnOnce(&mut Particles<D>),
+    ) -> Result<()> {
+        let (dt, next) = (s.dt, s.step + 1);
+        let p = &mut *s.particles;
+        s.interactions.refresh(p, s.boundary, next)?;
+        let predicted = match self.predictor::<D>(dt) {
+            None => None,
+            Some(predict) => {
+                s.scratch.clear();
+                let (v, f, im) = (&p.vel, &p.force, &p.inv_mass);
+                let each = v
+                    .iter()
+                    .zip(f)
+                    .zip(im)
+                    .map(|((&v, &f), &im)| predict(v, f, im));
+                s.scratch.extend(each);
+                Some(s.scratch.as_slice())
+            }
+        };
+        let ctx = PairContext::new(s.noise, next, dt);
+        let (measure, threads) = (s.measure, s.threads);
+        let (boundary, bodies) = (&*s.boundary, &mut *s.bodies);
+        all_forces(
+            s.interactions,
+            bodies,
+            p,
+            predicted,
+            boundary,
+            &ctx,
+            Pass::All,
+            measure,
+        )?;
+        between(p);
+        half_kick(p, dt, threads);
+        if bodies.active() {
+            bodies.after_kick(p, boundary, dt)?;
+        }
+        Ok(())
     }
 }
 
@@ -107,40 +163,7 @@ impl<D: Dim> Integrator<D> for GrootWarren {
     }
 
     fn step(&mut self, mut s: StepParts<'_, D>) -> Result<()> {
-        let dt = s.dt;
-        let next = s.step + 1;
         kick_and_drift(&mut s)?;
-        let p = &mut *s.particles;
-        s.interactions.refresh(p, s.boundary, next)?;
-        let predicted = if self.lambda == 0.5 {
-            None
-        } else {
-            let extra = (self.lambda - 0.5) * dt;
-            s.scratch.clear();
-            s.scratch.extend(
-                p.vel
-                    .iter()
-                    .zip(&p.force)
-                    .zip(&p.inv_mass)
-                    .map(|((&v, &f), &im)| v + f * (extra * im)),
-            );
-            Some(s.scratch.as_slice())
-        };
-        let ctx = PairContext::new(s.noise, next, dt);
-        all_forces(
-            s.interactions,
-            s.bodies,
-            p,
-            predicted,
-            s.boundary,
-            &ctx,
-            Pass::All,
-            s.measure,
-        )?;
-        half_kick(p, dt, s.threads);
-        if s.bodies.active() {
-            s.bodies.after_kick(p, s.boundary, dt)?;
-        }
-        Ok(())
+        self.forces_and_kick(&mut s, |_| {})
     }
 }

@@ -256,8 +256,9 @@ impl<D: Dim> SimulationBuilder<D> {
         self
     }
 
-    /// Check everything and compute the initial forces.
-    pub fn build(mut self) -> Result<Simulation<D>> {
+    /// The checks of the settings every run makes (a distributed one too), and the flow added
+    /// to a new run started on it ([`Self::start_on_flow`]); returns the first skin.
+    pub(crate) fn check_settings(&mut self) -> Result<f64> {
         positive("dt", self.dt)?;
         if self.on_flow && self.resume.is_none() {
             self.particles.add_streaming_velocity(&self.boundary);
@@ -282,6 +283,27 @@ impl<D: Dim> SimulationBuilder<D> {
                 "must be > 1 (f64::INFINITY switches the check off)",
             ));
         }
+        Ok(skin)
+    }
+
+    /// The reference temperature of the runaway check: the saved run's (not the temperature
+    /// at a restart), else the larger of the thermostat's and the particles' (a run may start
+    /// hotter than its thermostat, a quench).
+    pub(crate) fn runaway_reference(&self) -> f64 {
+        if let Some(r) = &self.resume {
+            return r.runaway_reference;
+        }
+        let initial = crate::observe::kinetic_temperature(&self.particles, &self.boundary);
+        match self.kernel.temperature() {
+            Some(t) if t > 0.0 => t.max(initial),
+            _ => initial,
+        }
+    }
+
+    /// Check everything and compute the initial forces.
+    pub fn build(mut self) -> Result<Simulation<D>> {
+        let skin = self.check_settings()?;
+        let rc = self.kernel.cutoff();
         self.boundary.check_range(rc + skin)?;
         match &self.resume {
             // between list builds a position may stand outside the box
@@ -290,24 +312,8 @@ impl<D: Dim> SimulationBuilder<D> {
             }
             None => self.particles.check_inside(&self.boundary)?,
         }
-        let n_species = self.kernel.n_species();
-        for (k, &s) in self.particles.species.iter().enumerate() {
-            if s as usize >= n_species {
-                return Err(DpdError::UnknownSpecies {
-                    index: self.particles.id[k] as usize,
-                    species: s as usize,
-                    n_species,
-                });
-            }
-        }
-        // a run may start hotter than its thermostat (a quench): the larger one is the scale
-        let initial = crate::observe::kinetic_temperature(&self.particles, &self.boundary);
-        let reference = match (&self.resume, self.kernel.temperature()) {
-            // the saved run's reference, not the temperature at the restart
-            (Some(r), _) => r.runaway_reference,
-            (None, Some(t)) if t > 0.0 => t.max(initial),
-            (None, _) => initial,
-        };
+        self.particles.check_species(self.kernel.n_species())?;
+        let reference = self.runaway_reference();
         let dof = D::D as f64 * (self.particles.len().max(2) - 1) as f64;
         // the check compares twice the kinetic energy with this bound
         let runaway_bound = if reference > 0.0 && self.runaway.is_finite() {
