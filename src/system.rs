@@ -342,7 +342,7 @@ fn next_version() -> u64 {
 
 /// Every array of [`Particles`] in storage order: what a checkpoint holds of them (read back
 /// through [`Particles::from_arrays`], which checks it).
-#[derive(Clone, Debug, Default, serde::Deserialize)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 #[serde(bound = "")]
 pub(crate) struct ParticleArrays<D: Dim> {
     pub(crate) pos: Vec<Vect<D>>,

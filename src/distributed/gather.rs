@@ -8,21 +8,6 @@ use crate::forces::Interactions;
 use crate::geometry::{Dim, Vect, Vector};
 use crate::system::{ParticleArrays, Particles, NO_GROUP};
 
-/// One owned particle as it travels to rank 0 (for frames, checkpoints and comparisons):
-/// position wrapped into the box, with the velocity shift of the wrap.
-#[derive(serde::Serialize, serde::Deserialize)]
-#[serde(bound = "")]
-struct Record<D: Dim> {
-    id: u32,
-    species: u16,
-    group: u32,
-    mass: f64,
-    inv_mass: f64,
-    pos: Vect<D>,
-    vel: Vect<D>,
-    force: Vect<D>,
-}
-
 /// The whole state gathered on rank 0: every particle, sorted into the cell order of a
 /// serial neighbour list built for them there, that list, and the whole body set.
 pub(super) struct Gathered<D: Dim> {
@@ -42,27 +27,18 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.gather_particles()
     }
 
-    /// The one gather of the particles (see [`Self::gather`]): each rank's owned particles as
-    /// [`Record`]s, placed by id on rank 0.
+    /// The one gather of the particles (see [`Self::gather`]): each rank's owned particles,
+    /// wrapped, placed by id on rank 0.
     pub(super) fn gather_particles(&self) -> Result<Option<Particles<D>>> {
         let p = &self.particles;
-        let mut mine = Vec::with_capacity(self.stats.owned);
+        let mut mine = ParticleArrays::<D>::default();
         let mut outcome = Ok(());
         for k in self.owned_indices() {
             let Some((pos, vel)) = p.wrapped(&self.boundary, k) else {
                 outcome = Err(lost("owned particle", p.id[k]));
                 break;
             };
-            mine.push(Record::<D> {
-                id: p.id[k],
-                species: p.species[k],
-                group: p.group[k],
-                mass: p.mass[k],
-                inv_mass: p.inv_mass[k],
-                pos,
-                vel,
-                force: p.force[k],
-            });
+            mine.push_from(p, k, pos, vel, p.force[k]);
         }
         let bytes = self
             .comm
@@ -73,8 +49,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.comm.agree(placed)
     }
 
-    /// Rank 0: the whole set in id order from every rank's [`Record`]s (`parts`, the bytes
-    /// of each rank's list).
+    /// Rank 0: the whole set in id order from every rank's particles (`parts`, the bytes of
+    /// each rank's arrays).
     fn place_by_id(&self, parts: &[Vec<u8>]) -> Result<Particles<D>> {
         let n = self.n_global;
         let mut a = ParticleArrays::<D> {
@@ -90,24 +66,21 @@ impl<D: RigidDim> DistributedSimulation<D> {
         };
         let mut seen = vec![false; n];
         for part in parts {
-            let records: Vec<Record<D>> = crate::io::decode(part, "a rank's particles")?;
-            for r in records {
-                let id = r.id as usize;
-                if id >= n || seen[id] {
-                    return Err(invalid(
-                        "particle id",
-                        id,
-                        "is owned by two ranks (or is out of range)",
-                    ));
+            let arrays = crate::io::decode(part, "a rank's particles")?;
+            let r = Particles::<D>::from_arrays_in(arrays, n)?;
+            for (k, &id) in r.id.iter().enumerate() {
+                let id = id as usize;
+                if seen[id] {
+                    return Err(invalid("particle id", id, "is owned by two ranks"));
                 }
                 seen[id] = true;
-                a.species[id] = r.species;
-                a.group[id] = r.group;
-                a.mass[id] = r.mass;
-                a.inv_mass[id] = r.inv_mass;
-                a.pos[id] = r.pos;
-                a.vel[id] = r.vel;
-                a.force[id] = r.force;
+                a.species[id] = r.species[k];
+                a.group[id] = r.group[k];
+                a.mass[id] = r.mass[k];
+                a.inv_mass[id] = r.inv_mass[k];
+                a.pos[id] = r.pos[k];
+                a.vel[id] = r.vel[k];
+                a.force[id] = r.force[k];
             }
         }
         if let Some(id) = seen.iter().position(|&s| !s) {
