@@ -31,15 +31,13 @@ use super::domain::{DistributedSimulation, ExchangeStats, Resumed};
 use super::gather::Gathered;
 use super::grid::RankGrid;
 use crate::bodies::{crate_bodies, RigidDim};
-use crate::boundary::{Boundary, SimBox};
+use crate::boundary::Boundary;
 use crate::error::{invalid, DpdError, Result};
 use crate::forces::VirialEnergy;
-use crate::geometry::{Dim, Vect, Vector};
-use crate::integrators::Integrator;
+use crate::geometry::{Dim, Vect};
 use crate::io::{crate_operations, decode, encode, Checkpoint};
 use crate::neighbours::ListState;
-use crate::simulation::operations::SavedOperation;
-use crate::simulation::{expect_setup, RunState, SavedRun, Setup, SimulationBuilder};
+use crate::simulation::{Continuation, RunState, SavedRun, Setup, SimulationBuilder};
 use crate::system::{ParticleArrays, Particles};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -129,24 +127,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// What this run is, beyond its state: the [`Setup`] a serial run built with the same
     /// builder has (so that either continues the other's checkpoints). Not collective.
     pub fn setup(&self) -> Setup {
-        let lengths = self.boundary.lengths();
-        let gw = self.settings.integrator;
-        Setup {
-            force: self.interactions.kernel().spec(),
-            integrator: Integrator::<D>::name(&gw),
-            integrator_kind: Integrator::<D>::kind(&gw),
-            bodies: self.bodies.kind(),
-            particles: self.n_global,
-            boundary: self.boundary.kind().into(),
-            lengths: (0..D::D).map(|a| lengths.get(a)).collect(),
-            protocol: self.boundary.lees_edwards().map(|b| b.protocol()),
-            dt: self.settings.dt,
-            seed: self.settings.seed,
-            skin: self.settings.skin,
-            max_step_displacement: self.max_displacement,
-            temperature_runaway: self.settings.runaway,
-            description: self.settings.description.clone(),
-        }
+        self.setup.clone()
     }
 
     /// The whole state as a checkpoint in the serial format, every operation's state included
@@ -281,27 +262,17 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// [`Self::continue_from`] with a checkpoint in memory (the same on every rank).
     pub fn continue_from_checkpoint(&mut self, c: &Checkpoint) -> Result<()> {
-        c.expect_dimension::<D>()?;
-        expect_setup(&self.setup(), c)?;
-        let run: RunState = c.get("run")?;
-        let particles: Particles<D> = c.get("particles")?;
-        let boundary: SimBox<D> = c.get("boundary")?;
-        let measure: VirialEnergy = c.get("measure")?;
-        let saved: Vec<SavedOperation> = c.get("operations")?;
-        self.ops.check_saved(&saved, c)?;
-        let mut bodies = self.bodies.clone();
-        bodies
-            .load(c.section("bodies")?.data())
-            .map_err(|e| c.located(e))?;
-        self.boundary = boundary;
-        let resume = Resumed {
-            step: run.step,
-            measure,
-        };
-        self.runaway_reference = run.runaway_reference;
-        self.distribute(&particles, bodies, Some(resume))?;
+        let saved = Continuation::read(c, &self.setup, &self.ops, &*self.bodies)?;
+        let (step, measure) = (saved.run.step, saved.measure);
+        self.boundary = saved.boundary;
+        self.runaway_reference = saved.run.runaway_reference;
+        self.distribute(
+            &saved.particles,
+            saved.bodies,
+            Some(Resumed { step, measure }),
+        )?;
         self.take_own_state(c)?;
-        self.ops.load_saved(saved, run.step, c)
+        self.ops.load_saved(saved.saved, step, c)
     }
 
     /// Take back this rank's own state from [`DISTRIBUTED_SECTION`] when `c` was written on
@@ -404,7 +375,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 .restore_list(&self.particles, &self.boundary, list)?;
         }
         *self.interactions.measure_mut() = state.measure;
-        let threads = self.settings.threads;
+        let threads = self.threads;
         let Some(set) = super::bodies::body_set_mut(&mut *self.bodies) else {
             return Err(super::bodies::not_distributed(&*self.bodies));
         };

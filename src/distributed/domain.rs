@@ -16,7 +16,7 @@ use crate::integrators::{IntegratorKind, Scheme, Tethers};
 use crate::noise::PairNoise;
 use crate::parallel::Threads;
 use crate::simulation::operations::Operations;
-use crate::simulation::SimulationBuilder;
+use crate::simulation::{Setup, SimulationBuilder};
 use crate::system::{ParticleArrays, Particles, NO_GROUP};
 use mpi::topology::SimpleCommunicator;
 
@@ -62,21 +62,6 @@ pub struct DistributedThermo<D: Dim> {
     pub momentum: Vect<D>,
     /// Potential energy of the last measured step.
     pub energy: f64,
-}
-
-/// How a distributed run steps, taken from the [`SimulationBuilder`] it was made from.
-#[derive(Clone, Debug)]
-pub(super) struct Settings {
-    pub(super) integrator: GrootWarren,
-    pub(super) dt: f64,
-    pub(super) seed: u64,
-    /// The skin as given (`None`: [`DEFAULT_SKIN`] of `r_c`, recorded as `None` in the setup
-    /// so that a serial run built with its default continues the checkpoints).
-    pub(super) skin: Option<f64>,
-    pub(super) max_displacement: Option<f64>,
-    pub(super) runaway: f64,
-    pub(super) threads: Threads,
-    pub(super) description: Option<String>,
 }
 
 /// The skin of a distributed run built without one, as a fraction of `r_c`: the serial
@@ -139,7 +124,13 @@ pub struct DistributedSimulation<D: RigidDim> {
     pub(super) interactions: Interactions<D>,
     /// The bodies this rank owns (their particles are all owned here too).
     pub(super) bodies: Box<dyn BodyHooks<D>>,
-    pub(super) settings: Settings,
+    /// Groot-Warren velocity Verlet at the builder's `lambda`.
+    pub(super) integrator: GrootWarren,
+    /// The threads of each rank.
+    pub(super) threads: Threads,
+    /// What the run is, as a serial run of the same builder records it (its checkpoints'
+    /// `setup`: so that either continues the other's checkpoints).
+    pub(super) setup: Setup,
     pub(super) noise: PairNoise,
     /// The skin in use.
     pub(super) skin: f64,
@@ -215,48 +206,32 @@ pub(super) fn lost(what: &'static str, id: u32) -> DpdError {
     )
 }
 
-impl Settings {
-    /// The settings of `builder`, checked (only Groot-Warren is distributed).
-    pub(super) fn of<D: RigidDim>(builder: &mut SimulationBuilder<D>) -> Result<Self> {
-        let integrator = groot_warren_of(builder.integrator.kind(), &builder.integrator.name())?;
-        builder.check_settings()?;
-        let threads = match builder.threads {
-            Some(n) => Threads::new(n)?,
-            // one thread per rank unless asked: ranks usually fill the cores
-            None => Threads::serial(),
-        };
-        Ok(Self {
-            integrator,
-            dt: builder.dt,
-            seed: builder.seed,
-            skin: builder.skin,
-            max_displacement: builder.max_displacement,
-            runaway: builder.runaway,
-            threads,
-            description: builder.description.clone(),
-        })
-    }
-}
-
 impl<D: RigidDim> DistributedSimulation<D> {
     /// Split the run `builder` describes (the whole particle set and bodies, built the same
     /// way on every rank) over the ranks of `comm` on `grid` (`None`: [`RankGrid::choose`] for
     /// the communicator's size, the box and the halo `r_c + skin`), and compute the forces of
-    /// step 0 (collective). A body goes to the rank that holds its centre, with all its particles; any
-    /// other particle to the rank that holds it. The builder's settings are the run's: the
-    /// integrator (velocity Verlet or Groot-Warren, any `lambda`), `dt`, seed, skin (default
-    /// [`DEFAULT_SKIN`]` r_c`, fixed), step displacement limit, description, and its threads
-    /// in each rank (default 1).
+    /// step 0 (collective). A body goes to the rank that holds its centre, with all its
+    /// particles; any other particle to the rank that holds it. The builder's settings are the
+    /// run's: the integrator (velocity Verlet or Groot-Warren, any `lambda`), `dt`, seed, skin
+    /// (default [`DEFAULT_SKIN`]` r_c`, fixed), step displacement limit, a start on the flow,
+    /// description, and its threads in each rank (default 1).
     ///
     /// Errors (on every rank): an integrator or body type that is not distributed
-    /// ([`DpdError::Incompatible`]), a grid that does not fit the communicator or the box, a
-    /// box too small for `r_c + skin`, and the builder's own checks.
+    /// ([`DpdError::InvalidParameter`]), a grid that does not fit the communicator or the box,
+    /// a box too small for `r_c + skin`, and the builder's own checks.
     pub fn new(
         comm: SimpleCommunicator,
         grid: Option<RankGrid<D>>,
         mut builder: SimulationBuilder<D>,
     ) -> Result<Self> {
-        let settings = Settings::of(&mut builder)?;
+        let integrator = groot_warren_of(builder.integrator.kind(), &builder.integrator.name())?;
+        let skin = builder.check_settings()?;
+        let threads = match builder.threads {
+            Some(n) => Threads::new(n)?,
+            // one thread per rank unless asked: ranks usually fill the cores
+            None => Threads::serial(),
+        };
+        let setup = builder.setup();
         if body_set(&*builder.bodies).is_none() {
             return Err(not_distributed(&*builder.bodies));
         }
@@ -267,7 +242,6 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let runaway_reference = builder.runaway_reference();
         let (comm, boundary, kernel) = (Comm::new(comm), builder.boundary, builder.kernel);
         let rc = kernel.cutoff();
-        let skin = settings.skin.unwrap_or(DEFAULT_SKIN * rc);
         let size = comm.size();
         let grid = match grid {
             Some(g) => g,
@@ -288,19 +262,20 @@ impl<D: RigidDim> DistributedSimulation<D> {
             ));
         }
         boundary.check_range(rc + skin)?;
-        let max_displacement = settings.max_displacement.unwrap_or(0.5 * rc);
         let mut interactions = Interactions::new(kernel, &boundary, skin)?;
-        interactions.set_threads(settings.threads);
+        interactions.set_threads(threads);
         let mut sim = Self {
             grid,
             boundary,
             particles: Particles::new(),
             interactions,
             bodies: Box::new(crate::bodies::NoBodies),
-            noise: PairNoise::new(settings.seed),
-            settings,
+            noise: PairNoise::new(setup.seed),
+            integrator,
+            threads,
             skin,
-            max_displacement,
+            max_displacement: setup.max_step_displacement,
+            setup,
             runaway_reference,
             step: 0,
             n_global: 0,
@@ -336,7 +311,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let (rank, size) = (self.comm.rank(), self.comm.size());
         let n_global = particles.len();
         particles.check_species(self.interactions.kernel().n_species())?;
-        let threads = self.settings.threads;
+        let threads = self.threads;
         let Some(set) = body_set_mut(&mut *bodies) else {
             return Err(not_distributed(&*bodies));
         };
@@ -408,7 +383,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let outcome = self.build_local(mine, false, true).and_then(|()| {
             self.interactions
                 .refresh(&mut self.particles, &self.boundary, 0)?;
-            let ctx = PairContext::new(self.noise, 0, self.settings.dt);
+            let ctx = PairContext::new(self.noise, 0, self.setup.dt);
             all_forces(
                 &mut self.interactions,
                 &mut *self.bodies,
@@ -457,7 +432,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// The integrator: Groot-Warren velocity Verlet.
     pub fn integrator(&self) -> GrootWarren {
-        self.settings.integrator
+        self.integrator
     }
 
     /// Steps taken.
@@ -467,17 +442,17 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// Simulated time `steps * dt`.
     pub fn time(&self) -> f64 {
-        self.step as f64 * self.settings.dt
+        self.step as f64 * self.setup.dt
     }
 
     /// Time step.
     pub fn dt(&self) -> f64 {
-        self.settings.dt
+        self.setup.dt
     }
 
     /// Seed of the pair noise.
     pub fn seed(&self) -> u64 {
-        self.settings.seed
+        self.setup.seed
     }
 
     /// The Verlet skin (fixed; the halo is `r_c + skin` wide, plus the bodies' extent).
@@ -487,12 +462,12 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// The threads of each rank (the results do not depend on them).
     pub fn threads(&self) -> Threads {
-        self.settings.threads
+        self.threads
     }
 
     /// The run's description ([`SimulationBuilder::describe`]).
     pub fn description(&self) -> Option<&str> {
-        self.settings.description.as_deref()
+        self.setup.description.as_deref()
     }
 
     /// Total number of particles.
@@ -572,7 +547,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// false or `lambda = 1/2`.
     fn force_velocity(&self, k: usize, predicted: bool) -> Vect<D> {
         let p = &self.particles;
-        match self.settings.integrator.predictor::<D>(self.settings.dt) {
+        match self.integrator.predictor::<D>(self.setup.dt) {
             Some(predict) if predicted => predict(p.vel[k], p.force[k], p.inv_mass[k]),
             _ => p.vel[k],
         }
@@ -587,10 +562,10 @@ impl<D: RigidDim> DistributedSimulation<D> {
             interactions: &mut self.interactions,
             noise: self.noise,
             step: self.step,
-            dt: self.settings.dt,
+            dt: self.setup.dt,
             measure,
             max_displacement: self.max_displacement,
-            threads: self.settings.threads,
+            threads: self.threads,
             scratch: &mut self.scratch,
         };
         (parts, &self.owned)
@@ -600,7 +575,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     pub(super) fn fresh_interactions(&self) -> Result<Interactions<D>> {
         let kernel = self.interactions.kernel().clone_kernel();
         let mut interactions = Interactions::new(kernel, &self.boundary, self.skin)?;
-        interactions.set_threads(self.settings.threads);
+        interactions.set_threads(self.threads);
         Ok(interactions)
     }
 
@@ -700,7 +675,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 arrivals.push(&recv[at + 8..at + 8 + len]);
                 at += 8 + len;
             }
-            let threads = self.settings.threads;
+            let threads = self.threads;
             let Some(set) = body_set_mut(&mut *self.bodies) else {
                 return Err(not_distributed(&*self.bodies));
             };
@@ -732,7 +707,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let n_own = mine.pos.len();
         self.particles = Particles::from_arrays_in(mine, self.n_global)?;
         if active {
-            self.bodies.set_threads(self.settings.threads);
+            self.bodies.set_threads(self.threads);
             if prepare {
                 self.bodies.prepare(&mut self.particles, &self.boundary)?;
             }
@@ -880,7 +855,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     pub(super) fn advance(&mut self, measure: bool) -> Result<()> {
         let next = self.step + 1;
         if self.bodies.active() {
-            self.bodies.set_threads(self.settings.threads);
+            self.bodies.set_threads(self.threads);
         }
         let drifted = kick_and_drift(&mut self.parts(measure).0);
         let stale = self.halos_stale(&drifted)?;
@@ -895,7 +870,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         } else {
             self.update_halo(true)
         };
-        let gw = self.settings.integrator;
+        let gw = self.integrator;
         let outcome = exchanged.and_then(|()| {
             let (mut parts, owned) = self.parts(measure);
             gw.forces_and_kick(&mut parts, |p| zero_halo_forces(p, owned))

@@ -26,9 +26,9 @@ mod restart;
 
 pub use operations::{Flow, Handle, Operation, SavedOperation, Trigger};
 // for the distributed run, which writes and reads the same sections
-#[cfg(feature = "mpi")]
-pub(crate) use restart::{expect_setup, RunState, SavedRun};
 pub use restart::{BodiesRegistry, OperationRegistry, Setup, CHECKPOINT_SECTIONS};
+#[cfg(feature = "mpi")]
+pub(crate) use restart::{Continuation, RunState, SavedRun};
 
 use operations::Operations;
 
@@ -314,6 +314,7 @@ impl<D: Dim> SimulationBuilder<D> {
         }
         self.particles.check_species(self.kernel.n_species())?;
         let reference = self.runaway_reference();
+        let setup = self.setup();
         let dof = D::D as f64 * (self.particles.len().max(2) - 1) as f64;
         // the check compares twice the kinetic energy with this bound
         let runaway_bound = if reference > 0.0 && self.runaway.is_finite() {
@@ -350,9 +351,8 @@ impl<D: Dim> SimulationBuilder<D> {
             parallel_from: self.parallel_from,
             scratch: Vec::new(),
             body_states: Vec::new(),
-            auto_skin: self.skin.is_none(),
+            setup,
             ops: Operations::default(),
-            description: self.description,
             interrupt: None,
         };
         let threads = sim.step_threads();
@@ -413,10 +413,9 @@ pub struct Simulation<D: Dim> {
     scratch: Vec<Vect<D>>,
     /// The bodies' states after the last measured step.
     body_states: Vec<BodyState<D>>,
-    /// Whether the neighbour skin is chosen at every build (for checkpoints).
-    auto_skin: bool,
+    /// What the run is (its checkpoints' `setup`; its description too).
+    setup: restart::Setup,
     pub(crate) ops: Operations<D>,
-    description: Option<String>,
     interrupt: Option<Arc<AtomicBool>>,
 }
 
@@ -789,7 +788,7 @@ impl<D: Dim> Simulation<D> {
 
     /// The run's description ([`SimulationBuilder::describe`]).
     pub fn description(&self) -> Option<&str> {
-        self.description.as_deref()
+        self.setup.description.as_deref()
     }
 
     /// A snapshot of the current state (with the last measured virial and the bodies' states

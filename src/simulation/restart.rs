@@ -18,7 +18,7 @@
 //!   be written outside the crate), after checking that every setting is the saved run's:
 //!   another `a`, `kBT`, integrator, body type, box or description is refused, naming it.
 
-use super::operations::{Operation, SavedOperation};
+use super::operations::{Operation, Operations, SavedOperation};
 use super::{Resume, Simulation, SimulationBuilder};
 use crate::bodies::BodyHooks;
 use crate::boundary::{Boundary, SimBox};
@@ -130,6 +130,53 @@ impl<D: Dim> SavedRun<'_, D> {
     }
 }
 
+/// The state a run continues from ([`Simulation::continue_from`], and a distributed run's),
+/// read from a checkpoint and checked against the run that continues it.
+pub(crate) struct Continuation<D: Dim> {
+    pub(crate) run: RunState,
+    pub(crate) particles: Particles<D>,
+    pub(crate) boundary: SimBox<D>,
+    pub(crate) list: ListState<D>,
+    pub(crate) measure: VirialEnergy,
+    pub(crate) saved: Vec<SavedOperation>,
+    /// The run's bodies with the saved state.
+    pub(crate) bodies: Box<dyn BodyHooks<D>>,
+}
+
+impl<D: Dim> Continuation<D> {
+    /// Read `c` for a run of setup `here` with the operations `ops` and the bodies `bodies`:
+    /// every setting must be the saved one ([`expect_setup`]), the particles and list must fit
+    /// the box, an operation's saved state must be of its kind, and the bodies must take
+    /// theirs. Nothing of the run changes.
+    pub(crate) fn read(
+        c: &Checkpoint,
+        here: &Setup,
+        ops: &Operations<D>,
+        bodies: &dyn BodyHooks<D>,
+    ) -> Result<Self> {
+        c.expect_dimension::<D>()?;
+        expect_setup(here, c)?;
+        let (run, particles, boundary) = (c.get("run")?, c.get("particles")?, c.get("boundary")?);
+        let (list, measure) = (c.get("neighbours")?, c.get("measure")?);
+        let saved: Vec<SavedOperation> = c.get("operations")?;
+        check_restored(&particles, &list, &boundary, c.source())?;
+        ops.check_saved(&saved, c)?;
+        let mut bodies = bodies.clone_bodies();
+        bodies
+            .load(c.section("bodies")?.data())
+            .map_err(|e| c.located(e))?;
+        Ok(Self {
+            run,
+            particles,
+            boundary,
+            list,
+            measure,
+            saved,
+            bodies,
+        })
+    }
+}
+
 /// Reject a saved state whose particles and list do not fit each other or the box: the
 /// list's reference positions must be one per particle and inside the box, every position
 /// finite.
@@ -219,23 +266,7 @@ pub(crate) fn first_difference(
 impl<D: Dim> Simulation<D> {
     /// What this run is, beyond its state (see [`Setup`]).
     pub fn setup(&self) -> Setup {
-        let lengths = self.boundary.lengths();
-        Setup {
-            force: self.interactions.kernel().spec(),
-            integrator: self.integrator.name(),
-            integrator_kind: self.integrator.kind(),
-            bodies: self.bodies.kind(),
-            particles: self.particles.len(),
-            boundary: self.boundary.kind().into(),
-            lengths: (0..D::D).map(|a| lengths.get(a)).collect(),
-            protocol: self.boundary.lees_edwards().map(|b| b.protocol()),
-            dt: self.dt,
-            seed: self.noise.seed(),
-            skin: (!self.auto_skin).then(|| self.interactions.list().skin()),
-            max_step_displacement: self.max_displacement,
-            temperature_runaway: self.runaway.factor,
-            description: self.description.clone(),
-        }
+        self.setup.clone()
     }
 
     /// The state as a checkpoint (sections [`CHECKPOINT_SECTIONS`]): everything a bitwise
@@ -316,23 +347,11 @@ impl<D: Dim> Simulation<D> {
 
     /// [`Self::continue_from`] with a checkpoint in memory.
     pub fn continue_from_checkpoint(&mut self, c: &Checkpoint) -> Result<()> {
-        c.expect_dimension::<D>()?;
-        expect_setup(&self.setup(), c)?;
-        let run: RunState = c.get("run")?;
-        let particles: Particles<D> = c.get("particles")?;
-        let boundary: SimBox<D> = c.get("boundary")?;
-        let list: ListState<D> = c.get("neighbours")?;
-        let measure: VirialEnergy = c.get("measure")?;
-        let saved: Vec<SavedOperation> = c.get("operations")?;
-        check_restored(&particles, &list, &boundary, c.source())?;
-        self.ops.check_saved(&saved, c)?;
-        let mut bodies = self.bodies.clone();
-        bodies
-            .load(c.section("bodies")?.data())
-            .map_err(|e| located(c, e))?;
-        self.particles = particles;
-        self.boundary = boundary;
-        self.bodies = bodies;
+        let saved = Continuation::read(c, &self.setup, &self.ops, &*self.bodies)?;
+        let (run, list) = (saved.run, saved.list);
+        self.particles = saved.particles;
+        self.boundary = saved.boundary;
+        self.bodies = saved.bodies;
         self.step = run.step;
         self.runaway.reference = run.runaway_reference;
         self.runaway.bound = if run.runaway_reference > 0.0 && self.runaway.factor.is_finite() {
@@ -346,9 +365,9 @@ impl<D: Dim> Simulation<D> {
         let (particles, boundary, interactions) =
             (&self.particles, &self.boundary, &mut self.interactions);
         pool.install(|| interactions.restore_list(particles, boundary, &list))?;
-        *self.interactions.measure_mut() = measure;
+        *self.interactions.measure_mut() = saved.measure;
         self.update_body_states();
-        self.ops.load_saved(saved, run.step, c)
+        self.ops.load_saved(saved.saved, run.step, c)
     }
 
     /// Run the next steps on `n` threads (the results do not depend on it).
@@ -359,6 +378,28 @@ impl<D: Dim> Simulation<D> {
 }
 
 impl<D: Dim> SimulationBuilder<D> {
+    /// What the run this builder makes is ([`Setup`]; after [`Self::check_settings`]): what
+    /// its checkpoints hold, for a serial run and a distributed one alike.
+    pub(crate) fn setup(&self) -> Setup {
+        let lengths = self.boundary.lengths();
+        Setup {
+            force: self.kernel.spec(),
+            integrator: self.integrator.name(),
+            integrator_kind: self.integrator.kind(),
+            bodies: self.bodies.kind(),
+            particles: self.particles.len(),
+            boundary: self.boundary.kind().into(),
+            lengths: (0..D::D).map(|a| lengths.get(a)).collect(),
+            protocol: self.boundary.lees_edwards().map(|b| b.protocol()),
+            dt: self.dt,
+            seed: self.seed,
+            skin: self.skin,
+            max_step_displacement: self.max_displacement.unwrap_or(0.5 * self.kernel.cutoff()),
+            temperature_runaway: self.runaway,
+            description: self.description.clone(),
+        }
+    }
+
     /// The builder of the run saved in `c`, set to continue it (the force and the integrator
     /// from their descriptions, the bodies by the registry `bodies`; the operations are the
     /// caller's): what [`Simulation::from_checkpoint_with`] builds, and a distributed run
