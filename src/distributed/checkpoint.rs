@@ -31,15 +31,13 @@ use super::domain::{DistributedSimulation, ExchangeStats, Resumed};
 use super::gather::Gathered;
 use super::grid::RankGrid;
 use crate::bodies::{crate_bodies, RigidDim};
-use crate::boundary::{Boundary, SimBox};
-use crate::error::{DpdError, Result};
+use crate::boundary::Boundary;
+use crate::error::{invalid, DpdError, Result};
 use crate::forces::VirialEnergy;
-use crate::geometry::{Dim, Vect, Vector};
-use crate::integrators::Integrator;
+use crate::geometry::{Dim, Vect};
 use crate::io::{crate_operations, decode, encode, Checkpoint};
 use crate::neighbours::ListState;
-use crate::simulation::operations::SavedOperation;
-use crate::simulation::{expect_setup, RunState, SavedRun, Setup, SimulationBuilder};
+use crate::simulation::{Continuation, RunState, SavedRun, Setup, SimulationBuilder};
 use crate::system::{ParticleArrays, Particles};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -129,34 +127,13 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// What this run is, beyond its state: the [`Setup`] a serial run built with the same
     /// builder has (so that either continues the other's checkpoints). Not collective.
     pub fn setup(&self) -> Setup {
-        let lengths = self.boundary.lengths();
-        let gw = self.settings.integrator;
-        Setup {
-            force: self.interactions.kernel().spec(),
-            integrator: Integrator::<D>::name(&gw),
-            integrator_kind: Integrator::<D>::kind(&gw),
-            bodies: self.bodies.kind(),
-            particles: self.n_global,
-            boundary: self.boundary.kind().into(),
-            lengths: (0..D::D).map(|a| lengths.get(a)).collect(),
-            protocol: self.boundary.lees_edwards().map(|b| b.protocol()),
-            dt: self.settings.dt,
-            seed: self.settings.seed,
-            skin: self.settings.skin,
-            max_step_displacement: self.max_displacement,
-            temperature_runaway: self.settings.runaway,
-            description: self.settings.description.clone(),
-        }
+        self.setup.clone()
     }
 
     /// The whole state as a checkpoint in the serial format, every operation's state included
     /// (module docs), on rank 0 (`None` on the other ranks). Collective.
     pub fn to_checkpoint(&self) -> Result<Option<Checkpoint>> {
-        let (state, outcome) = match self.rank_state() {
-            Ok(s) => (s, Ok(())),
-            Err(e) => (Vec::new(), Err(e)),
-        };
-        self.comm.agree(outcome)?;
+        let state = self.comm.agree(self.rank_state())?;
         let measure = self.measured();
         let gathered = self.gather_state()?;
         let ranks = self.comm.gather_to_root(&state)?;
@@ -164,9 +141,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
             (Some(g), Some(ranks)) => self.assemble_checkpoint(&g, ranks, &measure).map(Some),
             _ => Ok(None),
         };
-        self.comm
-            .agree(made.as_ref().map(|_| ()).map_err(Clone::clone))?;
-        made
+        self.comm.agree(made)
     }
 
     /// Write [`Self::to_checkpoint`] to `path` on rank 0, atomically
@@ -194,15 +169,13 @@ impl<D: RigidDim> DistributedSimulation<D> {
     ) -> Result<Checkpoint> {
         // the particles are in the cell order of the serial list built for them on rank 0,
         // which a serial restart rebuilds its list from
-        let list = g
-            .interactions
-            .list()
-            .state()
-            .ok_or(DpdError::InvalidParameter {
-                name: "neighbour list",
-                value: "never built".into(),
-                reason: "a checkpoint needs the list's last build",
-            })?;
+        let list = g.interactions.list().state().ok_or_else(|| {
+            invalid(
+                "neighbour list",
+                "never built",
+                "a checkpoint needs the list's last build",
+            )
+        })?;
         let mut c = SavedRun {
             setup: self.setup(),
             particles: &g.particles,
@@ -270,17 +243,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         };
         let mut sim = Self::new(comm, grid, builder)?;
         sim.take_own_state(c)?;
-        let saved: Vec<SavedOperation> = c.get("operations")?;
-        sim.ops.pending_step = step;
-        for s in saved {
-            match crate_operations::<D>(&s.kind, &s.state, step) {
-                Some(op) => {
-                    let op = op.map_err(|e| c.located(e))?;
-                    sim.push_restored(s.name, s.trigger, op);
-                }
-                None => sim.ops.pending.push(s),
-            }
-        }
+        sim.ops.restore(c, crate_operations::<D>, step)?;
         Ok(sim)
     }
 
@@ -299,27 +262,17 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// [`Self::continue_from`] with a checkpoint in memory (the same on every rank).
     pub fn continue_from_checkpoint(&mut self, c: &Checkpoint) -> Result<()> {
-        c.expect_dimension::<D>()?;
-        expect_setup(&self.setup(), c)?;
-        let run: RunState = c.get("run")?;
-        let particles: Particles<D> = c.get("particles")?;
-        let boundary: SimBox<D> = c.get("boundary")?;
-        let measure: VirialEnergy = c.get("measure")?;
-        let saved: Vec<SavedOperation> = c.get("operations")?;
-        self.ops.check_saved(&saved, c)?;
-        let mut bodies = self.bodies.clone();
-        bodies
-            .load(c.section("bodies")?.data())
-            .map_err(|e| c.located(e))?;
-        self.boundary = boundary;
-        let resume = Resumed {
-            step: run.step,
-            runaway_reference: run.runaway_reference,
-            measure,
-        };
-        self.distribute(&particles, bodies, Some(resume))?;
+        let saved = Continuation::read(c, &self.setup, &self.ops, &*self.bodies)?;
+        let (step, measure) = (saved.run.step, saved.measure);
+        self.boundary = saved.boundary;
+        self.runaway_reference = saved.run.runaway_reference;
+        self.distribute(
+            &saved.particles,
+            saved.bodies,
+            Some(Resumed { step, measure }),
+        )?;
         self.take_own_state(c)?;
-        self.ops.load_saved(saved, run.step, c)
+        self.ops.load_saved(saved.saved, step, c)
     }
 
     /// Take back this rank's own state from [`DISTRIBUTED_SECTION`] when `c` was written on
@@ -381,41 +334,31 @@ impl<D: RigidDim> DistributedSimulation<D> {
             decode(&state.particles, DISTRIBUTED_SECTION).map_err(located)?;
         let particles = Particles::from_arrays_in(arrays, self.n_global)
             .map_err(|e| malformed(source, e.to_string()))?;
-        if state.reference.len() != state.owned.len() {
-            return Err(malformed(
-                source,
-                format!(
-                    "{} reference positions for {} owned particles",
-                    state.reference.len(),
-                    state.owned.len()
-                ),
-            ));
-        }
         let size = self.comm.size();
-        if state.send_ids.len() != size || state.recv_ids.len() != size {
-            return Err(malformed(
-                source,
-                format!("halo lists not for {size} ranks"),
-            ));
+        fn unheld<'a, D: Dim>(
+            p: &Particles<D>,
+            ids: impl IntoIterator<Item = &'a u32>,
+        ) -> Option<u32> {
+            ids.into_iter()
+                .copied()
+                .find(|&id| p.index_of(id).is_none())
         }
-        let held = |id: &&u32| particles.index_of(**id).is_none();
-        if let Some(&id) = state.owned.iter().find(held) {
-            return Err(malformed(
-                source,
-                format!("owned particle {id} is not held"),
-            ));
-        }
-        if let Some(&id) = state
-            .send_ids
-            .iter()
-            .chain(&state.recv_ids)
-            .flatten()
-            .find(held)
-        {
-            return Err(malformed(source, format!("halo particle {id} is not held")));
-        }
-        if let Some(&id) = state.owned.iter().find(|&&id| id as usize >= self.n_global) {
-            return Err(malformed(source, format!("owned id {id} out of range")));
+        let halo = state.send_ids.iter().chain(&state.recv_ids).flatten();
+        let problem = if state.reference.len() != state.owned.len() {
+            let (r, o) = (state.reference.len(), state.owned.len());
+            Some(format!("{r} reference positions for {o} owned particles"))
+        } else if state.send_ids.len() != size || state.recv_ids.len() != size {
+            Some(format!("halo lists not for {size} ranks"))
+        } else if let Some(id) = unheld(&particles, &state.owned) {
+            Some(format!("owned particle {id} is not held"))
+        } else if let Some(id) = unheld(&particles, halo) {
+            Some(format!("halo particle {id} is not held"))
+        } else {
+            let out = state.owned.iter().find(|&&id| id as usize >= self.n_global);
+            out.map(|id| format!("owned id {id} out of range"))
+        };
+        if let Some(reason) = problem {
+            return Err(malformed(source, reason));
         }
         self.owned = vec![0.0; self.n_global];
         for (&id, &r) in state.owned.iter().zip(&state.reference) {
@@ -432,7 +375,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 .restore_list(&self.particles, &self.boundary, list)?;
         }
         *self.interactions.measure_mut() = state.measure;
-        let threads = self.settings.threads;
+        let threads = self.threads;
         let Some(set) = super::bodies::body_set_mut(&mut *self.bodies) else {
             return Err(super::bodies::not_distributed(&*self.bodies));
         };

@@ -5,7 +5,7 @@
 //! Every buffer handed to MPI has an allocation even when it is empty: an empty vector's
 //! dangling pointer is `0x1`, which MPI reads as `MPI_IN_PLACE`.
 
-use crate::error::{DpdError, Result};
+use crate::error::{invalid, DpdError, Result};
 use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -29,11 +29,11 @@ impl std::fmt::Debug for Comm {
 
 /// The error the other ranks return when rank `r` failed.
 pub(super) fn failed_elsewhere(r: usize) -> DpdError {
-    DpdError::InvalidParameter {
-        name: "rank",
-        value: r.to_string(),
-        reason: "failed in this step (its error is reported there)",
-    }
+    invalid(
+        "rank",
+        r,
+        "failed in this step (its error is reported there)",
+    )
 }
 
 /// A vector of `n` copies of `T::default()` with room for at least one (see the module docs).
@@ -93,18 +93,15 @@ impl Comm {
         sum
     }
 
-    /// Every rank returns an error when any rank has one: the failing rank its own, the
-    /// others one naming the first rank that failed (so that no rank is left waiting in a
-    /// collective for one that stopped).
-    pub(super) fn agree(&self, outcome: Result<()>) -> Result<()> {
+    /// `outcome` on every rank when no rank failed; else an error on every rank: the failing
+    /// rank its own, the others one naming the first rank that failed (so that no rank is
+    /// left waiting in a collective for one that stopped).
+    pub(super) fn agree<T>(&self, outcome: Result<T>) -> Result<T> {
         let flag = [if outcome.is_err() { 1.0 } else { 0.0 }];
         let all = self.all_gather(&flag);
-        match outcome {
-            Err(e) => Err(e),
-            Ok(()) => match all.iter().position(|&f| f != 0.0) {
-                None => Ok(()),
-                Some(r) => Err(failed_elsewhere(r)),
-            },
+        match (outcome, all.iter().position(|&f| f != 0.0)) {
+            (Ok(_), Some(r)) => Err(failed_elsewhere(r)),
+            (outcome, _) => outcome,
         }
     }
 
@@ -143,11 +140,11 @@ impl Comm {
         let lengths = self.all_gather(&[mine.len() as f64]);
         let total: f64 = lengths.iter().sum();
         if total > Count::MAX as f64 {
-            return Err(DpdError::InvalidParameter {
-                name: "gathered items",
-                value: total.to_string(),
-                reason: "exceed the 2^31 - 1 one MPI gather carries",
-            });
+            return Err(invalid(
+                "gathered items",
+                total,
+                "exceed the 2^31 - 1 one MPI gather carries",
+            ));
         }
         let counts: Vec<Count> = lengths.iter().map(|&n| n as Count).collect();
         let root = self.comm.process_at_rank(0);
@@ -199,11 +196,8 @@ impl Comm {
         if len == u64::MAX {
             return Err(failed_elsewhere(0));
         }
-        let n = usize::try_from(len).map_err(|_| DpdError::InvalidParameter {
-            name: "broadcast length",
-            value: len.to_string(),
-            reason: "does not fit this machine",
-        })?;
+        let n = usize::try_from(len)
+            .map_err(|_| invalid("broadcast length", len, "does not fit this machine"))?;
         if self.rank != 0 {
             bytes = buffer(n);
         }

@@ -8,15 +8,15 @@ use super::grid::RankGrid;
 use super::operations::Mode;
 use crate::bodies::{BodyHooks, RigidDim};
 use crate::boundary::{Boundary, SimBox};
-use crate::error::{DpdError, Result};
-use crate::forces::{Interactions, PairContext, PairKernel, Pass, VirialEnergy};
+use crate::error::{invalid, DpdError, Result};
+use crate::forces::{Interactions, PairContext, Pass, VirialEnergy};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
-use crate::integrators::{all_forces, half_kick, kick_and_drift, GrootWarren, StepParts};
+use crate::integrators::{all_forces, kick_and_drift, GrootWarren, StepParts};
 use crate::integrators::{IntegratorKind, Scheme, Tethers};
 use crate::noise::PairNoise;
 use crate::parallel::Threads;
 use crate::simulation::operations::Operations;
-use crate::simulation::SimulationBuilder;
+use crate::simulation::{Setup, SimulationBuilder};
 use crate::system::{ParticleArrays, Particles, NO_GROUP};
 use mpi::topology::SimpleCommunicator;
 
@@ -64,21 +64,6 @@ pub struct DistributedThermo<D: Dim> {
     pub energy: f64,
 }
 
-/// How a distributed run steps, taken from the [`SimulationBuilder`] it was made from.
-#[derive(Clone, Debug)]
-pub(super) struct Settings {
-    pub(super) integrator: GrootWarren,
-    pub(super) dt: f64,
-    pub(super) seed: u64,
-    /// The skin as given (`None`: [`DEFAULT_SKIN`] of `r_c`, recorded as `None` in the setup
-    /// so that a serial run built with its default continues the checkpoints).
-    pub(super) skin: Option<f64>,
-    pub(super) max_displacement: Option<f64>,
-    pub(super) runaway: f64,
-    pub(super) threads: Threads,
-    pub(super) description: Option<String>,
-}
-
 /// The skin of a distributed run built without one, as a fraction of `r_c`: the serial
 /// run's first skin (a serial run then chooses it at every build; a distributed run keeps it,
 /// since its halo width and rebuild rule follow it).
@@ -86,11 +71,13 @@ pub const DEFAULT_SKIN: f64 = 0.3;
 
 /// The Groot-Warren scheme `kind` names, or why it is not distributed.
 pub(super) fn groot_warren_of(kind: Option<IntegratorKind>, name: &str) -> Result<GrootWarren> {
-    let refuse = || DpdError::InvalidParameter {
-        name: "integrator",
-        value: name.into(),
-        reason: "is not distributed: under MPI only velocity-verlet and groot-warren[-LAMBDA] \
+    let refuse = || {
+        invalid(
+            "integrator",
+            name,
+            "is not distributed: under MPI only velocity-verlet and groot-warren[-LAMBDA] \
                  without tether substeps run (DPD-VV, Shardlow and TetherSplit run in one process)",
+        )
     };
     match kind {
         Some(IntegratorKind {
@@ -109,7 +96,6 @@ pub(super) fn groot_warren_of(kind: Option<IntegratorKind>, name: &str) -> Resul
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Resumed {
     pub(super) step: u64,
-    pub(super) runaway_reference: f64,
     /// The whole box's last measured virial and energy.
     pub(super) measure: VirialEnergy,
 }
@@ -138,7 +124,13 @@ pub struct DistributedSimulation<D: RigidDim> {
     pub(super) interactions: Interactions<D>,
     /// The bodies this rank owns (their particles are all owned here too).
     pub(super) bodies: Box<dyn BodyHooks<D>>,
-    pub(super) settings: Settings,
+    /// Groot-Warren velocity Verlet at the builder's `lambda`.
+    pub(super) integrator: GrootWarren,
+    /// The threads of each rank.
+    pub(super) threads: Threads,
+    /// What the run is, as a serial run of the same builder records it (its checkpoints'
+    /// `setup`: so that either continues the other's checkpoints).
+    pub(super) setup: Setup,
     pub(super) noise: PairNoise,
     /// The skin in use.
     pub(super) skin: f64,
@@ -196,129 +188,95 @@ fn read_vec<D: Dim>(s: &[f64]) -> Vect<D> {
     Vect::<D>::from_fn(|a| s[a])
 }
 
-/// The error of an id the decomposition lost track of.
-pub(super) fn lost(what: &'static str, id: u32) -> DpdError {
-    DpdError::InvalidParameter {
-        name: what,
-        value: id.to_string(),
-        reason: "is not held by this rank (the decomposition lost track of it)",
+/// Drop the forces of the halo copies in `p` (`owned`: the ownership flags by id).
+fn zero_halo_forces<D: Dim>(p: &mut Particles<D>, owned: &[f64]) {
+    for k in 0..p.pos.len() {
+        if owned[p.id[k] as usize] != 1.0 {
+            p.force[k] = Vect::<D>::ZERO;
+        }
     }
 }
 
-impl Settings {
-    /// The settings of `builder`, checked (only Groot-Warren is distributed).
-    pub(super) fn of<D: RigidDim>(builder: &SimulationBuilder<D>) -> Result<Self> {
-        let integrator = groot_warren_of(builder.integrator.kind(), &builder.integrator.name())?;
-        crate::error::positive("dt", builder.dt)?;
-        if let Some(s) = builder.skin {
-            crate::error::non_negative("skin", s)?;
-        }
-        if let Some(l) = builder.max_displacement {
-            if l != f64::INFINITY {
-                crate::error::positive("max_step_displacement", l)?;
-            }
-        }
-        let threads = match builder.threads {
-            Some(n) => Threads::new(n)?,
-            // one thread per rank unless asked: ranks usually fill the cores
-            None => Threads::serial(),
-        };
-        Ok(Self {
-            integrator,
-            dt: builder.dt,
-            seed: builder.seed,
-            skin: builder.skin,
-            max_displacement: builder.max_displacement,
-            runaway: builder.runaway,
-            threads,
-            description: builder.description.clone(),
-        })
-    }
+/// The error of an id the decomposition lost track of.
+pub(super) fn lost(what: &'static str, id: u32) -> DpdError {
+    invalid(
+        what,
+        id,
+        "is not held by this rank (the decomposition lost track of it)",
+    )
 }
 
 impl<D: RigidDim> DistributedSimulation<D> {
     /// Split the run `builder` describes (the whole particle set and bodies, built the same
     /// way on every rank) over the ranks of `comm` on `grid` (`None`: [`RankGrid::choose`] for
     /// the communicator's size, the box and the halo `r_c + skin`), and compute the forces of
-    /// step 0 (collective). A body goes to the rank that holds its centre, with all its particles; any
-    /// other particle to the rank that holds it. The builder's settings are the run's: the
-    /// integrator (velocity Verlet or Groot-Warren, any `lambda`), `dt`, seed, skin (default
-    /// [`DEFAULT_SKIN`]` r_c`, fixed), step displacement limit, description, and its threads
-    /// in each rank (default 1).
+    /// step 0 (collective). A body goes to the rank that holds its centre, with all its
+    /// particles; any other particle to the rank that holds it. The builder's settings are the
+    /// run's: the integrator (velocity Verlet or Groot-Warren, any `lambda`), `dt`, seed, skin
+    /// (default [`DEFAULT_SKIN`]` r_c`, fixed), step displacement limit, a start on the flow,
+    /// description, and its threads in each rank (default 1).
     ///
     /// Errors (on every rank): an integrator or body type that is not distributed
-    /// ([`DpdError::Incompatible`]), a grid that does not fit the communicator or the box, a
-    /// box too small for `r_c + skin`, and the builder's own checks.
+    /// ([`DpdError::InvalidParameter`]), a grid that does not fit the communicator or the box,
+    /// a box too small for `r_c + skin`, and the builder's own checks.
     pub fn new(
         comm: SimpleCommunicator,
         grid: Option<RankGrid<D>>,
-        builder: SimulationBuilder<D>,
+        mut builder: SimulationBuilder<D>,
     ) -> Result<Self> {
-        let settings = Settings::of(&builder)?;
+        let integrator = groot_warren_of(builder.integrator.kind(), &builder.integrator.name())?;
+        let skin = builder.check_settings()?;
+        let threads = match builder.threads {
+            Some(n) => Threads::new(n)?,
+            // one thread per rank unless asked: ranks usually fill the cores
+            None => Threads::serial(),
+        };
+        let setup = builder.setup();
         if body_set(&*builder.bodies).is_none() {
             return Err(not_distributed(&*builder.bodies));
         }
         let resume = builder.resume.as_ref().map(|r| Resumed {
             step: r.step,
-            runaway_reference: r.runaway_reference,
             measure: r.measure,
         });
-        let mut sim = Self::empty(
-            Comm::new(comm),
-            grid,
-            builder.boundary,
-            builder.kernel,
-            settings,
-        )?;
-        sim.distribute(&builder.particles, builder.bodies, resume)?;
-        Ok(sim)
-    }
-
-    /// A simulation holding nothing yet ([`Self::distribute`] fills it).
-    pub(super) fn empty(
-        comm: Comm,
-        grid: Option<RankGrid<D>>,
-        boundary: SimBox<D>,
-        kernel: Box<dyn PairKernel<D>>,
-        settings: Settings,
-    ) -> Result<Self> {
+        let runaway_reference = builder.runaway_reference();
+        let (comm, boundary, kernel) = (Comm::new(comm), builder.boundary, builder.kernel);
         let rc = kernel.cutoff();
-        crate::error::positive("r_c", rc)?;
-        let skin = settings.skin.unwrap_or(DEFAULT_SKIN * rc);
         let size = comm.size();
         let grid = match grid {
             Some(g) => g,
             None => RankGrid::choose(size, boundary.lengths(), rc + skin)?,
         };
         if grid.n_ranks() != size {
-            return Err(DpdError::InvalidParameter {
-                name: "rank grid",
-                value: format!("{:?}", grid.dims()),
-                reason: "must have as many domains as the communicator has ranks",
-            });
+            return Err(invalid(
+                "rank grid",
+                format!("{:?}", grid.dims()),
+                "must have as many domains as the communicator has ranks",
+            ));
         }
         if grid.lengths() != boundary.lengths() {
-            return Err(DpdError::InvalidParameter {
-                name: "rank grid",
-                value: format!("{}", grid.lengths()),
-                reason: "must be made for the box of the boundary",
-            });
+            return Err(invalid(
+                "rank grid",
+                grid.lengths(),
+                "must be made for the box of the boundary",
+            ));
         }
         boundary.check_range(rc + skin)?;
-        let max_displacement = settings.max_displacement.unwrap_or(0.5 * rc);
         let mut interactions = Interactions::new(kernel, &boundary, skin)?;
-        interactions.set_threads(settings.threads);
-        Ok(Self {
+        interactions.set_threads(threads);
+        let mut sim = Self {
             grid,
             boundary,
             particles: Particles::new(),
             interactions,
             bodies: Box::new(crate::bodies::NoBodies),
-            noise: PairNoise::new(settings.seed),
-            settings,
+            noise: PairNoise::new(setup.seed),
+            integrator,
+            threads,
             skin,
-            max_displacement,
-            runaway_reference: 0.0,
+            max_displacement: setup.max_step_displacement,
+            setup,
+            runaway_reference,
             step: 0,
             n_global: 0,
             owned: Vec::new(),
@@ -333,7 +291,9 @@ impl<D: RigidDim> DistributedSimulation<D> {
             ops: Operations::default(),
             modes: Vec::new(),
             comm,
-        })
+        };
+        sim.distribute(&builder.particles, builder.bodies, resume)?;
+        Ok(sim)
     }
 
     /// Take this rank's share of the whole set `particles` and `bodies` (the same on every
@@ -350,19 +310,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
     ) -> Result<()> {
         let (rank, size) = (self.comm.rank(), self.comm.size());
         let n_global = particles.len();
-        let n_species = self.interactions.kernel().n_species();
-        if let Some(k) = particles
-            .species
-            .iter()
-            .position(|&s| s as usize >= n_species)
-        {
-            return Err(DpdError::UnknownSpecies {
-                index: particles.id[k] as usize,
-                species: particles.species[k] as usize,
-                n_species,
-            });
-        }
-        let threads = self.settings.threads;
+        particles.check_species(self.interactions.kernel().n_species())?;
+        let threads = self.threads;
         let Some(set) = body_set_mut(&mut *bodies) else {
             return Err(not_distributed(&*bodies));
         };
@@ -398,17 +347,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 b => b as usize,
             };
             if to == rank {
-                mine.pos.push(r);
-                mine.vel.push(v);
-                mine.force.push(match resume {
-                    Some(_) => particles.force[k],
-                    None => Vect::<D>::ZERO,
-                });
-                mine.mass.push(particles.mass[k]);
-                mine.inv_mass.push(particles.inv_mass[k]);
-                mine.species.push(particles.species[k]);
-                mine.id.push(id);
-                mine.group.push(particles.group[k]);
+                let force = resume.map_or(Vect::<D>::ZERO, |_| particles.force[k]);
+                mine.push_from(particles, k, r, v, force);
                 owned[id as usize] = 1.0;
             }
         }
@@ -423,32 +363,15 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.stats = ExchangeStats::default();
         self.rebuilt = true;
         // a new list: nothing of a previous distribution is kept
-        let mut interactions = Interactions::new(
-            self.interactions.kernel().clone_kernel(),
-            &self.boundary,
-            self.skin,
-        )?;
-        interactions.set_threads(threads);
-        self.interactions = interactions;
+        self.interactions = self.fresh_interactions()?;
         self.step = resume.map_or(0, |r| r.step);
-        self.runaway_reference = match resume {
-            Some(r) => r.runaway_reference,
-            None => {
-                // what a serial build takes (the same whole set on every rank, the same bits)
-                let initial = crate::observe::kinetic_temperature(particles, &self.boundary);
-                match self.interactions.kernel().temperature() {
-                    Some(t) if t > 0.0 => t.max(initial),
-                    _ => initial,
-                }
-            }
-        };
         let total = self.comm.sum_in_rank_order(&[mine.pos.len() as f64])[0];
         if total != n_global as f64 {
-            return Err(DpdError::InvalidParameter {
-                name: "particles",
-                value: format!("{total} owned of {n_global}"),
-                reason: "every rank must be given the same whole set",
-            });
+            return Err(invalid(
+                "particles",
+                format!("{total} owned of {n_global}"),
+                "every rank must be given the same whole set",
+            ));
         }
         if let Some(r) = resume {
             let outcome = self.build_local(mine, false, false);
@@ -460,7 +383,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let outcome = self.build_local(mine, false, true).and_then(|()| {
             self.interactions
                 .refresh(&mut self.particles, &self.boundary, 0)?;
-            let ctx = PairContext::new(self.noise, 0, self.settings.dt);
+            let ctx = PairContext::new(self.noise, 0, self.setup.dt);
             all_forces(
                 &mut self.interactions,
                 &mut *self.bodies,
@@ -471,7 +394,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 Pass::All,
                 true,
             )?;
-            self.zero_halo_forces();
+            zero_halo_forces(&mut self.particles, &self.owned);
             Ok(())
         });
         self.comm.agree(outcome)
@@ -509,7 +432,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// The integrator: Groot-Warren velocity Verlet.
     pub fn integrator(&self) -> GrootWarren {
-        self.settings.integrator
+        self.integrator
     }
 
     /// Steps taken.
@@ -519,17 +442,17 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// Simulated time `steps * dt`.
     pub fn time(&self) -> f64 {
-        self.step as f64 * self.settings.dt
+        self.step as f64 * self.setup.dt
     }
 
     /// Time step.
     pub fn dt(&self) -> f64 {
-        self.settings.dt
+        self.setup.dt
     }
 
     /// Seed of the pair noise.
     pub fn seed(&self) -> u64 {
-        self.settings.seed
+        self.setup.seed
     }
 
     /// The Verlet skin (fixed; the halo is `r_c + skin` wide, plus the bodies' extent).
@@ -539,12 +462,12 @@ impl<D: RigidDim> DistributedSimulation<D> {
 
     /// The threads of each rank (the results do not depend on them).
     pub fn threads(&self) -> Threads {
-        self.settings.threads
+        self.threads
     }
 
     /// The run's description ([`SimulationBuilder::describe`]).
     pub fn description(&self) -> Option<&str> {
-        self.settings.description.as_deref()
+        self.setup.description.as_deref()
     }
 
     /// Total number of particles.
@@ -620,17 +543,40 @@ impl<D: RigidDim> DistributedSimulation<D> {
     }
 
     /// The velocity the force evaluation uses for the particle at storage index `k`:
-    /// Groot-Warren's prediction `v + (lambda - 1/2) dt f / m`, or `v` itself when
-    /// `predicted` is false or `lambda = 1/2` (the same operations as [`GrootWarren`]'s step).
+    /// Groot-Warren's prediction ([`GrootWarren`]'s own), or `v` itself when `predicted` is
+    /// false or `lambda = 1/2`.
     fn force_velocity(&self, k: usize, predicted: bool) -> Vect<D> {
         let p = &self.particles;
-        let lambda = self.settings.integrator.lambda();
-        if predicted && lambda != 0.5 {
-            let extra = (lambda - 0.5) * self.settings.dt;
-            p.vel[k] + p.force[k] * (extra * p.inv_mass[k])
-        } else {
-            p.vel[k]
+        match self.integrator.predictor::<D>(self.setup.dt) {
+            Some(predict) if predicted => predict(p.vel[k], p.force[k], p.inv_mass[k]),
+            _ => p.vel[k],
         }
+    }
+
+    /// The parts of this rank's state a step works on, and the ownership flags by id.
+    fn parts(&mut self, measure: bool) -> (StepParts<'_, D>, &[f64]) {
+        let parts = StepParts {
+            particles: &mut self.particles,
+            bodies: &mut *self.bodies,
+            boundary: &mut self.boundary,
+            interactions: &mut self.interactions,
+            noise: self.noise,
+            step: self.step,
+            dt: self.setup.dt,
+            measure,
+            max_displacement: self.max_displacement,
+            threads: self.threads,
+            scratch: &mut self.scratch,
+        };
+        (parts, &self.owned)
+    }
+
+    /// A new list (never built) for the run's force, skin and threads.
+    pub(super) fn fresh_interactions(&self) -> Result<Interactions<D>> {
+        let kernel = self.interactions.kernel().clone_kernel();
+        let mut interactions = Interactions::new(kernel, &self.boundary, self.skin)?;
+        interactions.set_threads(self.threads);
+        Ok(interactions)
     }
 
     /// Storage indices of the owned particles, in storage order.
@@ -691,14 +637,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 self.grid.owner(r)
             };
             if to == rank {
-                kept.pos.push(r);
-                kept.vel.push(v);
-                kept.force.push(p.force[k]);
-                kept.mass.push(p.mass[k]);
-                kept.inv_mass.push(p.inv_mass[k]);
-                kept.species.push(p.species[k]);
-                kept.id.push(id);
-                kept.group.push(p.group[k]);
+                kept.push_from(p, k, r, v, p.force[k]);
             } else {
                 let s = &mut send[to];
                 s.extend([id as f64, p.species[k] as f64, p.group[k] as f64, p.mass[k]]);
@@ -736,7 +675,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 arrivals.push(&recv[at + 8..at + 8 + len]);
                 at += 8 + len;
             }
-            let threads = self.settings.threads;
+            let threads = self.threads;
             let Some(set) = body_set_mut(&mut *self.bodies) else {
                 return Err(not_distributed(&*self.bodies));
             };
@@ -768,7 +707,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let n_own = mine.pos.len();
         self.particles = Particles::from_arrays_in(mine, self.n_global)?;
         if active {
-            self.bodies.set_threads(self.settings.threads);
+            self.bodies.set_threads(self.threads);
             if prepare {
                 self.bodies.prepare(&mut self.particles, &self.boundary)?;
             }
@@ -808,15 +747,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let bytes = 8 * send.iter().map(Vec::len).sum::<usize>();
         let (recv, counts) = self.comm.exchange(&send);
         let mut all = ParticleArrays::<D> {
-            pos: std::mem::take(&mut self.particles.pos),
-            vel: std::mem::take(&mut self.particles.vel),
-            force: std::mem::take(&mut self.particles.force),
-            mass: std::mem::take(&mut self.particles.mass),
-            inv_mass: std::mem::take(&mut self.particles.inv_mass),
-            species: std::mem::take(&mut self.particles.species),
-            id: std::mem::take(&mut self.particles.id),
-            group: std::mem::take(&mut self.particles.group),
             grouped: false,
+            ..std::mem::take(&mut self.particles).into_arrays()
         };
         for (k, &id) in all.id.iter().enumerate() {
             self.reference[id as usize] = all.pos[k];
@@ -918,40 +850,14 @@ impl<D: RigidDim> DistributedSimulation<D> {
         Ok(reach.is_nan() || reach >= self.skin)
     }
 
-    fn zero_halo_forces(&mut self) {
-        let p = &mut self.particles;
-        for k in 0..p.pos.len() {
-            if self.owned[p.id[k] as usize] != 1.0 {
-                p.force[k] = Vect::<D>::ZERO;
-            }
-        }
-    }
-
     /// Advance by one step of Groot-Warren velocity Verlet (no operations act). With
     /// `measure` the step's virial and energy are recorded.
     pub(super) fn advance(&mut self, measure: bool) -> Result<()> {
-        let dt = self.settings.dt;
         let next = self.step + 1;
-        let threads = self.settings.threads;
         if self.bodies.active() {
-            self.bodies.set_threads(threads);
+            self.bodies.set_threads(self.threads);
         }
-        let drifted = {
-            let mut parts = StepParts {
-                particles: &mut self.particles,
-                bodies: &mut *self.bodies,
-                boundary: &mut self.boundary,
-                interactions: &mut self.interactions,
-                noise: self.noise,
-                step: self.step,
-                dt,
-                measure,
-                max_displacement: self.max_displacement,
-                threads,
-                scratch: &mut self.scratch,
-            };
-            kick_and_drift(&mut parts)
-        };
+        let drifted = kick_and_drift(&mut self.parts(measure).0);
         let stale = self.halos_stale(&drifted)?;
         drifted?;
         self.stats.bytes_sent_last_step = 0;
@@ -964,52 +870,14 @@ impl<D: RigidDim> DistributedSimulation<D> {
         } else {
             self.update_halo(true)
         };
-        let outcome = exchanged.and_then(|()| self.forces_and_kick(next, measure));
+        let gw = self.integrator;
+        let outcome = exchanged.and_then(|()| {
+            let (mut parts, owned) = self.parts(measure);
+            gw.forces_and_kick(&mut parts, |p| zero_halo_forces(p, owned))
+        });
         self.comm.agree(outcome)?;
         self.stats.bytes_sent += self.stats.bytes_sent_last_step as u64;
         self.step = next;
-        Ok(())
-    }
-
-    /// The end of a step: the list, the forces (at the predicted velocities), the last half
-    /// kick.
-    fn forces_and_kick(&mut self, next: u64, measure: bool) -> Result<()> {
-        let dt = self.settings.dt;
-        self.interactions
-            .refresh(&mut self.particles, &self.boundary, next)?;
-        let lambda = self.settings.integrator.lambda();
-        let predicted = if lambda == 0.5 {
-            None
-        } else {
-            let extra = (lambda - 0.5) * dt;
-            let p = &self.particles;
-            self.scratch.clear();
-            self.scratch.extend(
-                p.vel
-                    .iter()
-                    .zip(&p.force)
-                    .zip(&p.inv_mass)
-                    .map(|((&v, &f), &im)| v + f * (extra * im)),
-            );
-            Some(self.scratch.as_slice())
-        };
-        let ctx = PairContext::new(self.noise, next, dt);
-        all_forces(
-            &mut self.interactions,
-            &mut *self.bodies,
-            &mut self.particles,
-            predicted,
-            &self.boundary,
-            &ctx,
-            Pass::All,
-            measure,
-        )?;
-        self.zero_halo_forces();
-        half_kick(&mut self.particles, dt, self.settings.threads);
-        if self.bodies.active() {
-            self.bodies
-                .after_kick(&mut self.particles, &self.boundary, dt)?;
-        }
         Ok(())
     }
 
@@ -1022,21 +890,19 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// The whole box's virial and energy of the last measured step: the ranks' shares summed
     /// in rank order (the same bits on every rank; collective).
     pub fn measured(&self) -> VirialEnergy {
-        let local = *self.interactions.measure();
-        let mut m = Vec::with_capacity(10);
-        for row in &local.virial {
-            m.extend_from_slice(row);
+        let local = self.interactions.measure();
+        let mine: Vec<f64> = local
+            .virial
+            .iter()
+            .flatten()
+            .chain([&local.energy])
+            .copied()
+            .collect();
+        let s = self.comm.sum_in_rank_order(&mine);
+        VirialEnergy {
+            virial: std::array::from_fn(|a| std::array::from_fn(|b| s[3 * a + b])),
+            energy: s[9],
         }
-        m.push(local.energy);
-        let sum = self.comm.sum_in_rank_order(&m);
-        let mut total = VirialEnergy::default();
-        for a in 0..3 {
-            for b in 0..3 {
-                total.virial[a][b] = sum[3 * a + b];
-            }
-        }
-        total.energy = sum[9];
-        total
     }
 
     /// Whole-box temperature, pressure tensor, momentum and energy (the virial and energy are
@@ -1103,11 +969,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let n_owned = self.owned.iter().filter(|&&o| o == 1.0).count();
         let held = self.owned_indices().len();
         if held != n_owned {
-            outcome = Err(DpdError::InvalidParameter {
-                name: "owned particles",
-                value: format!("{held} held, {n_owned} marked"),
-                reason: "must agree (a particle is missing from this rank's storage)",
-            });
+            outcome = Err(invalid(
+                "owned particles",
+                format!("{held} held, {n_owned} marked"),
+                "must agree (a particle is missing from this rank's storage)",
+            ));
         }
         if self.rebuilt && outcome.is_ok() {
             // a body's particles go with the body: its centre is what must be here
@@ -1118,11 +984,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 }
                 if let Some((r, _)) = p.wrapped(&self.boundary, k) {
                     if self.grid.owner(r) != rank {
-                        outcome = Err(DpdError::InvalidParameter {
-                            name: "particle id",
-                            value: p.id[k].to_string(),
-                            reason: "is owned by a rank whose domain does not hold it",
-                        });
+                        outcome = Err(invalid(
+                            "particle id",
+                            p.id[k],
+                            "is owned by a rank whose domain does not hold it",
+                        ));
                         break;
                     }
                 }
@@ -1136,11 +1002,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
                         .iter()
                         .all(|&id| self.is_owned(id) && self.particles.index_of(id).is_some());
                     if self.grid.owner(c) != rank || !members_here {
-                        outcome = Err(DpdError::InvalidParameter {
-                            name: "body",
-                            value: format!("centre {c}"),
-                            reason: "is held by a rank that does not hold its centre or particles",
-                        });
+                        outcome = Err(invalid(
+                            "body",
+                            format!("centre {c}"),
+                            "is held by a rank that does not hold its centre or particles",
+                        ));
                         break;
                     }
                 }

@@ -11,8 +11,7 @@
 pub use crate::bodies::body_temperatures;
 use crate::bodies::{BodyHooks, BodyState, NoBodies};
 use crate::boundary::{Boundary, SimBox};
-use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{invalid, positive, DpdError, Result};
 use crate::forces::{Interactions, IntoKernel, PairKernel, VirialEnergy};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::integrators::{Integrator, StepParts, VelocityVerlet};
@@ -27,9 +26,9 @@ mod restart;
 
 pub use operations::{Flow, Handle, Operation, SavedOperation, Trigger};
 // for the distributed run, which writes and reads the same sections
-#[cfg(feature = "mpi")]
-pub(crate) use restart::{expect_setup, RunState, SavedRun};
 pub use restart::{BodiesRegistry, OperationRegistry, Setup, CHECKPOINT_SECTIONS};
+#[cfg(feature = "mpi")]
+pub(crate) use restart::{Continuation, RunState, SavedRun};
 
 use operations::Operations;
 
@@ -257,8 +256,9 @@ impl<D: Dim> SimulationBuilder<D> {
         self
     }
 
-    /// Check everything and compute the initial forces.
-    pub fn build(mut self) -> Result<Simulation<D>> {
+    /// The checks of the settings every run makes (a distributed one too), and the flow added
+    /// to a new run started on it ([`Self::start_on_flow`]); returns the first skin.
+    pub(crate) fn check_settings(&mut self) -> Result<f64> {
         positive("dt", self.dt)?;
         if self.on_flow && self.resume.is_none() {
             self.particles.add_streaming_velocity(&self.boundary);
@@ -283,6 +283,27 @@ impl<D: Dim> SimulationBuilder<D> {
                 "must be > 1 (f64::INFINITY switches the check off)",
             ));
         }
+        Ok(skin)
+    }
+
+    /// The reference temperature of the runaway check: the saved run's (not the temperature
+    /// at a restart), else the larger of the thermostat's and the particles' (a run may start
+    /// hotter than its thermostat, a quench).
+    pub(crate) fn runaway_reference(&self) -> f64 {
+        if let Some(r) = &self.resume {
+            return r.runaway_reference;
+        }
+        let initial = crate::observe::kinetic_temperature(&self.particles, &self.boundary);
+        match self.kernel.temperature() {
+            Some(t) if t > 0.0 => t.max(initial),
+            _ => initial,
+        }
+    }
+
+    /// Check everything and compute the initial forces.
+    pub fn build(mut self) -> Result<Simulation<D>> {
+        let skin = self.check_settings()?;
+        let rc = self.kernel.cutoff();
         self.boundary.check_range(rc + skin)?;
         match &self.resume {
             // between list builds a position may stand outside the box
@@ -291,24 +312,9 @@ impl<D: Dim> SimulationBuilder<D> {
             }
             None => self.particles.check_inside(&self.boundary)?,
         }
-        let n_species = self.kernel.n_species();
-        for (k, &s) in self.particles.species.iter().enumerate() {
-            if s as usize >= n_species {
-                return Err(DpdError::UnknownSpecies {
-                    index: self.particles.id[k] as usize,
-                    species: s as usize,
-                    n_species,
-                });
-            }
-        }
-        // a run may start hotter than its thermostat (a quench): the larger one is the scale
-        let initial = crate::observe::kinetic_temperature(&self.particles, &self.boundary);
-        let reference = match (&self.resume, self.kernel.temperature()) {
-            // the saved run's reference, not the temperature at the restart
-            (Some(r), _) => r.runaway_reference,
-            (None, Some(t)) if t > 0.0 => t.max(initial),
-            (None, _) => initial,
-        };
+        self.particles.check_species(self.kernel.n_species())?;
+        let reference = self.runaway_reference();
+        let setup = self.setup();
         let dof = D::D as f64 * (self.particles.len().max(2) - 1) as f64;
         // the check compares twice the kinetic energy with this bound
         let runaway_bound = if reference > 0.0 && self.runaway.is_finite() {
@@ -345,9 +351,8 @@ impl<D: Dim> SimulationBuilder<D> {
             parallel_from: self.parallel_from,
             scratch: Vec::new(),
             body_states: Vec::new(),
-            auto_skin: self.skin.is_none(),
+            setup,
             ops: Operations::default(),
-            description: self.description,
             interrupt: None,
         };
         let threads = sim.step_threads();
@@ -408,10 +413,9 @@ pub struct Simulation<D: Dim> {
     scratch: Vec<Vect<D>>,
     /// The bodies' states after the last measured step.
     body_states: Vec<BodyState<D>>,
-    /// Whether the neighbour skin is chosen at every build (for checkpoints).
-    auto_skin: bool,
-    ops: Operations<D>,
-    description: Option<String>,
+    /// What the run is (its checkpoints' `setup`; its description too).
+    setup: restart::Setup,
+    pub(crate) ops: Operations<D>,
     interrupt: Option<Arc<AtomicBool>>,
 }
 
@@ -654,30 +658,21 @@ impl<D: Dim> Simulation<D> {
     /// The operations due at this step act; returns whether one stopped the run.
     fn act(&mut self, last: bool) -> Result<bool> {
         let step = self.step;
-        let mut checkpoints = Vec::new();
-        let mut stop = false;
+        let mut asked = operations::Requests::default();
         let mut ops = std::mem::take(&mut self.ops);
         let snapshot = snapshot_of(self);
         let acted = ops.entries.iter_mut().try_for_each(|e| {
-            if e.trigger.due(step) || (last && e.trigger.at_end) {
-                match e.op.act(&snapshot)? {
-                    Flow::Continue => {}
-                    Flow::Checkpoint(path) => {
-                        if !checkpoints.contains(&path) {
-                            checkpoints.push(path);
-                        }
-                    }
-                    Flow::Stop => stop = true,
-                }
+            if e.trigger.acts(step, last) {
+                asked.add(e.op.act(&snapshot)?);
             }
             Ok(())
         });
         self.ops = ops;
         acted?;
-        for path in checkpoints {
-            self.write_checkpoint(&path)?;
+        for path in &asked.checkpoints {
+            self.write_checkpoint(path)?;
         }
-        Ok(stop)
+        Ok(asked.stop)
     }
 
     /// Stop the run at the next step boundary once `flag` is set (the flag is cleared when the
@@ -689,9 +684,7 @@ impl<D: Dim> Simulation<D> {
     /// Add `op` with its own trigger ([`Operation::trigger`]) under a name made from its kind
     /// (`rheology`, `rheology#2`, ...), after the operations already there.
     pub fn add<T: Operation<D>>(&mut self, op: T) -> Handle<T> {
-        let name = self.ops.free_name(op.kind());
-        let trigger = op.trigger();
-        self.ops.push(name, trigger, op)
+        self.ops.add(op)
     }
 
     /// Add `op` under `name` with `trigger`. A saved state of that name waiting from a restart
@@ -708,61 +701,32 @@ impl<D: Dim> Simulation<D> {
 
     /// The operation `handle` names.
     pub fn operation<T: Operation<D>>(&self, handle: &Handle<T>) -> Result<&T> {
-        self.ops
-            .position(handle.id)
-            .and_then(|k| operations::downcast::<D, T>(&*self.ops.entries[k].op))
-            .ok_or_else(|| missing_operation(handle.name()))
+        self.ops.get(handle)
     }
 
     /// The operation `handle` names, mutably.
     pub fn operation_mut<T: Operation<D>>(&mut self, handle: &Handle<T>) -> Result<&mut T> {
-        match self.ops.position(handle.id) {
-            Some(k) => operations::downcast_mut::<D, T>(&mut *self.ops.entries[k].op)
-                .ok_or_else(|| missing_operation(handle.name())),
-            None => Err(missing_operation(handle.name())),
-        }
+        self.ops.get_mut(handle)
     }
 
     /// The operation of type `T` named `name` (one a restart re-attached).
     pub fn find<T: Operation<D>>(&self, name: &str) -> Option<&T> {
-        self.ops
-            .entries
-            .iter()
-            .find(|e| e.name == name)
-            .and_then(|e| operations::downcast::<D, T>(&*e.op))
+        self.ops.find(name)
     }
 
     /// A handle to the operation of type `T` named `name`.
     pub fn handle<T: Operation<D>>(&self, name: &str) -> Option<Handle<T>> {
-        let e = self.ops.entries.iter().find(|e| e.name == name)?;
-        operations::downcast::<D, T>(&*e.op)?;
-        Some(Handle {
-            id: e.id,
-            name: e.name.clone(),
-            kind: std::marker::PhantomData,
-        })
+        self.ops.handle(name)
     }
 
     /// Remove the operation `handle` names and hand it back.
     pub fn remove<T: Operation<D>>(&mut self, handle: Handle<T>) -> Result<T> {
-        let k = self
-            .ops
-            .position(handle.id)
-            .ok_or_else(|| missing_operation(handle.name()))?;
-        let e = self.ops.entries.remove(k);
-        let any: Box<dyn std::any::Any> = e.op;
-        any.downcast::<T>()
-            .map(|b| *b)
-            .map_err(|_| missing_operation(handle.name()))
+        self.ops.remove(handle)
     }
 
     /// The names and kinds of the operations, in the order they act.
     pub fn operation_names(&self) -> Vec<(String, &'static str)> {
-        self.ops
-            .entries
-            .iter()
-            .map(|e| (e.name.clone(), e.op.kind()))
-            .collect()
+        self.ops.names()
     }
 
     /// The particles.
@@ -887,7 +851,7 @@ impl<D: Dim> Simulation<D> {
 
     /// The run's description ([`SimulationBuilder::describe`]).
     pub fn description(&self) -> Option<&str> {
-        self.description.as_deref()
+        self.setup.description.as_deref()
     }
 
     /// A snapshot of the current state (with the last measured virial and the bodies' states
@@ -923,12 +887,4 @@ fn snapshot_of<D: Dim>(sim: &Simulation<D>) -> Snapshot<'_, D> {
         threads: sim.step_threads(),
         pool: Some(&sim.pool),
     }
-}
-
-fn missing_operation(name: &str) -> DpdError {
-    invalid(
-        "operation",
-        format!("`{name}`"),
-        "the simulation holds no operation of this name and type",
-    )
 }
