@@ -82,7 +82,7 @@ impl<D: Dim> Bench<'_, D> {
         g.sample_size(20);
         if self.kernels {
             let mut p = sim.particles().clone();
-            let b = sim.boundary().clone();
+            let b = *sim.boundary();
             kernel(
                 &mut g,
                 "pair_kernel",
