@@ -120,7 +120,7 @@ fn run<D: Scene>(s: &Setup, boundary: SimBox<D>) -> Result<()> {
         Some(p) => Some(sim.attach(
             "xyz",
             Trigger::every(s.every),
-            XyzWriter::<D>::new(p, s.every)?,
+            XyzWriter::<D>::new(p, s.every)?.with_labels(labels.clone()),
         )?),
         None => None,
     };
@@ -137,13 +137,7 @@ fn run<D: Scene>(s: &Setup, boundary: SimBox<D>) -> Result<()> {
         }
         if let Some(h) = xyz.clone() {
             let mut x = sim.remove(h)?;
-            let snapshot = sim.snapshot();
-            x.write_frame(
-                snapshot.step,
-                snapshot.time,
-                snapshot.particles,
-                snapshot.boundary,
-            )?;
+            x.write(&sim.snapshot())?;
             sim.attach("xyz", Trigger::every(s.every), x)?;
         }
     }
