@@ -148,217 +148,127 @@ fn common_repr(kind: &str, core: &Core, what: String) -> String {
 // ---------------------------------------------------------------------------------------
 // writers
 
-/// A GSD trajectory (HOOMD schema, read by the `gsd` package, OVITO and HOOMD-blue): a frame
-/// every `every` steps (positions, velocities, type ids, bodies, images and a `log/` of step,
-/// time, kBT, pressure and its tensor, shear offset and strain).
-///
-/// `GSD(path, every=100, after=0)`; `path` must end in `.gsd`, in a folder that exists.
-#[pyclass(frozen, module = "dpd_core")]
-pub struct GSD {
-    path: PathBuf,
-    every: u64,
-    after: u64,
-    pub(crate) core: Core,
-}
-
-#[pymethods]
-impl GSD {
-    /// The operation's name in its simulation (and in its checkpoints); None before it is
-    /// appended.
-    #[getter]
-    fn name(&self) -> Option<String> {
-        self.core.name()
-    }
-    /// Whether it is in a simulation's operations now.
-    #[getter]
-    fn attached(&self) -> bool {
-        self.core.attached()
-    }
-    /// Its kind, as checkpoints name it.
-    #[getter]
-    fn kind(&self) -> &'static str {
-        "gsd"
-    }
-    #[new]
-    #[pyo3(signature = (path, every = 100, after = 0))]
-    fn new(path: PathBuf, every: i64, after: i64) -> PyResult<Self> {
-        crate::errors::guard(|| {
-            let every = check_every(every)?;
-            // checked now, so that a bad path is refused where it is given
-            GsdTrajectory::<D2>::new(&path, every).py()?;
-            if !path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("gsd"))
-            {
-                return Err(value_error(
-                    "path",
-                    format!("{}: a GSD file ends in .gsd", path.display()),
-                ));
-            }
-            Ok(Self {
-                path,
-                every,
-                after: check_after(after)?,
-                core: Core::default(),
-            })
-        })
-    }
-    /// The file.
-    #[getter]
-    fn path(&self) -> PathBuf {
-        self.path.clone()
-    }
-    /// Steps between frames.
-    #[getter]
-    fn every(&self) -> u64 {
-        self.every
-    }
-    /// Frames in the file so far.
-    #[getter]
-    fn n_frames(&self) -> PyResult<u64> {
-        read_op!(self.core, GsdTrajectory<D2>, GsdTrajectory<D3>, t => t.n_frames())
-    }
-    fn __repr__(&self) -> String {
-        common_repr(
-            "GSD",
-            &self.core,
-            format!(
-                "{:?}, every={}",
-                self.path.display().to_string(),
-                self.every
-            ),
-        )
-    }
-}
-
-impl Spec for GSD {
-    fn build<D: RigidDim>(&self, _sim: &Simulation<D>) -> PyResult<Box<dyn RustOperation<D>>> {
-        Ok(Box::new(
-            GsdTrajectory::<D>::new(&self.path, self.every).py()?,
-        ))
-    }
-    fn after(&self) -> u64 {
-        self.after
-    }
-    fn core(&self) -> &Core {
-        &self.core
-    }
-}
-
-impl GSD {
-    pub fn restored(path: PathBuf, every: u64) -> Self {
-        Self {
-            path,
-            every,
-            after: 0,
-            core: Core::default(),
+/// The Python class of a trajectory writer: `$class(path, every=100, after=0)` over the
+/// crate's `$writer`, its files ending in `.$ext` (one definition for GSD and XYZ).
+macro_rules! trajectory_class {
+    ($(#[$doc:meta])* $class:ident, $kind:literal, $writer:ident, $ext:literal, $wrong:literal) => {
+        $(#[$doc])*
+        #[pyclass(frozen, module = "dpd_core")]
+        pub struct $class {
+            path: PathBuf,
+            every: u64,
+            after: u64,
+            pub(crate) core: Core,
         }
-    }
-}
 
-/// An extended XYZ trajectory (OVITO reads it; positions written so that they read back
-/// bit for bit): a frame every `every` steps.
-///
-/// `XYZ(path, every=100, after=0)`; `path` must end in `.xyz`, in a folder that exists.
-#[pyclass(frozen, module = "dpd_core")]
-pub struct XYZ {
-    path: PathBuf,
-    every: u64,
-    after: u64,
-    pub(crate) core: Core,
-}
-
-#[pymethods]
-impl XYZ {
-    /// The operation's name in its simulation (and in its checkpoints); None before it is
-    /// appended.
-    #[getter]
-    fn name(&self) -> Option<String> {
-        self.core.name()
-    }
-    /// Whether it is in a simulation's operations now.
-    #[getter]
-    fn attached(&self) -> bool {
-        self.core.attached()
-    }
-    /// Its kind, as checkpoints name it.
-    #[getter]
-    fn kind(&self) -> &'static str {
-        "xyz"
-    }
-    #[new]
-    #[pyo3(signature = (path, every = 100, after = 0))]
-    fn new(path: PathBuf, every: i64, after: i64) -> PyResult<Self> {
-        crate::errors::guard(|| {
-            let every = check_every(every)?;
-            XyzWriter::<D2>::new(&path, every).py()?;
-            if !path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("xyz"))
-            {
-                return Err(value_error(
-                    "path",
-                    format!("{}: an XYZ file ends in .xyz", path.display()),
-                ));
+        #[pymethods]
+        impl $class {
+            /// The operation's name in its simulation (and in its checkpoints); None before
+            /// it is appended.
+            #[getter]
+            fn name(&self) -> Option<String> {
+                self.core.name()
             }
-            Ok(Self {
-                path,
-                every,
-                after: check_after(after)?,
-                core: Core::default(),
-            })
-        })
-    }
-    /// The file.
-    #[getter]
-    fn path(&self) -> PathBuf {
-        self.path.clone()
-    }
-    /// Steps between frames.
-    #[getter]
-    fn every(&self) -> u64 {
-        self.every
-    }
-    /// Frames in the file so far.
-    #[getter]
-    fn n_frames(&self) -> PyResult<u64> {
-        read_op!(self.core, XyzWriter<D2>, XyzWriter<D3>, t => t.n_frames())
-    }
-    fn __repr__(&self) -> String {
-        common_repr(
-            "XYZ",
-            &self.core,
-            format!(
-                "{:?}, every={}",
-                self.path.display().to_string(),
+            /// Whether it is in a simulation's operations now.
+            #[getter]
+            fn attached(&self) -> bool {
+                self.core.attached()
+            }
+            /// Its kind, as checkpoints name it.
+            #[getter]
+            fn kind(&self) -> &'static str {
+                $kind
+            }
+            #[new]
+            #[pyo3(signature = (path, every = 100, after = 0))]
+            fn new(path: PathBuf, every: i64, after: i64) -> PyResult<Self> {
+                crate::errors::guard(|| {
+                    let every = check_every(every)?;
+                    // checked now, so that a bad path is refused where it is given
+                    $writer::<D2>::new(&path, every).py()?;
+                    if !path
+                        .extension()
+                        .is_some_and(|e| e.eq_ignore_ascii_case($ext))
+                    {
+                        return Err(value_error(
+                            "path",
+                            format!("{}: {}", path.display(), $wrong),
+                        ));
+                    }
+                    Ok(Self {
+                        path,
+                        every,
+                        after: check_after(after)?,
+                        core: Core::default(),
+                    })
+                })
+            }
+            /// The file.
+            #[getter]
+            fn path(&self) -> PathBuf {
+                self.path.clone()
+            }
+            /// Steps between frames.
+            #[getter]
+            fn every(&self) -> u64 {
                 self.every
-            ),
-        )
-    }
-}
-
-impl Spec for XYZ {
-    fn build<D: RigidDim>(&self, _sim: &Simulation<D>) -> PyResult<Box<dyn RustOperation<D>>> {
-        Ok(Box::new(XyzWriter::<D>::new(&self.path, self.every).py()?))
-    }
-    fn after(&self) -> u64 {
-        self.after
-    }
-    fn core(&self) -> &Core {
-        &self.core
-    }
-}
-
-impl XYZ {
-    pub fn restored(path: PathBuf, every: u64) -> Self {
-        Self {
-            path,
-            every,
-            after: 0,
-            core: Core::default(),
+            }
+            /// Frames in the file so far.
+            #[getter]
+            fn n_frames(&self) -> PyResult<u64> {
+                read_op!(self.core, $writer<D2>, $writer<D3>, t => t.n_frames())
+            }
+            fn __repr__(&self) -> String {
+                let what = format!("{:?}, every={}", self.path.display().to_string(), self.every);
+                common_repr(stringify!($class), &self.core, what)
+            }
         }
-    }
+
+        impl Spec for $class {
+            fn build<D: RigidDim>(
+                &self,
+                _sim: &Simulation<D>,
+            ) -> PyResult<Box<dyn RustOperation<D>>> {
+                Ok(Box::new($writer::<D>::new(&self.path, self.every).py()?))
+            }
+            fn after(&self) -> u64 {
+                self.after
+            }
+            fn core(&self) -> &Core {
+                &self.core
+            }
+        }
+
+        impl $class {
+            /// The writer a restored checkpoint held, as a Python object.
+            pub fn restored(path: PathBuf, every: u64) -> Self {
+                Self {
+                    path,
+                    every,
+                    after: 0,
+                    core: Core::default(),
+                }
+            }
+        }
+    };
 }
+
+trajectory_class!(
+    /// A GSD trajectory (HOOMD schema, read by the `gsd` package, OVITO and HOOMD-blue): a
+    /// frame every `every` steps (positions, velocities, type ids, bodies, images and a `log/`
+    /// of step, time, kBT, pressure and its tensor, shear offset and strain).
+    ///
+    /// `GSD(path, every=100, after=0)`; `path` must end in `.gsd`, in a folder that exists.
+    GSD, "gsd", GsdTrajectory, "gsd", "a GSD file ends in .gsd"
+);
+
+trajectory_class!(
+    /// An extended XYZ trajectory (OVITO reads it; positions written so that they read back
+    /// bit for bit): a frame every `every` steps.
+    ///
+    /// `XYZ(path, every=100, after=0)`; `path` must end in `.xyz`, in a folder that exists.
+    XYZ, "xyz", XyzWriter, "xyz", "an XYZ file ends in .xyz"
+);
 
 /// A CSV thermo log, a row every `every` steps of the chosen columns (default: step, time,
 /// kbt, pressure, p_xy and more; any of step, time, kbt, kbt_solvent, kbt_constituents,
