@@ -188,6 +188,12 @@ fn read_vec<D: Dim>(s: &[f64]) -> Vect<D> {
     Vect::<D>::from_fn(|a| s[a])
 }
 
+/// The owner of the body of particle `id` among `members` ([`DistributedSimulation::body_owners`]).
+fn owner_of(members: &[(u32, usize)], id: u32) -> Option<usize> {
+    let k = members.binary_search_by_key(&id, |&(m, _)| m).ok()?;
+    Some(members[k].1)
+}
+
 /// Drop the forces of the halo copies in `p` (`owned`: the ownership flags by id).
 fn zero_halo_forces<D: Dim>(p: &mut Particles<D>, owned: &[f64]) {
     for k in 0..p.pos.len() {
@@ -315,19 +321,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let Some(set) = body_set_mut(&mut *bodies) else {
             return Err(not_distributed(&*bodies));
         };
-        let mut body_owner = vec![u32::MAX; n_global];
-        let mut keep = Vec::with_capacity(set.count());
-        for b in 0..set.count() {
-            let mut c = set.centre_of(b);
-            self.boundary.wrap(&mut c);
-            let to = self.grid.owner(c);
-            for &id in set.members_of(b) {
-                if let Some(slot) = body_owner.get_mut(id as usize) {
-                    *slot = to as u32;
-                }
-            }
-            keep.push(to == rank);
-        }
+        let (owners, members) = self.body_owners(&*set);
+        let keep: Vec<bool> = owners.iter().map(|&o| o == rank).collect();
         set.rebuild(&keep, &[], threads)?;
         let mut mine = ParticleArrays::<D>::default();
         let mut owned = vec![0.0; n_global];
@@ -342,10 +337,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 });
             }
             let id = particles.id[k];
-            let to = match body_owner[id as usize] {
-                u32::MAX => self.grid.owner(r),
-                b => b as usize,
-            };
+            let to = owner_of(&members, id).unwrap_or_else(|| self.grid.owner(r));
             if to == rank {
                 let force = resume.map_or(Vect::<D>::ZERO, |_| particles.force[k]);
                 mine.push_from(particles, k, r, v, force);
@@ -356,7 +348,12 @@ impl<D: RigidDim> DistributedSimulation<D> {
         self.n_global = n_global;
         self.owned = owned;
         self.reference = vec![Vect::<D>::ZERO; n_global];
-        self.body_member = body_owner.iter().map(|&o| o != u32::MAX).collect();
+        self.body_member = vec![false; n_global];
+        for &(id, _) in &members {
+            if let Some(m) = self.body_member.get_mut(id as usize) {
+                *m = true;
+            }
+        }
         self.strain_at_rebuild = 0.0;
         self.send_ids = vec![Vec::new(); size];
         self.recv_ids = vec![Vec::new(); size];
@@ -579,6 +576,21 @@ impl<D: RigidDim> DistributedSimulation<D> {
         Ok(interactions)
     }
 
+    /// Where the bodies of `set` go: each body's owner (the rank whose domain holds its
+    /// wrapped centre), and every member's id with its body's owner, sorted ([`owner_of`]).
+    fn body_owners(&self, set: &dyn BodySet<D>) -> (Vec<usize>, Vec<(u32, usize)>) {
+        let (mut owners, mut members) = (Vec::with_capacity(set.count()), Vec::new());
+        for b in 0..set.count() {
+            let mut c = set.centre_of(b);
+            self.boundary.wrap(&mut c);
+            let to = self.grid.owner(c);
+            owners.push(to);
+            members.extend(set.members_of(b).iter().map(|&id| (id, to)));
+        }
+        members.sort_unstable();
+        (owners, members)
+    }
+
     /// Storage indices of the owned particles, in storage order.
     pub(super) fn owned_indices(&self) -> Vec<usize> {
         (0..self.particles.len())
@@ -600,28 +612,14 @@ impl<D: RigidDim> DistributedSimulation<D> {
         let active = self.bodies.active();
         // the bodies first: their particles go where their centre goes
         let mut body_to = vec![Vec::<u8>::new(); size];
-        let mut member_to: Vec<(u32, usize)> = Vec::new();
         let set = self.body_set()?;
-        let mut keep = vec![true; set.count()];
-        for (b, kept) in keep.iter_mut().enumerate() {
-            let mut c = set.centre_of(b);
-            self.boundary.wrap(&mut c);
-            let to = self.grid.owner(c);
-            if to != rank {
-                *kept = false;
-                let bytes = set.encode_one(b)?;
-                body_to[to].extend((bytes.len() as u64).to_le_bytes());
-                body_to[to].extend(bytes);
-                member_to.extend(set.members_of(b).iter().map(|&id| (id, to)));
-            }
+        let (owners, members) = self.body_owners(set);
+        let keep: Vec<bool> = owners.iter().map(|&o| o == rank).collect();
+        for (b, &to) in owners.iter().enumerate().filter(|&(_, &to)| to != rank) {
+            let bytes = set.encode_one(b)?;
+            body_to[to].extend((bytes.len() as u64).to_le_bytes());
+            body_to[to].extend(bytes);
         }
-        member_to.sort_unstable();
-        let body_member = |id: u32| -> Option<usize> {
-            member_to
-                .binary_search_by_key(&id, |&(m, _)| m)
-                .ok()
-                .map(|k| member_to[k].1)
-        };
         let mut kept = ParticleArrays::<D>::default();
         let mut send = vec![Vec::new(); size];
         let mut left = 0;
@@ -630,11 +628,11 @@ impl<D: RigidDim> DistributedSimulation<D> {
             let mut r = p.pos[k];
             let v = p.vel[k] + self.boundary.wrap(&mut r);
             let id = p.id[k];
-            let to = if self.body_member[id as usize] {
-                // a body's particle stays with its body (here unless the body leaves)
-                body_member(id).unwrap_or(rank)
-            } else {
-                self.grid.owner(r)
+            // a body's particle goes with its body
+            let to = match owner_of(&members, id) {
+                Some(to) => to,
+                None if self.body_member[id as usize] => rank,
+                None => self.grid.owner(r),
             };
             if to == rank {
                 kept.push_from(p, k, r, v, p.force[k]);
