@@ -825,6 +825,16 @@ fn main() {
             compare(&world, &case, scene(sheared2, &p2, NoBodies, f2, vv)),
         );
     }
+    // a run started on the shear flow: the builder's start_on_flow under MPI as in one process
+    let case = Case {
+        name: "2D Lees-Edwards, on the flow",
+        grid: Some(slabs_x),
+        steps: 100,
+        threads: 1,
+    };
+    let mut on_flow = scene(sheared2, &p2, NoBodies, f2, vv);
+    on_flow.builder = on_flow.builder.start_on_flow();
+    check(case.name, compare(&world, &case, on_flow));
     let (p3, f3) = standard_fluid_3d();
     let periodic3 = Periodic::<D3>::cube(6.0).unwrap();
     let sheared3 = LeesEdwards::<D3>::steady(6.0, 0.5).unwrap();
