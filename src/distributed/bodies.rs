@@ -91,13 +91,13 @@ impl<D: Dim, T: Body<D>> BodySet<D> for Bodies<T> {
 pub(super) fn body_set<D: RigidDim>(bodies: &dyn BodyHooks<D>) -> Option<&dyn BodySet<D>> {
     let any = bodies as &dyn Any;
     if let Some(b) = any.downcast_ref::<NoBodies>() {
-        return Some(b);
+        Some(b)
+    } else if let Some(b) = any.downcast_ref::<Bodies<SpringColloid<D>>>() {
+        Some(b)
+    } else {
+        let b = any.downcast_ref::<Bodies<FrozenColloid<D>>>();
+        b.map(|b| b as &dyn BodySet<D>)
     }
-    if let Some(b) = any.downcast_ref::<Bodies<SpringColloid<D>>>() {
-        return Some(b);
-    }
-    any.downcast_ref::<Bodies<FrozenColloid<D>>>()
-        .map(|b| b as &dyn BodySet<D>)
 }
 
 /// [`body_set`], mutably.
@@ -106,17 +106,15 @@ pub(super) fn body_set_mut<D: RigidDim>(
 ) -> Option<&mut dyn BodySet<D>> {
     let any = bodies as &mut dyn Any;
     if any.is::<NoBodies>() {
-        return any
-            .downcast_mut::<NoBodies>()
-            .map(|b| b as &mut dyn BodySet<D>);
+        any.downcast_mut::<NoBodies>()
+            .map(|b| b as &mut dyn BodySet<D>)
+    } else if any.is::<Bodies<SpringColloid<D>>>() {
+        let b = any.downcast_mut::<Bodies<SpringColloid<D>>>();
+        b.map(|b| b as &mut dyn BodySet<D>)
+    } else {
+        let b = any.downcast_mut::<Bodies<FrozenColloid<D>>>();
+        b.map(|b| b as &mut dyn BodySet<D>)
     }
-    if any.is::<Bodies<SpringColloid<D>>>() {
-        return any
-            .downcast_mut::<Bodies<SpringColloid<D>>>()
-            .map(|b| b as &mut dyn BodySet<D>);
-    }
-    any.downcast_mut::<Bodies<FrozenColloid<D>>>()
-        .map(|b| b as &mut dyn BodySet<D>)
 }
 
 /// The error of bodies the decomposition cannot hand from rank to rank.

@@ -148,13 +148,9 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// ([`Checkpoint::save_atomic`]), after flushing every operation's files. Collective:
     /// every rank returns the outcome.
     pub fn checkpoint(&mut self, path: impl AsRef<Path>) -> Result<()> {
-        self.write_checkpoint(path.as_ref())
-    }
-
-    pub(super) fn write_checkpoint(&mut self, path: &Path) -> Result<()> {
         self.flush_operations()?;
         let written = self.to_checkpoint().and_then(|c| match c {
-            Some(c) => c.save_atomic(path),
+            Some(c) => c.save_atomic(path.as_ref()),
             None => Ok(()),
         });
         self.comm.agree(written)

@@ -1011,7 +1011,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
             }
         }
         // every rank takes part in the gather, which finds ids owned twice or by no rank
-        let gathered = self.gather_particles().map(|_| ());
+        let gathered = self.gather().map(|_| ());
         self.comm.agree(outcome.and(gathered))
     }
 }

@@ -22,14 +22,9 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// Every rank's owned particles on rank 0 in id order (ids `0..N`), positions wrapped
     /// into the box with the velocity shift of the wrap, with their forces and rigid groups
     /// (`None` on the other ranks): for frames, checkpoints and comparisons. `O(N)` memory on
-    /// rank 0; collective.
-    pub fn gather(&self) -> Result<Option<Particles<D>>> {
-        self.gather_particles()
-    }
-
-    /// The one gather of the particles (see [`Self::gather`]): each rank's owned particles,
+    /// rank 0; collective. The one gather of the particles: each rank's owned particles,
     /// wrapped, placed by id on rank 0.
-    pub(super) fn gather_particles(&self) -> Result<Option<Particles<D>>> {
+    pub fn gather(&self) -> Result<Option<Particles<D>>> {
         let p = &self.particles;
         let mut mine = ParticleArrays::<D>::default();
         let mut outcome = Ok(());
@@ -99,7 +94,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
     /// every body, in the order of its first particle id, as one set of the bodies' type.
     /// Fails on every rank when any fails.
     pub(super) fn gather_state(&self) -> Result<Option<Gathered<D>>> {
-        let particles = self.gather_particles()?;
+        let particles = self.gather()?;
         // each body keyed by its first particle id
         let mine = self.body_set().and_then(|set| {
             let mut keyed: Vec<(u32, Vec<u8>)> = Vec::with_capacity(set.count());

@@ -412,7 +412,7 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 .collect();
             let asked = self.operate(&due, false)?;
             for path in &asked.checkpoints {
-                self.write_checkpoint(path)?;
+                self.checkpoint(path)?;
             }
             if asked.stop {
                 break;
