@@ -7,24 +7,42 @@
 //! memory, and refuses any single request above 1 GiB so that a runaway allocation fails at
 //! once instead of swapping the machine.
 
+mod anchors;
 mod bodies_math;
 mod body_stress;
+mod calibration;
+mod cli;
 mod common;
 mod composition;
 mod conservation;
 mod counting;
 mod determinism;
+mod errors;
 mod examples_bin;
+mod extension;
 mod group_temperature;
 mod hardening;
 mod integrators;
+mod io_checkpoint;
+mod io_gsd;
+mod io_observers;
+mod io_state;
+mod io_thermo;
+mod io_xyz;
 mod lees_edwards;
 mod noise;
+mod observe_rdf;
 mod pair_forces;
+mod paper_output;
 mod properties;
+mod restart;
+mod rheology;
+mod scenes;
+mod spheres;
 mod spring_colloid;
 mod temperature;
 mod threads;
+mod viscosity_two_ways;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

@@ -1,9 +1,7 @@
 //! Extended XYZ: frames parsed back exactly, the sheared box as its triclinic cell, 2D cells,
 //! and named errors for malformed text.
 
-mod common;
-
-use common::paper_force;
+use crate::common::paper_force;
 use dpd_core::io::frames::placed_by_id;
 use dpd_core::io::{parse_xyz, read_xyz, Cell, Labels, XyzWriter};
 use dpd_core::prelude::*;
@@ -31,8 +29,9 @@ fn a_sheared_2d_run_reads_back_bit_for_bit_in_its_tilted_cell() {
         .seed(4)
         .build()
         .expect("sim");
-    let mut w = XyzWriter::<D2>::create(&path, labels, 25).expect("create");
-    sim.run(150, &mut [&mut w]).expect("run");
+    let w = sim.add(XyzWriter::<D2>::create(&path, labels, 25).expect("create"));
+    sim.run(150).expect("run");
+    let w = sim.remove(w).expect("writer");
     assert_eq!(w.n_frames(), 6);
     drop(w);
     let frames = read_xyz(&path).expect("parse");
@@ -81,8 +80,8 @@ fn a_3d_box_has_its_three_vectors_and_full_periodicity() {
     let path = dir.join("t.xyz");
     let mut w = XyzWriter::<D3>::create(&path, Labels::uniform(&["A"], 30).expect("labels"), 1)
         .expect("create");
-    w.write(0, 0.0, &p, &b).expect("write");
-    w.write(1, 0.5, &p, &b).expect("write");
+    w.write_frame(0, 0.0, &p, &b).expect("write");
+    w.write_frame(1, 0.5, &p, &b).expect("write");
     drop(w);
     let frames = read_xyz(&path).expect("parse");
     assert_eq!(frames.len(), 2);
@@ -101,7 +100,7 @@ fn a_3d_box_has_its_three_vectors_and_full_periodicity() {
         XyzWriter::<D3>::create(dir.join("u.xyz"), Labels::uniform(&["A"], 3).expect("l"), 1)
             .expect("create");
     assert!(matches!(
-        w.write(0, 0.0, &p, &b),
+        w.write_frame(0, 0.0, &p, &b),
         Err(DpdError::LengthMismatch { .. })
     ));
     std::fs::remove_dir_all(&dir).expect("clean");

@@ -2,9 +2,7 @@
 //! the box, tilt and wrapping of a Lees-Edwards box, image counts against the particles'
 //! own paths, and files cut short or damaged.
 
-mod common;
-
-use common::paper_force;
+use crate::common::paper_force;
 use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::{
     Chunk, GsdFrame, GsdReader, GsdTrajectory, GsdType, GsdWriter, HoomdFrames, Labels, LogEntry,
@@ -26,15 +24,15 @@ struct Keep<D: Dim> {
     every: u64,
 }
 
-impl<D: Dim, B: Boundary<D>> Observer<D, B> for Keep<D> {
-    fn interval(&self) -> u64 {
-        self.every
+impl<D: Dim> Operation<D> for Keep<D> {
+    fn trigger(&self) -> Trigger {
+        Trigger::every(self.every)
     }
-    fn observe(&mut self, s: &Snapshot<'_, D, B>) -> dpd_core::Result<()> {
+    fn act(&mut self, s: &Snapshot<'_, D>) -> dpd_core::Result<dpd_core::simulation::Flow> {
         self.traj.write(s)?;
         self.frames
             .push(self.traj.last_frame().expect("frame").clone());
-        Ok(())
+        Ok(dpd_core::simulation::Flow::Continue)
     }
 }
 
@@ -60,7 +58,7 @@ fn frames_read_back_exactly_with_the_schema_types() {
     .springs(&b)
     .expect("suspension");
     let labels = Labels::by_species(&p, &["solvent", "constituent"])
-        .and_then(|l| l.with_bodies(&bodies))
+        .and_then(|l| l.with_members(&BodyHooks::<D2>::body_members(&bodies)))
         .expect("labels");
     let n = p.len();
     let mut sim = SimulationBuilder::new(b, p, paper_force(1.0))
@@ -69,13 +67,14 @@ fn frames_read_back_exactly_with_the_schema_types() {
         .seed(2)
         .build()
         .expect("sim");
-    let mut keep = Keep {
+    let keep = sim.add(Keep {
         traj: GsdTrajectory::create(&path, labels, 10).expect("create"),
         frames: Vec::new(),
         every: 10,
-    };
+    });
     // 20 frames of 17 chunks: the index outgrows its first 128 entries and moves
-    sim.run(200, &mut [&mut keep]).expect("run");
+    sim.run(200).expect("run");
+    let keep = sim.remove(keep).expect("keep");
     drop(keep.traj);
     let mut r = GsdReader::open(&path).expect("open");
     assert_eq!(r.n_frames(), 20);
@@ -168,7 +167,7 @@ fn a_sheared_box_is_the_tilted_cell_and_images_follow_the_particles() {
     // minimum-image displacement in the box, plus the image's drift for every net crossing of
     // the y faces (the image above moves at U = rate L_y)
     let u = rate * ly;
-    let by_id = |s: &Simulation<_, _, _, _>| {
+    let by_id = |s: &Simulation<D2>| {
         let mut out = vec![glam::DVec2::ZERO; n];
         for (k, &id) in s.particles().ids().iter().enumerate() {
             out[id as usize] = s.particles().positions()[k];
@@ -325,13 +324,13 @@ fn appending_continues_a_trajectory_and_many_names_move_the_name_list() {
     // chunks left out of a frame come from frame 0 when N agrees, else the defaults
     let mut w = GsdWriter::append(&path).expect("append");
     w.write_chunks(&[
-        Chunk::u64s("configuration/step", &[99], 1),
-        Chunk::u32s("particles/N", &[5], 1),
+        Chunk::new("configuration/step", &[99u64], 1),
+        Chunk::new("particles/N", &[5u32], 1),
     ])
     .expect("sparse");
     w.write_chunks(&[
-        Chunk::u64s("configuration/step", &[100], 1),
-        Chunk::u32s("particles/N", &[2], 1),
+        Chunk::new("configuration/step", &[100u64], 1),
+        Chunk::new("particles/N", &[2u32], 1),
     ])
     .expect("sparse");
     drop(w);
@@ -356,6 +355,30 @@ fn appending_continues_a_trajectory_and_many_names_move_the_name_list() {
     bad.velocity.pop();
     assert!(w.write_frame(&bad).is_err());
     assert_eq!(w.n_frames(), 7);
+    // a frame refused after a new name was seen (a later chunk repeats a name) leaves no trace
+    // of that name: the next frame's new names are in the file, and it reads back
+    let refused = [
+        Chunk::new("log/seen_in_a_refused_frame", &[1.0f64], 1),
+        Chunk::new("log/twice", &[1.0f64], 1),
+        Chunk::new("log/twice", &[2.0f64], 1),
+    ];
+    assert!(w.write_chunks(&refused).is_err());
+    w.write_chunks(&[
+        Chunk::new("configuration/step", &[101u64], 1),
+        Chunk::new("particles/N", &[2u32], 1),
+        Chunk::new("log/after", &[3.5f64], 1),
+    ])
+    .expect("the next frame");
+    drop(w);
+    let mut r = GsdReader::open(&path).expect("open");
+    assert_eq!(r.n_frames(), 8);
+    assert!(!r
+        .chunk_names()
+        .iter()
+        .any(|n| n == "log/seen_in_a_refused_frame"));
+    let after = r.read_frame(7).expect("frame");
+    assert_eq!(after.step, 101);
+    assert_eq!(after.log_value("after").expect("log").values, [3.5]);
     std::fs::remove_dir_all(&dir).expect("clean");
 }
 
@@ -424,7 +447,9 @@ fn bad_files_get_named_errors() {
         "wrong magic"
     );
     // a checkpoint is not a trajectory
-    let ckpt = dpd_core::io::Checkpoint::new::<D2>().to_bytes();
+    let ckpt = dpd_core::io::Checkpoint::new::<D2>()
+        .to_bytes()
+        .expect("bytes");
     assert_eq!(kind(open(&ckpt, "ckpt.gsd")), "wrong magic");
     let mut newer = good.clone();
     newer[44..48].copy_from_slice(&(3u32 << 16).to_le_bytes());
