@@ -39,7 +39,7 @@
 //! leaves either the previous checkpoint or the new one at `PATH`, never a mixture; a stale
 //! `PATH.tmp` from a killed write is overwritten by the next save and never read.
 
-use super::{hex, malformed, At};
+use super::{expect_magic, malformed, truncated, At};
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use serde::de::DeserializeOwned;
@@ -298,20 +298,8 @@ impl Checkpoint {
     /// the checks and their order).
     pub fn from_bytes(bytes: &[u8], source: &str) -> Result<Self> {
         let path = || source.to_string();
-        let magic = &bytes[..bytes.len().min(CHECKPOINT_MAGIC.len())];
-        if magic != &CHECKPOINT_MAGIC[..magic.len()] {
-            return Err(DpdError::WrongMagic {
-                path: path(),
-                format: "dpd-core checkpoint",
-                found: hex(magic),
-            });
-        }
-        let truncated = |what: &str, needed: u64| DpdError::Truncated {
-            path: path(),
-            what: what.into(),
-            needed,
-            found: bytes.len() as u64,
-        };
+        expect_magic(source, "dpd-core checkpoint", bytes, &CHECKPOINT_MAGIC)?;
+        let truncated = |what: &str, needed| truncated(source, what, needed, bytes.len() as u64);
         if bytes.len() < PREAMBLE {
             return Err(truncated("the checkpoint's preamble", PREAMBLE as u64));
         }

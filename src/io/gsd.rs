@@ -58,7 +58,7 @@
 //! Particles are listed by id (the schema's tag order), not in storage order. How positions,
 //! the box and the images follow from a state is in [`super::frames`].
 
-use super::{hex, malformed, truncated, At};
+use super::{expect_magic, malformed, truncated, At};
 use crate::error::{invalid, DpdError, Result};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -809,15 +809,12 @@ impl GsdReader {
         let mut head = [0u8; HEADER_SIZE as usize];
         let got = len.min(HEADER_SIZE);
         file.read_exact(&mut head[..got as usize]).at(p)?;
-        let magic = &head[..got.min(8) as usize];
-        if magic != &GSD_MAGIC.to_le_bytes()[..magic.len()] {
-            let found = hex(magic);
-            return Err(DpdError::WrongMagic {
-                path: name,
-                format: "GSD",
-                found,
-            });
-        }
+        expect_magic(
+            &name,
+            "GSD",
+            &head[..got as usize],
+            &GSD_MAGIC.to_le_bytes(),
+        )?;
         if got < HEADER_SIZE {
             return Err(truncated(&name, "the GSD header", HEADER_SIZE, got));
         }

@@ -42,7 +42,7 @@ pub use trajectory::{frame_log, GsdTrajectory, DEFAULT_TYPE_NAMES};
 pub use writer::{Format, Writer, WriterPlan, Writes};
 pub use xyz::{parse_xyz, read_xyz, XyzColumn, XyzFrame, XyzWriter};
 
-use crate::error::DpdError;
+use crate::error::{DpdError, Result};
 use std::path::Path;
 
 /// [`DpdError::MalformedSection`] of file `path`.
@@ -64,15 +64,7 @@ pub(crate) fn truncated(path: &str, what: impl Into<String>, needed: u64, found:
     }
 }
 
-/// [`DpdError::Io`] for `path`.
-pub(crate) fn io_error(path: &Path, e: &std::io::Error) -> DpdError {
-    DpdError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    }
-}
-
-/// An i/o result, its error named by the file it concerns ([`io_error`]).
+/// An i/o result, its error named by the file it concerns.
 pub(crate) trait At<T> {
     /// The value, or [`DpdError::Io`] naming `path`.
     fn at(self, path: &Path) -> crate::Result<T>;
@@ -80,15 +72,35 @@ pub(crate) trait At<T> {
 
 impl<T> At<T> for std::io::Result<T> {
     fn at(self, path: &Path) -> crate::Result<T> {
-        self.map_err(|e| io_error(path, &e))
+        self.map_err(|e| DpdError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })
     }
 }
 
-/// Bytes in hexadecimal, for messages.
-pub(crate) fn hex(bytes: &[u8]) -> String {
-    if bytes.is_empty() {
-        return "nothing (the file is empty)".into();
+/// [`DpdError::WrongMagic`] (the bytes found in hexadecimal) unless the first bytes of file
+/// `path`, `start`, begin the `format`'s magic number `magic` (all of it when the file is
+/// long enough).
+pub(crate) fn expect_magic(
+    path: &str,
+    format: &'static str,
+    start: &[u8],
+    magic: &[u8],
+) -> Result<()> {
+    let start = &start[..start.len().min(magic.len())];
+    if start == &magic[..start.len()] {
+        return Ok(());
     }
-    let digits: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
-    format!("0x{digits}")
+    let found = start.iter().map(|b| format!("{b:02x}")).collect::<String>();
+    let found = if found.is_empty() {
+        "nothing (the file is empty)".into()
+    } else {
+        format!("0x{found}")
+    };
+    Err(DpdError::WrongMagic {
+        path: path.into(),
+        format,
+        found,
+    })
 }
