@@ -291,6 +291,12 @@ fn below(v: f32, hi: f32) -> f32 {
     }
 }
 
+/// The unwrapped position of `p` at image `[i_x, i_y, i_z]` in the cell of side `lengths` and
+/// Lees-Edwards offset `offset` (module docs).
+fn unwrapped(p: [f64; 3], [ix, iy, iz]: [f64; 3], [lx, ly, lz]: [f64; 3], offset: f64) -> [f64; 3] {
+    [p[0] + ix * lx + iy * offset, p[1] + iy * ly, p[2] + iz * lz]
+}
+
 /// Turns states into HOOMD frames: particles in id order, positions in the centred (tilted)
 /// box, float32, and image counts followed from frame to frame (module docs).
 #[derive(Clone, Debug)]
@@ -318,12 +324,10 @@ impl<D: Dim> HoomdFrames<D> {
     /// counts are ambiguous anyway (module docs). Rejects a frame of another particle count.
     pub fn resume(labels: Labels, last: &GsdFrame) -> Result<Self> {
         labels.check_len(last.len())?;
-        let [lx, ly, lz] = [0, 1, 2].map(|a| f64::from(last.cell[a]));
-        let offset = f64::from(last.cell[3]) * ly;
+        let lengths = [0, 1, 2].map(|a| f64::from(last.cell[a]));
+        let offset = f64::from(last.cell[3]) * lengths[1];
         let unwrap = |(p, i): (&[f32; 3], &[i32; 3])| {
-            let [x, y, z] = p.map(f64::from);
-            let [ix, iy, iz] = i.map(f64::from);
-            [x + ix * lx + iy * offset, y + iy * ly, z + iz * lz]
+            unwrapped(p.map(f64::from), i.map(f64::from), lengths, offset)
         };
         Ok(Self {
             unwrapped: last.position.iter().zip(&last.image).map(unwrap).collect(),
@@ -363,11 +367,7 @@ impl<D: Dim> HoomdFrames<D> {
                     0.0
                 };
                 img = [ix as i32, iy as i32, iz as i32];
-                self.unwrapped[i] = [
-                    p[0] + ix * lx + iy * cell.offset,
-                    p[1] + iy * ly,
-                    p[2] + iz * lz,
-                ];
+                self.unwrapped[i] = unwrapped(p, [ix, iy, iz], cell.lengths, cell.offset);
             } else {
                 self.unwrapped.push(p);
             }
