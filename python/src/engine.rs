@@ -100,6 +100,82 @@ fn not_contiguous(id: usize) -> DpdError {
     }
 }
 
+/// Ids per bucket of [`rows_by_id`]: one bucket's rows (96 KB in 3D) stay in cache.
+const SPAN: usize = 4096;
+
+thread_local! {
+    /// [`rows_by_id`]'s buckets (ids and rows), kept between reads: allocating them afresh
+    /// costs a page fault per 4 KB, as much again as the copy at 10^6 particles.
+    static BUCKETS: std::cell::RefCell<(Vec<u32>, Vec<f64>)> = Default::default();
+}
+
+/// The wrapped positions and the velocities (those asked for) of `p` in `b`, row `i` the
+/// particle of id `i`.
+///
+/// Storage is in cell order and ids are in creation order (random places for a random
+/// fluid), so writing each particle straight to its id's row misses the cache on nearly every
+/// store (about 30 ns a particle at 10^6). Instead the rows go first, in storage order, to
+/// buckets of [`SPAN`] consecutive ids (one sequential stream per bucket), then each bucket
+/// is put in id order in a buffer that stays in cache and appended to the arrays: every pass
+/// streams through memory.
+fn rows_by_id<D: Dim>(
+    p: &Particles<D>,
+    b: &SimBox<D>,
+    positions: bool,
+    velocities: bool,
+) -> Result<(Vec<f64>, Vec<f64>)> {
+    let (n, d) = (p.len(), D::D);
+    let w = d * (usize::from(positions) + usize::from(velocities));
+    let (ids, pos, vel) = (p.ids(), p.positions(), p.velocities());
+    BUCKETS.with_borrow_mut(|(bucket_ids, bucket_rows)| {
+        bucket_ids.resize(n, 0);
+        bucket_rows.resize(n * w, 0.0);
+        // ids 0..n: bucket `k` holds exactly the ids k SPAN .. (k + 1) SPAN
+        let mut next: Vec<usize> = (0..n.div_ceil(SPAN)).map(|k| k * SPAN).collect();
+        for k in 0..n {
+            let id = ids[k] as usize;
+            let slot = next.get_mut(id / SPAN).ok_or_else(|| not_contiguous(id))?;
+            let c = *slot;
+            if c >= n.min((id / SPAN + 1) * SPAN) {
+                return Err(not_contiguous(id));
+            }
+            *slot += 1;
+            bucket_ids[c] = ids[k];
+            let mut r = pos[k];
+            let shift = b.wrap(&mut r);
+            let row = &mut bucket_rows[c * w..(c + 1) * w];
+            let v = vel[k] + shift;
+            for a in 0..d {
+                if positions {
+                    row[a] = r.get(a);
+                }
+                if velocities {
+                    row[w - d + a] = v.get(a);
+                }
+            }
+        }
+        let mut out_r = Vec::with_capacity(if positions { n * d } else { 0 });
+        let mut out_v = Vec::with_capacity(if velocities { n * d } else { 0 });
+        let mut local = vec![0.0; SPAN * w];
+        for (k, start) in (0..n).step_by(SPAN).enumerate() {
+            let end = n.min(start + SPAN);
+            for c in start..end {
+                let at = (bucket_ids[c] as usize - k * SPAN) * w;
+                local[at..at + w].copy_from_slice(&bucket_rows[c * w..(c + 1) * w]);
+            }
+            for row in local[..(end - start) * w].chunks_exact(w) {
+                if positions {
+                    out_r.extend_from_slice(&row[..d]);
+                }
+                if velocities {
+                    out_v.extend_from_slice(&row[w - d..]);
+                }
+            }
+        }
+        Ok((out_r, out_v))
+    })
+}
+
 /// The state arrays of `p` in `b` with the bodies `bodies` (those `fields` asks for).
 pub fn state_of<D: Dim>(
     p: &Particles<D>,
@@ -116,34 +192,9 @@ pub fn state_of<D: Dim>(
     };
     let ids = p.ids();
     if fields.positions || fields.velocities {
-        // in storage order (sorted by cell), each particle written to its id's row: faster
-        // here than reading in id order
-        if fields.positions {
-            s.positions = vec![0.0; n * d];
-        }
-        if fields.velocities {
-            s.velocities = vec![0.0; n * d];
-        }
-        let (pos, vel) = (p.positions(), p.velocities());
-        for k in 0..n {
-            let id = ids[k] as usize;
-            if id >= n {
-                return Err(not_contiguous(id));
-            }
-            let mut r = pos[k];
-            let shift = b.wrap(&mut r);
-            if fields.positions {
-                for a in 0..d {
-                    s.positions[id * d + a] = r.get(a);
-                }
-            }
-            if fields.velocities {
-                let v = vel[k] + shift;
-                for a in 0..d {
-                    s.velocities[id * d + a] = v.get(a);
-                }
-            }
-        }
+        let rows = rows_by_id(p, b, fields.positions, fields.velocities)?;
+        s.positions = rows.0;
+        s.velocities = rows.1;
     }
     if fields.labels {
         s.typeid = vec![0; n];
