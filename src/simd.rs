@@ -143,6 +143,38 @@ pub fn select_range<const DIM: usize>(
             )
         };
     }
+    #[cfg(target_arch = "x86_64")]
+    if Simd::detect() == Simd::Avx2 {
+        // SAFETY: the features were detected; the lengths were checked above
+        return unsafe {
+            x86::select_range_avx2::<DIM>(
+                c,
+                coords.map(|x| x.as_ptr()),
+                lo,
+                hi,
+                keys.map_or(std::ptr::null(), |k| k.as_ptr()),
+                key_min,
+                r2,
+                out.as_mut_ptr(),
+            )
+        };
+    }
+    select_range_scalar(c, coords, lo, hi, keys, key_min, r2, out)
+}
+
+/// [`select_range`] one candidate at a time (the portable path, and the vector paths' tails).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn select_range_scalar<const DIM: usize>(
+    c: [f64; DIM],
+    coords: [&[f64]; DIM],
+    lo: usize,
+    hi: usize,
+    keys: Option<&[u32]>,
+    key_min: u32,
+    r2: f64,
+    out: &mut [u32],
+) -> usize {
     let mut m = 0usize;
     for j in lo..hi {
         let mut d2 = 0.0;
@@ -457,6 +489,97 @@ mod x86 {
         m
     }
 
+    /// For each 4-bit mask, the byte shuffle that packs the kept 32-bit lanes to the front
+    /// (AVX2 has no compress instruction).
+    const PACK: [[u8; 16]; 16] = {
+        let mut t = [[0x80u8; 16]; 16];
+        let mut mask = 0;
+        while mask < 16 {
+            let (mut lane, mut to) = (0, 0);
+            while lane < 4 {
+                if mask & (1 << lane) != 0 {
+                    let mut b = 0;
+                    while b < 4 {
+                        t[mask][4 * to + b] = (4 * lane + b) as u8;
+                        b += 1;
+                    }
+                    to += 1;
+                }
+                lane += 1;
+            }
+            mask += 1;
+        }
+        t
+    };
+
+    /// [`super::select_range`] four candidates at a time: the same products and sums in the
+    /// same order as the scalar path, so the same candidates are kept.
+    ///
+    /// # Safety
+    /// AVX2 is available; each `coords[a]` holds `hi` doubles, `keys` (unless null) `hi - lo`
+    /// indices, `out` room for `hi - lo + 4`.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2,popcnt")]
+    pub(super) unsafe fn select_range_avx2<const DIM: usize>(
+        c: [f64; DIM],
+        coords: [*const f64; DIM],
+        lo: usize,
+        hi: usize,
+        keys: *const u32,
+        key_min: u32,
+        r2: f64,
+        out: *mut u32,
+    ) -> usize {
+        let r2v = _mm256_set1_pd(r2);
+        // unsigned `key > key_min` as a signed compare of both with the top bit flipped
+        let flip = _mm_set1_epi32(i32::MIN);
+        let kmin = _mm_xor_si128(_mm_set1_epi32(key_min as i32), flip);
+        let lane = _mm_setr_epi32(0, 1, 2, 3);
+        let (mut m, mut j) = (0usize, lo);
+        while j + 4 <= hi {
+            // SAFETY: lanes j..j + 4 are below hi; caller's contract
+            unsafe {
+                let mut d2 = _mm256_setzero_pd();
+                for a in 0..DIM {
+                    let x = _mm256_loadu_pd(coords[a].add(j));
+                    let d = _mm256_sub_pd(_mm256_set1_pd(c[a]), x);
+                    // the first term as a product alone, as the scalar sum 0 + d^2 is d^2
+                    d2 = if a == 0 {
+                        _mm256_mul_pd(d, d)
+                    } else {
+                        _mm256_add_pd(d2, _mm256_mul_pd(d, d))
+                    };
+                }
+                let mut keep = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d2, r2v)) as usize;
+                if !keys.is_null() {
+                    let key = _mm_loadu_si128(keys.add(j - lo).cast());
+                    let above = _mm_cmpgt_epi32(_mm_xor_si128(key, flip), kmin);
+                    keep &= _mm_movemask_ps(_mm_castsi128_ps(above)) as usize;
+                }
+                let js = _mm_add_epi32(_mm_set1_epi32(j as i32), lane);
+                let pack = _mm_loadu_si128(PACK[keep].as_ptr().cast());
+                _mm_storeu_si128(out.add(m).cast(), _mm_shuffle_epi8(js, pack));
+                m += keep.count_ones() as usize;
+            }
+            j += 4;
+        }
+        while j < hi {
+            // SAFETY: j < hi; caller's contract
+            unsafe {
+                let mut d2 = 0.0;
+                for a in 0..DIM {
+                    let d = c[a] - *coords[a].add(j);
+                    d2 += d * d;
+                }
+                *out.add(m) = j as u32;
+                let key_ok = keys.is_null() || *keys.add(j - lo) > key_min;
+                m += (key_ok & (d2 < r2)) as usize;
+            }
+            j += 1;
+        }
+        m
+    }
+
     /// The lanes of doubles `4 first .. 4 first + 8` (two per point) to load for the points of
     /// mask `take`.
     #[inline(always)]
@@ -484,6 +607,69 @@ mod x86 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The range filter of the list builds: the AVX2 kernel (where the processor has it) keeps
+    /// exactly the candidates of the scalar path, with and without keys, whole vectors and
+    /// tails, including points exactly on the range (`<` is strict) and the top key bit.
+    #[test]
+    fn range_filters_agree() {
+        let mut seed = 777u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            seed >> 11
+        };
+        let n = 203;
+        let mut axes: Vec<Vec<f64>> = (0..3)
+            .map(|_| (0..n).map(|_| (next() % 3000) as f64 * 1e-3).collect())
+            .collect();
+        // a point at distance exactly 1 from the centre (1.5, 1.5, 1.5) on x
+        for (a, axis) in axes.iter_mut().enumerate() {
+            axis[17] = if a == 0 { 0.5 } else { 1.5 };
+        }
+        let keys: Vec<u32> = (0..n)
+            .map(|_| (next() as u32) | ((next() as u32) << 31))
+            .collect();
+        let mut kept = 0;
+        for (lo, hi) in [(0, n), (3, 4), (5, 5), (7, 30), (16, 19), (190, n)] {
+            for (key_min, with_keys) in [(0, false), (u32::MAX / 2, true), (7, true)] {
+                let ks = with_keys.then(|| &keys[lo..hi]);
+                let mut want = vec![0u32; hi - lo + SELECT_SLACK];
+                let mut got = want.clone();
+                let c2 = [1.5, 1.5];
+                let c3 = [1.5, 1.5, 1.5];
+                let (x, y, z) = (&axes[0][..], &axes[1][..], &axes[2][..]);
+                let w = select_range_scalar(c2, [x, y], lo, hi, ks, key_min, 1.0, &mut want);
+                let g = select_range(c2, [x, y], lo, hi, ks, key_min, 1.0, &mut got);
+                assert_eq!(got[..g], want[..w], "2D {lo}..{hi} keys {with_keys}");
+                kept += w;
+                let w = select_range_scalar(c3, [x, y, z], lo, hi, ks, key_min, 1.0, &mut want);
+                let g = select_range(c3, [x, y, z], lo, hi, ks, key_min, 1.0, &mut got);
+                assert_eq!(got[..g], want[..w], "3D {lo}..{hi} keys {with_keys}");
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    let k = ks.map_or(std::ptr::null(), |k| k.as_ptr());
+                    // SAFETY: AVX2 detected; the lengths are those select_range checks
+                    let g = unsafe {
+                        x86::select_range_avx2::<3>(
+                            c3,
+                            [x.as_ptr(), y.as_ptr(), z.as_ptr()],
+                            lo,
+                            hi,
+                            k,
+                            key_min,
+                            1.0,
+                            got.as_mut_ptr(),
+                        )
+                    };
+                    assert_eq!(got[..g], want[..w], "AVX2 3D {lo}..{hi} keys {with_keys}");
+                }
+            }
+        }
+        // the filter kept some and dropped some: the comparison was not between empty lists
+        assert!(kept > 0 && kept < 6 * n, "kept {kept}");
+    }
 
     #[test]
     fn vector_and_scalar_filters_agree() {
