@@ -162,6 +162,62 @@ pub fn select_range<const DIM: usize>(
     select_range_scalar(c, coords, lo, hi, keys, key_min, r2, out)
 }
 
+/// [`select_range`] over several runs `[lo, hi)` of candidates, each clipped below at `from`,
+/// their kept indices one run after another: one call per particle instead of one per run
+/// (a list build's stencil has 3 to 9 runs, most of them short). With `keys = Some((k, base))`
+/// candidate `j` is kept only if also `k[j - base] > key_min`. Needs every run's
+/// `base <= lo <= hi <= coords[a].len()` (and `hi - base <= k.len()`), and `out` room for
+/// all the runs' candidates plus [`SELECT_SLACK`], else it panics.
+#[allow(clippy::too_many_arguments)]
+pub fn select_runs<const DIM: usize>(
+    c: [f64; DIM],
+    coords: [&[f64]; DIM],
+    runs: &[[usize; 2]],
+    from: usize,
+    keys: Option<(&[u32], usize)>,
+    key_min: u32,
+    r2: f64,
+    out: &mut [u32],
+) -> usize {
+    let len = coords.iter().map(|x| x.len()).min().unwrap_or(0);
+    let mut total = 0usize;
+    for &[lo, hi] in runs {
+        assert!(lo <= hi && hi <= len && hi <= u32::MAX as usize);
+        if let Some((k, base)) = keys {
+            assert!(base <= lo && hi - base <= k.len());
+        }
+        total += hi - lo.max(from).min(hi);
+    }
+    assert!((DIM == 2 || DIM == 3) && out.len() >= total + SELECT_SLACK);
+    #[cfg(target_arch = "x86_64")]
+    if Simd::detect() == Simd::Avx2 {
+        let (k, base) = keys.map_or((std::ptr::null(), 0), |(k, b)| (k.as_ptr(), b));
+        // SAFETY: the features were detected; the runs and lengths were checked above
+        return unsafe {
+            x86::select_runs_avx2::<DIM>(
+                c,
+                coords.map(|x| x.as_ptr()),
+                runs,
+                from,
+                k,
+                base,
+                key_min,
+                r2,
+                out.as_mut_ptr(),
+            )
+        };
+    }
+    let mut m = 0;
+    for &[lo, hi] in runs {
+        let lo = lo.max(from);
+        if lo < hi {
+            let k = keys.map(|(k, base)| &k[lo - base..hi - base]);
+            m += select_range(c, coords, lo, hi, k, key_min, r2, &mut out[m..]);
+        }
+    }
+    m
+}
+
 /// [`select_range`] one candidate at a time (the portable path, and the vector paths' tails).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
@@ -520,6 +576,7 @@ mod x86 {
     /// indices, `out` room for `hi - lo + 4`.
     #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx2,popcnt")]
+    #[inline]
     pub(super) unsafe fn select_range_avx2<const DIM: usize>(
         c: [f64; DIM],
         coords: [*const f64; DIM],
@@ -576,6 +633,42 @@ mod x86 {
                 m += (key_ok & (d2 < r2)) as usize;
             }
             j += 1;
+        }
+        m
+    }
+
+    /// [`super::select_runs`]: [`select_range_avx2`] over each run, clipped below at `from`.
+    ///
+    /// # Safety
+    /// AVX2 is available; every run is within `coords` (and, when `keys` is not null, within
+    /// `keys` offset by `base`); `out` has room for all the runs' candidates plus 4.
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2,popcnt")]
+    pub(super) unsafe fn select_runs_avx2<const DIM: usize>(
+        c: [f64; DIM],
+        coords: [*const f64; DIM],
+        runs: &[[usize; 2]],
+        from: usize,
+        keys: *const u32,
+        base: usize,
+        key_min: u32,
+        r2: f64,
+        out: *mut u32,
+    ) -> usize {
+        let mut m = 0;
+        for &[lo, hi] in runs {
+            let lo = lo.max(from);
+            if lo < hi {
+                // SAFETY: the caller's contract, run by run
+                m += unsafe {
+                    let k = if keys.is_null() {
+                        keys
+                    } else {
+                        keys.add(lo - base)
+                    };
+                    select_range_avx2::<DIM>(c, coords, lo, hi, k, key_min, r2, out.add(m))
+                };
+            }
         }
         m
     }
@@ -669,6 +762,49 @@ mod tests {
         }
         // the filter kept some and dropped some: the comparison was not between empty lists
         assert!(kept > 0 && kept < 6 * n, "kept {kept}");
+    }
+
+    /// Several runs in one call keep what one call per run keeps, in the same order, with runs
+    /// clipped at `from` (empty, partly and wholly cut) and keys offset by their base.
+    #[test]
+    fn runs_filter_as_single_ranges() {
+        let mut seed = 99u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            seed >> 11
+        };
+        let n = 160;
+        let axes: Vec<Vec<f64>> = (0..3)
+            .map(|_| (0..n).map(|_| (next() % 2000) as f64 * 1e-3).collect())
+            .collect();
+        let base = 40;
+        let keys: Vec<u32> = (0..n - base).map(|_| (next() % 200) as u32).collect();
+        let runs = [[40, 47], [50, 50], [60, 90], [100, 103], [120, 160]];
+        let (x, y, z) = (&axes[0][..], &axes[1][..], &axes[2][..]);
+        let c = [1.0, 1.1, 0.9];
+        let mut kept = 0;
+        for from in [0, 45, 70, 101, 200] {
+            for with_keys in [false, true] {
+                let k = with_keys.then_some((&keys[..], base));
+                let mut want = Vec::new();
+                for &[lo, hi] in &runs {
+                    let lo = lo.max(from);
+                    if lo < hi {
+                        let mut one = vec![0u32; hi - lo + SELECT_SLACK];
+                        let ks = k.map(|(k, b)| &k[lo - b..hi - b]);
+                        let m = select_range_scalar(c, [x, y, z], lo, hi, ks, 100, 0.8, &mut one);
+                        want.extend_from_slice(&one[..m]);
+                    }
+                }
+                let mut got = vec![0u32; n + SELECT_SLACK];
+                let m = select_runs(c, [x, y, z], &runs, from, k, 100, 0.8, &mut got);
+                assert_eq!(got[..m], want[..], "from {from} keys {with_keys}");
+                kept += m;
+            }
+        }
+        assert!(kept > 0, "nothing kept: the comparison was empty");
     }
 
     #[test]

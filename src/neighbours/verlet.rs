@@ -897,29 +897,29 @@ impl<D: Dim> VerletList<D> {
                 let mut ghost_runs: Vec<[usize; 2]> = Vec::with_capacity(32);
                 // the extended positions one axis at a time, for the vectorised range test
                 let select = |ri: Vect<D>,
-                              lo: usize,
-                              hi: usize,
-                              keys: Option<&[u32]>,
+                              runs: &[[usize; 2]],
+                              from: usize,
+                              keys: Option<(&[u32], usize)>,
                               i: usize,
                               out: &mut [u32]| {
                     let [x, y, z] = ext_axes;
                     if D::D == 2 {
-                        crate::simd::select_range::<2>(
+                        crate::simd::select_runs::<2>(
                             [ri.get(0), ri.get(1)],
                             [x, y],
-                            lo,
-                            hi,
+                            runs,
+                            from,
                             keys,
                             i as u32,
                             range2,
                             out,
                         )
                     } else {
-                        crate::simd::select_range::<3>(
+                        crate::simd::select_runs::<3>(
                             [ri.get(0), ri.get(1), ri.get(D::D - 1)],
                             [x, y, z],
-                            lo,
-                            hi,
+                            runs,
+                            from,
                             keys,
                             i as u32,
                             range2,
@@ -963,17 +963,10 @@ impl<D: Dim> VerletList<D> {
                         // the particles of the box after i (cells are in storage order, so a
                         // run ends before i or holds the particles after it at its end), then
                         // the ghosts of particles after i: each pair once
-                        for &[lo, hi] in &owned_runs {
-                            let lo = lo.max(i + 1);
-                            if lo < hi {
-                                len += select(ri, lo, hi, None, i, &mut out[len..]);
-                            }
-                        }
+                        len += select(ri, &owned_runs, i + 1, None, i, &mut out[len..]);
                         let mut n_owned = len - before;
-                        for &[lo, hi] in &ghost_runs {
-                            let keys = &ghost_src[lo - n..hi - n];
-                            len += select(ri, lo, hi, Some(keys), i, &mut out[len..]);
-                        }
+                        let keys = Some((&ghost_src[..], n));
+                        len += select(ri, &ghost_runs, 0, keys, i, &mut out[len..]);
                         if grouped {
                             // pairs inside one rigid group never interact: drop them here
                             let gi = group[i];
