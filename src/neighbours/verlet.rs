@@ -965,8 +965,10 @@ impl<D: Dim> VerletList<D> {
                         // the ghosts of particles after i: each pair once
                         len += select(ri, &owned_runs, i + 1, None, i, &mut out[len..]);
                         let mut n_owned = len - before;
-                        let keys = Some((&ghost_src[..], n));
-                        len += select(ri, &ghost_runs, 0, keys, i, &mut out[len..]);
+                        if !ghost_runs.is_empty() {
+                            let keys = Some((&ghost_src[..], n));
+                            len += select(ri, &ghost_runs, 0, keys, i, &mut out[len..]);
+                        }
                         if grouped {
                             // pairs inside one rigid group never interact: drop them here
                             let gi = group[i];
