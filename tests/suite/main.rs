@@ -32,17 +32,23 @@ mod io_xyz;
 mod lees_edwards;
 mod noise;
 mod observe_rdf;
+mod observe_springs;
 mod pair_forces;
 mod paper_output;
 mod properties;
 mod restart;
 mod rheology;
 mod scenes;
+mod simd_paths;
 mod spheres;
 mod spring_colloid;
+mod study;
+mod study_colloid;
+mod study_farm;
 mod temperature;
 mod threads;
 mod viscosity_two_ways;
+mod weights;
 
 #[global_allocator]
 static ALLOCATOR: counting::Counting = counting::Counting;

@@ -357,3 +357,37 @@ fn bodies_start_on_the_streaming_profile_frozen_ones_included() {
 fn b_min_image(b: &SimBox<D2>, d: DVec2) -> (DVec2, DVec2) {
     b.minimum_image(d)
 }
+
+/// `rheology::exclusion_radius` (paper eq. 25) is the lower edge of the first bin where the
+/// solvent's g(q) around the centres reaches `EXCLUSION_THRESHOLD`: 0.50 for solvent 0.505 and
+/// 0.735 away from a centre (across the periodic face too) in bins of 0.01, 0.73 once the nearer
+/// solvent is gone; a histogram without samples, or whose g never reaches the threshold (all
+/// solvent beyond its range), is refused naming `rdf`.
+#[test]
+fn the_exclusion_radius_is_the_lower_edge_of_the_first_bin_to_reach_the_threshold() {
+    let boundary = Periodic::<D2>::cube(10.0).expect("box");
+    let centre = [DVec2::new(0.2, 5.0)];
+    let mut rdf = RadialDistribution::new(&boundary, 0.01, 2.0).expect("rdf");
+    let refused = |rdf: &RadialDistribution<D2>| match exclusion_radius(rdf) {
+        Err(DpdError::InvalidParameter { name: "rdf", .. }) => {}
+        other => panic!("expected a refusal naming rdf, got {other:?}"),
+    };
+    refused(&rdf);
+    let near = DVec2::new(9.695, 5.0); // 0.505 away through the face x = 0
+    let far = DVec2::new(0.2, 5.735); // 0.735 away, in the bin [0.73, 0.74)
+    rdf.sample(&boundary, &centre, [near, far]).expect("sample");
+    let r = exclusion_radius(&rdf).expect("radius");
+    assert_eq!(
+        r,
+        rdf.exclusion_radius(EXCLUSION_THRESHOLD).expect("radius")
+    );
+    assert!((r - 0.5).abs() < 1e-12, "{r}");
+    let mut later = RadialDistribution::new(&boundary, 0.01, 2.0).expect("rdf");
+    later.sample(&boundary, &centre, [far]).expect("sample");
+    assert!((exclusion_radius(&later).expect("radius") - 0.73).abs() < 1e-12);
+    let mut empty = RadialDistribution::new(&boundary, 0.01, 2.0).expect("rdf");
+    empty
+        .sample(&boundary, &centre, [DVec2::new(5.2, 5.0)])
+        .expect("sample");
+    refused(&empty);
+}
