@@ -5,7 +5,7 @@ shear, at a few area fractions (phi from the exclusion radius 0.38): the viscosi
 from `eta = -<P_xy> / rate` (with the tethers' virial), relative to the fluid's, both errors
 propagated. With matplotlib installed it also draws eta_r(phi) with Einstein's 1 + 2 phi.
 
-    python python/examples/sheared_suspension.py                 # about 15 s
+    python python/examples/sheared_suspension.py                 # about 4 s
     python python/examples/sheared_suspension.py --steps 20000 --figure eta_r.png
 """
 
