@@ -438,7 +438,9 @@ fn verdict(
         .zip(PAPER_R_EX)
         .map(|(r, p)| (r - p).abs())
         .fold(0.0, f64::max);
-    let word = if off <= 0.03 {
+    // r_ex is a bin edge, k * 0.01 in floating point (0.4 - 0.37 = 0.030000000000000027):
+    // three bins, with room for that round-off
+    let word = if off <= 0.03 + 1e-9 {
         "reproduced"
     } else {
         "not reproduced"
