@@ -6,12 +6,17 @@ import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 
 CHILD = textwrap.dedent("""
-    import sys, time
+    import signal, sys, time
     import numpy as np
     import dpd_core
+    # Python installs its KeyboardInterrupt handler only when SIGINT is not ignored at start,
+    # and a shell that starts a job in the background without job control ignores it: install
+    # the handler an interactive session has, so the test means the same however CI is started
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     ckpt = sys.argv[1]
     # 3D, 24^3 box at density 3: about 41,000 particles, a few ms per step
     sim = dpd_core.Simulation.from_dict({"dim": 3, "box": 24.0, "density": 3.0,
@@ -39,6 +44,10 @@ CHILD = textwrap.dedent("""
 def test_sigint_during_run_raises_keyboard_interrupt_within_half_a_second(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", CHILD, str(tmp_path / "c.ckpt")],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # a child that misses the signal would run for ever: kill it after two minutes, so the
+    # readline below returns and the test fails instead of hanging CI
+    watchdog = threading.Timer(120.0, proc.kill)
+    watchdog.start()
     try:
         assert proc.stdout.readline().strip() == "running"
         time.sleep(1.0)  # well inside the long run
@@ -52,5 +61,6 @@ def test_sigint_during_run_raises_keyboard_interrupt_within_half_a_second(tmp_pa
         out, err = proc.communicate(timeout=120)
         assert proc.returncode == 0 and out.strip() == "ok", (out, err)
     finally:
+        watchdog.cancel()
         if proc.poll() is None:
             proc.kill()
