@@ -50,25 +50,28 @@ impl<D: Dim> RankGrid<D> {
         }
         check_lengths::<D>(lengths)?;
         let mut best: Option<([usize; 3], f64)> = None;
-        let nz_range = if D::D == 3 { n_ranks } else { 1 };
-        for nx in 1..=n_ranks {
-            for ny in 1..=n_ranks {
-                for nz in 1..=nz_range {
-                    if nx * ny * nz != n_ranks {
-                        continue;
-                    }
-                    let dims = [nx, ny, nz];
-                    let (mut widened, mut own) = (1.0, 1.0);
-                    for (a, &n) in dims.iter().enumerate().take(D::D) {
-                        let w = lengths.get(a) / n as f64;
-                        own *= w;
-                        widened *= if n > 1 { w + 2.0 * halo } else { w };
-                    }
-                    let volume = widened - own;
-                    // strictly smaller only: the first of equal volumes stays
-                    if best.is_none_or(|(_, b)| volume < b - 1e-12 * (1.0 + b.abs())) {
-                        best = Some((dims, volume));
-                    }
+        // only the factorisations: n_x runs over the divisors of n_ranks and n_y over those of
+        // the rest (n_z is what is left, 1 in 2D), in increasing order as a scan of every
+        // (n_x, n_y, n_z) would meet them, at a cost of about sqrt(n_ranks) divisions each
+        let divisors = divisors(n_ranks);
+        for &nx in &divisors {
+            let rest = n_ranks / nx;
+            for &ny in divisors.iter().filter(|&&d| rest.is_multiple_of(d)) {
+                let nz = rest / ny;
+                if D::D == 2 && nz != 1 {
+                    continue;
+                }
+                let dims = [nx, ny, nz];
+                let (mut widened, mut own) = (1.0, 1.0);
+                for (a, &n) in dims.iter().enumerate().take(D::D) {
+                    let w = lengths.get(a) / n as f64;
+                    own *= w;
+                    widened *= if n > 1 { w + 2.0 * halo } else { w };
+                }
+                let volume = widened - own;
+                // strictly smaller only: the first of equal volumes stays
+                if best.is_none_or(|(_, b)| volume < b - 1e-12 * (1.0 + b.abs())) {
+                    best = Some((dims, volume));
                 }
             }
         }
@@ -207,6 +210,23 @@ fn check_lengths<D: Dim>(lengths: Vect<D>) -> Result<()> {
     Ok(())
 }
 
+/// The divisors of `n` (at least 1), in increasing order: trial division up to `sqrt(n)`.
+fn divisors(n: usize) -> Vec<usize> {
+    let (mut low, mut high) = (Vec::new(), Vec::new());
+    let mut d = 1;
+    while d * d <= n {
+        if n.is_multiple_of(d) {
+            low.push(d);
+            if d * d != n {
+                high.push(n / d);
+            }
+        }
+        d += 1;
+    }
+    low.extend(high.into_iter().rev());
+    low
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -255,6 +275,107 @@ mod tests {
         assert!(RankGrid::<D2>::choose(2, long, f64::NAN).is_err());
         assert!(RankGrid::<D2>::new(&[2, 0], long).is_err());
         assert!(RankGrid::<D2>::new(&[2, 1, 1], long).is_err());
+    }
+
+    /// The grid `choose` picked before it enumerated divisors: every `(n_x, n_y, n_z)` up to
+    /// `n_ranks` on each axis, the first of the least halo volume.
+    fn choose_by_scanning<D: Dim>(n_ranks: usize, lengths: Vect<D>, halo: f64) -> [usize; 3] {
+        let mut best: Option<([usize; 3], f64)> = None;
+        let nz_range = if D::D == 3 { n_ranks } else { 1 };
+        for nx in 1..=n_ranks {
+            for ny in 1..=n_ranks {
+                for nz in 1..=nz_range {
+                    if nx * ny * nz != n_ranks {
+                        continue;
+                    }
+                    let dims = [nx, ny, nz];
+                    let (mut widened, mut own) = (1.0, 1.0);
+                    for (a, &n) in dims.iter().enumerate().take(D::D) {
+                        let w = lengths.get(a) / n as f64;
+                        own *= w;
+                        widened *= if n > 1 { w + 2.0 * halo } else { w };
+                    }
+                    let volume = widened - own;
+                    if best.is_none_or(|(_, b)| volume < b - 1e-12 * (1.0 + b.abs())) {
+                        best = Some((dims, volume));
+                    }
+                }
+            }
+        }
+        best.map(|(d, _)| d).unwrap()
+    }
+
+    #[test]
+    fn divisors_are_complete_and_ordered() {
+        assert_eq!(divisors(1), [1]);
+        assert_eq!(divisors(12), [1, 2, 3, 4, 6, 12]);
+        assert_eq!(divisors(49), [1, 7, 49]);
+        for n in 1..=500 {
+            let by_scan: Vec<usize> = (1..=n).filter(|d| n % d == 0).collect();
+            assert_eq!(divisors(n), by_scan, "n = {n}");
+        }
+    }
+
+    #[test]
+    fn choosing_over_divisors_picks_the_scanned_grid() {
+        // ties (cubes, squares) and clear winners (long and flat boxes), small and large halos
+        let boxes3 = [
+            DVec3::splat(10.0),
+            DVec3::splat(40.0),
+            DVec3::new(60.0, 20.0, 10.0),
+            DVec3::new(8.0, 8.0, 90.0),
+        ];
+        let boxes2 = [
+            DVec2::splat(10.0),
+            DVec2::splat(200.0),
+            DVec2::new(10.0, 300.0),
+        ];
+        for n in 1..=72 {
+            for h in [0.0, 1.3, 4.0] {
+                for l in boxes3 {
+                    let got = RankGrid::<D3>::choose(n, l, h).unwrap().dims();
+                    assert_eq!(
+                        got,
+                        choose_by_scanning::<D3>(n, l, h),
+                        "{n} ranks, {l}, {h}"
+                    );
+                }
+                for l in boxes2 {
+                    let got = RankGrid::<D2>::choose(n, l, h).unwrap().dims();
+                    assert_eq!(
+                        got,
+                        choose_by_scanning::<D2>(n, l, h),
+                        "{n} ranks, {l}, {h}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_thousand_ranks_and_a_million_are_gridded() {
+        // 10^9 candidate triples at 1,000 ranks before; the divisors are 16 (10^3) and 49
+        // (10^6): 10 x 10 x 10 and 100 x 100 x 100 bricks of a large cube
+        let cube = DVec3::splat(1000.0);
+        assert_eq!(
+            RankGrid::<D3>::choose(1000, cube, 1.3).unwrap().dims(),
+            [10, 10, 10]
+        );
+        assert_eq!(
+            RankGrid::<D3>::choose(1_000_000, DVec3::splat(10_000.0), 1.3)
+                .unwrap()
+                .dims(),
+            [100, 100, 100]
+        );
+        // a prime count can only be slabs: across the longest axis
+        let flat = DVec3::new(50.0, 500.0, 50.0);
+        assert_eq!(
+            RankGrid::<D3>::choose(997, flat, 1.3).unwrap().dims(),
+            [1, 997, 1]
+        );
+        let g = RankGrid::<D2>::choose(1024, DVec2::splat(3200.0), 1.3).unwrap();
+        assert_eq!(g.dims(), [32, 32, 1]);
+        assert_eq!(g.n_ranks(), 1024);
     }
 
     #[test]
