@@ -723,14 +723,15 @@ impl<D: RigidDim> DistributedSimulation<D> {
             0.0
         };
         let halo = self.interactions.kernel().cutoff() + self.skin + extent;
-        let mut marks = vec![false; size];
+        // the destinations of each particle as a short list (not a flag per rank), so that
+        // marking costs what the nearby bricks cost, whatever the rank count
+        let mut dest = Vec::new();
         for k in 0..n_own {
-            marks.fill(false);
             let r = self.particles.pos[k];
-            self.grid.mark_halo_ranks(r, offset, halo, &mut marks);
+            self.grid.halo_ranks(r, offset, halo, &mut dest);
             let v = self.force_velocity(k, predicted);
             let id = self.particles.id[k];
-            for (q, _) in marks.iter().enumerate().filter(|&(q, &m)| m && q != rank) {
+            for &q in dest.iter().filter(|&&q| q != rank) {
                 let s = &mut send[q];
                 s.extend([
                     id as f64,

@@ -160,14 +160,16 @@ impl<D: Dim> RankGrid<D> {
         Some((lo, hi))
     }
 
-    /// Add to `out` (a flag per rank) every rank whose domain widened by `halo` contains some
-    /// periodic image of the point `r` (inside the box). `offset` is the Lees-Edwards image
-    /// offset along x of the image across the upper y face (`r + (offset, L_y)`; 0 for a
-    /// periodic box): the image across a sliding face is shifted along x by it, so the ranks
-    /// a sliding face connects follow the offset as it moves. Images are enumerated, each
-    /// tested against the widened bricks, so any grid (slabs or bricks, any number of ranks
-    /// along an axis, down to one) is served by the same rule.
-    pub fn mark_halo_ranks(&self, r: Vect<D>, offset: f64, halo: f64, out: &mut [bool]) {
+    /// Set `out` to the ranks, in increasing order and each once, whose domain widened by
+    /// `halo` contains some periodic image of the point `r` (inside the box). `offset` is the
+    /// Lees-Edwards image offset along x of the image across the upper y face
+    /// (`r + (offset, L_y)`; 0 for a periodic box): the image across a sliding face is
+    /// shifted along x by it, so the ranks a sliding face connects follow the offset as it
+    /// moves. Images are enumerated, each tested against the widened bricks, so any grid
+    /// (slabs or bricks, any number of ranks along an axis, down to one) is served by the
+    /// same rule. The cost is that of the bricks near the images, not of the rank count.
+    pub fn halo_ranks(&self, r: Vect<D>, offset: f64, halo: f64, out: &mut Vec<usize>) {
+        out.clear();
         let l = self.lengths;
         let z_images: &[f64] = if D::D == 3 { &[-1.0, 0.0, 1.0] } else { &[0.0] };
         for ky in [-1.0, 0.0, 1.0] {
@@ -193,13 +195,15 @@ impl<D: Dim> RankGrid<D> {
                     for cz in z0..=z1 {
                         for cy in y0..=y1 {
                             for cx in x0..=x1 {
-                                out[self.rank_at([cx, cy, cz])] = true;
+                                out.push(self.rank_at([cx, cy, cz]));
                             }
                         }
                     }
                 }
             }
         }
+        out.sort_unstable();
+        out.dedup();
     }
 }
 
@@ -398,15 +402,15 @@ mod tests {
         let g = RankGrid::<D2>::new(&[4, 1], DVec2::new(8.0, 8.0)).unwrap();
         let r = DVec2::new(1.0, 7.9);
         let with = |offset: f64| {
-            let mut out = vec![false; 4];
-            g.mark_halo_ranks(r, offset, 0.5, &mut out);
+            let mut out = vec![7; 3]; // cleared first
+            g.halo_ranks(r, offset, 0.5, &mut out);
             out
         };
         // offset 0: only its own slab (0) in x
-        assert_eq!(with(0.0), [true, false, false, false]);
+        assert_eq!(with(0.0), [0]);
         // the image below sits at x = 1 - offset: offset -4 puts it in slab 2
-        assert_eq!(with(-4.0), [true, false, true, false]);
+        assert_eq!(with(-4.0), [0, 2]);
         // and near a slab boundary both neighbours see it
-        assert_eq!(with(-2.8), [true, true, true, false]);
+        assert_eq!(with(-2.8), [0, 1, 2]);
     }
 }
