@@ -761,6 +761,63 @@ fn checkpoints(
     restart_elsewhere(world, &name, springs3);
 }
 
+/// A blow-up on one rank ends the step on every rank with an error (no rank left waiting in
+/// a collective), as it ends the serial run: the ranks holding the particle report it, every
+/// other rank names the first of them.
+fn failure_on_one_rank(world: &SimpleCommunicator, vv: Config) {
+    const STEPS: u64 = 5;
+    let name = "a blow-up on one rank stops every rank";
+    if !selected(name) {
+        return;
+    }
+    let (mut p, f2) = paper_fluid_2d();
+    // one particle at speed 100 moves about 1.0 in its first step, twice the largest
+    // displacement a step may make (0.5, `max_step_displacement`): only the ranks that hold
+    // it see it fail
+    p.velocities_mut()[0] = glam::DVec2::new(100.0, 0.0);
+    let builder = scene(Periodic::<D2>::cube(10.0).unwrap(), &p, NoBodies, f2, vv).builder;
+    let mut serial = builder.clone().threads(1).build().unwrap();
+    let serial_error = serial.run(STEPS).unwrap_err().to_string();
+    let mut dist = DistributedSimulation::new(world.duplicate(), None, builder).unwrap();
+    let outcome = dist.run(STEPS);
+    let failed = u8::from(outcome.is_err());
+    let mut all = vec![0u8; world.size() as usize];
+    world.all_gather_into(&failed, &mut all[..]);
+    assert!(
+        all.iter().all(|&f| f == 1),
+        "{name}: ranks that went on: {all:?}"
+    );
+    let text = outcome.unwrap_err().to_string();
+    // the ranks that hold particle 0 (its owner and those with a halo copy of it, whose
+    // copy moved v dt without a force of its own) report it as the serial run does; every
+    // other rank names the lowest of them
+    let head = "unstable at step 1, particle id 0: moved";
+    assert!(
+        serial_error.starts_with(head),
+        "{name}: serial: {serial_error}"
+    );
+    let holder = u8::from(text.starts_with(head));
+    let mut holders = vec![0u8; world.size() as usize];
+    world.all_gather_into(&holder, &mut holders[..]);
+    let first = holders.iter().position(|&h| h == 1);
+    assert!(
+        first.is_some(),
+        "{name}: no rank reported particle 0: {text}"
+    );
+    if holder == 0 {
+        let expected = format!("`rank` = {}: failed in this step", first.unwrap());
+        assert!(
+            text.contains(&expected),
+            "{name}: rank {}: {text}",
+            world.rank()
+        );
+    }
+    if world.rank() == 0 {
+        println!("{name:34} serial: {serial_error}");
+        println!("{name:34} rank 0 of {}: {text}", world.size());
+    }
+}
+
 fn main() {
     // a panic on one rank must end the job, not leave the others waiting in a collective
     let report = std::panic::take_hook();
@@ -972,6 +1029,7 @@ fn main() {
     );
     checkpoints(&world, &p2, f2, &p3, f3, vv, gw);
     operations(&world, f2, vv);
+    failure_on_one_rank(&world, vv);
     if selected("statistics of a long sheared run") {
         statistics(&world);
     }

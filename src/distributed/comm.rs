@@ -12,6 +12,9 @@ use mpi::traits::*;
 use mpi::Count;
 
 /// A communicator with its rank and size.
+/// The tag of the halo updates' point-to-point messages (nothing else is sent point to point).
+const HALO_TAG: mpi::Tag = 17;
+
 pub(super) struct Comm {
     comm: SimpleCommunicator,
     rank: usize,
@@ -132,6 +135,56 @@ impl Comm {
 
     /// Every rank's `mine`, one part per rank in rank order, on rank 0 (`None` elsewhere).
     /// Fails on every rank when the parts do not fit MPI's counts (2^31 - 1 items in all).
+    /// [`Comm::exchange`] when both sides already know the counts (the halo between
+    /// rebuilds): point-to-point messages to and from the ranks with something to send or
+    /// receive only, no collective, so a step costs what the neighbours cost and not the rank
+    /// count. `recv_counts[q]` items come from rank `q`; the result is in rank order, as
+    /// `exchange` gives it, so the bits are the same.
+    pub(super) fn exchange_fixed<T: Equivalence + Copy + Default>(
+        &self,
+        send: &[Vec<T>],
+        recv_counts: &[usize],
+    ) -> Vec<T> {
+        let total = recv_counts.iter().sum();
+        let mut recv = buffer(total);
+        mpi::request::scope(|scope| {
+            let mut requests = Vec::new();
+            let mut rest = &mut recv[..];
+            for (q, &c) in recv_counts.iter().enumerate() {
+                let (part, tail) = std::mem::take(&mut rest).split_at_mut(c);
+                rest = tail;
+                if c > 0 {
+                    let from = self.comm.process_at_rank(q as mpi::Rank);
+                    requests.push(from.immediate_receive_into_with_tag(scope, part, HALO_TAG));
+                }
+            }
+            for (q, s) in send.iter().enumerate() {
+                if !s.is_empty() {
+                    let to = self.comm.process_at_rank(q as mpi::Rank);
+                    requests.push(to.immediate_send_with_tag(scope, &s[..], HALO_TAG));
+                }
+            }
+            for r in requests {
+                r.wait();
+            }
+        });
+        recv
+    }
+
+    /// The largest of each entry over the ranks (one `MPI_Allreduce`; no NaN may be given,
+    /// the order of NaN under MPI's max is not defined).
+    pub(super) fn max_over_ranks(&self, values: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; values.len()];
+        if !values.is_empty() {
+            self.comm.all_reduce_into(
+                values,
+                &mut out[..],
+                mpi::collective::SystemOperation::max(),
+            );
+        }
+        out
+    }
+
     pub(super) fn gather_to_root<T: Equivalence + Copy + Default>(
         &self,
         mine: &[T],

@@ -799,7 +799,13 @@ impl<D: RigidDim> DistributedSimulation<D> {
             }
         }
         self.stats.bytes_sent_last_step = 8 * send.iter().map(Vec::len).sum::<usize>();
-        let (recv, _) = self.comm.exchange(&send);
+        // the counts are those of the last rebuild: neighbour messages only
+        let counts: Vec<usize> = self
+            .recv_ids
+            .iter()
+            .map(|ids| ids.len() * 2 * D::D)
+            .collect();
+        let recv = self.comm.exchange_fixed(&send, &counts);
         let mut recs = recv.chunks(2 * D::D);
         let p = &mut self.particles;
         for ids in &self.recv_ids {
@@ -828,17 +834,24 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 max2 = if d2 > max2 || d2.is_nan() { d2 } else { max2 };
             }
         }
-        let failed = if local.is_err() { 1.0 } else { 0.0 };
-        let all = self.comm.all_gather(&[max2, failed]);
-        if let Some(r) = all.chunks(2).position(|c| c[1] != 0.0) {
-            if r != self.comm.rank() {
+        // one small reduction: the largest displacement (NaN, a particle gone astray, as
+        // infinity: it rebuilds either way) and the lowest failed rank (as minus its number,
+        // so that the max finds it; minus infinity for none)
+        let rank = self.comm.rank();
+        let failed = if local.is_err() {
+            -(rank as f64)
+        } else {
+            f64::NEG_INFINITY
+        };
+        let own = if max2.is_nan() { f64::INFINITY } else { max2 };
+        let all = self.comm.max_over_ranks(&[own, failed]);
+        if all[1] > f64::NEG_INFINITY {
+            let r = (-all[1]) as usize;
+            if r != rank {
                 return Err(super::comm::failed_elsewhere(r));
             }
         }
-        let max2 = all.chunks(2).fold(
-            0.0f64,
-            |a, c| if c[0] > a || c[0].is_nan() { c[0] } else { a },
-        );
+        let max2 = all[0];
         let slide = if self.boundary.sheared() {
             (self.boundary.strain() - self.strain_at_rebuild).abs() * self.boundary.lengths().get(1)
         } else {

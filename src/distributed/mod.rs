@@ -19,15 +19,18 @@
 //!   list and pair loop ([`crate::forces::pair_loop`]) then image them exactly as in a serial
 //!   run, Lees-Edwards shifts of separation and velocity included.
 //! - **Every step**, the halo copies' positions and the velocities the force uses (Groot and
-//!   Warren's predicted velocity) are sent again, in the order fixed at the rebuild; the forces
-//!   are computed on each rank for its particles and copies; the copies' forces are dropped. A
-//!   pair that straddles two ranks is computed on both: the pair noise is keyed by (seed, step,
-//!   ids), so both draw the same number and both get the serial pair force.
+//!   Warren's predicted velocity) are sent again, in the order fixed at the rebuild, as
+//!   point-to-point messages to and from the ranks the rebuild connected (no collective:
+//!   the counts are known on both sides); the forces are computed on each rank for its
+//!   particles and copies; the copies' forces are dropped. A pair that straddles two ranks is
+//!   computed on both: the pair noise is keyed by (seed, step, ids), so both draw the same
+//!   number and both get the serial pair force.
 //! - **Rebuilds and migration.** When `2 d + s` reaches the skin (`d` the largest displacement
 //!   of any particle since the rebuild in the laboratory frame, `s` how far the sliding offset
-//!   moved; the largest found by one all-gather), every rank wraps its particles into the box,
-//!   sends those that left its domain to their new owners (with their velocity and force) and
-//!   rebuilds the halos. `DistributedSimulation::check_ids` checks that every id is owned once.
+//!   moved; the largest found by one all-reduce, which also carries a failed rank), every rank
+//!   wraps its particles into the box, sends those that left its domain to their new owners
+//!   (with their velocity and force) and rebuilds the halos.
+//!   `DistributedSimulation::check_ids` checks that every id is owned once.
 //! - **Reductions.** Every whole-box measure is a sum of per-rank sums gathered on every rank
 //!   and added in rank order (`DistributedSimulation::sum_in_rank_order`); a pair across two
 //!   ranks adds half its virial on each
