@@ -49,33 +49,20 @@ impl<D: Dim> RankGrid<D> {
             return Err(invalid("halo", halo, "must be finite and >= 0"));
         }
         check_lengths::<D>(lengths)?;
-        let mut best: Option<([usize; 3], f64)> = None;
         // only the factorisations: n_x runs over the divisors of n_ranks and n_y over those of
         // the rest (n_z is what is left, 1 in 2D), in increasing order as a scan of every
         // (n_x, n_y, n_z) would meet them, at a cost of about sqrt(n_ranks) divisions each
         let divisors = divisors(n_ranks);
-        for &nx in &divisors {
+        let grids = divisors.iter().flat_map(|&nx| {
             let rest = n_ranks / nx;
-            for &ny in divisors.iter().filter(|&&d| rest.is_multiple_of(d)) {
-                let nz = rest / ny;
-                if D::D == 2 && nz != 1 {
-                    continue;
-                }
-                let dims = [nx, ny, nz];
-                let (mut widened, mut own) = (1.0, 1.0);
-                for (a, &n) in dims.iter().enumerate().take(D::D) {
-                    let w = lengths.get(a) / n as f64;
-                    own *= w;
-                    widened *= if n > 1 { w + 2.0 * halo } else { w };
-                }
-                let volume = widened - own;
-                // strictly smaller only: the first of equal volumes stays
-                if best.is_none_or(|(_, b)| volume < b - 1e-12 * (1.0 + b.abs())) {
-                    best = Some((dims, volume));
-                }
-            }
-        }
-        let (dims, _) = best.ok_or_else(|| invalid("ranks", n_ranks, "has no rank grid"))?;
+            divisors
+                .iter()
+                .filter(move |&&d| rest.is_multiple_of(d))
+                .map(move |&ny| [nx, ny, rest / ny])
+                .filter(|d| D::D == 3 || d[2] == 1)
+        });
+        let dims = least_halo::<D>(grids, lengths, halo)
+            .ok_or_else(|| invalid("ranks", n_ranks, "has no rank grid"))?;
         Self::new(&dims[..D::D], lengths)
     }
 
@@ -214,6 +201,31 @@ fn check_lengths<D: Dim>(lengths: Vect<D>) -> Result<()> {
     Ok(())
 }
 
+/// Of the rank grids `grids`, the first whose domains have the least halo volume
+/// `prod_a (w_a + 2 halo [n_a > 1]) - prod_a w_a`, `w_a = L_a / n_a` (see
+/// [`RankGrid::choose`]).
+fn least_halo<D: Dim>(
+    grids: impl Iterator<Item = [usize; 3]>,
+    lengths: Vect<D>,
+    halo: f64,
+) -> Option<[usize; 3]> {
+    let mut best: Option<([usize; 3], f64)> = None;
+    for dims in grids {
+        let (mut widened, mut own) = (1.0, 1.0);
+        for (a, &n) in dims.iter().enumerate().take(D::D) {
+            let w = lengths.get(a) / n as f64;
+            own *= w;
+            widened *= if n > 1 { w + 2.0 * halo } else { w };
+        }
+        let volume = widened - own;
+        // strictly smaller only: the first of equal volumes stays
+        if best.is_none_or(|(_, b)| volume < b - 1e-12 * (1.0 + b.abs())) {
+            best = Some((dims, volume));
+        }
+    }
+    best.map(|(dims, _)| dims)
+}
+
 /// The divisors of `n` (at least 1), in increasing order: trial division up to `sqrt(n)`.
 fn divisors(n: usize) -> Vec<usize> {
     let (mut low, mut high) = (Vec::new(), Vec::new());
@@ -282,31 +294,18 @@ mod tests {
     }
 
     /// The grid `choose` picked before it enumerated divisors: every `(n_x, n_y, n_z)` up to
-    /// `n_ranks` on each axis, the first of the least halo volume.
+    /// `n_ranks` on each axis whose product is `n_ranks`, in lexicographic order.
     fn choose_by_scanning<D: Dim>(n_ranks: usize, lengths: Vect<D>, halo: f64) -> [usize; 3] {
-        let mut best: Option<([usize; 3], f64)> = None;
         let nz_range = if D::D == 3 { n_ranks } else { 1 };
-        for nx in 1..=n_ranks {
-            for ny in 1..=n_ranks {
-                for nz in 1..=nz_range {
-                    if nx * ny * nz != n_ranks {
-                        continue;
-                    }
-                    let dims = [nx, ny, nz];
-                    let (mut widened, mut own) = (1.0, 1.0);
-                    for (a, &n) in dims.iter().enumerate().take(D::D) {
-                        let w = lengths.get(a) / n as f64;
-                        own *= w;
-                        widened *= if n > 1 { w + 2.0 * halo } else { w };
-                    }
-                    let volume = widened - own;
-                    if best.is_none_or(|(_, b)| volume < b - 1e-12 * (1.0 + b.abs())) {
-                        best = Some((dims, volume));
-                    }
-                }
-            }
-        }
-        best.map(|(d, _)| d).unwrap()
+        let grids = (1..=n_ranks).flat_map(|nx| {
+            (1..=n_ranks).flat_map(move |ny| (1..=nz_range).map(move |nz| [nx, ny, nz]))
+        });
+        least_halo::<D>(
+            grids.filter(|d| d.iter().product::<usize>() == n_ranks),
+            lengths,
+            halo,
+        )
+        .unwrap()
     }
 
     #[test]
