@@ -100,12 +100,33 @@ impl Comm {
     /// rank its own, the others one naming the first rank that failed (so that no rank is
     /// left waiting in a collective for one that stopped).
     pub(super) fn agree<T>(&self, outcome: Result<T>) -> Result<T> {
-        let flag = [if outcome.is_err() { 1.0 } else { 0.0 }];
-        let all = self.all_gather(&flag);
-        match (outcome, all.iter().position(|&f| f != 0.0)) {
+        let (_, first) = self.max_and_first_failure(0.0, outcome.is_err());
+        match (outcome, first) {
             (Ok(_), Some(r)) => Err(failed_elsewhere(r)),
             (outcome, _) => outcome,
         }
+    }
+
+    /// The largest `value` over the ranks and the first rank (the lowest number) whose
+    /// `failed` is set, in one `MPI_Allreduce` of two numbers: a failure travels as minus the
+    /// rank's number (minus infinity for none), so that the max finds the lowest. `value` must
+    /// not be NaN (MPI's max does not order it).
+    pub(super) fn max_and_first_failure(&self, value: f64, failed: bool) -> (f64, Option<usize>) {
+        let mark = if failed {
+            -(self.rank as f64)
+        } else {
+            f64::NEG_INFINITY
+        };
+        let mut out = [0.0; 2];
+        self.comm.all_reduce_into(
+            &[value, mark][..],
+            &mut out[..],
+            mpi::collective::SystemOperation::max(),
+        );
+        (
+            out[0],
+            (out[1] > f64::NEG_INFINITY).then(|| (-out[1]) as usize),
+        )
     }
 
     /// Send `send[q]` to every rank `q` (nothing to oneself); returns what arrived, in rank
@@ -143,14 +164,14 @@ impl Comm {
     pub(super) fn exchange_fixed<T: Equivalence + Copy + Default>(
         &self,
         send: &[Vec<T>],
-        recv_counts: &[usize],
+        recv_counts: impl Iterator<Item = usize> + Clone,
     ) -> Vec<T> {
-        let total = recv_counts.iter().sum();
+        let total = recv_counts.clone().sum();
         let mut recv = buffer(total);
         mpi::request::scope(|scope| {
             let mut requests = Vec::new();
             let mut rest = &mut recv[..];
-            for (q, &c) in recv_counts.iter().enumerate() {
+            for (q, c) in recv_counts.enumerate() {
                 let (part, tail) = std::mem::take(&mut rest).split_at_mut(c);
                 rest = tail;
                 if c > 0 {
@@ -169,20 +190,6 @@ impl Comm {
             }
         });
         recv
-    }
-
-    /// The largest of each entry over the ranks (one `MPI_Allreduce`; no NaN may be given,
-    /// the order of NaN under MPI's max is not defined).
-    pub(super) fn max_over_ranks(&self, values: &[f64]) -> Vec<f64> {
-        let mut out = vec![0.0; values.len()];
-        if !values.is_empty() {
-            self.comm.all_reduce_into(
-                values,
-                &mut out[..],
-                mpi::collective::SystemOperation::max(),
-            );
-        }
-        out
     }
 
     pub(super) fn gather_to_root<T: Equivalence + Copy + Default>(

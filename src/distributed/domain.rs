@@ -800,12 +800,8 @@ impl<D: RigidDim> DistributedSimulation<D> {
         }
         self.stats.bytes_sent_last_step = 8 * send.iter().map(Vec::len).sum::<usize>();
         // the counts are those of the last rebuild: neighbour messages only
-        let counts: Vec<usize> = self
-            .recv_ids
-            .iter()
-            .map(|ids| ids.len() * 2 * D::D)
-            .collect();
-        let recv = self.comm.exchange_fixed(&send, &counts);
+        let counts = self.recv_ids.iter().map(|ids| ids.len() * 2 * D::D);
+        let recv = self.comm.exchange_fixed(&send, counts);
         let mut recs = recv.chunks(2 * D::D);
         let p = &mut self.particles;
         for ids in &self.recv_ids {
@@ -835,23 +831,12 @@ impl<D: RigidDim> DistributedSimulation<D> {
             }
         }
         // one small reduction: the largest displacement (NaN, a particle gone astray, as
-        // infinity: it rebuilds either way) and the lowest failed rank (as minus its number,
-        // so that the max finds it; minus infinity for none)
-        let rank = self.comm.rank();
-        let failed = if local.is_err() {
-            -(rank as f64)
-        } else {
-            f64::NEG_INFINITY
-        };
+        // infinity: it rebuilds either way) and the first failed rank
         let own = if max2.is_nan() { f64::INFINITY } else { max2 };
-        let all = self.comm.max_over_ranks(&[own, failed]);
-        if all[1] > f64::NEG_INFINITY {
-            let r = (-all[1]) as usize;
-            if r != rank {
-                return Err(super::comm::failed_elsewhere(r));
-            }
+        let (max2, first) = self.comm.max_and_first_failure(own, local.is_err());
+        if let Some(r) = first.filter(|&r| r != self.comm.rank()) {
+            return Err(super::comm::failed_elsewhere(r));
         }
-        let max2 = all[0];
         let slide = if self.boundary.sheared() {
             (self.boundary.strain() - self.strain_at_rebuild).abs() * self.boundary.lengths().get(1)
         } else {
