@@ -22,6 +22,7 @@ use dpd_core::rheology::{
     INTRINSIC_3D,
 };
 use dpd_core::scene::{RunReport, Scene, SceneReport};
+use dpd_core::study::fill::{osmotic_target, pressure_matched_fill, FillSpec};
 use dpd_core::study::hard_spheres::{hard_sphere_rdf, HardSphereRdf, HardSphereSpec};
 use dpd_core::study::inversion::{boltzmann_inversion, interpolate, InversionSpec};
 use std::fmt::Write as _;
@@ -37,6 +38,12 @@ struct Cli {
     /// and write it to `correction.json` in `--out`; the core scenes hold its result.
     #[arg(long)]
     invert: bool,
+    /// Find, for each fraction of this scene file (relative to the scenes folder), the
+    /// excluded volume per body whose solvent gives the pressure of the pure solvent plus the
+    /// hard spheres' osmotic pressure (`study::fill`, short runs at the scene's rate), print
+    /// the `excluded_volumes` line and write `fill.json` to `--out`.
+    #[arg(long, value_name = "SCENE")]
+    fill: Option<String>,
     /// Where the tables (tables.md) and figures (SVG) go.
     #[arg(long, default_value = "target/hard_spheres/report")]
     out: String,
@@ -59,6 +66,14 @@ const SERIES: [(&str, &str, f64); 4] = [
     ("hard_spheres/viscosity_spring_rate0.1.toml", "spring", 0.1),
     ("hard_spheres/viscosity_core_rate0.05.toml", "core", 0.05),
     ("hard_spheres/viscosity_core_rate0.1.toml", "core", 0.1),
+];
+/// eta_r(phi_h) to phi_h 0.45 from a lattice start with the pressure-matched fill: (file,
+/// model, rate).
+const MATCHED: [(&str, &str, f64); 4] = [
+    ("hard_spheres/matched_spring_rate0.05.toml", "spring", 0.05),
+    ("hard_spheres/matched_spring_rate0.1.toml", "spring", 0.1),
+    ("hard_spheres/matched_core_rate0.05.toml", "core", 0.05),
+    ("hard_spheres/matched_core_rate0.1.toml", "core", 0.1),
 ];
 /// The constituents' own repulsion lowered under a bare core, at phi_h 0.2 and rate 0.1.
 const LOWERED: [(&str, f64); 5] = [
@@ -177,10 +192,160 @@ fn invert(cli: &Cli, target: &HardSphereRdf) {
     );
 }
 
+/// The pressure-matched fill of every fraction of `file`; writes `fill.json`.
+fn fill(cli: &Cli, file: &str) {
+    let path = format!("{}/{file}", cli.study.scenes);
+    let mut scene = Scene::from_file(&path).unwrap_or_else(|e| fail(&e.to_string()));
+    scene.threads = cli.study.threads.get();
+    let spec = FillSpec::default();
+    // the pure solvent's pressure, by the same short run
+    let mut fluid = scene.clone();
+    fluid.bodies = None;
+    fluid.run.steps = spec.steps;
+    fluid.run.equilibrate = spec.equilibrate;
+    fluid.output = Default::default();
+    let p0 = or_fail(fluid.run()).runs[0].pressure;
+    eprintln!("the solvent alone: pressure {}", pm_est(&p0, 3));
+    let counts = or_fail(scene.body_counts());
+    let fractions = scene
+        .bodies
+        .as_ref()
+        .map_or(vec![], |b| b.fractions.clone());
+    let mut volumes = Vec::new();
+    let mut fills = Vec::new();
+    for (k, (&n, &phi)) in counts.iter().zip(&fractions).enumerate() {
+        if n == 0 {
+            volumes.push(0.0);
+            continue;
+        }
+        let target = or_fail(osmotic_target(
+            p0.mean,
+            n,
+            scene.volume(),
+            scene.fluid.kbt,
+            3,
+            phi,
+        ));
+        let f = or_fail(pressure_matched_fill(&scene, k, target, &spec));
+        for t in &f.trials {
+            eprintln!(
+                "phi_h {phi}: excluded volume {:.4} ({} particles): pressure {} (target {target:.3})",
+                t.excluded_volume,
+                t.n_particles,
+                pm_est(&t.pressure, 3)
+            );
+        }
+        volumes.push(f.excluded_volume);
+        fills.push(f);
+    }
+    let values: Vec<String> = volumes.iter().map(|v| format!("{v:.4}")).collect();
+    println!("excluded_volumes = [{}]", values.join(", "));
+    let json = serde_json::to_string_pretty(&(p0, &fills)).unwrap_or_else(|e| fail(&e.to_string()));
+    write_file(&cli.out, "fill.json", &json);
+}
+
+/// The series of [`MATCHED`]: a table with each point's pressure against the fill's target,
+/// the best-fit phi_m of each series, and their figure.
+fn matched(cli: &Cli, md: &mut String) -> Panel {
+    md.push_str("## eta_r(phi_h) to 0.45: lattice start, pressure-matched fill\n\nThe bodies start on a lattice that melts in the first 10,000 steps; each fraction's solvent is the excluded volume per body (`excluded_volumes` of the scene) at which short runs of the core's suspension at rate 0.1 reach the pure solvent's pressure plus the hard spheres' osmotic pressure `n kBT Z_CS(phi_h)` (`--fill`). The spring spheres have the same bodies, seeds and solvent. Pe and Re as above; `target` is the fill's target from this series' own fluid run.\n\n| model | rate | Pe | Re | phi_h | bodies | particles | pressure | target | eta_r | de Kruif | K-D 0.63 | D | closest | leaking samples |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut panel = Panel::new("eta_r against phi_h (3D), to 0.45", "phi_h", "eta_r");
+    panel.series.push(Series::curve(
+        "de Kruif et al. 1985",
+        Mark::Line,
+        7,
+        (0.0, 0.35),
+        |x| de_kruif(x).unwrap_or(f64::NAN),
+    ));
+    panel.series.push(Series::curve(
+        "K-D, phi_m 0.63",
+        Mark::Dashed,
+        7,
+        (0.0, 0.5),
+        |x| krieger_dougherty(x, PHI_M_LOW_SHEAR, INTRINSIC_3D).unwrap_or(f64::NAN),
+    ));
+    let mut fits = String::new();
+    for (k, (file, model, rate)) in MATCHED.iter().enumerate() {
+        let Some((scene, rep)) = load(cli, file) else {
+            continue;
+        };
+        let Some(fluid) = rep.runs.first() else {
+            continue;
+        };
+        let (pe, re) = (
+            rate * R_H * R_H / D_ONE,
+            fluid
+                .viscosity
+                .map_or(f64::NAN, |e| 3.0 * rate * R_H * R_H / e.mean),
+        );
+        let mut points = Vec::new();
+        let mut s = Series::new(format!("{model}, rate {rate}"), Mark::Points, k);
+        for r in rep.runs.iter().filter(|r| r.n_bodies > 0) {
+            let (Some(phi), Some(e)) = (r.fraction, r.relative_viscosity.as_ref()) else {
+                continue;
+            };
+            let target = or_fail(osmotic_target(
+                fluid.pressure.mean,
+                r.n_bodies,
+                scene.volume(),
+                scene.fluid.kbt,
+                3,
+                phi,
+            ));
+            let kruif = if phi <= 0.35 {
+                format!("{:.3}", or_fail(de_kruif(phi)))
+            } else {
+                "-".into()
+            };
+            let _ = writeln!(
+                md,
+                "| {model} | {rate} | {pe:.2} | {re:.3} | {phi:.3} | {} | {} | {} | {target:.3} | {} | {kruif} | {:.3} | {} | {} | {} |",
+                r.n_bodies,
+                r.n_particles,
+                pm_est(&r.pressure, 3),
+                pm_est(e, 3),
+                or_fail(krieger_dougherty(phi, PHI_M_LOW_SHEAR, INTRINSIC_3D)),
+                r.diffusion.as_ref().map_or("-".into(), |d| pm_est(d, 4)),
+                r.pairs.as_ref().map_or("-".into(), |p| format!("{:.3}", p.closest_ever)),
+                r.leaks.as_ref().map_or("-".into(), |l| format!("{} of {}", l.leaking_samples(), l.samples())),
+            );
+            if let Some(se) = e.stderr {
+                points.push((phi, e.mean, se));
+            }
+            s.points.push((phi, e.mean, e.stderr.unwrap_or(0.0)));
+        }
+        panel.series.push(s);
+        for (label, upto) in [("every fraction", 1.0), ("phi_h <= 0.35", 0.351)] {
+            let chosen: Vec<_> = points.iter().copied().filter(|p| p.0 <= upto).collect();
+            let fit = fit_max_packing(3, &chosen, PackingCurve::KriegerDougherty);
+            let _ = writeln!(
+                fits,
+                "- {model}, rate {rate}, {label}: {}",
+                match fit {
+                    Ok(f) => format!(
+                        "phi_m = {} (chi^2 {:.1} for {} points)",
+                        pm(f.phi_m, f.stderr, 3),
+                        f.chi2,
+                        f.points
+                    ),
+                    Err(e) => format!("no fit ({e})"),
+                }
+            );
+        }
+    }
+    md.push_str("\nBest-fit phi_m of Krieger-Dougherty (phi_h):\n\n");
+    md.push_str(&fits);
+    md.push('\n');
+    panel
+}
+
 fn main() {
     let cli: Cli = common::parse();
     if cli.invert {
         invert(&cli, &hard_spheres(0.2));
+        return;
+    }
+    if let Some(file) = &cli.fill {
+        fill(&cli, file);
         return;
     }
     let mut md = String::from("# Suspensions against the hard-sphere curve: the tables\n\n");
@@ -357,6 +522,9 @@ fn main() {
     md.push_str(&fits);
     md.push('\n');
 
+    // --- eta_r(phi_h) to 0.45: lattice start, pressure-matched fill
+    let dense_panel = matched(&cli, &mut md);
+
     // --- r_h at rate 0.1
     md.push_str("## The hydrodynamic radius at rate 0.1 (fluid, phi_h 0.05 and 0.1; 300,000 steps per run)\n\n| set | r_h | eta_0 |\n|---|---|---|\n");
     let mut sum = (0.0, 0.0);
@@ -424,7 +592,11 @@ fn main() {
     write_file(out, "tables.md", &md);
     g_panel.y_range = Some((0.0, 3.0));
     eta_panel.y_range = Some((0.9, 7.0));
-    for (name, panel) in [("g_of_r.svg", g_panel), ("viscosity.svg", eta_panel)] {
+    for (name, panel) in [
+        ("g_of_r.svg", g_panel),
+        ("viscosity.svg", eta_panel),
+        ("viscosity_dense.svg", dense_panel),
+    ] {
         write_svg(&format!("{out}/{name}"), &[panel], 1, (640, 440)).unwrap_or_else(|e| fail(&e));
     }
     println!("{md}");

@@ -188,6 +188,15 @@ pub struct BodiesSpec {
     /// [`SuspensionSpec::excluded_volume`]; the run of one body with `rdf` reports it as
     /// `excess_volume`); without it constituents replace solvent, the paper's convention.
     pub excluded_volume: Option<f64>,
+    /// One excluded volume per fraction, in place of `excluded_volume`: the fill of each run
+    /// set on its own, as the pressure-matched fill of [`crate::study::fill`] finds it (the
+    /// exclusion shells of touching bodies overlap, so one volume per body overfills the
+    /// solvent's room in a dense suspension).
+    pub excluded_volumes: Vec<f64>,
+    /// No solvent starts closer than this to a body's centre (default: in 3D the layout's
+    /// outer radius plus [`crate::bodies::SHELL_CLEARANCE`], in 2D 0); a dense start needs
+    /// less, since the clearances of neighbouring bodies cover the box.
+    pub solvent_clearance: Option<f64>,
     /// Time window of the bodies' self-diffusion ([`CentreDiffusion`]; across the flow under
     /// Lees-Edwards), in time units (default 20).
     pub diffusion_window: f64,
@@ -238,6 +247,15 @@ impl ContactSpec {
     }
 }
 
+impl BodiesSpec {
+    /// The excluded volume of run `k`: `excluded_volume`, or the `k`-th of
+    /// `excluded_volumes`, or none (constituents replace solvent).
+    pub fn excluded_volume_of(&self, k: usize) -> Option<f64> {
+        self.excluded_volume
+            .or_else(|| self.excluded_volumes.get(k).copied())
+    }
+}
+
 impl Default for BodiesSpec {
     fn default() -> Self {
         Self {
@@ -252,6 +270,8 @@ impl Default for BodiesSpec {
             rdf: false,
             dilute_max: 0.12,
             excluded_volume: None,
+            excluded_volumes: Vec::new(),
+            solvent_clearance: None,
             diffusion_window: 20.0,
             contact: None,
             a_constituents: None,
@@ -564,11 +584,42 @@ impl Scene {
             if let Some(v) = b.excluded_volume {
                 check_non_negative("bodies.excluded_volume", v)?;
             }
-            for n in self.body_counts()? {
-                if let Some(v) = b.excluded_volume {
+            if !b.excluded_volumes.is_empty() {
+                if b.excluded_volume.is_some() {
+                    return Err(invalid(
+                        "bodies.excluded_volumes",
+                        "excluded_volume and excluded_volumes",
+                        "give one excluded volume for all runs or one per fraction, not both",
+                    ));
+                }
+                if b.excluded_volumes.len() != b.fractions.len() {
+                    return Err(invalid(
+                        "bodies.excluded_volumes",
+                        format!(
+                            "{} volumes for {} fractions",
+                            b.excluded_volumes.len(),
+                            b.fractions.len()
+                        ),
+                        "needs one volume per fraction",
+                    ));
+                }
+                for &v in &b.excluded_volumes {
+                    check_non_negative("bodies.excluded_volumes", v)?;
+                }
+            }
+            if let Some(c) = b.solvent_clearance {
+                check_non_negative("bodies.solvent_clearance", c)?;
+            }
+            for (k, n) in self.body_counts()?.into_iter().enumerate() {
+                if let Some(v) = b.excluded_volume_of(k) {
                     if n as f64 * v >= self.volume() {
+                        let name = if b.excluded_volume.is_some() {
+                            "bodies.excluded_volume"
+                        } else {
+                            "bodies.excluded_volumes"
+                        };
                         return Err(invalid(
-                            "bodies.excluded_volume",
+                            name,
                             v,
                             "the bodies' excluded volumes fill the box",
                         ));
@@ -777,8 +828,12 @@ impl Scene {
                     kbt,
                     seed,
                     placement: b.placement,
-                    excluded_volume: b.excluded_volume,
+                    excluded_volume: b.excluded_volume_of(k),
                     ..SuspensionSpec::new(b.layout.layout::<D>()?)
+                };
+                let spec = SuspensionSpec {
+                    solvent_clearance: b.solvent_clearance.unwrap_or(spec.solvent_clearance),
+                    ..spec
                 };
                 b.model.suspension(&spec, &boundary)?
             }

@@ -54,4 +54,6 @@ pub use shells::{
     SPHERE_SPACING,
 };
 pub use spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
-pub use suspension::{random_placements, Placement, SuspensionSpec, SHELL_CLEARANCE};
+pub use suspension::{
+    lattice_placements, random_placements, Placement, SuspensionSpec, SHELL_CLEARANCE,
+};

@@ -287,10 +287,11 @@ impl FromStr for Placement {
         match s {
             "random" => Ok(Placement::Random),
             "centre" | "center" => Ok(Placement::Centre),
+            "lattice" => Ok(Placement::Lattice),
             _ => Err(unknown(
                 "placement",
                 s,
-                "unknown placement (random | centre)",
+                "unknown placement (random | centre | lattice)",
             )),
         }
     }
@@ -301,6 +302,7 @@ impl Display for Placement {
         f.write_str(match self {
             Placement::Random => "random",
             Placement::Centre => "centre",
+            Placement::Lattice => "lattice",
         })
     }
 }

@@ -58,6 +58,87 @@ pub fn random_placements<D: RigidDim, B: Boundary<D>>(
     Ok(out)
 }
 
+/// `n` centres on a random subset of the sites of a lattice that fills `boundary`, each with a
+/// random orientation (as [`random_placements`]). The lattice is face-centred cubic in 3D (4
+/// sites per cell) and centred rectangular in 2D (2 per cell, hexagonal in a square box when
+/// the cell counts allow), with as many cells along each axis as make the cells nearly cubic
+/// and hold at least `n` sites; the subset and the orientations come from `seed`. Fails with
+/// a named error when two sites would be closer than `min_distance` (minimum image): the
+/// fraction is beyond what the lattice holds at that distance.
+pub fn lattice_placements<D: RigidDim, B: Boundary<D>>(
+    boundary: &B,
+    n: usize,
+    min_distance: f64,
+    seed: u64,
+) -> Result<Vec<(Vect<D>, D::Rotation)>> {
+    non_negative("min_distance", min_distance)?;
+    let l = boundary.lengths();
+    let basis: &[[f64; 3]] = if D::D == 3 {
+        &[
+            [0.0, 0.0, 0.0],
+            [0.5, 0.5, 0.0],
+            [0.5, 0.0, 0.5],
+            [0.0, 0.5, 0.5],
+        ]
+    } else {
+        &[[0.0, 0.0, 0.0], [0.5, 0.5, 0.0]]
+    };
+    // the cell edge that holds n sites in the volume, then whole cells per axis, grown along
+    // the axis whose cells are longest until they hold n
+    let edge = (boundary.volume() * basis.len() as f64 / n.max(1) as f64).powf(1.0 / D::D as f64);
+    let mut cells: Vec<usize> = (0..D::D)
+        .map(|a| ((l.get(a) / edge).floor() as usize).max(1))
+        .collect();
+    while cells.iter().product::<usize>() * basis.len() < n {
+        let a = (0..D::D)
+            .max_by(|&i, &j| (l.get(i) / cells[i] as f64).total_cmp(&(l.get(j) / cells[j] as f64)))
+            .unwrap_or(0);
+        cells[a] += 1;
+    }
+    let cell = Vect::<D>::from_fn(|a| l.get(a) / cells[a] as f64);
+    // nearest sites: the half face diagonal of a cell, or one cell edge when shorter
+    let mut nearest = f64::INFINITY;
+    for a in 0..D::D {
+        nearest = nearest.min(cell.get(a));
+        for b in 0..a {
+            nearest = nearest.min(0.5 * cell.get(a).hypot(cell.get(b)));
+        }
+    }
+    if nearest < min_distance {
+        return Err(invalid(
+            "n_bodies",
+            format!("{n} (lattice sites {nearest:.3} apart)"),
+            "the lattice that holds this many bodies is closer than the minimum centre distance",
+        ));
+    }
+    let mut sites = Vec::new();
+    let total: usize = cells.iter().product();
+    for c in 0..total {
+        let mut rest = c;
+        let index: Vec<usize> = (0..D::D)
+            .map(|a| {
+                let i = rest % cells[a];
+                rest /= cells[a];
+                i
+            })
+            .collect();
+        for b in basis {
+            sites.push(Vect::<D>::from_fn(|a| {
+                (index[a] as f64 + b[a]) * cell.get(a)
+            }));
+        }
+    }
+    // a seeded partial Fisher-Yates shuffle picks the occupied sites
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let j = rng.gen_range(k..sites.len());
+        sites.swap(k, j);
+        out.push((sites[k], random_rotation::<D>(&mut rng)));
+    }
+    Ok(out)
+}
+
 /// A random orientation (see [`random_placements`]).
 fn random_rotation<D: RigidDim>(rng: &mut impl Rng) -> D::Rotation {
     // 2D: uniform in [0, 2 pi); 3D: uniform in [0, pi) about a random axis
@@ -158,6 +239,11 @@ pub enum Placement {
     /// One body at the centre of the box, in its layout's orientation (the paper's Figs. 3
     /// and 4; seeds: the body `seed ^ 0xC0`, the solvent `seed`). Needs `n_bodies = 1`.
     Centre,
+    /// On a random subset of the sites of a lattice that fills the box ([`lattice_placements`]:
+    /// face-centred cubic in 3D, centred rectangular in 2D), with random orientations: a start
+    /// for fractions that random placement cannot reach (it jams near phi 0.38 in 3D). Same
+    /// seeds as [`Placement::Random`].
+    Lattice,
 }
 
 impl<D: RigidDim> SuspensionSpec<D> {
@@ -190,13 +276,13 @@ impl<D: RigidDim> SuspensionSpec<D> {
         boundary: &B,
     ) -> Result<(Vec<(Vect<D>, D::Rotation, u64)>, u64)> {
         match self.placement {
-            Placement::Random => {
-                let p = random_placements::<D, B>(
-                    boundary,
-                    self.n_bodies,
-                    self.min_distance,
-                    self.seed,
-                )?;
+            Placement::Random | Placement::Lattice => {
+                let place = if self.placement == Placement::Random {
+                    random_placements::<D, B>
+                } else {
+                    lattice_placements::<D, B>
+                };
+                let p = place(boundary, self.n_bodies, self.min_distance, self.seed)?;
                 let seeded = p
                     .into_iter()
                     .enumerate()

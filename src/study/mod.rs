@@ -4,11 +4,13 @@
 //! hydrodynamic radius from the dilute slope (Fig. 6, [`viscosity_study`], [`relative`]). The
 //! runs are scenes ([`crate::scene::Scene`]); independent runs go side by side on the cores
 //! and the MPI ranks ([`farm`]). The suspensions against hard spheres use a Monte Carlo reference
-//! ([`hard_spheres`]) and the inversion of the bodies' centre potential ([`inversion`]). Every
+//! ([`hard_spheres`]), the inversion of the bodies' centre potential ([`inversion`]) and the
+//! pressure-matched fill of dense suspensions ([`fill`]). Every
 //! result is a plain `serde` value.
 
 pub mod colloid;
 pub mod farm;
+pub mod fill;
 pub mod hard_spheres;
 pub mod inversion;
 

@@ -17,6 +17,7 @@ mod common;
 mod composition;
 mod conservation;
 mod counting;
+mod dense_start;
 mod determinism;
 mod errors;
 mod examples_bin;
