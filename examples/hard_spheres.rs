@@ -18,8 +18,8 @@ use common::{fail, or_fail, pm, pm_est, write_file, StudyArgs};
 use dpd_core::geometry::D3;
 use dpd_core::observe::BodyPairsReport;
 use dpd_core::rheology::{
-    batchelor, de_kruif, fit_max_packing, krieger_dougherty, relative_viscosity, PackingCurve,
-    INTRINSIC_3D,
+    batchelor, de_kruif, fit_max_packing, hydrodynamic_radius_second_order, krieger_dougherty,
+    relative_viscosity, DilutePoint, PackingCurve, INTRINSIC_3D,
 };
 use dpd_core::scene::{RunReport, Scene, SceneReport};
 use dpd_core::study::fill::{osmotic_target, pressure_matched_fill, FillSpec};
@@ -525,36 +525,67 @@ fn main() {
     // --- eta_r(phi_h) to 0.45: lattice start, pressure-matched fill
     let dense_panel = matched(&cli, &mut md);
 
-    // --- r_h at rate 0.1
-    md.push_str("## The hydrodynamic radius at rate 0.1 (fluid, phi_h 0.05 and 0.1; 300,000 steps per run)\n\n| set | r_h | eta_0 |\n|---|---|---|\n");
-    let mut sum = (0.0, 0.0);
-    for file in CALIBRATION {
+    // --- r_h: the two dilute sets at rate 0.1, and the spring series' fluid and phi_h 0.1
+    md.push_str("## The hydrodynamic radius (dilute fits)\n\nEinstein alone (the scene report's fit) and with Batchelor's second-order term 6.2 phi^2 (`rheology::hydrodynamic_radius_second_order`). The calibration sets have the fluid and phi_h 0.05 and 0.1 at 300,000 steps per run; the matched spring series add their fluid and phi_h 0.1 at 100,000 (rate 0.1) and 200,000 steps (rate 0.05).\n\n| set | rate | Pe | points | r_h, Einstein | r_h, with 6.2 phi^2 |\n|---|---|---|---|---|---|\n");
+    let mut sums = [(0.0, 0.0); 2];
+    let sets = CALIBRATION.iter().map(|f| (*f, 0.1, 0.12)).chain(
+        MATCHED
+            .iter()
+            .filter(|m| m.1 == "spring")
+            .map(|m| (m.0, m.2, 0.12)),
+    );
+    for (file, rate, dilute) in sets {
         let Some((scene, rep)) = load(&cli, file) else {
             continue;
         };
-        let Some(h) = &rep.hydrodynamic else { continue };
-        if let Some(se) = h.radius_stderr {
-            sum.0 += h.radius / (se * se);
-            sum.1 += 1.0 / (se * se);
+        let Some(fluid) = rep.runs.first().and_then(|r| r.viscosity) else {
+            continue;
+        };
+        let points: Vec<DilutePoint> = rep
+            .runs
+            .iter()
+            .filter(|r| r.n_bodies > 0 && r.fraction.is_some_and(|f| f <= dilute))
+            .filter_map(|r| {
+                r.viscosity.map(|eta| DilutePoint {
+                    n_bodies: r.n_bodies,
+                    eta,
+                })
+            })
+            .collect();
+        let mut cells = Vec::new();
+        for (k, c2) in [0.0, 6.2].into_iter().enumerate() {
+            match hydrodynamic_radius_second_order(3, scene.volume(), &points, fluid, c2) {
+                Ok(h) => {
+                    if let Some(se) = h.radius_stderr {
+                        sums[k].0 += h.radius / (se * se);
+                        sums[k].1 += 1.0 / (se * se);
+                    }
+                    cells.push(pm(h.radius, h.radius_stderr, 3));
+                }
+                Err(e) => cells.push(format!("no fit ({e})")),
+            }
         }
-        let eta0 = rep.runs.first().and_then(|r| r.viscosity);
         let _ = writeln!(
             md,
-            "| seed {} | {} | {} |",
-            scene.seed,
-            pm(h.radius, h.radius_stderr, 3),
-            eta0.as_ref().map_or("-".into(), |e| pm_est(e, 3))
+            "| {file} | {rate} | {:.2} | {} | {} | {} |",
+            rate * R_H * R_H / D_ONE,
+            points.len(),
+            cells[0],
+            cells[1]
         );
     }
-    if sum.1 > 0.0 {
-        let (r, se) = (sum.0 / sum.1, sum.1.powf(-0.5));
-        let _ = writeln!(
-            md,
-            "\nWeighted: r_h = {} ({:.1} %).\n",
-            pm(r, Some(se), 3),
-            100.0 * se / r
-        );
+    for (k, label) in ["Einstein alone", "with 6.2 phi^2"].iter().enumerate() {
+        if sums[k].1 > 0.0 {
+            let (r, se) = (sums[k].0 / sums[k].1, sums[k].1.powf(-0.5));
+            let _ = writeln!(
+                md,
+                "\nWeighted over the sets, {label}: r_h = {} ({:.1} %).",
+                pm(r, Some(se), 3),
+                100.0 * se / r
+            );
+        }
     }
+    md.push('\n');
 
     // --- 2D plateau
     md.push_str("## 2D, kBT = 0.5: the zero-shear plateau at phi_ex 0.4 (paper's colloid)\n\n| rate | steps per run | eta_0 | eta_r at phi_ex 0.4 |\n|---|---|---|---|\n");

@@ -835,7 +835,19 @@ impl Scene {
                     solvent_clearance: b.solvent_clearance.unwrap_or(spec.solvent_clearance),
                     ..spec
                 };
-                b.model.suspension(&spec, &boundary)?
+                // placement fails on the count; in a scene the key to change is the placement
+                b.model.suspension(&spec, &boundary).map_err(|e| match e {
+                    DpdError::InvalidParameter {
+                        name: "n_bodies",
+                        value,
+                        reason,
+                    } => invalid(
+                        "bodies.placement",
+                        format!("{} with {value} bodies", b.placement),
+                        reason,
+                    ),
+                    other => other,
+                })?
             }
         };
         let (mut bodies, kernel) = (bodies, self.pair_kernel::<D>()?);

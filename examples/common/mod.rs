@@ -57,6 +57,10 @@ pub fn message(e: &DpdError) -> String {
     else {
         return e.to_string();
     };
+    // a scene's placement has no flag: name its key
+    if *name == "bodies.placement" {
+        return format!("{name} ({value}): {reason}");
+    }
     let flag = match name.rsplit('.').next().unwrap_or(name) {
         "box_length" => "--box".into(),
         "count" | "n_bodies" => "--colloids".into(),

@@ -51,7 +51,7 @@ pub fn random_placements<D: RigidDim, B: Boundary<D>>(
             return Err(invalid(
                 "n_bodies",
                 n.to_string(),
-                "no room for this many bodies at the requested minimum centre distance",
+                "no room for this many bodies at the requested minimum centre distance (the lattice placement holds more)",
             ));
         }
     }

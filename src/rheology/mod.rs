@@ -6,7 +6,8 @@
 //!   bodies' temperatures and the radial distribution around the bodies.
 //! - [`shear_viscosity`]: the Lees-Edwards estimator `eta = -<P_xy> / rate`;
 //!   [`relative_viscosity`] and [`SharedReference`]: `eta_r = eta / eta_0` with propagated and
-//!   correlated errors; [`hydrodynamic_radius`]: the dilute Einstein fit for `r_h`.
+//!   correlated errors; [`hydrodynamic_radius`]: the dilute Einstein fit for `r_h`
+//!   ([`hydrodynamic_radius_second_order`] with Batchelor's `phi^2` term).
 //! - Reference curves: [`einstein`] (`1 + 2 phi` in 2D, `1 + 2.5 phi` in 3D), [`batchelor`]
 //!   (`1 + 2.5 phi + 6.2 phi^2`), [`de_kruif`] (hard spheres measured:
 //!   `1 + 2.5 phi + 4 phi^2 + 42 phi^3`), [`krieger_dougherty`]
@@ -51,8 +52,8 @@ pub use curves::{
 };
 pub use sampler::{GroupSeries, RheologySampler};
 pub use viscosity::{
-    bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, shear_viscosity,
-    DilutePoint, HydrodynamicFit, SharedReference,
+    bodies_for_fraction, fraction_of, hydrodynamic_radius, hydrodynamic_radius_second_order,
+    relative_viscosity, shear_viscosity, DilutePoint, HydrodynamicFit, SharedReference,
 };
 
 use crate::error::invalid;

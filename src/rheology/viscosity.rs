@@ -253,6 +253,67 @@ pub fn hydrodynamic_radius(
     })
 }
 
+/// [`hydrodynamic_radius`] with a second-order term: `eta_r - 1 = [eta] phi_h + c2 phi_h^2`,
+/// Batchelor's `c2 = 6.2` for Brownian hard spheres at low shear (5.2 at high shear; J.
+/// Fluid Mech. 83, 97, 1977), solved by fixed point: the Einstein fit of the points with
+/// `eta_0 c2 phi_k(r)^2` taken off each, `r` from the previous fit, until `r` changes by
+/// less than `1e-12` (the term is small in the dilute range, so the map contracts; at most
+/// 200 rounds). Fitted at phi up to 0.1 with Einstein alone, `r_h` absorbs the second order
+/// and comes out too large (by 5-6 % for the spheres of docs/hard_spheres.md). The error is
+/// the Einstein fit's scaled by `[eta] / ([eta] + 2 c2 phi_w)` (the slope of the model in
+/// `phi`, with `phi_w` the fit's mean fraction weighted by `N^2`); `c2 = 0` is
+/// [`hydrodynamic_radius`] itself.
+pub fn hydrodynamic_radius_second_order(
+    dim: usize,
+    volume: f64,
+    points: &[DilutePoint],
+    eta0: Estimate,
+    c2: f64,
+) -> Result<HydrodynamicFit> {
+    crate::error::non_negative("c2", c2)?;
+    let intrinsic = super::intrinsic_viscosity(dim)?;
+    let mut fit = hydrodynamic_radius(dim, volume, points, eta0)?;
+    if c2 == 0.0 {
+        return Ok(fit);
+    }
+    let phi = |n: usize, r: f64| -> Result<f64> { Ok(n as f64 * body_volume(dim, r)? / volume) };
+    for _ in 0..200 {
+        let corrected: Vec<DilutePoint> = points
+            .iter()
+            .map(|p| {
+                let f = phi(p.n_bodies, fit.radius)?;
+                Ok(DilutePoint {
+                    n_bodies: p.n_bodies,
+                    eta: Estimate {
+                        mean: p.eta.mean - eta0.mean * c2 * f * f,
+                        ..p.eta
+                    },
+                })
+            })
+            .collect::<Result<_>>()?;
+        let next = hydrodynamic_radius(dim, volume, &corrected, eta0)?;
+        let done = (next.radius - fit.radius).abs() < 1e-12;
+        fit = next;
+        if done {
+            let (mut num, mut den) = (0.0, 0.0);
+            for p in points.iter().filter(|p| p.n_bodies > 0) {
+                let w = (p.n_bodies as f64).powi(2);
+                num += w * phi(p.n_bodies, fit.radius)?;
+                den += w;
+            }
+            let scale = intrinsic / (intrinsic + 2.0 * c2 * num / den);
+            fit.radius_stderr = fit.radius_stderr.map(|se| se * scale);
+            fit.slope_stderr = fit.slope_stderr.map(|se| se * scale);
+            return Ok(fit);
+        }
+    }
+    Err(invalid(
+        "c2",
+        c2,
+        "the second-order fit does not converge: the points are not dilute",
+    ))
+}
+
 /// Volume of one body of radius `r`: `pi r^2` in 2D, `4 pi r^3 / 3` in 3D.
 fn body_volume(dim: usize, r: f64) -> Result<f64> {
     match dim {

@@ -177,6 +177,40 @@ fn the_dilute_fit_recovers_the_radius_of_synthetic_data() {
 }
 
 #[test]
+fn the_second_order_fit_recovers_the_radius_that_einstein_alone_overestimates() {
+    // 3D, r_h = 0.69 in a box of 1000 at phi 0.05 and 0.1 (36 and 73 spheres), exactly on
+    // Batchelor's 1 + 2.5 phi + 6.2 phi^2
+    let (volume, r_h) = (1000.0, 0.69f64);
+    let v = 4.0 / 3.0 * std::f64::consts::PI * r_h.powi(3);
+    let points: Vec<DilutePoint> = [36usize, 73]
+        .iter()
+        .map(|&n| {
+            let phi = n as f64 * v / volume;
+            DilutePoint {
+                n_bodies: n,
+                eta: est(3.0 * (1.0 + 2.5 * phi + 6.2 * phi * phi), 0.03),
+            }
+        })
+        .collect();
+    let eta0 = est(3.0, 0.03);
+    let second = hydrodynamic_radius_second_order(3, volume, &points, eta0, 6.2).expect("fit");
+    assert!((second.radius - r_h).abs() < 1e-9, "{}", second.radius);
+    let einstein = hydrodynamic_radius(3, volume, &points, eta0).expect("fit");
+    // Einstein alone puts the second order into the radius: 5-6 % too large here
+    let over = einstein.radius / r_h - 1.0;
+    assert!(over > 0.04 && over < 0.08, "Einstein alone {over}");
+    // the second order steepens eta_r(phi): the same errors give a smaller radius error
+    assert!(second.radius_stderr.unwrap() < einstein.radius_stderr.unwrap());
+    // c2 = 0 is the Einstein fit; a negative c2 is refused by name
+    let zero = hydrodynamic_radius_second_order(3, volume, &points, eta0, 0.0).expect("fit");
+    assert_eq!(zero, einstein);
+    match hydrodynamic_radius_second_order(3, volume, &points, eta0, -1.0) {
+        Err(DpdError::InvalidParameter { name, .. }) => assert_eq!(name, "c2"),
+        other => panic!("negative c2 accepted: {other:?}"),
+    }
+}
+
+#[test]
 fn the_dilute_fit_error_matches_the_spread_of_fits_on_noisy_data() {
     // 2D, r_h = 0.3 in a box of 100: eta_r - 1 = 2 pi r^2 N / A, three points and a shared
     // reference, each with a 1 % error
