@@ -129,7 +129,7 @@ impl<D: Dim> Particles<D> {
         let l = boundary.lengths();
         let scale = (kbt / mass).sqrt();
         for _ in 0..n {
-            let r = Vect::<D>::from_fn(|a| rng.gen::<f64>() * l.get(a));
+            let r = Vect::<D>::from_fn(|a| rng.r#gen::<f64>() * l.get(a));
             let v = Vect::<D>::from_fn(|_| gaussian(&mut rng) * scale);
             self.push(r, v, mass, species)?;
         }
@@ -545,8 +545,8 @@ impl<D: Dim> Particles<D> {
 
 /// A standard normal variable by Box-Muller (initialisation only; the pair noise is hashed).
 pub(crate) fn gaussian(rng: &mut impl Rng) -> f64 {
-    let u1: f64 = 1.0 - rng.gen::<f64>();
-    let u2: f64 = rng.gen::<f64>();
+    let u1: f64 = 1.0 - rng.r#gen::<f64>();
+    let u2: f64 = rng.r#gen::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 

@@ -37,7 +37,7 @@ pub fn random_placements<D: RigidDim, B: Boundary<D>>(
     for _ in 0..n {
         let mut placed = false;
         for _ in 0..10_000 {
-            let c = Vect::<D>::from_fn(|a| rng.gen::<f64>() * l.get(a));
+            let c = Vect::<D>::from_fn(|a| rng.r#gen::<f64>() * l.get(a));
             let free = out.iter().all(|(o, _)| {
                 boundary.minimum_image(c - *o).0.length_squared() >= min_distance * min_distance
             });
@@ -143,7 +143,7 @@ pub fn lattice_placements<D: RigidDim, B: Boundary<D>>(
 fn random_rotation<D: RigidDim>(rng: &mut impl Rng) -> D::Rotation {
     // 2D: uniform in [0, 2 pi); 3D: uniform in [0, pi) about a random axis
     let turns = if D::D == 2 { 2.0 } else { 1.0 };
-    let angle = rng.gen::<f64>() * std::f64::consts::PI * turns;
+    let angle = rng.r#gen::<f64>() * std::f64::consts::PI * turns;
     // a random direction in angle space: in 2D the one axis with a random sign
     let mut axis = D::AngularVelocity::default();
     for _ in 0..8 {
@@ -468,7 +468,7 @@ fn fill_solvent<D: RigidDim, B: Boundary<D>>(
                 "the bodies' clearances leave the solvent no room (1,000 tries a particle)",
             ));
         }
-        let r = Vect::<D>::from_fn(|a| rng.gen::<f64>() * l.get(a));
+        let r = Vect::<D>::from_fn(|a| rng.r#gen::<f64>() * l.get(a));
         if centres
             .iter()
             .any(|c| boundary.minimum_image(r - *c).0.length_squared() < c2)

@@ -121,7 +121,7 @@ fn pass_in<D: Dim, B: Boundary<D>, F: PairForce<D>>(
     measure: bool,
 ) -> Result<PairMeasure> {
     macro_rules! go {
-        ($m:literal, $t:expr) => {
+        ($m:literal, $t:expr_2021) => {
             pair_forces::<D, B, F, $m, { $t }>(
                 i.particles,
                 i.velocities,

@@ -61,7 +61,7 @@ impl GrootWarren {
     pub(crate) fn predictor<D: Dim>(
         &self,
         dt: f64,
-    ) -> Option<impl Fn(Vect<D>, Vect<D>, f64) -> Vect<D>> {
+    ) -> Option<impl Fn(Vect<D>, Vect<D>, f64) -> Vect<D> + use<D>> {
         let extra = (self.lambda - 0.5) * dt;
         (self.lambda != 0.5).then_some(move |v: Vect<D>, f: Vect<D>, im: f64| v + f * (extra * im))
     }

@@ -780,7 +780,7 @@ impl<D: Dim> Simulation<D> {
         if let Some((k, r)) = positions
             .iter()
             .enumerate()
-            .find(|(_, &r)| !self.boundary.contains(r))
+            .find(|&(_, &r)| !self.boundary.contains(r))
         {
             return Err(DpdError::ParticleOutsideBox {
                 index: self.particles.id[k] as usize,

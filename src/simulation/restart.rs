@@ -202,7 +202,7 @@ pub(crate) fn check_restored<D: Dim, B: Boundary<D>>(
         .reference
         .iter()
         .enumerate()
-        .find(|(_, &r)| !boundary.contains(r))
+        .find(|&(_, &r)| !boundary.contains(r))
     {
         return Err(bad(
             "every reference position inside the box",

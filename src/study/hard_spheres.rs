@@ -379,7 +379,7 @@ impl<D: Dim> HardSpheres<D> {
         for _ in 0..n {
             let i = self.rng.gen_range(0..n);
             let step = self.step;
-            let d = Vect::<D>::from_fn(|_| step * (2.0 * self.rng.gen::<f64>() - 1.0));
+            let d = Vect::<D>::from_fn(|_| step * (2.0 * self.rng.r#gen::<f64>() - 1.0));
             let mut trial = self.positions[i] + d;
             self.boundary.wrap(&mut trial);
             if !self.overlaps(i, trial) {

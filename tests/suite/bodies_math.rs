@@ -24,7 +24,7 @@ fn v3(rng: &mut Xoshiro256PlusPlus, scale: f64) -> DVec3 {
 
 /// A uniformly random rotation (Shoemake).
 fn random_quat(rng: &mut Xoshiro256PlusPlus) -> DQuat {
-    let (u1, u2, u3): (f64, f64, f64) = (rng.gen(), rng.gen(), rng.gen());
+    let (u1, u2, u3): (f64, f64, f64) = (rng.r#gen(), rng.r#gen(), rng.r#gen());
     let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
     let tau = std::f64::consts::TAU;
     DQuat::from_xyzw(

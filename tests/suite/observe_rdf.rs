@@ -20,12 +20,12 @@ use rand_xoshiro::Xoshiro256PlusPlus;
 const BLOCKS: usize = 50;
 
 fn uniform<D: Dim>(rng: &mut Xoshiro256PlusPlus, l: Vect<D>) -> Vect<D> {
-    Vect::<D>::from_fn(|a| rng.gen::<f64>() * l.get(a))
+    Vect::<D>::from_fn(|a| rng.r#gen::<f64>() * l.get(a))
 }
 
 fn gaussian(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = 1.0 - rng.gen::<f64>();
-    let u2: f64 = rng.gen::<f64>();
+    let u1: f64 = 1.0 - rng.r#gen::<f64>();
+    let u2: f64 = rng.r#gen::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
@@ -454,7 +454,7 @@ fn group_temperatures_thermal() {
     let mut p = Particles::new();
     let mut n = [0usize; 2];
     for _ in 0..3000 {
-        let sp = usize::from(rng.gen::<f64>() < 0.2);
+        let sp = usize::from(rng.r#gen::<f64>() < 0.2);
         n[sp] += 1;
         let sd = kbt[sp].sqrt();
         let v = DVec3::new(gaussian(&mut rng), gaussian(&mut rng), gaussian(&mut rng)) * sd;

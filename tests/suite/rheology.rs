@@ -22,8 +22,8 @@ fn est(mean: f64, stderr: f64) -> Estimate {
 
 /// A standard normal draw (Box-Muller).
 fn normal(rng: &mut impl Rng) -> f64 {
-    let u: f64 = rng.gen::<f64>().max(1e-300);
-    let v: f64 = rng.gen();
+    let u: f64 = rng.r#gen::<f64>().max(1e-300);
+    let v: f64 = rng.r#gen();
     (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
 }
 

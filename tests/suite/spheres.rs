@@ -20,11 +20,11 @@ fn fill<B: Boundary<D3>>(b: &B, p: &mut Particles<D3>, l: f64, centre: DVec3, cl
     let mut rng = Xoshiro256PlusPlus::seed_from_u64(11);
     let total = (3.0 * l * l * l) as usize;
     while p.len() < total {
-        let x = DVec3::new(rng.gen(), rng.gen(), rng.gen()) * l;
+        let x = DVec3::new(rng.r#gen(), rng.r#gen(), rng.r#gen()) * l;
         if b.minimum_image(x - centre).0.length() < clearance {
             continue;
         }
-        let v = DVec3::new(rng.gen(), rng.gen(), rng.gen()) - DVec3::splat(0.5);
+        let v = DVec3::new(rng.r#gen(), rng.r#gen(), rng.r#gen()) - DVec3::splat(0.5);
         p.push(x, v * 3.0, 1.0, 0).expect("push");
     }
 }
