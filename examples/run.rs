@@ -136,11 +136,11 @@ fn main() {
 
 /// Write `text` to `path`, creating its directory.
 fn write(path: &str, text: &str) {
-    if let Some(dir) = std::path::Path::new(path).parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir)
-                .unwrap_or_else(|e| fail(&format!("cannot create {}: {e}", dir.display())));
-        }
+    if let Some(dir) = std::path::Path::new(path).parent()
+        && !dir.as_os_str().is_empty()
+    {
+        std::fs::create_dir_all(dir)
+            .unwrap_or_else(|e| fail(&format!("cannot create {}: {e}", dir.display())));
     }
     std::fs::write(path, text).unwrap_or_else(|e| fail(&format!("cannot write {path}: {e}")));
     println!("wrote {path}");

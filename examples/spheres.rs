@@ -425,26 +425,27 @@ fn main() {
                 row.get("leaking_samples")
                     .map_or(String::new(), |x| x.to_string())
             );
-            if *rate == 0.2 && n > 0 {
-                if let (Some(px), Some(d), Some(s), Some(c)) = (phi_ex, dom, sol, con) {
-                    for (j, (what, e)) in [("domain", d), ("solvent", s), ("constituents", c)]
-                        .into_iter()
-                        .enumerate()
-                    {
-                        let label = format!("{model} {what}");
-                        let idx = temp_panel.series.iter().position(|s| s.label == label);
-                        let idx = idx.unwrap_or_else(|| {
-                            temp_panel.series.push(Series::new(
-                                label,
-                                Mark::Points,
-                                3 * usize::from(*model == "frozen") + j,
-                            ));
-                            temp_panel.series.len() - 1
-                        });
-                        temp_panel.series[idx]
-                            .points
-                            .push((px, e.mean, e.stderr.unwrap_or(0.0)));
-                    }
+            if *rate == 0.2
+                && n > 0
+                && let (Some(px), Some(d), Some(s), Some(c)) = (phi_ex, dom, sol, con)
+            {
+                for (j, (what, e)) in [("domain", d), ("solvent", s), ("constituents", c)]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let label = format!("{model} {what}");
+                    let idx = temp_panel.series.iter().position(|s| s.label == label);
+                    let idx = idx.unwrap_or_else(|| {
+                        temp_panel.series.push(Series::new(
+                            label,
+                            Mark::Points,
+                            3 * usize::from(*model == "frozen") + j,
+                        ));
+                        temp_panel.series.len() - 1
+                    });
+                    temp_panel.series[idx]
+                        .points
+                        .push((px, e.mean, e.stderr.unwrap_or(0.0)));
                 }
             }
         }

@@ -490,14 +490,14 @@ impl Scene {
                 "must be finite and non-zero under Lees-Edwards",
             ));
         }
-        if let crate::integrators::Scheme::GrootWarren { lambda } = self.integrator.scheme {
-            if !lambda.is_finite() {
-                return Err(invalid(
-                    "integrator",
-                    self.integrator,
-                    "lambda must be finite",
-                ));
-            }
+        if let crate::integrators::Scheme::GrootWarren { lambda } = self.integrator.scheme
+            && !lambda.is_finite()
+        {
+            return Err(invalid(
+                "integrator",
+                self.integrator,
+                "lambda must be finite",
+            ));
         }
         let r = &self.run;
         if r.steps == 0 {
@@ -1314,10 +1314,11 @@ mod file {
                 }
                 continue;
             }
-            if let Some((lhs, _)) = line.split_once('=') {
-                if current == table && lhs.trim() == name {
-                    return Some(k + 1);
-                }
+            if let Some((lhs, _)) = line.split_once('=')
+                && current == table
+                && lhs.trim() == name
+            {
+                return Some(k + 1);
             }
         }
         table_line

@@ -987,15 +987,15 @@ impl<D: RigidDim> DistributedSimulation<D> {
                 if self.body_member[p.id[k] as usize] {
                     continue;
                 }
-                if let Some((r, _)) = p.wrapped(&self.boundary, k) {
-                    if self.grid.owner(r) != rank {
-                        outcome = Err(invalid(
-                            "particle id",
-                            p.id[k],
-                            "is owned by a rank whose domain does not hold it",
-                        ));
-                        break;
-                    }
+                if let Some((r, _)) = p.wrapped(&self.boundary, k)
+                    && self.grid.owner(r) != rank
+                {
+                    outcome = Err(invalid(
+                        "particle id",
+                        p.id[k],
+                        "is owned by a rank whose domain does not hold it",
+                    ));
+                    break;
                 }
             }
             if let Ok(set) = self.body_set() {

@@ -159,10 +159,10 @@ impl<D: Dim> BodyPairs<D> {
                     let (_, f) = c.energy_and_force(r);
                     contacts += d.get(0) * d.get(1) * f / r;
                 }
-                if let Some(force) = &direct {
-                    if r < reach[i] + reach[j] + force.rc {
-                        constituents += force.virial_xy(p, boundary, &index[i], &index[j]);
-                    }
+                if let Some(force) = &direct
+                    && r < reach[i] + reach[j] + force.rc
+                {
+                    constituents += force.virial_xy(p, boundary, &index[i], &index[j]);
                 }
             }
         }

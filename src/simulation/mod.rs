@@ -271,10 +271,10 @@ impl<D: Dim> SimulationBuilder<D> {
             // the first lifetime's skin (the box must allow it)
             None => 0.3 * rc,
         };
-        if let Some(l) = self.max_displacement {
-            if l != f64::INFINITY {
-                positive("max_step_displacement", l)?;
-            }
+        if let Some(l) = self.max_displacement
+            && l != f64::INFINITY
+        {
+            positive("max_step_displacement", l)?;
         }
         if self.runaway.is_nan() || self.runaway <= 1.0 {
             return Err(invalid(
@@ -619,10 +619,10 @@ impl<D: Dim> Simulation<D> {
 
     fn steps_to(&mut self, end: u64, measure_all: bool) -> Result<()> {
         while self.step < end {
-            if let Some(flag) = &self.interrupt {
-                if flag.swap(false, Ordering::Relaxed) {
-                    return Err(DpdError::Interrupted { step: self.step });
-                }
+            if let Some(flag) = &self.interrupt
+                && flag.swap(false, Ordering::Relaxed)
+            {
+                return Err(DpdError::Interrupted { step: self.step });
             }
             let next = self.step + 1;
             let last = next == end;

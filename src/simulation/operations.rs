@@ -456,14 +456,14 @@ impl<D: Dim> Operations<D> {
         c: &crate::io::Checkpoint,
     ) -> Result<()> {
         for s in saved {
-            if let Some(e) = self.entries.iter().find(|e| e.name == s.name) {
-                if e.op.kind() != s.kind {
-                    return Err(c.incompatible(
-                        &format!("operation `{}`", s.name),
-                        e.op.kind().into(),
-                        s.kind.clone(),
-                    ));
-                }
+            if let Some(e) = self.entries.iter().find(|e| e.name == s.name)
+                && e.op.kind() != s.kind
+            {
+                return Err(c.incompatible(
+                    &format!("operation `{}`", s.name),
+                    e.op.kind().into(),
+                    s.kind.clone(),
+                ));
             }
         }
         Ok(())

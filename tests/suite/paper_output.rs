@@ -23,10 +23,10 @@ fn non_finite(text: &str) -> Vec<(usize, String)> {
         let tokens = line.split(|c: char| !(c.is_ascii_alphanumeric() || "+-._".contains(c)));
         for t in tokens.filter(|t| !t.is_empty()) {
             // Rust reads "NaN", "inf", "infinity" (any case, signed) as numbers
-            if let Ok(x) = t.parse::<f64>() {
-                if !x.is_finite() {
-                    bad.push((k + 1, line.to_string()));
-                }
+            if let Ok(x) = t.parse::<f64>()
+                && !x.is_finite()
+            {
+                bad.push((k + 1, line.to_string()));
             }
         }
     }

@@ -986,10 +986,10 @@ fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
     let done = Arc::new(AtomicU64::new(0));
     let seen = done.clone();
     let kill: ProgressFn = Arc::new(move |e| {
-        if let RunEvent::Steps(n) = e {
-            if seen.fetch_add(n, Ordering::Relaxed) + n == 5000 {
-                panic!("killed");
-            }
+        if let RunEvent::Steps(n) = e
+            && seen.fetch_add(n, Ordering::Relaxed) + n == 5000
+        {
+            panic!("killed");
         }
     });
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
