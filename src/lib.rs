@@ -116,7 +116,7 @@ pub(crate) use whole_state;
 /// whole in checkpoints ([`whole_state`]); `reads_no_virial` for one that reads neither the
 /// virial nor the energy, so that its steps skip measuring them.
 macro_rules! sampler_operation {
-    ($ty:ty, $kind:literal, |$s:ident| $interval:expr_2021 $(, $no_virial:ident)?) => {
+    ($ty:ty, $kind:literal, |$s:ident| $interval:expr $(, $no_virial:ident)?) => {
         impl<D: $crate::geometry::Dim> $crate::simulation::Operation<D> for $ty {
             fn trigger(&self) -> $crate::simulation::Trigger {
                 let $s = self;

@@ -29,7 +29,7 @@ pub enum Engine {
 
 /// `$body` with `$s` the simulation of either dimension (and `$d` its dimension type).
 macro_rules! on_engine {
-    ($e:expr_2021, $s:ident => $body:expr_2021) => {
+    ($e:expr, $s:ident => $body:expr) => {
         match $e {
             $crate::engine::Engine::D2($s) => $body,
             $crate::engine::Engine::D3($s) => $body,

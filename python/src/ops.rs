@@ -65,7 +65,7 @@ impl Core {
 
 /// `$body` with `$x` the operation of type `$t2` (2D) or `$t3` (3D) that `$core` shares.
 macro_rules! read_op {
-    ($core:expr_2021, $t2:ty, $t3:ty, $x:ident => $body:expr_2021) => {{
+    ($core:expr, $t2:ty, $t3:ty, $x:ident => $body:expr) => {{
         let (held, _rate) = $core.held()?;
         match held {
             Held::D2(a) => {
@@ -563,20 +563,20 @@ impl Rheology {
     /// run, or its `(eta_0, stderr)`), both errors propagated: `(value, stderr)`.
     #[pyo3(signature = (fluid, blocks = 20))]
     fn relative_viscosity(&self, fluid: &Bound<'_, PyAny>, blocks: i64) -> PyResult<(f64, f64)> {
-        let eta0 = match fluid.cast::<Rheology>() { Ok(r) => {
+        let eta0 = if let Ok(r) = fluid.cast::<Rheology>() {
             r.get().eta(None, blocks)?
-        } _ => { match fluid.extract::<(f64, f64)>() { Ok((mean, stderr)) => {
+        } else if let Ok((mean, stderr)) = fluid.extract::<(f64, f64)>() {
             Estimate {
                 mean,
                 stderr: (!stderr.is_nan()).then_some(stderr),
                 blocks: blocks as usize,
             }
-        } _ => {
+        } else {
             return Err(value_error(
                 "fluid",
                 "a Rheology of the fluid's run, or its viscosity as (value, stderr)",
             ));
-        }}}};
+        };
         let eta = self.eta(None, blocks)?;
         Ok(pair(
             dpd_core::rheology::relative_viscosity(eta, eta0).py()?,

@@ -202,9 +202,9 @@ impl PySim {
         spec!(Checkpoint);
         spec!(Rheology);
         spec!(RDF);
-        let callback: Bound<'_, Callback> = match obj.cast::<Callback>() { Ok(c) => {
+        let callback: Bound<'_, Callback> = if let Ok(c) = obj.cast::<Callback>() {
             c.clone()
-        } _ => if obj.cast::<Operation>().is_ok() {
+        } else if obj.cast::<Operation>().is_ok() {
             return Err(value_error(
                 "op",
                 "an Operation stands for one a simulation holds; it cannot be appended again",
@@ -225,7 +225,7 @@ impl PySim {
                  callable, not {}",
                 obj.get_type().name()?
             )));
-        }};
+        };
         let c = callback.get();
         if lock(&c.core.slot).is_some() {
             return Err(value_error(
@@ -407,7 +407,7 @@ fn restored_object(
     rate: f64,
 ) -> PyResult<Py<PyAny>> {
     macro_rules! any_of {
-        ($held:expr_2021, $t2:ty, $t3:ty, $x:ident => $body:expr_2021) => {
+        ($held:expr, $t2:ty, $t3:ty, $x:ident => $body:expr) => {
             match &$held {
                 Held::D2(a) => {
                     let g = lock(a);

@@ -294,14 +294,14 @@ pub fn relative<'py>(
     dilute_max: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     crate::errors::guard(|| {
-        let points: Vec<EtaPoint> = match points.cast::<PyDict>() { Ok(d) => {
+        let points: Vec<EtaPoint> = if let Ok(d) = points.cast::<PyDict>() {
             match d.get_item("points")? {
                 Some(p) => from_python(&p, "points")?,
                 None => return Err(value_error("points", "a dict without `points`")),
             }
-        } _ => {
+        } else {
             from_python(points, "points")?
-        }};
+        };
         let (rel, radii) = study::relative(&points, area, dilute_max).py()?;
         let d = PyDict::new(py);
         d.set_item("relative", to_python(py, &rel)?)?;
@@ -375,14 +375,14 @@ pub fn run_scene<'py>(
     threads: Option<i64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     crate::errors::guard(|| {
-        let mut sc = match scene.cast::<PyDict>() { Ok(d) => {
+        let mut sc = if let Ok(d) = scene.cast::<PyDict>() {
             let table = match to_toml(d.as_any(), "")? {
                 Some(toml::Value::Table(t)) => t,
                 _ => toml::Table::new(),
             };
             let text = toml::to_string(&table).map_err(|e| value_error("scene", e))?;
             Scene::from_toml(&text, "<dict>").py()?
-        } _ => if scene.is_instance_of::<PyString>() && {
+        } else if scene.is_instance_of::<PyString>() && {
             let t: String = scene.extract()?;
             t.contains('\n') || t.contains('=')
         } {
@@ -391,7 +391,7 @@ pub fn run_scene<'py>(
         } else {
             let p: std::path::PathBuf = scene.extract()?;
             Scene::from_file(&p).py()?
-        }};
+        };
         if let Some(n) = steps {
             sc.run.steps = positive_u64("steps", n)?;
         }

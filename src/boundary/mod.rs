@@ -169,7 +169,7 @@ impl<D: Dim> SimBox<D> {
 
 /// `$e` with `$b` bound to the box inside a [`SimBox`].
 macro_rules! on_box {
-    ($s:expr_2021, $b:ident => $e:expr_2021) => {
+    ($s:expr, $b:ident => $e:expr) => {
         match $s {
             SimBox::Periodic($b) => $e,
             SimBox::LeesEdwards($b) => $e,

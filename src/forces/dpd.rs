@@ -343,7 +343,7 @@ fn kernel_with<D: Dim, T: Coefficients>(s: f64, rc: f64, u: T) -> Result<Box<dyn
     let thermostat = u.any_dissipative() || u.any_random();
     let conservative = u.any_conservative();
     macro_rules! with_weight {
-        ($w:expr_2021) => {{
+        ($w:expr) => {{
             let w = $w;
             Ok(match (conservative, thermostat) {
                 (true, true) => Box::new(Dpd::<_, _, Conservative, Dissipative, RandomTerm>::new(

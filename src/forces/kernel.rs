@@ -121,7 +121,7 @@ fn pass_in<D: Dim, B: Boundary<D>, F: PairForce<D>>(
     measure: bool,
 ) -> Result<PairMeasure> {
     macro_rules! go {
-        ($m:literal, $t:expr_2021) => {
+        ($m:literal, $t:expr) => {
             pair_forces::<D, B, F, $m, { $t }>(
                 i.particles,
                 i.velocities,

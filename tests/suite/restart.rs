@@ -125,7 +125,7 @@ fn restart_is_exact<D: dpd_core::bodies::RigidDim>(
 /// `restart_is_exact` for velocity Verlet, Groot-Warren 0.65, DPD-VV and Shardlow on the
 /// scene `$make` builds.
 macro_rules! every_integrator {
-    ($label:expr_2021, $steps:expr_2021, $threads:expr_2021, $make:expr_2021) => {{
+    ($label:expr, $steps:expr, $threads:expr, $make:expr) => {{
         let label = $label;
         restart_is_exact(
             &format!("{label}, velocity Verlet"),

@@ -73,7 +73,7 @@ fn fluid_3d<B: Boundary<D3>>(boundary: B) -> Particles<D3> {
 }
 
 macro_rules! every_integrator {
-    ($label:expr_2021, $steps:expr_2021, $make_builder:expr_2021) => {{
+    ($label:expr, $steps:expr, $make_builder:expr) => {{
         let label = $label;
         same_for_every_thread_count(&format!("{label}, velocity Verlet"), $steps, |t| {
             $make_builder()
