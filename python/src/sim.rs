@@ -868,11 +868,11 @@ fn run_watched(
             match rx.recv_timeout(SIGNAL_POLL) {
                 Ok(()) | Err(RecvTimeoutError::Disconnected) => break,
                 Err(RecvTimeoutError::Timeout) => {
-                    if signal.is_none() {
-                        if let Err(e) = Python::attach(|py| py.check_signals()) {
-                            signal = Some(e);
-                            flag.store(true, Ordering::SeqCst);
-                        }
+                    if signal.is_none()
+                        && let Err(e) = Python::attach(|py| py.check_signals())
+                    {
+                        signal = Some(e);
+                        flag.store(true, Ordering::SeqCst);
                     }
                 }
             }
