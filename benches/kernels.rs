@@ -6,7 +6,7 @@
 //! Throughput is reported in particles per second: ns per particle-step = 1e3 / (Melem/s).
 
 use criterion::measurement::WallTime;
-use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion, Throughput};
+use criterion::{BenchmarkGroup, Criterion, Throughput, criterion_group, criterion_main};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::forces::{Interactions, PairContext, PairKernel, Pass};
 use dpd_core::neighbours::VerletList;

@@ -26,8 +26,8 @@
 mod common;
 
 use clap::Parser;
-use common::plot::{write_svg, Mark, Panel, Series};
-use common::{fail, non_negative, positive, Json, ThreadsArg};
+use common::plot::{Mark, Panel, Series, write_svg};
+use common::{Json, ThreadsArg, fail, non_negative, positive};
 use dpd_core::bodies::{BodyHooks, SiteLayout, SitePolicy};
 use dpd_core::bodies::{RigidDim, SpringColloids};
 use dpd_core::forces::WeightFunction;

@@ -12,8 +12,8 @@
 mod common;
 
 use clap::Parser;
-use common::colloid::{from_args, rdf_csv, summary_json, ColloidArgs};
-use common::{non_negative, or_fail, progress, write_file, write_json, Json};
+use common::colloid::{ColloidArgs, from_args, rdf_csv, summary_json};
+use common::{Json, non_negative, or_fail, progress, write_file, write_json};
 
 /// Radial distribution of the solvent around one colloid (paper Fig. 4) and exclusion radii.
 #[derive(Parser, Debug)]

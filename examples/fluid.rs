@@ -13,7 +13,7 @@
 mod common;
 
 use clap::Parser;
-use common::{or_fail, FluidArgs, Json, Sampling, ThreadsArg};
+use common::{FluidArgs, Json, Sampling, ThreadsArg, or_fail};
 use dpd_core::bodies::RigidDim;
 use dpd_core::geometry::Vect;
 use dpd_core::prelude::*;

@@ -13,18 +13,18 @@
 mod common;
 
 use clap::Parser;
-use common::plot::{write_svg, Mark, Panel, Series};
-use common::{fail, or_fail, pm, pm_est, write_file, StudyArgs};
+use common::plot::{Mark, Panel, Series, write_svg};
+use common::{StudyArgs, fail, or_fail, pm, pm_est, write_file};
 use dpd_core::geometry::D3;
 use dpd_core::observe::BodyPairsReport;
 use dpd_core::rheology::{
-    batchelor, de_kruif, fit_max_packing, hydrodynamic_radius_second_order, krieger_dougherty,
-    relative_viscosity, DilutePoint, PackingCurve, INTRINSIC_3D,
+    DilutePoint, INTRINSIC_3D, PackingCurve, batchelor, de_kruif, fit_max_packing,
+    hydrodynamic_radius_second_order, krieger_dougherty, relative_viscosity,
 };
 use dpd_core::scene::{RunReport, Scene, SceneReport};
-use dpd_core::study::fill::{osmotic_target, pressure_matched_fill, FillSpec};
-use dpd_core::study::hard_spheres::{hard_sphere_rdf, HardSphereRdf, HardSphereSpec};
-use dpd_core::study::inversion::{boltzmann_inversion, interpolate, InversionSpec};
+use dpd_core::study::fill::{FillSpec, osmotic_target, pressure_matched_fill};
+use dpd_core::study::hard_spheres::{HardSphereRdf, HardSphereSpec, hard_sphere_rdf};
+use dpd_core::study::inversion::{InversionSpec, boltzmann_inversion, interpolate};
 use std::fmt::Write as _;
 
 /// The hard-sphere study: run the scene files, then tabulate.
@@ -305,8 +305,14 @@ fn matched(cli: &Cli, md: &mut String) -> Panel {
                 pm_est(e, 3),
                 or_fail(krieger_dougherty(phi, PHI_M_LOW_SHEAR, INTRINSIC_3D)),
                 r.diffusion.as_ref().map_or("-".into(), |d| pm_est(d, 4)),
-                r.pairs.as_ref().map_or("-".into(), |p| format!("{:.3}", p.closest_ever)),
-                r.leaks.as_ref().map_or("-".into(), |l| format!("{} of {}", l.leaking_samples(), l.samples())),
+                r.pairs
+                    .as_ref()
+                    .map_or("-".into(), |p| format!("{:.3}", p.closest_ever)),
+                r.leaks.as_ref().map_or("-".into(), |l| format!(
+                    "{} of {}",
+                    l.leaking_samples(),
+                    l.samples()
+                )),
             );
             if let Some(se) = e.stderr {
                 points.push((phi, e.mean, se));

@@ -29,12 +29,12 @@ mod common;
 
 use clap::Parser;
 use common::figures as fig;
-use common::plot::{write_svg, Mark, Panel, Series};
-use common::{colloid, ThreadsArg};
-use common::{fail, nonzero_list, or_fail, pm, positive, progress, write_file, Json, List};
+use common::plot::{Mark, Panel, Series, write_svg};
+use common::{Json, List, fail, nonzero_list, or_fail, pm, positive, progress, write_file};
+use common::{ThreadsArg, colloid};
 use dpd_core::bodies::BodyModel;
 use dpd_core::study::colloid::{Measured, OneColloid, Summary};
-use dpd_core::study::{farm, Suspensions};
+use dpd_core::study::{Suspensions, farm};
 use std::fmt::Write as _;
 
 /// The paper's Figs. 3-6 in one command: CSV + SVG per figure and summary.md.
@@ -92,8 +92,7 @@ struct Cli {
 }
 
 /// What --help says of the files of the runs.
-const PAPER_FILES: &str =
-    "Files: every run k (Fig. 3 is run 0, Fig. 4 runs 1 and 2, then Fig. 5 and Fig. 6 in \
+const PAPER_FILES: &str = "Files: every run k (Fig. 3 is run 0, Fig. 4 runs 1 and 2, then Fig. 5 and Fig. 6 in \
 order) is checkpointed at OUT/checkpoints/paper.runK.ckpt (or --checkpoint PATH with .runK \
 before its extension) every --checkpoint-every steps (default 100,000) and at its end; started \
 again with the same flags, paper continues every run from its checkpoint (or from --restart \
@@ -281,8 +280,15 @@ fn main() {
     let _ = writeln!(
         md,
         "## Fig. 3: spring forces on one colloid (kBT = 1, no flow)\n\n![Fig. 3](fig3_spring_forces.svg)\n\n| quantity | measured | paper |\n|---|---|---|\n| spring force on a constituent, mean (x, y) | ({:.3}, {:.3}) | zero mean |\n| spring force on a constituent, rms (x, y) | ({:.2}, {:.2}) | shown, not quantified in the text |\n| sum of the spring forces over the body, rms (x, y) | ({:.1e}, {:.1e}) | very small |\n| kBT constituents / solvent / domain | {} / {} / {} | 1 |\n",
-        sum3.spring_mean[0], sum3.spring_mean[1], sum3.spring_rms[0], sum3.spring_rms[1],
-        sum3.sum_rms[0], sum3.sum_rms[1], sum3.kbt_constituents, sum3.kbt_solvent, sum3.kbt_domain
+        sum3.spring_mean[0],
+        sum3.spring_mean[1],
+        sum3.spring_rms[0],
+        sum3.spring_rms[1],
+        sum3.sum_rms[0],
+        sum3.sum_rms[1],
+        sum3.kbt_constituents,
+        sum3.kbt_solvent,
+        sum3.kbt_domain
     );
     let mut j3 = Json::new();
     colloid::summary_json(&sum3, &mut j3);
@@ -429,7 +435,9 @@ fn verdict(
             s3.spring_rms[0]
         )
     } else {
-        format!("not reproduced: the springs' sum over the body is {ratio:.1e} of a constituent's spring force")
+        format!(
+            "not reproduced: the springs' sum over the body is {ratio:.1e} of a constituent's spring force"
+        )
     };
     let _ = writeln!(v, "1. **Fig. 3** {line3}.");
     // Fig. 4: the exclusion radii within the 0.01 bins and the threshold of the paper's reading
@@ -493,14 +501,19 @@ fn verdict5(rows: &[fig::TemperatureRow]) -> String {
     format!(
         "{}: the spring colloid's domain kBT is off by at most {:+.2} ± {sw:.2} % (phi {:.2}), the frozen colloid's by {:+.1} % (phi {:.2}) to {:+.1} % (phi {:.2})",
         if held { "reproduced" } else { "not reproduced" },
-        w.1, w.0, l.1, l.0, m.1, m.0
+        w.1,
+        w.0,
+        l.1,
+        l.0,
+        m.1,
+        m.0
     )
 }
 
 /// Fig. 6: the paper's agreement with Krieger-Dougherty and Quemada (phi from the exclusion
 /// radius), and the hydrodynamic radius.
 fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, String) {
-    use dpd_core::rheology::{krieger_dougherty, quemada, DISK_PACKINGS};
+    use dpd_core::rheology::{DISK_PACKINGS, krieger_dougherty, quemada};
     let pm0 = DISK_PACKINGS[0];
     // each suspension point's distance in standard errors to the nearer of the two curves
     let mut worst: Option<(f64, &fig::Relative, f64)> = None;
@@ -539,7 +552,11 @@ fn verdict6(rel: &[fig::Relative], radii: &[fig::Hydrodynamic]) -> (String, Stri
         None => "not decided: no suspension run".into(),
         Some((z, r, kd)) => format!(
             "{}: at phi_ex {:.2} (kBT {}) eta_r = {} against Krieger-Dougherty's {kd:.2} (phi_m {pm0}), {z:.1} standard errors from the nearer of it and Quemada",
-            if z <= 3.0 { "reproduced" } else { "not reproduced" },
+            if z <= 3.0 {
+                "reproduced"
+            } else {
+                "not reproduced"
+            },
             r.phi_ex,
             r.p.kbt,
             pm(r.eta_r, r.eta_r_stderr, 3),

@@ -16,7 +16,7 @@
 mod common;
 
 use clap::Parser;
-use common::{fail, or_fail, progress, ThreadsArg};
+use common::{ThreadsArg, fail, or_fail, progress};
 use dpd_core::scene::{RunEvent, Scene};
 
 /// Run the scene described in a TOML file (see examples/scenes/).

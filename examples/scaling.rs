@@ -20,7 +20,7 @@
 mod common;
 
 use clap::Parser;
-use common::{fail, Json};
+use common::{Json, fail};
 use dpd_core::bodies::{SiteLayout, SitePolicy, SuspensionSpec};
 use dpd_core::geometry::Vect;
 use dpd_core::prelude::*;
@@ -81,11 +81,7 @@ struct Measure<D: Dim> {
 
 impl<D: Dim> Measure<D> {
     fn density() -> f64 {
-        if D::D == 2 {
-            4.0
-        } else {
-            3.0
-        }
+        if D::D == 2 { 4.0 } else { 3.0 }
     }
 
     /// Box side for `n` particles.

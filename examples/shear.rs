@@ -17,7 +17,7 @@
 mod common;
 
 use clap::Parser;
-use common::{fail, nonzero_list, or_fail, FluidArgs, Json, Sampling, ThreadsArg};
+use common::{FluidArgs, Json, Sampling, ThreadsArg, fail, nonzero_list, or_fail};
 use dpd_core::bodies::RigidDim;
 use dpd_core::observe::LinearFit;
 use dpd_core::prelude::*;

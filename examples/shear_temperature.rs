@@ -18,7 +18,7 @@ mod common;
 
 use clap::Parser;
 use common::figures::{self as fig, SuspensionArgs};
-use common::{fail, fraction_list, progress, write_json, List};
+use common::{List, fail, fraction_list, progress, write_json};
 use dpd_core::bodies::BodyModel;
 
 /// Paper Fig. 5: kBT error of a sheared suspension against its area fraction.

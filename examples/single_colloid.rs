@@ -9,8 +9,8 @@
 mod common;
 
 use clap::Parser;
-use common::colloid::{from_args, spring_csv, summary_json, ColloidArgs};
-use common::{non_negative, or_fail, progress, write_file, Json};
+use common::colloid::{ColloidArgs, from_args, spring_csv, summary_json};
+use common::{Json, non_negative, or_fail, progress, write_file};
 
 /// One colloid in the paper's DPD fluid (Fig. 3): spring forces and temperatures.
 #[derive(Parser, Debug)]

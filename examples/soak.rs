@@ -19,9 +19,9 @@
 mod common;
 
 use clap::Parser;
-use dpd_core::bodies::{SiteLayout, SitePolicy, SpringColloids, SuspensionSpec, PAPER_SQUARE_SIDE};
+use dpd_core::bodies::{PAPER_SQUARE_SIDE, SiteLayout, SitePolicy, SpringColloids, SuspensionSpec};
 use dpd_core::io::Progress;
-use dpd_core::observe::{kinetic_temperature, total_momentum, BlockAverage, Estimate};
+use dpd_core::observe::{BlockAverage, Estimate, kinetic_temperature, total_momentum};
 use dpd_core::prelude::*;
 use dpd_core::simulation::Flow;
 use glam::DVec2;
@@ -187,7 +187,16 @@ fn slope(y: &[f64]) -> (f64, Option<f64>) {
 fn files_description(a: &Args) -> String {
     format!(
         "soak: rate {}, colloids {}, stiffness {}, kbt {}, dt {}, box {}, seed {}, steps {}, equilibrate {}, sample_every {}",
-        a.rate, a.colloids, a.stiffness, a.kbt, a.dt, a.side, a.seed, a.steps, a.equilibrate, a.sample_every
+        a.rate,
+        a.colloids,
+        a.stiffness,
+        a.kbt,
+        a.dt,
+        a.side,
+        a.seed,
+        a.steps,
+        a.equilibrate,
+        a.sample_every
     )
 }
 

@@ -24,13 +24,13 @@
 mod common;
 
 use clap::Parser;
-use common::plot::{write_svg, Mark, Panel, Series};
-use common::{fail, or_fail, pm, write_file, StudyArgs};
+use common::plot::{Mark, Panel, Series, write_svg};
+use common::{StudyArgs, fail, or_fail, pm, write_file};
 use dpd_core::bodies::weighted_line;
 use dpd_core::observe::Estimate;
 use dpd_core::rheology::{
-    batchelor, einstein, fit_max_packing, fraction_of, hydrodynamic_radius, krieger_dougherty,
-    quemada, DilutePoint, PackingCurve, PackingFit, INTRINSIC_3D, SPHERE_RANDOM_CLOSE_PACKING,
+    DilutePoint, INTRINSIC_3D, PackingCurve, PackingFit, SPHERE_RANDOM_CLOSE_PACKING, batchelor,
+    einstein, fit_max_packing, fraction_of, hydrodynamic_radius, krieger_dougherty, quemada,
 };
 use dpd_core::scene::{RunReport, Scene, SceneReport};
 use std::collections::HashMap;
@@ -324,8 +324,12 @@ fn main() {
         "phi_ex",
         "kBT error (%)",
     );
-    let mut sweep_csv = String::from("model,rate,n_bodies,phi_ex,phi_h,eta_r,eta_r_stderr,pe,re,kbt_domain_error_pct,kbt_domain_error_stderr,kbt_solvent_error_pct,kbt_solvent_error_stderr,kbt_constituents_error_pct,kbt_constituents_error_stderr,leaking_samples\n");
-    let mut temp_md = String::from("## Fig. 5 in 3D: kBT error (%) of domain, solvent and constituents\n\n| model | rate | phi_ex | domain | solvent | constituents |\n|---|---|---|---|---|---|\n");
+    let mut sweep_csv = String::from(
+        "model,rate,n_bodies,phi_ex,phi_h,eta_r,eta_r_stderr,pe,re,kbt_domain_error_pct,kbt_domain_error_stderr,kbt_solvent_error_pct,kbt_solvent_error_stderr,kbt_constituents_error_pct,kbt_constituents_error_stderr,leaking_samples\n",
+    );
+    let mut temp_md = String::from(
+        "## Fig. 5 in 3D: kBT error (%) of domain, solvent and constituents\n\n| model | rate | phi_ex | domain | solvent | constituents |\n|---|---|---|---|---|---|\n",
+    );
     for (k, (_, model, rate)) in SWEEPS.iter().enumerate() {
         let Some(res) = &sweeps[k] else { continue };
         let eta0 = res.eta0();
@@ -454,7 +458,11 @@ fn main() {
             "\nBest-fit phi_m (suspensions only): with phi_h Krieger-Dougherty {}, Quemada {}; with phi_ex Krieger-Dougherty {}, Quemada {}.\n",
             packing_cell(fit_max_packing(3, &points, PackingCurve::KriegerDougherty)),
             packing_cell(fit_max_packing(3, &points, PackingCurve::Quemada)),
-            packing_cell(fit_max_packing(3, &points_ex, PackingCurve::KriegerDougherty)),
+            packing_cell(fit_max_packing(
+                3,
+                &points_ex,
+                PackingCurve::KriegerDougherty
+            )),
             packing_cell(fit_max_packing(3, &points_ex, PackingCurve::Quemada))
         );
         panels_h.series.push(sh);

@@ -18,7 +18,7 @@
 mod common;
 
 use clap::Parser;
-use common::{fail, Json, ThreadsArg};
+use common::{Json, ThreadsArg, fail};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::Outputs;
 use dpd_core::prelude::*;

@@ -20,8 +20,8 @@ mod common;
 
 use clap::Parser;
 use common::figures::{self as fig, SuspensionArgs};
+use common::{List, write_json};
 use common::{fail, fraction_list, nonzero_list, or_fail, positive, positive_list, progress};
-use common::{write_json, List};
 use dpd_core::bodies::BodyModel;
 
 /// Paper Fig. 6: relative viscosity of a sheared suspension, phi from the exclusion and the

@@ -19,10 +19,10 @@
 mod common;
 
 use clap::Parser;
-use common::{fail, finite, non_negative, or_fail, positive, progress, Json, ThreadsArg};
+use common::{Json, ThreadsArg, fail, finite, non_negative, or_fail, positive, progress};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
-use dpd_core::io::frames::placed_by_id;
 use dpd_core::io::DEFAULT_TYPE_NAMES;
+use dpd_core::io::frames::placed_by_id;
 use dpd_core::io::{GsdFrame, GsdTrajectory, Labels, ThermoLog, XyzWriter};
 use dpd_core::prelude::*;
 use std::fmt::Write as _;

@@ -139,7 +139,9 @@ pub enum DpdError {
         supported: String,
     },
     /// A file's checksum does not match its content (the file is corrupt).
-    #[error("{path}: checksum mismatch: stored {stored:#010x}, computed {computed:#010x} (the file is corrupt)")]
+    #[error(
+        "{path}: checksum mismatch: stored {stored:#010x}, computed {computed:#010x} (the file is corrupt)"
+    )]
     ChecksumMismatch {
         /// File concerned.
         path: String,

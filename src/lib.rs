@@ -158,16 +158,16 @@ pub mod prelude {
         PairForce, PaperDpd, RandomTerm, SpeciesTable, StandardDpd, VirialEnergy, WeightGeneral,
         WeightS1, WeightS2, WeightSHalf,
     };
-    pub use crate::geometry::{Dim, Vector, D2, D3};
+    pub use crate::geometry::{D2, D3, Dim, Vector};
     pub use crate::integrators::{
         DpdVv, GrootWarren, Integrator, IntegratorKind, Shardlow, TetherSplit, VelocityVerlet,
     };
     pub use crate::observe::{
-        kinetic_temperature, kinetic_temperature_of, kinetic_temperature_where, pressure,
-        pressure_tensor, total_momentum, BlockAverage, Estimate, RadialDistribution,
-        EXCLUSION_THRESHOLD,
+        BlockAverage, EXCLUSION_THRESHOLD, Estimate, RadialDistribution, kinetic_temperature,
+        kinetic_temperature_of, kinetic_temperature_where, pressure, pressure_tensor,
+        total_momentum,
     };
-    pub use crate::rheology::{relative_viscosity, shear_viscosity, RheologySampler};
+    pub use crate::rheology::{RheologySampler, relative_viscosity, shear_viscosity};
     pub use crate::simulation::{Operation, Simulation, SimulationBuilder, Snapshot, Trigger};
     pub use crate::system::Particles;
 }

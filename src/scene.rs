@@ -51,17 +51,17 @@ use crate::geometry::{D2, D3};
 use crate::integrators::IntegratorKind;
 use crate::io::{Outputs, Progress};
 use crate::observe::{
-    BodyPairs, BodyPairsReport, CentreDiffusion, Estimate, LeakCheck, EXCLUSION_THRESHOLD,
+    BodyPairs, BodyPairsReport, CentreDiffusion, EXCLUSION_THRESHOLD, Estimate, LeakCheck,
 };
 use crate::rheology::{
-    bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, DilutePoint,
-    HydrodynamicFit, RheologySampler,
+    DilutePoint, HydrodynamicFit, RheologySampler, bodies_for_fraction, fraction_of,
+    hydrodynamic_radius, relative_viscosity,
 };
 use crate::simulation::{Operation, Simulation, SimulationBuilder, Trigger};
 use crate::system::Particles;
 use std::fmt::Write as _;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A whole run, as data. [`Scene::default`] is the paper's 2D fluid in a periodic 10 x 10 box,
 /// velocity Verlet at `dt = 0.01`, 10,000 steps after 2,000 of equilibration.
@@ -563,10 +563,10 @@ impl Scene {
                         "bodies.count",
                         "count and fractions",
                         "give either count or fractions, not both",
-                    ))
+                    ));
                 }
                 (None, true) => {
-                    return Err(invalid("bodies.count", "none", "give count or fractions"))
+                    return Err(invalid("bodies.count", "none", "give count or fractions"));
                 }
                 _ => {}
             }
@@ -1290,7 +1290,7 @@ fn excess_volume(dim: usize, g: &[(f64, f64)]) -> f64 {
 
 mod file {
     use super::Scene;
-    use crate::error::{invalid, DpdError, Result};
+    use crate::error::{DpdError, Result, invalid};
 
     /// The 1-based line of byte `offset` in `text`.
     fn line_of(text: &str, offset: usize) -> usize {

@@ -6,7 +6,7 @@
 
 use crate::boundary::Boundary;
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::{self, Threads};
 use rand::{Rng, SeedableRng};

@@ -28,9 +28,9 @@
 
 use dpd_core::bodies::{NoBodies, RigidDim, SiteLayout, SuspensionSpec};
 use dpd_core::distributed::mpi;
-use dpd_core::distributed::{read_checkpoint, DistributedSimulation, RankGrid};
+use dpd_core::distributed::{DistributedSimulation, RankGrid, read_checkpoint};
 use dpd_core::forces::IntoKernel;
-use dpd_core::io::{ThermoLog, DEFAULT_THERMO_COLUMNS};
+use dpd_core::io::{DEFAULT_THERMO_COLUMNS, ThermoLog};
 use dpd_core::prelude::*;
 use mpi::topology::{Color, SimpleCommunicator};
 use mpi::traits::*;

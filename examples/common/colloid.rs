@@ -1,11 +1,11 @@
 //! The flags of the one-colloid examples (`single_colloid`, `colloid_rdf`) and the files of a
 //! one-colloid run; the run is the library's (`dpd_core::study::colloid`).
 
-use super::{fail, or_fail, positive, Json, Sampling, ThreadsArg};
+use super::{Json, Sampling, ThreadsArg, fail, or_fail, positive};
 use clap::Args;
+use dpd_core::DpdError;
 use dpd_core::bodies::{BodyModel, LayoutKind};
 use dpd_core::study::colloid::{Measured, OneColloid, Summary};
-use dpd_core::DpdError;
 use std::fmt::Write as _;
 
 /// The flags of the one-colloid examples (the production length, `--steps`, is each

@@ -1,17 +1,17 @@
 //! The paper's Figs. 5 and 6 (`dpd_core::study`'s sheared suspensions) as the flags, the CSV,
 //! SVG, markdown and JSON of `shear_temperature`, `suspension_viscosity` and `paper`.
 
-use super::plot::{write_svg, Mark, Panel, Series};
+use super::plot::{Mark, Panel, Series, write_svg};
+use super::{Json, List, NO_ERROR_BAR, NO_SAMPLES, Sampling, ThreadsArg};
 use super::{cell, fail, or_fail, pm, pm_est, positive, positive_list, progress, write_file};
-use super::{Json, List, Sampling, ThreadsArg, NO_ERROR_BAR, NO_SAMPLES};
 use clap::Args;
+use dpd_core::DpdError;
 use dpd_core::bodies::{BodyModel, LayoutKind};
 use dpd_core::observe::Estimate;
-use dpd_core::rheology::{einstein, fraction_of, krieger_dougherty, quemada, DISK_PACKINGS};
+use dpd_core::rheology::{DISK_PACKINGS, einstein, fraction_of, krieger_dougherty, quemada};
 pub use dpd_core::study::{
-    percent_error, EtaPoint, Hydrodynamic, Relative, Suspensions, TemperatureRow, RDF_EQUILIBRATE,
+    EtaPoint, Hydrodynamic, RDF_EQUILIBRATE, Relative, Suspensions, TemperatureRow, percent_error,
 };
-use dpd_core::DpdError;
 use std::fmt::Write as _;
 
 /// The flags shared by the suspension examples.

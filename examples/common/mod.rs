@@ -12,9 +12,9 @@ pub mod progress;
 
 use clap::error::ErrorKind;
 use clap::{Args, Parser};
+use dpd_core::DpdError;
 use dpd_core::integrators::Scheme;
 use dpd_core::observe::Estimate;
-use dpd_core::DpdError;
 
 /// Whether this process prints and writes files: rank 0 (every process outside MPI).
 pub fn is_root() -> bool {
@@ -238,8 +238,7 @@ pub struct RunFiles {
 }
 
 /// What the --help of an example of several runs says of their files.
-pub const SWEEP_FILES: &str =
-    "Files of several runs: run K writes the --trajectory, --log and --checkpoint \
+pub const SWEEP_FILES: &str = "Files of several runs: run K writes the --trajectory, --log and --checkpoint \
 paths with .runK before the extension (t.gsd: t.run0.gsd, t.run1.gsd, ...) and --restart PATH \
 continues run K from PATH.runK; a run without a checkpoint of its own starts afresh, a finished \
 one comes back from its last checkpoint without stepping.";
@@ -473,7 +472,18 @@ impl FluidArgs {
         };
         format!(
             "{}D, N = {}, box {}, n = {}, a = {}, sigma = {}, kBT = {}, s = {}, dt = {}, {} (lambda = {}), {} steps",
-            self.dim, n, self.l, self.density, self.a, self.sigma, self.kbt, self.s, self.dt, name, lambda, steps
+            self.dim,
+            n,
+            self.l,
+            self.density,
+            self.a,
+            self.sigma,
+            self.kbt,
+            self.s,
+            self.dt,
+            name,
+            lambda,
+            steps
         )
     }
 }

@@ -3,8 +3,8 @@
 //! checkpoints, restart and samplers, is the library's (`DistributedSimulation::run` with the
 //! same operations as in one process).
 
-use dpd_core::distributed::mpi;
 use dpd_core::distributed::ExchangeStats;
+use dpd_core::distributed::mpi;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 

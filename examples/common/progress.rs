@@ -6,8 +6,8 @@
 //! 0.2, phi 0.2 (run 25 of 30)").
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Steps counted by [`tick`], and the count at which [`stop_after`] stops the process.
 static TICKED: AtomicU64 = AtomicU64::new(0);

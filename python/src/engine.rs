@@ -8,9 +8,9 @@ use crate::errors::{panic_text, to_py};
 use dpd_core::bodies::{BodyHooks, RigidDim};
 use dpd_core::boundary::{Boundary, SimBox};
 use dpd_core::forces::VirialEnergy;
-use dpd_core::geometry::{Dim, Vect, Vector, D2, D3};
+use dpd_core::geometry::{D2, D3, Dim, Vect, Vector};
 use dpd_core::observe::{
-    kinetic_temperature, kinetic_temperature_where, pressure_tensor, RadialDistribution,
+    RadialDistribution, kinetic_temperature, kinetic_temperature_where, pressure_tensor,
 };
 use dpd_core::simulation::{Flow, Operation, Simulation, Snapshot, Trigger};
 use dpd_core::system::Particles;

@@ -10,12 +10,12 @@
 //! The classes carry Python's names (`GSD`, `XYZ`, `RDF`), acronyms and all.
 #![allow(clippy::upper_case_acronyms)]
 
-use crate::engine::{lock, Held, RdfOp, CALLBACK_KIND, RDF_KIND};
-use crate::errors::{value_error, OrPy};
+use crate::engine::{CALLBACK_KIND, Held, RDF_KIND, RdfOp, lock};
+use crate::errors::{OrPy, value_error};
 use dpd_core::bodies::RigidDim;
 use dpd_core::geometry::{D2, D3};
 use dpd_core::io::{
-    Checkpointer, GsdTrajectory, ThermoLog as RustThermoLog, XyzWriter, DEFAULT_THERMO_COLUMNS,
+    Checkpointer, DEFAULT_THERMO_COLUMNS, GsdTrajectory, ThermoLog as RustThermoLog, XyzWriter,
 };
 use dpd_core::observe::{Estimate, RadialDistribution};
 use dpd_core::rheology::RheologySampler;
@@ -48,8 +48,14 @@ pub struct Core {
 impl Core {
     pub fn held(&self) -> PyResult<(Held, f64)> {
         match &*lock(&self.slot) {
-            Some(Attachment { held: Some(h), shear_rate, .. }) => Ok((h.clone(), *shear_rate)),
-            Some(_) => Err(PyRuntimeError::new_err("a callback holds no data of its own")),
+            Some(Attachment {
+                held: Some(h),
+                shear_rate,
+                ..
+            }) => Ok((h.clone(), *shear_rate)),
+            Some(_) => Err(PyRuntimeError::new_err(
+                "a callback holds no data of its own",
+            )),
             None => Err(PyRuntimeError::new_err(
                 "this operation has not been appended to a simulation yet (sim.operations.append(op))",
             )),
@@ -666,7 +672,7 @@ impl Rheology {
                 return Err(value_error(
                     "rate",
                     "the box is not sheared: give the shear rate (viscosity(rate=...))",
-                ))
+                ));
             }
         };
         let e: dpd_core::Result<Estimate> =

@@ -5,21 +5,21 @@
 
 use crate::convert;
 use crate::engine::{
-    box_of, lock, on_engine, positions_by_storage, run_error, set_velocities, state_of, thermo_of,
-    BoxInfo, Callback as CallbackOp, Engine, Fields, Held, Live, MeasureAtEnd, Restored,
-    RunContext, SharedOp, State as StateArrays, Thermo, CALLBACK_KIND, MEASURE_KIND, RDF_KIND,
+    BoxInfo, CALLBACK_KIND, Callback as CallbackOp, Engine, Fields, Held, Live, MEASURE_KIND,
+    MeasureAtEnd, RDF_KIND, Restored, RunContext, SharedOp, State as StateArrays, Thermo, box_of,
+    lock, on_engine, positions_by_storage, run_error, set_velocities, state_of, thermo_of,
 };
-use crate::errors::{guard, panic_error, to_py, value_error, OrPy, SceneError};
+use crate::errors::{OrPy, SceneError, guard, panic_error, to_py, value_error};
 use crate::ops::{
-    trigger_of, Attachment, Callback, Checkpoint, Core, Operation, Rheology, Spec, ThermoLog, GSD,
-    RDF, XYZ,
+    Attachment, Callback, Checkpoint, Core, GSD, Operation, RDF, Rheology, Spec, ThermoLog, XYZ,
+    trigger_of,
 };
+use dpd_core::DpdError;
 use dpd_core::bodies::RigidDim;
-use dpd_core::geometry::{Dim, D2, D3};
+use dpd_core::geometry::{D2, D3, Dim};
 use dpd_core::io::{Checkpoint as RustCheckpoint, TrajectoryFormat};
 use dpd_core::scene::Scene;
 use dpd_core::simulation::{Operation as RustOperation, Simulation as RustSimulation, Trigger};
-use dpd_core::DpdError;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyTypeError};
 use pyo3::prelude::*;
@@ -27,7 +27,7 @@ use pyo3::types::{PyDict, PyList, PyString};
 use std::any::Any;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc::{channel, RecvTimeoutError};
+use std::sync::mpsc::{RecvTimeoutError, channel};
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 use std::time::Duration;
 
@@ -313,7 +313,9 @@ fn with_core<R>(obj: &Bound<'_, PyAny>, f: impl FnOnce(&Core) -> R) -> Option<R>
             }
         )*};
     }
-    try_core!(GSD, XYZ, ThermoLog, Checkpoint, Rheology, RDF, Callback, Operation);
+    try_core!(
+        GSD, XYZ, ThermoLog, Checkpoint, Rheology, RDF, Callback, Operation
+    );
     None
 }
 

@@ -5,7 +5,7 @@
 //! chosen r_h. Each returns plain dicts and numpy arrays.
 
 use crate::convert::{from_python, to_python, to_toml};
-use crate::errors::{panic_error, value_error, OrPy};
+use crate::errors::{OrPy, panic_error, value_error};
 use dpd_core::bodies::{BodyModel, LayoutKind, SiteLayout};
 use dpd_core::geometry::D2;
 use dpd_core::observe::Estimate;
@@ -15,7 +15,7 @@ use dpd_core::study::{self, EtaPoint, Suspensions};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::panic::{AssertUnwindSafe, catch_unwind};
 
 /// Run `f` with the GIL released, a panic as RuntimeError.
 fn detached<T: Send>(

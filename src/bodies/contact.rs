@@ -12,7 +12,7 @@
 //! is in docs/hard_spheres.md.
 
 use crate::boundary::{Boundary, SimBox};
-use crate::error::{invalid, positive, Result};
+use crate::error::{Result, invalid, positive};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
 
 /// Repulsive exponent of the pseudo-hard-sphere potential.

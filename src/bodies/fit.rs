@@ -28,7 +28,7 @@ use super::eigen::symmetric_eigen;
 use super::layout::SiteLayout;
 use super::rotation::RigidDim;
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::geometry::{Vect, Vector};
 use glam::{DQuat, DVec2, DVec3};
 

@@ -8,8 +8,8 @@ use super::members::{add_virial, impulses, member_states, momenta, push_constitu
 use super::rotation::RigidDim;
 use super::rotor::Rotor;
 use crate::boundary::Boundary;
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
 use crate::system::Particles;

@@ -2,11 +2,11 @@
 //! type: [`BodyHooks`], the step hooks; [`Body`], one body of a [`Bodies`] set; [`NoBodies`].
 
 use super::constituents::{Constituents, MemberTable};
-use super::contact::{contact_forces, CentreContact, ContactList};
+use super::contact::{CentreContact, ContactList, contact_forces};
 use super::members::{add_virial, centre_of_mass};
 use crate::boundary::{Boundary, SimBox};
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 use crate::forces::VirialEnergy;
 use crate::geometry::{Dim, Tensor, Vect, Vector};
 use crate::parallel::Threads;
@@ -101,7 +101,11 @@ pub trait BodyHooks<D: Dim>: Debug + Send + Sync + CloneBodies<D> + Any {
 
     /// Replace the state by one [`Self::save`] wrote.
     fn load(&mut self, _bytes: &[u8]) -> Result<()> {
-        Err(invalid("bodies", self.kind(), "this body type cannot be restored from a checkpoint (implement BodyHooks::save and load)"))
+        Err(invalid(
+            "bodies",
+            self.kind(),
+            "this body type cannot be restored from a checkpoint (implement BodyHooks::save and load)",
+        ))
     }
 
     /// Called once before the first force evaluation.

@@ -2,8 +2,8 @@
 
 use super::rotation::RigidDim;
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
-use crate::geometry::{Dim, Vect, Vector, D2, D3};
+use crate::error::{DpdError, Result, positive};
+use crate::geometry::{D2, D3, Dim, Vect, Vector};
 use glam::{DVec2, DVec3};
 
 /// Side of the paper's square of 4 sites (Section 3, Fig. 1), in units of `r_c`.

@@ -7,10 +7,10 @@ use super::layout::SiteLayout;
 use super::rotation::RigidDim;
 use crate::boundary::Boundary;
 use crate::error::invalid;
-use crate::error::{positive, Result};
+use crate::error::{Result, positive};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Tensor, Vect, Vector};
-use crate::system::{gaussian, Particles};
+use crate::system::{Particles, gaussian};
 use rand::SeedableRng;
 use rand_xoshiro::Xoshiro256PlusPlus;
 

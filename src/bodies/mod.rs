@@ -38,22 +38,22 @@ mod suspension;
 
 pub use constituents::Constituents;
 pub use contact::CentreContact;
-pub use fit::{best_rigid_fit, RigidFit};
+pub use fit::{RigidFit, best_rigid_fit};
 pub use frozen_colloid::{FrozenColloid, FrozenColloidSpec, FrozenColloids};
-pub use hooks::{body_temperatures, Bodies, Body, BodyHooks, BodyState, CloneBodies, NoBodies};
+pub use hooks::{Bodies, Body, BodyHooks, BodyState, CloneBodies, NoBodies, body_temperatures};
 pub use layout::{
-    weighted_line, PrincipalInertia, RingCalibration, SiteLayout, MAX_SITES, MIN_SITE_SEPARATION,
-    PAPER_SQUARE_SIDE, RING_CALIBRATION, RING_SPACING,
+    MAX_SITES, MIN_SITE_SEPARATION, PAPER_SQUARE_SIDE, PrincipalInertia, RING_CALIBRATION,
+    RING_SPACING, RingCalibration, SiteLayout, weighted_line,
 };
 pub use members::add_virial;
-pub use names::{crate_bodies, BodyModel, LayoutKind};
+pub use names::{BodyModel, LayoutKind, crate_bodies};
 pub use rotation::{Angular, RigidDim};
 pub use rotor::Rotor;
 pub use shells::{
-    sphere_calibration_line, SphereCalibration, MAX_GEODESIC_FREQUENCY, SPHERE_CALIBRATION,
-    SPHERE_SPACING,
+    MAX_GEODESIC_FREQUENCY, SPHERE_CALIBRATION, SPHERE_SPACING, SphereCalibration,
+    sphere_calibration_line,
 };
 pub use spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
 pub use suspension::{
-    lattice_placements, random_placements, Placement, SuspensionSpec, SHELL_CLEARANCE,
+    Placement, SHELL_CLEARANCE, SuspensionSpec, lattice_placements, random_placements,
 };

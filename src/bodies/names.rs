@@ -10,13 +10,13 @@
 //! ```
 
 use super::{
-    Bodies, BodyHooks, FrozenColloid, NoBodies, Placement, RigidDim, SiteLayout, SitePolicy,
-    SpringColloid, SuspensionSpec, PAPER_SQUARE_SIDE,
+    Bodies, BodyHooks, FrozenColloid, NoBodies, PAPER_SQUARE_SIDE, Placement, RigidDim, SiteLayout,
+    SitePolicy, SpringColloid, SuspensionSpec,
 };
 use crate::boundary::Boundary;
 use crate::error::invalid;
 use crate::error::{DpdError, Result};
-use crate::geometry::{Vect, Vector, D2, D3};
+use crate::geometry::{D2, D3, Vect, Vector};
 use crate::system::Particles;
 use std::fmt::{self, Display};
 use std::str::FromStr;

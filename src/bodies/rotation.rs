@@ -16,8 +16,8 @@
 use super::eigen::symmetric_eigen;
 use super::fit::{best_rotation_2d, best_rotation_3d};
 use crate::error::invalid;
-use crate::error::{positive, Result};
-use crate::geometry::{Dim, Vect, D2, D3};
+use crate::error::{Result, positive};
+use crate::geometry::{D2, D3, Dim, Vect};
 use glam::{DMat3, DQuat, DVec2, DVec3};
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Mul, Neg, Sub, SubAssign};
@@ -228,11 +228,7 @@ impl RigidDim for D2 {
     }
     #[inline(always)]
     fn inertia_solve(inertia: f64, l: f64) -> f64 {
-        if inertia > 0.0 {
-            l / inertia
-        } else {
-            0.0
-        }
+        if inertia > 0.0 { l / inertia } else { 0.0 }
     }
     #[inline(always)]
     fn gyroscopic(_inertia: f64, _w: f64) -> f64 {
@@ -339,7 +335,11 @@ impl RigidDim for D3 {
         if inertia.is_finite() && inertia.min_element() > 0.0 {
             Ok(inertia)
         } else {
-            Err(invalid("inertia", format!("{inertia}"), "every principal moment must be finite and > 0 (a linear or single-site body cannot be integrated as a 3D rotor)"))
+            Err(invalid(
+                "inertia",
+                format!("{inertia}"),
+                "every principal moment must be finite and > 0 (a linear or single-site body cannot be integrated as a 3D rotor)",
+            ))
         }
     }
     #[inline(always)]
@@ -385,11 +385,10 @@ impl RigidDim for D3 {
         }
         let axes = DQuat::from_mat3(&DMat3::from_cols(x, y, z)).normalize();
         let largest = e.values[2].max(0.0);
-        let moments =
-            DVec3::from_array(
-                e.values
-                    .map(|v| if v <= ZERO_MOMENT * largest { 0.0 } else { v }),
-            );
+        let moments = DVec3::from_array(
+            e.values
+                .map(|v| if v <= ZERO_MOMENT * largest { 0.0 } else { v }),
+        );
         (moments, axes)
     }
 }

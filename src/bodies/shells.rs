@@ -1,9 +1,9 @@
 //! Spherical site layouts in 3D: geodesic shells (subdivided icosahedra) with as many sites as
 //! it takes to keep the solvent out, optionally a filled core of inner shells.
 
-use super::layout::{weighted_line, SiteLayout, MAX_SITES};
+use super::layout::{MAX_SITES, SiteLayout, weighted_line};
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::geometry::D3;
 use glam::DVec3;
 

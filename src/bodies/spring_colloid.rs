@@ -10,7 +10,7 @@ use super::rotation::{Angular, RigidDim};
 use super::rotor::Rotor;
 use crate::boundary::Boundary;
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
 use crate::system::Particles;
@@ -232,7 +232,11 @@ impl<D: RigidDim> SpringColloid<D> {
         let states = member_states(particles, &members)?;
         let masses: Vec<f64> = states.iter().map(|s| s.2).collect();
         if masses.iter().any(|&m| m != masses[0]) {
-            return Err(invalid("members", format!("masses {masses:?}"), "the constituents of a colloid must have equal masses (site layouts are centred on their unweighted centroid)"));
+            return Err(invalid(
+                "members",
+                format!("masses {masses:?}"),
+                "the constituents of a colloid must have equal masses (site layouts are centred on their unweighted centroid)",
+            ));
         }
         let mass = masses.iter().sum();
         let inertia = layout.inertia(&masses)?;

@@ -6,9 +6,9 @@ use super::rotation::{Angular, RigidDim};
 use super::spring_colloid::{SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids};
 use crate::boundary::Boundary;
 use crate::error::invalid;
-use crate::error::{non_negative, positive, Result};
+use crate::error::{Result, non_negative, positive};
 use crate::geometry::{Vect, Vector};
-use crate::system::{gaussian, Particles};
+use crate::system::{Particles, gaussian};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 

@@ -3,7 +3,7 @@
 use super::periodic::{image_coordinate, wrap_coordinate};
 use super::{Boundary, Extent};
 use crate::error::invalid;
-use crate::error::{finite, Result};
+use crate::error::{Result, finite};
 use crate::geometry::{Dim, Vect, Vector};
 
 /// How the images above the box move: a closed set of protocols.

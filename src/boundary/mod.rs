@@ -13,7 +13,7 @@ pub use lees_edwards::{LeesEdwards, ShearProtocol};
 pub use periodic::Periodic;
 
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::geometry::{Dim, Vect, Vector};
 use std::fmt::{self, Debug, Display};
 use std::str::FromStr;

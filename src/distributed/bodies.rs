@@ -7,7 +7,7 @@
 //! it left.
 
 use crate::bodies::{Bodies, Body, BodyHooks, FrozenColloid, NoBodies, RigidDim, SpringColloid};
-use crate::error::{invalid, DpdError, Result};
+use crate::error::{DpdError, Result, invalid};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::Threads;
 use std::any::Any;

@@ -5,11 +5,11 @@
 //! Every buffer handed to MPI has an allocation even when it is empty: an empty vector's
 //! dangling pointer is `0x1`, which MPI reads as `MPI_IN_PLACE`.
 
-use crate::error::{invalid, DpdError, Result};
+use crate::error::{DpdError, Result, invalid};
+use mpi::Count;
 use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
-use mpi::Count;
 
 /// A communicator with its rank and size.
 /// The tag of the halo updates' point-to-point messages (nothing else is sent point to point).

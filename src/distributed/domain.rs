@@ -2,22 +2,22 @@
 //! [`crate::distributed`] for the design): construction, the step, halos, migration, the
 //! reductions and the gather of the whole state on rank 0.
 
-use super::bodies::{body_set, body_set_mut, extent, not_distributed, BodySet};
+use super::bodies::{BodySet, body_set, body_set_mut, extent, not_distributed};
 use super::comm::Comm;
 use super::grid::RankGrid;
 use super::operations::Mode;
 use crate::bodies::{BodyHooks, RigidDim};
 use crate::boundary::{Boundary, SimBox};
-use crate::error::{invalid, DpdError, Result};
+use crate::error::{DpdError, Result, invalid};
 use crate::forces::{Interactions, PairContext, Pass, VirialEnergy};
 use crate::geometry::{Dim, Tensor, Vect, Vector};
-use crate::integrators::{all_forces, kick_and_drift, GrootWarren, StepParts};
+use crate::integrators::{GrootWarren, StepParts, all_forces, kick_and_drift};
 use crate::integrators::{IntegratorKind, Scheme, Tethers};
 use crate::noise::PairNoise;
 use crate::parallel::Threads;
 use crate::simulation::operations::Operations;
 use crate::simulation::{Setup, SimulationBuilder};
-use crate::system::{ParticleArrays, Particles, NO_GROUP};
+use crate::system::{NO_GROUP, ParticleArrays, Particles};
 use mpi::topology::SimpleCommunicator;
 
 /// What one rank exchanged (counts of this rank; [`DistributedSimulation::gather_stats`]

@@ -1,12 +1,12 @@
 //! The whole state on rank 0: every rank's owned particles and bodies gathered there, for the
 //! operations that act on rank 0, checkpoints and comparisons (`O(N)` memory on rank 0).
 
-use super::domain::{lost, DistributedSimulation};
+use super::domain::{DistributedSimulation, lost};
 use crate::bodies::{BodyHooks, RigidDim};
-use crate::error::{invalid, Result};
+use crate::error::{Result, invalid};
 use crate::forces::Interactions;
 use crate::geometry::{Dim, Vect, Vector};
-use crate::system::{ParticleArrays, Particles, NO_GROUP};
+use crate::system::{NO_GROUP, ParticleArrays, Particles};
 
 /// The whole state gathered on rank 0: every particle, sorted into the cell order of a
 /// serial neighbour list built for them there, that list, and the whole body set.

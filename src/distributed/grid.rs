@@ -3,7 +3,7 @@
 //!
 //! Pure geometry, without MPI, so that it is tested in every build.
 
-use crate::error::{invalid, Result};
+use crate::error::{Result, invalid};
 use crate::geometry::{Dim, Vect, Vector};
 
 /// A grid of `n_x x n_y (x n_z)` ranks over the box: rank `r` owns the brick of grid
@@ -107,11 +107,7 @@ impl<D: Dim> RankGrid<D> {
     fn cell(&self, axis: usize, x: f64) -> usize {
         let n = self.dims[axis];
         let c = (x / self.lengths.get(axis) * n as f64).floor();
-        if c >= 0.0 {
-            (c as usize).min(n - 1)
-        } else {
-            0
-        }
+        if c >= 0.0 { (c as usize).min(n - 1) } else { 0 }
     }
 
     /// The rank that owns a point `r` inside the box.

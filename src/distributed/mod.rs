@@ -122,9 +122,9 @@ mod gather;
 #[cfg(feature = "mpi")]
 mod operations;
 #[cfg(feature = "mpi")]
-pub use checkpoint::{read_checkpoint, DISTRIBUTED_SECTION};
+pub use checkpoint::{DISTRIBUTED_SECTION, read_checkpoint};
 #[cfg(feature = "mpi")]
-pub use domain::{DistributedSimulation, DistributedThermo, ExchangeStats, DEFAULT_SKIN};
+pub use domain::{DEFAULT_SKIN, DistributedSimulation, DistributedThermo, ExchangeStats};
 #[cfg(feature = "mpi")]
 pub use operations::{DistributedOperation, RankView};
 

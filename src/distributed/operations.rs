@@ -9,13 +9,13 @@ use super::domain::DistributedSimulation;
 use super::gather::Gathered;
 use crate::bodies::{BodyState, RigidDim};
 use crate::boundary::Boundary;
-use crate::error::{invalid, Result};
+use crate::error::{Result, invalid};
 use crate::forces::VirialEnergy;
 use crate::geometry::{Vect, Vector};
 use crate::io::{Checkpointer, Outputs, Progress};
 use crate::parallel::Threads;
 use crate::rheology::RheologySampler;
-use crate::simulation::operations::{downcast_mut, Entry, Operations, Requests};
+use crate::simulation::operations::{Entry, Operations, Requests, downcast_mut};
 use crate::simulation::{Flow, Handle, Operation, Snapshot, Trigger};
 use std::any::Any;
 

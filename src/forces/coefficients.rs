@@ -1,7 +1,7 @@
 //! Per-pair DPD coefficients `a_ij`, `gamma_ij`, `sigma_ij`, uniform or by species.
 
 use crate::error::invalid;
-use crate::error::{finite, non_negative, DpdError, Result};
+use crate::error::{DpdError, Result, finite, non_negative};
 use std::fmt::Debug;
 
 /// The coefficients of one pair of species: conservative amplitude `a` (eq. 4), friction
@@ -143,7 +143,7 @@ fn validate_all<'a>(entries: impl Iterator<Item = &'a PairCoefficients>) -> Resu
                         kbt: t,
                         sigma: c.sigma,
                         gamma: c.gamma,
-                    })
+                    });
                 }
                 _ => {}
             }
@@ -347,19 +347,23 @@ mod tests {
     #[test]
     fn bad_coefficients_are_rejected() {
         let ok = PairCoefficients::from_sigma_kbt(25.0, 3.0, 1.0).unwrap();
-        assert!(PairCoefficients {
-            gamma: f64::NAN,
-            ..ok
-        }
-        .validate()
-        .is_err());
+        assert!(
+            PairCoefficients {
+                gamma: f64::NAN,
+                ..ok
+            }
+            .validate()
+            .is_err()
+        );
         assert!(PairCoefficients { gamma: -1.0, ..ok }.validate().is_err());
-        assert!(PairCoefficients {
-            a: f64::INFINITY,
-            ..ok
-        }
-        .validate()
-        .is_err());
+        assert!(
+            PairCoefficients {
+                a: f64::INFINITY,
+                ..ok
+            }
+            .validate()
+            .is_err()
+        );
         assert!(matches!(
             PairCoefficients { gamma: 0.0, ..ok }.validate(),
             Err(DpdError::InconsistentThermostat { .. })

@@ -7,7 +7,7 @@ use super::terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, Rando
 use super::weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 use super::{FluctuationDissipation, PairContext, PairForce, PairIds, PairValue};
 use crate::error::invalid;
-use crate::error::{non_negative, positive, DpdError, Result};
+use crate::error::{DpdError, Result, non_negative, positive};
 use crate::geometry::{Dim, Vect, Vector};
 use std::marker::PhantomData;
 
@@ -295,7 +295,9 @@ impl ForceSpec {
                 path: "pair force".into(),
                 what: "a pair force the crate can build".into(),
                 expected: "a DPD force".into(),
-                found: format!("`{name}`, written outside the crate (build the simulation with it and continue it with `continue_from`)"),
+                found: format!(
+                    "`{name}`, written outside the crate (build the simulation with it and continue it with `continue_from`)"
+                ),
             }),
         }
     }
@@ -443,11 +445,9 @@ mod tests {
             r,
             Err(DpdError::InvalidParameter { name: "a", .. })
         ));
-        assert!(Dpd::<_, _, Conservative, Dissipative, RandomTerm>::new(
-            WeightS2,
-            OneSpecies(c),
-            0.0
-        )
-        .is_err());
+        assert!(
+            Dpd::<_, _, Conservative, Dissipative, RandomTerm>::new(WeightS2, OneSpecies(c), 0.0)
+                .is_err()
+        );
     }
 }

@@ -1,9 +1,9 @@
 //! A pair force together with the neighbour list that serves it.
 
+use super::PairContext;
 use super::kernel::{PairKernel, Pass, PassInput};
 use super::pair_loop::{PairMeasure as VirialEnergy, PassScratch};
-use super::PairContext;
-use crate::boundary::{on_box, SimBox};
+use crate::boundary::{SimBox, on_box};
 use crate::error::Result;
 use crate::geometry::{Dim, Vect};
 use crate::neighbours::VerletList;

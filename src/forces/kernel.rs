@@ -7,10 +7,10 @@
 //! crate drives the same engine as the crate's own ([`super::Dpd`]).
 
 use super::pair_loop::{
-    fluctuation_dissipation_sweep, pair_forces, pass, PairMeasure, PassScratch,
+    PairMeasure, PassScratch, fluctuation_dissipation_sweep, pair_forces, pass,
 };
 use super::{ForceSpec, PairContext, PairForce};
-use crate::boundary::{on_box, Boundary, SimBox};
+use crate::boundary::{Boundary, SimBox, on_box};
 use crate::error::Result;
 use crate::geometry::{Dim, Vect};
 use crate::neighbours::VerletList;

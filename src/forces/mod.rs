@@ -12,13 +12,13 @@ pub mod pair_loop;
 pub mod terms;
 pub mod weight;
 
-pub use coefficients::{Coefficients, OneSpecies, PairCoefficients, SpeciesTable, MAX_SPECIES};
+pub use coefficients::{Coefficients, MAX_SPECIES, OneSpecies, PairCoefficients, SpeciesTable};
 pub use dpd::{
     CoefficientSpec, Dpd, DpdParams, DpdRadial, DpdSpec, ForceSpec, PaperDpd, StandardDpd,
 };
 pub use interactions::Interactions;
 pub use kernel::{IntoKernel, PairKernel, Pass, PassInput};
-pub use pair_loop::{pass, PairMeasure as VirialEnergy, PassScratch};
+pub use pair_loop::{PairMeasure as VirialEnergy, PassScratch, pass};
 pub use terms::{Conservative, Dissipative, Off, PairGeometry, PairTerm, RandomTerm};
 pub use weight::{WeightFunction, WeightGeneral, WeightS1, WeightS2, WeightSHalf};
 
@@ -125,7 +125,7 @@ pub trait PairForce<D: Dim>: Clone + Debug + Send + Sync + 'static {
     /// integrators that treat the thermostat apart from the conservative force (zeros for a
     /// force without one).
     fn fluctuation_dissipation(&self, radial: Self::Radial, ids: PairIds)
-        -> FluctuationDissipation;
+    -> FluctuationDissipation;
     /// The force as data, for checkpoints and the comparison a restart makes. The default
     /// names the type: a checkpoint of a force written outside the crate continues only in a
     /// simulation built with that force ([`crate::simulation::Simulation::continue_from`]).

@@ -626,8 +626,8 @@ phase2_for!(phase2_avx2, "avx2,fma,bmi1,bmi2,lzcnt,popcnt");
 phase2_for!(phase2_portable,);
 
 /// The phase 2 of `F` for this pass, on the instruction set the processor has.
-fn eval_fn<D: Dim, F: PairForce<D>, const MEASURE: bool, const TERMS: u8, const SHIFTED: bool>(
-) -> EvalFn<D> {
+fn eval_fn<D: Dim, F: PairForce<D>, const MEASURE: bool, const TERMS: u8, const SHIFTED: bool>()
+-> EvalFn<D> {
     match Simd::detect() {
         #[cfg(target_arch = "x86_64")]
         Simd::Avx512 => phase2_avx512::<D, F, MEASURE, TERMS, SHIFTED>,

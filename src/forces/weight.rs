@@ -9,7 +9,7 @@
 //! that the pair loop never calls `powf`: [`WeightS2`] (`s = 2`, the standard choice), [`WeightS1`]
 //! and [`WeightSHalf`] (`s = 1/2`, the paper's). [`WeightGeneral`] covers any other `s` with `powf`.
 
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use std::fmt::{self, Debug, Display};
 use std::str::FromStr;
 

@@ -1,8 +1,8 @@
 //! DPD-VV: velocity Verlet with the dissipative force brought up to date after the final kick.
 
 use super::{
-    all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, IntegratorKind, Scheme,
-    StepParts, Tethers,
+    Integrator, IntegratorKind, Scheme, StepParts, Tethers, all_forces, half_kick, kick_and_drift,
+    prepare_forces,
 };
 use crate::error::Result;
 use crate::forces::{PairContext, Pass};

@@ -1,10 +1,10 @@
 //! Groot-Warren modified velocity Verlet.
 
 use super::{
-    all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, IntegratorKind, Scheme,
-    StepParts, Tethers,
+    Integrator, IntegratorKind, Scheme, StepParts, Tethers, all_forces, half_kick, kick_and_drift,
+    prepare_forces,
 };
-use crate::error::{finite, Result};
+use crate::error::{Result, finite};
 use crate::forces::{PairContext, Pass};
 use crate::geometry::{Dim, Vect};
 use crate::system::Particles;

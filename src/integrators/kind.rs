@@ -89,7 +89,7 @@ impl FromStr for IntegratorKind {
                         "integrator",
                         s,
                         "the suffix must be +tethers or +tethers/N with N >= 1",
-                    ))
+                    ));
                 }
             },
         };
@@ -105,7 +105,7 @@ impl FromStr for IntegratorKind {
                         "integrator",
                         s,
                         "unknown integrator (velocity-verlet | groot-warren[-LAMBDA] | dpd-vv | shardlow-s1, optionally +tethers[/N])",
-                    ))
+                    ));
                 }
             },
         };

@@ -26,7 +26,7 @@ mod tether_split;
 
 pub use dpd_vv::DpdVv;
 pub use groot_warren::{GrootWarren, VelocityVerlet};
-pub use kind::{IntegratorKind, Scheme, Tethers, INTEGRATOR_NAMES, TETHER_TOLERANCE};
+pub use kind::{INTEGRATOR_NAMES, IntegratorKind, Scheme, TETHER_TOLERANCE, Tethers};
 pub use shardlow::Shardlow;
 pub use tether_split::TetherSplit;
 

@@ -2,8 +2,8 @@
 //! velocity Verlet.
 
 use super::{
-    all_forces, half_kick, kick_and_drift, prepare_forces, Integrator, IntegratorKind, Scheme,
-    StepParts, Tethers,
+    Integrator, IntegratorKind, Scheme, StepParts, Tethers, all_forces, half_kick, kick_and_drift,
+    prepare_forces,
 };
 use crate::error::Result;
 use crate::forces::{PairContext, Pass};

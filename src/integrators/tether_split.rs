@@ -1,8 +1,8 @@
 //! Sub-stepped tethers around any integrator.
 
 use super::{Integrator, IntegratorKind, StepParts, Tethers};
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 use crate::geometry::Dim;
 
 /// A multiple-time-step splitting (r-RESPA, Tuckerman, Berne and Martyna, J. Chem. Phys. 97,

@@ -39,7 +39,7 @@
 //! leaves either the previous checkpoint or the new one at `PATH`, never a mixture; a stale
 //! `PATH.tmp` from a killed write is overwritten by the next save and never read.
 
-use super::{expect_magic, malformed, truncated, At};
+use super::{At, expect_magic, malformed, truncated};
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use serde::de::DeserializeOwned;
@@ -320,7 +320,9 @@ impl Checkpoint {
                 path: path(),
                 what: "checkpoint format version".into(),
                 expected: CHECKPOINT_VERSION.to_string(),
-                found: format!("{version} (written before the state went through serde; continue it with the dpd-core that wrote it)"),
+                found: format!(
+                    "{version} (written before the state went through serde; continue it with the dpd-core that wrote it)"
+                ),
             });
         }
         let total = u64::from(word(16)) | u64::from(word(20)) << 32;

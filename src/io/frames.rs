@@ -33,7 +33,7 @@
 
 use super::gsd::GsdFrame;
 use crate::boundary::Boundary;
-use crate::error::{invalid, DpdError, Result};
+use crate::error::{DpdError, Result, invalid};
 use crate::geometry::{Dim, Vector};
 use crate::system::Particles;
 use std::marker::PhantomData;

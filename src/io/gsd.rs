@@ -58,8 +58,8 @@
 //! Particles are listed by id (the schema's tag order), not in storage order. How positions,
 //! the box and the images follow from a state is in [`super::frames`].
 
-use super::{expect_magic, malformed, truncated, At};
-use crate::error::{invalid, DpdError, Result};
+use super::{At, expect_magic, malformed, truncated};
+use crate::error::{DpdError, Result, invalid};
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};

@@ -31,16 +31,16 @@ pub mod trajectory;
 pub mod writer;
 pub mod xyz;
 
-pub use checkpoint::{crc32, decode, encode, Checkpoint, Section};
+pub use checkpoint::{Checkpoint, Section, crc32, decode, encode};
 pub use frames::{Cell, HoomdFrames, Labels};
 pub use gsd::{
-    Chunk, ChunkValue, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry, FLUSH_SECONDS,
+    Chunk, ChunkValue, FLUSH_SECONDS, GsdFrame, GsdReader, GsdType, GsdWriter, LogEntry,
 };
-pub use outputs::{crate_operations, run_path, Checkpointer, Outputs, Progress, TrajectoryFormat};
-pub use thermo::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
-pub use trajectory::{frame_log, GsdTrajectory, DEFAULT_TYPE_NAMES};
+pub use outputs::{Checkpointer, Outputs, Progress, TrajectoryFormat, crate_operations, run_path};
+pub use thermo::{DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS, ThermoLog};
+pub use trajectory::{DEFAULT_TYPE_NAMES, GsdTrajectory, frame_log};
 pub use writer::{Format, Writer, WriterPlan, Writes};
-pub use xyz::{parse_xyz, read_xyz, XyzColumn, XyzFrame, XyzWriter};
+pub use xyz::{XyzColumn, XyzFrame, XyzWriter, parse_xyz, read_xyz};
 
 use crate::error::{DpdError, Result};
 use std::path::Path;

@@ -32,12 +32,12 @@
 //! checkpoint with no step left: its results come back from its saved operations.
 
 use super::decode;
-use super::thermo::{LogFile, ThermoLog, DEFAULT_THERMO_COLUMNS};
+use super::thermo::{DEFAULT_THERMO_COLUMNS, LogFile, ThermoLog};
 use super::trajectory::{GsdFile, GsdTrajectory};
-use super::writer::{check_output_path, Writer, Writes};
+use super::writer::{Writer, Writes, check_output_path};
 use super::xyz::{XyzFile, XyzWriter};
 use crate::bodies::RigidDim;
-use crate::error::{invalid, Result};
+use crate::error::{Result, invalid};
 use crate::geometry::Dim;
 use crate::simulation::operations::Operations;
 use crate::simulation::{Flow, Operation, Simulation, Snapshot, Trigger};

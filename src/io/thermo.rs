@@ -20,10 +20,10 @@
 //! simulation measures on the steps a log is due.
 
 use super::writer::{
-    check_output_path, incompatible, line_end, Format, TextFile, Writer, WriterPlan, Writes,
+    Format, TextFile, Writer, WriterPlan, Writes, check_output_path, incompatible, line_end,
 };
 use crate::boundary::Boundary;
-use crate::error::{invalid, Result};
+use crate::error::{Result, invalid};
 use crate::geometry::{Dim, Vector};
 use crate::observe::{
     kinetic_energy, kinetic_temperature, kinetic_temperature_where, pressure_tensor,
@@ -281,7 +281,11 @@ impl Format for LogFile {
         }
         for (k, c) in plan.names.iter().enumerate() {
             if Quantity::parse(c).is_none() {
-                return Err(invalid("thermo column", c, "unknown; the columns are step, time, kbt, kbt_solvent, kbt_constituents, kbt_species_S, pressure, p_xx, p_yy, p_zz, p_xy, p_xz, p_yz, shear_offset, strain, potential_energy, kinetic_energy, momentum_x, momentum_y, momentum_z"));
+                return Err(invalid(
+                    "thermo column",
+                    c,
+                    "unknown; the columns are step, time, kbt, kbt_solvent, kbt_constituents, kbt_species_S, pressure, p_xx, p_yy, p_zz, p_xy, p_xz, p_yz, shear_offset, strain, potential_energy, kinetic_energy, momentum_x, momentum_y, momentum_z",
+                ));
             }
             if plan.names[..k].contains(c) {
                 return Err(invalid("thermo column", c, "named twice"));

@@ -4,7 +4,7 @@
 
 use super::frames::{HoomdFrames, Labels};
 use super::gsd::{GsdFrame, GsdReader, GsdWriter, LogEntry};
-use super::writer::{check_output_path, Format, Writer, WriterPlan, Writes};
+use super::writer::{Format, Writer, WriterPlan, Writes, check_output_path};
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::geometry::Dim;

@@ -6,7 +6,7 @@
 //! The crate's formats are GSD ([`super::GsdTrajectory`]), extended XYZ
 //! ([`super::XyzWriter`]) and the thermo log ([`super::ThermoLog`]).
 
-use super::{decode, encode, At};
+use super::{At, decode, encode};
 use crate::error::{DpdError, Result};
 use crate::geometry::Dim;
 use crate::simulation::{Flow, Operation, Snapshot, Trigger};
@@ -49,7 +49,7 @@ pub trait Writes<D: Dim>: Format {
     /// Open the file of `plan`: afresh, or continued after step `after` (a missing file is
     /// created). `s` is the state at the start of the run (`None` when opened before one).
     fn open(plan: &mut Self::Plan, after: Option<u64>, s: Option<&Snapshot<'_, D>>)
-        -> Result<Self>;
+    -> Result<Self>;
     /// Write the record of `s`.
     fn write(&mut self, plan: &Self::Plan, s: &Snapshot<'_, D>) -> Result<()>;
 }

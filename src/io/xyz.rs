@@ -16,10 +16,10 @@
 //! placed inside that cell (see [`super::frames`]); numbers are written in the shortest form
 //! that reads back to the same `f64`, so the parser returns the positions bit for bit.
 
-use super::frames::{by_id, Cell, Labels};
+use super::frames::{Cell, Labels, by_id};
 use super::trajectory::TrajectoryPlan;
-use super::writer::{incompatible, line_end, Format, TextFile, Writer, Writes};
-use super::{malformed, At};
+use super::writer::{Format, TextFile, Writer, Writes, incompatible, line_end};
+use super::{At, malformed};
 use crate::boundary::Boundary;
 use crate::error::Result;
 use crate::geometry::Dim;

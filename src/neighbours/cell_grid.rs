@@ -1,7 +1,7 @@
 //! A regular grid of cells over the box, with a margin of cells around it for ghost images.
 
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::geometry::{Dim, Vect, Vector};
 
 /// Cells per list range along each axis: cells are at least `range / CELLS_PER_RANGE` wide.

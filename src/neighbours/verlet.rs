@@ -3,7 +3,7 @@
 use super::cell_grid::CellGrid;
 use crate::boundary::Boundary;
 use crate::error::invalid;
-use crate::error::{non_negative, positive, DpdError, Result};
+use crate::error::{DpdError, Result, non_negative, positive};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::{self, Disjoint, Threads};
 use crate::system::Particles;

@@ -3,8 +3,8 @@
 
 use super::block::{BlockAverage, Estimate};
 use crate::boundary::Boundary;
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 use crate::geometry::{Dim, Vect, Vector};
 use crate::simulation::Snapshot;
 

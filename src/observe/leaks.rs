@@ -4,7 +4,7 @@
 use crate::bodies::SiteLayout;
 use crate::boundary::Boundary;
 use crate::error::invalid;
-use crate::error::{positive, Result};
+use crate::error::{Result, positive};
 use crate::geometry::{Dim, Vector};
 use crate::simulation::Snapshot;
 

@@ -23,15 +23,15 @@ mod viscosity;
 
 pub use block::{BlockAverage, Estimate};
 pub use diffusion::CentreDiffusion;
-pub use leaks::{LeakCheck, LEAK_DEPTH};
+pub use leaks::{LEAK_DEPTH, LeakCheck};
 pub use pairs::{BodyPairs, BodyPairsReport};
 pub use profile::{LinearFit, VelocityProfile};
 pub use rdf::{
-    rdf_l2_difference, shell_volume, RadialDistribution, DEFAULT_DQ, EXCLUSION_THRESHOLD,
+    DEFAULT_DQ, EXCLUSION_THRESHOLD, RadialDistribution, rdf_l2_difference, shell_volume,
 };
 pub use springs::SpringForces;
 pub use thermo::{
     kinetic_energy, kinetic_temperature, kinetic_temperature_of, kinetic_temperature_where,
     pressure, pressure_tensor, total_energy, total_momentum,
 };
-pub use viscosity::{OscillatoryShear, StressAutocorrelation, StressComponents, MAX_LAGS};
+pub use viscosity::{MAX_LAGS, OscillatoryShear, StressAutocorrelation, StressComponents};

@@ -7,7 +7,7 @@ use super::block::{BlockAverage, Estimate};
 use super::rdf::RadialDistribution;
 use crate::bodies::members::centre_of_mass;
 use crate::boundary::{Boundary, SimBox};
-use crate::error::{invalid, Result};
+use crate::error::{Result, invalid};
 use crate::forces::{
     CoefficientSpec, Dpd, ForceSpec, OneSpecies, PairContext, PairForce, PairIds, SpeciesTable,
     WeightGeneral,

@@ -2,7 +2,7 @@
 
 use super::block::{BlockAverage, Estimate};
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::geometry::{Dim, Vector};
 use crate::parallel::{self, Threads};
 use crate::system::Particles;

@@ -5,7 +5,7 @@ use super::block::{BlockAverage, Estimate};
 use super::rdf_cells::TargetCells;
 use crate::boundary::Boundary;
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::parallel::{self, Threads};
 use std::marker::PhantomData;

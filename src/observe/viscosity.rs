@@ -18,7 +18,7 @@
 use super::block::{BlockAverage, Estimate};
 use crate::boundary::Boundary;
 use crate::error::invalid;
-use crate::error::{positive, DpdError, Result};
+use crate::error::{DpdError, Result, positive};
 use crate::geometry::Dim;
 use std::marker::PhantomData;
 
@@ -103,7 +103,11 @@ impl<D: Dim> TryFrom<AutocorrelationData<D>> for StressAutocorrelation<D> {
             || d.current_counts.len() != lags
             || d.blocks.iter().any(|b| b.len() != lags)
         {
-            return Err(invalid("stress autocorrelation", format!("{} lags", lags), "its history, block in progress and finished blocks must have the lengths its settings imply"));
+            return Err(invalid(
+                "stress autocorrelation",
+                format!("{} lags", lags),
+                "its history, block in progress and finished blocks must have the lengths its settings imply",
+            ));
         }
         s.history = d.history;
         s.samples = d.samples;

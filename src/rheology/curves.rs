@@ -1,8 +1,8 @@
 //! Reference curves of the relative viscosity `eta_r(phi)` of a suspension of rigid particles
 //! at area (2D) or volume (3D) fraction `phi`.
 
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 
 /// Intrinsic viscosity `[eta]` of rigid disks in 2D: 2 (Brady 1983, the 2D Einstein
 /// coefficient).

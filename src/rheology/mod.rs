@@ -46,20 +46,20 @@ mod sampler;
 mod viscosity;
 
 pub use curves::{
-    batchelor, de_kruif, einstein, fit_max_packing, intrinsic_viscosity, krieger_dougherty,
-    quemada, PackingCurve, PackingFit, DISK_PACKINGS, INTRINSIC_2D, INTRINSIC_3D,
-    SPHERE_RANDOM_CLOSE_PACKING,
+    DISK_PACKINGS, INTRINSIC_2D, INTRINSIC_3D, PackingCurve, PackingFit,
+    SPHERE_RANDOM_CLOSE_PACKING, batchelor, de_kruif, einstein, fit_max_packing,
+    intrinsic_viscosity, krieger_dougherty, quemada,
 };
 pub use sampler::{GroupSeries, RheologySampler};
 pub use viscosity::{
-    bodies_for_fraction, fraction_of, hydrodynamic_radius, hydrodynamic_radius_second_order,
-    relative_viscosity, shear_viscosity, DilutePoint, HydrodynamicFit, SharedReference,
+    DilutePoint, HydrodynamicFit, SharedReference, bodies_for_fraction, fraction_of,
+    hydrodynamic_radius, hydrodynamic_radius_second_order, relative_viscosity, shear_viscosity,
 };
 
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 use crate::geometry::Dim;
-use crate::observe::{RadialDistribution, EXCLUSION_THRESHOLD};
+use crate::observe::{EXCLUSION_THRESHOLD, RadialDistribution};
 
 /// The exclusion radius of a body from the radial distribution of solvent around its centre
 /// (paper eq. 25, Fig. 4): the smallest `q` with `g(q) >= EXCLUSION_THRESHOLD` (0.01), the

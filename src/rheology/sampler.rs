@@ -1,13 +1,13 @@
 //! An operation that samples what a rheology run reports, block-averaged.
 
 use crate::boundary::Boundary;
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 use crate::geometry::{Dim, Vect};
 use crate::observe::{
-    thermo, BlockAverage, Estimate, LinearFit, RadialDistribution, VelocityProfile,
+    BlockAverage, Estimate, LinearFit, RadialDistribution, VelocityProfile, thermo,
 };
-use crate::simulation::{body_temperatures, Snapshot};
+use crate::simulation::{Snapshot, body_temperatures};
 
 /// The temperature of one group of particles, chosen by species.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -1,8 +1,8 @@
 //! Viscosities from a sheared run: the Lees-Edwards estimator, relative viscosities with
 //! propagated (and correlated) errors, and the hydrodynamic radius from the dilute slope.
 
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 use crate::observe::Estimate;
 use std::f64::consts::PI;
 

@@ -11,22 +11,22 @@
 pub use crate::bodies::body_temperatures;
 use crate::bodies::{BodyHooks, BodyState, NoBodies};
 use crate::boundary::{Boundary, SimBox};
-use crate::error::{invalid, positive, DpdError, Result};
+use crate::error::{DpdError, Result, invalid, positive};
 use crate::forces::{Interactions, IntoKernel, PairKernel, VirialEnergy};
 use crate::geometry::{Dim, Vect, Vector};
 use crate::integrators::{Integrator, StepParts, VelocityVerlet};
 use crate::noise::PairNoise;
 use crate::parallel::{self, Pool, Threads};
 use crate::system::Particles;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 pub mod operations;
 mod restart;
 
 pub use operations::{Flow, Handle, Operation, SavedOperation, Trigger};
 // for the distributed run, which writes and reads the same sections
-pub use restart::{BodiesRegistry, OperationRegistry, Setup, CHECKPOINT_SECTIONS};
+pub use restart::{BodiesRegistry, CHECKPOINT_SECTIONS, OperationRegistry, Setup};
 #[cfg(feature = "mpi")]
 pub(crate) use restart::{Continuation, RunState, SavedRun};
 

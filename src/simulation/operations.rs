@@ -6,7 +6,7 @@
 //! continues each where it stood.
 
 use super::Snapshot;
-use crate::error::{invalid, DpdError, Result};
+use crate::error::{DpdError, Result, invalid};
 use crate::geometry::Dim;
 use std::any::Any;
 use std::marker::PhantomData;

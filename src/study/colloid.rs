@@ -4,11 +4,11 @@
 //! exclusion radius.
 
 use crate::bodies::{BodyModel, LayoutKind, Placement};
-use crate::error::invalid;
 use crate::error::Result;
+use crate::error::invalid;
 use crate::geometry::{D2, D3};
 use crate::io::Outputs;
-use crate::observe::{BlockAverage, Estimate, SpringForces, EXCLUSION_THRESHOLD};
+use crate::observe::{BlockAverage, EXCLUSION_THRESHOLD, Estimate, SpringForces};
 use crate::rheology::RheologySampler;
 use crate::scene::{BodiesSpec, FluidSpec, ProgressFn, RunEvent, RunSpec, Scene};
 use crate::simulation::{Simulation, Trigger};

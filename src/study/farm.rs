@@ -12,10 +12,10 @@
 
 use crate::error::invalid;
 use crate::error::{DpdError, Result};
-use serde::de::DeserializeOwned;
 use serde::Serialize;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use serde::de::DeserializeOwned;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// This process's rank and the number of ranks of its MPI job; `(0, 1)` outside one (or
 /// without the feature `mpi`, or before MPI is initialised).
@@ -61,12 +61,14 @@ fn threaded<T: Send>(
     let done: Vec<Mutex<Option<Result<T>>>> = jobs.iter().map(|_| Mutex::new(None)).collect();
     std::thread::scope(|scope| {
         for _ in 0..workers {
-            scope.spawn(|| loop {
-                let k = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&j) = jobs.get(k) else { break };
-                let result = one(j);
-                if let Ok(mut slot) = done[k].lock() {
-                    *slot = Some(result);
+            scope.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&j) = jobs.get(k) else { break };
+                    let result = one(j);
+                    if let Ok(mut slot) = done[k].lock() {
+                        *slot = Some(result);
+                    }
                 }
             });
         }

@@ -10,7 +10,7 @@
 //! excluded volume whose solvent gives the target pressure, by the secant method on short
 //! runs of the scene itself.
 
-use crate::error::{invalid, Result};
+use crate::error::{Result, invalid};
 use crate::observe::Estimate;
 use crate::scene::Scene;
 

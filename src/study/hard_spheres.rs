@@ -10,9 +10,9 @@
 //! ([`henderson_contact`]); [`HardSphereRdf::contact`] extrapolates the histogram to contact.
 
 use crate::boundary::{Boundary, Periodic};
-use crate::error::{invalid, positive, DpdError, Result};
+use crate::error::{DpdError, Result, invalid, positive};
 use crate::geometry::{Dim, Vect, Vector};
-use crate::observe::{Estimate, RadialDistribution, DEFAULT_DQ};
+use crate::observe::{DEFAULT_DQ, Estimate, RadialDistribution};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 

@@ -15,7 +15,7 @@
 //! wholly outside the core). Values are rounded to 4 decimals, as a scene file holds them.
 
 use crate::bodies::RigidDim;
-use crate::error::{invalid, positive, Result};
+use crate::error::{Result, invalid, positive};
 use crate::scene::{ContactSpec, Scene};
 
 /// How the inversion proceeds.

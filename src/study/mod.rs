@@ -23,13 +23,13 @@ use crate::integrators::IntegratorKind;
 use crate::io::Outputs;
 use crate::observe::Estimate;
 use crate::rheology::{
-    bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity, DilutePoint,
+    DilutePoint, bodies_for_fraction, fraction_of, hydrodynamic_radius, relative_viscosity,
 };
 use crate::scene::{
     BodiesSpec, BoundarySpec, FluidSpec, ProgressFn, RunEvent, RunReport, RunSpec, Scene,
 };
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// Shear rate of the paper's Fig. 5 (`U = 0.5` over a box of 10).
 pub const PAPER_RATE: f64 = 0.05;

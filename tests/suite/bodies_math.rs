@@ -3,9 +3,9 @@
 //! second order and time-reversible, solves Euler's equations with the correct sign (the
 //! intermediate-axis instability shows, the largest axis is stable), and handles torques.
 
-use dpd_core::bodies::{best_rigid_fit, RigidDim, Rotor, SiteLayout};
-use dpd_core::geometry::{D2, D3};
 use dpd_core::DpdError;
+use dpd_core::bodies::{RigidDim, Rotor, SiteLayout, best_rigid_fit};
+use dpd_core::geometry::{D2, D3};
 use glam::{DQuat, DVec2, DVec3};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -406,7 +406,9 @@ fn intermediate_axis_flips_largest_and_smallest_axes_are_stable() {
     let intermediate = min_alignment(1, DVec3::new(eps, 1.0, eps), dt, n);
     let largest = min_alignment(2, DVec3::new(eps, eps, 1.0), dt, n);
     let smallest = min_alignment(0, DVec3::new(1.0, eps, eps), dt, n);
-    eprintln!("min alignment: intermediate {intermediate:.3}, largest {largest:.6}, smallest {smallest:.6}");
+    eprintln!(
+        "min alignment: intermediate {intermediate:.3}, largest {largest:.6}, smallest {smallest:.6}"
+    );
     assert!(
         intermediate < -0.99,
         "intermediate axis did not flip: {intermediate}"

@@ -15,7 +15,7 @@
 //! (measured: no r_h, slope -0.001), so a tenth is as short as the check goes. The default test
 //! here checks that the files state the tables' protocol.
 
-use dpd_core::bodies::{SiteLayout, RING_CALIBRATION, SPHERE_CALIBRATION};
+use dpd_core::bodies::{RING_CALIBRATION, SPHERE_CALIBRATION, SiteLayout};
 use dpd_core::geometry::{D2, D3};
 use dpd_core::scene::Scene;
 

@@ -446,9 +446,11 @@ fn soak_killed_and_restarted_reports_what_the_whole_soak_reports() {
             .collect::<Vec<_>>()
     };
     assert_eq!(json("killed"), json("whole"));
-    assert!(json("whole")
-        .iter()
-        .any(|l| l.contains("\"kbt\": 0.") || l.contains("\"kbt\": 1.")));
+    assert!(
+        json("whole")
+            .iter()
+            .any(|l| l.contains("\"kbt\": 0.") || l.contains("\"kbt\": 1."))
+    );
     for ext in ["ckpt", "csv"] {
         let (a, b) = (
             std::fs::read(path(&format!("whole.{ext}"))).expect("whole"),

@@ -7,11 +7,11 @@
 //! as the excluded volume grows and it keeps the trial closest to its target.
 
 use dpd_core::bodies::{lattice_placements, random_placements};
-use dpd_core::geometry::{Vect, Vector, D2, D3};
+use dpd_core::geometry::{D2, D3, Vect, Vector};
 use dpd_core::prelude::*;
 use dpd_core::scene::Scene;
 use dpd_core::study::fill::{
-    hard_sphere_compressibility, osmotic_target, pressure_matched_fill, FillSpec,
+    FillSpec, hard_sphere_compressibility, osmotic_target, pressure_matched_fill,
 };
 use dpd_core::study::hard_spheres::{carnahan_starling_contact, henderson_contact};
 

@@ -19,16 +19,16 @@ fn trajectory(seed: u64, steps: u64) -> (Vec<glam::DVec2>, Vec<glam::DVec2>) {
 fn same_seed_same_trajectory_bit_for_bit() {
     let a = trajectory(5, 300);
     let b = trajectory(5, 300);
-    assert!(a
-        .0
-        .iter()
-        .zip(&b.0)
-        .all(|(x, y)| x.x.to_bits() == y.x.to_bits() && x.y.to_bits() == y.y.to_bits()));
-    assert!(a
-        .1
-        .iter()
-        .zip(&b.1)
-        .all(|(x, y)| x.x.to_bits() == y.x.to_bits() && x.y.to_bits() == y.y.to_bits()));
+    assert!(
+        a.0.iter()
+            .zip(&b.0)
+            .all(|(x, y)| x.x.to_bits() == y.x.to_bits() && x.y.to_bits() == y.y.to_bits())
+    );
+    assert!(
+        a.1.iter()
+            .zip(&b.1)
+            .all(|(x, y)| x.x.to_bits() == y.x.to_bits() && x.y.to_bits() == y.y.to_bits())
+    );
 }
 
 #[test]

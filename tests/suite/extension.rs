@@ -3,9 +3,9 @@
 //! stress) and velocity Verlet assembled from the public step helpers.
 
 use crate::common::*;
-use dpd_core::bodies::{add_virial, Bodies, Body, Constituents};
+use dpd_core::bodies::{Bodies, Body, Constituents, add_virial};
 use dpd_core::forces::{PairContext, Pass, VirialEnergy};
-use dpd_core::integrators::{all_forces, half_kick, kick_and_drift, prepare_forces, StepParts};
+use dpd_core::integrators::{StepParts, all_forces, half_kick, kick_and_drift, prepare_forces};
 use dpd_core::observe::total_energy;
 use dpd_core::prelude::*;
 use glam::DVec2;

@@ -15,11 +15,11 @@
 //! low by the curvature of `g`: five bins of 0.02 (`[sigma, sigma + 0.1]`) read 2.465 at phi
 //! 0.3 in 3D, 0.5 % under Carnahan-Starling and 0.8 % under the narrow fit.
 
-use dpd_core::geometry::{Dim, Vector, D2, D3};
+use dpd_core::geometry::{D2, D3, Dim, Vector};
 use dpd_core::prelude::{Boundary, DpdError};
 use dpd_core::study::hard_spheres::{
-    carnahan_starling_contact, hard_sphere_rdf, henderson_contact, HardSphereRdf, HardSphereSpec,
-    HardSpheres,
+    HardSphereRdf, HardSphereSpec, HardSpheres, carnahan_starling_contact, hard_sphere_rdf,
+    henderson_contact,
 };
 
 /// Width of the contact fit: six bins of 0.01.
@@ -201,13 +201,15 @@ fn bad_specs_are_refused_by_name() {
     // below 0.55, but 125 = 5^3 simple-cubic sites overlap above pi / 6 = 0.5236
     assert_eq!(run3(HardSphereSpec { phi: 0.53, ..ok }), "phi");
     // 2D allows what 3D refuses
-    assert!(HardSphereSpec {
-        phi: 0.6,
-        q_max: 1.5,
-        ..ok
-    }
-    .validate::<D2>()
-    .is_ok());
+    assert!(
+        HardSphereSpec {
+            phi: 0.6,
+            q_max: 1.5,
+            ..ok
+        }
+        .validate::<D2>()
+        .is_ok()
+    );
     assert_eq!(run3(HardSphereSpec { sigma: 0.0, ..ok }), "sigma");
     assert_eq!(run3(HardSphereSpec { sweeps: 0, ..ok }), "sweeps");
     assert_eq!(

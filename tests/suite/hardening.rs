@@ -4,9 +4,9 @@
 
 use crate::common::*;
 use crate::counting;
-use dpd_core::bodies::{SiteLayout, MAX_SITES};
+use dpd_core::bodies::{MAX_SITES, SiteLayout};
 use dpd_core::forces::pair_loop::brute_force;
-use dpd_core::forces::{Coefficients, Interactions, PairContext, Pass, MAX_SPECIES};
+use dpd_core::forces::{Coefficients, Interactions, MAX_SPECIES, PairContext, Pass};
 use dpd_core::neighbours::CellGrid;
 use dpd_core::noise::PairNoise;
 use dpd_core::observe::total_momentum;

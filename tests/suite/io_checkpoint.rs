@@ -2,8 +2,8 @@
 //! the serde encoding of the state (postcard), bit for bit.
 
 use crate::counting;
-use dpd_core::bodies::{crate_bodies, Placement, SiteLayout, SitePolicy, SuspensionSpec};
-use dpd_core::io::{crc32, decode, encode, Checkpoint};
+use dpd_core::bodies::{Placement, SiteLayout, SitePolicy, SuspensionSpec, crate_bodies};
+use dpd_core::io::{Checkpoint, crc32, decode, encode};
 use dpd_core::prelude::*;
 use glam::{DQuat, DVec2, DVec3};
 use std::path::PathBuf;

@@ -372,10 +372,11 @@ fn appending_continues_a_trajectory_and_many_names_move_the_name_list() {
     drop(w);
     let mut r = GsdReader::open(&path).expect("open");
     assert_eq!(r.n_frames(), 8);
-    assert!(!r
-        .chunk_names()
-        .iter()
-        .any(|n| n == "log/seen_in_a_refused_frame"));
+    assert!(
+        !r.chunk_names()
+            .iter()
+            .any(|n| n == "log/seen_in_a_refused_frame")
+    );
     let after = r.read_frame(7).expect("frame");
     assert_eq!(after.step, 101);
     assert_eq!(after.log_value("after").expect("log").values, [3.5]);

@@ -13,8 +13,8 @@
 //! - every truncation of a saved sampler is an error, never a panic.
 
 use crate::common::paper_force;
-use dpd_core::bodies::{crate_bodies, Placement, SiteLayout, SitePolicy, SuspensionSpec};
-use dpd_core::io::{decode, encode, Checkpoint};
+use dpd_core::bodies::{Placement, SiteLayout, SitePolicy, SuspensionSpec, crate_bodies};
+use dpd_core::io::{Checkpoint, decode, encode};
 use dpd_core::observe::{
     BlockAverage, OscillatoryShear, RadialDistribution, StressAutocorrelation, StressComponents,
 };

@@ -15,7 +15,7 @@
 //! and why the reference positions are saved.
 
 use crate::common::{paper_force, standard_force};
-use dpd_core::bodies::{crate_bodies, RigidDim, SiteLayout, SitePolicy};
+use dpd_core::bodies::{RigidDim, SiteLayout, SitePolicy, crate_bodies};
 use dpd_core::forces::{Interactions, IntoKernel};
 use dpd_core::geometry::Vect;
 use dpd_core::integrators::{Scheme, StepParts, Tethers};
@@ -23,7 +23,7 @@ use dpd_core::io::Checkpoint;
 use dpd_core::neighbours::ListState;
 use dpd_core::noise::PairNoise;
 use dpd_core::prelude::*;
-use dpd_core::simulation::{Setup, CHECKPOINT_SECTIONS};
+use dpd_core::simulation::{CHECKPOINT_SECTIONS, Setup};
 use glam::DVec3;
 
 const SKIN: f64 = 0.3;
@@ -224,10 +224,11 @@ impl<D: RigidDim> Run<D> {
         let list: ListState<D> = c.get("neighbours").expect("neighbours");
         // the saved list fits the saved particles and box (what a simulation checks too)
         assert_eq!(list.reference.len(), particles.len());
-        assert!(list
-            .reference
-            .iter()
-            .all(|&r| dpd_core::boundary::Boundary::contains(&boundary, r)));
+        assert!(
+            list.reference
+                .iter()
+                .all(|&r| dpd_core::boundary::Boundary::contains(&boundary, r))
+        );
         let mut interactions =
             Interactions::new(force.into_kernel(), &boundary, run.skin).expect("interactions");
         // the list as it was: built from the saved reference positions and sliding state

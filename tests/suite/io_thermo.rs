@@ -3,7 +3,7 @@
 
 use crate::common::{paper_force, standard_force};
 use dpd_core::bodies::{SiteLayout, SitePolicy};
-use dpd_core::io::{ThermoLog, DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS};
+use dpd_core::io::{DEFAULT_THERMO_COLUMNS, THERMO_COLUMNS, ThermoLog};
 use dpd_core::observe::{kinetic_temperature_where, pressure_tensor};
 use dpd_core::prelude::*;
 use glam::DVec3;

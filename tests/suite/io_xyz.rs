@@ -3,7 +3,7 @@
 
 use crate::common::paper_force;
 use dpd_core::io::frames::placed_by_id;
-use dpd_core::io::{parse_xyz, read_xyz, Cell, Labels, XyzWriter};
+use dpd_core::io::{Cell, Labels, XyzWriter, parse_xyz, read_xyz};
 use dpd_core::prelude::*;
 use glam::DVec3;
 

@@ -1,8 +1,8 @@
 //! Lees-Edwards: forces, the push, momentum bookkeeping, the zero-shear limit, the profile.
 
 use crate::common::*;
-use dpd_core::forces::pair_loop::brute_force;
 use dpd_core::forces::PairContext;
+use dpd_core::forces::pair_loop::brute_force;
 use dpd_core::noise::PairNoise;
 use dpd_core::observe::VelocityProfile;
 use dpd_core::prelude::*;

@@ -4,15 +4,15 @@
 //! must lie within 5 standard errors, and the mean squared z-score over the bins must be near 1
 //! so that the error bars are neither inflated (a toothless check) nor too small.
 
+use dpd_core::DpdError;
 use dpd_core::geometry::Vect;
 use dpd_core::neighbours::VerletList;
 use dpd_core::observe::{
-    kinetic_temperature_of, kinetic_temperature_where, rdf_l2_difference, shell_volume,
-    RadialDistribution, EXCLUSION_THRESHOLD,
+    EXCLUSION_THRESHOLD, RadialDistribution, kinetic_temperature_of, kinetic_temperature_where,
+    rdf_l2_difference, shell_volume,
 };
 use dpd_core::parallel::Threads;
 use dpd_core::prelude::*;
-use dpd_core::DpdError;
 use glam::{DVec2, DVec3};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;

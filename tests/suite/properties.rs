@@ -13,8 +13,8 @@
 
 use crate::counting;
 use dpd_core::bodies::{
-    best_rigid_fit, FrozenColloid, FrozenColloidSpec, FrozenColloids, RigidDim, Rotor, SiteLayout,
-    SitePolicy, SpringColloid, SpringColloidSpec, SpringColloids,
+    FrozenColloid, FrozenColloidSpec, FrozenColloids, RigidDim, Rotor, SiteLayout, SitePolicy,
+    SpringColloid, SpringColloidSpec, SpringColloids, best_rigid_fit,
 };
 use dpd_core::forces::{Coefficients, Interactions, PairKernel};
 use dpd_core::geometry::Vect;
@@ -61,12 +61,15 @@ mod watchdog {
 
     pub fn case(label: String) -> Case {
         START.call_once(|| {
-            std::thread::spawn(|| loop {
-                std::thread::sleep(Duration::from_millis(250));
-                let cases = CASES.lock().unwrap_or_else(|e| e.into_inner());
-                if let Some((_, _, label)) = cases.iter().find(|(_, t, _)| t.elapsed() > LIMIT) {
-                    eprintln!("watchdog: a case ran for more than {LIMIT:?}: {label}");
-                    std::process::abort();
+            std::thread::spawn(|| {
+                loop {
+                    std::thread::sleep(Duration::from_millis(250));
+                    let cases = CASES.lock().unwrap_or_else(|e| e.into_inner());
+                    if let Some((_, _, label)) = cases.iter().find(|(_, t, _)| t.elapsed() > LIMIT)
+                    {
+                        eprintln!("watchdog: a case ran for more than {LIMIT:?}: {label}");
+                        std::process::abort();
+                    }
                 }
             });
         });

@@ -724,7 +724,7 @@ fn saved_operations(c: &Checkpoint) -> Vec<SavedOperation> {
 
 #[test]
 fn a_run_through_its_output_plan_writes_its_files_and_restarts_exactly() {
-    use dpd_core::io::{read_xyz, GsdTrajectory, ThermoLog};
+    use dpd_core::io::{GsdTrajectory, ThermoLog, read_xyz};
     let dir = scratch("through-plan");
     let b = LeesEdwards::<D2>::steady(8.0, 0.4).expect("box");
     let p = fluid(&b, 4.0, 5);
@@ -945,8 +945,8 @@ fn a_killed_run_restarted_from_its_checkpoint_continues_its_trajectory_and_log_e
 fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
     use dpd_core::io::run_path;
     use dpd_core::scene::{BodiesSpec, BoundarySpec, ProgressFn, RunEvent, RunSpec, Scene};
-    use std::sync::atomic::{AtomicU64, Ordering};
     use std::sync::Arc;
+    use std::sync::atomic::{AtomicU64, Ordering};
     let dir = scratch("scene-killed");
     let scene = Scene {
         box_length: 8.0,
@@ -1068,7 +1068,7 @@ fn a_scene_killed_mid_run_and_restarted_reports_the_uninterrupted_numbers() {
 /// and a checkpoint written by hand holds the same state.
 #[test]
 fn operations_driven_by_hand_write_the_files_of_the_simulations_loop() {
-    use dpd_core::io::{Checkpointer, GsdTrajectory, ThermoLog, DEFAULT_THERMO_COLUMNS};
+    use dpd_core::io::{Checkpointer, DEFAULT_THERMO_COLUMNS, GsdTrajectory, ThermoLog};
     use dpd_core::simulation::Flow;
     let dir = scratch("by-hand");
     let b = LeesEdwards::<D2>::steady(8.0, 0.6).expect("box");
@@ -1160,7 +1160,7 @@ fn operations_driven_by_hand_write_the_files_of_the_simulations_loop() {
 /// touched.
 #[test]
 fn continue_from_keeps_the_programs_paths_and_restore_the_saved_ones() {
-    use dpd_core::io::{Checkpointer, GsdTrajectory, ThermoLog, XyzWriter, DEFAULT_THERMO_COLUMNS};
+    use dpd_core::io::{Checkpointer, DEFAULT_THERMO_COLUMNS, GsdTrajectory, ThermoLog, XyzWriter};
     let dir = scratch("whose-paths");
     let b = LeesEdwards::<D2>::steady(8.0, 0.6).expect("box");
     let p = fluid(&b, 4.0, 17);

@@ -1,13 +1,13 @@
 //! Scene files: every file in `examples/scenes/` parses and runs a few steps; a scene writes
 //! and reads back as TOML; a bad file gives an error that names the key and its line.
 
+use dpd_core::DpdError;
 use dpd_core::bodies::BodyModel;
 use dpd_core::integrators::IntegratorKind;
 use dpd_core::io::Outputs;
 use dpd_core::scene::{ProgressFn, RunEvent, Scene};
-use dpd_core::DpdError;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 fn scenes_dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/scenes")

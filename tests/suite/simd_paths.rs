@@ -9,7 +9,7 @@
 use crate::common::*;
 use dpd_core::io::encode;
 use dpd_core::prelude::*;
-use dpd_core::simd::{self, Simd, SELECT_SLACK};
+use dpd_core::simd::{self, SELECT_SLACK, Simd};
 use std::process::Command;
 
 /// 2D and 3D points in [0, 3)^d from a fixed linear congruential sequence, with points placed

@@ -135,11 +135,12 @@ fn balanced_base_conserves_angular_momentum_of_an_isolated_cluster() {
     }
     let (l1, _) = l_of(sim.particles());
     // every pair closer than L/2 - r_c: no minimum image ever wrapped
-    assert!(sim
-        .particles()
-        .positions()
-        .iter()
-        .all(|r| (*r - c).length() < 0.5 * (0.5 * l - 1.0)));
+    assert!(
+        sim.particles()
+            .positions()
+            .iter()
+            .all(|r| (*r - c).length() < 0.5 * (0.5 * l - 1.0))
+    );
     assert!(
         (l1 - l0).abs() <= 1e-12 * scale,
         "L {l0} -> {l1} (scale {scale})"

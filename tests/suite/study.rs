@@ -13,8 +13,8 @@ use dpd_core::prelude::DpdError;
 use dpd_core::scene::{ProgressFn, RunEvent};
 use dpd_core::study::{self, EtaPoint, Suspensions};
 use std::f64::consts::PI;
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The paper's suspensions (box 10, H = 3000, its square colloid) at `steps` production steps
 /// after `equilibrate`, samples every 10 steps in 10 blocks, on `threads`, counting the steps

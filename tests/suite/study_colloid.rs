@@ -6,12 +6,12 @@
 //! the first bin to reach the threshold; the thread count does not change a bit.
 
 use dpd_core::bodies::{BodyModel, SitePolicy};
-use dpd_core::io::{encode, Outputs};
-use dpd_core::observe::{BlockAverage, Estimate, EXCLUSION_THRESHOLD};
+use dpd_core::io::{Outputs, encode};
+use dpd_core::observe::{BlockAverage, EXCLUSION_THRESHOLD, Estimate};
 use dpd_core::prelude::DpdError;
 use dpd_core::scene::ProgressFn;
 use dpd_core::study::colloid::{Measured, OneColloid};
-use dpd_core::study::{Suspensions, RDF_EQUILIBRATE};
+use dpd_core::study::{RDF_EQUILIBRATE, Suspensions};
 use std::sync::Arc;
 
 fn quiet() -> ProgressFn {

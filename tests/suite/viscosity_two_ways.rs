@@ -7,8 +7,8 @@
 
 use crate::common::*;
 use dpd_core::observe::{
-    pressure_tensor, BlockAverage, Estimate, OscillatoryShear, StressAutocorrelation,
-    StressComponents,
+    BlockAverage, Estimate, OscillatoryShear, StressAutocorrelation, StressComponents,
+    pressure_tensor,
 };
 use dpd_core::prelude::*;
 use glam::DVec2;

@@ -6,9 +6,9 @@
 //! dissipative force of two particles is `-gamma w_D (e . v) e`, the random force scales with
 //! `w_R`, the conservative force is `a (1 - r/r_c) e` whatever `s`.
 
+use dpd_core::forces::PairContext;
 use dpd_core::forces::pair_loop::brute_force;
 use dpd_core::forces::weight::{WeightFunction, WeightKind};
-use dpd_core::forces::PairContext;
 use dpd_core::noise::PairNoise;
 use dpd_core::prelude::*;
 use glam::DVec2;
