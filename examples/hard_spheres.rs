@@ -16,10 +16,11 @@ use clap::Parser;
 use common::plot::{Mark, Panel, Series, write_svg};
 use common::{StudyArgs, fail, or_fail, pm, pm_est, write_file};
 use dpd_core::geometry::D3;
-use dpd_core::observe::BodyPairsReport;
+use dpd_core::observe::{BodyPairsReport, Estimate};
 use dpd_core::rheology::{
     DilutePoint, INTRINSIC_3D, PackingCurve, batchelor, de_kruif, fit_max_packing,
-    hydrodynamic_radius_second_order, krieger_dougherty, relative_viscosity,
+    hasimoto_diffusion, hydrodynamic_radius_second_order, krieger_dougherty, relative_viscosity,
+    stokes_einstein_radius,
 };
 use dpd_core::scene::{RunReport, Scene, SceneReport};
 use dpd_core::study::fill::{FillSpec, osmotic_target, pressure_matched_fill};
@@ -83,10 +84,12 @@ const LOWERED: [(&str, f64); 5] = [
     ("hard_spheres/contact_a10.toml", 10.0),
     ("hard_spheres/contact_a0.toml", 0.0),
 ];
-/// Two independent dilute sets at rate 0.1 for r_h.
-const CALIBRATION: [&str; 2] = [
+/// Dilute sets at rate 0.1 for r_h: two independent ones in the box of 10, one in the box
+/// of 15.
+const CALIBRATION: [&str; 3] = [
     "hard_spheres/calibration_r0.6_seed1.toml",
     "hard_spheres/calibration_r0.6_seed2.toml",
+    "hard_spheres/calibration_r0.6_box15.toml",
 ];
 const PLATEAU: [(&str, f64); 3] = [
     ("hard_spheres/plateau_kbt0.5_rate0.0125.toml", 0.0125),
@@ -242,6 +245,87 @@ fn fill(cli: &Cli, file: &str) {
     println!("excluded_volumes = [{}]", values.join(", "));
     let json = serde_json::to_string_pretty(&(p0, &fills)).unwrap_or_else(|e| fail(&e.to_string()));
     write_file(&cli.out, "fill.json", &json);
+}
+
+/// The bodies' self-diffusion across the flow in the calibration sets, extrapolated to phi_h
+/// 0 and against Stokes-Einstein with Hasimoto's box correction, for the viscosity radii
+/// `radii` (with the second order, Einstein alone).
+fn stokes_einstein(cli: &Cli, md: &mut String, radii: [f64; 2]) {
+    if !radii.iter().all(|r| r.is_finite()) {
+        md.push_str("## Stokes-Einstein with Hasimoto's correction, two box sizes\n\nNo viscosity radius yet (the calibration sets' reports are missing).\n\n");
+        return;
+    }
+    md.push_str("## Stokes-Einstein with Hasimoto's correction, two box sizes\n\nD across the flow (windows of 20 time units) at phi_h 0.05 and 0.1, extrapolated linearly to 0; the Stokes-Einstein radius (stick) that gives it in the set's box with Hasimoto's correction (`rheology::stokes_einstein_radius`, errors of D and eta_0 combined); D_L that the viscosity radii predict.\n\n| set | box | eta_0 | D, phi_h 0.05 | D, phi_h 0.1 | D, phi_h -> 0 | r_h by Stokes-Einstein | D_L by r_h = RH2 | D_L by r_h = RH1 |\n|---|---|---|---|---|---|---|---|---|\n".replace("RH2", &format!("{:.3}", radii[0])).replace("RH1", &format!("{:.3}", radii[1])).as_str());
+    let mut by_box: Vec<(f64, f64, f64, f64)> = Vec::new();
+    for file in CALIBRATION {
+        let Some((scene, rep)) = load(cli, file) else {
+            continue;
+        };
+        let (Some(eta0), Some(kbt)) = (
+            rep.runs.first().and_then(|r| r.viscosity),
+            Some(scene.fluid.kbt),
+        ) else {
+            continue;
+        };
+        let d: Vec<(f64, Estimate)> = rep
+            .runs
+            .iter()
+            .filter_map(|r| Some((r.fraction?, r.diffusion?)))
+            .filter(|(f, _)| *f > 0.0)
+            .collect();
+        let [(f1, d1), (f2, d2)] = d[..] else {
+            continue;
+        };
+        let (Some(s1), Some(s2), Some(se_eta)) = (d1.stderr, d2.stderr, eta0.stderr) else {
+            continue;
+        };
+        let d0 = (f2 * d1.mean - f1 * d2.mean) / (f2 - f1);
+        let se0 = ((f2 * s1).powi(2) + (f1 * s2).powi(2)).sqrt() / (f2 - f1);
+        let l = scene.box_length;
+        let radius = |d: f64, eta: f64| or_fail(stokes_einstein_radius(kbt, eta, d, l));
+        let r = radius(d0, eta0.mean);
+        let se_r = ((radius(d0 + se0, eta0.mean) - r).powi(2)
+            + (radius(d0, eta0.mean + se_eta) - r).powi(2))
+        .sqrt();
+        let predict = |rh: f64| or_fail(hasimoto_diffusion(kbt, eta0.mean, rh, l));
+        let _ = writeln!(
+            md,
+            "| {file} | {l} | {} | {} | {} | {} | {} | {:.4} | {:.4} |",
+            pm_est(&eta0, 3),
+            pm_est(&d1, 4),
+            pm_est(&d2, 4),
+            pm(d0, Some(se0), 4),
+            pm(r, Some(se_r), 3),
+            predict(radii[0]),
+            predict(radii[1]),
+        );
+        by_box.push((l, d0, se0, eta0.mean));
+    }
+    md.push('\n');
+    // Hasimoto's 1/L term alone: the difference between the boxes, free of r_h
+    let small: Vec<_> = by_box.iter().filter(|b| b.0 < 12.0).collect();
+    let large = by_box.iter().find(|b| b.0 >= 12.0);
+    if let (Some(big), false) = (large, small.is_empty()) {
+        let (w, dw) = small.iter().fold((0.0, 0.0), |(a, b), s| {
+            (a + s.1 / (s.2 * s.2), b + 1.0 / (s.2 * s.2))
+        });
+        let (d_small, se_small) = (w / dw, dw.powf(-0.5));
+        let eta = small.iter().map(|s| s.3).sum::<f64>() / small.len() as f64;
+        let l_small = small[0].0;
+        let predicted =
+            2.837 * 1.0 / (6.0 * std::f64::consts::PI * eta) * (1.0 / l_small - 1.0 / big.0);
+        let _ = writeln!(
+            md,
+            "The box's own term, free of r_h: D(phi_h -> 0) in the box of {} minus the box of {l_small} (weighted over its sets) is {}; Hasimoto's `2.837 kBT / (6 pi eta_0) (1/{l_small} - 1/{})` predicts {predicted:.4}.\n",
+            big.0,
+            pm(
+                big.1 - d_small,
+                Some((big.2 * big.2 + se_small * se_small).sqrt()),
+                4
+            ),
+            big.0,
+        );
+    }
 }
 
 /// The series of [`MATCHED`]: a table with each point's pressure against the fill's target,
@@ -592,6 +676,13 @@ fn main() {
         }
     }
     md.push('\n');
+
+    // --- Stokes-Einstein with Hasimoto's correction, two boxes
+    stokes_einstein(
+        &cli,
+        &mut md,
+        [sums[1].0 / sums[1].1, sums[0].0 / sums[0].1],
+    );
 
     // --- 2D plateau
     md.push_str("## 2D, kBT = 0.5: the zero-shear plateau at phi_ex 0.4 (paper's colloid)\n\n| rate | steps per run | eta_0 | eta_r at phi_ex 0.4 |\n|---|---|---|---|\n");

@@ -124,6 +124,50 @@ pub fn quemada(phi: f64, phi_m: f64) -> Result<f64> {
     Ok((1.0 - phi / phi_m).powi(-2))
 }
 
+/// The self-diffusion coefficient of a sphere of radius `r` in a periodic cube of side `l`:
+/// Stokes-Einstein `kBT / (6 pi eta r)` (stick) with Hasimoto's correction for the periodic
+/// images, `D_L = D (1 - 2.837 r / l + 4.19 (r / l)^3)` (H. Hasimoto, J. Fluid Mech. 5, 317,
+/// 1959; the 1/L term as Duenweg and Kremer, J. Chem. Phys. 99, 6983, 1993, found it for the
+/// self-diffusion of a periodic fluid).
+///
+/// ```
+/// use dpd_core::rheology::{hasimoto_diffusion, stokes_einstein_radius};
+/// let d = hasimoto_diffusion(1.0, 0.87, 0.7, 10.0)?;
+/// assert!((stokes_einstein_radius(1.0, 0.87, d, 10.0)? - 0.7).abs() < 1e-10);
+/// # Ok::<(), dpd_core::DpdError>(())
+/// ```
+pub fn hasimoto_diffusion(kbt: f64, eta: f64, r: f64, l: f64) -> Result<f64> {
+    for (name, v) in [("kbt", kbt), ("eta", eta), ("r", r), ("l", l)] {
+        crate::error::positive(name, v)?;
+    }
+    let x = r / l;
+    Ok(kbt / (6.0 * std::f64::consts::PI * eta * r) * (1.0 - 2.837 * x + 4.19 * x.powi(3)))
+}
+
+/// The radius whose [`hasimoto_diffusion`] is `d` in a periodic cube of side `l`: the
+/// Stokes-Einstein radius of a measured self-diffusion coefficient, found by bisection for
+/// `r` below `l / 4` (where the correction still falls with `r`).
+pub fn stokes_einstein_radius(kbt: f64, eta: f64, d: f64, l: f64) -> Result<f64> {
+    crate::error::positive("d", d)?;
+    let (mut lo, mut hi) = (1e-9 * l, 0.25 * l);
+    if hasimoto_diffusion(kbt, eta, hi, l)? > d {
+        return Err(invalid(
+            "d",
+            d,
+            "below the Stokes-Einstein diffusion of any sphere up to a quarter of the box",
+        ));
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if hasimoto_diffusion(kbt, eta, mid, l)? > d {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(0.5 * (lo + hi))
+}
+
 /// Random close packing of monodisperse spheres, the usual `phi_m` of the Krieger-Dougherty
 /// and Quemada curves in 3D (about 0.64).
 pub const SPHERE_RANDOM_CLOSE_PACKING: f64 = 0.64;

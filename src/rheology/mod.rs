@@ -8,6 +8,8 @@
 //!   [`relative_viscosity`] and [`SharedReference`]: `eta_r = eta / eta_0` with propagated and
 //!   correlated errors; [`hydrodynamic_radius`]: the dilute Einstein fit for `r_h`
 //!   ([`hydrodynamic_radius_second_order`] with Batchelor's `phi^2` term).
+//! - [`hasimoto_diffusion`] and [`stokes_einstein_radius`]: Stokes-Einstein with Hasimoto's
+//!   periodic-box correction, both ways.
 //! - Reference curves: [`einstein`] (`1 + 2 phi` in 2D, `1 + 2.5 phi` in 3D), [`batchelor`]
 //!   (`1 + 2.5 phi + 6.2 phi^2`), [`de_kruif`] (hard spheres measured:
 //!   `1 + 2.5 phi + 4 phi^2 + 42 phi^3`), [`krieger_dougherty`]
@@ -48,7 +50,7 @@ mod viscosity;
 pub use curves::{
     DISK_PACKINGS, INTRINSIC_2D, INTRINSIC_3D, PackingCurve, PackingFit,
     SPHERE_RANDOM_CLOSE_PACKING, batchelor, de_kruif, einstein, fit_max_packing,
-    intrinsic_viscosity, krieger_dougherty, quemada,
+    hasimoto_diffusion, intrinsic_viscosity, krieger_dougherty, quemada, stokes_einstein_radius,
 };
 pub use sampler::{GroupSeries, RheologySampler};
 pub use viscosity::{

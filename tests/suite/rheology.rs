@@ -211,6 +211,35 @@ fn the_second_order_fit_recovers_the_radius_that_einstein_alone_overestimates() 
 }
 
 #[test]
+fn stokes_einstein_with_hasimoto_inverts_and_shrinks_with_the_box() {
+    // the radius comes back from its diffusion coefficient at every box size
+    for (r, l) in [(0.3, 6.0), (0.7, 10.0), (0.7, 15.0), (1.8, 10.0)] {
+        let d = hasimoto_diffusion(1.0, 0.87, r, l).expect("D");
+        let back = stokes_einstein_radius(1.0, 0.87, d, l).expect("r");
+        assert!((back - r).abs() < 1e-9 * r, "{r} in {l}: {back}");
+    }
+    // the box terms: D_15 - D_10 = 2.837 kBT / (6 pi eta) (1/10 - 1/15), independent of r,
+    // less the cubic term's difference
+    let (d10, d15) = (
+        hasimoto_diffusion(1.0, 0.87, 0.7, 10.0).unwrap(),
+        hasimoto_diffusion(1.0, 0.87, 0.7, 15.0).unwrap(),
+    );
+    let d_inf = 1.0 / (6.0 * std::f64::consts::PI * 0.87 * 0.7);
+    let first = 2.837 * d_inf * 0.7 * (1.0 / 10.0 - 1.0 / 15.0);
+    let cubic = 4.19 * d_inf * 0.7f64.powi(3) * (1.0 / 1000.0 - 1.0 / 3375.0);
+    assert!(d15 > d10);
+    assert!((d15 - d10 - (first - cubic)).abs() < 1e-12);
+    // in an infinite box, Stokes-Einstein itself
+    let far = hasimoto_diffusion(1.0, 0.87, 0.7, 1e9).unwrap();
+    assert!((far * 6.0 * std::f64::consts::PI * 0.87 * 0.7 - 1.0).abs() < 1e-8);
+    // a coefficient no sphere below a quarter of the box reaches is refused by name
+    match stokes_einstein_radius(1.0, 0.87, 1e-6, 10.0) {
+        Err(DpdError::InvalidParameter { name, .. }) => assert_eq!(name, "d"),
+        other => panic!("accepted: {other:?}"),
+    }
+}
+
+#[test]
 fn the_dilute_fit_error_matches_the_spread_of_fits_on_noisy_data() {
     // 2D, r_h = 0.3 in a box of 100: eta_r - 1 = 2 pi r^2 N / A, three points and a shared
     // reference, each with a 1 % error
