@@ -328,6 +328,19 @@ fn stokes_einstein(cli: &Cli, md: &mut String, radii: [f64; 2]) {
     }
 }
 
+/// The best-fit phi_m of Krieger-Dougherty through `points` (phi_h, eta_r, error), in words.
+fn kd_fit(points: &[(f64, f64, f64)]) -> String {
+    match fit_max_packing(3, points, PackingCurve::KriegerDougherty) {
+        Ok(f) => format!(
+            "phi_m = {} (chi^2 {:.1} for {} points)",
+            pm(f.phi_m, f.stderr, 3),
+            f.chi2,
+            f.points
+        ),
+        Err(e) => format!("no fit ({e})"),
+    }
+}
+
 /// The series of [`MATCHED`]: a table with each point's pressure against the fill's target,
 /// the best-fit phi_m of each series, and their figure.
 fn matched(cli: &Cli, md: &mut String) -> Panel {
@@ -406,20 +419,7 @@ fn matched(cli: &Cli, md: &mut String) -> Panel {
         panel.series.push(s);
         for (label, upto) in [("every fraction", 1.0), ("phi_h <= 0.35", 0.351)] {
             let chosen: Vec<_> = points.iter().copied().filter(|p| p.0 <= upto).collect();
-            let fit = fit_max_packing(3, &chosen, PackingCurve::KriegerDougherty);
-            let _ = writeln!(
-                fits,
-                "- {model}, rate {rate}, {label}: {}",
-                match fit {
-                    Ok(f) => format!(
-                        "phi_m = {} (chi^2 {:.1} for {} points)",
-                        pm(f.phi_m, f.stderr, 3),
-                        f.chi2,
-                        f.points
-                    ),
-                    Err(e) => format!("no fit ({e})"),
-                }
-            );
+            let _ = writeln!(fits, "- {model}, rate {rate}, {label}: {}", kd_fit(&chosen));
         }
     }
     md.push_str("\nBest-fit phi_m of Krieger-Dougherty (phi_h):\n\n");
@@ -593,20 +593,7 @@ fn main() {
             s.points.push((phi, e.mean, e.stderr.unwrap_or(0.0)));
         }
         eta_panel.series.push(s);
-        let fit = fit_max_packing(3, &points, PackingCurve::KriegerDougherty);
-        let _ = writeln!(
-            fits,
-            "- {model}, rate {rate} ({file}): {}",
-            match fit {
-                Ok(f) => format!(
-                    "phi_m = {} (chi^2 {:.1} for {} points)",
-                    pm(f.phi_m, f.stderr, 3),
-                    f.chi2,
-                    f.points
-                ),
-                Err(e) => format!("no fit ({e})"),
-            }
-        );
+        let _ = writeln!(fits, "- {model}, rate {rate} ({file}): {}", kd_fit(&points));
     }
     md.push_str("\nBest-fit phi_m of Krieger-Dougherty (phi_h):\n\n");
     md.push_str(&fits);

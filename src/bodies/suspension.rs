@@ -60,8 +60,9 @@ pub fn random_placements<D: RigidDim, B: Boundary<D>>(
 
 /// `n` centres on a random subset of the sites of a lattice that fills `boundary`, each with a
 /// random orientation (as [`random_placements`]). The lattice is face-centred cubic in 3D (4
-/// sites per cell) and centred rectangular in 2D (2 per cell, hexagonal in a square box when
-/// the cell counts allow), with as many cells along each axis as make the cells nearly cubic
+/// sites per cell) and centred rectangular in 2D (2 per cell: a square lattice turned by 45
+/// degrees when the cells are square), with as many cells along each axis as make the cells
+/// nearly cubic
 /// and hold at least `n` sites; the subset and the orientations come from `seed`. Fails with
 /// a named error when two sites would be closer than `min_distance` (minimum image): the
 /// fraction is beyond what the lattice holds at that distance.

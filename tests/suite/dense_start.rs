@@ -53,7 +53,7 @@ fn the_lattice_holds_fractions_random_placement_cannot() {
         Err(DpdError::InvalidParameter { name, .. }) => assert_eq!(name, "n_bodies"),
         other => panic!("600 spheres at 1.4 accepted: {other:?}"),
     }
-    // 2D: the centred rectangular lattice (hexagonal-like), 80 disks in a box of 10 at 1.0
+    // 2D: the centred rectangular lattice, 80 disks in a box of 10 at 1.0
     let b2 = Periodic::<D2>::cube(10.0).expect("box");
     let placed = lattice_placements::<D2, _>(&b2, 80, 1.0, 3).expect("lattice");
     let centres: Vec<_> = placed.iter().map(|p| p.0).collect();
