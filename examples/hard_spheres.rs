@@ -425,6 +425,24 @@ fn matched(cli: &Cli, md: &mut String) -> Panel {
     md.push_str("\nBest-fit phi_m of Krieger-Dougherty (phi_h):\n\n");
     md.push_str(&fits);
     md.push('\n');
+    // the corrected core's structure against hard spheres at every fraction (rate 0.1)
+    md.push_str("The corrected core's g(r) against hard spheres (matched series, rate 0.1):\n\n| phi_h | g peak at | g peak | hard spheres' g at contact | largest abs(g / g_hs - 1), r in [1.40, 2.00] |\n|---|---|---|---|---|\n");
+    if let Some((_, rep)) = load(cli, MATCHED[3].0) {
+        for r in rep.runs.iter().filter(|r| r.n_bodies > 0) {
+            let (Some(phi), Some(p)) = (r.fraction, r.pairs.as_ref()) else {
+                continue;
+            };
+            let hs = hard_spheres(phi);
+            let (at, height) = peak(p);
+            let _ = writeln!(
+                md,
+                "| {phi:.2} | {at:.2} | {height:.2} | {} | {:.2} |",
+                pm_est(&or_fail(hs.contact(0.06)).value, 3),
+                largest_departure(p, &hs, 1.40, 2.0)
+            );
+        }
+    }
+    md.push('\n');
     panel
 }
 
