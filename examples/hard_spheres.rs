@@ -328,6 +328,27 @@ fn stokes_einstein(cli: &Cli, md: &mut String, radii: [f64; 2]) {
     }
 }
 
+/// A panel of eta_r against phi_h with de Kruif et al.'s curve (to 0.35, its range) and
+/// Krieger-Dougherty at phi_m 0.63 (to `kd_to`).
+fn eta_panel(title: &str, kd_to: f64) -> Panel {
+    let mut panel = Panel::new(title, "phi_h", "eta_r");
+    panel.series.push(Series::curve(
+        "de Kruif et al. 1985",
+        Mark::Line,
+        7,
+        (0.0, 0.35),
+        |x| de_kruif(x).unwrap_or(f64::NAN),
+    ));
+    panel.series.push(Series::curve(
+        "K-D, phi_m 0.63",
+        Mark::Dashed,
+        7,
+        (0.0, kd_to),
+        |x| krieger_dougherty(x, PHI_M_LOW_SHEAR, INTRINSIC_3D).unwrap_or(f64::NAN),
+    ));
+    panel
+}
+
 /// The best-fit phi_m of Krieger-Dougherty through `points` (phi_h, eta_r, error), in words.
 fn kd_fit(points: &[(f64, f64, f64)]) -> String {
     match fit_max_packing(3, points, PackingCurve::KriegerDougherty) {
@@ -345,21 +366,7 @@ fn kd_fit(points: &[(f64, f64, f64)]) -> String {
 /// the best-fit phi_m of each series, and their figure.
 fn matched(cli: &Cli, md: &mut String) -> Panel {
     md.push_str("## eta_r(phi_h) to 0.45: lattice start, pressure-matched fill\n\nThe bodies start on a lattice that melts in the first 10,000 steps; each fraction's solvent is the excluded volume per body (`excluded_volumes` of the scene) at which short runs of the core's suspension at rate 0.1 reach the pure solvent's pressure plus the hard spheres' osmotic pressure `n kBT Z_CS(phi_h)` (`--fill`). The spring spheres have the same bodies, seeds and solvent. Pe and Re as above; `target` is the fill's target from this series' own fluid run.\n\n| model | rate | Pe | Re | phi_h | bodies | particles | pressure | target | eta_r | de Kruif | K-D 0.63 | D | closest | leaking samples |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
-    let mut panel = Panel::new("eta_r against phi_h (3D), to 0.45", "phi_h", "eta_r");
-    panel.series.push(Series::curve(
-        "de Kruif et al. 1985",
-        Mark::Line,
-        7,
-        (0.0, 0.35),
-        |x| de_kruif(x).unwrap_or(f64::NAN),
-    ));
-    panel.series.push(Series::curve(
-        "K-D, phi_m 0.63",
-        Mark::Dashed,
-        7,
-        (0.0, 0.5),
-        |x| krieger_dougherty(x, PHI_M_LOW_SHEAR, INTRINSIC_3D).unwrap_or(f64::NAN),
-    ));
+    let mut panel = eta_panel("eta_r against phi_h (3D), to 0.45", 0.5);
     let mut fits = String::new();
     for (k, (file, model, rate)) in MATCHED.iter().enumerate() {
         let Some((scene, rep)) = load(cli, file) else {
@@ -565,21 +572,7 @@ fn main() {
 
     // --- eta_r(phi_h)
     md.push_str("## eta_r(phi_h), with and without the corrected core\n\nPe = rate r_h^2 / D with D = 0.073 of one sphere; Re = rho rate r_h^2 / eta_0 (rho = 3).\n\n| model | rate | Pe | Re | phi_h | eta_r | de Kruif | Batchelor | K-D 0.63 | direct + contact P_xy / P_xy |\n|---|---|---|---|---|---|---|---|---|---|\n");
-    let mut eta_panel = Panel::new("eta_r against phi_h (3D)", "phi_h", "eta_r");
-    eta_panel.series.push(Series::curve(
-        "de Kruif et al. 1985",
-        Mark::Line,
-        7,
-        (0.0, 0.35),
-        |x| de_kruif(x).unwrap_or(f64::NAN),
-    ));
-    eta_panel.series.push(Series::curve(
-        "K-D, phi_m 0.63",
-        Mark::Dashed,
-        7,
-        (0.0, 0.35),
-        |x| krieger_dougherty(x, PHI_M_LOW_SHEAR, INTRINSIC_3D).unwrap_or(f64::NAN),
-    ));
+    let mut eta_panel = eta_panel("eta_r against phi_h (3D)", 0.35);
     let mut fits = String::new();
     for (k, (file, model, rate)) in SERIES.iter().enumerate() {
         let Some((_, rep)) = &series[k] else { continue };
