@@ -24,6 +24,10 @@ fn mix64(mut v: u64) -> u64 {
 /// `sqrt(3) / 2^52`: maps a signed 53-bit integer onto `[-sqrt 3, sqrt 3)`.
 const UNIFORM_SCALE: f64 = 1.732_050_807_568_877_2 / 4_503_599_627_370_496.0;
 
+/// `2^32` and `2^52`, for [`StepNoise::theta`]'s exact conversion.
+const TWO_32: f64 = 4_294_967_296.0;
+const TWO_52: f64 = 4_503_599_627_370_496.0;
+
 /// The noise source of a simulation: a seed, nothing else.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PairNoise {
@@ -77,7 +81,13 @@ impl StepNoise {
         let (lo, hi) = if i < j { (i, j) } else { (j, i) };
         let pair = ((hi as u64) << 32) | lo as u64;
         let h = mix64(pair ^ self.key);
-        ((h as i64) >> 11) as f64 * UNIFORM_SCALE
+        // `((h as i64) >> 11) as f64`, the top 53 bits as a signed integer, formed exactly from
+        // its signed high and unsigned low 32-bit halves: AVX2 has neither a 64-bit arithmetic
+        // shift nor a 64-bit integer conversion, and the vectorised pair loop would otherwise
+        // leave the vector registers for four scalar conversions
+        let high = (((h >> 32) as u32 as i32) >> 11) as f64 * TWO_32;
+        let low = f64::from_bits(TWO_52.to_bits() | ((h >> 11) & 0xFFFF_FFFF)) - TWO_52;
+        (high + low) * UNIFORM_SCALE
     }
 }
 

@@ -500,6 +500,172 @@ impl Chunk {
     }
 }
 
+/// For each 4-bit mask of kept lanes, the lanes to move down so that the kept ones come first,
+/// in order: as 32-bit lanes of a pair of 64-bit lanes (`DOUBLES`) and as 32-bit lanes
+/// (`WORDS`). AVX2 has no compress instruction; a table lookup and one permutation stand in.
+#[cfg(target_arch = "x86_64")]
+struct Compress4;
+
+#[cfg(target_arch = "x86_64")]
+impl Compress4 {
+    const WORDS: [[u32; 4]; 16] = {
+        let mut t = [[0u32; 4]; 16];
+        let mut mask = 0;
+        while mask < 16 {
+            let mut k = 0;
+            let mut lane = 0;
+            while lane < 4 {
+                if mask & (1 << lane) != 0 {
+                    t[mask][k] = lane as u32;
+                    k += 1;
+                }
+                lane += 1;
+            }
+            mask += 1;
+        }
+        t
+    };
+    const DOUBLES: [[u32; 8]; 16] = {
+        let mut t = [[0u32; 8]; 16];
+        let mut mask = 0;
+        while mask < 16 {
+            let mut k = 0;
+            while k < 4 {
+                t[mask][2 * k] = 2 * Self::WORDS[mask][k];
+                t[mask][2 * k + 1] = 2 * Self::WORDS[mask][k] + 1;
+                k += 1;
+            }
+            mask += 1;
+        }
+        t
+    };
+}
+
+impl Chunk {
+    /// [`Self::compact`] with AVX2: four candidates at a time, their positions loaded as
+    /// whole vectors and transposed (AVX2's gathers are slower than plain loads on the
+    /// processors measured), those within range packed into the chunk in order through
+    /// [`Compress4`]'s tables: the same values, in the same order, as the scalar path. Ghost
+    /// candidates (a few per cent of them) keep the scalar path.
+    ///
+    /// # Safety
+    /// As [`Self::compact`]; AVX2 is available.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    unsafe fn compact_avx2<D: Dim, const SHIFTED: bool>(
+        &mut self,
+        k: &Kernel<'_, D>,
+        i: u32,
+        ri: Vect<D>,
+        js: &[u32],
+    ) {
+        use std::arch::x86_64::*;
+        let dim = D::D;
+        // SAFETY: the caller's contract: every index in `js` is in bounds, lanes past the end
+        // of `js` repeat its last index (read, then dropped by the mask), and the chunk has
+        // room for `js.len()` more pairs plus a vector of slack
+        unsafe {
+            let pos = k.pos.as_ptr().cast::<f64>();
+            let zero = _mm256_setzero_pd();
+            let rc2 = _mm256_set1_pd(k.rc2);
+            let cx = _mm256_set1_pd(ri.get(0));
+            let cy = _mm256_set1_pd(ri.get(1));
+            let cz = _mm256_set1_pd(if dim == 3 { ri.get(2) } else { 0.0 });
+            let iv = _mm_set1_epi32(i as i32);
+            let lanes = _mm_setr_epi32(0, 1, 2, 3);
+            // four candidates from `$p` on, `$rem` of them real; `$tail`: fewer than four
+            macro_rules! quad {
+                ($p:expr, $rem:expr, $tail:expr) => {{
+                    let (take32, take) = if $tail {
+                        let t = _mm_cmpgt_epi32(_mm_set1_epi32($rem as i32), lanes);
+                        (t, _mm256_castsi256_pd(_mm256_cvtepi32_epi64(t)))
+                    } else {
+                        (
+                            _mm_set1_epi32(-1),
+                            _mm256_castsi256_pd(_mm256_set1_epi64x(-1)),
+                        )
+                    };
+                    let last = $rem - 1;
+                    let at = |l: usize| {
+                        let q = if $tail { $p + l.min(last) } else { $p + l };
+                        pos.add(*js.get_unchecked(q) as usize * dim)
+                    };
+                    let (a0, a1, a2, a3) = (at(0), at(1), at(2), at(3));
+                    // [x0 y0 x2 y2] and [x1 y1 x3 y3], then unpacked into x and y
+                    let lo = _mm256_insertf128_pd::<1>(
+                        _mm256_castpd128_pd256(_mm_loadu_pd(a0)),
+                        _mm_loadu_pd(a2),
+                    );
+                    let hi = _mm256_insertf128_pd::<1>(
+                        _mm256_castpd128_pd256(_mm_loadu_pd(a1)),
+                        _mm_loadu_pd(a3),
+                    );
+                    let dx = _mm256_sub_pd(cx, _mm256_unpacklo_pd(lo, hi));
+                    let dy = _mm256_sub_pd(cy, _mm256_unpackhi_pd(lo, hi));
+                    let mut r2 = _mm256_add_pd(_mm256_mul_pd(dx, dx), _mm256_mul_pd(dy, dy));
+                    let dz = if dim == 3 {
+                        let z = _mm256_setr_pd(*a0.add(2), *a1.add(2), *a2.add(2), *a3.add(2));
+                        let dz = _mm256_sub_pd(cz, z);
+                        r2 = _mm256_add_pd(r2, _mm256_mul_pd(dz, dz));
+                        dz
+                    } else {
+                        zero
+                    };
+                    let keep = _mm256_and_pd(
+                        _mm256_and_pd(take, _mm256_cmp_pd::<_CMP_LT_OQ>(r2, rc2)),
+                        _mm256_cmp_pd::<_CMP_GT_OQ>(r2, zero),
+                    );
+                    let mask = _mm256_movemask_pd(keep) as usize;
+                    let words =
+                        _mm_loadu_si128(Compress4::WORDS.get_unchecked(mask).as_ptr().cast());
+                    let doubles =
+                        _mm256_loadu_si256(Compress4::DOUBLES.get_unchecked(mask).as_ptr().cast());
+                    // a macro, not a closure: a closure would not inherit the caller's AVX2
+                    macro_rules! pack {
+                        ($v:expr) => {
+                            _mm256_castsi256_pd(_mm256_permutevar8x32_epi32(
+                                _mm256_castpd_si256($v),
+                                doubles,
+                            ))
+                        };
+                    }
+                    let m = self.len;
+                    let jv = if $tail {
+                        _mm_maskload_epi32(js.as_ptr().add($p).cast(), take32)
+                    } else {
+                        _mm_loadu_si128(js.as_ptr().add($p).cast())
+                    };
+                    _mm_storeu_si128(self.i.as_mut_ptr().add(m).cast(), iv);
+                    _mm_storeu_si128(
+                        self.j.as_mut_ptr().add(m).cast(),
+                        _mm_castps_si128(_mm_permutevar_ps(_mm_castsi128_ps(jv), words)),
+                    );
+                    _mm256_storeu_pd(self.d[0].as_mut_ptr().add(m).cast(), pack!(dx));
+                    _mm256_storeu_pd(self.d[1].as_mut_ptr().add(m).cast(), pack!(dy));
+                    if dim == 3 {
+                        _mm256_storeu_pd(self.d[2].as_mut_ptr().add(m).cast(), pack!(dz));
+                    }
+                    _mm256_storeu_pd(self.r2.as_mut_ptr().add(m).cast(), pack!(r2));
+                    if SHIFTED {
+                        // particles of the box take no image velocity
+                        _mm256_storeu_pd(self.shift_v.as_mut_ptr().add(m).cast(), zero);
+                    }
+                    self.len = m + mask.count_ones() as usize;
+                }};
+            }
+            let full = js.len() & !3;
+            let mut p = 0usize;
+            while p < full {
+                quad!(p, 4usize, false);
+                p += 4;
+            }
+            if p < js.len() {
+                quad!(p, js.len() - p, true);
+            }
+        }
+    }
+}
+
 /// Phase 2 of a chunk: the forces of its pairs, a loop without memory dependences in which
 /// the square roots of many pairs overlap (and vectorise); the force factors (and, with
 /// `MEASURE`, the energies) are written into the chunk.
@@ -703,6 +869,7 @@ unsafe fn block_body<
     const SHEARED: bool,
     const SHIFTED: bool,
     const AVX512: bool,
+    const AVX2: bool,
 >(
     k: &Kernel<'_, D>,
     runs: &[[u32; 2]],
@@ -727,6 +894,11 @@ unsafe fn block_body<
                     #[cfg(target_arch = "x86_64")]
                     if AVX512 {
                         c.compact_avx512::<D, false, SHEARED, SHIFTED>(k, i, ri, piece);
+                        continue;
+                    }
+                    #[cfg(target_arch = "x86_64")]
+                    if AVX2 {
+                        c.compact_avx2::<D, SHIFTED>(k, i, ri, piece);
                         continue;
                     }
                     c.compact::<D, SHIFTED>(k, i, ri, piece);
@@ -761,7 +933,7 @@ unsafe fn block_avx512<D: Dim, const MEASURE: bool, const SHEARED: bool, const S
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, true>(k, runs) }
+    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, true, false>(k, runs) }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -771,7 +943,7 @@ unsafe fn block_avx2<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHI
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, false>(k, runs) }
+    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, false, true>(k, runs) }
 }
 
 unsafe fn block_portable<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHIFTED: bool>(
@@ -779,7 +951,7 @@ unsafe fn block_portable<D: Dim, const MEASURE: bool, const SHEARED: bool, const
     runs: &[[u32; 2]],
 ) -> PairMeasure {
     // SAFETY: the caller's contract of `block_body`
-    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, false>(k, runs) }
+    unsafe { block_body::<D, MEASURE, SHEARED, SHIFTED, false, false>(k, runs) }
 }
 
 fn block_fn<D: Dim, const MEASURE: bool, const SHEARED: bool, const SHIFTED: bool>() -> BlockFn<D> {
