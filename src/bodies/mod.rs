@@ -38,6 +38,7 @@ mod suspension;
 
 pub use constituents::Constituents;
 pub use contact::CentreContact;
+pub use eigen::{SymmetricEigen, symmetric_eigen};
 pub use fit::{RigidFit, best_rigid_fit};
 pub use frozen_colloid::{FrozenColloid, FrozenColloidSpec, FrozenColloids};
 pub use hooks::{Bodies, Body, BodyHooks, BodyState, CloneBodies, NoBodies, body_temperatures};

@@ -1,14 +1,21 @@
 //! The mathematics under the rigid bodies: the best rigid fit leaves a base in balance and
 //! recovers a rigid placement exactly; the rotor conserves what free rotation conserves, is
 //! second order and time-reversible, solves Euler's equations with the correct sign (the
-//! intermediate-axis instability shows, the largest axis is stable), and handles torques.
+//! intermediate-axis instability shows, the largest axis is stable), and handles torques; the
+//! rotor's constructor takes lab-frame input and names bad values; the rotations of each
+//! dimension (2D as the z parts of 3D, inverses, the lab-frame convention of `rotate_by`, tiny
+//! angles, the exact sub-flow about one principal axis); the Jacobi eigen-solver of the inertia
+//! tensors and of Horn's fitting matrix.
 
 use dpd_core::DpdError;
-use dpd_core::bodies::{RigidDim, Rotor, SiteLayout, best_rigid_fit};
+use dpd_core::bodies::{
+    RigidDim, Rotor, SiteLayout, SymmetricEigen, best_rigid_fit, symmetric_eigen,
+};
 use dpd_core::geometry::{D2, D3};
 use glam::{DQuat, DVec2, DVec3};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
+use std::f64::consts::PI;
 
 fn rng(seed: u64) -> Xoshiro256PlusPlus {
     Xoshiro256PlusPlus::seed_from_u64(seed)
@@ -448,4 +455,260 @@ fn two_d_rotor_under_constant_torque_follows_the_parabola() {
     assert!((r.angular_velocity() - (w0 + torque * t / inertia)).abs() < 1e-12);
     let e = 0.5 * inertia * r.angular_velocity().powi(2);
     assert!((r.kinetic_energy() - e).abs() < 1e-14);
+}
+
+// ---------------------------------------------------------------- rotor construction
+
+#[test]
+fn constructor_converts_lab_velocity_to_body_momentum() {
+    let q = DQuat::from_scaled_axis(DVec3::new(0.2, 0.9, -0.4));
+    let w = DVec3::new(0.5, -1.0, 2.0);
+    let r = Rotor::<D3>::new(DVec3::new(1.0, 2.0, 3.0), q, w).unwrap();
+    assert!((r.angular_velocity() - w).length() < 1e-14);
+    let wb = q.conjugate() * w;
+    assert!((r.body_angular_momentum() - DVec3::new(1.0, 2.0, 3.0) * wb).length() < 1e-14);
+    let e = 0.5 * (wb.x * wb.x + 2.0 * wb.y * wb.y + 3.0 * wb.z * wb.z);
+    assert!((r.kinetic_energy() - e).abs() < 1e-14);
+}
+
+#[test]
+fn constructor_rejects_bad_input_by_name() {
+    let name = |e: DpdError| match e {
+        DpdError::InvalidParameter { name, .. } => name,
+        other => panic!("{other:?}"),
+    };
+    let q = DQuat::IDENTITY;
+    let e = Rotor::<D3>::new(DVec3::new(0.0, 1.0, 1.0), q, DVec3::X).unwrap_err();
+    assert_eq!(name(e), "inertia");
+    let e = Rotor::<D3>::new(DVec3::ONE, q * 2.0, DVec3::X).unwrap_err();
+    assert_eq!(name(e), "orientation");
+    let e = Rotor::<D3>::new(DVec3::ONE, q, DVec3::new(f64::NAN, 0.0, 0.0)).unwrap_err();
+    assert_eq!(name(e), "angular velocity");
+    let e = Rotor::<D2>::new(1.0, DVec2::new(0.6, 0.8), f64::INFINITY).unwrap_err();
+    assert_eq!(name(e), "angular velocity");
+    assert_eq!(
+        name(Rotor::<D2>::new(-1.0, DVec2::X, 0.0).unwrap_err()),
+        "inertia"
+    );
+}
+
+#[test]
+fn symmetric_top_precesses_at_the_analytic_rate() {
+    // I1 = I2 = 1, I3 = 2: the body-frame momentum turns about axis 3 at
+    // Omega = L3 (1/I1 - 1/I3); the splitting's exact sub-flows make this nearly exact
+    let inertia = DVec3::new(1.0, 1.0, 2.0);
+    let w0 = DVec3::new(0.3, 0.0, 1.0);
+    let mut r = Rotor::<D3>::new(inertia, DQuat::IDENTITY, w0).unwrap();
+    let l0 = r.body_angular_momentum();
+    let (dt, n) = (1e-3, 2000);
+    for _ in 0..n {
+        r.drift(dt);
+    }
+    let omega = l0.z * (1.0 / inertia.x - 1.0 / inertia.z);
+    let t = dt * n as f64;
+    // dL/dt = L x w = L3 (1/I3 - 1/I1) L x e3: L_perp turns by +Omega t about z
+    let want = DQuat::from_rotation_z(omega * t) * l0;
+    let got = r.body_angular_momentum();
+    assert!(
+        (got - want).length() < 1e-6 * l0.length(),
+        "{got} vs {want}"
+    );
+    // L3 is a constant of the exact motion; the splitting keeps it to O(dt^2), not exactly
+    assert!(
+        (got.z - l0.z).abs() < 1e-9 * l0.length(),
+        "{} vs {}",
+        got.z,
+        l0.z
+    );
+}
+
+// ---------------------------------------------------------------- rotations per dimension
+
+#[test]
+fn two_d_cross_and_torque_are_the_z_parts_of_the_3d_ones() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(1);
+    for _ in 0..100 {
+        let (r, f) = (v3(&mut rng, 1.0).truncate(), v3(&mut rng, 1.0).truncate());
+        let w: f64 = rng.gen_range(-2.0..2.0);
+        let v3d = D3::cross(DVec3::Z * w, r.extend(0.0));
+        let v2d = D2::cross(w, r);
+        assert!((v3d.truncate() - v2d).length() < 1e-15 && v3d.z == 0.0);
+        let t3d = D3::torque(r.extend(0.0), f.extend(0.0));
+        assert!((t3d.z - D2::torque(r, f)).abs() < 1e-15);
+        assert_eq!(t3d.truncate(), DVec2::ZERO);
+    }
+}
+
+#[test]
+fn rotation_and_its_inverse_round_trip_and_preserve_length() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(2);
+    for _ in 0..100 {
+        let q = D3::rotate_by(D3::IDENTITY, v3(&mut rng, 1.0) * 3.0);
+        let b = v3(&mut rng, 1.0);
+        let v = D3::rotate(q, b);
+        assert!((v.length() - b.length()).abs() < 1e-14);
+        assert!((D3::unrotate(q, v) - b).length() < 1e-14);
+        assert!((D3::rotate(D3::compose(D3::inverse(q), q), b) - b).length() < 1e-14);
+        let a = rng.gen_range(-4.0..4.0);
+        let q2 = D2::rotate_by(D2::IDENTITY, a);
+        let b2 = b.truncate();
+        assert!((D2::unrotate(q2, D2::rotate(q2, b2)) - b2).length() < 1e-14);
+        assert!(
+            (D2::angle_between(D2::IDENTITY, q2) - a.abs().min(2.0 * PI - a.abs())).abs() < 1e-12
+        );
+    }
+}
+
+#[test]
+fn small_rotation_moves_points_with_w_cross_r() {
+    // (q(t + h) b - q(t) b) / h -> w x (q b): the lab-frame convention of rotate_by
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(3);
+    let h = 1e-7;
+    for _ in 0..20 {
+        let q = D3::rotate_by(D3::IDENTITY, v3(&mut rng, 1.0) * 2.0);
+        let (w, b) = (v3(&mut rng, 1.0), v3(&mut rng, 1.0));
+        let r = D3::rotate(q, b);
+        let dr = (D3::rotate(D3::rotate_by(q, w * h), b) - r) / h;
+        assert!(
+            (dr - D3::cross(w, r)).length() < 1e-6,
+            "{dr} vs {}",
+            D3::cross(w, r)
+        );
+        let q2 = D2::rotate_by(D2::IDENTITY, w.x);
+        let r2 = D2::rotate(q2, b.truncate());
+        let dr2 = (D2::rotate(D2::rotate_by(q2, w.y * h), b.truncate()) - r2) / h;
+        assert!((dr2 - D2::cross(w.y, r2)).length() < 1e-6);
+    }
+}
+
+#[test]
+fn angle_between_resolves_tiny_angles() {
+    let q = D3::rotate_by(D3::IDENTITY, DVec3::new(0.3, -1.0, 0.5));
+    let p = D3::rotate_by(q, DVec3::new(0.0, 3e-13, 0.0));
+    let a = D3::angle_between(q, p);
+    assert!((a - 3e-13).abs() < 1e-15, "{a}");
+    // q and -q are the same rotation
+    assert!(D3::angle_between(q, -q) < 1e-15);
+    let a2 = D2::angle_between(D2::IDENTITY, D2::rotate_by(D2::IDENTITY, -2e-13));
+    assert!((a2 - 2e-13).abs() < 1e-16);
+}
+
+/// The exact rotation about one principal axis, the sub-flow of the 3D splitting: a body
+/// whose other two moments are 1e300 turns about them by angles of 1e-300, which leave every
+/// component unchanged in floating point, so its free rotation is the rotation about `axis`
+/// alone (in two halves of `dt / 2` for axes 0 and 1, the outer steps of the splitting).
+#[test]
+fn principal_axis_rotation_keeps_lab_momentum() {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(4);
+    let inertia = DVec3::new(1.0, 2.0, 3.0);
+    for axis in 0..3 {
+        let q = D3::rotate_by(D3::IDENTITY, v3(&mut rng, 1.0));
+        let l = v3(&mut rng, 1.0);
+        let mut only_axis = DVec3::splat(1e300);
+        only_axis[axis] = inertia[axis];
+        let (q2, l2) = D3::free_rotation(only_axis, q, l, 0.7);
+        assert!((q2 * l2 - q * l).length() < 1e-14);
+        assert_eq!(l2[axis], l[axis]);
+    }
+}
+
+#[test]
+fn inertia_checks_name_the_parameter() {
+    for bad in [DVec3::new(0.0, 1.0, 1.0), DVec3::new(1.0, f64::NAN, 1.0)] {
+        let e = D3::check_inertia(bad).unwrap_err();
+        assert!(e.to_string().contains("inertia"), "{e}");
+    }
+    assert!(D2::check_inertia(-1.0).is_err());
+    assert_eq!(D3::check_inertia(DVec3::ONE).unwrap(), DVec3::ONE);
+}
+
+// ---------------------------------------------------------------- symmetric eigen-solver
+
+/// A random symmetric matrix, entries uniform in `[-3, 3)`.
+// index loops read as the matrix algebra (rows p and q filled together)
+#[allow(clippy::needless_range_loop)]
+fn random_symmetric<const N: usize>(rng: &mut Xoshiro256PlusPlus) -> [[f64; N]; N] {
+    let mut a = [[0.0; N]; N];
+    for p in 0..N {
+        for q in p..N {
+            a[p][q] = rng.gen_range(-3.0..3.0);
+            a[q][p] = a[p][q];
+        }
+    }
+    a
+}
+
+/// max |A V - V diag(values)| and max |V^T V - 1|
+#[allow(clippy::needless_range_loop)]
+fn residuals<const N: usize>(a: &[[f64; N]; N], e: &SymmetricEigen<N>) -> (f64, f64) {
+    let mut eig: f64 = 0.0;
+    let mut orth: f64 = 0.0;
+    for k in 0..N {
+        for row in 0..N {
+            let av: f64 = (0..N).map(|j| a[row][j] * e.vectors[j][k]).sum();
+            eig = eig.max((av - e.values[k] * e.vectors[row][k]).abs());
+        }
+        for l in 0..N {
+            let d: f64 = (0..N).map(|j| e.vectors[j][k] * e.vectors[j][l]).sum();
+            orth = orth.max((d - if k == l { 1.0 } else { 0.0 }).abs());
+        }
+    }
+    (eig, orth)
+}
+
+fn check_random<const N: usize>(seed: u64) {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    for _ in 0..500 {
+        let a = random_symmetric::<N>(&mut rng);
+        let e = symmetric_eigen(a);
+        let (eig, orth) = residuals(&a, &e);
+        assert!(eig < 1e-13, "eigen residual {eig} for {a:?}");
+        assert!(orth < 1e-14, "orthogonality {orth}");
+        assert!(e.values.windows(2).all(|w| w[0] <= w[1]), "{:?}", e.values);
+        // the trace is invariant
+        let trace: f64 = (0..N).map(|i| a[i][i]).sum();
+        assert!((e.values.iter().sum::<f64>() - trace).abs() < 1e-13);
+    }
+}
+
+#[test]
+fn jacobi_diagonalises_random_3x3_and_4x4() {
+    check_random::<3>(10);
+    check_random::<4>(11);
+}
+
+#[test]
+fn jacobi_known_spectrum_and_degenerate_cases() {
+    // [[2,1,0],[1,2,0],[0,0,5]]: eigenvalues 1, 3, 5
+    let e = symmetric_eigen([[2.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 0.0, 5.0]]);
+    for (got, want) in e.values.iter().zip([1.0, 3.0, 5.0]) {
+        assert!((got - want).abs() < 1e-15, "{:?}", e.values);
+    }
+    let v1 = e.vector(0);
+    assert!((v1[0] + v1[1]).abs() < 1e-15 && v1[2] == 0.0);
+    // zero matrix: identity eigenvectors, in diagonal order
+    let z = symmetric_eigen([[0.0; 4]; 4]);
+    assert_eq!(z.values, [0.0; 4]);
+    assert_eq!(z.vector(0), [1.0, 0.0, 0.0, 0.0]);
+    // a triple eigenvalue with a rank-one perturbation (a linear body's inertia shape)
+    let a = [[1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]];
+    let e = symmetric_eigen(a);
+    assert!(e.values[0].abs() < 1e-15 && e.values[1].abs() < 1e-15);
+    assert!((e.values[2] - 3.0).abs() < 1e-15);
+    let (eig, orth) = residuals(&a, &e);
+    assert!(eig < 1e-15 && orth < 1e-15);
+    // nearly equal eigenvalues still give orthonormal vectors
+    let a = [
+        [1.0, 1e-9, 0.0],
+        [1e-9, 1.0 + 1e-12, 1e-10],
+        [0.0, 1e-10, 1.0],
+    ];
+    let (eig, orth) = residuals(&a, &symmetric_eigen(a));
+    assert!(eig < 1e-15 && orth < 1e-15, "{eig} {orth}");
+}
+
+#[test]
+fn jacobi_does_not_hang_on_nan() {
+    let e = symmetric_eigen([[f64::NAN, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]);
+    assert!(e.values.iter().any(|v| v.is_nan()) || e.vectors.iter().flatten().any(|v| v.is_nan()));
 }

@@ -2,7 +2,9 @@
 //! equal and opposite forces on two bodies along the line of their centres of mass, shared by
 //! mass, with their virial and energy in the step's measure; momentum kept in a sheared
 //! suspension where the bodies touch; the body-pair observer's contact stress equal to the
-//! measured virial; a restart exact and one with another contact refused by name.
+//! measured virial; a restart exact and one with another contact refused by name. The pair
+//! potential itself: its force is minus the derivative of its energy and both vanish at the
+//! range, the tabulated correction is linear between its values, bad values are named.
 
 use dpd_core::bodies::{CentreContact, SiteLayout, SitePolicy, SpringColloid, SpringColloidSpec};
 use dpd_core::forces::VirialEnergy;
@@ -227,4 +229,67 @@ fn the_body_pair_observer_continues_through_a_checkpoint() {
         .expect("restored observer");
     assert_eq!(a, b);
     assert!(a.report(2).samples >= 2);
+}
+
+#[test]
+fn the_force_is_minus_the_derivative_and_vanishes_at_the_range() {
+    let c = CentreContact::hard_sphere(1.3, 1.0).unwrap();
+    for r in [1.25, 1.29, 1.3, 1.31, 1.32] {
+        let h = 1e-7;
+        let (up, _) = c.energy_and_force(r + h);
+        let (um, _) = c.energy_and_force(r - h);
+        let (_, f) = c.energy_and_force(r);
+        let numeric = -(up - um) / (2.0 * h);
+        assert!(
+            (f - numeric).abs() < 1e-5 * f.abs().max(1.0),
+            "r {r}: {f} vs {numeric}"
+        );
+    }
+    // continuous at the range: energy and force both reach zero there (the force vanishes
+    // linearly, so next to the range it is a tiny part of the force at contact)
+    let (_, at_contact) = c.energy_and_force(1.3);
+    let (u, f) = c.energy_and_force(c.range() * (1.0 - 1e-9));
+    assert!(
+        u.abs() < 1e-12 && f.abs() < 1e-6 * at_contact,
+        "{u} {f} {at_contact}"
+    );
+    assert_eq!(c.energy_and_force(c.range()), (0.0, 0.0));
+    // eps at contact, and the depth eps of the Mie well shifted away
+    let (u, _) = c.energy_and_force(1.3);
+    assert!((u - c.epsilon).abs() < 1e-12);
+}
+
+#[test]
+fn the_correction_is_linear_between_its_values_and_ends_at_its_range() {
+    let c = CentreContact::hard_sphere(1.0, 1.0)
+        .unwrap()
+        .with_correction(0.1, vec![0.5, 0.2, 0.0])
+        .unwrap();
+    assert!((c.range() - 1.2).abs() < 1e-12);
+    let (u, f) = c.energy_and_force(1.15);
+    assert!(
+        (u - 0.1).abs() < 1e-12 && (f - 2.0).abs() < 1e-12,
+        "{u} {f}"
+    );
+    assert_eq!(c.energy_and_force(1.2 + 1e-12), (0.0, 0.0));
+    // inside the core the correction adds its first value and no force
+    let bare = CentreContact::hard_sphere(1.0, 1.0).unwrap();
+    let (u, f) = c.energy_and_force(0.995);
+    let (u0, f0) = bare.energy_and_force(0.995);
+    assert!((u - u0 - 0.5).abs() < 1e-9 && (f - f0).abs() < 1e-9);
+    let e = bare
+        .clone()
+        .with_correction(0.1, vec![0.5, 0.1])
+        .unwrap_err();
+    assert!(e.to_string().contains("contact.correction"), "{e}");
+    let e = bare.with_correction(0.0, vec![0.5, 0.0]).unwrap_err();
+    assert!(e.to_string().contains("contact.correction_step"), "{e}");
+}
+
+#[test]
+fn bad_values_are_named() {
+    let e = CentreContact::new(-1.0, 1.0).unwrap_err().to_string();
+    assert!(e.contains("contact.diameter"), "{e}");
+    let e = CentreContact::new(1.0, f64::NAN).unwrap_err().to_string();
+    assert!(e.contains("contact.epsilon"), "{e}");
 }

@@ -43,6 +43,7 @@ mod restart;
 mod rheology;
 mod scenes;
 mod simd_paths;
+mod site_layouts;
 mod spheres;
 mod spring_colloid;
 mod study;
