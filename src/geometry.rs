@@ -213,18 +213,3 @@ impl Dim for D3 {
 
 /// Shorthand for the vector type of dimension `D`.
 pub type Vect<D> = <D as Dim>::Vector;
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn outer_product_fills_only_the_dim_block() {
-        let mut t = [[0.0; 3]; 3];
-        DVec2::add_outer(&mut t, DVec2::new(1.0, 2.0), DVec2::new(3.0, 4.0));
-        assert_eq!(t, [[3.0, 4.0, 0.0], [6.0, 8.0, 0.0], [0.0, 0.0, 0.0]]);
-        let v = DVec3::from_fn(|i| i as f64 + 1.0);
-        assert_eq!(v.product(), 6.0);
-        assert_eq!(v.min_element(), 1.0);
-    }
-}

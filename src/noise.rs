@@ -80,20 +80,3 @@ impl StepNoise {
         ((h as i64) >> 11) as f64 * UNIFORM_SCALE
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn symmetric_and_bounded() {
-        let s = PairNoise::new(7).at_step(3);
-        for i in 0..100u32 {
-            for j in 0..100u32 {
-                let t = s.theta(i, j);
-                assert_eq!(t, s.theta(j, i));
-                assert!(t.abs() <= 3f64.sqrt());
-            }
-        }
-    }
-}

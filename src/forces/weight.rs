@@ -170,28 +170,3 @@ impl Display for WeightKind {
 }
 
 crate::serde_by_name!(WeightKind);
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use approx::assert_relative_eq;
-
-    fn check<W: WeightFunction>(w: W) {
-        let g = WeightGeneral::new(w.s()).unwrap();
-        for k in 1..=100 {
-            let x = k as f64 / 100.0;
-            assert_relative_eq!(w.w_r(x), g.w_r(x), max_relative = 1e-14);
-            assert_relative_eq!(w.w_d(x), w.w_r(x).powi(2), max_relative = 1e-14);
-        }
-        assert_eq!(w.w_r(1.0), 1.0);
-    }
-
-    #[test]
-    fn specialised_weights_match_the_general_formula() {
-        check(WeightS2);
-        check(WeightS1);
-        check(WeightSHalf);
-        assert!(WeightGeneral::new(0.0).is_err());
-        assert!(WeightGeneral::new(f64::NAN).is_err());
-    }
-}

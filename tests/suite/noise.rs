@@ -2,7 +2,8 @@
 //!
 //! Bounds are five standard errors of the estimated quantity, so a correct generator fails
 //! with probability below 1e-6 per assertion while a biased or correlated one (a stuck bit, a
-//! missing key component) fails by far.
+//! missing key component) fails by far. Beside the statistics: the noise is symmetric in the
+//! pair and bounded by `sqrt 3` (a uniform variable of unit variance).
 
 use dpd_core::noise::PairNoise;
 
@@ -87,4 +88,16 @@ fn no_correlation_between_steps_or_neighbouring_pairs() {
     let sq = |x: &[f64]| x.iter().map(|t| t * t).collect::<Vec<_>>();
     let c = correlation(&sq(&base), &sq(&next_step));
     assert!(c.abs() < bound, "squares over consecutive steps: {c}");
+}
+
+#[test]
+fn symmetric_and_bounded() {
+    let s = PairNoise::new(7).at_step(3);
+    for i in 0..100u32 {
+        for j in 0..100u32 {
+            let t = s.theta(i, j);
+            assert_eq!(t, s.theta(j, i));
+            assert!(t.abs() <= 3f64.sqrt());
+        }
+    }
 }

@@ -4,8 +4,10 @@
 //! one, their limits at `r = 0` and `r = r_c`; the exponent by name (`WeightKind`), its text
 //! and serde round trips and refusals; and the weights as the pair force uses them: the
 //! dissipative force of two particles is `-gamma w_D (e . v) e`, the random force scales with
-//! `w_R`, the conservative force is `a (1 - r/r_c) e` whatever `s`.
+//! `w_R`, the conservative force is `a (1 - r/r_c) e` whatever `s`. The specialised weights
+//! agree with the general formula to round-off, and the general one refuses a bad exponent.
 
+use approx::assert_relative_eq;
 use dpd_core::forces::PairContext;
 use dpd_core::forces::pair_loop::brute_force;
 use dpd_core::forces::weight::{WeightFunction, WeightKind};
@@ -206,4 +208,23 @@ fn the_pair_force_applies_w_d_to_friction_w_r_to_noise_and_w_c_to_repulsion() {
     check(WeightS1);
     check(WeightSHalf);
     check(WeightGeneral::new(0.75).expect("weight"));
+}
+
+fn check<W: WeightFunction>(w: W) {
+    let g = WeightGeneral::new(w.s()).unwrap();
+    for k in 1..=100 {
+        let x = k as f64 / 100.0;
+        assert_relative_eq!(w.w_r(x), g.w_r(x), max_relative = 1e-14);
+        assert_relative_eq!(w.w_d(x), w.w_r(x).powi(2), max_relative = 1e-14);
+    }
+    assert_eq!(w.w_r(1.0), 1.0);
+}
+
+#[test]
+fn specialised_weights_match_the_general_formula() {
+    check(WeightS2);
+    check(WeightS1);
+    check(WeightSHalf);
+    assert!(WeightGeneral::new(0.0).is_err());
+    assert!(WeightGeneral::new(f64::NAN).is_err());
 }
