@@ -34,6 +34,7 @@ mod io_thermo;
 mod io_xyz;
 mod lees_edwards;
 mod noise;
+mod observe_estimators;
 mod observe_rdf;
 mod observe_springs;
 mod pair_coefficients;

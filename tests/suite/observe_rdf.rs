@@ -3,6 +3,10 @@
 //! Statistical checks use block-averaged standard errors (50 blocks) and fixed seeds; each bin
 //! must lie within 5 standard errors, and the mean squared z-score over the bins must be near 1
 //! so that the error bars are neither inflated (a toothless check) nor too small.
+//!
+//! Exact checks: the shells add up to the ball, the bin count tolerates rounding, and the
+//! cells the histograms sort their targets into count every close pair once, periodic and
+//! sheared, as the brute-force loop does.
 
 use dpd_core::DpdError;
 use dpd_core::geometry::Vect;
@@ -478,4 +482,99 @@ fn group_temperatures_thermal() {
     let share = n.map(|k| k as f64 * (1.0 - 1.0 / 3000.0));
     let combined = (share[0] * t[0] + share[1] * t[1]) / (3000.0 - 1.0);
     assert!((combined / total - 1.0).abs() < 1e-13);
+}
+
+// ---------------------------------------------------------------- shells, bins and cells
+
+#[test]
+fn shell_volumes_sum_to_the_ball() {
+    let dq = 0.01;
+    let area: f64 = (0..100)
+        .map(|k| shell_volume::<D2>(k as f64 * dq, dq))
+        .sum();
+    assert!((area - std::f64::consts::PI).abs() < 1e-12);
+    let vol: f64 = (0..100)
+        .map(|k| shell_volume::<D3>(k as f64 * dq, dq))
+        .sum();
+    assert!((vol - 4.0 / 3.0 * std::f64::consts::PI).abs() < 1e-12);
+    // the paper's 2 pi q dq agrees to O(dq / q)
+    let q = 2.0;
+    let rel = shell_volume::<D2>(q, dq) / (2.0 * std::f64::consts::PI * q * dq) - 1.0;
+    assert!((rel - dq / (2.0 * q)).abs() < 1e-12);
+}
+
+#[test]
+fn bin_count_tolerates_rounding() {
+    let b = Periodic::<D2>::cube(10.0).unwrap();
+    assert_eq!(RadialDistribution::new(&b, 0.1, 0.3).unwrap().n_bins(), 3);
+    assert_eq!(
+        RadialDistribution::with_default_dq(&b, 5.0)
+            .unwrap()
+            .n_bins(),
+        500
+    );
+    let b3 = Periodic::<D3>::new(DVec3::new(4.0, 5.0, 6.0)).unwrap();
+    assert!(RadialDistribution::new(&b3, 0.1, 2.0).is_ok());
+}
+
+/// Every target closer than `range` to every centre is counted once, in its bin, as the
+/// brute-force loop over all targets counts it: `RadialDistribution::sample` sorts the targets
+/// into cells at least `range` wide, and each centre's counts (one sample per centre, read back
+/// from `g` times the normalisation) equal those of the minimum image of every target; some
+/// positions lie outside the box (as between list rebuilds).
+fn finds_every_close_target<D: Dim, B: Boundary<D>>(boundary: &B, range: f64, seed: u64) {
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(seed);
+    let l = boundary.lengths();
+    let mut point = || Vect::<D>::from_fn(|a| rng.gen_range(-0.3..l.get(a) + 0.3));
+    let targets: Vec<Vect<D>> = (0..3000).map(|_| point()).collect();
+    let centres: Vec<Vect<D>> = (0..200).map(|_| point()).collect();
+    let dq = range / 15.0;
+    let mut rdf = RadialDistribution::new(boundary, dq, range).expect("rdf");
+    let n_bins = rdf.n_bins();
+    let mut close = 0;
+    let mut want = Vec::new();
+    for &c in &centres {
+        rdf.sample(boundary, &[c], targets.iter().copied())
+            .expect("sample");
+        let mut counts = vec![0u64; n_bins];
+        for &t in &targets {
+            let k = boundary.minimum_image(t - c).0.length_squared().sqrt() / dq;
+            if k < n_bins as f64 {
+                counts[k as usize] += 1;
+                close += 1;
+            }
+        }
+        want.push(counts);
+    }
+    let norm = targets.len() as f64 / boundary.volume();
+    for (k, bin) in rdf.bins().iter().enumerate() {
+        let shell = shell_volume::<D>(k as f64 * dq, dq);
+        for (s, &g) in bin.samples().iter().enumerate() {
+            let got = (g * norm * shell).round() as u64;
+            assert_eq!(got, want[s][k], "centre {} bin {k}", centres[s]);
+        }
+    }
+    assert!(close > 100, "the check saw only {close} close pairs");
+}
+
+#[test]
+fn cells_find_every_pair_periodic_and_sheared() {
+    finds_every_close_target::<D2, _>(&Periodic::<D2>::cube(12.0).unwrap(), 1.5, 1);
+    finds_every_close_target::<D3, _>(&Periodic::<D3>::cube(7.0).unwrap(), 1.2, 2);
+    for (k, time) in [0.0, 3.7, 11.2, 40.0].into_iter().enumerate() {
+        let mut b2 = LeesEdwards::<D2>::steady(12.0, 0.13).unwrap();
+        b2.set_time(time).unwrap();
+        finds_every_close_target::<D2, _>(&b2, 1.5, 10 + k as u64);
+        let mut b3 = LeesEdwards::<D3>::steady(7.0, 0.21).unwrap();
+        b3.set_time(time).unwrap();
+        finds_every_close_target::<D3, _>(&b3, 1.2, 20 + k as u64);
+    }
+}
+
+/// A box of fewer than three cells of the range along an axis (the `3^d` cells around a centre
+/// would repeat a cell) falls back to the brute-force loop: its counts are still every close
+/// target once.
+#[test]
+fn a_box_of_fewer_than_three_cells_falls_back() {
+    finds_every_close_target::<D2, _>(&Periodic::<D2>::cube(5.0).unwrap(), 2.0, 3);
 }
