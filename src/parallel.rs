@@ -221,8 +221,10 @@ fn map_tasks_indexed<R: Send>(
 }
 
 /// Apply `f(offset, piece)` to consecutive pieces of `data` of [`CHUNK`] items, in parallel when
-/// it pays. `offset` is the index of the piece's first item.
-pub(crate) fn for_chunks_mut<T: Send>(
+/// it pays: `f(p CHUNK, &mut data[p CHUNK..min((p + 1) CHUNK, n)])` for every piece `p`, each
+/// item in exactly one piece. `offset` is the index of the piece's first item. The pieces do
+/// not depend on `threads`, so an element-wise loop gives the same bits on any thread count.
+pub fn for_chunks_mut<T: Send>(
     threads: Threads,
     data: &mut [T],
     f: impl Fn(usize, &mut [T]) + Sync + Send,
@@ -357,8 +359,10 @@ pub(crate) fn try_for_pieces_mut<T: Send>(
 }
 
 /// A sum over `0..n` of `f(range)` computed per piece of [`CHUNK`] items and combined in the
-/// pieces' order, so the bits do not depend on the thread count.
-pub(crate) fn sum_chunks<R: Send + Default + std::ops::AddAssign>(
+/// pieces' order, `((f(r_0) + f(r_1)) + f(r_2)) + ...` with `r_p = p CHUNK..min((p + 1) CHUNK,
+/// n)`, so the bits do not depend on the thread count (the pieces run in parallel when it
+/// pays).
+pub fn sum_chunks<R: Send + Default + std::ops::AddAssign>(
     threads: Threads,
     n: usize,
     f: impl Fn(std::ops::Range<usize>) -> R + Sync + Send,
@@ -368,38 +372,4 @@ pub(crate) fn sum_chunks<R: Send + Default + std::ops::AddAssign>(
         total += part;
     }
     total
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn sums_do_not_depend_on_the_thread_count() {
-        let xs: Vec<f64> = (0..100_000)
-            .map(|k| ((k * 7919) % 1000) as f64 * 1e-3 + 1e-9)
-            .collect();
-        let sum = |t: Threads| sum_chunks(t, xs.len(), |r| xs[r].iter().sum::<f64>());
-        let one = sum(Threads::serial());
-        for n in [2, 3, 7] {
-            let pool = Pool::new(Threads::new(n).unwrap()).unwrap();
-            let many = pool.install(|| sum(pool.threads()));
-            assert_eq!(one.to_bits(), many.to_bits(), "{n} threads");
-        }
-        assert!(Threads::new(0).is_err());
-    }
-
-    #[test]
-    fn chunks_cover_every_item_once() {
-        let pool = Pool::new(Threads::new(3).unwrap()).unwrap();
-        let mut v = vec![0u32; 3 * CHUNK + 17];
-        pool.install(|| {
-            for_chunks_mut(pool.threads(), &mut v, |off, piece| {
-                for (k, x) in piece.iter_mut().enumerate() {
-                    *x += (off + k) as u32;
-                }
-            })
-        });
-        assert!(v.iter().enumerate().all(|(k, &x)| x == k as u32));
-    }
 }

@@ -549,25 +549,3 @@ pub(crate) fn gaussian(rng: &mut impl Rng) -> f64 {
     let u2: f64 = rng.r#gen::<f64>();
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::boundary::Periodic;
-    use crate::geometry::D2;
-    use glam::DVec2;
-
-    #[test]
-    fn permute_keeps_ids_attached() {
-        let b = Periodic::<D2>::cube(5.0).unwrap();
-        let mut p = Particles::<D2>::random_fluid(&b, 50, 1.0, 1.0, 3).unwrap();
-        let before: Vec<(u32, DVec2)> = p.ids().iter().copied().zip(p.pos.clone()).collect();
-        let order: Vec<u32> = (0..50).rev().collect();
-        p.permute(&order, crate::parallel::Threads::serial());
-        for (id, r) in before {
-            assert_eq!(p.positions()[p.index_of(id).unwrap()], r);
-        }
-        assert!(p.momentum().length() < 1e-12);
-        assert!(p.push(DVec2::ZERO, DVec2::ZERO, 0.0, 0).is_err());
-    }
-}

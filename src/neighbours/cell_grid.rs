@@ -8,17 +8,18 @@ use crate::geometry::{Dim, Vect, Vector};
 /// Full-size cells (1) make a build test more candidates than half-size ones (2) but in a
 /// third as many contiguous runs (2D: 2 against 3, 3D: 5 against 13 per particle for the half
 /// stencil), and the runs are what a vectorised range test pays for.
-pub(crate) const CELLS_PER_RANGE: usize = 1;
+pub const CELLS_PER_RANGE: usize = 1;
 
 /// Cells of margin beyond each face: enough to hold every ghost image within `range` of the
 /// box.
-pub(crate) const MARGIN: usize = CELLS_PER_RANGE;
+pub const MARGIN: usize = CELLS_PER_RANGE;
 
 /// Most cells the primary grid may have per particle (at least [`MIN_CELL_BUDGET`]): memory
 /// follows the particle count, not the box, so a huge box holds few large cells.
 const CELLS_PER_PARTICLE: usize = 4;
-/// Cells a grid may always have, however few the particles.
-const MIN_CELL_BUDGET: usize = 4096;
+/// Cells a grid may always have, however few the particles: [`CellGrid::new`] caps the primary
+/// cells at `max(4 n_particles, MIN_CELL_BUDGET)`.
+pub const MIN_CELL_BUDGET: usize = 4096;
 
 /// Cells of side `>= range / CELLS_PER_RANGE` covering the box `[0, L)` (the primary cells, numbered x
 /// fastest), surrounded by `MARGIN` cells on every side for ghost images (the extended grid).
@@ -133,9 +134,10 @@ impl<D: Dim> CellGrid<D> {
         Some(c)
     }
 
-    /// The primary cell of `r` inside the box, without checks (`r` in `[0, L)`).
+    /// The primary cell of `r` inside the box, without checks: [`Self::cell_of`] for an `r` in
+    /// `[0, L)` (a position outside gives some cell of the grid, never a panic).
     #[inline(always)]
-    pub(crate) fn cell_in_box(&self, r: Vect<D>) -> usize {
+    pub fn cell_in_box(&self, r: Vect<D>) -> usize {
         let mut c = 0usize;
         for a in (0..D::D).rev() {
             // r >= 0 inside the box, so truncation is floor; the min guards r * scale == count
@@ -145,9 +147,11 @@ impl<D: Dim> CellGrid<D> {
         c
     }
 
-    /// The extended cell of a position in `[-range, L + range)`, clamped into the grid.
+    /// The extended cell of a position in `[-range, L + range)`, clamped into the grid:
+    /// `k_a = floor(r_a n_a / L_a + MARGIN)` per axis, numbered x fastest over
+    /// [`Self::extended_counts`] (the numbering [`Self::stencil_rows`] returns).
     #[inline(always)]
-    pub(crate) fn extended_cell(&self, r: Vect<D>) -> usize {
+    pub fn extended_cell(&self, r: Vect<D>) -> usize {
         let e = self.extended_counts();
         let mut c = 0usize;
         for a in (0..D::D).rev() {
@@ -158,16 +162,19 @@ impl<D: Dim> CellGrid<D> {
         c
     }
 
-    /// Primary cell coordinates of primary cell `c`.
+    /// Primary cell coordinates of primary cell `c` (x fastest:
+    /// `c = k_x + n_x (k_y + n_y k_z)`).
     #[inline(always)]
-    pub(crate) fn coords(&self, c: usize) -> [usize; 3] {
+    pub fn coords(&self, c: usize) -> [usize; 3] {
         let [nx, ny, _] = self.counts;
         [c % nx, (c / nx) % ny, c / (nx * ny)]
     }
 
-    /// The extended cell with the same place as primary cell coordinates `k`.
+    /// The extended cell with the same place as primary cell coordinates `k`:
+    /// `m_x + e_x (m_y + e_y m_z)` with `m_a = k_a + MARGIN` and `e` the
+    /// [`Self::extended_counts`].
     #[inline(always)]
-    pub(crate) fn extended_of(&self, k: [usize; 3]) -> usize {
+    pub fn extended_of(&self, k: [usize; 3]) -> usize {
         let e = self.extended_counts();
         let m = |a: usize| if a < D::D { k[a] + MARGIN } else { 0 };
         m(0) + e[0] * (m(1) + e[1] * m(2))
@@ -209,61 +216,5 @@ impl<D: Dim> CellGrid<D> {
                 f(k[0] + e[0] * (y + e[1] * z));
             }
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::geometry::{D2, D3};
-    use glam::{DVec2, DVec3};
-
-    #[test]
-    fn cells_cover_the_range_and_are_capped_by_particles() {
-        let k = CELLS_PER_RANGE;
-        let g = CellGrid::<D2>::new(DVec2::new(10.0, 10.0), 1.3, 400).unwrap();
-        let per_axis = (k as f64 * 10.0 / 1.3).floor() as usize;
-        assert_eq!(g.counts()[..2], [per_axis, per_axis]);
-        assert!(g.side().min_element() >= 1.3 / k as f64);
-        assert_eq!(
-            g.extended_counts()[..2],
-            [per_axis + 2 * k, per_axis + 2 * k]
-        );
-        // a huge box with few particles: the cell count follows the particles
-        let g = CellGrid::<D3>::new(DVec3::splat(1e6), 1.3, 10).unwrap();
-        assert!(g.n_cells() <= MIN_CELL_BUDGET);
-        assert!(g.side().min_element() >= 1.3 / k as f64);
-        // one huge side: the short axes reach their floor of 2 cells first, then the long one
-        // is coarsened until the total fits (this looped for ever while the finest axis was
-        // chosen whether or not it could still shrink)
-        let g = CellGrid::<D3>::new(DVec3::new(8.0, 7.0, 1e300), 1.3, 100).unwrap();
-        assert_eq!(g.counts()[..2], [2, 2]);
-        assert!(g.n_cells() <= MIN_CELL_BUDGET, "{g:?}");
-        assert!(g.side().min_element() >= 1.3 / k as f64);
-        let g = CellGrid::<D2>::new(DVec2::new(1e300, 2.6), 1.3, 1).unwrap();
-        assert_eq!(g.counts()[1], 2);
-        assert!(g.n_cells() <= MIN_CELL_BUDGET, "{g:?}");
-        // a particle count whose budget would overflow `usize` saturates instead
-        let g = CellGrid::<D2>::new(DVec2::new(10.0, 10.0), 1.3, usize::MAX).unwrap();
-        assert_eq!(g.counts()[..2], [per_axis, per_axis]);
-        assert!(CellGrid::<D2>::new(DVec2::new(2.5, 10.0), 1.3, 10).is_err());
-        assert!(CellGrid::<D2>::new(DVec2::new(f64::NAN, 10.0), 1.3, 10).is_err());
-    }
-
-    #[test]
-    fn stencil_rows_cover_the_range() {
-        let g = CellGrid::<D3>::new(DVec3::new(7.0, 6.5, 5.2), 1.3, 100).unwrap();
-        let rows = g.stencil_rows(0).unwrap();
-        assert_eq!(rows.len(), (2 * MARGIN + 1).pow(2));
-        // the first row of primary cell 0 starts at extended cell 0 (the margin corner)
-        assert_eq!(rows[0], 0);
-        assert!(g.stencil_rows(g.n_cells()).is_err());
-        let c = g.cell_of(DVec3::new(3.0, 3.0, 3.0)).unwrap();
-        assert_eq!(g.cell_in_box(DVec3::new(3.0, 3.0, 3.0)), c);
-        assert_eq!(
-            g.extended_cell(DVec3::new(3.0, 3.0, 3.0)),
-            g.extended_of(g.coords(c))
-        );
-        assert!(g.cell_of(DVec3::new(-0.1, 3.0, 3.0)).is_none());
     }
 }

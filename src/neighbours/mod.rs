@@ -12,5 +12,5 @@
 mod cell_grid;
 mod verlet;
 
-pub use cell_grid::CellGrid;
+pub use cell_grid::{CELLS_PER_RANGE, CellGrid, MARGIN, MIN_CELL_BUDGET};
 pub use verlet::{ListState, VerletList};

@@ -33,6 +33,7 @@ mod io_state;
 mod io_thermo;
 mod io_xyz;
 mod lees_edwards;
+mod neighbours;
 mod noise;
 mod observe_estimators;
 mod observe_rdf;

@@ -5,10 +5,15 @@
 //!
 //! The systems are large enough that the loops do spread over threads (a colour of blocks
 //! holds more than a few hundred particles, an element-wise loop more than two chunks).
+//!
+//! Under them, the primitives every parallel loop goes through (`dpd_core::parallel`): a sum
+//! over chunks has the same bits on any thread count, and the chunks of an element-wise loop
+//! cover every item once.
 
 use crate::common::*;
 use dpd_core::bodies::{SiteLayout, SitePolicy};
 use dpd_core::io::encode;
+use dpd_core::parallel::{CHUNK, Pool, Threads, for_chunks_mut, sum_chunks};
 use dpd_core::prelude::*;
 
 /// Everything a step leaves behind, as bytes: every particle array in storage order, the
@@ -325,4 +330,35 @@ fn the_rheology_sampler_reads_the_same_on_every_thread_count() {
     for threads in [2, 3, 7] {
         assert!(run(threads) == one, "{threads} threads sample other bits");
     }
+}
+
+// ---------------------------------------------------------------- the parallel primitives
+
+#[test]
+fn sums_do_not_depend_on_the_thread_count() {
+    let xs: Vec<f64> = (0..100_000)
+        .map(|k| ((k * 7919) % 1000) as f64 * 1e-3 + 1e-9)
+        .collect();
+    let sum = |t: Threads| sum_chunks(t, xs.len(), |r| xs[r].iter().sum::<f64>());
+    let one = sum(Threads::serial());
+    for n in [2, 3, 7] {
+        let pool = Pool::new(Threads::new(n).unwrap()).unwrap();
+        let many = pool.install(|| sum(pool.threads()));
+        assert_eq!(one.to_bits(), many.to_bits(), "{n} threads");
+    }
+    assert!(Threads::new(0).is_err());
+}
+
+#[test]
+fn chunks_cover_every_item_once() {
+    let pool = Pool::new(Threads::new(3).unwrap()).unwrap();
+    let mut v = vec![0u32; 3 * CHUNK + 17];
+    pool.install(|| {
+        for_chunks_mut(pool.threads(), &mut v, |off, piece| {
+            for (k, x) in piece.iter_mut().enumerate() {
+                *x += (off + k) as u32;
+            }
+        })
+    });
+    assert!(v.iter().enumerate().all(|(k, &x)| x == k as u32));
 }
