@@ -4,7 +4,9 @@
 //! (`DPD_SIMD=portable`) and of the AVX2 cap (`DPD_SIMD=avx2`) are the bits of the path this
 //! processor chooses (the module promises the same IEEE operations in the same order on every
 //! path). The choice is made once per process, so the capped paths run in child processes of
-//! this test binary.
+//! this test binary. The list builds' range filters (single ranges and runs) and the point
+//! filters keep exactly what the scalar path keeps, on this process's path and on each capped
+//! one.
 
 use crate::common::*;
 use dpd_core::io::encode;
@@ -271,6 +273,192 @@ fn every_simd_path_gives_the_same_bits() {
             file[split + 1..] == mine[..],
             "DPD_SIMD={cap} ({path}) differs from {:?}",
             Simd::detect()
+        );
+    }
+}
+
+// ---------------------------------------------------------------- the filters against the scalar path
+
+/// The scalar range filter, one candidate at a time (the crate's portable path, and its
+/// vector paths' tails): the `j` in `lo..hi` with `|c - p_j|^2 < r2` (the squared distance
+/// summed axis by axis) and, with keys, `keys[j - lo] > key_min`.
+#[allow(clippy::too_many_arguments)]
+fn select_range_scalar<const DIM: usize>(
+    c: [f64; DIM],
+    coords: [&[f64]; DIM],
+    lo: usize,
+    hi: usize,
+    keys: Option<&[u32]>,
+    key_min: u32,
+    r2: f64,
+    out: &mut [u32],
+) -> usize {
+    let mut m = 0usize;
+    for j in lo..hi {
+        let mut d2 = 0.0;
+        for a in 0..DIM {
+            let d = c[a] - coords[a][j];
+            d2 += d * d;
+        }
+        out[m] = j as u32;
+        let key_ok = keys.is_none_or(|k| k[j - lo] > key_min);
+        m += (key_ok & (d2 < r2)) as usize;
+    }
+    m
+}
+
+/// The scalar filter: branch-free compaction of the `j` in `lo..hi` that `keep`.
+fn select_scalar(lo: usize, hi: usize, out: &mut [u32], keep: impl Fn(usize) -> bool) -> usize {
+    let mut m = 0usize;
+    for j in lo..hi {
+        out[m] = j as u32;
+        m += keep(j) as usize;
+    }
+    m
+}
+
+/// The range filter of the list builds: the path this process chose keeps exactly the
+/// candidates of the scalar path, with and without keys, whole vectors and tails, including
+/// points exactly on the range (`<` is strict) and the top key bit
+/// ([`the_filters_agree_on_every_capped_path`] runs it on the AVX2 and portable paths too).
+#[test]
+fn range_filters_agree() {
+    let mut seed = 777u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        seed >> 11
+    };
+    let n = 203;
+    let mut axes: Vec<Vec<f64>> = (0..3)
+        .map(|_| (0..n).map(|_| (next() % 3000) as f64 * 1e-3).collect())
+        .collect();
+    // a point at distance exactly 1 from the centre (1.5, 1.5, 1.5) on x
+    for (a, axis) in axes.iter_mut().enumerate() {
+        axis[17] = if a == 0 { 0.5 } else { 1.5 };
+    }
+    let keys: Vec<u32> = (0..n)
+        .map(|_| (next() as u32) | ((next() as u32) << 31))
+        .collect();
+    let mut kept = 0;
+    for (lo, hi) in [(0, n), (3, 4), (5, 5), (7, 30), (16, 19), (190, n)] {
+        for (key_min, with_keys) in [(0, false), (u32::MAX / 2, true), (7, true)] {
+            let ks = with_keys.then(|| &keys[lo..hi]);
+            let mut want = vec![0u32; hi - lo + SELECT_SLACK];
+            let mut got = want.clone();
+            let c2 = [1.5, 1.5];
+            let c3 = [1.5, 1.5, 1.5];
+            let (x, y, z) = (&axes[0][..], &axes[1][..], &axes[2][..]);
+            let w = select_range_scalar(c2, [x, y], lo, hi, ks, key_min, 1.0, &mut want);
+            let g = simd::select_range(c2, [x, y], lo, hi, ks, key_min, 1.0, &mut got);
+            assert_eq!(got[..g], want[..w], "2D {lo}..{hi} keys {with_keys}");
+            kept += w;
+            let w = select_range_scalar(c3, [x, y, z], lo, hi, ks, key_min, 1.0, &mut want);
+            let g = simd::select_range(c3, [x, y, z], lo, hi, ks, key_min, 1.0, &mut got);
+            assert_eq!(got[..g], want[..w], "3D {lo}..{hi} keys {with_keys}");
+        }
+    }
+    // the filter kept some and dropped some: the comparison was not between empty lists
+    assert!(kept > 0 && kept < 6 * n, "kept {kept}");
+}
+
+/// Several runs in one call keep what one call per run keeps, in the same order, with runs
+/// clipped at `from` (empty, partly and wholly cut) and keys offset by their base.
+#[test]
+fn runs_filter_as_single_ranges() {
+    let mut seed = 99u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        seed >> 11
+    };
+    let n = 160;
+    let axes: Vec<Vec<f64>> = (0..3)
+        .map(|_| (0..n).map(|_| (next() % 2000) as f64 * 1e-3).collect())
+        .collect();
+    let base = 40;
+    let keys: Vec<u32> = (0..n - base).map(|_| (next() % 200) as u32).collect();
+    let runs = [[40, 47], [50, 50], [60, 90], [100, 103], [120, 160]];
+    let (x, y, z) = (&axes[0][..], &axes[1][..], &axes[2][..]);
+    let c = [1.0, 1.1, 0.9];
+    let mut kept = 0;
+    for from in [0, 45, 70, 101, 200] {
+        for with_keys in [false, true] {
+            let k = with_keys.then_some((&keys[..], base));
+            let mut want = Vec::new();
+            for &[lo, hi] in &runs {
+                let lo = lo.max(from);
+                if lo < hi {
+                    let mut one = vec![0u32; hi - lo + SELECT_SLACK];
+                    let ks = k.map(|(k, b)| &k[lo - b..hi - b]);
+                    let m = select_range_scalar(c, [x, y, z], lo, hi, ks, 100, 0.8, &mut one);
+                    want.extend_from_slice(&one[..m]);
+                }
+            }
+            let mut got = vec![0u32; n + SELECT_SLACK];
+            let m = simd::select_runs(c, [x, y, z], &runs, from, k, 100, 0.8, &mut got);
+            assert_eq!(got[..m], want[..], "from {from} keys {with_keys}");
+            kept += m;
+        }
+    }
+    assert!(kept > 0, "nothing kept: the comparison was empty");
+}
+
+#[test]
+fn vector_and_scalar_filters_agree() {
+    let mut seed = 12345u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 3.0
+    };
+    let p2: Vec<[f64; 2]> = (0..101).map(|_| [next(), next()]).collect();
+    let p3: Vec<[f64; 3]> = (0..101).map(|_| [next(), next(), next()]).collect();
+    for (lo, hi) in [(0, 101), (3, 4), (5, 5), (7, 30), (90, 101)] {
+        let mut a = vec![0u32; hi - lo + SELECT_SLACK];
+        let mut b = a.clone();
+        let n = simd::select_within_2d([1.5, 1.5], &p2, lo, hi, 1.0, &mut a);
+        let m = select_scalar(lo, hi, &mut b, |j| {
+            let (dx, dy) = (1.5 - p2[j][0], 1.5 - p2[j][1]);
+            dx * dx + dy * dy < 1.0
+        });
+        assert_eq!(a[..n], b[..m]);
+        let n = simd::select_within_3d([1.5, 1.5, 1.5], &p3, lo, hi, 1.7, &mut a);
+        let m = select_scalar(lo, hi, &mut b, |j| {
+            let q = p3[j];
+            let (dx, dy, dz) = (1.5 - q[0], 1.5 - q[1], 1.5 - q[2]);
+            dx * dx + dy * dy + dz * dz < 1.7
+        });
+        assert_eq!(a[..n], b[..m]);
+    }
+}
+
+/// The three filter tests above again in child processes of this test binary under
+/// `DPD_SIMD=avx2` and `DPD_SIMD=portable` (the choice is made once per process): on a
+/// processor with AVX-512 this is what runs the AVX2 kernels against the scalar path.
+#[test]
+fn the_filters_agree_on_every_capped_path() {
+    let exe = std::env::current_exe().expect("test binary");
+    for cap in ["avx2", "portable"] {
+        let out = Command::new(&exe)
+            .args([
+                "--exact",
+                "simd_paths::range_filters_agree",
+                "simd_paths::runs_filter_as_single_ranges",
+                "simd_paths::vector_and_scalar_filters_agree",
+                "--test-threads",
+                "1",
+            ])
+            .env("DPD_SIMD", cap)
+            .output()
+            .expect("run the test binary");
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && text.contains("test result: ok. 3 passed"),
+            "DPD_SIMD={cap}: the filters disagree (or did not run):\n{text}"
         );
     }
 }
