@@ -379,7 +379,7 @@ impl Checkpoint {
     /// failure there is ignored, since the rename has happened). A failure before the rename
     /// leaves any previous file at `path` untouched and removes the temporary file.
     pub fn save_atomic(&self, path: impl AsRef<Path>) -> Result<()> {
-        write_atomic(path.as_ref(), &self.to_bytes()?, |f, b| f.write_all(b))
+        write_atomic(path.as_ref(), &self.to_bytes()?)
     }
 }
 
@@ -393,17 +393,13 @@ fn located(source: &str, e: DpdError) -> DpdError {
     }
 }
 
-/// [`Checkpoint::save_atomic`] with the bytes written by `write` (tests inject a failure).
-fn write_atomic(
-    path: &Path,
-    bytes: &[u8],
-    write: impl FnOnce(&mut File, &[u8]) -> std::io::Result<()>,
-) -> Result<()> {
+/// [`Checkpoint::save_atomic`] of `bytes`.
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let mut tmp = path.as_os_str().to_owned();
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
     let written =
-        File::create(&tmp).and_then(|mut f| write(&mut f, bytes).and_then(|_| f.sync_all()));
+        File::create(&tmp).and_then(|mut f| f.write_all(bytes).and_then(|_| f.sync_all()));
     // nothing half-written is left behind; the previous file was never touched
     let done = written
         .at(&tmp)
@@ -421,37 +417,4 @@ fn write_atomic(
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::geometry::D2;
-
-    #[test]
-    fn a_write_that_fails_midway_leaves_the_previous_file_loadable() {
-        let dir = std::env::temp_dir().join(format!("dpd-ckpt-unit-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("run.ckpt");
-        let mut good = Checkpoint::new::<D2>();
-        good.put_section("a", "raw", 1, vec![1, 2, 3]).unwrap();
-        good.save_atomic(&path).unwrap();
-        let mut newer = good.clone();
-        newer.put_section("c", "raw", 1, vec![9; 1000]).unwrap();
-        let bytes = newer.to_bytes().unwrap();
-        // the disk fills up (or the run is killed) after half of the new file is written
-        let e = write_atomic(&path, &bytes, |f, b| {
-            f.write_all(&b[..b.len() / 2])?;
-            Err(std::io::Error::other("disk full"))
-        })
-        .unwrap_err();
-        assert!(
-            matches!(&e, DpdError::Io { path: p, message } if p.ends_with("run.ckpt.tmp") && message.contains("disk full")),
-            "{e}"
-        );
-        assert!(!dir.join("run.ckpt.tmp").exists());
-        let back = Checkpoint::load(&path).unwrap();
-        assert_eq!(back.sections(), good.sections());
-        std::fs::remove_dir_all(&dir).unwrap();
-    }
 }

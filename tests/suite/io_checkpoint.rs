@@ -1,5 +1,6 @@
-//! The checkpoint container: round trip, atomic writes, a named error for every bad file, and
-//! the serde encoding of the state (postcard), bit for bit.
+//! The checkpoint container: round trip, atomic writes (the previous file kept when a save
+//! fails, the disk full included), a named error for every bad file, and the serde encoding of
+//! the state (postcard), bit for bit.
 
 use crate::counting;
 use dpd_core::bodies::{Placement, SiteLayout, SitePolicy, SuspensionSpec, crate_bodies};
@@ -736,4 +737,30 @@ fn a_failed_save_leaves_the_previous_file_intact() {
         other => panic!("{other:?}"),
     }
     std::fs::remove_dir_all(&dir).expect("clean");
+}
+
+/// The disk fills up while the next checkpoint is written (its temporary file is a link to
+/// `/dev/full`, on which every write fails with "No space left on device"): the save fails with
+/// an error naming the temporary file and the system's message, removes the temporary file,
+/// and the previous checkpoint still loads.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_write_that_fails_on_a_full_disk_leaves_the_previous_file_loadable() {
+    let dir = scratch("full");
+    let path = dir.join("run.ckpt");
+    let mut good = Checkpoint::new::<D2>();
+    good.put_section("a", "raw", 1, vec![1, 2, 3]).unwrap();
+    good.save_atomic(&path).unwrap();
+    let mut newer = good.clone();
+    newer.put_section("c", "raw", 1, vec![9; 1000]).unwrap();
+    std::os::unix::fs::symlink("/dev/full", dir.join("run.ckpt.tmp")).unwrap();
+    let e = newer.save_atomic(&path).unwrap_err();
+    assert!(
+        matches!(&e, DpdError::Io { path: p, message } if p.ends_with("run.ckpt.tmp") && message.contains("No space left on device")),
+        "{e}"
+    );
+    assert!(!dir.join("run.ckpt.tmp").exists());
+    let back = Checkpoint::load(&path).unwrap();
+    assert_eq!(back.sections(), good.sections());
+    std::fs::remove_dir_all(&dir).unwrap();
 }
