@@ -43,6 +43,7 @@ mod pair_forces;
 mod paper_output;
 mod periodic;
 mod properties;
+mod rank_grid;
 mod restart;
 mod rheology;
 mod scenes;
