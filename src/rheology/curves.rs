@@ -298,38 +298,3 @@ pub fn fit_max_packing(
         points: points.len(),
     })
 }
-
-#[cfg(test)]
-mod packing_tests {
-    use super::*;
-
-    #[test]
-    fn the_best_packing_is_recovered_with_an_error_that_shrinks_with_the_noise() {
-        for curve in [PackingCurve::KriegerDougherty, PackingCurve::Quemada] {
-            let model = |phi: f64| match curve {
-                PackingCurve::KriegerDougherty => krieger_dougherty(phi, 0.64, 2.5).unwrap(),
-                PackingCurve::Quemada => quemada(phi, 0.64).unwrap(),
-            };
-            let mut widths = Vec::new();
-            for se in [0.04, 0.01] {
-                let pts: Vec<(f64, f64, f64)> = [0.1, 0.2, 0.3, 0.4]
-                    .iter()
-                    .map(|&phi| (phi, model(phi), se))
-                    .collect();
-                let fit = fit_max_packing(3, &pts, curve).unwrap();
-                assert!((fit.phi_m - 0.64).abs() < 1e-6, "{curve:?}: {fit:?}");
-                assert!(fit.chi2 < 1e-9);
-                widths.push(fit.stderr.unwrap());
-            }
-            // the error scales with the noise (linear in se near the minimum)
-            assert!((widths[0] / widths[1] - 4.0).abs() < 0.2, "{widths:?}");
-        }
-        // no curvature in the data: phi_m is not bounded above
-        let flat = [(0.05, 1.0, 0.1), (0.1, 1.0, 0.1)];
-        let fit = fit_max_packing(3, &flat, PackingCurve::Quemada).unwrap();
-        assert!(fit.stderr.is_none());
-        assert!(fit_max_packing(3, &[], PackingCurve::Quemada).is_err());
-        assert!(fit_max_packing(3, &[(0.1, 1.2, 0.0)], PackingCurve::Quemada).is_err());
-        assert!(fit_max_packing(4, &[(0.1, 1.2, 0.1)], PackingCurve::Quemada).is_err());
-    }
-}

@@ -190,37 +190,3 @@ pub fn boltzmann_inversion<D: RigidDim>(
         correction: current,
     })
 }
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_update_follows_the_ratio_and_ends_at_zero() {
-        let spec = InversionSpec::default();
-        let n = 37;
-        let bins =
-            |g: f64| -> Vec<(f64, f64)> { (0..300).map(|k| (0.01 + 0.02 * k as f64, g)).collect() };
-        // g twice the target everywhere: every value rises by alpha ln 2 (clipped at 2), ramped
-        let (next, ratio) = update(
-            &vec![0.0; n],
-            &bins(2.0),
-            &bins(1.0),
-            1.38,
-            0.02,
-            1.0,
-            &spec,
-        );
-        assert!(ratio.iter().all(|&q| (q - 2.0).abs() < 1e-12));
-        assert!((next[0] - (2f64.ln() * 1e4).round() / 1e4).abs() < 1e-12);
-        assert_eq!(next[n - 1], 0.0);
-        assert!(
-            next[n - 3] < next[0] && next[n - 3] > 0.0,
-            "ramped: {next:?}"
-        );
-        // at the target nothing changes
-        let start: Vec<f64> = (0..n).map(|k| if k + 1 == n { 0.0 } else { 0.5 }).collect();
-        let (same, _) = update(&start, &bins(1.3), &bins(1.3), 1.38, 0.02, 1.0, &spec);
-        assert_eq!(&same[..20], &start[..20]);
-    }
-}

@@ -3,7 +3,9 @@
 //! each within 4 of its own standard errors and the error bar below 1 % of the value; no pair
 //! ever closer than `sigma` and no pair counted below it, at fractions near the top of the
 //! fluid; the same seed giving the same bits and another seed others; bad specs refused naming
-//! the parameter.
+//! the parameter. The pieces under the run: the lattice start's side, the contact fit exact on
+//! a straight line, the cells finding partners across the faces; and the update of the
+//! Boltzmann inversion (`study::inversion`) that brings the bodies' `g(r)` to this reference.
 //!
 //! The contact fits take the six bins of 0.01 in `[sigma, sigma + 0.06]`. Runs like these
 //! (8,000 sweeps, 16,000 in 2D) over 12 seeds each read 1.7628 +- 0.0022 (3D, phi 0.2;
@@ -16,11 +18,13 @@
 //! 0.3 in 3D, 0.5 % under Carnahan-Starling and 0.8 % under the narrow fit.
 
 use dpd_core::geometry::{D2, D3, Dim, Vector};
+use dpd_core::observe::Estimate;
 use dpd_core::prelude::{Boundary, DpdError};
 use dpd_core::study::hard_spheres::{
     HardSphereRdf, HardSphereSpec, HardSpheres, carnahan_starling_contact, hard_sphere_rdf,
     henderson_contact,
 };
+use dpd_core::study::inversion::{InversionSpec, update};
 
 /// Width of the contact fit: six bins of 0.01.
 const WIDTH: f64 = 0.06;
@@ -282,4 +286,134 @@ fn long_run_of_spheres_at_phi_0_3_touches_as_carnahan_starling_says() {
         "{} against {exact}",
         fit.value
     );
+}
+
+// ---------------------------------------------------------------- the lattice start, the contact fit, the cells
+
+/// Sites per side of the lattice start of `n` particles in dimension `D`: the distinct x
+/// coordinates of the start (x runs fastest along the lattice, so any `n >= k` shows all `k`),
+/// at a fraction low enough for any `n` here.
+fn lattice_side<D: Dim>(n: usize) -> usize {
+    let s = HardSphereSpec {
+        n,
+        phi: 0.01,
+        q_max: 1.5,
+        ..HardSphereSpec::default()
+    };
+    let mc = HardSpheres::<D>::new(&s).expect("start");
+    let mut xs: Vec<u64> = mc.positions().iter().map(|r| r.get(0).to_bits()).collect();
+    xs.sort_unstable();
+    xs.dedup();
+    xs.len()
+}
+
+#[test]
+fn lattice_side_is_the_smallest_that_holds_n() {
+    assert_eq!(lattice_side::<D3>(2), 2);
+    assert_eq!(lattice_side::<D3>(8), 2);
+    assert_eq!(lattice_side::<D3>(9), 3);
+    assert_eq!(lattice_side::<D3>(1000), 10);
+    assert_eq!(lattice_side::<D3>(1001), 11);
+    assert_eq!(lattice_side::<D2>(500), 23);
+    assert_eq!(lattice_side::<D2>(529), 23);
+}
+
+/// `HardSphereRdf::contact` on a `g` that is a straight line `2.5 - 4 (r - sigma)` over its
+/// four bins of 0.02 next to contact (centres 0.01, 0.03, 0.05 and 0.07 from it), weighted
+/// 1, 2, 0.5 and 3 by their error bars: the weighted intercept is the line's, exactly.
+#[test]
+fn the_intercept_of_a_straight_line_is_exact() {
+    let x = [0.01, 0.03, 0.05, 0.07];
+    let w: [f64; 4] = [1.0, 2.0, 0.5, 3.0];
+    let dq = 0.02;
+    let r: Vec<f64> = (0..60).map(|k| (k as f64 + 0.5) * dq).collect();
+    let line = |r: f64| 2.5 - 4.0 * (r - 1.0);
+    let g: Vec<Estimate> = r
+        .iter()
+        .map(|&r| {
+            let near = x.iter().position(|&x| (r - 1.0 - x).abs() < 1e-9);
+            Estimate {
+                mean: line(r),
+                stderr: Some(near.map_or(1.0, |k| 1.0 / w[k].sqrt())),
+                blocks: 2,
+            }
+        })
+        .collect();
+    let rdf = HardSphereRdf {
+        dim: 3,
+        spec: HardSphereSpec {
+            dq,
+            q_max: 1.2,
+            ..HardSphereSpec::default()
+        },
+        box_length: 10.0,
+        dq,
+        block_g: vec![g.iter().map(|e| e.mean).collect(); 2],
+        r,
+        g,
+        samples: 2,
+        acceptance: 0.4,
+        step: 0.1,
+        closest: 1.0,
+    };
+    let fit = rdf.contact(0.08).expect("fit");
+    assert_eq!(fit.bins, 4);
+    let a = fit.value.mean;
+    assert!((a - 2.5).abs() < 1e-12);
+}
+
+/// The cells of the moves find every partner across the faces: 64 spheres at phi 0.45 in a
+/// cube of four cells a side (56 of them on a face), the simple-cubic start at a spacing of
+/// 1.052 sigma, so that a move of a sphere on a face towards its neighbour through the face by
+/// more than 0.052 sigma (a quarter of the moves along each axis, at the first step of 0.1
+/// sigma) overlaps it. Twenty sweeps accept moves and make no overlap.
+#[test]
+fn cells_find_every_partner_across_the_faces() {
+    let s = HardSphereSpec {
+        n: 64,
+        phi: 0.45,
+        q_max: 1.5,
+        ..HardSphereSpec::default()
+    };
+    let mut mc = HardSpheres::<D3>::new(&s).expect("start");
+    assert!((mc.boundary().lengths().x / 4.0 - 1.052).abs() < 1e-3);
+    assert_eq!(mc.step(), 0.1);
+    let mut accepted = 0;
+    for sweep in 0..20 {
+        accepted += mc.sweep();
+        let c = mc.closest_distance();
+        assert!(c >= 1.0, "sweep {sweep}: pair at {c}");
+    }
+    assert!(accepted > 0, "no move accepted");
+}
+
+// ---------------------------------------------------------------- the Boltzmann inversion
+
+#[test]
+fn the_update_follows_the_ratio_and_ends_at_zero() {
+    let spec = InversionSpec::default();
+    let n = 37;
+    let bins =
+        |g: f64| -> Vec<(f64, f64)> { (0..300).map(|k| (0.01 + 0.02 * k as f64, g)).collect() };
+    // g twice the target everywhere: every value rises by alpha ln 2 (clipped at 2), ramped
+    let (next, ratio) = update(
+        &vec![0.0; n],
+        &bins(2.0),
+        &bins(1.0),
+        1.38,
+        0.02,
+        1.0,
+        &spec,
+    );
+    assert!(ratio.iter().all(|&q| (q - 2.0).abs() < 1e-12));
+    assert!((next[0] - (2f64.ln() * 1e4).round() / 1e4).abs() < 1e-12);
+    assert_eq!(next[n - 1], 0.0);
+    assert!(
+        next[n - 3] < next[0] && next[n - 3] > 0.0,
+        "ramped: {next:?}"
+    );
+    // at the target nothing changes
+    let start: Vec<f64> = (0..n).map(|k| if k + 1 == n { 0.0 } else { 0.5 }).collect();
+    let (same, _) = update(&start, &bins(1.3), &bins(1.3), 1.38, 0.02, 1.0, &spec);
+    assert_eq!(&same[..20], &start[..20]);
 }
