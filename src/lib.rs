@@ -54,7 +54,6 @@
 
 #![deny(missing_docs)]
 #![warn(clippy::unwrap_used)]
-#![cfg_attr(test, allow(clippy::unwrap_used))]
 
 pub mod bodies;
 pub mod boundary;
