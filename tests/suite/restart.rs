@@ -19,6 +19,9 @@ use dpd_core::simulation::SavedOperation;
 use std::path::{Path, PathBuf};
 
 fn scratch(label: &str) -> PathBuf {
+    // one directory whatever the label holds (an integrator's name may have a `/`, which
+    // would make a parent directory the clean-up leaves behind)
+    let label = label.replace('/', "-");
     let dir = std::env::temp_dir().join(format!("dpd-restart-{}-{label}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).expect("dir");
