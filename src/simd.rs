@@ -307,7 +307,7 @@ fn select_scalar(lo: usize, hi: usize, out: &mut [u32], keep: impl Fn(usize) -> 
 }
 
 #[cfg(target_arch = "x86_64")]
-mod x86 {
+pub(crate) mod x86 {
     use std::arch::x86_64::*;
 
     /// # Safety
@@ -546,8 +546,8 @@ mod x86 {
     }
 
     /// For each 4-bit mask, the byte shuffle that packs the kept 32-bit lanes to the front
-    /// (AVX2 has no compress instruction).
-    const PACK: [[u8; 16]; 16] = {
+    /// (AVX2 has no compress instruction); the pair loop packs its doubles by the same table.
+    pub(crate) const PACK: [[u8; 16]; 16] = {
         let mut t = [[0x80u8; 16]; 16];
         let mut mask = 0;
         while mask < 16 {

@@ -500,52 +500,33 @@ impl Chunk {
     }
 }
 
-/// For each 4-bit mask of kept lanes, the lanes to move down so that the kept ones come first,
-/// in order: as 32-bit lanes of a pair of 64-bit lanes (`DOUBLES`) and as 32-bit lanes
-/// (`WORDS`). AVX2 has no compress instruction; a table lookup and one permutation stand in.
+/// For each 4-bit mask of kept lanes, the 32-bit lanes of a vector of four doubles that pack
+/// the kept ones to the front, in order: the lanes of the 32-bit packing table
+/// [`crate::simd::x86::PACK`] (AVX2 has no compress instruction), each as its two halves.
 #[cfg(target_arch = "x86_64")]
-struct Compress4;
-
-#[cfg(target_arch = "x86_64")]
-impl Compress4 {
-    const WORDS: [[u32; 4]; 16] = {
-        let mut t = [[0u32; 4]; 16];
-        let mut mask = 0;
-        while mask < 16 {
-            let mut k = 0;
-            let mut lane = 0;
-            while lane < 4 {
-                if mask & (1 << lane) != 0 {
-                    t[mask][k] = lane as u32;
-                    k += 1;
-                }
-                lane += 1;
-            }
-            mask += 1;
+const PACK_DOUBLES: [[u32; 8]; 16] = {
+    let bytes = crate::simd::x86::PACK;
+    let mut t = [[0u32; 8]; 16];
+    let mut mask = 0;
+    while mask < 16 {
+        let mut k = 0;
+        while k < 4 {
+            // a lane beyond the kept ones reads 0x80 (zeroed); any lane will do there
+            let lane = (bytes[mask][4 * k] as u32 / 4) % 4;
+            t[mask][2 * k] = 2 * lane;
+            t[mask][2 * k + 1] = 2 * lane + 1;
+            k += 1;
         }
-        t
-    };
-    const DOUBLES: [[u32; 8]; 16] = {
-        let mut t = [[0u32; 8]; 16];
-        let mut mask = 0;
-        while mask < 16 {
-            let mut k = 0;
-            while k < 4 {
-                t[mask][2 * k] = 2 * Self::WORDS[mask][k];
-                t[mask][2 * k + 1] = 2 * Self::WORDS[mask][k] + 1;
-                k += 1;
-            }
-            mask += 1;
-        }
-        t
-    };
-}
+        mask += 1;
+    }
+    t
+};
 
 impl Chunk {
     /// [`Self::compact`] with AVX2: four candidates at a time, their positions loaded as
     /// whole vectors and transposed (AVX2's gathers are slower than plain loads on the
     /// processors measured), those within range packed into the chunk in order through
-    /// [`Compress4`]'s tables: the same values, in the same order, as the scalar path. Ghost
+    /// the lane-packing tables: the same values, in the same order, as the scalar path. Ghost
     /// candidates (a few per cent of them) keep the scalar path.
     ///
     /// # Safety
@@ -617,9 +598,9 @@ impl Chunk {
                     );
                     let mask = _mm256_movemask_pd(keep) as usize;
                     let words =
-                        _mm_loadu_si128(Compress4::WORDS.get_unchecked(mask).as_ptr().cast());
+                        _mm_loadu_si128(crate::simd::x86::PACK.get_unchecked(mask).as_ptr().cast());
                     let doubles =
-                        _mm256_loadu_si256(Compress4::DOUBLES.get_unchecked(mask).as_ptr().cast());
+                        _mm256_loadu_si256(PACK_DOUBLES.get_unchecked(mask).as_ptr().cast());
                     // a macro, not a closure: a closure would not inherit the caller's AVX2
                     macro_rules! pack {
                         ($v:expr) => {
@@ -638,7 +619,7 @@ impl Chunk {
                     _mm_storeu_si128(self.i.as_mut_ptr().add(m).cast(), iv);
                     _mm_storeu_si128(
                         self.j.as_mut_ptr().add(m).cast(),
-                        _mm_castps_si128(_mm_permutevar_ps(_mm_castsi128_ps(jv), words)),
+                        _mm_shuffle_epi8(jv, words),
                     );
                     _mm256_storeu_pd(self.d[0].as_mut_ptr().add(m).cast(), pack!(dx));
                     _mm256_storeu_pd(self.d[1].as_mut_ptr().add(m).cast(), pack!(dy));
